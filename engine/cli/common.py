@@ -1,0 +1,52 @@
+"""Helpers shared by the sub-commands: plugin set-up, data specs, error output."""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+import numpy as np
+
+
+def fail(message: str, code: int = 2) -> int:
+    """Print ``bezsurf: error: message`` on stderr and return the exit code."""
+    print(f"bezsurf: error: {message}", file=sys.stderr)
+    return code
+
+
+def configure_plugins(paths: Sequence[str]) -> None:
+    """Load the plugins the user named on the command line (and in the environment)."""
+    from engine import registry
+
+    loader = getattr(registry, "configure", None)
+    if loader is not None:
+        loader(paths)
+    elif paths:
+        raise ValueError("--plugin is not supported by this build")
+
+
+def split_names(text: str | None, available: Sequence[str], kind: str) -> list[str]:
+    """Parse a comma-separated list of names (``all`` or empty means every available one)."""
+    if not text or text == "all":
+        return list(available)
+    names = [part.strip() for part in text.split(",") if part.strip()]
+    unknown = [name for name in names if name not in available]
+    if unknown:
+        raise ValueError(f"unknown {kind} {', '.join(map(repr, unknown))}; available: {', '.join(available)}")
+    return names
+
+
+def load_sites(spec: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Sites for a data spec: ``(x, y, None)`` for a generated set, ``(x, y, z)`` for a file."""
+    from engine import datasets
+
+    if datasets.is_generated(spec):
+        x, y = datasets.sites(spec)
+        return x, y, None
+    import engine
+
+    loader = getattr(engine, "load", None)
+    if loader is None:
+        raise ValueError(f"unknown data set {spec!r}: use table1, halton:N or uniform:N")
+    data = loader(spec)
+    return data.x, data.y, data.z

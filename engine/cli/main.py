@@ -1,0 +1,70 @@
+"""``bezsurf``: the command line. Plain ``bezsurf`` opens the terminal app.
+
+Each sub-command lives in its own module exposing ``register(subparsers)``, which adds its
+parser and sets ``func`` (called with the parsed arguments, returning an exit code). Errors the
+user can fix (bad data, unknown names, a broken plugin they asked for) are printed as one clear
+line on stderr with exit code 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+#: sub-command modules, in the order ``bezsurf --help`` lists them
+COMMAND_MODULES = (
+    "engine.cli.tui_command",
+    "engine.cli.report",
+    "engine.cli.plot",
+    "engine.cli.plugins_command",
+    "engine.cli.data_commands",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bezsurf",
+        description="Smooth surfaces from scattered points (Delaunay + least-squares derivatives "
+        "+ cubic Bézier triangles). Without a command, opens the terminal app.",
+    )
+    parser.add_argument(
+        "--plugin",
+        dest="plugins",
+        action="append",
+        default=[],
+        metavar="FILE.py",
+        help="load a plugin from this file (repeatable); see docs/plugins.md",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module_name in COMMAND_MODULES:
+        importlib.import_module(module_name).register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``bezsurf`` console script."""
+    from engine.cli.common import configure_plugins, fail
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        args = parser.parse_args([*(argv if argv is not None else sys.argv[1:]), "tui"])
+    try:
+        configure_plugins(args.plugins)
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+    except (ValueError, OSError) as exc:
+        return fail(str(exc))
+    except Exception as exc:  # plugin errors and anything unexpected: one line, not a traceback
+        from engine.registry import PluginError
+
+        if isinstance(exc, PluginError):
+            return fail(str(exc))
+        raise
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Site sets to reconstruct from: the paper's 36 points and generators over the unit square.
+
+``table1()`` is Table 1 of Awang & Rahmat (the 36-point test domain of Whelan 1986 used by
+Renka & Cline and by Franke's study), in table order. ``halton`` gives a scrambled Halton
+sequence (well spread, reproducible by seed) and ``uniform`` independent uniform points.
+
+A *data spec* is the string the CLI and the TUI accept: ``table1``, ``halton:N``,
+``uniform:N`` (optionally ``halton:N:SEED``), or a path to a data file.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import qmc
+
+# (x, y) of Table 1, rows 1..36 in order.
+_TABLE1 = np.array(
+    [
+        (0.00, 0.00), (0.50, 0.00), (1.00, 0.00), (0.15, 0.15), (0.70, 0.15), (0.50, 0.20),
+        (0.25, 0.30), (0.40, 0.30), (0.75, 0.40), (0.85, 0.25), (0.55, 0.45), (0.00, 0.50),
+        (0.20, 0.45), (0.45, 0.55), (0.60, 0.65), (0.25, 0.70), (0.40, 0.80), (0.65, 0.75),
+        (0.80, 0.85), (0.85, 0.65), (1.00, 0.50), (1.00, 1.00), (0.50, 1.00), (0.10, 0.85),
+        (0.00, 1.00), (0.25, 0.00), (0.75, 0.00), (0.25, 1.00), (0.00, 0.25), (0.75, 1.00),
+        (0.00, 0.75), (1.00, 0.25), (1.00, 0.75), (0.19, 0.19), (0.32, 0.75), (0.79, 0.46),
+    ]
+)
+
+
+def table1() -> tuple[np.ndarray, np.ndarray]:
+    """The paper's 36 sites (Table 1) as two float arrays ``(x, y)``, in table order.
+
+    >>> x, y = table1(); x.shape, float(x[18]), float(y[18])
+    ((36,), 0.8, 0.85)
+    """
+    return _TABLE1[:, 0].copy(), _TABLE1[:, 1].copy()
+
+
+def halton(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` points of a scrambled 2-D Halton sequence in [0, 1]², reproducible by ``seed``.
+
+    >>> x, y = halton(100, seed=1); x.shape
+    (100,)
+    """
+    n = _check_count(n)
+    points = qmc.Halton(d=2, scramble=True, rng=seed).random(n)
+    return points[:, 0].copy(), points[:, 1].copy()
+
+
+def uniform(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` independent uniform points in [0, 1]², reproducible by ``seed``.
+
+    >>> x, y = uniform(10); x.shape
+    (10,)
+    """
+    n = _check_count(n)
+    points = np.random.default_rng(seed).random((n, 2))
+    return points[:, 0].copy(), points[:, 1].copy()
+
+
+GENERATORS = {"halton": halton, "uniform": uniform}
+
+
+def _check_count(n: int) -> int:
+    if int(n) != n or n < 1:
+        raise ValueError(f"number of points must be a positive integer, got {n!r}")
+    return int(n)
+
+
+def is_generated(spec: str) -> bool:
+    """True if ``spec`` names a built-in site set rather than a file."""
+    head = spec.split(":", 1)[0]
+    return spec == "table1" or head in GENERATORS
+
+
+def sites(spec: str) -> tuple[np.ndarray, np.ndarray]:
+    """The sites of a built-in data spec: ``table1``, ``halton:N[:SEED]``, ``uniform:N[:SEED]``.
+
+    >>> x, y = sites("halton:50"); len(x)
+    50
+    """
+    if spec == "table1":
+        return table1()
+    head, _, rest = spec.partition(":")
+    if head not in GENERATORS or not rest:
+        raise ValueError(
+            f"unknown data set {spec!r}: use table1, halton:N, uniform:N (optionally :SEED) "
+            "or a path to a data file"
+        )
+    count, _, seed = rest.partition(":")
+    try:
+        n = int(count)
+        s = int(seed) if seed else 0
+    except ValueError:
+        raise ValueError(f"bad data set {spec!r}: N and SEED must be integers, as in halton:100:7") from None
+    return GENERATORS[head](n, seed=s)

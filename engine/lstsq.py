@@ -1,0 +1,96 @@
+"""Many small weighted least-squares problems solved at once by Householder QR.
+
+Every derivative estimator fits a low-degree polynomial to each site's neighbourhood: one
+problem ``min_c ‖W^½ (A c − b)‖₂`` per site, with ``A`` of shape (m, k), m ≈ 6–25 rows and
+k ≤ 9 unknowns. ``numpy.linalg.qr`` handles a stack of them but pays a LAPACK call per matrix
+(≈ 14 µs each, 14 s for a million sites); the normal equations ``AᵀWA c = AᵀWb`` are fast but
+square the condition number. Here the Householder reflections are applied to *all* problems of
+a chunk at once, with the problem index as the last (contiguous) axis, so each step is a handful
+of vectorised numpy operations and the solution is as stable as LAPACK's ``gels``.
+
+For column j the reflection ``H = I − 2vvᵀ/(vᵀv)``, ``v = x − α e₁``, ``α = −sign(x₁)‖x‖``
+zeroes ``x = A[j:, j]`` below the diagonal; it is applied to the remaining columns and to ``b``.
+Back substitution on ``R`` then gives ``c``. Rows of weight 0 (padding for neighbourhoods of
+different sizes) are zero rows and change nothing.
+
+The reciprocal condition estimate ``min|R_jj| / max|R_jj|`` is returned so callers can detect
+rank-deficient neighbourhoods (e.g. collinear neighbours) and enlarge them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: problems solved per vectorised pass; bounds the temporaries to a few tens of MiB
+CHUNK = 32768
+
+
+def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Solve ``min ‖√w (A c − b)‖`` for every problem of a stack.
+
+    Parameters
+    ----------
+    design: (n, m, k) matrices ``A``.
+    rhs: (n, m) right-hand sides ``b``.
+    weights: (n, m) non-negative row weights ``w`` (``None``: all ones).
+
+    Returns
+    -------
+    coef: (n, k) least-squares solutions (0 where a problem is singular).
+    rcond: (n,) reciprocal condition estimates of ``√w A`` (0 when singular).
+
+    >>> A = np.array([[[1., 0], [0, 1], [1, 1]]]); b = np.array([[1., 2, 3]])
+    >>> np.round(solve_stacked(A, b)[0], 12).tolist()
+    [[1.0, 2.0]]
+    """
+    design = np.asarray(design, dtype=float)
+    rhs = np.asarray(rhs, dtype=float)
+    n, m, k = design.shape
+    if m < k:
+        raise ValueError(f"each least-squares problem needs at least {k} rows, got {m}")
+    coef = np.empty((n, k))
+    rcond = np.empty(n)
+    for start in range(0, n, CHUNK):
+        stop = min(start + CHUNK, n)
+        a = np.ascontiguousarray(np.moveaxis(design[start:stop], 0, -1))  # (m, k, c)
+        b = np.ascontiguousarray(rhs[start:stop].T)  # (m, c)
+        if weights is not None:
+            root = np.sqrt(np.asarray(weights[start:stop], dtype=float).T)
+            a *= root[:, None, :]
+            b *= root
+        coef[start:stop], rcond[start:stop] = _householder_solve(a, b)
+    return coef, rcond
+
+
+def _householder_solve(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """QR-solve the stack ``a`` (m, k, c), ``b`` (m, c) in place; return (c, k) and (c,)."""
+    m, k, c = a.shape
+    diag = np.empty((k, c))
+    tiny = np.finfo(float).tiny
+    for j in range(k):
+        x = a[j:, j, :]  # (m - j, c) view
+        norm = np.sqrt(np.einsum("ic,ic->c", x, x))
+        alpha = np.where(x[0] >= 0, -norm, norm)
+        v = x.copy()
+        v[0] -= alpha
+        vnorm2 = np.einsum("ic,ic->c", v, v)
+        scale = np.where(vnorm2 > tiny, 2.0 / np.maximum(vnorm2, tiny), 0.0)
+        if j + 1 < k:
+            rest = a[j:, j + 1 :, :]
+            proj = np.einsum("ic,ijc->jc", v, rest) * scale
+            rest -= v[:, None, :] * proj[None, :, :]
+        proj_b = np.einsum("ic,ic->c", v, b[j:]) * scale
+        b[j:] -= v * proj_b
+        diag[j] = alpha
+    absdiag = np.abs(diag)
+    biggest = absdiag.max(axis=0)
+    rcond = np.where(biggest > 0, absdiag.min(axis=0) / np.where(biggest > 0, biggest, 1.0), 0.0)
+    # Back substitution R c = Qᵀ b, guarding singular problems (their rcond is ~0 anyway).
+    safe = np.where(absdiag > biggest * 1e-14, diag, np.inf)
+    coef = np.empty((k, c))
+    for j in range(k - 1, -1, -1):
+        acc = b[j].copy()
+        if j + 1 < k:
+            acc -= np.einsum("jc,jc->c", a[j, j + 1 :, :], coef[j + 1 :])
+        coef[j] = acc / safe[j]
+    return coef.T, rcond

@@ -1,0 +1,194 @@
+"""Delaunay triangulation of the sites, in unit coordinates, with the adjacency the method needs.
+
+Coordinates are normalised before anything else: the sites are centred on their bounding box and
+divided by its larger side, so they lie in about [-0.5, 0.5]². A similarity transform leaves the
+Delaunay triangulation unchanged, keeps far-from-origin data (UTM metres) from losing digits to
+cancellation, and makes every tolerance in the engine independent of units. With
+``rescale=True`` each axis is scaled on its own instead (as scipy's ``griddata(rescale=True)``),
+which suits data whose x and y are in different units; the triangulation is then Delaunay in the
+rescaled plane.
+
+Conventions (those of :class:`scipy.spatial.Delaunay`): ``triangles`` (ntri, 3) are vertex indices
+in counter-clockwise order; ``neighbors[t, i]`` is the triangle across the edge opposite vertex
+``i`` of triangle ``t``, or -1 on the convex hull.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.spatial import Delaunay, QhullError
+
+
+@dataclass(frozen=True)
+class Normalization:
+    """The affine map ``unit = (user - offset) / scale`` (per axis)."""
+
+    offset: np.ndarray  # (2,)
+    scale: np.ndarray  # (2,)
+
+    @classmethod
+    def fit(cls, x: np.ndarray, y: np.ndarray, rescale: bool = False) -> "Normalization":
+        lo = np.array([x.min(), y.min()])
+        hi = np.array([x.max(), y.max()])
+        extent = hi - lo
+        if rescale:
+            scale = np.where(extent > 0, extent, 1.0)
+        else:
+            scale = np.full(2, extent.max() if extent.max() > 0 else 1.0)
+        return cls(offset=(lo + hi) / 2, scale=scale)
+
+    def to_unit(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return (x - self.offset[0]) / self.scale[0], (y - self.offset[1]) / self.scale[1]
+
+    def gradient_to_user(self, gradients: np.ndarray) -> np.ndarray:
+        """d/dx_user = d/dx_unit / scale_x: convert (…, 2) gradients from unit coordinates."""
+        return gradients / self.scale
+
+    def gradient_to_unit(self, gradients: np.ndarray) -> np.ndarray:
+        return gradients * self.scale
+
+    def hessian_to_user(self, hessians: np.ndarray) -> np.ndarray:
+        """Convert (…, 3) second derivatives (fxx, fxy, fyy) from unit coordinates."""
+        sx, sy = self.scale
+        return hessians / np.array([sx * sx, sx * sy, sy * sy])
+
+
+class Triangulation:
+    """The Delaunay triangulation of the sites, plus the neighbourhoods estimators use.
+
+    Build it with :func:`triangulate`. Attributes are read-only numpy views.
+
+    >>> import numpy as np
+    >>> tri = triangulate(np.array([0., 1, 0, 1]), np.array([0., 0, 1, 1]))
+    >>> tri.triangles.shape, tri.npoints
+    ((2, 3), 4)
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, delaunay: Delaunay, normalization: Normalization):
+        self._x = _readonly(x)
+        self._y = _readonly(y)
+        self.delaunay = delaunay
+        self.normalization = normalization
+        self._triangles = _readonly(delaunay.simplices)
+        self._neighbors = _readonly(delaunay.neighbors)
+        self._unit = _readonly(delaunay.points)
+
+    @property
+    def x(self) -> np.ndarray:
+        """Site x in the user's coordinates."""
+        return self._x
+
+    @property
+    def y(self) -> np.ndarray:
+        """Site y in the user's coordinates."""
+        return self._y
+
+    @property
+    def unit_points(self) -> np.ndarray:
+        """(n, 2) sites in unit coordinates (what estimators and schemes work in)."""
+        return self._unit
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(ntri, 3) vertex indices, counter-clockwise."""
+        return self._triangles
+
+    @property
+    def neighbors(self) -> np.ndarray:
+        """(ntri, 3) triangle across the edge opposite each vertex, -1 on the hull."""
+        return self._neighbors
+
+    @property
+    def npoints(self) -> int:
+        return len(self._x)
+
+    @property
+    def ntriangles(self) -> int:
+        return len(self._triangles)
+
+    @cached_property
+    def vertex_neighbors(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR adjacency ``(indptr, indices)``: the sites joined to site i by an edge are
+        ``indices[indptr[i]:indptr[i+1]]`` (scipy's ``vertex_neighbor_vertices``)."""
+        indptr, indices = self.delaunay.vertex_neighbor_vertices
+        return _readonly(indptr), _readonly(indices)
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """(nedges, 2) unique edges, each as (i, j) with i < j."""
+        tris = self._triangles
+        e = np.concatenate([tris[:, [1, 2]], tris[:, [2, 0]], tris[:, [0, 1]]])
+        e.sort(axis=1)
+        return _readonly(np.unique(e, axis=0))
+
+    @cached_property
+    def interior_edges(self) -> np.ndarray:
+        """(m, 4) rows ``(t, i, u, j)``: triangle t's edge opposite its vertex i is shared with
+        triangle u, where it is opposite u's vertex j; each interior edge listed once (t < u)."""
+        t, i = np.nonzero(self._neighbors >= 0)
+        u = self._neighbors[t, i]
+        keep = t < u
+        t, i, u = t[keep], i[keep], u[keep]
+        j = np.argmax(self._neighbors[u] == t[:, None], axis=1)
+        return _readonly(np.stack([t, i, u, j], axis=1))
+
+    def rings(self, depth: int) -> tuple[np.ndarray, np.ndarray]:
+        """CSR ``(indptr, indices)`` of every site's neighbours up to ``depth`` edges away
+        (the site itself excluded), computed with sparse matrix powers."""
+        from scipy import sparse
+
+        indptr, indices = self.vertex_neighbors
+        n = self.npoints
+        adjacency = sparse.csr_matrix((np.ones(len(indices), dtype=np.int8), indices, indptr), shape=(n, n))
+        reach = adjacency.astype(bool)
+        step = reach
+        for _ in range(depth - 1):
+            step = (step @ adjacency).astype(bool)
+            reach = (reach + step).astype(bool)
+        reach = reach.tocsr()
+        reach.setdiag(False)
+        reach.eliminate_zeros()
+        reach.sort_indices()
+        return reach.indptr, reach.indices
+
+    def __repr__(self) -> str:
+        return f"Triangulation(npoints={self.npoints}, ntriangles={self.ntriangles})"
+
+
+def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangulation:
+    """Delaunay-triangulate sites ``(x, y)`` (already validated: finite, distinct, ≥ 3).
+
+    Raises ``ValueError`` naming the problem if the sites are collinear, or if Qhull could not
+    use some sites (coincident up to rounding), instead of letting a ``QhullError`` escape.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    normalization = Normalization.fit(x, y, rescale=rescale)
+    ux, uy = normalization.to_unit(x, y)
+    points = np.column_stack([ux, uy])
+    try:
+        delaunay = Delaunay(points)
+    except QhullError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "Qhull failed"
+        raise ValueError(
+            f"cannot triangulate the {len(x)} sites: they are collinear or nearly so "
+            f"(all sites on one line span no area); ({first})"
+        ) from None
+    if len(delaunay.coplanar):
+        unused = np.unique(delaunay.coplanar[:, 0])
+        nearest = delaunay.coplanar[:, 2]
+        pairs = ", ".join(f"{a} ~ {b}" for a, b in list(zip(delaunay.coplanar[:, 0], nearest))[:5])
+        raise ValueError(
+            f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
+            f"(index ~ nearest site: {pairs}); merge or remove them"
+        )
+    return Triangulation(x, y, delaunay, normalization)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    view = np.asarray(a).view()
+    view.flags.writeable = False
+    return view

@@ -1,0 +1,132 @@
+"""Checks on user data before any numerics: every problem becomes a ``ValueError`` naming it.
+
+Scattered data from real scans is messy. The method needs finite coordinates and values, at
+least three sites that span an area, and distinct sites. Exact duplicates with equal values are
+harmless repeats of one measurement: they are merged with a warning. Duplicates with different
+values make the interpolation problem ill-posed (a surface cannot pass through both), so they are
+an error that names the offending indices.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+
+class DuplicateSitesWarning(UserWarning):
+    """Repeated sites with equal values were merged."""
+
+
+def _describe_indices(indices: np.ndarray, limit: int = 8) -> str:
+    shown = ", ".join(str(int(i)) for i in indices[:limit])
+    more = f" and {len(indices) - limit} more" if len(indices) > limit else ""
+    return f"{shown}{more}"
+
+
+def as_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Accept ``(x, y, z)`` or ``(points (n, 2), values (n,))`` and return three 1-D float arrays.
+
+    >>> x, y, z = as_sites([[0, 0], [1, 0], [0, 1]], [1, 2, 3]); x.tolist(), z.tolist()
+    ([0.0, 1.0, 0.0], [1.0, 2.0, 3.0])
+    """
+    if z is None:
+        points = np.asarray(x, dtype=float)
+        if y is None:
+            raise ValueError("values are missing: call reconstruct(x, y, z) or reconstruct(points, values)")
+        if points.ndim != 2 or points.shape[1] != 2:
+            raise ValueError(
+                f"points must be an (n, 2) array when given without separate y, got shape {points.shape}"
+            )
+        xs, ys, zs = points[:, 0], points[:, 1], np.asarray(y, dtype=float)
+    else:
+        xs, ys, zs = (np.asarray(a, dtype=float) for a in (x, y, z))
+    for name, arr in (("x", xs), ("y", ys), ("z", zs)):
+        if arr.ndim != 1:
+            if arr.size == max(xs.size, ys.size, zs.size) and arr.ndim > 1:
+                raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+            raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+    if not (len(xs) == len(ys) == len(zs)):
+        raise ValueError(f"x, y and z must have the same length, got {len(xs)}, {len(ys)} and {len(zs)}")
+    return xs, ys, zs
+
+
+def check_finite(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
+    """Reject NaN or infinite coordinates or values, naming the first offending indices."""
+    for name, arr in (("x", x), ("y", y), ("z", z)):
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            where = np.flatnonzero(bad)
+            kind = "NaN" if np.isnan(arr[where[0]]) else "infinite"
+            raise ValueError(
+                f"{name} has {len(where)} non-finite value(s) ({kind} at index {_describe_indices(where)}); "
+                "remove or fill those points"
+            )
+
+
+def check_count(n: int) -> None:
+    if n < 3:
+        raise ValueError(f"need at least 3 sites to triangulate, got {n}")
+
+
+def merge_duplicates(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Merge exact repeats of a site with equal z; reject repeats with different z.
+
+    Returns ``(x, y, z, kept)`` where ``kept`` are the indices of the original sites that
+    survive (``None`` when nothing was merged, the common case, so no copy is made).
+    """
+    order = np.lexsort((y, x))
+    xs, ys = x[order], y[order]
+    same = (xs[1:] == xs[:-1]) & (ys[1:] == ys[:-1])
+    if not same.any():
+        return x, y, z, None
+    zs = z[order]
+    conflict = same & (zs[1:] != zs[:-1])
+    if conflict.any():
+        k = np.flatnonzero(conflict)
+        pairs = ", ".join(f"{int(order[i])} and {int(order[i + 1])}" for i in k[:5])
+        more = f" (and {len(k) - 5} more)" if len(k) > 5 else ""
+        raise ValueError(
+            f"duplicate sites with different values: indices {pairs}{more} share (x, y) but not z; "
+            "average or remove them first"
+        )
+    drop = order[1:][same]
+    keep = np.ones(len(x), dtype=bool)
+    keep[drop] = False
+    kept = np.flatnonzero(keep)
+    warnings.warn(
+        f"merged {len(drop)} duplicate site(s) with equal values (indices {_describe_indices(np.sort(drop))})",
+        DuplicateSitesWarning,
+        stacklevel=3,
+    )
+    return x[kept], y[kept], z[kept], kept
+
+
+def check_not_collinear(x: np.ndarray, y: np.ndarray) -> None:
+    """Reject sites that all lie on one line (they span no area to triangulate)."""
+    px, py = x - x.mean(), y - y.mean()
+    scale = max(np.abs(px).max(), np.abs(py).max())
+    if scale == 0:
+        raise ValueError("all sites are the same point")
+    px, py = px / scale, py / scale
+    # The smallest singular value of the centred (n, 2) coordinate matrix measures the width of
+    # the point cloud across its best-fit line.
+    cov = np.array([[px @ px, px @ py], [px @ py, py @ py]])
+    smallest = np.linalg.eigvalsh(cov)[0]
+    if smallest <= 1e-24 * len(x):
+        raise ValueError(
+            f"all {len(x)} sites are collinear: they span no area, so there is no surface to build"
+        )
+
+
+def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Run every check; return clean ``(x, y, z, kept)`` (see :func:`merge_duplicates`)."""
+    xs, ys, zs = as_sites(x, y, z)
+    check_count(len(xs))
+    check_finite(xs, ys, zs)
+    xs, ys, zs, kept = merge_duplicates(xs, ys, zs)
+    check_count(len(xs))
+    check_not_collinear(xs, ys)
+    return xs, ys, zs, kept
