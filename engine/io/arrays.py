@@ -1,0 +1,78 @@
+"""Reading points from numpy files: ``.npy`` (an (n, 3) or (n, k) array, or a structured array
+with fields x, y, z) and ``.npz`` (arrays ``x``, ``y``, ``z``, or a single 2-D array).
+
+Rows are named by their 0-based index in error messages. Object arrays are refused
+(``allow_pickle=False``): loading them would run code from the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from engine.io import columns as column_choice
+from engine.io.errors import DataFileError
+
+
+def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
+    """The ``want`` columns of the array in a ``.npy`` file, as 1-D float arrays."""
+    try:
+        array = np.load(path, mmap_mode="r", allow_pickle=False)
+    except ValueError as exc:
+        raise DataFileError(path, f"not a readable .npy array ({exc})") from None
+    return _columns_of(path, array, columns, want)
+
+
+def read_npz(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
+    """``x``, ``y``, ``z`` arrays of a ``.npz`` archive (names chosen by ``columns``), or the
+    columns of its single 2-D array."""
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (ValueError, OSError) as exc:
+        raise DataFileError(path, f"not a readable .npz archive ({exc})") from None
+    with archive:
+        names = list(archive.files)
+        if not names:
+            raise DataFileError(path, "no data rows (the archive holds no arrays)")
+        spec = column_choice.parse_spec(columns, len(want))
+        if spec is None and len(names) == 1:
+            return _columns_of(path, archive[names[0]], None, want)
+        if spec is not None and len(names) == 1 and all(isinstance(s, int) for s in spec):
+            return _columns_of(path, archive[names[0]], columns, want)
+        chosen = column_choice.resolve(path, columns, names, len(names), want)
+        arrays = []
+        for index in chosen:
+            a = np.asarray(archive[names[index]])
+            if a.ndim != 1:
+                raise DataFileError(path, f"array {names[index]!r} has shape {a.shape}, expected 1-D")
+            arrays.append(_as_float(path, a, names[index]))
+        lengths = {len(a) for a in arrays}
+        if len(lengths) > 1:
+            detail = ", ".join(f"{names[i]}: {len(a)}" for i, a in zip(chosen, arrays))
+            raise DataFileError(path, f"arrays have different lengths ({detail})")
+        return arrays
+
+
+def _columns_of(
+    path: Path, array: np.ndarray, columns: column_choice.ColumnSpec, want: Sequence[str]
+) -> list[np.ndarray]:
+    if array.dtype.names:
+        names = list(array.dtype.names)
+        chosen = column_choice.resolve(path, columns, names, len(names), want)
+        return [_as_float(path, array[names[i]], names[i]) for i in chosen]
+    if array.ndim != 2:
+        raise DataFileError(
+            path, f"array has shape {array.shape}; expected (n, {len(want)}) with one point per row"
+        )
+    chosen = column_choice.resolve(path, columns, None, array.shape[1], want)
+    return [_as_float(path, array[:, i], f"column {i}") for i in chosen]
+
+
+def _as_float(path: Path, a: np.ndarray, label: str) -> np.ndarray:
+    if not (np.issubdtype(a.dtype, np.number) or a.dtype == bool):
+        raise DataFileError(path, f"{label} has dtype {a.dtype}, not numbers")
+    if np.iscomplexobj(a):
+        raise DataFileError(path, f"{label} holds complex numbers")
+    return np.array(a, dtype=float)  # one copy, out of the memory map, contiguous

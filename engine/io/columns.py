@@ -1,0 +1,96 @@
+"""Which columns of a table are x, y and z: the ``columns="x,y,z"`` option of every reader.
+
+A column is chosen by header name (case-insensitive when unambiguous) or by 0-based index.
+Without a choice, columns named x, y, z are used if the header has them; otherwise a table
+of exactly three columns, or the first three of a table without a header (the ``x y z ...``
+convention of point-cloud text files).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from engine.io.errors import DataFileError
+
+ColumnSpec = str | Sequence[str | int] | None
+
+
+def parse_spec(columns: ColumnSpec, count: int) -> tuple[str | int, ...] | None:
+    """``"x,y,z"`` / ``"0,2,1"`` / ``["x", 1, "z"]`` -> a tuple of names and indices.
+
+    >>> parse_spec("lon, lat, 2", 3)
+    ('lon', 'lat', 2)
+    """
+    if columns is None:
+        return None
+    items = columns.split(",") if isinstance(columns, str) else list(columns)
+    parsed: list[str | int] = []
+    for item in items:
+        if isinstance(item, str):
+            item = item.strip()
+            if item.lstrip("-").isdigit():
+                item = int(item)
+        parsed.append(item)
+    if len(parsed) != count:
+        raise ValueError(f"--columns needs {count} columns separated by commas (as in x,y,z or 0,1,2), got {columns!r}")
+    if any(isinstance(item, int) and item < 0 for item in parsed):
+        raise ValueError(f"--columns indices are 0-based and cannot be negative: {columns!r}")
+    return tuple(parsed)
+
+
+def resolve(
+    path: str | Path,
+    columns: ColumnSpec,
+    header: Sequence[str] | None,
+    ncols: int,
+    want: Sequence[str] = ("x", "y", "z"),
+) -> tuple[int, ...]:
+    """Indices of the wanted columns in a table with ``ncols`` columns and an optional header.
+
+    Raises :class:`DataFileError` naming the missing column and listing the available ones.
+    """
+    spec = parse_spec(columns, len(want))
+    names = [str(h) for h in header] if header is not None else None
+    available = ", ".join(names) if names else f"{ncols} unnamed columns"
+    if spec is None:
+        if names is not None:
+            found = [_find(names, w) for w in want]
+            if all(i is not None for i in found):
+                return tuple(found)  # type: ignore[arg-type]
+            if ncols == len(want):
+                return tuple(range(ncols))
+            raise DataFileError(
+                path,
+                f"cannot tell which columns are {', '.join(want)} among ({available}); "
+                f"choose them with --columns, e.g. --columns {','.join(names[: len(want)])}",
+            )
+        if ncols < len(want):
+            raise DataFileError(path, f"{ncols} column(s), need {len(want)} ({', '.join(want)})")
+        return tuple(range(len(want)))
+    indices = []
+    for item in spec:
+        if isinstance(item, int):
+            if item >= ncols:
+                raise DataFileError(
+                    path, f"no column {item} (columns are 0-based; the file has {ncols}: {available})"
+                )
+            indices.append(item)
+            continue
+        if names is None:
+            raise DataFileError(
+                path, f"no column named {item!r}: the file has no header, choose columns by 0-based index"
+            )
+        index = _find(names, item)
+        if index is None:
+            raise DataFileError(path, f"no column named {item!r} (columns: {available})")
+        indices.append(index)
+    return tuple(indices)
+
+
+def _find(names: Sequence[str], wanted: str) -> int | None:
+    """Index of ``wanted`` in ``names``: exact match, else the one case-insensitive match."""
+    if wanted in names:
+        return list(names).index(wanted)
+    folded = [i for i, name in enumerate(names) if name.strip().lower() == wanted.strip().lower()]
+    return folded[0] if len(folded) == 1 else None

@@ -1,0 +1,37 @@
+"""Reading LAS/LAZ lidar point clouds through laspy (the optional ``lidar`` extra).
+
+``x``, ``y``, ``z`` are laspy's scaled coordinates (metres, usually); any other point
+dimension (``intensity``, ``gps_time``, ...) can be chosen with ``columns``. LAZ needs a
+compression backend as well: ``pip install "laspy[lazrs]"``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from engine.io import columns as column_choice
+from engine.io.errors import DataFileError
+
+
+def read_las(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
+    """The chosen dimensions of a LAS/LAZ file as 1-D float arrays."""
+    try:
+        import laspy
+    except ImportError:
+        raise DataFileError(
+            path,
+            "reading LAS/LAZ files needs laspy: pip install 'bezsurf[lidar]' (or pip install laspy; "
+            "for .laz also lazrs: pip install 'laspy[lazrs]')",
+        ) from None
+    try:
+        las = laspy.read(path)
+    except Exception as exc:  # laspy's LaspyException and I/O errors from a broken file
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        hint = " (for .laz install a backend: pip install 'laspy[lazrs]')" if "laz" in message.lower() else ""
+        raise DataFileError(path, f"laspy could not read it: {message}{hint}") from None
+    names = ["x", "y", "z"] + [n for n in las.point_format.dimension_names if n.lower() not in ("x", "y", "z")]
+    chosen = column_choice.resolve(path, columns, names, len(names), want)
+    return [np.asarray(getattr(las, names[i]), dtype=float) for i in chosen]

@@ -1,0 +1,85 @@
+"""``load(path)``: scattered points from any supported file, chosen by the file's suffix.
+
+=====================  ==================================================================
+suffix                 read by
+=====================  ==================================================================
+.csv .tsv .txt .dat    :mod:`engine.io.text` (also .xyz .pts .asc and unknown suffixes)
+.npy .npz              :mod:`engine.io.arrays`
+.ply .obj .off .vtk …  :mod:`engine.io.meshfiles` (meshio; any format meshio reads)
+.las .laz              :mod:`engine.io.lidar` (laspy, optional extra ``lidar``)
+=====================  ==================================================================
+
+meshio has no reader for ``.xyz``; such files are whitespace-separated ``x y z`` text, so
+they go to the text reader.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from engine.io import arrays, lidar, meshfiles, text
+from engine.io.columns import ColumnSpec
+from engine.io.errors import DataFileError
+from engine.io.pointset import PointSet, finish
+
+TEXT_SUFFIXES = frozenset({".csv", ".tsv", ".tab", ".txt", ".dat", ".xyz", ".pts", ".asc", ".text", ""})
+LIDAR_SUFFIXES = frozenset({".las", ".laz"})
+
+
+def load(
+    path: str | Path,
+    columns: ColumnSpec = None,
+    drop_nan: bool = False,
+    progress: bool | None = None,
+) -> PointSet:
+    """Read scattered points ``(x, y, z)`` from a file.
+
+    ``columns`` picks x, y, z by header name or 0-based index (``"lon,lat,height"``,
+    ``"0,1,3"``). Rows with NaN, empty or infinite values are an error listing their line
+    numbers unless ``drop_nan=True``. ``progress=None`` shows a progress bar on stderr for
+    files over 20 MB; ``True``/``False`` force it on/off.
+
+    Raises :class:`engine.io.DataFileError` (a ``ValueError``) naming the file, the line and
+    the problem; ``OSError`` if the file cannot be opened.
+
+    >>> import engine, tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "pts.csv"
+    >>> _ = p.write_text("x,y,z\\n0,0,1\\n1,0,2\\n0,1,3\\n")
+    >>> engine.load(p).z
+    array([1., 2., 3.])
+    """
+    path = Path(path)
+    values, row_names, row_word = _read(path, columns, ("x", "y", "z"), progress)
+    return finish(path, *values, drop_nan=drop_nan, row_names=row_names, row_word=row_word)
+
+
+def load_xy(
+    path: str | Path, columns: ColumnSpec = None, drop_nan: bool = False, progress: bool | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Read query points ``(x, y)`` (two columns) with the same formats and rules as :func:`load`."""
+    path = Path(path)
+    (x, y), row_names, row_word = _read(path, columns, ("x", "y"), progress)
+    points = finish(path, x, y, np.zeros_like(x), drop_nan=drop_nan, row_names=row_names, row_word=row_word)
+    return points.x, points.y
+
+
+def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: bool | None):
+    """(list of columns, row-naming function or None, word for a row)."""
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if path.is_dir():
+        raise DataFileError(path, "is a directory, not a data file")
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
+        return arrays.read_npy(path, columns, want), None, "row"
+    if suffix == ".npz":
+        return arrays.read_npz(path, columns, want), None, "row"
+    if suffix in LIDAR_SUFFIXES:
+        return lidar.read_las(path, columns, want), None, "point"
+    if suffix not in TEXT_SUFFIXES and suffix in meshfiles.meshio_suffixes():
+        return meshfiles.read_mesh_points(path, columns, want), None, "vertex"
+    table = text.read_table(path, columns, want, progress)
+    return list(table.values), table.line_of, "line"

@@ -1,0 +1,257 @@
+"""Reading points from delimited text: CSV, TSV, semicolon- or whitespace-separated tables.
+
+The file is parsed chunk by chunk with :func:`numpy.loadtxt` (numpy's C parser) straight into
+one preallocated ``(k, n)`` array, so a large file is held in memory once, as floats; ``n`` is
+bounded beforehand by counting newlines, which costs one fast binary pass. A chunk that
+numpy cannot parse is re-read line by line in Python, only to say exactly what is wrong: the
+line, the column and the cell. Empty cells and the usual missing-value markers (``NA``,
+``nan``, ``null``, ...) become NaN, which :func:`engine.io.pointset.finish` then reports
+with line numbers (or drops on request).
+
+Detected from the first non-comment line: the delimiter (``,`` ``\\t`` ``;`` or runs of
+whitespace; ``.tsv`` means tab) and whether it is a header (no cell is a number).
+Lines starting with ``#`` are comments.
+"""
+
+from __future__ import annotations
+
+import codecs
+import itertools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from engine.io import columns as column_choice
+from engine.io import progress as progress_bar
+from engine.io.errors import DataFileError, list_some
+
+#: cells read as NaN (compared lower-case, after stripping quotes and spaces)
+MISSING = frozenset({"", "nan", "na", "n/a", "null", "none", "-", "?"})
+#: lines per chunk handed to numpy at once
+CHUNK_LINES = 1 << 17
+_SNIFF_BYTES = 1 << 16
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What the first lines say about a text table."""
+
+    encoding: str
+    delimiter: str | None  # None: runs of whitespace
+    header: tuple[str, ...] | None
+    ncols: int
+    first_data_line: int  # 1-based line number of the first line after the header
+
+
+@dataclass(frozen=True)
+class Table:
+    """The chosen columns of a text table: ``values`` (k, n) and where each row came from."""
+
+    values: np.ndarray
+    line_of: Callable[[np.ndarray], np.ndarray]  # 0-based row indices -> 1-based line numbers
+
+
+def read_table(
+    path: str | Path,
+    columns: column_choice.ColumnSpec = None,
+    want: Sequence[str] = ("x", "y", "z"),
+    progress: bool | None = None,
+) -> Table:
+    """Read the ``want`` columns of a text table (see the module docstring for the rules)."""
+    path = Path(path)
+    size = os.path.getsize(path)
+    layout = sniff(path)
+    usecols = column_choice.resolve(path, columns, layout.header, layout.ncols, want)
+    capacity = _count_lines(path) + 1
+    out = np.empty((len(usecols), capacity))
+    rows = 0
+    bad_lines: dict[int, int] = {}  # row index -> line number, for rows holding NaN/inf
+    problems: list[str] = []
+    problem_lines: list[int] = []
+    with open(path, encoding=layout.encoding, newline=None) as handle:
+        for _ in range(layout.first_data_line - 1):
+            handle.readline()
+        line_number = layout.first_data_line
+        show = progress_bar.wanted(progress, size)
+        with progress_bar.byte_progress(f"reading {path.name}", size, show) as advance:
+            while True:
+                chunk = list(itertools.islice(handle, CHUNK_LINES))
+                if not chunk:
+                    break
+                if show:
+                    advance(sum(map(len, chunk)))
+                block = _parse_fast(chunk, layout.delimiter, usecols)
+                if block is None:
+                    block, chunk_problems, chunk_lines = _parse_slow(chunk, line_number, layout, usecols, want)
+                    problems.extend(chunk_problems[: max(0, 5 - len(problems))])
+                    problem_lines.extend(chunk_lines)
+                if not problem_lines:
+                    count = block.shape[0]
+                    out[:, rows : rows + count] = block.T
+                    nonfinite = ~np.isfinite(block).all(axis=1)
+                    if nonfinite.any():
+                        lines = _data_line_numbers(chunk, line_number)
+                        for r in np.flatnonzero(nonfinite):
+                            bad_lines[rows + int(r)] = int(lines[r])
+                    rows += count
+                line_number += len(chunk)
+    if problem_lines:
+        raise DataFileError(
+            path,
+            _describe_problems(problems, problem_lines),
+            lines=problem_lines[:5],
+        )
+    if rows == 0:
+        what = "only a header line" if layout.header is not None else "the file is empty"
+        raise DataFileError(path, f"no data rows ({what})")
+
+    def line_of(indices: np.ndarray) -> np.ndarray:
+        return np.array([bad_lines.get(int(i), -1) for i in indices], dtype=int)
+
+    return Table(values=out[:, :rows], line_of=line_of)
+
+
+def sniff(path: Path) -> Layout:
+    """Encoding, delimiter, header and column count from the start of the file."""
+    with open(path, "rb") as handle:
+        head = handle.read(_SNIFF_BYTES)
+    if not head.strip():
+        raise DataFileError(path, "no data rows (the file is empty)")
+    _refuse_binary(path, head)
+    encoding = "utf-8-sig"
+    try:
+        codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
+    except UnicodeDecodeError:
+        encoding = "latin-1"  # numbers are ASCII; only header names could be affected
+    with open(path, encoding=encoding, newline=None) as handle:
+        for number, line in enumerate(handle, start=1):
+            content = line.split("#", 1)[0].strip()
+            if content:
+                break
+        else:
+            raise DataFileError(path, "no data rows (only blank or comment lines)")
+    delimiter = _delimiter(path, content)
+    cells = _split(content, delimiter)
+    is_header = not any(_is_number(cell) for cell in cells) and not all(
+        _clean(cell).lower() in MISSING for cell in cells
+    )
+    header = tuple(_clean(cell) for cell in cells) if is_header else None
+    return Layout(
+        encoding=encoding,
+        delimiter=delimiter,
+        header=header,
+        ncols=len(cells),
+        first_data_line=number + 1 if is_header else number,
+    )
+
+
+def _refuse_binary(path: Path, head: bytes) -> None:
+    control = sum(head.count(bytes([c])) for c in range(32) if c not in (9, 10, 12, 13))
+    if b"\x00" in head or control > len(head) // 100:
+        raise DataFileError(
+            path,
+            "this is a binary file, not delimited text (it holds NUL/control bytes); "
+            "text tables must be CSV, TSV or whitespace-separated. If it is a .npy, .npz, .ply, "
+            ".las or .laz file, give it that suffix",
+        )
+
+
+def _delimiter(path: Path, line: str) -> str | None:
+    if path.suffix.lower() in (".tsv", ".tab"):
+        return "\t"
+    for candidate in (",", "\t", ";"):
+        if candidate in line:
+            return candidate
+    return None
+
+
+def _split(line: str, delimiter: str | None) -> list[str]:
+    return line.split(delimiter) if delimiter is not None else line.split()
+
+
+def _clean(cell: str) -> str:
+    return cell.strip().strip("\"'").strip()
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(_clean(cell))
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_fast(chunk: list[str], delimiter: str | None, usecols: tuple[int, ...]) -> np.ndarray | None:
+    """numpy's C parser on a chunk of lines: (m, k) floats, or None if any line is not clean."""
+    try:
+        return np.loadtxt(
+            chunk, delimiter=delimiter, usecols=usecols, comments="#", quotechar='"', ndmin=2, dtype=float
+        ).reshape(-1, len(usecols))
+    except ValueError:
+        return None
+
+
+def _parse_slow(
+    chunk: list[str], first_line: int, layout: Layout, usecols: tuple[int, ...], want: Sequence[str]
+) -> tuple[np.ndarray, list[str], list[int]]:
+    """Parse a chunk numpy refused, line by line: the values and a description of each bad line."""
+    values: list[list[float]] = []
+    problems: list[str] = []
+    lines: list[int] = []
+    need = max(usecols) + 1
+    names = layout.header
+    for offset, line in enumerate(chunk):
+        content = line.split("#", 1)[0].strip()
+        if not content:
+            continue
+        number = first_line + offset
+        cells = _split(content, layout.delimiter)
+        if len(cells) < need:
+            lines.append(number)
+            problems.append(f"line {number}: {len(cells)} column(s), need at least {need}")
+            continue
+        row = []
+        for k, index in enumerate(usecols):
+            cell = _clean(cells[index])
+            if cell.lower() in MISSING:
+                row.append(np.nan)
+                continue
+            try:
+                row.append(float(cell))
+            except ValueError:
+                label = names[index] if names is not None else want[k]
+                lines.append(number)
+                problems.append(f"line {number}, column {index + 1} ({label}): {cell[:40]!r} is not a number")
+                break
+        else:
+            values.append(row)
+    block = np.array(values, dtype=float).reshape(-1, len(usecols))
+    return block, problems, lines
+
+
+def _describe_problems(problems: list[str], lines: list[int]) -> str:
+    unique = sorted(set(lines))
+    if len(unique) == 1:
+        return problems[0]
+    return (
+        f"{len(unique)} bad lines (lines {list_some(unique)}); first: {problems[0]}"
+        + ("".join(f"; {p}" for p in problems[1:3]))
+    )
+
+
+def _data_line_numbers(chunk: list[str], first_line: int) -> np.ndarray:
+    """1-based line numbers of the lines in ``chunk`` that hold data (not blank, not comment)."""
+    return np.array(
+        [first_line + i for i, line in enumerate(chunk) if line.split("#", 1)[0].strip()], dtype=int
+    )
+
+
+def _count_lines(path: Path) -> int:
+    count = 0
+    with open(path, "rb") as handle:
+        while block := handle.read(1 << 24):
+            count += block.count(b"\n")
+    return count
