@@ -25,6 +25,7 @@ from typing import Mapping
 from engine import datasets
 from engine.accuracy import ErrorSummary, errors
 from engine.hooks import hookimpl, hookspec
+from engine.io import PointSet, load
 from engine.registry import PluginError, default_registry
 from engine.surface import Surface, reconstruct
 from engine.triangulation import Triangulation
@@ -58,6 +59,7 @@ __all__ = [
     "ErrorSummary",
     "PatchScheme",
     "PluginError",
+    "PointSet",
     "Surface",
     "TestFunction",
     "Triangulation",
@@ -67,6 +69,7 @@ __all__ = [
     "functions",
     "hookimpl",
     "hookspec",
+    "load",
     "reconstruct",
     "schemes",
 ]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -36,8 +36,17 @@ def split_names(text: str | None, available: Sequence[str], kind: str) -> list[s
     return names
 
 
-def load_sites(spec: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Sites for a data spec: ``(x, y, None)`` for a generated set, ``(x, y, z)`` for a file."""
+def load_sites(
+    spec: str,
+    columns: str | None = None,
+    drop_nan: bool = False,
+    report: Callable[[str], None] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Sites for a data spec: ``(x, y, None)`` for a generated set, ``(x, y, z)`` for a file.
+
+    ``columns`` and ``drop_nan`` are passed to :func:`engine.load` (``--columns``,
+    ``--drop-nan``); ``report(message)``, if given, is told how many rows were dropped.
+    """
     from engine import datasets
 
     if datasets.is_generated(spec):
@@ -47,6 +56,8 @@ def load_sites(spec: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
 
     loader = getattr(engine, "load", None)
     if loader is None:
-        raise ValueError(f"unknown data set {spec!r}: use table1, halton:N or uniform:N")
-    data = loader(spec)
+        from engine.io import load as loader
+    data = loader(spec, columns=columns, drop_nan=drop_nan)
+    if report is not None and data.dropped:
+        report(f"{spec}: left out {data.dropped} row(s) with NaN or missing values (--drop-nan)")
     return data.x, data.y, data.z

@@ -1,0 +1,229 @@
+"""``bezsurf eval``, ``bezsurf grid``, ``bezsurf export``: a surface from a data file, used headless.
+
+All three read the data with :func:`engine.load` (``--columns``, ``--drop-nan``), build the
+surface with :func:`engine.reconstruct` (``--estimator``, ``--scheme``, ``--rescale``) and
+write their output atomically (never a partial file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+EVAL_EXAMPLES = """\
+examples:
+  bezsurf eval --data scan.csv --at queries.csv                  # CSV x,y,z on stdout
+  bezsurf eval --data scan.csv --at queries.csv --gradient --out values.csv
+  bezsurf eval --data survey.txt --columns east,north,height --at q.csv
+  bezsurf eval --data halton:200 --function franke --at q.csv    # generated sites
+
+Query points outside the convex hull of the data get NaN; their count is printed on stderr.
+The query file takes the same formats as --data (columns x,y by name, or the first two).
+"""
+
+GRID_EXAMPLES = """\
+examples:
+  bezsurf grid --data scan.csv --size 200,100 --out grid.csv     # rows x,y,z (x fastest)
+  bezsurf grid --data scan.csv --size 256 --out z.npy            # the (ny, nx) array only
+  bezsurf grid --data scan.ply --size 101,101 --bbox 0,1,0,1 --gradient --out grid.npz
+
+Nodes outside the convex hull of the data are NaN. .npz holds x (nx,), y (ny,), z (ny, nx)
+and, with --gradient, gx and gy.
+"""
+
+EXPORT_EXAMPLES = """\
+examples:
+  bezsurf export --data scan.csv --out surface.obj               # format from the suffix
+  bezsurf export --data scan.csv --format stl --resolution 8 --out surface.stl
+  bezsurf export --data points.npy --format vtk --out surface.vtk
+
+Each Delaunay triangle of the data is split into RESOLUTION² triangles (edges cut into
+RESOLUTION parts); the mesh covers the convex hull exactly and passes through the data.
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``eval``, ``grid`` and ``export`` sub-commands."""
+    p = subparsers.add_parser(
+        "eval",
+        help="surface values (and gradients) at query points",
+        description="Evaluate the surface through the data at the points of a query file.",
+        epilog=EVAL_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_surface_options(p)
+    p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y)")
+    p.add_argument("--out", metavar="OUT.csv", help="write CSV here instead of stdout")
+    p.add_argument("--gradient", action="store_true", help="add columns gx, gy (the surface gradient)")
+    p.set_defaults(func=run_eval)
+
+    p = subparsers.add_parser(
+        "grid",
+        help="surface on a regular grid (CSV, NPY or NPZ)",
+        description="Evaluate the surface through the data on a regular grid of NX x NY nodes.",
+        epilog=GRID_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_surface_options(p)
+    p.add_argument("--size", required=True, type=_size, metavar="NX,NY", help="nodes along x and y (N means N,N)")
+    p.add_argument(
+        "--bbox", type=_bbox, metavar="XMIN,XMAX,YMIN,YMAX", help="grid extent (default: the data's bounding box)"
+    )
+    p.add_argument("--out", required=True, metavar="OUT", help="output file: .csv, .npy or .npz")
+    p.add_argument("--gradient", action="store_true", help="also write gx, gy (CSV and NPZ)")
+    p.set_defaults(func=run_grid)
+
+    p = subparsers.add_parser(
+        "export",
+        help="triangle mesh of the surface (OBJ, STL, PLY, VTK)",
+        description="Write the surface through the data as a triangle mesh, via meshio.",
+        epilog=EXPORT_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_surface_options(p)
+    p.add_argument("--format", choices=("obj", "stl", "ply", "vtk"), help="mesh format (default: from --out)")
+    p.add_argument(
+        "--resolution", type=_positive, default=4, metavar="N", help="split each triangle edge in N (default 4)"
+    )
+    p.add_argument("--out", required=True, metavar="FILE", help="output mesh file")
+    p.set_defaults(func=run_export)
+
+
+def add_file_options(parser: argparse.ArgumentParser) -> None:
+    """``--columns`` and ``--drop-nan``: how to read a data file (for any command with --data)."""
+    parser.add_argument(
+        "--columns",
+        metavar="X,Y,Z",
+        help="columns holding x, y, z: header names or 0-based indices (default: x,y,z or the first three)",
+    )
+    parser.add_argument(
+        "--drop-nan", action="store_true", help="leave out rows with NaN or missing values instead of failing"
+    )
+
+
+def add_surface_options(parser: argparse.ArgumentParser) -> None:
+    """``--data`` and how to read it and build the surface."""
+    parser.add_argument(
+        "--data",
+        required=True,
+        metavar="PATH",
+        help="data file (.csv .tsv .txt .xyz .npy .npz .ply .obj .las ...) or table1 | halton:N | uniform:N",
+    )
+    add_file_options(parser)
+    parser.add_argument("--function", metavar="NAME", help="z from this test function (for generated sites)")
+    parser.add_argument("--estimator", metavar="E", help="derivative estimator (default: the engine's)")
+    parser.add_argument("--scheme", metavar="S", help="patch scheme (default: the engine's)")
+    parser.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
+
+
+def build_surface(args: argparse.Namespace):
+    """The surface through the sites ``args`` names (file or generated set + ``--function``)."""
+    import engine
+    from engine.cli.common import load_sites
+
+    x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=_note)
+    if args.function:
+        functions = engine.functions()
+        if args.function not in functions:
+            raise ValueError(f"unknown function {args.function!r}; available: {', '.join(functions)}")
+        z = functions[args.function](x, y)
+    elif z is None:
+        raise ValueError(f"{args.data} is a generated site set without values: add --function NAME (e.g. franke)")
+    try:
+        return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale)
+    except ValueError as exc:
+        raise ValueError(f"{args.data}: {exc}") from None
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    from engine.io import load_xy
+    from engine.io.export import write_table
+
+    surf = build_surface(args)
+    qx, qy = load_xy(args.at, drop_nan=args.drop_nan)
+    table = {"x": qx, "y": qy, "z": surf(qx, qy)}
+    if args.gradient:
+        table["gx"], table["gy"] = surf.gradient(qx, qy)
+    outside = int(np.isnan(table["z"]).sum())
+    if outside:
+        _note(f"{outside} of {len(qx)} query points are outside the convex hull of the data: their values are NaN")
+    write_table(args.out if args.out else sys.stdout, table)
+    if args.out:
+        _note(f"wrote {len(qx)} values to {args.out}")
+    return 0
+
+
+def run_grid(args: argparse.Namespace) -> int:
+    from engine.io.export import grid_axes, write_grid
+
+    if not args.out.lower().endswith((".csv", ".npy", ".npz")):
+        raise ValueError(f"{args.out}: grid output must end in .csv, .npy or .npz")
+    surf = build_surface(args)
+    xs, ys = grid_axes(args.bbox or surf.bounds, args.size)
+    gradient = None
+    if args.gradient:
+        z, gx, gy = surf.grid(xs, ys, gradient=True)
+        gradient = (gx, gy)
+    else:
+        z = surf.grid(xs, ys)
+    write_grid(args.out, xs, ys, z, gradient=gradient)
+    outside = int(np.isnan(z).sum())
+    note = f" ({outside} nodes outside the convex hull are NaN)" if outside else ""
+    _note(f"wrote a {len(xs)} x {len(ys)} grid to {args.out}{note}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from engine.io.export import surface_mesh, write_mesh
+
+    suffix = args.out.rsplit(".", 1)[-1].lower() if "." in args.out else ""
+    name = args.format or suffix
+    if name not in ("obj", "stl", "ply", "vtk"):
+        raise ValueError(f"{args.out}: give --format obj|stl|ply|vtk or an output file with one of those suffixes")
+    if args.format and suffix and suffix != args.format:
+        raise ValueError(f"--format {args.format} does not match the suffix of {args.out}")
+    surf = build_surface(args)
+    mesh = surface_mesh(surf, args.resolution)
+    write_mesh(args.out, mesh, name)
+    ntri = len(mesh.cells[0].data)
+    _note(f"wrote {len(mesh.points)} vertices and {ntri} triangles to {args.out} ({name})")
+    return 0
+
+
+def _note(message: str) -> None:
+    print(f"bezsurf: {message}", file=sys.stderr)
+
+
+def _size(text: str) -> tuple[int, int]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NX,NY (integers), got {text!r}") from None
+    if len(values) == 1:
+        values *= 2
+    if len(values) != 2 or min(values) < 2:
+        raise argparse.ArgumentTypeError(f"expected NX,NY with both at least 2, got {text!r}")
+    return values[0], values[1]
+
+
+def _bbox(text: str) -> tuple[float, float, float, float]:
+    try:
+        values = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected XMIN,XMAX,YMIN,YMAX (numbers), got {text!r}") from None
+    if len(values) != 4 or not (values[0] < values[1] and values[2] < values[3]):
+        raise argparse.ArgumentTypeError(f"expected XMIN,XMAX,YMIN,YMAX with XMIN < XMAX and YMIN < YMAX, got {text!r}")
+    return values[0], values[1], values[2], values[3]
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value

@@ -1,0 +1,229 @@
+"""Writing what a surface computes: values at points, regular grids, and triangle meshes.
+
+Every writer goes through :func:`engine.io.atomic.atomic_path`, so a failed or interrupted
+export never leaves a partial file.
+
+Triangle meshes refine the Delaunay triangulation rather than sampling a rectangle: each
+triangle is split into ``r²`` congruent sub-triangles (its edges cut into ``r`` equal parts,
+the lattice points ``(i P0 + j P1 + k P2) / r`` with ``i + j + k = r``). Compared with a grid
+over the bounding box clipped to the hull, this covers the convex hull exactly (no ragged
+border, no NaN nodes to drop), keeps every data site as a vertex (where the surface takes the
+data value), and puts more triangles where the data are dense. Lattice points on an edge
+shared by two triangles are created once, from the edge, so the mesh is watertight along
+seams: ``r = 1`` gives the Delaunay triangulation itself lifted to the data values.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from engine.io.atomic import atomic_path, atomic_write
+
+#: file formats for triangle meshes -> meshio's format name
+MESH_FORMATS = {"obj": "obj", "stl": "stl", "ply": "ply", "vtk": "vtk"}
+GRID_SUFFIXES = (".csv", ".npy", ".npz")
+#: significant digits in CSV output (beyond any measurement, short enough to read)
+CSV_DIGITS = 15
+
+
+def write_table(target: Any, table: Mapping[str, np.ndarray]) -> None:
+    """Write equal-length columns as CSV with a header line, to a path (atomically) or an open
+    text stream (e.g. ``sys.stdout``). NaN is written as ``nan``."""
+    names = list(table)
+    data = np.column_stack([np.asarray(table[name], dtype=float).ravel() for name in names])
+    fmt = f"%.{CSV_DIGITS}g"
+
+    def dump(handle) -> None:
+        handle.write(",".join(names) + "\n")
+        np.savetxt(handle, data, fmt=fmt, delimiter=",")
+
+    if hasattr(target, "write"):
+        dump(target)
+        return
+    with atomic_write(target) as handle:
+        dump(handle)
+
+
+def grid_axes(bounds: Sequence[float], size: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """``xs`` (nx,) and ``ys`` (ny,): equally spaced nodes covering ``bounds`` edge to edge.
+
+    >>> xs, ys = grid_axes((0, 1, 0, 2), (3, 2)); xs.tolist(), ys.tolist()
+    ([0.0, 0.5, 1.0], [0.0, 2.0])
+    """
+    xmin, xmax, ymin, ymax = (float(b) for b in bounds)
+    nx, ny = (int(n) for n in size)
+    if nx < 2 or ny < 2:
+        raise ValueError(f"grid size must be at least 2 x 2, got {nx} x {ny}")
+    if not (np.isfinite([xmin, xmax, ymin, ymax]).all() and xmin < xmax and ymin < ymax):
+        raise ValueError(f"bounding box needs xmin < xmax and ymin < ymax, got {xmin},{xmax},{ymin},{ymax}")
+    return np.linspace(xmin, xmax, nx), np.linspace(ymin, ymax, ny)
+
+
+def write_grid(
+    path: str | Path,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    z: np.ndarray,
+    gradient: tuple[np.ndarray, np.ndarray] | None = None,
+) -> None:
+    """Write a gridded surface, ``z[j, i] = S(xs[i], ys[j])``, in the format the suffix says.
+
+    * ``.csv``: one row per node, columns ``x,y,z`` (``gx,gy`` with a gradient), x fastest;
+    * ``.npy``: the ``(ny, nx)`` array ``z`` alone;
+    * ``.npz``: arrays ``x`` (nx,), ``y`` (ny,), ``z`` (ny, nx) and ``gx``, ``gy``.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in GRID_SUFFIXES:
+        raise ValueError(f"{path}: grid output must end in {', '.join(GRID_SUFFIXES)}")
+    if suffix == ".csv":
+        gx_nodes, gy_nodes = np.meshgrid(xs, ys)
+        table = {"x": gx_nodes, "y": gy_nodes, "z": z}
+        if gradient is not None:
+            table.update(gx=gradient[0], gy=gradient[1])
+        write_table(path, table)
+    elif suffix == ".npy":
+        with atomic_path(path) as temporary:
+            np.save(temporary, np.asarray(z, dtype=float))
+    else:
+        arrays = {"x": xs, "y": ys, "z": z}
+        if gradient is not None:
+            arrays.update(gx=gradient[0], gy=gradient[1])
+        with atomic_path(path) as temporary:
+            np.savez(temporary, **arrays)
+
+
+def refine_triangles(
+    x: np.ndarray, y: np.ndarray, triangles: np.ndarray, r: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Split every triangle into ``r²`` sub-triangles, sharing the points on common edges.
+
+    Returns ``(px, py, faces, owner)``: the new points (the ``n`` sites first, in order, then
+    edge points, then interior points), the ``(ntri r², 3)`` counter-clockwise faces, and for
+    each point a triangle containing it. Vectorised over triangles; the only Python loop is
+    over the ``(r+1)(r+2)/2`` lattice positions of one triangle.
+
+    >>> import numpy as np
+    >>> px, py, faces, _ = refine_triangles(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]), 2)
+    >>> len(px), faces.shape
+    (6, (4, 3))
+    """
+    if int(r) != r or r < 1:
+        raise ValueError(f"resolution must be a positive integer, got {r!r}")
+    r = int(r)
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    tris = np.asarray(triangles, dtype=np.int64)
+    n, ntri = len(x), len(tris)
+    # Local lattice position (a, b): the point P0 + a/r (P1 - P0) + b/r (P2 - P0),
+    # i.e. barycentric weights (r - a - b, a, b) / r.
+    lattice = [(a, b) for a in range(r + 1) for b in range(r + 1 - a)]
+    local = {ab: k for k, ab in enumerate(lattice)}
+    # Edge e_k of a triangle is opposite its vertex k: (v1, v2), (v2, v0), (v0, v1).
+    ends = np.stack([tris[:, [1, 2]], tris[:, [2, 0]], tris[:, [0, 1]]], axis=1)  # (ntri, 3, 2)
+    key = np.sort(ends, axis=2).reshape(-1, 2)
+    edges, first, edge_of = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    edge_of = edge_of.reshape(ntri, 3)
+    nedges = len(edges)
+    per_edge = r - 1
+    per_tri = (r - 1) * (r - 2) // 2
+    edge_base = n
+    tri_base = n + nedges * per_edge
+    ids = np.empty((ntri, len(lattice)), dtype=np.int64)
+    interior_slot = 0
+    for k, (a, b) in enumerate(lattice):
+        weights = (r - a - b, a, b)
+        zero = [v for v in range(3) if weights[v] == 0]
+        corner = [v for v in range(3) if weights[v] == r]
+        if corner:
+            ids[:, k] = tris[:, corner[0]]
+        elif len(zero) == 1:
+            e = zero[0]  # the point lies on edge e, from vertex (e+1)%3 to (e+2)%3
+            start, stop = (e + 1) % 3, (e + 2) % 3
+            steps_from_start = weights[stop]  # lattice steps away from the start vertex
+            forward = tris[:, start] == edges[edge_of[:, e], 0]
+            m = np.where(forward, steps_from_start, r - steps_from_start)
+            ids[:, k] = edge_base + edge_of[:, e] * per_edge + (m - 1)
+        else:
+            ids[:, k] = tri_base + np.arange(ntri) * per_tri + interior_slot
+            interior_slot += 1
+    # Coordinates, each point computed once from its defining simplex.
+    steps = np.arange(1, r) / r
+    ex = x[edges[:, :1]] * (1 - steps) + x[edges[:, 1:]] * steps  # (nedges, r-1)
+    ey = y[edges[:, :1]] * (1 - steps) + y[edges[:, 1:]] * steps
+    inner = np.array([(r - a - b, a, b) for (a, b) in lattice if min(r - a - b, a, b) > 0], dtype=float)
+    inner = inner.reshape(-1, 3) / r
+    tx = x[tris] @ inner.T  # (ntri, per_tri)
+    ty = y[tris] @ inner.T
+    px = np.concatenate([x, ex.ravel(), tx.ravel()])
+    py = np.concatenate([y, ey.ravel(), ty.ravel()])
+    owner = np.concatenate(
+        [
+            _site_owner(tris, n),
+            np.repeat(first // 3, per_edge),
+            np.repeat(np.arange(ntri), per_tri),
+        ]
+    )
+    up = [(local[(a, b)], local[(a + 1, b)], local[(a, b + 1)]) for (a, b) in lattice if a + b <= r - 1]
+    down = [
+        (local[(a + 1, b)], local[(a + 1, b + 1)], local[(a, b + 1)]) for (a, b) in lattice if a + b <= r - 2
+    ]
+    pattern = np.array(up + down, dtype=np.int64)  # (r², 3), counter-clockwise like the parent
+    faces = ids[:, pattern].reshape(-1, 3)
+    return px, py, faces, owner
+
+
+def _site_owner(tris: np.ndarray, n: int) -> np.ndarray:
+    owner = np.zeros(n, dtype=np.int64)
+    owner[tris.ravel()] = np.repeat(np.arange(len(tris)), 3)
+    return owner
+
+
+def surface_mesh(surface: Any, resolution: int = 4):
+    """The surface as a :class:`meshio.Mesh` of triangles (see the module docstring).
+
+    Vertices at the data sites carry the data values; the others the surface's value.
+    Points on the hull that rounding puts a hair outside it are evaluated a relative 1e-9
+    inside their triangle instead of becoming NaN.
+    """
+    import meshio
+
+    tri = surface.triangulation
+    x, y = np.asarray(surface.x, dtype=float), np.asarray(surface.y, dtype=float)
+    px, py, faces, owner = refine_triangles(x, y, tri.triangles, resolution)
+    n = len(x)
+    pz = np.empty_like(px)
+    pz[:n] = np.asarray(surface.z, dtype=float)
+    if len(px) > n:
+        pz[n:] = surface(px[n:], py[n:])
+    missing = np.flatnonzero(np.isnan(pz))
+    if len(missing):
+        corners = np.asarray(tri.triangles)[owner[missing]]
+        cx, cy = x[corners].mean(axis=1), y[corners].mean(axis=1)
+        pull = 1e-9
+        pz[missing] = surface(px[missing] + pull * (cx - px[missing]), py[missing] + pull * (cy - py[missing]))
+    if np.isnan(pz).any():
+        raise ValueError(f"{int(np.isnan(pz).sum())} mesh vertices evaluate to NaN; cannot export the mesh")
+    points = np.column_stack([px, py, pz])
+    return meshio.Mesh(points, [("triangle", faces)])
+
+
+def write_mesh(path: str | Path, mesh: Any, file_format: str | None = None) -> str:
+    """Write a triangle mesh as OBJ, STL, PLY or VTK (legacy), by ``file_format`` or suffix.
+
+    Returns the format written. The file is complete or absent, never partial.
+    """
+    import meshio
+
+    path = Path(path)
+    name = (file_format or path.suffix.lstrip(".")).lower()
+    if name not in MESH_FORMATS:
+        raise ValueError(f"unknown mesh format {name!r}: use one of {', '.join(MESH_FORMATS)}")
+    if name == "vtk":
+        mesh = meshio.Mesh(mesh.points, mesh.cells, point_data={"z": mesh.points[:, 2].copy()})
+    with atomic_path(path) as temporary:
+        meshio.write(temporary, mesh, file_format=MESH_FORMATS[name])
+    return name
