@@ -1,0 +1,665 @@
+r"""Cubic Bézier triangles: barycentric coordinates, Bernstein polynomials and three patch schemes.
+
+Everything here works in the triangulation's *unit* coordinates and is vectorised over all
+triangles (arrays of shape (ntri, 3, ...)) or all query points (shape (m, ...)) at once.
+
+Barycentric coordinates
+    A point :math:`P` of the triangle :math:`V_1V_2V_3` is :math:`P = uV_1 + vV_2 + wV_3` with
+    :math:`u + v + w = 1` (Awang & Rahmat, Eq. 9–11): a 3×3 linear system solved by Cramer's rule.
+
+Cubic Bézier triangle (Farin 1986, "Triangular Bernstein–Bézier patches", CAGD 3, 83)
+    .. math::
+
+        P(u, v, w) = \sum_{i+j+k=3} b_{ijk}\, B^3_{ijk}(u, v, w), \qquad
+        B^3_{ijk} = \frac{3!}{i!\,j!\,k!}\, u^i v^j w^k .
+
+    The ten ordinates are stored in the order of :data:`CUBIC_INDICES`
+    (``b300 b030 b003 b210 b201 b120 b021 b102 b012 b111``). With vertex values :math:`f_a` and
+    gradients :math:`g_a`, the nine *boundary* ordinates of every scheme are
+
+    .. math::
+
+        b_{300} = f_1, \quad b_{210} = f_1 + g_1\cdot(V_2 - V_1)/3, \quad
+        b_{201} = f_1 + g_1\cdot(V_3 - V_1)/3, \quad \dots
+
+    (the edge ordinates next to a vertex lie in its tangent plane), so two triangles sharing an
+    edge share its cubic: every scheme is at least C0. The schemes differ in the interior:
+
+    ``bezier``
+        one cubic per triangle with :math:`b_{111}` from the quadratic-precision rule
+        (:func:`quadratic_precision_interior`); C0 only.
+    ``bezier-c1``
+        Goodman & Said (1991): a rational blend of three cubics, each with its own
+        :math:`b_{111}` making one cross-boundary derivative linear; C1.
+    ``clough-tocher``
+        the Clough–Tocher split into three cubic micro-triangles, with scipy's affine-invariant
+        cross-boundary directions; C1.
+
+Derivatives
+    The gradient of a function :math:`F(\lambda_1, \lambda_2, \lambda_3)` of the barycentric
+    coordinates is :math:`\nabla P = \sum_a \partial_a F\, \nabla\lambda_a`, where the
+    :math:`\nabla\lambda_a` are constant on a triangle and sum to zero. For a cubic, two steps
+    of de Casteljau's algorithm give the three linear ordinates :math:`b^{(2)}_a` with
+    :math:`\partial_a P = 3 b^{(2)}_a` and :math:`P = \sum_a \lambda_a b^{(2)}_a`
+    (:func:`evaluate_cubic`), so values and gradients come from the same few passes.
+"""
+
+from __future__ import annotations
+
+from math import factorial
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from engine.triangulation import Triangulation
+
+#: Multi-indices (i, j, k) of the cubic ordinates b_ijk, in storage order.
+CUBIC_INDICES: tuple[tuple[int, int, int], ...] = (
+    (3, 0, 0), (0, 3, 0), (0, 0, 3),
+    (2, 1, 0), (2, 0, 1), (1, 2, 0), (0, 2, 1), (1, 0, 2), (0, 1, 2),
+    (1, 1, 1),
+)
+QUADRATIC_INDICES: tuple[tuple[int, int, int], ...] = (
+    (2, 0, 0), (0, 2, 0), (0, 0, 2), (1, 1, 0), (1, 0, 1), (0, 1, 1),
+)
+LINEAR_INDICES: tuple[tuple[int, int, int], ...] = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
+
+_CUBIC = {index: column for column, index in enumerate(CUBIC_INDICES)}
+_B111 = _CUBIC[(1, 1, 1)]
+
+
+def _unit(a: int) -> tuple[int, int, int]:
+    return tuple(int(a == b) for b in range(3))  # type: ignore[return-value]
+
+
+def _raise_table(lower, upper) -> np.ndarray:
+    """``table[beta, a]`` = position in ``upper`` of the multi-index ``beta + e_a``."""
+    position = {index: column for column, index in enumerate(upper)}
+    return np.array(
+        [[position[tuple(p + q for p, q in zip(beta, _unit(a)))] for a in range(3)] for beta in lower]
+    )
+
+
+_STEP_3_TO_2 = _raise_table(QUADRATIC_INDICES, CUBIC_INDICES)  # (6, 3)
+_STEP_2_TO_1 = _raise_table(LINEAR_INDICES, QUADRATIC_INDICES)  # (3, 3)
+
+#: Below this weight sum the Goodman–Said blend is replaced by its limit (the vertex data).
+_BLEND_TINY = np.sqrt(np.finfo(float).tiny)
+
+
+# --------------------------------------------------------------------------------------------
+# Barycentric coordinates
+# --------------------------------------------------------------------------------------------
+
+
+def barycentric(points_xy: np.ndarray, triangle_vertices: np.ndarray) -> np.ndarray:
+    r"""Barycentric coordinates of points in triangles, by Cramer's rule (Awang & Rahmat, Eq. 9–11).
+
+    Solving
+
+    .. math::
+
+        \begin{pmatrix} 1 & 1 & 1 \\ x_1 & x_2 & x_3 \\ y_1 & y_2 & y_3 \end{pmatrix}
+        \begin{pmatrix} u \\ v \\ w \end{pmatrix} =
+        \begin{pmatrix} 1 \\ x \\ y \end{pmatrix}
+
+    by Cramer's rule gives :math:`u = \Delta_u / \Delta` etc., where :math:`\Delta` is the
+    determinant of the matrix and :math:`\Delta_u` that with its first column replaced by the
+    right-hand side. Expanded, :math:`\Delta = x_1y_2 + x_2y_3 + x_3y_1 - x_2y_1 - x_3y_2 - x_1y_3`
+    and :math:`\Delta_u = (x_2y_3 - y_2x_3) - x(y_3 - y_2) + y(x_3 - x_2)`, as in the paper.
+    (The paper's printed numerator for :math:`v` has the opposite sign; the correct one is
+    :math:`\Delta_v = -(x_1y_3 - y_1x_3) + x(y_3 - y_1) - y(x_3 - x_1)`.)
+
+    The determinants are evaluated with the query point subtracted first,
+    :math:`\Delta_u = (x_2 - x)(y_3 - y) - (x_3 - x)(y_2 - y)`, which is the same polynomial but
+    does not lose digits to the cancellation of the products :math:`x_iy_j` on small triangles.
+
+    Parameters
+    ----------
+    points_xy : (..., 2) array
+    triangle_vertices : (..., 3, 2) array, broadcast against ``points_xy``.
+
+    Returns
+    -------
+    (..., 3) array ``(u, v, w)``; they sum to 1 up to rounding.
+
+    >>> barycentric(np.array([[0.25, 0.25]]), np.array([[[0., 0.], [1., 0.], [0., 1.]]]))
+    array([[0.5 , 0.25, 0.25]])
+    """
+    p = np.asarray(points_xy, dtype=float)
+    v = np.asarray(triangle_vertices, dtype=float)
+    dx = v[..., 0] - p[..., None, 0]  # (..., 3) vertex minus point
+    dy = v[..., 1] - p[..., None, 1]
+    # Delta_a: the doubled signed area of the triangle with vertex a replaced by the point.
+    du = dx[..., 1] * dy[..., 2] - dx[..., 2] * dy[..., 1]
+    dv = dx[..., 2] * dy[..., 0] - dx[..., 0] * dy[..., 2]
+    dw = dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0]
+    delta = _doubled_area(v)
+    return np.stack([du, dv, dw], axis=-1) / delta[..., None]
+
+
+def _doubled_area(vertices: np.ndarray) -> np.ndarray:
+    """Determinant Δ of Eq. 11: twice the signed area, positive for counter-clockwise vertices."""
+    ex1 = vertices[..., 1, :] - vertices[..., 0, :]
+    ex2 = vertices[..., 2, :] - vertices[..., 0, :]
+    return ex1[..., 0] * ex2[..., 1] - ex1[..., 1] * ex2[..., 0]
+
+
+def barycentric_gradients(triangle_vertices: np.ndarray) -> np.ndarray:
+    r"""The constant gradients :math:`\nabla\lambda_a = \partial(u, v, w)/\partial(x, y)`.
+
+    Differentiating Cramer's formulas of :func:`barycentric`:
+
+    .. math::
+
+        \nabla u = (y_2 - y_3,\; x_3 - x_2)/\Delta, \quad
+        \nabla v = (y_3 - y_1,\; x_1 - x_3)/\Delta, \quad
+        \nabla w = (y_1 - y_2,\; x_2 - x_1)/\Delta .
+
+    ``∇λ_a`` is the inward normal of the edge opposite vertex a divided by the triangle's
+    height over that edge. Returns an array of shape (..., 3, 2).
+    """
+    v = np.asarray(triangle_vertices, dtype=float)
+    x, y = v[..., 0], v[..., 1]
+    nx = np.roll(y, -1, axis=-1) - np.roll(y, 1, axis=-1)  # y_{a+1} - y_{a-1}
+    ny = np.roll(x, 1, axis=-1) - np.roll(x, -1, axis=-1)  # x_{a-1} - x_{a+1}
+    return np.stack([nx, ny], axis=-1) / _doubled_area(v)[..., None, None]
+
+
+def cartesian_gradient(partials: np.ndarray, grad_lambda: np.ndarray) -> np.ndarray:
+    r"""Chain rule :math:`\nabla P = \sum_a \partial_a P\, \nabla\lambda_a`, shape (m, 2).
+
+    Written as :math:`(\partial_1 P - \partial_3 P)\nabla\lambda_1 +
+    (\partial_2 P - \partial_3 P)\nabla\lambda_2` (using :math:`\sum_a\nabla\lambda_a = 0`), so
+    a constant part of the partials (e.g. :math:`3f`, which carries no slope) cancels exactly
+    instead of leaving rounding amplified by :math:`|\nabla\lambda| \sim 1/h`.
+    """
+    reduced = partials[:, :2] - partials[:, 2:3]
+    return np.einsum("ma,mad->md", reduced, grad_lambda[:, :2])
+
+
+# --------------------------------------------------------------------------------------------
+# Cubic Bernstein polynomials
+# --------------------------------------------------------------------------------------------
+
+
+def cubic_bernstein_basis(bary: np.ndarray) -> np.ndarray:
+    r"""The ten cubic Bernstein polynomials :math:`B^3_{ijk} = \frac{3!}{i!j!k!}u^iv^jw^k`.
+
+    Returns (m, 10) in the order of :data:`CUBIC_INDICES`; the rows sum to
+    :math:`(u + v + w)^3 = 1`. (Evaluation uses :func:`evaluate_cubic`, which needs no basis.)
+    """
+    bary = np.asarray(bary, dtype=float)
+    columns = [
+        factorial(3) // (factorial(i) * factorial(j) * factorial(k))
+        * bary[:, 0] ** i * bary[:, 1] ** j * bary[:, 2] ** k
+        for i, j, k in CUBIC_INDICES
+    ]
+    return np.stack(columns, axis=1)
+
+
+def evaluate_cubic(ordinates: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Value and barycentric partial derivatives of cubic Bézier triangles, by de Casteljau.
+
+    One de Casteljau step replaces the ordinates of degree :math:`n` by those of degree
+    :math:`n - 1`, :math:`b^{(1)}_\beta = u\,b_{\beta+e_1} + v\,b_{\beta+e_2} + w\,b_{\beta+e_3}`.
+    After two steps the three linear ordinates satisfy
+
+    .. math::
+
+        \frac{\partial P}{\partial \lambda_a} = 3\, b^{(2)}_{e_a}, \qquad
+        P = \sum_a \lambda_a\, b^{(2)}_{e_a}
+
+    (the partials are those of the homogeneous form, Farin 1986, §2), so no (m, 10) basis
+    array is needed.
+
+    Parameters
+    ----------
+    ordinates : (m, 10) array in :data:`CUBIC_INDICES` order (a strided view is fine).
+    bary : (m, 3) barycentric coordinates.
+
+    Returns
+    -------
+    values (m,), partials (m, 3).
+
+    >>> b = np.zeros((1, 10)); b[0, 0] = 1.0          # P = u**3
+    >>> evaluate_cubic(b, np.array([[0.5, 0.25, 0.25]]))
+    (array([0.125]), array([[0.75, 0.  , 0.  ]]))
+    """
+    quadratic = _de_casteljau_step(ordinates, bary, _STEP_3_TO_2)
+    linear = _de_casteljau_step(quadratic, bary, _STEP_2_TO_1)
+    values = np.einsum("ma,ma->m", linear, bary)
+    return values, 3.0 * linear
+
+
+def _de_casteljau_step(ordinates: np.ndarray, bary: np.ndarray, table: np.ndarray) -> np.ndarray:
+    out = ordinates[:, table[:, 0]] * bary[:, 0:1]
+    out += ordinates[:, table[:, 1]] * bary[:, 1:2]
+    out += ordinates[:, table[:, 2]] * bary[:, 2:3]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Control nets shared by the schemes
+# --------------------------------------------------------------------------------------------
+
+
+def _check_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
+    z = np.asarray(z, dtype=float)
+    gradients = np.asarray(gradients, dtype=float)
+    n = triangulation.npoints
+    if z.shape != (n,):
+        raise ValueError(f"z must have shape ({n},), one value per site; got {z.shape}")
+    if gradients.shape != (n, 2):
+        raise ValueError(f"gradients must have shape ({n}, 2), one (fx, fy) per site; got {gradients.shape}")
+    return z, gradients
+
+
+def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np.ndarray:
+    r"""The nine boundary ordinates of each triangle from vertex values and gradients.
+
+    .. math::
+
+        b_{3e_a} = f_a, \qquad b_{2e_a + e_b} = f_a + g_a \cdot (V_b - V_a) / 3 \quad (b \ne a),
+
+    i.e. the cubic along each edge is the Hermite cubic of the end values and the end
+    gradients' components along the edge, shared by both triangles at the edge.
+
+    Parameters
+    ----------
+    vertices : (ntri, 3, 2); f : (ntri, 3); g : (ntri, 3, 2).
+
+    Returns
+    -------
+    (ntri, 10) in :data:`CUBIC_INDICES` order, with ``b111`` set to zero.
+    """
+    ntri = len(f)
+    net = np.zeros((ntri, 10))
+    net[:, :3] = f
+    nxt = np.einsum("tad,tad->ta", g, np.roll(vertices, -1, axis=1) - vertices) / 3  # a -> a+1
+    prv = np.einsum("tad,tad->ta", g, np.roll(vertices, 1, axis=1) - vertices) / 3  # a -> a-1
+    for a in range(3):
+        b, c = (a + 1) % 3, (a + 2) % 3
+        net[:, _CUBIC[_add(_unit(a), _unit(a), _unit(b))]] = f[:, a] + nxt[:, a]
+        net[:, _CUBIC[_add(_unit(a), _unit(a), _unit(c))]] = f[:, a] + prv[:, a]
+    return net
+
+
+def _add(*indices: tuple[int, ...]) -> tuple[int, ...]:
+    return tuple(int(sum(parts)) for parts in zip(*indices))
+
+
+def _triangle_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
+    """Vertex coordinates (ntri, 3, 2), values (ntri, 3) and gradients (ntri, 3, 2) per triangle."""
+    z, gradients = _check_data(triangulation, z, gradients)
+    triangles = triangulation.triangles
+    return triangulation.unit_points[triangles], z[triangles], gradients[triangles]
+
+
+def _query_geometry(triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray, width: int):
+    """Validate the query and return (simplex, bary, ∇λ of the queried triangles (m, 3, 2))."""
+    simplex = np.asarray(simplex)
+    bary = np.asarray(bary, dtype=float)
+    if simplex.ndim != 1 or bary.shape != (len(simplex), 3):
+        raise ValueError(
+            f"simplex must be (m,) triangle indices and bary (m, 3); got {simplex.shape} and {bary.shape}"
+        )
+    if not np.issubdtype(simplex.dtype, np.integer):
+        raise ValueError(f"simplex must hold integer triangle indices, got dtype {simplex.dtype}")
+    vertices = triangulation.unit_points[triangulation.triangles[simplex]]
+    return simplex, bary, barycentric_gradients(vertices)
+
+
+def _check_net(net: np.ndarray, width: int, scheme: str) -> None:
+    if not (isinstance(net, np.ndarray) and net.ndim == 2 and net.shape[1] == width):
+        shape = getattr(net, "shape", type(net).__name__)
+        raise ValueError(f"not a {scheme} control net: expected an (ntri, {width}) array, got {shape}")
+
+
+# --------------------------------------------------------------------------------------------
+# Scheme 1: the paper's single cubic patch ("bezier", C0)
+# --------------------------------------------------------------------------------------------
+
+
+def quadratic_precision_interior(net: np.ndarray) -> np.ndarray:
+    r"""The interior ordinate that makes a cubic patch reproduce quadratics.
+
+    .. math::
+
+        b_{111} = \tfrac14 (b_{210} + b_{120} + b_{201} + b_{102} + b_{021} + b_{012})
+                 - \tfrac16 (b_{300} + b_{030} + b_{003}) .
+
+    Why: a quadratic with ordinates :math:`a_{\alpha}` (:math:`|\alpha| = 2`) raised to degree 3
+    has :math:`b_{300} = a_{200}`, :math:`b_{210} = (a_{200} + 2a_{110})/3`, … and
+    :math:`b_{111} = (a_{110} + a_{101} + a_{011})/3`. The six edge ordinates sum to
+    :math:`\tfrac43\sum a_{110} + \tfrac23\sum a_{200}`, so the rule above returns exactly
+    :math:`\tfrac13\sum a_{110} = b_{111}` (Farin 1986, §3). With exact gradients of a quadratic
+    the boundary ordinates are those of the quadratic, hence the patch is the quadratic.
+    """
+    edges = net[:, 3:9].sum(axis=1)
+    corners = net[:, :3].sum(axis=1)
+    return edges / 4 - corners / 6
+
+
+def build_bezier(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> np.ndarray:
+    r"""Control nets of the paper's cubic Bézier triangles: (ntri, 10) ordinates.
+
+    The boundary ordinates come from the vertex values and gradients
+    (:func:`boundary_ordinates`), the interior one from
+    :func:`quadratic_precision_interior`. The surface interpolates the values and gradients at
+    the sites and reproduces quadratics, but it is only **C0** across edges: the derivative
+    across an edge is a quadratic along it whose middle coefficient involves each side's own
+    :math:`b_{111}`, so the two sides' cross-boundary slopes agree only at the vertices.
+    """
+    vertices, f, g = _triangle_data(triangulation, z, gradients)
+    net = boundary_ordinates(vertices, f, g)
+    net[:, _B111] = quadratic_precision_interior(net)
+    return net
+
+
+def evaluate_bezier(net: np.ndarray, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
+    """Values (m,) and unit-coordinate gradients (m, 2) of :func:`build_bezier` nets."""
+    _check_net(net, 10, "bezier")
+    simplex, bary, grad_lambda = _query_geometry(triangulation, simplex, bary, 10)
+    values, partials = evaluate_cubic(net[simplex], bary)
+    return values, cartesian_gradient(partials, grad_lambda)
+
+
+# --------------------------------------------------------------------------------------------
+# Scheme 2: Goodman & Said (1991), C1 rational blend of three cubics ("bezier-c1")
+# --------------------------------------------------------------------------------------------
+
+
+def linear_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edge: int) -> np.ndarray:
+    r"""The :math:`b_{111}` that makes the derivative across one edge linear along it.
+
+    Let the edge be :math:`\lambda_i = 0` (opposite vertex :math:`i`, the other two being
+    :math:`j = i+1, k = i+2`) and let the direction have barycentric components
+    :math:`(d_1, d_2, d_3)`, :math:`\sum d_a = 0`. The directional derivative
+    :math:`D_dP = \sum_a d_a\,\partial_a P` on the edge is the quadratic with Bernstein
+    coefficients
+
+    .. math::
+
+        q_0 = d_i b_{e_i+2e_j} + d_j b_{3e_j} + d_k b_{2e_j+e_k}, \quad
+        q_1 = d_i b_{111} + d_j b_{2e_j+e_k} + d_k b_{e_j+2e_k}, \quad
+        q_2 = d_i b_{e_i+2e_k} + d_j b_{e_j+2e_k} + d_k b_{3e_k}
+
+    (times 3). It is linear iff :math:`q_1 = (q_0 + q_2)/2`, so
+
+    .. math::
+
+        b_{111} = \bigl((q_0 + q_2)/2 - d_j b_{2e_j+e_k} - d_k b_{e_j+2e_k}\bigr) / d_i .
+
+    For the edge opposite :math:`V_1` this is the Goodman–Said condition
+    :math:`b^{(1)}_{111} = ((q_0+q_2)/2 - d_v b_{021} - d_w b_{012})/d_u`.
+
+    Parameters
+    ----------
+    net : (ntri, 10) ordinates (``b111`` is ignored); direction : (ntri, 3); edge : i in 0..2.
+    """
+    i, j, k = edge, (edge + 1) % 3, (edge + 2) % 3
+    e = [_unit(a) for a in range(3)]
+    col = lambda *parts: net[:, _CUBIC[_add(*parts)]]  # noqa: E731 - tiny local lookup
+    di, dj, dk = direction[:, i], direction[:, j], direction[:, k]
+    q0 = di * col(e[i], e[j], e[j]) + dj * col(e[j], e[j], e[j]) + dk * col(e[j], e[j], e[k])
+    q2 = di * col(e[i], e[k], e[k]) + dj * col(e[j], e[k], e[k]) + dk * col(e[k], e[k], e[k])
+    return ((q0 + q2) / 2 - dj * col(e[j], e[j], e[k]) - dk * col(e[j], e[k], e[k])) / di
+
+
+def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> np.ndarray:
+    r"""Control nets of the Goodman–Said C1 interpolant: (ntri, 12).
+
+    Goodman & Said (1991), "A C1 triangular interpolant suitable for scattered data
+    interpolation", Comm. Appl. Numer. Methods 7, 479–485. On each triangle
+
+    .. math::
+
+        P = \frac{vw\,P_1 + wu\,P_2 + uv\,P_3}{vw + wu + uv},
+
+    where :math:`P_i` is the cubic with the common boundary ordinates
+    (:func:`boundary_ordinates`) and its own interior ordinate :math:`b^{(i)}_{111}`, chosen so
+    that the derivative of :math:`P_i` across the edge opposite :math:`V_i` is *linear* along
+    that edge (:func:`linear_cross_derivative_interior`). The direction used is the edge's
+    normal, :math:`\nabla\lambda_i` (barycentric components
+    :math:`d_a = \nabla\lambda_a\cdot\nabla\lambda_i`), which depends on the edge alone: both
+    triangles at an edge then have the same linear normal derivative, interpolating
+    :math:`g\cdot n` at the edge's two end vertices. On that edge :math:`P = P_i` and
+    :math:`\nabla P = \nabla P_i` (the other weights and their products with
+    :math:`P_j - P_i = 6uvw(\dots)` vanish to first order), so the blend is **C1**. Since all
+    boundary ordinates come from vertex values and gradients, only gradients (no Hessians)
+    are needed. With exact gradients of a quadratic each :math:`P_i` is that quadratic (its
+    normal derivative is linear already), so quadratics are reproduced. Unlike
+    Clough–Tocher's choice, the normal direction is not affine invariant.
+
+    Storage: columns 0–8 the boundary ordinates (:data:`CUBIC_INDICES` order), 9–11 the
+    interior ordinates :math:`b^{(1)}_{111}, b^{(2)}_{111}, b^{(3)}_{111}`.
+    """
+    vertices, f, g = _triangle_data(triangulation, z, gradients)
+    cubic = boundary_ordinates(vertices, f, g)
+    grad_lambda = barycentric_gradients(vertices)
+    net = np.empty((len(cubic), 12))
+    net[:, :9] = cubic[:, :9]
+    for i in range(3):
+        normal = np.einsum("tad,td->ta", grad_lambda, grad_lambda[:, i])
+        net[:, 9 + i] = linear_cross_derivative_interior(cubic, normal, i)
+    return net
+
+
+def evaluate_bezier_c1(net: np.ndarray, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
+    r"""Values and exact gradients of the Goodman–Said blend.
+
+    Write :math:`P_i = Q + 6uvw\,b^{(i)}_{111}` with :math:`Q` the cubic whose
+    :math:`b_{111} = 0`. Then
+
+    .. math::
+
+        P = Q + 6T B, \qquad T = uvw, \qquad B = N / s, \qquad
+        N = vw\,b^{(1)} + wu\,b^{(2)} + uv\,b^{(3)}, \qquad s = vw + wu + uv,
+
+    and by the quotient rule, for each barycentric partial :math:`\partial_a`,
+
+    .. math::
+
+        \partial_a P = \partial_a Q + 6\,(\partial_a T)\,B
+                       + 6\,T\,(\partial_a N - B\,\partial_a s)/s .
+
+    At a vertex :math:`s = 0`; there :math:`T B = O(s^2)` and the blend terms of the
+    gradient are :math:`O(s)`, so the limit is :math:`P = Q`, :math:`\nabla P = \nabla Q`
+    (the vertex value and gradient). Points with :math:`s` below ``sqrt(tiny)`` take that
+    limit. Barycentric coordinates are clipped to be non-negative first: outside the
+    triangle the weights can change sign and the blend is singular near the vertices, and
+    callers' coordinates are only ever outside by rounding.
+    """
+    _check_net(net, 12, "bezier-c1")
+    simplex, bary, grad_lambda = _query_geometry(triangulation, simplex, bary, 12)
+    bary = np.clip(bary, 0.0, None)
+    bary /= bary.sum(axis=1, keepdims=True)
+    ordinates = net[simplex]  # (m, 12), a fresh copy
+    b1, b2, b3 = ordinates[:, 9].copy(), ordinates[:, 10].copy(), ordinates[:, 11]
+    ordinates[:, _B111] = 0.0
+    values, partials = evaluate_cubic(ordinates[:, :10], bary)
+
+    u, v, w = bary[:, 0], bary[:, 1], bary[:, 2]
+    vw, wu, uv = v * w, w * u, u * v
+    s = vw + wu + uv
+    inside = s > _BLEND_TINY
+    s_safe = np.where(inside, s, 1.0)
+    blend = np.where(inside, (vw * b1 + wu * b2 + uv * b3) / s_safe, 0.0)  # B
+    t6 = np.where(inside, 6.0 * u * vw, 0.0)  # 6T
+    values += t6 * blend
+
+    d_t = np.stack([vw, wu, uv], axis=1)
+    d_n = np.stack([w * b2 + v * b3, w * b1 + u * b3, v * b1 + u * b2], axis=1)
+    d_s = np.stack([v + w, w + u, u + v], axis=1)
+    d_blend = (d_n - blend[:, None] * d_s) / s_safe[:, None]
+    partials += 6.0 * d_t * blend[:, None] * inside[:, None] + t6[:, None] * d_blend
+    return values, cartesian_gradient(partials, grad_lambda)
+
+
+# --------------------------------------------------------------------------------------------
+# Scheme 3: Clough–Tocher split, as scipy's CloughTocher2DInterpolator ("clough-tocher")
+# --------------------------------------------------------------------------------------------
+
+#: Ordinates of the Clough–Tocher element, as 4-indices over (V1, V2, V3, centroid V4),
+#: in storage order. The first nine are the boundary ordinates in :data:`CUBIC_INDICES` order.
+CLOUGH_TOCHER_INDICES: tuple[tuple[int, int, int, int], ...] = (
+    (3, 0, 0, 0), (0, 3, 0, 0), (0, 0, 3, 0),
+    (2, 1, 0, 0), (2, 0, 1, 0), (1, 2, 0, 0), (0, 2, 1, 0), (1, 0, 2, 0), (0, 1, 2, 0),
+    (2, 0, 0, 1), (0, 2, 0, 1), (0, 0, 2, 1),  # tangent-plane points next to V1, V2, V3
+    (0, 1, 1, 1), (1, 0, 1, 1), (1, 1, 0, 1),  # cross-boundary points of edges opposite V1, V2, V3
+    (1, 0, 0, 2), (0, 1, 0, 2), (0, 0, 1, 2),  # next to the centroid
+    (0, 0, 0, 3),                              # the centroid
+)
+_CT = {index: column for column, index in enumerate(CLOUGH_TOCHER_INDICES)}
+
+
+def _micro_table() -> np.ndarray:
+    """``table[k]``: the ten ordinates of micro-triangle k = (V_{k+1}, V_{k+2}, V4), as cubic
+    ordinates in :data:`CUBIC_INDICES` order over its own vertices."""
+    table = np.empty((3, 10), dtype=np.intp)
+    for k in range(3):
+        a, b = (k + 1) % 3, (k + 2) % 3
+        for column, (i, j, l) in enumerate(CUBIC_INDICES):
+            index = [0, 0, 0, l]
+            index[a], index[b] = i, j
+            table[k, column] = _CT[tuple(index)]
+    return table
+
+
+_MICRO = _micro_table()
+
+
+def clough_tocher_directions(triangulation: "Triangulation") -> np.ndarray:
+    r"""scipy's affine-invariant cross-boundary directions, as the parameters :math:`g_k` (ntri, 3).
+
+    For the edge opposite vertex :math:`k`, with :math:`A = V_{k+1}`, :math:`B = V_{k+2}` and
+    centroid :math:`V_4`, the direction is :math:`w_k = (V_4 - A) + g_k (B - A)`. scipy
+    (``_interpnd.pyx``, ``_clough_tocher_2d_single``) takes :math:`w_k \parallel V_4' - V_4`, the
+    vector joining the centroids of the two triangles at the edge: both triangles then agree
+    on the direction (so the interpolant is C1) and, since it transforms like a gradient, the
+    interpolant is affine invariant (the edge normal is not, and gives huge oscillations on
+    thin triangles). With :math:`c` the barycentric coordinates of :math:`V_4'` in this
+    triangle, :math:`V_4' - V_4 = (3c_k - 1)\,w_k` gives
+
+    .. math::
+
+        g_k = \frac{c_{k+2} - c_k}{3c_k - 1} = \frac{2c_{k+2} + c_{k+1} - 1}{2 - 3c_{k+2} - 3c_{k+1}},
+
+    the second form being scipy's. On the hull (no neighbour) :math:`g_k = -1/2`: the
+    direction from the edge midpoint to the centroid.
+    """
+    vertices = triangulation.unit_points[triangulation.triangles]
+    neighbors = triangulation.neighbors
+    centroids = vertices.sum(axis=1) / 3
+    other = centroids[np.where(neighbors >= 0, neighbors, 0)]  # (ntri, 3, 2)
+    c = barycentric(other, vertices[:, None, :, :])  # (ntri, 3 edges, 3 coordinates)
+    g = np.empty(neighbors.shape)
+    for k in range(3):
+        ca, cb = c[:, k, (k + 2) % 3], c[:, k, (k + 1) % 3]
+        g[:, k] = (2 * ca + cb - 1) / (2 - 3 * ca - 3 * cb)
+    g[neighbors < 0] = -0.5
+    return g
+
+
+def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> np.ndarray:
+    r"""Control nets of the Clough–Tocher element: (ntri, 19) ordinates.
+
+    Each triangle is split at its centroid :math:`V_4` into three cubic micro-triangles
+    :math:`(V_{k+1}, V_{k+2}, V_4)`, with ordinates :math:`c_{abcd}` over
+    :math:`(V_1, V_2, V_3, V_4)` (:data:`CLOUGH_TOCHER_INDICES`); this follows scipy's
+    ``_clough_tocher_2d_single`` (after Farin 1986 and Alfeld 1984) term for term:
+
+    1. Boundary: :math:`c_{3000} = f_1`, :math:`c_{2100} = f_1 + g_1\cdot(V_2 - V_1)/3`, …
+       (:func:`boundary_ordinates`).
+    2. C1 at the vertices: :math:`c_{2001} = (c_{3000} + c_{2100} + c_{2010})/3`, the tangent
+       plane at :math:`V_1` evaluated at :math:`(2V_1 + V_4)/3`; likewise at :math:`V_2, V_3`.
+    3. Across the outer edges: in micro-triangle :math:`(A, B, V_4)` the derivative in the
+       direction :math:`(V_4 - A) + g(B - A)` (barycentric components :math:`(-1-g, g, 1)`,
+       :math:`g` from :func:`clough_tocher_directions`) must be linear along :math:`AB`, which
+       by the argument of :func:`linear_cross_derivative_interior` gives
+       :math:`c_{AB4} = \bigl(g(-c_{A^3} + 3c_{A^2B} - 3c_{AB^2} + c_{B^3})
+       + (-c_{A^3} + 2c_{A^2B} - c_{AB^2} + c_{A^24} + c_{B^24})\bigr)/2`.
+    4. C1 across the split edges :math:`V_aV_4`:
+       :math:`c_{1002} = (c_{1101} + c_{1011} + c_{2001})/3` (likewise for :math:`V_2, V_3`)
+       and :math:`c_{0003} = (c_{1002} + c_{0102} + c_{0012})/3`.
+
+    The result is C1 on each triangle and across edges, and reproduces quadratics given
+    their exact gradients.
+    """
+    vertices, f, g = _triangle_data(triangulation, z, gradients)
+    net = np.empty((len(f), 19))
+    net[:, :9] = boundary_ordinates(vertices, f, g)[:, :9]
+
+    def c(*parts: tuple[int, int]) -> np.ndarray:
+        """The ordinate column whose 4-index has weight w at slot s for each (s, w)."""
+        return net[:, _CT[_index4(*parts)]]
+
+    def set_c(value: np.ndarray, *parts: tuple[int, int]) -> None:
+        net[:, _CT[_index4(*parts)]] = value
+
+    centroid = 3
+    for a in range(3):  # 2. tangent-plane points next to each vertex
+        b, d = (a + 1) % 3, (a + 2) % 3
+        set_c((c((a, 3)) + c((a, 2), (b, 1)) + c((a, 2), (d, 1))) / 3, (a, 2), (centroid, 1))
+
+    directions = clough_tocher_directions(triangulation)
+    for k in range(3):  # 3. cross-boundary points of the edge opposite V_k
+        A, B = (k + 1) % 3, (k + 2) % 3
+        aaa, aab, abb, bbb = c((A, 3)), c((A, 2), (B, 1)), c((A, 1), (B, 2)), c((B, 3))
+        aa4, bb4 = c((A, 2), (centroid, 1)), c((B, 2), (centroid, 1))
+        value = (directions[:, k] * (-aaa + 3 * aab - 3 * abb + bbb) + (-aaa + 2 * aab - abb + aa4 + bb4)) / 2
+        set_c(value, (A, 1), (B, 1), (centroid, 1))
+
+    for a in range(3):  # 4. next to the centroid, then the centroid
+        b, d = (a + 1) % 3, (a + 2) % 3
+        value = (c((a, 1), (b, 1), (centroid, 1)) + c((a, 1), (d, 1), (centroid, 1)) + c((a, 2), (centroid, 1))) / 3
+        set_c(value, (a, 1), (centroid, 2))
+    set_c((c((0, 1), (centroid, 2)) + c((1, 1), (centroid, 2)) + c((2, 1), (centroid, 2))) / 3, (centroid, 3))
+    return net
+
+
+def _index4(*parts: tuple[int, int]) -> tuple[int, int, int, int]:
+    index = [0, 0, 0, 0]
+    for slot, weight in parts:
+        index[slot] += weight
+    return tuple(index)  # type: ignore[return-value]
+
+
+def evaluate_clough_tocher(
+    net: np.ndarray,
+    triangulation: "Triangulation",
+    simplex: np.ndarray,
+    bary: np.ndarray,
+    micro: np.ndarray | None = None,
+):
+    r"""Values and gradients of Clough–Tocher nets.
+
+    A point with barycentric coordinates :math:`\lambda` and :math:`m = \min_a \lambda_a`,
+    attained at :math:`k`, lies in micro-triangle :math:`k = (A, B, V_4)`, where its
+    coordinates are :math:`(\lambda_A - m,\ \lambda_B - m,\ 3m)` (scipy's "extended
+    barycentric coordinates": :math:`uV_1 + vV_2 + wV_3 = (\lambda_A - \lambda_k)A +
+    (\lambda_B - \lambda_k)B + 3\lambda_k V_4`). By the chain rule the micro-triangle's
+    partials :math:`(P_A, P_B, P_4)` become the macro-triangle partials
+    :math:`\partial_A = P_A`, :math:`\partial_B = P_B`, :math:`\partial_k = 3P_4 - P_A - P_B`,
+    and then :func:`cartesian_gradient` applies.
+
+    ``micro`` (m,) forces the micro-triangle (for tests of continuity across the split
+    edges); by default it is ``argmin(bary)``, as in scipy.
+    """
+    _check_net(net, 19, "clough-tocher")
+    simplex, bary, grad_lambda = _query_geometry(triangulation, simplex, bary, 19)
+    m = len(simplex)
+    rows = np.arange(m)
+    k = np.argmin(bary, axis=1) if micro is None else np.asarray(micro, dtype=np.intp)
+    a, b = (k + 1) % 3, (k + 2) % 3
+    lam_k = bary[rows, k]
+    local = np.stack([bary[rows, a] - lam_k, bary[rows, b] - lam_k, 3.0 * lam_k], axis=1)
+    flat = simplex[:, None].astype(np.intp) * net.shape[1] + _MICRO[k]
+    values, p = evaluate_cubic(net.reshape(-1)[flat], local)
+    partials = np.empty((m, 3))
+    partials[rows, a] = p[:, 0]
+    partials[rows, b] = p[:, 1]
+    partials[rows, k] = 3.0 * p[:, 2] - p[:, 0] - p[:, 1]
+    return values, cartesian_gradient(partials, grad_lambda)
