@@ -1,0 +1,146 @@
+"""engine.load on binary and mesh formats: numpy arrays, meshio files, LAS (optional)."""
+
+from __future__ import annotations
+
+import sys
+
+import meshio
+import numpy as np
+import pytest
+
+from engine.io import DataFileError, load
+
+
+@pytest.fixture
+def points():
+    rng = np.random.default_rng(11)
+    return rng.random((25, 3))
+
+
+def as_array(data):
+    return np.column_stack([data.x, data.y, data.z])
+
+
+def test_npy_n_by_3_round_trip(tmp_path, points):
+    np.save(tmp_path / "p.npy", points)
+    np.testing.assert_array_equal(as_array(load(tmp_path / "p.npy")), points)
+
+
+def test_npy_wider_array_with_columns_by_index(tmp_path, points):
+    wide = np.column_stack([points, points[:, 0] * 10]).astype(np.float32)
+    np.save(tmp_path / "w.npy", wide)
+    data = load(tmp_path / "w.npy", columns="0,1,3")
+    np.testing.assert_allclose(data.z, wide[:, 3])
+    assert data.z.dtype == np.float64
+
+
+def test_npy_structured_array_by_field_names(tmp_path, points):
+    record = np.zeros(len(points), dtype=[("z", "f8"), ("x", "f8"), ("y", "f4")])
+    record["x"], record["y"], record["z"] = points[:, 0], points[:, 1], points[:, 2]
+    np.save(tmp_path / "r.npy", record)
+    data = load(tmp_path / "r.npy")
+    np.testing.assert_array_equal(data.x, points[:, 0])
+    np.testing.assert_array_equal(data.z, points[:, 2])
+
+
+def test_npy_of_wrong_shape_is_refused(tmp_path):
+    np.save(tmp_path / "flat.npy", np.arange(9.0))
+    with pytest.raises(DataFileError, match=r"shape \(9,\); expected \(n, 3\)"):
+        load(tmp_path / "flat.npy")
+
+
+def test_npy_object_arrays_are_not_unpickled(tmp_path):
+    np.save(tmp_path / "o.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(DataFileError, match="not a readable .npy"):
+        load(tmp_path / "o.npy")
+
+
+def test_npy_nan_rows_are_named_by_index(tmp_path, points):
+    points[[3, 17], 2] = np.nan
+    np.save(tmp_path / "n.npy", points)
+    with pytest.raises(DataFileError, match=r"2 row\(s\) with NaN.*\(rows 3, 17\)"):
+        load(tmp_path / "n.npy")
+    assert load(tmp_path / "n.npy", drop_nan=True).n == len(points) - 2
+
+
+def test_npz_with_x_y_z_arrays(tmp_path, points):
+    np.savez(tmp_path / "p.npz", x=points[:, 0], y=points[:, 1], z=points[:, 2], extra=np.arange(3))
+    np.testing.assert_array_equal(as_array(load(tmp_path / "p.npz")), points)
+
+
+def test_npz_with_a_single_array(tmp_path, points):
+    np.savez(tmp_path / "one.npz", points)
+    np.testing.assert_array_equal(as_array(load(tmp_path / "one.npz")), points)
+
+
+def test_npz_with_other_names_chosen_by_columns(tmp_path, points):
+    np.savez(tmp_path / "g.npz", lon=points[:, 0], lat=points[:, 1], h=points[:, 2])
+    with pytest.raises(DataFileError, match=r"no column named .height. \(columns: lon, lat, h\)"):
+        load(tmp_path / "g.npz", columns="lon,lat,height")
+    np.testing.assert_array_equal(load(tmp_path / "g.npz", columns="lon,lat,h").z, points[:, 2])
+    # three arrays of any names are x, y, z in the archive's order
+    np.testing.assert_array_equal(load(tmp_path / "g.npz").z, points[:, 2])
+
+
+def test_npz_arrays_of_unequal_length_are_refused(tmp_path):
+    np.savez(tmp_path / "u.npz", x=np.zeros(3), y=np.zeros(3), z=np.zeros(4))
+    with pytest.raises(DataFileError, match="different lengths"):
+        load(tmp_path / "u.npz")
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".obj", ".vtk", ".off"])
+def test_mesh_files_give_their_vertices(tmp_path, points, suffix):
+    triangles = np.array([[0, 1, 2], [2, 3, 4]])
+    path = tmp_path / f"scan{suffix}"
+    meshio.write(path, meshio.Mesh(points, [("triangle", triangles)]))
+    data = load(path)
+    np.testing.assert_allclose(as_array(data), points, rtol=0, atol=1e-6 if suffix == ".off" else 0)
+
+
+def test_ply_point_cloud_without_faces(tmp_path, points):
+    path = tmp_path / "cloud.ply"
+    meshio.write(path, meshio.Mesh(points, []))
+    np.testing.assert_array_equal(as_array(load(path)), points)
+
+
+def test_mesh_vertices_can_be_reordered_by_columns(tmp_path, points):
+    path = tmp_path / "m.ply"
+    meshio.write(path, meshio.Mesh(points, []))
+    data = load(path, columns="z,x,y")
+    np.testing.assert_array_equal(data.x, points[:, 2])
+
+
+def test_broken_mesh_file_names_the_reader(tmp_path):
+    path = tmp_path / "broken.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n")
+    with pytest.raises(DataFileError, match=r"broken\.ply: meshio could not read it"):
+        load(path)
+
+
+def test_xyz_is_whitespace_text(tmp_path, points):
+    path = tmp_path / "p.xyz"
+    np.savetxt(path, points, fmt="%.17g")
+    np.testing.assert_array_equal(as_array(load(path)), points)
+
+
+def test_las_without_laspy_says_what_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "laspy", None)  # import laspy -> ImportError
+    path = tmp_path / "scan.las"
+    path.write_bytes(b"LASF")
+    with pytest.raises(DataFileError, match=r"needs laspy: pip install 'bezsurf\[lidar\]'"):
+        load(path)
+
+
+def test_las_round_trip(tmp_path, points):
+    laspy = pytest.importorskip("laspy")
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales = np.array([1e-6, 1e-6, 1e-6])
+    header.offsets = np.zeros(3)
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = points[:, 0], points[:, 1], points[:, 2]
+    las.intensity = np.arange(len(points), dtype=np.uint16)
+    path = tmp_path / "scan.las"
+    las.write(path)
+    data = load(path)
+    np.testing.assert_allclose(as_array(data), points, atol=1e-6)
+    assert load(path, columns="x,y,intensity").z.tolist() == list(range(len(points)))

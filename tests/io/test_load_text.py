@@ -1,0 +1,225 @@
+"""engine.load on delimited text: layouts, column choice, and every bad file reported precisely."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import engine
+from engine.io import DataFileError, load, load_xy
+from engine.io import text as text_reader
+
+
+@pytest.fixture
+def points():
+    rng = np.random.default_rng(5)
+    return rng.random((40, 3))
+
+
+def write(path, content: str, encoding="utf-8"):
+    path.write_text(content, encoding=encoding)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "delimiter", "header"),
+    [
+        ("a.csv", ",", "x,y,z"),
+        ("a.tsv", "\t", "x\ty\tz"),
+        ("a.txt", " ", "x y z"),
+        ("a.xyz", " ", None),
+        ("a.dat", ";", "x;y;z"),
+        ("a.csv", ",", None),
+    ],
+)
+def test_text_round_trip_recovers_the_values_exactly(tmp_path, points, name, delimiter, header):
+    path = tmp_path / name
+    np.savetxt(path, points, delimiter=delimiter, header=header or "", comments="", fmt="%.17g")
+    data = load(path)
+    assert data.n == len(points)
+    np.testing.assert_array_equal(np.column_stack([data.x, data.y, data.z]), points)
+    assert data.source == str(path)
+
+
+def test_engine_exports_load_and_pointset(tmp_path):
+    path = write(tmp_path / "p.csv", "x,y,z\n0,0,1\n1,0,2\n0,1,3\n")
+    data = engine.load(path)
+    assert isinstance(data, engine.PointSet)
+    assert data.z.tolist() == [1.0, 2.0, 3.0]
+
+
+def test_columns_by_name_are_case_insensitive_and_reorderable(tmp_path):
+    path = write(tmp_path / "s.csv", "id,East,North,Height\n1,10,20,5\n2,11,21,6\n3,12,23,7\n")
+    data = load(path, columns="east,north,height")
+    assert data.x.tolist() == [10, 11, 12] and data.y.tolist() == [20, 21, 23] and data.z.tolist() == [5, 6, 7]
+    swapped = load(path, columns=["North", "East", 3])
+    assert swapped.x.tolist() == [20, 21, 23] and swapped.z.tolist() == [5, 6, 7]
+
+
+def test_header_names_x_y_z_are_found_among_other_columns(tmp_path):
+    path = write(tmp_path / "s.csv", '"id","z","x","y"\n1,5,10,20\n2,6,11,21\n3,7,12,22\n')
+    data = load(path)
+    assert data.x.tolist() == [10, 11, 12] and data.z.tolist() == [5, 6, 7]
+
+
+def test_columns_by_index_without_header(tmp_path):
+    path = write(tmp_path / "s.txt", "1 10 20 5\n2 11 21 6\n3 12 23 7\n")
+    assert load(path).x.tolist() == [1, 2, 3]  # no header: the first three columns
+    data = load(path, columns="1,2,3")
+    assert data.x.tolist() == [10, 11, 12] and data.z.tolist() == [5, 6, 7]
+
+
+def test_comments_blank_lines_crlf_and_quotes_are_handled(tmp_path):
+    path = tmp_path / "c.csv"
+    path.write_bytes(b'# scan 7\r\nx,y,z\r\n\r\n"0",0,1\r\n# note\r\n1,0,2 # inline\r\n  \r\n0,1,3\r\n')
+    data = load(path)
+    assert data.z.tolist() == [1, 2, 3]
+
+
+def test_latin1_header_is_read(tmp_path):
+    path = write(tmp_path / "l.csv", "x,y,Höhe\n0,0,1\n1,0,2\n0,1,3\n", encoding="latin-1")
+    assert load(path).z.tolist() == [1, 2, 3]
+
+
+def test_five_percent_bad_rows_are_all_counted_with_line_numbers(tmp_path, points):
+    rng = np.random.default_rng(0)
+    rows = rng.random((1000, 3))
+    lines = ["x,y,z"] + [f"{a},{b},{c}" for a, b, c in rows]
+    bad = np.sort(rng.choice(1000, size=50, replace=False))
+    for row in bad:
+        lines[row + 1] = f"{rows[row, 0]},oops,{rows[row, 2]}"
+    path = write(tmp_path / "bad.csv", "\n".join(lines) + "\n")
+    with pytest.raises(DataFileError) as info:
+        load(path)
+    message = str(info.value)
+    expected_lines = bad + 2  # header is line 1, data row 0 is line 2
+    assert str(path) in message
+    assert "50 bad lines" in message
+    assert f"lines {', '.join(map(str, expected_lines[:5]))} and 45 more" in message
+    assert f"line {expected_lines[0]}, column 2 (y): 'oops' is not a number" in message
+    assert info.value.lines == tuple(expected_lines[:5])
+
+
+def test_bad_rows_are_located_across_chunk_boundaries(tmp_path, monkeypatch):
+    monkeypatch.setattr(text_reader, "CHUNK_LINES", 7)
+    lines = ["x y z"] + [f"{i} {i % 5} {i * 0.5}" for i in range(60)]
+    lines[33] = "32 2 abc"  # line 34
+    lines[50] = "49 4 nan"  # line 51: NaN, reported only if nothing worse
+    path = write(tmp_path / "c.txt", "\n".join(lines) + "\n")
+    with pytest.raises(DataFileError, match=r"line 34, column 3 \(z\): 'abc' is not a number"):
+        load(path)
+    lines[33] = "32 2 16"
+    write(path, "\n".join(lines) + "\n")
+    with pytest.raises(DataFileError, match=r"1 line\(s\) with NaN.*lines 51\)") as info:
+        load(path)
+    assert info.value.lines == (51,)
+    data = load(path, drop_nan=True)
+    assert data.n == 59 and data.dropped == 1
+    np.testing.assert_array_equal(data.x, [i for i in range(60) if i != 49])
+
+
+def test_nan_and_empty_cells_are_errors_naming_lines_unless_dropped(tmp_path):
+    path = write(tmp_path / "n.csv", "x,y,z\n0,0,1\n1,0,\n\n0,1,NA\n1,1,4\n2,2,inf\n3,3,nan\n5,0,1\n")
+    with pytest.raises(DataFileError) as info:
+        load(path)
+    message = str(info.value)
+    assert "4 line(s) with NaN, missing or infinite values (lines 3, 5, 7, 8)" in message
+    assert "--drop-nan" in message
+    data = load(path, drop_nan=True)
+    assert data.x.tolist() == [0, 1, 5] and data.z.tolist() == [1, 4, 1]
+    assert data.dropped == 4
+
+
+def test_a_file_with_only_nan_rows_has_no_points_even_with_drop_nan(tmp_path):
+    path = write(tmp_path / "n.csv", "x,y,z\n1,2,\n,,\n")
+    with pytest.raises(DataFileError, match="no points to read"):
+        load(path, drop_nan=True)
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        ("", "no data rows (the file is empty)"),
+        ("\n\n   \n", "no data rows (the file is empty)"),
+        ("# only a comment\n\n", "no data rows (only blank or comment lines)"),
+        ("x,y,z\n", "no data rows (only a header line)"),
+    ],
+)
+def test_empty_files_say_so(tmp_path, content, problem):
+    path = write(tmp_path / "e.csv", content)
+    with pytest.raises(DataFileError) as info:
+        load(path)
+    assert str(info.value) == f"{path}: {problem}"
+
+
+def test_binary_file_passed_as_csv_is_refused_clearly(tmp_path, points):
+    npy = tmp_path / "points.npy"
+    np.save(npy, points)
+    disguised = tmp_path / "points.csv"
+    disguised.write_bytes(npy.read_bytes())
+    with pytest.raises(DataFileError, match="binary file, not delimited text"):
+        load(disguised)
+    noise = tmp_path / "noise.csv"
+    noise.write_bytes(np.random.default_rng(1).integers(1, 256, 4000, dtype=np.uint8).tobytes())
+    with pytest.raises(DataFileError, match="binary file"):
+        load(noise)
+
+
+def test_missing_column_names_the_column_and_lists_the_available_ones(tmp_path):
+    path = write(tmp_path / "m.csv", "x,y,height\n0,0,1\n1,0,2\n0,1,3\n")
+    with pytest.raises(DataFileError, match=r"no column named 'z' \(columns: x, y, height\)"):
+        load(path, columns="x,y,z")
+    with pytest.raises(DataFileError, match=r"no column 5 \(columns are 0-based; the file has 3"):
+        load(path, columns="0,1,5")
+    headerless = write(tmp_path / "h.csv", "0,0,1\n1,0,2\n")
+    with pytest.raises(DataFileError, match="no header, choose columns by 0-based index"):
+        load(headerless, columns="x,y,z")
+
+
+def test_too_few_columns_and_ambiguous_headers_are_errors(tmp_path):
+    two = write(tmp_path / "two.csv", "0,0\n1,0\n")
+    with pytest.raises(DataFileError, match=r"2 column\(s\), need 3"):
+        load(two)
+    wide = write(tmp_path / "wide.csv", "a,b,c,d\n0,0,1,2\n")
+    with pytest.raises(DataFileError, match="choose them with --columns, e.g. --columns a,b,c"):
+        load(wide)
+    short = write(tmp_path / "short.csv", "x,y,z\n0,0,1\n1,0\n0,1,3\n")
+    with pytest.raises(DataFileError, match=r"line 3: 2 column\(s\), need at least 3"):
+        load(short)
+
+
+def test_bad_columns_option_is_a_value_error():
+    from engine.io.columns import parse_spec
+
+    with pytest.raises(ValueError, match="needs 3 columns"):
+        parse_spec("x,y", 3)
+    with pytest.raises(ValueError, match="cannot be negative"):
+        parse_spec("0,1,-1", 3)
+
+
+def test_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        load(tmp_path / "nope.csv")
+
+
+def test_progress_bar_does_not_change_the_result(tmp_path, points, capsys):
+    path = tmp_path / "p.csv"
+    np.savetxt(path, points, delimiter=",", fmt="%.17g")
+    shown = load(path, progress=True)
+    hidden = load(path, progress=False)
+    np.testing.assert_array_equal(shown.z, hidden.z)
+    assert capsys.readouterr().out == ""  # the bar goes to stderr, never stdout
+
+
+def test_columns_are_contiguous_read_only_float_arrays(tmp_path, points):
+    path = tmp_path / "p.csv"
+    np.savetxt(path, points, delimiter=",")
+    data = load(path)
+    for column in (data.x, data.y, data.z):
+        assert column.dtype == np.float64 and column.flags.c_contiguous and not column.flags.writeable
+
+
+def test_load_xy_reads_query_points(tmp_path):
+    path = write(tmp_path / "q.csv", "x,y\n0.5,0.25\n0.1,0.9\n")
+    qx, qy = load_xy(path)
+    assert qx.tolist() == [0.5, 0.1] and qy.tolist() == [0.25, 0.9]
