@@ -163,8 +163,10 @@ class Registry:
 
     def requested_problems(self) -> list[str]:
         """Problems of plugins the user named on the command line (fatal for the CLI)."""
-        return [f"plugin {info.name!r} ({info.source}): {error}" for info in self.plugins.values()
-                if info.requested for error in info.errors]
+        return [
+            f"plugin {info.name!r}: {error}" if info.source in error else f"plugin {info.name!r} ({info.source}): {error}"
+            for info in self.plugins.values() if info.requested for error in info.errors
+        ]
 
     def record_problem(self, plugin: str, message: str) -> None:
         """Record (and warn about) a problem of ``plugin``."""

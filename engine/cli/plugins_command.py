@@ -1,0 +1,105 @@
+"""``bezsurf plugins``: every plugin, built-in and external, what it registered and what went wrong.
+
+Like ``llm plugins`` and datasette's ``/-/plugins``: one row per plugin with its name, version,
+source (built-in module, entry point and distribution, or file path), the hooks it implements,
+the names it registered and its problems. A rich table by default, JSON with ``--json``::
+
+    {"plugins": [{"name": ..., "version": ..., "source": ..., "origin": ..., "status": ...,
+                  "hooks": [...], "registered": {"functions": [...], ...}, "problems": [...]}],
+     "problems": ["plugin 'x': ...", ...]}
+
+The listing itself always succeeds (exit 0) when plugins are merely broken: it is how a user finds
+out *why*. A ``--plugin FILE`` that fails still makes the command fail, as for every command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+EXAMPLES = """\
+examples:
+  bezsurf plugins                                   # table of every plugin
+  bezsurf plugins --json                            # the same, machine-readable
+  bezsurf --plugin my_functions.py plugins          # check a plugin file loads
+  BEZSURF_DISABLE_PLUGINS=peaks bezsurf plugins     # shows "peaks" as disabled
+
+Plugins are loaded from the built-in package, installed entry points (group "bezsurf"),
+the files in BEZSURF_PLUGINS (separated by the OS path separator) and --plugin FILE.
+See docs/plugins.md.
+"""
+
+KINDS = ("functions", "estimators", "schemes")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``plugins`` sub-command."""
+    p = subparsers.add_parser(
+        "plugins",
+        help="list plugins: built-in and installed, what they registered, their problems",
+        description="List every plugin (built-in and external): name, version, source, hooks "
+        "implemented, the test functions, estimators and schemes it registered, and problems.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run)
+
+
+def listing(registry: Any) -> dict[str, Any]:
+    """The JSON document ``bezsurf plugins --json`` prints: built-ins first, then load order."""
+    infos = sorted(registry.plugins.values(), key=lambda info: not info.builtin)
+    return {"plugins": [info.as_dict() for info in infos], "problems": list(registry.problems)}
+
+
+def run(args: argparse.Namespace) -> int:
+    from engine.registry import default_registry
+
+    registry = default_registry()
+    data = listing(registry)
+    if args.json:
+        json.dump(data, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        _print_table(data)
+    return 0
+
+
+def _print_table(data: dict[str, Any]) -> None:
+    """One row per plugin; its problems, which are sentences, listed in full below the table."""
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    from engine.registry import HOOK_KINDS
+
+    console = Console(highlight=False)
+    table = Table(title="bezsurf plugins", title_justify="left")
+    table.add_column("plugin", style="bold", no_wrap=True)
+    table.add_column("version")
+    table.add_column("source", overflow="fold")
+    table.add_column("hooks: registered", overflow="fold", ratio=2)
+    table.add_column("status", no_wrap=True)
+    for plugin in data["plugins"]:
+        lines = []
+        for hook in plugin["hooks"]:
+            names = plugin["registered"].get(HOOK_KINDS[hook][0], []) if hook in HOOK_KINDS else []
+            lines.append(f"{hook.removeprefix('bezsurf_')}: {', '.join(names) or '(nothing)'}")
+        if plugin["status"] == "disabled":
+            status = Text("disabled", style="yellow")
+        elif plugin["problems"]:
+            count = len(plugin["problems"])
+            status = Text(f"{plugin['status']}, {count} problem{'s' if count > 1 else ''}", style="red")
+        else:
+            status = Text(plugin["status"], style="green")
+        table.add_row(plugin["name"], plugin["version"] or "-", plugin["source"], "\n".join(lines) or "-", status)
+    console.print(table)
+    if data["problems"]:
+        console.print(Text("problems:", style="bold red"))
+        for text in data["problems"]:
+            console.print(Text(f"  {text}"))
+    disabled = [p["name"] for p in data["plugins"] if p["status"] == "disabled"]
+    if disabled:
+        console.print(f"disabled by BEZSURF_DISABLE_PLUGINS: {', '.join(disabled)}")
