@@ -33,7 +33,7 @@ from engine.types import DerivativeEstimator, PatchScheme, TestFunction
 
 __version__ = "0.1.0"
 
-DEFAULT_ESTIMATOR = "cubic"
+DEFAULT_ESTIMATOR = "auto"
 DEFAULT_SCHEME = "bezier-c1"
 
 

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-#: problems solved per vectorised pass; bounds the temporaries to a few tens of MiB
-CHUNK = 32768
+#: problems solved per vectorised pass; small enough to stay in cache (measured fastest: 1024)
+CHUNK = 1024
 
 
 def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

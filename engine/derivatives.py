@@ -1,0 +1,271 @@
+"""Estimating first and second partial derivatives at scattered sites.
+
+A cubic patch needs the gradient at each vertex; scattered data gives only values. Every
+estimator here fits, at each site ``p_i``, a low-degree polynomial to the values of nearby sites
+and differentiates it at ``p_i``. All fits are done in local coordinates
+``(ξ, η) = (x − x_i, y − y_i) / h_i`` scaled by the neighbourhood's radius ``h_i``, which keeps
+the least-squares matrices well conditioned whatever the data's units, and they are solved for
+all sites at once by stacked Householder QR (:mod:`engine.lstsq`).
+
+``lsq`` — the paper's Eq. 1–5 (after Renka & Cline 1984, ref. [21] of the paper)
+    Unweighted least-squares fit of all six coefficients of
+    ``q(ξ, η) = aξ² + bξη + cη² + dξ + eη + f`` to the site and its Delaunay neighbours, so
+    ``q_x = d/h``, ``q_y = e/h`` (Eq. 4 at the site) and ``q_xx = 2a/h²``, ``q_xy = b/h²``,
+    ``q_yy = 2c/h²`` (Eq. 5). Sites with too few neighbours for a well-posed fit (hull corners,
+    neighbours on a line or a conic) take the next ring of Delaunay neighbours, ring by ring,
+    until at least ``min_sites`` sites give a fit with reciprocal condition ≥ ``min_rcond``.
+    Because the fit does not pass through the site and weighs far and near neighbours alike, it
+    is the least accurate estimator here; it is kept as the paper's method.
+
+``renka`` — Renka's weighted quadratic nodal function (QSHEP2D, Renka 1988, ACM TOMS 660)
+    Least-squares fit of ``z_j − z_i ≈ dξ + eη + aξ² + bξη + cη²`` (constrained to pass through
+    the site) over its ``k`` nearest sites with weights ``w_j = ((R − d_j) / (R d_j))²``, where
+    ``R`` is the distance to the (k+1)-th nearest site, so near sites dominate smoothly.
+
+``cubic`` — Renka's weighted cubic nodal function (CSHEP2D, Renka 1999, ACM TOMS 790)
+    The same with a full cubic (9 unknowns) over the ``k`` nearest sites. The extra degree
+    removes the O(h²) bias of a quadratic's gradient; on every benchmark data set it gives the
+    smallest errors, so it is the default (see ``benchmarks/RESULTS.md`` for the measurement that
+    chose ``k``).
+
+Sites whose fit is rank deficient (fewer sites than unknowns, or neighbours on a line) fall back
+to the next lower degree (cubic → quadratic → plane), so every site gets finite derivatives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from engine.lstsq import solve_stacked
+from engine.triangulation import Triangulation
+
+#: a fit whose reciprocal condition number is below this is treated as rank deficient
+RANK_RCOND = 1e-7
+
+
+def monomials(xi: np.ndarray, eta: np.ndarray, degree: int, constant: bool) -> np.ndarray:
+    """Columns ``[ξ, η, ξ², ξη, η², ξ³, ξ²η, ξη², η³][: …]`` (degree 1–3), with a leading 1 if
+    ``constant``; shape ``xi.shape + (k,)``."""
+    cols = [np.ones_like(xi)] if constant else []
+    cols += [xi, eta]
+    if degree >= 2:
+        cols += [xi * xi, xi * eta, eta * eta]
+    if degree >= 3:
+        cols += [xi**3, xi * xi * eta, xi * eta * eta, eta**3]
+    return np.stack(cols, axis=-1)
+
+
+def derivatives_from_coefficients(coef: np.ndarray, h: np.ndarray, degree: int, constant: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient (n, 2) and Hessian (n, 3) at ξ = η = 0 from fitted coefficients."""
+    c = coef[:, 1:] if constant else coef
+    gradients = c[:, 0:2] / h[:, None]
+    if degree >= 2:
+        hessians = np.stack([2 * c[:, 2], c[:, 3], 2 * c[:, 4]], axis=1) / (h * h)[:, None]
+    else:
+        hessians = np.zeros((len(h), 3))
+    return gradients, hessians
+
+
+# --------------------------------------------------------------------------- neighbourhoods
+
+
+def nearest_neighbourhoods(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``k`` nearest other sites of every site: indices (n, k), distances (n, k) and the
+    weight radius ``R`` (n,), the distance to the (k+1)-th nearest (the site itself excluded)."""
+    n = len(points)
+    k = min(k, n - 1)
+    tree = cKDTree(points)
+    want = min(k + 2, n)
+    distance, index = tree.query(points, k=want, workers=-1)
+    if want == k + 2:
+        radius = distance[:, k + 1]
+    else:  # every site is a neighbour: widen the radius a little past the farthest
+        radius = distance[:, k] * 1.1
+    return index[:, 1 : k + 1], distance[:, 1 : k + 1], radius
+
+
+def ring_neighbourhoods(triangulation: Triangulation, sites: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sites within ``depth`` Delaunay edges of each of ``sites``, the site itself first.
+
+    Returns padded indices (s, m) and a mask (s, m) of the valid entries.
+    """
+    indptr, indices = triangulation.vertex_neighbors
+    n = triangulation.npoints
+    rows = np.arange(len(sites))
+    members_row, members = rows, sites  # (row, site) pairs, starting with the site itself
+    frontier_row, frontier = rows, sites
+    for _ in range(depth):
+        counts = indptr[frontier + 1] - indptr[frontier]
+        starts = np.repeat(indptr[frontier], counts)
+        offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        new_row = np.repeat(frontier_row, counts)
+        new = indices[starts + offsets]
+        fresh = np.setdiff1d(new_row * n + new, members_row * n + members)
+        members_row = np.concatenate([members_row, fresh // n])
+        members = np.concatenate([members, fresh % n])
+        frontier_row, frontier = fresh // n, fresh % n
+    order = np.argsort(members_row, kind="stable")
+    members_row, members = members_row[order], members[order]
+    counts = np.bincount(members_row, minlength=len(sites))
+    width = counts.max()
+    col = np.arange(len(members)) - np.repeat(np.cumsum(counts) - counts, counts)
+    padded = np.zeros((len(sites), width), dtype=np.intp)
+    mask = np.zeros((len(sites), width), dtype=bool)
+    padded[members_row, col] = members
+    mask[members_row, col] = True
+    return padded, mask
+
+
+# --------------------------------------------------------------------------- estimators
+
+
+def estimate_lsq(
+    triangulation: Triangulation, z: np.ndarray, min_sites: int = 6, min_rcond: float = 1e-3, max_depth: int = 4
+) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's unweighted quadratic least-squares fit over Delaunay rings (Eq. 1–5)."""
+    points = triangulation.unit_points
+    n = len(points)
+    gradients = np.zeros((n, 2))
+    hessians = np.zeros((n, 3))
+    pending = np.arange(n)
+    for depth in range(1, max_depth + 1):
+        if not len(pending):
+            break
+        index, mask = ring_neighbourhoods(triangulation, pending, depth)
+        dx = points[index, 0] - points[pending, 0][:, None]
+        dy = points[index, 1] - points[pending, 1][:, None]
+        h = np.sqrt(np.where(mask, dx * dx + dy * dy, 0.0).max(axis=1))
+        xi, eta = dx / h[:, None], dy / h[:, None]
+        design = _paper_columns(xi, eta)
+        coef, rcond = solve_stacked(design, z[index], mask.astype(float))
+        enough = (mask.sum(axis=1) >= min_sites) & (rcond >= min_rcond)
+        if depth == max_depth:
+            enough[:] = rcond >= RANK_RCOND
+        a, b, c, d, e = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
+        done = pending[enough]
+        hh = h[enough]
+        gradients[done] = np.stack([d[enough] / hh, e[enough] / hh], axis=1)
+        hessians[done] = np.stack([2 * a[enough], b[enough], 2 * c[enough]], axis=1) / (hh * hh)[:, None]
+        pending = pending[~enough]
+    if len(pending):  # still degenerate after max_depth rings: a plane through the nearest sites
+        g, _ = estimate_weighted(triangulation, z, k=6, degree=1)
+        gradients[pending] = g[pending]
+    return gradients, hessians
+
+
+def _paper_columns(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """Columns of the paper's Eq. 2 in its order: ξ², ξη, η², ξ, η, 1."""
+    return np.stack([xi * xi, xi * eta, eta * eta, xi, eta, np.ones_like(xi)], axis=-1)
+
+
+def estimate_weighted(
+    triangulation: Triangulation, z: np.ndarray, k: int, degree: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Renka's inverse-distance-weighted polynomial through each site over its k nearest.
+
+    ``degree`` 2 is QSHEP2D's quadratic, 3 CSHEP2D's cubic; rank-deficient sites drop a degree.
+    """
+    points = triangulation.unit_points
+    index, distance, radius = nearest_neighbourhoods(points, k)
+    dx = points[index, 0] - points[:, 0][:, None]
+    dy = points[index, 1] - points[:, 1][:, None]
+    xi, eta = dx / radius[:, None], dy / radius[:, None]
+    rel = distance / radius[:, None]
+    weights = ((1.0 - rel) / rel) ** 2
+    dz = z[index] - z[:, None]
+    n = len(points)
+    gradients = np.zeros((n, 2))
+    hessians = np.zeros((n, 3))
+    pending = np.arange(n)
+    for deg in range(degree, 0, -1):
+        unknowns = 2 if deg == 1 else (5 if deg == 2 else 9)
+        if index.shape[1] < unknowns:
+            continue
+        if not len(pending):
+            break
+        design = monomials(xi[pending], eta[pending], deg, constant=False)
+        coef, rcond = solve_stacked(design, dz[pending], weights[pending])
+        ok = rcond >= RANK_RCOND if deg > 1 else np.ones(len(pending), dtype=bool)
+        g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
+        gradients[pending[ok]] = g
+        hessians[pending[ok]] = hs
+        pending = pending[~ok]
+    return gradients, hessians
+
+
+def estimate_polyharmonic(triangulation: Triangulation, z: np.ndarray, k: int = 30, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """Local polyharmonic-spline interpolant through each site and its nearest neighbours.
+
+    At site i, with the ``k`` nearest sites (itself included) in local coordinates
+    ``ξ_j = (p_j − p_i)/h`` (h the farthest distance), solve for the cubic polyharmonic spline
+
+        s(ξ) = Σ_j λ_j |ξ − ξ_j|³ + c₀ + c₁ξ + c₂η,   s(ξ_j) = z_j,   Σ_j λ_j [1, ξ_j, η_j] = 0,
+
+    the bordered system ``[[Φ, P], [Pᵀ, 0]]`` (Φ_jl = |ξ_j − ξ_l|³, P = [1 ξ η]); ``r³`` is
+    conditionally positive definite of order 2, so with the linear polynomial the system is
+    non-singular for sites not all on a line (Wendland 2005, Thm. 8.21). Differentiating at the
+    site (ξ = 0):
+
+        ∇s(0) = (c₁, c₂) − 3 Σ_j λ_j r_j ξ_j,   ∇²s(0) = 3 Σ_j λ_j (r_j I + ξ_j ξ_jᵀ / r_j),
+
+    with r_j = |ξ_j| (terms with r_j = 0 vanish), divided by h and h² for user units.
+
+    A spline interpolant uses the data far better than a least-squares polynomial when sites are
+    sparse (36–100 sites): it is the most accurate estimator here on sparse data, at
+    about 10 µs a site.
+    """
+    points = triangulation.unit_points
+    n = len(points)
+    k = min(k, n)
+    _, index = cKDTree(points).query(points, k=k, workers=-1)
+    index = np.asarray(index).reshape(n, k)
+    gradients = np.empty((n, 2))
+    hessians = np.empty((n, 3))
+    size = k + 3
+    for start in range(0, n, chunk):
+        sites = np.arange(start, min(start + chunk, n))
+        nb = index[sites]
+        d = points[nb] - points[sites][:, None, :]  # (c, k, 2)
+        h = np.sqrt((d * d).sum(axis=2)).max(axis=1)
+        xi = d / h[:, None, None]
+        diff = xi[:, :, None, :] - xi[:, None, :, :]
+        system = np.zeros((len(sites), size, size))
+        system[:, :k, :k] = np.sqrt((diff * diff).sum(axis=3)) ** 3
+        system[:, :k, k] = 1.0
+        system[:, k, :k] = 1.0
+        system[:, :k, k + 1 :] = xi
+        system[:, k + 1 :, :k] = np.swapaxes(xi, 1, 2)
+        rhs = np.zeros((len(sites), size))
+        rhs[:, :k] = z[nb]
+        try:
+            solution = np.linalg.solve(system, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            solution = np.stack([np.linalg.lstsq(s, r, rcond=None)[0] for s, r in zip(system, rhs)])
+        lam, c = solution[:, :k], solution[:, k:]
+        r = np.sqrt((xi * xi).sum(axis=2))  # (c, k)
+        g = c[:, 1:3] - 3 * np.einsum("ck,ck,ckd->cd", lam, r, xi)
+        safe_r = np.where(r > 0, r, 1.0)
+        outer = np.where((r > 0)[..., None], xi[..., [0, 0, 1]] * xi[..., [0, 1, 1]] / safe_r[..., None], 0.0)
+        hess = 3 * (np.einsum("ck,ck->c", lam, r)[:, None] * np.array([1.0, 0.0, 1.0]) + np.einsum("ck,ckt->ct", lam, outer))
+        gradients[sites] = g / h[:, None]
+        hessians[sites] = hess / (h * h)[:, None]
+    return gradients, hessians
+
+
+#: up to this many sites ``auto`` uses the local spline, above it the weighted cubic
+AUTO_SPLINE_LIMIT = 2000
+
+
+def estimate_auto(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The default: :func:`estimate_polyharmonic` (k = 30) for up to ``AUTO_SPLINE_LIMIT``
+    sites, :func:`estimate_weighted` (cubic, k = 17) above.
+
+    Measured (benchmarks/RESULTS.md): on sparse data (36 and 100 sites) the spline's
+    gradients give the smaller surface errors on most functions; from about a thousand sites
+    both are equally accurate while the spline costs ~60 µs a site against ~3 µs, which
+    would break the build-time budget (≤ 1.3 × Delaunay) at 10⁴–10⁶ sites.
+    """
+    if triangulation.npoints <= AUTO_SPLINE_LIMIT:
+        return estimate_polyharmonic(triangulation, z, k=30)
+    return estimate_weighted(triangulation, z, k=17, degree=3)

@@ -1,0 +1,302 @@
+"""The surface users hold: ``reconstruct`` builds it, calling it evaluates it.
+
+Data flows one way: sites → validation → Delaunay triangulation (unit coordinates) →
+per-site derivatives (an estimator, or exact gradients) → per-triangle control nets (a patch
+scheme) → evaluation at located points. Each step is a pure function of the one before; the
+:class:`Surface` keeps the results.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from engine.locate import Locator
+from engine.registry import PluginError, default_registry
+from engine.triangulation import Triangulation, triangulate
+from engine.types import PatchScheme
+from engine.validation import validate_sites
+
+
+class Surface:
+    """A C1 (or C0, per scheme) piecewise-cubic interpolant of scattered data.
+
+    Evaluate with ``surf(x, y)`` (arrays broadcast; NaN outside the convex hull of the sites)
+    or ``surf(points)`` with points of shape (..., 2). ``surf.grid(xs, ys)`` is the fast path
+    for a rectilinear grid.
+
+    >>> import engine
+    >>> x, y = engine.datasets.table1()
+    >>> surf = engine.reconstruct(x, y, 2 * x - y)
+    >>> round(float(surf(0.3, 0.6)), 12)
+    0.0
+    """
+
+    def __init__(
+        self,
+        triangulation: Triangulation,
+        z: np.ndarray,
+        unit_gradients: np.ndarray,
+        unit_hessians: np.ndarray | None,
+        estimator: str,
+        scheme: PatchScheme,
+        net: Any,
+        build_seconds: float,
+    ):
+        self._triangulation = triangulation
+        self._z = _readonly(z)
+        self._unit_gradients = unit_gradients
+        self._unit_hessians = unit_hessians
+        self._scheme = scheme
+        self._net = net
+        self._locator = Locator(triangulation)
+        self.estimator = estimator
+        self.scheme = scheme.name
+        self.build_seconds = build_seconds
+
+    # ---------------------------------------------------------------- read-only views
+    @property
+    def triangulation(self) -> Triangulation:
+        """The Delaunay triangulation of the sites (after merging duplicates)."""
+        return self._triangulation
+
+    @property
+    def x(self) -> np.ndarray:
+        return self._triangulation.x
+
+    @property
+    def y(self) -> np.ndarray:
+        return self._triangulation.y
+
+    @property
+    def z(self) -> np.ndarray:
+        return self._z
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """(n, 2) gradients at the sites, in the user's coordinates."""
+        return _readonly(self._triangulation.normalization.gradient_to_user(self._unit_gradients))
+
+    @property
+    def hessians(self) -> np.ndarray | None:
+        """(n, 3) second derivatives (fxx, fxy, fyy) at the sites, or None if the estimator
+        gave none (e.g. exact gradients were supplied)."""
+        if self._unit_hessians is None:
+            return None
+        return _readonly(self._triangulation.normalization.hessian_to_user(self._unit_hessians))
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the sites."""
+        x, y = self.x, self.y
+        return float(x.min()), float(x.max()), float(y.min()), float(y.max())
+
+    @property
+    def continuity(self) -> int:
+        """0 for a scheme that is only continuous, 1 for a C1 one."""
+        return self._scheme.continuity
+
+    # ---------------------------------------------------------------- evaluation
+    def __call__(self, x: Any, y: Any = None) -> np.ndarray:
+        """Values at the query points; NaN outside the convex hull."""
+        return self._evaluate(x, y, want_gradient=False)[0]
+
+    def gradient(self, x: Any, y: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂S/∂x, ∂S/∂y)`` at the query points; NaN outside the convex hull."""
+        _, gx, gy = self._evaluate(x, y, want_gradient=True)
+        return gx, gy
+
+    def grid(self, xs: Any, ys: Any, gradient: bool = False):
+        """The surface on the grid ``xs × ys`` (1-D, monotonic): ``Z`` of shape
+        (len(ys), len(xs)) as ``numpy.meshgrid`` would lay it out, or ``(Z, GX, GY)``.
+
+        Locates grid nodes by scanning each triangle's bounding box instead of walking, so a
+        1000 × 1000 grid costs about as much as evaluating a million located points.
+        """
+        xs = np.asarray(xs, dtype=float).ravel()
+        ys = np.asarray(ys, dtype=float).ravel()
+        for name, axis in (("xs", xs), ("ys", ys)):
+            if not np.all(np.isfinite(axis)):
+                raise ValueError(f"grid axis {name} contains NaN or infinite values")
+        flip_x = len(xs) > 1 and xs[0] > xs[-1]
+        flip_y = len(ys) > 1 and ys[0] > ys[-1]
+        xs_sorted = xs[::-1] if flip_x else xs
+        ys_sorted = ys[::-1] if flip_y else ys
+        for name, axis in (("xs", xs_sorted), ("ys", ys_sorted)):
+            if np.any(np.diff(axis) < 0):
+                raise ValueError(f"grid axis {name} must be monotonic")
+        norm = self._triangulation.normalization
+        ux, uy = norm.to_unit(xs_sorted, ys_sorted)
+        simplex, bary = self._locator.locate_grid(ux, uy)
+        values, grads = self._evaluate_located(simplex, bary, gradient)
+        shape = (len(ys), len(xs))
+
+        def arrange(a: np.ndarray) -> np.ndarray:
+            a = a.reshape(shape)
+            if flip_y:
+                a = a[::-1]
+            if flip_x:
+                a = a[:, ::-1]
+            return a
+
+        if not gradient:
+            return arrange(values)
+        return arrange(values), arrange(grads[:, 0]), arrange(grads[:, 1])
+
+    def residual(self) -> float:
+        """max |S(x_i, y_i) − z_i| over the sites: ~1e-15 for an interpolant."""
+        return float(np.nanmax(np.abs(self(self.x, self.y) - self._z)))
+
+    def _evaluate(self, x: Any, y: Any, want_gradient: bool):
+        px, py = _query_arrays(x, y)
+        shape = px.shape
+        ux, uy = self._triangulation.normalization.to_unit(px.ravel(), py.ravel())
+        simplex, bary = self._locator.locate(ux, uy)
+        values, grads = self._evaluate_located(simplex, bary, want_gradient)
+        if not want_gradient:
+            return values.reshape(shape), None, None
+        return values.reshape(shape), grads[:, 0].reshape(shape), grads[:, 1].reshape(shape)
+
+    def _evaluate_located(self, simplex: np.ndarray, bary: np.ndarray, want_gradient: bool):
+        m = len(simplex)
+        values = np.full(m, np.nan)
+        grads = np.full((m, 2), np.nan) if want_gradient else None
+        found = np.flatnonzero(simplex >= 0)
+        if len(found):
+            v, g = self._scheme.evaluate(self._net, self._triangulation, simplex[found], bary[found])
+            values[found] = v
+            if want_gradient:
+                grads[found] = self._triangulation.normalization.gradient_to_user(g)
+        return values, grads
+
+    def __repr__(self) -> str:
+        return (
+            f"Surface(n={self._triangulation.npoints}, triangles={self._triangulation.ntriangles}, "
+            f"estimator={self.estimator!r}, scheme={self.scheme!r})"
+        )
+
+
+def reconstruct(
+    x: Any,
+    y: Any = None,
+    z: Any = None,
+    *,
+    estimator: str | None = None,
+    scheme: str | None = None,
+    gradients: tuple[Any, Any] | None = None,
+    rescale: bool = False,
+) -> Surface:
+    """Build the smooth surface through scattered points ``(x, y, z)``.
+
+    Parameters
+    ----------
+    x, y, z:
+        1-D arrays of equal length; or ``reconstruct(points, values)`` with points (n, 2).
+    estimator:
+        Name of a registered derivative estimator (``engine.estimators()``); default
+        ``engine.DEFAULT_ESTIMATOR``. Ignored when ``gradients`` is given.
+    scheme:
+        Name of a registered patch scheme (``engine.schemes()``); default
+        ``engine.DEFAULT_SCHEME`` (``bezier-c1``).
+    gradients:
+        ``(gx, gy)`` exact gradients at the sites, bypassing estimation (a reference).
+    rescale:
+        Scale x and y independently to the unit square before triangulating (for data whose
+        axes are in different units), as scipy's ``griddata(rescale=True)``.
+
+    Raises ``ValueError`` naming the problem for bad input (NaN, mismatched lengths, fewer than
+    three sites, collinear sites, duplicate sites with different values) and
+    :class:`engine.PluginError` naming the plugin when a plugin's estimator or scheme misbehaves.
+
+    >>> import engine
+    >>> x, y = engine.datasets.halton(50)
+    >>> surf = engine.reconstruct(x, y, x * y)
+    >>> surf.scheme
+    'bezier-c1'
+    """
+    from engine import DEFAULT_ESTIMATOR, DEFAULT_SCHEME
+
+    started = time.perf_counter()
+    registry = default_registry()
+    scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
+    xs, ys, zs, kept = validate_sites(x, y, z)
+    triangulation = triangulate(xs, ys, rescale=rescale)
+    norm = triangulation.normalization
+    if gradients is not None:
+        unit_gradients = norm.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
+        unit_hessians = None
+        estimator_name = "exact"
+    else:
+        estimator_name = estimator or DEFAULT_ESTIMATOR
+        estimator_obj = registry.get("estimators", estimator_name)
+        owner = registry.owners.get(("estimators", estimator_name), "?")
+        try:
+            result = estimator_obj.estimate(triangulation, zs)
+        except (PluginError, ValueError):
+            raise
+        except Exception as exc:
+            raise PluginError(
+                f"plugin {owner!r}: estimator {estimator_name!r} raised {type(exc).__name__}: {exc}"
+            ) from exc
+        unit_gradients, unit_hessians = _check_derivatives(result, len(xs), estimator_name, owner)
+    owner = registry.owners.get(("schemes", scheme_obj.name), "?")
+    try:
+        net = scheme_obj.build(triangulation, zs, unit_gradients)
+    except Exception as exc:
+        raise PluginError(f"plugin {owner!r}: scheme {scheme_obj.name!r} failed to build: {type(exc).__name__}: {exc}") from exc
+    elapsed = time.perf_counter() - started
+    return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
+
+
+def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int) -> np.ndarray:
+    try:
+        gx, gy = gradients
+    except (TypeError, ValueError):
+        raise ValueError("gradients must be a pair (gx, gy) of arrays, one value per site") from None
+    g = np.column_stack([np.asarray(gx, dtype=float).ravel(), np.asarray(gy, dtype=float).ravel()])
+    if kept is not None and len(g) != n:
+        g = g[kept]
+    if g.shape != (n, 2):
+        raise ValueError(f"gradients must have one (gx, gy) per site: expected {n}, got {len(g)}")
+    if not np.all(np.isfinite(g)):
+        raise ValueError("gradients contain NaN or infinite values")
+    return g
+
+
+def _check_derivatives(result: Any, n: int, name: str, owner: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """Check an estimator's output; a wrong shape or NaN is the plugin's fault, say whose."""
+    prefix = f"plugin {owner!r}: estimator {name!r}"
+    try:
+        gradients, hessians = result
+    except (TypeError, ValueError):
+        raise PluginError(f"{prefix} must return (gradients, hessians), got {type(result).__name__}") from None
+    gradients = np.asarray(gradients, dtype=float)
+    if gradients.shape != (n, 2):
+        raise PluginError(f"{prefix} returned gradients of shape {gradients.shape}, expected ({n}, 2)")
+    if not np.all(np.isfinite(gradients)):
+        bad = int((~np.isfinite(gradients)).any(axis=1).sum())
+        raise PluginError(f"{prefix} returned NaN or infinite gradients at {bad} site(s)")
+    if hessians is not None:
+        hessians = np.asarray(hessians, dtype=float)
+        if hessians.shape != (n, 3):
+            raise PluginError(f"{prefix} returned hessians of shape {hessians.shape}, expected ({n}, 3)")
+        if not np.all(np.isfinite(hessians)):
+            raise PluginError(f"{prefix} returned NaN or infinite hessians")
+    return gradients, hessians
+
+
+def _query_arrays(x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+    if y is None:
+        points = np.asarray(x, dtype=float)
+        if points.shape[-1:] != (2,):
+            raise ValueError(f"query points must have shape (..., 2) when y is omitted, got {points.shape}")
+        return points[..., 0], points[..., 1]
+    return np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    view = np.asarray(a).view()
+    view.flags.writeable = False
+    return view

@@ -1,0 +1,70 @@
+"""Built-in derivative estimators, registered through the same hook as any plugin's.
+
+The mathematics and the choice of parameters are documented in :mod:`engine.derivatives`.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+from engine.derivatives import estimate_auto, estimate_lsq, estimate_polyharmonic, estimate_weighted
+from engine.hooks import hookimpl
+from engine.types import DerivativeEstimator
+
+#: nearest sites used by the weighted fits (Renka's recommended NQ = 13, NC = 17; our
+#: measurement over table1/halton:100/halton:1000 is in benchmarks/RESULTS.md)
+RENKA_NEIGHBOURS = 13
+CUBIC_NEIGHBOURS = 17
+#: sites in each local polyharmonic spline (scan of 20/30/50 on table1 and halton:100: 30 best)
+SPLINE_NEIGHBOURS = 30
+
+ESTIMATORS = (
+    DerivativeEstimator(
+        name="lsq",
+        estimate=estimate_lsq,
+        label="Least squares (paper)",
+        description="The paper's Eq. 1-5: unweighted quadratic fit over Delaunay neighbours, "
+        "grown ring by ring until well posed.",
+        parameters={"min_sites": 6, "min_rcond": 1e-3},
+    ),
+    DerivativeEstimator(
+        name="renka",
+        estimate=partial(estimate_weighted, k=RENKA_NEIGHBOURS, degree=2),
+        label="Renka weighted quadratic",
+        description="Inverse-distance-weighted quadratic through the site over its nearest "
+        "sites (Renka 1988, QSHEP2D).",
+        parameters={"k": RENKA_NEIGHBOURS, "degree": 2},
+    ),
+    DerivativeEstimator(
+        name="cubic",
+        estimate=partial(estimate_weighted, k=CUBIC_NEIGHBOURS, degree=3),
+        label="Renka weighted cubic",
+        description="Inverse-distance-weighted cubic through the site over its nearest sites "
+        "(Renka 1999, CSHEP2D). As accurate as rbf from about a thousand sites up, and ten "
+        "times faster.",
+        parameters={"k": CUBIC_NEIGHBOURS, "degree": 3},
+    ),
+    DerivativeEstimator(
+        name="rbf",
+        estimate=partial(estimate_polyharmonic, k=SPLINE_NEIGHBOURS),
+        label="Local polyharmonic spline",
+        description="Cubic polyharmonic spline (r^3 + linear) through the site and its nearest "
+        "sites, differentiated at the site. Most accurate on sparse data; about 60 us a site.",
+        parameters={"k": SPLINE_NEIGHBOURS, "kernel": "r^3", "degree": 1},
+    ),
+    DerivativeEstimator(
+        name="auto",
+        estimate=estimate_auto,
+        label="Auto (rbf, cubic when large)",
+        description="The default: rbf up to 2000 sites, cubic above, where both are equally "
+        "accurate and rbf would dominate the build time.",
+        parameters={"rbf_up_to": 2000},
+    ),
+)
+
+
+@hookimpl
+def bezsurf_derivative_estimators(register):
+    """Register ``lsq``, ``renka``, ``cubic``, ``rbf`` and ``auto``."""
+    for estimator in ESTIMATORS:
+        register(estimator)
