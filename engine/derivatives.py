@@ -42,6 +42,11 @@ from engine.triangulation import Triangulation
 
 #: a fit whose reciprocal condition number is below this is treated as rank deficient
 RANK_RCOND = 1e-7
+#: nearest sites per fit. Renka recommends NQ = 13 (quadratic) and NC = 17 (cubic); for the
+#: spline a scan of 20/30/40 on table1 and halton:100 chose 40 (benchmarks/RESULTS.md)
+RENKA_NEIGHBOURS = 13
+CUBIC_NEIGHBOURS = 17
+SPLINE_NEIGHBOURS = 40
 
 
 def monomials(xi: np.ndarray, eta: np.ndarray, degree: int, constant: bool) -> np.ndarray:
@@ -194,35 +199,40 @@ def estimate_weighted(
     return gradients, hessians
 
 
-def estimate_polyharmonic(triangulation: Triangulation, z: np.ndarray, k: int = 30, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+def estimate_polyharmonic(
+    triangulation: Triangulation, z: np.ndarray, k: int = 30, power: int = 3, degree: int = 2, chunk: int = 2048
+) -> tuple[np.ndarray, np.ndarray]:
     """Local polyharmonic-spline interpolant through each site and its nearest neighbours.
 
     At site i, with the ``k`` nearest sites (itself included) in local coordinates
-    ``ξ_j = (p_j − p_i)/h`` (h the farthest distance), solve for the cubic polyharmonic spline
+    ``ξ_j = (p_j − p_i)/h`` (h the farthest distance), solve for the polyharmonic spline
 
-        s(ξ) = Σ_j λ_j |ξ − ξ_j|³ + c₀ + c₁ξ + c₂η,   s(ξ_j) = z_j,   Σ_j λ_j [1, ξ_j, η_j] = 0,
+        s(ξ) = Σ_j λ_j |ξ − ξ_j|^p + π(ξ),   s(ξ_j) = z_j,   Σ_j λ_j q(ξ_j) = 0 for q ∈ Π_d,
 
-    the bordered system ``[[Φ, P], [Pᵀ, 0]]`` (Φ_jl = |ξ_j − ξ_l|³, P = [1 ξ η]); ``r³`` is
-    conditionally positive definite of order 2, so with the linear polynomial the system is
-    non-singular for sites not all on a line (Wendland 2005, Thm. 8.21). Differentiating at the
-    site (ξ = 0):
+    with π a polynomial of degree d: the bordered system ``[[Φ, P], [Pᵀ, 0]]``
+    (Φ_jl = |ξ_j − ξ_l|^p, P the monomials of degree ≤ d at the sites). ``r^p`` (p odd) is
+    conditionally positive definite of order ⌈p/2⌉, so for d ≥ ⌈p/2⌉ − 1 the system is
+    non-singular when the sites are unisolvent for Π_d (Wendland 2005, Thm. 8.21). With d = 2
+    the spline reproduces quadratics exactly, so the estimator has the quadratic precision the
+    patch schemes build on. Differentiating at the site (ξ = 0), with r_j = |ξ_j|:
 
-        ∇s(0) = (c₁, c₂) − 3 Σ_j λ_j r_j ξ_j,   ∇²s(0) = 3 Σ_j λ_j (r_j I + ξ_j ξ_jᵀ / r_j),
+        ∇s(0) = ∇π(0) − p Σ_j λ_j r_j^(p−2) ξ_j,
+        ∇²s(0) = ∇²π(0) + Σ_j λ_j (p r_j^(p−2) I + p(p−2) r_j^(p−4) ξ_j ξ_jᵀ)
 
-    with r_j = |ξ_j| (terms with r_j = 0 vanish), divided by h and h² for user units.
+    (terms with r_j = 0 vanish), divided by h and h² for unit coordinates.
 
-    A spline interpolant uses the data far better than a least-squares polynomial when sites are
-    sparse (36–100 sites): it is the most accurate estimator here on sparse data, at
-    about 10 µs a site.
+    A spline interpolant uses sparse data far better than a least-squares polynomial: it is
+    the most accurate estimator here on 36–100 sites, at about 60 µs a site.
     """
     points = triangulation.unit_points
     n = len(points)
     k = min(k, n)
     _, index = cKDTree(points).query(points, k=k, workers=-1)
     index = np.asarray(index).reshape(n, k)
+    npoly = 3 if degree == 1 else 6
+    size = k + npoly
     gradients = np.empty((n, 2))
     hessians = np.empty((n, 3))
-    size = k + 3
     for start in range(0, n, chunk):
         sites = np.arange(start, min(start + chunk, n))
         nb = index[sites]
@@ -230,27 +240,35 @@ def estimate_polyharmonic(triangulation: Triangulation, z: np.ndarray, k: int = 
         h = np.sqrt((d * d).sum(axis=2)).max(axis=1)
         xi = d / h[:, None, None]
         diff = xi[:, :, None, :] - xi[:, None, :, :]
+        poly = monomials(xi[..., 0], xi[..., 1], degree, constant=True)  # (c, k, npoly)
         system = np.zeros((len(sites), size, size))
-        system[:, :k, :k] = np.sqrt((diff * diff).sum(axis=3)) ** 3
-        system[:, :k, k] = 1.0
-        system[:, k, :k] = 1.0
-        system[:, :k, k + 1 :] = xi
-        system[:, k + 1 :, :k] = np.swapaxes(xi, 1, 2)
+        system[:, :k, :k] = np.sqrt((diff * diff).sum(axis=3)) ** power
+        system[:, :k, k:] = poly
+        system[:, k:, :k] = np.swapaxes(poly, 1, 2)
         rhs = np.zeros((len(sites), size))
         rhs[:, :k] = z[nb]
-        try:
-            solution = np.linalg.solve(system, rhs[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            solution = np.stack([np.linalg.lstsq(s, r, rcond=None)[0] for s, r in zip(system, rhs)])
+        solution = _solve_or_lstsq(system, rhs)
         lam, c = solution[:, :k], solution[:, k:]
         r = np.sqrt((xi * xi).sum(axis=2))  # (c, k)
-        g = c[:, 1:3] - 3 * np.einsum("ck,ck,ckd->cd", lam, r, xi)
         safe_r = np.where(r > 0, r, 1.0)
-        outer = np.where((r > 0)[..., None], xi[..., [0, 0, 1]] * xi[..., [0, 1, 1]] / safe_r[..., None], 0.0)
-        hess = 3 * (np.einsum("ck,ck->c", lam, r)[:, None] * np.array([1.0, 0.0, 1.0]) + np.einsum("ck,ckt->ct", lam, outer))
+        radial = np.where(r > 0, power * safe_r ** (power - 2), 0.0)
+        g = c[:, 1:3] - np.einsum("ck,ck,ckd->cd", lam, radial, xi)
+        curvature = np.where(r > 0, power * (power - 2) * safe_r ** (power - 4), 0.0)
+        outer = xi[..., [0, 0, 1]] * xi[..., [0, 1, 1]] * curvature[..., None]
+        hess = np.einsum("ck,ck->c", lam, radial)[:, None] * np.array([1.0, 0.0, 1.0]) + np.einsum("ck,ckt->ct", lam, outer)
+        if degree >= 2:
+            hess = hess + np.stack([2 * c[:, 3], c[:, 4], 2 * c[:, 5]], axis=1)
         gradients[sites] = g / h[:, None]
         hessians[sites] = hess / (h * h)[:, None]
     return gradients, hessians
+
+
+def _solve_or_lstsq(system: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Batched solve; a singular system (sites not unisolvent) gets the least-squares answer."""
+    try:
+        return np.linalg.solve(system, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return np.stack([np.linalg.lstsq(s, r, rcond=None)[0] for s, r in zip(system, rhs)])
 
 
 #: up to this many sites ``auto`` uses the local spline, above it the weighted cubic
@@ -258,14 +276,14 @@ AUTO_SPLINE_LIMIT = 2000
 
 
 def estimate_auto(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The default: :func:`estimate_polyharmonic` (k = 30) for up to ``AUTO_SPLINE_LIMIT``
+    """The default: :func:`estimate_polyharmonic` (r³ + quadratic, k = 40) for up to ``AUTO_SPLINE_LIMIT``
     sites, :func:`estimate_weighted` (cubic, k = 17) above.
 
     Measured (benchmarks/RESULTS.md): on sparse data (36 and 100 sites) the spline's
     gradients give the smaller surface errors on most functions; from about a thousand sites
-    both are equally accurate while the spline costs ~60 µs a site against ~3 µs, which
+    both are equally accurate while the spline costs ~0.1 ms a site against ~3 µs, which
     would break the build-time budget (≤ 1.3 × Delaunay) at 10⁴–10⁶ sites.
     """
     if triangulation.npoints <= AUTO_SPLINE_LIMIT:
-        return estimate_polyharmonic(triangulation, z, k=30)
-    return estimate_weighted(triangulation, z, k=17, degree=3)
+        return estimate_polyharmonic(triangulation, z, k=SPLINE_NEIGHBOURS, power=3, degree=2)
+    return estimate_weighted(triangulation, z, k=CUBIC_NEIGHBOURS, degree=3)

@@ -7,16 +7,19 @@ from __future__ import annotations
 
 from functools import partial
 
-from engine.derivatives import estimate_auto, estimate_lsq, estimate_polyharmonic, estimate_weighted
+from engine.derivatives import (
+    AUTO_SPLINE_LIMIT,
+    CUBIC_NEIGHBOURS,
+    RENKA_NEIGHBOURS,
+    SPLINE_NEIGHBOURS,
+    estimate_auto,
+    estimate_lsq,
+    estimate_polyharmonic,
+    estimate_weighted,
+)
 from engine.hooks import hookimpl
 from engine.types import DerivativeEstimator
 
-#: nearest sites used by the weighted fits (Renka's recommended NQ = 13, NC = 17; our
-#: measurement over table1/halton:100/halton:1000 is in benchmarks/RESULTS.md)
-RENKA_NEIGHBOURS = 13
-CUBIC_NEIGHBOURS = 17
-#: sites in each local polyharmonic spline (scan of 20/30/50 on table1 and halton:100: 30 best)
-SPLINE_NEIGHBOURS = 30
 
 ESTIMATORS = (
     DerivativeEstimator(
@@ -46,11 +49,11 @@ ESTIMATORS = (
     ),
     DerivativeEstimator(
         name="rbf",
-        estimate=partial(estimate_polyharmonic, k=SPLINE_NEIGHBOURS),
+        estimate=partial(estimate_polyharmonic, k=SPLINE_NEIGHBOURS, power=3, degree=2),
         label="Local polyharmonic spline",
-        description="Cubic polyharmonic spline (r^3 + linear) through the site and its nearest "
-        "sites, differentiated at the site. Most accurate on sparse data; about 60 us a site.",
-        parameters={"k": SPLINE_NEIGHBOURS, "kernel": "r^3", "degree": 1},
+        description="Cubic polyharmonic spline (r^3 + quadratic) through the site and its nearest "
+        "sites, differentiated at the site. Most accurate on sparse data; about 0.1 ms a site.",
+        parameters={"k": SPLINE_NEIGHBOURS, "kernel": "r^3", "degree": 2},
     ),
     DerivativeEstimator(
         name="auto",
@@ -58,7 +61,7 @@ ESTIMATORS = (
         label="Auto (rbf, cubic when large)",
         description="The default: rbf up to 2000 sites, cubic above, where both are equally "
         "accurate and rbf would dominate the build time.",
-        parameters={"rbf_up_to": 2000},
+        parameters={"rbf_up_to": AUTO_SPLINE_LIMIT},
     ),
 )
 
