@@ -224,6 +224,7 @@ def write_mesh(path: str | Path, mesh: Any, file_format: str | None = None) -> s
         raise ValueError(f"unknown mesh format {name!r}: use one of {', '.join(MESH_FORMATS)}")
     if name == "vtk":
         mesh = meshio.Mesh(mesh.points, mesh.cells, point_data={"z": mesh.points[:, 2].copy()})
+    options = {"binary": True} if name == "stl" else {}  # binary STL: compact, what viewers expect
     with atomic_path(path) as temporary:
-        meshio.write(temporary, mesh, file_format=MESH_FORMATS[name])
+        meshio.write(temporary, mesh, file_format=MESH_FORMATS[name], **options)
     return name

@@ -83,9 +83,10 @@ def finish(
         if not drop_nan:
             names = row_names(rows[:5]) if row_names is not None else rows[:5]
             shown = list_some(list(names), total=len(rows))
+            many = "s" if len(rows) > 1 else ""
             raise DataFileError(
                 path,
-                f"{len(rows)} {row_word}(s) with NaN, missing or infinite values ({row_word}s {shown}); "
+                f"{len(rows)} {row_word}{many} with NaN, missing or infinite values ({row_word}{many} {shown}); "
                 "fix them, or pass --drop-nan (drop_nan=True) to leave those rows out",
                 lines=names,
             )

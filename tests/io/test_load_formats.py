@@ -58,7 +58,7 @@ def test_npy_object_arrays_are_not_unpickled(tmp_path):
 def test_npy_nan_rows_are_named_by_index(tmp_path, points):
     points[[3, 17], 2] = np.nan
     np.save(tmp_path / "n.npy", points)
-    with pytest.raises(DataFileError, match=r"2 row\(s\) with NaN.*\(rows 3, 17\)"):
+    with pytest.raises(DataFileError, match=r"2 rows with NaN.*\(rows 3, 17\)"):
         load(tmp_path / "n.npy")
     assert load(tmp_path / "n.npy", drop_nan=True).n == len(points) - 2
 

@@ -110,7 +110,7 @@ def test_bad_rows_are_located_across_chunk_boundaries(tmp_path, monkeypatch):
         load(path)
     lines[33] = "32 2 16"
     write(path, "\n".join(lines) + "\n")
-    with pytest.raises(DataFileError, match=r"1 line\(s\) with NaN.*lines 51\)") as info:
+    with pytest.raises(DataFileError, match=r"1 line with NaN.*\(line 51\)") as info:
         load(path)
     assert info.value.lines == (51,)
     data = load(path, drop_nan=True)
@@ -123,7 +123,7 @@ def test_nan_and_empty_cells_are_errors_naming_lines_unless_dropped(tmp_path):
     with pytest.raises(DataFileError) as info:
         load(path)
     message = str(info.value)
-    assert "4 line(s) with NaN, missing or infinite values (lines 3, 5, 7, 8)" in message
+    assert "4 lines with NaN, missing or infinite values (lines 3, 5, 7, 8)" in message
     assert "--drop-nan" in message
     data = load(path, drop_nan=True)
     assert data.x.tolist() == [0, 1, 5] and data.z.tolist() == [1, 4, 1]

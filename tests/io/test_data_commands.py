@@ -1,0 +1,157 @@
+"""End to end: a data file in -> ``bezsurf eval/grid/export`` -> read back -> same as the Python API."""
+
+from __future__ import annotations
+
+import meshio
+import numpy as np
+import pytest
+
+import engine
+from engine.cli.main import main
+
+
+@pytest.fixture(scope="module")
+def scan(tmp_path_factory):
+    """A CSV 'scan' of Franke's function at 80 Halton sites, with an id column first."""
+    x, y = engine.datasets.halton(80, seed=4)
+    z = engine.functions()["franke"](x, y)
+    path = tmp_path_factory.mktemp("data") / "scan.csv"
+    np.savetxt(path, np.column_stack([np.arange(80), x, y, z]), delimiter=",", header="id,x,y,z", comments="", fmt="%.17g")
+    return path, engine.reconstruct(x, y, z)
+
+
+@pytest.fixture
+def queries(tmp_path, scan):
+    """30 random convex combinations of three sites (inside the hull), then two points outside."""
+    _, surf = scan
+    rng = np.random.default_rng(9)
+    sites = np.column_stack([surf.x, surf.y])
+    inside = np.einsum("mk,mkd->md", rng.dirichlet([1, 1, 1], 30), sites[rng.choice(len(sites), (30, 3))])
+    q = np.vstack([inside, [[1.5, 0.5], [-0.2, 0.1]]])
+    path = tmp_path / "q.csv"
+    np.savetxt(path, q, delimiter=",", header="x,y", comments="", fmt="%.17g")
+    return path, q
+
+
+def test_eval_matches_the_python_api_and_counts_outside_points(tmp_path, scan, queries, capsys):
+    data, surf = scan
+    qpath, q = queries
+    out = tmp_path / "values.csv"
+    assert main(["eval", "--data", str(data), "--at", str(qpath), "--gradient", "--out", str(out)]) == 0
+    assert "2 of 32 query points are outside the convex hull" in capsys.readouterr().err
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    assert rows.dtype.names == ("x", "y", "z", "gx", "gy")
+    gx, gy = surf.gradient(q[:, 0], q[:, 1])
+    np.testing.assert_allclose(rows["z"], surf(q[:, 0], q[:, 1]), rtol=1e-13, atol=1e-15, equal_nan=True)
+    np.testing.assert_allclose(rows["gx"], gx, rtol=1e-13, atol=1e-14, equal_nan=True)
+    np.testing.assert_allclose(rows["gy"], gy, rtol=1e-13, atol=1e-14, equal_nan=True)
+    assert np.isnan(rows["z"][-2:]).all() and not np.isnan(rows["z"][:-2]).any()
+
+
+def test_eval_writes_csv_to_stdout_without_out(scan, queries, capsys):
+    data, surf = scan
+    qpath, q = queries
+    assert main(["eval", "--data", str(data), "--at", str(qpath)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "x,y,z" and len(lines) == len(q) + 1
+    assert float(lines[1].split(",")[2]) == pytest.approx(float(surf(q[0, 0], q[0, 1])), rel=1e-13)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npy", ".npz"])
+def test_grid_matches_surface_grid(tmp_path, scan, suffix):
+    data, surf = scan
+    out = tmp_path / f"grid{suffix}"
+    assert main(["grid", "--data", str(data), "--size", "9,6", "--bbox", "0,1,0,1", "--out", str(out)]) == 0
+    xs, ys = np.linspace(0, 1, 9), np.linspace(0, 1, 6)
+    expected = surf.grid(xs, ys)
+    if suffix == ".csv":
+        rows = np.genfromtxt(out, delimiter=",", names=True)
+        got = rows["z"].reshape(len(ys), len(xs))
+    elif suffix == ".npy":
+        got = np.load(out)
+    else:
+        with np.load(out) as archive:
+            got = archive["z"]
+            np.testing.assert_array_equal(archive["x"], xs)
+    np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-15, equal_nan=True)
+
+
+@pytest.mark.parametrize("fmt", ["obj", "stl", "ply", "vtk"])
+def test_export_writes_a_mesh_on_the_surface(tmp_path, scan, fmt, capsys):
+    data, surf = scan
+    out = tmp_path / f"surface.{fmt}"
+    assert main(["export", "--data", str(data), "--format", fmt, "--resolution", "3", "--out", str(out)]) == 0
+    assert f"to {out} ({fmt})" in capsys.readouterr().err
+    mesh = meshio.read(out)
+    assert len(mesh.cells_dict["triangle"]) == surf.triangulation.ntriangles * 9
+    p = mesh.points
+    expected = surf(p[:, 0], p[:, 1])
+    inside = ~np.isnan(expected)  # float32 STL rounds some hull points a hair outside the hull
+    assert inside.mean() > (0.9 if fmt == "stl" else 1 - 1e-12)
+    np.testing.assert_allclose(p[inside, 2], expected[inside], atol=1e-5 if fmt == "stl" else 1e-12)
+
+
+def test_columns_and_drop_nan_reach_the_loader(tmp_path, capsys):
+    x, y = engine.datasets.halton(40, seed=1)
+    z = x + 2 * y
+    path = tmp_path / "s.txt"
+    lines = ["h e n"] + [f"{c} {a} {b}" for a, b, c in zip(x, y, z)] + ["nan 0.5 0.5"]
+    path.write_text("\n".join(lines) + "\n")
+    q = tmp_path / "q.csv"
+    q.write_text("x,y\n0.5,0.5\n")
+    out = tmp_path / "v.csv"
+    argv = ["eval", "--data", str(path), "--columns", "e,n,h", "--at", str(q), "--out", str(out)]
+    assert main(argv) == 2
+    assert "line 42" in capsys.readouterr().err and not out.exists()
+    assert main([*argv, "--drop-nan"]) == 0
+    assert "left out 1 row(s)" in capsys.readouterr().err
+    assert np.genfromtxt(out, delimiter=",", names=True)["z"] == pytest.approx(0.5 + 2 * 0.5, abs=1e-12)
+
+
+def test_generated_sites_need_a_function(tmp_path, queries, capsys):
+    qpath, q = queries
+    assert main(["eval", "--data", "halton:50", "--at", str(qpath)]) == 2
+    assert "add --function NAME" in capsys.readouterr().err
+    assert main(["eval", "--data", "halton:50", "--function", "saddle", "--at", str(qpath)]) == 0
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("", "no data rows (the file is empty)"),
+        ("x,y,z\n0,0,1\n1,0,2\n0,1,3\n0,0,5\n", "duplicate"),
+        ("x,y,z\n0,0,1\n1,0,oops\n0,1,3\n", "line 3, column 3 (z): 'oops' is not a number"),
+    ],
+)
+def test_bad_data_fails_with_one_line_and_leaves_no_output(tmp_path, content, message, capsys):
+    data = tmp_path / "bad.csv"
+    data.write_text(content)
+    out = tmp_path / "grid.npy"
+    assert main(["grid", "--data", str(data), "--size", "5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bezsurf: error: ") and message in err.lower() and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
+
+
+def test_binary_file_as_data_is_a_clear_error(tmp_path, capsys):
+    data = tmp_path / "scan.csv"
+    data.write_bytes(b"\x93NUMPY\x01\x00v\x00" + bytes(200))
+    assert main(["export", "--data", str(data), "--out", str(tmp_path / "s.obj")]) == 2
+    assert "binary file, not delimited text" in capsys.readouterr().err
+    assert not (tmp_path / "s.obj").exists()
+
+
+def test_export_format_and_suffix_must_agree(tmp_path, scan, capsys):
+    data, _ = scan
+    assert main(["export", "--data", str(data), "--format", "stl", "--out", str(tmp_path / "s.obj")]) == 2
+    assert "does not match" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["eval", "grid", "export"])
+def test_every_data_command_has_help_with_examples(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    text = capsys.readouterr().out
+    assert "examples:" in text and f"bezsurf {command} --data" in text
+    assert "--columns" in text and "--drop-nan" in text

@@ -1,0 +1,122 @@
+"""Exports: grids (CSV/NPY/NPZ) and triangle meshes (OBJ/STL/PLY/VTK) read back with numpy/meshio."""
+
+from __future__ import annotations
+
+import meshio
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+import engine
+from engine.io.export import grid_axes, refine_triangles, surface_mesh, write_grid, write_mesh, write_table
+
+
+@pytest.fixture(scope="module")
+def surface():
+    x, y = engine.datasets.halton(60, seed=2)
+    return engine.reconstruct(x, y, engine.functions()["franke"](x, y))
+
+
+def signed_areas(px, py, faces):
+    a, b = px[faces], py[faces]
+    return 0.5 * ((a[:, 1] - a[:, 0]) * (b[:, 2] - b[:, 0]) - (a[:, 2] - a[:, 0]) * (b[:, 1] - b[:, 0]))
+
+
+@pytest.mark.parametrize("r", [1, 2, 3, 6])
+def test_refinement_tiles_the_hull_with_ccw_triangles_and_shared_seams(surface, r):
+    x, y, tris = surface.x, surface.y, surface.triangulation.triangles
+    px, py, faces, owner = refine_triangles(x, y, tris, r)
+    assert faces.shape == (len(tris) * r * r, 3)
+    areas = signed_areas(px, py, faces)
+    assert areas.min() > 0
+    assert areas.sum() == pytest.approx(ConvexHull(np.column_stack([x, y])).volume, rel=1e-12)
+    np.testing.assert_array_equal(px[: len(x)], x)  # the sites come first, in order
+    # watertight: every edge is shared by two faces except the hull's, each cut into r pieces
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    hull_edges = len(ConvexHull(np.column_stack([x, y])).simplices)
+    assert set(counts.tolist()) <= {1, 2} and (counts == 1).sum() == hull_edges * r
+    assert len(np.unique(np.round(np.column_stack([px, py]), 12), axis=0)) == len(px)  # no duplicate points
+    # each point lies in (or on) the triangle said to own it
+    corners = tris[owner]
+    for k in range(3):
+        i, j = corners[:, (k + 1) % 3], corners[:, (k + 2) % 3]
+        cross = (x[j] - x[i]) * (py - y[i]) - (y[j] - y[i]) * (px - x[i])
+        assert cross.min() > -1e-12
+
+
+def test_refinement_rejects_a_bad_resolution():
+    with pytest.raises(ValueError, match="positive integer"):
+        refine_triangles(np.zeros(3), np.zeros(3), np.array([[0, 1, 2]]), 0)
+
+
+def test_surface_mesh_passes_through_the_data_and_follows_the_surface(surface):
+    mesh = surface_mesh(surface, resolution=3)
+    p = mesh.points
+    n = len(surface.x)
+    np.testing.assert_array_equal(p[:n, 2], surface.z)
+    np.testing.assert_allclose(p[n:, 2], surface(p[n:, 0], p[n:, 1]), rtol=0, atol=1e-12)
+    assert not np.isnan(p).any()
+
+
+@pytest.mark.parametrize("fmt", ["obj", "stl", "ply", "vtk"])
+def test_mesh_formats_read_back_with_meshio(tmp_path, surface, fmt):
+    mesh = surface_mesh(surface, resolution=2)
+    path = tmp_path / f"surface.{fmt}"
+    assert write_mesh(path, mesh) == fmt
+    back = meshio.read(path)
+    triangles = back.cells_dict["triangle"]
+    assert len(triangles) == len(mesh.cells[0].data)
+    # compare the triangles as sets of corner coordinates (STL stores no shared vertices)
+    tol = 1e-6 if fmt == "stl" else 1e-12  # STL is float32
+
+    def corner_sets(points, faces):
+        corners = points[faces][:, :, :3]
+        order = np.lexsort(corners.reshape(len(faces), -1).T[::-1])
+        return corners[order]
+
+    np.testing.assert_allclose(
+        corner_sets(back.points, triangles), corner_sets(mesh.points, mesh.cells[0].data), atol=tol, rtol=0
+    )
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def test_unknown_mesh_format_is_refused(tmp_path, surface):
+    with pytest.raises(ValueError, match="unknown mesh format 'dxf'"):
+        write_mesh(tmp_path / "s.dxf", surface_mesh(surface, 1))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_grid_csv_npy_npz_round_trip(tmp_path, surface):
+    xs, ys = grid_axes(surface.bounds, (7, 5))
+    z, gx, gy = surface.grid(xs, ys, gradient=True)
+    write_grid(tmp_path / "g.csv", xs, ys, z, gradient=(gx, gy))
+    rows = np.genfromtxt(tmp_path / "g.csv", delimiter=",", names=True)
+    assert rows.dtype.names == ("x", "y", "z", "gx", "gy")
+    np.testing.assert_allclose(rows["x"], np.tile(xs, len(ys)), rtol=1e-14)
+    np.testing.assert_allclose(rows["y"], np.repeat(ys, len(xs)), rtol=1e-14)
+    np.testing.assert_allclose(rows["z"], z.ravel(), rtol=1e-13, equal_nan=True)
+    np.testing.assert_allclose(rows["gy"], gy.ravel(), rtol=1e-13, equal_nan=True)
+    write_grid(tmp_path / "g.npy", xs, ys, z)
+    np.testing.assert_array_equal(np.load(tmp_path / "g.npy"), z)
+    write_grid(tmp_path / "g.npz", xs, ys, z, gradient=(gx, gy))
+    with np.load(tmp_path / "g.npz") as archive:
+        np.testing.assert_array_equal(archive["x"], xs)
+        np.testing.assert_array_equal(archive["z"], z)
+        np.testing.assert_array_equal(archive["gx"], gx)
+    with pytest.raises(ValueError, match="must end in"):
+        write_grid(tmp_path / "g.txt", xs, ys, z)
+
+
+def test_grid_axes_validates_the_box_and_size():
+    with pytest.raises(ValueError, match="at least 2 x 2"):
+        grid_axes((0, 1, 0, 1), (1, 5))
+    with pytest.raises(ValueError, match="xmin < xmax"):
+        grid_axes((1, 0, 0, 1), (3, 3))
+
+
+def test_write_table_to_a_stream(capsys):
+    import sys
+
+    write_table(sys.stdout, {"x": np.array([0.5, 1.0]), "z": np.array([np.nan, 0.1])})
+    assert capsys.readouterr().out == "x,z\n0.5,nan\n1,0.1\n"
