@@ -1,0 +1,110 @@
+"""``bezsurf report``: max and RMS errors against the true functions, as a table or JSON.
+
+For every function × estimator × scheme asked for, the sites of the data set are sampled from
+the function, the surface is rebuilt and compared with the function on a grid × grid lattice
+(:func:`engine.errors`). An ``exact`` row per scheme, built from the function's analytic
+gradient, is the reference: it shows the error of the patch scheme alone. A function registered
+without a gradient gets that row marked unavailable instead of an error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+EPILOG = """examples:
+  bezsurf report                                   # table1, six functions, default method
+  bezsurf report --data halton:1000 --estimators all --schemes all
+  bezsurf report --functions franke,steep --json   # machine-readable
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "report",
+        help="error table of reconstructions against the test functions",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file (its sites) [table1]")
+    parser.add_argument("--functions", default="all", help="comma-separated test functions, or all [all]")
+    parser.add_argument("--estimators", default=None, help="comma-separated estimators, or all [the default]")
+    parser.add_argument("--schemes", default=None, help="comma-separated patch schemes, or all [the default]")
+    parser.add_argument("--grid", type=int, default=33, help="evaluate errors on a GRID x GRID lattice [33]")
+    parser.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
+    parser.set_defaults(func=run)
+
+
+def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int) -> list[dict[str, Any]]:
+    """One dict per (function, estimator or exact, scheme) with the measured errors."""
+    import engine
+    from engine.cli.common import load_sites
+
+    x, y, _ = load_sites(data)
+    table = engine.functions()
+    out: list[dict[str, Any]] = []
+    for name in functions:
+        f = table[name]
+        z = f(x, y)
+        for scheme in schemes:
+            for estimator in [*estimators, "exact"]:
+                row: dict[str, Any] = {
+                    "function": name,
+                    "estimator": estimator,
+                    "scheme": scheme,
+                    "data": data,
+                    "n": int(len(x)),
+                }
+                if estimator == "exact":
+                    if f.gradient is None:
+                        row.update(max_error=None, rms_error=None, note=f"{name} has no analytic gradient")
+                        out.append(row)
+                        continue
+                    surf = engine.reconstruct(x, y, z, scheme=scheme, gradients=f.gradient(x, y))
+                else:
+                    surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
+                summary = engine.errors(surf, f, grid=grid)
+                row.update(max_error=summary.max_error, rms_error=summary.rms_error)
+                out.append(row)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    import engine
+    from engine.cli.common import split_names
+
+    functions = split_names(args.functions, list(engine.functions()), "function")
+    estimators = split_names(args.estimators or engine.DEFAULT_ESTIMATOR, list(engine.estimators()), "estimator")
+    schemes = split_names(args.schemes or engine.DEFAULT_SCHEME, list(engine.schemes()), "scheme")
+    if args.grid < 2:
+        raise ValueError(f"--grid must be at least 2, got {args.grid}")
+    results = rows(args.data, functions, estimators, schemes, args.grid)
+    if args.json:
+        json.dump(results, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    _print_table(results, args)
+    return 0
+
+
+def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    n = results[0]["n"] if results else 0
+    table = Table(title=f"Errors on a {args.grid}x{args.grid} grid, data {args.data} (n = {n})")
+    for column in ("function", "estimator", "scheme"):
+        table.add_column(column)
+    table.add_column("max error", justify="right")
+    table.add_column("RMS error", justify="right")
+    for row in results:
+        if row["max_error"] is None:
+            cells = ("unavailable", row.get("note", ""))
+        else:
+            cells = (f"{row['max_error']:.3e}", f"{row['rms_error']:.3e}")
+        style = "dim" if row["estimator"] == "exact" else None
+        table.add_row(row["function"], row["estimator"], row["scheme"], *cells, style=style)
+    Console().print(table)
