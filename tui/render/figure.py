@@ -1,0 +1,199 @@
+"""Publication figures of the five views with matplotlib: ``bezsurf plot --out fig.png|.svg``.
+
+The terminal renderer draws for the screen; this module draws the same five views
+(``triplot``, ``trimesh``, ``mesh``, ``surf``, ``contour``; see :mod:`tui.render.views`) as
+vector (SVG, PDF) or high-resolution raster (PNG) files for papers and reports, in the look of
+the paper's MATLAB figures: MATLAB's default camera (azimuth -37.5°, elevation 30°) and a
+parula colour map.
+
+matplotlib is an optional extra (``pip install 'bezsurf[figures]'``), imported only when a
+figure is drawn, always with the non-interactive Agg canvas (no display needed, safe over
+SSH and in threads: no pyplot global state). The file is written atomically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
+#: suffix -> matplotlib format
+FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+PNG_DPI = 200
+FIGSIZE = (6.4, 4.8)  # inches; 1280 x 960 pixels as PNG
+LINE_COLOR = (0.0, 0.27, 0.67)
+SITE_COLOR = (0.8, 0.0, 0.0)
+
+
+def render_figure(
+    view: str,
+    surface: Any,
+    function: Any,
+    path: str | Path,
+    *,
+    azimuth: float = -37.5,
+    elevation: float = 30.0,
+    grid: int = 60,
+    title: str | None = None,
+) -> Path:
+    """Draw ``view`` of ``surface`` into ``path`` (PNG, SVG or PDF, by suffix) and return it.
+
+    ``function`` is the test function the data came from, or ``None`` for a data file: it
+    only names the figure, and ``trimesh`` lifts the triangles to its values at the sites
+    (to the data values ``surface.z`` without it). ``grid`` is the number of nodes per axis
+    of the grid that ``mesh``, ``surf`` and ``contour`` evaluate the surface on.
+
+    >>> import engine, tempfile, pathlib                     # doctest: +SKIP
+    >>> x, y = engine.datasets.table1(); f = engine.functions()["franke"]
+    >>> render_figure("surf", engine.reconstruct(x, y, f(x, y)), f, pathlib.Path(tempfile.mkdtemp()) / "s.png")
+    """
+    path = Path(path)
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r}; views: {', '.join(VIEWS)}")
+    file_format = FORMATS.get(path.suffix.lower())
+    if file_format is None:
+        raise ValueError(f"{path}: figure files must end in {', '.join(FORMATS)}")
+    if int(grid) != grid or grid < 2:
+        raise ValueError(f"grid must be an integer of at least 2, got {grid!r}")
+    figure_class, canvas_class = _matplotlib()
+    from engine.io.atomic import atomic_path
+
+    fig = figure_class(figsize=FIGSIZE, layout="constrained")
+    canvas_class(fig)
+    name = _name(function, surface)
+    draw = {"triplot": _triplot, "trimesh": _trimesh, "mesh": _mesh, "surf": _surf, "contour": _contour}[view]
+    ax = draw(fig, surface, function, int(grid))
+    if ax.name == "3d":
+        ax.view_init(elev=elevation, azim=azimuth)
+    ax.set_title(title if title is not None else f"{view}: {name}")
+    import matplotlib
+
+    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "bezsurf"}):
+        with atomic_path(path) as temporary:
+            fig.savefig(temporary, format=file_format, dpi=PNG_DPI, metadata=_metadata(file_format))
+    return path
+
+
+def _matplotlib():
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise ValueError(
+            "figures need matplotlib, an optional extra: pip install 'bezsurf[figures]' (or pip install matplotlib)"
+        ) from None
+    return Figure, FigureCanvasAgg
+
+
+def _metadata(file_format: str) -> dict[str, Any]:
+    # no creation date, so the same figure gives the same file (reproducible builds of papers)
+    if file_format == "svg":
+        return {"Date": None, "Creator": "bezsurf"}
+    if file_format == "pdf":
+        return {"CreationDate": None, "Creator": "bezsurf"}
+    return {"Software": "bezsurf"}
+
+
+def _colormap():
+    from matplotlib.colors import ListedColormap
+
+    try:
+        from tui.render.colormap import parula
+    except ImportError:  # pragma: no cover - the TUI renderer ships with this module
+        return "viridis"
+    return ListedColormap(parula(np.linspace(0.0, 1.0, 256)), name="parula")
+
+
+def _name(function: Any, surface: Any) -> str:
+    if function is not None:
+        return str(getattr(function, "label", None) or getattr(function, "name", None) or "function")
+    return f"{len(surface.x)} data sites"
+
+
+def _triangulation(surface: Any):
+    from matplotlib.tri import Triangulation
+
+    return Triangulation(surface.x, surface.y, np.asarray(surface.triangulation.triangles))
+
+
+def _site_heights(surface: Any, function: Any) -> np.ndarray:
+    if function is None:
+        return np.asarray(surface.z, dtype=float)
+    return np.asarray(function(surface.x, surface.y), dtype=float)
+
+
+def _grid(surface: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    xmin, xmax, ymin, ymax = surface.bounds
+    xs, ys = np.linspace(xmin, xmax, n), np.linspace(ymin, ymax, n)
+    X, Y = np.meshgrid(xs, ys)
+    return X, Y, np.asarray(surface.grid(xs, ys), dtype=float)
+
+
+def _axes3d(fig):
+    ax = fig.add_subplot(projection="3d")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    ax.set_box_aspect((1.0, 1.0, 0.75))
+    return ax
+
+
+def _triplot(fig, surface, function, n):
+    ax = fig.add_subplot()
+    ax.triplot(_triangulation(surface), color=LINE_COLOR, linewidth=0.7)
+    ax.plot(surface.x, surface.y, "o", color=SITE_COLOR, markersize=3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    return ax
+
+
+def _trimesh(fig, surface, function, n):
+    ax = _axes3d(fig)
+    z = _site_heights(surface, function)
+    ax.plot_trisurf(_triangulation(surface), z, color="white", edgecolor=LINE_COLOR, linewidth=0.5, shade=False)
+    return ax
+
+
+def _mesh(fig, surface, function, n):
+    ax = _axes3d(fig)
+    X, Y, Z = _grid(surface, n)
+    ax.plot_surface(X, Y, Z, rstride=1, cstride=1, color="white", edgecolor=LINE_COLOR, linewidth=0.4, shade=False)
+    return ax
+
+
+def _surf(fig, surface, function, n):
+    ax = _axes3d(fig)
+    X, Y, Z = _grid(surface, n)
+    cmap = _colormap()
+    drawn = ax.plot_surface(
+        X, Y, Z, rstride=1, cstride=1, cmap=cmap, edgecolor=(0, 0, 0, 0.35), linewidth=0.2,
+        vmin=np.nanmin(Z), vmax=np.nanmax(Z),
+    )
+    fig.colorbar(drawn, ax=ax, shrink=0.6, pad=0.08, label="z")
+    return ax
+
+
+def _contour(fig, surface, function, n):
+    ax = fig.add_subplot()
+    X, Y, Z = _grid(surface, n)
+    lines = ax.contour(X, Y, np.ma.masked_invalid(Z), levels=10, cmap=_colormap(), linewidths=1.0)
+    ax.clabel(lines, inline=True, fontsize=7, fmt="%.3g")
+    hull = _hull(surface)
+    ax.plot(hull[:, 0], hull[:, 1], color=(0.45, 0.45, 0.45), linewidth=0.6)
+    fig.colorbar(lines, ax=ax, shrink=0.8, label="z")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    return ax
+
+
+def _hull(surface) -> np.ndarray:
+    """The convex hull of the sites as a closed (k+1, 2) polyline: where the surface ends."""
+    from scipy.spatial import ConvexHull
+
+    points = np.column_stack([surface.x, surface.y])
+    ring = ConvexHull(points).vertices
+    return points[np.append(ring, ring[0])]
