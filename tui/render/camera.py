@@ -1,0 +1,116 @@
+r"""The orthographic camera of the 3-D views, with MATLAB's ``view(az, el)`` convention.
+
+MATLAB's ``viewmtx(az, el)`` (and so the paper's Fig. 5/6 pictures) maps a point
+:math:`p = (x, y, z)` of the plot box to
+
+.. math::
+
+    \begin{pmatrix} u \\ v \\ d \end{pmatrix} =
+    \begin{pmatrix}
+        \cos a            & \sin a            & 0      \\
+        -\sin e \sin a    & \sin e \cos a     & \cos e \\
+        \cos e \sin a     & -\cos e \cos a    & \sin e
+    \end{pmatrix} p
+
+with azimuth :math:`a` measured counter-clockwise about :math:`z` from the negative
+:math:`y` axis and elevation :math:`e` above the :math:`xy` plane. :math:`u` runs to the right
+of the screen, :math:`v` up, and :math:`d` towards the viewer: of two points on one line of
+sight, the one with the larger :math:`d` hides the other. The default view
+``az = -37.5°, el = 30°`` puts the viewer at negative :math:`x` and :math:`y`, above the data,
+so the corner :math:`(x_{min}, y_{min})` is nearest.
+
+Before projection the data are mapped into a plot box centred on the origin whose sides have
+the ratio :data:`BOX_ASPECT` (MATLAB stretches each axis to fill its box the same way), so a
+surface with z in millimetres and x, y in metres is still drawn at a readable height.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+#: MATLAB's default 3-D view
+DEFAULT_AZIMUTH = -37.5
+DEFAULT_ELEVATION = 30.0
+#: relative side lengths of the plot box (x, y, z)
+BOX_ASPECT = (1.0, 1.0, 0.75)
+MIN_ZOOM, MAX_ZOOM = 0.25, 8.0
+
+
+@dataclass(frozen=True)
+class Camera:
+    """View direction and zoom of a 3-D view; immutable, so each change makes a new camera.
+
+    >>> cam = Camera()
+    >>> cam.rotated(15, 0).azimuth
+    -22.5
+    >>> Camera(elevation=85).rotated(0, 30).elevation
+    90.0
+    """
+
+    azimuth: float = DEFAULT_AZIMUTH
+    elevation: float = DEFAULT_ELEVATION
+    zoom: float = 1.0
+
+    def rotated(self, d_azimuth: float, d_elevation: float) -> "Camera":
+        """Turn the viewpoint; azimuth wraps into (-180, 180], elevation stops at ±90."""
+        azimuth = (self.azimuth + d_azimuth + 180.0) % 360.0 - 180.0
+        if azimuth == -180.0:
+            azimuth = 180.0
+        elevation = float(np.clip(self.elevation + d_elevation, -90.0, 90.0))
+        return replace(self, azimuth=azimuth, elevation=elevation)
+
+    def zoomed(self, factor: float) -> "Camera":
+        """Multiply the zoom by ``factor`` (kept within [0.25, 8])."""
+        return replace(self, zoom=float(np.clip(self.zoom * factor, MIN_ZOOM, MAX_ZOOM)))
+
+    def matrix(self) -> np.ndarray:
+        """The 3x3 rotation ``[right; up; towards viewer]`` of MATLAB's ``viewmtx``."""
+        a = np.radians(self.azimuth)
+        e = np.radians(self.elevation)
+        sa, ca, se, ce = np.sin(a), np.cos(a), np.sin(e), np.cos(e)
+        return np.array(
+            [
+                [ca, sa, 0.0],
+                [-se * sa, se * ca, ce],
+                [ce * sa, -ce * ca, se],
+            ]
+        )
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Project plot-box points ``(..., 3)`` to ``(..., 3)`` = (u right, v up, depth to viewer).
+
+        >>> p = Camera(azimuth=0, elevation=0).project(np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, 1]]))
+        >>> p.round(12).tolist()
+        [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]
+        """
+        return np.asarray(points, dtype=float) @ self.matrix().T
+
+
+def to_box(
+    points: np.ndarray,
+    bounds: tuple[float, float, float, float, float, float],
+    aspect: tuple[float, float, float] = BOX_ASPECT,
+) -> np.ndarray:
+    """Map data points ``(..., 3)`` into the plot box centred on 0 with sides ``aspect``.
+
+    ``bounds`` is ``(xmin, xmax, ymin, ymax, zmin, zmax)``; a flat axis (min == max) maps to 0.
+
+    >>> to_box(np.array([[0.0, 0, 0], [1, 2, 3]]), (0, 1, 0, 2, 0, 3)).tolist()
+    [[-0.5, -0.5, -0.375], [0.5, 0.5, 0.375]]
+    """
+    points = np.asarray(points, dtype=float)
+    lo = np.array(bounds[0::2], dtype=float)
+    hi = np.array(bounds[1::2], dtype=float)
+    extent = hi - lo
+    safe = np.where(extent > 0, extent, 1.0)
+    unit = np.where(extent > 0, (points - lo) / safe - 0.5, 0.0)
+    return unit * np.asarray(aspect, dtype=float)
+
+
+def box_corners(aspect: tuple[float, float, float] = BOX_ASPECT) -> np.ndarray:
+    """The eight corners (8, 3) of the plot box, index bits = (x high, y high, z high)."""
+    half = np.asarray(aspect, dtype=float) / 2
+    bits = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], dtype=float)
+    return (bits * 2 - 1) * half

@@ -1,0 +1,635 @@
+"""Draw a :class:`~tui.render.scene.Scene` with plotext into a string of text with ANSI colours.
+
+This is the one renderer both front ends use: the Textual app shows the string (as Rich
+``Text``) in its plot panes, and ``bezsurf plot`` prints it or saves it as text or HTML. It
+never imports Textual.
+
+How a picture is made:
+
+1. the size in characters fixes plotext's canvas (the frame, tick labels and title take the
+   rest; :func:`canvas_size` mirrors plotext's own arithmetic, and a test pins it);
+2. the scene is mapped to *pixels* of that canvas, braille resolution (2 x 4 per character);
+   2-D views fill the canvas, 3-D views go through the orthographic
+   :class:`~tui.render.camera.Camera` with the plot box kept in proportion;
+3. lines, sites and axes are rasterised with numpy (:mod:`tui.render.raster`), hidden lines
+   removed with a depth buffer of the surface, and each character cell gets one colour
+   (the nearest thing in it), so the output does not depend on plotext's drawing order;
+4. the pixels go to plotext as one braille scatter, filled cells (``surf``) as half-block
+   text with foreground and background colours, labels as text; plotext lays out the frame,
+   ticks and title and builds the string.
+
+Every plot gets its own plotext figure object, so nothing leaks between plots or threads
+through plotext's module-level figure.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from tui.render.camera import Camera, box_corners, to_box
+from tui.render.colormap import Palette, palette, parula
+from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
+from tui.render.scene import Scene
+from tui.render.ticks import format_ticks, format_value, nice_ticks
+
+MIN_WIDTH, MIN_HEIGHT = 12, 5
+#: pixels per character cell with braille markers
+PX, PY = 2, 4
+#: light direction for surf shading, in camera coordinates (right, up, towards viewer)
+LIGHT = np.array([-0.35, 0.45, 0.82]) / np.linalg.norm([-0.35, 0.45, 0.82])
+
+# drawing priorities: when several things share a character cell, the highest one colours it
+_AXIS, _LINE, _SITE = 0.0, 1.0, 3.0
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the data go inside the figure: canvas size in characters and the data area."""
+
+    width: int
+    height: int
+    canvas_cols: int
+    canvas_rows: int
+    data_cols: int  # the leftmost data_cols columns of the canvas; a legend may take the rest
+    ytick_width: int = 0
+
+    @property
+    def pixels(self) -> tuple[int, int]:
+        return self.canvas_cols * PX, self.canvas_rows * PY
+
+    @property
+    def data_pixels(self) -> tuple[int, int]:
+        return self.data_cols * PX, self.canvas_rows * PY
+
+
+def canvas_size(width: int, height: int, *, frame: bool, title: bool, xticks: bool, ytick_width: int) -> tuple[int, int]:
+    """The size in characters of plotext's data canvas inside a ``width x height`` figure.
+
+    Mirrors ``plotext._build.build_plot``: the frame takes a row or column on each side, the
+    lower x tick labels one row, the left y tick labels their width, the title one row.
+    """
+    cols = width - (2 if frame else 0) - ytick_width
+    rows = height - (2 if frame else 0) - (1 if xticks else 0) - (1 if title else 0)
+    return cols, rows
+
+
+def new_figure(width: int, height: int):
+    """A fresh plotext figure object of exactly ``width x height`` characters, no colours of
+    its own (the terminal's foreground and background show through)."""
+    from plotext._figure import _figure_class
+
+    fig = _figure_class()
+    fig._limit_size(False, False)  # do not shrink to the terminal running us
+    fig.plotsize(width, height)
+    fig.theme("clear")
+    return fig
+
+
+# bit of each dot in a braille cell, indexed [column 0-1, row 0-3 from the top] (Unicode order)
+_BRAILLE_BITS = np.array([[0x01, 0x02, 0x04, 0x40], [0x08, 0x10, 0x20, 0x80]], dtype=np.int64)
+
+
+class PixelCanvas:
+    """Lit braille pixels with a colour and a priority each, resolved to one colour per cell."""
+
+    def __init__(self, cols: int, rows: int):
+        self.cols, self.rows = cols, rows
+        self.width, self.height = cols * PX, rows * PY
+        self._ix: list[np.ndarray] = []
+        self._iy: list[np.ndarray] = []
+        self._rgb: list[np.ndarray] = []
+        self._priority: list[np.ndarray] = []
+
+    def add(self, ix: np.ndarray, iy: np.ndarray, rgb: np.ndarray | tuple[int, int, int], priority) -> None:
+        """Light pixels; ``rgb`` is one colour or (k, 3) integers, ``priority`` scalar or (k,)."""
+        ix = np.asarray(ix, dtype=np.intp).ravel()
+        iy = np.asarray(iy, dtype=np.intp).ravel()
+        keep = (ix >= 0) & (ix < self.width) & (iy >= 0) & (iy < self.height)
+        if not keep.any():
+            return
+        rgb = np.broadcast_to(np.asarray(rgb, dtype=np.int64), (len(ix), 3))
+        prio = np.broadcast_to(np.asarray(priority, dtype=float), (len(ix),))
+        self._ix.append(ix[keep])
+        self._iy.append(iy[keep])
+        self._rgb.append(rgb[keep])
+        self._priority.append(prio[keep])
+
+    def _merged(self):
+        if not self._ix:
+            z = np.zeros(0, np.intp)
+            return z, z, np.zeros((0, 3), np.int64), np.zeros(0)
+        return (np.concatenate(self._ix), np.concatenate(self._iy),
+                np.concatenate(self._rgb), np.concatenate(self._priority))
+
+    def cells(self) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
+        """Lit character cells ``(col, row, glyph, rgb)``, rows counted from the bottom: the
+        pixels of each cell encoded as one Unicode braille character (U+2800 + dot bits), in
+        the colour of the cell's highest-priority pixel (ties: the first added)."""
+        ix, iy, rgb, prio = self._merged()
+        if len(ix) == 0:
+            return ix, iy, [], rgb
+        cell = (iy // PY) * self.cols + ix // PX
+        order = np.lexsort((np.arange(len(ix)), -prio, cell))
+        cell_sorted = cell[order]
+        head = np.ones(len(order), dtype=bool)
+        head[1:] = cell_sorted[1:] != cell_sorted[:-1]
+        winners = order[head]  # one per lit cell, in increasing cell order
+        lit = cell[winners]
+        bits = np.zeros(self.cols * self.rows, dtype=np.int64)
+        np.bitwise_or.at(bits, cell, _BRAILLE_BITS[ix % PX, PY - 1 - iy % PY])
+        glyphs = [chr(0x2800 + b) for b in bits[lit].tolist()]
+        return lit % self.cols, lit // self.cols, glyphs, rgb[winners]
+
+    def lit(self) -> np.ndarray:
+        """Boolean (height, width) image of the lit pixels, row 0 at the bottom."""
+        ix, iy, _, _ = self._merged()
+        image = np.zeros((self.height, self.width), dtype=bool)
+        image[iy, ix] = True
+        return image
+
+
+class Cells:
+    """Text placed at character cells of the canvas: (column, row from the bottom, text,
+    foreground, background, alignment); drawn after the pixels, so it covers them.
+
+    :meth:`label` refuses text that would touch an earlier label, so tick labels and axis
+    names never run into each other."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[int, int, str, object, object, str]] = []
+        self._taken: dict[int, list[tuple[int, int]]] = {}
+
+    def put(self, col: int, row: int, text: str, fg=None, bg=None, align: str = "left") -> None:
+        self.items.append((int(col), int(row), text, fg, bg, align))
+
+    def label(self, col: int, row: int, text: str, fg=None, align: str = "left", cols: int | None = None) -> bool:
+        """Place a label unless it overlaps (or abuts) another label or leaves the canvas."""
+        start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
+        end = start + len(text)
+        if start < 0 or (cols is not None and end > cols):
+            return False
+        spans = self._taken.setdefault(int(row), [])
+        if any(start <= b and a <= end for a, b in spans):
+            return False
+        spans.append((start, end))
+        self.put(start, row, text, fg=fg, align="left")
+        return True
+
+
+def _rgb_list(rgb: np.ndarray) -> list[tuple[int, int, int]]:
+    return [tuple(c) for c in np.asarray(rgb, dtype=int).tolist()]
+
+
+def _colors255(rgb01: np.ndarray) -> np.ndarray:
+    return np.clip(np.rint(np.asarray(rgb01) * 255), 0, 255).astype(np.int64)
+
+
+# ---------------------------------------------------------------------------------------------
+# public entry point
+
+
+def render_scene(
+    scene: Scene,
+    width: int,
+    height: int,
+    camera: Camera | None = None,
+    dark: bool = True,
+    title: bool = True,
+) -> str:
+    """Draw ``scene`` in ``width x height`` characters; return plotext's ANSI-coloured text.
+
+    ``camera`` orients 3-D scenes (default: MATLAB's az -37.5°, el 30°); ``dark`` picks colours
+    for a dark or light background; ``title=False`` leaves out the title row (the app shows
+    the title in the pane border instead).
+
+    >>> from tui.render.views import triplot_view
+    >>> s = triplot_view(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]))
+    >>> lines = to_plain(render_scene(s, 40, 12)).splitlines()
+    >>> len(lines), max(len(line) for line in lines)
+    (12, 40)
+    """
+    width = max(int(width), MIN_WIDTH)
+    height = max(int(height), MIN_HEIGHT)
+    camera = camera or Camera()
+    pal = palette(dark)
+    show_title = bool(title and scene.title) and height >= 8
+    if scene.view == "empty" or scene.message:
+        return _render_message(scene, width, height, show_title)
+    if scene.dims == 2:
+        return _render_2d(scene, width, height, pal, show_title)
+    return _render_3d(scene, width, height, camera, pal, show_title)
+
+
+def to_plain(ansi: str) -> str:
+    """Strip ANSI escape sequences (for ``.txt`` output and tests)."""
+    return _ANSI.sub("", ansi)
+
+
+def to_html(ansi: str, title: str = "bezsurf") -> str:
+    """A stand-alone HTML page showing the coloured text (through Rich's exporter)."""
+    from rich.console import Console
+    from rich.text import Text
+
+    text = Text.from_ansi(ansi)
+    width = max((len(line) for line in to_plain(ansi).splitlines()), default=80)
+    console = Console(record=True, width=width, file=_NullFile(), color_system="truecolor", force_terminal=True)
+    console.print(text, end="", overflow="crop", no_wrap=True)
+    return console.export_html(inline_styles=True, code_format=_HTML_FORMAT.replace("{title}", title))
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+_HTML_FORMAT = """<!DOCTYPE html>
+<html>
+<head>
+<meta charset="UTF-8">
+<title>{title}</title>
+<style>
+body {{ color: {foreground}; background-color: {background}; }}
+pre {{ font-family: 'DejaVu Sans Mono', Menlo, Consolas, monospace; line-height: 1.15; }}
+</style>
+</head>
+<body>
+<pre><code>{code}</code></pre>
+</body>
+</html>
+"""
+
+
+class _NullFile:
+    def write(self, text: str) -> int:
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+# ---------------------------------------------------------------------------------------------
+# helpers shared by 2-D and 3-D
+
+
+def _cell_to_data(col: float, row: float, layout: Layout) -> tuple[float, float]:
+    """Data coordinates (in pixel units, the figure's x/y limits) plotext maps to a cell.
+
+    Plotext maps text and one-character markers with ``floor(0.5 + (n - 1) * t)`` over the
+    canvas' n columns/rows; inverting that for the cell centre gives an exact placement.
+    """
+    wpx, hpx = layout.pixels
+    x = col * (wpx - 1) / max(layout.canvas_cols - 1, 1)
+    y = row * (hpx - 1) / max(layout.canvas_rows - 1, 1)
+    return x, y
+
+
+def _emit(fig, layout: Layout, canvas: PixelCanvas, cells: Cells, text_color) -> None:
+    """Hand pixels and cells to plotext."""
+    wpx, hpx = layout.pixels
+    cols, rows, glyphs, rgb = canvas.cells()
+    if len(cols):
+        x, y = _cell_to_data(cols, rows, layout)
+        fig.scatter(np.asarray(x).tolist(), np.asarray(y).tolist(), marker=glyphs, color=_rgb_list(rgb))
+    for col, row, text, fg, bg, align in cells.items:
+        x, y = _cell_to_data(col, row, layout)
+        fig.text(text, x, y, color=fg if fg is not None else text_color, background=bg, alignment=align)
+    fig.xlim(0, wpx - 1)
+    fig.ylim(0, hpx - 1)
+
+
+def _render_message(scene: Scene, width: int, height: int, show_title: bool) -> str:
+    fig = new_figure(width, height)
+    fig.frame(False)
+    fig.xticks([])
+    fig.yticks([])
+    if show_title:
+        fig.title(scene.title)
+    cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
+    layout = Layout(width, height, cols, rows, cols)
+    cells = Cells()
+    if scene.message:
+        cells.put(cols // 2, rows // 2, scene.message[: max(cols - 2, 1)], align="center")
+    _emit(fig, layout, PixelCanvas(cols, rows), cells, "default")
+    return fig.build()
+
+
+def _level_colors(values: np.ndarray, color_range: tuple[float, float], pal: Palette) -> np.ndarray:
+    lo, hi = color_range
+    t = (np.asarray(values, dtype=float) - lo) / (hi - lo) if hi > lo else np.full(np.shape(values), 0.5)
+    return _colors255(pal.level_colors(t))
+
+
+def _legend_width(scene: Scene, rows: int) -> int:
+    if scene.legend == "levels":
+        labels = [format_value(c.level) for c in scene.contours]
+        return 4 + max((len(s) for s in labels), default=1) + 1
+    if scene.legend == "colorbar" and scene.color_range is not None:
+        labels = format_ticks(nice_ticks(*scene.color_range, max(2, min(6, rows // 2))))
+        return 4 + max((len(s) for s in labels), default=1) + 1
+    return 0
+
+
+def _draw_legend(scene: Scene, layout: Layout, cells: Cells, pal: Palette) -> None:
+    """Levels list (contour) or colour bar (surf) in the columns right of the data area."""
+    col0 = layout.data_cols + 1
+    rows = layout.canvas_rows
+    if layout.canvas_cols - layout.data_cols < 4 or scene.color_range is None:
+        return
+    if scene.legend == "levels":
+        levels = [c.level for c in scene.contours][::-1]
+        if not levels:
+            return
+        if len(levels) > rows:
+            levels = levels[:: int(np.ceil(len(levels) / rows))]
+        top = rows - 1 - max(0, (rows - len(levels)) // 2)
+        colors = _level_colors(np.array(levels), scene.color_range, pal)
+        for k, (level, rgb) in enumerate(zip(levels, _rgb_list(colors))):
+            cells.put(col0, top - k, "──", fg=rgb)
+            cells.put(col0 + 3, top - k, format_value(level))
+    elif scene.legend == "colorbar":
+        lo, hi = scene.color_range
+        n = rows
+        values = hi - (np.arange(n) / max(n - 1, 1)) * (hi - lo)
+        colors = _rgb_list(_level_colors(values, scene.color_range, palette(True)))
+        for k, rgb in enumerate(colors):
+            cells.put(col0, rows - 1 - k, "██", fg=rgb)
+        ticks = nice_ticks(lo, hi, max(2, min(6, rows // 2)))
+        for value, label in zip(ticks, format_ticks(ticks)):
+            k = int(round((hi - value) / (hi - lo) * (n - 1))) if hi > lo else n // 2
+            cells.put(col0 + 3, rows - 1 - k, label)
+
+
+# ---------------------------------------------------------------------------------------------
+# 2-D views: triplot, contour
+
+
+def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: bool) -> str:
+    xmin, xmax, ymin, ymax = scene.bounds[:4]
+    rows_guess = height - 4
+    yt = nice_ticks(ymin, ymax, max(2, min(6, rows_guess // 3)))
+    ylabels = [s + " " for s in format_ticks(yt)]
+    ytick_width = max(len(s) for s in ylabels) if ylabels else 0
+    cols, rows = canvas_size(width, height, frame=True, title=show_title, xticks=True, ytick_width=ytick_width)
+    if cols < 4 or rows < 2:
+        return _render_message(Scene("empty", scene.title, 2, scene.bounds, message="too small"), width, height, False)
+    legend = _legend_width(scene, rows)
+    data_cols = cols - legend if cols - legend >= max(12, cols // 2) else cols
+    layout = Layout(width, height, cols, rows, data_cols, ytick_width)
+    wpx, hpx = layout.data_pixels
+
+    sx = (wpx - 1) / (xmax - xmin) if xmax > xmin else 0.0
+    sy = (hpx - 1) / (ymax - ymin) if ymax > ymin else 0.0
+
+    def to_px(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        out = np.empty(p.shape[:-1] + (2,))
+        out[..., 0] = (p[..., 0] - xmin) * sx if sx else (wpx - 1) / 2
+        out[..., 1] = (p[..., 1] - ymin) * sy if sy else (hpx - 1) / 2
+        return out
+
+    canvas = PixelCanvas(cols, rows)
+    cells = Cells()
+    if scene.lines is not None and len(scene.lines):
+        ix, iy, seg, _ = segment_pixels(to_px(scene.lines.start), to_px(scene.lines.end), wpx, hpx)
+        if scene.lines.values is not None and scene.color_range is not None:
+            rgb = _level_colors(scene.lines.values.mean(axis=1)[seg], scene.color_range, pal)
+        else:
+            rgb = pal.line
+        canvas.add(ix, iy, rgb, _LINE)
+    for level in scene.contours:
+        rgb = tuple(_level_colors(np.array([level.level]), scene.color_range, pal)[0])
+        for path in level.paths:
+            if len(path) < 2:
+                continue
+            p = to_px(path)
+            ix, iy, _, _ = segment_pixels(p[:-1], p[1:], wpx, hpx)
+            canvas.add(ix, iy, rgb, _LINE)
+    if scene.sites is not None and len(scene.sites):
+        _draw_sites(canvas, to_px(scene.sites), (wpx, hpx), pal, rows * data_cols)
+    if legend and data_cols < cols:
+        _draw_legend(scene, layout, cells, pal)
+
+    fig = new_figure(width, height)
+    if show_title:
+        fig.title(scene.title)
+    xt = nice_ticks(xmin, xmax, max(2, min(6, data_cols // 9)))
+    fig.xticks(((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], format_ticks(xt) if sx else [format_value(xmin)])
+    fig.yticks(((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels if sy else [format_value(ymin) + " "])
+    _emit(fig, layout, canvas, cells, "default")
+    return fig.build()
+
+
+def _draw_sites(canvas: PixelCanvas, p: np.ndarray, size: tuple[int, int], pal: Palette, cells: int) -> None:
+    """Sites as small plus-shaped dots when there are few, single pixels when many."""
+    ix = np.rint(p[:, 0]).astype(np.intp)
+    iy = np.rint(p[:, 1]).astype(np.intp)
+    if len(p) * 12 <= cells:
+        offsets = np.array([(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)])
+        ix = (ix[:, None] + offsets[:, 0]).ravel()
+        iy = (iy[:, None] + offsets[:, 1]).ravel()
+    canvas.add(ix, iy, pal.site, _SITE)
+
+
+# ---------------------------------------------------------------------------------------------
+# 3-D views: trimesh, mesh, surf
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Data -> pixel mapping of a 3-D view: box coordinates, camera, scale and centre."""
+
+    bounds: tuple[float, ...]
+    camera: Camera
+    scale: float  # pixels per box unit
+    centre: tuple[float, float]  # pixel position of the projected origin (the box centre)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """(..., 3) data points -> (..., 3) = (px, py, depth in pixel units)."""
+        q = self.camera.project(to_box(points, self.bounds))
+        out = np.empty_like(q)
+        out[..., 0] = self.centre[0] + self.scale * q[..., 0]
+        out[..., 1] = self.centre[1] + self.scale * q[..., 1]
+        out[..., 2] = self.scale * q[..., 2]
+        return out
+
+
+def fit_projection(bounds, camera: Camera, wpx: int, hpx: int, margin: tuple[int, int]) -> Projection:
+    """Scale and centre the projected plot box into ``wpx x hpx`` pixels leaving ``margin``
+    pixels (for tick labels) on each side; ``camera.zoom`` scales on top of that."""
+    corners = camera.project(box_corners())
+    du = np.ptp(corners[:, 0])
+    dv = np.ptp(corners[:, 1])
+    mx, my = margin
+    fit = min((wpx - 2 * mx) / du if du > 0 else np.inf, (hpx - 2 * my) / dv if dv > 0 else np.inf)
+    if not np.isfinite(fit) or fit <= 0:
+        fit = 0.8 * min(wpx / max(du, 1e-9), hpx / max(dv, 1e-9))
+    uc = (corners[:, 0].max() + corners[:, 0].min()) / 2
+    vc = (corners[:, 1].max() + corners[:, 1].min()) / 2
+    scale = fit * camera.zoom
+    centre = ((wpx - 1) / 2 - scale * uc, (hpx - 1) / 2 - scale * vc)
+    return Projection(tuple(bounds), camera, scale, centre)
+
+
+def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palette, show_title: bool) -> str:
+    cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
+    if cols < 4 or rows < 2:
+        return _render_message(Scene("empty", scene.title, 2, scene.bounds, message="too small"), width, height, False)
+    legend = _legend_width(scene, rows)
+    data_cols = cols - legend if cols - legend >= max(12, cols // 2) else cols
+    layout = Layout(width, height, cols, rows, data_cols)
+    wpx, hpx = layout.data_pixels
+    margin = (min(7 * PX, wpx // 6), min(int(1.5 * PY), hpx // 6))
+    project = fit_projection(scene.bounds, camera, wpx, hpx, margin)
+    canvas = PixelCanvas(cols, rows)
+    cells = Cells()
+
+    _draw_box_axes(scene, project, layout, canvas, cells, pal)
+
+    zbuffer: DepthBuffer | None = None
+    if scene.faces is not None and len(scene.faces) and not scene.filled:
+        tri = project(scene.faces.triangles)
+        zbuffer = rasterize_triangles(tri[..., :2], tri[..., 2], wpx, hpx)
+    if scene.lines is not None and len(scene.lines):
+        a = project(scene.lines.start)
+        b = project(scene.lines.end)
+        values = scene.lines.values if scene.lines.values is not None else np.zeros((len(a), 2))
+        ix, iy, seg, d = segment_pixels(a[:, :2], b[:, :2], wpx, hpx, depth=(a[:, 2], b[:, 2]))
+        if zbuffer is not None:
+            keep = _not_hidden(zbuffer, ix, iy, d)
+            ix, iy, seg, d = ix[keep], iy[keep], seg[keep], d[keep]
+        if scene.lines.values is not None and scene.color_range is not None:
+            rgb = _level_colors(values.mean(axis=1)[seg], scene.color_range, pal)
+        else:
+            rgb = pal.line
+        span = max(project.scale, 1e-9)
+        canvas.add(ix, iy, rgb, _LINE + 0.5 + 0.25 * np.clip(d / span, -1, 1))
+    if scene.filled and scene.faces is not None and len(scene.faces):
+        _fill_faces(scene, project, layout, cells, pal)
+    if legend and data_cols < cols:
+        _draw_legend(scene, layout, cells, pal)
+
+    fig = new_figure(width, height)
+    fig.frame(False)
+    fig.xticks([])
+    fig.yticks([])
+    if show_title:
+        fig.title(scene.title)
+    _emit(fig, layout, canvas, cells, "default")
+    return fig.build()
+
+
+def _not_hidden(zbuffer: DepthBuffer, ix: np.ndarray, iy: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """A line pixel is hidden only if it is behind the surface at its pixel and at all eight
+    neighbours (by more than half a pixel): lines on the surface, whose depth equals the
+    surface's up to rounding, stay visible, and silhouettes are not nibbled."""
+    z = zbuffer.depth
+    padded = np.pad(z, 1, constant_values=-np.inf)
+    h, w = z.shape
+    lowest = np.full_like(z, np.inf)
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            lowest = np.minimum(lowest, padded[dy : dy + h, dx : dx + w])
+    return d >= lowest[iy, ix] - 0.5
+
+
+def _fill_faces(scene: Scene, project: Projection, layout: Layout, cells: Cells, pal: Palette) -> None:
+    """surf: depth-buffer the faces at half-block resolution (each character cell is two
+    square pixels, top and bottom), colour by height and shade by the light's angle."""
+    tri = project(scene.faces.triangles)  # braille pixel units
+    # half-block pixel (c, r): column c, half-row r; centre in braille pixels (2c + 0.5, 2r + 0.5)
+    hx = (tri[..., 0] - 0.5) / 2
+    hy = (tri[..., 1] - 0.5) / 2
+    cols, rows = layout.data_cols, layout.canvas_rows * 2
+    heights = scene.faces.triangles[..., 2]
+    buffer = rasterize_triangles(np.stack([hx, hy], axis=-1), tri[..., 2], cols, rows, values=heights)
+    covered = buffer.covered
+    if not covered.any():
+        return
+    shade = _face_shading(scene, project)
+    lo, hi = scene.color_range
+    t = (buffer.value - lo) / (hi - lo) if hi > lo else np.full(buffer.value.shape, 0.5)
+    rgb = parula(t) * shade[np.maximum(buffer.face, 0)][..., None]
+    rgb = _colors255(rgb)
+    for row in range(layout.canvas_rows):
+        bottom, top = 2 * row, 2 * row + 1
+        for col in np.flatnonzero(covered[bottom] | covered[top]).tolist():
+            fg = tuple(rgb[top, col].tolist()) if covered[top, col] else None
+            bg = tuple(rgb[bottom, col].tolist()) if covered[bottom, col] else None
+            if fg is not None:
+                cells.put(col, row, "▀", fg=fg, bg=bg)
+            else:
+                cells.put(col, row, "▄", fg=bg, bg=None)
+
+
+def _face_shading(scene: Scene, project: Projection) -> np.ndarray:
+    """Lambert shading factor per face in [0.45, 1]: brighter where the face turns to the light."""
+    box = to_box(scene.faces.triangles, scene.bounds)
+    n = np.cross(box[:, 1] - box[:, 0], box[:, 2] - box[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    n_cam = n @ project.camera.matrix().T
+    return 0.45 + 0.55 * np.abs(n_cam @ LIGHT)
+
+
+def _draw_box_axes(scene: Scene, project: Projection, layout: Layout, canvas: PixelCanvas, cells: Cells, pal: Palette) -> None:
+    """The floor of the plot box and a vertical z edge, with x, y, z ticks and labels on the
+    edges nearest the viewer (x, y) and on the left (z), like MATLAB's 3-D axes."""
+    x0, x1, y0, y1, z0, z1 = scene.bounds
+    wpx, hpx = layout.data_pixels
+    floor = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]])
+    fp = project(floor)
+    centre = project(np.array([[(x0 + x1) / 2, (y0 + y1) / 2, z0]]))[0]
+    ix, iy, _, _ = segment_pixels(fp[:, :2], np.roll(fp, -1, axis=0)[:, :2], wpx, hpx)
+    canvas.add(ix, iy, pal.axis, _AXIS)
+
+    # x axis along the nearer of the floor edges y = y0, y = y1; y axis likewise
+    def nearer(edge_a: np.ndarray, edge_b: np.ndarray) -> np.ndarray:
+        da = project(edge_a)[:, 2].mean()
+        db = project(edge_b)[:, 2].mean()
+        return edge_a if da >= db else edge_b
+
+    x_edge = nearer(np.array([[x0, y0, z0], [x1, y0, z0]]), np.array([[x0, y1, z0], [x1, y1, z0]]))
+    y_edge = nearer(np.array([[x0, y0, z0], [x0, y1, z0]]), np.array([[x1, y0, z0], [x1, y1, z0]]))
+    # z axis on the vertical edge furthest to the left of the screen
+    corners = np.array([[x, y, z0] for x in (x0, x1) for y in (y0, y1)])
+    left = corners[np.argmin(project(corners)[:, 0])]
+    z_edge = np.array([left, [left[0], left[1], z1]])
+    zp = project(z_edge)
+    ix, iy, _, _ = segment_pixels(zp[:1, :2], zp[1:, :2], wpx, hpx)
+    canvas.add(ix, iy, pal.axis, _AXIS)
+
+    for axis, edge, name in ((0, x_edge, "x"), (1, y_edge, "y"), (2, z_edge, "z")):
+        lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
+        ep = project(edge)
+        length = np.hypot(*(ep[1, :2] - ep[0, :2]))
+        if axis == 2:
+            outward = np.array([-1.0, 0.0])
+        else:
+            mid = ep[:, :2].mean(axis=0)
+            outward = mid - centre[:2]
+            norm = np.hypot(*outward)
+            outward = outward / norm if norm > 1e-9 else np.array([0.0, -1.0])
+        max_ticks = int(np.clip(length / (PX * 8), 2, 5)) if axis != 2 else int(np.clip(length / (PY * 2), 2, 5))
+        ticks = nice_ticks(lo, hi, max_ticks) if hi > lo else np.array([lo])
+        labels = format_ticks(ticks)
+        points = np.repeat(edge[:1], len(ticks), axis=0)
+        points[:, axis] = ticks
+        tp = project(points)[:, :2]
+        tick_end = tp + outward * 2.0
+        ix, iy, _, _ = segment_pixels(tp, tick_end, wpx, hpx)
+        canvas.add(ix, iy, pal.axis, _AXIS)
+        label_at = tp + outward * np.array([PX * 2.5, PY * 1.0])
+        align = "right" if outward[0] < -0.35 else "left" if outward[0] > 0.35 else "center"
+        name_at = ep[:, :2].mean(axis=0) + outward * np.array([PX * 6.0, PY * 2.6])
+        if axis == 2:
+            name_at = ep[1, :2] + np.array([0.0, PY * 1.2])
+        col, row = _px_to_cell(*name_at)
+        if 0 <= row < layout.canvas_rows:
+            cells.label(col, row, name, fg=pal.text, align="center", cols=layout.data_cols)
+        for (px, py), label in zip(label_at, labels):
+            col, row = _px_to_cell(px, py)
+            if 0 <= row < layout.canvas_rows:
+                cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols)
+
+
+def _px_to_cell(px: float, py: float) -> tuple[int, int]:
+    return int(np.floor(px / PX)), int(np.floor(py / PY))

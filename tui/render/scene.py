@@ -1,0 +1,90 @@
+"""What a view draws, in data coordinates: the plain-data hand-off between building a view and
+drawing it.
+
+A :class:`Scene` is built once per view and data (the expensive part: triangulating, evaluating
+the surface on a grid, tracing contours) and then drawn at any size and camera angle by
+:func:`tui.render.draw.render_scene`. Tests inspect scenes to check *what* is drawn (which edges,
+which heights, which contour levels) without parsing terminal output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: the five views of the paper's GUI: axis 1 shows the first two, axis 2 the last three
+VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
+AXIS1_VIEWS = ("triplot", "trimesh")
+AXIS2_VIEWS = ("mesh", "surf", "contour")
+
+Bounds = tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Lines:
+    """Straight segments ``start[k] -> end[k]``, each (m, dims), in data coordinates.
+
+    ``values`` (m, 2) are the heights at both ends, for colouring by the colour map; ``None``
+    draws every segment in the palette's line colour.
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    values: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.start)
+
+
+@dataclass(frozen=True)
+class Faces:
+    """Triangles (m, 3, 3) in data coordinates: filled and coloured by height when the scene
+    is filled (surf), otherwise only used to hide the lines behind them (mesh, trimesh)."""
+
+    triangles: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.triangles)
+
+
+@dataclass(frozen=True)
+class ContourLevel:
+    """The curves of one contour level: a list of (n, 2) polylines in data coordinates."""
+
+    level: float
+    paths: tuple[np.ndarray, ...]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything one view draws.
+
+    ``view`` is one of :data:`VIEWS` (or ``"empty"``); ``dims`` is 2 (drawn in the x-y plane
+    with plotext's frame and ticks) or 3 (projected through a :class:`~tui.render.camera.Camera`
+    with a drawn x, y, z box). ``bounds`` are (xmin, xmax, ymin, ymax, zmin, zmax) of the data;
+    ``color_range`` the (low, high) heights the colour map spans, if the view colours by height.
+    """
+
+    view: str
+    title: str
+    dims: int
+    bounds: Bounds
+    lines: Lines | None = None
+    faces: Faces | None = None
+    filled: bool = False
+    sites: np.ndarray | None = None
+    contours: tuple[ContourLevel, ...] = ()
+    color_range: tuple[float, float] | None = None
+    legend: str | None = None  # "colorbar" | "levels" | None
+    message: str | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def is_3d(self) -> bool:
+        return self.dims == 3
+
+
+def empty_scene(message: str = "", title: str = "") -> Scene:
+    """A scene that draws nothing but an optional centred message (a cleared axis)."""
+    return Scene(view="empty", title=title, dims=2, bounds=(0.0, 1.0, 0.0, 1.0, 0.0, 1.0), message=message)

@@ -1,0 +1,84 @@
+"""Tick positions at "nice" numbers (1, 2, 2.5, 5 x 10^k) and compact labels for them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
+
+
+def nice_ticks(lo: float, hi: float, max_ticks: int = 5) -> np.ndarray:
+    """At most ``max_ticks`` evenly spaced round numbers within [lo, hi] (at least the ends
+    when the interval is too short to hold two round numbers).
+
+    >>> nice_ticks(0.0, 1.0, 5).tolist()
+    [0.0, 0.25, 0.5, 0.75, 1.0]
+    >>> nice_ticks(-0.13, 1.21, 4).tolist()
+    [0.0, 0.5, 1.0]
+    """
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return np.zeros(0)
+    if hi < lo:
+        lo, hi = hi, lo
+    if hi - lo <= 1e-12 * max(1.0, abs(lo), abs(hi)):
+        return np.array([lo])
+    max_ticks = max(int(max_ticks), 2)
+    raw = (hi - lo) / (max_ticks - 1)
+    power = 10.0 ** math.floor(math.log10(raw))
+    for step in _STEPS:
+        spacing = step * power
+        first = math.ceil(lo / spacing - 1e-9)
+        last = math.floor(hi / spacing + 1e-9)
+        if last - first + 1 <= max_ticks:
+            break
+    ticks = np.arange(first, last + 1) * spacing
+    if len(ticks) < 2:
+        return np.array([lo, hi])
+    # 0.1 * 3 = 0.30000000000000004: round to the spacing's decimals
+    decimals = max(0, -math.floor(math.log10(spacing)) + 2)
+    return np.round(ticks, decimals) + 0.0
+
+
+def format_ticks(ticks: np.ndarray) -> list[str]:
+    """Short labels for tick values: as few decimals as tell them apart, scientific for very
+    large or small magnitudes.
+
+    >>> format_ticks(np.array([0.0, 0.25, 0.5]))
+    ['0', '0.25', '0.5']
+    >>> format_ticks(np.array([0.0, 20000.0, 40000.0]))
+    ['0', '2e+04', '4e+04']
+    """
+    ticks = np.asarray(ticks, dtype=float)
+    if len(ticks) == 0:
+        return []
+    big = np.nanmax(np.abs(ticks))
+    if big >= 1e4 or (0 < big < 1e-3):
+        return [f"{t:.3g}" if t != 0 else "0" for t in ticks]
+    for decimals in range(0, 7):
+        labels = [f"{t:.{decimals}f}" for t in ticks]
+        if np.allclose([float(s) for s in labels], ticks, rtol=0, atol=1e-9 * max(big, 1e-300)):
+            break
+    return [_clean(s) for s in labels]
+
+
+def format_value(value: float) -> str:
+    """One number in at most about 7 characters (status lines, colour bars).
+
+    >>> format_value(0.012345), format_value(123456.0), format_value(-0.5)
+    ('0.0123', '1.23e+05', '-0.5')
+    """
+    if not math.isfinite(value):
+        return str(value)
+    if value != 0 and (abs(value) >= 1e4 or abs(value) < 1e-3):
+        return f"{value:.3g}"
+    return _clean(f"{value:.3g}") if abs(value) < 1 else _clean(f"{value:.4g}")
+
+
+def _clean(label: str) -> str:
+    if "." in label and "e" not in label:
+        label = label.rstrip("0").rstrip(".")
+    return "0" if label in ("-0", "") else label
+

@@ -1,0 +1,236 @@
+"""Builders for the five views of the paper's GUI, from plain arrays or from an engine Surface.
+
+* ``triplot``: the Delaunay triangulation in the plane, with its sites (axis 1, 2-D);
+* ``trimesh``: the same triangles lifted to the data heights, a 3-D wireframe (axis 1);
+* ``mesh``: the reconstructed surface on a regular grid, as a wireframe (axis 2);
+* ``surf``: that grid filled and coloured by height (axis 2);
+* ``contour``: level curves of the grid, traced by contourpy (axis 2, 2-D).
+
+Grid points outside the convex hull of the sites are NaN (the surface is not defined there);
+segments and faces touching them are left out, so the picture ends at the hull like MATLAB's.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from tui.render.scene import ContourLevel, Faces, Lines, Scene, empty_scene
+from tui.render.ticks import nice_ticks
+
+#: at most this many contour levels (MATLAB's contour picks about ten too)
+MAX_LEVELS = 10
+
+
+def triangle_edges(triangles: np.ndarray) -> np.ndarray:
+    """Unique undirected edges (k, 2), each as (i, j) with i < j, of (m, 3) triangles.
+
+    >>> triangle_edges(np.array([[0, 1, 2], [2, 1, 3]])).tolist()
+    [[0, 1], [0, 2], [1, 2], [1, 3], [2, 3]]
+    """
+    t = np.asarray(triangles, dtype=np.intp).reshape(-1, 3)
+    e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    e.sort(axis=1)
+    return np.unique(e, axis=0)
+
+
+def _bounds(x: np.ndarray, y: np.ndarray, z: np.ndarray | None = None) -> tuple[float, ...]:
+    zb = (0.0, 1.0) if z is None else (float(np.nanmin(z)), float(np.nanmax(z)))
+    return (float(np.min(x)), float(np.max(x)), float(np.min(y)), float(np.max(y)), *zb)
+
+
+def triplot_view(x: np.ndarray, y: np.ndarray, triangles: np.ndarray, title: str | None = None) -> Scene:
+    """The triangulation in the plane: every edge once, and the sites.
+
+    >>> s = triplot_view(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]))
+    >>> s.view, len(s.lines), s.sites.shape
+    ('triplot', 3, (3, 2))
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    edges = triangle_edges(triangles)
+    points = np.column_stack([x, y])
+    ntri = len(np.asarray(triangles).reshape(-1, 3))
+    return Scene(
+        view="triplot",
+        title=title or f"triplot: {len(x)} sites, {ntri} triangles",
+        dims=2,
+        bounds=_bounds(x, y),
+        lines=Lines(points[edges[:, 0]], points[edges[:, 1]]),
+        sites=points,
+        info={"sites": len(x), "triangles": ntri, "edges": len(edges)},
+    )
+
+
+def trimesh_view(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, triangles: np.ndarray, name: str = "", title: str | None = None
+) -> Scene:
+    """The triangles lifted to heights ``z`` at the sites: a 3-D wireframe coloured by height,
+    with the triangles hiding the edges behind them (MATLAB's ``trimesh``)."""
+    x, y, z = (np.asarray(a, dtype=float) for a in (x, y, z))
+    if not np.isfinite(z).any():
+        return empty_scene(f"no finite heights for {name or 'the data'}", title="trimesh")
+    tris = np.asarray(triangles, dtype=np.intp).reshape(-1, 3)
+    edges = triangle_edges(tris)
+    points = np.column_stack([x, y, z])
+    finite = np.isfinite(z)
+    edges = edges[finite[edges].all(axis=1)]
+    tris = tris[finite[tris].all(axis=1)]
+    return Scene(
+        view="trimesh",
+        title=title or f"trimesh: {name} at {len(x)} sites".replace(":  at", ": at"),
+        dims=3,
+        bounds=_bounds(x, y, z[finite]),
+        lines=Lines(points[edges[:, 0]], points[edges[:, 1]], values=z[edges]),
+        faces=Faces(points[tris]),
+        color_range=(float(np.nanmin(z)), float(np.nanmax(z))),
+        info={"function": name, "sites": len(x), "triangles": len(tris), "edges": len(edges)},
+    )
+
+
+def grid_lines(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> Lines:
+    """The wireframe of a grid surface: segments between neighbouring finite grid points,
+    along x and along y, each coloured by the heights at its ends."""
+    X, Y = np.meshgrid(xs, ys)
+    P = np.stack([X, Y, Z], axis=-1)
+    starts, ends, values = [], [], []
+    for a, b in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+                 ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
+        keep = np.isfinite(Z[a]) & np.isfinite(Z[b])
+        starts.append(P[a][keep])
+        ends.append(P[b][keep])
+        values.append(np.column_stack([Z[a][keep], Z[b][keep]]))
+    return Lines(np.concatenate(starts), np.concatenate(ends), np.concatenate(values))
+
+
+def grid_faces(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> Faces:
+    """Each grid cell split into two triangles; triangles with a NaN corner are left out."""
+    X, Y = np.meshgrid(xs, ys)
+    P = np.stack([X, Y, Z], axis=-1)
+    p00, p10, p01, p11 = P[:-1, :-1], P[:-1, 1:], P[1:, :-1], P[1:, 1:]
+    tris = np.concatenate(
+        [np.stack([p00, p10, p11], axis=-2).reshape(-1, 3, 3), np.stack([p00, p11, p01], axis=-2).reshape(-1, 3, 3)]
+    )
+    keep = np.isfinite(tris[..., 2]).all(axis=1)
+    return Faces(tris[keep])
+
+
+def _grid_check(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    xs = np.asarray(xs, dtype=float)
+    ys = np.asarray(ys, dtype=float)
+    Z = np.asarray(Z, dtype=float)
+    if Z.shape != (len(ys), len(xs)):
+        raise ValueError(f"grid values have shape {Z.shape}, expected (len(ys), len(xs)) = {(len(ys), len(xs))}")
+    return xs, ys, Z
+
+
+def mesh_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None) -> Scene:
+    """Wireframe of the surface on the grid ``Z[j, i] = S(xs[i], ys[j])``, hidden lines removed."""
+    xs, ys, Z = _grid_check(xs, ys, Z)
+    if not np.isfinite(Z).any():
+        return empty_scene("the surface is undefined on this grid", title="mesh")
+    return Scene(
+        view="mesh",
+        title=title or f"mesh: {name} on a {len(xs)}x{len(ys)} grid",
+        dims=3,
+        bounds=_bounds(xs, ys, Z),
+        lines=grid_lines(xs, ys, Z),
+        faces=grid_faces(xs, ys, Z),
+        color_range=(float(np.nanmin(Z)), float(np.nanmax(Z))),
+        info={"function": name, "grid": (len(xs), len(ys)), "Z": Z, "xs": xs, "ys": ys},
+    )
+
+
+def surf_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None) -> Scene:
+    """The grid surface filled, coloured by height (colour bar legend), hidden parts removed."""
+    xs, ys, Z = _grid_check(xs, ys, Z)
+    if not np.isfinite(Z).any():
+        return empty_scene("the surface is undefined on this grid", title="surf")
+    return Scene(
+        view="surf",
+        title=title or f"surf: {name} on a {len(xs)}x{len(ys)} grid",
+        dims=3,
+        bounds=_bounds(xs, ys, Z),
+        faces=grid_faces(xs, ys, Z),
+        filled=True,
+        color_range=(float(np.nanmin(Z)), float(np.nanmax(Z))),
+        legend="colorbar",
+        info={"function": name, "grid": (len(xs), len(ys)), "Z": Z, "xs": xs, "ys": ys},
+    )
+
+
+def contour_levels(zmin: float, zmax: float, max_levels: int = MAX_LEVELS) -> np.ndarray:
+    """Round-number levels strictly between the lowest and highest height.
+
+    >>> contour_levels(0.0, 1.0).tolist()
+    [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
+    """
+    levels = nice_ticks(zmin, zmax, max_levels + 2)
+    span = zmax - zmin
+    inner = levels[(levels > zmin + 1e-9 * span) & (levels < zmax - 1e-9 * span)]
+    if len(inner) == 0 and span > 0:
+        inner = np.array([(zmin + zmax) / 2])
+    return inner
+
+
+def contour_view(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    Z: np.ndarray,
+    name: str = "",
+    levels: np.ndarray | None = None,
+    title: str | None = None,
+) -> Scene:
+    """Contour lines of the grid surface at labelled levels, traced by contourpy."""
+    import contourpy
+
+    xs, ys, Z = _grid_check(xs, ys, Z)
+    if not np.isfinite(Z).any():
+        return empty_scene("the surface is undefined on this grid", title="contour")
+    zmin, zmax = float(np.nanmin(Z)), float(np.nanmax(Z))
+    levels = contour_levels(zmin, zmax) if levels is None else np.asarray(levels, dtype=float)
+    generator = contourpy.contour_generator(
+        xs, ys, np.ma.masked_invalid(Z), line_type=contourpy.LineType.Separate
+    )
+    contours = tuple(
+        ContourLevel(float(level), tuple(np.asarray(p, dtype=float) for p in generator.lines(level)))
+        for level in levels
+    )
+    return Scene(
+        view="contour",
+        title=title or f"contour: {name}, {len(levels)} levels",
+        dims=2,
+        bounds=(float(xs[0]), float(xs[-1]), float(ys[0]), float(ys[-1]), zmin, zmax),
+        contours=contours,
+        color_range=(zmin, zmax),
+        legend="levels",
+        info={"function": name, "grid": (len(xs), len(ys)), "Z": Z, "xs": xs, "ys": ys,
+              "levels": levels},
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# adapters from the engine's objects (duck-typed: the renderer does not import the engine)
+
+
+def surface_grid(surface: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(xs, ys, Z)``: the surface on an n x n grid over its bounding box (NaN outside the hull)."""
+    n = int(n)
+    if n < 2:
+        raise ValueError(f"grid resolution must be at least 2, got {n}")
+    xmin, xmax, ymin, ymax = surface.bounds
+    xs = np.linspace(xmin, xmax, n)
+    ys = np.linspace(ymin, ymax, n)
+    return xs, ys, np.asarray(surface.grid(xs, ys), dtype=float)
+
+
+GRID_VIEWS: dict[str, Callable[..., Scene]] = {"mesh": mesh_view, "surf": surf_view, "contour": contour_view}
+
+
+def surface_view(view: str, surface: Any, grid: int = 33, name: str = "") -> Scene:
+    """Build axis 2's ``mesh``, ``surf`` or ``contour`` view of an engine ``Surface``."""
+    if view not in GRID_VIEWS:
+        raise ValueError(f"unknown surface view {view!r}; choose one of {', '.join(GRID_VIEWS)}")
+    xs, ys, Z = surface_grid(surface, grid)
+    return GRID_VIEWS[view](xs, ys, Z, name=name)
