@@ -134,7 +134,14 @@ def build_surface(args: argparse.Namespace):
     try:
         return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale)
     except ValueError as exc:
-        raise ValueError(f"{args.data}: {exc}") from None
+        hint = " (indices count the data rows from 0)" if "ind" in str(exc) and not _is_generated(args.data) else ""
+        raise ValueError(f"{args.data}: {exc}{hint}") from None
+
+
+def _is_generated(spec: str) -> bool:
+    from engine import datasets
+
+    return datasets.is_generated(spec)
 
 
 def run_eval(args: argparse.Namespace) -> int:
