@@ -1,0 +1,383 @@
+"""Accuracy of every estimator × scheme against scipy and matplotlib, side by side.
+
+Run by hand (not in CI)::
+
+    python benchmarks/bench_accuracy.py            # full run (a few minutes)
+    python benchmarks/bench_accuracy.py --quick    # table1 and halton:100 only, small scans
+    python benchmarks/bench_accuracy.py --json acc.json --markdown acc.md
+
+Protocol (Franke 1979; Renka & Cline 1984): sample each of the six test functions at the sites,
+reconstruct, and measure the maximum and RMS absolute error on the 33 × 33 grid over the sites'
+bounding box, counting only grid nodes inside the convex hull. Our surfaces are measured with
+``engine.errors``; the references on the same grid nodes, inside the hull as scipy's
+``Delaunay.find_simplex`` decides (the nodes each method actually covered are counted and any
+difference is reported).
+
+References: scipy ``CloughTocher2DInterpolator``, matplotlib ``CubicTriInterpolator``
+(``kind='min_E'`` and ``'geom'``, on a ``matplotlib.tri.Triangulation`` of the same points) and
+scipy ``RBFInterpolator(kernel='thin_plate_spline')`` (global, dense: small sets only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import warnings
+from functools import partial
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _common  # noqa: E402  (puts the repository root on sys.path)
+import numpy as np  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+import engine  # noqa: E402
+from engine.derivatives import estimate_polyharmonic, estimate_weighted  # noqa: E402
+
+GRID = 33
+FULL_SETS = ("table1", "halton:100", "halton:1000")
+LARGE_SETS = ("uniform:10000", "uniform:100000")
+CUBIC_KS = (10, 13, 17, 20, 25)
+RBF_KS = (20, 30, 40, 50)
+SCAN_SETS = ("table1", "halton:100", "halton:1000", "uniform:10000")
+REFERENCES_SMALL = ("scipy CT", "mpl min_E", "mpl geom", "scipy RBF tps")
+REFERENCES_LARGE = ("scipy CT", "mpl min_E")
+
+
+def default_label() -> str:
+    return f"{engine.DEFAULT_ESTIMATOR} × {engine.DEFAULT_SCHEME}"
+
+
+# --------------------------------------------------------------------------- grid and references
+
+
+class GridProtocol:
+    """The 33 × 33 grid over the sites' bounding box and which nodes lie inside the hull."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, grid: int = GRID):
+        from scipy.spatial import Delaunay
+
+        self.xs = np.linspace(x.min(), x.max(), grid)
+        self.ys = np.linspace(y.min(), y.max(), grid)
+        self.gx, self.gy = np.meshgrid(self.xs, self.ys)
+        self.points = np.column_stack([x, y])
+        self.delaunay = Delaunay(self.points)
+        self.inside = self.delaunay.find_simplex(np.column_stack([self.gx.ravel(), self.gy.ravel()])) >= 0
+        self.inside = self.inside.reshape(self.gx.shape)
+
+    def errors(self, approx: np.ndarray, truth: np.ndarray) -> tuple[float, float, int]:
+        """(max, rms, nodes used): nodes inside the hull where the method gave a value. A method
+        that leaves an inside node undefined shows it in the node count."""
+        approx = np.ma.filled(np.ma.asarray(approx, dtype=float), np.nan)
+        diff = np.abs(approx - truth)
+        use = self.inside & np.isfinite(diff)
+        if not use.any():
+            return math.nan, math.nan, 0
+        d = diff[use]
+        return float(d.max()), float(np.sqrt(np.mean(d * d))), int(use.sum())
+
+
+def reference_grid_values(name: str, proto: GridProtocol, z: np.ndarray, mpl_tri) -> np.ndarray:
+    """One reference interpolant's values on the protocol grid."""
+    from scipy.interpolate import CloughTocher2DInterpolator, RBFInterpolator
+
+    if name == "scipy CT":
+        return CloughTocher2DInterpolator(proto.delaunay, z)(proto.gx, proto.gy)
+    if name in ("mpl min_E", "mpl geom"):
+        from matplotlib.tri import CubicTriInterpolator
+
+        kind = name.split()[1]
+        return CubicTriInterpolator(mpl_tri, z, kind=kind)(proto.gx, proto.gy)
+    if name == "scipy RBF tps":
+        rbf = RBFInterpolator(proto.points, z, kernel="thin_plate_spline")
+        out = rbf(np.column_stack([proto.gx.ravel(), proto.gy.ravel()])).reshape(proto.gx.shape)
+        return out
+    raise ValueError(name)
+
+
+# --------------------------------------------------------------------------- one data set
+
+
+def measure_set(spec: str, ours: list[tuple[str, str]], exact_schemes: list[str], references: tuple[str, ...],
+                console: Console) -> dict:
+    """Errors of every method on one data set: {'rows': [{method, kind, f: {max, rms, nodes}}]}."""
+    import matplotlib.tri as mtri
+
+    x, y = engine.datasets.sites(spec)
+    proto = GridProtocol(x, y)
+    mpl_tri = mtri.Triangulation(x, y)
+    functions = engine.functions()
+    rows: list[dict] = []
+
+    def add(method: str, kind: str, fname: str, err: tuple[float, float, int], seconds: float) -> None:
+        row = next((r for r in rows if r["method"] == method), None)
+        if row is None:
+            row = {"method": method, "kind": kind, "functions": {}, "seconds": 0.0}
+            rows.append(row)
+        row["functions"][fname] = {"max": err[0], "rms": err[1], "nodes": err[2]}
+        row["seconds"] += seconds
+
+    for fname, f in functions.items():
+        z = f(x, y)
+        truth = f(proto.gx, proto.gy)
+        for est, sch in ours:
+            started = time.perf_counter()
+            surf = engine.reconstruct(x, y, z, estimator=est, scheme=sch)
+            e = engine.errors(surf, f, grid=GRID)
+            add(f"{est} × {sch}", "ours", fname, (e.max_error, e.rms_error, e.points), time.perf_counter() - started)
+        if f.gradient is not None:
+            grads = f.gradient(x, y)
+            for sch in exact_schemes:
+                started = time.perf_counter()
+                surf = engine.reconstruct(x, y, z, scheme=sch, gradients=grads)
+                e = engine.errors(surf, f, grid=GRID)
+                add(f"exact × {sch}", "exact", fname, (e.max_error, e.rms_error, e.points), time.perf_counter() - started)
+        for ref in references:
+            started = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                values = reference_grid_values(ref, proto, z, mpl_tri)
+            add(ref, "reference", fname, proto.errors(values, truth), time.perf_counter() - started)
+        console.log(f"{spec}: {fname} done")
+    return {"data": spec, "n": len(x), "inside_nodes": int(proto.inside.sum()), "rows": rows}
+
+
+def wins(result: dict, rivals: tuple[str, ...] = ("scipy CT", "mpl min_E")) -> dict:
+    """On how many functions the default beats every rival (strictly), in max and in RMS."""
+    by_name = {r["method"]: r for r in result["rows"]}
+    ours = by_name[default_label()]["functions"]
+    out = {"max": 0, "rms": 0, "functions": len(ours), "lost_max": [], "lost_rms": []}
+    for fname, err in ours.items():
+        for metric in ("max", "rms"):
+            if all(err[metric] < by_name[r]["functions"][fname][metric] for r in rivals):
+                out[metric] += 1
+            else:
+                out[f"lost_{metric}"].append(fname)
+    return out
+
+
+# --------------------------------------------------------------------------- parameter scans
+
+
+def scan_parameters(sets: tuple[str, ...], cubic_ks, rbf_ks, console: Console) -> dict:
+    """Mean log10 max (and RMS) error over the six functions, per neighbour count and data set,
+    with the default scheme, through temporary estimators in a private registry."""
+    registry = engine.registry.build_registry(warn=False)
+    names: list[tuple[str, str, int]] = []
+    for k in cubic_ks:
+        name = f"cubic k={k}"
+        registry.estimators[name] = engine.DerivativeEstimator(name=name, estimate=partial(estimate_weighted, k=k, degree=3))
+        names.append((name, "cubic", k))
+    for k in rbf_ks:
+        name = f"rbf k={k}"
+        registry.estimators[name] = engine.DerivativeEstimator(
+            name=name, estimate=partial(estimate_polyharmonic, k=k, power=3, degree=2))
+        names.append((name, "rbf", k))
+    table: dict[str, dict[str, dict[str, float]]] = {name: {} for name, _, _ in names}
+    engine.registry.set_default_registry(registry)
+    try:
+        for spec in sets:
+            x, y = engine.datasets.sites(spec)
+            for name, _, _ in names:
+                logs_max, logs_rms = [], []
+                for f in engine.functions().values():
+                    surf = engine.reconstruct(x, y, f(x, y), estimator=name)
+                    e = engine.errors(surf, f, grid=GRID)
+                    logs_max.append(math.log10(e.max_error))
+                    logs_rms.append(math.log10(e.rms_error))
+                table[name][spec] = {"max": float(np.mean(logs_max)), "rms": float(np.mean(logs_rms))}
+            console.log(f"scan {spec} done")
+    finally:
+        engine.registry.set_default_registry(None)
+    return {"sets": list(sets), "rows": [{"estimator": fam, "k": k, "name": name, "scores": table[name]}
+                                         for name, fam, k in names]}
+
+
+# --------------------------------------------------------------------------- output
+
+
+def committed_k() -> dict[str, int]:
+    from engine import derivatives
+
+    return {"cubic": derivatives.CUBIC_NEIGHBOURS, "rbf": derivatives.SPLINE_NEIGHBOURS}
+
+
+def print_set(console: Console, result: dict) -> None:
+    fnames = list(result["rows"][0]["functions"])
+    console.print(f"\n[bold]{result['data']}[/bold] (n = {result['n']}): max | RMS error on the {GRID}×{GRID} grid, "
+                  f"{result['inside_nodes']} nodes in the hull; (n) = nodes covered when fewer; green = best non-exact")
+    table = Table()
+    table.add_column("method")
+    for fname in fnames:
+        table.add_column(f"{fname}\nmax", justify="right")
+        table.add_column("\nrms", justify="right")
+    table.add_column("s", justify="right")
+    best = {(fn, m): min(r["functions"][fn][m] for r in result["rows"] if r["kind"] != "exact")
+            for fn in fnames for m in ("max", "rms")}
+    for row in result["rows"]:
+        is_default = row["method"] == default_label()
+        cells = []
+        for fn in fnames:
+            for m in ("max", "rms"):
+                err = row["functions"][fn]
+                text = _common.fmt(err[m])
+                if err["nodes"] != result["inside_nodes"]:
+                    text += f" ({err['nodes']})"
+                if row["kind"] != "exact" and err[m] == best[(fn, m)]:
+                    text = f"[green]{text}[/green]"
+                cells.append(text)
+        name = row["method"] + (" (default)" if is_default else "")
+        table.add_row(name, *cells, f"{row['seconds']:.2f}",
+                      style="bold reverse" if is_default else ("dim" if row["kind"] == "exact" else None))
+    console.print(table)
+
+
+def print_wins(console: Console, results: list[dict]) -> None:
+    console.print(f"\n[bold]Default ({default_label()}) beats BOTH scipy CT and matplotlib min_E[/bold] "
+                  "(target ≥ 5 of 6 each)")
+    table = Table()
+    for col in ("data", "n", "max wins", "RMS wins", "max lost on", "RMS lost on", "verdict"):
+        table.add_column(col)
+    for r in results:
+        w = r["wins"]
+        ok = w["max"] >= 5 and w["rms"] >= 5
+        table.add_row(r["data"], str(r["n"]), f"{w['max']}/{w['functions']}", f"{w['rms']}/{w['functions']}",
+                      ", ".join(w["lost_max"]) or "-", ", ".join(w["lost_rms"]) or "-",
+                      "[green]PASS[/green]" if ok else "[red]MISS[/red]")
+    console.print(table)
+
+
+def print_scan(console: Console, scan: dict) -> None:
+    committed = committed_k()
+    for metric in ("max", "rms"):
+        console.print(f"\n[bold]Neighbour counts: mean log10 {metric} error over the six functions[/bold] "
+                      f"(scheme {engine.DEFAULT_SCHEME}; lower is better; * = committed; k is capped at n - 1 / n)")
+        table = Table()
+        table.add_column("estimator")
+        for spec in scan["sets"]:
+            table.add_column(spec, justify="right")
+        for family in ("cubic", "rbf"):
+            rows = [r for r in scan["rows"] if r["estimator"] == family]
+            best = {spec: min(r["scores"][spec][metric] for r in rows) for spec in scan["sets"]}
+            for r in rows:
+                cells = []
+                for spec in scan["sets"]:
+                    v = r["scores"][spec][metric]
+                    cells.append(f"[green]{v:.3f}[/green]" if v == best[spec] else f"{v:.3f}")
+                star = " *" if committed[family] == r["k"] else ""
+                table.add_row(f"{family} k={r['k']}{star}", *cells)
+        console.print(table)
+
+
+def markdown(results: list[dict], scan: dict | None) -> str:
+    """The same tables as GitHub markdown, for RESULTS.md."""
+    out: list[str] = []
+    for r in results:
+        fnames = list(r["rows"][0]["functions"])
+        out.append(f"#### {r['data']} (n = {r['n']}, {r['inside_nodes']} grid nodes in the hull)\n")
+        for metric in ("max", "rms"):
+            out.append(f"{metric.upper() if metric == 'rms' else 'Max'} error:\n")
+            out.append("| method | " + " | ".join(fnames) + " |")
+            out.append("|---|" + "---:|" * len(fnames))
+            best = {fn: min(x["functions"][fn][metric] for x in r["rows"] if x["kind"] != "exact") for fn in fnames}
+            for row in r["rows"]:
+                is_default = row["method"] == default_label()
+                cells = []
+                for fn in fnames:
+                    err = row["functions"][fn]
+                    text = _common.fmt(err[metric])
+                    if err["nodes"] != r["inside_nodes"]:
+                        text += f" [{err['nodes']} nodes]"
+                    if row["kind"] != "exact" and err[metric] == best[fn]:
+                        text = f"_{text}_"
+                    if is_default:
+                        text = f"**{text}**"
+                    cells.append(text)
+                name = f"**{row['method']} (default)**" if is_default else row["method"]
+                out.append(f"| {name} | " + " | ".join(cells) + " |")
+            out.append("")
+    out.append(f"#### Win counts: default ({default_label()}) strictly below BOTH scipy CT and matplotlib min_E\n")
+    out.append("| data | n | max wins | RMS wins | max lost on | RMS lost on | target ≥ 5/6 each |")
+    out.append("|---|---:|---:|---:|---|---|---|")
+    for r in results:
+        w = r["wins"]
+        ok = w["max"] >= 5 and w["rms"] >= 5
+        out.append(f"| {r['data']} | {r['n']} | {w['max']}/{w['functions']} | {w['rms']}/{w['functions']} | "
+                   f"{', '.join(w['lost_max']) or '-'} | {', '.join(w['lost_rms']) or '-'} | {'PASS' if ok else 'MISS'} |")
+    out.append("")
+    if scan:
+        committed = committed_k()
+        for metric in ("max", "rms"):
+            out.append(f"#### Neighbour counts: mean log10 {metric} error over six functions "
+                       f"(scheme {engine.DEFAULT_SCHEME}; lower is better; * committed; _best_ per column)\n")
+            out.append("| estimator | " + " | ".join(scan["sets"]) + " |")
+            out.append("|---|" + "---:|" * len(scan["sets"]))
+            for family in ("cubic", "rbf"):
+                rows = [x for x in scan["rows"] if x["estimator"] == family]
+                best = {s: min(x["scores"][s][metric] for x in rows) for s in scan["sets"]}
+                for x in rows:
+                    cells = [f"_{x['scores'][s][metric]:.3f}_" if x["scores"][s][metric] == best[s]
+                             else f"{x['scores'][s][metric]:.3f}" for s in scan["sets"]]
+                    star = " *" if committed[family] == x["k"] else ""
+                    out.append(f"| {family} k={x['k']}{star} | " + " | ".join(cells) + " |")
+            out.append("")
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- main
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="table1 and halton:100 only; small scans; no large n")
+    parser.add_argument("--no-scan", action="store_true", help="skip the neighbour-count scan")
+    parser.add_argument("--no-large", action="store_true", help="skip uniform:10000 and uniform:100000")
+    parser.add_argument("--json", metavar="FILE", help="also write all numbers as JSON")
+    parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown")
+    args = parser.parse_args(argv)
+
+    console = Console(width=None if sys.stdout.isatty() else 220, emoji=False, highlight=False)
+    info = _common.machine_info()
+    console.print(f"[bold]bench_accuracy[/bold] {info['date']}: {_common.describe_machine(info)}")
+    started = time.perf_counter()
+
+    ests = list(engine.estimators())
+    schs = list(engine.schemes())
+    ours = [(e, s) for e in ests for s in schs]
+    sets = FULL_SETS[:2] if args.quick else FULL_SETS
+    results = []
+    for spec in sets:
+        r = measure_set(spec, ours, schs, REFERENCES_SMALL, console)
+        r["wins"] = wins(r)
+        results.append(r)
+        print_set(console, r)
+    if not (args.quick or args.no_large):
+        for spec in LARGE_SETS:
+            r = measure_set(spec, [(engine.DEFAULT_ESTIMATOR, engine.DEFAULT_SCHEME)], [], REFERENCES_LARGE, console)
+            r["wins"] = wins(r)
+            results.append(r)
+            print_set(console, r)
+    print_wins(console, results)
+
+    scan = None
+    if not args.no_scan:
+        scan_sets = SCAN_SETS[:2] if args.quick else SCAN_SETS
+        scan = scan_parameters(scan_sets, CUBIC_KS, RBF_KS, console)
+        print_scan(console, scan)
+
+    elapsed = time.perf_counter() - started
+    console.print(f"total {elapsed:.0f} s")
+    payload = {"machine": info, "grid": GRID, "default": default_label(), "results": results, "scan": scan,
+               "seconds": elapsed, "command": "python benchmarks/bench_accuracy.py " + " ".join(argv or sys.argv[1:])}
+    _common.write_json(args.json, payload)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(results, scan) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
