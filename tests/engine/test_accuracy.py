@@ -1,0 +1,54 @@
+"""Accuracy regression on the paper's data: the default must not get worse, and must stay at
+or below scipy's CloughTocher2DInterpolator on at least five of the six functions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import CloughTocher2DInterpolator
+
+import engine
+
+#: max errors of the default (auto + bezier-c1) on table1, 33 x 33 grid, as measured when the
+#: default was chosen (benchmarks/RESULTS.md); a change that makes any of them worse fails here
+COMMITTED_MAX_ERRORS = {
+    "franke": 0.08229,
+    "cliff": 0.03886,
+    "saddle": 0.02545,
+    "gentle": 0.005752,
+    "steep": 0.01653,
+    "sphere": 0.006169,
+}
+
+
+def clough_tocher_max_error(x, y, f, grid=33):
+    ct = CloughTocher2DInterpolator(np.column_stack([x, y]), f(x, y))
+    X, Y = np.meshgrid(np.linspace(x.min(), x.max(), grid), np.linspace(y.min(), y.max(), grid))
+    return float(np.nanmax(np.abs(ct(X, Y) - f(X, Y))))
+
+
+@pytest.mark.parametrize("name", list(COMMITTED_MAX_ERRORS))
+def test_default_max_error_on_table1_does_not_regress(name):
+    x, y = engine.datasets.table1()
+    f = engine.functions()[name]
+    summary = engine.errors(engine.reconstruct(x, y, f(x, y)), f, grid=33)
+    assert summary.points == 33 * 33
+    assert summary.max_error <= COMMITTED_MAX_ERRORS[name] * (1 + 1e-4)
+
+
+def test_default_is_at_least_as_good_as_scipy_on_five_of_six_functions():
+    x, y = engine.datasets.table1()
+    wins = []
+    for name, f in engine.functions().items():
+        if name not in COMMITTED_MAX_ERRORS:
+            continue
+        ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f).max_error
+        wins.append(ours <= clough_tocher_max_error(x, y, f))
+    assert sum(wins) >= 5, wins
+
+
+def test_errors_grid_is_validated():
+    x, y = engine.datasets.table1()
+    surf = engine.reconstruct(x, y, x)
+    with pytest.raises(ValueError, match="grid"):
+        engine.errors(surf, lambda a, b: a, grid=1)

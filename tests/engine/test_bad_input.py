@@ -1,0 +1,112 @@
+"""Bad input becomes a ValueError that names the problem, never a QhullError or IndexError."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import engine
+from engine.validation import DuplicateSitesWarning
+
+
+def sites(n=20, seed=0):
+    x, y = engine.datasets.uniform(n, seed=seed)
+    return x, y, x + y
+
+
+@pytest.mark.parametrize("field", [0, 1, 2])
+@pytest.mark.parametrize("bad, word", [(np.nan, "NaN"), (np.inf, "infinite")])
+def test_non_finite_input_is_named_with_its_index(field, bad, word):
+    data = [a.copy() for a in sites()]
+    data[field][7] = bad
+    with pytest.raises(ValueError, match=rf"{'xyz'[field]} has 1 non-finite.*{word} at index 7"):
+        engine.reconstruct(*data)
+
+
+def test_mismatched_lengths():
+    x, y, z = sites()
+    with pytest.raises(ValueError, match="same length, got 20, 20 and 19"):
+        engine.reconstruct(x, y, z[:-1])
+
+
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_too_few_sites(n):
+    x, y, z = sites()
+    with pytest.raises(ValueError, match=f"at least 3 sites.*got {n}"):
+        engine.reconstruct(x[:n], y[:n], z[:n])
+
+
+def test_collinear_sites():
+    t = np.linspace(0, 1, 10)
+    with pytest.raises(ValueError, match="collinear"):
+        engine.reconstruct(t, 2 * t + 1, t)
+
+
+def test_duplicates_with_equal_values_are_merged_with_a_warning():
+    x, y, z = sites()
+    x2, y2, z2 = np.append(x, x[3]), np.append(y, y[3]), np.append(z, z[3])
+    with pytest.warns(DuplicateSitesWarning, match="merged 1 duplicate.*20"):
+        surf = engine.reconstruct(x2, y2, z2)
+    assert surf.triangulation.npoints == 20
+    assert surf.residual() < 1e-13
+
+
+def test_duplicates_with_different_values_name_both_indices():
+    x, y, z = sites()
+    x2, y2, z2 = np.append(x, x[3]), np.append(y, y[3]), np.append(z, z[3] + 1)
+    with pytest.raises(ValueError, match=r"duplicate sites with different values: indices 3 and 20"):
+        engine.reconstruct(x2, y2, z2)
+
+
+def test_nearly_coincident_sites_are_reported_not_a_qhull_error():
+    x, y, z = sites()
+    x2 = np.append(x, x[5] + 1e-17 * max(1, abs(x[5])))
+    y2, z2 = np.append(y, y[5]), np.append(z, 9.0)
+    try:
+        engine.reconstruct(x2, y2, z2)
+    except ValueError as exc:
+        assert "coincide" in str(exc) or "duplicate" in str(exc)
+
+
+def test_unknown_estimator_and_scheme_list_what_exists():
+    x, y, z = sites()
+    with pytest.raises(ValueError, match="unknown estimator 'nope'; available: .*lsq"):
+        engine.reconstruct(x, y, z, estimator="nope")
+    with pytest.raises(ValueError, match="unknown scheme 'nope'; available: .*bezier-c1"):
+        engine.reconstruct(x, y, z, scheme="nope")
+
+
+def test_bad_exact_gradients():
+    x, y, z = sites()
+    with pytest.raises(ValueError, match="one \\(gx, gy\\) per site"):
+        engine.reconstruct(x, y, z, gradients=(x[:5], y[:5]))
+    with pytest.raises(ValueError, match="NaN"):
+        engine.reconstruct(x, y, z, gradients=(x * np.nan, y))
+
+
+def test_points_array_of_wrong_shape():
+    with pytest.raises(ValueError, match=r"\(n, 2\)"):
+        engine.reconstruct(np.zeros((5, 3)), np.zeros(5))
+
+
+coordinates = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(coordinates, coordinates, coordinates), min_size=0, max_size=25))
+def test_any_finite_input_either_interpolates_or_raises_value_error(rows):
+    data = np.array(rows, dtype=float).reshape(-1, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DuplicateSitesWarning)
+        try:
+            surf = engine.reconstruct(data[:, 0], data[:, 1], data[:, 2])
+        except ValueError:
+            return
+    # Hypothesis finds sites 1e-9 apart (relative) with values differing by 1, i.e. slopes of
+    # 1e9: there the residual is rounding times that slope, so the bound is loose on purpose.
+    scale = max(1.0, np.abs(data[:, 2]).max())
+    assert surf.residual() <= 1e-6 * scale

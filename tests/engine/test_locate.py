@@ -1,0 +1,39 @@
+"""Point location: the walk and the grid scan find a triangle that really contains the point."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import engine
+from engine.locate import Locator, barycentric
+
+
+def test_barycentric_coordinates_follow_cramers_rule():
+    corners = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
+    b = barycentric(np.array([0.2]), np.array([0.3]), corners)
+    np.testing.assert_allclose(b, [[0.5, 0.2, 0.3]])
+
+
+def test_walk_agrees_with_qhull_on_random_queries():
+    x, y = engine.datasets.uniform(2000, seed=1)
+    tri = engine.reconstruct(x, y, x).triangulation
+    locator = Locator(tri)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.2, 1.2, size=(20000, 2))
+    simplex, bary = locator.locate(q[:, 0], q[:, 1])
+    reference = tri.delaunay.find_simplex(q)
+    assert np.array_equal(simplex < 0, reference < 0)
+    inside = simplex >= 0
+    assert (bary[inside] >= -1e-10).all()
+    np.testing.assert_allclose(np.einsum("mk,mkd->md", bary[inside], tri.unit_points[tri.triangles[simplex[inside]]]), q[inside], atol=1e-12)
+
+
+def test_grid_scan_finds_every_inside_node():
+    x, y = engine.datasets.halton(500, seed=2)
+    tri = engine.reconstruct(x, y, x).triangulation
+    xs, ys = np.linspace(-0.6, 0.6, 91), np.linspace(-0.6, 0.6, 77)
+    simplex, bary = Locator(tri).locate_grid(xs, ys)
+    X, Y = np.meshgrid(xs, ys)
+    reference = tri.delaunay.find_simplex(np.column_stack([X.ravel(), Y.ravel()]))
+    assert np.array_equal(simplex < 0, reference < 0)
+    assert (bary[simplex >= 0] >= -1e-10).all()
