@@ -301,6 +301,7 @@ class Guarded:
     owner: str | None
     role: str | None  # "gradient", "evaluate", ... or None for the main callable
     check: Callable[["Guarded", Any, tuple], Any]
+    readonly: tuple[int, ...] = ()  # positional arguments passed as read-only views (the data)
 
     @property
     def what(self) -> str:
@@ -308,6 +309,11 @@ class Guarded:
         return f"{text} ({self.role})" if self.role else text
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        if self.readonly:
+            args = tuple(
+                _readonly(np.asarray(a, dtype=float)) if i in self.readonly and a is not None else a
+                for i, a in enumerate(args)
+            )
         try:
             result = self.function(*args, **kwargs)
         except (PluginError, KeyboardInterrupt):
@@ -350,8 +356,9 @@ def guard(obj: Any, owner: str | None) -> Any:
     engine.plugin_checks.PluginError: plugin 'p': test function 'bad' returned values of shape () for inputs of shape (3,); it must return one value per point (hint: add 0 * x to broadcast a constant)
     """
 
-    def wrap(fn: Callable[..., Any] | None, kind: str, role: str | None, check: Callable) -> Any:
-        return None if fn is None else Guarded(fn, kind, obj.name, owner, role, check)
+    def wrap(fn: Callable[..., Any] | None, kind: str, role: str | None, check: Callable,
+             readonly: tuple[int, ...] = ()) -> Any:
+        return None if fn is None else Guarded(fn, kind, obj.name, owner, role, check, readonly)
 
     if isinstance(obj, TestFunction):
         return dataclasses.replace(
@@ -361,11 +368,11 @@ def guard(obj: Any, owner: str | None) -> Any:
             hessian=wrap(obj.hessian, "test function", "hessian", _check_hessian),
         )
     if isinstance(obj, DerivativeEstimator):
-        return dataclasses.replace(obj, estimate=wrap(obj.estimate, "estimator", None, _check_estimate))
+        return dataclasses.replace(obj, estimate=wrap(obj.estimate, "estimator", None, _check_estimate, (1,)))
     if isinstance(obj, PatchScheme):
         return dataclasses.replace(
             obj,
-            build=wrap(obj.build, "scheme", "build", _check_nothing),
+            build=wrap(obj.build, "scheme", "build", _check_nothing, (1, 2)),
             evaluate=wrap(obj.evaluate, "scheme", "evaluate", _check_evaluate),
         )
     raise TypeError(f"cannot guard a {type(obj).__name__}")

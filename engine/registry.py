@@ -232,11 +232,13 @@ def collect(pm: pluggy.PluginManager, infos: Mapping[str, PluginInfo], problems:
 
 
 def _collect_into(registry: Registry, pm: pluggy.PluginManager) -> None:
+    # Call in the order the plugins were loaded (not pluggy's, which is last-registered first
+    # and honours tryfirst/trylast), so the built-ins own their names and a later plugin's
+    # duplicate is the one refused.
+    order = {name: i for i, name in enumerate(_load_order(pm, registry))}
     for hook in HOOK_KINDS:
         caller = getattr(pm.hook, hook)
-        # pluggy calls the most recently registered first; register in plugin order instead,
-        # so the built-ins own their names and a later plugin's duplicate is the one refused.
-        for impl in reversed(caller.get_hookimpls()):
+        for impl in sorted(caller.get_hookimpls(), key=lambda impl: order.get(impl.plugin_name, len(order))):
             plugin = impl.plugin_name
             info = registry.plugins.setdefault(plugin, PluginInfo(name=plugin, source="unknown"))
             if hook not in info.hooks:
@@ -254,6 +256,14 @@ def _collect_into(registry: Registry, pm: pluggy.PluginManager) -> None:
                     f"{hook} returned {type(returned).__name__}; the return value is ignored: "
                     "call register(...) for each object instead",
                 )
+
+
+def _load_order(pm: pluggy.PluginManager, registry: Registry) -> list[str]:
+    """Plugin names in load order: the registry's (insertion-ordered) plugins, then any others
+    registered with ``pm`` directly, in pluggy's registration order."""
+    names = list(registry.plugins)
+    names += [name for name, _ in pm.list_name_plugin() if name not in registry.plugins]
+    return names
 
 
 # ----------------------------------------------------------------------------------------------
