@@ -90,6 +90,8 @@ def read_table(
                     problem_lines.extend(chunk_lines)
                 if not problem_lines:
                     count = block.shape[0]
+                    if rows + count > out.shape[1]:  # only if the line count was off; never expected
+                        out = np.concatenate([out, np.empty((out.shape[0], rows + count))], axis=1)
                     out[:, rows : rows + count] = block.T
                     nonfinite = ~np.isfinite(block).all(axis=1)
                     if nonfinite.any():
@@ -250,8 +252,10 @@ def _data_line_numbers(chunk: list[str], first_line: int) -> np.ndarray:
 
 
 def _count_lines(path: Path) -> int:
-    count = 0
+    """Upper bound on the number of lines: newlines (LF, or CR for old Mac files)."""
+    newlines = returns = 0
     with open(path, "rb") as handle:
         while block := handle.read(1 << 24):
-            count += block.count(b"\n")
-    return count
+            newlines += block.count(b"\n")
+            returns += block.count(b"\r")
+    return max(newlines, returns)

@@ -223,3 +223,9 @@ def test_load_xy_reads_query_points(tmp_path):
     path = write(tmp_path / "q.csv", "x,y\n0.5,0.25\n0.1,0.9\n")
     qx, qy = load_xy(path)
     assert qx.tolist() == [0.5, 0.1] and qy.tolist() == [0.25, 0.9]
+
+
+def test_old_mac_line_endings_are_read(tmp_path):
+    path = tmp_path / "mac.csv"
+    path.write_bytes(b"x,y,z\r0,0,1\r1,0,2\r0,1,3\r")
+    assert load(path).z.tolist() == [1, 2, 3]
