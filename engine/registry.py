@@ -509,7 +509,8 @@ def environment_disabled(environ: Mapping[str, str] | None = None) -> list[str]:
 
 
 def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = True,
-              environ: Mapping[str, str] | None = None) -> Registry:
+              environ: Mapping[str, str] | None = None,
+              on_problem: Callable[[str], None] | None = None) -> Registry:
     """Rebuild the process-wide registry for this run; the CLI calls this with ``--plugin`` paths.
 
     Loads the built-ins, installed entry points, the files in ``BEZSURF_PLUGINS`` and then
@@ -517,6 +518,9 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     except that with ``strict`` a problem of a file in ``paths`` raises :class:`PluginError`
     (after installing the registry): the user asked for that file, so it failing is an error,
     whereas a broken installed plugin should not break commands that do not use it.
+
+    The other problems are emitted as :class:`PluginWarning`, or passed to ``on_problem`` if
+    given (the CLI prints them as ``bezsurf: warning: ...``).
     """
     files = [*environment_files(environ), *(PluginFile(os.fspath(p), ORIGIN_COMMAND_LINE) for p in paths)]
     registry = build_registry(files=files, disabled=environment_disabled(environ), warn=False)
@@ -525,7 +529,11 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     # the fatal ones are in the error raised below; don't print them twice
     silenced = tuple(f"plugin {info.name!r}: " for info in registry.plugins.values() if info.requested) if fatal else ()
     for text in registry.problems:
-        if not silenced or not text.startswith(silenced):
+        if silenced and text.startswith(silenced):
+            continue
+        if on_problem is not None:
+            on_problem(text)
+        else:
             warnings.warn(text, PluginWarning, stacklevel=2)
     if fatal:
         raise PluginError("; ".join(fatal))
