@@ -8,6 +8,7 @@ write their output atomically (never a partial file).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -156,9 +157,16 @@ def run_eval(args: argparse.Namespace) -> int:
     outside = int(np.isnan(table["z"]).sum())
     if outside:
         _note(f"{outside} of {len(qx)} query points are outside the convex hull of the data: their values are NaN")
-    write_table(args.out if args.out else sys.stdout, table)
     if args.out:
+        write_table(args.out, table)
         _note(f"wrote {len(qx)} values to {args.out}")
+        return 0
+    try:
+        write_table(sys.stdout, table)
+        sys.stdout.flush()
+    except BrokenPipeError:  # `bezsurf eval ... | head`: the reader has what it wanted
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # keep Python's exit-time flush from failing again
     return 0
 
 

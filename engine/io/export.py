@@ -208,6 +208,8 @@ def surface_mesh(surface: Any, resolution: int = 4):
     if np.isnan(pz).any():
         raise ValueError(f"{int(np.isnan(pz).sum())} mesh vertices evaluate to NaN; cannot export the mesh")
     points = np.column_stack([px, py, pz])
+    if len(points) < 2**31:
+        faces = faces.astype(np.int32)  # what PLY and most viewers store
     return meshio.Mesh(points, [("triangle", faces)])
 
 
