@@ -229,3 +229,10 @@ def test_old_mac_line_endings_are_read(tmp_path):
     path = tmp_path / "mac.csv"
     path.write_bytes(b"x,y,z\r0,0,1\r1,0,2\r0,1,3\r")
     assert load(path).z.tolist() == [1, 2, 3]
+
+
+def test_progress_bar_is_automatic_only_for_large_files():
+    from engine.io.progress import LARGE_FILE_BYTES, wanted
+
+    assert wanted(None, LARGE_FILE_BYTES + 1) and not wanted(None, LARGE_FILE_BYTES)
+    assert wanted(True, 10) and not wanted(False, 10**12)

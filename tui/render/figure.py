@@ -44,10 +44,13 @@ def render_figure(
     only names the figure, and ``trimesh`` lifts the triangles to its values at the sites
     (to the data values ``surface.z`` without it). ``grid`` is the number of nodes per axis
     of the grid that ``mesh``, ``surf`` and ``contour`` evaluate the surface on.
+    Raises ``ValueError`` for an unknown view or suffix, or if matplotlib is missing.
 
-    >>> import engine, tempfile, pathlib                     # doctest: +SKIP
-    >>> x, y = engine.datasets.table1(); f = engine.functions()["franke"]
-    >>> render_figure("surf", engine.reconstruct(x, y, f(x, y)), f, pathlib.Path(tempfile.mkdtemp()) / "s.png")
+    Example::
+
+        x, y = engine.datasets.table1()
+        f = engine.functions()["franke"]
+        render_figure("surf", engine.reconstruct(x, y, f(x, y)), f, "fig5.svg")
     """
     path = Path(path)
     if view not in VIEWS:
