@@ -191,3 +191,16 @@ def test_plugins_command_lists_the_installed_example(installed_example, capsys, 
     assert peaks["version"] == "0.1.0" and peaks["distribution"] == "bezsurf-peaks"
     assert peaks["hooks"] == ["bezsurf_test_functions", "bezsurf_derivative_estimators"]
     assert peaks["registered"] == {"functions": ["peaks"], "estimators": ["linear-lsq"]}
+
+
+def test_the_example_packages_own_tests_pass(installed_example):
+    import importlib.util
+
+    path = EXAMPLE / "tests" / "test_bezsurf_peaks.py"
+    spec = importlib.util.spec_from_file_location("bezsurf_peaks_own_tests", path)
+    tests = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tests)
+    names = [name for name in vars(tests) if name.startswith("test_")]
+    assert len(names) == 3
+    for name in names:
+        getattr(tests, name)()
