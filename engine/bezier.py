@@ -5,7 +5,7 @@ triangles (arrays of shape (ntri, 3, ...)) or all query points (shape (m, ...)) 
 
 Barycentric coordinates
     A point :math:`P` of the triangle :math:`V_1V_2V_3` is :math:`P = uV_1 + vV_2 + wV_3` with
-    :math:`u + v + w = 1` (Awang & Rahmat, Eq. 9–11): a 3×3 linear system solved by Cramer's rule.
+    :math:`u + v + w = 1` (Awang & Rahma, Eq. 9–11): a 3×3 linear system solved by Cramer's rule.
 
 Cubic Bézier triangle (Farin 1986, "Triangular Bernstein–Bézier patches", CAGD 3, 83)
     .. math::
@@ -42,12 +42,20 @@ Derivatives
     of de Casteljau's algorithm give the three linear ordinates :math:`b^{(2)}_a` with
     :math:`\partial_a P = 3 b^{(2)}_a` and :math:`P = \sum_a \lambda_a b^{(2)}_a`
     (:func:`evaluate_cubic`), so values and gradients come from the same few passes.
+
+Storage
+    :func:`build_bezier` & co. return a :class:`ControlNet`: the ordinates (ntri, 10 | 12 | 19)
+    and the two barycentric gradients :math:`\nabla v, \nabla w` (ntri, 4) per triangle, all
+    float64 in column-major order. Evaluation gathers one column at a time for the queried
+    triangles, which leaves every array pass contiguous (an (m, 10) row gather followed by
+    strided column arithmetic or a transpose costs several times more at m ~ 1e6).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from math import factorial
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -68,24 +76,28 @@ LINEAR_INDICES: tuple[tuple[int, int, int], ...] = ((1, 0, 0), (0, 1, 0), (0, 0,
 _CUBIC = {index: column for column, index in enumerate(CUBIC_INDICES)}
 _B111 = _CUBIC[(1, 1, 1)]
 
+#: Below this weight sum the Goodman–Said blend is replaced by its limit (the vertex data).
+_BLEND_TINY = float(np.sqrt(np.finfo(float).tiny))
 
-def _unit(a: int) -> tuple[int, int, int]:
-    return tuple(int(a == b) for b in range(3))  # type: ignore[return-value]
+
+def _index(*parts: tuple[int, int], size: int = 3) -> tuple[int, ...]:
+    """Multi-index with weight w at slot s for each (s, w) in ``parts``: _index((0, 2), (1, 1)) = (2, 1, 0)."""
+    index = [0] * size
+    for slot, weight in parts:
+        index[slot] += weight
+    return tuple(index)
 
 
 def _raise_table(lower, upper) -> np.ndarray:
     """``table[beta, a]`` = position in ``upper`` of the multi-index ``beta + e_a``."""
     position = {index: column for column, index in enumerate(upper)}
     return np.array(
-        [[position[tuple(p + q for p, q in zip(beta, _unit(a)))] for a in range(3)] for beta in lower]
+        [[position[tuple(p + (b == a) for b, p in enumerate(beta))] for a in range(3)] for beta in lower]
     )
 
 
 _STEP_3_TO_2 = _raise_table(QUADRATIC_INDICES, CUBIC_INDICES)  # (6, 3)
 _STEP_2_TO_1 = _raise_table(LINEAR_INDICES, QUADRATIC_INDICES)  # (3, 3)
-
-#: Below this weight sum the Goodman–Said blend is replaced by its limit (the vertex data).
-_BLEND_TINY = np.sqrt(np.finfo(float).tiny)
 
 
 # --------------------------------------------------------------------------------------------
@@ -94,7 +106,7 @@ _BLEND_TINY = np.sqrt(np.finfo(float).tiny)
 
 
 def barycentric(points_xy: np.ndarray, triangle_vertices: np.ndarray) -> np.ndarray:
-    r"""Barycentric coordinates of points in triangles, by Cramer's rule (Awang & Rahmat, Eq. 9–11).
+    r"""Barycentric coordinates of points in triangles, by Cramer's rule (Awang & Rahma, Eq. 9–11).
 
     Solving
 
@@ -141,9 +153,9 @@ def barycentric(points_xy: np.ndarray, triangle_vertices: np.ndarray) -> np.ndar
 
 def _doubled_area(vertices: np.ndarray) -> np.ndarray:
     """Determinant Δ of Eq. 11: twice the signed area, positive for counter-clockwise vertices."""
-    ex1 = vertices[..., 1, :] - vertices[..., 0, :]
-    ex2 = vertices[..., 2, :] - vertices[..., 0, :]
-    return ex1[..., 0] * ex2[..., 1] - ex1[..., 1] * ex2[..., 0]
+    e1 = vertices[..., 1, :] - vertices[..., 0, :]
+    e2 = vertices[..., 2, :] - vertices[..., 0, :]
+    return e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
 
 
 def barycentric_gradients(triangle_vertices: np.ndarray) -> np.ndarray:
@@ -157,26 +169,15 @@ def barycentric_gradients(triangle_vertices: np.ndarray) -> np.ndarray:
         \nabla v = (y_3 - y_1,\; x_1 - x_3)/\Delta, \quad
         \nabla w = (y_1 - y_2,\; x_2 - x_1)/\Delta .
 
-    ``∇λ_a`` is the inward normal of the edge opposite vertex a divided by the triangle's
-    height over that edge. Returns an array of shape (..., 3, 2).
+    :math:`\nabla\lambda_a` is the inward normal of the edge opposite vertex :math:`a` divided
+    by the triangle's height over that edge; the three sum to zero. Returns (..., 3, 2).
     """
     v = np.asarray(triangle_vertices, dtype=float)
     x, y = v[..., 0], v[..., 1]
-    nx = np.roll(y, -1, axis=-1) - np.roll(y, 1, axis=-1)  # y_{a+1} - y_{a-1}
-    ny = np.roll(x, 1, axis=-1) - np.roll(x, -1, axis=-1)  # x_{a-1} - x_{a+1}
-    return np.stack([nx, ny], axis=-1) / _doubled_area(v)[..., None, None]
-
-
-def cartesian_gradient(partials: np.ndarray, grad_lambda: np.ndarray) -> np.ndarray:
-    r"""Chain rule :math:`\nabla P = \sum_a \partial_a P\, \nabla\lambda_a`, shape (m, 2).
-
-    Written as :math:`(\partial_1 P - \partial_3 P)\nabla\lambda_1 +
-    (\partial_2 P - \partial_3 P)\nabla\lambda_2` (using :math:`\sum_a\nabla\lambda_a = 0`), so
-    a constant part of the partials (e.g. :math:`3f`, which carries no slope) cancels exactly
-    instead of leaving rounding amplified by :math:`|\nabla\lambda| \sim 1/h`.
-    """
-    reduced = partials[:, :2] - partials[:, 2:3]
-    return np.einsum("ma,mad->md", reduced, grad_lambda[:, :2])
+    delta = _doubled_area(v)[..., None]
+    nx = y[..., [1, 2, 0]] - y[..., [2, 0, 1]]  # y_{a+1} - y_{a+2}
+    ny = x[..., [2, 0, 1]] - x[..., [1, 2, 0]]  # x_{a+2} - x_{a+1}
+    return np.stack([nx / delta, ny / delta], axis=-1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -216,7 +217,7 @@ def evaluate_cubic(ordinates: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray,
 
     Parameters
     ----------
-    ordinates : (m, 10) array in :data:`CUBIC_INDICES` order (a strided view is fine).
+    ordinates : (m, 10) array in :data:`CUBIC_INDICES` order.
     bary : (m, 3) barycentric coordinates.
 
     Returns
@@ -227,22 +228,74 @@ def evaluate_cubic(ordinates: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray,
     >>> evaluate_cubic(b, np.array([[0.5, 0.25, 0.25]]))
     (array([0.125]), array([[0.75, 0.  , 0.  ]]))
     """
-    quadratic = _de_casteljau_step(ordinates, bary, _STEP_3_TO_2)
-    linear = _de_casteljau_step(quadratic, bary, _STEP_2_TO_1)
-    values = np.einsum("ma,ma->m", linear, bary)
-    return values, 3.0 * linear
+    ordinates = np.asarray(ordinates, dtype=float)
+    bary = np.asarray(bary, dtype=float)
+    values, partials = _cubic_rows(np.ascontiguousarray(ordinates.T), np.ascontiguousarray(bary.T))
+    return values, partials.T
 
 
-def _de_casteljau_step(ordinates: np.ndarray, bary: np.ndarray, table: np.ndarray) -> np.ndarray:
-    out = ordinates[:, table[:, 0]] * bary[:, 0:1]
-    out += ordinates[:, table[:, 1]] * bary[:, 1:2]
-    out += ordinates[:, table[:, 2]] * bary[:, 2:3]
+def _cubic_rows(ordinates: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`evaluate_cubic` on row-major data: ordinates (10, m), lam (3, m) -> (m,), (3, m)."""
+    quadratic = _de_casteljau_step(ordinates, lam, _STEP_3_TO_2)
+    linear = _de_casteljau_step(quadratic, lam, _STEP_2_TO_1)
+    values = linear[0] * lam[0]
+    values += linear[1] * lam[1]
+    values += linear[2] * lam[2]
+    linear *= 3.0
+    return values, linear
+
+
+def _de_casteljau_step(ordinates: np.ndarray, lam: np.ndarray, table: np.ndarray) -> np.ndarray:
+    out = np.empty((len(table), lam.shape[1]))
+    scratch = np.empty(lam.shape[1])
+    for row, (a, b, c) in enumerate(table):  # 6 or 3 fixed rows, each one vector operation
+        np.multiply(ordinates[a], lam[0], out=out[row])
+        out[row] += np.multiply(ordinates[b], lam[1], out=scratch)
+        out[row] += np.multiply(ordinates[c], lam[2], out=scratch)
     return out
 
 
 # --------------------------------------------------------------------------------------------
-# Control nets shared by the schemes
+# Control nets
 # --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ControlNet:
+    """What a scheme's ``build`` returns and its ``evaluate`` reads.
+
+    ``ordinates`` (ntri, k) are the Bézier ordinates of each triangle (k = 10, 12 or 19 by
+    scheme); ``slopes`` (ntri, 4) hold :math:`(\\partial_x v, \\partial_y v, \\partial_x w,
+    \\partial_y w)`, the constant barycentric gradients that turn barycentric derivatives into
+    Cartesian ones (:math:`\\nabla u = -\\nabla v - \\nabla w`). Both are read-only float64
+    arrays in column-major order, so each column gathers contiguously.
+    """
+
+    scheme: str
+    ordinates: np.ndarray
+    slopes: np.ndarray
+
+    @property
+    def ntriangles(self) -> int:
+        return len(self.ordinates)
+
+    @property
+    def nbytes(self) -> int:
+        return self.ordinates.nbytes + self.slopes.nbytes
+
+    def __repr__(self) -> str:
+        return f"ControlNet({self.scheme!r}, ntriangles={self.ntriangles}, width={self.ordinates.shape[1]})"
+
+
+def _net(scheme: str, ordinates: np.ndarray, vertices: np.ndarray) -> ControlNet:
+    grad = barycentric_gradients(vertices)
+    slopes = np.empty((len(vertices), 4), order="F")
+    slopes[:, 0:2] = grad[:, 1]
+    slopes[:, 2:4] = grad[:, 2]
+    ordinates = np.asfortranarray(ordinates)
+    ordinates.flags.writeable = False
+    slopes.flags.writeable = False
+    return ControlNet(scheme, ordinates, slopes)
 
 
 def _check_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
@@ -256,6 +309,13 @@ def _check_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.nda
     return z, gradients
 
 
+def _triangle_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
+    """Vertex coordinates (ntri, 3, 2), values (ntri, 3) and gradients (ntri, 3, 2) per triangle."""
+    z, gradients = _check_data(triangulation, z, gradients)
+    triangles = triangulation.triangles
+    return triangulation.unit_points[triangles], z[triangles], gradients[triangles]
+
+
 def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np.ndarray:
     r"""The nine boundary ordinates of each triangle from vertex values and gradients.
 
@@ -264,7 +324,7 @@ def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np
         b_{3e_a} = f_a, \qquad b_{2e_a + e_b} = f_a + g_a \cdot (V_b - V_a) / 3 \quad (b \ne a),
 
     i.e. the cubic along each edge is the Hermite cubic of the end values and the end
-    gradients' components along the edge, shared by both triangles at the edge.
+    gradients' components along the edge, the same for both triangles at the edge.
 
     Parameters
     ----------
@@ -272,49 +332,64 @@ def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np
 
     Returns
     -------
-    (ntri, 10) in :data:`CUBIC_INDICES` order, with ``b111`` set to zero.
+    (ntri, 10) column-major, in :data:`CUBIC_INDICES` order, with ``b111`` set to zero.
     """
-    ntri = len(f)
-    net = np.zeros((ntri, 10))
+    net = np.zeros((len(f), 10), order="F")
     net[:, :3] = f
-    nxt = np.einsum("tad,tad->ta", g, np.roll(vertices, -1, axis=1) - vertices) / 3  # a -> a+1
-    prv = np.einsum("tad,tad->ta", g, np.roll(vertices, 1, axis=1) - vertices) / 3  # a -> a-1
+    toward_next = np.einsum("tad,tad->ta", g, vertices[:, [1, 2, 0]] - vertices) / 3  # a -> a+1
+    toward_prev = np.einsum("tad,tad->ta", g, vertices[:, [2, 0, 1]] - vertices) / 3  # a -> a-1
     for a in range(3):
-        b, c = (a + 1) % 3, (a + 2) % 3
-        net[:, _CUBIC[_add(_unit(a), _unit(a), _unit(b))]] = f[:, a] + nxt[:, a]
-        net[:, _CUBIC[_add(_unit(a), _unit(a), _unit(c))]] = f[:, a] + prv[:, a]
+        net[:, _CUBIC[_index((a, 2), ((a + 1) % 3, 1))]] = f[:, a] + toward_next[:, a]
+        net[:, _CUBIC[_index((a, 2), ((a + 2) % 3, 1))]] = f[:, a] + toward_prev[:, a]
     return net
 
 
-def _add(*indices: tuple[int, ...]) -> tuple[int, ...]:
-    return tuple(int(sum(parts)) for parts in zip(*indices))
+class _Query:
+    """A validated query: triangle indices, barycentric rows (3, m) and the slopes' rows (4, m)."""
 
+    def __init__(self, net: ControlNet, scheme: str, width: int, simplex, bary):
+        if not isinstance(net, ControlNet) or net.scheme != scheme or net.ordinates.shape[1] != width:
+            raise ValueError(f"not a {scheme} control net: got {net!r}; build it with the {scheme} scheme")
+        simplex = np.asarray(simplex)
+        bary = np.asarray(bary, dtype=float)
+        if simplex.ndim != 1 or bary.shape != (len(simplex), 3):
+            raise ValueError(
+                f"simplex must be (m,) triangle indices and bary (m, 3); got {simplex.shape} and {bary.shape}"
+            )
+        if not np.issubdtype(simplex.dtype, np.integer):
+            raise ValueError(f"simplex must hold integer triangle indices, got dtype {simplex.dtype}")
+        if len(simplex) and (simplex.min() < 0 or simplex.max() >= net.ntriangles):
+            raise ValueError(
+                f"simplex indices must lie in [0, {net.ntriangles}); got {simplex.min()}..{simplex.max()} "
+                "(points outside the triangulation must be dropped before evaluation)"
+            )
+        self.net = net
+        self.simplex = simplex.astype(np.intp, copy=False)
+        self.m = len(simplex)
+        self.lam = np.ascontiguousarray(bary.T)
 
-def _triangle_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
-    """Vertex coordinates (ntri, 3, 2), values (ntri, 3) and gradients (ntri, 3, 2) per triangle."""
-    z, gradients = _check_data(triangulation, z, gradients)
-    triangles = triangulation.triangles
-    return triangulation.unit_points[triangles], z[triangles], gradients[triangles]
+    def take(self, array: np.ndarray, columns: Sequence[int], out: np.ndarray | None = None) -> np.ndarray:
+        """Rows ``array[simplex, c]`` for each column c: (len(columns), m), one contiguous gather each."""
+        out = np.empty((len(columns), self.m)) if out is None else out
+        for row, column in enumerate(columns):
+            np.take(array[:, column], self.simplex, out=out[row], mode="clip")  # indices checked above
+        return out
 
+    def gradient(self, partials: np.ndarray) -> np.ndarray:
+        r"""Chain rule :math:`\nabla P = \sum_a \partial_a P\,\nabla\lambda_a` from partials (3, m).
 
-def _query_geometry(triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray, width: int):
-    """Validate the query and return (simplex, bary, ∇λ of the queried triangles (m, 3, 2))."""
-    simplex = np.asarray(simplex)
-    bary = np.asarray(bary, dtype=float)
-    if simplex.ndim != 1 or bary.shape != (len(simplex), 3):
-        raise ValueError(
-            f"simplex must be (m,) triangle indices and bary (m, 3); got {simplex.shape} and {bary.shape}"
-        )
-    if not np.issubdtype(simplex.dtype, np.integer):
-        raise ValueError(f"simplex must hold integer triangle indices, got dtype {simplex.dtype}")
-    vertices = triangulation.unit_points[triangulation.triangles[simplex]]
-    return simplex, bary, barycentric_gradients(vertices)
-
-
-def _check_net(net: np.ndarray, width: int, scheme: str) -> None:
-    if not (isinstance(net, np.ndarray) and net.ndim == 2 and net.shape[1] == width):
-        shape = getattr(net, "shape", type(net).__name__)
-        raise ValueError(f"not a {scheme} control net: expected an (ntri, {width}) array, got {shape}")
+        Written as :math:`(\partial_v P - \partial_u P)\nabla v + (\partial_w P - \partial_u P)\nabla w`
+        (since :math:`\nabla u = -\nabla v - \nabla w`), so a constant part of the partials (e.g.
+        :math:`3f`, which carries no slope) cancels exactly instead of leaving rounding
+        amplified by :math:`|\nabla\lambda| \sim 1/h`.
+        """
+        slopes = self.take(self.net.slopes, range(4))
+        a = partials[1] - partials[0]
+        b = partials[2] - partials[0]
+        out = np.empty((self.m, 2))
+        out[:, 0] = a * slopes[0] + b * slopes[2]
+        out[:, 1] = a * slopes[1] + b * slopes[3]
+        return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -342,7 +417,7 @@ def quadratic_precision_interior(net: np.ndarray) -> np.ndarray:
     return edges / 4 - corners / 6
 
 
-def build_bezier(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> np.ndarray:
+def build_bezier(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> ControlNet:
     r"""Control nets of the paper's cubic Bézier triangles: (ntri, 10) ordinates.
 
     The boundary ordinates come from the vertex values and gradients
@@ -351,19 +426,23 @@ def build_bezier(triangulation: "Triangulation", z: np.ndarray, gradients: np.nd
     the sites and reproduces quadratics, but it is only **C0** across edges: the derivative
     across an edge is a quadratic along it whose middle coefficient involves each side's own
     :math:`b_{111}`, so the two sides' cross-boundary slopes agree only at the vertices.
+
+    >>> from engine.triangulation import triangulate
+    >>> tri = triangulate(np.array([0., 1, 0, 1]), np.array([0., 0, 1, 1]))
+    >>> build_bezier(tri, np.zeros(4), np.zeros((4, 2)))
+    ControlNet('bezier', ntriangles=2, width=10)
     """
     vertices, f, g = _triangle_data(triangulation, z, gradients)
-    net = boundary_ordinates(vertices, f, g)
-    net[:, _B111] = quadratic_precision_interior(net)
-    return net
+    ordinates = boundary_ordinates(vertices, f, g)
+    ordinates[:, _B111] = quadratic_precision_interior(ordinates)
+    return _net("bezier", ordinates, vertices)
 
 
-def evaluate_bezier(net: np.ndarray, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
+def evaluate_bezier(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
     """Values (m,) and unit-coordinate gradients (m, 2) of :func:`build_bezier` nets."""
-    _check_net(net, 10, "bezier")
-    simplex, bary, grad_lambda = _query_geometry(triangulation, simplex, bary, 10)
-    values, partials = evaluate_cubic(net[simplex], bary)
-    return values, cartesian_gradient(partials, grad_lambda)
+    query = _Query(net, "bezier", 10, simplex, bary)
+    values, partials = _cubic_rows(query.take(net.ordinates, range(10)), query.lam)
+    return values, query.gradient(partials)
 
 
 # --------------------------------------------------------------------------------------------
@@ -377,22 +456,22 @@ def linear_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edg
     Let the edge be :math:`\lambda_i = 0` (opposite vertex :math:`i`, the other two being
     :math:`j = i+1, k = i+2`) and let the direction have barycentric components
     :math:`(d_1, d_2, d_3)`, :math:`\sum d_a = 0`. The directional derivative
-    :math:`D_dP = \sum_a d_a\,\partial_a P` on the edge is the quadratic with Bernstein
-    coefficients
+    :math:`D_dP = \sum_a d_a\,\partial_a P` on the edge is 3 times the quadratic with
+    Bernstein coefficients
 
     .. math::
 
         q_0 = d_i b_{e_i+2e_j} + d_j b_{3e_j} + d_k b_{2e_j+e_k}, \quad
         q_1 = d_i b_{111} + d_j b_{2e_j+e_k} + d_k b_{e_j+2e_k}, \quad
-        q_2 = d_i b_{e_i+2e_k} + d_j b_{e_j+2e_k} + d_k b_{3e_k}
+        q_2 = d_i b_{e_i+2e_k} + d_j b_{e_j+2e_k} + d_k b_{3e_k} .
 
-    (times 3). It is linear iff :math:`q_1 = (q_0 + q_2)/2`, so
+    It is linear iff :math:`q_1 = (q_0 + q_2)/2`, so
 
     .. math::
 
         b_{111} = \bigl((q_0 + q_2)/2 - d_j b_{2e_j+e_k} - d_k b_{e_j+2e_k}\bigr) / d_i .
 
-    For the edge opposite :math:`V_1` this is the Goodman–Said condition
+    For the edge opposite :math:`V_1` this is Goodman & Said's
     :math:`b^{(1)}_{111} = ((q_0+q_2)/2 - d_v b_{021} - d_w b_{012})/d_u`.
 
     Parameters
@@ -400,16 +479,18 @@ def linear_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edg
     net : (ntri, 10) ordinates (``b111`` is ignored); direction : (ntri, 3); edge : i in 0..2.
     """
     i, j, k = edge, (edge + 1) % 3, (edge + 2) % 3
-    e = [_unit(a) for a in range(3)]
-    col = lambda *parts: net[:, _CUBIC[_add(*parts)]]  # noqa: E731 - tiny local lookup
+
+    def b(*parts):
+        return net[:, _CUBIC[_index(*parts)]]
+
     di, dj, dk = direction[:, i], direction[:, j], direction[:, k]
-    q0 = di * col(e[i], e[j], e[j]) + dj * col(e[j], e[j], e[j]) + dk * col(e[j], e[j], e[k])
-    q2 = di * col(e[i], e[k], e[k]) + dj * col(e[j], e[k], e[k]) + dk * col(e[k], e[k], e[k])
-    return ((q0 + q2) / 2 - dj * col(e[j], e[j], e[k]) - dk * col(e[j], e[k], e[k])) / di
+    q0 = di * b((i, 1), (j, 2)) + dj * b((j, 3)) + dk * b((j, 2), (k, 1))
+    q2 = di * b((i, 1), (k, 2)) + dj * b((j, 1), (k, 2)) + dk * b((k, 3))
+    return ((q0 + q2) / 2 - dj * b((j, 2), (k, 1)) - dk * b((j, 1), (k, 2))) / di
 
 
-def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> np.ndarray:
-    r"""Control nets of the Goodman–Said C1 interpolant: (ntri, 12).
+def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> ControlNet:
+    r"""Control nets of the Goodman–Said C1 interpolant: (ntri, 12) ordinates.
 
     Goodman & Said (1991), "A C1 triangular interpolant suitable for scattered data
     interpolation", Comm. Appl. Numer. Methods 7, 479–485. On each triangle
@@ -422,16 +503,17 @@ def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np
     (:func:`boundary_ordinates`) and its own interior ordinate :math:`b^{(i)}_{111}`, chosen so
     that the derivative of :math:`P_i` across the edge opposite :math:`V_i` is *linear* along
     that edge (:func:`linear_cross_derivative_interior`). The direction used is the edge's
-    normal, :math:`\nabla\lambda_i` (barycentric components
-    :math:`d_a = \nabla\lambda_a\cdot\nabla\lambda_i`), which depends on the edge alone: both
-    triangles at an edge then have the same linear normal derivative, interpolating
+    normal :math:`\nabla\lambda_i` (barycentric components
+    :math:`d_a = \nabla\lambda_a\cdot\nabla\lambda_i`), which depends on the edge alone, so
+    both triangles at an edge have the same linear normal derivative: the one interpolating
     :math:`g\cdot n` at the edge's two end vertices. On that edge :math:`P = P_i` and
-    :math:`\nabla P = \nabla P_i` (the other weights and their products with
-    :math:`P_j - P_i = 6uvw(\dots)` vanish to first order), so the blend is **C1**. Since all
-    boundary ordinates come from vertex values and gradients, only gradients (no Hessians)
-    are needed. With exact gradients of a quadratic each :math:`P_i` is that quadratic (its
-    normal derivative is linear already), so quadratics are reproduced. Unlike
-    Clough–Tocher's choice, the normal direction is not affine invariant.
+    :math:`\nabla P = \nabla P_i` (the other weights vanish there, and so do
+    :math:`P_j - P_i = 6uvw(\dots)`), so the blend is **C1**. Since all boundary ordinates
+    come from vertex values and gradients, only gradients (no Hessians) are needed. With exact
+    gradients of a quadratic every :math:`P_i` is that quadratic (its normal derivative is
+    linear already), so quadratics are reproduced. Unlike Clough–Tocher's centroid
+    directions, the normal is not affine invariant: on very thin triangles the patch can
+    bulge more.
 
     Storage: columns 0–8 the boundary ordinates (:data:`CUBIC_INDICES` order), 9–11 the
     interior ordinates :math:`b^{(1)}_{111}, b^{(2)}_{111}, b^{(3)}_{111}`.
@@ -439,15 +521,15 @@ def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np
     vertices, f, g = _triangle_data(triangulation, z, gradients)
     cubic = boundary_ordinates(vertices, f, g)
     grad_lambda = barycentric_gradients(vertices)
-    net = np.empty((len(cubic), 12))
-    net[:, :9] = cubic[:, :9]
+    ordinates = np.empty((len(cubic), 12), order="F")
+    ordinates[:, :9] = cubic[:, :9]
     for i in range(3):
         normal = np.einsum("tad,td->ta", grad_lambda, grad_lambda[:, i])
-        net[:, 9 + i] = linear_cross_derivative_interior(cubic, normal, i)
-    return net
+        ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, normal, i)
+    return _net("bezier-c1", ordinates, vertices)
 
 
-def evaluate_bezier_c1(net: np.ndarray, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
+def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
     r"""Values and exact gradients of the Goodman–Said blend.
 
     Write :math:`P_i = Q + 6uvw\,b^{(i)}_{111}` with :math:`Q` the cubic whose
@@ -465,37 +547,39 @@ def evaluate_bezier_c1(net: np.ndarray, triangulation: "Triangulation", simplex:
         \partial_a P = \partial_a Q + 6\,(\partial_a T)\,B
                        + 6\,T\,(\partial_a N - B\,\partial_a s)/s .
 
-    At a vertex :math:`s = 0`; there :math:`T B = O(s^2)` and the blend terms of the
+    At a vertex :math:`s = 0`; near it :math:`T B = O(s^2)` and the blend terms of the
     gradient are :math:`O(s)`, so the limit is :math:`P = Q`, :math:`\nabla P = \nabla Q`
     (the vertex value and gradient). Points with :math:`s` below ``sqrt(tiny)`` take that
     limit. Barycentric coordinates are clipped to be non-negative first: outside the
-    triangle the weights can change sign and the blend is singular near the vertices, and
-    callers' coordinates are only ever outside by rounding.
+    triangle the weights change sign and the blend is singular near the vertices, and
+    callers' coordinates are outside only by rounding.
     """
-    _check_net(net, 12, "bezier-c1")
-    simplex, bary, grad_lambda = _query_geometry(triangulation, simplex, bary, 12)
-    bary = np.clip(bary, 0.0, None)
-    bary /= bary.sum(axis=1, keepdims=True)
-    ordinates = net[simplex]  # (m, 12), a fresh copy
-    b1, b2, b3 = ordinates[:, 9].copy(), ordinates[:, 10].copy(), ordinates[:, 11]
-    ordinates[:, _B111] = 0.0
-    values, partials = evaluate_cubic(ordinates[:, :10], bary)
+    query = _Query(net, "bezier-c1", 12, simplex, bary)
+    lam = query.lam
+    np.clip(lam, 0.0, None, out=lam)
+    lam /= lam.sum(axis=0)
+    cubic = np.empty((10, query.m))
+    query.take(net.ordinates, range(9), out=cubic[:9])
+    cubic[_B111] = 0.0  # Q: the common cubic with b111 = 0
+    values, partials = _cubic_rows(cubic, lam)
+    del cubic
+    b1, b2, b3 = query.take(net.ordinates, (9, 10, 11))
 
-    u, v, w = bary[:, 0], bary[:, 1], bary[:, 2]
+    u, v, w = lam
     vw, wu, uv = v * w, w * u, u * v
     s = vw + wu + uv
-    inside = s > _BLEND_TINY
-    s_safe = np.where(inside, s, 1.0)
-    blend = np.where(inside, (vw * b1 + wu * b2 + uv * b3) / s_safe, 0.0)  # B
-    t6 = np.where(inside, 6.0 * u * vw, 0.0)  # 6T
+    limit = s <= _BLEND_TINY  # at a vertex: P = Q, grad P = grad Q
+    s[limit] = 1.0
+    blend = (vw * b1 + wu * b2 + uv * b3) / s  # B = N / s
+    blend[limit] = 0.0
+    t6 = 6.0 * u * vw  # 6T
+    t6[limit] = 0.0
     values += t6 * blend
-
-    d_t = np.stack([vw, wu, uv], axis=1)
-    d_n = np.stack([w * b2 + v * b3, w * b1 + u * b3, v * b1 + u * b2], axis=1)
-    d_s = np.stack([v + w, w + u, u + v], axis=1)
-    d_blend = (d_n - blend[:, None] * d_s) / s_safe[:, None]
-    partials += 6.0 * d_t * blend[:, None] * inside[:, None] + t6[:, None] * d_blend
-    return values, cartesian_gradient(partials, grad_lambda)
+    # ∂_a P += 6 (∂_a T) B + 6T (∂_a N - B ∂_a s) / s, for a = u, v, w
+    partials[0] += 6.0 * vw * blend + t6 * (w * b2 + v * b3 - blend * (v + w)) / s
+    partials[1] += 6.0 * wu * blend + t6 * (w * b1 + u * b3 - blend * (w + u)) / s
+    partials[2] += 6.0 * uv * blend + t6 * (v * b1 + u * b2 - blend * (u + v)) / s
+    return values, query.gradient(partials)
 
 
 # --------------------------------------------------------------------------------------------
@@ -513,18 +597,17 @@ CLOUGH_TOCHER_INDICES: tuple[tuple[int, int, int, int], ...] = (
     (0, 0, 0, 3),                              # the centroid
 )
 _CT = {index: column for column, index in enumerate(CLOUGH_TOCHER_INDICES)}
+_CENTROID = 3
 
 
 def _micro_table() -> np.ndarray:
-    """``table[k]``: the ten ordinates of micro-triangle k = (V_{k+1}, V_{k+2}, V4), as cubic
-    ordinates in :data:`CUBIC_INDICES` order over its own vertices."""
+    """``table[k]``: the ten ordinates of micro-triangle k = (V_{k+1}, V_{k+2}, V4) as a cubic
+    over its own vertices, in :data:`CUBIC_INDICES` order (positions in the 19)."""
     table = np.empty((3, 10), dtype=np.intp)
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
         for column, (i, j, l) in enumerate(CUBIC_INDICES):
-            index = [0, 0, 0, l]
-            index[a], index[b] = i, j
-            table[k, column] = _CT[tuple(index)]
+            table[k, column] = _CT[_index((a, i), (b, j), (_CENTROID, l), size=4)]
     return table
 
 
@@ -532,28 +615,28 @@ _MICRO = _micro_table()
 
 
 def clough_tocher_directions(triangulation: "Triangulation") -> np.ndarray:
-    r"""scipy's affine-invariant cross-boundary directions, as the parameters :math:`g_k` (ntri, 3).
+    r"""scipy's affine-invariant cross-boundary directions, as parameters :math:`g_k` (ntri, 3).
 
     For the edge opposite vertex :math:`k`, with :math:`A = V_{k+1}`, :math:`B = V_{k+2}` and
     centroid :math:`V_4`, the direction is :math:`w_k = (V_4 - A) + g_k (B - A)`. scipy
     (``_interpnd.pyx``, ``_clough_tocher_2d_single``) takes :math:`w_k \parallel V_4' - V_4`, the
     vector joining the centroids of the two triangles at the edge: both triangles then agree
-    on the direction (so the interpolant is C1) and, since it transforms like a gradient, the
-    interpolant is affine invariant (the edge normal is not, and gives huge oscillations on
-    thin triangles). With :math:`c` the barycentric coordinates of :math:`V_4'` in this
-    triangle, :math:`V_4' - V_4 = (3c_k - 1)\,w_k` gives
+    on the direction (so the interpolant is C1) and, since the centroids move with any affine
+    map, the interpolant is affine invariant (the edge normal, suggested in the literature,
+    is not, and gives huge oscillations on thin triangles). With :math:`c` the barycentric
+    coordinates of :math:`V_4'` in this triangle, :math:`V_4' - V_4 = (3c_k - 1)\,w_k`, so
 
     .. math::
 
         g_k = \frac{c_{k+2} - c_k}{3c_k - 1} = \frac{2c_{k+2} + c_{k+1} - 1}{2 - 3c_{k+2} - 3c_{k+1}},
 
-    the second form being scipy's. On the hull (no neighbour) :math:`g_k = -1/2`: the
-    direction from the edge midpoint to the centroid.
+    the second form being the one scipy evaluates. On the convex hull (no neighbour)
+    :math:`g_k = -1/2`: the direction from the edge's midpoint to the centroid.
     """
     vertices = triangulation.unit_points[triangulation.triangles]
     neighbors = triangulation.neighbors
     centroids = vertices.sum(axis=1) / 3
-    other = centroids[np.where(neighbors >= 0, neighbors, 0)]  # (ntri, 3, 2)
+    other = centroids[np.where(neighbors >= 0, neighbors, 0)]  # (ntri, 3 edges, 2)
     c = barycentric(other, vertices[:, None, :, :])  # (ntri, 3 edges, 3 coordinates)
     g = np.empty(neighbors.shape)
     for k in range(3):
@@ -563,12 +646,12 @@ def clough_tocher_directions(triangulation: "Triangulation") -> np.ndarray:
     return g
 
 
-def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> np.ndarray:
+def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> ControlNet:
     r"""Control nets of the Clough–Tocher element: (ntri, 19) ordinates.
 
     Each triangle is split at its centroid :math:`V_4` into three cubic micro-triangles
     :math:`(V_{k+1}, V_{k+2}, V_4)`, with ordinates :math:`c_{abcd}` over
-    :math:`(V_1, V_2, V_3, V_4)` (:data:`CLOUGH_TOCHER_INDICES`); this follows scipy's
+    :math:`(V_1, V_2, V_3, V_4)` (:data:`CLOUGH_TOCHER_INDICES`). This follows scipy's
     ``_clough_tocher_2d_single`` (after Farin 1986 and Alfeld 1984) term for term:
 
     1. Boundary: :math:`c_{3000} = f_1`, :math:`c_{2100} = f_1 + g_1\cdot(V_2 - V_1)/3`, …
@@ -585,50 +668,41 @@ def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients
        :math:`c_{1002} = (c_{1101} + c_{1011} + c_{2001})/3` (likewise for :math:`V_2, V_3`)
        and :math:`c_{0003} = (c_{1002} + c_{0102} + c_{0012})/3`.
 
-    The result is C1 on each triangle and across edges, and reproduces quadratics given
-    their exact gradients.
+    The result is C1 on each triangle and across edges, interpolates the vertex values and
+    gradients, and reproduces quadratics given their exact gradients.
     """
     vertices, f, g = _triangle_data(triangulation, z, gradients)
-    net = np.empty((len(f), 19))
+    net = np.empty((len(f), 19), order="F")
     net[:, :9] = boundary_ordinates(vertices, f, g)[:, :9]
 
     def c(*parts: tuple[int, int]) -> np.ndarray:
-        """The ordinate column whose 4-index has weight w at slot s for each (s, w)."""
-        return net[:, _CT[_index4(*parts)]]
+        return net[:, _CT[_index(*parts, size=4)]]
 
     def set_c(value: np.ndarray, *parts: tuple[int, int]) -> None:
-        net[:, _CT[_index4(*parts)]] = value
+        net[:, _CT[_index(*parts, size=4)]] = value
 
-    centroid = 3
+    four = _CENTROID
     for a in range(3):  # 2. tangent-plane points next to each vertex
         b, d = (a + 1) % 3, (a + 2) % 3
-        set_c((c((a, 3)) + c((a, 2), (b, 1)) + c((a, 2), (d, 1))) / 3, (a, 2), (centroid, 1))
+        set_c((c((a, 3)) + c((a, 2), (b, 1)) + c((a, 2), (d, 1))) / 3, (a, 2), (four, 1))
 
     directions = clough_tocher_directions(triangulation)
     for k in range(3):  # 3. cross-boundary points of the edge opposite V_k
         A, B = (k + 1) % 3, (k + 2) % 3
         aaa, aab, abb, bbb = c((A, 3)), c((A, 2), (B, 1)), c((A, 1), (B, 2)), c((B, 3))
-        aa4, bb4 = c((A, 2), (centroid, 1)), c((B, 2), (centroid, 1))
+        aa4, bb4 = c((A, 2), (four, 1)), c((B, 2), (four, 1))
         value = (directions[:, k] * (-aaa + 3 * aab - 3 * abb + bbb) + (-aaa + 2 * aab - abb + aa4 + bb4)) / 2
-        set_c(value, (A, 1), (B, 1), (centroid, 1))
+        set_c(value, (A, 1), (B, 1), (four, 1))
 
     for a in range(3):  # 4. next to the centroid, then the centroid
         b, d = (a + 1) % 3, (a + 2) % 3
-        value = (c((a, 1), (b, 1), (centroid, 1)) + c((a, 1), (d, 1), (centroid, 1)) + c((a, 2), (centroid, 1))) / 3
-        set_c(value, (a, 1), (centroid, 2))
-    set_c((c((0, 1), (centroid, 2)) + c((1, 1), (centroid, 2)) + c((2, 1), (centroid, 2))) / 3, (centroid, 3))
-    return net
-
-
-def _index4(*parts: tuple[int, int]) -> tuple[int, int, int, int]:
-    index = [0, 0, 0, 0]
-    for slot, weight in parts:
-        index[slot] += weight
-    return tuple(index)  # type: ignore[return-value]
+        set_c((c((a, 1), (b, 1), (four, 1)) + c((a, 1), (d, 1), (four, 1)) + c((a, 2), (four, 1))) / 3, (a, 1), (four, 2))
+    set_c((c((0, 1), (four, 2)) + c((1, 1), (four, 2)) + c((2, 1), (four, 2))) / 3, (four, 3))
+    return _net("clough-tocher", net, vertices)
 
 
 def evaluate_clough_tocher(
-    net: np.ndarray,
+    net: ControlNet,
     triangulation: "Triangulation",
     simplex: np.ndarray,
     bary: np.ndarray,
@@ -643,23 +717,31 @@ def evaluate_clough_tocher(
     (\lambda_B - \lambda_k)B + 3\lambda_k V_4`). By the chain rule the micro-triangle's
     partials :math:`(P_A, P_B, P_4)` become the macro-triangle partials
     :math:`\partial_A = P_A`, :math:`\partial_B = P_B`, :math:`\partial_k = 3P_4 - P_A - P_B`,
-    and then :func:`cartesian_gradient` applies.
+    from which the Cartesian gradient follows as for a single cubic.
 
     ``micro`` (m,) forces the micro-triangle (for tests of continuity across the split
     edges); by default it is ``argmin(bary)``, as in scipy.
     """
-    _check_net(net, 19, "clough-tocher")
-    simplex, bary, grad_lambda = _query_geometry(triangulation, simplex, bary, 19)
-    m = len(simplex)
-    rows = np.arange(m)
-    k = np.argmin(bary, axis=1) if micro is None else np.asarray(micro, dtype=np.intp)
+    query = _Query(net, "clough-tocher", 19, simplex, bary)
+    lam, m = query.lam, query.m
+    points = np.arange(m)
+    k = np.argmin(lam, axis=0) if micro is None else np.asarray(micro, dtype=np.intp)
     a, b = (k + 1) % 3, (k + 2) % 3
-    lam_k = bary[rows, k]
-    local = np.stack([bary[rows, a] - lam_k, bary[rows, b] - lam_k, 3.0 * lam_k], axis=1)
-    flat = simplex[:, None].astype(np.intp) * net.shape[1] + _MICRO[k]
-    values, p = evaluate_cubic(net.reshape(-1)[flat], local)
-    partials = np.empty((m, 3))
-    partials[rows, a] = p[:, 0]
-    partials[rows, b] = p[:, 1]
-    partials[rows, k] = 3.0 * p[:, 2] - p[:, 0] - p[:, 1]
-    return values, cartesian_gradient(partials, grad_lambda)
+    lam_k = lam[k, points]
+    local = np.empty((3, m))
+    np.subtract(lam[a, points], lam_k, out=local[0])
+    np.subtract(lam[b, points], lam_k, out=local[1])
+    np.multiply(lam_k, 3.0, out=local[2])
+
+    # Gather each point's ten micro-triangle ordinates from the column-major (ntri, 19) array.
+    flat = np.ravel(net.ordinates, order="F")
+    ordinates = np.empty((10, m))
+    for j in range(10):
+        np.take(flat, _MICRO[k, j] * net.ntriangles + query.simplex, out=ordinates[j], mode="clip")
+    values, p = _cubic_rows(ordinates, local)
+    del ordinates
+    partials = np.empty((3, m))
+    partials[a, points] = p[0]
+    partials[b, points] = p[1]
+    partials[k, points] = 3.0 * p[2] - p[0] - p[1]
+    return values, query.gradient(partials)

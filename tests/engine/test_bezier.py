@@ -284,7 +284,12 @@ def test_bezier_c1_tends_to_the_vertex_gradient_and_tolerates_rounding_outside()
     net = bezier.build_bezier_c1(tri, z, g)
     eps = np.array([1e-6, 1e-9, 1e-12, 1e-17, 0.0])
     bary = np.stack([1 - 2 * eps, eps, eps], axis=1)
-    bary = np.concatenate([bary, [[1.0, 1e-17, -1e-17], [1 + 1e-16, -1e-16, 0.0]]])  # outside by rounding
+    outside = [  # outside by rounding; in the last, the weight sum vw + wu + uv is 1e-28 > 0
+        [1.0, 1e-17, -1e-17],
+        [1 + 1e-16, -1e-16, 0.0],
+        [1.0, -1e-14, 1e-14 + 2e-28],
+    ]
+    bary = np.concatenate([bary, outside])
     simplex = np.zeros(len(bary), dtype=int)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -301,8 +306,11 @@ def test_evaluate_rejects_mismatched_inputs(name, tri):
     net = build(tri, *bumps(tri.unit_points))
     with pytest.raises(ValueError, match="bary"):
         evaluate_net(net, tri, np.array([0, 1]), np.ones((3, 3)) / 3)
+    other_build = SCHEMES["bezier-c1" if name == "bezier" else "bezier"][0]
     with pytest.raises(ValueError, match="control net"):
-        evaluate_net(net[:, :5], tri, np.array([0]), np.ones((1, 3)) / 3)
+        evaluate_net(other_build(tri, *bumps(tri.unit_points)), tri, np.array([0]), np.ones((1, 3)) / 3)
+    with pytest.raises(ValueError, match="simplex indices"):
+        evaluate_net(net, tri, np.array([-1]), np.ones((1, 3)) / 3)
     with pytest.raises(ValueError, match="gradients"):
         build(tri, np.zeros(tri.npoints), np.zeros((tri.npoints, 3)))
 
