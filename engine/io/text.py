@@ -8,8 +8,8 @@ line, the column and the cell. Empty cells and the usual missing-value markers (
 ``nan``, ``null``, ...) become NaN, which :func:`engine.io.pointset.finish` then reports
 with line numbers (or drops on request).
 
-Detected from the first non-comment line: the delimiter (``,`` ``\\t`` ``;`` or runs of
-whitespace; ``.tsv`` means tab) and whether it is a header (no cell is a number).
+Detected from the first non-comment line: the delimiter (tab, else ``;``, else ``,``, else
+runs of whitespace; ``.tsv`` means tab) and whether it is a header (no cell is a number).
 Lines starting with ``#`` are comments.
 """
 
@@ -18,6 +18,7 @@ from __future__ import annotations
 import codecs
 import itertools
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -33,6 +34,7 @@ MISSING = frozenset({"", "nan", "na", "n/a", "null", "none", "-", "?"})
 #: lines per chunk handed to numpy at once
 CHUNK_LINES = 1 << 17
 _SNIFF_BYTES = 1 << 16
+_DECIMAL_COMMA = re.compile(r"^[-+]?\d+,\d+$")
 
 
 @dataclass(frozen=True)
@@ -164,7 +166,7 @@ def _refuse_binary(path: Path, head: bytes) -> None:
 def _delimiter(path: Path, line: str) -> str | None:
     if path.suffix.lower() in (".tsv", ".tab"):
         return "\t"
-    for candidate in (",", "\t", ";"):
+    for candidate in ("\t", ";", ","):  # "1,5;2,0" is semicolon-separated
         if candidate in line:
             return candidate
     return None
@@ -226,7 +228,8 @@ def _parse_slow(
             except ValueError:
                 label = names[index] if names is not None else want[k]
                 lines.append(number)
-                problems.append(f"line {number}, column {index + 1} ({label}): {cell[:40]!r} is not a number")
+                hint = " (decimal commas are not supported: use a point)" if _DECIMAL_COMMA.match(cell) else ""
+                problems.append(f"line {number}, column {index + 1} ({label}): {cell[:40]!r} is not a number{hint}")
                 break
         else:
             values.append(row)

@@ -236,3 +236,9 @@ def test_progress_bar_is_automatic_only_for_large_files():
 
     assert wanted(None, LARGE_FILE_BYTES + 1) and not wanted(None, LARGE_FILE_BYTES)
     assert wanted(True, 10) and not wanted(False, 10**12)
+
+
+def test_decimal_commas_get_a_hint(tmp_path):
+    path = write(tmp_path / "eu.csv", "x;y;z\n0,5;1,0;2,25\n")
+    with pytest.raises(DataFileError, match=r"'0,5' is not a number \(decimal commas are not supported"):
+        load(path)
