@@ -321,7 +321,7 @@ def build_registry(
                 continue
             try:
                 obj = ep.load()
-            except Exception as exc:  # reported, never fatal
+            except (Exception, SystemExit) as exc:  # reported, never fatal
                 info.status = "failed"
                 _add_info(registry, info)
                 registry._note(ep.name, f"failed to load entry point {ep.value}: {plugin_checks.describe_exception(exc)}")
@@ -477,16 +477,10 @@ class _Blocker:
         return re.sub(r"[-_.]+", "-", name.strip()).lower()
 
     def matches(self, *candidates: str | None) -> bool:
-        hit = False
-        for candidate in candidates:
-            if not candidate:
-                continue
-            # paths are compared as given; names normalised
-            for key in {self._key(candidate), candidate}:
-                if key in self._names:
-                    self._used.add(key)
-                    hit = True
-        return hit
+        """Whether any candidate (a plugin's names: entry point, distribution, stem, path) is blocked."""
+        hits = {self._key(c) for c in candidates if c} & self._names.keys()
+        self._used |= hits
+        return bool(hits)
 
     def unused(self) -> list[str]:
         return [original for key, original in self._names.items() if key not in self._used]
