@@ -550,14 +550,18 @@ def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex:
     At a vertex :math:`s = 0`; near it :math:`T B = O(s^2)` and the blend terms of the
     gradient are :math:`O(s)`, so the limit is :math:`P = Q`, :math:`\nabla P = \nabla Q`
     (the vertex value and gradient). Points with :math:`s` below ``sqrt(tiny)`` take that
-    limit. Barycentric coordinates are clipped to be non-negative first: outside the
-    triangle the weights change sign and the blend is singular near the vertices, and
-    callers' coordinates are outside only by rounding.
+    limit.
+
+    Points a locator puts slightly outside the triangle (negative coordinates of rounding
+    size, or its tolerance) keep their coordinates in :math:`Q`, :math:`T` and
+    :math:`\partial T`, but the blend :math:`B` and its derivatives are taken at the
+    coordinates clipped to the triangle (and renormalised): outside, the weights change sign
+    and :math:`B` is singular near the vertices. So just outside the edge opposite
+    :math:`V_i`, :math:`P` is the polynomial :math:`P_i` continued — the same smooth extension
+    a cubic patch has — and inside nothing changes.
     """
     query = _Query(net, "bezier-c1", 12, simplex, bary)
     lam = query.lam
-    np.clip(lam, 0.0, None, out=lam)
-    lam /= lam.sum(axis=0)
     cubic = np.empty((10, query.m))
     query.take(net.ordinates, range(9), out=cubic[:9])
     cubic[_B111] = 0.0  # Q: the common cubic with b111 = 0
@@ -566,19 +570,23 @@ def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex:
     b1, b2, b3 = query.take(net.ordinates, (9, 10, 11))
 
     u, v, w = lam
+    t6 = 6.0 * u * v * w  # 6T
+    dt6 = (6.0 * v * w, 6.0 * w * u, 6.0 * u * v)  # 6 ∂T / ∂(u, v, w)
+    if lam.min(initial=0.0) < 0.0:
+        u, v, w = lam = np.clip(lam, 0.0, None)
+        lam /= lam.sum(axis=0)
     vw, wu, uv = v * w, w * u, u * v
     s = vw + wu + uv
     limit = s <= _BLEND_TINY  # at a vertex: P = Q, grad P = grad Q
     s[limit] = 1.0
     blend = (vw * b1 + wu * b2 + uv * b3) / s  # B = N / s
     blend[limit] = 0.0
-    t6 = 6.0 * u * vw  # 6T
     t6[limit] = 0.0
     values += t6 * blend
     # ∂_a P += 6 (∂_a T) B + 6T (∂_a N - B ∂_a s) / s, for a = u, v, w
-    partials[0] += 6.0 * vw * blend + t6 * (w * b2 + v * b3 - blend * (v + w)) / s
-    partials[1] += 6.0 * wu * blend + t6 * (w * b1 + u * b3 - blend * (w + u)) / s
-    partials[2] += 6.0 * uv * blend + t6 * (v * b1 + u * b2 - blend * (u + v)) / s
+    partials[0] += dt6[0] * blend + t6 * (w * b2 + v * b3 - blend * (v + w)) / s
+    partials[1] += dt6[1] * blend + t6 * (w * b1 + u * b3 - blend * (w + u)) / s
+    partials[2] += dt6[2] * blend + t6 * (v * b1 + u * b2 - blend * (u + v)) / s
     return values, query.gradient(partials)
 
 

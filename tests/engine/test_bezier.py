@@ -234,6 +234,27 @@ def test_continuity_across_interior_edges(name, tri):
         assert jump > 1e-3  # the paper's single cubic is only C0
 
 
+@pytest.mark.parametrize("name", C1_SCHEMES)
+def test_points_located_just_outside_continue_the_patch_smoothly(name, tri):
+    """A locator's tolerance can hand over a point just across an edge: a C1 scheme's patch
+    continued there must match the neighbour's value to second order in the distance."""
+    build, evaluate_net = SCHEMES[name]
+    net = build(tri, *bumps(tri.unit_points))
+    t, bary_t, u, _ = edge_samples(tri)
+    i = np.repeat(tri.interior_edges[:, 1], len(bary_t) // len(tri.interior_edges))
+    delta = 1e-6
+    rows = np.arange(len(t))
+    bary_t[rows, i] -= delta  # step out of t across the edge opposite vertex i
+    bary_t[rows, (i + 1) % 3] += delta / 2
+    bary_t[rows, (i + 2) % 3] += delta / 2
+    points = np.einsum("ma,mad->md", bary_t, tri.unit_points[tri.triangles[t]])
+    bary_u = bezier.barycentric(points, tri.unit_points[tri.triangles[u]])
+    assert bary_u.min() >= 0  # the point really is inside the neighbour
+    outside, _ = evaluate_net(net, tri, t, bary_t)
+    inside, _ = evaluate_net(net, tri, u, bary_u)
+    assert np.abs(outside - inside).max() < 1e-9
+
+
 def test_clough_tocher_is_c1_across_its_split_edges(tri):
     net = bezier.build_clough_tocher(tri, *bumps(tri.unit_points))
     s = np.array([0.05, 0.3, 0.6, 0.95])  # position from the centroid to vertex a
