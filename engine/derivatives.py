@@ -52,13 +52,25 @@ SPLINE_NEIGHBOURS = 40
 def monomials(xi: np.ndarray, eta: np.ndarray, degree: int, constant: bool) -> np.ndarray:
     """Columns ``[ξ, η, ξ², ξη, η², ξ³, ξ²η, ξη², η³][: …]`` (degree 1–3), with a leading 1 if
     ``constant``; shape ``xi.shape + (k,)``."""
-    cols = [np.ones_like(xi)] if constant else []
-    cols += [xi, eta]
+    k = (1 if constant else 0) + (2, 5, 9)[degree - 1]
+    out = np.empty(xi.shape + (k,))
+    col = 0
+    if constant:
+        out[..., 0] = 1.0
+        col = 1
+    out[..., col] = xi
+    out[..., col + 1] = eta
     if degree >= 2:
-        cols += [xi * xi, xi * eta, eta * eta]
+        xx, xy, yy = xi * xi, xi * eta, eta * eta
+        out[..., col + 2] = xx
+        out[..., col + 3] = xy
+        out[..., col + 4] = yy
     if degree >= 3:
-        cols += [xi**3, xi * xi * eta, xi * eta * eta, eta**3]
-    return np.stack(cols, axis=-1)
+        out[..., col + 5] = xx * xi
+        out[..., col + 6] = xx * eta
+        out[..., col + 7] = xy * eta
+        out[..., col + 8] = yy * eta
+    return out
 
 
 def derivatives_from_coefficients(coef: np.ndarray, h: np.ndarray, degree: int, constant: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -165,30 +177,40 @@ def _paper_columns(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
 
 
 def estimate_weighted(
-    triangulation: Triangulation, z: np.ndarray, k: int, degree: int
+    triangulation: Triangulation, z: np.ndarray, k: int, degree: int, chunk: int = 4096
 ) -> tuple[np.ndarray, np.ndarray]:
     """Renka's inverse-distance-weighted polynomial through each site over its k nearest.
 
     ``degree`` 2 is QSHEP2D's quadratic, 3 CSHEP2D's cubic; rank-deficient sites drop a degree.
+    Sites are processed in chunks so the (chunk, k, unknowns) design matrices stay in cache.
     """
     points = triangulation.unit_points
     index, distance, radius = nearest_neighbourhoods(points, k)
-    dx = points[index, 0] - points[:, 0][:, None]
-    dy = points[index, 1] - points[:, 1][:, None]
-    xi, eta = dx / radius[:, None], dy / radius[:, None]
-    rel = distance / radius[:, None]
-    weights = ((1.0 - rel) / rel) ** 2
-    dz = z[index] - z[:, None]
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
-    pending = np.arange(n)
+    for start in range(0, n, chunk):
+        sites = np.arange(start, min(start + chunk, n))
+        g, h = _weighted_fit(points, z, sites, index[sites], distance[sites], radius[sites], degree)
+        gradients[sites] = g
+        hessians[sites] = h
+    return gradients, hessians
+
+
+def _weighted_fit(points, z, sites, index, distance, radius, degree):
+    """One chunk of :func:`estimate_weighted`."""
+    xi = (points[index, 0] - points[sites, 0][:, None]) / radius[:, None]
+    eta = (points[index, 1] - points[sites, 1][:, None]) / radius[:, None]
+    rel = distance / radius[:, None]
+    weights = ((1.0 - rel) / rel) ** 2
+    dz = z[index] - z[sites][:, None]
+    gradients = np.zeros((len(sites), 2))
+    hessians = np.zeros((len(sites), 3))
+    pending = np.arange(len(sites))
     for deg in range(degree, 0, -1):
         unknowns = 2 if deg == 1 else (5 if deg == 2 else 9)
-        if index.shape[1] < unknowns:
+        if index.shape[1] < unknowns or not len(pending):
             continue
-        if not len(pending):
-            break
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond = solve_stacked(design, dz[pending], weights[pending])
         ok = rcond >= RANK_RCOND if deg > 1 else np.ones(len(pending), dtype=bool)

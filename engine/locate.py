@@ -36,17 +36,22 @@ SCAN_CHUNK = 1 << 21
 
 def barycentric(px: np.ndarray, py: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """Barycentric coordinates (m, 3) of points (m,) in triangles ``corners`` (m, 3, 2) by
-    Cramer's rule (Eq. 11)."""
-    x1, y1 = corners[:, 0, 0], corners[:, 0, 1]
-    x2, y2 = corners[:, 1, 0], corners[:, 1, 1]
-    x3, y3 = corners[:, 2, 0], corners[:, 2, 1]
-    delta = x1 * y2 + x2 * y3 + x3 * y1 - x2 * y1 - x3 * y2 - x1 * y3
-    # Each coordinate as the signed area of the sub-triangle opposite its vertex (same formula,
-    # arranged to subtract nearby numbers first).
-    u = ((x2 - px) * (y3 - py) - (x3 - px) * (y2 - py)) / delta
-    v = ((x3 - px) * (y1 - py) - (x1 - px) * (y3 - py)) / delta
-    w = 1.0 - u - v
-    return np.stack([u, v, w], axis=1)
+    Cramer's rule (Eq. 11).
+
+    Each numerator of Cramer's rule is the signed area of the sub-triangle (P, V_j, V_k)
+    opposite vertex i; it is computed from coordinates relative to P, the same way for the two
+    triangles sharing an edge, so the sign test on an edge is exactly antisymmetric between
+    them and a walk cannot bounce across it. Δ is the sum of the three numerators (equal to
+    the paper's determinant in exact arithmetic), so the coordinates sum to one.
+    """
+    ax, ay = corners[:, 0, 0] - px, corners[:, 0, 1] - py
+    bx, by = corners[:, 1, 0] - px, corners[:, 1, 1] - py
+    cx, cy = corners[:, 2, 0] - px, corners[:, 2, 1] - py
+    u = bx * cy - cx * by
+    v = cx * ay - ax * cy
+    w = ax * by - bx * ay
+    delta = u + v + w
+    return np.stack([u, v, w], axis=1) / delta[:, None]
 
 
 class Locator:

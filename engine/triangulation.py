@@ -185,7 +185,31 @@ def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangul
             f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
             f"(index ~ nearest site: {pairs}); merge or remove them"
         )
+    _check_separation(delaunay)
     return Triangulation(x, y, delaunay, normalization)
+
+
+#: sites closer than this (relative to the extent of the data) are near-duplicates
+MIN_SEPARATION = 1e-9
+
+
+def _check_separation(delaunay: Delaunay) -> None:
+    """Reject near-duplicate sites: an edge shorter than ``MIN_SEPARATION`` × the extent.
+
+    Two sites that close make the estimated slopes (Δz / distance) meaningless and the
+    triangles beside them degenerate, so the surface would not pass through its data.
+    Every nearest pair of sites is joined by a Delaunay edge, so checking edges suffices.
+    """
+    corners = delaunay.points[delaunay.simplices]  # (ntri, 3, 2), unit coordinates
+    lengths = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
+    shortest = lengths.min()
+    if shortest < MIN_SEPARATION:
+        t, k = np.unravel_index(np.argmin(lengths), lengths.shape)
+        i, j = delaunay.simplices[t, k], delaunay.simplices[t, (k - 1) % 3]
+        raise ValueError(
+            f"sites {min(i, j)} and {max(i, j)} are {shortest:.1e} apart relative to the extent of the "
+            "data: near-duplicates like these make the surface ill-conditioned; merge or remove them"
+        )
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
