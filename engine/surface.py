@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from engine.locate import Locator
-from engine.registry import PluginError, default_registry
+from engine.plugin_checks import checked_build, checked_estimate
+from engine.registry import default_registry
 from engine.triangulation import Triangulation, triangulate
 from engine.types import PatchScheme
 from engine.validation import validate_sites
@@ -231,21 +232,9 @@ def reconstruct(
     else:
         estimator_name = estimator or DEFAULT_ESTIMATOR
         estimator_obj = registry.get("estimators", estimator_name)
-        owner = registry.owners.get(("estimators", estimator_name), "?")
-        try:
-            result = estimator_obj.estimate(triangulation, zs)
-        except (PluginError, ValueError):
-            raise
-        except Exception as exc:
-            raise PluginError(
-                f"plugin {owner!r}: estimator {estimator_name!r} raised {type(exc).__name__}: {exc}"
-            ) from exc
-        unit_gradients, unit_hessians = _check_derivatives(result, len(xs), estimator_name, owner)
-    owner = registry.owners.get(("schemes", scheme_obj.name), "?")
-    try:
-        net = scheme_obj.build(triangulation, zs, unit_gradients)
-    except Exception as exc:
-        raise PluginError(f"plugin {owner!r}: scheme {scheme_obj.name!r} failed to build: {type(exc).__name__}: {exc}") from exc
+        owner = registry.owner("estimators", estimator_name)
+        unit_gradients, unit_hessians = checked_estimate(estimator_obj, owner, triangulation, zs)
+    net = checked_build(scheme_obj, registry.owner("schemes", scheme_obj.name), triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
 
@@ -263,28 +252,6 @@ def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int
     if not np.all(np.isfinite(g)):
         raise ValueError("gradients contain NaN or infinite values")
     return g
-
-
-def _check_derivatives(result: Any, n: int, name: str, owner: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """Check an estimator's output; a wrong shape or NaN is the plugin's fault, say whose."""
-    prefix = f"plugin {owner!r}: estimator {name!r}"
-    try:
-        gradients, hessians = result
-    except (TypeError, ValueError):
-        raise PluginError(f"{prefix} must return (gradients, hessians), got {type(result).__name__}") from None
-    gradients = np.asarray(gradients, dtype=float)
-    if gradients.shape != (n, 2):
-        raise PluginError(f"{prefix} returned gradients of shape {gradients.shape}, expected ({n}, 2)")
-    if not np.all(np.isfinite(gradients)):
-        bad = int((~np.isfinite(gradients)).any(axis=1).sum())
-        raise PluginError(f"{prefix} returned NaN or infinite gradients at {bad} site(s)")
-    if hessians is not None:
-        hessians = np.asarray(hessians, dtype=float)
-        if hessians.shape != (n, 3):
-            raise PluginError(f"{prefix} returned hessians of shape {hessians.shape}, expected ({n}, 3)")
-        if not np.all(np.isfinite(hessians)):
-            raise PluginError(f"{prefix} returned NaN or infinite hessians")
-    return gradients, hessians
 
 
 def _query_arrays(x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:

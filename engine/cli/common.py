@@ -18,11 +18,7 @@ def configure_plugins(paths: Sequence[str]) -> None:
     """Load the plugins the user named on the command line (and in the environment)."""
     from engine import registry
 
-    loader = getattr(registry, "configure", None)
-    if loader is not None:
-        loader(paths)
-    elif paths:
-        raise ValueError("--plugin is not supported by this build")
+    registry.configure(paths, on_problem=lambda text: print(f"bezsurf: warning: {text}", file=sys.stderr))
 
 
 def split_names(text: str | None, available: Sequence[str], kind: str) -> list[str]:
