@@ -10,13 +10,15 @@ _STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
 
 
 def nice_ticks(lo: float, hi: float, max_ticks: int = 5) -> np.ndarray:
-    """At most ``max_ticks`` evenly spaced round numbers within [lo, hi] (at least the ends
-    when the interval is too short to hold two round numbers).
+    """At most ``max_ticks`` evenly spaced round numbers within [lo, hi] (or the ends when
+    the interval holds no round number at all).
 
     >>> nice_ticks(0.0, 1.0, 5).tolist()
     [0.0, 0.25, 0.5, 0.75, 1.0]
     >>> nice_ticks(-0.13, 1.21, 4).tolist()
     [0.0, 0.5, 1.0]
+    >>> nice_ticks(0.021, 1.21, 2).tolist()
+    [0.5, 1.0]
     """
     lo, hi = float(lo), float(hi)
     if not (math.isfinite(lo) and math.isfinite(hi)):
@@ -27,15 +29,22 @@ def nice_ticks(lo: float, hi: float, max_ticks: int = 5) -> np.ndarray:
         return np.array([lo])
     max_ticks = max(int(max_ticks), 2)
     raw = (hi - lo) / (max_ticks - 1)
-    power = 10.0 ** math.floor(math.log10(raw))
-    for step in _STEPS:
-        spacing = step * power
+    power = 10.0 ** (math.floor(math.log10(raw)) - 1)
+    # the densest round spacing that gives at most max_ticks ticks (and, if any does, two or more)
+    best = None
+    for spacing in (step * power * 10.0 ** k for k in range(3) for step in _STEPS[:-1]):
         first = math.ceil(lo / spacing - 1e-9)
         last = math.floor(hi / spacing + 1e-9)
-        if last - first + 1 <= max_ticks:
-            break
+        count = last - first + 1
+        if count <= max_ticks and (count >= 2 or best is None):
+            best = (spacing, first, last)
+            if count >= 2:
+                break
+    if best is None:
+        return np.array([lo, hi])
+    spacing, first, last = best
     ticks = np.arange(first, last + 1) * spacing
-    if len(ticks) < 2:
+    if len(ticks) == 0:
         return np.array([lo, hi])
     # 0.1 * 3 = 0.30000000000000004: round to the spacing's decimals
     decimals = max(0, -math.floor(math.log10(spacing)) + 2)

@@ -1,0 +1,136 @@
+"""``bezsurf plot VIEW``: draw one of the app's five views without the app.
+
+The picture comes from the same renderer as the terminal app (``tui.render``), at the size
+asked for: coloured text on a terminal, plain text when piped or saved as ``.txt``, a coloured
+HTML page for ``.html``, and publication figures through matplotlib for ``.png``/``.svg``/
+``.pdf`` (the ``figures`` extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+
+VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
+TEXT_SUFFIXES = (".txt", ".html", ".htm")
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+EPILOG = """examples:
+  bezsurf plot surf                                  # franke on table1, in the terminal
+  bezsurf plot trimesh --function cliff --azimuth 30 --elevation 45
+  bezsurf plot contour --data halton:500 --size 120x40 --out contour.txt
+  bezsurf plot mesh --data scan.csv --out mesh.html  # z from the file
+  bezsurf plot surf --out surf.png                   # matplotlib figure (figures extra)
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "plot",
+        help="draw a view (triplot, trimesh, mesh, surf, contour) as text, HTML or a figure",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("view", choices=VIEWS, help="what to draw")
+    parser.add_argument("--function", default=None, help="test function sampled at the sites [franke]")
+    parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file [table1]")
+    parser.add_argument("--estimator", default=None, help="derivative estimator [the default]")
+    parser.add_argument("--scheme", default=None, help="patch scheme [the default]")
+    parser.add_argument("--size", default=None, metavar="WxH",
+                        help="picture size in characters [the terminal's, or 100x40 when not a terminal]")
+    parser.add_argument("--azimuth", type=float, default=-37.5, help="3-D view azimuth in degrees [-37.5]")
+    parser.add_argument("--elevation", type=float, default=30.0, help="3-D view elevation in degrees [30]")
+    parser.add_argument("--zoom", type=float, default=1.0, help="3-D zoom factor [1]")
+    parser.add_argument("--grid", type=int, default=None, help="grid nodes per axis for mesh/surf/contour [33 text, 60 figures]")
+    parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
+    parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",
+                        help="ANSI colours on standard output [auto: when it is a terminal]")
+    parser.add_argument("--out", default=None, metavar="FILE",
+                        help="write to FILE.txt (plain text), FILE.html, or FILE.png/.svg/.pdf instead of standard output")
+    parser.set_defaults(func=run)
+
+
+def parse_size(text: str | None) -> tuple[int, int]:
+    """``"120x40"`` -> (120, 40); default: the terminal size (100x40 if there is none)."""
+    if text is None:
+        if sys.stdout.isatty():
+            size = shutil.get_terminal_size((100, 40))
+            return size.columns, max(size.lines - 1, 5)
+        return 100, 40
+    try:
+        w, h = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size must look like 120x40 (columns x rows), got {text!r}") from None
+    if w < 20 or h < 8:
+        raise ValueError(f"--size {text} is too small: at least 20x8 characters")
+    if w > 2000 or h > 1000:
+        raise ValueError(f"--size {text} is too large: at most 2000x1000 characters")
+    return w, h
+
+
+def run(args: argparse.Namespace) -> int:
+    out = args.out
+    suffix = os.path.splitext(out)[1].lower() if out else ""
+    if out and suffix not in TEXT_SUFFIXES + FIGURE_SUFFIXES:
+        raise ValueError(f"--out {out}: use a .txt, .html, .png, .svg or .pdf file")
+    if args.grid is not None and args.grid < 2:
+        raise ValueError(f"--grid must be at least 2, got {args.grid}")
+    width, height = parse_size(args.size)
+
+    from tui.render.pipeline import build, load_data
+
+    data = load_data(args.data)
+    if data.is_file and args.function is not None:
+        raise ValueError(f"--function does not apply to a data file: {args.data} brings its own z values")
+    function = None if data.is_file else (args.function or "franke")
+    built = build(data, function, args.estimator, args.scheme)
+
+    if suffix in FIGURE_SUFFIXES:
+        return _figure(args, built, out)
+
+    from tui.render.camera import Camera
+    from tui.render.draw import render_scene, to_html, to_plain
+    from tui.render.pipeline import scene_for
+
+    scene = scene_for(args.view, built, grid=args.grid or 33)
+    camera = Camera(azimuth=args.azimuth, elevation=args.elevation).zoomed(args.zoom)
+    ansi = render_scene(scene, width, height, camera=camera, dark=args.theme == "dark")
+    if out:
+        from engine.io.atomic import atomic_write
+
+        text = to_html(ansi, title=scene.title) if suffix in (".html", ".htm") else to_plain(ansi)
+        with atomic_write(out, encoding="utf-8") as handle:
+            handle.write(text if text.endswith("\n") else text + "\n")
+        print(f"wrote {out}", file=sys.stderr)
+        return 0
+    color = args.color == "always" or (args.color == "auto" and sys.stdout.isatty() and not os.environ.get("NO_COLOR"))
+    if color:
+        from rich.console import Console
+        from rich.text import Text
+
+        # Rich reduces the 24-bit colours to what the terminal supports (256, 16)
+        Console(width=width, highlight=False, force_terminal=True).print(Text.from_ansi(ansi), crop=True, soft_wrap=False)
+    else:
+        sys.stdout.write(to_plain(ansi) + "\n")
+    return 0
+
+
+def _figure(args: argparse.Namespace, built, out: str) -> int:
+    try:
+        from tui.render.figure import render_figure
+    except ImportError as exc:
+        raise ValueError(
+            f"PNG/SVG output needs the figures extra (matplotlib): pip install 'bezsurf[figures]' ({exc})"
+        ) from None
+    try:
+        render_figure(args.view, built.surface, built.function, out, azimuth=args.azimuth,
+                      elevation=args.elevation, grid=args.grid or 60)
+    except ImportError as exc:
+        raise ValueError(
+            f"PNG/SVG output needs the figures extra (matplotlib): pip install 'bezsurf[figures]' ({exc})"
+        ) from None
+    print(f"wrote {out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,48 @@
+"""``bezsurf tui`` (and plain ``bezsurf``): open the terminal app, the paper's GUI in Textual."""
+
+from __future__ import annotations
+
+import argparse
+
+EPILOG = """keys (also shown in the app's footer):
+  t triplot   1-9 trimesh of function 1-9   m mesh   s surf   c contour   x clear axes
+  f function  e estimator  p scheme  d data set  o open a data file  g grid
+  arrows rotate the 3-D views   + / - zoom   r reset the view   q quit
+
+examples:
+  bezsurf                                  # table1, franke
+  bezsurf tui --data halton:1000 --function cliff
+  bezsurf tui --data scan.csv              # reconstruct measured points
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "tui",
+        help="open the terminal app (the default command)",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file [table1]")
+    parser.add_argument("--function", default="franke", help="test function sampled at the sites [franke]")
+    parser.add_argument("--estimator", default=None, help="derivative estimator [the default]")
+    parser.add_argument("--scheme", default=None, help="patch scheme [the default]")
+    parser.add_argument("--grid", type=int, default=33, help="grid nodes per axis for mesh/surf/contour [33]")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.grid < 2:
+        raise ValueError(f"--grid must be at least 2, got {args.grid}")
+    from tui.app import BezsurfApp
+
+    app = BezsurfApp(
+        data=args.data,
+        function=args.function,
+        estimator=args.estimator,
+        scheme=args.scheme,
+        grid=args.grid,
+    )
+    app.run()
+    return int(app.return_code or 0)

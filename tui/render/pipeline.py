@@ -1,0 +1,167 @@
+"""From a data spec and method names to the scenes of axis 1 and axis 2, through the engine.
+
+Both front ends go through here, so the app and ``bezsurf plot`` draw the very same thing:
+
+    load_data("table1") -> DataSet -> build(data, "franke", estimator, scheme) -> Build
+    axis1_scene("trimesh", build, function)         -> Scene
+    axis2_scene("surf", build, grid=33)             -> Scene
+
+Everything here may take a while (reconstructing 10 000 sites, evaluating a fine grid), so
+the app calls it from worker threads; none of it touches the user interface.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tui.render.scene import AXIS1_VIEWS, AXIS2_VIEWS, Scene
+from tui.render.views import surface_grid, triplot_view, trimesh_view, GRID_VIEWS
+
+
+@dataclass(frozen=True)
+class DataSet:
+    """Sites to reconstruct from: a generated set (``z`` None: sampled from a test function)
+    or a data file (``z`` its measured values)."""
+
+    spec: str
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray | None = None
+
+    @property
+    def is_file(self) -> bool:
+        return self.z is not None
+
+    @property
+    def label(self) -> str:
+        if not self.is_file:
+            return self.spec
+        import os
+
+        return os.path.basename(self.spec) or self.spec
+
+
+@dataclass(frozen=True)
+class Build:
+    """A reconstructed surface with what the status line reports about it."""
+
+    data: DataSet
+    function: Any | None  # the TestFunction sampled, None for a data file
+    surface: Any  # engine.Surface
+    max_error: float | None  # against the true function; None for a data file
+    rms_error: float | None
+    residual: float | None  # max |S(x_i) - z_i| at the sites, for a data file
+    seconds: float  # reconstruction time (the engine's own measurement)
+
+    @property
+    def function_name(self) -> str:
+        return self.function.name if self.function is not None else "data"
+
+    @property
+    def function_title(self) -> str:
+        return self.function.title if self.function is not None else f"{self.data.label} (z from file)"
+
+
+def load_data(spec: str) -> DataSet:
+    """Sites of a data spec (``table1``, ``halton:N[:SEED]``, ``uniform:N[:SEED]``, a file)."""
+    from engine.cli.common import load_sites
+
+    spec = spec.strip()
+    if not spec:
+        raise ValueError("no data set given: use table1, halton:N, uniform:N or a file path")
+    x, y, z = load_sites(spec)
+    return DataSet(spec, np.asarray(x, dtype=float), np.asarray(y, dtype=float), None if z is None else np.asarray(z, dtype=float))
+
+
+def lookup_function(name: str | None) -> Any:
+    """The registered test function ``name`` (a clear ``ValueError`` listing them otherwise)."""
+    import engine
+
+    table = engine.functions()
+    if name not in table:
+        raise ValueError(f"unknown test function {name!r}; available: {', '.join(table)}")
+    return table[name]
+
+
+def sample(function: Any, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``function(x, y)`` with a plugin's exception turned into a ``ValueError`` naming it."""
+    try:
+        z = function(x, y)
+    except ValueError:
+        raise
+    except Exception as exc:
+        raise ValueError(f"test function {function.name!r} raised {type(exc).__name__}: {exc}") from exc
+    return np.asarray(z, dtype=float)
+
+
+def build(data: DataSet, function: str | None, estimator: str | None = None, scheme: str | None = None,
+          error_grid: int = 33) -> Build:
+    """Reconstruct the surface: from the file's z, or from ``function`` sampled at the sites;
+    measure max/RMS error against the function (or the residual at the sites for a file)."""
+    import engine
+
+    started = time.perf_counter()
+    f = None
+    if data.is_file:
+        z = data.z
+    else:
+        f = lookup_function(function)
+        z = sample(f, data.x, data.y)
+        if not np.all(np.isfinite(z)):
+            bad = int(np.sum(~np.isfinite(z)))
+            raise ValueError(f"test function {f.name!r} is NaN or infinite at {bad} of the {len(z)} sites")
+    surface = engine.reconstruct(data.x, data.y, z, estimator=estimator, scheme=scheme)
+    if f is not None:
+        try:
+            summary = engine.errors(surface, f, grid=error_grid)
+        except ValueError:
+            raise
+        except Exception as exc:
+            raise ValueError(f"test function {f.name!r} raised {type(exc).__name__}: {exc}") from exc
+        max_error, rms_error, residual = summary.max_error, summary.rms_error, None
+    else:
+        max_error = rms_error = None
+        residual = float(surface.residual())
+    seconds = getattr(surface, "build_seconds", None)
+    return Build(data, f, surface, max_error, rms_error, residual,
+                 float(seconds) if seconds is not None else time.perf_counter() - started)
+
+
+def axis1_scene(view: str, built: Build, function: str | None = None) -> Scene:
+    """Axis 1: ``triplot`` of the triangulation, or ``trimesh`` of the sites lifted to
+    ``function`` (default: the heights the surface was built from)."""
+    if view not in AXIS1_VIEWS:
+        raise ValueError(f"axis 1 shows {' or '.join(AXIS1_VIEWS)}, not {view!r}")
+    surface = built.surface
+    x, y = np.asarray(surface.x), np.asarray(surface.y)
+    triangles = np.asarray(surface.triangulation.triangles)
+    if view == "triplot":
+        return triplot_view(x, y, triangles, title=f"triplot: {built.data.label}, {len(x)} sites, {len(triangles)} triangles")
+    if function is None or (built.function is not None and function == built.function.name):
+        z = np.asarray(surface.z, dtype=float)
+        name = built.function_name if built.function is not None else built.data.label
+    else:
+        f = lookup_function(function)
+        z = sample(f, x, y)
+        name = f.name
+    return trimesh_view(x, y, z, triangles, name=name, title=f"trimesh: {name} at {len(x)} sites")
+
+
+def axis2_scene(view: str, built: Build, grid: int = 33) -> Scene:
+    """Axis 2: ``mesh``, ``surf`` or ``contour`` of the reconstructed surface on a grid."""
+    if view not in AXIS2_VIEWS:
+        raise ValueError(f"axis 2 shows {', '.join(AXIS2_VIEWS)}, not {view!r}")
+    xs, ys, Z = surface_grid(built.surface, grid)
+    name = built.function_name if built.function is not None else built.data.label
+    return GRID_VIEWS[view](xs, ys, Z, name=name)
+
+
+def scene_for(view: str, built: Build, function: str | None = None, grid: int = 33) -> Scene:
+    """The scene of any of the five views."""
+    if view in AXIS1_VIEWS:
+        return axis1_scene(view, built, function)
+    return axis2_scene(view, built, grid)

@@ -1,0 +1,56 @@
+"""The "open data" dialog: a file picker, or any data spec typed in (``halton:2000:7``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, DirectoryTree, Input, Label
+
+
+class DataDialog(ModalScreen[str | None]):
+    """Returns the chosen file path or data spec, or ``None`` when cancelled."""
+
+    BINDINGS = [Binding("escape", "cancel", "Cancel", id="cancel", tooltip="Close without opening anything")]
+
+    def __init__(self, start: str | Path = ".") -> None:
+        super().__init__()
+        self.start = Path(start)
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="data-dialog"):
+            yield Label("Open data: a CSV/TSV/NPY/PLY/OBJ/XYZ file of x, y, z points, or table1, halton:N, uniform:N")
+            yield Input(placeholder="path or data spec, then Enter", id="data-path")
+            yield DirectoryTree(self.start, id="data-tree")
+            with Horizontal(id="data-buttons"):
+                yield Button("Open", id="data-open", variant="primary", compact=True)
+                yield Button("Cancel", id="data-cancel", compact=True)
+
+    def on_mount(self) -> None:
+        self.query_one("#data-path", Input).focus()
+
+    def on_directory_tree_file_selected(self, event: DirectoryTree.FileSelected) -> None:
+        self.query_one("#data-path", Input).value = str(event.path)
+        self.dismiss(str(event.path))
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        self._submit(event.value)
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == "data-open":
+            self._submit(self.query_one("#data-path", Input).value)
+        else:
+            self.dismiss(None)
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)
+
+    def _submit(self, value: str) -> None:
+        value = value.strip()
+        if not value:
+            self.notify("Type a file path or a data spec such as halton:500", severity="warning")
+            return
+        self.dismiss(value)

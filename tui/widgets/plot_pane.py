@@ -1,0 +1,176 @@
+"""A plot axis of the app ("Axis 1", "Axis 2"): shows one scene, drawn off the UI thread.
+
+The pane owns its scene and draws it with :func:`tui.render.draw.render_scene` (the renderer
+``bezsurf plot`` uses) in a thread worker whenever the scene, its size, the camera or the
+theme changes; a newer request cancels an older one, and only the newest result is shown.
+Building the scene itself (evaluating the surface on a grid, tracing contours) happens in the
+same worker, so a slow build never blocks the interface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rich.text import Text
+from textual import work
+from textual.message import Message
+from textual.widgets import Static
+from textual.worker import get_current_worker
+
+from tui.render.camera import Camera
+from tui.render.scene import Scene, empty_scene
+
+
+@dataclass(frozen=True)
+class ViewRequest:
+    """What a pane should show: a view name, a cache key, and how to build its scene."""
+
+    view: str
+    key: Any
+    make: Callable[[], Scene]
+    meta: Any = None  # what the app asked for, given back as ``PlotPane.shown_meta``
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """What the pane drew last (for the status line, and tests asserting on the picture)."""
+
+    scene: Scene
+    width: int
+    height: int
+    camera: Camera
+    dark: bool
+    ansi: str
+
+    @property
+    def view(self) -> str:
+        return self.scene.view
+
+    @property
+    def plain(self) -> str:
+        from tui.render.draw import to_plain
+
+        return to_plain(self.ansi)
+
+
+class PlotPane(Static, can_focus=True):
+    """One of the two plot axes."""
+
+    class Failed(Message):
+        """Building a view failed; the pane keeps showing what it showed before."""
+
+        def __init__(self, pane: "PlotPane", view: str, error: BaseException) -> None:
+            super().__init__()
+            self.pane = pane
+            self.view = view
+            self.error = error
+
+    class Drew(Message):
+        """The pane finished drawing (tests and the app use it to know a picture is up)."""
+
+        def __init__(self, pane: "PlotPane", drawn: Drawn) -> None:
+            super().__init__()
+            self.pane = pane
+            self.drawn = drawn
+
+    def __init__(self, label: str, *, id: str | None = None, classes: str | None = None) -> None:
+        super().__init__("", id=id, classes=classes)
+        self.label = label
+        self.border_title = label
+        self.camera = Camera()
+        self.scene: Scene = empty_scene()
+        self.drawn: Drawn | None = None
+        self._request: ViewRequest | None = None
+        self.shown_meta: Any = None
+        self._scene_key: Any = None
+        self._generation = 0
+
+    # -- public API (UI thread) --------------------------------------------------------------
+    @property
+    def view(self) -> str:
+        """The view currently shown ("empty" when cleared)."""
+        return self.scene.view
+
+    def show(self, request: ViewRequest) -> None:
+        """Build (if not cached) and draw the view of ``request``."""
+        self._request = request
+        self.border_subtitle = "drawing…"
+        self.redraw()
+
+    def clear(self, message: str = "") -> None:
+        """Empty the axis (MATLAB's ``cla``)."""
+        self._request = None
+        self._scene_key = None
+        self.shown_meta = None
+        self.scene = empty_scene(message)
+        self.border_title = self.label
+        self.border_subtitle = ""
+        self.redraw()
+
+    def set_camera(self, camera: Camera) -> None:
+        """Change the viewpoint; only 3-D scenes are drawn again."""
+        self.camera = camera
+        if self.scene.is_3d:
+            self.redraw()
+
+    def redraw(self) -> None:
+        """Draw again at the current size, camera and theme (in a worker)."""
+        if not self.is_mounted:
+            return
+        self._generation += 1
+        width, height = self.content_size
+        dark = bool(getattr(self.app.current_theme, "dark", True))
+        request = self._request if self._request is not None and self._request.key != self._scene_key else None
+        self._draw(self._generation, request, self.scene, width, height, self.camera, dark)
+
+    # -- events -------------------------------------------------------------------------------
+    def on_resize(self) -> None:
+        self.redraw()
+
+    def on_mount(self) -> None:
+        self.app.theme_changed_signal.subscribe(self, lambda _theme: self.redraw())
+        self.redraw()
+
+    # -- worker -------------------------------------------------------------------------------
+    @work(thread=True, exclusive=True, group="draw")
+    def _draw(self, generation: int, request: ViewRequest | None, scene: Scene, width: int, height: int,
+              camera: Camera, dark: bool) -> None:
+        from tui.render.draw import render_scene
+
+        worker = get_current_worker()
+        if request is not None:
+            try:
+                scene = request.make()
+            except Exception as exc:  # a plugin raising, bad data: report, keep the old picture
+                if not worker.is_cancelled:
+                    self.app.call_from_thread(self._failed, generation, request, exc)
+                return
+        if worker.is_cancelled or width < 1 or height < 1:
+            if request is not None and not worker.is_cancelled:
+                self.app.call_from_thread(self._adopt, generation, request, scene, None)
+            return
+        ansi = render_scene(scene, width, height, camera=camera, dark=dark, title=False)
+        if worker.is_cancelled:
+            return
+        drawn = Drawn(scene, width, height, camera, dark, ansi)
+        self.app.call_from_thread(self._adopt, generation, request, scene, drawn)
+
+    def _adopt(self, generation: int, request: ViewRequest | None, scene: Scene, drawn: Drawn | None) -> None:
+        if request is not None and request is self._request:
+            self.scene = scene
+            self._scene_key = request.key
+            self.shown_meta = request.meta
+            self.border_title = f"{self.label} · {scene.title or scene.view}" if scene.view != "empty" else self.label
+        if generation != self._generation or drawn is None:
+            return
+        self.border_subtitle = ""
+        self.drawn = drawn
+        self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"))
+        self.post_message(self.Drew(self, drawn))
+
+    def _failed(self, generation: int, request: ViewRequest, error: BaseException) -> None:
+        if request is self._request:
+            self._request = None
+        self.border_subtitle = ""
+        self.post_message(self.Failed(self, request.view, error))
