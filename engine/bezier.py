@@ -647,10 +647,13 @@ def clough_tocher_directions(triangulation: "Triangulation") -> np.ndarray:
     other = centroids[np.where(neighbors >= 0, neighbors, 0)]  # (ntri, 3 edges, 2)
     c = barycentric(other, vertices[:, None, :, :])  # (ntri, 3 edges, 3 coordinates)
     g = np.empty(neighbors.shape)
-    for k in range(3):
-        ca, cb = c[:, k, (k + 2) % 3], c[:, k, (k + 1) % 3]
-        g[:, k] = (2 * ca + cb - 1) / (2 - 3 * ca - 3 * cb)
-    g[neighbors < 0] = -0.5
+    with np.errstate(divide="ignore", invalid="ignore"):  # hull rows hold a stand-in neighbour
+        for k in range(3):
+            ca, cb = c[:, k, (k + 2) % 3], c[:, k, (k + 1) % 3]
+            g[:, k] = (2 * ca + cb - 1) / (2 - 3 * ca - 3 * cb)
+    # A zero denominator needs the two centroids on a line parallel to the edge, i.e. a
+    # degenerate (zero-area) neighbour; fall back to the hull's median direction there too.
+    g[(neighbors < 0) | ~np.isfinite(g)] = -0.5
     return g
 
 

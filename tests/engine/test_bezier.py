@@ -152,11 +152,11 @@ def test_interpolates_values_and_gradients_at_the_vertices(name, tri):
     z = bumps(tri.unit_points)[0]
     g = rng.normal(size=(tri.npoints, 2))  # any gradients: interpolation must not depend on them
     build, evaluate_net = SCHEMES[name]
-    net = build(tri, z, g)
     simplex = np.repeat(np.arange(tri.ntriangles), 3)
     bary = np.tile(np.eye(3), (tri.ntriangles, 1))
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no 0/0 at the vertices (the Goodman-Said weights vanish there)
+        net = build(tri, z, g)  # nor on the hull (Clough-Tocher has no neighbour there)
         values, gradients = evaluate_net(net, tri, simplex, bary)
     sites = tri.triangles.reshape(-1)
     np.testing.assert_allclose(values, z[sites], rtol=0, atol=1e-13)
@@ -319,6 +319,18 @@ def test_bezier_c1_tends_to_the_vertex_gradient_and_tolerates_rounding_outside()
     np.testing.assert_allclose(values, z[site], atol=1e-5)
     np.testing.assert_allclose(gradients, np.broadcast_to(g[site], gradients.shape), atol=1e-4)
     np.testing.assert_allclose(gradients[1:], np.broadcast_to(g[site], gradients[1:].shape), atol=1e-7)
+
+
+@pytest.mark.parametrize("name", SCHEMES)
+def test_builds_without_warnings_when_every_triangle_touches_the_hull(name):
+    # A square and its centre: each triangle's own centroid is exactly (1/3, 1/3, 1/3), which
+    # makes the centroid-direction formula 0/0 on hull edges if it is ever evaluated there.
+    tri = triangulate(np.array([0.0, 1, 0, 1, 0.5]), np.array([0.0, 0, 1, 1, 0.5]))
+    z, g = bumps(tri.unit_points)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        net = SCHEMES[name][0](tri, z, g)
+    assert np.all(np.isfinite(net.ordinates))
 
 
 @pytest.mark.parametrize("name", SCHEMES)
