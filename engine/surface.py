@@ -16,9 +16,9 @@ import numpy as np
 from engine.locate import Locator
 from engine.plugin_checks import checked_build, checked_estimate
 from engine.registry import default_registry
-from engine.triangulation import Triangulation, triangulate
+from engine.triangulation import CoincidentSitesError, Triangulation, triangulate
 from engine.types import PatchScheme
-from engine.validation import validate_sites
+from engine import validation
 
 
 class Surface:
@@ -222,8 +222,7 @@ def reconstruct(
     started = time.perf_counter()
     registry = default_registry()
     scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
-    xs, ys, zs, kept = validate_sites(x, y, z)
-    triangulation = triangulate(xs, ys, rescale=rescale)
+    xs, ys, zs, kept, triangulation = _validated_triangulation(x, y, z, rescale)
     norm = triangulation.normalization
     if gradients is not None:
         unit_gradients = norm.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
@@ -237,6 +236,28 @@ def reconstruct(
     net = checked_build(scheme_obj, registry.owner("schemes", scheme_obj.name), triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
+
+
+def _validated_triangulation(x: Any, y: Any, z: Any, rescale: bool):
+    """Check the sites and triangulate them: ``(x, y, z, kept, triangulation)``.
+
+    Exact duplicates are rare, and Qhull reports them anyway (as points it could not use), so
+    the O(n log n) duplicate search runs only when it does; ``kept`` indexes the surviving
+    input sites, or is None when nothing was merged.
+    """
+    xs, ys, zs = validation.as_sites(x, y, z)
+    validation.check_count(len(xs))
+    validation.check_finite(xs, ys, zs)
+    validation.check_not_collinear(xs, ys)
+    try:
+        return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)
+    except CoincidentSitesError:
+        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+        if kept is None:
+            raise  # coincident up to rounding but not equal: nothing to merge
+        validation.check_count(len(xs))
+        validation.check_not_collinear(xs, ys)
+        return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale)
 
 
 def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int) -> np.ndarray:

@@ -22,6 +22,10 @@ import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
 
+class CoincidentSitesError(ValueError):
+    """Qhull could not use some sites because they coincide with others (up to rounding)."""
+
+
 @dataclass(frozen=True)
 class Normalization:
     """The affine map ``unit = (user - offset) / scale`` (per axis)."""
@@ -181,7 +185,7 @@ def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangul
         unused = np.unique(delaunay.coplanar[:, 0])
         nearest = delaunay.coplanar[:, 2]
         pairs = ", ".join(f"{a} ~ {b}" for a, b in list(zip(delaunay.coplanar[:, 0], nearest))[:5])
-        raise ValueError(
+        raise CoincidentSitesError(
             f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
             f"(index ~ nearest site: {pairs}); merge or remove them"
         )

@@ -43,8 +43,6 @@ def as_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         xs, ys, zs = (np.asarray(a, dtype=float) for a in (x, y, z))
     for name, arr in (("x", xs), ("y", ys), ("z", zs)):
         if arr.ndim != 1:
-            if arr.size == max(xs.size, ys.size, zs.size) and arr.ndim > 1:
-                raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
             raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
     if not (len(xs) == len(ys) == len(zs)):
         raise ValueError(f"x, y and z must have the same length, got {len(xs)}, {len(ys)} and {len(zs)}")
