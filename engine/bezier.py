@@ -345,11 +345,16 @@ def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np
 
 
 class _Query:
-    """A validated query: triangle indices, barycentric rows (3, m) and the slopes' rows (4, m)."""
+    """A validated query: the net, triangle indices (m,) and barycentric rows ``lam`` (3, m)."""
 
-    def __init__(self, net: ControlNet, scheme: str, width: int, simplex, bary):
+    def __init__(self, net: ControlNet, triangulation: "Triangulation", scheme: str, width: int, simplex, bary):
         if not isinstance(net, ControlNet) or net.scheme != scheme or net.ordinates.shape[1] != width:
             raise ValueError(f"not a {scheme} control net: got {net!r}; build it with the {scheme} scheme")
+        if net.ntriangles != triangulation.ntriangles:
+            raise ValueError(
+                f"control net has {net.ntriangles} triangles but the triangulation has "
+                f"{triangulation.ntriangles}: it was built for another triangulation"
+            )
         simplex = np.asarray(simplex)
         bary = np.asarray(bary, dtype=float)
         if simplex.ndim != 1 or bary.shape != (len(simplex), 3):
@@ -440,7 +445,7 @@ def build_bezier(triangulation: "Triangulation", z: np.ndarray, gradients: np.nd
 
 def evaluate_bezier(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
     """Values (m,) and unit-coordinate gradients (m, 2) of :func:`build_bezier` nets."""
-    query = _Query(net, "bezier", 10, simplex, bary)
+    query = _Query(net, triangulation, "bezier", 10, simplex, bary)
     values, partials = _cubic_rows(query.take(net.ordinates, range(10)), query.lam)
     return values, query.gradient(partials)
 
@@ -560,7 +565,7 @@ def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex:
     :math:`V_i`, :math:`P` is the polynomial :math:`P_i` continued — the same smooth extension
     a cubic patch has — and inside nothing changes.
     """
-    query = _Query(net, "bezier-c1", 12, simplex, bary)
+    query = _Query(net, triangulation, "bezier-c1", 12, simplex, bary)
     lam = query.lam
     cubic = np.empty((10, query.m))
     query.take(net.ordinates, range(9), out=cubic[:9])
@@ -733,7 +738,7 @@ def evaluate_clough_tocher(
     ``micro`` (m,) forces the micro-triangle (for tests of continuity across the split
     edges); by default it is ``argmin(bary)``, as in scipy.
     """
-    query = _Query(net, "clough-tocher", 19, simplex, bary)
+    query = _Query(net, triangulation, "clough-tocher", 19, simplex, bary)
     lam, m = query.lam, query.m
     points = np.arange(m)
     k = np.argmin(lam, axis=0) if micro is None else np.asarray(micro, dtype=np.intp)

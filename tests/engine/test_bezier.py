@@ -344,6 +344,9 @@ def test_evaluate_rejects_mismatched_inputs(name, tri):
         evaluate_net(other_build(tri, *bumps(tri.unit_points)), tri, np.array([0]), np.ones((1, 3)) / 3)
     with pytest.raises(ValueError, match="simplex indices"):
         evaluate_net(net, tri, np.array([-1]), np.ones((1, 3)) / 3)
+    small = triangulate(np.array([0.0, 1, 0]), np.array([0.0, 0, 1]))
+    with pytest.raises(ValueError, match="another triangulation"):
+        evaluate_net(net, small, np.array([0]), np.ones((1, 3)) / 3)
     with pytest.raises(ValueError, match="gradients"):
         build(tri, np.zeros(tri.npoints), np.zeros((tri.npoints, 3)))
 
