@@ -1,10 +1,6 @@
 """Point location: which triangle holds each query point, and its barycentric coordinates.
 
-Barycentric coordinates follow the paper's Eq. 9–11: for ``P = uV₁ + vV₂ + wV₃`` with
-``u + v + w = 1``, Cramer's rule on the 3 × 3 system gives
-
-    u = ((x₂y₃ − y₂x₃) − x(y₃ − y₂) + y(x₃ − x₂)) / Δ,  (and cyclically for v, w),
-    Δ = x₁y₂ + x₂y₃ + x₃y₁ − x₂y₁ − x₃y₂ − x₁y₃.
+Barycentric coordinates follow the paper's Eq. 9–11 (Cramer's rule, :func:`engine.bezier.barycentric`).
 
 Two locators, both vectorised over all queries:
 
@@ -26,6 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
+from engine import bezier
 from engine.triangulation import Triangulation
 
 #: barycentric tolerance: points this far outside an edge (relative) still count as inside
@@ -35,23 +32,14 @@ SCAN_CHUNK = 1 << 21
 
 
 def barycentric(px: np.ndarray, py: np.ndarray, corners: np.ndarray) -> np.ndarray:
-    """Barycentric coordinates (m, 3) of points (m,) in triangles ``corners`` (m, 3, 2) by
-    Cramer's rule (Eq. 11).
+    """Barycentric coordinates (m, 3) of points (m,) in triangles ``corners`` (m, 3, 2).
 
-    Each numerator of Cramer's rule is the signed area of the sub-triangle (P, V_j, V_k)
-    opposite vertex i; it is computed from coordinates relative to P, the same way for the two
-    triangles sharing an edge, so the sign test on an edge is exactly antisymmetric between
-    them and a walk cannot bounce across it. Δ is the sum of the three numerators (equal to
-    the paper's determinant in exact arithmetic), so the coordinates sum to one.
+    Cramer's rule of Eq. 11 via :func:`engine.bezier.barycentric`, whose numerators are signed
+    sub-areas computed from coordinates relative to the point: the same arithmetic for the two
+    triangles sharing an edge, so the sign test on that edge is exactly antisymmetric between
+    them and a walk cannot bounce across it.
     """
-    ax, ay = corners[:, 0, 0] - px, corners[:, 0, 1] - py
-    bx, by = corners[:, 1, 0] - px, corners[:, 1, 1] - py
-    cx, cy = corners[:, 2, 0] - px, corners[:, 2, 1] - py
-    u = bx * cy - cx * by
-    v = cx * ay - ax * cy
-    w = ax * by - bx * ay
-    delta = u + v + w
-    return np.stack([u, v, w], axis=1) / delta[:, None]
+    return bezier.barycentric(np.stack([px, py], axis=-1), corners)
 
 
 class Locator:
