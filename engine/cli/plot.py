@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     if out:
         from engine.io.atomic import atomic_write
 
-        text = to_html(ansi, title=scene.title) if suffix in (".html", ".htm") else to_plain(ansi)
+        text = to_html(ansi, title=scene.title, dark=args.theme == "dark") if suffix in (".html", ".htm") else to_plain(ansi)
         with atomic_write(out, encoding="utf-8") as handle:
             handle.write(text if text.endswith("\n") else text + "\n")
         print(f"wrote {out}", file=sys.stderr)

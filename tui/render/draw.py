@@ -217,10 +217,12 @@ def render_scene(
     pal = palette(dark)
     show_title = bool(title and scene.title) and height >= 8
     if scene.view == "empty" or scene.message:
-        return _render_message(scene, width, height, show_title)
-    if scene.dims == 2:
-        return _render_2d(scene, width, height, pal, show_title)
-    return _render_3d(scene, width, height, camera, pal, show_title)
+        text = _render_message(scene, width, height, show_title)
+    elif scene.dims == 2:
+        text = _render_2d(scene, width, height, pal, show_title)
+    else:
+        text = _render_3d(scene, width, height, camera, pal, show_title)
+    return text[:-1] if text.endswith("\n") else text
 
 
 def to_plain(ansi: str) -> str:
@@ -228,16 +230,21 @@ def to_plain(ansi: str) -> str:
     return _ANSI.sub("", ansi)
 
 
-def to_html(ansi: str, title: str = "bezsurf") -> str:
-    """A stand-alone HTML page showing the coloured text (through Rich's exporter)."""
+def to_html(ansi: str, title: str = "bezsurf", dark: bool = True) -> str:
+    """A stand-alone HTML page showing the coloured text (through Rich's exporter), on a dark
+    or light page to match the colours the picture was drawn with."""
+    import html
+
     from rich.console import Console
+    from rich.terminal_theme import DEFAULT_TERMINAL_THEME, MONOKAI
     from rich.text import Text
 
     text = Text.from_ansi(ansi)
     width = max((len(line) for line in to_plain(ansi).splitlines()), default=80)
     console = Console(record=True, width=width, file=_NullFile(), color_system="truecolor", force_terminal=True)
     console.print(text, end="", overflow="crop", no_wrap=True)
-    return console.export_html(inline_styles=True, code_format=_HTML_FORMAT.replace("{title}", title))
+    page = _HTML_FORMAT.replace("{title}", html.escape(title))
+    return console.export_html(theme=MONOKAI if dark else DEFAULT_TERMINAL_THEME, inline_styles=True, code_format=page)
 
 
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")

@@ -63,8 +63,8 @@ def segment_pixels(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pixels covered by straight segments ``start[k] -> end[k]`` (both (m, 2), pixel units).
 
-    Each clipped segment is sampled at one point per pixel step along its longer axis (a DDA
-    line, vectorised with ``np.repeat``). Returns ``(ix, iy, segment, d)``: integer pixel
+    Each clipped segment is sampled once per pixel column (or row, whichever axis it is longer
+    along), at the pixel centres: a DDA line, vectorised with ``np.repeat``. Returns ``(ix, iy, segment, d)``: integer pixel
     columns and rows, the index of the segment each pixel came from, and the depth linearly
     interpolated between ``depth = (d_start, d_end)`` (zeros without it).
 
@@ -84,23 +84,34 @@ def segment_pixels(
     s, e = start[index], end[index]
     a = s + t0[index, None] * (e - s)
     b = s + t1[index, None] * (e - s)
-    steps = np.ceil(np.max(np.abs(b - a), axis=1)).astype(np.intp)
-    counts = steps + 1
-    segment = np.repeat(np.arange(len(index)), counts)
-    first = np.cumsum(counts) - counts
-    k = np.arange(counts.sum()) - np.repeat(first, counts)
-    frac = k / np.maximum(np.repeat(steps, counts), 1)
-    p = a[segment] + frac[:, None] * (b - a)[segment]
-    ix = np.clip(np.rint(p[:, 0]).astype(np.intp), 0, width - 1)
-    iy = np.clip(np.rint(p[:, 1]).astype(np.intp), 0, height - 1)
+    # DDA: one sample per pixel column (or row) of the longer axis, at the pixel centres
+    d = b - a
+    major = (np.abs(d[:, 1]) > np.abs(d[:, 0])).astype(np.intp)
+    rows = np.arange(len(a))
+    a_major, d_major = a[rows, major], d[rows, major]
+    first = np.floor(a_major + 0.5)
+    last = np.floor(a_major + d_major + 0.5)
+    step = np.where(last >= first, 1.0, -1.0)
+    counts = (np.abs(last - first) + 1).astype(np.intp)
+    segment = np.repeat(rows, counts)
+    start_at = np.cumsum(counts) - counts
+    k = np.arange(counts.sum()) - np.repeat(start_at, counts)
+    major_coord = first[segment] + step[segment] * k
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(d_major[segment] != 0, (major_coord - a_major[segment]) / d_major[segment], 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    p = a[segment] + t[:, None] * d[segment]
+    p[np.arange(len(p)), major[segment]] = major_coord
+    ix = np.clip(np.floor(p[:, 0] + 0.5).astype(np.intp), 0, width - 1)
+    iy = np.clip(np.floor(p[:, 1] + 0.5).astype(np.intp), 0, height - 1)
     if depth is not None:
         d0 = np.asarray(depth[0], dtype=float)[index]
         d1 = np.asarray(depth[1], dtype=float)[index]
-        t = t0[index][segment] + frac * (t1[index] - t0[index])[segment]
-        d = d0[segment] + t * (d1 - d0)[segment]
+        tt = t0[index][segment] + t * (t1[index] - t0[index])[segment]
+        dd = d0[segment] + tt * (d1 - d0)[segment]
     else:
-        d = np.zeros(len(ix))
-    return ix, iy, index[segment], d
+        dd = np.zeros(len(ix))
+    return ix, iy, index[segment], dd
 
 
 @dataclass

@@ -1,0 +1,107 @@
+"""``bezsurf plot``: the same renderer as the app, to standard output, .txt, .html, figures."""
+
+import re
+
+import numpy as np
+import pytest
+
+from engine.cli.main import main
+
+ANSI = re.compile(r"\x1b\[")
+
+
+@pytest.mark.parametrize("view", ["triplot", "trimesh", "mesh", "surf", "contour"])
+def test_every_view_to_a_text_file(tmp_path, view):
+    out = tmp_path / f"{view}.txt"
+    assert main(["plot", view, "--size", "70x24", "--out", str(out)]) == 0
+    text = out.read_text()
+    assert not ANSI.search(text)
+    rows = text.rstrip("\n").split("\n")
+    assert len(rows) == 24 and max(len(r) for r in rows) == 70
+    assert rows[0].strip().startswith(view)
+
+
+def test_the_command_draws_what_the_app_draws(tmp_path):
+    """One renderer, two front ends: plot's text is render_scene's text for the same scene."""
+    from tui.render.camera import Camera
+    from tui.render.draw import render_scene, to_plain
+    from tui.render.pipeline import build, load_data, scene_for
+
+    out = tmp_path / "t.txt"
+    main(["plot", "trimesh", "--function", "cliff", "--size", "80x30", "--azimuth", "20", "--elevation", "50", "--out", str(out)])
+    scene = scene_for("trimesh", build(load_data("table1"), "cliff"))
+    expected = to_plain(render_scene(scene, 80, 30, camera=Camera(20, 50)))
+    assert out.read_text() == expected + "\n"
+
+
+def test_stdout_is_plain_when_piped_and_coloured_when_asked(capsys):
+    assert main(["plot", "surf", "--size", "60x20", "--color", "never"]) == 0
+    plain = capsys.readouterr().out
+    assert not ANSI.search(plain) and "surf: franke" in plain
+    assert main(["plot", "surf", "--size", "60x20", "--color", "always"]) == 0
+    assert ANSI.search(capsys.readouterr().out)
+
+
+def test_html_output(tmp_path):
+    out = tmp_path / "c.html"
+    assert main(["plot", "contour", "--data", "halton:200", "--function", "saddle", "--size", "80x30", "--out", str(out)]) == 0
+    html = out.read_text()
+    assert html.startswith("<!DOCTYPE html>") and "contour: saddle" in html and "<span" in html
+
+
+def test_data_file_reconstructs_its_own_z(tmp_path):
+    rng = np.random.default_rng(1)
+    x, y = rng.random(60), rng.random(60)
+    path = tmp_path / "scan.csv"
+    np.savetxt(path, np.column_stack([x, y, x * y]), delimiter=",", header="x,y,z", comments="")
+    out = tmp_path / "m.txt"
+    assert main(["plot", "mesh", "--data", str(path), "--size", "60x20", "--out", str(out)]) == 0
+    assert "mesh: scan.csv" in out.read_text()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["plot", "surf", "--size", "big"], "--size must look like 120x40"),
+        (["plot", "surf", "--size", "5x5"], "too small"),
+        (["plot", "surf", "--out", "x.jpeg"], "use a .txt, .html, .png, .svg or .pdf file"),
+        (["plot", "surf", "--function", "nope"], "unknown test function 'nope'"),
+        (["plot", "surf", "--data", "halton:x"], "N and SEED must be integers"),
+        (["plot", "surf", "--grid", "1"], "--grid must be at least 2"),
+    ],
+)
+def test_bad_arguments_give_one_clear_line(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_function_with_a_data_file_is_refused(tmp_path, capsys):
+    path = tmp_path / "p.csv"
+    np.savetxt(path, np.array([[0, 0, 0], [1, 0, 1], [0, 1, 1], [1, 1, 2.0]]), delimiter=",")
+    assert main(["plot", "surf", "--data", str(path), "--function", "cliff"]) == 2
+    assert "brings its own z" in capsys.readouterr().err
+
+
+def test_png_goes_through_the_figures_module(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "s.png"
+    assert main(["plot", "surf", "--grid", "12", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_png_without_matplotlib_names_the_extra(tmp_path, capsys, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_figures(name, *args, **kwargs):
+        if name == "tui.render.figure" or name.startswith("matplotlib"):
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_figures)
+    monkeypatch.delitem(__import__("sys").modules, "tui.render.figure", raising=False)
+    assert main(["plot", "surf", "--out", str(tmp_path / "s.svg")]) == 2
+    assert "figures extra" in capsys.readouterr().err
+    assert not (tmp_path / "s.svg").exists()

@@ -1,0 +1,126 @@
+"""The five view builders draw the right data: edges, heights, grid values, contour levels."""
+
+import numpy as np
+import pytest
+
+import engine
+from tui.render.pipeline import axis1_scene, axis2_scene
+from tui.render.views import (
+    contour_levels,
+    contour_view,
+    grid_faces,
+    grid_lines,
+    mesh_view,
+    surf_view,
+    triangle_edges,
+    triplot_view,
+    trimesh_view,
+)
+
+
+def test_triplot_draws_every_edge_once_and_every_site(table1_build):
+    scene = axis1_scene("triplot", table1_build)
+    tri = table1_build.surface.triangulation
+    assert scene.view == "triplot" and scene.dims == 2
+    # Euler for a triangulated convex polygon: E = V + T - 1
+    assert len(scene.lines) == tri.npoints + tri.ntriangles - 1 == len(tri.edges)
+    drawn = {tuple(sorted(map(tuple, pair))) for pair in zip(scene.lines.start.tolist(), scene.lines.end.tolist())}
+    expected = {tuple(sorted(((tri.x[i], tri.y[i]), (tri.x[j], tri.y[j])))) for i, j in tri.edges}
+    assert drawn == expected
+    np.testing.assert_array_equal(scene.sites, np.column_stack([tri.x, tri.y]))
+
+
+def test_trimesh_lifts_the_triangulation_to_the_function(table1_build):
+    cliff = engine.functions()["cliff"]
+    scene = axis1_scene("trimesh", table1_build, "cliff")
+    assert scene.view == "trimesh" and scene.dims == 3 and scene.info["function"] == "cliff"
+    x, y, z = scene.lines.start.T
+    np.testing.assert_allclose(z, cliff(x, y))
+    np.testing.assert_allclose(scene.lines.values[:, 0], z)
+    assert len(scene.faces) == table1_build.surface.triangulation.ntriangles
+    np.testing.assert_allclose(scene.faces.triangles[..., 2], cliff(scene.faces.triangles[..., 0], scene.faces.triangles[..., 1]))
+
+
+def test_trimesh_without_a_function_uses_the_data_heights(table1_build):
+    scene = axis1_scene("trimesh", table1_build)
+    s = table1_build.surface
+    assert scene.info["function"] == "franke"
+    np.testing.assert_allclose(scene.faces.triangles[..., 2], np.asarray(s.z)[np.asarray(s.triangulation.triangles)])
+
+
+@pytest.mark.parametrize("view", ["mesh", "surf", "contour"])
+def test_axis2_views_evaluate_the_surface_on_the_grid(table1_build, view):
+    scene = axis2_scene(view, table1_build, grid=17)
+    xs = np.linspace(0, 1, 17)
+    np.testing.assert_allclose(scene.info["Z"], table1_build.surface.grid(xs, xs))
+    assert scene.info["grid"] == (17, 17) and scene.view == view
+
+
+def test_grid_wireframe_has_both_families_of_lines(plane_grid):
+    xs, ys, Z = plane_grid
+    lines = grid_lines(xs, ys, Z)
+    assert len(lines) == (len(xs) - 1) * len(ys) + len(xs) * (len(ys) - 1)
+    np.testing.assert_allclose(lines.start[:, 2], lines.start[:, 0] + 2 * lines.start[:, 1])
+    np.testing.assert_allclose(lines.values[:, 1], lines.end[:, 2])
+
+
+def test_nan_outside_the_hull_drops_touching_segments_and_faces(plane_grid):
+    xs, ys, Z = plane_grid
+    Z = Z.copy()
+    Z[0, 0] = np.nan
+    lines = grid_lines(xs, ys, Z)
+    faces = grid_faces(xs, ys, Z)
+    assert len(lines) == (len(xs) - 1) * len(ys) + len(xs) * (len(ys) - 1) - 2
+    assert len(faces) == 2 * (len(xs) - 1) * (len(ys) - 1) - 2  # cell (0,0) keeps one triangle
+    assert np.isfinite(faces.triangles).all()
+
+
+def test_surf_is_filled_and_coloured_over_the_height_range(plane_grid):
+    xs, ys, Z = plane_grid
+    scene = surf_view(xs, ys, Z, name="plane")
+    assert scene.filled and scene.legend == "colorbar"
+    assert scene.color_range == (0.0, 2.0)
+    assert mesh_view(xs, ys, Z).filled is False
+
+
+def test_contour_lines_lie_on_their_levels(plane_grid):
+    xs, ys, Z = plane_grid
+    scene = contour_view(xs, ys, Z, levels=[0.5, 1.0, 1.5])
+    assert [c.level for c in scene.contours] == [0.5, 1.0, 1.5]
+    for level in scene.contours:
+        assert level.paths, "each level of a tilted plane is one straight line"
+        for path in level.paths:
+            # linear interpolation of a linear function is exact
+            np.testing.assert_allclose(path[:, 0] + 2 * path[:, 1], level.level, atol=1e-9)
+
+
+def test_contour_levels_are_round_numbers_strictly_inside_the_range():
+    levels = contour_levels(-0.13, 1.21)
+    assert levels.min() > -0.13 and levels.max() < 1.21
+    assert np.allclose(levels * 10, np.round(levels * 10))
+    assert 5 <= len(levels) <= 12
+
+
+def test_all_nan_grid_gives_an_empty_scene_with_a_message():
+    xs = ys = np.linspace(0, 1, 5)
+    scene = surf_view(xs, ys, np.full((5, 5), np.nan))
+    assert scene.view == "empty" and "undefined" in scene.message
+
+
+def test_grid_shape_is_checked():
+    with pytest.raises(ValueError, match="shape"):
+        mesh_view(np.arange(3.0), np.arange(4.0), np.zeros((3, 4)))
+
+
+def test_triangle_edges_are_unique_and_sorted():
+    edges = triangle_edges(np.array([[0, 1, 2], [1, 3, 2], [3, 4, 2]]))
+    assert edges.tolist() == [[0, 1], [0, 2], [1, 2], [1, 3], [2, 3], [2, 4], [3, 4]]
+
+
+def test_triplot_and_trimesh_from_plain_arrays():
+    x = np.array([0.0, 1, 0, 1])
+    y = np.array([0.0, 0, 1, 1])
+    tris = np.array([[0, 1, 3], [0, 3, 2]])
+    assert len(triplot_view(x, y, tris).lines) == 5
+    scene = trimesh_view(x, y, x + y, tris, name="sum")
+    assert scene.bounds == (0.0, 1.0, 0.0, 1.0, 0.0, 2.0)
