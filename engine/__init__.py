@@ -1,6 +1,6 @@
 """bezsurf's numerical core: smooth surfaces z = S(x, y) through scattered points.
 
-The method (Awang & Rahmat, after Renka & Cline 1984 and Goodman & Said 1991):
+The method (Awang & Rahma, after Renka & Cline 1984 and Goodman & Said 1991):
 
 1. Delaunay-triangulate the sites (:mod:`engine.triangulation`);
 2. estimate gradients (and Hessians) at every site from its neighbours (:mod:`engine.derivatives`);

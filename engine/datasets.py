@@ -1,6 +1,6 @@
 """Site sets to reconstruct from: the paper's 36 points and generators over the unit square.
 
-``table1()`` is Table 1 of Awang & Rahmat (the 36-point test domain of Whelan 1986 used by
+``table1()`` is Table 1 of Awang & Rahma (the 36-point test domain of Whelan 1986 used by
 Renka & Cline and by Franke's study), in table order. ``halton`` gives a scrambled Halton
 sequence (well spread, reproducible by seed) and ``uniform`` independent uniform points.
 

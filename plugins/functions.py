@@ -34,7 +34,7 @@ Derivatives, in closed form:
   :math:`f_{xy} = -729ab/w^3`, :math:`f_{yy} = -9(64 - 81a^2)/w^3`. It is defined on the disc
   :math:`r < 8/9`, which contains [0, 1]²; outside it the values are NaN.
 
-A note on the source paper (Awang & Rahmat, in ``/work/shared/paper``): its equations print the
+A note on the source paper (Awang & Rahma, in ``/work/shared/paper``): its equations print the
 saddle with :math:`\cos 4.5y` and the sphere as :math:`\sqrt{64 - 81r^2/9 - 0.5}` (the root
 closing after the :math:`-0.5`). Both are typesetting slips; this module uses the standard
 definitions above, as published by Franke and by Renka & Cline (the paper cites the latter).
