@@ -26,7 +26,7 @@ from textual.widgets import Button, Footer, Select
 from textual.worker import get_current_worker
 
 from tui.render.camera import Camera
-from tui.widgets.controls import GRID_CHOICES, ControlPanel, trimesh_id
+from tui.widgets.controls import GRID_CHOICES, LOADING_VALUE, ControlPanel, trimesh_id
 from tui.widgets.data_dialog import DataDialog
 from tui.widgets.plot_pane import PlotPane, ViewRequest
 from tui.widgets.status_line import StatusLine
@@ -332,7 +332,7 @@ class BezsurfApp(App):
     @on(Select.Changed)
     def _select(self, event: Select.Changed) -> None:
         value = event.value
-        if value is Select.NULL or event.select.id is None:
+        if value is Select.NULL or value == LOADING_VALUE or event.select.id is None:
             return
         field = event.select.id
         if field == "grid":

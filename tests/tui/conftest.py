@@ -21,3 +21,17 @@ def plane_grid():
     ys = np.linspace(0.0, 0.5, 11)
     X, Y = np.meshgrid(xs, ys)
     return xs, ys, X + 2 * Y
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_pyfunc_call(pyfuncitem):
+    """Run ``async def`` tests (Textual's pilot API) in a fresh event loop, without needing a
+    pytest plugin for asyncio."""
+    import asyncio
+    import inspect
+
+    if inspect.iscoroutinefunction(pyfuncitem.obj):
+        kwargs = {name: pyfuncitem.funcargs[name] for name in pyfuncitem._fixtureinfo.argnames}
+        asyncio.run(pyfuncitem.obj(**kwargs))
+        return True
+    return None

@@ -19,6 +19,9 @@ from textual.widgets import Button, Label, Select
 DATA_CHOICES = ("table1", "halton:100", "halton:1000", "halton:10000", "uniform:100", "uniform:1000")
 #: grid resolutions (nodes per axis) for mesh, surf and contour
 GRID_CHOICES = (17, 25, 33, 49, 65, 97)
+#: the one option of a menu until the engine has loaded
+LOADING_VALUE = "__loading__"
+LOADING = [("loading…", LOADING_VALUE)]
 
 
 def trimesh_id(function: str) -> str:
@@ -36,7 +39,7 @@ class ControlPanel(VerticalScroll):
 
     def compose(self) -> ComposeResult:
         yield Label("Function  \\[f]", classes="control-label")
-        yield Select([], id="function", prompt="loading…", allow_blank=True, compact=True,
+        yield Select(LOADING, id="function", allow_blank=False, compact=True,
                      tooltip="Test function sampled at the sites and reconstructed (the pop-up menu)")
         yield Label("Axis 1", classes="section")
         yield Button("triplot  \\[t]", id="triplot", compact=True, classes="view",
@@ -58,10 +61,10 @@ class ControlPanel(VerticalScroll):
         yield Button("open file…  \\[o]", id="open", compact=True,
                      tooltip="Read scattered (x, y, z) points from a file, or type a data spec")
         yield Label("Estimator  \\[e]", classes="control-label")
-        yield Select([], id="estimator", prompt="loading…", allow_blank=True, compact=True,
+        yield Select(LOADING, id="estimator", allow_blank=False, compact=True,
                      tooltip="How gradients at the sites are estimated")
         yield Label("Scheme  \\[p]", classes="control-label")
-        yield Select([], id="scheme", prompt="loading…", allow_blank=True, compact=True,
+        yield Select(LOADING, id="scheme", allow_blank=False, compact=True,
                      tooltip="Which triangular patches fill the triangles")
         yield Label("Grid  \\[g]", classes="control-label")
         yield Select([(f"{n} x {n}", n) for n in GRID_CHOICES], id="grid", value=33, allow_blank=False, compact=True,
