@@ -1,0 +1,144 @@
+"""Terminal app timings: redraw per view, and time to the first frame.
+
+Run by hand (takes about a minute)::
+
+    python benchmarks/bench_tui.py            # table1 and halton:10000, pane and full size
+    python benchmarks/bench_tui.py --quick    # fewer repeats
+
+Targets (issue 3): every view of table1 redraws in under 100 ms at 200x60, under 1 s for
+10 000 sites; the app shows its first frame within 1.5 s of launch.
+
+*Redraw* is what a rotation, zoom, resize or theme change costs: drawing a built scene
+(``render_scene``). *Rebuild* adds building the scene (grid evaluation, contour tracing) from
+a reconstructed surface, what choosing another view costs. Both are timed at the size of one
+plot pane of a 200x60 terminal (what the app draws) and at the full 200x60 (the worst case,
+``bezsurf plot --size 200x60``). The reconstruction itself is reported apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pty
+import select
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
+#: content size of one plot pane when the app runs in a 200x60 terminal (measured with the pilot)
+PANE_200x60 = (85, 56)
+
+
+def best_of(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times), statistics.median(times)
+
+
+def bench_views(spec: str, repeats: int) -> list[tuple]:
+    from tui.render.camera import Camera
+    from tui.render.draw import render_scene
+    from tui.render.pipeline import build, load_data, scene_for
+
+    build(load_data("table1"), "franke")  # imports and first-call costs, not timed
+    t = time.perf_counter()
+    built = build(load_data(spec), "franke")
+    rebuild_s = time.perf_counter() - t
+    rows = [(spec, "reconstruct + errors", "", rebuild_s * 1000, rebuild_s * 1000)]
+    camera = Camera().rotated(15, 5)
+    for view in VIEWS:
+        scene = scene_for(view, built)
+        render_scene(scene, *PANE_200x60)  # warm up
+        for label, size in (("pane 85x56", PANE_200x60), ("full 200x60", (200, 60))):
+            lo, med = best_of(lambda: render_scene(scene, *size, camera=camera), repeats)
+            rows.append((spec, f"redraw {view}", label, lo * 1000, med * 1000))
+        lo, med = best_of(lambda: render_scene(scene_for(view, built), *PANE_200x60, camera=camera), repeats)
+        rows.append((spec, f"rebuild {view}", "pane 85x56", lo * 1000, med * 1000))
+    return rows
+
+
+def first_frame(repeats: int) -> list[tuple[float, float]]:
+    """Seconds from spawning ``bezsurf`` in a 200x60 pseudo-terminal to its first frame (the
+    control column painted) and to the status line of the first surface."""
+    results = []
+    for _ in range(repeats):
+        pid, fd = pty.fork()
+        if pid == 0:  # child: the app, as a user starts it
+            os.environ.update({"TERM": "xterm-256color", "COLUMNS": "200", "LINES": "60", "COLORTERM": "truecolor"})
+            os.chdir(ROOT)
+            os.execvp(sys.executable, [sys.executable, "-m", "engine.cli.main"])
+        import fcntl
+        import struct
+        import termios
+
+        fcntl.ioctl(fd, termios.TIOCSWINSZ, struct.pack("HHHH", 60, 200, 0, 0))
+        started = time.perf_counter()
+        seen = b""
+        frame = status = None
+        while time.perf_counter() - started < 20 and status is None:
+            ready, _, _ = select.select([fd], [], [], 0.05)
+            if ready:
+                try:
+                    seen += os.read(fd, 65536)
+                except OSError:
+                    break
+            if frame is None and b"Axis" in seen and b"Function" in seen:
+                frame = time.perf_counter() - started
+            if frame is not None and b"sites" in seen and b"triangles" in seen:
+                status = time.perf_counter() - started
+        os.write(fd, b"q")
+        _reap(pid, fd)
+        results.append((frame or float("nan"), status or float("nan")))
+    return results
+
+
+def _reap(pid: int, fd: int, timeout: float = 10.0) -> None:
+    """Wait for the child to quit, reading its output meanwhile (a full pty would block it)."""
+    started = time.perf_counter()
+    while time.perf_counter() - started < timeout:
+        ready, _, _ = select.select([fd], [], [], 0.05)
+        if ready:
+            try:
+                os.read(fd, 65536)
+            except OSError:  # the child closed the terminal: it has exited
+                break
+        if os.waitpid(pid, os.WNOHANG)[0]:
+            break
+    else:
+        os.kill(pid, 9)
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:
+        pass
+    os.close(fd)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = parser.parse_args()
+    repeats = 3 if args.quick else 7
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores; best and median of {repeats} runs\n")
+    print(f"{'data':14} {'step':24} {'size':12} {'best ms':>9} {'median ms':>10}")
+    for spec in ("table1", "halton:10000"):
+        for row in bench_views(spec, repeats):
+            print(f"{row[0]:14} {row[1]:24} {row[2]:12} {row[3]:9.1f} {row[4]:10.1f}")
+        print()
+    frames = first_frame(3 if args.quick else 5)
+    print("time to first frame (control column and axes painted), 200x60 pty:")
+    print("  " + ", ".join(f"{f:.2f} s" for f, _ in frames) + f"   best {min(f for f, _ in frames):.2f} s")
+    print("time to the first surface's status line:")
+    print("  " + ", ".join(f"{s:.2f} s" for _, s in frames) + f"   best {min(s for _, s in frames):.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
