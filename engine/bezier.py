@@ -173,11 +173,18 @@ def barycentric_gradients(triangle_vertices: np.ndarray) -> np.ndarray:
     by the triangle's height over that edge; the three sum to zero. Returns (..., 3, 2).
     """
     v = np.asarray(triangle_vertices, dtype=float)
-    x, y = v[..., 0], v[..., 1]
-    delta = _doubled_area(v)[..., None]
-    nx = y[..., [1, 2, 0]] - y[..., [2, 0, 1]]  # y_{a+1} - y_{a+2}
-    ny = x[..., [2, 0, 1]] - x[..., [1, 2, 0]]  # x_{a+2} - x_{a+1}
-    return np.stack([nx / delta, ny / delta], axis=-1)
+    x1, x2, x3 = v[..., 0, 0], v[..., 1, 0], v[..., 2, 0]
+    y1, y2, y3 = v[..., 0, 1], v[..., 1, 1], v[..., 2, 1]
+    inverse = 1.0 / ((x2 - x1) * (y3 - y1) - (y2 - y1) * (x3 - x1))  # 1 / Δ
+    out = np.empty(v.shape)
+    # one column at a time: (ntri, 3, 2) fancy indexing would copy every operand
+    out[..., 0, 0] = (y2 - y3) * inverse
+    out[..., 1, 0] = (y3 - y1) * inverse
+    out[..., 2, 0] = (y1 - y2) * inverse
+    out[..., 0, 1] = (x3 - x2) * inverse
+    out[..., 1, 1] = (x1 - x3) * inverse
+    out[..., 2, 1] = (x2 - x1) * inverse
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -287,17 +294,6 @@ class ControlNet:
         return f"ControlNet({self.scheme!r}, ntriangles={self.ntriangles}, width={self.ordinates.shape[1]})"
 
 
-def _net(scheme: str, ordinates: np.ndarray, vertices: np.ndarray) -> ControlNet:
-    grad = barycentric_gradients(vertices)
-    slopes = np.empty((len(vertices), 4), order="F")
-    slopes[:, 0:2] = grad[:, 1]
-    slopes[:, 2:4] = grad[:, 2]
-    ordinates = np.asfortranarray(ordinates)
-    ordinates.flags.writeable = False
-    slopes.flags.writeable = False
-    return ControlNet(scheme, ordinates, slopes)
-
-
 def _check_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
     z = np.asarray(z, dtype=float)
     gradients = np.asarray(gradients, dtype=float)
@@ -309,11 +305,32 @@ def _check_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.nda
     return z, gradients
 
 
-def _triangle_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray):
-    """Vertex coordinates (ntri, 3, 2), values (ntri, 3) and gradients (ntri, 3, 2) per triangle."""
+#: triangles per pass of a build, so the (chunk, 3, 2) temporaries stay in cache
+BUILD_CHUNK = 16384
+
+
+def _build_chunked(scheme: str, triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray,
+                   width: int, fill) -> ControlNet:
+    """Run ``fill(vertices, f, g, grad_lambda, rows) -> (c, width)`` over chunks of triangles
+    and assemble the :class:`ControlNet`; the maths lives in ``fill``, this only keeps the
+    working set small (a million-site build is memory-bound otherwise)."""
     z, gradients = _check_data(triangulation, z, gradients)
     triangles = triangulation.triangles
-    return triangulation.unit_points[triangles], z[triangles], gradients[triangles]
+    points = triangulation.unit_points
+    ntri = len(triangles)
+    ordinates = np.empty((ntri, width), order="F")
+    slopes = np.empty((ntri, 4), order="F")
+    for start in range(0, ntri, BUILD_CHUNK):
+        rows = slice(start, min(start + BUILD_CHUNK, ntri))
+        t = triangles[rows]
+        vertices = points[t]
+        grad = barycentric_gradients(vertices)
+        ordinates[rows] = fill(vertices, z[t], gradients[t], grad, rows)
+        slopes[rows, 0:2] = grad[:, 1]
+        slopes[rows, 2:4] = grad[:, 2]
+    ordinates.flags.writeable = False
+    slopes.flags.writeable = False
+    return ControlNet(scheme, ordinates, slopes)
 
 
 def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -336,11 +353,12 @@ def boundary_ordinates(vertices: np.ndarray, f: np.ndarray, g: np.ndarray) -> np
     """
     net = np.zeros((len(f), 10), order="F")
     net[:, :3] = f
-    toward_next = np.einsum("tad,tad->ta", g, vertices[:, [1, 2, 0]] - vertices) / 3  # a -> a+1
-    toward_prev = np.einsum("tad,tad->ta", g, vertices[:, [2, 0, 1]] - vertices) / 3  # a -> a-1
-    for a in range(3):
-        net[:, _CUBIC[_index((a, 2), ((a + 1) % 3, 1))]] = f[:, a] + toward_next[:, a]
-        net[:, _CUBIC[_index((a, 2), ((a + 2) % 3, 1))]] = f[:, a] + toward_prev[:, a]
+    x, y = vertices[..., 0], vertices[..., 1]
+    gx, gy = g[..., 0], g[..., 1]
+    for a in range(3):  # column by column: small trailing axes make einsum and fancy indexing slow
+        for b in ((a + 1) % 3, (a + 2) % 3):
+            step = (gx[:, a] * (x[:, b] - x[:, a]) + gy[:, a] * (y[:, b] - y[:, a])) / 3
+            net[:, _CUBIC[_index((a, 2), (b, 1))]] = f[:, a] + step
     return net
 
 
@@ -437,10 +455,12 @@ def build_bezier(triangulation: "Triangulation", z: np.ndarray, gradients: np.nd
     >>> build_bezier(tri, np.zeros(4), np.zeros((4, 2)))
     ControlNet('bezier', ntriangles=2, width=10)
     """
-    vertices, f, g = _triangle_data(triangulation, z, gradients)
-    ordinates = boundary_ordinates(vertices, f, g)
-    ordinates[:, _B111] = quadratic_precision_interior(ordinates)
-    return _net("bezier", ordinates, vertices)
+    def fill(vertices, f, g, grad_lambda, _):
+        ordinates = boundary_ordinates(vertices, f, g)
+        ordinates[:, _B111] = quadratic_precision_interior(ordinates)
+        return ordinates
+
+    return _build_chunked("bezier", triangulation, z, gradients, 10, fill)
 
 
 def evaluate_bezier(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
@@ -523,15 +543,17 @@ def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np
     Storage: columns 0–8 the boundary ordinates (:data:`CUBIC_INDICES` order), 9–11 the
     interior ordinates :math:`b^{(1)}_{111}, b^{(2)}_{111}, b^{(3)}_{111}`.
     """
-    vertices, f, g = _triangle_data(triangulation, z, gradients)
-    cubic = boundary_ordinates(vertices, f, g)
-    grad_lambda = barycentric_gradients(vertices)
-    ordinates = np.empty((len(cubic), 12), order="F")
-    ordinates[:, :9] = cubic[:, :9]
-    for i in range(3):
-        normal = np.einsum("tad,td->ta", grad_lambda, grad_lambda[:, i])
-        ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, normal, i)
-    return _net("bezier-c1", ordinates, vertices)
+    def fill(vertices, f, g, grad_lambda, _):
+        cubic = boundary_ordinates(vertices, f, g)
+        ordinates = np.empty((len(cubic), 12))
+        ordinates[:, :9] = cubic[:, :9]
+        gx, gy = grad_lambda[..., 0], grad_lambda[..., 1]
+        for i in range(3):
+            normal = gx * gx[:, i : i + 1] + gy * gy[:, i : i + 1]  # d_a = ∇λ_a · ∇λ_i
+            ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, normal, i)
+        return ordinates
+
+    return _build_chunked("bezier-c1", triangulation, z, gradients, 12, fill)
 
 
 def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray):
@@ -627,8 +649,9 @@ def _micro_table() -> np.ndarray:
 _MICRO = _micro_table()
 
 
-def clough_tocher_directions(triangulation: "Triangulation") -> np.ndarray:
-    r"""scipy's affine-invariant cross-boundary directions, as parameters :math:`g_k` (ntri, 3).
+def clough_tocher_directions(triangulation: "Triangulation", rows: slice = slice(None)) -> np.ndarray:
+    r"""scipy's affine-invariant cross-boundary directions, as parameters :math:`g_k` (ntri, 3)
+    (for the triangles ``rows``).
 
     For the edge opposite vertex :math:`k`, with :math:`A = V_{k+1}`, :math:`B = V_{k+2}` and
     centroid :math:`V_4`, the direction is :math:`w_k = (V_4 - A) + g_k (B - A)`. scipy
@@ -646,10 +669,10 @@ def clough_tocher_directions(triangulation: "Triangulation") -> np.ndarray:
     the second form being the one scipy evaluates. On the convex hull (no neighbour)
     :math:`g_k = -1/2`: the direction from the edge's midpoint to the centroid.
     """
-    vertices = triangulation.unit_points[triangulation.triangles]
-    neighbors = triangulation.neighbors
-    centroids = vertices.sum(axis=1) / 3
-    other = centroids[np.where(neighbors >= 0, neighbors, 0)]  # (ntri, 3 edges, 2)
+    points, triangles = triangulation.unit_points, triangulation.triangles
+    vertices = points[triangles[rows]]
+    neighbors = triangulation.neighbors[rows]
+    other = points[triangles[np.where(neighbors >= 0, neighbors, 0)]].sum(axis=2) / 3  # (c, 3 edges, 2)
     c = barycentric(other, vertices[:, None, :, :])  # (ntri, 3 edges, 3 coordinates)
     g = np.empty(neighbors.shape)
     with np.errstate(divide="ignore", invalid="ignore"):  # hull rows hold a stand-in neighbour
@@ -687,34 +710,37 @@ def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients
     The result is C1 on each triangle and across edges, interpolates the vertex values and
     gradients, and reproduces quadratics given their exact gradients.
     """
-    vertices, f, g = _triangle_data(triangulation, z, gradients)
-    net = np.empty((len(f), 19), order="F")
-    net[:, :9] = boundary_ordinates(vertices, f, g)[:, :9]
+    def fill(vertices, f, g, grad_lambda, rows):
+        directions = clough_tocher_directions(triangulation, rows)
+        net = np.empty((len(f), 19), order="F")
+        net[:, :9] = boundary_ordinates(vertices, f, g)[:, :9]
 
-    def c(*parts: tuple[int, int]) -> np.ndarray:
-        return net[:, _CT[_index(*parts, size=4)]]
+        def c(*parts: tuple[int, int]) -> np.ndarray:
+            return net[:, _CT[_index(*parts, size=4)]]
 
-    def set_c(value: np.ndarray, *parts: tuple[int, int]) -> None:
-        net[:, _CT[_index(*parts, size=4)]] = value
+        def set_c(value: np.ndarray, *parts: tuple[int, int]) -> None:
+            net[:, _CT[_index(*parts, size=4)]] = value
 
-    four = _CENTROID
-    for a in range(3):  # 2. tangent-plane points next to each vertex
-        b, d = (a + 1) % 3, (a + 2) % 3
-        set_c((c((a, 3)) + c((a, 2), (b, 1)) + c((a, 2), (d, 1))) / 3, (a, 2), (four, 1))
+        four = _CENTROID
+        for a in range(3):  # 2. tangent-plane points next to each vertex
+            b, d = (a + 1) % 3, (a + 2) % 3
+            set_c((c((a, 3)) + c((a, 2), (b, 1)) + c((a, 2), (d, 1))) / 3, (a, 2), (four, 1))
 
-    directions = clough_tocher_directions(triangulation)
-    for k in range(3):  # 3. cross-boundary points of the edge opposite V_k
-        A, B = (k + 1) % 3, (k + 2) % 3
-        aaa, aab, abb, bbb = c((A, 3)), c((A, 2), (B, 1)), c((A, 1), (B, 2)), c((B, 3))
-        aa4, bb4 = c((A, 2), (four, 1)), c((B, 2), (four, 1))
-        value = (directions[:, k] * (-aaa + 3 * aab - 3 * abb + bbb) + (-aaa + 2 * aab - abb + aa4 + bb4)) / 2
-        set_c(value, (A, 1), (B, 1), (four, 1))
+        for k in range(3):  # 3. cross-boundary points of the edge opposite V_k
+            A, B = (k + 1) % 3, (k + 2) % 3
+            aaa, aab, abb, bbb = c((A, 3)), c((A, 2), (B, 1)), c((A, 1), (B, 2)), c((B, 3))
+            aa4, bb4 = c((A, 2), (four, 1)), c((B, 2), (four, 1))
+            value = (directions[:, k] * (-aaa + 3 * aab - 3 * abb + bbb) + (-aaa + 2 * aab - abb + aa4 + bb4)) / 2
+            set_c(value, (A, 1), (B, 1), (four, 1))
 
-    for a in range(3):  # 4. next to the centroid, then the centroid
-        b, d = (a + 1) % 3, (a + 2) % 3
-        set_c((c((a, 1), (b, 1), (four, 1)) + c((a, 1), (d, 1), (four, 1)) + c((a, 2), (four, 1))) / 3, (a, 1), (four, 2))
-    set_c((c((0, 1), (four, 2)) + c((1, 1), (four, 2)) + c((2, 1), (four, 2))) / 3, (four, 3))
-    return _net("clough-tocher", net, vertices)
+        for a in range(3):  # 4. next to the centroid, then the centroid
+            b, d = (a + 1) % 3, (a + 2) % 3
+            set_c((c((a, 1), (b, 1), (four, 1)) + c((a, 1), (d, 1), (four, 1)) + c((a, 2), (four, 1))) / 3,
+                  (a, 1), (four, 2))
+        set_c((c((0, 1), (four, 2)) + c((1, 1), (four, 2)) + c((2, 1), (four, 2))) / 3, (four, 3))
+        return net
+
+    return _build_chunked("clough-tocher", triangulation, z, gradients, 19, fill)
 
 
 def evaluate_clough_tocher(

@@ -87,19 +87,30 @@ def derivatives_from_coefficients(coef: np.ndarray, h: np.ndarray, degree: int, 
 # --------------------------------------------------------------------------- neighbourhoods
 
 
-def nearest_neighbourhoods(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The ``k`` nearest other sites of every site: indices (n, k), distances (n, k) and the
-    weight radius ``R`` (n,), the distance to the (k+1)-th nearest (the site itself excluded)."""
+def nearest_neighbourhoods(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ``k`` nearest other sites of every site: indices (n, k), distances (n, k), the
+    weight radius ``R`` (n,) — the distance to the (k+1)-th nearest, the site itself excluded —
+    and a spatially coherent ordering of the sites (n,).
+
+    The queries are made in the k-d tree's own leaf order, so consecutive queries touch the
+    same nodes (and later, the same neighbours' data) while they are in cache; callers process
+    the sites in that ``order`` for the same reason.
+    """
     n = len(points)
     k = min(k, n - 1)
     tree = cKDTree(points)
+    order = tree.indices
     want = min(k + 2, n)
-    distance, index = tree.query(points, k=want, workers=-1)
+    distance = np.empty((n, want))
+    index = np.empty((n, want), dtype=np.intp)
+    d, i = tree.query(points[order], k=want, workers=-1)
+    distance[order] = d.reshape(n, want)
+    index[order] = i.reshape(n, want)
     if want == k + 2:
         radius = distance[:, k + 1]
     else:  # every site is a neighbour: widen the radius a little past the farthest
         radius = distance[:, k] * 1.1
-    return index[:, 1 : k + 1], distance[:, 1 : k + 1], radius
+    return index[:, 1 : k + 1], distance[:, 1 : k + 1], radius, order
 
 
 def ring_neighbourhoods(triangulation: Triangulation, sites: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
@@ -185,12 +196,12 @@ def estimate_weighted(
     Sites are processed in chunks so the (chunk, k, unknowns) design matrices stay in cache.
     """
     points = triangulation.unit_points
-    index, distance, radius = nearest_neighbourhoods(points, k)
+    index, distance, radius, order = nearest_neighbourhoods(points, k)
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
     for start in range(0, n, chunk):
-        sites = np.arange(start, min(start + chunk, n))
+        sites = order[start : start + chunk]
         g, h = _weighted_fit(points, z, sites, index[sites], distance[sites], radius[sites], degree)
         gradients[sites] = g
         hessians[sites] = h
