@@ -140,8 +140,7 @@ class BezsurfApp(App):
         panel = self.query_one(ControlPanel)
         if self.grid_size not in GRID_CHOICES:
             panel.add_grid_choice(self.grid_size)
-        with self.prevent(Select.Changed):
-            self.query_one("#grid", Select).value = self.grid_size
+        self.query_one("#grid", Select).value = self.grid_size
         self.axis2.focus()
         self._load_engine()
 
@@ -175,8 +174,7 @@ class BezsurfApp(App):
         self.functions = [name for name, _ in functions]
         self._trimesh_ids = {trimesh_id(name): name for name in self.functions}
         panel = self.query_one(ControlPanel)
-        with self.prevent(Select.Changed):
-            panel.populate(functions, estimators, schemes)
+        panel.populate(functions, estimators, schemes)
         estimator = self.settings.estimator or defaults[0]
         scheme = self.settings.scheme or defaults[1]
         self.settings = replace(self.settings, estimator=estimator, scheme=scheme)
@@ -254,16 +252,18 @@ class BezsurfApp(App):
         self._show_settings(self.good)
 
     def _show_settings(self, settings: Settings) -> None:
-        """Make the selects show ``settings`` without triggering rebuilds."""
+        """Make the selects show ``settings``. The Select.Changed messages this posts change
+        nothing: :meth:`_select` acts only on a value that differs from ``self.settings``.
+        (Not ``prevent(Select.Changed)``: Textual keeps prevented types on the messages posted
+        meanwhile, which could swallow the user's next menu choice.)"""
         panel = self.query_one(ControlPanel)
         if settings.data not in [value for _label, value in self.query_one("#data", Select)._options]:
             panel.add_data_choice(settings.data)
-        with self.prevent(Select.Changed):
-            for select_id, value in (("function", settings.function), ("estimator", settings.estimator),
-                                     ("scheme", settings.scheme), ("data", settings.data)):
-                select = self.query_one(f"#{select_id}", Select)
-                if value is not None and value in [v for _label, v in select._options]:
-                    select.value = value
+        for select_id, value in (("function", settings.function), ("estimator", settings.estimator),
+                                 ("scheme", settings.scheme), ("data", settings.data)):
+            select = self.query_one(f"#{select_id}", Select)
+            if value is not None and value in [v for _label, v in select._options]:
+                select.value = value
 
     # -- views -------------------------------------------------------------------------------
     def _refresh_axis1(self) -> None:
@@ -334,10 +334,13 @@ class BezsurfApp(App):
         value = event.value
         if value is Select.NULL or value == LOADING_VALUE or event.select.id is None:
             return
+        if value != event.select.value:
+            return  # stale: the menu has moved on since (only its current value counts)
         field = event.select.id
         if field == "grid":
-            self.grid_size = int(value)
-            self._refresh_axis2()
+            if int(value) != self.grid_size:
+                self.grid_size = int(value)
+                self._refresh_axis2()
         elif field in ("function", "estimator", "scheme", "data"):
             if getattr(self.settings, field) != value:
                 self.settings = replace(self.settings, **{field: value})

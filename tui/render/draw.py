@@ -460,21 +460,51 @@ class Projection:
         return out
 
 
-def fit_projection(bounds, camera: Camera, wpx: int, hpx: int, margin: tuple[int, int]) -> Projection:
-    """Scale and centre the projected plot box into ``wpx x hpx`` pixels leaving ``margin``
-    pixels (for tick labels) on each side; ``camera.zoom`` scales on top of that."""
-    corners = camera.project(box_corners())
-    du = np.ptp(corners[:, 0])
-    dv = np.ptp(corners[:, 1])
+def fit_projection(
+    bounds, camera: Camera, wpx: int, hpx: int, margin: tuple[int, int], content: np.ndarray | None = None
+) -> Projection:
+    """Scale and centre the drawing into ``wpx x hpx`` pixels, leaving ``margin`` pixels (for
+    tick labels) on each side; ``camera.zoom`` scales on top of that.
+
+    What is fitted is what gets drawn: the floor of the plot box, its z edge and the data
+    ``content`` (plot-box coordinates, (k, 3)); without content, the whole box. So the empty
+    upper corners of the box do not waste rows of a small terminal (MATLAB's default 3-D axes
+    likewise rescale as the view turns, unless ``axis vis3d``).
+    """
+    corners = box_corners()
+    if content is not None and len(content):
+        floor = corners[corners[:, 2] < 0]
+        top = floor[np.argmin(camera.project(floor)[:, 0])] * np.array([1, 1, -1])  # the z edge's top
+        points = np.concatenate([floor, top[None], np.asarray(content, dtype=float).reshape(-1, 3)])
+    else:
+        points = corners
+    projected = camera.project(points)
+    lo = projected[:, :2].min(axis=0)
+    hi = projected[:, :2].max(axis=0)
+    du, dv = hi - lo
     mx, my = margin
     fit = min((wpx - 2 * mx) / du if du > 0 else np.inf, (hpx - 2 * my) / dv if dv > 0 else np.inf)
     if not np.isfinite(fit) or fit <= 0:
         fit = 0.8 * min(wpx / max(du, 1e-9), hpx / max(dv, 1e-9))
-    uc = (corners[:, 0].max() + corners[:, 0].min()) / 2
-    vc = (corners[:, 1].max() + corners[:, 1].min()) / 2
+    uc, vc = (lo + hi) / 2
     scale = fit * camera.zoom
     centre = ((wpx - 1) / 2 - scale * uc, (hpx - 1) / 2 - scale * vc)
     return Projection(tuple(bounds), camera, scale, centre)
+
+
+def _content_points(scene: Scene) -> np.ndarray:
+    """Data points of a 3-D scene in plot-box coordinates (a sample of them when many)."""
+    parts = []
+    if scene.faces is not None and len(scene.faces):
+        parts.append(scene.faces.triangles.reshape(-1, 3))
+    if scene.lines is not None and len(scene.lines):
+        parts.append(scene.lines.start)
+        parts.append(scene.lines.end)
+    if not parts:
+        return np.zeros((0, 3))
+    points = np.concatenate(parts)
+    points = points[np.isfinite(points).all(axis=1)]
+    return to_box(points, scene.bounds)
 
 
 def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palette, show_title: bool) -> str:
@@ -485,8 +515,8 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     data_cols = cols - legend if cols - legend >= max(12, cols // 2) else cols
     layout = Layout(width, height, cols, rows, data_cols)
     wpx, hpx = layout.data_pixels
-    margin = (min(7 * PX, wpx // 6), min(int(1.5 * PY), hpx // 6))
-    project = fit_projection(scene.bounds, camera, wpx, hpx, margin)
+    margin = (min(5 * PX, wpx // 8), min(PY, hpx // 8))
+    project = fit_projection(scene.bounds, camera, wpx, hpx, margin, _content_points(scene))
     canvas = PixelCanvas(cols, rows)
     cells = Cells()
 
@@ -628,7 +658,7 @@ def _draw_box_axes(scene: Scene, project: Projection, layout: Layout, canvas: Pi
         align = "right" if outward[0] < -0.35 else "left" if outward[0] > 0.35 else "center"
         name_at = ep[:, :2].mean(axis=0) + outward * np.array([PX * 6.0, PY * 2.6])
         if axis == 2:
-            name_at = ep[1, :2] + np.array([0.0, PY * 1.2])
+            name_at = ep[1, :2] + np.array([PX * 1.5, 0.0])
         col, row = _px_to_cell(*name_at)
         if 0 <= row < layout.canvas_rows:
             cells.label(col, row, name, fg=pal.text, align="center", cols=layout.data_cols)

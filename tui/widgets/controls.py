@@ -92,15 +92,15 @@ class ControlPanel(VerticalScroll):
         options = [(label, value) for label, value in select._options if value is not Select.NULL]
         if spec not in [value for _, value in options]:
             options.append((Content(_short(spec)), spec))
-            with self.prevent(Select.Changed):
-                select.set_options(options)
+            current = select.value
+            select.set_options(options)
+            select.value = current
 
 
     def add_grid_choice(self, n: int) -> None:
         """Offer an n x n grid (from ``bezsurf tui --grid N``) in the grid menu."""
         choices = sorted(set(GRID_CHOICES) | {int(n)})
-        with self.prevent(Select.Changed):
-            self.query_one("#grid", Select).set_options([(f"{k} x {k}", k) for k in choices])
+        self.query_one("#grid", Select).set_options([(f"{k} x {k}", k) for k in choices])
 
 
 def _short(spec: str, width: int = 22) -> str:
