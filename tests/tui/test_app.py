@@ -296,3 +296,32 @@ async def test_theme_change_redraws_for_a_light_background():
         assert app.axis1.drawn.dark
         app.theme = "textual-light"
         await until(pilot, lambda: not app.axis1.drawn.dark and not app.axis2.drawn.dark)
+
+
+async def test_a_drawing_failure_is_a_notification_not_a_crash(monkeypatch):
+    import tui.render.draw as draw
+
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        drawn = app.axis2.drawn
+
+        def broken(*args, **kwargs):
+            raise RuntimeError("renderer bug")
+
+        monkeypatch.setattr(draw, "render_scene", broken)
+        await pilot.press("m")
+        await until(pilot, lambda: any("renderer bug" in n.message for n in app._notifications))
+        assert app.axis2.drawn is drawn  # the old picture stays
+        monkeypatch.undo()
+        await pilot.press("c")
+        await until(pilot, lambda: shown(app.axis2, "contour"))
+
+
+async def test_unknown_start_up_settings_fall_back_to_the_default_with_a_notification():
+    app = make_app(function="nope", grid=40)
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        assert any("nope" in n.message for n in app._notifications)
+        assert app.built.function_name == "franke" and app.settings.function == "franke"
+        assert app.query_one("#grid", Select).value == 40 and app.axis2.scene.info["grid"] == (40, 40)

@@ -139,18 +139,19 @@ class PlotPane(Static, can_focus=True):
         from tui.render.draw import render_scene
 
         worker = get_current_worker()
-        if request is not None:
-            try:
+        try:
+            if request is not None:
                 scene = request.make()
-            except Exception as exc:  # a plugin raising, bad data: report, keep the old picture
-                if not worker.is_cancelled:
-                    self.app.call_from_thread(self._failed, generation, request, exc)
+            if worker.is_cancelled:
                 return
-        if worker.is_cancelled or width < 1 or height < 1:
-            if request is not None and not worker.is_cancelled:
+            if width < 1 or height < 1:  # not laid out yet: keep the scene, draw on resize
                 self.app.call_from_thread(self._adopt, generation, request, scene, None)
+                return
+            ansi = render_scene(scene, width, height, camera=camera, dark=dark, title=False)
+        except Exception as exc:  # a plugin raising, bad data, a bug: report, keep the old picture
+            if not worker.is_cancelled:
+                self.app.call_from_thread(self._failed, generation, request, exc)
             return
-        ansi = render_scene(scene, width, height, camera=camera, dark=dark, title=False)
         if worker.is_cancelled:
             return
         drawn = Drawn(scene, width, height, camera, dark, ansi)
@@ -169,8 +170,8 @@ class PlotPane(Static, can_focus=True):
         self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"))
         self.post_message(self.Drew(self, drawn))
 
-    def _failed(self, generation: int, request: ViewRequest, error: BaseException) -> None:
-        if request is self._request:
+    def _failed(self, generation: int, request: ViewRequest | None, error: BaseException) -> None:
+        if request is not None and request is self._request:
             self._request = None
         self.border_subtitle = ""
-        self.post_message(self.Failed(self, request.view, error))
+        self.post_message(self.Failed(self, request.view if request is not None else self.scene.view, error))
