@@ -13,7 +13,9 @@ all sites at once by stacked Householder QR (:mod:`engine.lstsq`).
     ``q_x = d/h``, ``q_y = e/h`` (Eq. 4 at the site) and ``q_xx = 2a/h²``, ``q_xy = b/h²``,
     ``q_yy = 2c/h²`` (Eq. 5). Sites with too few neighbours for a well-posed fit (hull corners,
     neighbours on a line or a conic) take the next ring of Delaunay neighbours, ring by ring,
-    until at least ``min_sites`` sites give a fit with reciprocal condition ≥ ``min_rcond``.
+    until at least ``min_sites`` sites give a fit with reciprocal condition ≥ ``min_rcond``
+    (6 and 1e-2: of 6/7/9/12 sites and 1e-3/1e-2, the smallest mean log error over the six
+    functions on table1, halton:100 and halton:1000).
     Because the fit does not pass through the site and weighs far and near neighbours alike, it
     is the least accurate estimator here; it is kept as the paper's method.
 
@@ -47,6 +49,9 @@ RANK_RCOND = 1e-7
 RENKA_NEIGHBOURS = 13
 CUBIC_NEIGHBOURS = 17
 SPLINE_NEIGHBOURS = 40
+#: the paper's fit: fewest sites and smallest reciprocal condition accepted before growing a ring
+LSQ_MIN_SITES = 6
+LSQ_MIN_RCOND = 1e-2
 
 
 def monomials(xi: np.ndarray, eta: np.ndarray, degree: int, constant: bool) -> np.ndarray:
@@ -149,7 +154,7 @@ def ring_neighbourhoods(triangulation: Triangulation, sites: np.ndarray, depth: 
 
 
 def estimate_lsq(
-    triangulation: Triangulation, z: np.ndarray, min_sites: int = 6, min_rcond: float = 1e-3, max_depth: int = 4
+    triangulation: Triangulation, z: np.ndarray, min_sites: int = LSQ_MIN_SITES, min_rcond: float = LSQ_MIN_RCOND, max_depth: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
     """The paper's unweighted quadratic least-squares fit over Delaunay rings (Eq. 1–5)."""
     points = triangulation.unit_points

@@ -10,6 +10,8 @@ from functools import partial
 from engine.derivatives import (
     AUTO_SPLINE_LIMIT,
     CUBIC_NEIGHBOURS,
+    LSQ_MIN_RCOND,
+    LSQ_MIN_SITES,
     RENKA_NEIGHBOURS,
     SPLINE_NEIGHBOURS,
     estimate_auto,
@@ -28,7 +30,7 @@ ESTIMATORS = (
         label="Least squares (paper)",
         description="The paper's Eq. 1-5: unweighted quadratic fit over Delaunay neighbours, "
         "grown ring by ring until well posed.",
-        parameters={"min_sites": 6, "min_rcond": 1e-3},
+        parameters={"min_sites": LSQ_MIN_SITES, "min_rcond": LSQ_MIN_RCOND},
     ),
     DerivativeEstimator(
         name="renka",
