@@ -63,14 +63,30 @@ def machine_info() -> dict[str, Any]:
         "platform": platform.platform(),
         "loadavg_at_start": [round(v, 2) for v in load],
         "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
+        **git_state(),
     }
+
+
+def git_state() -> dict[str, Any]:
+    """The commit measured, and whether engine/ or plugins/ differ from it in the work tree."""
+    import subprocess
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, timeout=10).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    return {"commit": git("rev-parse", "--short", "HEAD") or "unknown",
+            "engine_dirty": bool(git("status", "--porcelain", "--", "engine", "plugins"))}
 
 
 def describe_machine(info: dict[str, Any]) -> str:
     return (
         f"{info['nproc']} cores, {info['cpu']}, {info['ram_gib']} GiB RAM; Python {info['python']}, "
         f"numpy {info['numpy']}, scipy {info['scipy']}, matplotlib {info['matplotlib']}; "
-        f"load average at start {info['loadavg_at_start']}"
+        f"load average at start {info['loadavg_at_start']}; commit {info.get('commit')}"
+        f"{' (engine/plugins modified in the work tree)' if info.get('engine_dirty') else ''}"
     )
 
 

@@ -44,6 +44,7 @@ LARGE_SETS = ("uniform:10000", "uniform:100000")
 CUBIC_KS = (10, 13, 17, 20, 25)
 RBF_KS = (20, 30, 40, 50)
 SCAN_SETS = ("table1", "halton:100", "halton:1000", "uniform:10000")
+CROSSOVER_NS = (100, 150, 200, 300, 500, 1000, 2000, 5000)
 REFERENCES_SMALL = ("scipy CT", "mpl min_E", "mpl geom", "scipy RBF tps")
 REFERENCES_LARGE = ("scipy CT", "mpl min_E")
 
@@ -197,6 +198,28 @@ def scan_parameters(sets: tuple[str, ...], cubic_ks, rbf_ks, console: Console) -
                                          for name, fam, k in names]}
 
 
+def scan_crossover(ns, console: Console) -> dict:
+    """Where ``auto`` should switch from ``rbf`` to ``cubic``: both on halton:N (default scheme),
+    mean log10 max / RMS error over the six functions and on how many functions cubic wins."""
+    from engine.derivatives import AUTO_SPLINE_LIMIT
+
+    rows = []
+    for n in ns:
+        x, y = engine.datasets.halton(n)
+        errs = {est: [engine.errors(engine.reconstruct(x, y, f(x, y), estimator=est), f, grid=GRID)
+                      for f in engine.functions().values()] for est in ("cubic", "rbf")}
+        row = {"n": n}
+        for est, es in errs.items():
+            row[est] = {"max": float(np.mean([math.log10(e.max_error) for e in es])),
+                        "rms": float(np.mean([math.log10(e.rms_error) for e in es]))}
+        row["cubic_wins_max"] = sum(a.max_error < b.max_error for a, b in zip(errs["cubic"], errs["rbf"]))
+        row["cubic_wins_rms"] = sum(a.rms_error < b.rms_error for a, b in zip(errs["cubic"], errs["rbf"]))
+        row["auto_uses"] = "rbf" if n <= AUTO_SPLINE_LIMIT else "cubic"
+        rows.append(row)
+        console.log(f"crossover halton:{n} done")
+    return {"limit": AUTO_SPLINE_LIMIT, "rows": rows}
+
+
 # --------------------------------------------------------------------------- output
 
 
@@ -273,7 +296,19 @@ def print_scan(console: Console, scan: dict) -> None:
         console.print(table)
 
 
-def markdown(results: list[dict], scan: dict | None) -> str:
+def print_crossover(console: Console, cross: dict) -> None:
+    console.print(f"\n[bold]auto's switch from rbf to cubic[/bold] (halton:N, scheme {engine.DEFAULT_SCHEME}; "
+                  f"committed AUTO_SPLINE_LIMIT = {cross['limit']}): mean log10 error over six functions")
+    table = Table()
+    for col in ("n", "cubic max", "rbf max", "cubic rms", "rbf rms", "cubic wins max", "cubic wins rms", "auto uses"):
+        table.add_column(col, justify="right")
+    for r in cross["rows"]:
+        table.add_row(str(r["n"]), f"{r['cubic']['max']:.3f}", f"{r['rbf']['max']:.3f}", f"{r['cubic']['rms']:.3f}",
+                      f"{r['rbf']['rms']:.3f}", f"{r['cubic_wins_max']}/6", f"{r['cubic_wins_rms']}/6", r["auto_uses"])
+    console.print(table)
+
+
+def markdown(results: list[dict], scan: dict | None, cross: dict | None = None) -> str:
     """The same tables as GitHub markdown, for RESULTS.md."""
     out: list[str] = []
     for r in results:
@@ -325,6 +360,15 @@ def markdown(results: list[dict], scan: dict | None) -> str:
                     star = " *" if committed[family] == x["k"] else ""
                     out.append(f"| {family} k={x['k']}{star} | " + " | ".join(cells) + " |")
             out.append("")
+    if cross:
+        out.append(f"#### auto's switch from rbf to cubic (halton:N, scheme {engine.DEFAULT_SCHEME}; committed "
+                   f"AUTO_SPLINE_LIMIT = {cross['limit']}): mean log10 error over six functions\n")
+        out.append("| n | cubic max | rbf max | cubic RMS | rbf RMS | cubic wins (max) | cubic wins (RMS) | auto uses |")
+        out.append("|---:|---:|---:|---:|---:|---:|---:|---|")
+        for r in cross["rows"]:
+            out.append(f"| {r['n']} | {r['cubic']['max']:.3f} | {r['rbf']['max']:.3f} | {r['cubic']['rms']:.3f} | "
+                       f"{r['rbf']['rms']:.3f} | {r['cubic_wins_max']}/6 | {r['cubic_wins_rms']}/6 | {r['auto_uses']} |")
+        out.append("")
     return "\n".join(out)
 
 
@@ -368,14 +412,18 @@ def main(argv: list[str] | None = None) -> int:
         scan_sets = SCAN_SETS[:2] if args.quick else SCAN_SETS
         scan = scan_parameters(scan_sets, CUBIC_KS, RBF_KS, console)
         print_scan(console, scan)
+        cross = scan_crossover(CROSSOVER_NS[:2] if args.quick else CROSSOVER_NS, console)
+        print_crossover(console, cross)
+    else:
+        cross = None
 
     elapsed = time.perf_counter() - started
     console.print(f"total {elapsed:.0f} s")
-    payload = {"machine": info, "grid": GRID, "default": default_label(), "results": results, "scan": scan,
+    payload = {"machine": info, "grid": GRID, "default": default_label(), "results": results, "scan": scan, "crossover": cross,
                "seconds": elapsed, "command": "python benchmarks/bench_accuracy.py " + " ".join(argv or sys.argv[1:])}
     _common.write_json(args.json, payload)
     if args.markdown:
-        Path(args.markdown).write_text(markdown(results, scan) + "\n")
+        Path(args.markdown).write_text(markdown(results, scan, cross) + "\n")
     return 0
 
 

@@ -77,6 +77,12 @@ def run_child(spec: dict) -> dict:
     out["baseline_rss_mib"] = base
     if step == "delaunay":
         out["seconds"], _ = _common.best_time(lambda: Delaunay(points), repeats)
+    elif step == "delaunay_unit":
+        from engine.triangulation import Normalization
+
+        norm = Normalization.fit(x, y)
+        unit = np.column_stack(norm.to_unit(x, y))
+        out["seconds"], _ = _common.best_time(lambda: Delaunay(unit), repeats)
     elif step == "ct_build":
         out["seconds"], _ = _common.best_time(lambda: CloughTocher2DInterpolator(points, z), repeats)
     elif step == "ours_build":
@@ -135,6 +141,12 @@ def _evaluation(step, spec, points, x, y, z, franke, repeats) -> dict:
         from scipy.interpolate import CloughTocher2DInterpolator
 
         interp = CloughTocher2DInterpolator(points, z)
+        out["build_seconds"] = time.perf_counter() - t
+        # scipy computes the per-simplex barycentric transforms lazily, on the first
+        # evaluation: time that one-off set-up on its own so both timings below are warm.
+        t = time.perf_counter()
+        interp.tri.transform  # noqa: B018
+        out["setup_seconds"] = time.perf_counter() - t
         random_eval = lambda: interp(q)  # noqa: E731
         gx, gy = np.meshgrid(xs, ys)
         grid_eval = lambda: interp(gx, gy)  # noqa: E731
@@ -142,7 +154,7 @@ def _evaluation(step, spec, points, x, y, z, franke, repeats) -> dict:
         surf = engine.reconstruct(x, y, z, estimator=spec.get("estimator"), scheme=spec.get("scheme"))
         random_eval = lambda: surf(q)  # noqa: E731
         grid_eval = lambda: surf.grid(xs, ys)  # noqa: E731
-    out["build_seconds"] = time.perf_counter() - t
+        out["build_seconds"] = time.perf_counter() - t
     out["after_build_maxrss_mib"] = _common.max_rss_mib()
     truth_q = franke(q[:, 0], q[:, 1])
     if spec.get("random", True):
@@ -192,6 +204,7 @@ def plan(sizes: list[int], estimators: list[str], schemes: list[str], default_es
     for n in sizes:
         r = repeats_for(n)
         steps.append({"step": "delaunay", "n": n, "repeats": r})
+        steps.append({"step": "delaunay_unit", "n": n, "repeats": r})
         steps.append({"step": "ct_build", "n": n, "repeats": r})
         steps.append({"step": "ours_build", "n": n, "repeats": r, "estimator": default_est, "scheme": default_sch})
         steps.append({"step": "ours_stages", "n": n, "estimator": default_est, "scheme": default_sch})
@@ -233,6 +246,7 @@ def summarise(steps: list[dict], default_est: str, default_sch: str) -> list[dic
             return None
 
         d = one("delaunay")
+        du = one("delaunay_unit")
         ct = one("ct_build")
         ours = one("ours_build", estimator=default_est, scheme=default_sch)
         oe = one("ours_eval")
@@ -243,12 +257,14 @@ def summarise(steps: list[dict], default_est: str, default_sch: str) -> list[dic
                        build_ratio=ours["seconds"] / d["seconds"], ct_ratio=ct["seconds"] / d["seconds"],
                        delaunay_mib=d["peak_mib"], ct_mib=ct["peak_mib"], ours_mib=ours["peak_mib"],
                        memory_ratio=ours["peak_mib"] / ct["peak_mib"])
+            if du:
+                row.update(delaunay_unit_s=du["seconds"], build_ratio_unit=ours["seconds"] / du["seconds"])
         if oe and ce:
             row.update(ours_random_s=oe.get("random_seconds"), ct_random_s=ce.get("random_seconds"),
                        ours_grid_s=oe["grid_seconds"], ct_grid_s=ce["grid_seconds"],
                        ours_random_first_s=oe.get("random_first_seconds"),
                        ours_grid_first_s=oe.get("grid_first_seconds"),
-                       ct_random_reused=ce.get("random_reused_from"))
+                       ct_random_reused=ce.get("random_reused_from"), ct_setup_s=ce.get("setup_seconds"))
             if oe.get("random_seconds") and ce.get("random_seconds"):
                 row["random_speedup"] = ce["random_seconds"] / oe["random_seconds"]
                 row["random_speedup_first"] = ce["random_seconds"] / oe["random_first_seconds"]
@@ -263,26 +279,39 @@ def verdict(ok: bool | None) -> str:
     return "n/a" if ok is None else ("PASS" if ok else "MISS")
 
 
+#: below this, a step's peak is within the noise floor of the method (the import high-water mark)
+MEMORY_FLOOR_MIB = 50.0
+
+
+def memory_verdict(r: dict) -> str:
+    if max(r["ct_mib"], r["ours_mib"]) < MEMORY_FLOOR_MIB:
+        return "(floor)"
+    return verdict(r["memory_ratio"] <= 1.0)
+
+
 def print_tables(console, steps: list[dict], summary: list[dict], default_est: str, default_sch: str) -> None:
     from rich.table import Table
 
     f = _common.fmt
     console.print("\n[bold]Build[/bold]: seconds (best of repeats; 1 run at 1e6) and peak memory above baseline, MiB")
     t = Table()
-    for c in ("n", "Delaunay s", "CT build s", "ours s", "ours/Delaunay", "target ≤ 1.3", "CT/Delaunay",
+    for c in ("n", "Delaunay s", "Delaunay unit s", "CT build s", "ours s", "ours/Delaunay", "target ≤ 1.3",
+              "ours/Del. unit", "CT/Delaunay",
               "Delaunay MiB", "CT MiB", "ours MiB", "ours/CT mem", "target ≤ 1"):
         t.add_column(c, justify="right")
     for r in summary:
         if "build_ratio" not in r:
             continue
-        t.add_row(f"{r['n']:.0e}", f(r["delaunay_s"]), f(r["ct_build_s"]), f(r["ours_build_s"]),
-                  f"{r['build_ratio']:.2f}", verdict(r["build_ratio"] <= TARGET_BUILD), f"{r['ct_ratio']:.2f}",
+        t.add_row(f"{r['n']:.0e}", f(r["delaunay_s"]), f(r.get("delaunay_unit_s", math.nan)), f(r["ct_build_s"]),
+                  f(r["ours_build_s"]), f"{r['build_ratio']:.2f}", verdict(r["build_ratio"] <= TARGET_BUILD),
+                  f"{r.get('build_ratio_unit', math.nan):.2f}", f"{r['ct_ratio']:.2f}",
                   f"{r['delaunay_mib']:.0f}", f"{r['ct_mib']:.0f}", f"{r['ours_mib']:.0f}",
-                  f"{r['memory_ratio']:.2f}", verdict(r["memory_ratio"] <= 1.0))
+                  f"{r['memory_ratio']:.2f}", memory_verdict(r))
     console.print(t)
 
-    console.print("\n[bold]Evaluation[/bold]: 1e6 random queries and a 1000×1000 grid, seconds "
-                  "(ours: best of repeats, first call incl. lazy point-location index in brackets)")
+    console.print("\n[bold]Evaluation[/bold]: 1e6 random queries and a 1000×1000 grid, seconds. CT warm "
+                  "(+ its one-off lazy barycentric-transform set-up); ours best of repeats \\[first call, incl. the "
+                  "lazy bucket index]; speedup = CT warm / ours best (one run at 1e6, so first call)")
     t = Table()
     for c in ("n", "CT random s", "ours random s", "speedup", "target ≥ 20× at 1e6", "CT grid s", "ours grid s",
               "speedup", "target ≥ 1×", "NaN agree"):
@@ -292,6 +321,7 @@ def print_tables(console, steps: list[dict], summary: list[dict], default_est: s
             continue
         sp = r.get("random_speedup")
         ct_random = f(r["ct_random_s"]) + (" (reused)" if r.get("ct_random_reused") else "") if r.get("ct_random_s") else "-"
+        ct_random += f" +{f(r['ct_setup_s'])}" if r.get("ct_setup_s") is not None else ""
         t.add_row(f"{r['n']:.0e}", ct_random,
                   f"{f(r['ours_random_s'])} [{f(r['ours_random_first_s'])}]" if r.get("ours_random_s") else "-",
                   f"{sp:.1f}×" if sp else "-",
@@ -341,15 +371,17 @@ def print_tables(console, steps: list[dict], summary: list[dict], default_est: s
 def markdown(steps: list[dict], summary: list[dict], default_est: str, default_sch: str) -> str:
     f = _common.fmt
     out = ["#### Build time and peak memory (default `%s × %s`)\n" % (default_est, default_sch),
-           "| n | Delaunay s | CT build s | ours s | ours / Delaunay (≤ 1.3) | CT / Delaunay | Delaunay MiB | CT MiB "
-           "| ours MiB | ours / CT memory (≤ 1) |",
-           "|---:|---:|---:|---:|---|---:|---:|---:|---:|---|"]
+           "| n | Delaunay s | Delaunay, unit coords s | CT build s | ours s | ours / Delaunay (≤ 1.3) "
+           "| ours / Delaunay unit | CT / Delaunay | Delaunay MiB | CT MiB | ours MiB | ours / CT memory (≤ 1) |",
+           "|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---|"]
     for r in summary:
         if "build_ratio" in r:
-            out.append(f"| {r['n']:.0e} | {f(r['delaunay_s'])} | {f(r['ct_build_s'])} | {f(r['ours_build_s'])} | "
-                       f"{r['build_ratio']:.2f} {verdict(r['build_ratio'] <= TARGET_BUILD)} | {r['ct_ratio']:.2f} | "
+            out.append(f"| {r['n']:.0e} | {f(r['delaunay_s'])} | {f(r.get('delaunay_unit_s', math.nan))} | "
+                       f"{f(r['ct_build_s'])} | {f(r['ours_build_s'])} | "
+                       f"{r['build_ratio']:.2f} {verdict(r['build_ratio'] <= TARGET_BUILD)} | "
+                       f"{r.get('build_ratio_unit', math.nan):.2f} | {r['ct_ratio']:.2f} | "
                        f"{r['delaunay_mib']:.0f} | {r['ct_mib']:.0f} | {r['ours_mib']:.0f} | "
-                       f"{r['memory_ratio']:.2f} {verdict(r['memory_ratio'] <= 1)} |")
+                       f"{r['memory_ratio']:.2f} {memory_verdict(r)} |")
     out += ["", "#### Evaluation: 10⁶ random queries and a 1000 × 1000 grid\n",
             "| n | CT random s | ours random s [first call] | speedup (≥ 20× at 1e6) | CT grid s | "
             "ours grid s [first call] | speedup (≥ 1×) | NaN pattern agrees |",
@@ -359,6 +391,7 @@ def markdown(steps: list[dict], summary: list[dict], default_est: str, default_s
             continue
         sp = r.get("random_speedup")
         ct_random = (f(r["ct_random_s"]) + (" (reused)" if r.get("ct_random_reused") else "")) if r.get("ct_random_s") else "-"
+        ct_random += f" (+{f(r['ct_setup_s'])} set-up)" if r.get("ct_setup_s") is not None else ""
         target = verdict(sp >= TARGET_RANDOM if sp else None) if r["n"] >= SLOW_N else ""
         out.append(f"| {r['n']:.0e} | {ct_random} | "
                    f"{f(r['ours_random_s']) if r.get('ours_random_s') else '-'} [{f(r.get('ours_random_first_s'))}] | "
