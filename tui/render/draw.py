@@ -658,7 +658,7 @@ def _draw_box_axes(scene: Scene, project: Projection, layout: Layout, canvas: Pi
         align = "right" if outward[0] < -0.35 else "left" if outward[0] > 0.35 else "center"
         name_at = ep[:, :2].mean(axis=0) + outward * np.array([PX * 6.0, PY * 2.6])
         if axis == 2:
-            name_at = ep[1, :2] + np.array([PX * 1.5, 0.0])
+            name_at = ep[1, :2] + np.array([PX * 2.5, 0.0])
         col, row = _px_to_cell(*name_at)
         if 0 <= row < layout.canvas_rows:
             cells.label(col, row, name, fg=pal.text, align="center", cols=layout.data_cols)

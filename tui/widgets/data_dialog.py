@@ -22,7 +22,8 @@ class DataDialog(ModalScreen[str | None]):
 
     def compose(self) -> ComposeResult:
         with Vertical(id="data-dialog"):
-            yield Label("Open data: a CSV/TSV/NPY/PLY/OBJ/XYZ file of x, y, z points, or table1, halton:N, uniform:N")
+            yield Label("Open data: a file of x, y, z points (CSV, TSV, NPY, PLY, OBJ, XYZ …), or a data spec: "
+                        "table1, halton:N, uniform:N")
             yield Input(placeholder="path or data spec, then Enter", id="data-path")
             yield DirectoryTree(self.start, id="data-tree")
             with Horizontal(id="data-buttons"):
