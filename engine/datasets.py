@@ -11,7 +11,6 @@ A *data spec* is the string the CLI and the TUI accept: ``table1``, ``halton:N``
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import qmc
 
 # (x, y) of Table 1, rows 1..36 in order.
 _TABLE1 = np.array(
@@ -41,6 +40,8 @@ def halton(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     >>> x, y = halton(100, seed=1); x.shape
     (100,)
     """
+    from scipy.stats import qmc  # imported here: scipy.stats costs ~0.5 s of start-up
+
     n = _check_count(n)
     points = qmc.Halton(d=2, scramble=True, rng=seed).random(n)
     return points[:, 0].copy(), points[:, 1].copy()
