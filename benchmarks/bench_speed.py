@@ -415,6 +415,16 @@ def markdown(steps: list[dict], summary: list[dict], default_est: str, default_s
             total = sum(s["stages"].values())
             out.append(f"| {s['n']:.0e} | " + " | ".join(f"{f(v)} s ({100 * v / total:.0f}%)" for v in s["stages"].values())
                        + f" | {f(total)} s |")
+    out += ["", "#### Sanity: max |S − franke| over the queries, and NaN counts (outside the hull)\n",
+            "| n | ours random | CT random | ours grid | CT grid | NaN random ours / CT | NaN grid ours / CT |",
+            "|---:|---:|---:|---:|---:|---:|---:|"]
+    for n in sorted({s["n"] for s in steps}):
+        oe = next((s for s in steps if s["step"] == "ours_eval" and s["n"] == n), None)
+        ce = next((s for s in steps if s["step"] == "ct_eval" and s["n"] == n), None)
+        if oe and ce:
+            out.append(f"| {n:.0e} | {f(oe.get('random_max_error', math.nan))} | {f(ce.get('random_max_error', math.nan))} | "
+                       f"{f(oe['grid_max_error'])} | {f(ce['grid_max_error'])} | {oe.get('random_nan')} / {ce.get('random_nan')} | "
+                       f"{oe['grid_nan']} / {ce['grid_nan']} |")
     return "\n".join(out) + "\n"
 
 
@@ -424,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-slow", metavar="JSON", help="reuse CT's random-query time at 1e6 from this earlier --json")
     parser.add_argument("--json", metavar="FILE", help="write all measurements as JSON (updated after every step)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown")
+    parser.add_argument("--from-json", metavar="FILE", help="print the tables (and --markdown) of an earlier --json run")
     parser.add_argument("--child", metavar="SPEC", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
@@ -436,6 +447,16 @@ def main(argv: list[str] | None = None) -> int:
     import engine
 
     console = Console(width=None if sys.stdout.isatty() else 200, emoji=False, highlight=False)
+    if args.from_json:
+        data = json.loads(Path(args.from_json).read_text())
+        console.print(f"[bold]bench_speed[/bold] (from {args.from_json}) {data['machine']['date']}: "
+                      f"{_common.describe_machine(data['machine'])}")
+        default_est, default_sch = next((s["estimator"], s["scheme"]) for s in data["steps"] if s["step"] == "ours_eval")
+        summary = summarise(data["steps"], default_est, default_sch)
+        print_tables(console, data["steps"], summary, default_est, default_sch)
+        if args.markdown:
+            Path(args.markdown).write_text(markdown(data["steps"], summary, default_est, default_sch))
+        return 0
     info = _common.machine_info()
     console.print(f"[bold]bench_speed[/bold] {info['date']}: {_common.describe_machine(info)}")
     sizes = [int(float(s)) for s in args.sizes.split(",") if s.strip()]
