@@ -228,8 +228,8 @@ def reused_ct_random(path: str, n: int) -> dict | None:
     data = json.loads(Path(path).read_text())
     for s in data.get("steps", []):
         if s["step"] == "ct_eval" and s["n"] == n and "random_seconds" in s:
-            return {k: s[k] for k in s if k.startswith("random_")} | {"reused_from": path,
-                                                                       "reused_date": data["machine"]["date"]}
+            return {k: s[k] for k in s if k.startswith("random_")} | {"random_reused_from": path,
+                                                                       "random_reused_date": data["machine"]["date"]}
     return None
 
 
