@@ -310,17 +310,17 @@ def _solve_or_lstsq(system: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 
 #: up to this many sites ``auto`` uses the local spline, above it the weighted cubic
-AUTO_SPLINE_LIMIT = 2000
+#: (measured crossover on halton:N: the spline is better up to 200 sites, the cubic from 300)
+AUTO_SPLINE_LIMIT = 250
 
 
 def estimate_auto(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The default: :func:`estimate_polyharmonic` (r³ + quadratic, k = 40) for up to ``AUTO_SPLINE_LIMIT``
     sites, :func:`estimate_weighted` (cubic, k = 17) above.
 
-    Measured (benchmarks/RESULTS.md): on sparse data (36 and 100 sites) the spline's
-    gradients give the smaller surface errors on most functions; from about a thousand sites
-    both are equally accurate while the spline costs ~0.1 ms a site against ~3 µs, which
-    would break the build-time budget (≤ 1.3 × Delaunay) at 10⁴–10⁶ sites.
+    Measured (benchmarks/RESULTS.md, halton:N for N = 100 … 5000): on sparse data (up to
+    about 200 sites) the spline's gradients give the smaller surface errors; from about 300
+    sites the cubic fit is more accurate on most functions, and some 30 times cheaper.
     """
     if triangulation.npoints <= AUTO_SPLINE_LIMIT:
         return estimate_polyharmonic(triangulation, z, k=SPLINE_NEIGHBOURS, power=3, degree=2)
