@@ -92,30 +92,29 @@ def derivatives_from_coefficients(coef: np.ndarray, h: np.ndarray, degree: int, 
 # --------------------------------------------------------------------------- neighbourhoods
 
 
-def nearest_neighbourhoods(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The ``k`` nearest other sites of every site: indices (n, k), distances (n, k), the
-    weight radius ``R`` (n,) — the distance to the (k+1)-th nearest, the site itself excluded —
-    and a spatially coherent ordering of the sites (n,).
+def nearest_neighbourhoods(points: np.ndarray, k: int, chunk: int = 4096):
+    """Yield, chunk by chunk, sites (c,) with their ``k`` nearest other sites: indices (c, k),
+    distances (c, k) and the weight radius ``R`` (c,), the distance to the (k+1)-th nearest.
 
-    The queries are made in the k-d tree's own leaf order, so consecutive queries touch the
-    same nodes (and later, the same neighbours' data) while they are in cache; callers process
-    the sites in that ``order`` for the same reason.
+    Sites come in the k-d tree's own leaf order, so consecutive queries (and the fits that
+    gather the neighbours' data next) touch memory that is already in cache, and only one
+    chunk's neighbourhoods exist at a time: a million sites never hold (n, k) arrays.
     """
     n = len(points)
     k = min(k, n - 1)
     tree = cKDTree(points)
     order = tree.indices
     want = min(k + 2, n)
-    distance = np.empty((n, want))
-    index = np.empty((n, want), dtype=np.intp)
-    d, i = tree.query(points[order], k=want, workers=-1)
-    distance[order] = d.reshape(n, want)
-    index[order] = i.reshape(n, want)
-    if want == k + 2:
-        radius = distance[:, k + 1]
-    else:  # every site is a neighbour: widen the radius a little past the farthest
-        radius = distance[:, k] * 1.1
-    return index[:, 1 : k + 1], distance[:, 1 : k + 1], radius, order
+    for start in range(0, n, chunk):
+        sites = order[start : start + chunk]
+        distance, index = tree.query(points[sites], k=want, workers=-1)
+        distance = distance.reshape(len(sites), want)
+        index = index.reshape(len(sites), want)
+        if want == k + 2:
+            radius = distance[:, k + 1]
+        else:  # every site is a neighbour: widen the radius a little past the farthest
+            radius = distance[:, k] * 1.1
+        yield sites, index[:, 1 : k + 1], distance[:, 1 : k + 1], radius
 
 
 def ring_neighbourhoods(triangulation: Triangulation, sites: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
@@ -201,13 +200,11 @@ def estimate_weighted(
     Sites are processed in chunks so the (chunk, k, unknowns) design matrices stay in cache.
     """
     points = triangulation.unit_points
-    index, distance, radius, order = nearest_neighbourhoods(points, k)
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
-    for start in range(0, n, chunk):
-        sites = order[start : start + chunk]
-        g, h = _weighted_fit(points, z, sites, index[sites], distance[sites], radius[sites], degree)
+    for sites, index, distance, radius in nearest_neighbourhoods(points, k, chunk):
+        g, h = _weighted_fit(points, z, sites, index, distance, radius, degree)
         gradients[sites] = g
         hessians[sites] = h
     return gradients, hessians

@@ -12,8 +12,8 @@ Two locators, both vectorised over all queries:
   On a Delaunay triangulation the most-negative rule never cycles; a point beyond a hull edge is
   outside the convex hull (simplex −1, NaN values).
 * :meth:`Locator.locate_grid` for the nodes of a rectilinear grid (what every view and report
-  evaluates): each triangle's bounding box is scanned for the grid nodes inside it (scan
-  conversion), with no walk at all.
+  evaluates): scan conversion, each grid row crossing a triangle contributes the run of nodes
+  between the triangle's edges, with no walk at all.
 """
 
 from __future__ import annotations
@@ -27,8 +27,12 @@ from engine.triangulation import Triangulation
 
 #: barycentric tolerance: points this far outside an edge (relative) still count as inside
 EPS = 1e-10
-#: queries handled per vectorised pass of the grid scan
-SCAN_CHUNK = 1 << 21
+#: (triangle, grid row) pairs handled per vectorised pass of the grid scan
+SCAN_CHUNK = 1 << 20
+#: grid nodes whose barycentric coordinates are computed per pass
+BARY_CHUNK = 1 << 15
+#: absolute slack (unit coordinates, extent ~1) so grid nodes on an edge are not missed
+GRID_PAD = 1e-12
 
 
 def barycentric(px: np.ndarray, py: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -116,45 +120,72 @@ class Locator:
             bary[active[ok]] = barycentric(px[active[ok]], py[active[ok]], self.points[self.triangles[found[ok]]])
         return simplex, bary
 
+    @cached_property
+    def _scan_table(self) -> dict[str, np.ndarray]:
+        """Per triangle, its corners sorted by y (y0 ≤ y1 ≤ y2) and the inverse slopes dx/dy
+        of its edges: the grid-independent part of the scan, kept for the next grid (views
+        redraw the same surface many times). Horizontal edges get slope 0 (never used)."""
+        order = np.argsort(self.points[:, 1][self.triangles], axis=1, kind="stable")
+        corner = np.take_along_axis(self.triangles, order, axis=1)
+        x = [np.ascontiguousarray(self.points[corner[:, k], 0]) for k in range(3)]
+        y = [np.ascontiguousarray(self.points[corner[:, k], 1]) for k in range(3)]
+
+        def slope(a: int, b: int) -> np.ndarray:
+            rise = y[b] - y[a]
+            return np.where(rise > 0, (x[b] - x[a]) / np.where(rise > 0, rise, 1.0), 0.0)
+
+        return {"x0": x[0], "x1": x[1], "y0": y[0], "y1": y[1], "y2": y[2],
+                "s01": slope(0, 1), "s02": slope(0, 2), "s12": slope(1, 2)}
+
     def locate_grid(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Triangle (ny·nx,) and barycentric coordinates (ny·nx, 3) of the nodes of the grid
-        ``xs × ys`` (unit coordinates, each sorted ascending), in row-major (y, x) order."""
+        ``xs × ys`` (unit coordinates, each sorted ascending), in row-major (y, x) order.
+
+        Scan conversion: for every triangle and every grid row y_j crossing it, the row meets
+        the triangle in the interval between the crossings of two of its edges,
+        ``x = x_a + (y_j − y_a)(x_b − x_a)/(y_b − y_a)``; the grid nodes in that interval are
+        the triangle's, found by binary search in ``xs``. Each inside node is visited about
+        once (twice on shared edges), with no walk and no point-in-triangle tests.
+        """
         xs = np.asarray(xs, dtype=float)
         ys = np.asarray(ys, dtype=float)
         nx, ny = len(xs), len(ys)
         simplex = np.full(nx * ny, -1, dtype=np.intp)
-        corners = self.points[self.triangles]  # (ntri, 3, 2)
-        lo = corners.min(axis=1)
-        hi = corners.max(axis=1)
-        pad = EPS * np.maximum(np.abs(lo), 1.0)
-        i0 = np.searchsorted(xs, lo[:, 0] - pad[:, 0], side="left")
-        i1 = np.searchsorted(xs, hi[:, 0] + pad[:, 0], side="right")
-        j0 = np.searchsorted(ys, lo[:, 1] - pad[:, 1], side="left")
-        j1 = np.searchsorted(ys, hi[:, 1] + pad[:, 1], side="right")
-        wide = i1 - i0
-        counts = np.maximum(wide, 0) * np.maximum(j1 - j0, 0)
-        candidates = np.flatnonzero(counts)
-        # Process triangles in batches whose candidate nodes fit a bounded scratch space.
-        bounds = np.cumsum(counts[candidates])
+        table = self._scan_table
+        j0 = np.searchsorted(ys, table["y0"] - GRID_PAD, side="left")
+        rows = np.maximum(np.searchsorted(ys, table["y2"] + GRID_PAD, side="right") - j0, 0)
+        crossing = np.flatnonzero(rows)
+        bounds = np.cumsum(rows[crossing])
         start = 0
-        while start < len(candidates):
-            stop = int(np.searchsorted(bounds, (bounds[start - 1] if start else 0) + SCAN_CHUNK, side="right"))
-            stop = max(stop, start + 1)
-            tris = candidates[start:stop]
-            c = counts[tris]
-            t = np.repeat(tris, c)
-            offset = np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
-            w = wide[t]
-            i = i0[t] + offset % w
-            j = j0[t] + offset // w
-            b = barycentric(xs[i], ys[j], corners[t])
-            hit = b.min(axis=1) >= -EPS
-            simplex[j[hit] * nx + i[hit]] = t[hit]
+        while start < len(crossing):  # batches of at most SCAN_CHUNK (triangle, row) pairs
+            done = bounds[start - 1] if start else 0
+            stop = max(int(np.searchsorted(bounds, done + SCAN_CHUNK, side="right")), start + 1)
+            tris = crossing[start:stop]
+            r = rows[tris]
+            t = np.repeat(tris, r)
+            j = j0[t] + np.arange(len(t)) - np.repeat(np.cumsum(r) - r, r)
+            left, right = _row_interval(table, t, ys[j])
+            i0 = np.searchsorted(xs, left - GRID_PAD, side="left")
+            count = np.maximum(np.searchsorted(xs, right + GRID_PAD, side="right") - i0, 0)
+            first = j * nx + i0
+            node = np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+            simplex[node] = np.repeat(t, count)
             start = stop
         bary = np.full((nx * ny, 3), np.nan)
         found = np.flatnonzero(simplex >= 0)
-        if len(found):
-            gx = xs[found % nx]
-            gy = ys[found // nx]
-            bary[found] = barycentric(gx, gy, corners[simplex[found]])
+        for start in range(0, len(found), BARY_CHUNK):  # cache-sized passes
+            nodes = found[start : start + BARY_CHUNK]
+            corners = self.points[self.triangles[simplex[nodes]]]
+            bary[nodes] = barycentric(xs[nodes % nx], ys[nodes // nx], corners)
         return simplex, bary
+
+
+def _row_interval(table: dict[str, np.ndarray], t: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the line y = row crosses triangle t: between its long edge (y0 → y2), which every
+    row of the triangle crosses, and the short edge on the row's side of y1."""
+    y0, y1 = table["y0"][t], table["y1"][t]
+    x0, x1 = table["x0"][t], table["x1"][t]
+    long_edge = x0 + (row - y0) * table["s02"][t]
+    below = row < y1
+    short_edge = np.where(below, x0 + (row - y0) * table["s01"][t], x1 + (row - y1) * table["s12"][t])
+    return np.minimum(long_edge, short_edge), np.maximum(long_edge, short_edge)

@@ -21,6 +21,10 @@ from engine.types import PatchScheme
 from engine import validation
 
 
+#: points evaluated per pass, bounding the schemes' temporaries (~0.5 KiB a point)
+EVAL_CHUNK = 1 << 17
+
+
 class Surface:
     """A C1 (or C0, per scheme) piecewise-cubic interpolant of scattered data.
 
@@ -131,7 +135,9 @@ class Surface:
         norm = self._triangulation.normalization
         ux, uy = norm.to_unit(xs_sorted, ys_sorted)
         simplex, bary = self._locator.locate_grid(ux, uy)
-        values, grads = self._evaluate_located(simplex, bary, gradient)
+        values = np.full(len(simplex), np.nan)
+        grads = np.full((len(simplex), 2), np.nan) if gradient else None
+        self._evaluate_located(simplex, bary, values, grads)
         shape = (len(ys), len(xs))
 
         def arrange(a: np.ndarray) -> np.ndarray:
@@ -153,24 +159,29 @@ class Surface:
     def _evaluate(self, x: Any, y: Any, want_gradient: bool):
         px, py = _query_arrays(x, y)
         shape = px.shape
-        ux, uy = self._triangulation.normalization.to_unit(px.ravel(), py.ravel())
-        simplex, bary = self._locator.locate(ux, uy)
-        values, grads = self._evaluate_located(simplex, bary, want_gradient)
+        px, py = px.ravel(), py.ravel()
+        m = len(px)
+        values = np.full(m, np.nan)
+        grads = np.full((m, 2), np.nan) if want_gradient else None
+        norm = self._triangulation.normalization
+        # In chunks: a scheme's evaluation makes a few dozen temporaries per point.
+        for start in range(0, m, EVAL_CHUNK):
+            rows = slice(start, min(start + EVAL_CHUNK, m))
+            simplex, bary = self._locator.locate(*norm.to_unit(px[rows], py[rows]))
+            self._evaluate_located(simplex, bary, values[rows], None if grads is None else grads[rows])
         if not want_gradient:
             return values.reshape(shape), None, None
         return values.reshape(shape), grads[:, 0].reshape(shape), grads[:, 1].reshape(shape)
 
-    def _evaluate_located(self, simplex: np.ndarray, bary: np.ndarray, want_gradient: bool):
-        m = len(simplex)
-        values = np.full(m, np.nan)
-        grads = np.full((m, 2), np.nan) if want_gradient else None
+    def _evaluate_located(self, simplex: np.ndarray, bary: np.ndarray, values: np.ndarray, grads: np.ndarray | None):
+        """Fill ``values`` (and ``grads``) at the located points; points outside stay NaN."""
         found = np.flatnonzero(simplex >= 0)
-        if len(found):
-            v, g = self._scheme.evaluate(self._net, self._triangulation, simplex[found], bary[found])
-            values[found] = v
-            if want_gradient:
-                grads[found] = self._triangulation.normalization.gradient_to_user(g)
-        return values, grads
+        for start in range(0, len(found), EVAL_CHUNK):
+            rows = found[start : start + EVAL_CHUNK]
+            v, g = self._scheme.evaluate(self._net, self._triangulation, simplex[rows], bary[rows])
+            values[rows] = v
+            if grads is not None:
+                grads[rows] = self._triangulation.normalization.gradient_to_user(g)
 
     def __repr__(self) -> str:
         return (

@@ -171,8 +171,8 @@ def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangul
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     normalization = Normalization.fit(x, y, rescale=rescale)
-    ux, uy = normalization.to_unit(x, y)
-    points = np.column_stack([ux, uy])
+    points = np.empty((len(x), 2))  # filled in place: no extra copies held while Qhull runs
+    points[:, 0], points[:, 1] = normalization.to_unit(x, y)
     try:
         delaunay = Delaunay(points)
     except QhullError as exc:
@@ -204,12 +204,18 @@ def _check_separation(delaunay: Delaunay) -> None:
     triangles beside them degenerate, so the surface would not pass through its data.
     Every nearest pair of sites is joined by a Delaunay edge, so checking edges suffices.
     """
-    corners = delaunay.points[delaunay.simplices]  # (ntri, 3, 2), unit coordinates
-    lengths = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
-    shortest = lengths.min()
+    points, simplices = delaunay.points, delaunay.simplices
+    shortest, where = np.inf, (0, 0)
+    for k in range(3):  # one edge column at a time keeps the temporaries to (ntri, 2)
+        d = points[simplices[:, k]] - points[simplices[:, (k + 1) % 3]]
+        squared = np.einsum("ij,ij->i", d, d)
+        t = int(np.argmin(squared))
+        if squared[t] < shortest:
+            shortest, where = float(squared[t]), (t, k)
+    shortest = np.sqrt(shortest)
     if shortest < MIN_SEPARATION:
-        t, k = np.unravel_index(np.argmin(lengths), lengths.shape)
-        i, j = delaunay.simplices[t, k], delaunay.simplices[t, (k - 1) % 3]
+        t, k = where
+        i, j = simplices[t, k], simplices[t, (k + 1) % 3]
         raise ValueError(
             f"sites {min(i, j)} and {max(i, j)} are {shortest:.1e} apart relative to the extent of the "
             "data: near-duplicates like these make the surface ill-conditioned; merge or remove them"
