@@ -91,13 +91,17 @@ class BezsurfApp(App):
         scheme: str | None = None,
         grid: int = 33,
         *,
+        columns: str | None = None,
+        drop_nan: bool = False,
         show_timings: bool = True,
         axis1: str | None = "triplot",
         axis2: str | None = "surf",
     ) -> None:
         """``show_timings=False`` shows no build time (deterministic snapshots); ``axis1`` /
-        ``axis2`` are the views drawn once the first surface is built (None: empty)."""
+        ``axis2`` are the views drawn once the first surface is built (None: empty);
+        ``columns`` and ``drop_nan`` say how to read data files (``--columns``, ``--drop-nan``)."""
         super().__init__()
+        self.read_options = {"columns": columns, "drop_nan": drop_nan}
         self.settings = Settings(data, function, estimator, scheme)
         self.good: Settings | None = None  # the settings of self.built
         self.built: Any = None  # tui.render.pipeline.Build
@@ -199,7 +203,7 @@ class BezsurfApp(App):
         with self._data_lock:
             cached = self._data_cache.get(spec)
         if cached is None:
-            cached = load_data(spec)
+            cached = load_data(spec, **self.read_options)
             with self._data_lock:
                 self._data_cache[spec] = cached
         return cached

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from typing import Callable, Sequence
 
@@ -48,12 +49,21 @@ def load_sites(
     if datasets.is_generated(spec):
         x, y = datasets.sites(spec)
         return x, y, None
-    import engine
+    from engine.io import load
 
-    loader = getattr(engine, "load", None)
-    if loader is None:
-        from engine.io import load as loader
-    data = loader(spec, columns=columns, drop_nan=drop_nan)
+    data = load(spec, columns=columns, drop_nan=drop_nan)
     if report is not None and data.dropped:
         report(f"{spec}: left out {data.dropped} row(s) with NaN or missing values (--drop-nan)")
     return data.x, data.y, data.z
+
+
+def add_file_options(parser: argparse.ArgumentParser) -> None:
+    """``--columns`` and ``--drop-nan``: how to read a data file (for any command with --data)."""
+    parser.add_argument(
+        "--columns",
+        metavar="X,Y,Z",
+        help="columns holding x, y, z: header names or 0-based indices (default: x,y,z or the first three)",
+    )
+    parser.add_argument(
+        "--drop-nan", action="store_true", help="leave out rows with NaN or missing values instead of failing"
+    )

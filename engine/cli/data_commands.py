@@ -13,6 +13,8 @@ import sys
 
 import numpy as np
 
+from engine.cli.common import add_file_options
+
 EVAL_EXAMPLES = """\
 examples:
   bezsurf eval --data scan.csv --at queries.csv                  # CSV x,y,z on stdout
@@ -90,18 +92,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", required=True, metavar="FILE", help="output mesh file")
     p.set_defaults(func=run_export)
-
-
-def add_file_options(parser: argparse.ArgumentParser) -> None:
-    """``--columns`` and ``--drop-nan``: how to read a data file (for any command with --data)."""
-    parser.add_argument(
-        "--columns",
-        metavar="X,Y,Z",
-        help="columns holding x, y, z: header names or 0-based indices (default: x,y,z or the first three)",
-    )
-    parser.add_argument(
-        "--drop-nan", action="store_true", help="leave out rows with NaN or missing values instead of failing"
-    )
 
 
 def add_surface_options(parser: argparse.ArgumentParser) -> None:

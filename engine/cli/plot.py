@@ -13,6 +13,8 @@ import os
 import shutil
 import sys
 
+from engine.cli.common import add_file_options
+
 VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
 TEXT_SUFFIXES = (".txt", ".html", ".htm")
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -37,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("view", choices=VIEWS, help="what to draw")
     parser.add_argument("--function", default=None, help="test function sampled at the sites [franke]")
     parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file [table1]")
+    add_file_options(parser)
     parser.add_argument("--estimator", default=None, help="derivative estimator [the default]")
     parser.add_argument("--scheme", default=None, help="patch scheme [the default]")
     parser.add_argument("--size", default=None, metavar="WxH",
@@ -82,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
 
     from tui.render.pipeline import build, load_data
 
-    data = load_data(args.data)
+    data = load_data(args.data, args.columns, args.drop_nan)
     if data.is_file and args.function is not None:
         raise ValueError(f"--function does not apply to a data file: {args.data} brings its own z values")
     function = None if data.is_file else (args.function or "franke")

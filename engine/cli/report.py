@@ -14,6 +14,8 @@ import json
 import sys
 from typing import Any
 
+from engine.cli.common import add_file_options
+
 EPILOG = """examples:
   bezsurf report                                   # table1, six functions, default method
   bezsurf report --data halton:1000 --estimators all --schemes all
@@ -30,6 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file (its sites) [table1]")
+    add_file_options(parser)
     parser.add_argument("--functions", default="all", help="comma-separated test functions, or all [all]")
     parser.add_argument("--estimators", default=None, help="comma-separated estimators, or all [the default]")
     parser.add_argument("--schemes", default=None, help="comma-separated patch schemes, or all [the default]")
@@ -38,12 +41,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int) -> list[dict[str, Any]]:
-    """One dict per (function, estimator or exact, scheme) with the measured errors."""
+def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int,
+         columns: str | None = None, drop_nan: bool = False) -> list[dict[str, Any]]:
+    """One dict per (function, estimator or exact, scheme) with the measured errors; for a data
+    file only its sites are used (the values come from each function)."""
     import engine
     from engine.cli.common import load_sites
 
-    x, y, _ = load_sites(data)
+    x, y, _ = load_sites(data, columns=columns, drop_nan=drop_nan)
     table = engine.functions()
     out: list[dict[str, Any]] = []
     for name in functions:
@@ -81,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     schemes = split_names(args.schemes or engine.DEFAULT_SCHEME, list(engine.schemes()), "scheme")
     if args.grid < 2:
         raise ValueError(f"--grid must be at least 2, got {args.grid}")
-    results = rows(args.data, functions, estimators, schemes, args.grid)
+    results = rows(args.data, functions, estimators, schemes, args.grid, args.columns, args.drop_nan)
     if args.json:
         json.dump(results, sys.stdout, indent=2)
         sys.stdout.write("\n")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from engine.cli.common import add_file_options
+
 EPILOG = """keys (also shown in the app's footer):
   t triplot   1-9 trimesh of function 1-9   m mesh   s surf   c contour   x clear axes
   f function  e estimator  p scheme  d data set  o open a data file  g grid
@@ -25,6 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file [table1]")
+    add_file_options(parser)
     parser.add_argument("--function", default="franke", help="test function sampled at the sites [franke]")
     parser.add_argument("--estimator", default=None, help="derivative estimator [the default]")
     parser.add_argument("--scheme", default=None, help="patch scheme [the default]")
@@ -43,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
         estimator=args.estimator,
         scheme=args.scheme,
         grid=args.grid,
+        columns=args.columns,
+        drop_nan=args.drop_nan,
     )
     app.run()
     return int(app.return_code or 0)

@@ -1,0 +1,49 @@
+"""bezsurf report: the table and JSON it promises, exact-gradient rows, data files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+import engine
+from engine.cli.main import main
+
+
+def run_json(capsys, *args):
+    assert main(["report", "--json", *args]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_json_rows_have_the_documented_keys_and_match_the_api(capsys):
+    rows = run_json(capsys, "--functions", "franke,steep")
+    assert [(r["function"], r["estimator"]) for r in rows] == [
+        ("franke", "auto"), ("franke", "exact"), ("steep", "auto"), ("steep", "exact")]
+    assert set(rows[0]) == {"function", "estimator", "scheme", "data", "n", "max_error", "rms_error"}
+    x, y = engine.datasets.table1()
+    f = engine.functions()["franke"]
+    expected = engine.errors(engine.reconstruct(x, y, f(x, y)), f)
+    assert rows[0]["max_error"] == expected.max_error and rows[0]["n"] == 36
+    assert rows[1]["max_error"] < rows[0]["max_error"]  # exact gradients: the scheme's own error
+
+
+def test_every_combination_is_reported(capsys):
+    rows = run_json(capsys, "--data", "halton:40", "--functions", "gentle", "--estimators", "lsq,cubic",
+                    "--schemes", "all")
+    assert len(rows) == 3 * 3  # 3 schemes x (2 estimators + exact)
+    assert {r["scheme"] for r in rows} == set(engine.schemes())
+
+
+def test_a_data_file_gives_its_sites_and_columns_can_be_chosen(capsys, tmp_path):
+    x, y = engine.datasets.halton(60, seed=4)
+    path = tmp_path / "scan.csv"
+    np.savetxt(path, np.column_stack([np.zeros(60), x, y]), delimiter=",", header="id,east,north", comments="")
+    rows = run_json(capsys, "--data", str(path), "--columns", "east,north,id", "--functions", "saddle")
+    assert rows[0]["n"] == 60
+    f = engine.functions()["saddle"]
+    assert rows[0]["max_error"] == engine.errors(engine.reconstruct(x, y, f(x, y)), f).max_error
+
+
+def test_unknown_names_are_one_line_errors(capsys):
+    assert main(["report", "--estimators", "nope"]) == 2
+    assert "unknown estimator 'nope'" in capsys.readouterr().err
