@@ -98,23 +98,28 @@ def nearest_neighbourhoods(points: np.ndarray, k: int, chunk: int = 4096):
 
     Sites come in the k-d tree's own leaf order, so consecutive queries (and the fits that
     gather the neighbours' data next) touch memory that is already in cache, and only one
-    chunk's neighbourhoods exist at a time: a million sites never hold (n, k) arrays.
+    block's neighbourhoods (16 chunks) exist at a time: a million sites never hold (n, k)
+    arrays.
     """
     n = len(points)
     k = min(k, n - 1)
     tree = cKDTree(points)
     order = tree.indices
     want = min(k + 2, n)
-    for start in range(0, n, chunk):
-        sites = order[start : start + chunk]
-        distance, index = tree.query(points[sites], k=want, workers=-1)
-        distance = distance.reshape(len(sites), want)
-        index = index.reshape(len(sites), want)
-        if want == k + 2:
-            radius = distance[:, k + 1]
-        else:  # every site is a neighbour: widen the radius a little past the farthest
-            radius = distance[:, k] * 1.1
-        yield sites, index[:, 1 : k + 1], distance[:, 1 : k + 1], radius
+    block = chunk * 16  # queried together (threads pay off), handed out chunk by chunk
+    for first in range(0, n, block):
+        queried = order[first : first + block]
+        distances, indices = tree.query(points[queried], k=want, workers=-1 if len(queried) > chunk else 1)
+        distances = distances.reshape(len(queried), want)
+        indices = indices.reshape(len(queried), want)
+        for start in range(0, len(queried), chunk):
+            rows = slice(start, start + chunk)
+            distance, index = distances[rows], indices[rows]
+            if want == k + 2:
+                radius = distance[:, k + 1]
+            else:  # every site is a neighbour: widen the radius a little past the farthest
+                radius = distance[:, k] * 1.1
+            yield queried[rows], index[:, 1 : k + 1], distance[:, 1 : k + 1], radius
 
 
 def ring_neighbourhoods(triangulation: Triangulation, sites: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
