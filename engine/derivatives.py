@@ -1,11 +1,11 @@
 """Estimating first and second partial derivatives at scattered sites.
 
 A cubic patch needs the gradient at each vertex; scattered data gives only values. Every
-estimator here fits, at each site ``p_i``, a low-degree polynomial to the values of nearby sites
-and differentiates it at ``p_i``. All fits are done in local coordinates
+estimator here fits, at each site ``p_i``, a low-degree polynomial (or a local spline) to the
+values of nearby sites and differentiates it at ``p_i``. All fits are done in local coordinates
 ``(ξ, η) = (x − x_i, y − y_i) / h_i`` scaled by the neighbourhood's radius ``h_i``, which keeps
-the least-squares matrices well conditioned whatever the data's units, and they are solved for
-all sites at once by stacked Householder QR (:mod:`engine.lstsq`).
+the least-squares matrices well conditioned whatever the data's units, and the least-squares
+fits are solved for all sites at once by stacked Householder QR (:mod:`engine.lstsq`).
 
 ``lsq`` — the paper's Eq. 1–5 (after Renka & Cline 1984, ref. [21] of the paper)
     Unweighted least-squares fit of all six coefficients of
@@ -26,9 +26,16 @@ all sites at once by stacked Householder QR (:mod:`engine.lstsq`).
 
 ``cubic`` — Renka's weighted cubic nodal function (CSHEP2D, Renka 1999, ACM TOMS 790)
     The same with a full cubic (9 unknowns) over the ``k`` nearest sites. The extra degree
-    removes the O(h²) bias of a quadratic's gradient; on every benchmark data set it gives the
-    smallest errors, so it is the default (see ``benchmarks/RESULTS.md`` for the measurement that
-    chose ``k``).
+    removes the O(h²) bias of a quadratic's gradient: from about 300 sites up it gives the
+    smallest errors of all estimators (4–8 × below ``renka`` at 10⁴–10⁵ sites).
+
+``rbf`` — a local polyharmonic spline (r³ + quadratic) through the site and its 40 nearest
+    sites, differentiated at the site (:func:`estimate_polyharmonic`): the most accurate on
+    sparse data (up to about 200 sites), at some 30 times the cost of ``cubic``.
+
+``auto`` — the default: ``rbf`` up to ``AUTO_SPLINE_LIMIT`` sites, ``cubic`` above, the
+    measured crossover. ``benchmarks/RESULTS.md`` has the measurements behind every ``k`` and
+    the limit.
 
 Sites whose fit is rank deficient (fewer sites than unknowns, or neighbours on a line) fall back
 to the next lower degree (cubic → quadratic → plane), so every site gets finite derivatives.
