@@ -304,13 +304,19 @@ def _emit(fig, layout: Layout, canvas: PixelCanvas, cells: Cells, text_color) ->
     fig.ylim(0, hpx - 1)
 
 
-def _render_message(scene: Scene, width: int, height: int, show_title: bool) -> str:
+def _frameless_figure(width: int, height: int, title: str | None):
+    """A figure with no frame and no ticks (3-D views and messages draw their own)."""
     fig = new_figure(width, height)
     fig.frame(False)
     fig.xticks([])
     fig.yticks([])
-    if show_title:
-        fig.title(scene.title)
+    if title is not None:
+        fig.title(title)
+    return fig
+
+
+def _render_message(scene: Scene, width: int, height: int, show_title: bool) -> str:
+    fig = _frameless_figure(width, height, scene.title if show_title else None)
     cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
     layout = Layout(width, height, cols, rows, cols)
     cells = Cells()
@@ -545,12 +551,7 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
-    fig = new_figure(width, height)
-    fig.frame(False)
-    fig.xticks([])
-    fig.yticks([])
-    if show_title:
-        fig.title(scene.title)
+    fig = _frameless_figure(width, height, scene.title if show_title else None)
     _emit(fig, layout, canvas, cells, "default")
     return fig.build()
 
