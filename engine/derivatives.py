@@ -22,7 +22,9 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
 ``renka`` — Renka's weighted quadratic nodal function (QSHEP2D, Renka 1988, ACM TOMS 660)
     Least-squares fit of ``z_j − z_i ≈ dξ + eη + aξ² + bξη + cη²`` (constrained to pass through
     the site) over its ``k`` nearest sites with weights ``w_j = ((R − d_j) / (R d_j))²``, where
-    ``R`` is the distance to the (k+1)-th nearest site, so near sites dominate smoothly.
+    ``R`` is the distance to the (k+1)-th nearest site, so near sites dominate smoothly
+    (``d_j`` is taken ≥ 0.1 R, so that on noisy data one very close neighbour cannot dictate
+    the slope; see ``WEIGHT_FLOOR``).
 
 ``cubic`` — Renka's weighted cubic nodal function (CSHEP2D, Renka 1999, ACM TOMS 790)
     The same with a full cubic (9 unknowns) over the ``k`` nearest sites. The extra degree
@@ -56,6 +58,12 @@ RANK_RCOND = 1e-7
 RENKA_NEIGHBOURS = 13
 CUBIC_NEIGHBOURS = 17
 SPLINE_NEIGHBOURS = 40
+#: Renka's weights ((R − d)/(R d))² grow without bound as a neighbour approaches the site, so
+#: on measured (noisy) data one very close neighbour sets the slope: noise / distance. Taking
+#: d ≥ 0.1 R caps the weight ratio at 81; measured on 2·10⁵ UTM-like sites with z rounded to
+#: 1e-3, the interior max error drops from 4.2e-2 to 4.8e-3, while on exact data (halton:1000,
+#: uniform:10⁴) the mean log10 max error moves by less than 0.01
+WEIGHT_FLOOR = 0.1
 #: the paper's fit: fewest sites and smallest reciprocal condition accepted before growing a ring
 LSQ_MIN_SITES = 6
 LSQ_MIN_RCOND = 1e-2
@@ -226,7 +234,7 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
     """One chunk of :func:`estimate_weighted`."""
     xi = (points[index, 0] - points[sites, 0][:, None]) / radius[:, None]
     eta = (points[index, 1] - points[sites, 1][:, None]) / radius[:, None]
-    rel = distance / radius[:, None]
+    rel = np.maximum(distance / radius[:, None], WEIGHT_FLOOR)
     weights = ((1.0 - rel) / rel) ** 2
     dz = z[index] - z[sites][:, None]
     gradients = np.zeros((len(sites), 2))

@@ -186,3 +186,18 @@ def test_exact_gradients_are_stored_in_user_units():
     surf = engine.reconstruct(x * 10, y * 10, x + y, gradients=(np.full(40, 0.1), np.full(40, 0.1)))
     np.testing.assert_allclose(surf.gradients, 0.1)
     assert surf.hessians is None and surf.estimator == "exact"
+
+
+def test_a_very_close_noisy_neighbour_does_not_dictate_the_slope():
+    """Measured data: two sites 1e-5 apart whose values differ by rounding noise (1e-3).
+    Unbounded inverse-distance weights would give a slope error of about noise / distance = 100."""
+    x, y = engine.datasets.halton(500, seed=6)
+    x = np.append(x, x[10] + 1e-5)
+    y = np.append(y, y[10])
+    f = engine.functions()["gentle"]
+    z = f(x, y)
+    z[-1] += 1e-3
+    surf = engine.reconstruct(x, y, z, estimator="cubic")
+    gx, gy = f.gradient(x, y)
+    error = np.hypot(surf.gradients[:, 0] - gx, surf.gradients[:, 1] - gy)
+    assert error[10] < 1.0 and error[-1] < 1.0
