@@ -144,7 +144,8 @@ class Locator:
         Scan conversion: for every triangle and every grid row y_j crossing it, the row meets
         the triangle in the interval between the crossings of two of its edges,
         ``x = x_a + (y_j − y_a)(x_b − x_a)/(y_b − y_a)``; the grid nodes in that interval are
-        the triangle's, found by binary search in ``xs``. Each inside node is visited about
+        the triangle's, found by binary search in ``xs`` (by arithmetic when the axis is evenly
+        spaced, as ``numpy.linspace`` makes it). Each inside node is visited about
         once (twice on shared edges), with no walk and no point-in-triangle tests.
         """
         xs = np.asarray(xs, dtype=float)
@@ -152,8 +153,9 @@ class Locator:
         nx, ny = len(xs), len(ys)
         simplex = np.full(nx * ny, -1, dtype=np.intp)
         table = self._scan_table
-        j0 = np.searchsorted(ys, table["y0"] - GRID_PAD, side="left")
-        rows = np.maximum(np.searchsorted(ys, table["y2"] + GRID_PAD, side="right") - j0, 0)
+        x_axis, y_axis = _Axis(xs), _Axis(ys)
+        j0 = y_axis.first_not_below(table["y0"] - GRID_PAD)
+        rows = np.maximum(y_axis.count_not_above(table["y2"] + GRID_PAD) - j0, 0)
         crossing = np.flatnonzero(rows)
         bounds = np.cumsum(rows[crossing])
         start = 0
@@ -165,8 +167,8 @@ class Locator:
             t = np.repeat(tris, r)
             j = j0[t] + np.arange(len(t)) - np.repeat(np.cumsum(r) - r, r)
             left, right = _row_interval(table, t, ys[j])
-            i0 = np.searchsorted(xs, left - GRID_PAD, side="left")
-            count = np.maximum(np.searchsorted(xs, right + GRID_PAD, side="right") - i0, 0)
+            i0 = x_axis.first_not_below(left - GRID_PAD)
+            count = np.maximum(x_axis.count_not_above(right + GRID_PAD) - i0, 0)
             first = j * nx + i0
             node = np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
             simplex[node] = np.repeat(t, count)
@@ -178,6 +180,33 @@ class Locator:
             corners = self.points[self.triangles[simplex[nodes]]]
             bary[nodes] = barycentric(xs[nodes % nx], ys[nodes // nx], corners)
         return simplex, bary
+
+
+class _Axis:
+    """Index arithmetic on a sorted grid axis: ``numpy.searchsorted`` in general, a division
+    when the nodes are evenly spaced (the grids of views, reports and ``bezsurf grid``)."""
+
+    def __init__(self, nodes: np.ndarray):
+        self.nodes = nodes
+        n = len(nodes)
+        self.step = (nodes[-1] - nodes[0]) / (n - 1) if n > 1 else 0.0
+        even = np.arange(n) * self.step + nodes[0]
+        span = abs(nodes[-1] - nodes[0]) if n > 1 else 0.0
+        self.even = n > 1 and self.step > 0 and bool(np.all(np.abs(even - nodes) <= 1e-14 * max(span, 1.0)))
+
+    def first_not_below(self, values: np.ndarray) -> np.ndarray:
+        """Index of the first node ≥ value (``searchsorted(side="left")``)."""
+        if not self.even:
+            return np.searchsorted(self.nodes, values, side="left")
+        k = np.ceil((values - self.nodes[0]) / self.step)
+        return np.clip(k, 0, len(self.nodes)).astype(np.intp)
+
+    def count_not_above(self, values: np.ndarray) -> np.ndarray:
+        """Number of nodes ≤ value (``searchsorted(side="right")``)."""
+        if not self.even:
+            return np.searchsorted(self.nodes, values, side="right")
+        k = np.floor((values - self.nodes[0]) / self.step) + 1
+        return np.clip(k, 0, len(self.nodes)).astype(np.intp)
 
 
 def _row_interval(table: dict[str, np.ndarray], t: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
