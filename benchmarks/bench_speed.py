@@ -171,8 +171,10 @@ def _evaluation(step, spec, points, x, y, z, franke, repeats) -> dict:
     t = time.perf_counter()
     zg = grid_eval()
     out["grid_first_seconds"] = time.perf_counter() - t
-    out["grid_seconds"] = (min(out["grid_first_seconds"], _common.best_time(grid_eval, repeats - 1)[0])
-                           if repeats > 1 else out["grid_first_seconds"])
+    # The grid is cheap: always at least two calls, so both sides are compared warm (CT's lazy
+    # set-up is timed apart; ours, the first call, is shown in brackets).
+    grid_repeats = max(repeats, 2)
+    out["grid_seconds"] = min(out["grid_first_seconds"], _common.best_time(grid_eval, grid_repeats - 1)[0])
     gx, gy = np.meshgrid(xs, ys)
     zg = np.asarray(zg, dtype=float)
     out["grid_nan"] = int(np.isnan(zg).sum())
