@@ -111,7 +111,7 @@ def _stages(engine, x, y, z, estimator, scheme) -> dict:
     sch = registry.get("schemes", scheme or engine.DEFAULT_SCHEME)
     times = {}
     t = time.perf_counter()
-    xs, ys, zs, _ = validate_sites(x, y, z)
+    xs, ys, zs = validate_sites(x, y, z)
     times["validate"] = time.perf_counter() - t
     t = time.perf_counter()
     tri = triangulate(xs, ys)

@@ -256,10 +256,7 @@ def _validated_triangulation(x: Any, y: Any, z: Any, rescale: bool):
     the O(n log n) duplicate search runs only when it does; ``kept`` indexes the surviving
     input sites, or is None when nothing was merged.
     """
-    xs, ys, zs = validation.as_sites(x, y, z)
-    validation.check_count(len(xs))
-    validation.check_finite(xs, ys, zs)
-    validation.check_not_collinear(xs, ys)
+    xs, ys, zs = validation.validate_sites(x, y, z)
     try:
         return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)
     except CoincidentSitesError:

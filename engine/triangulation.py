@@ -139,25 +139,6 @@ class Triangulation:
         j = np.argmax(self._neighbors[u] == t[:, None], axis=1)
         return _readonly(np.stack([t, i, u, j], axis=1))
 
-    def rings(self, depth: int) -> tuple[np.ndarray, np.ndarray]:
-        """CSR ``(indptr, indices)`` of every site's neighbours up to ``depth`` edges away
-        (the site itself excluded), computed with sparse matrix powers."""
-        from scipy import sparse
-
-        indptr, indices = self.vertex_neighbors
-        n = self.npoints
-        adjacency = sparse.csr_matrix((np.ones(len(indices), dtype=np.int8), indices, indptr), shape=(n, n))
-        reach = adjacency.astype(bool)
-        step = reach
-        for _ in range(depth - 1):
-            step = (step @ adjacency).astype(bool)
-            reach = (reach + step).astype(bool)
-        reach = reach.tocsr()
-        reach.setdiag(False)
-        reach.eliminate_zeros()
-        reach.sort_indices()
-        return reach.indptr, reach.indices
-
     def __repr__(self) -> str:
         return f"Triangulation(npoints={self.npoints}, ntriangles={self.ntriangles})"
 

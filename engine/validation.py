@@ -119,12 +119,14 @@ def check_not_collinear(x: np.ndarray, y: np.ndarray) -> None:
         )
 
 
-def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """Run every check; return clean ``(x, y, z, kept)`` (see :func:`merge_duplicates`)."""
+def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The checks that run before triangulating: shapes, count, finiteness, collinearity.
+
+    Duplicates are not searched here: Qhull reports coincident sites anyway, and only then
+    does :func:`merge_duplicates` run (see ``engine.surface``), so the common case pays no sort.
+    """
     xs, ys, zs = as_sites(x, y, z)
     check_count(len(xs))
     check_finite(xs, ys, zs)
-    xs, ys, zs, kept = merge_duplicates(xs, ys, zs)
-    check_count(len(xs))
     check_not_collinear(xs, ys)
-    return xs, ys, zs, kept
+    return xs, ys, zs
