@@ -125,39 +125,34 @@ def _grid_check(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> tuple[np.ndarr
     return xs, ys, Z
 
 
-def mesh_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None) -> Scene:
-    """Wireframe of the surface on the grid ``Z[j, i] = S(xs[i], ys[j])``, hidden lines removed."""
+def _grid_scene(view: str, xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str, title: str | None,
+                wireframe: bool) -> Scene:
+    """The surface on the grid ``Z[j, i] = S(xs[i], ys[j])`` as a 3-D scene: a wireframe with
+    hidden lines removed (``mesh``) or filled faces coloured by height with a colour bar (``surf``)."""
     xs, ys, Z = _grid_check(xs, ys, Z)
     if not np.isfinite(Z).any():
-        return empty_scene("the surface is undefined on this grid", title="mesh")
+        return empty_scene("the surface is undefined on this grid", title=view)
+    style = {"lines": grid_lines(xs, ys, Z)} if wireframe else {"filled": True, "legend": "colorbar"}
     return Scene(
-        view="mesh",
-        title=title or f"mesh: {name} on a {len(xs)}x{len(ys)} grid",
+        view=view,
+        title=title or f"{view}: {name} on a {len(xs)}x{len(ys)} grid",
         dims=3,
         bounds=_bounds(xs, ys, Z),
-        lines=grid_lines(xs, ys, Z),
         faces=grid_faces(xs, ys, Z),
         color_range=(float(np.nanmin(Z)), float(np.nanmax(Z))),
         info={"function": name, "grid": (len(xs), len(ys)), "Z": Z, "xs": xs, "ys": ys},
+        **style,
     )
+
+
+def mesh_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None) -> Scene:
+    """Wireframe of the surface on the grid ``Z[j, i] = S(xs[i], ys[j])``, hidden lines removed."""
+    return _grid_scene("mesh", xs, ys, Z, name, title, wireframe=True)
 
 
 def surf_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None) -> Scene:
     """The grid surface filled, coloured by height (colour bar legend), hidden parts removed."""
-    xs, ys, Z = _grid_check(xs, ys, Z)
-    if not np.isfinite(Z).any():
-        return empty_scene("the surface is undefined on this grid", title="surf")
-    return Scene(
-        view="surf",
-        title=title or f"surf: {name} on a {len(xs)}x{len(ys)} grid",
-        dims=3,
-        bounds=_bounds(xs, ys, Z),
-        faces=grid_faces(xs, ys, Z),
-        filled=True,
-        color_range=(float(np.nanmin(Z)), float(np.nanmax(Z))),
-        legend="colorbar",
-        info={"function": name, "grid": (len(xs), len(ys)), "Z": Z, "xs": xs, "ys": ys},
-    )
+    return _grid_scene("surf", xs, ys, Z, name, title, wireframe=False)
 
 
 def contour_levels(zmin: float, zmax: float, max_levels: int = MAX_LEVELS) -> np.ndarray:
