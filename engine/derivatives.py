@@ -32,12 +32,16 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     smallest errors of all estimators (4–8 × below ``renka`` at 10⁴–10⁵ sites).
 
 ``rbf`` — a local polyharmonic spline (r³ + quadratic) through the site and its 40 nearest
-    sites, differentiated at the site (:func:`estimate_polyharmonic`): the most accurate on
-    sparse data (up to about 200 sites), at some 30 times the cost of ``cubic``.
+    sites, differentiated at the site (:func:`estimate_polyharmonic`); at some 30 times the cost
+    of ``cubic``.
 
-``auto`` — the default: ``rbf`` up to ``AUTO_SPLINE_LIMIT`` sites, ``cubic`` above, the
-    measured crossover. ``benchmarks/RESULTS.md`` has the measurements behind every ``k`` and
-    the limit.
+``multiquadric`` — a global Hardy multiquadric (+ quadratic) interpolant through all sites, its
+    shape chosen by leave-one-out cross-validation (:mod:`engine.multiquadric`): by far the
+    most accurate on sparse data (on table1 and halton:100 it comes within a few per cent of
+    exact gradients), but dense and O(n³).
+
+``auto`` — the default: ``multiquadric`` up to ``AUTO_GLOBAL_LIMIT`` sites, ``cubic`` above.
+    ``benchmarks/RESULTS.md`` has the measurements behind every ``k`` and the limit.
 
 Sites whose fit is rank deficient (fewer sites than unknowns, or neighbours on a line) fall back
 to the next lower degree (cubic → quadratic → plane), so every site gets finite derivatives.
@@ -49,6 +53,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from engine.lstsq import solve_stacked
+from engine.multiquadric import IllConditionedError, estimate_multiquadric
 from engine.triangulation import Triangulation
 
 #: a fit whose reciprocal condition number is below this is treated as rank deficient
@@ -326,19 +331,27 @@ def _solve_or_lstsq(system: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         return np.stack([np.linalg.lstsq(s, r, rcond=None)[0] for s, r in zip(system, rhs)])
 
 
-#: up to this many sites ``auto`` uses the local spline, above it the weighted cubic
-#: (measured crossover on halton:N: the spline is better up to 200 sites, the cubic from 300)
-AUTO_SPLINE_LIMIT = 250
+#: up to this many sites ``auto`` uses the global multiquadric, above it the weighted cubic.
+#: Measured on halton:N, six functions (benchmarks/RESULTS.md): the multiquadric has the smaller
+#: max error on 5 of 6 at N = 150 and 250, on 3 of 6 at 400 and 2 of 6 at 600 (its best shapes
+#: become too ill-conditioned to trust as N grows); it costs 0.1 s at 250 and 0.13 s at 300
+#: sites against a few ms for the cubic fit
+AUTO_GLOBAL_LIMIT = 300
 
 
 def estimate_auto(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The default: :func:`estimate_polyharmonic` (r³ + quadratic, k = 40) for up to ``AUTO_SPLINE_LIMIT``
-    sites, :func:`estimate_weighted` (cubic, k = 17) above.
+    """The default: :func:`engine.multiquadric.estimate_multiquadric` (global, shape by
+    cross-validation) for up to ``AUTO_GLOBAL_LIMIT`` sites, :func:`estimate_weighted` (cubic,
+    k = 17) above.
 
-    Measured (benchmarks/RESULTS.md, halton:N for N = 100 … 5000): on sparse data (up to
-    about 200 sites) the spline's gradients give the smaller surface errors; from about 300
-    sites the cubic fit is more accurate on most functions, and some 30 times cheaper.
+    Sparse data starves every local fit, and there the global interpolant's gradients are
+    the closest to exact; from a few hundred sites on the local cubic is nearly as accurate
+    at a small fraction of the O(n³) cost. Where no multiquadric system is well conditioned
+    (sites a rounding error apart), the cubic fit is used at any size.
     """
-    if triangulation.npoints <= AUTO_SPLINE_LIMIT:
-        return estimate_polyharmonic(triangulation, z, k=SPLINE_NEIGHBOURS, power=3, degree=2)
+    if triangulation.npoints <= AUTO_GLOBAL_LIMIT:
+        try:
+            return estimate_multiquadric(triangulation, z)
+        except IllConditionedError:  # nearly coincident sites: every shape is singular
+            pass
     return estimate_weighted(triangulation, z, k=CUBIC_NEIGHBOURS, degree=3)

@@ -8,7 +8,7 @@ from __future__ import annotations
 from functools import partial
 
 from engine.derivatives import (
-    AUTO_SPLINE_LIMIT,
+    AUTO_GLOBAL_LIMIT,
     CUBIC_NEIGHBOURS,
     LSQ_MIN_RCOND,
     LSQ_MIN_SITES,
@@ -20,6 +20,7 @@ from engine.derivatives import (
     estimate_weighted,
 )
 from engine.hooks import hookimpl
+from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate_multiquadric
 from engine.types import DerivativeEstimator
 
 
@@ -45,8 +46,7 @@ ESTIMATORS = (
         estimate=partial(estimate_weighted, k=CUBIC_NEIGHBOURS, degree=3),
         label="Renka weighted cubic",
         description="Inverse-distance-weighted cubic through the site over its nearest sites "
-        "(Renka 1999, CSHEP2D). As accurate as rbf from about a thousand sites up, and ten "
-        "times faster.",
+        "(Renka 1999, CSHEP2D). The default above a few hundred sites.",
         parameters={"k": CUBIC_NEIGHBOURS, "degree": 3},
     ),
     DerivativeEstimator(
@@ -54,22 +54,31 @@ ESTIMATORS = (
         estimate=partial(estimate_polyharmonic, k=SPLINE_NEIGHBOURS, power=3, degree=2),
         label="Local polyharmonic spline",
         description="Cubic polyharmonic spline (r^3 + quadratic) through the site and its nearest "
-        "sites, differentiated at the site. Most accurate on sparse data; about 0.1 ms a site.",
+        "sites, differentiated at the site; about 0.1 ms a site.",
         parameters={"k": SPLINE_NEIGHBOURS, "kernel": "r^3", "degree": 2},
+    ),
+    DerivativeEstimator(
+        name="multiquadric",
+        estimate=estimate_multiquadric,
+        label="Global multiquadric",
+        description="Hardy's multiquadric (+ quadratic) interpolant through all sites, its shape chosen "
+        f"by leave-one-out cross-validation (Rippa 1999), differentiated at the sites. Most accurate "
+        f"on sparse data; dense O(n^3), up to {MQ_MAX_SITES} sites.",
+        parameters={"shape_range": SHAPE_RANGE, "max_sites": MQ_MAX_SITES, "tail": "quadratic"},
     ),
     DerivativeEstimator(
         name="auto",
         estimate=estimate_auto,
-        label="Auto (rbf, cubic when large)",
-        description=f"The default: rbf up to {AUTO_SPLINE_LIMIT} sites (sparse data, where it is the most "
-        "accurate), cubic above (more accurate there, and 30 times cheaper).",
-        parameters={"rbf_up_to": AUTO_SPLINE_LIMIT},
+        label="Auto (multiquadric, cubic when large)",
+        description=f"The default: multiquadric up to {AUTO_GLOBAL_LIMIT} sites (sparse data, where it is "
+        "the most accurate), cubic above (nearly as accurate there, and far cheaper).",
+        parameters={"multiquadric_up_to": AUTO_GLOBAL_LIMIT},
     ),
 )
 
 
 @hookimpl
 def bezsurf_derivative_estimators(register):
-    """Register ``lsq``, ``renka``, ``cubic``, ``rbf`` and ``auto``."""
+    """Register ``lsq``, ``renka``, ``cubic``, ``rbf``, ``multiquadric`` and ``auto``."""
     for estimator in ESTIMATORS:
         register(estimator)

@@ -12,12 +12,12 @@ import engine
 #: max errors of the default (auto + bezier-c1) on table1, 33 x 33 grid, as measured when the
 #: default was chosen (benchmarks/RESULTS.md); a change that makes any of them worse fails here
 COMMITTED_MAX_ERRORS = {
-    "franke": 0.08229,
-    "cliff": 0.03886,
-    "saddle": 0.02545,
-    "gentle": 0.005752,
-    "steep": 0.01653,
-    "sphere": 0.006169,
+    "franke": 0.077677,
+    "cliff": 0.038466,
+    "saddle": 0.018335,
+    "gentle": 0.0023488,
+    "steep": 0.015944,
+    "sphere": 0.0020638,
 }
 
 
@@ -45,6 +45,35 @@ def test_default_is_at_least_as_good_as_scipy_on_five_of_six_functions():
         ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f).max_error
         wins.append(ours <= clough_tocher_max_error(x, y, f))
     assert sum(wins) >= 5, wins
+
+
+def reference_errors(x, y, f, grid=33):
+    """Max and RMS errors of scipy's CT and matplotlib's min_E on the nodes inside the hull."""
+    mtri = pytest.importorskip("matplotlib.tri")
+    X, Y = np.meshgrid(np.linspace(x.min(), x.max(), grid), np.linspace(y.min(), y.max(), grid))
+    truth = f(X, Y)
+    ct = CloughTocher2DInterpolator(np.column_stack([x, y]), f(x, y))(X, Y)
+    tri = mtri.Triangulation(x, y)
+    min_e = np.ma.filled(mtri.CubicTriInterpolator(tri, f(x, y), kind="min_E")(X, Y), np.nan)
+    out = {}
+    for name, values in (("ct", ct), ("min_E", min_e)):
+        err = np.abs(values - truth)
+        err = err[np.isfinite(err)]
+        out[name] = (float(err.max()), float(np.sqrt(np.mean(err * err))))
+    return out
+
+
+def test_default_beats_scipy_and_matplotlib_on_five_of_six_functions_in_max_and_rms():
+    """The issue's target on the paper's data: better than both CT and min_E, max and RMS."""
+    x, y = engine.datasets.table1()
+    wins_max = wins_rms = 0
+    for name in COMMITTED_MAX_ERRORS:
+        f = engine.functions()[name]
+        ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f, grid=33)
+        refs = reference_errors(x, y, f)
+        wins_max += ours.max_error < min(r[0] for r in refs.values())
+        wins_rms += ours.rms_error < min(r[1] for r in refs.values())
+    assert wins_max >= 5 and wins_rms >= 5, (wins_max, wins_rms)
 
 
 def test_errors_grid_is_validated():

@@ -8,7 +8,7 @@ from scipy.interpolate import CloughTocher2DInterpolator
 
 import engine
 
-ESTIMATORS = ["lsq", "renka", "cubic", "rbf", "auto"]
+ESTIMATORS = ["lsq", "renka", "cubic", "rbf", "multiquadric", "auto"]
 SCHEMES = ["bezier", "bezier-c1", "clough-tocher"]
 
 
@@ -56,7 +56,7 @@ def test_quadratics_are_reproduced_everywhere_in_the_hull(estimator, scheme):
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
-@pytest.mark.parametrize("estimator", ["lsq", "cubic", "rbf"])
+@pytest.mark.parametrize("estimator", ["lsq", "cubic", "rbf", "multiquadric"])
 def test_cubics_are_not_reproduced(estimator, scheme):
     """Guards the quadratic test: it must be able to fail."""
     x, y = engine.datasets.uniform(70, seed=11)

@@ -1,0 +1,213 @@
+"""Derivatives from a global Hardy multiquadric interpolant, its shape chosen by cross-validation.
+
+On sparse data (tens to a few hundred sites) every local fit is starved: a quadratic or cubic
+over the nearest 13–40 sites reaches across much of the domain anyway. A global radial-basis
+interpolant uses every site, and Franke's (1982) comparison of scattered-data methods found
+Hardy's multiquadric the most accurate of all. This module builds it and differentiates it at the
+sites.
+
+The interpolant (unit coordinates, ``φ_ε(r) = sqrt(1 + ε² r²)``):
+
+.. math::
+
+    s(p) = \\sum_j \\lambda_j\\, \\varphi_\\varepsilon(|p - p_j|) + \\pi(p), \\qquad
+    s(p_i) = z_i, \\qquad \\sum_j \\lambda_j\\, q(p_j) = 0 \\ \\text{for } q \\in \\Pi_2,
+
+with ``π`` a quadratic: the bordered symmetric system ``M = [[Φ, P], [Pᵀ, 0]]``, ``Φ_ij =
+φ_ε(|p_i − p_j|)``, ``P`` the six monomials ``1, x, y, x², xy, y²`` at the sites. The multiquadric
+is conditionally positive definite of order 1, so ``M`` is non-singular whenever the sites are
+unisolvent for ``Π_2`` (Micchelli 1986; Wendland 2005, Thm. 8.21). The quadratic tail makes the
+estimator reproduce quadratics exactly (quadratic data gives ``λ = 0``), which is the precision
+the patch schemes build on. With fewer than six sites, or sites on one conic, the tail drops to
+a plane.
+
+The shape ``ε`` decides the accuracy (large ε: sharp cones, small ε: flat, accurate but
+ill-conditioned). It is chosen from the data alone by leave-one-out cross-validation with
+Rippa's (1999) identity: the error at site ``k`` of the interpolant built without site ``k`` is
+
+.. math::
+
+    e_k = c_k / (M^{-1})_{kk}, \\qquad c = M^{-1} (z, 0),
+
+so one factorisation per ε gives all ``n`` leave-one-out errors. ``ε`` minimises ``‖e‖₂`` over a
+geometric scan of ``SHAPE_SCAN`` values, refined by golden-section search in ``log ε`` around
+the best; shapes whose system has reciprocal condition below ``MIN_RCOND`` are skipped (their
+errors would be rounding). Nothing about the true function is used.
+
+Derivatives at site ``i``, with ``d_j = p_i − p_j`` and ``φ_j = φ_ε(|d_j|)``:
+
+.. math::
+
+    \\nabla s(p_i) = \\nabla\\pi(p_i) + \\varepsilon^2 \\sum_j \\lambda_j d_j / \\varphi_j, \\qquad
+    \\nabla^2 s(p_i) = \\nabla^2\\pi + \\sum_j \\lambda_j
+        \\left(\\varepsilon^2 I / \\varphi_j - \\varepsilon^4 d_j d_j^T / \\varphi_j^3\\right).
+
+Cost: one ``O(n³)`` symmetric factorisation and inverse per shape tried (about 25), so this
+is an estimator for up to ``MAX_SITES`` sites; ``auto`` uses it up to its measured crossover
+with the local cubic fit (:data:`engine.derivatives.AUTO_GLOBAL_LIMIT`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from engine.triangulation import Triangulation
+
+#: the dense system has (n + 6)² entries and costs O(n³) per shape: above this, a clear error
+MAX_SITES = 2000
+#: the coarse scan of shapes, in unit coordinates (the sites span about [-0.5, 0.5]²): from
+#: nearly flat (ε r ≈ 0.05 across the data) to sharp cones (ε r ≈ 60)
+SHAPE_RANGE = (0.04, 40.0)
+SHAPE_SCAN = 16
+#: golden-section steps after the scan (each narrows the bracket by 0.618)
+SHAPE_REFINE = 10
+#: systems worse conditioned than this are not trusted. The flattest shapes are often the most
+#: accurate, but their solution amplifies rounding in the coordinates: UTM-like data shifted by
+#: (5e5, 4e6) m, whose unit coordinates carry 1e-10 rounding, changed the surface by 1e-6 at
+#: 1e-14 and by 3e-9 at 1e-11, at a cost of 0.04 in mean log10 error on table1 and none on halton:100
+MIN_RCOND = 1e-11
+
+
+class IllConditionedError(ValueError):
+    """No shape parameter gives a trustworthy system (e.g. sites a rounding error apart)."""
+
+
+def estimate_multiquadric(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients (n, 2) and Hessians (n, 3) of the global multiquadric interpolant at the sites
+    (unit coordinates), its shape chosen by leave-one-out cross-validation."""
+    fit = fit_multiquadric(triangulation.unit_points, z)
+    return fit.derivatives()
+
+
+class MultiquadricFit:
+    """A solved multiquadric interpolant: centres, shape ε, weights λ and polynomial tail."""
+
+    def __init__(self, points: np.ndarray, shape: float, weights: np.ndarray, tail: np.ndarray, loo_rms: float):
+        self.points = points
+        self.shape = shape
+        self.weights = weights
+        self.tail = tail  # coefficients of 1, x, y[, x², xy, y²]
+        self.loo_rms = loo_rms
+
+    def __call__(self, at: np.ndarray) -> np.ndarray:
+        """Values of the interpolant at the points ``at`` (m, 2)."""
+        d = at[:, None, :] - self.points[None, :, :]
+        phi = np.sqrt(1.0 + self.shape**2 * (d * d).sum(axis=2))
+        return phi @ self.weights + self._tail_basis(at) @ self.tail
+
+    def derivatives(self, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """∇s (m, 2) and (s_xx, s_xy, s_yy) (m, 3) at the points ``at`` (m, 2), by default the
+        centres (formulas in the module docstring)."""
+        at = self.points if at is None else at
+        eps2 = self.shape * self.shape
+        d = at[:, None, :] - self.points[None, :, :]  # d_ij = p_i − p_j
+        phi = np.sqrt(1.0 + eps2 * (d * d).sum(axis=2))
+        lam_phi = self.weights[None, :] / phi  # λ_j / φ_ij
+        gradients = eps2 * np.einsum("ij,ijd->id", lam_phi, d)
+        lam_phi3 = lam_phi / (phi * phi)
+        isotropic = eps2 * lam_phi.sum(axis=1)
+        hessians = np.stack(
+            [
+                isotropic - eps2 * eps2 * np.einsum("ij,ij->i", lam_phi3, d[..., 0] ** 2),
+                -eps2 * eps2 * np.einsum("ij,ij->i", lam_phi3, d[..., 0] * d[..., 1]),
+                isotropic - eps2 * eps2 * np.einsum("ij,ij->i", lam_phi3, d[..., 1] ** 2),
+            ],
+            axis=1,
+        )
+        x, y = at[:, 0], at[:, 1]
+        t = self.tail
+        gradients[:, 0] += t[1]
+        gradients[:, 1] += t[2]
+        if len(t) == 6:
+            gradients[:, 0] += 2 * t[3] * x + t[4] * y
+            gradients[:, 1] += t[4] * x + 2 * t[5] * y
+            hessians += np.array([2 * t[3], t[4], 2 * t[5]])
+        return gradients, hessians
+
+    def _tail_basis(self, at: np.ndarray) -> np.ndarray:
+        x, y = at[:, 0], at[:, 1]
+        return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])[:, : len(self.tail)]
+
+
+def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+    """Solve for the interpolant with the cross-validated shape (see the module docstring)."""
+    n = len(points)
+    if n > MAX_SITES:
+        raise ValueError(
+            f"the multiquadric estimator solves one dense system over all sites and is meant for "
+            f"up to {MAX_SITES} sites; got {n}. Use 'cubic' (or 'auto', which switches to it)"
+        )
+    squared = ((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)
+    tail = _tail_columns(points)
+    rhs = np.concatenate([z, np.zeros(tail.shape[1])])
+    tried: dict[float, tuple[float, np.ndarray] | None] = {}
+
+    def loo(log_shape: float) -> float:
+        """Rippa's leave-one-out RMS error for ε = exp(log_shape); inf if untrustworthy."""
+        if log_shape not in tried:
+            tried[log_shape] = _solve(squared, tail, rhs, float(np.exp(log_shape)))
+        result = tried[log_shape]
+        return np.inf if result is None else result[0]
+
+    scan = np.linspace(np.log(SHAPE_RANGE[0]), np.log(SHAPE_RANGE[1]), SHAPE_SCAN)
+    errors = np.array([loo(s) for s in scan])
+    if not np.isfinite(errors).any():
+        raise IllConditionedError(
+            f"multiquadric: no shape parameter gives a system with reciprocal condition ≥ {MIN_RCOND:g} "
+            "for these sites (are some of them nearly coincident?); use 'cubic' or 'auto'"
+        )
+    best = int(np.argmin(errors))
+    lo, hi = scan[max(best - 1, 0)], scan[min(best + 1, SHAPE_SCAN - 1)]
+    golden = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
+    for _ in range(SHAPE_REFINE):  # golden-section search for the minimum in [lo, hi]
+        if loo(a) <= loo(b):
+            hi, b = b, a
+            a = hi - golden * (hi - lo)
+        else:
+            lo, a = a, b
+            b = lo + golden * (hi - lo)
+    log_shape = min((s for s in tried if tried[s] is not None), key=lambda s: tried[s][0])
+    loo_rms, solution = tried[log_shape]
+    return MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms)
+
+
+def _tail_columns(points: np.ndarray) -> np.ndarray:
+    """The polynomial tail at the sites: quadratic if the sites are unisolvent for it, else linear."""
+    x, y = points[:, 0], points[:, 1]
+    quadratic = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
+    if len(x) >= 6:
+        singular = np.linalg.svd(quadratic, compute_uv=False)
+        if singular[-1] > 1e-8 * singular[0]:
+            return quadratic
+    return quadratic[:, :3]
+
+
+def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
+    """``(loo_rms, c)`` for one shape via a symmetric indefinite (Bunch–Kaufman) factorisation
+    and inverse; ``None`` when its reciprocal condition is below ``MIN_RCOND``."""
+    n, m = len(squared), tail.shape[1]
+    system = np.zeros((n + m, n + m))
+    system[:n, :n] = np.sqrt(1.0 + shape * shape * squared)
+    system[:n, n:] = tail
+    system[n:, :n] = tail.T
+    norm = np.abs(system).sum(axis=0).max()
+    lwork = int(lapack.dsytrf_lwork(n + m)[0])
+    factor, pivots, info = lapack.dsytrf(system, lower=1, lwork=max(lwork, 1), overwrite_a=1)
+    if info != 0:
+        return None
+    rcond, info = lapack.dsycon(factor, pivots, norm, lower=1)
+    if info != 0 or not rcond >= MIN_RCOND:
+        return None
+    inverse, info = lapack.dsytrs(factor, pivots, np.eye(n + m), lower=1)  # M⁻¹ (faster than dsytri)
+    if info != 0:
+        return None
+    solution, info = lapack.dsytrs(factor, pivots, rhs, lower=1)  # backward stable, unlike M⁻¹ rhs
+    if info != 0:
+        return None
+    diagonal = np.diag(inverse)[:n]
+    if np.any(diagonal == 0) or not np.all(np.isfinite(solution)):
+        return None
+    errors = solution[:n] / diagonal
+    return float(np.sqrt(np.mean(errors * errors))), solution

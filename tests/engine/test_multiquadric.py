@@ -1,0 +1,126 @@
+"""The global multiquadric estimator: Rippa's leave-one-out identity, its derivatives, its
+limits, and the accuracy that makes it the default on sparse data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import engine
+from engine import multiquadric
+from engine.multiquadric import IllConditionedError, fit_multiquadric
+
+
+def unit_sites(n, seed=0):
+    x, y = engine.datasets.halton(n, seed=seed)
+    return np.column_stack([x, y]) - 0.5
+
+
+def test_fit_interpolates_the_data():
+    p = unit_sites(60)
+    z = np.sin(3 * p[:, 0]) * np.cos(2 * p[:, 1])
+    fit = fit_multiquadric(p, z)
+    assert np.max(np.abs(fit(p) - z)) < 1e-9
+
+
+def test_rippa_identity_equals_refitting_without_each_site():
+    """loo_rms must be the RMS of the errors of the interpolants built without site k."""
+    p = unit_sites(30)
+    z = np.exp(p[:, 0]) * np.sin(2 * p[:, 1])
+    fit = fit_multiquadric(p, z)
+    errors = []
+    for k in range(len(p)):
+        keep = np.arange(len(p)) != k
+        partial = fixed_shape_fit(p[keep], z[keep], fit.shape)
+        errors.append(partial(p[k : k + 1])[0] - z[k])
+    assert fit.loo_rms == pytest.approx(np.sqrt(np.mean(np.square(errors))), rel=1e-5)
+
+
+def test_chosen_shape_minimises_the_leave_one_out_error_over_the_scan():
+    p = unit_sites(50, seed=2)
+    z = engine.functions()["franke"](p[:, 0] + 0.5, p[:, 1] + 0.5)
+    fit = fit_multiquadric(p, z)
+    squared = ((p[:, None, :] - p[None, :, :]) ** 2).sum(axis=2)
+    rhs = np.concatenate([z, np.zeros(6)])
+    for shape in np.geomspace(*multiquadric.SHAPE_RANGE, 40):
+        result = multiquadric._solve(squared, multiquadric._tail_columns(p), rhs, shape)
+        if result is not None:
+            assert fit.loo_rms <= result[0] * (1 + 1e-9)
+
+
+def fixed_shape_fit(p, z, shape):
+    squared = ((p[:, None, :] - p[None, :, :]) ** 2).sum(axis=2)
+    _, solution = multiquadric._solve(squared, multiquadric._tail_columns(p), np.concatenate([z, np.zeros(6)]), shape)
+    return multiquadric.MultiquadricFit(p, shape, solution[: len(p)], solution[len(p) :], 0.0)
+
+
+def test_derivatives_match_finite_differences_of_the_interpolant():
+    """At a well-conditioned shape (so that differences of values are not rounding)."""
+    p = unit_sites(40, seed=4)
+    z = np.cos(2 * p[:, 0] + p[:, 1]) + p[:, 0] * p[:, 1] ** 2
+    fit = fixed_shape_fit(p, z, 3.0)
+    at = np.array([[0.1, -0.2], [0.3, 0.25], [-0.35, 0.05]])
+    g, h = fit.derivatives(at)
+    step = 1e-5
+    ex, ey = np.array([step, 0.0]), np.array([0.0, step])
+    fd_gx = (fit(at + ex) - fit(at - ex)) / (2 * step)
+    fd_gy = (fit(at + ey) - fit(at - ey)) / (2 * step)
+    np.testing.assert_allclose(g, np.column_stack([fd_gx, fd_gy]), atol=1e-7)
+    gxp, _ = fit.derivatives(at + ex)
+    gxm, _ = fit.derivatives(at - ex)
+    gyp, _ = fit.derivatives(at + ey)
+    gym, _ = fit.derivatives(at - ey)
+    fd_h = np.column_stack([(gxp[:, 0] - gxm[:, 0]), (gyp[:, 0] - gym[:, 0]), (gyp[:, 1] - gym[:, 1])]) / (2 * step)
+    np.testing.assert_allclose(h, fd_h, atol=1e-5)
+
+
+def test_quadratic_data_gives_exact_derivatives():
+    p = unit_sites(25, seed=5)
+    q = lambda x, y: 0.3 - x + 2 * y + 1.5 * x * x - 0.7 * x * y + 0.2 * y * y  # noqa: E731
+    g, h = fit_multiquadric(p, q(p[:, 0], p[:, 1])).derivatives()
+    np.testing.assert_allclose(g[:, 0], -1 + 3 * p[:, 0] - 0.7 * p[:, 1], atol=1e-9)
+    np.testing.assert_allclose(g[:, 1], 2 - 0.7 * p[:, 0] + 0.4 * p[:, 1], atol=1e-9)
+    np.testing.assert_allclose(h, np.tile([3.0, -0.7, 0.4], (len(p), 1)), atol=1e-7)
+
+
+@pytest.mark.parametrize("n", [3, 4, 5])
+def test_fewer_than_six_sites_fall_back_to_a_linear_tail(n):
+    x, y = engine.datasets.halton(n)
+    surf = engine.reconstruct(x, y, 1 + 2 * x - y, estimator="multiquadric")
+    np.testing.assert_allclose(surf.gradients, np.tile([2.0, -1.0], (n, 1)), atol=1e-9)
+
+
+def test_too_many_sites_is_a_clear_error():
+    x, y = engine.datasets.halton(multiquadric.MAX_SITES + 1)
+    with pytest.raises(ValueError, match=f"up to {multiquadric.MAX_SITES} sites; got {multiquadric.MAX_SITES + 1}"):
+        engine.reconstruct(x, y, x, estimator="multiquadric")
+
+
+def test_nearly_coincident_sites_are_refused_and_auto_falls_back_to_cubic():
+    x, y = engine.datasets.table1()
+    x, y = np.append(x, x[3] + 1e-8), np.append(y, y[3])
+    z = np.sin(3 * x) + y
+    with pytest.raises(IllConditionedError, match="nearly coincident"):
+        fit_multiquadric(np.column_stack([x, y]), z)
+    auto = engine.reconstruct(x, y, z)
+    cubic = engine.reconstruct(x, y, z, estimator="cubic")
+    np.testing.assert_array_equal(auto.gradients, cubic.gradients)
+    assert auto.residual() < 1e-12
+
+
+@pytest.mark.parametrize("spec", ["table1", "halton:100"])
+def test_gradients_are_closer_to_exact_than_every_local_estimator_on_sparse_data(spec):
+    """The reason it is the default up to AUTO_GLOBAL_LIMIT sites: its gradients have the
+    smallest RMS error of all estimators on at least five of the six functions (on table1
+    the local spline is 0.5 % closer on the cliff's tanh front)."""
+    x, y = engine.datasets.sites(spec)
+    best = []
+    for name in ("franke", "cliff", "saddle", "gentle", "steep", "sphere"):
+        f = engine.functions()[name]
+        exact = np.column_stack(f.gradient(x, y))
+        errors = {
+            est: np.sqrt(np.mean((engine.reconstruct(x, y, f(x, y), estimator=est).gradients - exact) ** 2))
+            for est in ("lsq", "renka", "cubic", "rbf", "multiquadric")
+        }
+        best.append(min(errors, key=errors.get))
+    assert best.count("multiquadric") >= 5, best
