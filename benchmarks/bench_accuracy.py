@@ -44,7 +44,7 @@ LARGE_SETS = ("uniform:10000", "uniform:100000")
 CUBIC_KS = (10, 13, 17, 20, 25)
 RBF_KS = (20, 30, 40, 50)
 SCAN_SETS = ("table1", "halton:100", "halton:1000", "uniform:10000")
-CROSSOVER_NS = (100, 150, 200, 300, 500, 1000, 2000, 5000)
+CROSSOVER_NS = (100, 150, 200, 300, 400, 500, 1000)
 REFERENCES_SMALL = ("scipy CT", "mpl min_E", "mpl geom", "scipy RBF tps")
 REFERENCES_LARGE = ("scipy CT", "mpl min_E")
 
@@ -199,25 +199,30 @@ def scan_parameters(sets: tuple[str, ...], cubic_ks, rbf_ks, console: Console) -
 
 
 def scan_crossover(ns, console: Console) -> dict:
-    """Where ``auto`` should switch from ``rbf`` to ``cubic``: both on halton:N (default scheme),
-    mean log10 max / RMS error over the six functions and on how many functions cubic wins."""
-    from engine.derivatives import AUTO_SPLINE_LIMIT
+    """Where ``auto`` should switch from the global ``multiquadric`` to the local ``cubic``:
+    both on halton:N (default scheme), mean log10 max / RMS error over the six functions, on
+    how many functions cubic wins, and the mean build time of each."""
+    from engine.derivatives import AUTO_GLOBAL_LIMIT
 
     rows = []
     for n in ns:
         x, y = engine.datasets.halton(n)
-        errs = {est: [engine.errors(engine.reconstruct(x, y, f(x, y), estimator=est), f, grid=GRID)
-                      for f in engine.functions().values()] for est in ("cubic", "rbf")}
-        row = {"n": n}
+        errs, seconds = {}, {}
+        for est in ("cubic", "multiquadric"):
+            start = time.perf_counter()
+            surfs = [(engine.reconstruct(x, y, f(x, y), estimator=est), f) for f in engine.functions().values()]
+            seconds[est] = (time.perf_counter() - start) / len(surfs)
+            errs[est] = [engine.errors(surf, f, grid=GRID) for surf, f in surfs]
+        row = {"n": n, "seconds": seconds}
         for est, es in errs.items():
             row[est] = {"max": float(np.mean([math.log10(e.max_error) for e in es])),
                         "rms": float(np.mean([math.log10(e.rms_error) for e in es]))}
-        row["cubic_wins_max"] = sum(a.max_error < b.max_error for a, b in zip(errs["cubic"], errs["rbf"]))
-        row["cubic_wins_rms"] = sum(a.rms_error < b.rms_error for a, b in zip(errs["cubic"], errs["rbf"]))
-        row["auto_uses"] = "rbf" if n <= AUTO_SPLINE_LIMIT else "cubic"
+        row["cubic_wins_max"] = sum(a.max_error < b.max_error for a, b in zip(errs["cubic"], errs["multiquadric"]))
+        row["cubic_wins_rms"] = sum(a.rms_error < b.rms_error for a, b in zip(errs["cubic"], errs["multiquadric"]))
+        row["auto_uses"] = "multiquadric" if n <= AUTO_GLOBAL_LIMIT else "cubic"
         rows.append(row)
         console.log(f"crossover halton:{n} done")
-    return {"limit": AUTO_SPLINE_LIMIT, "rows": rows}
+    return {"limit": AUTO_GLOBAL_LIMIT, "rows": rows}
 
 
 # --------------------------------------------------------------------------- output
@@ -297,14 +302,18 @@ def print_scan(console: Console, scan: dict) -> None:
 
 
 def print_crossover(console: Console, cross: dict) -> None:
-    console.print(f"\n[bold]auto's switch from rbf to cubic[/bold] (halton:N, scheme {engine.DEFAULT_SCHEME}; "
-                  f"committed AUTO_SPLINE_LIMIT = {cross['limit']}): mean log10 error over six functions")
+    console.print(f"\n[bold]auto's switch from multiquadric (mq) to cubic[/bold] (halton:N, scheme "
+                  f"{engine.DEFAULT_SCHEME}; committed AUTO_GLOBAL_LIMIT = {cross['limit']}): mean log10 error "
+                  "over six functions, build seconds per function")
     table = Table()
-    for col in ("n", "cubic max", "rbf max", "cubic rms", "rbf rms", "cubic wins max", "cubic wins rms", "auto uses"):
+    for col in ("n", "cubic max", "mq max", "cubic rms", "mq rms", "cubic wins max", "cubic wins rms",
+                "cubic s", "mq s", "auto uses"):
         table.add_column(col, justify="right")
     for r in cross["rows"]:
-        table.add_row(str(r["n"]), f"{r['cubic']['max']:.3f}", f"{r['rbf']['max']:.3f}", f"{r['cubic']['rms']:.3f}",
-                      f"{r['rbf']['rms']:.3f}", f"{r['cubic_wins_max']}/6", f"{r['cubic_wins_rms']}/6", r["auto_uses"])
+        table.add_row(str(r["n"]), f"{r['cubic']['max']:.3f}", f"{r['multiquadric']['max']:.3f}",
+                      f"{r['cubic']['rms']:.3f}", f"{r['multiquadric']['rms']:.3f}", f"{r['cubic_wins_max']}/6",
+                      f"{r['cubic_wins_rms']}/6", f"{r['seconds']['cubic']:.3g}",
+                      f"{r['seconds']['multiquadric']:.3g}", r["auto_uses"])
     console.print(table)
 
 
@@ -361,13 +370,15 @@ def markdown(results: list[dict], scan: dict | None, cross: dict | None = None) 
                     out.append(f"| {family} k={x['k']}{star} | " + " | ".join(cells) + " |")
             out.append("")
     if cross:
-        out.append(f"#### auto's switch from rbf to cubic (halton:N, scheme {engine.DEFAULT_SCHEME}; committed "
-                   f"AUTO_SPLINE_LIMIT = {cross['limit']}): mean log10 error over six functions\n")
-        out.append("| n | cubic max | rbf max | cubic RMS | rbf RMS | cubic wins (max) | cubic wins (RMS) | auto uses |")
-        out.append("|---:|---:|---:|---:|---:|---:|---:|---|")
+        out.append(f"#### auto's switch from multiquadric (mq) to cubic (halton:N, scheme {engine.DEFAULT_SCHEME}; "
+                   f"committed AUTO_GLOBAL_LIMIT = {cross['limit']}): mean log10 error over six functions, "
+                   "build seconds per function\n")
+        out.append("| n | cubic max | mq max | cubic RMS | mq RMS | cubic wins (max) | cubic wins (RMS) | cubic s | mq s | auto uses |")
+        out.append("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
         for r in cross["rows"]:
-            out.append(f"| {r['n']} | {r['cubic']['max']:.3f} | {r['rbf']['max']:.3f} | {r['cubic']['rms']:.3f} | "
-                       f"{r['rbf']['rms']:.3f} | {r['cubic_wins_max']}/6 | {r['cubic_wins_rms']}/6 | {r['auto_uses']} |")
+            out.append(f"| {r['n']} | {r['cubic']['max']:.3f} | {r['multiquadric']['max']:.3f} | {r['cubic']['rms']:.3f} | "
+                       f"{r['multiquadric']['rms']:.3f} | {r['cubic_wins_max']}/6 | {r['cubic_wins_rms']}/6 | "
+                       f"{r['seconds']['cubic']:.3g} | {r['seconds']['multiquadric']:.3g} | {r['auto_uses']} |")
         out.append("")
     return "\n".join(out)
 
