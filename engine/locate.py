@@ -11,14 +11,17 @@ Two locators, both vectorised over all queries:
   ``find_simplex``, which walks from the previous answer and pays O(√n) per random query.
   On a Delaunay triangulation the most-negative rule never cycles; a point beyond a hull edge is
   outside the convex hull (simplex −1, NaN values).
-* :meth:`Locator.locate_grid` for the nodes of a rectilinear grid (what every view and report
+* :meth:`Locator.scan_grid` for the nodes of a rectilinear grid (what every view and report
   evaluates): scan conversion, each grid row crossing a triangle contributes the run of nodes
-  between the triangle's edges, with no walk at all.
+  between the triangle's edges, with no walk at all, and barycentric coordinates that are
+  affine along the run. It yields bounded chunks in triangle order, so the caller evaluates
+  each chunk while it is in cache; :meth:`Locator.locate_grid` collects them for the whole grid.
 """
 
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Iterator
 
 import numpy as np
 
@@ -28,9 +31,10 @@ from engine.triangulation import Triangulation
 #: barycentric tolerance: points this far outside an edge (relative) still count as inside
 EPS = 1e-10
 #: (triangle, grid row) pairs handled per vectorised pass of the grid scan
-SCAN_CHUNK = 1 << 20
-#: grid nodes whose barycentric coordinates are computed per pass
-BARY_CHUNK = 1 << 15
+SCAN_CHUNK = 1 << 16
+#: grid nodes per chunk of :meth:`Locator.scan_grid`: about 16 arrays of this length are live
+#: while a scheme evaluates a chunk, 2 MiB at 16384, which stays in a core's L2 cache
+NODE_CHUNK = 1 << 14
 #: absolute slack (unit coordinates, extent ~1) so grid nodes on an edge are not missed
 GRID_PAD = 1e-12
 
@@ -122,9 +126,19 @@ class Locator:
 
     @cached_property
     def _scan_table(self) -> dict[str, np.ndarray]:
-        """Per triangle, its corners sorted by y (y0 ≤ y1 ≤ y2) and the inverse slopes dx/dy
-        of its edges: the grid-independent part of the scan, kept for the next grid (views
-        redraw the same surface many times). Horizontal edges get slope 0 (never used)."""
+        r"""The grid-independent part of the scan, kept for the next grid (views redraw the same
+        surface many times): 14 float64 per triangle, ~112 bytes (about 220 bytes per site).
+
+        * For the row intervals: the corners sorted by y (``x0, x1, y0, y1, y2``, with
+          :math:`y_0 \le y_1 \le y_2`) and the inverse slopes dx/dy of the edges
+          (``s01, s02, s12``); horizontal edges get slope 0 (never used).
+        * For the barycentric coordinates: the first corner :math:`V_1` of the triangle in the
+          triangulation's own vertex order (``px, py``) and the constant gradients
+          :math:`\nabla v, \nabla w` (``vx, vy, wx, wy``, :func:`engine.bezier.barycentric_gradients`),
+          so that :math:`v(P) = \nabla v\cdot(P - V_1)`, :math:`w(P) = \nabla w\cdot(P - V_1)`,
+          :math:`u = 1 - v - w`. Taken relative to a corner, the products are at most about
+          the triangle's aspect ratio and lose no digits to large coordinates.
+        """
         order = np.argsort(self.points[:, 1][self.triangles], axis=1, kind="stable")
         corner = np.take_along_axis(self.triangles, order, axis=1)
         x = [np.ascontiguousarray(self.points[corner[:, k], 0]) for k in range(3)]
@@ -134,24 +148,53 @@ class Locator:
             rise = y[b] - y[a]
             return np.where(rise > 0, (x[b] - x[a]) / np.where(rise > 0, rise, 1.0), 0.0)
 
-        return {"x0": x[0], "x1": x[1], "y0": y[0], "y1": y[1], "y2": y[2],
-                "s01": slope(0, 1), "s02": slope(0, 2), "s12": slope(1, 2)}
+        table = {"x0": x[0], "x1": x[1], "y0": y[0], "y1": y[1], "y2": y[2],
+                 "s01": slope(0, 1), "s02": slope(0, 2), "s12": slope(1, 2)}
+        first = self.points[self.triangles[:, 0]]
+        table["px"], table["py"] = np.ascontiguousarray(first[:, 0]), np.ascontiguousarray(first[:, 1])
+        for start in range(0, len(self.triangles), bezier.BUILD_CHUNK):  # bounded temporaries
+            rows = slice(start, start + bezier.BUILD_CHUNK)
+            grad = bezier.barycentric_gradients(self.points[self.triangles[rows]])
+            for name, a, d in (("vx", 1, 0), ("vy", 1, 1), ("wx", 2, 0), ("wy", 2, 1)):
+                table.setdefault(name, np.empty(len(self.triangles)))[rows] = grad[:, a, d]
+        return table
 
-    def locate_grid(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Triangle (ny·nx,) and barycentric coordinates (ny·nx, 3) of the nodes of the grid
-        ``xs × ys`` (unit coordinates, each sorted ascending), in row-major (y, x) order.
+    def scan_grid(self, xs: np.ndarray, ys: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        r"""The grid nodes inside the triangulation, in chunks: ``(nodes, simplex, bary)``.
 
-        Scan conversion: for every triangle and every grid row y_j crossing it, the row meets
-        the triangle in the interval between the crossings of two of its edges,
-        ``x = x_a + (y_j − y_a)(x_b − x_a)/(y_b − y_a)``; the grid nodes in that interval are
-        the triangle's, found by binary search in ``xs`` (by arithmetic when the axis is evenly
-        spaced, as ``numpy.linspace`` makes it). Each inside node is visited about
-        once (twice on shared edges), with no walk and no point-in-triangle tests.
+        ``xs`` and ``ys`` are the grid axes in unit coordinates, each sorted ascending; node
+        ``j·len(xs) + i`` is :math:`(x_i, y_j)`. Each chunk holds at most :data:`NODE_CHUNK`
+        nodes with their triangles and barycentric coordinates (``bary`` (m, 3), a transposed
+        view of a contiguous (3, m) array, so each coordinate is one contiguous row). The
+        chunks follow the triangles in index order, and a triangle's nodes are consecutive:
+        what a scheme gathers per node comes from a small, contiguous range of its tables.
+        A node on an edge shared by two triangles is reported by both (rare off a lattice;
+        both give the same value up to rounding, since every scheme is at least C0).
+
+        Scan conversion: every grid row :math:`y_j` crossing a triangle meets it in the interval
+        between the crossings of two of its edges,
+        :math:`x = x_a + (y_j - y_a)(x_b - x_a)/(y_b - y_a)`; the nodes in that interval are
+        the triangle's, found by index arithmetic on evenly spaced axes (binary search
+        otherwise), so there is no walk and no point-in-triangle test. Along such a *segment*
+        the barycentric coordinates are affine in :math:`x`: with :math:`x_f` the segment's
+        first node,
+
+        .. math::
+
+            v(x_i, y_j) = v(x_f, y_j) + \partial_x v\,(x_i - x_f), \qquad
+            v(x_f, y_j) = 
+abla v\cdotigl((x_f, y_j) - V_1igr),
+
+        and the same for :math:`w`, with :math:`u = 1 - v - w` (:attr:`_scan_table`). The
+        per-segment numbers are computed once per segment and spread to its nodes, instead of
+        gathering three corners per node for Cramer's rule; they agree with
+        :func:`barycentric` to a few units of rounding times the triangle's aspect ratio.
+        Segments holding no node (most of them once triangles are smaller than the grid
+        spacing) are dropped before anything per node is done.
         """
         xs = np.asarray(xs, dtype=float)
         ys = np.asarray(ys, dtype=float)
-        nx, ny = len(xs), len(ys)
-        simplex = np.full(nx * ny, -1, dtype=np.intp)
+        nx = len(xs)
         table = self._scan_table
         x_axis, y_axis = _Axis(xs), _Axis(ys)
         j0 = y_axis.first_not_below(table["y0"] - GRID_PAD)
@@ -163,22 +206,60 @@ class Locator:
             done = bounds[start - 1] if start else 0
             stop = max(int(np.searchsorted(bounds, done + SCAN_CHUNK, side="right")), start + 1)
             tris = crossing[start:stop]
+            start = stop
             r = rows[tris]
             t = np.repeat(tris, r)
             j = j0[t] + np.arange(len(t)) - np.repeat(np.cumsum(r) - r, r)
-            left, right = _row_interval(table, t, ys[j])
+            row = ys[j]
+            left, right = _row_interval(table, t, row)
             i0 = x_axis.first_not_below(left - GRID_PAD)
-            count = np.maximum(x_axis.count_not_above(right + GRID_PAD) - i0, 0)
-            first = j * nx + i0
-            node = np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-            simplex[node] = np.repeat(t, count)
-            start = stop
-        bary = np.full((nx * ny, 3), np.nan)
-        found = np.flatnonzero(simplex >= 0)
-        for start in range(0, len(found), BARY_CHUNK):  # cache-sized passes
-            nodes = found[start : start + BARY_CHUNK]
-            corners = self.points[self.triangles[simplex[nodes]]]
-            bary[nodes] = barycentric(xs[nodes % nx], ys[nodes // nx], corners)
+            count = x_axis.count_not_above(right + GRID_PAD) - i0
+            keep = np.flatnonzero(count > 0)
+            if not len(keep):
+                continue
+            t, j, row, i0, count = t[keep], j[keep], row[keep], i0[keep], count[keep]
+            # per segment: v and w at its first node, and their slopes along the row
+            x_first = xs[i0]
+            dx, dy = x_first - table["px"][t], row - table["py"][t]
+            v_slope, w_slope = table["vx"][t], table["wx"][t]
+            v_first = v_slope * dx + table["vy"][t] * dy
+            w_first = w_slope * dx + table["wy"][t] * dy
+            ends = np.cumsum(count)
+            # node p (numbered across the batch) of segment s is i0[s] + p - (ends[s] - count[s])
+            offset = ends - count
+            node_offset = j * nx + i0 - offset
+            i_offset = i0 - offset
+            first_segment = 0
+            while first_segment < len(t):  # chunks of at most NODE_CHUNK nodes
+                before = int(ends[first_segment - 1]) if first_segment else 0
+                last = max(int(np.searchsorted(ends, before + NODE_CHUNK, side="right")), first_segment + 1)
+                p = np.arange(before, int(ends[last - 1]))
+                seg = np.repeat(np.arange(first_segment, last), count[first_segment:last])
+                nodes = np.take(node_offset, seg) + p
+                step = np.take(xs, np.take(i_offset, seg) + p) - np.take(x_first, seg)
+                lam = np.empty((3, len(p)))
+                np.multiply(np.take(v_slope, seg), step, out=lam[1])
+                lam[1] += np.take(v_first, seg)
+                np.multiply(np.take(w_slope, seg), step, out=lam[2])
+                lam[2] += np.take(w_first, seg)
+                np.subtract(1.0, lam[1], out=lam[0])
+                lam[0] -= lam[2]
+                yield nodes, np.take(t, seg), lam.T
+                first_segment = last
+
+    def locate_grid(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Triangle (ny·nx,) (−1 outside the hull) and barycentric coordinates (ny·nx, 3) of
+        the nodes of the grid ``xs × ys`` (unit coordinates, each sorted ascending), in
+        row-major (y, x) order: :meth:`scan_grid` gathered into whole-grid arrays (a node on a
+        shared edge keeps the last triangle reporting it). :meth:`Surface.grid` uses the
+        chunks directly and never holds these (ny·nx, 3) arrays.
+        """
+        size = len(xs) * len(ys)
+        simplex = np.full(size, -1, dtype=np.intp)
+        bary = np.full((size, 3), np.nan)
+        for nodes, triangles, coordinates in self.scan_grid(xs, ys):
+            simplex[nodes] = triangles
+            bary[nodes] = coordinates
         return simplex, bary
 
 

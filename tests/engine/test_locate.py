@@ -37,3 +37,26 @@ def test_grid_scan_finds_every_inside_node():
     reference = tri.delaunay.find_simplex(np.column_stack([X.ravel(), Y.ravel()]))
     assert np.array_equal(simplex < 0, reference < 0)
     assert (bary[simplex >= 0] >= -1e-10).all()
+
+
+def test_grid_scan_chunks_are_grouped_by_triangle_with_cramers_coordinates(monkeypatch):
+    import engine.locate
+
+    monkeypatch.setattr(engine.locate, "NODE_CHUNK", 500)  # many chunks, split inside batches
+    x, y = engine.datasets.halton(800, seed=5)
+    tri = engine.reconstruct(x, y, x).triangulation
+    xs = -0.6 + 1.2 * (np.geomspace(1, 10, 83) - 1) / 9  # uneven: the binary-search path
+    ys = np.linspace(-0.55, 0.55, 71)
+    chunks = list(Locator(tri).scan_grid(xs, ys))
+    assert len(chunks) > 5
+    triangles = np.concatenate([simplex for _, simplex, _ in chunks])
+    assert all(len(nodes) <= 500 for nodes, _, _ in chunks)
+    assert np.all(np.diff(triangles) >= 0)  # triangle order, each triangle's nodes consecutive
+    nodes = np.concatenate([n for n, _, _ in chunks])
+    bary = np.concatenate([b for _, _, b in chunks])
+    px, py = xs[nodes % len(xs)], ys[nodes // len(xs)]
+    expected = barycentric(px, py, tri.unit_points[tri.triangles[triangles]])
+    np.testing.assert_allclose(bary, expected, rtol=0, atol=1e-12)
+    X, Y = np.meshgrid(xs, ys)
+    inside = np.flatnonzero(tri.delaunay.find_simplex(np.column_stack([X.ravel(), Y.ravel()])) >= 0)
+    np.testing.assert_array_equal(np.unique(nodes), inside)
