@@ -44,13 +44,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int,
          columns: str | None = None, drop_nan: bool = False) -> list[dict[str, Any]]:
     """One dict per (function, estimator or exact, scheme) with the measured errors; for a data
-    file only its sites are used (the values come from each function)."""
+    file only its sites are used (the values come from each function).
+
+    A combination that cannot be built (an estimator's size limit, a failing plugin) gets
+    ``max_error = None`` and its reason in ``note``, and the other rows are still measured; if
+    no combination can be built at all (bad data), the first error is raised as it is."""
     import engine
     from engine.cli.common import load_sites
 
     x, y, _ = load_sites(data, columns=columns, drop_nan=drop_nan)
     table = engine.functions()
     out: list[dict[str, Any]] = []
+    failures: list[ValueError] = []
     for name in functions:
         f = table[name]
         z = f(x, y)
@@ -63,17 +68,25 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                     "data": data,
                     "n": int(len(x)),
                 }
-                if estimator == "exact":
-                    if f.gradient is None:
-                        row.update(max_error=None, rms_error=None, note=f"{name} has no analytic gradient")
-                        out.append(row)
-                        continue
-                    surf = engine.reconstruct(x, y, z, scheme=scheme, gradients=f.gradient(x, y))
-                else:
-                    surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
+                if estimator == "exact" and f.gradient is None:
+                    row.update(max_error=None, rms_error=None, note=f"{name} has no analytic gradient")
+                    out.append(row)
+                    continue
+                try:
+                    if estimator == "exact":
+                        surf = engine.reconstruct(x, y, z, scheme=scheme, gradients=f.gradient(x, y))
+                    else:
+                        surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
+                except ValueError as exc:
+                    failures.append(exc)
+                    row.update(max_error=None, rms_error=None, note=str(exc))
+                    out.append(row)
+                    continue
                 summary = engine.errors(surf, f, grid=grid)
                 row.update(max_error=summary.max_error, rms_error=summary.rms_error)
                 out.append(row)
+    if failures and all(row["max_error"] is None for row in out):
+        raise failures[0]
     return out
 
 
@@ -105,11 +118,16 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
         table.add_column(column)
     table.add_column("max error", justify="right")
     table.add_column("RMS error", justify="right")
+    notes: list[str] = []
     for row in results:
         if row["max_error"] is None:
-            cells = ("unavailable", row.get("note", ""))
+            notes.append(row.get("note", ""))
+            cells = ("unavailable", f"note {len(notes)}")
         else:
             cells = (f"{row['max_error']:.3e}", f"{row['rms_error']:.3e}")
         style = "dim" if row["estimator"] == "exact" else None
         table.add_row(row["function"], row["estimator"], row["scheme"], *cells, style=style)
-    Console().print(table)
+    console = Console()
+    console.print(table)
+    for number, note in enumerate(notes, start=1):
+        console.print(f"note {number}: {note}", highlight=False)

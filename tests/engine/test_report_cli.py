@@ -47,3 +47,19 @@ def test_a_data_file_gives_its_sites_and_columns_can_be_chosen(capsys, tmp_path)
 def test_unknown_names_are_one_line_errors(capsys):
     assert main(["report", "--estimators", "nope"]) == 2
     assert "unknown estimator 'nope'" in capsys.readouterr().err
+
+
+def test_a_combination_that_cannot_be_built_is_reported_and_the_rest_measured(capsys, monkeypatch):
+    monkeypatch.setattr("engine.multiquadric.MAX_SITES", 50)
+    rows = run_json(capsys, "--data", "halton:60", "--functions", "gentle", "--estimators", "multiquadric,cubic")
+    by_estimator = {r["estimator"]: r for r in rows}
+    assert by_estimator["multiquadric"]["max_error"] is None
+    assert "up to 50 sites; got 60" in by_estimator["multiquadric"]["note"]
+    assert by_estimator["cubic"]["max_error"] > 0 and by_estimator["exact"]["max_error"] > 0
+
+
+def test_data_no_combination_can_use_is_one_error(capsys, tmp_path):
+    path = tmp_path / "line.csv"
+    np.savetxt(path, np.column_stack([np.arange(5.0), 2 * np.arange(5.0), np.zeros(5)]), delimiter=",")
+    assert main(["report", "--data", str(path), "--functions", "franke"]) == 2
+    assert "collinear" in capsys.readouterr().err
