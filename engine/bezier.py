@@ -43,6 +43,12 @@ Derivatives
     :math:`\partial_a P = 3 b^{(2)}_a` and :math:`P = \sum_a \lambda_a b^{(2)}_a`
     (:func:`evaluate_cubic`), so values and gradients come from the same few passes.
 
+Values only
+    Views and reports need no gradients. ``values_bezier`` & co. skip them and, for runs of
+    points in one triangle (grid nodes come grouped by triangle), convert each triangle's cubic
+    once to its power form in :math:`(v, w)` and evaluate it by Horner's rule
+    (:func:`cubic_power_form`): 18 operations a point instead of de Casteljau's 50.
+
 Storage
     :func:`build_bezier` & co. return a :class:`ControlNet`: the ordinates (ntri, 10 | 12 | 19)
     and the two barycentric gradients :math:`\nabla v, \nabla w` (ntri, 4) per triangle, all
@@ -54,6 +60,7 @@ Storage
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from math import factorial
 from typing import TYPE_CHECKING, Sequence
 
@@ -243,12 +250,19 @@ def evaluate_cubic(ordinates: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray,
 
 def _cubic_rows(ordinates: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`evaluate_cubic` on row-major data: ordinates (10, m), lam (3, m) -> (m,), (3, m)."""
+    values, linear = _cubic_value_rows(ordinates, lam)
+    linear *= 3.0
+    return values, linear
+
+
+def _cubic_value_rows(ordinates: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two de Casteljau steps: values (m,) and the linear ordinates :math:`b^{(2)}` (3, m)."""
     quadratic = _de_casteljau_step(ordinates, lam, _STEP_3_TO_2)
     linear = _de_casteljau_step(quadratic, lam, _STEP_2_TO_1)
+    del quadratic
     values = linear[0] * lam[0]
     values += linear[1] * lam[1]
     values += linear[2] * lam[2]
-    linear *= 3.0
     return values, linear
 
 
@@ -260,6 +274,119 @@ def _de_casteljau_step(ordinates: np.ndarray, lam: np.ndarray, table: np.ndarray
         out[row] += np.multiply(ordinates[b], lam[1], out=scratch)
         out[row] += np.multiply(ordinates[c], lam[2], out=scratch)
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# Values only: the power form of a cubic, for runs of points in one triangle
+# --------------------------------------------------------------------------------------------
+
+#: Exponents (p, q) of the monomials :math:`v^p w^q` of :func:`cubic_power_form`, in storage order.
+POWER_INDICES: tuple[tuple[int, int], ...] = (
+    (0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3),
+)
+
+#: Below this many points per triangle on average, values are computed point by point.
+POWER_FORM_MIN_RUN = 8
+
+
+def cubic_power_form(ordinates: dict[tuple[int, int, int], np.ndarray], out: np.ndarray | None = None) -> np.ndarray:
+    r"""The cubic Bézier triangle as a polynomial in :math:`(v, w)`, with :math:`u = 1 - v - w`.
+
+    .. math::
+
+        P(1 - v - w, v, w) = \sum_{p + q \le 3} c_{pq}\, v^p w^q, \qquad
+        c_{pq} = \frac{3!}{(3 - p - q)!\,p!\,q!}\, \bigl(\Delta_v^p \Delta_w^q b\bigr)_{300},
+
+    where :math:`(\Delta_v b)_\alpha = b_{\alpha - e_1 + e_2} - b_\alpha` and
+    :math:`(\Delta_w b)_\alpha = b_{\alpha - e_1 + e_3} - b_\alpha` are the forward differences
+    of the net: this is the Taylor expansion at :math:`V_1`, whose partial derivatives are
+    :math:`\partial_v^p \partial_w^q P(V_1) = \frac{3!}{(3 - p - q)!} \Delta_v^p \Delta_w^q b_{300}`
+    (Farin 1986, §2). The differences take 20 subtractions.
+
+    Why: evaluating the power form by Horner's rule (:func:`_horner_cubic`) takes 18
+    operations a point, de Casteljau's algorithm 50; done once per triangle, the conversion pays
+    when many points share a triangle (the nodes of a grid). All coefficients are
+    integer combinations of ordinates, so on the triangle the two forms agree to a few units
+    of rounding of :math:`\max |b|`.
+
+    Parameters
+    ----------
+    ordinates : ``{(i, j, k): array (r,)}``; a missing multi-index stands for a zero ordinate
+        (``bezier-c1``'s common cubic has no :math:`b_{111}`).
+    out : optional (10, r) array for the coefficients, in :data:`POWER_INDICES` order.
+
+    >>> b = {index: np.zeros(1) for index in CUBIC_INDICES}; b[(0, 3, 0)][0] = 1.0  # P = v**3
+    >>> cubic_power_form(b)[:, 0].tolist()
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    """
+    size = len(next(iter(ordinates.values())))
+    out = np.empty((len(POWER_INDICES), size)) if out is None else out
+    memo: dict[tuple[int, int, tuple[int, int, int]], np.ndarray | None] = {}
+
+    def difference(p: int, q: int, alpha: tuple[int, int, int]) -> np.ndarray | None:
+        key = (p, q, alpha)
+        if key not in memo:
+            if p:
+                high = difference(p - 1, q, (alpha[0] - 1, alpha[1] + 1, alpha[2]))
+                memo[key] = _subtract(high, difference(p - 1, q, alpha))
+            elif q:
+                high = difference(p, q - 1, (alpha[0] - 1, alpha[1], alpha[2] + 1))
+                memo[key] = _subtract(high, difference(p, q - 1, alpha))
+            else:
+                memo[key] = ordinates.get(alpha)
+        return memo[key]
+
+    for row, (p, q) in enumerate(POWER_INDICES):
+        d = difference(p, q, (3, 0, 0))
+        weight = factorial(3) // (factorial(3 - p - q) * factorial(p) * factorial(q))
+        if d is None:
+            out[row] = 0.0
+        else:
+            np.multiply(d, float(weight), out=out[row])
+    return out
+
+
+def _subtract(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
+    """a − b, with None for an identically zero operand."""
+    if b is None:
+        return a
+    return -b if a is None else a - b
+
+
+def _horner_cubic(c: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    r""":math:`\sum c_{pq} v^p w^q` (:data:`POWER_INDICES` order) by Horner's rule in two variables:
+    :math:`c_{00} + v(c_{10} + v(c_{20} + v c_{30})) + w\bigl(c_{01} + v(c_{11} + v c_{21})
+    + w(c_{02} + v c_{12} + w c_{03})\bigr)`, in place on three temporaries."""
+    out = c[6] * v
+    out += c[3]
+    out *= v
+    out += c[1]
+    out *= v
+    out += c[0]
+    ww = c[9] * w
+    tmp = c[8] * v
+    ww += tmp
+    ww += c[5]
+    ww *= w
+    np.multiply(c[7], v, out=tmp)
+    tmp += c[4]
+    tmp *= v
+    tmp += c[2]
+    tmp += ww
+    tmp *= w
+    out += tmp
+    return out
+
+
+def _runs(simplex: np.ndarray, min_length: int = POWER_FORM_MIN_RUN) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(starts, lengths)`` of the runs of equal consecutive triangle indices, or None when
+    they average fewer than ``min_length`` points (then a per-triangle step does not pay)."""
+    m = len(simplex)
+    changes = simplex[1:] != simplex[:-1]
+    if m == 0 or min_length * (np.count_nonzero(changes) + 1) > m:
+        return None
+    starts = np.concatenate(([0], np.flatnonzero(changes) + 1))
+    return starts, np.diff(starts, append=m)
 
 
 # --------------------------------------------------------------------------------------------
@@ -391,12 +518,52 @@ class _Query:
         self.m = len(simplex)
         self.lam = np.ascontiguousarray(bary.T)
 
-    def take(self, array: np.ndarray, columns: Sequence[int], out: np.ndarray | None = None) -> np.ndarray:
-        """Rows ``array[simplex, c]`` for each column c: (len(columns), m), one contiguous gather each."""
-        out = np.empty((len(columns), self.m)) if out is None else out
+    @cached_property
+    def runs(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(starts, lengths)`` of the runs of points in one triangle, if long (:func:`_runs`)."""
+        return _runs(self.simplex)
+
+    def take(self, array: np.ndarray, columns: Sequence[int], out: np.ndarray | None = None,
+             rows: np.ndarray | None = None) -> np.ndarray:
+        """Rows ``array[simplex, c]`` for each column c: (len(columns), m), one contiguous gather
+        each; ``rows`` (a subset of ``simplex``) gathers for those triangles instead."""
+        index = self.simplex if rows is None else rows
+        out = np.empty((len(columns), len(index))) if out is None else out
         for row, column in enumerate(columns):
-            np.take(array[:, column], self.simplex, out=out[row], mode="clip")  # indices checked above
+            np.take(array[:, column], index, out=out[row], mode="clip")  # indices checked above
         return out
+
+    def cubic_values(self, columns: Sequence[int | None]) -> np.ndarray:
+        r"""Values (m,) of the cubic whose ten ordinates (:data:`CUBIC_INDICES` order) are the
+        net's ``columns`` (None for a zero ordinate).
+
+        When the points come in runs of one triangle (the chunks of a grid,
+        :func:`_runs`), each triangle's cubic is converted once to its power form
+        (:func:`cubic_power_form`) and evaluated by Horner's rule; otherwise by de Casteljau's
+        algorithm point by point.
+        """
+        runs = self.runs
+        if runs is None:
+            cubic = np.empty((10, self.m))
+            for row, column in enumerate(columns):
+                if column is None:
+                    cubic[row] = 0.0
+                else:
+                    self.take(self.net.ordinates, (column,), out=cubic[row : row + 1])
+            return _cubic_value_rows(cubic, self.lam)[0]
+        starts, lengths = runs
+        present = [(index, column) for index, column in zip(CUBIC_INDICES, columns) if column is not None]
+        ordinates = self.take(self.net.ordinates, [column for _, column in present], rows=self.simplex[starts])
+        power = cubic_power_form({index: ordinates[row] for row, (index, _) in enumerate(present)})
+        return _horner_cubic(np.repeat(power, lengths, axis=1), self.lam[1], self.lam[2])
+
+    def run_take(self, array: np.ndarray, columns: Sequence[int]) -> np.ndarray:
+        """:meth:`take`, gathering once per run of equal triangles when the runs are long."""
+        runs = self.runs
+        if runs is None:
+            return self.take(array, columns)
+        starts, lengths = runs
+        return np.repeat(self.take(array, columns, rows=self.simplex[starts]), lengths, axis=1)
 
     def gradient(self, partials: np.ndarray) -> np.ndarray:
         r"""Chain rule :math:`\nabla P = \sum_a \partial_a P\,\nabla\lambda_a` from partials (3, m).
@@ -468,6 +635,13 @@ def evaluate_bezier(net: ControlNet, triangulation: "Triangulation", simplex: np
     query = _Query(net, triangulation, "bezier", 10, simplex, bary)
     values, partials = _cubic_rows(query.take(net.ordinates, range(10)), query.lam)
     return values, query.gradient(partials)
+
+
+def values_bezier(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Values (m,) of :func:`build_bezier` nets: those of :func:`evaluate_bezier`, without
+    the gradients (see :meth:`_Query.cubic_values` for how)."""
+    query = _Query(net, triangulation, "bezier", 10, simplex, bary)
+    return query.cubic_values(range(10))
 
 
 # --------------------------------------------------------------------------------------------
@@ -615,6 +789,45 @@ def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex:
     partials[1] += dt6[1] * blend + t6 * (w * b1 + u * b3 - blend * (w + u)) / s
     partials[2] += dt6[2] * blend + t6 * (v * b1 + u * b2 - blend * (u + v)) / s
     return values, query.gradient(partials)
+
+
+def values_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    r"""Values (m,) of the Goodman–Said blend: those of :func:`evaluate_bezier_c1` without the
+    gradients, for views and reports, which need only values.
+
+    :math:`P = Q + 6uvw\,B` with the common cubic :math:`Q` (:math:`b_{111} = 0`), evaluated
+    as :meth:`_Query.cubic_values` does (power form and Horner's rule for runs of points in one
+    triangle), and :math:`B = N/s` as in :func:`evaluate_bezier_c1`: :math:`T = uvw` at the
+    given coordinates, :math:`N` and :math:`s` at the coordinates clipped to the triangle.
+    :math:`B` is homogeneous of degree 0 in :math:`(u, v, w)`, so the clipped coordinates need
+    no renormalisation. At a vertex :math:`N = s = 0` and the denominator is raised to
+    ``sqrt(tiny)``, which gives :math:`B = 0`, :math:`P = Q` (the vertex value); below that
+    :math:`|N| \le s \max|b|` keeps :math:`6TB` under :math:`10^{-230}\max|b|`, so the
+    result is :func:`evaluate_bezier_c1`'s limit rule to rounding.
+    """
+    query = _Query(net, triangulation, "bezier-c1", 12, simplex, bary)
+    values = query.cubic_values((0, 1, 2, 3, 4, 5, 6, 7, 8, None))
+    b1, b2, b3 = query.run_take(net.ordinates, (9, 10, 11))
+    lam = query.lam
+    t6 = lam[0] * lam[1]
+    t6 *= lam[2]
+    t6 *= 6.0  # 6T = 6uvw
+    uc, vc, wc = np.maximum(lam, 0.0)
+    vw = vc * wc
+    s = vc + wc
+    s *= uc
+    s += vw  # s = vw + wu + uv
+    blend = wc * b2
+    tmp = vc * b3
+    blend += tmp
+    blend *= uc
+    np.multiply(vw, b1, out=tmp)
+    blend += tmp  # N = vw b1 + wu b2 + uv b3
+    np.maximum(s, _BLEND_TINY, out=s)
+    blend /= s
+    blend *= t6
+    values += blend
+    return values
 
 
 # --------------------------------------------------------------------------------------------
@@ -765,21 +978,9 @@ def evaluate_clough_tocher(
     edges); by default it is ``argmin(bary)``, as in scipy.
     """
     query = _Query(net, triangulation, "clough-tocher", 19, simplex, bary)
-    lam, m = query.lam, query.m
-    points = np.arange(m)
-    k = np.argmin(lam, axis=0) if micro is None else np.asarray(micro, dtype=np.intp)
+    k, ordinates, local = _micro_cubics(query, micro)
+    m, points = query.m, np.arange(query.m)
     a, b = (k + 1) % 3, (k + 2) % 3
-    lam_k = lam[k, points]
-    local = np.empty((3, m))
-    np.subtract(lam[a, points], lam_k, out=local[0])
-    np.subtract(lam[b, points], lam_k, out=local[1])
-    np.multiply(lam_k, 3.0, out=local[2])
-
-    # Gather each point's ten micro-triangle ordinates from the column-major (ntri, 19) array.
-    flat = np.ravel(net.ordinates, order="F")
-    ordinates = np.empty((10, m))
-    for j in range(10):
-        np.take(flat, _MICRO[k, j] * net.ntriangles + query.simplex, out=ordinates[j], mode="clip")
     values, p = _cubic_rows(ordinates, local)
     del ordinates
     partials = np.empty((3, m))
@@ -787,3 +988,33 @@ def evaluate_clough_tocher(
     partials[b, points] = p[1]
     partials[k, points] = 3.0 * p[2] - p[0] - p[1]
     return values, query.gradient(partials)
+
+
+def values_clough_tocher(net: ControlNet, triangulation: "Triangulation", simplex: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Values (m,) of Clough–Tocher nets: those of :func:`evaluate_clough_tocher` without the
+    gradients (de Casteljau point by point in the micro-triangle holding the point: the micro
+    cubic changes with the point, so the power form of :meth:`_Query.cubic_values` would need
+    three per triangle)."""
+    query = _Query(net, triangulation, "clough-tocher", 19, simplex, bary)
+    _, ordinates, local = _micro_cubics(query)
+    return _cubic_value_rows(ordinates, local)[0]
+
+
+def _micro_cubics(query: _Query, micro: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each point: its micro-triangle ``k`` (m,) (``argmin`` of the coordinates unless
+    ``micro`` forces it), the micro cubic's ten ordinates (10, m) and the point's coordinates
+    (3, m) in the micro-triangle, as described in :func:`evaluate_clough_tocher`."""
+    lam, m = query.lam, query.m
+    points = np.arange(m)
+    k = np.argmin(lam, axis=0) if micro is None else np.asarray(micro, dtype=np.intp)
+    lam_k = lam[k, points]
+    local = np.empty((3, m))
+    np.subtract(lam[(k + 1) % 3, points], lam_k, out=local[0])
+    np.subtract(lam[(k + 2) % 3, points], lam_k, out=local[1])
+    np.multiply(lam_k, 3.0, out=local[2])
+    # Gather each point's ten micro-triangle ordinates from the column-major (ntri, 19) array.
+    flat = np.ravel(query.net.ordinates, order="F")
+    ordinates = np.empty((10, m))
+    for j in range(10):
+        np.take(flat, _MICRO[k, j] * query.net.ntriangles + query.simplex, out=ordinates[j], mode="clip")
+    return k, ordinates, local

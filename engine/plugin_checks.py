@@ -108,7 +108,7 @@ def check_registration(obj: Any) -> str | None:
     elif isinstance(obj, DerivativeEstimator):
         required, optional = {"estimate": obj.estimate}, {}
     elif isinstance(obj, PatchScheme):
-        required, optional = {"build": obj.build, "evaluate": obj.evaluate}, {}
+        required, optional = {"build": obj.build, "evaluate": obj.evaluate}, {"values": obj.values}
     else:
         return f"cannot register a {type(obj).__name__}"
     for field, fn in required.items():
@@ -251,6 +251,18 @@ def check_scheme_result(name: str, owner: str | None, result: Any, m: int) -> tu
     return _finite_array(what, "values", result[0], (m,)), _finite_array(what, "gradients", result[1], (m, 2))
 
 
+def check_values_result(name: str, owner: str | None, result: Any, m: int) -> np.ndarray:
+    """Check what the optional ``values(net, triangulation, simplex, bary)`` returned for ``m``
+    points: values (m,), finite. Raises :class:`PluginError`.
+
+    >>> check_values_result("flat", "p", np.zeros((2, 1)), 2)
+    Traceback (most recent call last):
+    ...
+    engine.plugin_checks.PluginError: plugin 'p': scheme 'flat' returned values of shape (2, 1); expected (2,)
+    """
+    return _finite_array(label("scheme", name, owner), "values", result, (m,))
+
+
 def checked_build(scheme: PatchScheme, owner: str | None, triangulation: Any, z: np.ndarray, gradients: np.ndarray) -> Any:
     """Call ``scheme.build(triangulation, z, gradients)``; exceptions name the plugin."""
     what = label("scheme", scheme.name, owner)
@@ -342,6 +354,10 @@ def _check_evaluate(guarded: Guarded, result: Any, args: tuple) -> Any:
     return check_scheme_result(guarded.name, guarded.owner, result, len(args[2]))
 
 
+def _check_scheme_values(guarded: Guarded, result: Any, args: tuple) -> Any:
+    return check_values_result(guarded.name, guarded.owner, result, len(args[2]))
+
+
 def _check_nothing(guarded: Guarded, result: Any, args: tuple) -> Any:
     return result
 
@@ -374,5 +390,6 @@ def guard(obj: Any, owner: str | None) -> Any:
             obj,
             build=wrap(obj.build, "scheme", "build", _check_nothing, (1, 2)),
             evaluate=wrap(obj.evaluate, "scheme", "evaluate", _check_evaluate),
+            values=wrap(obj.values, "scheme", "values", _check_scheme_values),
         )
     raise TypeError(f"cannot guard a {type(obj).__name__}")

@@ -117,8 +117,11 @@ class Surface:
         """The surface on the grid ``xs × ys`` (1-D, monotonic): ``Z`` of shape
         (len(ys), len(xs)) as ``numpy.meshgrid`` would lay it out, or ``(Z, GX, GY)``.
 
-        Locates grid nodes by scanning each triangle's bounding box instead of walking, so a
-        1000 × 1000 grid costs about as much as evaluating a million located points.
+        Locates grid nodes by scan conversion (:meth:`engine.locate.Locator.scan_grid`) instead
+        of walking, and evaluates them chunk by chunk as they come, grouped by triangle; values
+        alone use the scheme's ``values`` (no gradients computed). Memory beyond the output is
+        a chunk's temporaries, plus the locator's per-triangle table, built on the first grid
+        and kept (~112 bytes a triangle).
         """
         xs = np.asarray(xs, dtype=float).ravel()
         ys = np.asarray(ys, dtype=float).ravel()
@@ -134,10 +137,16 @@ class Surface:
                 raise ValueError(f"grid axis {name} must be monotonic")
         norm = self._triangulation.normalization
         ux, uy = norm.to_unit(xs_sorted, ys_sorted)
-        simplex, bary = self._locator.locate_grid(ux, uy)
-        values = np.full(len(simplex), np.nan)
-        grads = np.full((len(simplex), 2), np.nan) if gradient else None
-        self._evaluate_located(simplex, bary, values, grads)
+        size = len(xs) * len(ys)
+        values = np.full(size, np.nan)
+        grads = np.full((size, 2), np.nan) if gradient else None
+        for nodes, simplex, bary in self._locator.scan_grid(ux, uy):
+            if grads is None:
+                values[nodes] = self._values(simplex, bary)
+            else:
+                v, g = self._scheme.evaluate(self._net, self._triangulation, simplex, bary)
+                values[nodes] = v
+                grads[nodes] = norm.gradient_to_user(g)
         shape = (len(ys), len(xs))
 
         def arrange(a: np.ndarray) -> np.ndarray:
@@ -178,10 +187,19 @@ class Surface:
         found = np.flatnonzero(simplex >= 0)
         for start in range(0, len(found), EVAL_CHUNK):
             rows = found[start : start + EVAL_CHUNK]
+            if grads is None:
+                values[rows] = self._values(simplex[rows], bary[rows])
+                continue
             v, g = self._scheme.evaluate(self._net, self._triangulation, simplex[rows], bary[rows])
             values[rows] = v
-            if grads is not None:
-                grads[rows] = self._triangulation.normalization.gradient_to_user(g)
+            grads[rows] = self._triangulation.normalization.gradient_to_user(g)
+
+    def _values(self, simplex: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """Values alone at located points: the scheme's ``values`` if it has one, else the
+        values of its ``evaluate`` (a plugin scheme need not provide ``values``)."""
+        if self._scheme.values is not None:
+            return self._scheme.values(self._net, self._triangulation, simplex, bary)
+        return self._scheme.evaluate(self._net, self._triangulation, simplex, bary)[0]
 
     def __repr__(self) -> str:
         return (

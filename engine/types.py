@@ -114,6 +114,18 @@ class PatchScheme:
     are triangle indices, ``bary`` (m, 3) the barycentric coordinates of the query points in
     them; it returns values (m,) and gradients (m, 2) with respect to unit coordinates.
     ``continuity`` is 0 for a C0 scheme and 1 for a globally C1 one.
+
+    ``values(net, triangulation, simplex, bary) -> values`` is optional: the values (m,) alone,
+    equal to ``evaluate(...)[0]`` up to rounding. Views, reports and ``surf(x, y)`` need only
+    values, and a scheme that skips the gradients does less work (on grids the built-in
+    ``bezier`` and ``bezier-c1`` take about half the time of their ``evaluate``); without it
+    the engine calls ``evaluate`` and drops the gradients. It is the last field, so
+    positional construction is unchanged.
+
+    Grid nodes reach both callables grouped by triangle (each triangle's points consecutive,
+    triangles in increasing order), so a scheme may do per-triangle work once per group;
+    ``bary`` is then a transposed view of a (3, m) array (``np.ascontiguousarray(bary.T)``
+    costs nothing), so do not rely on it being C-contiguous.
     """
 
     name: str
@@ -122,6 +134,7 @@ class PatchScheme:
     continuity: int = 1
     label: str | None = None
     description: str = ""
+    values: Callable[..., np.ndarray] | None = None
 
     @property
     def title(self) -> str:
