@@ -30,8 +30,9 @@ from engine.triangulation import Triangulation
 
 #: barycentric tolerance: points this far outside an edge (relative) still count as inside
 EPS = 1e-10
-#: (triangle, grid row) pairs handled per vectorised pass of the grid scan
-SCAN_CHUNK = 1 << 16
+#: (triangle, grid row) pairs handled per vectorised pass of the grid scan (a few dozen
+#: arrays of this length: small enough to stay in cache, measured best at 1e4-1e5 sites)
+SCAN_CHUNK = 1 << 14
 #: grid nodes per chunk of :meth:`Locator.scan_grid`: about 16 arrays of this length are live
 #: while a scheme evaluates a chunk, 2 MiB at 16384, which stays in a core's L2 cache
 NODE_CHUNK = 1 << 14
