@@ -153,11 +153,14 @@ class Locator:
                  "s01": slope(0, 1), "s02": slope(0, 2), "s12": slope(1, 2)}
         first = self.points[self.triangles[:, 0]]
         table["px"], table["py"] = np.ascontiguousarray(first[:, 0]), np.ascontiguousarray(first[:, 1])
+        slopes = (("vx", 1, 0), ("vy", 1, 1), ("wx", 2, 0), ("wy", 2, 1))
+        for name, _, _ in slopes:
+            table[name] = np.empty(len(self.triangles))
         for start in range(0, len(self.triangles), bezier.BUILD_CHUNK):  # bounded temporaries
             rows = slice(start, start + bezier.BUILD_CHUNK)
             grad = bezier.barycentric_gradients(self.points[self.triangles[rows]])
-            for name, a, d in (("vx", 1, 0), ("vy", 1, 1), ("wx", 2, 0), ("wy", 2, 1)):
-                table.setdefault(name, np.empty(len(self.triangles)))[rows] = grad[:, a, d]
+            for name, a, d in slopes:
+                table[name][rows] = grad[:, a, d]
         return table
 
     def scan_grid(self, xs: np.ndarray, ys: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
