@@ -114,7 +114,7 @@ def _stages(engine, x, y, z, estimator, scheme) -> dict:
     xs, ys, zs = validate_sites(x, y, z)
     times["validate"] = time.perf_counter() - t
     t = time.perf_counter()
-    tri = triangulate(xs, ys)
+    tri = triangulate(xs, ys)  # reconstruct overlaps this with the estimate below
     times["triangulate"] = time.perf_counter() - t
     t = time.perf_counter()
     g, _ = est.estimate(tri, zs)
@@ -345,7 +345,8 @@ def print_tables(console, steps: list[dict], summary: list[dict], default_est: s
                   f"{s['peak_mib']:.0f}", style="bold" if is_default else None)
     console.print(t)
 
-    console.print("\n[bold]Stages of the default build[/bold] (seconds, one run each)")
+    console.print("\n[bold]Stages of the default build[/bold] (seconds, one run each, each stage alone; "
+                  "in reconstruct the estimate runs beside triangulate, so the build is less than the sum)")
     t = Table()
     stage_rows = [s for s in steps if s["step"] == "ours_stages"]
     names = list(stage_rows[0]["stages"]) if stage_rows else []
@@ -411,7 +412,8 @@ def markdown(steps: list[dict], summary: list[dict], default_est: str, default_s
     stage_rows = [s for s in steps if s["step"] == "ours_stages"]
     if stage_rows:
         names = list(stage_rows[0]["stages"])
-        out += ["", "#### Stages of the default build (one run each)\n", "| n | " + " | ".join(names) + " | total |",
+        out += ["", "#### Stages of the default build (one run each, each stage alone: in `reconstruct` an estimator "
+                "that needs only the sites runs beside Qhull, so the build takes less than the sum)\n", "| n | " + " | ".join(names) + " | total |",
                 "|---:|" + "---:|" * (len(names) + 1)]
         for s in stage_rows:
             total = sum(s["stages"].values())

@@ -9,6 +9,7 @@ scheme) → evaluation at located points. Each step is a pure function of the on
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -16,8 +17,8 @@ import numpy as np
 from engine.locate import Locator
 from engine.plugin_checks import checked_build, checked_estimate
 from engine.registry import default_registry
-from engine.triangulation import CoincidentSitesError, Triangulation, triangulate
-from engine.types import PatchScheme
+from engine.triangulation import CoincidentSitesError, Triangulation, triangulate, triangulate_sites, unit_sites
+from engine.types import DerivativeEstimator, PatchScheme
 from engine import validation
 
 
@@ -251,36 +252,68 @@ def reconstruct(
     started = time.perf_counter()
     registry = default_registry()
     scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
-    xs, ys, zs, kept, triangulation = _validated_triangulation(x, y, z, rescale)
-    norm = triangulation.normalization
+    xs, ys, zs = validation.validate_sites(x, y, z)
     if gradients is not None:
-        unit_gradients = norm.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
+        xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale)
+        unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
         unit_hessians = None
         estimator_name = "exact"
     else:
         estimator_name = estimator or DEFAULT_ESTIMATOR
         estimator_obj = registry.get("estimators", estimator_name)
         owner = registry.owner("estimators", estimator_name)
-        unit_gradients, unit_hessians = checked_estimate(estimator_obj, owner, triangulation, zs)
+        if estimator_obj.needs_triangulation:
+            xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale)
+            estimate = checked_estimate(estimator_obj, owner, triangulation, zs)
+        else:
+            try:
+                triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj, owner)
+            except CoincidentSitesError:  # exact duplicates, most likely: merge, then estimate again
+                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, coincident=True)
+                estimate = checked_estimate(estimator_obj, owner, triangulation, zs)
+        unit_gradients, unit_hessians = estimate
     net = checked_build(scheme_obj, registry.owner("schemes", scheme_obj.name), triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
 
 
-def _validated_triangulation(x: Any, y: Any, z: Any, rescale: bool):
-    """Check the sites and triangulate them: ``(x, y, z, kept, triangulation)``.
+def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator, owner: str | None):
+    """Run Qhull in a worker thread while ``estimator`` (one that needs only the sites) runs
+    here: ``(triangulation, (gradients, hessians))``.
+
+    Qhull releases the GIL, and so do the estimators' numpy kernels, so on two cores the two
+    overlap. A problem with the data (Qhull's errors) is raised before one of the estimator's,
+    which may only be its consequence; ``CoincidentSitesError`` is left to the caller's merge.
+    """
+    sites = unit_sites(xs, ys, rescale=rescale)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-qhull") as pool:
+        pending = pool.submit(triangulate_sites, sites)
+        try:
+            estimate, failure = checked_estimate(estimator, owner, sites, zs), None
+        except Exception as exc:  # re-raised once the triangulation has had its say
+            estimate, failure = None, exc
+        triangulation = pending.result()
+    if failure is not None:
+        raise failure
+    return triangulation, estimate
+
+
+def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool, coincident: bool = False):
+    """Triangulate validated sites: ``(x, y, z, kept, triangulation)``.
 
     Exact duplicates are rare, and Qhull reports them anyway (as points it could not use), so
-    the O(n log n) duplicate search runs only when it does; ``kept`` indexes the surviving
-    input sites, or is None when nothing was merged.
+    the O(n log n) duplicate search runs only when it does (or when the caller already had
+    Qhull say so: ``coincident``); ``kept`` indexes the surviving input sites, or is None when
+    nothing was merged.
     """
-    xs, ys, zs = validation.validate_sites(x, y, z)
     try:
+        if coincident:
+            raise CoincidentSitesError("reported by an earlier triangulation")
         return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)
     except CoincidentSitesError:
         xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
-        if kept is None:
-            raise  # coincident up to rounding but not equal: nothing to merge
+        if kept is None:  # coincident up to rounding but not equal: nothing to merge
+            return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)  # raises Qhull's own report
         validation.check_count(len(xs))
         validation.check_not_collinear(xs, ys)
         return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale)

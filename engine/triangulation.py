@@ -60,25 +60,21 @@ class Normalization:
         return hessians / np.array([sx * sx, sx * sy, sy * sy])
 
 
-class Triangulation:
-    """The Delaunay triangulation of the sites, plus the neighbourhoods estimators use.
+class Sites:
+    """The sites in the user's and in unit coordinates, before (or without) their triangulation.
 
-    Build it with :func:`triangulate`. Attributes are read-only numpy views.
-
-    >>> import numpy as np
-    >>> tri = triangulate(np.array([0., 1, 0, 1]), np.array([0., 0, 1, 1]))
-    >>> tri.triangles.shape, tri.npoints
-    ((2, 3), 4)
+    This is what a derivative estimator that declares ``needs_triangulation=False`` receives:
+    the engine can then run it while Qhull triangulates (Qhull releases the GIL), so on two
+    cores the build costs about max(triangulation, estimation) instead of their sum.
+    :class:`Triangulation` extends it, so such an estimator also works on a triangulation.
+    Build it with :func:`unit_sites`.
     """
 
-    def __init__(self, x: np.ndarray, y: np.ndarray, delaunay: Delaunay, normalization: Normalization):
+    def __init__(self, x: np.ndarray, y: np.ndarray, unit_points: np.ndarray, normalization: Normalization):
         self._x = _readonly(x)
         self._y = _readonly(y)
-        self.delaunay = delaunay
+        self._unit = _readonly(unit_points)
         self.normalization = normalization
-        self._triangles = _readonly(delaunay.simplices)
-        self._neighbors = _readonly(delaunay.neighbors)
-        self._unit = _readonly(delaunay.points)
 
     @property
     def x(self) -> np.ndarray:
@@ -96,6 +92,31 @@ class Triangulation:
         return self._unit
 
     @property
+    def npoints(self) -> int:
+        return len(self._x)
+
+    def __repr__(self) -> str:
+        return f"Sites(npoints={self.npoints})"
+
+
+class Triangulation(Sites):
+    """The Delaunay triangulation of the sites, plus the neighbourhoods estimators use.
+
+    Build it with :func:`triangulate`. Attributes are read-only numpy views.
+
+    >>> import numpy as np
+    >>> tri = triangulate(np.array([0., 1, 0, 1]), np.array([0., 0, 1, 1]))
+    >>> tri.triangles.shape, tri.npoints
+    ((2, 3), 4)
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, delaunay: Delaunay, normalization: Normalization):
+        super().__init__(x, y, delaunay.points, normalization)
+        self.delaunay = delaunay
+        self._triangles = _readonly(delaunay.simplices)
+        self._neighbors = _readonly(delaunay.neighbors)
+
+    @property
     def triangles(self) -> np.ndarray:
         """(ntri, 3) vertex indices, counter-clockwise."""
         return self._triangles
@@ -104,10 +125,6 @@ class Triangulation:
     def neighbors(self) -> np.ndarray:
         """(ntri, 3) triangle across the edge opposite each vertex, -1 on the hull."""
         return self._neighbors
-
-    @property
-    def npoints(self) -> int:
-        return len(self._x)
 
     @property
     def ntriangles(self) -> int:
@@ -143,17 +160,29 @@ class Triangulation:
         return f"Triangulation(npoints={self.npoints}, ntriangles={self.ntriangles})"
 
 
+def unit_sites(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Sites:
+    """The sites (already validated: finite, distinct, ≥ 3) with their unit coordinates."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    normalization = Normalization.fit(x, y, rescale=rescale)
+    points = np.empty((len(x), 2))  # filled in place: no extra copies held while Qhull runs
+    points[:, 0], points[:, 1] = normalization.to_unit(x, y)
+    return Sites(x, y, points, normalization)
+
+
 def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangulation:
     """Delaunay-triangulate sites ``(x, y)`` (already validated: finite, distinct, ≥ 3).
 
     Raises ``ValueError`` naming the problem if the sites are collinear, or if Qhull could not
     use some sites (coincident up to rounding), instead of letting a ``QhullError`` escape.
     """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    normalization = Normalization.fit(x, y, rescale=rescale)
-    points = np.empty((len(x), 2))  # filled in place: no extra copies held while Qhull runs
-    points[:, 0], points[:, 1] = normalization.to_unit(x, y)
+    return triangulate_sites(unit_sites(x, y, rescale=rescale))
+
+
+def triangulate_sites(sites: Sites) -> Triangulation:
+    """:func:`triangulate` for sites whose unit coordinates are already computed (Qhull works on
+    the very same array, so an estimator given ``sites`` sees the triangulation's points)."""
+    x, points = sites.x, sites.unit_points
     try:
         delaunay = Delaunay(points)
     except QhullError as exc:
@@ -171,7 +200,7 @@ def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangul
             f"(index ~ nearest site: {pairs}); merge or remove them"
         )
     _check_separation(delaunay)
-    return Triangulation(x, y, delaunay, normalization)
+    return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
 
 
 #: sites closer than this (relative to the extent of the data) are near-duplicates

@@ -90,6 +90,11 @@ class DerivativeEstimator:
     ``(gradients, hessians)``: gradients of shape (n, 2) as (fx, fy) and hessians of shape
     (n, 3) as (fxx, fxy, fyy) or ``None``, all with respect to the unit coordinates.
     The engine converts them back to the user's coordinates.
+
+    ``needs_triangulation``: an estimator that uses only ``unit_points`` and ``npoints`` (a
+    nearest-neighbour or global fit, not the Delaunay neighbours) may set it to ``False``; it
+    then receives a :class:`engine.triangulation.Sites` (the same attributes, no triangles)
+    and runs while Qhull triangulates, which on two cores hides most of its cost.
     """
 
     name: str
@@ -97,6 +102,7 @@ class DerivativeEstimator:
     label: str | None = None
     description: str = ""
     parameters: dict[str, Any] = field(default_factory=dict)
+    needs_triangulation: bool = True
 
     @property
     def title(self) -> str:

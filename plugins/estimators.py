@@ -40,6 +40,7 @@ ESTIMATORS = (
         description="Inverse-distance-weighted quadratic through the site over its nearest "
         "sites (Renka 1988, QSHEP2D).",
         parameters={"k": RENKA_NEIGHBOURS, "degree": 2},
+        needs_triangulation=False,
     ),
     DerivativeEstimator(
         name="cubic",
@@ -48,6 +49,7 @@ ESTIMATORS = (
         description="Inverse-distance-weighted cubic through the site over its nearest sites "
         "(Renka 1999, CSHEP2D). The default above a few hundred sites.",
         parameters={"k": CUBIC_NEIGHBOURS, "degree": 3},
+        needs_triangulation=False,
     ),
     DerivativeEstimator(
         name="rbf",
@@ -56,6 +58,7 @@ ESTIMATORS = (
         description="Cubic polyharmonic spline (r^3 + quadratic) through the site and its nearest "
         "sites, differentiated at the site; about 0.1 ms a site.",
         parameters={"k": SPLINE_NEIGHBOURS, "kernel": "r^3", "degree": 2},
+        needs_triangulation=False,
     ),
     DerivativeEstimator(
         name="multiquadric",
@@ -65,6 +68,7 @@ ESTIMATORS = (
         f"by leave-one-out cross-validation (Rippa 1999), differentiated at the sites. Most accurate "
         f"on sparse data; dense O(n^3), up to {MQ_MAX_SITES} sites.",
         parameters={"shape_range": SHAPE_RANGE, "max_sites": MQ_MAX_SITES, "tail": "quadratic"},
+        needs_triangulation=False,
     ),
     DerivativeEstimator(
         name="auto",
@@ -73,6 +77,7 @@ ESTIMATORS = (
         description=f"The default: multiquadric up to {AUTO_GLOBAL_LIMIT} sites (sparse data, where it is "
         "the most accurate), cubic above (nearly as accurate there, and far cheaper).",
         parameters={"multiquadric_up_to": AUTO_GLOBAL_LIMIT},
+        needs_triangulation=False,
     ),
 )
 
