@@ -118,7 +118,7 @@ def nearest_neighbourhoods(points: np.ndarray, k: int, chunk: int = 4096):
 
     Sites come in the k-d tree's own leaf order, so consecutive queries (and the fits that
     gather the neighbours' data next) touch memory that is already in cache, and only one
-    block's neighbourhoods (16 chunks) exist at a time: a million sites never hold (n, k)
+    block's neighbourhoods (4 chunks) exist at a time: a million sites never hold (n, k)
     arrays.
     """
     n = len(points)
@@ -126,7 +126,7 @@ def nearest_neighbourhoods(points: np.ndarray, k: int, chunk: int = 4096):
     tree = cKDTree(points)
     order = tree.indices
     want = min(k + 2, n)
-    block = chunk * 16  # queried together (threads pay off), handed out chunk by chunk
+    block = chunk * 4  # queried together (threads pay off), handed out chunk by chunk
     for first in range(0, n, block):
         queried = order[first : first + block]
         distances, indices = tree.query(points[queried], k=want, workers=-1 if len(queried) > chunk else 1)

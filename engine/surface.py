@@ -278,23 +278,24 @@ def reconstruct(
 
 
 def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator, owner: str | None):
-    """Run Qhull in a worker thread while ``estimator`` (one that needs only the sites) runs
-    here: ``(triangulation, (gradients, hessians))``.
+    """Run ``estimator`` (one that needs only the sites) in a worker thread while Qhull
+    triangulates here: ``(triangulation, (gradients, hessians))``.
 
     Qhull releases the GIL, and so do the estimators' numpy kernels, so on two cores the two
-    overlap. A problem with the data (Qhull's errors) is raised before one of the estimator's,
-    which may only be its consequence; ``CoincidentSitesError`` is left to the caller's merge.
+    overlap. Qhull stays on the calling thread: in a worker its large, short-lived allocations
+    would come from a second malloc arena and raise the peak (measured at 10⁶ sites: +100 MiB).
+    A problem with the data (Qhull's errors) is raised before one of the estimator's, which
+    may only be its consequence; ``CoincidentSitesError`` is left to the caller's merge.
     """
     sites = unit_sites(xs, ys, rescale=rescale)
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-qhull") as pool:
-        pending = pool.submit(triangulate_sites, sites)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-estimate") as pool:
+        pending = pool.submit(checked_estimate, estimator, owner, sites, zs)
         try:
-            estimate, failure = checked_estimate(estimator, owner, sites, zs), None
-        except Exception as exc:  # re-raised once the triangulation has had its say
-            estimate, failure = None, exc
-        triangulation = pending.result()
-    if failure is not None:
-        raise failure
+            triangulation = triangulate_sites(sites)  # here, so Qhull's memory comes from the main arena
+        except BaseException:
+            pending.cancel()
+            raise  # the data's problem first; the pool waits for the estimate to finish
+        estimate = pending.result()
     return triangulation, estimate
 
 
