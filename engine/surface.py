@@ -262,7 +262,7 @@ def reconstruct(
         estimator_name = estimator or DEFAULT_ESTIMATOR
         estimator_obj = registry.get("estimators", estimator_name)
         owner = registry.owner("estimators", estimator_name)
-        if estimator_obj.needs_triangulation:
+        if estimator_obj.needs_triangulation or len(xs) < OVERLAP_MIN_SITES:
             xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale)
             estimate = checked_estimate(estimator_obj, owner, triangulation, zs)
         else:
@@ -275,6 +275,11 @@ def reconstruct(
     net = checked_build(scheme_obj, registry.owner("schemes", scheme_obj.name), triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
+
+
+#: below this many sites Qhull takes under ~15 ms, less than starting a thread and handing the
+#: GIL back and forth costs when the caller is itself a worker beside a busy UI thread (the TUI)
+OVERLAP_MIN_SITES = 5000
 
 
 def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator, owner: str | None):

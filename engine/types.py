@@ -94,7 +94,8 @@ class DerivativeEstimator:
     ``needs_triangulation``: an estimator that uses only ``unit_points`` and ``npoints`` (a
     nearest-neighbour or global fit, not the Delaunay neighbours) may set it to ``False``; it
     then receives a :class:`engine.triangulation.Sites` (the same attributes, no triangles)
-    and runs while Qhull triangulates, which on two cores hides most of its cost.
+    and (from ``engine.surface.OVERLAP_MIN_SITES`` sites on) runs while Qhull triangulates,
+    which on two cores hides most of its cost.
     """
 
     name: str

@@ -49,6 +49,19 @@ def recorder():
         set_default_registry(None)
 
 
+@pytest.fixture(autouse=True)
+def overlap_small_sets(monkeypatch):
+    """Small sets are estimated after Qhull; let these small tests take the overlapped path."""
+    monkeypatch.setattr("engine.surface.OVERLAP_MIN_SITES", 0)
+
+
+def test_small_sets_are_estimated_after_triangulating(recorder, monkeypatch):
+    monkeypatch.setattr("engine.surface.OVERLAP_MIN_SITES", 1000)
+    x, y = engine.datasets.halton(400, seed=2)
+    engine.reconstruct(x, y, x * y, estimator="points-only")
+    assert recorder.seen["points-only"] is Triangulation
+
+
 def test_a_points_only_estimator_gets_sites_and_the_same_answer(recorder):
     x, y = engine.datasets.halton(400, seed=2)
     z = engine.functions()["franke"](x, y)
