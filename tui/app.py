@@ -346,6 +346,8 @@ class BezsurfApp(App):
                 self.grid_size = int(value)
                 self._refresh_axis2()
         elif field in ("function", "estimator", "scheme", "data"):
+            if not self.engine_ready:
+                return  # the menus' initial values (the data menu starts on table1), not a choice
             if getattr(self.settings, field) != value:
                 self.settings = replace(self.settings, **{field: value})
                 self.request_build()

@@ -39,6 +39,18 @@ async def test_startup_draws_triplot_and_surf_and_reports_the_build():
         assert "0.4" in app.axis1.drawn.plain and "x" in app.axis2.drawn.plain.split()
 
 
+@pytest.mark.parametrize("data", ["halton:100", "uniform:500"])
+async def test_the_data_set_given_at_startup_is_the_one_built(data):
+    """``bezsurf tui --data …``: the data menu's initial table1 must not override it (listed
+    choice or not)."""
+    app = make_app(data=data)
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        assert app.built.data.spec == data and app.settings.data == data
+        assert app.query_one("#data", Select).value == data
+        assert f"{data} │" in app.status.text
+
+
 async def test_every_control_exists_with_a_label_and_the_menu_lists_every_function():
     app = make_app()
     async with app.run_test(size=BIG) as pilot:
