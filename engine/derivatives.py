@@ -126,10 +126,12 @@ def nearest_neighbourhoods(points: np.ndarray, k: int, chunk: int = 4096):
     tree = cKDTree(points)
     order = tree.indices
     want = min(k + 2, n)
-    block = chunk * 4  # queried together (threads pay off), handed out chunk by chunk
+    block = chunk * 4  # queried together, handed out chunk by chunk
     for first in range(0, n, block):
         queried = order[first : first + block]
-        distances, indices = tree.query(points[queried], k=want, workers=-1 if len(queried) > chunk else 1)
+        # one thread: reconstruct runs this beside Qhull, which has the other core (measured
+        # at 10⁵ sites: median build 1.20 s with one query thread, 1.33 s with two)
+        distances, indices = tree.query(points[queried], k=want, workers=1)
         distances = distances.reshape(len(queried), want)
         indices = indices.reshape(len(queried), want)
         for start in range(0, len(queried), chunk):
