@@ -2,7 +2,8 @@
 
 ``x``, ``y``, ``z`` are laspy's scaled coordinates (metres, usually); any other point
 dimension (``intensity``, ``gps_time``, ...) can be chosen with ``columns``. LAZ needs a
-compression backend as well: ``pip install "laspy[lazrs]"``.
+compression backend as well; the ``lidar`` extra brings lazrs (``pip install "laspy[lazrs]"``
+otherwise).
 """
 
 from __future__ import annotations

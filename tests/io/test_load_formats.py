@@ -131,6 +131,22 @@ def test_las_without_laspy_says_what_to_install(tmp_path, monkeypatch):
         load(path)
 
 
+def test_laz_round_trip(tmp_path, points):
+    """Compressed lidar (.laz) through laspy's lazrs backend (the ``lidar`` and ``test`` extras)."""
+    laspy = pytest.importorskip("laspy")
+    pytest.importorskip("lazrs")
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales = np.array([1e-6, 1e-6, 1e-6])
+    header.offsets = np.zeros(3)
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = points[:, 0], points[:, 1], points[:, 2]
+    path = tmp_path / "scan.laz"
+    las.write(path)
+    with laspy.open(path) as reader:
+        assert reader.header.are_points_compressed
+    np.testing.assert_allclose(as_array(load(path)), points, atol=1e-6)
+
+
 def test_las_round_trip(tmp_path, points):
     laspy = pytest.importorskip("laspy")
     header = laspy.LasHeader(point_format=3, version="1.2")
