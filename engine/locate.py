@@ -186,8 +186,7 @@ class Locator:
         .. math::
 
             v(x_i, y_j) = v(x_f, y_j) + \partial_x v\,(x_i - x_f), \qquad
-            v(x_f, y_j) = 
-abla v\cdotigl((x_f, y_j) - V_1igr),
+            v(x_f, y_j) = \nabla v\cdot\bigl((x_f, y_j) - V_1\bigr),
 
         and the same for :math:`w`, with :math:`u = 1 - v - w` (:attr:`_scan_table`). The
         per-segment numbers are computed once per segment and spread to its nodes, instead of
