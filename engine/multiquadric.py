@@ -94,7 +94,7 @@ class MultiquadricFit:
         """Values of the interpolant at the points ``at`` (m, 2)."""
         d = at[:, None, :] - self.points[None, :, :]
         phi = np.sqrt(1.0 + self.shape**2 * (d * d).sum(axis=2))
-        return phi @ self.weights + self._tail_basis(at) @ self.tail
+        return phi @ self.weights + _quadratic_basis(at)[:, : len(self.tail)] @ self.tail
 
     def derivatives(self, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """∇s (m, 2) and (s_xx, s_xy, s_yy) (m, 3) at the points ``at`` (m, 2), by default the
@@ -124,11 +124,6 @@ class MultiquadricFit:
             gradients[:, 1] += t[4] * x + 2 * t[5] * y
             hessians += np.array([2 * t[3], t[4], 2 * t[5]])
         return gradients, hessians
-
-    def _tail_basis(self, at: np.ndarray) -> np.ndarray:
-        x, y = at[:, 0], at[:, 1]
-        return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])[:, : len(self.tail)]
-
 
 def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     """Solve for the interpolant with the cross-validated shape (see the module docstring)."""
@@ -173,11 +168,16 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     return MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms)
 
 
+def _quadratic_basis(points: np.ndarray) -> np.ndarray:
+    """(m, 6) columns ``1, x, y, x², xy, y²`` at the points (m, 2); the linear tail is the first 3."""
+    x, y = points[:, 0], points[:, 1]
+    return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
+
+
 def _tail_columns(points: np.ndarray) -> np.ndarray:
     """The polynomial tail at the sites: quadratic if the sites are unisolvent for it, else linear."""
-    x, y = points[:, 0], points[:, 1]
-    quadratic = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
-    if len(x) >= 6:
+    quadratic = _quadratic_basis(points)
+    if len(points) >= 6:
         singular = np.linalg.svd(quadratic, compute_uv=False)
         if singular[-1] > 1e-8 * singular[0]:
             return quadratic
@@ -200,12 +200,12 @@ def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float)
     rcond, info = lapack.dsycon(factor, pivots, norm, lower=1)
     if info != 0 or not rcond >= MIN_RCOND:
         return None
-    inverse, info = lapack.dsytrs(factor, pivots, np.eye(n + m), lower=1)  # M⁻¹ (faster than dsytri)
+    # one triangular solve for M⁻¹ (its diagonal) and c = M⁻¹ (z, 0) (solved, not multiplied:
+    # backward stable)
+    solved, info = lapack.dsytrs(factor, pivots, np.column_stack([np.eye(n + m), rhs]), lower=1)
     if info != 0:
         return None
-    solution, info = lapack.dsytrs(factor, pivots, rhs, lower=1)  # backward stable, unlike M⁻¹ rhs
-    if info != 0:
-        return None
+    inverse, solution = solved[:, :-1], solved[:, -1]
     diagonal = np.diag(inverse)[:n]
     if np.any(diagonal == 0) or not np.all(np.isfinite(solution)):
         return None

@@ -268,8 +268,8 @@ def reconstruct(
         else:
             try:
                 triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj, owner)
-            except CoincidentSitesError:  # exact duplicates, most likely: merge, then estimate again
-                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, coincident=True)
+            except CoincidentSitesError as reported:  # exact duplicates, most likely: merge, estimate again
+                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported)
                 estimate = checked_estimate(estimator_obj, owner, triangulation, zs)
         unit_gradients, unit_hessians = estimate
     net = checked_build(scheme_obj, registry.owner("schemes", scheme_obj.name), triangulation, zs, unit_gradients)
@@ -304,25 +304,26 @@ def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: Derivati
     return triangulation, estimate
 
 
-def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool, coincident: bool = False):
+def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
+                  reported: CoincidentSitesError | None = None):
     """Triangulate validated sites: ``(x, y, z, kept, triangulation)``.
 
     Exact duplicates are rare, and Qhull reports them anyway (as points it could not use), so
-    the O(n log n) duplicate search runs only when it does (or when the caller already had
-    Qhull say so: ``coincident``); ``kept`` indexes the surviving input sites, or is None when
+    the O(n log n) duplicate search runs only when it does, or when the caller's own Qhull run
+    already did (``reported``); ``kept`` indexes the surviving input sites, or is None when
     nothing was merged.
     """
-    try:
-        if coincident:
-            raise CoincidentSitesError("reported by an earlier triangulation")
-        return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)
-    except CoincidentSitesError:
-        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
-        if kept is None:  # coincident up to rounding but not equal: nothing to merge
-            return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)  # raises Qhull's own report
-        validation.check_count(len(xs))
-        validation.check_not_collinear(xs, ys)
-        return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale)
+    if reported is None:
+        try:
+            return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)
+        except CoincidentSitesError as exc:
+            reported = exc
+    xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+    if kept is None:
+        raise reported  # coincident up to rounding but not equal: nothing to merge
+    validation.check_count(len(xs))
+    validation.check_not_collinear(xs, ys)
+    return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale)
 
 
 def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int) -> np.ndarray:
