@@ -12,7 +12,7 @@ from rich.text import Text
 from tui.render.camera import Camera
 from tui.render.draw import PixelCanvas, canvas_size, render_scene, to_html, to_plain
 from tui.render.scene import Faces, Lines, Scene
-from tui.render.views import contour_view, mesh_view, surf_view, triplot_view
+from tui.render.views import contour_view, mesh_view, surf_view
 
 
 def cells(ansi: str) -> list[list[tuple[str, tuple | None]]]:
