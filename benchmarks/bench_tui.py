@@ -74,7 +74,7 @@ def first_frame(repeats: int) -> list[tuple[float, float]]:
         if pid == 0:  # child: the app, as a user starts it
             os.environ.update({"TERM": "xterm-256color", "COLUMNS": "200", "LINES": "60", "COLORTERM": "truecolor"})
             os.chdir(ROOT)
-            os.execvp(sys.executable, [sys.executable, "-m", "engine.cli.main"])
+            os.execvp(sys.executable, [sys.executable, "-m", "tui.cli.main"])
         import fcntl
         import struct
         import termios

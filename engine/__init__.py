@@ -20,6 +20,7 @@ This package never imports the terminal UI (textual, plotext).
 
 from __future__ import annotations
 
+from importlib import metadata as _metadata
 from typing import Mapping
 
 from engine import datasets
@@ -31,7 +32,10 @@ from engine.surface import Surface, reconstruct
 from engine.triangulation import Triangulation
 from engine.types import DerivativeEstimator, PatchScheme, TestFunction
 
-__version__ = "0.1.0"
+try:  # the version lives in pyproject.toml only
+    __version__ = _metadata.version("bezsurf")
+except _metadata.PackageNotFoundError:  # pragma: no cover - run from a bare source tree
+    __version__ = "0+unknown"
 
 DEFAULT_ESTIMATOR = "auto"
 DEFAULT_SCHEME = "bezier-c1"

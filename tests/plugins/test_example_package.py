@@ -181,9 +181,9 @@ def test_an_entry_point_name_taken_by_another_distribution_is_not_loaded(tmp_pat
 
 
 def test_plugins_command_lists_the_installed_example(installed_example, capsys, monkeypatch):
-    from engine.cli import main as cli
+    from tui.cli import main as cli
 
-    monkeypatch.setattr(cli, "COMMAND_MODULES", ("engine.cli.plugins_command",))
+    monkeypatch.setattr(cli, "COMMAND_MODULES", ("tui.cli.plugins_command",))
     assert cli.main(["plugins", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     [peaks] = [p for p in data["plugins"] if p["name"] == "peaks"]

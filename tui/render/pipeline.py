@@ -69,11 +69,8 @@ class Build:
 def load_data(spec: str, columns: str | None = None, drop_nan: bool = False) -> DataSet:
     """Sites of a data spec (``table1``, ``halton:N[:SEED]``, ``uniform:N[:SEED]``, a file);
     ``columns`` and ``drop_nan`` say how to read a file (``--columns``, ``--drop-nan``)."""
-    from engine.cli.common import load_sites
+    from engine.io import load_sites
 
-    spec = spec.strip()
-    if not spec:
-        raise ValueError("no data set given: use table1, halton:N, uniform:N or a file path")
     x, y, z = load_sites(spec, columns=columns, drop_nan=drop_nan)
     return DataSet(spec, np.asarray(x, dtype=float), np.asarray(y, dtype=float), None if z is None else np.asarray(z, dtype=float))
 

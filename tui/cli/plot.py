@@ -13,7 +13,7 @@ import os
 import shutil
 import sys
 
-from engine.cli.common import add_file_options
+from tui.cli.common import add_file_options
 
 VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
 TEXT_SUFFIXES = (".txt", ".html", ".htm")

@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from engine.cli.common import add_file_options
+from tui.cli.common import add_file_options
 
 EVAL_EXAMPLES = """\
 examples:
@@ -112,7 +112,7 @@ def add_surface_options(parser: argparse.ArgumentParser) -> None:
 def build_surface(args: argparse.Namespace):
     """The surface through the sites ``args`` names (file or generated set + ``--function``)."""
     import engine
-    from engine.cli.common import load_sites
+    from engine.io import load_sites
 
     x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=_note)
     if args.function:

@@ -10,7 +10,7 @@ import warnings
 
 import pytest
 
-from engine.cli.main import main
+from tui.cli.main import main
 from engine.registry import ENV_DISABLE, ENV_PLUGINS, PluginWarning, set_default_registry
 
 GOOD = """

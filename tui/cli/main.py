@@ -15,12 +15,22 @@ from typing import Sequence
 
 #: sub-command modules, in the order ``bezsurf --help`` lists them
 COMMAND_MODULES = (
-    "engine.cli.tui_command",
-    "engine.cli.report",
-    "engine.cli.plot",
-    "engine.cli.plugins_command",
-    "engine.cli.data_commands",
+    "tui.cli.tui_command",
+    "tui.cli.report",
+    "tui.cli.plot",
+    "tui.cli.plugins_command",
+    "tui.cli.data_commands",
 )
+
+
+def _version() -> str:
+    # importlib.metadata, not ``engine.__version__``: --version must not import numpy
+    from importlib import metadata
+
+    try:
+        return metadata.version("bezsurf")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a bare source tree
+        return "0+unknown"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Smooth surfaces from scattered points (Delaunay + least-squares derivatives "
         "+ cubic Bézier triangles). Without a command, opens the terminal app.",
     )
+    parser.add_argument("--version", action="version", version=f"bezsurf {_version()}")
     parser.add_argument(
         "--plugin",
         dest="plugins",
@@ -45,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
-    from engine.cli.common import configure_plugins, fail
+    from tui.cli.common import configure_plugins, fail
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import engine
-from engine.cli.main import main
+from tui.cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Callable, Sequence
-
-import numpy as np
+from typing import Sequence
 
 
 def fail(message: str, code: int = 2) -> int:
@@ -31,30 +29,6 @@ def split_names(text: str | None, available: Sequence[str], kind: str) -> list[s
     if unknown:
         raise ValueError(f"unknown {kind} {', '.join(map(repr, unknown))}; available: {', '.join(available)}")
     return names
-
-
-def load_sites(
-    spec: str,
-    columns: str | None = None,
-    drop_nan: bool = False,
-    report: Callable[[str], None] | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Sites for a data spec: ``(x, y, None)`` for a generated set, ``(x, y, z)`` for a file.
-
-    ``columns`` and ``drop_nan`` are passed to :func:`engine.load` (``--columns``,
-    ``--drop-nan``); ``report(message)``, if given, is told how many rows were dropped.
-    """
-    from engine import datasets
-
-    if datasets.is_generated(spec):
-        x, y = datasets.sites(spec)
-        return x, y, None
-    from engine.io import load
-
-    data = load(spec, columns=columns, drop_nan=drop_nan)
-    if report is not None and data.dropped:
-        report(f"{spec}: left out {data.dropped} row(s) with NaN or missing values (--drop-nan)")
-    return data.x, data.y, data.z
 
 
 def add_file_options(parser: argparse.ArgumentParser) -> None:

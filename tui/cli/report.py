@@ -14,7 +14,7 @@ import json
 import sys
 from typing import Any
 
-from engine.cli.common import add_file_options
+from tui.cli.common import add_file_options
 
 EPILOG = """examples:
   bezsurf report                                   # table1, six functions, default method
@@ -50,7 +50,7 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     ``max_error = None`` and its reason in ``note``, and the other rows are still measured; if
     no combination can be built at all (bad data), the first error is raised as it is."""
     import engine
-    from engine.cli.common import load_sites
+    from engine.io import load_sites
 
     x, y, _ = load_sites(data, columns=columns, drop_nan=drop_nan)
     table = engine.functions()
@@ -92,7 +92,7 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
 
 def run(args: argparse.Namespace) -> int:
     import engine
-    from engine.cli.common import split_names
+    from tui.cli.common import split_names
 
     functions = split_names(args.functions, list(engine.functions()), "function")
     estimators = split_names(args.estimators or engine.DEFAULT_ESTIMATOR, list(engine.estimators()), "estimator")

@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from engine.cli.main import main
+from tui.cli.main import main
 
 ANSI = re.compile(r"\x1b\[")
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 import engine
-from engine.cli.main import main
+from tui.cli.main import main
 
 
 def run_json(capsys, *args):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from engine.cli.common import add_file_options
+from tui.cli.common import add_file_options
 
 EPILOG = """keys (also shown in the app's footer):
   t triplot   1-9 trimesh of function 1-9   m mesh   s surf   c contour   x clear axes
