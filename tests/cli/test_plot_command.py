@@ -67,7 +67,7 @@ def test_data_file_reconstructs_its_own_z(tmp_path):
         (["plot", "surf", "--out", "x.jpeg"], "use a .txt, .html, .png, .svg or .pdf file"),
         (["plot", "surf", "--function", "nope"], "unknown test function 'nope'"),
         (["plot", "surf", "--data", "halton:x"], "N and SEED must be integers"),
-        (["plot", "surf", "--grid", "1"], "--grid must be at least 2"),
+        (["plot", "surf", "--grid", "1"], "argument --grid: expected an integer from 2 to 2000"),
     ],
 )
 def test_bad_arguments_give_one_clear_line(capsys, argv, message):

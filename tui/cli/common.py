@@ -1,8 +1,7 @@
-"""Helpers shared by the sub-commands: plugin set-up, data specs, error output."""
+"""Helpers shared by the sub-commands: plugin set-up and error output (options: ``options``)."""
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import Sequence
 
@@ -18,26 +17,3 @@ def configure_plugins(paths: Sequence[str]) -> None:
     from engine import registry
 
     registry.configure(paths, on_problem=lambda text: print(f"bezsurf: warning: {text}", file=sys.stderr))
-
-
-def split_names(text: str | None, available: Sequence[str], kind: str) -> list[str]:
-    """Parse a comma-separated list of names (``all`` or empty means every available one)."""
-    if not text or text == "all":
-        return list(available)
-    names = [part.strip() for part in text.split(",") if part.strip()]
-    unknown = [name for name in names if name not in available]
-    if unknown:
-        raise ValueError(f"unknown {kind} {', '.join(map(repr, unknown))}; available: {', '.join(available)}")
-    return names
-
-
-def add_file_options(parser: argparse.ArgumentParser) -> None:
-    """``--columns`` and ``--drop-nan``: how to read a data file (for any command with --data)."""
-    parser.add_argument(
-        "--columns",
-        metavar="X,Y,Z",
-        help="columns holding x, y, z: header names or 0-based indices (default: x,y,z or the first three)",
-    )
-    parser.add_argument(
-        "--drop-nan", action="store_true", help="leave out rows with NaN or missing values instead of failing"
-    )

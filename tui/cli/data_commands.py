@@ -11,9 +11,7 @@ import argparse
 import os
 import sys
 
-import numpy as np
-
-from tui.cli.common import add_file_options
+from tui.cli import options
 
 EVAL_EXAMPLES = """\
 examples:
@@ -87,25 +85,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_surface_options(p)
     p.add_argument("--format", choices=("obj", "stl", "ply", "vtk"), help="mesh format (default: from --out)")
-    p.add_argument(
-        "--resolution", type=_positive, default=4, metavar="N", help="split each triangle edge in N (default 4)"
-    )
+    p.add_argument("--resolution", type=options.integer(1), default=4, metavar="N",
+                   help="split each triangle edge in N [4]")
     p.add_argument("--out", required=True, metavar="FILE", help="output mesh file")
     p.set_defaults(func=run_export)
 
 
 def add_surface_options(parser: argparse.ArgumentParser) -> None:
-    """``--data`` and how to read it and build the surface."""
-    parser.add_argument(
-        "--data",
-        required=True,
-        metavar="PATH",
-        help="data file (.csv .tsv .txt .xyz .npy .npz .ply .obj .las ...) or table1 | halton:N | uniform:N",
-    )
-    add_file_options(parser)
-    parser.add_argument("--function", metavar="NAME", help="z from this test function (for generated sites)")
-    parser.add_argument("--estimator", metavar="E", help="derivative estimator (default: the engine's)")
-    parser.add_argument("--scheme", metavar="S", help="patch scheme (default: the engine's)")
+    """``--data`` (required: these commands have no default data) and how to build the surface."""
+    options.add_data(parser, default=None, required=True)
+    options.add_function(parser)
+    options.add_method(parser)
     parser.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
 
 
@@ -115,29 +105,22 @@ def build_surface(args: argparse.Namespace):
     from engine.io import load_sites
 
     x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=_note)
-    if args.function:
-        functions = engine.functions()
-        if args.function not in functions:
-            raise ValueError(f"unknown function {args.function!r}; available: {', '.join(functions)}")
-        z = functions[args.function](x, y)
+    if args.function:  # options.check refused --function with a data file
+        z = engine.functions()[args.function](x, y)
     elif z is None:
         raise ValueError(f"{args.data} is a generated site set without values: add --function NAME (e.g. franke)")
     try:
         return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale)
     except ValueError as exc:
-        hint = " (indices count the data rows from 0)" if "ind" in str(exc) and not _is_generated(args.data) else ""
+        hint = " (indices count the data rows from 0)" if "ind" in str(exc) and options.is_file_spec(args.data) else ""
         raise ValueError(f"{args.data}: {exc}{hint}") from None
-
-
-def _is_generated(spec: str) -> bool:
-    from engine import datasets
-
-    return datasets.is_generated(spec)
 
 
 def run_eval(args: argparse.Namespace) -> int:
     from engine.io import load_xy
     from engine.io.export import write_table
+
+    import numpy as np
 
     surf = build_surface(args)
     qx, qy = load_xy(args.at, drop_nan=args.drop_nan)
@@ -161,6 +144,8 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_grid(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from engine.io.export import grid_axes, write_grid
 
     if not args.out.lower().endswith((".csv", ".npy", ".npz")):
@@ -222,13 +207,3 @@ def _bbox(text: str) -> tuple[float, float, float, float]:
     if len(values) != 4 or not (values[0] < values[1] and values[2] < values[3]):
         raise argparse.ArgumentTypeError(f"expected XMIN,XMAX,YMIN,YMAX with XMIN < XMAX and YMIN < YMAX, got {text!r}")
     return values[0], values[1], values[2], values[3]
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value

@@ -1,7 +1,9 @@
 """``bezsurf``: the command line. Plain ``bezsurf`` opens the terminal app.
 
 Each sub-command lives in its own module exposing ``register(subparsers)``, which adds its
-parser and sets ``func`` (called with the parsed arguments, returning an exit code). Errors the
+parser and sets ``func`` (called with the parsed arguments, returning an exit code). Options
+several commands share (``--data``, ``--grid``, ...) come from :mod:`tui.cli.options`, which
+also checks them before the command runs. Errors the
 user can fix (bad data, unknown names, a broken plugin they asked for) are printed as one clear
 line on stderr with exit code 2, never as a traceback.
 """
@@ -34,7 +36,9 @@ def _version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from tui.cli.options import Parser
+
+    parser = Parser(
         prog="bezsurf",
         description="Smooth surfaces from scattered points (Delaunay + least-squares derivatives "
         "+ cubic Bézier triangles). Without a command, opens the terminal app.",
@@ -56,14 +60,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
+    from tui.cli import options
     from tui.cli.common import configure_plugins, fail
 
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        args = parser.parse_args([*(argv if argv is not None else sys.argv[1:]), "tui"])
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            args = parser.parse_args([*(argv if argv is not None else sys.argv[1:]), "tui"])
+    except options.UsageError as exc:
+        return fail(str(exc))
     try:
         configure_plugins(args.plugins)
+        options.check(args)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130

@@ -13,7 +13,7 @@ import os
 import shutil
 import sys
 
-from tui.cli.common import add_file_options
+from tui.cli import options
 
 VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
 TEXT_SUFFIXES = (".txt", ".html", ".htm")
@@ -37,17 +37,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("view", choices=VIEWS, help="what to draw")
-    parser.add_argument("--function", default=None, help="test function sampled at the sites [franke]")
-    parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file [table1]")
-    add_file_options(parser)
-    parser.add_argument("--estimator", default=None, help="derivative estimator [the default]")
-    parser.add_argument("--scheme", default=None, help="patch scheme [the default]")
+    options.add_data(parser)
+    options.add_function(parser)
+    options.add_method(parser)
     parser.add_argument("--size", default=None, metavar="WxH",
                         help="picture size in characters [the terminal's, or 100x40 when not a terminal]")
-    parser.add_argument("--azimuth", type=float, default=-37.5, help="3-D view azimuth in degrees [-37.5]")
-    parser.add_argument("--elevation", type=float, default=30.0, help="3-D view elevation in degrees [30]")
-    parser.add_argument("--zoom", type=float, default=1.0, help="3-D zoom factor [1]")
-    parser.add_argument("--grid", type=int, default=None, help="grid nodes per axis for mesh/surf/contour [33 text, 60 figures]")
+    parser.add_argument("--azimuth", type=options.number(), default=-37.5, metavar="DEG",
+                        help="3-D view azimuth in degrees [-37.5]")
+    parser.add_argument("--elevation", type=options.number(), default=30.0, metavar="DEG",
+                        help="3-D view elevation in degrees [30]")
+    parser.add_argument("--zoom", type=options.number(positive=True), default=1.0, metavar="FACTOR",
+                        help="3-D zoom factor, greater than 0 [1]")
+    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
+                     "[33 on text, 60 on figures]")
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
     parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",
                         help="ANSI colours on standard output [auto: when it is a terminal]")
@@ -79,15 +81,11 @@ def run(args: argparse.Namespace) -> int:
     suffix = os.path.splitext(out)[1].lower() if out else ""
     if out and suffix not in TEXT_SUFFIXES + FIGURE_SUFFIXES:
         raise ValueError(f"--out {out}: use a .txt, .html, .png, .svg or .pdf file")
-    if args.grid is not None and args.grid < 2:
-        raise ValueError(f"--grid must be at least 2, got {args.grid}")
     width, height = parse_size(args.size)
 
     from tui.render.pipeline import build, load_data
 
     data = load_data(args.data, args.columns, args.drop_nan)
-    if data.is_file and args.function is not None:
-        raise ValueError(f"--function does not apply to a data file: {args.data} brings its own z values")
     function = None if data.is_file else (args.function or "franke")
     built = build(data, function, args.estimator, args.scheme)
 

@@ -14,7 +14,7 @@ import json
 import sys
 from typing import Any
 
-from tui.cli.common import add_file_options
+from tui.cli import options
 
 EPILOG = """examples:
   bezsurf report                                   # table1, six functions, default method
@@ -31,12 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file (its sites) [table1]")
-    add_file_options(parser)
-    parser.add_argument("--functions", default="all", help="comma-separated test functions, or all [all]")
-    parser.add_argument("--estimators", default=None, help="comma-separated estimators, or all [the default]")
-    parser.add_argument("--schemes", default=None, help="comma-separated patch schemes, or all [the default]")
-    parser.add_argument("--grid", type=int, default=33, help="evaluate errors on a GRID x GRID lattice [33]")
+    options.add_data(parser, help="table1 | halton:N | uniform:N | a data file (its sites)")
+    options.add_many(parser)
+    options.add_grid(parser, help="measure the errors on an N x N lattice")
     parser.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
     parser.set_defaults(func=run)
 
@@ -91,15 +88,8 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
 
 
 def run(args: argparse.Namespace) -> int:
-    import engine
-    from tui.cli.common import split_names
-
-    functions = split_names(args.functions, list(engine.functions()), "function")
-    estimators = split_names(args.estimators or engine.DEFAULT_ESTIMATOR, list(engine.estimators()), "estimator")
-    schemes = split_names(args.schemes or engine.DEFAULT_SCHEME, list(engine.schemes()), "scheme")
-    if args.grid < 2:
-        raise ValueError(f"--grid must be at least 2, got {args.grid}")
-    results = rows(args.data, functions, estimators, schemes, args.grid, args.columns, args.drop_nan)
+    # options.check has turned --functions, --estimators and --schemes into checked lists
+    results = rows(args.data, args.functions, args.estimators, args.schemes, args.grid, args.columns, args.drop_nan)
     if args.json:
         json.dump(results, sys.stdout, indent=2)
         sys.stdout.write("\n")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from tui.cli.common import add_file_options
+from tui.cli import options
 
 EPILOG = """keys (also shown in the app's footer):
   t triplot   1-9 trimesh of function 1-9   m mesh   s surf   c contour   x clear axes
@@ -26,18 +26,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--data", default="table1", help="table1 | halton:N | uniform:N | a data file [table1]")
-    add_file_options(parser)
-    parser.add_argument("--function", default="franke", help="test function sampled at the sites [franke]")
-    parser.add_argument("--estimator", default=None, help="derivative estimator [the default]")
-    parser.add_argument("--scheme", default=None, help="patch scheme [the default]")
-    parser.add_argument("--grid", type=int, default=33, help="grid nodes per axis for mesh/surf/contour [33]")
+    options.add_data(parser)
+    options.add_function(parser, default="franke", with_file="allow",
+                         help="test function sampled at generated sites and drawn by trimesh")
+    options.add_method(parser)
+    options.add_grid(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.grid < 2:
-        raise ValueError(f"--grid must be at least 2, got {args.grid}")
     from tui.app import BezsurfApp
 
     app = BezsurfApp(

@@ -1,0 +1,101 @@
+"""The shared options (tui/cli/options.py): one definition, one check, one line, exit 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tui.cli.main import build_parser, main
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.startswith("bezsurf: error: ") and err.count("\n") == 1 and "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["plot", "surf", "--zoom", "0"], "argument --zoom: expected a number greater than 0, got '0'"),
+        (["plot", "surf", "--zoom", "-1"], "argument --zoom: expected a number greater than 0, got '-1'"),
+        (["plot", "surf", "--azimuth", "nan"], "argument --azimuth: expected a finite number, got 'nan'"),
+        (["plot", "surf", "--elevation", "inf"], "argument --elevation: expected a finite number"),
+        (["plot", "surf", "--grid", "100000"], "argument --grid: expected an integer from 2 to 2000"),
+        (["report", "--grid", "0"], "argument --grid: expected an integer from 2 to 2000"),
+        (["tui", "--grid", "x"], "argument --grid: expected an integer, got 'x'"),
+        (["tui", "--function", "nosuch"], "unknown test function 'nosuch'; available: franke"),
+        (["tui", "--estimator", "nosuch"], "unknown estimator 'nosuch'; available:"),
+        (["plot", "mesh", "--scheme", "nosuch"], "unknown scheme 'nosuch'; available:"),
+        (["report", "--schemes", "bezier-c1,nosuch"], "unknown scheme 'nosuch'"),
+        (["tui", "--data", "nosuch.csv"], "--data nosuch.csv: no such file"),
+        (["plot", "surf", "--data", "halton:0"], "--data halton:0: the number of points N must be at least 1"),
+        (["report", "--data", "uniform:ten"], "--data uniform:ten: N and SEED must be integers"),
+        (["export", "--data", "table1", "--function", "franke", "--resolution", "0", "--out", "m.obj"],
+         "argument --resolution: expected an integer of at least 1"),
+        (["plot", "nosuchview"], "argument view: invalid choice"),
+        (["grid", "--size", "5", "--out", "g.npy"], "the following arguments are required: --data"),
+    ],
+)
+def test_bad_options_are_one_line_and_exit_2(capsys, argv, message):
+    assert main(argv) == 2
+    assert message in _one_error_line(capsys)
+
+
+def test_the_app_is_not_opened_when_its_options_are_bad(capsys, monkeypatch, tmp_path):
+    import tui.cli.tui_command as tui_command
+
+    def opened(args):  # pragma: no cover - reaching it is the failure
+        raise AssertionError("the app was started")
+
+    monkeypatch.setattr(tui_command, "run", opened)
+    build = build_parser  # the parser binds run at registration: rebuild it after the patch
+    assert build().parse_args(["tui"]).func is opened
+    assert main(["tui", "--function", "nosuch"]) == 2
+    assert main(["tui", "--data", str(tmp_path / "nosuch.csv")]) == 2
+    assert main(["tui", "--data", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["eval", "--at", "q.csv"], ["grid", "--size", "5", "--out", "g.npy"],
+                                     ["export", "--out", "m.obj"], ["plot", "surf"]])
+def test_function_with_a_data_file_is_refused_by_every_command(tmp_path, capsys, command):
+    data = tmp_path / "p.csv"
+    np.savetxt(data, np.array([[0, 0, 0], [1, 0, 1], [0, 1, 1], [1, 1, 2.0]]), delimiter=",")
+    argv = [*command[:2], *command[2:], "--data", str(data), "--function", "cliff"]
+    assert main(argv) == 2
+    assert f"--function does not apply to a data file: {data} brings its own z values" in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize("flag", ["--columns", "--drop-nan", "--estimator", "--scheme"])
+def test_the_shared_options_read_the_same_in_every_command(capsys, flag):
+    """One definition: every command's --help describes a shared option in the same words."""
+    described = set()
+    for command in (["tui"], ["plot", "surf"], ["eval"], ["grid"], ["export"], ["report"]):
+        with pytest.raises(SystemExit):
+            main([*command, "--help"])
+        lines = capsys.readouterr().out.replace("\n   ", " ").splitlines()
+        described |= {" ".join(line.split()) for line in lines if line.strip().startswith(flag + " ")}
+    assert len(described) == 1, described  # report has none of --estimator/--scheme (it takes lists)
+
+
+def test_the_command_line_imports_nothing_heavy_to_parse():
+    """``bezsurf --help`` builds every parser: that must not import numpy, the engine or the app."""
+    code = (
+        "import sys\n"
+        "from tui.cli.main import build_parser\n"
+        "build_parser().parse_args(['plot', 'surf', '--grid', '10'])\n"
+        "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'engine', 'scipy', 'rich', 'textual', 'plotext'})\n"
+        "print(','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_help_and_version_work_in_a_fresh_interpreter():
+    for flag in ("--help", "--version"):
+        out = subprocess.run([sys.executable, "-m", "tui.cli.main", flag], capture_output=True, text=True)
+        assert out.returncode == 0 and "bezsurf" in out.stdout

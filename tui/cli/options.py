@@ -1,0 +1,252 @@
+"""Options shared by the sub-commands: defined, documented and checked here, once.
+
+The model is rasterio's ``rio/options.py``: a command does not spell out ``--data`` or
+``--grid`` itself, it asks for them (``options.add_data(parser)``), so every command spells,
+documents and validates them the same way.
+
+Checks happen in two places:
+
+* at parse time, by the ``type=`` converters below (``--grid 1``, ``--zoom 0``, ``--azimuth
+  nan``): argparse reports them through :class:`Parser`, as one line;
+* after parsing and after the plugins are loaded, by :func:`check` (names that plugins can
+  register, ``--data`` naming a file that does not exist, ``--function`` given with a data file).
+  ``main`` calls it before the command runs, so ``bezsurf tui --function nosuch`` fails on the
+  command line instead of opening the app.
+
+Both raise :class:`UsageError`, which ``main`` prints as ``bezsurf: error: ...`` with exit 2.
+
+Nothing here imports numpy or the engine at module level: ``bezsurf --help`` must stay fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from typing import Callable, NoReturn
+
+#: bounds of ``--grid`` (nodes per axis): a view's grid is drawn on a terminal or a figure, where
+#: more than 2000 nodes per axis cannot be seen, and 2000² nodes already take ~100 MB to evaluate
+GRID_MIN, GRID_MAX = 2, 2000
+
+DATA_HELP = (
+    "table1 | halton:N[:SEED] | uniform:N[:SEED] | a data file "
+    "(.csv .tsv .txt .xyz .npy .npz .ply .obj .vtk .las .laz ...)"
+)
+
+
+class UsageError(ValueError):
+    """A command line the user can fix: printed as one line, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line (no usage block), raised not exited.
+
+    argparse prints the usage and calls ``sys.exit(2)``; raising instead lets ``main`` print the
+    same one-line ``bezsurf: error:`` as every other error and return 2 (and lets tests call
+    ``main`` without catching ``SystemExit``).
+    """
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see {self.prog} --help)")
+
+
+# --- converters for ``type=`` ----------------------------------------------------------------
+
+
+def integer(minimum: int | None = None, maximum: int | None = None) -> Callable[[str], int]:
+    """A converter accepting integers in ``[minimum, maximum]`` (either end open when None)."""
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if minimum is not None and value < minimum or maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"expected an integer {_range(minimum, maximum)}, got {text!r}")
+        return value
+
+    return convert
+
+
+def number(positive: bool = False) -> Callable[[str], float]:
+    """A converter accepting finite numbers (``positive``: greater than 0)."""
+
+    def convert(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+        if positive and value <= 0:
+            raise argparse.ArgumentTypeError(f"expected a number greater than 0, got {text!r}")
+        return value
+
+    return convert
+
+
+def _range(minimum: int | None, maximum: int | None) -> str:
+    if minimum is not None and maximum is not None:
+        return f"from {minimum} to {maximum}"
+    return f"of at least {minimum}" if minimum is not None else f"of at most {maximum}"
+
+
+def data_spec(text: str) -> str:
+    """``--data``: a generated set or a path; the path's existence is checked by :func:`check`."""
+    spec = text.strip()
+    if not spec:
+        raise argparse.ArgumentTypeError("expected table1, halton:N, uniform:N or a data file, got ''")
+    return spec
+
+
+# --- the shared options --------------------------------------------------------------------
+
+
+def add_data(parser: argparse.ArgumentParser, *, default: str | None = "table1", required: bool = False,
+             help: str | None = None) -> None:
+    """``--data SPEC`` with the file options ``--columns`` and ``--drop-nan``."""
+    suffix = f" [{default}]" if default else ""
+    parser.add_argument("--data", type=data_spec, default=default, required=required, metavar="SPEC",
+                        help=(help or DATA_HELP) + suffix)
+    parser.add_argument(
+        "--columns",
+        metavar="X,Y,Z",
+        help="columns of the file holding x, y, z: header names or 0-based indices "
+        "(default: x,y,z by name, or the first three)",
+    )
+    parser.add_argument(
+        "--drop-nan", action="store_true", help="leave out rows with NaN or missing values instead of failing"
+    )
+    _add_check(parser, _check_data)
+
+
+def add_function(parser: argparse.ArgumentParser, *, default: str | None = None, with_file: str = "refuse",
+                 help: str | None = None) -> None:
+    """``--function NAME``: the test function sampled at generated sites.
+
+    ``with_file`` says what a command does with ``--function`` and a data file, which brings its
+    own z: ``"refuse"`` (an error: the file's values would be silently replaced or ignored) or
+    ``"allow"`` (the app, where the function only feeds the trimesh keys).
+    """
+    suffix = f" [{default}]" if default else " [franke for generated sites]"
+    parser.add_argument("--function", default=default, metavar="NAME",
+                        help=(help or "test function sampled at generated sites") + suffix)
+    parser.set_defaults(_function_with_file=with_file)
+    _add_check(parser, _check_function)
+
+
+def add_method(parser: argparse.ArgumentParser) -> None:
+    """``--estimator E`` and ``--scheme S``: how the surface is built (default: the engine's)."""
+    parser.add_argument("--estimator", default=None, metavar="E",
+                        help="derivative estimator (bezsurf plugins lists them) [the engine's default]")
+    parser.add_argument("--scheme", default=None, metavar="S",
+                        help="patch scheme (bezsurf plugins lists them) [the engine's default]")
+    _add_check(parser, _check_method)
+
+
+def add_many(parser: argparse.ArgumentParser) -> None:
+    """``--functions``, ``--estimators``, ``--schemes``: comma-separated lists, or ``all``."""
+    parser.add_argument("--functions", default="all", metavar="F,...",
+                        help="comma-separated test functions, or all [all]")
+    parser.add_argument("--estimators", default=None, metavar="E,...",
+                        help="comma-separated estimators, or all [the default]")
+    parser.add_argument("--schemes", default=None, metavar="S,...",
+                        help="comma-separated patch schemes, or all [the default]")
+    _add_check(parser, _check_many)
+
+
+def add_grid(parser: argparse.ArgumentParser, *, default: int | None = 33, help: str | None = None) -> None:
+    """``--grid N``: nodes per axis of a view's (or an error measurement's) square grid."""
+    suffix = f" [{default}]" if default is not None else ""
+    parser.add_argument("--grid", type=integer(GRID_MIN, GRID_MAX), default=default, metavar="N",
+                        help=(help or "grid nodes per axis for mesh, surf and contour")
+                        + f", {GRID_MIN} to {GRID_MAX}{suffix}")
+
+
+# --- checks after parsing ------------------------------------------------------------------
+
+
+def check(args: argparse.Namespace) -> None:
+    """Run the checks the command's shared options registered (after the plugins are loaded)."""
+    for run in getattr(args, "_checks", ()):
+        run(args)
+
+
+def _add_check(parser: argparse.ArgumentParser, run: Callable[[argparse.Namespace], None]) -> None:
+    checks = parser.get_default("_checks") or ()
+    parser.set_defaults(_checks=(*checks, run))
+
+
+def is_file_spec(spec: str | None) -> bool:
+    """True if ``--data`` names a file rather than a generated set."""
+    if spec is None:
+        return False
+    head = spec.split(":", 1)[0]
+    # kept in step with engine.datasets.is_generated, without importing numpy for it
+    return not (spec == "table1" or head in ("halton", "uniform"))
+
+
+def _check_data(args: argparse.Namespace) -> None:
+    spec = args.data
+    if spec is None:
+        return
+    if not is_file_spec(spec):
+        if spec == "table1":
+            return
+        _, _, rest = spec.partition(":")
+        count, _, seed = rest.partition(":")
+        try:
+            n, _ = int(count), int(seed or 0)
+        except ValueError:
+            raise UsageError(f"--data {spec}: N and SEED must be integers, as in halton:100:7") from None
+        if n < 1:
+            raise UsageError(f"--data {spec}: the number of points N must be at least 1")
+        return
+    if not os.path.exists(spec):
+        raise UsageError(f"--data {spec}: no such file (or use table1, halton:N, uniform:N)")
+    if os.path.isdir(spec):
+        raise UsageError(f"--data {spec}: is a directory, not a data file")
+    if not os.access(spec, os.R_OK):
+        raise UsageError(f"--data {spec}: permission denied")
+
+
+def _check_function(args: argparse.Namespace) -> None:
+    if args.function is None:
+        return
+    import engine
+
+    available = engine.functions()
+    if args.function not in available:
+        raise UsageError(f"unknown test function {args.function!r}; available: {', '.join(available)}")
+    if getattr(args, "_function_with_file", "refuse") == "refuse" and is_file_spec(getattr(args, "data", None)):
+        raise UsageError(f"--function does not apply to a data file: {args.data} brings its own z values")
+
+
+def _check_method(args: argparse.Namespace) -> None:
+    import engine
+
+    for option, name, available in (("--estimator", args.estimator, engine.estimators),
+                                    ("--scheme", args.scheme, engine.schemes)):
+        if name is not None and name not in available():
+            kind = option.removeprefix("--")
+            raise UsageError(f"unknown {kind} {name!r}; available: {', '.join(available())}")
+
+
+def _check_many(args: argparse.Namespace) -> None:
+    import engine
+
+    args.functions = split_names(args.functions, list(engine.functions()), "function")
+    args.estimators = split_names(args.estimators or engine.DEFAULT_ESTIMATOR, list(engine.estimators()), "estimator")
+    args.schemes = split_names(args.schemes or engine.DEFAULT_SCHEME, list(engine.schemes()), "scheme")
+
+
+def split_names(text: str | None, available: list[str], kind: str) -> list[str]:
+    """A comma-separated list of names (``all`` or empty: every available one), each checked."""
+    if not text or text == "all":
+        return list(available)
+    names = [part.strip() for part in text.split(",") if part.strip()]
+    unknown = [name for name in names if name not in available]
+    if unknown:
+        raise UsageError(f"unknown {kind} {', '.join(map(repr, unknown))}; available: {', '.join(available)}")
+    return names
