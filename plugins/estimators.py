@@ -22,6 +22,7 @@ from engine.derivatives import (
 from engine.hooks import hookimpl
 from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate_multiquadric
 from engine.types import DerivativeEstimator
+from engine.energy import BLEND as ENERGY_BLEND, estimate_min_energy
 
 
 ESTIMATORS = (
@@ -69,6 +70,15 @@ ESTIMATORS = (
         f"on sparse data; dense O(n^3), up to {MQ_MAX_SITES} sites.",
         parameters={"shape_range": SHAPE_RANGE, "max_sites": MQ_MAX_SITES, "tail": "quadratic"},
         needs_triangulation=False,
+    ),
+    DerivativeEstimator(
+        name="min-energy",
+        estimate=estimate_min_energy,
+        label="Global minimum energy",
+        description="All gradients at once: the minimum of the bending energy of the Goodman-Said "
+        "patches relative to a local fit's curvature, plus a pull towards that fit's gradients "
+        "(multiquadric up to a few hundred sites, cubic above); one sparse SPD solve, exact on quadratics.",
+        parameters={"scheme": "bezier-c1", "blend": ENERGY_BLEND, "reference": "local"},
     ),
     DerivativeEstimator(
         name="auto",
