@@ -165,8 +165,6 @@ def _minimise(triangulation, z, scheme, blend, g_ref, h_ref):
     weights = np.repeat(a, 2)
     matrix = system.matrix + sp.diags(blend * weights)
     rhs = blend * weights * g_ref.ravel() - system.linear
-    if blend == 0:  # K alone is positive definite for sites in general position; guard rounding
-        matrix = matrix + sp.diags(1e-12 * weights)
     with warnings.catch_warnings():  # a singular system is reported below, not as a warning
         warnings.simplefilter("ignore", MatrixRankWarning)
         g = spsolve(matrix.tocsc(), rhs).reshape(n, 2)
