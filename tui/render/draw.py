@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tui.render.camera import Camera, box_corners, to_box
+from tui.render.camera import Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
 from tui.render.scene import Scene
@@ -160,22 +160,37 @@ class Cells:
 
     def __init__(self) -> None:
         self.items: list[tuple[int, int, str, object, object, str]] = []
+        self.kinds: list[str] = []
         self._taken: dict[int, list[tuple[int, int]]] = {}
 
-    def put(self, col: int, row: int, text: str, fg=None, bg=None, align: str = "left") -> None:
+    def put(self, col: int, row: int, text: str, fg=None, bg=None, align: str = "left", kind: str = "drawing") -> None:
+        """Place text; ``kind`` says what it is: "drawing" (part of the picture, e.g. the
+        filled cells of surf), "label" (tick labels, axis names, contour labels) or "legend"."""
         self.items.append((int(col), int(row), text, fg, bg, align))
+        self.kinds.append(kind)
 
-    def label(self, col: int, row: int, text: str, fg=None, align: str = "left", cols: int | None = None) -> bool:
-        """Place a label unless it overlaps (or abuts) another label or leaves the canvas."""
+    def boxes(self, kind: str) -> list[tuple[int, int, int]]:
+        """``(row, first column, last column)`` of every item of ``kind``."""
+        out = []
+        for (col, row, text, _, _, align), k in zip(self.items, self.kinds):
+            if k == kind:
+                start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
+                out.append((row, start, start + len(text) - 1))
+        return out
+
+    def label(self, col: int, row: int, text: str, fg=None, align: str = "left", cols: int | None = None,
+              rows: int | None = None) -> bool:
+        """Place a label unless it overlaps (or abuts) another label or leaves the area
+        ``cols x rows`` (when given)."""
         start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
         end = start + len(text)
-        if start < 0 or (cols is not None and end > cols):
+        if start < 0 or (cols is not None and end > cols) or row < 0 or (rows is not None and row >= rows):
             return False
         spans = self._taken.setdefault(int(row), [])
         if any(start <= b and a <= end for a, b in spans):
             return False
         spans.append((start, end))
-        self.put(start, row, text, fg=fg, align="left")
+        self.put(start, row, text, fg=fg, align="left", kind="label")
         return True
 
 
@@ -201,9 +216,10 @@ def render_scene(
 ) -> str:
     """Draw ``scene`` in ``width x height`` characters; return plotext's ANSI-coloured text.
 
-    ``camera`` orients 3-D scenes (default: MATLAB's az -37.5°, el 30°); ``dark`` picks colours
-    for a dark or light background; ``title=False`` leaves out the title row (the app shows
-    the title in the pane border instead).
+    ``camera`` orients 3-D scenes (default: MATLAB's az -37.5°, el 30°) and says whether they
+    keep their proportions and are lit; ``dark`` picks colours for a dark or light
+    background; ``title=False`` leaves out the title row (the app shows the title in the pane
+    border instead).
 
     >>> from tui.render.views import triplot_view
     >>> s = triplot_view(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]))
@@ -211,18 +227,29 @@ def render_scene(
     >>> len(lines), max(len(line) for line in lines)
     (12, 40)
     """
+    return draw_scene(scene, width, height, camera=camera, dark=dark, title=title).ansi()
+
+
+def draw_scene(
+    scene: Scene,
+    width: int,
+    height: int,
+    camera: Camera | None = None,
+    dark: bool = True,
+    title: bool = True,
+) -> Picture:
+    """Like :func:`render_scene`, but the :class:`Picture` before it becomes text (its layout,
+    pixels, labels), for measuring what is drawn where."""
     width = max(int(width), MIN_WIDTH)
     height = max(int(height), MIN_HEIGHT)
     camera = camera or Camera()
     pal = palette(dark)
     show_title = bool(title and scene.title) and height >= 8
     if scene.view == "empty" or scene.message:
-        text = _render_message(scene, width, height, show_title)
-    elif scene.dims == 2:
-        text = _render_2d(scene, width, height, pal, show_title)
-    else:
-        text = _render_3d(scene, width, height, camera, pal, show_title)
-    return text[:-1] if text.endswith("\n") else text
+        return _render_message(scene, width, height, show_title)
+    if scene.dims == 2:
+        return _render_2d(scene, width, height, pal, show_title)
+    return _render_3d(scene, width, height, camera, pal, show_title)
 
 
 def to_plain(ansi: str) -> str:
@@ -290,8 +317,50 @@ def _cell_to_data(col: float, row: float, layout: Layout) -> tuple[float, float]
     return x, y
 
 
-def _emit(fig, layout: Layout, canvas: PixelCanvas, cells: Cells, text_color) -> None:
-    """Hand pixels and cells to plotext."""
+@dataclass
+class Picture:
+    """A drawn scene before it becomes text: the layout, the lit pixels, the text cells, and
+    what plotext adds around them (frame, ticks, title). :func:`draw_scene` makes one;
+    :meth:`ansi` turns it into the coloured string. Tests read the geometry from here."""
+
+    layout: Layout
+    canvas: PixelCanvas
+    cells: Cells
+    title: str | None = None
+    frame: bool = False
+    xticks: tuple[list[float], list[str]] | None = None
+    yticks: tuple[list[float], list[str]] | None = None
+    projection: "Projection | None" = None  # 3-D views: data -> pixels of the data area
+
+    def ansi(self) -> str:
+        """plotext's ANSI-coloured text of the picture (without a final newline)."""
+        text = _plotext_build(self)
+        return text[:-1] if text.endswith("\n") else text
+
+    def drawn_box(self) -> tuple[int, int, int, int] | None:
+        """``(first column, first row, last column, last row)`` of the data area's cells that
+        show the picture (lines, dots, filled cells; not labels nor legend), rows from the
+        bottom; ``None`` if nothing is drawn."""
+        cols, rows, _, _ = self.canvas.cells()
+        keep = cols < self.layout.data_cols
+        c, r = list(cols[keep]), list(rows[keep])
+        for row, first, last in self.cells.boxes("drawing"):
+            c += [first, last]
+            r += [row, row]
+        if not c:
+            return None
+        return int(min(c)), int(min(r)), int(max(c)), int(max(r))
+
+
+def _plotext_build(picture: Picture) -> str:
+    """Hand pixels and cells to a fresh plotext figure and let it lay out and build the text."""
+    layout, canvas, cells = picture.layout, picture.canvas, picture.cells
+    fig = new_figure(layout.width, layout.height)
+    fig.frame(picture.frame)
+    if picture.title is not None:
+        fig.title(picture.title)
+    fig.xticks(*(picture.xticks or ([],)))
+    fig.yticks(*(picture.yticks or ([],)))
     wpx, hpx = layout.pixels
     cols, rows, glyphs, rgb = canvas.cells()
     if len(cols):
@@ -299,31 +368,19 @@ def _emit(fig, layout: Layout, canvas: PixelCanvas, cells: Cells, text_color) ->
         fig.scatter(np.asarray(x).tolist(), np.asarray(y).tolist(), marker=glyphs, color=_rgb_list(rgb))
     for col, row, text, fg, bg, align in cells.items:
         x, y = _cell_to_data(col, row, layout)
-        fig.text(text, x, y, color=fg if fg is not None else text_color, background=bg, alignment=align)
+        fig.text(text, x, y, color=fg if fg is not None else "default", background=bg, alignment=align)
     fig.xlim(0, wpx - 1)
     fig.ylim(0, hpx - 1)
+    return fig.build()
 
 
-def _frameless_figure(width: int, height: int, title: str | None):
-    """A figure with no frame and no ticks (3-D views and messages draw their own)."""
-    fig = new_figure(width, height)
-    fig.frame(False)
-    fig.xticks([])
-    fig.yticks([])
-    if title is not None:
-        fig.title(title)
-    return fig
-
-
-def _render_message(scene: Scene, width: int, height: int, show_title: bool) -> str:
-    fig = _frameless_figure(width, height, scene.title if show_title else None)
+def _render_message(scene: Scene, width: int, height: int, show_title: bool) -> Picture:
     cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
     layout = Layout(width, height, cols, rows, cols)
     cells = Cells()
     if scene.message:
-        cells.put(cols // 2, rows // 2, scene.message[: max(cols - 2, 1)], align="center")
-    _emit(fig, layout, PixelCanvas(cols, rows), cells, "default")
-    return fig.build()
+        cells.put(cols // 2, rows // 2, scene.message[: max(cols - 2, 1)], align="center", kind="label")
+    return Picture(layout, PixelCanvas(cols, rows), cells, title=scene.title if show_title else None)
 
 
 def _level_colors(values: np.ndarray, color_range: tuple[float, float], pal: Palette) -> np.ndarray:
@@ -357,26 +414,26 @@ def _draw_legend(scene: Scene, layout: Layout, cells: Cells, pal: Palette) -> No
         top = rows - 1 - max(0, (rows - len(levels)) // 2)
         colors = _level_colors(np.array(levels), scene.color_range, pal)
         for k, (level, rgb) in enumerate(zip(levels, _rgb_list(colors))):
-            cells.put(col0, top - k, "──", fg=rgb)
-            cells.put(col0 + 3, top - k, format_value(level))
+            cells.put(col0, top - k, "──", fg=rgb, kind="legend")
+            cells.put(col0 + 3, top - k, format_value(level), kind="legend")
     elif scene.legend == "colorbar":
         lo, hi = scene.color_range
         n = rows
         values = hi - (np.arange(n) / max(n - 1, 1)) * (hi - lo)
         colors = _rgb_list(_level_colors(values, scene.color_range, palette(True)))
         for k, rgb in enumerate(colors):
-            cells.put(col0, rows - 1 - k, "██", fg=rgb)
+            cells.put(col0, rows - 1 - k, "██", fg=rgb, kind="legend")
         ticks = nice_ticks(lo, hi, max(2, min(6, rows // 2)))
         for value, label in zip(ticks, format_ticks(ticks)):
             k = int(round((hi - value) / (hi - lo) * (n - 1))) if hi > lo else n // 2
-            cells.put(col0 + 3, rows - 1 - k, label)
+            cells.put(col0 + 3, rows - 1 - k, label, kind="legend")
 
 
 # ---------------------------------------------------------------------------------------------
 # 2-D views: triplot, contour
 
 
-def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: bool) -> str:
+def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: bool) -> Picture:
     xmin, xmax, ymin, ymax = scene.bounds[:4]
     rows_guess = height - 4
     yt = nice_ticks(ymin, ymax, max(2, min(6, rows_guess // 3)))
@@ -422,14 +479,11 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
-    fig = new_figure(width, height)
-    if show_title:
-        fig.title(scene.title)
     xt = nice_ticks(xmin, xmax, max(2, min(6, data_cols // 9)))
-    fig.xticks(((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], format_ticks(xt) if sx else [format_value(xmin)])
-    fig.yticks(((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels if sy else [format_value(ymin) + " "])
-    _emit(fig, layout, canvas, cells, "default")
-    return fig.build()
+    xticks = (((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], format_ticks(xt) if sx else [format_value(xmin)])
+    yticks = (((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels if sy else [format_value(ymin) + " "])
+    return Picture(layout, canvas, cells, title=scene.title if show_title else None, frame=True,
+                   xticks=xticks, yticks=yticks)
 
 
 def _draw_sites(canvas: PixelCanvas, p: np.ndarray, size: tuple[int, int], pal: Palette, cells: int) -> None:
@@ -449,57 +503,56 @@ def _draw_sites(canvas: PixelCanvas, p: np.ndarray, size: tuple[int, int], pal: 
 
 @dataclass(frozen=True)
 class Projection:
-    """Data -> pixel mapping of a 3-D view: box coordinates, camera, scale and centre."""
+    """Data -> pixel mapping of a 3-D view: box coordinates, camera, scales and centre."""
 
     bounds: tuple[float, ...]
     camera: Camera
-    scale: float  # pixels per box unit
+    scale: float  # pixels per box unit, horizontally (and for depth)
     centre: tuple[float, float]  # pixel position of the projected origin (the box centre)
+    vscale: float | None = None  # pixels per box unit vertically; None: the same as ``scale``
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """(..., 3) data points -> (..., 3) = (px, py, depth in pixel units)."""
         q = self.camera.project(to_box(points, self.bounds))
         out = np.empty_like(q)
         out[..., 0] = self.centre[0] + self.scale * q[..., 0]
-        out[..., 1] = self.centre[1] + self.scale * q[..., 1]
+        out[..., 1] = self.centre[1] + (self.scale if self.vscale is None else self.vscale) * q[..., 1]
         out[..., 2] = self.scale * q[..., 2]
         return out
 
 
 def fit_projection(
-    bounds, camera: Camera, wpx: int, hpx: int, margin: tuple[int, int], content: np.ndarray | None = None
+    bounds, camera: Camera, wpx: int, hpx: int, margin: tuple[int, int, int, int] | tuple[int, int],
+    content: np.ndarray | None = None,
 ) -> Projection:
-    """Scale and centre the drawing into ``wpx x hpx`` pixels, leaving ``margin`` pixels (for
-    tick labels) on each side; ``camera.zoom`` scales on top of that.
+    """Fit the 3-D scene into ``wpx x hpx`` pixels less ``margin`` (left, right, bottom, top;
+    or (horizontal, vertical) on both sides) for the tick labels.
 
-    What is fitted is what gets drawn: the floor of the plot box, its z edge and the data
-    ``content`` (plot-box coordinates, (k, 3)); without content, the whole box. So the empty
-    upper corners of the box do not waste rows of a small terminal (MATLAB's default 3-D axes
-    likewise rescale as the view turns, unless ``axis vis3d``).
+    What is fitted is :func:`~tui.render.camera.turning_bound`: everything the floor and z axis
+    of the plot box and the ``content`` (plot-box coordinates, (k, 3)) cover on screen at this
+    elevation, for *any* azimuth, so turning the view never changes the size of the picture. By default it is stretched to the area in both directions independently
+    (MATLAB's stretch-to-fill axes, ``daspect`` auto); ``camera.keep_aspect`` scales both
+    directions alike instead (the box keeps its proportions, ``axis vis3d``).
+    ``camera.zoom`` scales on top of that.
     """
-    corners = box_corners()
-    if content is not None and len(content):
-        floor = corners[corners[:, 2] < 0]
-        top = floor[np.argmin(camera.project(floor)[:, 0])] * np.array([1, 1, -1])  # the z edge's top
-        points = np.concatenate([floor, top[None], np.asarray(content, dtype=float).reshape(-1, 3)])
-    else:
-        points = corners
-    projected = camera.project(points)
-    lo = projected[:, :2].min(axis=0)
-    hi = projected[:, :2].max(axis=0)
-    du, dv = hi - lo
-    mx, my = margin
-    fit = min((wpx - 2 * mx) / du if du > 0 else np.inf, (hpx - 2 * my) / dv if dv > 0 else np.inf)
-    if not np.isfinite(fit) or fit <= 0:
-        fit = 0.8 * min(wpx / max(du, 1e-9), hpx / max(dv, 1e-9))
-    uc, vc = (lo + hi) / 2
-    scale = fit * camera.zoom
-    centre = ((wpx - 1) / 2 - scale * uc, (hpx - 1) / 2 - scale * vc)
-    return Projection(tuple(bounds), camera, scale, centre)
+    if len(margin) == 2:
+        margin = (margin[0], margin[0], margin[1], margin[1])
+    left, right, bottom, top = (max(int(m), 0) for m in margin)
+    half_u, v_low, v_high = turning_bound(camera, content=content)
+    width = max(wpx - left - right, 2)
+    height = max(hpx - bottom - top, 2)
+    su = (width - 1) / (2 * half_u)
+    sv = (height - 1) / (v_high - v_low) if v_high > v_low else su
+    if camera.keep_aspect:
+        su = sv = min(su, sv)
+    su *= camera.zoom
+    sv *= camera.zoom
+    centre = (left + (width - 1) / 2, bottom + (height - 1) / 2 - sv * (v_low + v_high) / 2)
+    return Projection(tuple(bounds), camera, su, centre, sv)
 
 
 def _content_points(scene: Scene) -> np.ndarray:
-    """Data points of a 3-D scene in plot-box coordinates (a sample of them when many)."""
+    """The finite data points of a 3-D scene in plot-box coordinates (k, 3)."""
     parts = []
     if scene.faces is not None and len(scene.faces):
         parts.append(scene.faces.triangles.reshape(-1, 3))
@@ -513,7 +566,7 @@ def _content_points(scene: Scene) -> np.ndarray:
     return to_box(points, scene.bounds)
 
 
-def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palette, show_title: bool) -> str:
+def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palette, show_title: bool) -> Picture:
     cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
     if cols < 4 or rows < 2:
         return _render_message(Scene("empty", scene.title, 2, scene.bounds, message="too small"), width, height, False)
@@ -521,12 +574,13 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     data_cols = cols - legend if cols - legend >= max(12, cols // 2) else cols
     layout = Layout(width, height, cols, rows, data_cols)
     wpx, hpx = layout.data_pixels
-    margin = (min(5 * PX, wpx // 8), min(PY, hpx // 8))
+    axes = _box_ticks(scene, data_cols, rows)
+    margin = _label_margin(axes, wpx, hpx)
     project = fit_projection(scene.bounds, camera, wpx, hpx, margin, _content_points(scene))
     canvas = PixelCanvas(cols, rows)
     cells = Cells()
 
-    _draw_box_axes(scene, project, layout, canvas, cells, pal)
+    _draw_box_axes(scene, project, axes, layout, canvas, cells, pal)
 
     zbuffer: DepthBuffer | None = None
     if scene.faces is not None and len(scene.faces) and not scene.filled:
@@ -551,9 +605,7 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
-    fig = _frameless_figure(width, height, scene.title if show_title else None)
-    _emit(fig, layout, canvas, cells, "default")
-    return fig.build()
+    return Picture(layout, canvas, cells, title=scene.title if show_title else None, projection=project)
 
 
 def _not_hidden(zbuffer: DepthBuffer, ix: np.ndarray, iy: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -608,7 +660,36 @@ def _face_shading(scene: Scene, project: Projection) -> np.ndarray:
     return 0.45 + 0.55 * np.abs(n_cam @ LIGHT)
 
 
-def _draw_box_axes(scene: Scene, project: Projection, layout: Layout, canvas: PixelCanvas, cells: Cells, pal: Palette) -> None:
+def _box_ticks(scene: Scene, data_cols: int, rows: int) -> list[tuple[np.ndarray, list[str]]]:
+    """Ticks and labels of the x, y and z axes: a few round numbers each, as many as the area
+    has room for (fixed per scene and size, so they do not change while the view turns)."""
+    out = []
+    for axis in range(3):
+        lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
+        room = data_cols / 18 if axis < 2 else rows / 4
+        ticks = nice_ticks(lo, hi, int(np.clip(room, 2, 5))) if hi > lo else np.array([lo])
+        out.append((ticks, format_ticks(ticks)))
+    return out
+
+
+def _label_margin(axes, wpx: int, hpx: int) -> tuple[int, int, int, int]:
+    """Pixels kept free around the plot box for its labels (left, right, bottom, top): on the
+    left the z tick labels, a blank and the tick mark; on both sides the x and y tick labels,
+    which hang off the floor's corners the way the edges face (that depends on the azimuth:
+    the same room on both sides keeps the picture still while it turns); two rows under the
+    floor (tick labels, then the axis names); half a row over the top. Never more than a fifth
+    of the area."""
+    widest_xy = max((len(label) for _, labels in axes[:2] for label in labels), default=1)
+    widest_z = max((len(label) for label in axes[2][1]), default=1)
+    left = min(max(widest_z + 3, widest_xy + 2) * PX, wpx // 5)
+    right = min((widest_xy + 1) * PX, wpx // 5)
+    under = min(2 * PY + 1, hpx // 5)
+    over = min(PY // 2, hpx // 10)
+    return left, right, under, over
+
+
+def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canvas: PixelCanvas, cells: Cells,
+                   pal: Palette) -> None:
     """The floor of the plot box and a vertical z edge, with x, y, z ticks and labels on the
     edges nearest the viewer (x, y) and on the left (z), like MATLAB's 3-D axes."""
     x0, x1, y0, y1, z0, z1 = scene.bounds
@@ -619,14 +700,15 @@ def _draw_box_axes(scene: Scene, project: Projection, layout: Layout, canvas: Pi
     ix, iy, _, _ = segment_pixels(fp[:, :2], np.roll(fp, -1, axis=0)[:, :2], wpx, hpx)
     canvas.add(ix, iy, pal.axis, _AXIS)
 
-    # x axis along the nearer of the floor edges y = y0, y = y1; y axis likewise
-    def nearer(edge_a: np.ndarray, edge_b: np.ndarray) -> np.ndarray:
-        da = project(edge_a)[:, 2].mean()
-        db = project(edge_b)[:, 2].mean()
-        return edge_a if da >= db else edge_b
+    # x axis along the lower on screen of the floor edges y = y0, y = y1 (seen from above: the
+    # nearer one); y axis likewise
+    def lower(edge_a: np.ndarray, edge_b: np.ndarray) -> np.ndarray:
+        va = project(edge_a)[:, 1].mean()
+        vb = project(edge_b)[:, 1].mean()
+        return edge_a if va <= vb else edge_b
 
-    x_edge = nearer(np.array([[x0, y0, z0], [x1, y0, z0]]), np.array([[x0, y1, z0], [x1, y1, z0]]))
-    y_edge = nearer(np.array([[x0, y0, z0], [x0, y1, z0]]), np.array([[x1, y0, z0], [x1, y1, z0]]))
+    x_edge = lower(np.array([[x0, y0, z0], [x1, y0, z0]]), np.array([[x0, y1, z0], [x1, y1, z0]]))
+    y_edge = lower(np.array([[x0, y0, z0], [x0, y1, z0]]), np.array([[x1, y0, z0], [x1, y1, z0]]))
     # z axis on the vertical edge furthest to the left of the screen
     corners = np.array([[x, y, z0] for x in (x0, x1) for y in (y0, y1)])
     left = corners[np.argmin(project(corners)[:, 0])]
@@ -635,38 +717,43 @@ def _draw_box_axes(scene: Scene, project: Projection, layout: Layout, canvas: Pi
     ix, iy, _, _ = segment_pixels(zp[:1, :2], zp[1:, :2], wpx, hpx)
     canvas.add(ix, iy, pal.axis, _AXIS)
 
+    below = -1.0  # labels hang under the floor edges
     for axis, edge, name in ((0, x_edge, "x"), (1, y_edge, "y"), (2, z_edge, "z")):
-        lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
+        ticks, labels = axes[axis]
         ep = project(edge)
-        length = np.hypot(*(ep[1, :2] - ep[0, :2]))
         if axis == 2:
             outward = np.array([-1.0, 0.0])
         else:
             mid = ep[:, :2].mean(axis=0)
             outward = mid - centre[:2]
             norm = np.hypot(*outward)
-            outward = outward / norm if norm > 1e-9 else np.array([0.0, -1.0])
-        max_ticks = int(np.clip(length / (PX * 8), 2, 5)) if axis != 2 else int(np.clip(length / (PY * 2), 2, 5))
-        ticks = nice_ticks(lo, hi, max_ticks) if hi > lo else np.array([lo])
-        labels = format_ticks(ticks)
+            outward = outward / norm if norm > 1e-9 else np.array([0.0, below])
         points = np.repeat(edge[:1], len(ticks), axis=0)
         points[:, axis] = ticks
         tp = project(points)[:, :2]
         tick_end = tp + outward * 2.0
         ix, iy, _, _ = segment_pixels(tp, tick_end, wpx, hpx)
         canvas.add(ix, iy, pal.axis, _AXIS)
-        label_at = tp + outward * np.array([PX * 2.5, PY * 1.0])
-        align = "right" if outward[0] < -0.35 else "left" if outward[0] > 0.35 else "center"
-        name_at = ep[:, :2].mean(axis=0) + outward * np.array([PX * 6.0, PY * 2.6])
         if axis == 2:
-            name_at = ep[1, :2] + np.array([PX * 2.5, 0.0])
+            label_at = tp + np.array([-PX * 2.5, 0.0])  # a blank between label and tick mark
+            align = "right"
+            # in the column of the tick labels, half way between the two middle ones
+            middle = len(tp) // 2
+            name_v = (tp[middle - 1, 1] + tp[middle, 1]) / 2 if len(tp) >= 2 else ep[:, 1].mean()
+            name_at = np.array([ep[0, 0] - PX * 2.5, name_v])
+            name_align = "right"
+        else:
+            # one row under (or over) the edge, shifted sideways the way the edge faces
+            side = np.sign(outward[0]) if abs(outward[0]) > 0.35 else 0.0
+            label_at = tp + np.array([side * PX * 1.5, below * PY])
+            align = "left" if side > 0 else "right" if side < 0 else "center"
+            name_at = ep[:, :2].mean(axis=0) + np.array([side * PX * 3.0, below * PY * 2.0])
+            name_align = "center"
         col, row = _px_to_cell(*name_at)
-        if 0 <= row < layout.canvas_rows:
-            cells.label(col, row, name, fg=pal.text, align="center", cols=layout.data_cols)
+        cells.label(col, row, name, fg=pal.text, align=name_align, cols=layout.data_cols, rows=layout.canvas_rows)
         for (px, py), label in zip(label_at, labels):
             col, row = _px_to_cell(px, py)
-            if 0 <= row < layout.canvas_rows:
-                cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols)
+            cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows)
 
 
 def _px_to_cell(px: float, py: float) -> tuple[int, int]:
