@@ -1,32 +1,40 @@
-"""The plugin host: collects test functions, estimators and schemes from every plugin.
+"""The plugin host: pluggy finds, blocks, loads and calls the plugins; this module records who
+registered what and keeps a broken plugin from taking the others (or the program) down.
 
-Plugins come from these places, and only these (plugins run code, so nothing is ever picked
-up from the current directory implicitly):
+Plugins come from these places, and only these (plugins run code, so nothing is ever picked up
+from the current directory implicitly):
 
-1. the built-ins in the ``plugins`` package, registered through the same hooks as anyone's;
-2. installed distributions exposing the entry-point group ``bezsurf``;
-3. files listed in the ``BEZSURF_PLUGINS`` environment variable (``os.pathsep``-separated);
+1. the built-ins, entry points of the group ``bezsurf.builtins`` (the ``plugins`` package
+   declares its modules there in bezsurf's ``pyproject.toml``; the engine never names them);
+2. installed distributions exposing entry points of the group ``bezsurf``;
+3. files listed in ``BEZSURF_PLUGINS`` (``os.pathsep``-separated);
 4. files named on the command line, ``bezsurf --plugin FILE`` (see :func:`configure`).
 
-``BEZSURF_DISABLE_PLUGINS=name,...`` blocks plugins by name *before* they are imported: an
-entry point by its name or its distribution's name, a file by its stem (``my_plugin`` for
-``my_plugin.py``) or its path. Built-ins cannot be blocked (every command's defaults come from
-them); naming one is reported as a problem.
+Entry points are loaded by pluggy (``load_setuptools_entrypoints``, one name at a time so one
+that fails does not stop the rest), blocked by pluggy (``set_blocked``: ``BEZSURF_DISABLE_PLUGINS``
+names a plugin by its entry-point or distribution name, a file by its stem or path; built-ins
+cannot be blocked), checked by pluggy (``check_pending``: a hook implementation with no such
+hook) and called by pluggy: each hook once per plugin, through
+``pm.subset_hook_caller(hook, remove_plugins=<the others>)``, with a ``register`` callback bound
+to that plugin. That callback is the one path of attribution (:meth:`Registry.owner`), and
+calling per plugin keeps a plugin that raises from stopping the others. Every object registered,
+built-ins included, is stored wrapped by :func:`engine.guard.guard`, the one check of what
+plugins return.
 
-Each hook implementation is called on its own with a ``register`` callback bound to its plugin,
-so the registry knows who registered what (:meth:`Registry.owner`), a name registered twice is
-refused naming both plugins, and a plugin that fails to import, raises in a hook or registers
-something invalid does not take the others down: its problem is recorded in
-:attr:`Registry.problems` (and on its :class:`PluginInfo`) and emitted as a
-:class:`PluginWarning`. Objects registered by external plugins are stored wrapped by
-:func:`engine.plugin_checks.guard`, so what they return is checked on every call.
+Loading is lazy: nothing is imported until something asks (``engine.functions()``,
+``reconstruct``, ``bezsurf plugins``), and a hook runs the first time its kind is needed. Plugin
+code (an import, a hook) runs on a daemon thread for at most ``BEZSURF_PLUGIN_TIMEOUT`` seconds
+(default :data:`DEFAULT_TIMEOUT`); one that takes longer is reported and abandoned, so a plugin
+that hangs cannot hang the program. Anything plugin code raises, ``SystemExit`` and
+``KeyboardInterrupt`` included, is a problem of that plugin: recorded in
+:attr:`Registry.problems` (and on its :class:`PluginInfo`) and passed to ``on_problem`` (by
+default emitted as a :class:`PluginWarning`).
 """
 
 from __future__ import annotations
 
 import difflib
 import hashlib
-import importlib
 import importlib.util
 import os
 import re
@@ -34,48 +42,40 @@ import sys
 import threading
 import warnings
 from dataclasses import asdict, dataclass, field
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from types import MappingProxyType, ModuleType
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import pluggy
 
-from engine import hooks, plugin_checks
-from engine.plugin_checks import PluginError
-from engine.types import DerivativeEstimator, PatchScheme, TestFunction
+from engine import hooks
+from engine.guard import PluginError, describe_exception, guard, name_problem, printable, registration_problem
+from engine.guard import watch_user_interrupts
+from engine.types import KINDS
 
-#: hook name -> (registry kind, value type it must register)
-HOOK_KINDS: dict[str, tuple[str, type]] = {
-    "bezsurf_test_functions": ("functions", TestFunction),
-    "bezsurf_derivative_estimators": ("estimators", DerivativeEstimator),
-    "bezsurf_patch_schemes": ("schemes", PatchScheme),
-}
-
-BUILTIN_MODULES = ("plugins.functions", "plugins.estimators", "plugins.schemes")
+#: entry-point groups: the built-ins, then everyone else's
+BUILTIN_GROUP = "bezsurf.builtins"
+GROUP = hooks.PROJECT_NAME
 
 #: environment variables read by :func:`configure` and :func:`default_registry`
 ENV_PLUGINS = "BEZSURF_PLUGINS"
 ENV_DISABLE = "BEZSURF_DISABLE_PLUGINS"
+ENV_TIMEOUT = "BEZSURF_PLUGIN_TIMEOUT"
+
+#: seconds plugin code may take to import or to run one hook
+DEFAULT_TIMEOUT = 10.0
 
 #: ``PluginInfo.origin`` of a file named with ``--plugin``: its problems make the CLI fail
 ORIGIN_COMMAND_LINE = "--plugin"
 
+#: hook name -> (registry kind, value type), from :data:`engine.types.KINDS`
+HOOK_KINDS: dict[str, tuple[str, type]] = {cls.hook: (cls.kind, cls) for cls in KINDS}
+
 __all__ = [
-    "BUILTIN_MODULES",
-    "ENV_DISABLE",
-    "ENV_PLUGINS",
-    "HOOK_KINDS",
-    "PluginError",
-    "PluginFile",
-    "PluginInfo",
-    "PluginWarning",
-    "Registry",
-    "build_registry",
-    "collect",
-    "configure",
-    "default_registry",
-    "new_plugin_manager",
-    "set_default_registry",
+    "DEFAULT_TIMEOUT", "ENV_DISABLE", "ENV_PLUGINS", "ENV_TIMEOUT", "HOOK_KINDS", "PluginError",
+    "PluginFile", "PluginInfo", "PluginWarning", "Registry", "build_registry", "configure",
+    "default_registry", "set_default_registry",
 ]
 
 
@@ -88,9 +88,9 @@ class PluginInfo:
     """What the registry knows about one plugin, for ``bezsurf plugins``.
 
     ``status`` is ``"loaded"``, ``"disabled"`` (blocked by ``BEZSURF_DISABLE_PLUGINS``, never
-    imported) or ``"failed"`` (could not be imported or registered). ``origin`` says who asked
-    for it: ``"built-in"``, ``"entry point"``, ``"BEZSURF_PLUGINS"``, ``"--plugin"`` or
-    ``"object"`` (passed to :func:`build_registry` directly).
+    imported) or ``"failed"``. ``origin`` says who asked for it: ``"built-in"``,
+    ``"entry point"``, ``"BEZSURF_PLUGINS"``, ``"--plugin"`` or ``"object"``
+    (:meth:`Registry.register`). Every text here is safe to print (:func:`engine.guard.printable`).
     """
 
     name: str
@@ -125,322 +125,413 @@ class PluginFile:
     origin: str = ORIGIN_COMMAND_LINE
 
 
-@dataclass
-class Registry:
-    """Everything the plugins registered, with who registered it and what went wrong."""
+_in_plugin_code = threading.local()  # set on the threads that run plugin code
 
-    functions: dict[str, TestFunction] = field(default_factory=dict)
-    estimators: dict[str, DerivativeEstimator] = field(default_factory=dict)
-    schemes: dict[str, PatchScheme] = field(default_factory=dict)
-    owners: dict[tuple[str, str], str] = field(default_factory=dict)
-    plugins: dict[str, PluginInfo] = field(default_factory=dict)
-    problems: list[str] = field(default_factory=list)
+
+class _Blocker:
+    """Names from ``BEZSURF_DISABLE_PLUGINS``, compared case-insensitively with ``-``, ``_``
+    and ``.`` equivalent (as distribution names are); remembers which names matched."""
+
+    def __init__(self, names: Iterable[str]):
+        self._names = {self._key(n): n.strip() for n in names if n.strip()}
+        self._used: set[str] = set()
+
+    @staticmethod
+    def _key(name: str) -> str:
+        return re.sub(r"[-_.]+", "-", name.strip()).lower()
+
+    def matches(self, *aliases: str | None) -> bool:
+        hits = {self._key(a) for a in aliases if a} & self._names.keys()
+        self._used |= hits
+        return bool(hits)
+
+    def unused(self) -> list[str]:
+        return [original for key, original in self._names.items() if key not in self._used]
+
+
+class Registry:
+    """Everything the plugins registered, with who registered it and what went wrong.
+
+    Parameters
+    ----------
+    entry_points : bool
+        Load installed plugins (the entry-point group ``bezsurf``). The built-ins are always loaded.
+    files : iterable of path or PluginFile
+        Plugin files (a bare path counts as ``--plugin``).
+    disabled : iterable of str
+        Plugin names to block before they are imported.
+    timeout : float, optional
+        Seconds plugin code may take to import or run one hook; default ``BEZSURF_PLUGIN_TIMEOUT``
+        or :data:`DEFAULT_TIMEOUT`.
+    on_problem : callable, optional
+        Called with each problem's sentence; default: emit a :class:`PluginWarning`.
+
+    Examples
+    --------
+    >>> registry = Registry(entry_points=False)
+    >>> registry.owner("functions", "franke")
+    'plugins.functions'
+    >>> sorted(registry.schemes)
+    ['bezier', 'bezier-c1', 'clough-tocher']
+    """
+
+    def __init__(self, *, entry_points: bool = True, files: Iterable[str | os.PathLike[str] | PluginFile] = (),
+                 disabled: Iterable[str] = (), timeout: float | None = None,
+                 on_problem: Callable[[str], None] | None = None):
+        self.on_problem = on_problem
+        self._entry_points = entry_points
+        self._files = [f if isinstance(f, PluginFile) else PluginFile(os.fspath(f)) for f in files]
+        self._blocker = _Blocker(disabled)
+        self._timeout = timeout
+        self._pm = pluggy.PluginManager(hooks.PROJECT_NAME)
+        self._pm.add_hookspecs(hooks)
+        self._tables: dict[str, dict[str, Any]] = {cls.kind: {} for cls in KINDS}
+        self._owners: dict[tuple[str, str], str] = {}
+        self._infos: dict[str, PluginInfo] = {}
+        self._problems: list[tuple[str | None, str]] = []  # (plugin, sentence), in order
+        self._unflushed: list[str] = []
+        self._loaded = False
+        self._collected: set[str] = set()
+        self._lock = threading.RLock()
+
+    # -- what users read ---------------------------------------------------------------------
 
     def kind(self, kind: str) -> Mapping[str, Any]:
-        """Read-only mapping name -> object for ``kind`` in functions/estimators/schemes."""
-        return MappingProxyType(getattr(self, kind))
+        """Read-only mapping name -> object for ``kind`` (``functions``, ``estimators``, ``schemes``)."""
+        if kind not in self._tables:
+            raise ValueError(f"unknown kind {kind!r}; kinds: {', '.join(self._tables)}")
+        self._need(kind)
+        return MappingProxyType(self._tables[kind])
+
+    def __getattr__(self, name: str) -> Mapping[str, Any]:
+        # registry.functions, .estimators, .schemes: one attribute per kind in engine.types.KINDS
+        if name.startswith("_") or name not in self._tables:
+            raise AttributeError(name)
+        return self.kind(name)
 
     def get(self, kind: str, name: str) -> Any:
         """Look a name up, with an error that lists what is available."""
-        table = getattr(self, kind)
-        try:
+        table = self.kind(kind)
+        if name in table:
             return table[name]
-        except KeyError:
-            singular = kind[:-1]
-            known = ", ".join(sorted(table)) or "none"
-            broken = [p for p in self.problems if f"{name!r}" in p]
-            hint = f" ({broken[0]})" if broken else ""
-            raise ValueError(f"unknown {singular} {name!r}{hint}; available: {known}") from None
+        known = ", ".join(sorted(table)) or "none"
+        broken = [text for _, text in self._problems if f"{name!r}" in text]
+        hint = f" ({broken[0]})" if broken else ""
+        raise ValueError(printable(f"unknown {kind[:-1]} {name!r}{hint}; available: {known}"))
 
     def owner(self, kind: str, name: str) -> str | None:
-        """The name of the plugin that registered ``name`` under ``kind``, or ``None``.
+        """The name of the plugin that registered ``name`` under ``kind``, or ``None``."""
+        self._need(kind)
+        return self._owners.get((kind, name))
 
-        >>> registry = Registry()
-        >>> registry.owner("estimators", "lsq") is None
-        True
-        """
-        return self.owners.get((kind, name))
+    @property
+    def plugins(self) -> Mapping[str, PluginInfo]:
+        """Every plugin (name -> :class:`PluginInfo`), built-ins first, then in load order."""
+        self.load_all()
+        return MappingProxyType(self._infos)
+
+    @property
+    def problems(self) -> list[str]:
+        """Every problem, one sentence each, naming its plugin (everything loaded first)."""
+        self.load_all()
+        return [text for _, text in self._problems]
 
     def requested_problems(self) -> list[str]:
         """Problems of plugins the user named on the command line (fatal for the CLI)."""
-        return [
-            f"plugin {info.name!r}: {error}" if info.source in error else f"plugin {info.name!r} ({info.source}): {error}"
-            for info in self.plugins.values() if info.requested for error in info.errors
-        ]
+        return [text for plugin, text in self._problems if plugin in self._infos and self._infos[plugin].requested]
 
-    def record_problem(self, plugin: str, message: str) -> None:
-        """Record (and warn about) a problem of ``plugin``."""
-        text = self._note(plugin, message)
-        warnings.warn(text, PluginWarning, stacklevel=3)
+    def load_all(self) -> None:
+        """Import every plugin and run every hook now (``bezsurf plugins``, ``--plugin``)."""
+        for cls in KINDS:
+            self._need(cls.kind)
 
-    def _note(self, plugin: str | None, message: str) -> str:
-        text = f"plugin {plugin!r}: {message}" if plugin is not None else message
-        self.problems.append(text)
-        if plugin in self.plugins:
-            self.plugins[plugin].errors.append(message)
-        return text
+    # -- adding and removing plugins (tests, plugins' own tests) ------------------------------
 
+    def register(self, plugin: Any, name: str, *, source: str = "object") -> None:
+        """Register a plugin object (a module or any object with hook implementations).
 
-# ----------------------------------------------------------------------------------------------
-# calling hooks
+        The built-ins and installed plugins are loaded first, so they keep their names; hooks
+        of kinds already in use run at once. Pair with :meth:`unregister` (in a ``finally``).
 
-
-def _register_callback(registry: Registry, plugin: str, hook: str) -> Callable[[Any], None]:
-    kind, value_type = HOOK_KINDS[hook]
-    info = registry.plugins[plugin]
-
-    def register(obj: Any) -> None:
-        if not isinstance(obj, value_type):
-            registry._note(
-                plugin, f"{hook} registered {type(obj).__name__}, expected engine.{value_type.__name__}"
-            )
-            return
-        invalid = plugin_checks.check_registration(obj)
-        if invalid is not None:
-            registry._note(plugin, f"{hook}: {invalid}; not registered")
-            return
-        name = obj.name
-        table = getattr(registry, kind)
-        if name in table:
-            first = registry.owners[(kind, name)]
-            registry._note(
-                plugin,
-                f"{kind[:-1]} {name!r} is already registered by plugin {first!r}; "
-                f"the second registration (by {plugin!r}) is ignored",
-            )
-            return
-        table[name] = obj if info.builtin else plugin_checks.guard(obj, plugin)
-        registry.owners[(kind, name)] = plugin
-        info.registered.setdefault(kind, []).append(name)
-
-    return register
-
-
-def new_plugin_manager() -> pluggy.PluginManager:
-    """A plugin manager that knows bezsurf's hook specifications."""
-    pm = pluggy.PluginManager(hooks.PROJECT_NAME)
-    pm.add_hookspecs(hooks)
-    return pm
-
-
-def collect(pm: pluggy.PluginManager, infos: Mapping[str, PluginInfo], problems: Iterable[str] = ()) -> Registry:
-    """Call every hook implementation of ``pm`` in isolation and gather what they register."""
-    registry = Registry(plugins=dict(infos))
-    registry.problems.extend(problems)
-    _collect_into(registry, pm)
-    return registry
-
-
-def _collect_into(registry: Registry, pm: pluggy.PluginManager) -> None:
-    # Call in the order the plugins were loaded (not pluggy's, which is last-registered first
-    # and honours tryfirst/trylast), so the built-ins own their names and a later plugin's
-    # duplicate is the one refused.
-    order = {name: i for i, name in enumerate(_load_order(pm, registry))}
-    for hook in HOOK_KINDS:
-        caller = getattr(pm.hook, hook)
-        for impl in sorted(caller.get_hookimpls(), key=lambda impl: order.get(impl.plugin_name, len(order))):
-            plugin = impl.plugin_name
-            info = registry.plugins.setdefault(plugin, PluginInfo(name=plugin, source="unknown"))
-            if hook not in info.hooks:
-                info.hooks.append(hook)
-            available = {"register": _register_callback(registry, plugin, hook)}
-            try:
-                # pluggy passes only the arguments an implementation asks for; so do we
-                returned = impl.function(**{arg: available[arg] for arg in impl.argnames})
-            except Exception as exc:  # a broken plugin must not take the others down
-                registry._note(plugin, f"{hook} raised {plugin_checks.describe_exception(exc)}")
-                continue
-            if returned is not None:
-                registry._note(
-                    plugin,
-                    f"{hook} returned {type(returned).__name__}; the return value is ignored: "
-                    "call register(...) for each object instead",
-                )
-
-
-def _load_order(pm: pluggy.PluginManager, registry: Registry) -> list[str]:
-    """Plugin names in load order: the registry's (insertion-ordered) plugins, then any others
-    registered with ``pm`` directly, in pluggy's registration order."""
-    names = list(registry.plugins)
-    names += [name for name, _ in pm.list_name_plugin() if name not in registry.plugins]
-    return names
-
-
-# ----------------------------------------------------------------------------------------------
-# finding and loading plugins
-
-
-def build_registry(
-    plugin_objects: Iterable[tuple[str, Any, str]] = (),
-    *,
-    entry_points: bool = True,
-    files: Iterable[str | os.PathLike[str] | PluginFile] = (),
-    disabled: Iterable[str] = (),
-    warn: bool = True,
-) -> Registry:
-    """Build a registry from the built-ins, installed entry points, plugin files and objects.
-
-    ``plugin_objects`` are ``(name, module_or_object, source)`` triples, already imported (tests
-    use these). ``files`` are paths of plugin files (a bare path counts as ``--plugin``);
-    ``disabled`` names plugins to block before they are imported. With ``warn`` every problem
-    is also emitted as a :class:`PluginWarning`.
-
-    >>> registry = build_registry(entry_points=False)
-    >>> registry.owner("functions", "franke")
-    'plugins.functions'
-    """
-    blocker = _Blocker(disabled)
-    registry = Registry()
-    pm = new_plugin_manager()
-
-    for module_name in BUILTIN_MODULES:
-        info = PluginInfo(name=module_name, source="built-in", builtin=True, origin="built-in")
-        if blocker.matches(module_name):
-            registry._note(None, f"{ENV_DISABLE}: built-in plugin {module_name!r} cannot be disabled")
-        try:
-            module = importlib.import_module(module_name)
-        except Exception as exc:  # a broken built-in is our bug, but must not stop the rest
-            info.status = "failed"
-            _add_info(registry, info)
-            registry._note(module_name, f"failed to import: {plugin_checks.describe_exception(exc)}")
-            continue
-        _register(registry, pm, module, info)
-
-    if entry_points:
-        for ep in _entry_points():
-            dist = ep.dist.name if ep.dist is not None else None
-            info = PluginInfo(name=ep.name, source=f"entry point {ep.value} ({dist or '?'})",
-                              version=ep.dist.version if ep.dist is not None else None,
-                              origin="entry point", distribution=dist)
-            if blocker.matches(ep.name, dist):
+        Raises
+        ------
+        ValueError
+            ``name`` is not a valid plugin name or is already taken.
+        """
+        problem = name_problem(name)
+        if problem is not None:
+            raise ValueError(f"plugin {problem}")
+        with self._lock:
+            self._load()
+            if name in self._infos:
+                raise ValueError(f"plugin name {name!r} is already taken by {self._infos[name].source}")
+            info = PluginInfo(name=name, source=printable(source))
+            if self._blocker.matches(name):
                 info.status = "disabled"
-                _add_info(registry, info)
-                continue
-            if ep.name in registry.plugins:
-                _name_taken(registry, info)
-                continue
-            try:
-                obj = ep.load()
-            except (Exception, SystemExit) as exc:  # reported, never fatal
-                info.status = "failed"
-                _add_info(registry, info)
-                registry._note(ep.name, f"failed to load entry point {ep.value}: {plugin_checks.describe_exception(exc)}")
-                continue
-            _register(registry, pm, obj, info)
+                self._infos[name] = info
+                return
+            self._register(plugin, info)
+            for cls in KINDS:
+                if cls.kind in self._collected:
+                    self._call_hook(name, cls)
+            self._flush()
 
-    for name, obj, source in plugin_objects:
-        info = PluginInfo(name=name, source=source)
-        if blocker.matches(name):
-            info.status = "disabled"
-            _add_info(registry, info)
-        elif name in registry.plugins:
-            _name_taken(registry, info)
+    def unregister(self, name: str) -> None:
+        """Remove a plugin and everything it registered (what :meth:`register` added)."""
+        with self._lock:
+            if self._pm.get_plugin(name) is not None:
+                self._pm.unregister(name=name)
+            info = self._infos.pop(name, None)
+            for kind, names in (info.registered.items() if info else ()):
+                for obj_name in names:
+                    self._tables[kind].pop(obj_name, None)
+                    self._owners.pop((kind, obj_name), None)
+            self._problems = [(p, text) for p, text in self._problems if p != name]
+
+    # -- loading -----------------------------------------------------------------------------
+
+    def _need(self, kind: str) -> None:
+        if getattr(_in_plugin_code, "active", False):
+            return  # a plugin asking during loading sees what is registered so far
+        with self._lock:
+            self._load()
+            if kind not in self._collected:
+                self._collected.add(kind)
+                cls = next(c for c in KINDS if c.kind == kind)
+                implementers = {impl.plugin_name for impl in getattr(self._pm.hook, cls.hook).get_hookimpls()}
+                for name in [n for n in self._infos if n in implementers]:
+                    self._call_hook(name, cls)
+            self._flush()
+
+    def _load(self) -> None:
+        if self._loaded:
+            return
+        self._loaded = True
+        watch_user_interrupts()
+        if self._timeout is None:
+            self._timeout = _environment_timeout(self._note)
+        builtins = _group(BUILTIN_GROUP)
+        if not builtins:
+            self._note(None, "no built-in plugins found (entry-point group 'bezsurf.builtins'): "
+                             "install bezsurf (pip install -e .) rather than running it from a bare source tree")
+        for ep in builtins:
+            self._load_entry_point(ep, BUILTIN_GROUP)
+        for ep in _group(GROUP) if self._entry_points else ():
+            self._load_entry_point(ep, GROUP)
+        seen: set[Path] = set()
+        for spec in self._files:
+            self._load_file(spec, seen)
+        for name in self._blocker.unused():
+            known = ", ".join(sorted(self._infos)) or "none"
+            self._note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name (plugins: {known})")
+
+    def _load_entry_point(self, ep: EntryPoint, group: str) -> None:
+        builtin = group == BUILTIN_GROUP
+        dist = ep.dist.name if ep.dist is not None else None
+        info = PluginInfo(name=printable(ep.name), source="built-in" if builtin else printable(f"entry point {ep.value} ({dist or '?'})"),
+                          version=None if builtin or ep.dist is None else printable(ep.dist.version),
+                          builtin=builtin, origin="built-in" if builtin else "entry point",
+                          distribution=None if builtin else dist and printable(dist))
+        bad_name = name_problem(ep.name)
+        if bad_name is not None:
+            info.name, info.status = f"{info.name} ({info.distribution})", "failed"
+            self._infos[info.name] = info
+            self._note(info.name, f"entry point {printable(ep.value)}: plugin {bad_name}; not loaded")
+            return
+        if self._blocker.matches(ep.name, dist):
+            if builtin:
+                self._note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
+            else:
+                self._pm.set_blocked(ep.name)
+                info.status = "disabled"
+                self._infos[ep.name] = info
+                return
+        if ep.name in self._infos:
+            info.name, info.status = f"{ep.name} ({info.distribution})", "failed"
+            self._infos[info.name] = info
+            self._note(info.name, f"plugin name {ep.name!r} is already taken by {self._infos[ep.name].source}; not loaded")
+            return
+        self._infos[ep.name] = info
+        status, result = self._run(lambda: self._pm.load_setuptools_entrypoints(group, name=ep.name))
+        if status == "timeout":
+            self._pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
+            self._fail(info, f"loading entry point {ep.value} {result}")
+        elif status == "error" and isinstance(result, (pluggy.PluginValidationError, ValueError)) \
+                and self._pm.get_plugin(ep.name) is not None:
+            self._pm.unregister(name=ep.name)  # pluggy keeps the hooks before the bad one
+            self._fail(info, f"cannot be registered: {result}")
+        elif status == "error":
+            self._fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
         else:
-            _register(registry, pm, obj, info)
+            self._lint(info)
 
-    seen: set[Path] = set()
-    for item in files:
-        spec = item if isinstance(item, PluginFile) else PluginFile(os.fspath(item))
-        _load_file(registry, pm, spec, blocker, seen)
+    def _load_file(self, spec: PluginFile, seen: set[Path]) -> None:
+        path = Path(spec.path).expanduser().resolve()
+        if path in seen:  # named twice (say in BEZSURF_PLUGINS and --plugin): load once
+            return
+        seen.add(path)
+        stem, shown = path.stem, printable(spec.path)
+        name, n = stem, 1
+        while name in self._infos:  # two files called plugin.py: plugin, plugin-2
+            n += 1
+            name = f"{stem}-{n}"
+        info = PluginInfo(name=name, source=printable(str(path)), origin=spec.origin, path=printable(str(path)))
+        where = "--plugin" if spec.origin == ORIGIN_COMMAND_LINE else spec.origin
+        bad_name = name_problem(stem)
+        if bad_name is not None:
+            info.name = name = f"plugin{len(self._infos)}"
+            self._infos[name] = info
+            return self._fail(info, f"plugin file {shown} ({where}): its {bad_name}; rename the file")
+        if self._blocker.matches(stem, spec.path, str(path)):
+            self._pm.set_blocked(name)
+            info.status = "disabled"
+            self._infos[name] = info
+            return
+        self._infos[name] = info
+        if not path.is_file():
+            problem = "is a directory" if path.is_dir() else "does not exist"
+            return self._fail(info, f"plugin file {shown} ({where}) {problem}; give the path of a .py file")
+        if path.suffix != ".py":
+            return self._fail(info, f"plugin file {shown} ({where}) is not a Python file (.py)")
+        status, result = self._run(lambda: _import_file(path))
+        if status == "timeout":
+            return self._fail(info, f"importing plugin file {shown} {result}")
+        if status == "error":
+            return self._fail(info, f"plugin file {shown} failed to import: {describe_exception(result)}")
+        version = getattr(result, "__version__", None)
+        info.version = printable(version) if isinstance(version, str) else None
+        self._register(result, info)
 
-    _collect_into(registry, pm)
-    for name in blocker.unused():
-        known = ", ".join(sorted(registry.plugins)) or "none"
-        registry._note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name (plugins: {known})")
-    if warn:
-        for text in registry.problems:
-            warnings.warn(text, PluginWarning, stacklevel=2)
-    return registry
+    def _register(self, plugin: Any, info: PluginInfo) -> None:
+        self._infos[info.name] = info
+        try:
+            self._pm.register(plugin, name=info.name)
+        except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
+            if self._pm.get_plugin(info.name) is not None:  # pluggy keeps the hooks before the bad one
+                self._pm.unregister(name=info.name)
+            return self._fail(info, f"cannot be registered: {exc}")
+        self._lint(info)
 
+    def _lint(self, info: PluginInfo) -> None:
+        """Mistakes that would pass silently: a hook pluggy does not know, a missing decorator."""
+        plugin = self._pm.get_plugin(info.name)
+        callers = self._pm.get_hookcallers(plugin) or []
+        try:
+            self._pm.check_pending()
+        except pluggy.PluginValidationError:
+            unknown = sorted(c.name for c in callers if not c.has_spec())
+            for hook in unknown:
+                close = difflib.get_close_matches(hook, list(HOOK_KINDS), n=1)
+                hint = f" (did you mean {close[0]}?)" if close else ""
+                self._note(info.name, f"{hook} is not a bezsurf hook{hint}; the plugin is not loaded")
+            self._pm.unregister(name=info.name)
+            info.status = "failed"
+            return
+        implemented = {c.name for c in callers}
+        for hook in HOOK_KINDS:
+            if hook not in implemented and callable(getattr(plugin, hook, None)):
+                self._note(info.name, f"{hook} is not decorated with @engine.hookimpl; it is never called")
+        if not implemented and not info.errors:
+            self._note(info.name, "implements no bezsurf hooks (" + ", ".join(HOOK_KINDS) + ")")
 
-def _entry_points() -> list[Any]:
-    from importlib.metadata import entry_points
+    # -- calling hooks -----------------------------------------------------------------------
 
-    return list(entry_points(group=hooks.PROJECT_NAME))
+    def _call_hook(self, name: str, cls: type) -> None:
+        info = self._infos[name]
+        if cls.hook not in info.hooks:
+            info.hooks.append(cls.hook)
+        others = [p for n, p in self._pm.list_name_plugin() if n != name and p is not None]
+        call = self._pm.subset_hook_caller(cls.hook, remove_plugins=others)
+        register, close = self._register_callback(info, cls)
+        status, result = self._run(lambda: call(register=register))
+        close()
+        if status == "timeout":
+            self._note(name, f"{cls.hook} {result}")
+        elif status == "error":
+            self._note(name, f"{cls.hook} raised {describe_exception(result)}")
+        elif result:  # pluggy collects what the implementation returned, if anything
+            self._note(name, f"{cls.hook} returned {type(result[0]).__name__}; the return value is ignored: "
+                             "call register(...) for each object instead")
 
+    def _register_callback(self, info: PluginInfo, cls: type) -> tuple[Callable[[Any], None], Callable[[], None]]:
+        """``register`` for one hook call of one plugin, and ``close`` to refuse later calls
+        (from a hook abandoned at its time limit)."""
+        gate, state = threading.Lock(), {"open": True}
+        table = self._tables[cls.kind]
 
-def _add_info(registry: Registry, info: PluginInfo) -> None:
-    registry.plugins[info.name] = info
+        def register(obj: Any) -> None:
+            with gate:
+                if not state["open"]:
+                    return
+                if not isinstance(obj, cls):
+                    return self._note(info.name, f"{cls.hook} registered {type(obj).__name__}, expected engine.{cls.__name__}")
+                problem = registration_problem(obj)
+                if problem is not None:
+                    return self._note(info.name, f"{cls.hook}: {problem}; not registered")
+                if obj.name in table:
+                    first = self._owners[(cls.kind, obj.name)]
+                    return self._note(info.name, f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {first!r}; "
+                                                 f"the second registration (by {info.name!r}) is ignored")
+                table[obj.name] = guard(obj, info.name, builtin=info.builtin)
+                self._owners[(cls.kind, obj.name)] = info.name
+                info.registered.setdefault(cls.kind, []).append(obj.name)
 
+        def close() -> None:
+            with gate:
+                state["open"] = False
 
-def _name_taken(registry: Registry, info: PluginInfo) -> None:
-    """Two plugins with one name: the second is not loaded (and listed under its source)."""
-    first = registry.plugins[info.name]
-    key = f"{info.name} ({info.source})"
-    info.status = "failed"
-    registry.plugins[key] = info
-    registry._note(key, f"plugin name {info.name!r} is already taken by {first.source}; not loaded")
+        return register, close
 
+    def _run(self, code: Callable[[], Any]) -> tuple[str, Any]:
+        """Run plugin code on a daemon thread for at most the time limit:
+        ``("ok", value)``, ``("error", exception)`` or ``("timeout", sentence)``.
 
-def _register(registry: Registry, pm: pluggy.PluginManager, obj: Any, info: PluginInfo) -> None:
-    """Register ``obj`` with pluggy under ``info.name`` and check it implements something."""
-    _add_info(registry, info)
-    try:
-        pm.register(obj, name=info.name)
-    except Exception as exc:  # pluggy refuses bad signatures and objects registered twice
+        Anything it raises is the plugin's (a thread gets no signals, so even a
+        ``KeyboardInterrupt`` there is not the user's); the user's Ctrl-C interrupts the wait.
+        """
+        outcome: dict[str, Any] = {}
+
+        def target() -> None:
+            _in_plugin_code.active = True
+            try:
+                outcome["ok"] = code()
+            except BaseException as exc:  # SystemExit, KeyboardInterrupt, GeneratorExit too
+                outcome["error"] = exc
+
+        worker = threading.Thread(target=target, name="bezsurf-plugin", daemon=True)
+        worker.start()
+        worker.join(self._timeout)
+        if worker.is_alive():
+            return "timeout", (f"did not finish within {self._timeout:g} s and was abandoned "
+                               f"(set {ENV_TIMEOUT} to allow longer)")
+        return ("error", outcome["error"]) if "error" in outcome else ("ok", outcome.get("ok"))
+
+    # -- problems ----------------------------------------------------------------------------
+
+    def _note(self, plugin: str | None, message: str) -> None:
+        message = printable(message)
+        text = f"plugin {plugin!r}: {message}" if plugin is not None else message
+        self._problems.append((plugin, text))
+        if plugin in self._infos:
+            self._infos[plugin].errors.append(message)
+        self._unflushed.append(text)
+
+    def _fail(self, info: PluginInfo, message: str) -> None:
         info.status = "failed"
-        registry._note(info.name, f"cannot be registered: {exc}")
-        if pm.get_plugin(info.name) is not None:  # pluggy may have kept the hooks before the bad one
-            pm.unregister(name=info.name)
-        return
-    for problem in _lint(pm, obj, info.name):
-        registry._note(info.name, problem)
+        self._note(info.name, message)
+
+    def _flush(self) -> None:
+        """Hand the new problems to ``on_problem``, on the thread that asked."""
+        texts, self._unflushed = self._unflushed, []
+        for text in texts:
+            if self.on_problem is not None:
+                self.on_problem(text)
+            else:
+                warnings.warn(text, PluginWarning, stacklevel=4)
 
 
-def _lint(pm: pluggy.PluginManager, obj: Any, name: str) -> list[str]:
-    """Mistakes that would otherwise pass silently: a misspelt hook, a missing decorator."""
-    implemented = {caller.name for caller in pm.get_hookcallers(obj) or ()}
-    problems = []
-    for attribute in dir(obj):
-        if not attribute.startswith(f"{hooks.PROJECT_NAME}_") or not callable(getattr(obj, attribute, None)):
-            continue
-        if attribute not in HOOK_KINDS:
-            close = difflib.get_close_matches(attribute, list(HOOK_KINDS), n=1)
-            hint = f" (did you mean {close[0]}?)" if close else ""
-            problems.append(f"{attribute} is not a bezsurf hook{hint}; it is never called")
-        elif attribute not in implemented:
-            problems.append(f"{attribute} is not decorated with @engine.hookimpl; it is never called")
-    if not implemented & set(HOOK_KINDS) and not problems:
-        problems.append("implements no bezsurf hooks (" + ", ".join(HOOK_KINDS) + ")")
-    return problems
-
-
-def _load_file(registry: Registry, pm: pluggy.PluginManager, spec: PluginFile,
-               blocker: "_Blocker", seen: set[Path]) -> None:
-    given = Path(spec.path).expanduser()
-    path = given.resolve()
-    if path in seen:  # named twice (say in BEZSURF_PLUGINS and --plugin): load once
-        return
-    seen.add(path)
-    stem = path.stem
-    name = stem if stem not in registry.plugins else str(path)
-    info = PluginInfo(name=name, source=str(path), origin=spec.origin, path=str(path))
-    if blocker.matches(stem, spec.path, str(path)):
-        info.status = "disabled"
-        _add_info(registry, info)
-        return
-    where = "--plugin" if spec.origin == ORIGIN_COMMAND_LINE else spec.origin
-    if not path.is_file():
-        problem = "is a directory" if path.is_dir() else "does not exist"
-        info.status = "failed"
-        _add_info(registry, info)
-        registry._note(name, f"plugin file {spec.path} ({where}) {problem}; give the path of a .py file")
-        return
-    if path.suffix != ".py":
-        info.status = "failed"
-        _add_info(registry, info)
-        registry._note(name, f"plugin file {spec.path} ({where}) is not a Python file (.py)")
-        return
-    try:
-        module = _import_file(path)
-    except (Exception, SystemExit) as exc:
-        info.status = "failed"
-        _add_info(registry, info)
-        registry._note(name, f"plugin file {spec.path} failed to import: {plugin_checks.describe_exception(exc)}")
-        return
-    version = getattr(module, "__version__", None)
-    info.version = version if isinstance(version, str) else None
-    _register(registry, pm, module, info)
+def _group(group: str) -> list[EntryPoint]:
+    return list(entry_points(group=group))
 
 
 def _import_file(path: Path) -> ModuleType:
@@ -464,30 +555,8 @@ def _import_file(path: Path) -> ModuleType:
     return module
 
 
-class _Blocker:
-    """Names from ``BEZSURF_DISABLE_PLUGINS``, compared case-insensitively, with ``-``, ``_``
-    and ``.`` equivalent (as distribution names are); remembers which names matched."""
-
-    def __init__(self, names: Iterable[str]):
-        self._names = {self._key(n): n.strip() for n in names if n.strip()}
-        self._used: set[str] = set()
-
-    @staticmethod
-    def _key(name: str) -> str:
-        return re.sub(r"[-_.]+", "-", name.strip()).lower()
-
-    def matches(self, *candidates: str | None) -> bool:
-        """Whether any candidate (a plugin's names: entry point, distribution, stem, path) is blocked."""
-        hits = {self._key(c) for c in candidates if c} & self._names.keys()
-        self._used |= hits
-        return bool(hits)
-
-    def unused(self) -> list[str]:
-        return [original for key, original in self._names.items() if key not in self._used]
-
-
 # ----------------------------------------------------------------------------------------------
-# the process-wide registry
+# the environment and the process-wide registry
 
 
 def environment_files(environ: Mapping[str, str] | None = None) -> list[PluginFile]:
@@ -502,29 +571,63 @@ def environment_disabled(environ: Mapping[str, str] | None = None) -> list[str]:
     return [n.strip() for n in env.get(ENV_DISABLE, "").split(",") if n.strip()]
 
 
+def _environment_timeout(note: Callable[[str | None, str], None], environ: Mapping[str, str] | None = None) -> float:
+    text = (os.environ if environ is None else environ).get(ENV_TIMEOUT, "").strip()
+    if not text:
+        return DEFAULT_TIMEOUT
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < float("inf"):
+        note(None, f"{ENV_TIMEOUT}={text!r} is not a positive number of seconds; using {DEFAULT_TIMEOUT:g}")
+        return DEFAULT_TIMEOUT
+    return value
+
+
+def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry_points: bool = True,
+                   files: Iterable[str | os.PathLike[str] | PluginFile] = (), disabled: Iterable[str] = (),
+                   warn: bool = True) -> Registry:
+    """A private registry: the built-ins, installed entry points, ``files`` and the
+    ``(name, plugin, source)`` objects; with ``warn``, problems become :class:`PluginWarning`.
+
+    >>> build_registry(entry_points=False).owner("estimators", "cubic")
+    'plugins.estimators'
+    """
+    registry = Registry(entry_points=entry_points, files=files, disabled=disabled,
+                        on_problem=None if warn else (lambda text: None))
+    for name, plugin, source in plugin_objects:
+        registry.register(plugin, name, source=source)
+    return registry
+
+
 def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = True,
               environ: Mapping[str, str] | None = None,
               on_problem: Callable[[str], None] | None = None) -> Registry:
-    """Rebuild the process-wide registry for this run; the CLI calls this with ``--plugin`` paths.
+    """Install the process-wide registry for this run; the CLI calls this with ``--plugin`` paths.
 
-    Loads the built-ins, installed entry points, the files in ``BEZSURF_PLUGINS`` and then
-    ``paths``, skipping those blocked by ``BEZSURF_DISABLE_PLUGINS``. Problems are warnings,
-    except that with ``strict`` a problem of a file in ``paths`` raises :class:`PluginError`
-    (after installing the registry): the user asked for that file, so it failing is an error,
-    whereas a broken installed plugin should not break commands that do not use it.
-
-    The other problems are emitted as :class:`PluginWarning`, or passed to ``on_problem`` if
-    given (the CLI prints them as ``bezsurf: warning: ...``).
+    It holds the built-ins, installed entry points, the files in ``BEZSURF_PLUGINS`` and then
+    ``paths``, less those blocked by ``BEZSURF_DISABLE_PLUGINS``, all loaded when first needed.
+    Files named in ``paths`` are loaded at once: the user asked for them, so with ``strict`` a
+    problem of one raises :class:`PluginError` (after installing the registry), whereas a
+    broken installed plugin should not break commands that do not use it. The other problems
+    go to ``on_problem`` (the CLI prints ``bezsurf: warning: ...``), or become :class:`PluginWarning`.
     """
+    watch_user_interrupts()
     files = [*environment_files(environ), *(PluginFile(os.fspath(p), ORIGIN_COMMAND_LINE) for p in paths)]
-    registry = build_registry(files=files, disabled=environment_disabled(environ), warn=False)
+    registry = Registry(files=files, disabled=environment_disabled(environ), on_problem=on_problem,
+                        timeout=_environment_timeout(lambda plugin, text: None, environ) if environ is not None else None)
     set_default_registry(registry)
+    if not paths:
+        return registry
+    held: list[str] = []
+    registry.on_problem = held.append
+    registry.load_all()
+    registry.on_problem = on_problem
     fatal = registry.requested_problems() if strict else []
-    # the fatal ones are in the error raised below; don't print them twice
-    silenced = tuple(f"plugin {info.name!r}: " for info in registry.plugins.values() if info.requested) if fatal else ()
-    for text in registry.problems:
-        if silenced and text.startswith(silenced):
-            continue
+    for text in held:
+        if text in fatal:
+            continue  # in the error raised below; don't print it twice
         if on_problem is not None:
             on_problem(text)
         else:
@@ -539,11 +642,11 @@ _default_lock = threading.Lock()
 
 
 def default_registry() -> Registry:
-    """The process-wide registry, built on first use (honouring the environment variables)."""
+    """The process-wide registry (honouring the environment variables); it loads lazily."""
     global _default
     with _default_lock:
         if _default is None:
-            _default = build_registry(files=environment_files(), disabled=environment_disabled())
+            _default = Registry(files=environment_files(), disabled=environment_disabled())
         return _default
 
 

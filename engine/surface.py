@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from engine.locate import Locator
-from engine.plugin_checks import checked_build, checked_estimate
 from engine.registry import default_registry
 from engine.triangulation import CoincidentSitesError, Triangulation, triangulate, triangulate_sites, unit_sites
 from engine.types import DerivativeEstimator, PatchScheme
@@ -260,19 +259,18 @@ def reconstruct(
         estimator_name = "exact"
     else:
         estimator_name = estimator or DEFAULT_ESTIMATOR
-        estimator_obj = registry.get("estimators", estimator_name)
-        owner = registry.owner("estimators", estimator_name)
+        estimator_obj = registry.get("estimators", estimator_name)  # guarded: its results are checked
         if estimator_obj.needs_triangulation or len(xs) < OVERLAP_MIN_SITES:
             xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale)
-            estimate = checked_estimate(estimator_obj, owner, triangulation, zs)
+            estimate = estimator_obj.estimate(triangulation, zs)
         else:
             try:
-                triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj, owner)
+                triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj)
             except CoincidentSitesError as reported:  # exact duplicates, most likely: merge, estimate again
                 xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported)
-                estimate = checked_estimate(estimator_obj, owner, triangulation, zs)
+                estimate = estimator_obj.estimate(triangulation, zs)
         unit_gradients, unit_hessians = estimate
-    net = checked_build(scheme_obj, registry.owner("schemes", scheme_obj.name), triangulation, zs, unit_gradients)
+    net = scheme_obj.build(triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
 
@@ -282,7 +280,7 @@ def reconstruct(
 OVERLAP_MIN_SITES = 5000
 
 
-def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator, owner: str | None):
+def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator):
     """Run ``estimator`` (one that needs only the sites) in a worker thread while Qhull
     triangulates here: ``(triangulation, (gradients, hessians))``.
 
@@ -294,7 +292,7 @@ def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: Derivati
     """
     sites = unit_sites(xs, ys, rescale=rescale)
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-estimate") as pool:
-        pending = pool.submit(checked_estimate, estimator, owner, sites, zs)
+        pending = pool.submit(estimator.estimate, sites, zs)
         try:
             triangulation = triangulate_sites(sites)  # here, so Qhull's memory comes from the main arena
         except BaseException:

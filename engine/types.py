@@ -1,7 +1,8 @@
-"""The small value types that plugins register: test functions, derivative estimators, patch schemes.
+"""The value types that plugins register, and the contract of each callable they carry.
 
-Each is a frozen dataclass so a registered object cannot be changed behind the registry's back.
-They carry callables, not classes to subclass, so a plugin stays a few lines long::
+Three kinds: test functions, derivative estimators, patch schemes. Each is a frozen dataclass
+(a registered object cannot change behind the registry's back) that carries callables, not a
+class to subclass, so a plugin stays a few lines long::
 
     import numpy as np
     import engine
@@ -12,12 +13,20 @@ They carry callables, not classes to subclass, so a plugin stays a few lines lon
     @engine.hookimpl
     def bezsurf_test_functions(register):
         register(engine.TestFunction(name="peaks", f=peaks))
+
+Each type also says, as data, everything the host needs to know about its kind: the hook that
+registers it (``hook``), the registry table it goes in (``kind``), the word messages use
+(``noun``) and, in each callable field's ``metadata["returns"]``, a :class:`Returns`: what the
+callable must return, checked on every call by :func:`engine.guard.guard`. Adding a kind of
+plugin object is a new class here, listed in :data:`KINDS`, plus its hookspec in
+:mod:`engine.hooks`; the registry, the guard and ``bezsurf plugins`` read the rest from here.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Protocol
 
 import numpy as np
 
@@ -27,51 +36,161 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 ArrayFn = Callable[[np.ndarray, np.ndarray], Any]
 
 
+# ----------------------------------------------------------------------------------------------
+# contracts: what a plugin callable must return
+
+
 @dataclass(frozen=True)
-class TestFunction:
-    """A bivariate function ``z = f(x, y)`` to reconstruct and measure errors against.
+class Part:
+    """One array a plugin callable returns.
 
     Parameters
     ----------
-    name:
-        Registry key, lower case, no spaces (``"franke"``).
-    f:
-        ``f(x, y) -> z``, vectorised over numpy arrays of any (equal) shape.
-    gradient:
-        Optional ``gradient(x, y) -> (fx, fy)``. Without it, reconstruction with exact
-        gradients is unavailable for this function (reports say so) but everything else works.
-    hessian:
-        Optional ``hessian(x, y) -> (fxx, fxy, fyy)``.
-    label:
-        Human-readable name for menus and tables; defaults to ``name``.
-    domain:
-        ``(xmin, xmax, ymin, ymax)`` the function is meant to be sampled on.
+    name : str
+        What messages call it (``"gradients"``).
+    columns : int or None
+        ``None``: the array has exactly the call's leading shape; ``k``: shape ``(n, k)``.
+    finite : bool
+        Whether NaN and inf are refused (a test function may be undefined somewhere).
+    optional : bool
+        Whether ``None`` is accepted in its place (an estimator without Hessians).
     """
 
-    __test__ = False  # not a pytest test class, despite the name
-
     name: str
-    f: ArrayFn
-    gradient: ArrayFn | None = None
-    hessian: ArrayFn | None = None
-    label: str | None = None
-    domain: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
+    columns: int | None = None
+    finite: bool = True
+    optional: bool = False
 
-    def __call__(self, x: Any, y: Any) -> np.ndarray:
-        """Evaluate ``f`` on broadcast arrays and check the shape it returned."""
-        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        z = np.asarray(self.f(x, y), dtype=float)
-        if z.shape != x.shape:
-            raise ValueError(
-                f"test function {self.name!r} returned shape {z.shape} for inputs of shape "
-                f"{x.shape}; it must return one value per point"
-            )
-        return z
+
+def inputs_shape(args: tuple) -> tuple[int, ...]:
+    """The broadcast shape of a test function's ``(x, y)``."""
+    return np.broadcast_shapes(np.shape(args[0]), np.shape(args[1]))
+
+
+def sites_shape(args: tuple) -> tuple[int, ...]:
+    """``(n,)`` for ``estimate(triangulation, z)``: one row per site."""
+    return (len(args[1]),)
+
+
+def points_shape(args: tuple) -> tuple[int, ...]:
+    """``(m,)`` for ``evaluate(net, triangulation, simplex, bary)``: one row per query point."""
+    return (len(args[2]),)
+
+
+@dataclass(frozen=True)
+class Returns:
+    """The contract of one callable field, read by :func:`engine.guard.guard`.
+
+    Parameters
+    ----------
+    parts : tuple of Part, or None
+        One part: the callable returns that array; several: a tuple of them; ``None``: any
+        object (a scheme's opaque control net).
+    shape : callable
+        ``shape(args) -> tuple``: the leading shape every part must have, from the call's
+        positional arguments.
+    readonly : tuple of int
+        Positional arguments passed as read-only views (the caller's data).
+    role : str or None
+        Named in messages after the object (``"scheme 's' (evaluate)"``); ``None`` for the
+        object's main callable.
+    hint : str
+        Appended to a shape error (how to fix the usual mistake).
+    """
+
+    parts: tuple[Part, ...] | None
+    shape: Callable[[tuple], tuple[int, ...]] = inputs_shape
+    readonly: tuple[int, ...] = ()
+    role: str | None = None
+    hint: str = ""
+
+
+def _contract(**kwargs: Any) -> dict[str, Returns]:
+    return {"returns": Returns(**kwargs)}
+
+
+_ONE_PER_POINT = " (one value per input point: write a constant as 0 * x + c)"
+
+
+class _Registrable:
+    """What every registrable type has: a name, an optional label, the kind it belongs to."""
+
+    kind: ClassVar[str]  # the registry's table: "functions"
+    hook: ClassVar[str]  # the hook that registers it: "bezsurf_test_functions"
+    noun: ClassVar[str]  # in messages: "test function 'franke'"
+    name: str
+    label: str | None
 
     @property
     def title(self) -> str:
         """The label if one was given, else the name."""
         return self.label or self.name
+
+    def invalid(self) -> str | None:
+        """Why the object cannot be registered (beyond name and callables), or ``None``."""
+        return None
+
+
+# ----------------------------------------------------------------------------------------------
+# the three kinds
+
+
+@dataclass(frozen=True)
+class TestFunction(_Registrable):
+    """A bivariate function ``z = f(x, y)`` to reconstruct and measure errors against.
+
+    Parameters
+    ----------
+    name : str
+        Registry key (``"franke"``); see :data:`engine.guard.NAME_PATTERN`.
+    f : callable
+        ``f(x, y) -> z``, vectorised over numpy arrays of any (equal) shape, in the user's
+        coordinates; returns an array of that shape (NaN where undefined).
+    gradient : callable, optional
+        ``gradient(x, y) -> (fx, fy)``. Without it, reconstruction with exact gradients is
+        unavailable for this function (reports say so) but everything else works.
+    hessian : callable, optional
+        ``hessian(x, y) -> (fxx, fxy, fyy)``.
+    label : str, optional
+        Human-readable name for menus and tables; defaults to ``name``.
+    domain : tuple of float
+        ``(xmin, xmax, ymin, ymax)`` the function is meant to be sampled on.
+
+    Examples
+    --------
+    >>> plane = TestFunction(name="plane", f=lambda x, y: x + 2 * y)
+    >>> float(plane(1.0, 0.5))
+    2.0
+    """
+
+    __test__ = False  # not a pytest test class, despite the name
+    kind: ClassVar[str] = "functions"
+    hook: ClassVar[str] = "bezsurf_test_functions"
+    noun: ClassVar[str] = "test function"
+
+    name: str
+    f: ArrayFn = field(metadata=_contract(parts=(Part("values", finite=False),), hint=_ONE_PER_POINT))
+    gradient: ArrayFn | None = field(default=None, metadata=_contract(
+        parts=(Part("fx", finite=False), Part("fy", finite=False)), role="gradient", hint=_ONE_PER_POINT))
+    hessian: ArrayFn | None = field(default=None, metadata=_contract(
+        parts=(Part("fxx", finite=False), Part("fxy", finite=False), Part("fyy", finite=False)),
+        role="hessian", hint=_ONE_PER_POINT))
+    label: str | None = None
+    domain: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
+
+    def __call__(self, x: Any, y: Any) -> np.ndarray:
+        """``f`` on the broadcast float arrays of ``x`` and ``y``."""
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        return np.asarray(self.f(x, y), dtype=float)
+
+    def invalid(self) -> str | None:
+        try:
+            xmin, xmax, ymin, ymax = (float(v) for v in self.domain)
+        except (TypeError, ValueError):
+            return f"domain must be (xmin, xmax, ymin, ymax), got {self.domain!r}"
+        if not all(math.isfinite(v) for v in (xmin, xmax, ymin, ymax)) or xmin >= xmax or ymin >= ymax:
+            return f"domain {self.domain!r} is not a finite box with xmin < xmax, ymin < ymax"
+        return None
 
 
 class EstimateFn(Protocol):
@@ -81,68 +200,102 @@ class EstimateFn(Protocol):
 
 
 @dataclass(frozen=True)
-class DerivativeEstimator:
+class DerivativeEstimator(_Registrable):
     """Estimates first (and optionally second) partial derivatives at every site.
 
-    ``estimate(triangulation, z)`` receives the triangulation in its *unit* coordinates
-    (``triangulation.unit_points``, the sites centred and scaled into about [-0.5, 0.5]²,
-    so the estimator does not depend on units) and the values ``z`` (n,). It returns
-    ``(gradients, hessians)``: gradients of shape (n, 2) as (fx, fy) and hessians of shape
-    (n, 3) as (fxx, fxy, fyy) or ``None``, all with respect to the unit coordinates.
-    The engine converts them back to the user's coordinates.
-
-    ``needs_triangulation``: an estimator that uses only ``unit_points`` and ``npoints`` (a
-    nearest-neighbour or global fit, not the Delaunay neighbours) may set it to ``False``; it
-    then receives a :class:`engine.triangulation.Sites` (the same attributes, no triangles)
-    and (from ``engine.surface.OVERLAP_MIN_SITES`` sites on) runs while Qhull triangulates,
-    which on two cores hides most of its cost.
+    Parameters
+    ----------
+    name : str
+        Registry key (``"cubic"``).
+    estimate : callable
+        ``estimate(triangulation, z) -> (gradients, hessians)``. It receives the triangulation
+        in its *unit* coordinates (``triangulation.unit_points``, the sites centred and scaled
+        into about [-0.5, 0.5]², so the estimator does not depend on units) and the values
+        ``z`` (n,), read-only. It returns gradients (n, 2) as (fx, fy) and hessians (n, 3) as
+        (fxx, fxy, fyy) or ``None``, finite, with respect to the unit coordinates; the engine
+        converts them back to the user's coordinates.
+    label, description : str, optional
+        For menus, tables and ``bezsurf plugins``.
+    parameters : dict
+        The estimator's fixed parameters, for reports.
+    needs_triangulation : bool
+        An estimator that uses only ``unit_points`` and ``npoints`` (a nearest-neighbour or
+        global fit, not the Delaunay neighbours) may set it to ``False``; it then receives a
+        :class:`engine.triangulation.Sites` (the same attributes, no triangles) and (from
+        ``engine.surface.OVERLAP_MIN_SITES`` sites on) runs while Qhull triangulates, which on
+        two cores hides most of its cost.
     """
 
+    kind: ClassVar[str] = "estimators"
+    hook: ClassVar[str] = "bezsurf_derivative_estimators"
+    noun: ClassVar[str] = "estimator"
+
     name: str
-    estimate: EstimateFn
+    estimate: EstimateFn = field(metadata=_contract(
+        parts=(Part("gradients", columns=2), Part("hessians", columns=3, optional=True)),
+        shape=sites_shape, readonly=(1,)))
     label: str | None = None
     description: str = ""
     parameters: dict[str, Any] = field(default_factory=dict)
     needs_triangulation: bool = True
 
-    @property
-    def title(self) -> str:
-        return self.label or self.name
-
 
 @dataclass(frozen=True)
-class PatchScheme:
+class PatchScheme(_Registrable):
     """Builds per-triangle control nets and evaluates them.
 
-    ``build(triangulation, z, gradients) -> net`` receives unit coordinates (see
-    :class:`DerivativeEstimator`) and returns an opaque object (usually an array of Bézier
-    ordinates, shape (ntri, ...)).
-    ``evaluate(net, triangulation, simplex, bary) -> (values, gradients)``: ``simplex`` (m,)
-    are triangle indices, ``bary`` (m, 3) the barycentric coordinates of the query points in
-    them; it returns values (m,) and gradients (m, 2) with respect to unit coordinates.
-    ``continuity`` is 0 for a C0 scheme and 1 for a globally C1 one.
+    Parameters
+    ----------
+    name : str
+        Registry key (``"bezier-c1"``).
+    build : callable
+        ``build(triangulation, z, gradients) -> net`` receives unit coordinates (see
+        :class:`DerivativeEstimator`) and returns an opaque object (usually an array of Bézier
+        ordinates, shape (ntri, ...)).
+    evaluate : callable
+        ``evaluate(net, triangulation, simplex, bary) -> (values, gradients)``: ``simplex``
+        (m,) are triangle indices, ``bary`` (m, 3) the barycentric coordinates of the query
+        points in them; returns values (m,) and gradients (m, 2) with respect to unit
+        coordinates, finite.
+    continuity : int
+        0 for a C0 scheme, 1 for a globally C1 one.
+    label, description : str, optional
+        For menus, tables and ``bezsurf plugins``.
+    values : callable, optional
+        ``values(net, triangulation, simplex, bary) -> values``: the values (m,) alone, equal
+        to ``evaluate(...)[0]`` up to rounding. Views, reports and ``surf(x, y)`` need only
+        values, and a scheme that skips the gradients does less work (on grids the built-in
+        ``bezier`` and ``bezier-c1`` take about half the time of their ``evaluate``); without
+        it the engine calls ``evaluate`` and drops the gradients. It is the last field, so
+        positional construction is unchanged.
 
-    ``values(net, triangulation, simplex, bary) -> values`` is optional: the values (m,) alone,
-    equal to ``evaluate(...)[0]`` up to rounding. Views, reports and ``surf(x, y)`` need only
-    values, and a scheme that skips the gradients does less work (on grids the built-in
-    ``bezier`` and ``bezier-c1`` take about half the time of their ``evaluate``); without it
-    the engine calls ``evaluate`` and drops the gradients. It is the last field, so
-    positional construction is unchanged.
-
-    Grid nodes reach both callables grouped by triangle (each triangle's points consecutive,
-    triangles in increasing order), so a scheme may do per-triangle work once per group;
-    ``bary`` is then a transposed view of a (3, m) array (``np.ascontiguousarray(bary.T)``
+    Notes
+    -----
+    Grid nodes reach ``evaluate`` and ``values`` grouped by triangle (each triangle's points
+    consecutive, triangles in increasing order), so a scheme may do per-triangle work once per
+    group; ``bary`` is then a transposed view of a (3, m) array (``np.ascontiguousarray(bary.T)``
     costs nothing), so do not rely on it being C-contiguous.
     """
 
+    kind: ClassVar[str] = "schemes"
+    hook: ClassVar[str] = "bezsurf_patch_schemes"
+    noun: ClassVar[str] = "scheme"
+
     name: str
-    build: Callable[..., Any]
-    evaluate: Callable[..., tuple[np.ndarray, np.ndarray]]
+    build: Callable[..., Any] = field(metadata=_contract(parts=None, readonly=(1, 2), role="build"))
+    evaluate: Callable[..., tuple[np.ndarray, np.ndarray]] = field(metadata=_contract(
+        parts=(Part("values"), Part("gradients", columns=2)), shape=points_shape, role="evaluate"))
     continuity: int = 1
     label: str | None = None
     description: str = ""
-    values: Callable[..., np.ndarray] | None = None
+    values: Callable[..., np.ndarray] | None = field(default=None, metadata=_contract(
+        parts=(Part("values"),), shape=points_shape, role="values"))
 
-    @property
-    def title(self) -> str:
-        return self.label or self.name
+    def invalid(self) -> str | None:
+        if self.continuity not in (0, 1):
+            return f"continuity must be 0 or 1, got {self.continuity!r}"
+        return None
+
+
+#: Every kind of plugin object, in the order hooks are listed and called.
+KINDS: tuple[type, ...] = (TestFunction, DerivativeEstimator, PatchScheme)

@@ -53,6 +53,7 @@ R. J. Renka and A. K. Cline (1984). A triangle-based C¹ interpolation method.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Callable
 
 import numpy as np
@@ -133,42 +134,6 @@ def _bumps_hessian(bumps: tuple[Bump, ...], x, y) -> tuple[np.ndarray, np.ndarra
         fxy += u1 * v1 * g
         fyy += (v1 * v1 - v2) * g
     return fxx, fxy, fyy
-
-
-def _franke(x, y):
-    return _bumps_value(_FRANKE_BUMPS, x, y)
-
-
-def _franke_gradient(x, y):
-    return _bumps_gradient(_FRANKE_BUMPS, x, y)
-
-
-def _franke_hessian(x, y):
-    return _bumps_hessian(_FRANKE_BUMPS, x, y)
-
-
-def _gentle(x, y):
-    return _bumps_value(_GENTLE_BUMPS, x, y)
-
-
-def _gentle_gradient(x, y):
-    return _bumps_gradient(_GENTLE_BUMPS, x, y)
-
-
-def _gentle_hessian(x, y):
-    return _bumps_hessian(_GENTLE_BUMPS, x, y)
-
-
-def _steep(x, y):
-    return _bumps_value(_STEEP_BUMPS, x, y)
-
-
-def _steep_gradient(x, y):
-    return _bumps_gradient(_STEEP_BUMPS, x, y)
-
-
-def _steep_hessian(x, y):
-    return _bumps_hessian(_STEEP_BUMPS, x, y)
 
 
 # --- cliff ----------------------------------------------------------------------------------
@@ -264,12 +229,20 @@ def _sphere_hessian(x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 #: The built-in test functions, in the order menus and reports list them.
 #: Each is ``TestFunction(name, f, gradient, hessian, label=...)``.
+
+def _bumps(name: str, bumps: tuple[Bump, ...], label: str) -> TestFunction:
+    """A sum of separable bumps, its value and derivatives bound to its bump list (partials,
+    not closures, so the functions pickle)."""
+    return TestFunction(name, partial(_bumps_value, bumps), partial(_bumps_gradient, bumps),
+                        partial(_bumps_hessian, bumps), label=label)
+
+
 FUNCTIONS: tuple[TestFunction, ...] = (
-    TestFunction("franke", _franke, _franke_gradient, _franke_hessian, label="Franke's exponential"),
+    _bumps("franke", _FRANKE_BUMPS, "Franke's exponential"),
     TestFunction("cliff", _cliff, _cliff_gradient, _cliff_hessian, label="Cliff"),
     TestFunction("saddle", _saddle, _saddle_gradient, _saddle_hessian, label="Saddle"),
-    TestFunction("gentle", _gentle, _gentle_gradient, _gentle_hessian, label="Gentle"),
-    TestFunction("steep", _steep, _steep_gradient, _steep_hessian, label="Steep"),
+    _bumps("gentle", _GENTLE_BUMPS, "Gentle"),
+    _bumps("steep", _STEEP_BUMPS, "Steep"),
     TestFunction("sphere", _sphere, _sphere_gradient, _sphere_hessian, label="Sphere"),
 )
 

@@ -155,10 +155,10 @@ def test_broken_entry_point_is_a_problem_and_blocking_it_skips_the_import(tmp_pa
     monkeypatch.syspath_prepend(str(tmp_path / "code"))
     monkeypatch.syspath_prepend(str(tmp_path / "site2"))
 
+    registry = configure([])
     with pytest.warns(PluginWarning, match="plugin 'broken': failed to load entry point broken_ep: "
                                            "ModuleNotFoundError: No module named 'nonexistent_dependency'"):
-        registry = configure([])
-    assert registry.plugins["broken"].status == "failed"
+        assert registry.plugins["broken"].status == "failed"
     assert registry.plugins["broken"].version == "2.0"
     assert "peaks" in registry.functions  # the other entry point still works
     marker.unlink()

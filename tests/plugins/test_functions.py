@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from engine.registry import PluginInfo, collect, new_plugin_manager
+from engine.registry import Registry
 from plugins import functions as builtin
 
 NAMES = ["franke", "cliff", "saddle", "gentle", "steep", "sphere"]
@@ -195,12 +195,11 @@ def test_hook_registers_the_six_functions_in_order():
     assert all(f.gradient is not None and f.hessian is not None for f in registered)
 
 
-def test_plugin_manager_collects_the_module_through_the_hook():
-    pm = new_plugin_manager()
-    pm.register(builtin, name="plugins.functions")
-    registry = collect(pm, {"plugins.functions": PluginInfo(name="plugins.functions", source="built-in")})
+def test_the_registry_finds_the_module_through_its_entry_point_and_hook():
+    registry = Registry(entry_points=False)
     assert registry.problems == []
     assert list(registry.functions) == NAMES
-    assert registry.plugins["plugins.functions"].registered["functions"] == NAMES
-    assert all(registry.owners[("functions", n)] == "plugins.functions" for n in NAMES)
-    assert registry.functions["franke"].title == "Franke's exponential"
+    info = registry.plugins["plugins.functions"]
+    assert (info.builtin, info.origin, info.registered) == (True, "built-in", {"functions": NAMES})
+    assert all(registry.owner("functions", n) == "plugins.functions" for n in NAMES)
+    assert [registry.functions[n].title for n in NAMES] == LABELS

@@ -1,13 +1,19 @@
-"""The plugin host: loading from objects, files and the environment, blocking, isolation of
-misbehaving plugins, checks on what plugins return, and the documentation of every hook."""
+"""The plugin host: loading from objects, files and the environment, blocking, laziness, time
+limits, isolation of misbehaving plugins (exceptions of any kind, bad results, hostile text),
+and the documentation of every hook.
+
+Plugins are registered on the process-wide registry in a fixture and unregistered in its
+``finally``, as a plugin's own tests would do it."""
 
 from __future__ import annotations
 
 import inspect
 import os
 import re
+import signal
 import sys
 import textwrap
+import time
 import types
 import warnings
 from pathlib import Path
@@ -16,14 +22,16 @@ import numpy as np
 import pytest
 
 import engine
-from engine import hooks, plugin_checks
+from engine import hooks
+from engine.guard import NAME_PATTERN, guard, printable
 from engine.registry import (
     ENV_DISABLE,
     ENV_PLUGINS,
+    ENV_TIMEOUT,
     HOOK_KINDS,
     PluginError,
     PluginWarning,
-    build_registry,
+    Registry,
     configure,
     default_registry,
     set_default_registry,
@@ -31,6 +39,7 @@ from engine.registry import (
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "plugins.md"
+ESCAPES = ("\x1b[2J\x1b[H\x1b[41mPWN", "\x1b]0;TITLE\x07", "left\u202eright")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -39,13 +48,41 @@ DOCS = ROOT / "docs" / "plugins.md"
 
 @pytest.fixture(autouse=True)
 def clean_environment(monkeypatch):
-    """No plugin variables from the developer's shell; the default registry reset afterwards."""
-    monkeypatch.delenv(ENV_PLUGINS, raising=False)
-    monkeypatch.delenv(ENV_DISABLE, raising=False)
+    """No plugin variables from the developer's shell; the default registry fresh and reset."""
+    for name in (ENV_PLUGINS, ENV_DISABLE, ENV_TIMEOUT):
+        monkeypatch.delenv(name, raising=False)
+    set_default_registry(None)
     try:
         yield
     finally:
         set_default_registry(None)
+
+
+@pytest.fixture
+def registry():
+    """The process-wide registry; its problems are collected in ``registry.reported``."""
+    registry = default_registry()
+    registry.reported = []
+    registry.on_problem = registry.reported.append
+    return registry
+
+
+@pytest.fixture
+def plugin(registry):
+    """``plugin(name, obj)``: register a plugin object on the process-wide registry; every one
+    is unregistered afterwards."""
+    names = []
+
+    def register(name: str, obj) -> Registry:
+        registry.register(obj, name, source="test")
+        names.append(name)
+        return registry
+
+    try:
+        yield register
+    finally:
+        for name in names:
+            registry.unregister(name)
 
 
 @pytest.fixture
@@ -68,13 +105,6 @@ def module(name: str, **attributes) -> types.ModuleType:
     return mod
 
 
-def build(*objects, **kwargs):
-    """A registry with the built-ins plus ``(name, object)`` plugins, collecting warnings."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginWarning)
-        return build_registry([(name, obj, "test") for name, obj in objects], entry_points=False, **kwargs)
-
-
 def function_plugin(name="plane", f=lambda x, y: x + 2 * y, **kwargs):
     @engine.hookimpl
     def bezsurf_test_functions(register):
@@ -89,6 +119,10 @@ def estimator_plugin(name, estimate):
         register(engine.DerivativeEstimator(name=name, estimate=estimate))
 
     return module(f"plugin_{name}", bezsurf_derivative_estimators=bezsurf_derivative_estimators)
+
+
+def errors(registry, name):
+    return registry.plugins[name].errors
 
 
 GOOD_FILE = """
@@ -111,8 +145,7 @@ RAISES_ON_IMPORT = """
 # what registers where
 
 
-def test_builtins_are_registered_through_the_hooks_and_own_their_names():
-    registry = build()
+def test_builtins_are_registered_through_their_entry_points_and_hooks_and_own_their_names(registry):
     assert registry.problems == []
     assert {"franke", "cliff", "saddle", "gentle", "steep", "sphere"} <= set(registry.functions)
     assert {"lsq", "renka", "cubic"} <= set(registry.estimators)
@@ -125,32 +158,94 @@ def test_builtins_are_registered_through_the_hooks_and_own_their_names():
     assert info.builtin and info.origin == "built-in" and info.hooks == ["bezsurf_test_functions"]
 
 
-def test_a_plugin_objects_function_appears_in_the_public_api_with_its_owner():
-    registry = build(("planes", function_plugin()))
-    set_default_registry(registry)
-    assert "plane" in engine.functions()
-    assert registry.owner("functions", "plane") == "planes"
-    assert registry.plugins["planes"].registered == {"functions": ["plane"]}
-    f = engine.functions()["plane"]
-    np.testing.assert_array_equal(f(np.array([1.0, 2.0]), np.array([0.5, 0.0])), [2.0, 2.0])
+def test_a_plugin_objects_function_appears_in_the_public_api_until_it_is_unregistered(registry):
+    registry.register(function_plugin(), "planes")
+    try:
+        assert registry.owner("functions", "plane") == "planes"
+        assert registry.plugins["planes"].registered == {"functions": ["plane"]}
+        f = engine.functions()["plane"]
+        np.testing.assert_array_equal(f(np.array([1.0, 2.0]), np.array([0.5, 0.0])), [2.0, 2.0])
+    finally:
+        registry.unregister("planes")
+    assert "plane" not in engine.functions() and "planes" not in registry.plugins
+    assert registry.owner("functions", "plane") is None
 
 
-def test_a_test_function_without_derivatives_is_registered_with_gradient_none():
-    registry = build(("planes", function_plugin()))
-    f = registry.functions["plane"]
+def test_a_plugin_registered_before_use_waits_for_the_built_ins(plugin):
+    registry = plugin("impostor", function_plugin("franke"))  # nothing loaded yet when it registers
+    assert registry.owner("functions", "franke") == "plugins.functions"
+    assert "already registered by plugin 'plugins.functions'" in errors(registry, "impostor")[0]
+
+
+def test_register_refuses_a_taken_or_invalid_plugin_name(plugin):
+    registry = plugin("planes", function_plugin())
+    with pytest.raises(ValueError, match="plugin name 'planes' is already taken by test"):
+        registry.register(function_plugin("other"), "planes")
+    with pytest.raises(ValueError, match=r"plugin name '\\x1b\[2J.*' is not valid"):
+        registry.register(function_plugin("other"), ESCAPES[0])
+
+
+def test_a_test_function_without_derivatives_is_registered_with_gradient_none(plugin):
+    f = plugin("planes", function_plugin()).functions["plane"]
     assert f.gradient is None and f.hessian is None
 
 
-def test_hook_without_the_register_parameter_is_called():
+def test_hook_without_the_register_parameter_is_called(plugin):
     called = []
 
     @engine.hookimpl
     def bezsurf_test_functions():
         called.append(True)
 
-    registry = build(("quiet", module("quiet", bezsurf_test_functions=bezsurf_test_functions)))
+    registry = plugin("quiet", module("quiet", bezsurf_test_functions=bezsurf_test_functions))
+    assert "franke" in registry.functions
     assert called == [True]
-    assert registry.plugins["quiet"].errors == []
+    assert errors(registry, "quiet") == []
+
+
+# ----------------------------------------------------------------------------------------------
+# laziness: nothing runs until its kind is needed
+
+
+LAZY_FILE = """
+    import pathlib
+    import engine
+    MARKS = pathlib.Path({marks!r})
+    (MARKS / "imported").touch()
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        (MARKS / "functions").touch()
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        (MARKS / "estimators").touch()
+"""
+
+
+def test_plugins_are_imported_when_first_needed_and_each_hook_runs_when_its_kind_is(monkeypatch, tmp_path, plugin_file):
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    monkeypatch.setenv(ENV_PLUGINS, str(plugin_file("lazy", LAZY_FILE.format(marks=str(marks)))))
+    registry = configure([])
+    assert sorted(p.name for p in marks.iterdir()) == []  # configured, nothing imported
+    assert "cubic" in engine.estimators()
+    assert sorted(p.name for p in marks.iterdir()) == ["estimators", "imported"]
+    assert registry.owner("functions", "franke") == "plugins.functions"
+    assert sorted(p.name for p in marks.iterdir()) == ["estimators", "functions", "imported"]
+
+
+def test_a_plugin_asking_for_the_registry_in_its_hook_sees_what_is_registered_so_far(plugin):
+    seen = []
+
+    @engine.hookimpl
+    def bezsurf_patch_schemes(register):
+        base = engine.schemes()["bezier"]  # registered by the built-in, which loaded first
+        seen.append(base.name)
+        register(engine.PatchScheme(name="my-bezier", build=base.build, evaluate=base.evaluate, continuity=0))
+
+    registry = plugin("derived", module("derived", bezsurf_patch_schemes=bezsurf_patch_schemes))
+    assert "my-bezier" in registry.schemes and seen == ["bezier"]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -159,7 +254,7 @@ def test_hook_without_the_register_parameter_is_called():
 
 def test_plugin_file_is_loaded_with_its_version_and_path(plugin_file):
     path = plugin_file("planes", GOOD_FILE)
-    registry = build(files=[path])
+    registry = Registry(files=[path], entry_points=False)
     info = registry.plugins["planes"]
     assert (info.status, info.version, info.path, info.origin) == ("loaded", "1.2.3", str(path), "--plugin")
     assert registry.owner("functions", "plane") == "planes"
@@ -170,9 +265,9 @@ def test_plugin_file_is_loaded_with_its_version_and_path(plugin_file):
 def test_plugin_file_that_raises_on_import_is_a_problem_naming_the_file_and_line(plugin_file):
     bad = plugin_file("licensed", RAISES_ON_IMPORT)
     good = plugin_file("planes", GOOD_FILE)
-    registry = build(files=[bad, good])
+    registry = Registry(files=[bad, good], on_problem=lambda text: None)
     assert registry.plugins["licensed"].status == "failed"
-    [problem] = registry.plugins["licensed"].errors
+    [problem] = errors(registry, "licensed")
     assert str(bad) in problem
     assert "RuntimeError: cannot reach the licence server (at licensed.py:4)" in problem
     assert "plane" in registry.functions and "franke" in registry.functions  # the rest still work
@@ -180,16 +275,15 @@ def test_plugin_file_that_raises_on_import_is_a_problem_naming_the_file_and_line
 
 
 def test_plugin_file_with_a_syntax_error_is_a_problem(plugin_file):
-    path = plugin_file("typo", "def f(:\n    pass\n")
-    registry = build(files=[path])
-    [problem] = registry.plugins["typo"].errors
+    registry = Registry(files=[plugin_file("typo", "def f(:\n    pass\n")], on_problem=lambda text: None)
+    [problem] = errors(registry, "typo")
     assert "failed to import: SyntaxError" in problem and "line 1" in problem
 
 
 def test_missing_file_directory_and_non_python_file_are_problems_naming_them(tmp_path):
     text = tmp_path / "notes.txt"
     text.write_text("import os")
-    registry = build(files=[tmp_path / "missing.py", tmp_path, text])
+    registry = Registry(files=[tmp_path / "missing.py", tmp_path, text], on_problem=lambda text: None)
     problems = "\n".join(registry.problems)
     assert f"{tmp_path / 'missing.py'} (--plugin) does not exist" in problems
     assert f"{tmp_path} (--plugin) is a directory" in problems
@@ -198,22 +292,22 @@ def test_missing_file_directory_and_non_python_file_are_problems_naming_them(tmp
 
 def test_the_same_file_named_twice_is_loaded_once(plugin_file):
     path = plugin_file("planes", GOOD_FILE)
-    registry = build(files=[path, str(path)])
+    registry = Registry(files=[path, str(path)])
     assert registry.problems == []
     assert [info.name for info in registry.plugins.values() if info.path] == ["planes"]
 
 
-def test_two_files_with_the_same_stem_both_load(tmp_path):
+def test_two_files_with_the_same_stem_both_load_under_numbered_names(tmp_path):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    first = tmp_path / "a" / "plugin.py"
-    second = tmp_path / "b" / "plugin.py"
+    first, second = tmp_path / "a" / "plugin.py", tmp_path / "b" / "plugin.py"
     first.write_text(textwrap.dedent(GOOD_FILE))
     second.write_text(textwrap.dedent(GOOD_FILE).replace('"plane"', '"plane2"'))
-    registry = build(files=[first, second])
+    registry = Registry(files=[first, second])
     assert registry.problems == []
     assert registry.owner("functions", "plane") == "plugin"
-    assert registry.owner("functions", "plane2") == str(second)
+    assert registry.owner("functions", "plane2") == "plugin-2"
+    assert registry.plugins["plugin-2"].path == str(second)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -249,12 +343,12 @@ def test_configure_raises_for_a_broken_command_line_file_but_keeps_the_others(pl
     assert "plane" in registry.functions and "franke" in registry.functions
 
 
-def test_configure_only_warns_for_a_broken_file_from_the_environment(monkeypatch, plugin_file):
+def test_a_broken_file_from_the_environment_is_a_warning_when_plugins_load(monkeypatch, plugin_file):
     monkeypatch.setenv(ENV_PLUGINS, str(plugin_file("licensed", RAISES_ON_IMPORT)))
+    registry = configure([])
     with pytest.warns(PluginWarning, match="licensed.py failed to import"):
-        registry = configure([])
+        assert "franke" in registry.functions
     assert registry.plugins["licensed"].status == "failed"
-    assert "franke" in registry.functions
 
 
 def test_configure_strict_counts_any_problem_of_a_named_file(plugin_file):
@@ -272,8 +366,8 @@ def test_nothing_is_loaded_from_the_current_directory(monkeypatch, tmp_path):
         (tmp_path / name).write_text(source)
     monkeypatch.chdir(tmp_path)
     registry = configure([])
-    assert not marker.exists()
     assert {info.origin for info in registry.plugins.values()} <= {"built-in", "entry point"}
+    assert not marker.exists()
 
 
 def test_a_relative_plugin_path_is_relative_to_the_current_directory(monkeypatch, tmp_path):
@@ -297,7 +391,7 @@ def test_disabled_file_is_never_imported(monkeypatch, tmp_path, plugin_file):
     assert registry.problems == []
 
 
-def test_a_file_can_be_disabled_by_its_path(monkeypatch, plugin_file):
+def test_a_file_can_be_disabled_by_its_path_and_an_unknown_name_is_reported(monkeypatch, plugin_file):
     path = plugin_file("planes", GOOD_FILE)
     monkeypatch.setenv(ENV_DISABLE, f"other,{path}")
     with pytest.warns(PluginWarning, match="names 'other', but no plugin has that name"):
@@ -306,29 +400,25 @@ def test_a_file_can_be_disabled_by_its_path(monkeypatch, plugin_file):
     assert "plane" not in registry.functions
 
 
-def test_a_file_that_exits_on_import_is_a_problem_not_an_exit(plugin_file):
-    registry = build(files=[plugin_file("quitter", "raise SystemExit(3)\n")])
-    assert "failed to import: SystemExit: 3" in registry.plugins["quitter"].errors[0]
-
-
-def test_disabled_plugin_object(monkeypatch):
-    registry = build(("planes", function_plugin()), disabled=["planes"])
+def test_disabled_plugin_object_is_listed_and_registers_nothing():
+    registry = Registry(disabled=["planes"])
+    registry.register(function_plugin(), "planes")
     assert registry.plugins["planes"].status == "disabled"
     assert "plane" not in registry.functions
 
 
 def test_built_ins_cannot_be_disabled(monkeypatch):
     monkeypatch.setenv(ENV_DISABLE, "plugins.estimators")
+    registry = configure([])
     with pytest.warns(PluginWarning, match="built-in plugin 'plugins.estimators' cannot be disabled"):
-        registry = configure([])
-    assert "cubic" in registry.estimators
+        assert "cubic" in registry.estimators
 
 
 # ----------------------------------------------------------------------------------------------
 # misbehaving hooks
 
 
-def test_hook_that_raises_is_a_problem_and_the_plugins_other_hooks_still_run():
+def test_hook_that_raises_is_a_problem_and_the_plugins_other_hooks_still_run(plugin):
     @engine.hookimpl
     def bezsurf_test_functions(register):
         register(engine.TestFunction(name="first", f=lambda x, y: x))
@@ -338,25 +428,39 @@ def test_hook_that_raises_is_a_problem_and_the_plugins_other_hooks_still_run():
     def bezsurf_derivative_estimators(register):
         register(engine.DerivativeEstimator(name="flat", estimate=lambda t, z: (np.zeros((len(z), 2)), None)))
 
-    plugin = module("half", bezsurf_test_functions=bezsurf_test_functions,
-                    bezsurf_derivative_estimators=bezsurf_derivative_estimators)
-    registry = build(("half", plugin), ("planes", function_plugin()))
-    [problem] = registry.plugins["half"].errors
+    plugin("half", module("half", bezsurf_test_functions=bezsurf_test_functions,
+                          bezsurf_derivative_estimators=bezsurf_derivative_estimators))
+    registry = plugin("planes", function_plugin())
+    [problem] = errors(registry, "half")
     assert problem.startswith("bezsurf_test_functions raised KeyError: 'second' (at test_registry.py:")
     assert registry.owner("functions", "first") == "half"  # registered before it raised
     assert registry.owner("estimators", "flat") == "half"
     assert registry.owner("functions", "plane") == "planes"
-    assert "plugin 'half': bezsurf_test_functions raised KeyError" in registry.problems[0]
+    assert registry.reported == ["plugin 'half': " + problem]
 
 
-def test_problems_are_emitted_as_plugin_warnings():
+@pytest.mark.parametrize("exception", [SystemExit(0), SystemExit(3), KeyboardInterrupt(), GeneratorExit()],
+                         ids=["exit-0", "exit-3", "interrupt", "generator-exit"])
+def test_a_hook_raising_any_base_exception_is_a_problem_not_the_end(plugin, exception):
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        raise exception
+
+    registry = plugin("quitter", module("quitter", bezsurf_test_functions=bezsurf_test_functions))
+    assert "franke" in registry.functions
+    [problem] = errors(registry, "quitter")
+    assert problem.startswith(f"bezsurf_test_functions raised {type(exception).__name__}")
+
+
+def test_problems_are_emitted_as_plugin_warnings_by_default():
     @engine.hookimpl
     def bezsurf_test_functions(register):
         raise RuntimeError("boom")
 
+    registry = Registry(entry_points=False)
+    registry.register(module("boom", bezsurf_test_functions=bezsurf_test_functions), "boom")
     with pytest.warns(PluginWarning, match="plugin 'boom': bezsurf_test_functions raised RuntimeError: boom"):
-        build_registry([("boom", module("boom", bezsurf_test_functions=bezsurf_test_functions), "test")],
-                       entry_points=False)
+        assert "franke" in registry.functions
 
 
 @pytest.mark.parametrize(
@@ -364,73 +468,83 @@ def test_problems_are_emitted_as_plugin_warnings():
     [({"name": "plane"}, "dict"), (lambda x, y: x, "function"),
      (engine.DerivativeEstimator(name="e", estimate=lambda t, z: None), "DerivativeEstimator")],
 )
-def test_registering_the_wrong_type_is_a_problem_and_the_next_object_still_registers(wrong, type_name):
+def test_registering_the_wrong_type_is_a_problem_and_the_next_object_still_registers(plugin, wrong, type_name):
     @engine.hookimpl
     def bezsurf_test_functions(register):
         register(wrong)
         register(engine.TestFunction(name="plane", f=lambda x, y: x))
 
-    registry = build(("sloppy", module("sloppy", bezsurf_test_functions=bezsurf_test_functions)))
-    assert registry.plugins["sloppy"].errors == [
-        f"bezsurf_test_functions registered {type_name}, expected engine.TestFunction"
-    ]
+    registry = plugin("sloppy", module("sloppy", bezsurf_test_functions=bezsurf_test_functions))
     assert registry.owner("functions", "plane") == "sloppy"
+    assert errors(registry, "sloppy") == [f"bezsurf_test_functions registered {type_name}, expected engine.TestFunction"]
     assert "e" not in registry.estimators
 
 
-def test_returning_objects_instead_of_registering_them_is_a_problem():
+def test_returning_objects_instead_of_registering_them_is_a_problem(plugin):
     @engine.hookimpl
     def bezsurf_test_functions(register):
         return [engine.TestFunction(name="plane", f=lambda x, y: x)]
 
-    registry = build(("pytest_style", module("pytest_style", bezsurf_test_functions=bezsurf_test_functions)))
-    [problem] = registry.plugins["pytest_style"].errors
-    assert "returned list; the return value is ignored: call register(...)" in problem
+    registry = plugin("pytest_style", module("pytest_style", bezsurf_test_functions=bezsurf_test_functions))
     assert "plane" not in registry.functions
+    [problem] = errors(registry, "pytest_style")
+    assert "returned list; the return value is ignored: call register(...)" in problem
 
 
-def test_a_name_that_exists_is_refused_naming_both_plugins():
-    registry = build(("impostor", function_plugin("franke")), ("one", function_plugin("plane")),
-                     ("two", function_plugin("plane", f=lambda x, y: 0 * x)))
-    assert registry.plugins["impostor"].errors == [
+def test_a_name_that_exists_is_refused_naming_both_plugins(plugin):
+    plugin("impostor", function_plugin("franke"))
+    plugin("one", function_plugin("plane"))
+    registry = plugin("two", function_plugin("plane", f=lambda x, y: 0 * x))
+    assert registry.owner("functions", "franke") == "plugins.functions"
+    assert errors(registry, "impostor") == [
         "function 'franke' is already registered by plugin 'plugins.functions'; "
         "the second registration (by 'impostor') is ignored"
     ]
-    assert registry.owner("functions", "franke") == "plugins.functions"
     assert registry.owner("functions", "plane") == "one"
-    assert "already registered by plugin 'one'" in registry.plugins["two"].errors[0]
+    assert "already registered by plugin 'one'" in errors(registry, "two")[0]
     np.testing.assert_array_equal(registry.functions["plane"](np.ones(2), np.ones(2)), [3.0, 3.0])
 
 
-def test_tryfirst_does_not_let_a_plugin_take_a_built_in_name():
+def test_tryfirst_does_not_let_a_plugin_take_a_built_in_name(plugin):
     @engine.hookimpl(tryfirst=True)
     def bezsurf_test_functions(register):
         register(engine.TestFunction(name="franke", f=lambda x, y: 0 * x))
 
-    registry = build(("pushy", module("pushy", bezsurf_test_functions=bezsurf_test_functions)))
+    registry = plugin("pushy", module("pushy", bezsurf_test_functions=bezsurf_test_functions))
     assert registry.owner("functions", "franke") == "plugins.functions"
-    assert "already registered by plugin 'plugins.functions'" in registry.plugins["pushy"].errors[0]
+    assert "already registered by plugin 'plugins.functions'" in errors(registry, "pushy")[0]
 
 
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"name": "two words"}, "name 'two words' must not contain whitespace or commas"),
-        ({"name": "a,b"}, "name 'a,b' must not contain whitespace or commas"),
-        ({"name": ""}, "without a name"),
+        ({"name": "two words"}, "name 'two words' is not valid"),
+        ({"name": "a,b"}, "name 'a,b' is not valid"),
+        ({"name": ""}, "name '' is not valid"),
+        ({"name": "x" * 65}, "is not valid"),
+        ({"name": ESCAPES[0]}, r"name '\x1b[2J\x1b[H\x1b[41mPWN' is not valid"),
         ({"name": "nf", "f": 3}, "'nf': f must be callable, got int"),
         ({"name": "ng", "gradient": "x"}, "'ng': gradient must be callable or None, got str"),
         ({"name": "nd", "domain": (1, 0, 0, 1)}, "'nd': domain (1, 0, 0, 1) is not a finite box"),
+        ({"name": "nl", "label": 3}, "'nl': label must be a string, got int"),
     ],
 )
-def test_invalid_registrations_are_refused_with_the_reason(kwargs, message):
+def test_invalid_registrations_are_refused_with_the_reason(plugin, kwargs, message):
     kwargs = {"f": lambda x, y: x, **kwargs}
-    registry = build(("bad", function_plugin(**kwargs)))
-    [problem] = registry.plugins["bad"].errors
+    registry = plugin("bad", function_plugin(**kwargs))
+    assert set(registry.functions) == {"franke", "cliff", "saddle", "gentle", "steep", "sphere"}
+    [problem] = errors(registry, "bad")
     assert message in problem and problem.endswith("not registered")
+    assert "\x1b" not in problem
 
 
-def test_a_hook_with_a_wrong_signature_is_refused_and_none_of_its_hooks_is_used():
+def test_names_match_the_documented_pattern():
+    assert all(NAME_PATTERN.fullmatch(n) for n in ("franke", "bezier-c1", "plugins.functions", "linear_lsq", "a" * 64))
+    assert not any(NAME_PATTERN.fullmatch(n) for n in ("", "1st", "-x", "a b", "a,b", "é", "a" * 65, *ESCAPES))
+    assert "[A-Za-z][A-Za-z0-9_.-]{0,63}" in DOCS.read_text()
+
+
+def test_a_hook_with_a_wrong_signature_is_refused_and_none_of_its_hooks_is_used(plugin):
     @engine.hookimpl
     def bezsurf_derivative_estimators(register):
         register(engine.DerivativeEstimator(name="flat", estimate=lambda t, z: None))
@@ -439,16 +553,14 @@ def test_a_hook_with_a_wrong_signature_is_refused_and_none_of_its_hooks_is_used(
     def bezsurf_test_functions(reg):
         pass
 
-    plugin = module("wrong", bezsurf_derivative_estimators=bezsurf_derivative_estimators,
-                    bezsurf_test_functions=bezsurf_test_functions)
-    registry = build(("wrong", plugin))
+    registry = plugin("wrong", module("wrong", bezsurf_derivative_estimators=bezsurf_derivative_estimators,
+                                      bezsurf_test_functions=bezsurf_test_functions))
     assert registry.plugins["wrong"].status == "failed"
-    assert "cannot be registered" in registry.plugins["wrong"].errors[0]
-    assert "reg" in registry.plugins["wrong"].errors[0]
+    assert "cannot be registered" in errors(registry, "wrong")[0] and "reg" in errors(registry, "wrong")[0]
     assert "flat" not in registry.estimators
 
 
-def test_misspelt_and_undecorated_hooks_are_reported():
+def test_a_misspelt_hook_refuses_the_plugin_and_an_undecorated_one_is_reported(plugin):
     @engine.hookimpl
     def bezsurf_test_function(register):
         pass
@@ -456,77 +568,148 @@ def test_misspelt_and_undecorated_hooks_are_reported():
     def bezsurf_patch_schemes(register):
         pass
 
-    plugin = module("typos", bezsurf_test_function=bezsurf_test_function, bezsurf_patch_schemes=bezsurf_patch_schemes)
-    registry = build(("typos", plugin))
-    assert sorted(registry.plugins["typos"].errors) == [
-        "bezsurf_patch_schemes is not decorated with @engine.hookimpl; it is never called",
-        "bezsurf_test_function is not a bezsurf hook (did you mean bezsurf_test_functions?); it is never called",
+    registry = plugin("typo", module("typo", bezsurf_test_function=bezsurf_test_function))
+    registry = plugin("undecorated", module("undecorated", bezsurf_patch_schemes=bezsurf_patch_schemes))
+    assert errors(registry, "typo") == [
+        "bezsurf_test_function is not a bezsurf hook (did you mean bezsurf_test_functions?); the plugin is not loaded"
     ]
-
-
-def test_a_plugin_with_no_hooks_is_reported():
-    registry = build(("empty", module("empty", helper=lambda: None)))
-    assert registry.plugins["empty"].errors == [
+    assert registry.plugins["typo"].status == "failed"
+    assert errors(registry, "undecorated") == [
+        "bezsurf_patch_schemes is not decorated with @engine.hookimpl; it is never called",
+    ]
+    registry = plugin("empty", module("empty", helper=lambda: None))
+    assert errors(registry, "empty") == [
         "implements no bezsurf hooks (bezsurf_test_functions, bezsurf_derivative_estimators, bezsurf_patch_schemes)"
     ]
+    registry = plugin("later", function_plugin())  # pluggy's check_pending no longer trips on "typo"
+    assert errors(registry, "later") == [] and "plane" in registry.functions
 
 
-def test_unknown_name_lookup_mentions_the_broken_plugin():
+def test_unknown_name_lookup_mentions_the_broken_plugin(plugin):
     @engine.hookimpl
     def bezsurf_derivative_estimators(register):
         register(engine.DerivativeEstimator(name="two words", estimate=lambda t, z: None))
 
-    registry = build(("spaced", module("spaced", bezsurf_derivative_estimators=bezsurf_derivative_estimators)))
+    registry = plugin("spaced", module("spaced", bezsurf_derivative_estimators=bezsurf_derivative_estimators))
     with pytest.raises(ValueError, match=r"unknown estimator 'two words' \(plugin 'spaced': .*\); available: "):
         registry.get("estimators", "two words")
+
+
+# ----------------------------------------------------------------------------------------------
+# time limits
+
+
+HANGS_IN_HOOK = """
+    import time
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        register(engine.TestFunction(name="early", f=lambda x, y: x))
+        time.sleep(5)
+        register(engine.TestFunction(name="late", f=lambda x, y: x))
+"""
+
+
+def test_a_hook_that_hangs_is_abandoned_at_the_time_limit(monkeypatch, plugin_file):
+    monkeypatch.setenv(ENV_PLUGINS, str(plugin_file("sleepy", HANGS_IN_HOOK)))
+    monkeypatch.setenv(ENV_TIMEOUT, "0.3")
+    started = time.monotonic()
+    registry = configure([], on_problem=lambda text: None)
+    assert "franke" in registry.functions and "early" in registry.functions
+    assert time.monotonic() - started < 3
+    [problem] = errors(registry, "sleepy")
+    assert problem == f"bezsurf_test_functions did not finish within 0.3 s and was abandoned (set {ENV_TIMEOUT} to allow longer)"
+    time.sleep(0.1)
+    assert "late" not in registry.functions
+
+
+def test_a_file_that_hangs_on_import_is_abandoned_and_the_rest_load(monkeypatch, plugin_file):
+    monkeypatch.setenv(ENV_PLUGINS, os.pathsep.join([str(plugin_file("stuck", "import time\ntime.sleep(5)\n")),
+                                                     str(plugin_file("planes", GOOD_FILE))]))
+    monkeypatch.setenv(ENV_TIMEOUT, "0.3")
+    registry = configure([], on_problem=lambda text: None)
+    assert "plane" in registry.functions
+    assert "did not finish within 0.3 s" in errors(registry, "stuck")[0]
+    assert registry.plugins["stuck"].status == "failed"
+
+
+def test_a_bad_time_limit_is_reported_and_the_default_used(monkeypatch):
+    monkeypatch.setenv(ENV_TIMEOUT, "soon")
+    registry = configure([], on_problem=lambda text: None)
+    assert registry.problems == [f"{ENV_TIMEOUT}='soon' is not a positive number of seconds; using 10"]
+
+
+# ----------------------------------------------------------------------------------------------
+# hostile text: nothing a plugin supplies reaches the terminal raw
+
+
+@pytest.mark.parametrize("text", ESCAPES)
+def test_printable_escapes_control_and_bidi_characters_and_keeps_other_text(text):
+    shown = printable(f"Bézier {text} ∂z/∂x")
+    assert shown.isprintable() and shown.startswith("Bézier ") and shown.endswith(" ∂z/∂x")
+    assert "\\x1b" in shown or "\\u202e" in shown
+
+
+def test_labels_versions_and_messages_of_a_plugin_are_stored_escaped(plugin):
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        register(engine.TestFunction(name="pwn", f=lambda x, y: x, label=ESCAPES[0]))
+        raise RuntimeError(ESCAPES[1])
+
+    registry = plugin("hostile", module("hostile", bezsurf_test_functions=bezsurf_test_functions))
+    assert registry.functions["pwn"].title == r"\x1b[2J\x1b[H\x1b[41mPWN"
+    [problem] = errors(registry, "hostile")
+    assert problem.startswith(r"bezsurf_test_functions raised RuntimeError: \x1b]0;TITLE\x07")
+    assert all(text.isprintable() for text in registry.problems)
 
 
 # ----------------------------------------------------------------------------------------------
 # misbehaving results: test functions, estimators, schemes
 
 
-def test_test_function_returning_the_wrong_shape_names_the_plugin():
-    registry = build(("consts", function_plugin("const", f=lambda x, y: 1.0)))
-    f = registry.functions["const"]
-    with pytest.raises(PluginError, match=r"plugin 'consts': test function 'const' returned values of shape \(\) "
-                                          r"for inputs of shape \(4,\)"):
+def test_test_function_returning_the_wrong_shape_names_the_plugin(plugin):
+    f = plugin("consts", function_plugin("const", f=lambda x, y: 1.0)).functions["const"]
+    with pytest.raises(PluginError, match=r"^plugin 'consts': test function 'const' returned values of shape \(\); "
+                                          r"expected \(4,\) \(one value per input point: write a constant as 0 \* x \+ c\)$"):
         f(np.zeros(4), np.zeros(4))
 
 
 @pytest.mark.parametrize(
     "gradient, message",
     [
-        (lambda x, y: np.column_stack([x, y]), r"returned an array of shape \(3, 2\); expected a tuple \(fx, fy\)"),
-        (lambda x, y: (x, 2.0), r"returned fy of shape \(\) for inputs of shape \(3,\)"),
-        (lambda x, y: (x,), r"returned a tuple of length 1; expected a tuple \(fx, fy\)"),
+        (lambda x, y: np.column_stack([x, y]), r"returned an array of shape \(3, 2\); expected a tuple \(fx \(3,\), fy \(3,\)\)"),
+        (lambda x, y: (x, 2.0), r"returned fy of shape \(\); expected \(3,\)"),
+        (lambda x, y: (x,), r"returned a tuple of length 1; expected a tuple \(fx \(3,\), fy \(3,\)\)"),
+        (lambda x, y: (x, "steep"), r"returned fy of type str; expected an array of shape \(3,\)"),
     ],
 )
-def test_test_function_gradient_of_the_wrong_shape_names_the_plugin(gradient, message):
-    registry = build(("grads", function_plugin("g", gradient=gradient)))
+def test_test_function_gradient_of_the_wrong_shape_names_the_plugin(plugin, gradient, message):
+    registry = plugin("grads", function_plugin("g", gradient=gradient))
     with pytest.raises(PluginError, match=r"plugin 'grads': test function 'g' \(gradient\) " + message):
         registry.functions["g"].gradient(np.zeros(3), np.zeros(3))
 
 
-def test_test_function_hessian_of_the_wrong_shape_names_the_plugin():
-    registry = build(("hess", function_plugin("h", hessian=lambda x, y: (x, x))))
+def test_test_function_hessian_of_the_wrong_shape_names_the_plugin(plugin):
+    registry = plugin("hess", function_plugin("h", hessian=lambda x, y: (x, x)))
     with pytest.raises(PluginError, match=r"plugin 'hess': test function 'h' \(hessian\) returned a tuple of length 2"):
         registry.functions["h"].hessian(np.zeros(3), np.zeros(3))
 
 
-def test_test_function_that_raises_names_the_plugin():
-    registry = build(("div", function_plugin("div", f=lambda x, y: 1 // 0)))
+def test_test_function_that_raises_names_the_plugin(plugin):
+    registry = plugin("div", function_plugin("div", f=lambda x, y: 1 // 0))
     with pytest.raises(PluginError, match=r"plugin 'div': test function 'div' raised ZeroDivisionError"):
         registry.functions["div"](np.zeros(2), np.zeros(2))
 
 
-def test_well_behaved_plugin_function_values_and_derivatives_pass_through():
-    registry = build(("grads", function_plugin("g", f=lambda x, y: x * y,
-                                                    gradient=lambda x, y: (y, x),
-                                                    hessian=lambda x, y: (0 * x, 1 + 0 * x, 0 * x))))
+def test_well_behaved_plugin_function_values_and_derivatives_pass_through(plugin):
+    registry = plugin("grads", function_plugin("g", f=lambda x, y: x * y, gradient=lambda x, y: (y, x),
+                                               hessian=lambda x, y: (0 * x, 1 + 0 * x, 0 * x)))
     f = registry.functions["g"]
     x, y = np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]])
     np.testing.assert_array_equal(f(x, y), [[3.0, 8.0]])
     gx, gy = f.gradient(x, y)
+    np.testing.assert_array_equal(gx, y)
     np.testing.assert_array_equal(gy, x)
     assert [h.shape for h in f.hessian(x, y)] == [(1, 2)] * 3
 
@@ -536,45 +719,65 @@ def _sites():
     return x, y, np.sin(3 * x) + y**2
 
 
+def _raise(exception):
+    raise exception
+
+
 @pytest.mark.parametrize(
     "estimate, error, message",
     [
         (lambda t, z: (np.zeros(3), None), PluginError,
          r"plugin 'wobbly': estimator 'wobbly' returned gradients of shape \(3,\); expected \(40, 2\)"),
         (lambda t, z: (np.full((len(z), 2), np.nan), None), PluginError,
-         r"plugin 'wobbly': estimator 'wobbly' returned 80 non-finite gradients value\(s\) \(NaN or inf\)"),
+         r"plugin 'wobbly': estimator 'wobbly' returned 80 non-finite gradients value\(s\) \(NaN or inf\), first at index 0"),
         (lambda t, z: (np.zeros((len(z), 2)), np.zeros((len(z), 2))), PluginError,
          r"estimator 'wobbly' returned hessians of shape \(40, 2\); expected \(40, 3\)"),
         (lambda t, z: np.zeros((len(z), 2)), PluginError,
-         r"estimator 'wobbly' returned an array of shape \(40, 2\); expected a pair"),
+         r"estimator 'wobbly' returned an array of shape \(40, 2\); expected a tuple \(gradients \(40, 2\), "
+         r"hessians \(40, 3\) or None\)"),
         (lambda t, z: {}["key"], PluginError, r"plugin 'wobbly': estimator 'wobbly' raised KeyError: 'key'"),
         (lambda t, z: int("many"), ValueError, r"plugin 'wobbly': estimator 'wobbly': invalid literal"),
+        (lambda t, z: _raise(SystemExit(0)), PluginError, r"plugin 'wobbly': estimator 'wobbly' raised SystemExit: 0"),
+        (lambda t, z: _raise(KeyboardInterrupt()), PluginError, r"plugin 'wobbly': estimator 'wobbly' raised KeyboardInterrupt"),
+        (lambda t, z: _raise(RuntimeError(ESCAPES[0])), PluginError, r"raised RuntimeError: \\x1b\[2J"),
     ],
-    ids=["wrong-shape", "nan", "hessian-shape", "not-a-pair", "raises", "rejects-input"],
+    ids=["wrong-shape", "nan", "hessian-shape", "not-a-pair", "raises", "rejects-input", "exits", "interrupts", "escapes"],
 )
-def test_misbehaving_estimator_fails_reconstruct_naming_the_plugin(estimate, error, message):
-    set_default_registry(build(("wobbly", estimator_plugin("wobbly", estimate))))
+def test_misbehaving_estimator_fails_reconstruct_naming_the_plugin(plugin, estimate, error, message):
+    plugin("wobbly", estimator_plugin("wobbly", estimate))
     x, y, z = _sites()
-    with pytest.raises(error, match=message):
+    with pytest.raises(error, match=message) as caught:
         engine.reconstruct(x, y, z, estimator="wobbly")
-    # the other estimators are unaffected
-    assert engine.reconstruct(x, y, z, estimator="cubic").residual() < 1e-9
+    assert str(caught.value).isprintable()
+    assert engine.reconstruct(x, y, z, estimator="cubic").residual() < 1e-9  # the others are unaffected
 
 
-def test_plugin_estimator_cannot_modify_the_callers_values():
+def test_the_users_ctrl_c_during_plugin_code_is_not_swallowed(plugin):
+    def interrupted(triangulation, z):
+        signal.raise_signal(signal.SIGINT)  # as if the user pressed Ctrl-C while the plugin ran
+        return np.zeros((len(z), 2)), None
+
+    plugin("slow", estimator_plugin("slow", interrupted))
+    x, y, z = _sites()
+    with pytest.raises(KeyboardInterrupt) as caught:
+        engine.reconstruct(x, y, z, estimator="slow")
+    assert not isinstance(caught.value, PluginError)
+
+
+def test_plugin_estimator_cannot_modify_the_callers_values(plugin):
     def in_place(triangulation, z):
         z[0] = 99.0
         return np.zeros((len(z), 2)), None
 
-    registry = build(("vandal", estimator_plugin("vandal", in_place)))
+    registry = plugin("vandal", estimator_plugin("vandal", in_place))
     z = np.arange(5.0)
     with pytest.raises(ValueError, match="plugin 'vandal': estimator 'vandal': .*read-only"):
         registry.estimators["vandal"].estimate(None, z)
     assert z[0] == 0.0
 
 
-def test_misbehaving_scheme_fails_evaluation_naming_the_plugin():
-    base = build().schemes["bezier-c1"]
+def test_misbehaving_scheme_fails_evaluation_naming_the_plugin(plugin, registry):
+    base = registry.schemes["bezier-c1"]
 
     def evaluate(net, triangulation, simplex, bary):
         values, gradients = base.evaluate(net, triangulation, simplex, bary)
@@ -584,67 +787,34 @@ def test_misbehaving_scheme_fails_evaluation_naming_the_plugin():
     def bezsurf_patch_schemes(register):
         register(engine.PatchScheme(name="flaky", build=base.build, evaluate=evaluate))
 
-    set_default_registry(build(("flaky", module("flaky", bezsurf_patch_schemes=bezsurf_patch_schemes))))
-    x, y, z = _sites()
-    surf = engine.reconstruct(x, y, z, scheme="flaky")
-    with pytest.raises(PluginError, match=r"plugin 'flaky': scheme 'flaky' returned gradients of shape \(2,\); "
-                                          r"expected \(2, 2\)"):
+    plugin("flaky", module("flaky", bezsurf_patch_schemes=bezsurf_patch_schemes))
+    surf = engine.reconstruct(*_sites(), scheme="flaky")
+    with pytest.raises(PluginError, match=r"plugin 'flaky': scheme 'flaky' \(evaluate\) returned gradients of shape "
+                                          r"\(2,\); expected \(2, 2\)"):
         surf(np.array([0.4, 0.5]), np.array([0.5, 0.5]))
 
 
-def test_scheme_build_that_raises_names_the_plugin():
+def test_scheme_build_that_raises_names_the_plugin(plugin):
     @engine.hookimpl
     def bezsurf_patch_schemes(register):
         register(engine.PatchScheme(name="nobuild", build=lambda t, z, g: 1 / 0, evaluate=lambda *a: None))
 
-    set_default_registry(build(("nobuild", module("nobuild", bezsurf_patch_schemes=bezsurf_patch_schemes))))
-    x, y, z = _sites()
+    plugin("nobuild", module("nobuild", bezsurf_patch_schemes=bezsurf_patch_schemes))
     with pytest.raises(PluginError, match=r"plugin 'nobuild': scheme 'nobuild' \(build\) raised ZeroDivisionError"):
-        engine.reconstruct(x, y, z, scheme="nobuild")
+        engine.reconstruct(*_sites(), scheme="nobuild")
 
 
-# ----------------------------------------------------------------------------------------------
-# plugin_checks used directly (the engine's own call sites)
-
-
-def test_check_estimate_result_accepts_a_good_result_and_converts_to_float():
-    g, h = plugin_checks.check_estimate_result("e", "p", ([[1, 2], [3, 4]], None), 2)
-    assert g.dtype == float and g.shape == (2, 2) and h is None
-
-
-def test_check_estimate_result_points_at_the_first_bad_site():
-    g = np.zeros((5, 2))
-    g[3, 1] = np.inf
-    with pytest.raises(PluginError, match=r"1 non-finite gradients value\(s\) \(NaN or inf\), first at index 3"):
-        plugin_checks.check_estimate_result("e", "p", (g, None), 5)
-
-
-def test_checked_estimate_works_for_objects_outside_the_registry():
-    estimator = engine.DerivativeEstimator(name="half", estimate=lambda t, z: (np.zeros((len(z) // 2, 2)), None))
-    with pytest.raises(PluginError, match=r"^estimator 'half' returned gradients of shape \(2, 2\); expected \(4, 2\)$"):
-        plugin_checks.checked_estimate(estimator, None, None, np.zeros(4))
-
-
-def test_check_scheme_result_rejects_nan_values():
-    with pytest.raises(PluginError, match=r"plugin 'p': scheme 's' returned 1 non-finite values"):
-        plugin_checks.check_scheme_result("s", "p", (np.array([0.0, np.nan]), np.zeros((2, 2))), 2)
-
-
-def test_checked_evaluate_and_build_name_the_plugin():
-    scheme = engine.PatchScheme(name="s", build=lambda t, z, g: z.sum(), evaluate=lambda n, t, s, b: (s, s))
-    assert plugin_checks.checked_build(scheme, "p", None, np.ones(3), np.zeros((3, 2))) == 3.0
-    with pytest.raises(PluginError, match=r"plugin 'p': scheme 's' returned gradients of shape \(2,\)"):
-        plugin_checks.checked_evaluate(scheme, "p", None, None, np.array([0, 1]), np.zeros((2, 3)))
-
-
-def test_built_in_objects_are_stored_as_registered_and_external_ones_guarded():
-    import plugins.functions
-
-    registry = build(("planes", function_plugin()))
-    builtin = [obj for value in vars(plugins.functions).values() if isinstance(value, tuple)
-               for obj in value if isinstance(obj, engine.TestFunction)]
-    assert any(obj is registry.functions["franke"] for obj in builtin)
-    assert isinstance(registry.functions["plane"].f, plugin_checks.Guarded)
+def test_built_ins_are_guarded_too_but_their_failures_are_about_the_data_not_a_plugin(registry):
+    x, y = np.array([0.0, 1.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0, 1.0])
+    with pytest.raises(ValueError) as caught:  # lsq needs more sites than a square has
+        engine.reconstruct(x, y, x + y, estimator="lsq")
+    assert "plugin" not in str(caught.value)
+    nan_scheme = engine.PatchScheme(name="nan", build=lambda t, z, g: None,
+                                    evaluate=lambda n, t, s, b: (np.full(len(s), np.nan), np.zeros((len(s), 2))))
+    guarded = guard(nan_scheme, "plugins.schemes", builtin=True)
+    with pytest.raises(ValueError, match=r"^scheme 'nan' \(evaluate\) returned 2 non-finite values value\(s\)") as caught:
+        guarded.evaluate(None, None, np.array([0, 1]), np.zeros((2, 3)))
+    assert not isinstance(caught.value, PluginError)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -672,8 +842,10 @@ def test_every_hookspec_is_documented_with_its_signature(hook):
 
 
 @pytest.mark.parametrize("hook", sorted(_hookspecs()))
-def test_every_hookspec_has_a_docstring_and_a_registry_kind(hook):
-    assert inspect.getdoc(getattr(hooks, hook)), f"{hook} has no docstring"
+def test_every_hookspec_has_a_numpydoc_docstring_and_a_kind(hook):
+    doc = inspect.getdoc(getattr(hooks, hook))
+    for section in ("Parameters\n----------\nregister : callable", "Returns\n-------", "Examples\n--------"):
+        assert section in doc, f"{hook}'s docstring has no {section.splitlines()[0]} section"
     assert hook in HOOK_KINDS, f"{hook} is a hookspec the registry never calls"
 
 
@@ -696,6 +868,8 @@ def test_documented_example_plugins_load_and_work(tmp_path):
         paths[-1].write_text(code)
     registry = configure(paths)
     assert registry.problems == []
+    assert {registry.owner(kind, name) for kind, name in [("functions", "ripple"), ("estimators", "triangle-average"),
+                                                            ("schemes", "linear")]} == set(examples)
     f = engine.functions()["ripple"]
     x, y = engine.datasets.halton(300)
     gx, gy = f.gradient(x, y)

@@ -4,33 +4,40 @@ evaluation (grids and ``surf(x, y)``), guarded like ``evaluate``."""
 from __future__ import annotations
 
 import types
-import warnings
 
 import numpy as np
 import pytest
 
 import engine
 from engine import bezier
-from engine.registry import PluginError, PluginWarning, build_registry, set_default_registry
+from engine.registry import PluginError, default_registry, set_default_registry
 
 
-def _registry(name: str, scheme: engine.PatchScheme):
-    @engine.hookimpl
-    def bezsurf_patch_schemes(register):
-        register(scheme)
+@pytest.fixture
+def scheme_plugin():
+    """``scheme_plugin(scheme)``: a plugin registering ``scheme`` on the process-wide registry,
+    unregistered afterwards; returns the registry."""
+    set_default_registry(None)
+    registry = default_registry()
+    registry.on_problem = lambda text: None
+    names = []
 
-    plugin = types.ModuleType(name)
-    plugin.bezsurf_patch_schemes = bezsurf_patch_schemes
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginWarning)
-        return build_registry([(name, plugin, "test")], entry_points=False)
+    def register(scheme: engine.PatchScheme):
+        @engine.hookimpl
+        def bezsurf_patch_schemes(register):
+            register(scheme)
 
+        plugin = types.ModuleType(scheme.name)
+        plugin.bezsurf_patch_schemes = bezsurf_patch_schemes
+        registry.register(plugin, scheme.name, source="test")
+        names.append(scheme.name)
+        return registry
 
-@pytest.fixture(autouse=True)
-def reset_registry():
     try:
-        yield
+        yield register
     finally:
+        for name in names:
+            registry.unregister(name)
         set_default_registry(None)
 
 
@@ -39,16 +46,17 @@ def _sites():
     return x, y, np.sin(3 * x) + y**2
 
 
-def test_a_values_that_is_not_callable_is_refused():
+def test_a_values_that_is_not_callable_is_refused(scheme_plugin):
     scheme = engine.PatchScheme(name="odd", build=bezier.build_bezier_c1, evaluate=bezier.evaluate_bezier_c1,
                                 values=3)
-    registry = _registry("odd", scheme)
+    registry = scheme_plugin(scheme)
+    assert "bezier" in registry.schemes
     [problem] = registry.plugins["odd"].errors
     assert "'odd': values must be callable or None, got int" in problem
     assert "odd" not in registry.schemes
 
 
-def test_plugin_values_serve_grids_and_point_values_but_not_gradients():
+def test_plugin_values_serve_grids_and_point_values_but_not_gradients(scheme_plugin):
     calls = {"values": 0, "evaluate": 0}
 
     def values(*args):
@@ -59,8 +67,7 @@ def test_plugin_values_serve_grids_and_point_values_but_not_gradients():
         calls["evaluate"] += 1
         return bezier.evaluate_bezier_c1(*args)
 
-    set_default_registry(_registry("counted", engine.PatchScheme(
-        name="counted", build=bezier.build_bezier_c1, evaluate=evaluate, values=values)))
+    scheme_plugin(engine.PatchScheme(name="counted", build=bezier.build_bezier_c1, evaluate=evaluate, values=values))
     surf = engine.reconstruct(*_sites(), scheme="counted")
     xs = np.linspace(0, 1, 40)
     surf.grid(xs, xs)
@@ -71,14 +78,14 @@ def test_plugin_values_serve_grids_and_point_values_but_not_gradients():
     assert calls == {"values": 2, "evaluate": 2}
 
 
-def test_misbehaving_values_fail_naming_the_plugin():
+def test_misbehaving_values_fail_naming_the_plugin(scheme_plugin):
     def values(net, triangulation, simplex, bary):
         return bezier.values_bezier_c1(net, triangulation, simplex, bary)[:, None]  # (m, 1), not (m,)
 
-    set_default_registry(_registry("flaky", engine.PatchScheme(
-        name="flaky", build=bezier.build_bezier_c1, evaluate=bezier.evaluate_bezier_c1, values=values)))
+    scheme_plugin(engine.PatchScheme(name="flaky", build=bezier.build_bezier_c1, evaluate=bezier.evaluate_bezier_c1,
+                                     values=values))
     surf = engine.reconstruct(*_sites(), scheme="flaky")
-    message = r"plugin 'flaky': scheme 'flaky' returned values of shape \(\d+, 1\); expected \(\d+,\)"
+    message = r"plugin 'flaky': scheme 'flaky' \(values\) returned values of shape \(\d+, 1\); expected \(\d+,\)"
     with pytest.raises(PluginError, match=message):
         surf.grid(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
     with pytest.raises(PluginError, match=message):

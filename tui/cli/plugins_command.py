@@ -31,9 +31,6 @@ the files in BEZSURF_PLUGINS (separated by the OS path separator) and --plugin F
 See docs/plugins.md.
 """
 
-KINDS = ("functions", "estimators", "schemes")
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plugins`` sub-command."""
     p = subparsers.add_parser(

@@ -61,10 +61,6 @@ class Build:
     def function_name(self) -> str:
         return self.function.name if self.function is not None else "data"
 
-    @property
-    def function_title(self) -> str:
-        return self.function.title if self.function is not None else f"{self.data.label} (z from file)"
-
 
 def load_data(spec: str, columns: str | None = None, drop_nan: bool = False) -> DataSet:
     """Sites of a data spec (``table1``, ``halton:N[:SEED]``, ``uniform:N[:SEED]``, a file);
@@ -85,17 +81,6 @@ def lookup_function(name: str | None) -> Any:
     return table[name]
 
 
-def sample(function: Any, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``function(x, y)`` with a plugin's exception turned into a ``ValueError`` naming it."""
-    try:
-        z = function(x, y)
-    except ValueError:
-        raise
-    except Exception as exc:
-        raise ValueError(f"test function {function.name!r} raised {type(exc).__name__}: {exc}") from exc
-    return np.asarray(z, dtype=float)
-
-
 def build(data: DataSet, function: str | None, estimator: str | None = None, scheme: str | None = None,
           error_grid: int = 33) -> Build:
     """Reconstruct the surface: from the file's z, or from ``function`` sampled at the sites;
@@ -108,18 +93,13 @@ def build(data: DataSet, function: str | None, estimator: str | None = None, sch
         z = data.z
     else:
         f = lookup_function(function)
-        z = sample(f, data.x, data.y)
+        z = f(data.x, data.y)  # registered functions are guarded: a plugin's failure names it
         if not np.all(np.isfinite(z)):
             bad = int(np.sum(~np.isfinite(z)))
             raise ValueError(f"test function {f.name!r} is NaN or infinite at {bad} of the {len(z)} sites")
     surface = engine.reconstruct(data.x, data.y, z, estimator=estimator, scheme=scheme)
     if f is not None:
-        try:
-            summary = engine.errors(surface, f, grid=error_grid)
-        except ValueError:
-            raise
-        except Exception as exc:
-            raise ValueError(f"test function {f.name!r} raised {type(exc).__name__}: {exc}") from exc
+        summary = engine.errors(surface, f, grid=error_grid)
         max_error, rms_error, residual = summary.max_error, summary.rms_error, None
     else:
         max_error = rms_error = None
@@ -144,7 +124,7 @@ def axis1_scene(view: str, built: Build, function: str | None = None) -> Scene:
         name = built.function_name if built.function is not None else built.data.label
     else:
         f = lookup_function(function)
-        z = sample(f, x, y)
+        z = f(x, y)
         name = f.name
     return trimesh_view(x, y, z, triangles, name=name, title=f"trimesh: {name} at {len(x)} sites")
 
