@@ -24,6 +24,7 @@ import argparse
 import math
 import sys
 import time
+import types
 import warnings
 from functools import partial
 from pathlib import Path
@@ -167,18 +168,28 @@ def wins(result: dict, rivals: tuple[str, ...] = ("scipy CT", "mpl min_E")) -> d
 def scan_parameters(sets: tuple[str, ...], cubic_ks, rbf_ks, console: Console) -> dict:
     """Mean log10 max (and RMS) error over the six functions, per neighbour count and data set,
     with the default scheme, through temporary estimators in a private registry."""
-    registry = engine.registry.build_registry(warn=False)
     names: list[tuple[str, str, int]] = []
+    scanned: list[engine.DerivativeEstimator] = []
     for k in cubic_ks:
-        name = f"cubic k={k}"
-        registry.estimators[name] = engine.DerivativeEstimator(name=name, estimate=partial(estimate_weighted, k=k, degree=3))
+        name = f"cubic-k{k}"
+        scanned.append(engine.DerivativeEstimator(name=name, estimate=partial(estimate_weighted, k=k, degree=3)))
         names.append((name, "cubic", k))
     for k in rbf_ks:
-        name = f"rbf k={k}"
-        registry.estimators[name] = engine.DerivativeEstimator(
-            name=name, estimate=partial(estimate_polyharmonic, k=k, power=3, degree=2))
+        name = f"rbf-k{k}"
+        scanned.append(engine.DerivativeEstimator(
+            name=name, estimate=partial(estimate_polyharmonic, k=k, power=3, degree=2)))
         names.append((name, "rbf", k))
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        for estimator in scanned:
+            register(estimator)
+
     table: dict[str, dict[str, dict[str, float]]] = {name: {} for name, _, _ in names}
+    registry = engine.registry.Registry(on_problem=lambda text: None)
+    scan = types.ModuleType("scan")
+    scan.bezsurf_derivative_estimators = bezsurf_derivative_estimators
+    registry.register(scan, "scan")
     engine.registry.set_default_registry(registry)
     try:
         for spec in sets:

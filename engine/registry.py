@@ -405,7 +405,10 @@ class Registry:
     def _register(self, plugin: Any, info: PluginInfo) -> None:
         self._infos[info.name] = info
         try:
+            hash(plugin)  # pluggy's subset_hook_caller keeps plugins in a set
             self._pm.register(plugin, name=info.name)
+        except TypeError:
+            return self._fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
         except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
             if self._pm.get_plugin(info.name) is not None:  # pluggy keeps the hooks before the bad one
                 self._pm.unregister(name=info.name)
