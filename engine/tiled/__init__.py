@@ -1,0 +1,247 @@
+"""Rasters (DEMs) of the surface, tile by tile on Dask, equal to the global surface at the seams.
+
+:func:`grid` returns an :class:`xarray.DataArray` backed by a lazy :mod:`dask.array`: one chunk
+per tile, each computed by a task that reads only the tile's points plus a halo
+(:mod:`engine.tiled.sources`), builds the surface in the global unit coordinates with the global
+choices (:mod:`engine.tiled.plan`), certifies that every triangle and estimator neighbourhood its
+nodes use is the global one, widening the halo until they are (:mod:`engine.tiled.certify`,
+:mod:`engine.tiled.tile`), and evaluates its nodes. The raster therefore equals
+``engine.reconstruct(all points).grid(xs, ys)`` at every node, up to rounding (and up to the
+choice among co-circular ties, which leaves even the global Delaunay triangulation ambiguous).
+
+Dask and xarray are imported only here, when a raster is asked for: ``engine.reconstruct`` and
+``Surface.grid`` never need them (``pip install "bezsurf[scale]"``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Sequence
+
+import numpy as np
+
+from engine.tiled.plan import Bins, GlobalFacts, Layout, combine, hull_of, normalization_of
+from engine.tiled.sources import ArraySource, FileSource, expand_paths, file_source
+from engine.tiled.tile import NEAREST, SCHEME_READS_NEIGHBOURS, grid_block, tile_values, whole_surface
+
+#: nodes along a side of a tile by default: 512² nodes, about as many sites plus the halo,
+#: some 0.3 GiB of working memory per task
+DEFAULT_TILE = 512
+
+__all__ = ["DEFAULT_TILE", "Prepared", "grid", "prepare"]
+
+
+class Prepared:
+    """A source with its global facts and raster layout, ready for tiles (see :func:`prepare`)."""
+
+    def __init__(self, source, facts: GlobalFacts, layout: Layout, crs: str | None):
+        self.source, self.facts, self.layout, self.crs = source, facts, layout, crs
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.layout.ny, self.layout.nx
+
+    @property
+    def tiles(self) -> int:
+        rows, cols = self.layout.chunks()
+        return len(rows) * len(cols)
+
+
+def resolve_choices(estimator: str | None, scheme: str | None, count: int) -> tuple[str, str, bool]:
+    """``(estimator, scheme, whole)`` as every tile must use them.
+
+    ``auto`` picks by the *global* number of sites, so it is resolved here: the multiquadric
+    (all tiles then read every site: it is a global fit) up to its limit, the cubic above.
+    ``multiquadric`` itself fits all sites at once and cannot be tiled. Plugin estimators and
+    schemes are refused: their neighbourhoods are unknown, so their seams could not be certified.
+    """
+    from engine import DEFAULT_ESTIMATOR, DEFAULT_SCHEME
+    from engine.derivatives import AUTO_GLOBAL_LIMIT
+
+    registry_names = _names()
+    estimator = estimator or DEFAULT_ESTIMATOR
+    scheme = scheme or DEFAULT_SCHEME
+    for kind, name in (("estimators", estimator), ("schemes", scheme)):
+        if name not in registry_names[kind]:
+            from engine.registry import default_registry
+
+            default_registry().get(kind, name)  # raises, listing what is available
+    whole = False
+    if estimator == "auto":
+        if count <= AUTO_GLOBAL_LIMIT:
+            whole = True
+        else:
+            estimator = "cubic"
+    elif estimator == "multiquadric":
+        raise ValueError(
+            "the multiquadric estimator fits all sites at once, so it cannot be tiled; "
+            f"use one of {', '.join(sorted([*NEAREST, 'lsq']))} (or engine.reconstruct for a small data set)"
+        )
+    elif estimator not in NEAREST and estimator != "lsq":
+        raise ValueError(
+            f"estimator {estimator!r} is not a built-in local estimator, so its neighbourhoods cannot be "
+            f"certified at tile seams; use one of {', '.join(sorted([*NEAREST, 'lsq', 'auto']))}"
+        )
+    if scheme not in SCHEME_READS_NEIGHBOURS:
+        raise ValueError(
+            f"scheme {scheme!r} is not a built-in scheme, so what its patches read cannot be certified at "
+            f"tile seams; use one of {', '.join(sorted(SCHEME_READS_NEIGHBOURS))}"
+        )
+    return estimator, scheme, whole
+
+
+def _names() -> dict[str, set[str]]:
+    from engine.registry import default_registry
+
+    registry = default_registry()
+    return {kind: set(registry.kind(kind)) for kind in ("estimators", "schemes")}
+
+
+def _as_source(source: Any):
+    from engine.io import PointSet
+
+    if isinstance(source, (ArraySource, FileSource)):
+        return source
+    if isinstance(source, PointSet):
+        return ArraySource(source.x, source.y, source.z)
+    if isinstance(source, (str, os.PathLike)) or (
+        isinstance(source, (list, tuple)) and source and all(isinstance(s, (str, os.PathLike)) for s in source)
+    ):
+        return file_source(expand_paths(source))
+    if isinstance(source, (list, tuple)) and len(source) == 3:
+        return ArraySource(*source)
+    raise ValueError(
+        "source must be (x, y, z) arrays, an engine.PointSet, or a path, directory or glob of data files"
+    )
+
+
+def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
+            estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
+            crs: str | None = None, compute=None) -> Prepared:
+    """Read the source's global facts (two passes: extremes and hulls, then bin counts).
+
+    ``compute`` runs a list of dask delayed objects (default ``dask.compute``, e.g. a
+    distributed client's ``lambda objs: client.gather(client.compute(objs))``).
+    """
+    source = _as_source(source)
+    if isinstance(source, FileSource):
+        import dask
+
+        run = compute or (lambda objs: dask.compute(*objs))
+        summaries = list(run([dask.delayed(source.summarize_file)(p) for p in source.paths]))
+        empty = [p for p, s in zip(source.paths, summaries) if s.count == 0]
+        if empty:
+            raise ValueError(f"{empty[0]}: holds no points")
+        source.bounds = [(s.xmin, s.xmax, s.ymin, s.ymax) for s in summaries]
+    else:
+        summaries = source.summaries()
+    total = combine(summaries)
+    if total.count < 3:
+        raise ValueError(f"need at least 3 sites to triangulate, got {total.count}")
+    norm = normalization_of(total.xmin, total.xmax, total.ymin, total.ymax, rescale)
+    hx, hy = norm.to_unit(total.hull_x, total.hull_y)
+    hull = hull_of(np.column_stack([hx, hy]), total.count)
+    lo = np.array(norm.to_unit(total.xmin, total.ymin), dtype=float)
+    hi = np.array(norm.to_unit(total.xmax, total.ymax), dtype=float)
+    bins = Bins.plan(lo, hi, total.count)
+    if isinstance(source, FileSource):
+        import dask
+
+        counts = sum(run([dask.delayed(source.counts_file)(p, norm, bins) for p in source.paths]))
+    else:
+        counts = source.bin_counts(norm, bins)
+    bins = bins.with_counts(counts)
+    name, scheme_name, whole = resolve_choices(estimator, scheme, total.count)
+    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole)
+    if bounds is None:
+        bounds = (total.xmin, total.ymin, total.xmax, total.ymax)
+    layout = Layout.make(bounds, cell, tile)
+    if isinstance(source, ArraySource):
+        source.prepare(facts)
+    return Prepared(source, facts, layout, crs if crs is not None else getattr(source, "crs", None))
+
+
+def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
+         client=None, estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
+         crs: str | None = None):
+    """The surface through all the points of ``source`` as a lazy raster, tile by tile.
+
+    Parameters
+    ----------
+    source:
+        ``(x, y, z)`` arrays, an :class:`engine.PointSet`, or a path, directory or glob of data
+        files (LAS/LAZ tiles of a survey: each task reads only the files touching its tile).
+    cell:
+        Node spacing. Node ``(i, j)`` is the cell centre ``(xmin + (i + ½)·cell, ymax − (j + ½)·cell)``.
+    bounds:
+        ``(xmin, ymin, xmax, ymax)`` of the raster; default the points' bounding box.
+    tile:
+        Nodes along a side of a tile (one dask chunk, one task).
+    client:
+        A :class:`distributed.Client` to read the global facts with (the raster then computes
+        on it too, as the default scheduler); ``None`` uses dask's default scheduler.
+    estimator, scheme, rescale:
+        As for :func:`engine.reconstruct`. Only the built-in local estimators (``cubic``,
+        ``renka``, ``rbf``, ``lsq``, ``auto``) and built-in schemes can be tiled.
+    crs:
+        Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any).
+
+    Returns
+    -------
+    xarray.DataArray
+        (y, x) heights, rows north up, NaN outside the convex hull of all points, with ``x`` and
+        ``y`` coordinates and ``attrs`` (``cell``, ``estimator``, ``scheme``, ``crs``).
+
+    Raises
+    ------
+    ValueError
+        Bad cell or bounds, fewer than three or only collinear points, an estimator that cannot
+        be tiled (``multiquadric``, plugins), LAS/LAZ files with different CRS.
+    FileNotFoundError
+        A path or pattern that names no file.
+
+    >>> import numpy as np, engine.tiled
+    >>> rng = np.random.default_rng(1)
+    >>> x, y = rng.random((2, 500))
+    >>> dem = engine.tiled.grid((x, y, x + y), cell=0.1, bounds=(0, 0, 1, 1), tile=4)
+    >>> dem.shape, dem.chunks
+    ((10, 10), ((4, 4, 2), (4, 4, 2)))
+    >>> bool(abs(float(dem.sel(x=0.55, y=0.45, method="nearest")) - 1.0) < 1e-9)
+    True
+    """
+    compute = None
+    if client is not None:
+        compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
+    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute)
+    return as_dataarray(prepared, client)
+
+
+def as_dataarray(prepared: Prepared, client=None):
+    """The lazy :class:`xarray.DataArray` of a :class:`Prepared` source."""
+    import dask
+    import dask.array as da
+    import xarray as xr
+
+    layout, facts, source = prepared.layout, prepared.facts, prepared.source
+    if client is not None:  # ship the shared inputs to every worker once, not with each task
+        facts_in, source_in = client.scatter([facts, source], broadcast=True)
+    else:
+        facts_in, source_in = dask.delayed(facts, pure=True), dask.delayed(source, pure=True)
+    rows, cols = layout.chunks()
+    if facts.whole:  # a global estimator choice: one global surface, evaluated tile by tile
+        surface = dask.delayed(whole_surface, pure=True)(facts_in, source_in)
+
+        def task(r, c):
+            return dask.delayed(grid_block, pure=True)(surface, layout, r, c)
+    else:
+        def task(r, c):
+            return dask.delayed(tile_values, pure=True)(facts_in, layout, source_in, r, c)
+    blocks = [
+        [da.from_delayed(task(r, c), shape=(h, w), dtype=float) for c, w in enumerate(cols)]
+        for r, h in enumerate(rows)
+    ]
+    data = da.block(blocks) if blocks else da.zeros((0, 0))
+    attrs = {"cell": layout.cell, "estimator": facts.estimator, "scheme": facts.scheme,
+             "tile": layout.tile, "crs": prepared.crs or ""}
+    return xr.DataArray(data, dims=("y", "x"), coords={"y": layout.ys(), "x": layout.xs()},
+                        name="z", attrs=attrs)

@@ -1,0 +1,180 @@
+"""Point sources for tiles: every site whose bin lies in a rectangle of bins.
+
+* :class:`ArraySource` — arrays in memory, sorted once by bin, so a tile's read is a few slices.
+* :class:`FileSource` — a set of files (LAS/LAZ tiles of a survey, or any file
+  :func:`engine.load` reads): a small spatial index of the files' exact bounds sends each tile
+  only the files that touch its bins; a task reads them itself, so no process ever holds all
+  the points.
+* :func:`csv_source` — one large text file (or several): :mod:`dask.dataframe` partitions it,
+  and each partition is written out sorted by bin block (a shuffle by tile through the
+  file system) so that it becomes a :class:`FileSource` of small pieces.
+
+Every source first yields per-chunk :class:`engine.tiled.plan.Summary` objects and bin counts:
+the global facts are computed from those, never from all the points at once.
+"""
+
+from __future__ import annotations
+
+import glob as globbing
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from engine.tiled.plan import Bins, GlobalFacts, Summary, summarize
+
+
+class ArraySource:
+    """Sites held in memory (the Python API with arrays, and the tests)."""
+
+    def __init__(self, x, y, z):
+        from engine.validation import as_sites, check_finite
+
+        self.x, self.y, self.z = as_sites(x, y, z)
+        check_finite(self.x, self.y, self.z)
+        self._sorted: tuple | None = None
+
+    def summaries(self) -> list[Summary]:
+        return [summarize(self.x, self.y)]
+
+    def bin_counts(self, facts_norm, bins: Bins) -> np.ndarray:
+        return bins.count(*facts_norm.to_unit(self.x, self.y))
+
+    def prepare(self, facts: GlobalFacts) -> "ArraySource":
+        """Sort the sites by bin (row-major), keeping the start of each bin."""
+        bins = facts.bins
+        bx, by = bins.index(*facts.normalization.to_unit(self.x, self.y))
+        key = by * bins.shape[1] + bx
+        order = np.argsort(key, kind="stable")
+        starts = np.searchsorted(key[order], np.arange(bins.shape[0] * bins.shape[1] + 1))
+        self._sorted = (self.x[order], self.y[order], self.z[order], starts)
+        return self
+
+    def read(self, facts: GlobalFacts, covered):
+        if self._sorted is None:
+            self.prepare(facts)
+        x, y, z, starts = self._sorted
+        bx0, bx1, by0, by1 = covered
+        nbx = facts.bins.shape[1]
+        pieces = [np.arange(starts[by * nbx + bx0], starts[by * nbx + bx1]) for by in range(by0, by1)]
+        rows = np.concatenate(pieces) if pieces else np.zeros(0, np.intp)
+        return x[rows], y[rows], z[rows]
+
+
+#: reads ``(x, y, z)`` of a whole file
+Reader = Callable[[str], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+@dataclass
+class FileSource:
+    """Sites in a set of files; ``bounds[k]`` (xmin, xmax, ymin, ymax) are file k's exact
+    extremes, measured by the summary pass, and index which tiles need which files."""
+
+    paths: list[str]
+    reader: Reader
+    bounds: list[tuple[float, float, float, float]] = field(default_factory=list)
+    crs: str | None = None
+
+    def summarize_file(self, path: str) -> Summary:
+        x, y, _ = self.reader(path)
+        return summarize(x, y)
+
+    def counts_file(self, path: str, norm, bins: Bins) -> np.ndarray:
+        x, y, _ = self.reader(path)
+        return bins.count(*norm.to_unit(x, y))
+
+    def read(self, facts: GlobalFacts, covered):
+        bins, norm = facts.bins, facts.normalization
+        bx0, bx1, by0, by1 = covered
+        xs, ys, zs = [], [], []
+        for path, (xmin, xmax, ymin, ymax) in zip(self.paths, self.bounds):
+            ux0, uy0 = norm.to_unit(xmin, ymin)
+            ux1, uy1 = norm.to_unit(xmax, ymax)
+            fx0, fx1 = bins.bin_range(float(ux0), float(ux1), 0)
+            fy0, fy1 = bins.bin_range(float(uy0), float(uy1), 1)
+            if fx1 <= bx0 or fx0 >= bx1 or fy1 <= by0 or fy0 >= by1:
+                continue  # the file's points all lie in bins outside the rectangle
+            x, y, z = self.reader(path)
+            bx, by = bins.index(*norm.to_unit(x, y))
+            keep = (bx >= bx0) & (bx < bx1) & (by >= by0) & (by < by1)
+            xs.append(x[keep]), ys.append(y[keep]), zs.append(z[keep])
+        if not xs:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        return np.concatenate(xs), np.concatenate(ys), np.concatenate(zs)
+
+
+def expand_paths(data: str | os.PathLike | Sequence) -> list[str]:
+    """A path, a directory (its LAS/LAZ files, else all files), a glob, or a list of them:
+    the sorted list of files. Raises ``FileNotFoundError`` naming what matched nothing."""
+    if isinstance(data, (list, tuple)):
+        return [p for item in data for p in expand_paths(item)]
+    text = os.fspath(data)
+    path = Path(text)
+    if path.is_dir():
+        files = sorted(str(p) for p in path.iterdir() if p.is_file() and p.suffix.lower() in (".las", ".laz"))
+        if not files:
+            files = sorted(str(p) for p in path.iterdir() if p.is_file() and not p.name.startswith("."))
+        if not files:
+            raise FileNotFoundError(f"{text}: directory holds no data files")
+        return files
+    if path.exists():
+        return [text]
+    if any(ch in text for ch in "*?["):
+        files = sorted(p for p in globbing.glob(text) if Path(p).is_file())
+        if not files:
+            raise FileNotFoundError(f"{text}: no file matches this pattern")
+        return files
+    raise FileNotFoundError(f"{text}: no such file")
+
+
+def read_any(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Any file :func:`engine.load` reads (LAS/LAZ, text, npy/npz, meshes)."""
+    from engine.io import load
+
+    points = load(path, progress=False)
+    return np.asarray(points.x), np.asarray(points.y), np.asarray(points.z)
+
+
+def las_crs(path: str) -> str | None:
+    """The CRS of a LAS/LAZ file as WKT, or None if its header carries none."""
+    import laspy
+
+    with laspy.open(path) as reader:
+        try:
+            crs = reader.header.parse_crs()
+        except Exception:  # a malformed GeoKey/WKT record: treat as absent, the user can --crs
+            return None
+    return None if crs is None else crs.to_wkt()
+
+
+def file_source(paths: Sequence[str]) -> FileSource:
+    """A :class:`FileSource` for files :func:`engine.load` reads; for LAS/LAZ files the CRS
+    in their headers must agree (checked before any point is read)."""
+    paths = list(paths)
+    lidar = [p for p in paths if Path(p).suffix.lower() in (".las", ".laz")]
+    crs = None
+    if lidar:
+        found = {}
+        for p in lidar:
+            found.setdefault(las_crs(p), []).append(p)
+        if len(found) > 1:
+            names = "; ".join(f"{Path(v[0]).name}{' and others' if len(v) > 1 else ''}: "
+                              f"{_short_crs(k)}" for k, v in found.items())
+            raise ValueError(f"the LAS/LAZ files do not share one CRS ({names}); reproject them to one CRS first")
+        crs = next(iter(found))
+    return FileSource(paths, read_any, crs=crs)
+
+
+def _short_crs(wkt: str | None) -> str:
+    if wkt is None:
+        return "no CRS"
+    try:
+        from pyproj import CRS
+
+        crs = CRS.from_wkt(wkt)
+        epsg = crs.to_epsg()
+        return f"EPSG:{epsg}" if epsg else crs.name
+    except Exception:
+        return wkt[:40]

@@ -1,0 +1,242 @@
+"""One tile task: read the tile's points plus a halo, build the surface, certify, evaluate.
+
+The tile's surface is built exactly as :func:`engine.reconstruct` builds the global one, but in
+the *global* unit coordinates and with the *global* choice of estimator
+(:class:`engine.tiled.plan.GlobalFacts`). Its nodes are then evaluated only once everything they
+depend on is certified global (:mod:`engine.tiled.certify`):
+
+* the triangle holding each node (and, for a scheme that looks across edges, such as
+  Clough–Tocher, the triangles beyond its edges, or that the edge is a global hull edge);
+* each vertex's estimator neighbourhood: the ball of its m nearest sites for the k-nearest
+  estimators; for ``lsq`` (Delaunay rings, up to four) the whole star of every site within
+  three rings, and the ball of its fall-back plane fit;
+* NaN for the nodes no tile triangle holds (they must lie outside the global hull).
+
+When a certificate fails the halo doubles and the tile is rebuilt; a halo that reaches the
+whole bin grid reads every site, and is then the global computation itself, so every tile
+ends, exact, without any global tolerance.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Protocol
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHBOURS
+from engine.plugin_checks import checked_build, checked_estimate
+from engine.registry import default_registry
+from engine.surface import Surface
+from engine.tiled import certify
+from engine.tiled.plan import GlobalFacts, Layout
+from engine.triangulation import CoincidentSitesError, Sites, triangulate_sites
+from engine import validation
+
+#: the m in "the ball of its m nearest other sites" for each local estimator: Renka's fits use
+#: k neighbours weighted up to the (k+1)-th (engine.derivatives.nearest_neighbourhoods); the
+#: spline takes k sites counting the site itself
+NEAREST = {"renka": RENKA_NEIGHBOURS + 1, "cubic": CUBIC_NEIGHBOURS + 1, "rbf": SPLINE_NEIGHBOURS - 1}
+#: ``lsq``: Delaunay rings up to this depth, then a plane over 6 nearest (weighted to the 7th)
+LSQ_RINGS = 4
+LSQ_FALLBACK_NEAREST = 7
+#: schemes whose patch on a triangle reads only that triangle, or also the triangles across
+#: its edges (Clough–Tocher's cross-boundary directions join the two centroids)
+SCHEME_READS_NEIGHBOURS = {"bezier": False, "bezier-c1": False, "clough-tocher": True}
+#: halo in bins (about √32 site spacings each) a tile starts with
+INITIAL_HALO = 2
+
+
+class PointSource(Protocol):
+    """Where a tile gets its points: every site whose bin lies in a rectangle of bins."""
+
+    def read(self, facts: GlobalFacts, covered: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, y, z)`` of the sites in bins ``[bx0, bx1) × [by0, by1)`` (user coordinates)."""
+
+
+def tile_bounds(layout: Layout, row: int, col: int) -> tuple[int, int, int, int]:
+    """Node ranges ``(j0, j1, i0, i1)`` of tile (row, col)."""
+    j0, i0 = row * layout.tile, col * layout.tile
+    return j0, min(j0 + layout.tile, layout.ny), i0, min(i0 + layout.tile, layout.nx)
+
+
+def tile_values(facts: GlobalFacts, layout: Layout, source: PointSource, row: int, col: int,
+                stats: dict | None = None) -> np.ndarray:
+    """The raster block of tile (row, col): (rows, columns), north up, NaN outside the hull.
+
+    ``stats``, if given, receives ``halo`` (bins), ``attempts``, ``sites`` (the last read).
+    """
+    j0, j1, i0, i1 = tile_bounds(layout, row, col)
+    xs, ys = layout.xs(i0, i1), layout.ys(j0, j1)
+    norm = facts.normalization
+    ux, uy = norm.to_unit(xs, ys)
+    block = np.full((len(ys), len(xs)), np.nan)
+    if stats is not None:
+        stats.update(halo=0, attempts=0, sites=0)
+    if certify.rectangle_misses_hull(facts.hull, ux.min(), ux.max(), uy.min(), uy.max()):
+        return block
+    bins = facts.bins
+    nby, nbx = bins.shape
+    bx0, bx1 = bins.bin_range(ux.min(), ux.max(), 0)
+    by0, by1 = bins.bin_range(uy.min(), uy.max(), 1)
+    halo = INITIAL_HALO
+    attempts = 0
+    while True:
+        attempts += 1
+        covered = (max(bx0 - halo, 0), min(bx1 + halo, nbx), max(by0 - halo, 0), min(by1 + halo, nby))
+        whole = facts.whole or covered == (0, nbx, 0, nby)
+        if whole:
+            covered = (0, nbx, 0, nby)
+        x, y, z = source.read(facts, covered)
+        if stats is not None:
+            stats.update(halo=halo, attempts=attempts, sites=len(x))
+        if whole or len(x) >= 3:
+            try:
+                surf = build_surface(x, y, z, facts)
+            except ValueError:
+                if whole:
+                    raise
+                surf = None  # collinear so far: read more
+            if surf is not None and (whole or certified(surf, facts, covered, ux, uy)):
+                return surf.grid(xs, ys)
+        halo *= 2
+
+
+def whole_surface(facts: GlobalFacts, source: PointSource) -> Surface:
+    """The global surface itself, for an estimator choice that reads every site (``whole``):
+    built once, and every tile evaluates its nodes on it (:func:`grid_block`)."""
+    nby, nbx = facts.bins.shape
+    return build_surface(*source.read(facts, (0, nbx, 0, nby)), facts)
+
+
+def grid_block(surf: Surface, layout: Layout, row: int, col: int) -> np.ndarray:
+    """Tile (row, col) of the raster of ``surf``."""
+    j0, j1, i0, i1 = tile_bounds(layout, row, col)
+    return surf.grid(layout.xs(i0, i1), layout.ys(j0, j1))
+
+
+def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFacts) -> Surface:
+    """``engine.reconstruct(x, y, z)`` in the global unit coordinates with the global choices.
+
+    The steps are reconstruct's (validate, triangulate, merge exact duplicates only when Qhull
+    reports coincident sites, estimate, build), but the normalisation is the global one.
+    """
+    registry = default_registry()
+    xs, ys, zs = validation.validate_sites(x, y, z)
+    try:
+        triangulation = _triangulate(xs, ys, facts)
+    except CoincidentSitesError as reported:
+        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+        if kept is None:
+            raise reported from None
+        triangulation = _triangulate(xs, ys, facts)
+    estimator = registry.get("estimators", facts.estimator)
+    gradients, hessians = checked_estimate(estimator, registry.owner("estimators", facts.estimator), triangulation, zs)
+    scheme = registry.get("schemes", facts.scheme)
+    net = checked_build(scheme, registry.owner("schemes", facts.scheme), triangulation, zs, gradients)
+    return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0)
+
+
+def _triangulate(xs: np.ndarray, ys: np.ndarray, facts: GlobalFacts):
+    norm = facts.normalization
+    points = np.empty((len(xs), 2))
+    points[:, 0], points[:, 1] = norm.to_unit(xs, ys)
+    return triangulate_sites(Sites(xs, ys, points, norm))
+
+
+def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray, uy: np.ndarray) -> bool:
+    """Whether every node of the grid ``ux × uy`` (unit) depends only on global triangles and
+    neighbourhoods (see the module docstring)."""
+    tri = surf.triangulation
+    points, triangles, neighbors = tri.unit_points, tri.triangles, tri.neighbors
+    found = np.zeros(len(ux) * len(uy), dtype=bool)
+    used = np.zeros(len(triangles), dtype=bool)
+    # the locator the surface itself will grid with, so its scan table is built only once
+    for nodes, simplex, _ in surf._locator.scan_grid(np.sort(ux), np.sort(uy)):
+        found[nodes] = True
+        used[simplex] = True
+    lost = np.flatnonzero(~found)
+    if len(lost):
+        gx, gy = np.meshgrid(np.sort(ux), np.sort(uy))
+        if not certify.outside_hull(facts.hull, gx.ravel()[lost], gy.ravel()[lost]).all():
+            return False
+    used = np.flatnonzero(used)
+    if not len(used):
+        return True
+    check = np.zeros(len(triangles), dtype=bool)
+    check[used] = True
+    edges_to_hull = []
+    if SCHEME_READS_NEIGHBOURS.get(facts.scheme, True):
+        across = neighbors[used]
+        check[across[across >= 0]] = True
+        t, i = np.nonzero(across < 0)
+        edges_to_hull.append((used[t], i))
+    vertices = np.unique(triangles[used])
+    if facts.estimator == "lsq":
+        rings = _within_rings(tri, vertices, LSQ_RINGS - 1)
+        in_rings = np.zeros(tri.npoints, dtype=bool)
+        in_rings[rings] = True
+        check |= in_rings[triangles].any(axis=1)
+        t, i = np.nonzero(neighbors < 0)
+        ends = np.stack([triangles[t, (i + 1) % 3], triangles[t, (i + 2) % 3]], axis=1)
+        touching = in_rings[ends].any(axis=1)
+        edges_to_hull.append((t[touching], i[touching]))
+        nearest = LSQ_FALLBACK_NEAREST
+    else:
+        nearest = NEAREST[facts.estimator]
+    for t, i in edges_to_hull:
+        a = points[triangles[t, (i + 1) % 3]]
+        b = points[triangles[t, (i + 2) % 3]]
+        if not certify.hull_edges_global(facts.hull, a, b).all():
+            return False
+    check = np.flatnonzero(check)
+    centre, radius = certify.circumdisks(points, triangles[check])
+    _clip_to_hull(tri, facts, check, centre, radius)
+    if not certify.disks_known(facts.bins, covered, centre, radius).all():
+        return False
+    if tri.npoints < nearest + 1:
+        return False
+    distance, _ = cKDTree(points).query(points[vertices], k=nearest + 1)
+    return bool(certify.disks_known(facts.bins, covered, points[vertices], distance[:, nearest]).all())
+
+
+def _clip_to_hull(tri, facts: GlobalFacts, check: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> None:
+    """Shrink, in place, the circumdisks of triangles on the global hull to what can hold sites.
+
+    A triangle with an edge AB on the global hull, whose circumcentre lies beyond AB, has most
+    of its (often huge) circumdisk outside the hull, where there are no sites. The part on the
+    hull's side is the minor segment cut off by AB, and every point of it sees AB at an obtuse
+    angle, so it lies in the disk with diameter AB (Thales): that disk is tested instead.
+    """
+    points, triangles, neighbors = tri.unit_points, tri.triangles, tri.neighbors
+    rows, edge = np.nonzero(neighbors[check] < 0)
+    if not len(rows):
+        return
+    t = check[rows]
+    a = points[triangles[t, (edge + 1) % 3]]
+    b = points[triangles[t, (edge + 2) % 3]]
+    on_hull = certify.hull_edges_global(facts.hull, a, b)
+    d = b - a
+    beyond = d[:, 0] * (centre[rows, 1] - a[:, 1]) - d[:, 1] * (centre[rows, 0] - a[:, 0]) < 0  # right of a → b
+    shrink = on_hull & beyond
+    rows, a, b = rows[shrink], a[shrink], b[shrink]
+    centre[rows] = (a + b) / 2
+    radius[rows] = np.sqrt(((b - a) ** 2).sum(axis=1)) / 2
+
+
+def _within_rings(tri, vertices: np.ndarray, depth: int) -> np.ndarray:
+    """The sites within ``depth`` Delaunay edges of any of ``vertices``."""
+    indptr, indices = tri.vertex_neighbors
+    seen = np.zeros(tri.npoints, dtype=bool)
+    seen[vertices] = True
+    frontier = vertices
+    for _ in range(depth):
+        counts = indptr[frontier + 1] - indptr[frontier]
+        starts = np.repeat(indptr[frontier], counts)
+        offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        new = np.unique(indices[starts + offsets])
+        new = new[~seen[new]]
+        seen[new] = True
+        frontier = new
+    return np.flatnonzero(seen)

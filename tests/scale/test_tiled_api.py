@@ -1,0 +1,83 @@
+"""The tiled raster's API: laziness, layout, refusals, and the small path without Dask."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import engine.tiled as tiled
+from conftest import random_points
+
+
+def test_nodes_are_cell_centres_north_up_and_outside_the_hull_nan():
+    x, y, z = random_points(400)
+    dem = tiled.grid((x, y, z), cell=0.25, bounds=(-1.0, -1.0, 2.0, 2.0), tile=5)
+    np.testing.assert_allclose(dem.x.values, -1.0 + (np.arange(12) + 0.5) * 0.25)
+    np.testing.assert_allclose(dem.y.values, 2.0 - (np.arange(12) + 0.5) * 0.25)
+    values = dem.values
+    outside = (dem.x.values[None, :] < x.min()) | (dem.y.values[:, None] > y.max())
+    assert np.isnan(values[np.broadcast_to(outside, values.shape)]).all()
+    assert np.isfinite(values[4:8, 4:8]).all()  # the middle of the data
+
+
+def test_the_raster_is_lazy_and_a_slice_computes_only_its_tiles(monkeypatch):
+    from engine.tiled import tile as tile_module
+
+    calls = []
+    real = tile_module.tile_values
+
+    def counting(*args, **kwargs):
+        calls.append(args[3:5])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tiled, "tile_values", counting)
+    x, y, z = random_points(800)
+    dem = tiled.grid((x, y, z), cell=0.05, tile=5)  # 4 x 4 tiles
+    assert calls == [] and dem.chunks == ((5, 5, 5, 5), (5, 5, 5, 5))
+    corner = dem[:5, :5].compute()
+    assert calls == [(0, 0)]
+    assert corner.shape == (5, 5)
+
+
+@pytest.mark.parametrize(
+    "estimator, message",
+    [("multiquadric", "fits all sites at once"), ("nonesuch", "unknown estimator")],
+)
+def test_estimators_that_cannot_be_tiled_are_refused(estimator, message):
+    x, y, z = random_points(400)
+    with pytest.raises(ValueError, match=message):
+        tiled.grid((x, y, z), cell=0.1, estimator=estimator)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [({"cell": 0}, "cell size"), ({"cell": 0.1, "bounds": (1, 0, 0, 1)}, "bounds"), ({"cell": 0.1, "tile": 0}, "tile")],
+)
+def test_bad_layouts_are_refused(kwargs, message):
+    x, y, z = random_points(50)
+    with pytest.raises(ValueError, match=message):
+        tiled.grid((x, y, z), **kwargs)
+
+
+def test_collinear_or_too_few_points_are_refused_before_any_tile():
+    t = np.linspace(0, 1, 20)
+    with pytest.raises(ValueError, match="collinear"):
+        tiled.grid((t, 2 * t, t), cell=0.1)
+    with pytest.raises(ValueError, match="at least 3"):
+        tiled.grid((t[:2], t[:2], t[:2]), cell=0.1)
+
+
+def test_reconstruct_and_grid_work_without_dask_or_xarray():
+    code = (
+        "import sys\n"
+        "for name in ('dask', 'xarray', 'distributed', 'zarr', 'rioxarray'): sys.modules[name] = None\n"
+        "import numpy as np, engine\n"
+        "x, y = engine.datasets.halton(60)\n"
+        "s = engine.reconstruct(x, y, x * y)\n"
+        "print(np.isfinite(s.grid(np.linspace(0.2, 0.8, 5), np.linspace(0.2, 0.8, 5))).all())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True"
