@@ -60,7 +60,7 @@ def test_2d_pixels_land_exactly_inside_plotexts_frame(size):
     assert all(ch == " " for row in rows[1:-1] for ch in row[left + 1 : right])
     # and the computed canvas matches: frame, tick labels and title taken off
     ytick = left - 1
-    assert canvas_size(width, height, frame=True, title=True, xticks=True, ytick_width=ytick) == (
+    assert canvas_size(width, height, frame=True, title=True, xticks=True, ytick_width=ytick, labels=True) == (
         right - left + 1, len(rows))
 
 

@@ -33,7 +33,7 @@ from tui.render.camera import Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
 from tui.render.scene import Scene
-from tui.render.ticks import format_ticks, format_value, nice_ticks
+from tui.render.ticks import format_ticks, format_value, nice_ticks, tick_labels
 
 MIN_WIDTH, MIN_HEIGHT = 12, 5
 #: pixels per character cell with braille markers
@@ -65,14 +65,16 @@ class Layout:
         return self.data_cols * PX, self.canvas_rows * PY
 
 
-def canvas_size(width: int, height: int, *, frame: bool, title: bool, xticks: bool, ytick_width: int) -> tuple[int, int]:
+def canvas_size(width: int, height: int, *, frame: bool, title: bool, xticks: bool, ytick_width: int,
+                labels: bool = False) -> tuple[int, int]:
     """The size in characters of plotext's data canvas inside a ``width x height`` figure.
 
     Mirrors ``plotext._build.build_plot``: the frame takes a row or column on each side, the
-    lower x tick labels one row, the left y tick labels their width, the title one row.
+    lower x tick labels one row, the left y tick labels their width, the title one row, the
+    axis labels (``xlabel``, ``ylabel``) one row under everything.
     """
     cols = width - (2 if frame else 0) - ytick_width
-    rows = height - (2 if frame else 0) - (1 if xticks else 0) - (1 if title else 0)
+    rows = height - (2 if frame else 0) - (1 if xticks else 0) - (1 if title else 0) - (1 if labels else 0)
     return cols, rows
 
 
@@ -330,6 +332,8 @@ class Picture:
     frame: bool = False
     xticks: tuple[list[float], list[str]] | None = None
     yticks: tuple[list[float], list[str]] | None = None
+    xlabel: str | None = None  # the row under the x tick labels: y's name on the left, x's centred
+    ylabel: str | None = None
     projection: "Projection | None" = None  # 3-D views: data -> pixels of the data area
 
     def ansi(self) -> str:
@@ -361,6 +365,10 @@ def _plotext_build(picture: Picture) -> str:
         fig.title(picture.title)
     fig.xticks(*(picture.xticks or ([],)))
     fig.yticks(*(picture.yticks or ([],)))
+    if picture.xlabel is not None:
+        fig.xlabel(picture.xlabel)
+    if picture.ylabel is not None:
+        fig.ylabel(picture.ylabel)
     wpx, hpx = layout.pixels
     cols, rows, glyphs, rgb = canvas.cells()
     if len(cols):
@@ -389,44 +397,59 @@ def _level_colors(values: np.ndarray, color_range: tuple[float, float], pal: Pal
     return _colors255(pal.level_colors(t))
 
 
-def _legend_width(scene: Scene, rows: int) -> int:
+def _legend_ticks(scene: Scene, rows: int) -> tuple[np.ndarray, list[str], str]:
+    """Values, labels and offset text (see :func:`~tui.render.ticks.tick_labels`) of the
+    legend: the contour levels, or a few round heights along the colour bar."""
     if scene.legend == "levels":
-        labels = [format_value(c.level) for c in scene.contours]
-        return 4 + max((len(s) for s in labels), default=1) + 1
-    if scene.legend == "colorbar" and scene.color_range is not None:
-        labels = format_ticks(nice_ticks(*scene.color_range, max(2, min(6, rows // 2))))
-        return 4 + max((len(s) for s in labels), default=1) + 1
-    return 0
+        values = np.array([c.level for c in scene.contours], dtype=float)
+    else:
+        values = nice_ticks(*scene.color_range, int(np.clip(rows // 4, 2, 5)))
+    labels, offset = tick_labels(values)
+    return values, labels, offset
+
+
+def _legend_width(scene: Scene, rows: int) -> int:
+    """Columns the legend takes: a gap, two columns of colour (a line or the bar), a gap and
+    the labels (the offset text, if any, above them)."""
+    if scene.legend not in ("levels", "colorbar") or scene.color_range is None:
+        return 0
+    _, labels, offset = _legend_ticks(scene, rows)
+    return max(4 + max((len(s) for s in labels), default=1), 1 + len(offset)) + 1
 
 
 def _draw_legend(scene: Scene, layout: Layout, cells: Cells, pal: Palette) -> None:
-    """Levels list (contour) or colour bar (surf) in the columns right of the data area."""
+    """Levels list (contour) or a thin colour bar (surf) in the columns right of the data area."""
     col0 = layout.data_cols + 1
     rows = layout.canvas_rows
     if layout.canvas_cols - layout.data_cols < 4 or scene.color_range is None:
         return
+    values, labels, offset = _legend_ticks(scene, rows)
+    top = rows - 1
+    if offset:
+        cells.put(col0, top, offset, kind="legend")
+        top -= 1
     if scene.legend == "levels":
-        levels = [c.level for c in scene.contours][::-1]
-        if not levels:
-            return
-        if len(levels) > rows:
-            levels = levels[:: int(np.ceil(len(levels) / rows))]
-        top = rows - 1 - max(0, (rows - len(levels)) // 2)
-        colors = _level_colors(np.array(levels), scene.color_range, pal)
-        for k, (level, rgb) in enumerate(zip(levels, _rgb_list(colors))):
-            cells.put(col0, top - k, "──", fg=rgb, kind="legend")
-            cells.put(col0 + 3, top - k, format_value(level), kind="legend")
+        order = np.argsort(-values)
+        if len(order) > top + 1:
+            order = order[:: int(np.ceil(len(order) / (top + 1)))]
+        first = top - max(0, (top + 1 - len(order)) // 2)
+        colors = _rgb_list(_level_colors(values[order], scene.color_range, pal))
+        for k, (i, rgb) in enumerate(zip(order.tolist(), colors)):
+            cells.put(col0, first - k, "──", fg=rgb, kind="legend")
+            cells.put(col0 + 3, first - k, labels[i], kind="legend")
     elif scene.legend == "colorbar":
         lo, hi = scene.color_range
-        n = rows
-        values = hi - (np.arange(n) / max(n - 1, 1)) * (hi - lo)
-        colors = _rgb_list(_level_colors(values, scene.color_range, palette(True)))
+        n = top + 1
+        heights = hi - (np.arange(n) / max(n - 1, 1)) * (hi - lo)
+        colors = _rgb_list(_level_colors(heights, scene.color_range, palette(True)))
         for k, rgb in enumerate(colors):
-            cells.put(col0, rows - 1 - k, "██", fg=rgb, kind="legend")
-        ticks = nice_ticks(lo, hi, max(2, min(6, rows // 2)))
-        for value, label in zip(ticks, format_ticks(ticks)):
+            cells.put(col0, top - k, "██", fg=rgb, kind="legend")
+        taken: set[int] = set()
+        for value, label in zip(values, labels):
             k = int(round((hi - value) / (hi - lo) * (n - 1))) if hi > lo else n // 2
-            cells.put(col0 + 3, rows - 1 - k, label, kind="legend")
+            if not taken & {k - 1, k, k + 1}:  # a free row between labels
+                taken.add(k)
+                cells.put(col0 + 3, top - k, label, kind="legend")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -435,11 +458,14 @@ def _draw_legend(scene: Scene, layout: Layout, cells: Cells, pal: Palette) -> No
 
 def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: bool) -> Picture:
     xmin, xmax, ymin, ymax = scene.bounds[:4]
-    rows_guess = height - 4
-    yt = nice_ticks(ymin, ymax, max(2, min(6, rows_guess // 3)))
-    ylabels = [s + " " for s in format_ticks(yt)]
+    names = height >= 10  # a row for the axis names (and offsets) when there is room
+    rows_guess = height - 4 - names
+    yt = nice_ticks(ymin, ymax, max(2, min(6, rows_guess // 3))) if ymax > ymin else np.array([ymin])
+    ylabels, yoffset = tick_labels(yt)
+    ylabels = [s + " " for s in ylabels]
     ytick_width = max(len(s) for s in ylabels) if ylabels else 0
-    cols, rows = canvas_size(width, height, frame=True, title=show_title, xticks=True, ytick_width=ytick_width)
+    cols, rows = canvas_size(width, height, frame=True, title=show_title, xticks=True, ytick_width=ytick_width,
+                             labels=names)
     if cols < 4 or rows < 2:
         return _render_message(Scene("empty", scene.title, 2, scene.bounds, message="too small"), width, height, False)
     legend = _legend_width(scene, rows)
@@ -479,11 +505,26 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
-    xt = nice_ticks(xmin, xmax, max(2, min(6, data_cols // 9)))
-    xticks = (((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], format_ticks(xt) if sx else [format_value(xmin)])
-    yticks = (((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels if sy else [format_value(ymin) + " "])
+    xt, xlabels, xoffset = _x_ticks(xmin, xmax, data_cols)
+    xticks = (((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], xlabels)
+    yticks = (((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels)
     return Picture(layout, canvas, cells, title=scene.title if show_title else None, frame=True,
-                   xticks=xticks, yticks=yticks)
+                   xticks=xticks, yticks=yticks,
+                   xlabel=f"x {xoffset}".rstrip() if names else None, ylabel=f"y {yoffset}".rstrip() if names else None)
+
+
+def _x_ticks(lo: float, hi: float, cols: int) -> tuple[np.ndarray, list[str], str]:
+    """As many x ticks as fit in ``cols`` columns with at least two blanks between labels."""
+    if not hi > lo:
+        labels, offset = tick_labels(np.array([lo]))
+        return np.array([lo]), labels, offset
+    for count in range(max(2, min(6, cols // 9)), 1, -1):
+        ticks = nice_ticks(lo, hi, count)
+        labels, offset = tick_labels(ticks)
+        gap = np.min(np.diff(ticks)) / (hi - lo) * (cols - 1) if len(ticks) > 1 else cols
+        if gap >= max(len(s) for s in labels) + 2:
+            break
+    return ticks, labels, offset
 
 
 def _draw_sites(canvas: PixelCanvas, p: np.ndarray, size: tuple[int, int], pal: Palette, cells: int) -> None:
@@ -661,14 +702,16 @@ def _face_shading(scene: Scene, project: Projection) -> np.ndarray:
 
 
 def _box_ticks(scene: Scene, data_cols: int, rows: int) -> list[tuple[np.ndarray, list[str]]]:
-    """Ticks and labels of the x, y and z axes: a few round numbers each, as many as the area
-    has room for (fixed per scene and size, so they do not change while the view turns)."""
+    """Ticks, labels and offset text of the x, y and z axes: a few round numbers each, as many
+    as the area has room for (fixed per scene and size, so they do not change while the view
+    turns)."""
     out = []
     for axis in range(3):
         lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
         room = data_cols / 18 if axis < 2 else rows / 4
         ticks = nice_ticks(lo, hi, int(np.clip(room, 2, 5))) if hi > lo else np.array([lo])
-        out.append((ticks, format_ticks(ticks)))
+        labels, offset = tick_labels(ticks)
+        out.append((ticks, labels, offset))
     return out
 
 
@@ -679,8 +722,8 @@ def _label_margin(axes, wpx: int, hpx: int) -> tuple[int, int, int, int]:
     the same room on both sides keeps the picture still while it turns); two rows under the
     floor (tick labels, then the axis names); half a row over the top. Never more than a fifth
     of the area."""
-    widest_xy = max((len(label) for _, labels in axes[:2] for label in labels), default=1)
-    widest_z = max((len(label) for label in axes[2][1]), default=1)
+    widest_xy = max((len(label) for _, labels, _ in axes[:2] for label in labels), default=1)
+    widest_z = max([len(label) for label in axes[2][1]] + [len(axes[2][2]) + 2], default=1)
     left = min(max(widest_z + 3, widest_xy + 2) * PX, wpx // 5)
     right = min((widest_xy + 1) * PX, wpx // 5)
     under = min(2 * PY + 1, hpx // 5)
@@ -719,7 +762,9 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
 
     below = -1.0  # labels hang under the floor edges
     for axis, edge, name in ((0, x_edge, "x"), (1, y_edge, "y"), (2, z_edge, "z")):
-        ticks, labels = axes[axis]
+        ticks, labels, offset = axes[axis]
+        if offset:
+            name = f"{name} {offset}"
         ep = project(edge)
         if axis == 2:
             outward = np.array([-1.0, 0.0])

@@ -91,3 +91,57 @@ def _clean(label: str) -> str:
         label = label.rstrip("0").rstrip(".")
     return "0" if label in ("-0", "") else label
 
+
+
+def tick_labels(ticks: np.ndarray) -> tuple[list[str], str]:
+    """Labels for ticks with few digits, and the text that makes them exact: ``""``, an
+    offset added to every label (``"+4.5e5"``) or a factor (``"×1e4"``), as matplotlib's
+    ``ScalarFormatter`` writes once at the end of the axis.
+
+    An offset is used when the ticks share leading digits (UTM coordinates: ``450000, 450250,
+    450500`` read ``0 250 500`` with ``+4.5e5``), so no two labels read the same; a factor when
+    the values are very large or very small but start near zero.
+
+    >>> tick_labels(np.array([450000.0, 450250.0, 450500.0]))
+    (['0', '250', '500'], '+4.5e5')
+    >>> tick_labels(np.array([0.0, 20000.0, 40000.0]))
+    (['0', '2', '4'], '×1e4')
+    >>> tick_labels(np.array([0.0, 0.5, 1.0]))
+    (['0', '0.5', '1'], '')
+    """
+    ticks = np.asarray(ticks, dtype=float)
+    finite = ticks[np.isfinite(ticks)]
+    if len(finite) == 0:
+        return format_ticks(ticks), ""
+    lo, hi = float(finite.min()), float(finite.max())
+    big = max(abs(lo), abs(hi))
+    span = hi - lo
+    offset = 0.0
+    if span > 0 and big / span >= 100:
+        # round the lowest tick down at the first digit the ticks differ in: what is left has
+        # about as many digits as the span
+        unit = 10.0 ** (math.floor(math.log10(span)) + 1)
+        offset = math.floor(lo / unit) * unit
+        if offset == 0.0 or abs(offset) < span:
+            offset = 0.0
+    rest = ticks - offset
+    small = np.nanmax(np.abs(rest)) if len(rest) else 0.0
+    factor = 0
+    if small >= 1e4 or (0 < small < 1e-3):
+        factor = math.floor(math.log10(small))
+        rest = rest / 10.0**factor
+    labels = format_ticks(rest)
+    parts = []
+    if factor:
+        parts.append(f"×1e{factor}")
+    if offset:
+        parts.append(("+" if offset > 0 else "-") + _short_sci(abs(offset)))
+    return labels, " ".join(parts)
+
+
+def _short_sci(value: float) -> str:
+    """``450000`` -> ``"4.5e5"``: scientific notation with as few digits as are exact."""
+    exponent = math.floor(math.log10(value)) if value > 0 else 0
+    mantissa = value / 10.0**exponent
+    text = _clean(f"{mantissa:.6f}")
+    return f"{text}e{exponent}" if exponent else text

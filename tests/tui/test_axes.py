@@ -1,0 +1,124 @@
+"""Clean axes: labels never overlap, stay inside their box, read with few digits, and never
+repeat (offset notation at UTM coordinates)."""
+
+from collections import Counter
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tui.render.camera import Camera
+from tui.render.draw import draw_scene, to_plain
+from tui.render.pipeline import scene_for
+from tui.render.views import contour_view, mesh_view, surf_view, triplot_view
+
+SIZES = [(80, 24), (100, 30), (140, 44), (200, 60), (240, 70), (60, 40), (85, 56)]
+ANGLES = [(-37.5, 30), (0, 0), (45, 10), (90, 60), (180, 89), (-120, -30), (150, 45), (-80, 5)]
+
+
+def overlaps(boxes) -> list:
+    """Pairs of (row, first, last) boxes on one row whose columns intersect."""
+    bad = []
+    for i, (row, a0, a1) in enumerate(boxes):
+        for row2, b0, b1 in boxes[i + 1:]:
+            if row == row2 and a0 <= b1 and b0 <= a1:
+                bad.append(((row, a0, a1), (row2, b0, b1)))
+    return bad
+
+
+def check_labels(picture) -> None:
+    layout = picture.layout
+    labels = picture.cells.boxes("label")
+    legend = picture.cells.boxes("legend")
+    assert not overlaps(labels + legend)
+    for row, first, last in labels:  # tick labels and axis names: inside the data area
+        assert 0 <= row < layout.canvas_rows and 0 <= first <= last < layout.data_cols
+    for row, first, last in legend:  # the legend: right of it, inside the canvas
+        assert 0 <= row < layout.canvas_rows and layout.data_cols <= first <= last < layout.canvas_cols
+
+
+@pytest.mark.parametrize("view", ["surf", "mesh", "trimesh"])
+def test_3d_labels_never_overlap_and_stay_inside_at_any_size_and_angle(table1_build, view):
+    scene = scene_for(view, table1_build)
+    for size in SIZES:
+        for az, el in ANGLES:
+            picture = draw_scene(scene, *size, camera=Camera(az, el))
+            check_labels(picture)
+            assert len(picture.cells.boxes("label")) >= 6, (size, az, el)  # ticks are not all dropped
+
+
+@settings(max_examples=40, deadline=None)
+@given(width=st.integers(40, 240), height=st.integers(12, 70),
+       az=st.floats(-180, 180), el=st.floats(-90, 90), keep=st.booleans())
+def test_3d_labels_never_overlap_property(table1_build_cached, width, height, az, el, keep):
+    picture = draw_scene(table1_build_cached, width, height, camera=Camera(az, el, keep_aspect=keep))
+    check_labels(picture)
+
+
+@pytest.fixture(scope="module")
+def table1_build_cached(table1_build):
+    return scene_for("surf", table1_build)
+
+
+def utm_grid(n: int = 21):
+    xs = np.linspace(450_010.0, 450_990.0, n)
+    ys = np.linspace(5_200_020.0, 5_201_480.0, n)
+    X, Y = np.meshgrid(xs, ys)
+    return xs, ys, 100.0 + 0.01 * (X - 450_000) + 0.002 * (Y - 5_200_000)
+
+
+def tick_rows(plain: str) -> tuple[list[str], list[str]]:
+    """x tick labels (the row under the frame) and y tick labels (left of the frame) of a 2-D plot."""
+    lines = plain.split("\n")
+    bottom = next(i for i, line in enumerate(lines) if "└" in line)
+    xlabels = lines[bottom + 1].split()
+    ylabels = [line.split("┤")[0].strip() for line in lines if "┤" in line.split("│")[0]]
+    return xlabels, ylabels
+
+
+@pytest.mark.parametrize("size", [(80, 24), (140, 44), (240, 70)])
+def test_2d_ticks_at_utm_coordinates_use_an_offset_and_never_repeat(size):
+    xs, ys, Z = utm_grid()
+    plain = to_plain(draw_scene(contour_view(xs, ys, Z, "utm"), *size).ansi())
+    xlabels, ylabels = tick_rows(plain)
+    for labels in (xlabels, ylabels):
+        assert len(labels) >= 2 and len(set(labels)) == len(labels)
+        assert max(len(s) for s in labels) <= 4  # few digits: 250, not 450250
+    assert plain.count("+4.5e5") == 1 and plain.count("+5.2e6") == 1
+    assert "e+05" not in plain and "e+06" not in plain
+
+
+def test_3d_ticks_at_utm_coordinates_use_an_offset_and_never_repeat():
+    xs, ys, Z = utm_grid()
+    picture = draw_scene(mesh_view(xs, ys, Z, "utm"), 140, 44)
+    texts = [item[2] for item, kind in zip(picture.cells.items, picture.cells.kinds) if kind == "label"]
+    assert "x +4.5e5" in texts and "y +5.2e6" in texts
+    counts = Counter(texts)
+    assert all(n == 1 or text in ("0",) for text, n in counts.items()), counts
+    assert all(len(t) <= 5 for t in texts if not t.startswith(("x", "y", "z")))  # 1250, 107.5
+
+
+def test_colour_bar_is_thin_with_a_few_labels(plane_grid):
+    xs, ys, Z = plane_grid
+    for size in SIZES:
+        picture = draw_scene(surf_view(xs, ys, Z), *size)
+        legend = picture.cells.boxes("legend")
+        bar = [b for b, item in zip(legend, [i for i, k in zip(picture.cells.items, picture.cells.kinds) if k == "legend"])
+               if item[2] == "██"]
+        labels = len(legend) - len(bar)
+        assert bar and all(last - first + 1 == 2 for _, first, last in bar)
+        assert 2 <= labels <= 5
+        assert picture.layout.canvas_cols - picture.layout.data_cols <= 8
+
+
+def test_2d_labels_fit_their_row_at_every_size():
+    x = np.array([0.0, 1, 0, 1, 0.5])
+    y = np.array([0.0, 0, 1, 1, 0.5])
+    tris = np.array([[0, 1, 4], [1, 3, 4], [3, 2, 4], [2, 0, 4]])
+    scene = triplot_view(x * 1000 + 12_345.0, y * 3 - 1.5, tris)
+    for size in SIZES:
+        plain = to_plain(draw_scene(scene, *size).ansi())
+        xlabels, ylabels = tick_rows(plain)
+        assert len(set(xlabels)) == len(xlabels) >= 2 and len(set(ylabels)) == len(ylabels) >= 2
+        assert all(len(line) == size[0] for line in plain.split("\n"))
