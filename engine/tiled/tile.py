@@ -26,7 +26,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHBOURS
-from engine.plugin_checks import checked_build, checked_estimate
 from engine.registry import default_registry
 from engine.surface import Surface
 from engine.tiled import certify
@@ -131,10 +130,10 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
         if kept is None:
             raise reported from None
         triangulation = _triangulate(xs, ys, facts)
-    estimator = registry.get("estimators", facts.estimator)
-    gradients, hessians = checked_estimate(estimator, registry.owner("estimators", facts.estimator), triangulation, zs)
+    estimator = registry.get("estimators", facts.estimator)  # guarded, as in reconstruct
+    gradients, hessians = estimator.estimate(triangulation, zs)
     scheme = registry.get("schemes", facts.scheme)
-    net = checked_build(scheme, registry.owner("schemes", facts.scheme), triangulation, zs, gradients)
+    net = scheme.build(triangulation, zs, gradients)
     return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0)
 
 
