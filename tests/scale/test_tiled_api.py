@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import engine.tiled as tiled
-from conftest import random_points
+from scale_data import random_points
 
 
 def test_nodes_are_cell_centres_north_up_and_outside_the_hull_nan():

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import engine
 import engine.tiled as tiled
-from conftest import DATASETS, random_points
+from scale_data import DATASETS, random_points
 
 SCHEMES = ["bezier-c1", "clough-tocher", "bezier"]
 ESTIMATORS = ["cubic", "renka", "rbf", "lsq", "auto"]

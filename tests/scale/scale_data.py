@@ -1,0 +1,37 @@
+"""Data sets for the tiled-raster tests (tests/scale): random, clustered (with empty regions) and anisotropic."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def terrain(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.sin(3 * x) * np.cos(2 * y) + 0.3 * x * y + 2.0
+
+
+def random_points(n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    x, y = rng.random((2, n))
+    return x, y, terrain(x, y)
+
+
+def clustered_points(n: int, seed: int = 0):
+    """Three tight clusters and a sparse sprinkle: large empty regions inside the hull."""
+    rng = np.random.default_rng(seed)
+    centres = np.array([[0.2, 0.2], [0.8, 0.3], [0.4, 0.85]])
+    k = n // 4
+    parts = [c + 0.05 * rng.standard_normal((k, 2)) for c in centres]
+    parts.append(rng.random((n - 3 * k, 2)) * 0.9 + 0.05)
+    p = np.concatenate(parts)
+    return p[:, 0], p[:, 1], terrain(p[:, 0], p[:, 1])
+
+
+def anisotropic_points(n: int, seed: int = 0):
+    """x over 100 units, y over 5: a long thin strip (the unit square holds a sliver)."""
+    rng = np.random.default_rng(seed)
+    x = 100 * rng.random(n)
+    y = 5 * rng.random(n)
+    return x, y, terrain(x / 30, y)
+
+
+DATASETS = {"random": random_points, "clustered": clustered_points, "anisotropic": anisotropic_points}
