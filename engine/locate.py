@@ -9,8 +9,10 @@ Two locators, both vectorised over all queries:
   starting from a triangle found in a uniform bucket grid over the sites. From a nearby start a
   walk takes a few steps, so the cost is O(m) whatever the order of the queries — unlike scipy's
   ``find_simplex``, which walks from the previous answer and pays O(√n) per random query.
-  On a Delaunay triangulation the most-negative rule never cycles; a point beyond a hull edge is
-  outside the convex hull (simplex −1, NaN values).
+  On a Delaunay triangulation the most-negative rule never cycles. A point beyond a hull edge
+  is outside the convex hull (simplex −1, NaN values) unless it lies within the hull
+  *tolerance* (below) of the hull: then it belongs to the nearest boundary triangle, at the
+  nearest point of its hull edge.
 * :meth:`Locator.scan_grid` for the nodes of a rectilinear grid (what every view and report
   evaluates): scan conversion, each grid row crossing a triangle contributes the run of nodes
   between the triangle's edges, with no walk at all, and barycentric coordinates that are
@@ -28,6 +30,14 @@ import numpy as np
 from engine import bezier
 from engine.triangulation import Triangulation
 
+#: The closed hull, in floating point. A point computed on the hull in the user's coordinates,
+#: ``(1 - t)·P[a] + t·P[b]``, is off the hull edge by a few rounding errors of the coordinates
+#: (``ε·|P|``), which at UTM offsets (5e6) is 1e-9 m: far more than a barycentric tolerance on
+#: a thin boundary triangle allows. Points within ``HULL_ULPS·ε·(1 + max|P|/scale)`` (in unit
+#: coordinates, where the data's extent is 1) of the hull therefore count as on it: this many
+#: rounding errors of the largest coordinate, relative to the data's extent, plus as many of
+#: the extent itself. Beyond that a point is outside (``fill_value``).
+HULL_ULPS = 16
 #: barycentric tolerance: points this far outside an edge (relative) still count as inside
 EPS = 1e-10
 #: (triangle, grid row) pairs handled per vectorised pass of the grid scan (a few dozen
@@ -36,8 +46,8 @@ SCAN_CHUNK = 1 << 14
 #: grid nodes per chunk of :meth:`Locator.scan_grid`: about 16 arrays of this length are live
 #: while a scheme evaluates a chunk, 2 MiB at 16384, which stays in a core's L2 cache
 NODE_CHUNK = 1 << 14
-#: absolute slack (unit coordinates, extent ~1) so grid nodes on an edge are not missed
-GRID_PAD = 1e-12
+#: candidate points × hull edges compared per pass when snapping points to the hull
+SNAP_CHUNK = 1 << 20
 
 
 def barycentric(px: np.ndarray, py: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -59,6 +69,7 @@ class Locator:
         self.points = triangulation.unit_points
         self.triangles = triangulation.triangles
         self.neighbors = triangulation.neighbors
+        self.tolerance = hull_tolerance(triangulation)
 
     # -------------------------------------------------------------- bucket grid of starts
     @cached_property
@@ -102,20 +113,32 @@ class Locator:
             return simplex, bary
         lo, size, table = self._buckets
         side = table.shape[0]
-        current = table.ravel()[self._cells(px, py, lo, size, side)]
-        active = np.flatnonzero(np.isfinite(px) & np.isfinite(py))
-        current = current[active]
+        active = np.flatnonzero(np.isfinite(px) & np.isfinite(py))  # NaN queries stay outside
+        current = table.ravel()[self._cells(px[active], py[active], lo, size, side)]
+        near_hull: list[np.ndarray] = []
         for _ in range(4 * side + 64):
             if not len(active):
                 break
-            b = barycentric(px[active], py[active], self.points[self.triangles[current]])
+            corners = self.points[self.triangles[current]]
+            b = barycentric(px[active], py[active], corners)
             worst = np.argmin(b, axis=1)
-            inside = b[np.arange(len(active)), worst] >= -EPS
+            # Beyond a hull edge's line, a point is outside the convex hull by at least its
+            # distance to that line (the hull is convex): more than the tolerance is outside
+            # whatever the barycentric tolerance says (a thin boundary triangle), less is a
+            # candidate for the closed hull, settled by snap_to_hull.
+            beyond = (b < 0) & (self.neighbors[current] < 0)
+            flagged = np.flatnonzero(beyond.any(axis=1))
+            distance = np.zeros(len(active))
+            if len(flagged):
+                gap = np.where(beyond[flagged], -b[flagged], 0.0) * _heights(corners[flagged])
+                distance[flagged] = gap.max(axis=1)
+            too_far = distance > self.tolerance
+            inside = (b[np.arange(len(active)), worst] >= -EPS) & ~too_far
             simplex[active[inside]] = current[inside]
             bary[active[inside]] = b[inside]
             across = self.neighbors[current, worst]
-            # A point beyond any hull edge of its triangle is outside the convex hull.
-            beyond_hull = ((b < -EPS) & (self.neighbors[current] < 0)).any(axis=1)
+            beyond_hull = (beyond & (b < -EPS)).any(axis=1) & ~inside | too_far
+            near_hull.append(active[beyond_hull & ~too_far])
             walking = ~inside & ~beyond_hull
             active, current = active[walking], across[walking]
         if len(active):  # pathological rounding: let Qhull's robust search settle the rest
@@ -123,6 +146,54 @@ class Locator:
             ok = found >= 0
             simplex[active[ok]] = found[ok]
             bary[active[ok]] = barycentric(px[active[ok]], py[active[ok]], self.points[self.triangles[found[ok]]])
+            near_hull.append(active[~ok])
+        if near_hull:
+            candidates = np.concatenate(near_hull)
+            if len(candidates):
+                t, coordinates = self.snap_to_hull(px[candidates], py[candidates])
+                simplex[candidates], bary[candidates] = t, coordinates
+        return simplex, bary
+
+    @cached_property
+    def _hull_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(triangle, local edge k, first end, second end) of every hull edge: the edge of
+        triangle t opposite its vertex k runs from vertex (k+1)%3 to (k+2)%3."""
+        t, k = np.nonzero(self.neighbors < 0)
+        first = self.points[self.triangles[t, (k + 1) % 3]]
+        second = self.points[self.triangles[t, (k + 2) % 3]]
+        return t, k, first, second
+
+    def snap_to_hull(self, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points within :attr:`tolerance` of the hull (unit coordinates): the boundary triangle
+        of the nearest hull edge and the barycentric coordinates of the nearest point on that
+        edge; farther points get triangle −1 (and NaN coordinates).
+
+        Compares every point with every hull edge (in bounded passes): it is called only for the
+        few points the walk found just beyond a hull edge's line.
+        """
+        t, k, first, second = self._hull_edges
+        m = len(px)
+        simplex = np.full(m, -1, dtype=np.intp)
+        bary = np.full((m, 3), np.nan)
+        direction = second - first
+        length2 = np.maximum(np.einsum("ij,ij->i", direction, direction), np.finfo(float).tiny)
+        step = max(1, SNAP_CHUNK // max(len(t), 1))
+        for start in range(0, m, step):
+            rows = slice(start, start + step)
+            rel = np.stack([px[rows], py[rows]], axis=-1)[:, None, :] - first[None]  # (c, h, 2)
+            s = np.clip(np.einsum("chd,hd->ch", rel, direction) / length2, 0.0, 1.0)
+            gap = rel - s[..., None] * direction
+            distance2 = np.einsum("chd,chd->ch", gap, gap)
+            nearest = np.argmin(distance2, axis=1)
+            c = np.arange(len(nearest))
+            ok = distance2[c, nearest] <= self.tolerance**2
+            edge, along = nearest[ok], s[c, nearest][ok]
+            coordinates = np.zeros((len(edge), 3))
+            coordinates[np.arange(len(edge)), (k[edge] + 1) % 3] = 1.0 - along
+            coordinates[np.arange(len(edge)), (k[edge] + 2) % 3] = along
+            index = np.arange(m)[rows][ok]
+            simplex[index] = t[edge]
+            bary[index] = coordinates
         return simplex, bary
 
     @cached_property
@@ -164,7 +235,53 @@ class Locator:
         return table
 
     def scan_grid(self, xs: np.ndarray, ys: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        r"""The grid nodes inside the triangulation, in chunks: ``(nodes, simplex, bary)``.
+        r"""The grid nodes inside the closed hull, in chunks: ``(nodes, simplex, bary)``.
+
+        The nodes in the triangles (:meth:`_scan_triangles`), then those a scan conversion of
+        a thin band around each hull edge finds within :attr:`tolerance` of the hull and not
+        yet reported, snapped to it (:meth:`snap_to_hull`): the same closed hull as
+        :meth:`locate`'s, so ``surf.grid`` and ``surf(x, y)`` agree on which nodes are outside.
+        """
+        xs = np.asarray(xs, dtype=float)
+        ys = np.asarray(ys, dtype=float)
+        covered = np.zeros(len(xs) * len(ys), dtype=bool)
+        for nodes, triangles, coordinates in self._scan_triangles(xs, ys):
+            covered[nodes] = True
+            yield nodes, triangles, coordinates
+        near = self._near_hull_nodes(xs, ys)
+        near = near[~covered[near]]
+        if len(near):
+            triangles, coordinates = self.snap_to_hull(xs[near % len(xs)], ys[near // len(xs)])
+            ok = triangles >= 0
+            if ok.any():
+                yield near[ok], triangles[ok], coordinates[ok]
+
+    def _near_hull_nodes(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Grid nodes (row-major indices) within :attr:`tolerance` of a hull edge's segment, or a
+        little more: in each grid row, the interval where the band of half-width ``tolerance``
+        around the edge's line crosses the row, clipped to the edge's padded bounding box."""
+        _, _, first, second = self._hull_edges
+        tol = self.tolerance
+        x_axis, y_axis = _Axis(xs), _Axis(ys)
+        j0 = y_axis.first_not_below(np.minimum(first[:, 1], second[:, 1]) - tol)
+        rows = np.maximum(y_axis.count_not_above(np.maximum(first[:, 1], second[:, 1]) + tol) - j0, 0)
+        edge = np.repeat(np.arange(len(first)), rows)
+        j = j0[edge] + np.arange(len(edge)) - np.repeat(np.cumsum(rows) - rows, rows)
+        row = ys[j]
+        dx, dy = (second - first)[edge].T
+        steep = dy != 0
+        safe_dy = np.where(steep, dy, 1.0)
+        crossing = first[edge, 0] + (row - first[edge, 1]) * dx / safe_dy
+        half_width = np.where(steep, tol * np.hypot(dx, dy) / np.abs(safe_dy), np.inf)
+        lo = np.maximum(np.minimum(first[edge, 0], second[edge, 0]) - tol, crossing - half_width)
+        hi = np.minimum(np.maximum(first[edge, 0], second[edge, 0]) + tol, crossing + half_width)
+        i0 = x_axis.first_not_below(lo)
+        count = np.maximum(x_axis.count_not_above(hi) - i0, 0)
+        nodes = np.repeat(j * len(xs) + i0 - (np.cumsum(count) - count), count) + np.arange(int(count.sum()))
+        return np.unique(nodes)
+
+    def _scan_triangles(self, xs: np.ndarray, ys: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        r"""The grid nodes inside the triangles, in chunks: ``(nodes, simplex, bary)``.
 
         ``xs`` and ``ys`` are the grid axes in unit coordinates, each sorted ascending; node
         ``j·len(xs) + i`` is :math:`(x_i, y_j)`. Each chunk holds at most :data:`NODE_CHUNK`
@@ -200,8 +317,8 @@ class Locator:
         nx = len(xs)
         table = self._scan_table
         x_axis, y_axis = _Axis(xs), _Axis(ys)
-        j0 = y_axis.first_not_below(table["y0"] - GRID_PAD)
-        rows = np.maximum(y_axis.count_not_above(table["y2"] + GRID_PAD) - j0, 0)
+        j0 = y_axis.first_not_below(table["y0"] - self.tolerance)
+        rows = np.maximum(y_axis.count_not_above(table["y2"] + self.tolerance) - j0, 0)
         crossing = np.flatnonzero(rows)
         bounds = np.cumsum(rows[crossing])
         start = 0
@@ -215,8 +332,8 @@ class Locator:
             j = j0[t] + np.arange(len(t)) - np.repeat(np.cumsum(r) - r, r)
             row = ys[j]
             left, right = _row_interval(table, t, row)
-            i0 = x_axis.first_not_below(left - GRID_PAD)
-            count = x_axis.count_not_above(right + GRID_PAD) - i0
+            i0 = x_axis.first_not_below(left - self.tolerance)
+            count = x_axis.count_not_above(right + self.tolerance) - i0
             keep = np.flatnonzero(count > 0)
             if not len(keep):
                 continue
@@ -264,6 +381,22 @@ class Locator:
             simplex[nodes] = triangles
             bary[nodes] = coordinates
         return simplex, bary
+
+
+def hull_tolerance(triangulation: Triangulation) -> float:
+    """How far (unit coordinates) from the hull a point still counts as on it (:data:`HULL_ULPS`)."""
+    scale = triangulation.normalization.scale
+    magnitude = max(float(np.abs(triangulation.x).max()) / scale[0], float(np.abs(triangulation.y).max()) / scale[1])
+    return HULL_ULPS * np.finfo(float).eps * (1.0 + magnitude)
+
+
+def _heights(corners: np.ndarray) -> np.ndarray:
+    """(m, 3) heights of triangles (m, 3, 2): height k is the distance from corner k to the
+    opposite edge, 2·area / |edge k|, so that −b_k·height_k is the distance beyond edge k."""
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    area2 = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    lengths = np.stack([np.hypot(*(c - b).T), np.hypot(*(a - c).T), np.hypot(*(b - a).T)], axis=1)
+    return area2[:, None] / np.maximum(lengths, np.finfo(float).tiny)
 
 
 class _Axis:

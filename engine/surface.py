@@ -28,9 +28,14 @@ EVAL_CHUNK = 1 << 17
 class Surface:
     """A C1 (or C0, per scheme) piecewise-cubic interpolant of scattered data.
 
-    Evaluate with ``surf(x, y)`` (arrays broadcast; NaN outside the convex hull of the sites)
-    or ``surf(points)`` with points of shape (..., 2). ``surf.grid(xs, ys)`` is the fast path
-    for a rectilinear grid.
+    Evaluate with ``surf(x, y)`` (arrays broadcast; ``fill_value``, NaN by default, outside the
+    convex hull of the sites) or ``surf(points)`` with points of shape (..., 2).
+    ``surf.grid(xs, ys)`` is the fast path for a rectilinear grid.
+
+    The hull is closed, in floating point: a point within a few rounding errors of it
+    (:data:`engine.locate.HULL_ULPS` units of the largest coordinate, relative to the data's
+    extent) belongs to the nearest boundary triangle, so points computed on a hull edge,
+    ``(1 - t)·P[a] + t·P[b]``, evaluate even at UTM coordinates.
 
     >>> import engine
     >>> x, y = engine.datasets.table1()
@@ -49,7 +54,9 @@ class Surface:
         scheme: PatchScheme,
         net: Any,
         build_seconds: float,
+        fill_value: float = np.nan,
     ):
+        self.fill_value = float(fill_value)
         self._triangulation = triangulation
         self._z = _readonly(z)
         self._unit_gradients = unit_gradients
@@ -105,11 +112,12 @@ class Surface:
 
     # ---------------------------------------------------------------- evaluation
     def __call__(self, x: Any, y: Any = None) -> np.ndarray:
-        """Values at the query points; NaN outside the convex hull."""
+        """Values at the query points; :attr:`fill_value` outside the convex hull."""
         return self._evaluate(x, y, want_gradient=False)[0]
 
     def gradient(self, x: Any, y: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """``(∂S/∂x, ∂S/∂y)`` at the query points; NaN outside the convex hull."""
+        """``(∂S/∂x, ∂S/∂y)`` at the query points; NaN outside the convex hull (whatever
+        :attr:`fill_value` is: there is no surface there to differentiate)."""
         _, gx, gy = self._evaluate(x, y, want_gradient=True)
         return gx, gy
 
@@ -138,7 +146,7 @@ class Surface:
         norm = self._triangulation.normalization
         ux, uy = norm.to_unit(xs_sorted, ys_sorted)
         size = len(xs) * len(ys)
-        values = np.full(size, np.nan)
+        values = np.full(size, self.fill_value)
         grads = np.full((size, 2), np.nan) if gradient else None
         for nodes, simplex, bary in self._locator.scan_grid(ux, uy):
             if grads is None:
@@ -170,7 +178,7 @@ class Surface:
         shape = px.shape
         px, py = px.ravel(), py.ravel()
         m = len(px)
-        values = np.full(m, np.nan)
+        values = np.full(m, self.fill_value)
         grads = np.full((m, 2), np.nan) if want_gradient else None
         norm = self._triangulation.normalization
         # In chunks: a scheme's evaluation makes a few dozen temporaries per point.
@@ -181,6 +189,49 @@ class Surface:
         if not want_gradient:
             return values.reshape(shape), None, None
         return values.reshape(shape), grads[:, 0].reshape(shape), grads[:, 1].reshape(shape)
+
+    def at_barycentric(self, triangles: Any, barycentric: Any, gradient: bool = False):
+        """The surface at points given by their triangle and barycentric coordinates.
+
+        For callers that already know where their points are (a mesh refining the
+        triangulation, a point on a known edge): no point location, so no point is lost to
+        rounding, however far the data are from the origin.
+
+        Parameters
+        ----------
+        triangles : array_like of int, shape (m,)
+            Indices into ``surf.triangulation.triangles``.
+        barycentric : array_like, shape (m, 3)
+            Coordinates with respect to each triangle's vertices, in the triangulation's order.
+        gradient : bool, optional
+            Also return the gradient ``(gx, gy)``.
+
+        Returns
+        -------
+        values : ndarray, shape (m,)
+            Or ``(values, gx, gy)`` with ``gradient=True``.
+
+        Examples
+        --------
+        >>> import engine, numpy as np
+        >>> x, y = engine.datasets.table1()
+        >>> surf = engine.reconstruct(x, y, x + y)
+        >>> corner = surf.triangulation.triangles[0, 0]
+        >>> bool(np.isclose(surf.at_barycentric([0], [[1.0, 0.0, 0.0]])[0], x[corner] + y[corner]))
+        True
+        """
+        simplex = np.asarray(triangles, dtype=np.intp).ravel()
+        bary = np.asarray(barycentric, dtype=float).reshape(-1, 3)
+        if len(simplex) != len(bary):
+            raise ValueError(f"{len(simplex)} triangles but {len(bary)} barycentric coordinates")
+        if len(simplex) and (simplex.min() < 0 or simplex.max() >= self._triangulation.ntriangles):
+            raise ValueError(f"triangle indices must lie in [0, {self._triangulation.ntriangles})")
+        values = np.full(len(simplex), np.nan)
+        grads = np.full((len(simplex), 2), np.nan) if gradient else None
+        self._evaluate_located(simplex, bary, values, grads)
+        if not gradient:
+            return values
+        return values, grads[:, 0], grads[:, 1]
 
     def _evaluate_located(self, simplex: np.ndarray, bary: np.ndarray, values: np.ndarray, grads: np.ndarray | None):
         """Fill ``values`` (and ``grads``) at the located points; points outside stay NaN."""
@@ -217,6 +268,7 @@ def reconstruct(
     scheme: str | None = None,
     gradients: tuple[Any, Any] | None = None,
     rescale: bool = False,
+    fill_value: float = np.nan,
 ) -> Surface:
     """Build the smooth surface through scattered points ``(x, y, z)``.
 
@@ -235,6 +287,9 @@ def reconstruct(
     rescale:
         Scale x and y independently to the unit square before triangulating (for data whose
         axes are in different units), as scipy's ``griddata(rescale=True)``.
+    fill_value:
+        The value of points outside the convex hull of the sites (default NaN), as scipy's
+        interpolators' ``fill_value``. Gradients there are NaN.
 
     Raises ``ValueError`` naming the problem for bad input (NaN, mismatched lengths, fewer than
     three sites, collinear sites, duplicate sites with different values) and
@@ -272,7 +327,8 @@ def reconstruct(
         unit_gradients, unit_hessians = estimate
     net = scheme_obj.build(triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
-    return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed)
+    return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed,
+                   fill_value=fill_value)
 
 
 #: below this many sites Qhull takes under ~15 ms, less than starting a thread and handing the

@@ -101,13 +101,15 @@ def refine_triangles(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Split every triangle into ``r²`` sub-triangles, sharing the points on common edges.
 
-    Returns ``(px, py, faces, owner)``: the new points (the ``n`` sites first, in order, then
-    edge points, then interior points), the ``(ntri r², 3)`` counter-clockwise faces, and for
-    each point a triangle containing it. Vectorised over triangles; the only Python loop is
+    Returns ``(px, py, faces, owner, bary)``: the new points (the ``n`` sites first, in order,
+    then edge points, then interior points), the ``(ntri r², 3)`` counter-clockwise faces, for
+    each point a triangle containing it, and the point's barycentric coordinates (npoints, 3) in
+    that triangle (exact lattice weights, so a point on a hull edge is on it, whatever rounding
+    did to its coordinates). Vectorised over triangles; the only Python loop is
     over the ``(r+1)(r+2)/2`` lattice positions of one triangle.
 
     >>> import numpy as np
-    >>> px, py, faces, _ = refine_triangles(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]), 2)
+    >>> px, py, faces, _, _ = refine_triangles(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]), 2)
     >>> len(px), faces.shape
     (6, (4, 3))
     """
@@ -160,20 +162,32 @@ def refine_triangles(
     ty = y[tris] @ inner.T
     px = np.concatenate([x, ex.ravel(), tx.ravel()])
     py = np.concatenate([y, ey.ravel(), ty.ravel()])
-    owner = np.concatenate(
-        [
-            _site_owner(tris, n),
-            np.repeat(first // 3, per_edge),
-            np.repeat(np.arange(ntri), per_tri),
-        ]
-    )
+    site_owner = _site_owner(tris, n)
+    edge_owner = first // 3
+    owner = np.concatenate([site_owner, np.repeat(edge_owner, per_edge), np.repeat(np.arange(ntri), per_tri)])
+    # barycentric coordinates in the owner: a site is its corner; edge point m (from edges[e, 0])
+    # has weight 1 - m/r at that end and m/r at the other; interior points their lattice weights
+    bary = np.zeros((len(px), 3))
+    bary[np.arange(n), np.argmax(tris[site_owner] == np.arange(n)[:, None], axis=1)] = 1.0
+    if per_edge:
+        local_edge = first % 3
+        start = (local_edge + 1) % 3
+        stop = (local_edge + 2) % 3
+        forward = tris[edge_owner, start] == edges[:, 0]
+        low = np.where(forward, start, stop)  # the owner's corner at edges[e, 0]
+        high = np.where(forward, stop, start)
+        rows = n + np.arange(nedges * per_edge)
+        bary[rows, np.repeat(low, per_edge)] = np.tile(1 - steps, nedges)
+        bary[rows, np.repeat(high, per_edge)] = np.tile(steps, nedges)
+    if per_tri:
+        bary[tri_base:] = np.tile(inner, (ntri, 1))
     up = [(local[(a, b)], local[(a + 1, b)], local[(a, b + 1)]) for (a, b) in lattice if a + b <= r - 1]
     down = [
         (local[(a + 1, b)], local[(a + 1, b + 1)], local[(a, b + 1)]) for (a, b) in lattice if a + b <= r - 2
     ]
     pattern = np.array(up + down, dtype=np.int64)  # (r², 3), counter-clockwise like the parent
     faces = ids[:, pattern].reshape(-1, 3)
-    return px, py, faces, owner
+    return px, py, faces, owner, bary
 
 
 def _site_owner(tris: np.ndarray, n: int) -> np.ndarray:
@@ -185,28 +199,23 @@ def _site_owner(tris: np.ndarray, n: int) -> np.ndarray:
 def surface_mesh(surface: Any, resolution: int = 4):
     """The surface as a :class:`meshio.Mesh` of triangles (see the module docstring).
 
-    Vertices at the data sites carry the data values; the others the surface's value.
-    Points on the hull that rounding puts a hair outside it are evaluated a relative 1e-9
-    inside their triangle instead of becoming NaN.
+    Vertices at the data sites carry the data values; the others the surface's value at their
+    (triangle, barycentric) position, known from the refinement: no point location, so no vertex
+    is lost to rounding at the hull, at any coordinate offset.
     """
     import meshio
 
     tri = surface.triangulation
     x, y = np.asarray(surface.x, dtype=float), np.asarray(surface.y, dtype=float)
-    px, py, faces, owner = refine_triangles(x, y, tri.triangles, resolution)
+    px, py, faces, owner, bary = refine_triangles(x, y, tri.triangles, resolution)
     n = len(x)
     pz = np.empty_like(px)
     pz[:n] = np.asarray(surface.z, dtype=float)
     if len(px) > n:
-        pz[n:] = surface(px[n:], py[n:])
-    missing = np.flatnonzero(np.isnan(pz))
-    if len(missing):
-        corners = np.asarray(tri.triangles)[owner[missing]]
-        cx, cy = x[corners].mean(axis=1), y[corners].mean(axis=1)
-        pull = 1e-9
-        pz[missing] = surface(px[missing] + pull * (cx - px[missing]), py[missing] + pull * (cy - py[missing]))
-    if np.isnan(pz).any():
-        raise ValueError(f"{int(np.isnan(pz).sum())} mesh vertices evaluate to NaN; cannot export the mesh")
+        pz[n:] = surface.at_barycentric(owner[n:], bary[n:])
+    if not np.all(np.isfinite(pz)):  # a scheme's failure, not the points': never write it
+        raise ValueError(f"{int(np.sum(~np.isfinite(pz)))} mesh vertices evaluate to NaN or infinity; "
+                         "cannot export the mesh")
     points = np.column_stack([px, py, pz])
     if len(points) < 2**31:
         faces = faces.astype(np.int32)  # what PLY and most viewers store

@@ -25,7 +25,7 @@ def signed_areas(px, py, faces):
 @pytest.mark.parametrize("r", [1, 2, 3, 6])
 def test_refinement_tiles_the_hull_with_ccw_triangles_and_shared_seams(surface, r):
     x, y, tris = surface.x, surface.y, surface.triangulation.triangles
-    px, py, faces, owner = refine_triangles(x, y, tris, r)
+    px, py, faces, owner, bary = refine_triangles(x, y, tris, r)
     assert faces.shape == (len(tris) * r * r, 3)
     areas = signed_areas(px, py, faces)
     assert areas.min() > 0
@@ -43,6 +43,29 @@ def test_refinement_tiles_the_hull_with_ccw_triangles_and_shared_seams(surface, 
         i, j = corners[:, (k + 1) % 3], corners[:, (k + 2) % 3]
         cross = (x[j] - x[i]) * (py - y[i]) - (y[j] - y[i]) * (px - x[i])
         assert cross.min() > -1e-12
+    # ... at the barycentric coordinates given for it: lattice weights, summing to 1
+    assert bary.min() >= 0 and np.allclose(bary.sum(axis=1), 1.0, rtol=0, atol=1e-15)
+    assert set(np.unique(np.round(bary * r, 9)).tolist()) <= set(range(r + 1))
+    np.testing.assert_allclose(np.einsum("pk,pk->p", bary, x[corners]), px, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(np.einsum("pk,pk->p", bary, y[corners]), py, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("resolution", [4, 9])
+def test_export_at_utm_coordinates_has_no_nan_vertex(resolution):
+    """Regression: subdivided hull vertices rounded a hair outside the hull were NaN (29 of them
+    at resolution 4 on a 20 000-point UTM scan); export evaluates at known barycentrics."""
+    rng = np.random.default_rng(7)
+    x = 4.5e5 + 800 * rng.random(3000)
+    y = 5.2e6 + 600 * rng.random(3000)
+    z = 100 + np.sin(x / 97.0) + np.cos(y / 61.0)
+    surf = engine.reconstruct(x, y, z)
+    mesh = surface_mesh(surf, resolution=resolution)
+    assert np.isfinite(mesh.points).all()
+    n = len(surf.x)
+    inner = slice(n, None)
+    # locating the rounded vertex coordinates again agrees to rounding (z ~ 100, thin hull triangles)
+    np.testing.assert_allclose(mesh.points[inner, 2], surf(mesh.points[inner, 0], mesh.points[inner, 1]),
+                               rtol=1e-9, atol=0)
 
 
 def test_refinement_rejects_a_bad_resolution():
