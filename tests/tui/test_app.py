@@ -11,7 +11,7 @@ from tui import BezsurfApp
 from tui.render.camera import Camera
 from tui.widgets.controls import trimesh_id
 
-from tui_helpers import idle, ready, shown, until
+from tui_helpers import Notes, ready, settle, shown
 
 BIG = (200, 60)
 
@@ -55,18 +55,17 @@ async def test_every_control_exists_with_a_label_and_the_menu_lists_every_functi
     app = make_app()
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
-        options = [value for _label, value in app.query_one("#function", Select)._options]
-        assert options == list(engine.functions())
+        assert app.controls.values("function") == list(engine.functions())
         for control in ("#triplot", "#mesh", "#surf", "#contour", "#clear", "#open"):
             assert str(app.query_one(control, Button).label).strip()
         for name in engine.functions():
             assert app.query_one(f"#{trimesh_id(name)}", Button)
         for select in ("#function", "#estimator", "#scheme", "#data", "#grid"):
             assert app.query_one(select, Select).value is not Select.NULL
-        # every control has a key binding shown in the footer
-        from textual.widgets._footer import FooterKey
-
-        footer = {(k.key, k.description) for k in app.query(FooterKey)}
+        # every control has a key binding shown in the footer, with a tooltip
+        shown_bindings = [b.binding for b in app.screen.active_bindings.values() if b.binding.show]
+        assert all(b.tooltip and b.id for b in shown_bindings)
+        footer = {(b.key, b.description) for b in shown_bindings}
         for key, description in (("t", "triplot"), ("1", "trimesh"), ("m", "mesh"), ("s", "surf"), ("c", "contour"),
                                  ("x", "clear"), ("f", "function"), ("d", "data"), ("o", "open"), ("e", "estimator"),
                                  ("p", "scheme"), ("g", "grid"), ("left", "rotate"), ("r", "reset"), ("q", "quit")):
@@ -81,39 +80,48 @@ async def test_buttons_draw_their_views():
         await ready(pilot)
         for view in ("mesh", "contour", "surf"):
             await pilot.click(f"#{view}")
-            await until(pilot, lambda: shown(app.axis2, view), what=view)
+            await settle(pilot)
+            assert shown(app.axis2, view)
             assert app.axis2_view == view
         for name, f in engine.functions().items():
             await pilot.click(f"#{trimesh_id(name)}")
-            await until(pilot, lambda: shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == name)
+            await settle(pilot)
+            assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == name
             start = app.axis1.scene.lines.start
             np.testing.assert_allclose(start[:, 2], f(start[:, 0], start[:, 1]))
         await pilot.click("#triplot")
-        await until(pilot, lambda: shown(app.axis1, "triplot"))
+        await settle(pilot)
+        assert shown(app.axis1, "triplot")
         await pilot.click("#clear")
-        await until(pilot, lambda: shown(app.axis1, "empty") and shown(app.axis2, "empty"))
+        await settle(pilot)
+        assert shown(app.axis1, "empty") and shown(app.axis2, "empty")
         assert app.axis1_view is None and app.axis2_view is None
 
 
 async def test_keys_draw_their_views():
     app = make_app()
+    notes = Notes(app)
     names = list(engine.functions())
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         for key, view in (("m", "mesh"), ("c", "contour"), ("s", "surf")):
             await pilot.press(key)
-            await until(pilot, lambda: shown(app.axis2, view), what=view)
+            await settle(pilot)
+            assert shown(app.axis2, view)
         for k in range(1, 7):
             await pilot.press(str(k))
-            await until(pilot, lambda: shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == names[k - 1])
+            await settle(pilot)
+            assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == names[k - 1]
         await pilot.press("x")
-        await until(pilot, lambda: shown(app.axis1, "empty") and shown(app.axis2, "empty"))
+        await settle(pilot)
+        assert shown(app.axis1, "empty") and shown(app.axis2, "empty")
         await pilot.press("t")
-        await until(pilot, lambda: shown(app.axis1, "triplot"))
-        await pilot.press("9")  # fewer than nine functions: a warning, nothing else
-        await pilot.pause(0.2)
-        if len(names) < 9:
-            assert any("no function 9" in n.message for n in app._notifications)
+        await settle(pilot)
+        assert shown(app.axis1, "triplot")
+        assert len(names) < 9  # so that key 9 has no function
+        await pilot.press("9")  # a warning, nothing else
+        await settle(pilot)
+        assert notes.count("no function 9") == 1
         assert shown(app.axis1, "triplot")
 
 
@@ -124,14 +132,18 @@ async def test_arrows_rotate_and_plus_minus_zoom_the_3d_views():
         before = app.axis2.drawn.plain
         await pilot.press("left", "left", "up")
         expected = Camera().rotated(-15, 7.5)
-        await until(pilot, lambda: app.axis1.drawn.camera == expected and app.axis2.drawn.camera == expected)
+        await settle(pilot)
+        assert app.axis1.drawn.camera == expected and app.axis2.drawn.camera == expected
         assert app.axis2.drawn.plain != before
         await pilot.press("plus")
-        await until(pilot, lambda: app.axis2.drawn.camera.zoom == pytest.approx(1.25))
+        await settle(pilot)
+        assert app.axis2.drawn.camera.zoom == pytest.approx(1.25)
         await pilot.press("minus", "minus")
-        await until(pilot, lambda: app.axis2.drawn.camera.zoom == pytest.approx(0.8))
+        await settle(pilot)
+        assert app.axis2.drawn.camera.zoom == pytest.approx(0.8)
         await pilot.press("r")
-        await until(pilot, lambda: app.axis2.drawn.camera == Camera())
+        await settle(pilot)
+        assert app.axis2.drawn.camera == Camera()
         assert app.axis2.drawn.plain == before  # back to MATLAB's view, same picture
 
 
@@ -141,7 +153,7 @@ async def test_rotating_leaves_2d_views_alone():
         await ready(pilot, "triplot", "contour")
         drawn = app.axis1.drawn
         await pilot.press("right")
-        await pilot.pause(0.3)
+        await settle(pilot)
         assert app.axis1.drawn is drawn and app.camera == Camera().rotated(7.5, 0)
 
 
@@ -150,19 +162,23 @@ async def test_changing_the_function_estimator_scheme_and_data_rebuilds():
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         app.query_one("#function", Select).value = "cliff"
-        await until(pilot, lambda: app.built.function_name == "cliff")
-        await idle(pilot)
+        await settle(pilot)
+        assert app.built.function_name == "cliff"
+        await settle(pilot)
         assert "cliff" in app.status.text and app.axis2.scene.info["function"] == "cliff"
         cliff = engine.functions()["cliff"]
         np.testing.assert_allclose(app.built.surface.z, cliff(app.built.surface.x, app.built.surface.y))
         app.query_one("#estimator", Select).value = "lsq"
-        await until(pilot, lambda: app.built.surface.estimator == "lsq")
+        await settle(pilot)
+        assert app.built.surface.estimator == "lsq"
         app.query_one("#scheme", Select).value = "clough-tocher"
-        await until(pilot, lambda: app.built.surface.scheme == "clough-tocher")
+        await settle(pilot)
+        assert app.built.surface.scheme == "clough-tocher"
         assert "lsq + clough-tocher" in app.status.text
         app.query_one("#data", Select).value = "halton:100"
-        await until(pilot, lambda: app.built.data.spec == "halton:100")
-        await idle(pilot)
+        await settle(pilot)
+        assert app.built.data.spec == "halton:100"
+        await settle(pilot)
         assert "100 sites" in app.status.text and app.axis1.scene.info["sites"] == 100
 
 
@@ -172,7 +188,8 @@ async def test_grid_select_changes_the_surface_views_only():
         await ready(pilot, "triplot", "mesh")
         built = app.built
         app.query_one("#grid", Select).value = 17
-        await until(pilot, lambda: shown(app.axis2, "mesh") and app.axis2.scene.info["grid"] == (17, 17))
+        await settle(pilot)
+        assert shown(app.axis2, "mesh") and app.axis2.scene.info["grid"] == (17, 17)
         assert app.built is built
         assert len(app.axis2.scene.lines) == 2 * 16 * 17
 
@@ -185,7 +202,8 @@ async def test_function_menu_opens_from_the_keyboard():
         select = app.query_one("#function", Select)
         assert select.expanded
         await pilot.press("down", "enter")
-        await until(pilot, lambda: app.built.function_name == list(engine.functions())[1])
+        await settle(pilot)
+        assert app.built.function_name == list(engine.functions())[1]
 
 
 async def test_newest_request_wins():
@@ -194,8 +212,9 @@ async def test_newest_request_wins():
         await ready(pilot)
         for name in ("cliff", "saddle", "steep"):
             app.query_one("#function", Select).value = name
-        await until(pilot, lambda: app.settings.function == "steep")
-        await idle(pilot)
+        await settle(pilot)
+        assert app.settings.function == "steep"
+        await settle(pilot)
         assert app.built.function_name == "steep" and "steep" in app.status.text
         assert app.axis2.scene.info["function"] == "steep"
 
@@ -209,33 +228,40 @@ async def test_open_dialog_accepts_a_spec_and_a_file(tmp_path):
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         await pilot.press("o")
-        await until(pilot, lambda: app.screen.query("#data-path"))
+        await settle(pilot)
+        assert app.screen.query("#data-path")
         await pilot.press(*"uniform:50", "enter")
-        await until(pilot, lambda: app.built.data.spec == "uniform:50")
+        await settle(pilot)
+        assert app.built.data.spec == "uniform:50"
         assert "50 sites" in app.status.text
         await pilot.press("o")
-        await until(pilot, lambda: app.screen.query("#data-path"))
+        await settle(pilot)
+        assert app.screen.query("#data-path")
         app.screen.query_one("#data-path").value = str(path)
         await pilot.press("enter")
-        await until(pilot, lambda: app.built.data.is_file)
-        await idle(pilot)
+        await settle(pilot)
+        assert app.built.data.is_file
+        await settle(pilot)
         assert "scan.csv" in app.status.text and "z from file" in app.status.text and "residual" in app.status.text
         assert app.built.residual < 1e-9
         assert app.query_one("#function", Select).disabled
         await pilot.press("1")  # trimesh of franke at the file's sites still works
-        await until(pilot, lambda: shown(app.axis1, "trimesh"))
+        await settle(pilot)
+        assert shown(app.axis1, "trimesh")
 
 
 async def test_bad_data_is_reported_and_the_state_kept(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y,z\n1,2,3\nfoo,bar,baz\n")
     app = make_app()
+    notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         built = app.built
         app.open_data(str(bad))
-        await until(pilot, lambda: any("bad.csv" in n.message for n in app._notifications), what="a notification")
-        await idle(pilot)
+        await settle(pilot)
+        assert notes.count("bad.csv") == 1
+        await settle(pilot)
         assert app.built is built and app.settings.data == "table1"
         assert app.query_one("#data", Select).value == "table1"
         assert shown(app.axis1, "triplot") and shown(app.axis2, "surf")
@@ -265,21 +291,25 @@ def broken_registry():
 
 async def test_a_plugin_that_raises_leaves_the_app_alive_with_a_notification(broken_registry):
     app = make_app(axis2="mesh")
+    notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot, "triplot", "mesh")
         built, status = app.built, app.status.text
-        assert "broken" in [v for _l, v in app.query_one("#function", Select)._options]
+        assert "broken" in app.controls.values("function")
         app.query_one("#function", Select).value = "broken"
-        await until(pilot, lambda: any("this plugin is broken" in n.message for n in app._notifications))
-        await idle(pilot)
+        await settle(pilot)
+        assert notes.count("this plugin is broken") == 1
+        await settle(pilot)
         assert app.built is built and app.status.text == status
         assert app.query_one("#function", Select).value == "franke"
         await pilot.click(f"#{trimesh_id('broken')}")
-        await until(pilot, lambda: sum("this plugin is broken" in n.message for n in app._notifications) >= 2)
-        await idle(pilot)
+        await settle(pilot)
+        assert notes.count("this plugin is broken") == 2
+        await settle(pilot)
         assert shown(app.axis1, "triplot") and app.axis1_view == ("triplot", None)
         await pilot.press("s")  # and the app still works
-        await until(pilot, lambda: shown(app.axis2, "surf"))
+        await settle(pilot)
+        assert shown(app.axis2, "surf")
 
 
 async def test_layout_side_by_side_when_wide_and_stacked_when_narrow():
@@ -289,8 +319,9 @@ async def test_layout_side_by_side_when_wide_and_stacked_when_narrow():
         a1, a2 = app.axis1.region, app.axis2.region
         assert a2.x > a1.x and a2.y == a1.y
         await pilot.resize_terminal(80, 24)
-        await until(pilot, lambda: app.axis2.region.y > app.axis1.region.y)
-        await idle(pilot)
+        await settle(pilot)
+        assert app.axis2.region.y > app.axis1.region.y
+        await settle(pilot)
         a1, a2 = app.axis1.region, app.axis2.region
         assert a2.x == a1.x and a1.width >= 40
         for pane in (app.axis1, app.axis2):
@@ -298,7 +329,8 @@ async def test_layout_side_by_side_when_wide_and_stacked_when_narrow():
             assert pane.drawn.plain.count("\n") == pane.drawn.height - 1
         assert len(app.status.text) <= 78 and "max" in app.status.text
         await pilot.resize_terminal(*BIG)
-        await until(pilot, lambda: app.axis2.region.x > app.axis1.region.x)
+        await settle(pilot)
+        assert app.axis2.region.x > app.axis1.region.x
 
 
 async def test_theme_change_redraws_for_a_light_background():
@@ -307,13 +339,15 @@ async def test_theme_change_redraws_for_a_light_background():
         await ready(pilot)
         assert app.axis1.drawn.dark
         app.theme = "textual-light"
-        await until(pilot, lambda: not app.axis1.drawn.dark and not app.axis2.drawn.dark)
+        await settle(pilot)
+        assert not app.axis1.drawn.dark and not app.axis2.drawn.dark
 
 
 async def test_a_drawing_failure_is_a_notification_not_a_crash(monkeypatch):
     import tui.render.draw as draw
 
     app = make_app()
+    notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         drawn = app.axis2.drawn
@@ -323,17 +357,20 @@ async def test_a_drawing_failure_is_a_notification_not_a_crash(monkeypatch):
 
         monkeypatch.setattr(draw, "render_scene", broken)
         await pilot.press("m")
-        await until(pilot, lambda: any("renderer bug" in n.message for n in app._notifications))
+        await settle(pilot)
+        assert notes.count("renderer bug") == 1
         assert app.axis2.drawn is drawn  # the old picture stays
         monkeypatch.undo()
         await pilot.press("c")
-        await until(pilot, lambda: shown(app.axis2, "contour"))
+        await settle(pilot)
+        assert shown(app.axis2, "contour")
 
 
 async def test_unknown_start_up_settings_fall_back_to_the_default_with_a_notification():
     app = make_app(function="nope", grid=40)
+    notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
-        assert any("nope" in n.message for n in app._notifications)
+        assert notes.count("nope") == 1
         assert app.built.function_name == "franke" and app.settings.function == "franke"
         assert app.query_one("#grid", Select).value == 40 and app.axis2.scene.info["grid"] == (40, 40)

@@ -7,41 +7,40 @@ snapshot is taken only once both axes show their final pictures.
 from __future__ import annotations
 
 from tui import BezsurfApp
-from tui_helpers import idle, ready, until
+from tui_helpers import ready, settle
 
 
 def app(**kwargs) -> BezsurfApp:
     return BezsurfApp(show_timings=False, **kwargs)
 
 
-def settle(axis1: str = "triplot", axis2: str = "surf", keys: tuple[str, ...] = ()):
+def showing(axis1: str = "triplot", axis2: str = "surf", keys: tuple[str, ...] = ()):
     async def run_before(pilot) -> None:
         await ready(pilot)
         if keys:
             await pilot.press(*keys)
-        await idle(pilot)
-        await until(pilot, lambda: pilot.app.axis1.view == axis1 and pilot.app.axis2.view == axis2)
-        await pilot.pause(0.2)
+            await settle(pilot)
+        assert (pilot.app.axis1.view, pilot.app.axis2.view) == (axis1, axis2)
 
     return run_before
 
 
 class TestMainScreen:
     def test_triplot_and_surf_wide(self, snap_compare):
-        assert snap_compare(app(), terminal_size=(200, 60), run_before=settle())
+        assert snap_compare(app(), terminal_size=(200, 60), run_before=showing())
 
     def test_trimesh_and_mesh_wide(self, snap_compare):
-        assert snap_compare(app(), terminal_size=(200, 60), run_before=settle("trimesh", "mesh", ("2", "m")))
+        assert snap_compare(app(), terminal_size=(200, 60), run_before=showing("trimesh", "mesh", ("2", "m")))
 
     def test_contour_and_rotated_trimesh(self, snap_compare):
         keys = ("1", "c", "left", "left", "up")
-        assert snap_compare(app(), terminal_size=(160, 48), run_before=settle("trimesh", "contour", keys))
+        assert snap_compare(app(), terminal_size=(160, 48), run_before=showing("trimesh", "contour", keys))
 
     def test_narrow_terminal_stacks_the_axes(self, snap_compare):
-        assert snap_compare(app(), terminal_size=(80, 24), run_before=settle())
+        assert snap_compare(app(), terminal_size=(80, 24), run_before=showing())
 
     def test_cleared_axes(self, snap_compare):
-        assert snap_compare(app(), terminal_size=(120, 40), run_before=settle("empty", "empty", ("x",)))
+        assert snap_compare(app(), terminal_size=(120, 40), run_before=showing("empty", "empty", ("x",)))
 
 
 class TestDataDialog:
@@ -49,9 +48,9 @@ class TestDataDialog:
         async def run_before(pilot) -> None:
             await ready(pilot)
             await pilot.press("o")
-            await until(pilot, lambda: pilot.app.screen.query("#data-path"))
+            await settle(pilot)
             await pilot.press(*"halton:500")
-            await pilot.pause(0.2)
+            await settle(pilot)
 
         # the tree lists the working directory: snapshot a fixed, empty one
         import os

@@ -1,8 +1,21 @@
-"""Waiting for the app's workers in pilot tests."""
+"""Waiting on the app's own signals in pilot tests: its message queue and its workers.
+
+No polling: :func:`settle` alternates ``pilot.pause()`` (every pending message handled) with
+``app.workers.wait_for_complete()`` (every running worker done) until a pause starts no new
+worker, so the app has done everything it was asked. Each wait is capped (``TIMEOUT``) so a
+hang fails the test instead of stalling the suite.
+"""
 
 from __future__ import annotations
 
-import time
+import asyncio
+
+from textual.worker import WorkerCancelled, WorkerState
+
+TIMEOUT = 5.0
+#: the app's own worker groups (loading, building, drawing); Textual's widgets run their own
+#: long-lived workers (DirectoryTree's loader waits for ever), which are not the app's work
+APP_GROUPS = ("engine", "build", "draw")
 
 
 def shown(pane, view: str) -> bool:
@@ -10,30 +23,47 @@ def shown(pane, view: str) -> bool:
     return pane.view == view and pane.drawn is not None and pane.drawn.scene is pane.scene
 
 
-async def until(pilot, condition, timeout: float = 20.0, what: str = "condition") -> None:
-    """Let the app run until ``condition()`` holds (fail after ``timeout`` seconds)."""
-    started = time.monotonic()
-    while not condition():
-        if time.monotonic() - started > timeout:
-            raise AssertionError(f"timed out waiting for {what}")
-        await pilot.pause(0.05)
+async def settle(pilot, timeout: float = TIMEOUT) -> None:
+    """Let the app handle its messages and finish its workers, and whatever those start."""
+    app = pilot.app
+
+    async def run() -> None:
+        while True:
+            await pilot.pause()
+            ours = [w for w in app.workers if w.group in APP_GROUPS]
+            running = [w for w in ours if w.state == WorkerState.RUNNING]
+            if running:
+                try:
+                    await app.workers.wait_for_complete(running)
+                except WorkerCancelled:  # superseded by a newer request: wait for that one next
+                    pass
+            elif not any(w.state == WorkerState.PENDING for w in ours):
+                return
+
+    await asyncio.wait_for(run(), timeout)
 
 
 async def ready(pilot, axis1: str = "triplot", axis2: str = "surf") -> None:
-    """Wait for the first surface and both axes' pictures."""
+    """Wait for the first surface and both axes' pictures, and check they are the ones asked."""
+    await settle(pilot)
     app = pilot.app
-    await until(pilot, lambda: app.built is not None, what="the first build")
-    await until(pilot, lambda: shown(app.axis1, axis1) and shown(app.axis2, axis2), what=f"{axis1} and {axis2}")
+    assert app.built is not None, "the first build did not finish"
+    assert shown(app.axis1, axis1) and shown(app.axis2, axis2), (app.axis1.view, app.axis2.view)
 
 
-async def idle(pilot, timeout: float = 20.0) -> None:
-    """Wait until no worker is running and the panes show their latest scenes."""
-    app = pilot.app
-    await pilot.pause(0.1)  # let posted messages (Select.Changed, ...) start their work
+class Notes:
+    """The app's notifications, recorded by wrapping its public :meth:`App.notify`."""
 
-    def quiet() -> bool:
-        busy = any(not w.is_finished for w in app.workers)
-        panes = all(p.drawn is not None and p.drawn.scene is p.scene and not p.border_subtitle for p in (app.axis1, app.axis2))
-        return not busy and panes and not app.status.busy
+    def __init__(self, app) -> None:
+        self.messages: list[str] = []
+        notify = app.notify
 
-    await until(pilot, quiet, timeout, "the app to be idle")
+        def recording(message, *args, **kwargs):
+            self.messages.append(str(message))
+            return notify(message, *args, **kwargs)
+
+        app.notify = recording
+
+    def count(self, text: str) -> int:
+        """How many notifications mention ``text``."""
+        return sum(text in message for message in self.messages)

@@ -1,18 +1,30 @@
 """The control column: the paper's pop-up menu and push buttons, plus the method settings.
 
-Ids (used by key bindings and tests): ``#function`` (the pop-up menu), ``#triplot``,
-``#trimesh-<function>`` (one per registered function, like the paper's ``trimesh_za`` ...
-``trimesh_zf``), ``#mesh``, ``#surf``, ``#contour``, ``#clear``, and the selects ``#data``,
-``#estimator``, ``#scheme``, ``#grid`` with the button ``#open`` for a data file.
+Attributes down, messages up (Textual's data-flow guide): the app sets :attr:`ControlPanel.settings`,
+:attr:`~ControlPanel.grid`, :attr:`~ControlPanel.choices` and :attr:`~ControlPanel.file_data`,
+and the panel shows them; what the user does comes back as the panel's own messages,
+:class:`ControlPanel.SettingChanged`, :class:`ControlPanel.ViewRequested` and
+:class:`ControlPanel.OpenRequested`, whose ``control`` is the widget that was used, so the app
+handles them with ``@on(ControlPanel.SettingChanged, "#grid")`` and the like.
+
+Ids (for key bindings, ``@on`` selectors and tests): ``#function`` (the pop-up menu),
+``#triplot``, ``#trimesh-<function>`` (one per registered function, like the paper's
+``trimesh_za`` ... ``trimesh_zf``), ``#mesh``, ``#surf``, ``#contour``, ``#clear``, the selects
+``#data``, ``#estimator``, ``#scheme``, ``#grid`` and the button ``#open`` for a data file.
+Buttons for Axis 1 carry the class ``axis1``, those for Axis 2 ``axis2``.
 """
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Sequence
 
+from textual import on
 from textual.app import ComposeResult
 from textual.containers import Grid, VerticalScroll
 from textual.content import Content
+from textual.message import Message
+from textual.reactive import reactive
 from textual.widgets import Button, Label, Select
 
 #: data sets offered in the menu (any other spec or a file path: the "open" dialog)
@@ -22,6 +34,27 @@ GRID_CHOICES = (17, 25, 33, 49, 65, 97)
 #: the one option of a menu until the engine has loaded
 LOADING_VALUE = "__loading__"
 LOADING = [("loading…", LOADING_VALUE)]
+#: the settings a surface is built from, in the order of the menus
+BUILD_SETTINGS = ("function", "data", "estimator", "scheme")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What the surface is built from (``None``: the engine's default, filled in once loaded)."""
+
+    data: str = "table1"
+    function: str = "franke"
+    estimator: str | None = None
+    scheme: str | None = None
+
+
+@dataclass(frozen=True)
+class Choices:
+    """What the engine offers: ``(name, label)`` pairs of functions, estimators and schemes."""
+
+    functions: Sequence[tuple[str, str]] = ()
+    estimators: Sequence[tuple[str, str]] = ()
+    schemes: Sequence[tuple[str, str]] = ()
 
 
 def trimesh_id(function: str) -> str:
@@ -30,77 +63,187 @@ def trimesh_id(function: str) -> str:
     return f"trimesh-{safe}"
 
 
-class ControlPanel(VerticalScroll):
-    """Labelled selects and buttons; :meth:`populate` fills in the engine's names once loaded."""
+class ViewButton(Button):
+    """A push button that asks for one view (``view=None``: clear both axes)."""
 
-    def __init__(self, *, id: str | None = None) -> None:
+    def __init__(self, label: str | Content, view: str | None, function: str | None = None, **kwargs: Any) -> None:
+        super().__init__(label, compact=True, **kwargs)
+        self.view = view
+        self.function = function
+
+
+class ControlPanel(VerticalScroll):
+    """Labelled selects and buttons showing the app's settings and posting what the user picks."""
+
+    #: the settings shown in the menus (set by the app)
+    settings: reactive[Settings] = reactive(Settings, init=False)
+    #: the grid resolution shown in the grid menu (set by the app)
+    grid: reactive[int] = reactive(33, init=False)
+    #: the engine's functions, estimators and schemes (set by the app once the engine loaded)
+    choices: reactive[Choices | None] = reactive(None, init=False)
+    #: the surface comes from a file's z: the function menu does not apply
+    file_data: reactive[bool] = reactive(False, init=False)
+
+    @dataclass
+    class SettingChanged(Message):
+        """The user picked ``value`` for ``setting`` (one of :data:`BUILD_SETTINGS` or ``grid``)."""
+
+        select: Select
+        setting: str
+        value: Any
+
+        @property
+        def control(self) -> Select:
+            return self.select
+
+    @dataclass
+    class ViewRequested(Message):
+        """A push button asked for ``view`` (of ``function`` for trimesh; ``None``: clear)."""
+
+        button: ViewButton
+        view: str | None
+        function: str | None = None
+
+        @property
+        def control(self) -> ViewButton:
+            return self.button
+
+    @dataclass
+    class OpenRequested(Message):
+        """The user asked to open a data file or type a data spec."""
+
+        button: Button
+
+        @property
+        def control(self) -> Button:
+            return self.button
+
+    def __init__(self, settings: Settings = Settings(), grid: int = 33, *, id: str | None = None) -> None:
         super().__init__(id=id)
-        self.functions: list[str] = []
+        self.set_reactive(ControlPanel.settings, settings)
+        self.set_reactive(ControlPanel.grid, int(grid))
+        self._data_choices = list(DATA_CHOICES)
+        if settings.data not in self._data_choices:
+            self._data_choices.append(settings.data)
+        self._grid_choices = sorted(set(GRID_CHOICES) | {int(grid)})
+        # The values this panel last put into each menu itself: a Select.Changed carrying one of
+        # them is the echo of the app's state, not the user's choice, so it posts nothing.
+        self._shown: dict[str, Any] = {"data": settings.data, "grid": int(grid)}
+        self._values: dict[str, list[Any]] = {"data": list(self._data_choices), "grid": list(self._grid_choices)}
 
     def compose(self) -> ComposeResult:
         yield Label("Function  \\[f]", classes="control-label")
-        yield Select(LOADING, id="function", allow_blank=False, compact=True,
+        yield Select(LOADING, id="function", allow_blank=False, compact=True, classes="setting",
                      tooltip="Test function sampled at the sites and reconstructed (the pop-up menu)")
         yield Label("Axis 1", classes="section")
-        yield Button("triplot  \\[t]", id="triplot", compact=True, classes="view",
-                     tooltip="2-D Delaunay triangulation with its sites")
+        yield ViewButton("triplot  \\[t]", "triplot", id="triplot", classes="axis1",
+                         tooltip="2-D Delaunay triangulation with its sites")
         yield Label("trimesh  \\[1-9]", classes="control-label")
         yield Grid(id="trimesh-buttons")
         yield Label("Axis 2", classes="section")
-        yield Button("mesh  \\[m]", id="mesh", compact=True, classes="view",
-                     tooltip="Wireframe of the reconstructed surface on the grid")
-        yield Button("surf  \\[s]", id="surf", compact=True, classes="view",
-                     tooltip="Surface coloured by height, hidden parts removed")
-        yield Button("contour  \\[c]", id="contour", compact=True, classes="view",
-                     tooltip="Contour lines at labelled levels")
-        yield Button("clear axes  \\[x]", id="clear", compact=True, variant="warning",
-                     tooltip="Erase both axes")
+        yield ViewButton("mesh  \\[m]", "mesh", id="mesh", classes="axis2",
+                         tooltip="Wireframe of the reconstructed surface on the grid")
+        yield ViewButton("surf  \\[s]", "surf", id="surf", classes="axis2",
+                         tooltip="Surface coloured by height, hidden parts removed")
+        yield ViewButton("contour  \\[c]", "contour", id="contour", classes="axis2",
+                         tooltip="Contour lines at labelled levels")
+        yield ViewButton("clear axes  \\[x]", None, id="clear", variant="warning", tooltip="Erase both axes")
         yield Label("Data set  \\[d]", classes="control-label")
-        yield Select([(c, c) for c in DATA_CHOICES], id="data", value="table1", allow_blank=False, compact=True,
+        yield Select([(Content(_short(c)), c) for c in self._data_choices], id="data", value=self.settings.data,
+                     allow_blank=False, compact=True, classes="setting",
                      tooltip="Sites: the paper's Table 1, Halton or uniform points, or a file")
         yield Button("open file…  \\[o]", id="open", compact=True,
                      tooltip="Read scattered (x, y, z) points from a file, or type a data spec")
         yield Label("Estimator  \\[e]", classes="control-label")
-        yield Select(LOADING, id="estimator", allow_blank=False, compact=True,
+        yield Select(LOADING, id="estimator", allow_blank=False, compact=True, classes="setting",
                      tooltip="How gradients at the sites are estimated")
         yield Label("Scheme  \\[p]", classes="control-label")
-        yield Select(LOADING, id="scheme", allow_blank=False, compact=True,
+        yield Select(LOADING, id="scheme", allow_blank=False, compact=True, classes="setting",
                      tooltip="Which triangular patches fill the triangles")
         yield Label("Grid  \\[g]", classes="control-label")
-        yield Select([(f"{n} x {n}", n) for n in GRID_CHOICES], id="grid", value=33, allow_blank=False, compact=True,
-                     tooltip="Grid nodes per axis for mesh, surf and contour")
+        yield Select([(f"{n} x {n}", n) for n in self._grid_choices], id="grid", value=self.grid,
+                     allow_blank=False, compact=True, tooltip="Grid nodes per axis for mesh, surf and contour")
 
-    def populate(self, functions: Sequence[tuple[str, str]], estimators: Iterable[tuple[str, str]],
-                 schemes: Iterable[tuple[str, str]]) -> None:
-        """Fill the menus with ``(name, label)`` pairs and add one trimesh button per function."""
-        self.functions = [name for name, _ in functions]
-        self.query_one("#function", Select).set_options([(Content(label), name) for name, label in functions])
-        self.query_one("#estimator", Select).set_options([(Content(label), name) for name, label in estimators])
-        self.query_one("#scheme", Select).set_options([(Content(label), name) for name, label in schemes])
+    # -- attributes down ----------------------------------------------------------------------
+    def watch_choices(self, choices: Choices | None) -> None:
+        if choices is None:
+            return
+        for setting, pairs in (("function", choices.functions), ("estimator", choices.estimators),
+                               ("scheme", choices.schemes)):
+            self._set_options(setting, [(Content(label), name) for name, label in pairs])
+        buttons = [
+            ViewButton(Content(f"{k} {name}" if k <= 9 else name), "trimesh", name, id=trimesh_id(name),
+                       classes="axis1 trimesh", tooltip=f"trimesh: the triangulation lifted to z = {name}(x, y)")
+            for k, (name, _label) in enumerate(choices.functions, start=1)
+        ]
         grid = self.query_one("#trimesh-buttons", Grid)
         grid.remove_children()
-        buttons = []
-        for k, (name, _label) in enumerate(functions, start=1):
-            key = f"{k} " if k <= 9 else ""
-            buttons.append(Button(Content(f"{key}{name}"), id=trimesh_id(name), compact=True, classes="trimesh",
-                                  tooltip=f"trimesh: the triangulation lifted to z = {name}(x, y)"))
         grid.mount_all(buttons)
+        self.watch_settings(self.settings)
 
-    def add_data_choice(self, spec: str) -> None:
-        """Offer ``spec`` (a file or a custom data spec) in the data menu."""
-        select = self.query_one("#data", Select)
-        options = [(label, value) for label, value in select._options if value is not Select.NULL]
-        if spec not in [value for _, value in options]:
-            options.append((Content(_short(spec)), spec))
-            current = select.value
-            select.set_options(options)
-            select.value = current
+    def watch_settings(self, settings: Settings) -> None:
+        if settings.data not in self._data_choices:
+            self._data_choices.append(settings.data)
+            self._set_options("data", [(Content(_short(c)), c) for c in self._data_choices])
+        for setting in BUILD_SETTINGS:
+            self._show(setting, getattr(settings, setting))
 
+    def watch_grid(self, grid: int) -> None:
+        self._show("grid", grid)
 
-    def add_grid_choice(self, n: int) -> None:
-        """Offer an n x n grid (from ``bezsurf tui --grid N``) in the grid menu."""
-        choices = sorted(set(GRID_CHOICES) | {int(n)})
-        self.query_one("#grid", Select).set_options([(f"{k} x {k}", k) for k in choices])
+    def watch_file_data(self, file_data: bool) -> None:
+        self.query_one("#function", Select).disabled = file_data
+
+    def values(self, setting: str) -> list[Any]:
+        """The values the ``setting`` menu offers (its options' values, in order)."""
+        return list(self._values.get(setting, []))
+
+    def open_menu(self, setting: str) -> bool:
+        """Open the ``setting`` menu from the keyboard; False when it is disabled."""
+        select = self.query_one(f"#{setting}", Select)
+        if select.disabled:
+            return False
+        select.focus()
+        select.action_show_overlay()
+        return True
+
+    def _set_options(self, setting: str, options: list[tuple[Content, Any]]) -> None:
+        select = self.query_one(f"#{setting}", Select)
+        self._values[setting] = [value for _label, value in options]
+        keep = select.value
+        select.set_options(options)  # selects the first option, posting Select.Changed
+        self._shown[setting] = select.value
+        self._show(setting, keep)
+
+    def _show(self, setting: str, value: Any) -> None:
+        if value is None or value not in self._values.get(setting, ()):
+            return
+        self._shown[setting] = value
+        self.query_one(f"#{setting}", Select).value = value
+
+    # -- messages up --------------------------------------------------------------------------
+    @on(Select.Changed, ".setting, #grid")
+    def _picked(self, event: Select.Changed) -> None:
+        event.stop()
+        select, value = event.select, event.value
+        if select.id is None or value is Select.NULL or value == LOADING_VALUE:
+            return
+        if value != select.value or value == self._shown.get(select.id):
+            return  # stale (the menu has moved on since), or the echo of a value set above
+        self._shown[select.id] = value
+        self.post_message(self.SettingChanged(select, select.id, value))
+
+    @on(Button.Pressed, "ViewButton")
+    def _view_pressed(self, event: Button.Pressed) -> None:
+        event.stop()
+        button = event.button
+        assert isinstance(button, ViewButton)
+        self.post_message(self.ViewRequested(button, button.view, button.function))
+
+    @on(Button.Pressed, "#open")
+    def _open_pressed(self, event: Button.Pressed) -> None:
+        event.stop()
+        self.post_message(self.OpenRequested(event.button))
 
 
 def _short(spec: str, width: int = 22) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -33,18 +34,22 @@ class DataDialog(ModalScreen[str | None]):
     def on_mount(self) -> None:
         self.query_one("#data-path", Input).focus()
 
-    def on_directory_tree_file_selected(self, event: DirectoryTree.FileSelected) -> None:
+    @on(DirectoryTree.FileSelected, "#data-tree")
+    def _file_picked(self, event: DirectoryTree.FileSelected) -> None:
         self.query_one("#data-path", Input).value = str(event.path)
         self.dismiss(str(event.path))
 
-    def on_input_submitted(self, event: Input.Submitted) -> None:
+    @on(Input.Submitted, "#data-path")
+    def _typed(self, event: Input.Submitted) -> None:
         self._submit(event.value)
 
-    def on_button_pressed(self, event: Button.Pressed) -> None:
-        if event.button.id == "data-open":
-            self._submit(self.query_one("#data-path", Input).value)
-        else:
-            self.dismiss(None)
+    @on(Button.Pressed, "#data-open")
+    def _open_pressed(self) -> None:
+        self._submit(self.query_one("#data-path", Input).value)
+
+    @on(Button.Pressed, "#data-cancel")
+    def _cancel_pressed(self) -> None:
+        self.dismiss(None)
 
     def action_cancel(self) -> None:
         self.dismiss(None)

@@ -66,6 +66,10 @@ class PlotPane(Static, can_focus=True):
             self.view = view
             self.error = error
 
+        @property
+        def control(self) -> "PlotPane":
+            return self.pane
+
     class Drew(Message):
         """The pane finished drawing (tests and the app use it to know a picture is up)."""
 
@@ -73,6 +77,10 @@ class PlotPane(Static, can_focus=True):
             super().__init__()
             self.pane = pane
             self.drawn = drawn
+
+        @property
+        def control(self) -> "PlotPane":
+            return self.pane
 
     def __init__(self, label: str, *, id: str | None = None, classes: str | None = None) -> None:
         super().__init__("", id=id, classes=classes)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+from textual.reactive import reactive
 from textual.widgets import Static
 
 
@@ -51,40 +54,42 @@ def status_text(built, show_timings: bool = True, level: int = 0) -> str:
 
 
 class StatusLine(Static):
-    """Shows the last successful build (long or short form, whichever fits), and what is
-    being worked on."""
+    """Shows the last successful build (long or short form, whichever fits), or a message, and
+    what is being worked on. The app sets :attr:`build`, :attr:`message` and :attr:`busy`."""
 
-    def __init__(self, *, id: str | None = None) -> None:
+    #: the :class:`tui.render.pipeline.Build` described (``always_update``: never compared)
+    build: reactive[Any] = reactive(None, always_update=True, init=False)
+    #: shown instead of a build (the engine failed to load)
+    message: reactive[str] = reactive("starting…", init=False)
+    #: what a worker is doing now ("" when idle)
+    busy: reactive[str] = reactive("", init=False)
+
+    def __init__(self, *, show_timings: bool = True, id: str | None = None) -> None:
         super().__init__("starting…", id=id, markup=False)
-        self.built = None
-        self.show_timings = True
-        self.text = "starting…"
-        self.busy = ""
-
-    def show_build(self, built, show_timings: bool = True) -> None:
-        self.built = built
         self.show_timings = show_timings
+        self.text = "starting…"
+
+    def watch_build(self) -> None:
         self._refresh()
 
-    def set_message(self, text: str) -> None:
-        self.built = None
-        self.text = text
+    def watch_message(self) -> None:
         self._refresh()
 
-    def set_busy(self, message: str) -> None:
-        self.busy = message
+    def watch_busy(self) -> None:
         self._refresh()
 
     def on_resize(self) -> None:
         self._refresh()
 
     def _refresh(self) -> None:
-        if self.built is not None:
+        if self.build is not None:
             width = self.content_size.width or 200
             for level in (0, 1, 2):
-                self.text = status_text(self.built, self.show_timings, level)
+                self.text = status_text(self.build, self.show_timings, level)
                 if len(self.text) <= width:
                     break
+        else:
+            self.text = self.message
         self.update(f"{self.text}  ⟳ {self.busy}" if self.busy else self.text)
 
 
