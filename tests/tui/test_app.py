@@ -374,3 +374,55 @@ async def test_unknown_start_up_settings_fall_back_to_the_default_with_a_notific
         assert notes.count("nope") == 1
         assert app.built.function_name == "franke" and app.settings.function == "franke"
         assert app.query_one("#grid", Select).value == 40 and app.axis2.scene.info["grid"] == (40, 40)
+
+
+# A build that never returns (an estimator plugin whose hook hangs) must not keep bezsurf alive
+# after ``q``: the app runs headless in a child process, which has to end by itself.
+HANGING_BUILD = r"""
+import sys, threading, time
+import engine
+from engine.registry import build_registry, set_default_registry
+from tui import BezsurfApp
+
+entered = threading.Event()
+
+
+class Sleepy:
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(self, register):
+        def estimate(triangulation, z):
+            entered.set()
+            time.sleep(600)  # hangs, as a plugin waiting on a dead server would
+
+        register(engine.DerivativeEstimator(name="sleepy", estimate=estimate))
+
+
+set_default_registry(build_registry([("sleepy", Sleepy(), "test")]))
+
+
+async def press_q_during_the_build(pilot):
+    import asyncio
+
+    assert await asyncio.to_thread(entered.wait, 4), "the build never reached the plugin"
+    assert pilot.app.status.busy.startswith("building")
+    await pilot.press("q")
+
+
+app = BezsurfApp(estimator="sleepy")
+app.run(headless=True, size=(120, 40), auto_pilot=press_q_during_the_build)
+print("quit", app.return_code, flush=True)
+"""
+
+
+def test_q_quits_while_a_plugin_hangs_the_build():
+    import os
+    import subprocess
+    import sys
+    import time
+
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", HANGING_BUILD], capture_output=True, text=True, timeout=20,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["quit", "0"]
+    assert time.monotonic() - started < 10  # the 600 s hook was abandoned, not waited for
