@@ -3,7 +3,8 @@
 No polling: :func:`settle` alternates ``pilot.pause()`` (every pending message handled) with
 ``app.workers.wait_for_complete()`` (every running worker done) until a pause starts no new
 worker, so the app has done everything it was asked. Each wait is capped (``TIMEOUT``) so a
-hang fails the test instead of stalling the suite.
+hang fails the test instead of stalling the suite; the cap is no speed limit (on a loaded
+machine everything is slow), only the guard against waiting for ever.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import asyncio
 
 from textual.worker import WorkerCancelled, WorkerState
 
-TIMEOUT = 5.0
+TIMEOUT = 15.0
 #: the app's own worker groups (loading, building, drawing); Textual's widgets run their own
 #: long-lived workers (DirectoryTree's loader waits for ever), which are not the app's work
 APP_GROUPS = ("engine", "build", "draw")

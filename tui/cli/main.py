@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "tui.cli.plot",
     "tui.cli.plugins_command",
     "tui.cli.data_commands",
+    "tui.cli.serve",
 )
 
 

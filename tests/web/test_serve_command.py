@@ -1,0 +1,33 @@
+"""``bezsurf serve``'s command line: the options reach the app each page starts."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import pytest
+
+from tui.cli.main import build_parser, main
+from tui.cli.serve import app_command
+
+
+def test_the_app_command_carries_the_options_and_absolute_paths(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scan.csv").write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n")
+    args = build_parser().parse_args(["--plugin", "mine.py", "serve", "--port", "8123", "--data", "scan.csv",
+                                      "--columns", "x,y,z", "--drop-nan", "--estimator", "lsq", "--grid", "49"])
+    assert (args.host, args.port) == ("127.0.0.1", 8123)
+    argv = shlex.split(app_command(args))
+    assert argv[:3] == [sys.executable, "-m", "tui.cli.main"]
+    assert argv[3:5] == ["--plugin", str(tmp_path / "mine.py")]
+    tui = argv[argv.index("tui") + 1:]
+    assert tui[tui.index("--data") + 1] == str(tmp_path / "scan.csv")
+    assert tui[tui.index("--grid") + 1] == "49" and tui[tui.index("--estimator") + 1] == "lsq"
+    assert "--drop-nan" in tui and tui[tui.index("--columns") + 1] == "x,y,z" and "--scheme" not in tui
+
+
+@pytest.mark.parametrize("port", ["0", "65536", "http"])
+def test_a_bad_port_is_one_line_and_exit_2(port, capsys):
+    assert main(["serve", "--port", port]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--port" in err
