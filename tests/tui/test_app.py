@@ -13,7 +13,7 @@ from tui.widgets.controls import trimesh_id
 
 from tui_helpers import Notes, ready, settle, shown
 
-BIG = (200, 60)
+BIG = (140, 44)  # the size a person tries first (issue 11), wide enough for side-by-side axes
 
 
 def make_app(**kwargs) -> BezsurfApp:
