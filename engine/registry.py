@@ -316,6 +316,7 @@ class Registry:
                              "install bezsurf (pip install -e .) rather than running it from a bare source tree")
         for ep in builtins:
             self._load_entry_point(ep, BUILTIN_GROUP)
+        self._infos = dict(sorted(self._infos.items(), key=lambda item: self._hook_order(item[0])))
         for ep in _group(GROUP) if self._entry_points else ():
             self._load_entry_point(ep, GROUP)
         seen: set[Path] = set()
@@ -324,6 +325,11 @@ class Registry:
         for name in self._blocker.unused():
             known = ", ".join(sorted(self._infos)) or "none"
             self._note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name (plugins: {known})")
+
+    def _hook_order(self, name: str) -> int:
+        """Built-ins are listed (and called) in the order of the hooks they implement."""
+        implemented = {c.name for c in self._pm.get_hookcallers(self._pm.get_plugin(name)) or ()}
+        return min((i for i, hook in enumerate(HOOK_KINDS) if hook in implemented), default=len(HOOK_KINDS))
 
     def _load_entry_point(self, ep: EntryPoint, group: str) -> None:
         builtin = group == BUILTIN_GROUP
