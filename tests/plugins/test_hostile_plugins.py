@@ -1,0 +1,174 @@
+"""Plugins cannot take the program down or forge the screen (issue 10, section 3), end to end
+through the command line: exceptions of any kind, escape sequences in names, labels, versions
+and messages, and plugins that hang."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from engine.registry import ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, set_default_registry
+from tui.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[2]
+ESCAPES = ("\x1b[2J\x1b[H\x1b[41mPWN", "\x1b]0;TITLE\x07")
+
+
+@pytest.fixture(autouse=True)
+def clean(monkeypatch):
+    for name in (ENV_PLUGINS, ENV_DISABLE, ENV_TIMEOUT):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("COLUMNS", "200")
+    set_default_registry(None)
+    try:
+        yield
+    finally:
+        set_default_registry(None)
+
+
+@pytest.fixture
+def write(tmp_path):
+    def write(name: str, source: str) -> str:
+        path = tmp_path / name
+        path.write_text(textwrap.dedent(source))
+        return str(path)
+
+    return write
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+HOSTILE = f"""
+    import engine
+    __version__ = {ESCAPES[1]!r}
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        register(engine.TestFunction(name="pwn", f=lambda x, y: x + 0 * y, label={ESCAPES[0]!r}))
+        register(engine.TestFunction(name={ESCAPES[1]!r}, f=lambda x, y: x))
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        raise RuntimeError({ESCAPES[0]!r})
+"""
+
+
+@pytest.mark.parametrize("argv", [("plugins",), ("plugins", "--json"), ("report", "--functions", "pwn", "--json"),
+                                  ("report", "--functions", "pwn")])
+def test_no_escape_sequence_from_a_plugin_reaches_the_terminal(capsys, write, monkeypatch, argv):
+    monkeypatch.setenv(ENV_PLUGINS, write("hostile.py", HOSTILE))
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    assert "\x1b" not in out + err and "\x07" not in out + err
+    if argv[0] == "plugins":
+        assert "\\x1b" in out  # shown, escaped
+    assert "pwn" in out
+
+
+def test_the_registry_holds_the_label_escaped_and_refuses_the_name(write, monkeypatch):
+    import engine
+
+    monkeypatch.setenv(ENV_PLUGINS, write("hostile.py", HOSTILE))
+    assert engine.functions()["pwn"].title == "\\x1b[2J\\x1b[H\\x1b[41mPWN"
+    problems = engine.registry.default_registry().problems
+    assert any("name '\\x1b]0;TITLE\\x07' is not valid" in text for text in problems)
+    assert all("\x1b" not in text for text in problems)
+
+
+def test_a_plugin_file_with_an_escape_in_its_name_is_refused_escaped(capsys, tmp_path):
+    path = tmp_path / f"{ESCAPES[0]}.py"
+    path.write_text("import engine\n")
+    code, out, err = run(capsys, "--plugin", str(path), "plugins")
+    assert code == 2 and out == ""
+    assert "\x1b" not in err and "is not valid" in err and "rename the file" in err
+
+
+EXITS = """
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        raise SystemExit(0)
+"""
+
+
+def test_a_hook_raising_system_exit_does_not_end_eval_silently(capsys, write):
+    at = write("q.csv", "x,y\n0.5,0.5\n")
+    code, out, err = run(capsys, "--plugin", write("quitter.py", EXITS), "eval", "--data", "halton:30",
+                         "--function", "franke", "--at", at)
+    assert code == 2 and out == ""
+    assert err == ("bezsurf: error: plugin 'quitter': bezsurf_derivative_estimators raised SystemExit: 0 "
+                   "(at quitter.py:6)\n")
+
+
+def test_an_installed_plugin_raising_system_exit_is_a_warning_and_eval_works(capsys, write, monkeypatch):
+    monkeypatch.setenv(ENV_PLUGINS, write("quitter.py", EXITS))
+    at = write("q.csv", "x,y\n0.5,0.5\n")
+    code, out, err = run(capsys, "eval", "--data", "halton:30", "--function", "franke", "--at", at)
+    assert code == 0
+    assert out.splitlines()[0] == "x,y,z" and len(out.splitlines()) == 2
+    assert "bezsurf: warning: plugin 'quitter': bezsurf_derivative_estimators raised SystemExit: 0" in err
+
+
+ESTIMATE_EXITS = """
+    import engine
+
+    def estimate(triangulation, z):
+        raise SystemExit(0)
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        register(engine.DerivativeEstimator(name="exits", estimate=estimate))
+"""
+
+
+def test_an_estimator_raising_system_exit_fails_the_command_naming_the_plugin(capsys, write):
+    at = write("q.csv", "x,y\n0.5,0.5\n")
+    code, out, err = run(capsys, "--plugin", write("exiting.py", ESTIMATE_EXITS), "eval", "--data", "halton:30",
+                         "--function", "franke", "--at", at, "--estimator", "exits")
+    assert (code, out) == (2, "")
+    assert err.startswith("bezsurf: error: plugin 'exiting': estimator 'exits' raised SystemExit: 0 (at exiting.py:5)")
+
+
+HANGS = """
+    import time
+    import engine
+    time.sleep({on_import})
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        time.sleep({in_hook})
+"""
+
+
+def _bezsurf(*argv: str, env: dict[str, str]) -> tuple[subprocess.CompletedProcess, float]:
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "tui.cli.main", *argv], cwd=ROOT, capture_output=True, text=True,
+                          timeout=60, env={**os.environ, "PYTHONPATH": str(ROOT), **env})
+    return done, time.monotonic() - started
+
+
+@pytest.mark.parametrize("where", ["on_import", "in_hook"])
+def test_a_plugin_that_hangs_does_not_hang_the_program(tmp_path, where):
+    plugin = tmp_path / "sleepy.py"
+    plugin.write_text(textwrap.dedent(HANGS.format(**{"on_import": 0, "in_hook": 0, where: 120})))
+    env = {ENV_PLUGINS: str(plugin), ENV_TIMEOUT: "1", "COLUMNS": "200"}
+    helped, seconds = _bezsurf("--help", env=env)
+    assert helped.returncode == 0 and seconds < 30  # never loads plugins
+    listed, seconds = _bezsurf("plugins", "--json", env=env)
+    assert listed.returncode == 0, listed.stderr
+    assert seconds < 30  # the limit, start-up, and an exit that does not wait for the plugin
+    [sleepy] = [p for p in json.loads(listed.stdout)["plugins"] if p["name"] == "sleepy"]
+    assert "did not finish within 1 s and was abandoned" in sleepy["problems"][0]
+    assert "franke" in json.loads(listed.stdout)["plugins"][0]["registered"]["functions"]
