@@ -28,7 +28,7 @@ from engine.tiled.tile import NEAREST, SCHEME_READS_NEIGHBOURS, grid_block, tile
 #: some 0.3 GiB of working memory per task
 DEFAULT_TILE = 512
 
-__all__ = ["DEFAULT_TILE", "Prepared", "grid", "prepare"]
+__all__ = ["DEFAULT_TILE", "ArraySource", "FileSource", "Prepared", "as_dataarray", "grid", "prepare"]
 
 
 class Prepared:

@@ -129,12 +129,22 @@ def expand_paths(data: str | os.PathLike | Sequence) -> list[str]:
     raise FileNotFoundError(f"{text}: no such file")
 
 
-def read_any(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Any file :func:`engine.load` reads (LAS/LAZ, text, npy/npz, meshes)."""
-    from engine.io import load
+@dataclass(frozen=True)
+class FileReader:
+    """Reads ``(x, y, z)`` of any file :func:`engine.load` reads (LAS/LAZ, text, npy/npz,
+    meshes), with its ``columns`` and ``drop_nan``; a plain object, so tasks can be pickled."""
 
-    points = load(path, progress=False)
-    return np.asarray(points.x), np.asarray(points.y), np.asarray(points.z)
+    columns: str | None = None
+    drop_nan: bool = False
+
+    def __call__(self, path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        from engine.io import load
+
+        points = load(path, columns=self.columns, drop_nan=self.drop_nan, progress=False)
+        return np.asarray(points.x), np.asarray(points.y), np.asarray(points.z)
+
+
+read_any = FileReader()
 
 
 def las_crs(path: str) -> str | None:
@@ -149,7 +159,7 @@ def las_crs(path: str) -> str | None:
     return None if crs is None else crs.to_wkt()
 
 
-def file_source(paths: Sequence[str]) -> FileSource:
+def file_source(paths: Sequence[str], reader: Reader = read_any) -> FileSource:
     """A :class:`FileSource` for files :func:`engine.load` reads; for LAS/LAZ files the CRS
     in their headers must agree (checked before any point is read)."""
     paths = list(paths)
@@ -164,7 +174,7 @@ def file_source(paths: Sequence[str]) -> FileSource:
                               f"{_short_crs(k)}" for k, v in found.items())
             raise ValueError(f"the LAS/LAZ files do not share one CRS ({names}); reproject them to one CRS first")
         crs = next(iter(found))
-    return FileSource(paths, read_any, crs=crs)
+    return FileSource(paths, reader, crs=crs)
 
 
 def _short_crs(wkt: str | None) -> str:

@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "tui.cli.plugins_command",
     "tui.cli.data_commands",
     "tui.cli.serve",
+    "tui.cli.dem",
 )
 
 

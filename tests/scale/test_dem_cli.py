@@ -1,0 +1,150 @@
+"""``bezsurf dem``: LAS/LAZ tiles and text files to GeoTIFF, Zarr, netCDF and .npy rasters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import engine
+from tui.cli.main import main
+
+laspy = pytest.importorskip("laspy")
+pytest.importorskip("rioxarray")
+from pyproj import CRS  # noqa: E402  (rioxarray brings pyproj)
+
+CELL = 40.0
+
+
+def survey(n: int = 2500, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    x = 500000 + 1000 * rng.random(n)
+    y = 5600000 + 1000 * rng.random(n)
+    return x, y, 100 + 10 * np.sin(x / 100) + 5 * np.cos(y / 150)
+
+
+def write_laz(path, x, y, z, epsg: int | None = 25832) -> None:
+    header = laspy.LasHeader(point_format=3, version="1.4")
+    header.scales = [0.001] * 3
+    header.offsets = [500000, 5600000, 0]
+    if epsg is not None:
+        header.add_crs(CRS.from_epsg(epsg))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = x, y, z
+    las.write(path)
+
+
+@pytest.fixture
+def tiles(tmp_path):
+    """Four LAZ files, one per quadrant, and the points as they read back (scaled to 1 mm)."""
+    x, y, z = survey()
+    folder = tmp_path / "tiles"
+    folder.mkdir()
+    for k, east in enumerate((x < 500500, x >= 500500)):
+        for m, north in enumerate((y < 5600500, y >= 5600500)):
+            keep = east & north
+            write_laz(folder / f"t{k}{m}.laz", x[keep], y[keep], z[keep])
+    parts = [laspy.read(p) for p in sorted(folder.glob("*.laz"))]
+    points = [np.concatenate([np.asarray(getattr(p, a)) for p in parts]) for a in "xyz"]
+    return folder, points
+
+
+def run(capsys, *argv):
+    code = main(["dem", *map(str, argv)])
+    captured = capsys.readouterr()
+    return code, captured.err
+
+
+def test_a_directory_of_laz_tiles_becomes_a_geotiff_equal_to_the_global_surface(tiles, tmp_path, capsys):
+    import rasterio
+
+    folder, (x, y, z) = tiles
+    out = tmp_path / "dem.tif"
+    code, err = run(capsys, "--data", folder, "--cell", CELL, "--tile", 16, "--out", out)
+    assert code == 0, err
+    with rasterio.open(out) as raster:
+        assert raster.crs.to_epsg() == 25832
+        values = raster.read(1)
+        a, _, xmin, _, e, ymax = raster.transform[:6]
+    assert (a, e) == (CELL, -CELL)
+    xs = xmin + (np.arange(values.shape[1]) + 0.5) * CELL
+    ys = ymax - (np.arange(values.shape[0]) + 0.5) * CELL
+    np.testing.assert_allclose([xmin, ymax], [x.min(), y.max()])
+    reference = engine.reconstruct(x, y, z).grid(xs, ys)
+    np.testing.assert_array_equal(np.isnan(values), np.isnan(reference))
+    np.testing.assert_allclose(values, reference, rtol=1e-9)
+
+
+@pytest.mark.parametrize("suffix", [".zarr", ".nc", ".npy"])
+def test_text_data_to_each_format_carries_x_and_y(suffix, tmp_path, capsys):
+    import xarray as xr
+
+    x, y, z = survey(1500, seed=1)
+    data = tmp_path / "points.csv"
+    np.savetxt(data, np.column_stack([x, y, z]), delimiter=",", header="x,y,z", comments="")
+    out = tmp_path / f"dem{suffix}"
+    code, err = run(capsys, "--data", data, "--cell", CELL, "--tile", 16, "--crs", "EPSG:25832", "--out", out, "--quiet")
+    assert code == 0, err
+    assert err == ""
+    if suffix == ".zarr":
+        dem = xr.open_zarr(out)["z"].load()
+        assert dem.encoding["chunks"] == (16, 16)
+    elif suffix == ".nc":
+        dem = xr.open_dataset(out)["z"].load()
+    else:
+        xy = np.load(out.with_name("dem.xy.npz"))
+        dem = xr.DataArray(np.load(out), dims=("y", "x"), coords={"y": xy["y"], "x": xy["x"]})
+    x, y, z = (np.loadtxt(data, delimiter=",", skiprows=1)[:, k] for k in range(3))
+    reference = engine.reconstruct(x, y, z).grid(dem.x.values, dem.y.values)
+    np.testing.assert_allclose(dem.values, reference, rtol=1e-9)
+    assert np.isclose(dem.x.values[0], x.min() + CELL / 2) and np.isclose(dem.y.values[0], y.max() - CELL / 2)
+
+
+def test_files_with_different_crs_are_refused_before_any_work(tiles, tmp_path, capsys):
+    folder, _ = tiles
+    x, y, z = survey(50, seed=3)
+    write_laz(folder / "other.laz", x, y, z, epsg=4326)
+    out = tmp_path / "dem.tif"
+    code, err = run(capsys, "--data", f"{folder}/*.laz", "--cell", CELL, "--out", out)
+    assert code == 2
+    assert "do not share one CRS" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--data", "nowhere/*.laz", "--cell", "1"], "no file matches"),
+        (["--data", "missing.laz", "--cell", "1"], "no such file"),
+        (["--data", "halton:50", "--function", "franke", "--cell", "0", ], "greater than 0"),
+        (["--data", "halton:300", "--function", "franke", "--cell", "0.1", "--estimator", "multiquadric"],
+         "cannot be tiled"),
+        (["--data", "halton:50", "--function", "franke", "--cell", "0.1", "--bounds", "1,0,0,1"], "XMIN < XMAX"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2_with_no_output(argv, message, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, err = run(capsys, *argv, "--out", "dem.tif")
+    assert code == 2
+    assert message in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unknown_output_format_is_refused(tmp_path, capsys):
+    code, err = run(capsys, "--data", "halton:50", "--function", "franke", "--cell", "0.1", "--out", tmp_path / "dem.png")
+    assert code == 2 and "unknown raster format .png" in err
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys):
+    code, err = run(capsys, "--data", "halton:50", "--function", "franke", "--cell", "0.1",
+                    "--scheduler", "tcp://127.0.0.1:9", "--out", tmp_path / "dem.tif")
+    assert code == 2
+    assert "cannot connect" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_generated_set_with_a_function_gives_a_raster(tmp_path, capsys):
+    out = tmp_path / "dem.npy"
+    code, err = run(capsys, "--data", "halton:400", "--function", "franke", "--cell", "0.05", "--tile", 16, "--out", out)
+    assert code == 0, err
+    assert "400 points -> 20 x 20 raster in 4 tiles" in err
+    assert np.load(out).shape == (20, 20)

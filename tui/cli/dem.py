@@ -1,0 +1,256 @@
+"""``bezsurf dem``: a raster (DEM) of the surface through a survey, tile by tile on Dask.
+
+The raster comes from :func:`engine.tiled.grid`: each tile is computed by a task that reads
+only its points plus a halo and certifies that it equals the global surface there, so the
+result is the surface :func:`engine.reconstruct` would build from all the points, evaluated at
+the cell centres, without ever holding all the points in one process (for LAS/LAZ files, each
+task reads only the files that touch its tile).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from tui.cli import options
+
+EXAMPLES = """\
+examples:
+  bezsurf dem --data scan.laz --cell 1 --out dem.tif           # GeoTIFF, CRS from the LAS header
+  bezsurf dem --data 'tiles/*.laz' --cell 0.5 --out dem.zarr   # a directory of tiles, chunked output
+  bezsurf dem --data points.csv --cell 2 --crs EPSG:25832 --out dem.tif
+  bezsurf dem --data tiles/ --cell 1 --scheduler tcp://10.0.0.5:8786 --out dem.zarr
+
+Nodes are cell centres (xmin + (i + 1/2) cell, ymax - (j + 1/2) cell), rows north up; nodes
+outside the convex hull of all the points are NaN (nodata). Outputs by suffix: .tif (GeoTIFF),
+.zarr (chunked like the tiles), .nc (netCDF), .npy (heights; x and y go to FILE.xy.npz beside
+it). Every output is written whole or not at all.
+"""
+
+SUFFIXES = (".tif", ".tiff", ".zarr", ".nc", ".npy")
+
+
+def bounds_spec(text: str) -> tuple[float, float, float, float]:
+    """``--bounds XMIN,YMIN,XMAX,YMAX``."""
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"expected XMIN,YMIN,XMAX,YMAX, got {text!r}")
+    convert = options.number()
+    xmin, ymin, xmax, ymax = (convert(p) for p in parts)
+    if xmax <= xmin or ymax <= ymin:
+        raise argparse.ArgumentTypeError(f"expected XMIN < XMAX and YMIN < YMAX, got {text!r}")
+    return xmin, ymin, xmax, ymax
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``dem`` sub-command."""
+    p = subparsers.add_parser(
+        "dem",
+        help="a raster (DEM) of the surface, tile by tile on Dask",
+        description="Grid the surface through the data at cell centres, tile by tile on Dask; "
+        "the raster equals the global surface at every node, seams included.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--data", required=True, type=options.data_spec, metavar="PATH_OR_GLOB",
+                   help="a data file, a directory or glob of files ('tiles/*.laz'), or a generated set "
+                   "(halton:N, uniform:N, table1, with --function)")
+    p.add_argument("--columns", metavar="X,Y,Z", help="columns of text files holding x, y, z")
+    p.add_argument("--drop-nan", action="store_true", help="leave out rows with NaN or missing values")
+    options.add_function(p)
+    options.add_method(p)
+    p.add_argument("--cell", required=True, type=options.number(positive=True), metavar="SIZE",
+                   help="cell size (node spacing), in the data's units")
+    p.add_argument("--out", required=True, metavar="FILE", help=f"output raster ({' '.join(SUFFIXES)})")
+    p.add_argument("--bounds", type=bounds_spec, metavar="XMIN,YMIN,XMAX,YMAX",
+                   help="raster extent [the points' bounding box]")
+    p.add_argument("--tile", type=options.integer(16, 8192), default=None, metavar="NODES",
+                   help="nodes along a side of a tile (one task) [512]")
+    p.add_argument("--workers", type=options.integer(1, 1024), default=None, metavar="N",
+                   help="threads of the local scheduler [all cores]")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a distributed scheduler, e.g. tcp://host:8786")
+    p.add_argument("--crs", metavar="CRS", help="CRS of the output (EPSG:25832, WKT ...) [from the LAS/LAZ header]")
+    p.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    p.set_defaults(func=run_dem)
+
+
+def run_dem(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    suffix = out.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise options.UsageError(f"--out {args.out}: unknown raster format {suffix or '(none)'}; use {', '.join(SUFFIXES)}")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise options.UsageError(f"--out {args.out}: directory {out.parent} does not exist")
+    crs = _check_crs(args.crs) if args.crs else None
+    try:
+        import dask  # noqa: F401
+        import xarray  # noqa: F401
+    except ImportError:
+        raise ValueError("bezsurf dem needs Dask and xarray: pip install 'bezsurf[scale]'") from None
+    import engine.tiled as tiled
+
+    client = _client(args) if args.scheduler else None
+    try:
+        source = _source(args)
+        compute = None
+        if client is not None:
+            compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
+        prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
+                                 args.estimator, args.scheme, args.rescale, crs, compute)
+        dem = tiled.as_dataarray(prepared, client)
+        if not args.quiet:
+            ny, nx = prepared.shape
+            _note(f"{prepared.facts.count} points -> {nx} x {ny} raster in {prepared.tiles} tiles "
+                  f"({prepared.facts.estimator}, {prepared.facts.scheme})")
+        _write(dem, out, suffix, prepared.crs, client, progress=not args.quiet and sys.stderr.isatty(),
+               workers=args.workers)
+    finally:
+        if client is not None:
+            client.close()
+    if not args.quiet:
+        _note(f"wrote {out}")
+    return 0
+
+
+def _note(text: str) -> None:
+    print(f"bezsurf: {text}", file=sys.stderr)
+
+
+def _check_crs(text: str) -> str:
+    try:
+        from pyproj import CRS
+
+        return CRS.from_user_input(text).to_wkt()
+    except ImportError:
+        raise ValueError("--crs needs pyproj: pip install 'bezsurf[scale]'") from None
+    except Exception as exc:  # pyproj's CRSError
+        raise options.UsageError(f"--crs {text}: not a CRS pyproj knows ({str(exc).splitlines()[0]})") from None
+
+
+def _client(args: argparse.Namespace):
+    """A :class:`distributed.Client` on ``--scheduler``; one line (exit 2) if unreachable."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ValueError("--scheduler needs dask.distributed: pip install 'bezsurf[scale]'") from None
+    try:
+        client = Client(args.scheduler, timeout="3s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise OSError(f"--scheduler {args.scheduler}: cannot connect ({reason})") from None
+    if not args.quiet:
+        _note(f"scheduler {args.scheduler}, dashboard {client.dashboard_link}")
+    return client
+
+
+def _source(args: argparse.Namespace):
+    """What :func:`engine.tiled.prepare` reads: LAS/LAZ files stay on disk (each task reads the
+    files touching its tile); one other file or a generated set is read here."""
+    import engine
+    from engine.tiled.sources import FileReader, expand_paths, file_source
+
+    if not options.is_file_spec(args.data):
+        from engine.io import load_sites
+
+        x, y, z = load_sites(args.data)
+        if not args.function:
+            raise ValueError(f"--data {args.data} is a generated site set without values: add --function NAME")
+        return x, y, engine.functions()[args.function](x, y)
+    paths = expand_paths(args.data)
+    reader = FileReader(args.columns, args.drop_nan)
+    if len(paths) == 1 and Path(paths[0]).suffix.lower() not in (".las", ".laz"):
+        return engine.tiled.ArraySource(*reader(paths[0]))
+    return file_source(paths, reader)
+
+
+def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, workers: int | None) -> None:
+    """Compute and write the raster atomically (a temporary beside ``out``, then a rename)."""
+    import dask
+    import numpy as np
+
+    from engine.io.atomic import atomic_path
+
+    if crs:
+        import rioxarray  # noqa: F401  (registers the .rio accessor)
+
+        dem = dem.rio.write_crs(crs)
+    settings = {"scheduler": "threads", "num_workers": workers} if client is None else {}
+    if suffix == ".zarr":  # chunk by chunk: never the whole raster in memory
+        import warnings
+
+        with dask.config.set(**settings), _atomic_directory(out) as tmp, warnings.catch_warnings():
+            # zarr 3 warns that consolidated metadata is not in its spec yet; xarray reads it fast
+            warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)
+            _run(dem.to_dataset(name="z").to_zarr(tmp, mode="w", compute=False), client, progress)
+        return
+    with dask.config.set(**settings):
+        values = _run(dem.data, client, progress)
+    dem = dem.copy(data=values)
+    if suffix in (".tif", ".tiff"):
+        import rioxarray  # noqa: F401
+
+        import warnings
+
+        with atomic_path(out) as tmp, warnings.catch_warnings():
+            # rioxarray's own use of Affine's old * operator: not the user's to act on
+            warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
+            dem.rio.write_nodata(np.nan, inplace=True).rio.to_raster(tmp, dtype="float64")
+    elif suffix == ".nc":
+        with atomic_path(out) as tmp:
+            dem.to_netcdf(tmp)
+    else:  # .npy: the heights; the coordinates beside them
+        sidecar = out.with_name(out.name[: -len(out.suffix)] + ".xy.npz")
+        with atomic_path(out) as tmp, atomic_path(sidecar) as tmp_xy:
+            np.save(tmp, values)
+            np.savez(tmp_xy, x=dem.x.values, y=dem.y.values)
+
+
+def _run(lazy, client, progress: bool):
+    """Compute ``lazy`` (a dask collection), with a progress bar on the terminal."""
+    import dask
+
+    if client is not None:
+        future = client.compute(lazy)
+        if progress:
+            from distributed import progress as show
+
+            show(future)
+            print(file=sys.stderr)
+        return future.result()
+    if progress:
+        from dask.diagnostics import ProgressBar
+
+        with ProgressBar(out=sys.stderr):
+            return dask.compute(lazy)[0]
+    return dask.compute(lazy)[0]
+
+
+class _atomic_directory:
+    """Like :func:`engine.io.atomic.atomic_path`, for outputs that are directories (Zarr): write
+    into a temporary directory beside the target, then swap it in (the old one, if any, is
+    moved aside first and removed once the new one is in place)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self) -> Path:
+        self.tmp = Path(tempfile.mkdtemp(dir=self.path.parent if str(self.path.parent) else ".",
+                                         prefix=f".{self.path.name}.tmp-", suffix=self.path.suffix))
+        return self.tmp
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            return
+        old = None
+        if self.path.exists():
+            old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
+            os.replace(self.path, old)
+        os.replace(self.tmp, self.path)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink()
