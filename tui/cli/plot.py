@@ -49,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--zoom", type=options.number(positive=True), default=1.0, metavar="FACTOR",
                         help="3-D zoom factor, greater than 0 [1]")
     options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
-                     "[33 on text, 60 on figures]")
+                     "[on text: follows --size; 60 on figures]")
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
     parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",
                         help="ANSI colours on standard output [auto: when it is a terminal]")
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     from tui.render.draw import render_scene, to_html, to_plain
     from tui.render.pipeline import scene_for
 
-    scene = scene_for(args.view, built, grid=args.grid or 33)
+    scene = scene_for(args.view, built, grid=args.grid)  # None: the grid follows --size
     camera = Camera(azimuth=args.azimuth, elevation=args.elevation).zoomed(args.zoom)
     ansi = render_scene(scene, width, height, camera=camera, dark=args.theme == "dark")
     if out:

@@ -29,17 +29,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tui.render.camera import Camera, to_box, turning_bound
+from tui.render.ansi import CellGrid
+from tui.render.camera import BOX_ASPECT, Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
 from tui.render.scene import Scene
 from tui.render.ticks import format_ticks, format_value, nice_ticks, tick_labels
+from tui.render.views import auto_grid
 
 MIN_WIDTH, MIN_HEIGHT = 12, 5
 #: pixels per character cell with braille markers
 PX, PY = 2, 4
-#: light direction for surf shading, in camera coordinates (right, up, towards viewer)
-LIGHT = np.array([-0.35, 0.45, 0.82]) / np.linalg.norm([-0.35, 0.45, 0.82])
+#: the headlight of surf, in camera coordinates (right, up, towards the viewer): from just
+#: above and to the right of the eye, as MATLAB's ``camlight`` (headlight, 'right')
+LIGHT = np.array([0.3, 0.35, 0.89]) / np.linalg.norm([0.3, 0.35, 0.89])
+#: Phong reflection: ambient, diffuse (Lambert), specular strengths and the specular exponent
+#: (MATLAB's defaults are 0.3, 0.6, 0.9, 10; a softer highlight reads better in coarse cells)
+AMBIENT, DIFFUSE, SPECULAR, SHININESS = 0.35, 0.65, 0.25, 10.0
 
 # drawing priorities: when several things share a character cell, the highest one colours it
 _AXIS, _LINE, _SITE = 0.0, 1.0, 3.0
@@ -164,6 +170,9 @@ class Cells:
         self.items: list[tuple[int, int, str, object, object, str]] = []
         self.kinds: list[str] = []
         self._taken: dict[int, list[tuple[int, int]]] = {}
+        #: filled cells of surf, as arrays (cols, rows, glyphs, fg (k, 3), bg (k, 3) with -1 =
+        #: none): under the labels, over the pixels
+        self.fill: tuple[np.ndarray, ...] | None = None
 
     def put(self, col: int, row: int, text: str, fg=None, bg=None, align: str = "left", kind: str = "drawing") -> None:
         """Place text; ``kind`` says what it is: "drawing" (part of the picture, e.g. the
@@ -247,11 +256,18 @@ def draw_scene(
     camera = camera or Camera()
     pal = palette(dark)
     show_title = bool(title and scene.title) and height >= 8
+    if scene.refine is not None and "grid" in scene.info:
+        n = auto_grid(scene.view, width, height)
+        if scene.info["grid"] != (n, n):
+            scene = scene.refine(n)
     if scene.view == "empty" or scene.message:
-        return _render_message(scene, width, height, show_title)
-    if scene.dims == 2:
-        return _render_2d(scene, width, height, pal, show_title)
-    return _render_3d(scene, width, height, camera, pal, show_title)
+        picture = _render_message(scene, width, height, show_title)
+    elif scene.dims == 2:
+        picture = _render_2d(scene, width, height, pal, show_title)
+    else:
+        picture = _render_3d(scene, width, height, camera, pal, show_title)
+    picture.scene = scene
+    return picture
 
 
 def to_plain(ansi: str) -> str:
@@ -335,11 +351,27 @@ class Picture:
     xlabel: str | None = None  # the row under the x tick labels: y's name on the left, x's centred
     ylabel: str | None = None
     projection: "Projection | None" = None  # 3-D views: data -> pixels of the data area
+    scene: Scene | None = None  # what was drawn (a pane-following grid view: at this size's grid)
 
     def ansi(self) -> str:
-        """plotext's ANSI-coloured text of the picture (without a final newline)."""
-        text = _plotext_build(self)
+        """The picture as ANSI-coloured text (without a final newline): laid out by plotext
+        when it has a frame and ticks (2-D), else written directly (:mod:`tui.render.ansi`)."""
+        text = _plotext_build(self) if self.frame else self._compose()
         return text[:-1] if text.endswith("\n") else text
+
+    def _compose(self) -> str:
+        layout = self.layout
+        grid = CellGrid(layout.canvas_cols, layout.canvas_rows)
+        cols, rows, glyphs, rgb = self.canvas.cells()
+        if len(cols):
+            grid.put_many(cols, rows, np.array(glyphs, dtype="<U1"), rgb)
+        if self.cells.fill is not None:
+            c, r, g, fg, bg = self.cells.fill
+            grid.put_many(c, r, g, fg, bg)
+        for col, row, text, fg, bg, align in self.cells.items:
+            start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
+            grid.put(start, row, text, fg=fg, bg=bg)
+        return grid.to_ansi(self.title, layout.width)
 
     def drawn_box(self) -> tuple[int, int, int, int] | None:
         """``(first column, first row, last column, last row)`` of the data area's cells that
@@ -351,6 +383,9 @@ class Picture:
         for row, first, last in self.cells.boxes("drawing"):
             c += [first, last]
             r += [row, row]
+        if self.cells.fill is not None and len(self.cells.fill[0]):
+            c += [int(self.cells.fill[0].min()), int(self.cells.fill[0].max())]
+            r += [int(self.cells.fill[1].min()), int(self.cells.fill[1].max())]
         if not c:
             return None
         return int(min(c)), int(min(r)), int(max(c)), int(max(r))
@@ -592,8 +627,21 @@ def fit_projection(
     return Projection(tuple(bounds), camera, su, centre, sv)
 
 
+def _cached(scene: Scene, key: str, make):
+    """``make()`` computed once per scene (kept in ``scene.info``): what does not depend on
+    the camera or the size is not redone when the view turns."""
+    cache = scene.info.setdefault("_render_cache", {})
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
 def _content_points(scene: Scene) -> np.ndarray:
     """The finite data points of a 3-D scene in plot-box coordinates (k, 3)."""
+    return _cached(scene, "content", lambda: _box_points(scene))
+
+
+def _box_points(scene: Scene) -> np.ndarray:
     parts = []
     if scene.faces is not None and len(scene.faces):
         parts.append(scene.faces.triangles.reshape(-1, 3))
@@ -665,40 +713,89 @@ def _not_hidden(zbuffer: DepthBuffer, ix: np.ndarray, iy: np.ndarray, d: np.ndar
 
 def _fill_faces(scene: Scene, project: Projection, layout: Layout, cells: Cells, pal: Palette) -> None:
     """surf: depth-buffer the faces at half-block resolution (each character cell is two
-    square pixels, top and bottom), colour by height and shade by the light's angle."""
+    square pixels, top and bottom), colour by height and, when the camera's light is on,
+    light each pixel with the surface normal interpolated there (Phong shading)."""
     tri = project(scene.faces.triangles)  # braille pixel units
     # half-block pixel (c, r): column c, half-row r; centre in braille pixels (2c + 0.5, 2r + 0.5)
     hx = (tri[..., 0] - 0.5) / 2
     hy = (tri[..., 1] - 0.5) / 2
     cols, rows = layout.data_cols, layout.canvas_rows * 2
     heights = scene.faces.triangles[..., 2]
-    buffer = rasterize_triangles(np.stack([hx, hy], axis=-1), tri[..., 2], cols, rows, values=heights)
+    lit = project.camera.lighting
+    normals = _vertex_normals(scene, project.camera) if lit else None
+    values = heights[..., None] if normals is None else np.concatenate([heights[..., None], normals], axis=-1)
+    buffer = rasterize_triangles(np.stack([hx, hy], axis=-1), tri[..., 2], cols, rows, values=values)
     covered = buffer.covered
     if not covered.any():
         return
-    shade = _face_shading(scene, project)
     lo, hi = scene.color_range
-    t = (buffer.value - lo) / (hi - lo) if hi > lo else np.full(buffer.value.shape, 0.5)
-    rgb = parula(t) * shade[np.maximum(buffer.face, 0)][..., None]
+    height = buffer.value[..., 0]
+    t = (height - lo) / (hi - lo) if hi > lo else np.full(height.shape, 0.5)
+    rgb = parula(t)
+    if lit:
+        rgb = phong(rgb, buffer.value[..., 1:])
     rgb = _colors255(rgb)
-    for row in range(layout.canvas_rows):
-        bottom, top = 2 * row, 2 * row + 1
-        for col in np.flatnonzero(covered[bottom] | covered[top]).tolist():
-            fg = tuple(rgb[top, col].tolist()) if covered[top, col] else None
-            bg = tuple(rgb[bottom, col].tolist()) if covered[bottom, col] else None
-            if fg is not None:
-                cells.put(col, row, "▀", fg=fg, bg=bg)
-            else:
-                cells.put(col, row, "▄", fg=bg, bg=None)
+    # a cell shows its upper half-block in the foreground colour over the lower one as
+    # background ("▀"), or only its lower half ("▄") when the upper one is empty
+    top, bottom = covered[1::2], covered[0::2]
+    row, col = np.nonzero(top | bottom)
+    upper = top[row, col]
+    rgb_top, rgb_bottom = rgb[1::2][row, col], rgb[0::2][row, col]
+    glyph = np.where(upper, "▀", "▄")
+    fg = np.where(upper[:, None], rgb_top, rgb_bottom)
+    bg = np.where((upper & bottom[row, col])[:, None], rgb_bottom, -1)
+    cells.fill = (col, row, glyph, fg, bg)
 
 
-def _face_shading(scene: Scene, project: Projection) -> np.ndarray:
-    """Lambert shading factor per face in [0.45, 1]: brighter where the face turns to the light."""
-    box = to_box(scene.faces.triangles, scene.bounds)
-    n = np.cross(box[:, 1] - box[:, 0], box[:, 2] - box[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    n_cam = n @ project.camera.matrix().T
-    return 0.45 + 0.55 * np.abs(n_cam @ LIGHT)
+def _vertex_normals(scene: Scene, camera: Camera) -> np.ndarray:
+    """Unit normals (m, 3, 3) at the face corners, in camera coordinates, of the surface as
+    drawn (in the plot box, whose axes are scaled differently from the data's).
+
+    From exact gradients: the graph :math:`z = f(x, y)` has normal :math:`(-f_x, -f_y, 1)`;
+    scaling the axes by :math:`(s_x, s_y, s_z)` turns it into
+    :math:`(-f_x s_z/s_x, -f_y s_z/s_y, 1)`. Without gradients, each face's own plane."""
+    return _cached(scene, "normals", lambda: _box_normals(scene)) @ camera.matrix().T
+
+
+def _box_normals(scene: Scene) -> np.ndarray:
+    lo = np.array(scene.bounds[0::2], dtype=float)
+    hi = np.array(scene.bounds[1::2], dtype=float)
+    extent = np.where(hi > lo, hi - lo, 1.0)
+    scale = np.asarray(BOX_ASPECT, dtype=float) / extent  # box units per data unit
+    faces = scene.faces
+    if faces.gradients is not None:
+        g = faces.gradients
+        n = np.stack([-g[..., 0] * scale[2] / scale[0], -g[..., 1] * scale[2] / scale[1], np.ones(g.shape[:-1])],
+                     axis=-1)
+    else:
+        box = to_box(faces.triangles, scene.bounds)
+        flat = np.cross(box[:, 1] - box[:, 0], box[:, 2] - box[:, 0])
+        n = np.repeat(flat[:, None, :], 3, axis=1)
+    return n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
+
+
+def phong(rgb: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Light colours ``rgb`` (..., 3) in [0, 1] at surface points with ``normals`` (..., 3)
+    (camera coordinates, not necessarily unit after interpolation) by :data:`LIGHT`:
+
+    .. math:: c \\cdot (k_a + k_d\\,|n \\cdot l|) + k_s\\,\\max(r \\cdot v, 0)^p,
+              \\quad r = 2 (n \\cdot l) n - l,\\; v = (0, 0, 1)
+
+    Two-sided (:math:`|n \\cdot l|`): the underside of a surface seen from below is lit too.
+
+    >>> phong(np.array([[1.0, 0.5, 0.0]]), np.array([LIGHT])).round(3).tolist()  # lit head-on: full + highlight
+    [[1.0, 0.576, 0.076]]
+    """
+    n = np.asarray(normals, dtype=float)
+    n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
+    n = np.where(np.isfinite(n), n, 0.0)
+    ndotl = n @ LIGHT
+    n = n * np.where(ndotl < 0, -1.0, 1.0)[..., None]  # face the light
+    ndotl = np.abs(ndotl)
+    reflected = 2 * ndotl[..., None] * n - LIGHT
+    specular = np.clip(reflected[..., 2], 0.0, 1.0) ** SHININESS
+    out = np.asarray(rgb, dtype=float) * (AMBIENT + DIFFUSE * ndotl)[..., None] + SPECULAR * specular[..., None]
+    return np.clip(out, 0.0, 1.0)
 
 
 def _box_ticks(scene: Scene, data_cols: int, rows: int) -> list[tuple[np.ndarray, list[str]]]:

@@ -4,7 +4,7 @@ Both front ends go through here, so the app and ``bezsurf plot`` draw the very s
 
     load_data("table1") -> DataSet -> build(data, "franke", estimator, scheme) -> Build
     axis1_scene("trimesh", build, function)         -> Scene
-    axis2_scene("surf", build, grid=33)             -> Scene
+    axis2_scene("surf", build)                      -> Scene (its grid follows the pane)
 
 Everything here may take a while (reconstructing 10 000 sites, evaluating a fine grid), so
 the app calls it from worker threads; none of it touches the user interface.
@@ -13,13 +13,14 @@ the app calls it from worker threads; none of it touches the user interface.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
 from tui.render.scene import AXIS1_VIEWS, AXIS2_VIEWS, Scene
-from tui.render.views import surface_grid, triplot_view, trimesh_view, GRID_VIEWS
+from tui.render.views import GRID_VIEWS, surf_view, surface_grid, triplot_view, trimesh_view
 
 
 @dataclass(frozen=True)
@@ -129,17 +130,42 @@ def axis1_scene(view: str, built: Build, function: str | None = None) -> Scene:
     return trimesh_view(x, y, z, triangles, name=name, title=f"trimesh: {name} at {len(x)} sites")
 
 
-def axis2_scene(view: str, built: Build, grid: int = 33) -> Scene:
-    """Axis 2: ``mesh``, ``surf`` or ``contour`` of the reconstructed surface on a grid."""
+#: the grid a pane-following view is first built on (before the renderer knows the size)
+FIRST_GRID = 33
+
+
+def axis2_scene(view: str, built: Build, grid: int | None = None) -> Scene:
+    """Axis 2: ``mesh``, ``surf`` or ``contour`` of the reconstructed surface on a grid of
+    ``grid`` x ``grid`` nodes, or (``None``) on one that follows the size it is drawn at
+    (:func:`tui.render.views.auto_grid`; the scene's ``refine`` builds it, once per size).
+    ``surf`` carries the surface's exact gradients, for lighting."""
     if view not in AXIS2_VIEWS:
         raise ValueError(f"axis 2 shows {', '.join(AXIS2_VIEWS)}, not {view!r}")
-    xs, ys, Z = surface_grid(built.surface, grid)
     name = built.function_name if built.function is not None else built.data.label
-    return GRID_VIEWS[view](xs, ys, Z, name=name)
+
+    def make(n: int, auto: bool) -> Scene:
+        if view == "surf":
+            xs, ys, Z, gradients = surface_grid(built.surface, n, gradient=True)
+            scene = surf_view(xs, ys, Z, name=name, gradients=gradients)
+        else:
+            xs, ys, Z = surface_grid(built.surface, n)
+            scene = GRID_VIEWS[view](xs, ys, Z, name=name)
+        if auto and scene.view == view:
+            scene = replace(scene, title=scene.title.replace(f"on a {n}x{n} grid", "on a grid fitted to the pane"),
+                            refine=refine)
+        return scene
+
+    @lru_cache(maxsize=4)
+    def refine(n: int) -> Scene:
+        return make(int(n), True)
+
+    if grid is None:
+        return refine(FIRST_GRID)
+    return make(int(grid), False)
 
 
-def scene_for(view: str, built: Build, function: str | None = None, grid: int = 33) -> Scene:
-    """The scene of any of the five views."""
+def scene_for(view: str, built: Build, function: str | None = None, grid: int | None = None) -> Scene:
+    """The scene of any of the five views (``grid=None``: axis 2's grid follows the pane)."""
     if view in AXIS1_VIEWS:
         return axis1_scene(view, built, function)
     return axis2_scene(view, built, grid)

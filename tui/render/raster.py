@@ -120,7 +120,8 @@ class DepthBuffer:
 
     ``depth`` (height, width) is ``-inf`` where no triangle covers the pixel; ``face`` is the
     index of the visible triangle (-1 if none) and ``value`` the per-vertex value interpolated
-    at the pixel (NaN if none). Index as ``buffer.depth[row, column]``.
+    at the pixel (NaN if none), (height, width) or (height, width, k) for k values a vertex.
+    Index as ``buffer.depth[row, column]``.
     """
 
     depth: np.ndarray
@@ -128,11 +129,11 @@ class DepthBuffer:
     value: np.ndarray
 
     @classmethod
-    def empty(cls, width: int, height: int) -> "DepthBuffer":
+    def empty(cls, width: int, height: int, channels: tuple[int, ...] = ()) -> "DepthBuffer":
         return cls(
             depth=np.full((height, width), -np.inf),
             face=np.full((height, width), -1, dtype=np.intp),
-            value=np.full((height, width), np.nan),
+            value=np.full((height, width, *channels), np.nan),
         )
 
     @property
@@ -157,7 +158,8 @@ def rasterize_triangles(
     A pixel belongs to a triangle when its centre lies inside it or on its boundary (so a
     shared edge leaves no crack); barycentric coordinates interpolate ``depth`` (m, 3) and
     ``values`` (m, 3) there. Where triangles overlap, the largest depth (nearest the viewer)
-    wins. Triangles with a non-finite vertex or no area are skipped.
+    wins. Triangles with a non-finite vertex or no area are skipped. ``values`` may also be
+    (m, 3, k): k values per vertex (a colour and a normal, say), each interpolated.
 
     >>> tri = np.array([[[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]]])
     >>> buf = rasterize_triangles(tri, np.zeros((1, 3)), 6, 6)
@@ -166,8 +168,9 @@ def rasterize_triangles(
     """
     vertices = np.asarray(vertices, dtype=float).reshape(-1, 3, 2)
     depth = np.asarray(depth, dtype=float).reshape(-1, 3)
-    values = np.zeros_like(depth) if values is None else np.asarray(values, dtype=float).reshape(-1, 3)
-    buffer = DepthBuffer.empty(width, height)
+    values = np.zeros_like(depth) if values is None else np.asarray(values, dtype=float)
+    values = values.reshape((-1, 3) + values.shape[2:] if values.ndim >= 2 else (-1, 3))
+    buffer = DepthBuffer.empty(width, height, values.shape[2:])
     if len(vertices) == 0:
         return buffer
     x, y = vertices[..., 0], vertices[..., 1]
@@ -219,7 +222,7 @@ def _rasterize_chunk(buffer, faces, counts, x0, y0, bw, x, y, area2, depth, valu
     tri, px, py = tri[inside], px[inside].astype(np.intp), py[inside].astype(np.intp)
     bary = np.stack([l0[inside], l1[inside], l2[inside]], axis=1)
     d = np.einsum("ij,ij->i", bary, depth[tri])
-    v = np.einsum("ij,ij->i", bary, values[tri])
+    v = np.einsum("ij,ij...->i...", bary, values[tri])
     flat = py * width + px
     order = np.lexsort((-d, flat))
     flat, d, v, tri = flat[order], d[order], v[order], tri[order]
@@ -230,5 +233,5 @@ def _rasterize_chunk(buffer, faces, counts, x0, y0, bw, x, y, area2, depth, valu
     nearer = d > current[flat]
     flat, d, v, tri = flat[nearer], d[nearer], v[nearer], tri[nearer]
     current[flat] = d
-    buffer.value.reshape(-1)[flat] = v
+    buffer.value.reshape((-1,) + buffer.value.shape[2:])[flat] = v
     buffer.face.reshape(-1)[flat] = tri

@@ -10,6 +10,7 @@ which heights, which contour levels) without parsing terminal output.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -40,9 +41,15 @@ class Lines:
 @dataclass(frozen=True)
 class Faces:
     """Triangles (m, 3, 3) in data coordinates: filled and coloured by height when the scene
-    is filled (surf), otherwise only used to hide the lines behind them (mesh, trimesh)."""
+    is filled (surf), otherwise only used to hide the lines behind them (mesh, trimesh).
+
+    ``gradients`` (m, 3, 2), if known, are the surface's exact ``(dz/dx, dz/dy)`` at the
+    corners: ``surf`` is lit with the normals they give, interpolated across each triangle
+    (Phong shading); without them each triangle is lit by its own plane (flat shading).
+    """
 
     triangles: np.ndarray
+    gradients: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.triangles)
@@ -79,6 +86,9 @@ class Scene:
     legend: str | None = None  # "colorbar" | "levels" | None
     message: str | None = None
     info: dict = field(default_factory=dict)
+    #: for a grid view whose resolution follows the pane: ``refine(n)`` is the same view on an
+    #: n x n grid (cached); the renderer asks for the n that suits the size it draws at
+    refine: Callable[[int], "Scene"] | None = field(default=None, compare=False, repr=False)
 
     @property
     def is_3d(self) -> bool:

@@ -104,16 +104,22 @@ def grid_lines(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> Lines:
     return Lines(np.concatenate(starts), np.concatenate(ends), np.concatenate(values))
 
 
-def grid_faces(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> Faces:
-    """Each grid cell split into two triangles; triangles with a NaN corner are left out."""
+def grid_faces(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray,
+               gradients: tuple[np.ndarray, np.ndarray] | None = None) -> Faces:
+    """Each grid cell split into two triangles; triangles with a NaN corner are left out.
+    ``gradients`` ``(GX, GY)`` laid out like ``Z`` go with the corners."""
     X, Y = np.meshgrid(xs, ys)
-    P = np.stack([X, Y, Z], axis=-1)
+    P = np.stack([X, Y, Z], axis=-1) if gradients is None else np.stack([X, Y, Z, *gradients], axis=-1)
     p00, p10, p01, p11 = P[:-1, :-1], P[:-1, 1:], P[1:, :-1], P[1:, 1:]
+    k = P.shape[-1]
     tris = np.concatenate(
-        [np.stack([p00, p10, p11], axis=-2).reshape(-1, 3, 3), np.stack([p00, p11, p01], axis=-2).reshape(-1, 3, 3)]
+        [np.stack([p00, p10, p11], axis=-2).reshape(-1, 3, k), np.stack([p00, p11, p01], axis=-2).reshape(-1, 3, k)]
     )
     keep = np.isfinite(tris[..., 2]).all(axis=1)
-    return Faces(tris[keep])
+    if gradients is not None:
+        keep &= np.isfinite(tris[..., 3:]).all(axis=(1, 2))
+    tris = tris[keep]
+    return Faces(np.ascontiguousarray(tris[..., :3]), None if gradients is None else np.ascontiguousarray(tris[..., 3:]))
 
 
 def _grid_check(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -126,7 +132,7 @@ def _grid_check(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray) -> tuple[np.ndarr
 
 
 def _grid_scene(view: str, xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str, title: str | None,
-                wireframe: bool) -> Scene:
+                wireframe: bool, gradients: tuple[np.ndarray, np.ndarray] | None = None) -> Scene:
     """The surface on the grid ``Z[j, i] = S(xs[i], ys[j])`` as a 3-D scene: a wireframe with
     hidden lines removed (``mesh``) or filled faces coloured by height with a colour bar (``surf``)."""
     xs, ys, Z = _grid_check(xs, ys, Z)
@@ -138,7 +144,7 @@ def _grid_scene(view: str, xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: 
         title=title or f"{view}: {name} on a {len(xs)}x{len(ys)} grid",
         dims=3,
         bounds=_bounds(xs, ys, Z),
-        faces=grid_faces(xs, ys, Z),
+        faces=grid_faces(xs, ys, Z, gradients),
         color_range=(float(np.nanmin(Z)), float(np.nanmax(Z))),
         info={"function": name, "grid": (len(xs), len(ys)), "Z": Z, "xs": xs, "ys": ys},
         **style,
@@ -150,9 +156,12 @@ def mesh_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", tit
     return _grid_scene("mesh", xs, ys, Z, name, title, wireframe=True)
 
 
-def surf_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None) -> Scene:
-    """The grid surface filled, coloured by height (colour bar legend), hidden parts removed."""
-    return _grid_scene("surf", xs, ys, Z, name, title, wireframe=False)
+def surf_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", title: str | None = None,
+              gradients: tuple[np.ndarray, np.ndarray] | None = None) -> Scene:
+    """The grid surface filled, coloured by height (colour bar legend), hidden parts removed;
+    lit with the normals of ``gradients`` ``(GX, GY)`` (the surface's exact derivatives on the
+    grid, laid out like ``Z``) when given, else with each triangle's own plane."""
+    return _grid_scene("surf", xs, ys, Z, name, title, wireframe=False, gradients=gradients)
 
 
 def contour_levels(zmin: float, zmax: float, max_levels: int = MAX_LEVELS) -> np.ndarray:
@@ -209,15 +218,45 @@ def contour_view(
 # adapters from the engine's objects (duck-typed: the renderer does not import the engine)
 
 
-def surface_grid(surface: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(xs, ys, Z)``: the surface on an n x n grid over its bounding box (NaN outside the hull)."""
+def surface_grid(surface: Any, n: int, gradient: bool = False):
+    """``(xs, ys, Z)``: the surface on an n x n grid over its bounding box (NaN outside the
+    hull); with ``gradient``, ``(xs, ys, Z, (GX, GY))``, the exact derivatives too."""
     n = int(n)
     if n < 2:
         raise ValueError(f"grid resolution must be at least 2, got {n}")
     xmin, xmax, ymin, ymax = surface.bounds
     xs = np.linspace(xmin, xmax, n)
     ys = np.linspace(ymin, ymax, n)
-    return xs, ys, np.asarray(surface.grid(xs, ys), dtype=float)
+    if not gradient:
+        return xs, ys, np.asarray(surface.grid(xs, ys), dtype=float)
+    Z, GX, GY = surface.grid(xs, ys, gradient=True)
+    return xs, ys, np.asarray(Z, dtype=float), (np.asarray(GX, dtype=float), np.asarray(GY, dtype=float))
+
+
+#: the grid that follows the pane stays within these many nodes per axis (speed), per view
+AUTO_GRID_LIMITS = {"surf": (17, 121), "mesh": (9, 61), "contour": (33, 129)}
+
+
+def auto_grid(view: str, cols: int, rows: int) -> int:
+    """Grid nodes per axis for ``view`` drawn in ``cols x rows`` characters: about one node
+    per half-block for ``surf`` (a cell is two square half-blocks tall), a wire every three
+    braille dots for ``mesh`` (denser would be a solid patch), one node per braille dot
+    column for ``contour``; rounded to a multiple of 4 plus 1 (so that redraws at nearby
+    sizes share it), within :data:`AUTO_GRID_LIMITS`.
+
+    >>> auto_grid("surf", 126, 42), auto_grid("mesh", 126, 42), auto_grid("contour", 40, 12)
+    (97, 61, 81)
+    """
+    low, high = AUTO_GRID_LIMITS[view]
+    if view == "surf":
+        # the surface's floor diagonal spans the width: a grid line every 1.3 columns
+        wanted = max(cols, 2 * rows) / 1.3
+    elif view == "mesh":
+        wanted = max(2 * cols, 4 * rows) / 3 / 1.3
+    else:
+        wanted = max(2 * cols, 4 * rows)
+    n = 4 * int(round(wanted / 4)) + 1
+    return int(np.clip(n, low, high))
 
 
 GRID_VIEWS: dict[str, Callable[..., Scene]] = {"mesh": mesh_view, "surf": surf_view, "contour": contour_view}

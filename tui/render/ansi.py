@@ -1,0 +1,86 @@
+"""A grid of coloured character cells to text with ANSI 24-bit colour escapes.
+
+The 3-D views (and messages) have no frame or ticks for plotext to lay out: every character
+of them is decided by the renderer already (braille pixels, half-block fills, labels). For
+those, building plotext's own matrix and re-colouring it cell by cell cost most of a redraw
+(~300 ms of a 440 ms surf at 200x60, measured in benchmarks/bench_tui.py), so they are
+written out directly: one escape per run of cells with the same colours. The output is the
+same kind of text plotext writes (``ESC[38;2;r;g;bm`` foreground, ``ESC[48;2;r;g;bm``
+background, ``ESC[0m`` reset), which Rich's ``Text.from_ansi`` reads back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+RESET = "\x1b[0m"
+
+
+class CellGrid:
+    """``rows x cols`` character cells, each a character with an optional foreground and
+    background colour (24-bit RGB; -1 = the terminal's default). Row 0 is the *bottom*
+    (plotext's convention, and the renderer's)."""
+
+    def __init__(self, cols: int, rows: int) -> None:
+        self.cols, self.rows = int(cols), int(rows)
+        self.chars = np.full((self.rows, self.cols), " ", dtype="<U1")
+        self.fg = np.full((self.rows, self.cols, 3), -1, dtype=np.int64)
+        self.bg = np.full((self.rows, self.cols, 3), -1, dtype=np.int64)
+
+    def put(self, col: int, row: int, text: str, fg=None, bg=None) -> None:
+        """Write ``text`` from cell (col, row) to the right, clipped at the grid's edges."""
+        if not 0 <= row < self.rows:
+            return
+        for k, ch in enumerate(text):
+            c = col + k
+            if 0 <= c < self.cols:
+                self.chars[row, c] = ch
+                self.fg[row, c] = fg if fg is not None else -1
+                self.bg[row, c] = bg if bg is not None else -1
+
+    def put_many(self, cols: np.ndarray, rows: np.ndarray, chars, fg: np.ndarray, bg: np.ndarray | None = None) -> None:
+        """Write one character per cell at ``(cols[k], rows[k])`` (vectorised)."""
+        cols = np.asarray(cols, dtype=np.intp)
+        rows = np.asarray(rows, dtype=np.intp)
+        keep = (cols >= 0) & (cols < self.cols) & (rows >= 0) & (rows < self.rows)
+        self.chars[rows[keep], cols[keep]] = np.asarray(chars)[keep] if np.ndim(chars) else chars
+        self.fg[rows[keep], cols[keep]] = np.asarray(fg)[keep] if np.ndim(fg) > 1 else fg
+        if bg is not None:
+            self.bg[rows[keep], cols[keep]] = np.asarray(bg)[keep] if np.ndim(bg) > 1 else bg
+        else:
+            self.bg[rows[keep], cols[keep]] = -1
+
+    def to_ansi(self, title: str | None = None, width: int | None = None) -> str:
+        """The grid as lines of text, top row first, with a centred ``title`` line above it
+        when given (``width`` wide, default the grid's)."""
+        width = self.cols if width is None else int(width)
+        lines = []
+        if title is not None:
+            text = title[:width]
+            left = (width - len(text) + 1) // 2
+            lines.append(" " * left + text + " " * (width - left - len(text)) + RESET)
+        for row in range(self.rows - 1, -1, -1):
+            lines.append(_line(self.chars[row], self.fg[row], self.bg[row]) + " " * (width - self.cols))
+        return "\n".join(lines)
+
+
+def _line(chars: np.ndarray, fg: np.ndarray, bg: np.ndarray) -> str:
+    # a new run wherever either colour changes
+    key = np.concatenate([fg, bg], axis=1)
+    change = np.ones(len(chars), dtype=bool)
+    change[1:] = np.any(key[1:] != key[:-1], axis=1)
+    starts = np.flatnonzero(change).tolist() + [len(chars)]
+    parts = []
+    for a, b in zip(starts[:-1], starts[1:]):
+        text = "".join(chars[a:b].tolist())
+        f, g = fg[a], bg[a]
+        if f[0] < 0 and g[0] < 0:
+            parts.append(text)
+            continue
+        escape = ""
+        if g[0] >= 0:
+            escape += f"\x1b[48;2;{g[0]};{g[1]};{g[2]}m"
+        if f[0] >= 0:
+            escape += f"\x1b[38;2;{f[0]};{f[1]};{f[2]}m"
+        parts.append(escape + text + RESET)
+    return "".join(parts)
