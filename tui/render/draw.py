@@ -350,6 +350,7 @@ class Picture:
     yticks: tuple[list[float], list[str]] | None = None
     xlabel: str | None = None  # the row under the x tick labels: y's name on the left, x's centred
     ylabel: str | None = None
+    note: str = ""  # what was thinned or aggregated to fit the pane's resolution (also in the title)
     projection: "Projection | None" = None  # 3-D views: data -> pixels of the data area
     scene: Scene | None = None  # what was drawn (a pane-following grid view: at this size's grid)
 
@@ -371,7 +372,7 @@ class Picture:
         for col, row, text, fg, bg, align in self.cells.items:
             start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
             grid.put(start, row, text, fg=fg, bg=bg)
-        return grid.to_ansi(self.title, layout.width)
+        return grid.to_ansi(None if self.title is None else _fit(self.title, layout.width), layout.width)
 
     def drawn_box(self) -> tuple[int, int, int, int] | None:
         """``(first column, first row, last column, last row)`` of the data area's cells that
@@ -391,13 +392,18 @@ class Picture:
         return int(min(c)), int(min(r)), int(max(c)), int(max(r))
 
 
+def _fit(text: str, width: int) -> str:
+    """``text`` cut to ``width`` characters, with an ellipsis when cut."""
+    return text if len(text) <= width else text[: max(width - 1, 0)] + "…"
+
+
 def _plotext_build(picture: Picture) -> str:
     """Hand pixels and cells to a fresh plotext figure and let it lay out and build the text."""
     layout, canvas, cells = picture.layout, picture.canvas, picture.cells
     fig = new_figure(layout.width, layout.height)
     fig.frame(picture.frame)
-    if picture.title is not None:
-        fig.title(picture.title)
+    if picture.title is not None:  # plotext leaves out a title wider than the figure
+        fig.title(_fit(picture.title, layout.canvas_cols - 2))
     fig.xticks(*(picture.xticks or ([],)))
     fig.yticks(*(picture.yticks or ([],)))
     if picture.xlabel is not None:
@@ -520,30 +526,46 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
 
     canvas = PixelCanvas(cols, rows)
     cells = Cells()
+    notes = []
+    dense = False
     if scene.lines is not None and len(scene.lines):
-        ix, iy, seg, _ = segment_pixels(to_px(scene.lines.start), to_px(scene.lines.end), wpx, hpx)
+        start, end = to_px(scene.lines.start), to_px(scene.lines.end)
+        index, dots, dense = _thin(start, end)
+        if dots > 0.1 * len(start):
+            notes.append(f"{dots} edges under a dot as dots")
+        ix, iy, seg, _ = segment_pixels(start[index], end[index], wpx, hpx)
+        seg = index[seg]
         if scene.lines.values is not None and scene.color_range is not None:
             rgb = _level_colors(scene.lines.values.mean(axis=1)[seg], scene.color_range, pal)
         else:
             rgb = pal.line
         canvas.add(ix, iy, rgb, _LINE)
-    for level in scene.contours:
-        rgb = tuple(_level_colors(np.array([level.level]), scene.color_range, pal)[0])
-        for path in level.paths:
-            if len(path) < 2:
-                continue
-            p = to_px(path)
-            ix, iy, _, _ = segment_pixels(p[:-1], p[1:], wpx, hpx)
-            canvas.add(ix, iy, rgb, _LINE)
+    if scene.contours:
+        _, level_labels, _ = _legend_ticks(scene, rows)
+        candidates = []
+        for level, text in zip(scene.contours, level_labels):
+            rgb = tuple(_level_colors(np.array([level.level]), scene.color_range, pal)[0])
+            for path in level.paths:
+                if len(path) < 2:
+                    continue
+                p = to_px(path)
+                ix, iy, _, _ = segment_pixels(p[:-1], p[1:], wpx, hpx)
+                canvas.add(ix, iy, rgb, _LINE)
+                candidates.append((p, text, rgb))
+        _label_contours(candidates, cells, data_cols, rows)
     if scene.sites is not None and len(scene.sites):
-        _draw_sites(canvas, to_px(scene.sites), (wpx, hpx), pal, rows * data_cols)
+        if dense:  # the sites are where the edges meet; marking them would only hide the edges
+            notes.append("sites unmarked")
+        else:
+            _draw_sites(canvas, to_px(scene.sites), (wpx, hpx), pal, rows * data_cols)
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
     xt, xlabels, xoffset = _x_ticks(xmin, xmax, data_cols)
     xticks = (((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], xlabels)
     yticks = (((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels)
-    return Picture(layout, canvas, cells, title=scene.title if show_title else None, frame=True,
+    title = scene.title + (f" · thinned to the pane: {', '.join(notes)}" if notes else "")
+    return Picture(layout, canvas, cells, title=title if show_title else None, frame=True, note=", ".join(notes),
                    xticks=xticks, yticks=yticks,
                    xlabel=f"x {xoffset}".rstrip() if names else None, ylabel=f"y {yoffset}".rstrip() if names else None)
 
@@ -560,6 +582,55 @@ def _x_ticks(lo: float, hi: float, cols: int) -> tuple[np.ndarray, list[str], st
         if gap >= max(len(s) for s in labels) + 2:
             break
     return ticks, labels, offset
+
+
+def _label_contours(candidates, cells: Cells, cols: int, rows: int) -> None:
+    """Write each level's value on its curves, as MATLAB's ``clabel`` does: on every curve
+    long enough to carry the label with room to spare, at the middle of its length (or a bit
+    before or after, if another label is there), over the line. Longest curves first, so
+    when labels compete the big curves keep theirs."""
+    scored = []
+    for p, text, rgb in candidates:
+        cell = np.column_stack([p[:, 0] / PX, p[:, 1] / PY])  # in character cells
+        step = np.hypot(*np.diff(cell, axis=0).T)
+        length = float(step.sum())
+        if length >= 3 * (len(text) + 2):
+            scored.append((length, cell, np.concatenate([[0.0], np.cumsum(step)]), text, rgb))
+    scored.sort(key=lambda item: -item[0])
+    for length, cell, along, text, rgb in scored:
+        for where in (0.5, 0.3, 0.7, 0.15, 0.85):
+            k = int(np.searchsorted(along, where * length))
+            col, row = int(np.floor(cell[min(k, len(cell) - 1), 0])), int(np.floor(cell[min(k, len(cell) - 1), 1]))
+            if cells.label(col, row, text, fg=rgb, align="center", cols=cols, rows=rows):
+                break
+
+
+#: below this median edge length in braille dots a triangulation is denser than the pane shows
+#: (a character cell is 2 x 4 dots): its sites are not marked
+DENSE_EDGE = 6.0
+
+
+def _thin(start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, int, bool]:
+    """Which segments (pixel coordinates, (m, 2+)) to draw at the pane's resolution.
+
+    A segment shorter than a dot lights only the dot it starts in: such segments are drawn
+    as that dot, once per dot (so 10^6 sub-dot edges cost one pixel each, not a line each).
+    Returns the indices to draw (with the sub-dot ones shortened in place to a dot), how many
+    were drawn as dots, and whether the segments are denser than the pane can show
+    (median length under :data:`DENSE_EDGE` dots)."""
+    d = end[:, :2] - start[:, :2]
+    length = np.hypot(d[:, 0], d[:, 1])
+    finite = np.isfinite(length)
+    short = finite & (length < 1.0)
+    dense = bool(finite.any() and np.median(length[finite]) < DENSE_EDGE)
+    if not short.any():
+        return np.flatnonzero(finite), 0, dense
+    end[short] = start[short]
+    short_index = np.flatnonzero(short)
+    dot = np.floor(start[short_index, :2] + 0.5).astype(np.int64)
+    _, first = np.unique(dot[:, 0] * (1 << 32) + dot[:, 1], return_index=True)
+    index = np.sort(np.concatenate([np.flatnonzero(finite & ~short), short_index[first]]))
+    return index, int(short.sum()), dense
 
 
 def _draw_sites(canvas: PixelCanvas, p: np.ndarray, size: tuple[int, int], pal: Palette, cells: int) -> None:
@@ -671,6 +742,7 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
 
     _draw_box_axes(scene, project, axes, layout, canvas, cells, pal)
 
+    notes = []
     zbuffer: DepthBuffer | None = None
     if scene.faces is not None and len(scene.faces) and not scene.filled:
         tri = project(scene.faces.triangles)
@@ -679,7 +751,11 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
         a = project(scene.lines.start)
         b = project(scene.lines.end)
         values = scene.lines.values if scene.lines.values is not None else np.zeros((len(a), 2))
-        ix, iy, seg, d = segment_pixels(a[:, :2], b[:, :2], wpx, hpx, depth=(a[:, 2], b[:, 2]))
+        index, dots, _ = _thin(a, b)
+        if dots > 0.1 * len(a):
+            notes.append(f"{dots} edges under a dot as dots")
+        ix, iy, seg, d = segment_pixels(a[index, :2], b[index, :2], wpx, hpx, depth=(a[index, 2], b[index, 2]))
+        seg = index[seg]
         if zbuffer is not None:
             keep = _not_hidden(zbuffer, ix, iy, d)
             ix, iy, seg, d = ix[keep], iy[keep], seg[keep], d[keep]
@@ -694,7 +770,9 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
-    return Picture(layout, canvas, cells, title=scene.title if show_title else None, projection=project)
+    title = scene.title + (f" · thinned to the pane: {', '.join(notes)}" if notes else "")
+    return Picture(layout, canvas, cells, title=title if show_title else None, projection=project,
+                   note=", ".join(notes))
 
 
 def _not_hidden(zbuffer: DepthBuffer, ix: np.ndarray, iy: np.ndarray, d: np.ndarray) -> np.ndarray:

@@ -1,0 +1,76 @@
+"""Labelled contours, and dense triangulations drawn at the pane's resolution."""
+
+import numpy as np
+import pytest
+
+from tui.render.draw import PX, PY, _thin, draw_scene
+from tui.render.pipeline import build, load_data, scene_for
+from tui.render.raster import segment_pixels
+from tui.render.views import contour_view, triplot_view
+
+from test_axes import check_labels, overlaps
+
+
+def test_contour_levels_are_written_on_their_curves(plane_grid):
+    xs, ys, Z = plane_grid
+    scene = contour_view(xs, ys, Z, levels=[0.5, 1.0, 1.5])
+    picture = draw_scene(scene, 100, 30)
+    labels = {item[2]: item for item, kind in zip(picture.cells.items, picture.cells.kinds) if kind == "label"}
+    wpx, hpx = picture.layout.data_pixels
+    xmin, xmax, ymin, ymax = scene.bounds[:4]
+    for level in scene.contours:
+        text = {0.5: "0.5", 1.0: "1", 1.5: "1.5"}[level.level]
+        col, row, label, *_ = labels[text]
+        # the label's cells lie on the curve: some point of the path falls inside them
+        path = level.paths[0]
+        px = (path[:, 0] - xmin) / (xmax - xmin) * (wpx - 1) / PX
+        py = (path[:, 1] - ymin) / (ymax - ymin) * (hpx - 1) / PY
+        inside = (px >= col - 0.5) & (px < col + len(label) + 0.5) & (np.floor(py) == row)
+        assert inside.any(), text
+    assert not overlaps(picture.cells.boxes("label"))
+
+
+@pytest.mark.parametrize("size", [(60, 16), (80, 24), (140, 44), (240, 70)])
+def test_contour_labels_never_overlap_and_stay_inside(table1_build, size):
+    check_labels(draw_scene(scene_for("contour", table1_build), *size))
+
+
+def test_subdot_edges_as_dots_leave_the_picture_unchanged():
+    rng = np.random.default_rng(3)
+    start = rng.uniform(0, 60, (4000, 2))
+    end = start + rng.normal(0, 0.6, (4000, 2))  # most edges shorter than a dot
+    whole = set(zip(*segment_pixels(start, end, 64, 64)[:2]))
+    a, b = start.copy(), end.copy()
+    index, dots, dense = _thin(a, b)
+    thinned = set(zip(*segment_pixels(a[index], b[index], 64, 64)[:2]))
+    assert dots > 2000 and dense and len(index) < 0.8 * len(start)
+    # a sub-dot edge drawn as a dot lights (about) the dot it starts in, which the edge lit too
+    assert len(thinned - whole) <= 0.05 * len(whole) and len(thinned & whole) >= 0.8 * len(whole)
+
+
+def test_a_dense_triplot_is_thinned_and_says_so():
+    built = build(load_data("halton:2000"), "franke")
+    picture = draw_scene(scene_for("triplot", built), 80, 24)
+    assert "sites unmarked" in picture.note and "thinned to the pane" in picture.title
+    colours = np.concatenate(picture.canvas._rgb)
+    assert not (colours == (255, 96, 96)).all(axis=1).any()  # no site colour drawn
+
+
+def test_a_sparse_triplot_marks_its_sites(table1_build):
+    picture = draw_scene(scene_for("triplot", table1_build), 140, 44)
+    assert picture.note == "" and "thinned" not in picture.title
+    colours = np.concatenate(picture.canvas._rgb)
+    assert (colours == (255, 96, 96)).all(axis=1).any()
+
+
+@pytest.mark.parametrize("size", [(120, 40), (140, 44), (55, 40), (61, 23), (97, 31)])
+def test_triplot_dots_never_pass_the_frame(table1_build, size):
+    from tui.render.draw import to_plain
+
+    plain = to_plain(draw_scene(scene_for("triplot", table1_build), *size, title=False).ansi()).split("\n")
+    top = next(i for i, row in enumerate(plain) if "┌" in row)
+    bottom = next(i for i, row in enumerate(plain) if "└" in row)
+    left, right = plain[top].index("┌"), plain[top].index("┐")
+    for row in plain[top + 1:bottom]:
+        assert len(row) == size[0] and row[right] in "│┤" and row[left] in "│┤"
+        assert all(ch == " " for ch in row[right + 1:])
