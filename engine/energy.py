@@ -159,18 +159,23 @@ def estimate_min_energy(
 
 def _minimise(triangulation, z, scheme, blend, g_ref, h_ref):
     """Solve the normal equations of the module docstring for the reference fit (g_ref, h_ref)."""
-    n = triangulation.npoints
-    system = energy_system(triangulation, z, scheme, hessians=h_ref)
+    return minimise(energy_system(triangulation, z, scheme, hessians=h_ref), blend, g_ref), h_ref
+
+
+def minimise(system: "EnergySystem", blend: float, g_ref: np.ndarray, linear: np.ndarray | None = None) -> np.ndarray:
+    r"""The gradients (n, 2) solving :math:`(K + λA) g = λA\hat g - b'` for an assembled
+    ``system`` (``linear`` replaces its :math:`b'`, e.g. from :meth:`EnergySystem.linear_for`)."""
+    n = len(g_ref)
     a = system.site_weights()
     weights = np.repeat(a, 2)
     matrix = system.matrix + sp.diags(blend * weights)
-    rhs = blend * weights * g_ref.ravel() - system.linear
+    rhs = blend * weights * np.asarray(g_ref, dtype=float).ravel() - (system.linear if linear is None else linear)
     with warnings.catch_warnings():  # a singular system is reported below, not as a warning
         warnings.simplefilter("ignore", MatrixRankWarning)
         g = spsolve(matrix.tocsc(), rhs).reshape(n, 2)
     if not np.all(np.isfinite(g)):
         raise ValueError("min-energy: the energy system is singular for these sites (collinear or coincident?)")
-    return g, h_ref
+    return g
 
 
 class EnergySystem:
@@ -180,10 +185,18 @@ class EnergySystem:
     ``linear`` is :math:`b` (2n,), ``constant`` is :math:`c`.
     """
 
-    def __init__(self, matrix: sp.csr_matrix, linear: np.ndarray, constant: float):
+    def __init__(self, matrix: sp.csr_matrix, linear: np.ndarray, constant: float, curvature: sp.csr_matrix):
         self.matrix = matrix
         self.linear = linear
         self.constant = constant
+        self.curvature = curvature
+
+    def linear_for(self, hessians: np.ndarray) -> np.ndarray:
+        r""":math:`b'` for the energy of :math:`H_S - \hat H_t` with further reference Hessians
+        ``hessians`` (n, 3) subtracted: :math:`b - C\hat h`, with :math:`C = \sum_t P_t^T
+        (\sum_q w_{tq} D_{tq}^T W)\,\tfrac13[I\ I\ I]` (so several references share one
+        assembly)."""
+        return self.linear - self.curvature @ np.asarray(hessians, dtype=float).ravel()
 
     def __call__(self, gradients: np.ndarray) -> float:
         """The energy of the surface with these gradients (n, 2), unit coordinates."""
@@ -220,6 +233,7 @@ def energy_system(triangulation: Triangulation, z: np.ndarray, scheme: str = "be
             probes.append((c, comp, build(triangulation, np.zeros(n), g).ordinates))
     element = np.empty((ntri, 6, 6))
     element_rhs = np.empty((ntri, 6))
+    element_curvature = np.empty((ntri, 6, 3))
     constant = 0.0
     w = np.array([1.0, 2.0, 1.0])
     for start in range(0, ntri, ENERGY_CHUNK):  # chunks bound the (chunk, nq, 3, 6) working set
@@ -235,13 +249,19 @@ def energy_system(triangulation: Triangulation, z: np.ndarray, scheme: str = "be
         weighted = columns * (weights[rows, :, None, None] * w[:, None])  # w_tq W D_tq
         element[rows] = np.einsum("tqhi,tqhj->tij", weighted, columns)
         element_rhs[rows] = np.einsum("tqhi,tqh->ti", weighted, residual)
+        element_curvature[rows] = weighted.sum(axis=1).transpose(0, 2, 1) / 3  # Σ_q w W D, / 3 vertices
         constant += float(np.einsum("tq,h,tqh->", weights[rows], w, residual * residual))
     dof = (2 * triangles[:, :, None] + np.arange(2)).reshape(ntri, 6)
     matrix = sp.coo_matrix(
         (element.ravel(), (np.repeat(dof, 6, axis=1).ravel(), np.tile(dof, (1, 6)).ravel())), shape=(2 * n, 2 * n)
     ).tocsr()
     linear = np.bincount(dof.ravel(), weights=element_rhs.ravel(), minlength=2 * n)
-    return EnergySystem(matrix, linear, constant)
+    hessian_dof = (3 * triangles[:, :, None] + np.arange(3)).reshape(ntri, 9)
+    curvature = sp.coo_matrix(
+        (np.tile(element_curvature, (1, 1, 3)).ravel(),
+         (np.repeat(dof, 9, axis=1).ravel(), np.tile(hessian_dof, (1, 6)).ravel())), shape=(2 * n, 3 * n)
+    ).tocsr()
+    return EnergySystem(matrix, linear, constant, curvature)
 
 
 def colour_sites(triangulation: Triangulation) -> np.ndarray:

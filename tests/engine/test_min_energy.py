@@ -114,7 +114,9 @@ def test_exact_on_linear_data(seed, n, plane, scheme, blend_reference):
     z = plane[0] + plane[1] * p[:, 0] + plane[2] * p[:, 1]
     g, _ = energy.estimate_min_energy(tri, z, scheme=scheme, blend=blend, reference=reference)
     scale = 1 + max(abs(v) for v in plane)
-    np.testing.assert_allclose(g, np.broadcast_to(plane[1:], g.shape), atol=1e-7 * scale)
+    # 1e-6: on random sites the pure energy's K has condition ~1e9-1e10 (slivers), so its
+    # rounding reaches ~1e-7
+    np.testing.assert_allclose(g, np.broadcast_to(plane[1:], g.shape), atol=1e-6 * scale)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -203,3 +205,14 @@ def test_colouring_separates_the_vertices_of_every_triangle():
     colour = energy.colour_sites(tri)[tri.triangles]
     assert np.all((colour[:, 0] != colour[:, 1]) & (colour[:, 1] != colour[:, 2]) & (colour[:, 0] != colour[:, 2]))
     assert colour.max() < 8
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_reference_curvature_can_be_applied_after_assembly(scheme):
+    """EnergySystem.linear_for(h) is the linear term an assembly with hessians=h gives."""
+    tri = random_triangulation(30, seed=13)
+    rng = np.random.default_rng(14)
+    z, h = rng.normal(size=tri.npoints), rng.normal(size=(tri.npoints, 3))
+    plain = energy.energy_system(tri, z, scheme)
+    direct = energy.energy_system(tri, z, scheme, hessians=h)
+    np.testing.assert_allclose(plain.linear_for(h), direct.linear, rtol=1e-10, atol=1e-10 * np.abs(direct.linear).max())
