@@ -158,8 +158,22 @@ def estimate_min_energy(
 
 
 def _minimise(triangulation, z, scheme, blend, g_ref, h_ref):
-    """Solve the normal equations of the module docstring for the reference fit (g_ref, h_ref)."""
-    return minimise(energy_system(triangulation, z, scheme, hessians=h_ref), blend, g_ref), h_ref
+    """Solve the normal equations of the module docstring for the reference fit (g_ref, h_ref).
+
+    The least-squares plane through the data is taken out first and its gradient added back:
+    the same minimiser (the estimator is exact on planes, and the energy is blind to them), but
+    the system then balances small residuals instead of cancelling the patches' large
+    curvatures, which on slivers (condition ~1e10) loses digits."""
+    z, slope = remove_plane(triangulation.unit_points, z)
+    g = minimise(energy_system(triangulation, z, scheme, hessians=h_ref), blend, g_ref - slope)
+    return g + slope, h_ref
+
+
+def remove_plane(points: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(z − plane, (plane_x, plane_y))`` for the least-squares plane through the data."""
+    design = np.column_stack([np.ones(len(points)), points])
+    coef = np.linalg.lstsq(design, z, rcond=None)[0]
+    return z - design @ coef, coef[1:]
 
 
 def minimise(system: "EnergySystem", blend: float, g_ref: np.ndarray, linear: np.ndarray | None = None) -> np.ndarray:

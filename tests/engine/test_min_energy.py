@@ -114,9 +114,7 @@ def test_exact_on_linear_data(seed, n, plane, scheme, blend_reference):
     z = plane[0] + plane[1] * p[:, 0] + plane[2] * p[:, 1]
     g, _ = energy.estimate_min_energy(tri, z, scheme=scheme, blend=blend, reference=reference)
     scale = 1 + max(abs(v) for v in plane)
-    # 1e-6: on random sites the pure energy's K has condition ~1e9-1e10 (slivers), so its
-    # rounding reaches ~1e-7
-    np.testing.assert_allclose(g, np.broadcast_to(plane[1:], g.shape), atol=1e-6 * scale)
+    np.testing.assert_allclose(g, np.broadcast_to(plane[1:], g.shape), atol=1e-9 * scale)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
