@@ -38,10 +38,13 @@ The energy
     *exactly*. ``bezier-c1`` (Goodman & Said) adds the rational term
     :math:`6\,uvw\,N/s` (:func:`engine.bezier.evaluate_bezier_c1`); its second derivatives are
     bounded but not polynomial, so its energy is integrated by a composite rule
-    (``GS_SUBDIVISIONS``² sub-triangles, the degree-2 Strang–Fix rule on each; on random sites
-    and data the energy then agrees with a 4× finer rule to about 5 %, the error coming from the
-    vertices, where the rational term's second derivatives are bounded but discontinuous; the
-    exactness claims below hold for any positive rule).
+    (``GS_SUBDIVISIONS``² sub-triangles, the degree-2 Strang–Fix rule on each). That rule
+    converges slowly at the vertices, where the rational term's second derivatives are bounded
+    but discontinuous: with 4² sub-triangles it *underestimates* the energy of random patches
+    by 15–25 % against a 32² rule (8²: 5–7 %, at 2.5× the cost). The energy here is a smoothness
+    prior, not a quantity reported to the user, and 4² was kept for the cost (it is assembled
+    once per fold of :mod:`engine.selection`); the exactness claims below hold for any positive
+    rule.
 
     :math:`D_{tq}` and :math:`r_{tq}` are not derived by hand: they are read off the project's
     own ``build`` functions, which are linear. The sites are coloured so that the three vertices
@@ -88,6 +91,7 @@ one sparse factorisation of a :math:`2n` system with the Delaunay graph's sparsi
 from __future__ import annotations
 
 import warnings
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -101,9 +105,9 @@ from engine.triangulation import Triangulation
 #: λ of the module docstring: the weight of the reference fit against the energy
 BLEND = 0.3
 #: sub-triangles per side for the composite quadrature of the Goodman–Said energy
-GS_SUBDIVISIONS = 8
+GS_SUBDIVISIONS = 4
 #: triangles per assembly pass
-ENERGY_CHUNK = 2048
+ENERGY_CHUNK = 1024
 SCHEMES = ("bezier-c1", "clough-tocher")
 
 
@@ -235,7 +239,8 @@ def energy_system(triangulation: Triangulation, z: np.ndarray, scheme: str = "be
     n = triangulation.npoints
     triangles = triangulation.triangles
     ntri = len(triangles)
-    hessian_at, weights = _QUADRATURE[scheme](triangulation)
+    rule = _QUADRATURE[scheme](triangulation)
+    weights = rule.weights
     build = {"bezier-c1": bezier.build_bezier_c1, "clough-tocher": bezier.build_clough_tocher}[scheme]
     zero_gradients = build(triangulation, z, np.zeros((n, 2))).ordinates
     colour = colour_sites(triangulation)
@@ -252,17 +257,19 @@ def energy_system(triangulation: Triangulation, z: np.ndarray, scheme: str = "be
     w = np.array([1.0, 2.0, 1.0])
     for start in range(0, ntri, ENERGY_CHUNK):  # chunks bound the (chunk, nq, 3, 6) working set
         rows = slice(start, min(start + ENERGY_CHUNK, ntri))
-        residual = hessian_at(zero_gradients[rows], rows)  # r_tq: (c, nq, 3)
+        maps = rule.maps(rows)  # (c, width, nq, 3)
+        residual = np.einsum("tj,tjqh->tqh", zero_gradients[rows], maps)  # r_tq: (c, nq, 3)
         if hessians is not None:
             residual -= np.asarray(hessians, dtype=float)[triangles[rows]].mean(axis=1)[:, None, :]
         local_colour = colour[triangles[rows]]  # (c, 3), three different colours
         columns = np.zeros(residual.shape + (6,))  # D_tq: (c, nq, 3, 6)
         for c, comp, ordinates in probes:
             hit, slot = np.nonzero(local_colour == c)  # at most one vertex of colour c per triangle
-            columns[hit, :, :, 2 * slot + comp] = hessian_at(ordinates[rows], rows)[hit]
+            columns[hit, :, :, 2 * slot + comp] = np.einsum("tj,tjqh->tqh", ordinates[rows][hit], maps[hit])
         weighted = columns * (weights[rows, :, None, None] * w[:, None])  # w_tq W D_tq
-        element[rows] = np.einsum("tqhi,tqhj->tij", weighted, columns)
-        element_rhs[rows] = np.einsum("tqhi,tqh->ti", weighted, residual)
+        flat = weighted.reshape(len(weighted), -1, 6)  # batched matrix products, not einsum: 5× faster
+        element[rows] = np.matmul(np.swapaxes(flat, 1, 2), columns.reshape(flat.shape))
+        element_rhs[rows] = np.matmul(np.swapaxes(flat, 1, 2), residual.reshape(len(flat), -1, 1))[..., 0]
         element_curvature[rows] = weighted.sum(axis=1).transpose(0, 2, 1) / 3  # Σ_q w W D, / 3 vertices
         constant += float(np.einsum("tq,h,tqh->", weights[rows], w, residual * residual))
     dof = (2 * triangles[:, :, None] + np.arange(2)).reshape(ntri, 6)
@@ -296,63 +303,84 @@ def colour_sites(triangulation: Triangulation) -> np.ndarray:
 # --------------------------------------------------------------------------- Hessians of the nets
 
 
-def _cartesian(partials: np.ndarray, grad: np.ndarray) -> np.ndarray:
-    r""":math:`H = \sum_{ab} F_{ab}\,\nabla\lambda_a \nabla\lambda_b^T` as (Hxx, Hxy, Hyy).
+class HessianRule:
+    """A quadrature rule on every triangle with the linear maps from a net's ordinates to the
+    patch's Hessians at the rule's points.
 
-    ``partials`` (ntri, nq, 3, 3) are the second barycentric partials :math:`F_{ab}`, ``grad``
-    (ntri, 3, 2) the barycentric gradients (any smooth extension of :math:`F` off the plane
-    :math:`\sum\lambda = 1` gives the same :math:`H`, as :math:`\lambda` is affine in x)."""
-    gx, gy = grad[..., 0], grad[..., 1]
-    hxx = np.einsum("tqab,ta,tb->tq", partials, gx, gx)
-    hxy = np.einsum("tqab,ta,tb->tq", partials, gx, gy)
-    hyy = np.einsum("tqab,ta,tb->tq", partials, gy, gy)
-    return np.stack([hxx, hxy, hyy], axis=-1)
+    ``maps(rows)`` gives ``L`` (c, width, nq, 3) for the triangles ``rows``, with
+    ``H[t, q] = Σ_j ordinates[t, j] L[t, j, q]`` as (Hxx, Hxy, Hyy); ``weights`` (ntri, nq) are
+    the rule's weights (area included); calling the rule with ordinates gives the Hessians.
+    """
+
+    def __init__(self, maps: Callable[[slice], np.ndarray], weights: np.ndarray):
+        self.maps = maps
+        self.weights = weights
+
+    def __call__(self, ordinates: np.ndarray, rows: slice = slice(None)) -> np.ndarray:
+        return np.einsum("tj,tjqh->tqh", ordinates, self.maps(rows))
+
+    def __iter__(self):  # unpacks as (rule, weights)
+        return iter((self, self.weights))
 
 
-def _cubic_second_partials(cubic: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    r"""Second barycentric partials of cubics (ntri, 10) at points ``lam`` (nq, 3):
-    :math:`\partial_a\partial_b P = 6\sum_c \lambda_c\, b_{e_a + e_b + e_c}`; (ntri, nq, 3, 3)."""
+def _second_partials(lam: np.ndarray) -> np.ndarray:
+    r"""Second barycentric partials of a cubic per ordinate: (10, nq, 3, 3), since
+    :math:`\partial_a\partial_b P = 6\sum_c \lambda_c\, b_{e_a + e_b + e_c}` at the points
+    ``lam`` (nq, 3) (ordinates in :data:`engine.bezier.CUBIC_INDICES` order)."""
     position = {index: column for column, index in enumerate(bezier.CUBIC_INDICES)}
-    out = np.zeros((len(cubic), len(lam), 3, 3))
+    out = np.zeros((10, len(lam), 3, 3))
     for a in range(3):
-        for b in range(a, 3):
+        for b in range(3):
             for c in range(3):
                 index = [0, 0, 0]
-                for s in (a, b, c):
-                    index[s] += 1
-                term = 6.0 * cubic[:, position[tuple(index)], None] * lam[None, :, c]
-                out[:, :, a, b] += term
-                if b != a:
-                    out[:, :, b, a] += term
+                for slot in (a, b, c):
+                    index[slot] += 1
+                out[position[tuple(index)], :, a, b] += 6.0 * lam[:, c]
     return out
+
+
+def _outer_gradients(grad: np.ndarray) -> np.ndarray:
+    r""":math:`(\nabla\lambda_a \nabla\lambda_b^T)` as (Hxx, Hxy, Hyy) components: (c, 3, 3, 3)
+    from barycentric gradients (c, 3, 2), so that :math:`H = \sum_{ab} F_{ab}\,G_{ab}` (any
+    smooth extension of :math:`F` off :math:`\sum\lambda = 1` gives the same :math:`H`, since
+    :math:`\lambda` is affine in x)."""
+    gx, gy = grad[..., 0], grad[..., 1]
+    return np.stack([gx[:, :, None] * gx[:, None, :], gx[:, :, None] * gy[:, None, :], gy[:, :, None] * gy[:, None, :]],
+                    axis=-1)
+
+
+def _apply(partials: np.ndarray, outer: np.ndarray) -> np.ndarray:
+    """``einsum("jqab,tabh->tjqh")`` as one batched matrix product: (j, q, 3, 3) × (t, 3, 3, 3)."""
+    j, q = partials.shape[:2]
+    return np.matmul(partials.reshape(1, j * q, 9), outer.reshape(len(outer), 9, 3)).reshape(len(outer), j, q, 3)
 
 
 #: edge midpoints of a triangle, in barycentric coordinates: exact for quadratics (weights 1/3)
 _MIDPOINTS = np.array([[0.0, 0.5, 0.5], [0.5, 0.0, 0.5], [0.5, 0.5, 0.0]])
 
 
-def clough_tocher_hessians(triangulation: Triangulation, points: np.ndarray = _MIDPOINTS):
-    r"""``(hessian_at, weights)`` for Clough–Tocher nets: ``hessian_at(ordinates)`` gives the
-    Hessians (ntri, 3·nq, 3) at the points ``points`` (nq, 3) of each micro-triangle's own
-    barycentric coordinates (micro-triangle k = (V_{k+1}, V_{k+2}, centroid)), and ``weights``
-    (ntri, 3·nq) are area/(3 nq), so that with the default edge midpoints the sum
-    :math:`\sum w\,\lVert H\rVert_W^2` is the exact energy."""
+def clough_tocher_hessians(triangulation: Triangulation, points: np.ndarray = _MIDPOINTS) -> HessianRule:
+    r"""The :class:`HessianRule` of Clough–Tocher nets (19 ordinates): the points ``points``
+    (nq, 3) of each micro-triangle's own barycentric coordinates (micro-triangle k =
+    (V_{k+1}, V_{k+2}, centroid); 3·nq points in all), weights area/(3 nq). With the default
+    edge midpoints the rule is exact for the piecewise-linear Hessians: the exact energy."""
     points_xy = triangulation.unit_points[triangulation.triangles]
     grad = bezier.barycentric_gradients(points_xy)
     area = np.abs(bezier._doubled_area(points_xy)) / 2
-    micro_grads = []
-    for k in range(3):
-        A, B = (k + 1) % 3, (k + 2) % 3
-        # P = αA + βB + γV4 with λ_A = α + γ/3, λ_B = β + γ/3, λ_k = γ/3
-        micro_grads.append(np.stack([grad[:, A] - grad[:, k], grad[:, B] - grad[:, k], 3 * grad[:, k]], axis=1))
+    partials = _second_partials(points)
+    nq = len(points)
 
-    def hessian_at(ordinates: np.ndarray, rows: slice = slice(None)) -> np.ndarray:
-        parts = [_cartesian(_cubic_second_partials(ordinates[:, bezier._MICRO[k]], points), micro_grads[k][rows])
-                 for k in range(3)]
-        return np.concatenate(parts, axis=1)
+    def maps(rows: slice) -> np.ndarray:
+        g = grad[rows]
+        out = np.zeros((len(g), 19, 3 * nq, 3))
+        for k in range(3):
+            A, B = (k + 1) % 3, (k + 2) % 3
+            # P = αA + βB + γV4 with λ_A = α + γ/3, λ_B = β + γ/3, λ_k = γ/3
+            micro = np.stack([g[:, A] - g[:, k], g[:, B] - g[:, k], 3 * g[:, k]], axis=1)
+            out[:, bezier._MICRO[k], k * nq : (k + 1) * nq] = _apply(partials, _outer_gradients(micro))
+        return out
 
-    weights = np.repeat(area[:, None] / (3 * len(points)), 3 * len(points), axis=1)
-    return hessian_at, weights
+    return HessianRule(maps, np.repeat(area[:, None] / (3 * nq), 3 * nq, axis=1))
 
 
 def _composite_rule(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
@@ -374,9 +402,9 @@ def _composite_rule(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def bezier_c1_hessians(triangulation: Triangulation, subdivisions: int = GS_SUBDIVISIONS,
-                       points: np.ndarray | None = None):
-    r"""``(hessian_at, weights)`` for Goodman–Said nets at the composite rule's points (or at
-    ``points`` (nq, 3), with equal weights).
+                       points: np.ndarray | None = None) -> HessianRule:
+    r"""The :class:`HessianRule` of Goodman–Said nets (12 ordinates) at the composite rule's
+    points (or at ``points`` (nq, 3), with equal weights).
 
     :math:`P = Q + 6RN` with :math:`Q` the cubic with :math:`b_{111} = 0`, :math:`R = T/s`,
     :math:`T = uvw`, :math:`s = vw + wu + uv`, :math:`N = vw\,b^{(1)} + wu\,b^{(2)} + uv\,b^{(3)}`
@@ -410,16 +438,13 @@ def bezier_c1_hessians(triangulation: Triangulation, subdivisions: int = GS_SUBD
     # ∂_ab(R m_i) for each i: (nq, 3 i, 3 a, 3 b)
     blend = (Rab[:, None] * m[:, :, None, None] + Ra[:, None, :, None] * ma[:, :, None, :]
              + ma[:, :, :, None] * Ra[:, None, None, :] + R[:, None, None, None] * mab[None])
-    cubic_columns = list(range(9))
+    partials = _second_partials(lam)[:9]  # Q: the cubic with b111 = 0
+    outer = _outer_gradients(grad)
 
-    def hessian_at(ordinates: np.ndarray, rows: slice = slice(None)) -> np.ndarray:
-        cubic = np.zeros((len(ordinates), 10))
-        cubic[:, cubic_columns] = ordinates[:, :9]
-        partials = _cubic_second_partials(cubic, lam)
-        partials += 6.0 * np.einsum("ti,qiab->tqab", ordinates[:, 9:12], blend)
-        return _cartesian(partials, grad[rows])
+    def maps(rows: slice) -> np.ndarray:
+        return _apply(np.concatenate([partials, 6.0 * np.swapaxes(blend, 0, 1)]), outer[rows])
 
-    return hessian_at, area[:, None] * rule[None, :]
+    return HessianRule(maps, area[:, None] * rule[None, :])
 
 
 def _monomial_partials(lam: np.ndarray) -> np.ndarray:
