@@ -236,6 +236,176 @@ def scan_crossover(ns, console: Console) -> dict:
     return {"limit": AUTO_GLOBAL_LIMIT, "rows": rows}
 
 
+# --------------------------------------------------------------------------- coarse families (issue 12)
+
+#: the harder functions, on [0, 1]², from the literature: Renka & Brown (1999, ACM TOMS 792,
+#: "Algorithm 792: accuracy tests of ACM algorithms for interpolation of scattered data in the
+#: plane"), their F7, F8 and F10, plus four of the kinds issue 12 names
+HARD_FUNCTIONS = {
+    # Renka & Brown F7: oscillatory, 1.6 periods each way
+    "rb-oscillating": lambda x, y: 2 * np.cos(10 * x) * np.sin(10 * y) + np.sin(10 * x * y),
+    # Renka & Brown F8: ridges along x = 1/2 and y = 1/2
+    "rb-ridges": lambda x, y: (np.exp(-(5 - 10 * x) ** 2 / 2) + 0.75 * np.exp(-(5 - 10 * y) ** 2 / 2)
+                               + 0.75 * np.exp(-(5 - 10 * x) ** 2 / 2) * np.exp(-(5 - 10 * y) ** 2 / 2)),
+    # Renka & Brown F10: damped radial wave
+    "rb-wave": lambda x, y: (np.exp(-0.04 * np.hypot(80 * x - 40, 90 * y - 45))
+                             * np.cos(0.15 * np.hypot(80 * x - 40, 90 * y - 45))),
+    # a steep front (Franke's cliff at more than twice the slope)
+    "front": lambda x, y: np.tanh(20 * (y - x)),
+    # two periods of oscillation each way
+    "waves": lambda x, y: np.cos(4 * np.pi * x) * np.cos(4 * np.pi * y),
+    # a narrow peak, off the sites' centre (width 0.1)
+    "peak": lambda x, y: np.exp(-50 * ((x - 0.35) ** 2 + (y - 0.6) ** 2)),
+    # large curvature at the boundary x = 0 (f_xx = 64 there, 0.02 at x = 1)
+    "boundary": lambda x, y: np.exp(-8 * x),
+}
+
+
+def clustered_sites(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` sites: the square's corners and edge midpoints, the rest in three Gaussian clusters
+    (σ = 0.12, clipped to the square), so the data leave wide gaps between dense patches."""
+    rng = np.random.default_rng(seed)
+    centres = np.array([[0.25, 0.3], [0.7, 0.65], [0.4, 0.8]])
+    k = n - 8
+    pts = np.clip(centres[rng.integers(0, 3, k)] + 0.12 * rng.normal(size=(k, 2)), 0, 1)
+    frame = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0.5, 0], [0.5, 1], [0, 0.5], [1, 0.5]], dtype=float)
+    points = np.vstack([frame, pts])
+    return points[:, 0].copy(), points[:, 1].copy()
+
+
+COARSE_SETS = {
+    "table1 (36)": lambda: engine.datasets.table1(),
+    "halton:64": lambda: engine.datasets.halton(64),
+    "uniform:50 (seed 3)": lambda: engine.datasets.uniform(50, seed=3),
+    "clustered:60": lambda: clustered_sites(60),
+    "halton:100": lambda: engine.datasets.halton(100),
+}
+#: auto's candidates, measured each on its own to check that auto is never far behind the best
+CANDIDATE_ESTIMATORS = ("multiquadric", "min-energy", "energy", "cubic")
+
+
+def coarse_functions() -> dict:
+    """Franke's six (the registry's) and the harder ones above: name -> f(x, y)."""
+    out = {name: f for name, f in engine.functions().items()}
+    out.update(HARD_FUNCTIONS)
+    return out
+
+
+def measure_coarse(console: Console) -> dict:
+    """Every coarse set × function: the default, each of auto's candidates (through a private
+    registry), scipy CT and matplotlib min_E, max and RMS error on the 33 × 33 grid (inside
+    the hull), and build seconds."""
+    import matplotlib.tri as mtri
+    from engine import selection
+
+    registry = engine.registry.build_registry(warn=False)
+    for name in CANDIDATE_ESTIMATORS:
+        registry.estimators[f"candidate {name}"] = engine.DerivativeEstimator(
+            name=f"candidate {name}",
+            estimate=(lambda nm: lambda tri, z: selection._ESTIMATES[nm](selection._Fold(tri, z)))(name))
+    engine.registry.set_default_registry(registry)
+    cases = []
+    try:
+        for spec, make in COARSE_SETS.items():
+            x, y = make()
+            proto = GridProtocol(x, y)
+            mpl_tri = mtri.Triangulation(x, y)
+            for fname, f in coarse_functions().items():
+                z = f(x, y)
+                truth = f(proto.gx, proto.gy)
+                case = {"data": spec, "n": len(x), "function": fname, "errors": {}, "seconds": {}}
+
+                def record(label, values, seconds):
+                    e = proto.errors(values, truth)
+                    case["errors"][label] = {"max": e[0], "rms": e[1]}
+                    case["seconds"][label] = seconds
+
+                for label, est in [("default", None)] + [(c, f"candidate {c}") for c in CANDIDATE_ESTIMATORS]:
+                    started = time.perf_counter()
+                    surf = engine.reconstruct(x, y, z, estimator=est)
+                    seconds = time.perf_counter() - started
+                    record(label, surf.grid(proto.xs, proto.ys), seconds)
+                for ref in ("scipy CT", "mpl min_E"):
+                    started = time.perf_counter()
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        values = reference_grid_values(ref, proto, z, mpl_tri)
+                    record(ref, values, time.perf_counter() - started)
+                tri = engine.triangulation.triangulate(x, y)
+                started = time.perf_counter()
+                case["chosen"] = selection.select_estimator(tri, z)
+                # cv-select's surface is the chosen candidate's (tests/engine/test_selection.py)
+                case["errors"]["cv-select"] = case["errors"][case["chosen"]]
+                case["seconds"]["cv-select"] = time.perf_counter() - started + case["seconds"][case["chosen"]]
+                cases.append(case)
+            console.log(f"coarse {spec} done")
+    finally:
+        engine.registry.set_default_registry(None)
+    return {"cases": cases, "summary": summarise_coarse(cases)}
+
+
+def summarise_coarse(cases: list[dict]) -> dict:
+    """For the default and for cv-select: win rates against both references, median ratio to
+    the better of them, and the worst ratio to the best of the candidates."""
+    out = {}
+    for method in ("default", "cv-select") + CANDIDATE_ESTIMATORS:
+        out[method] = {}
+        for metric in ("max", "rms"):
+            ratios = [c["errors"][method][metric] / min(c["errors"]["scipy CT"][metric], c["errors"]["mpl min_E"][metric])
+                      for c in cases]
+            to_best = [c["errors"][method][metric] / min(c["errors"][k][metric] for k in CANDIDATE_ESTIMATORS)
+                       for c in cases]
+            out[method][metric] = {
+                "wins": int(sum(r < 1 for r in ratios)), "cases": len(cases),
+                "median_ratio": float(np.median(ratios)),
+                "worst_to_best_candidate": float(max(to_best)),
+                "over_1_25": [f"{c['data']} {c['function']}" for c, r in zip(cases, to_best) if r > 1.25],
+            }
+    return out
+
+
+def markdown_coarse(result: dict) -> str:
+    cases, summary = result["cases"], result["summary"]
+    out = ["| data | function | default max | CT max | min_E max | ratio | default RMS | CT RMS | min_E RMS | ratio | default / best candidate (max, RMS) | cv-select chose | its ratio (max, RMS) | build s (default, cv-select, CT, min_E) |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
+    for c in cases:
+        e, sec = c["errors"], c["seconds"]
+        cells = [c["data"], c["function"]]
+        to_best = []
+        for metric in ("max", "rms"):
+            ref = min(e["scipy CT"][metric], e["mpl min_E"][metric])
+            r = e["default"][metric] / ref
+            cells += [_common.fmt(e["default"][metric]), _common.fmt(e["scipy CT"][metric]),
+                      _common.fmt(e["mpl min_E"][metric]), f"**{r:.2f}**" if r < 1 else f"{r:.2f}"]
+            to_best.append(e["default"][metric] / min(e[k][metric] for k in CANDIDATE_ESTIMATORS))
+        cv = [e["cv-select"][m] / min(e["scipy CT"][m], e["mpl min_E"][m]) for m in ("max", "rms")]
+        cells += [f"{to_best[0]:.2f}, {to_best[1]:.2f}", c["chosen"], f"{cv[0]:.2f}, {cv[1]:.2f}",
+                  f"{sec['default']:.3f}, {sec['cv-select']:.2f}, {sec['scipy CT']:.3f}, {sec['mpl min_E']:.3f}"]
+        out.append("| " + " | ".join(cells) + " |")
+    out.append("")
+    out.append("| method | max: wins over both | median ratio | worst / best candidate | RMS: wins over both | median ratio | worst / best candidate |")
+    out.append("|---|---:|---:|---:|---:|---:|---:|")
+    for method, by_metric in summary.items():
+        cells = []
+        for metric in ("max", "rms"):
+            s = by_metric[metric]
+            cells += [f"{s['wins']}/{s['cases']} ({100 * s['wins'] / s['cases']:.0f} %)", f"{s['median_ratio']:.2f}",
+                      f"{s['worst_to_best_candidate']:.2f}"]
+        out.append(f"| {method} | " + " | ".join(cells) + " |")
+    out.append("")
+    for method in ("default", "cv-select"):
+        for metric in ("max", "rms"):
+            over = summary[method][metric]["over_1_25"]
+            out.append(f"- {method}, {metric}: more than 1.25 × the best candidate on {len(over)} cases"
+                       + (f": {', '.join(over)}" if over else ""))
+    return "\n".join(out)
+
+
+def print_coarse(console: Console, result: dict) -> None:
+    console.print("\n[bold]Coarse families (issue 12): default vs scipy CT and matplotlib min_E[/bold]")
+    console.print(markdown_coarse(result))
+
+
 # --------------------------------------------------------------------------- output
 
 
@@ -402,6 +572,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="table1 and halton:100 only; small scans; no large n")
     parser.add_argument("--no-scan", action="store_true", help="skip the neighbour-count scan")
     parser.add_argument("--no-large", action="store_true", help="skip uniform:10000 and uniform:100000")
+    parser.add_argument("--coarse", action="store_true", help="only the coarse families of issue 12 (5 sets x 13 functions)")
     parser.add_argument("--json", metavar="FILE", help="also write all numbers as JSON")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown")
     args = parser.parse_args(argv)
@@ -410,6 +581,14 @@ def main(argv: list[str] | None = None) -> int:
     info = _common.machine_info()
     console.print(f"[bold]bench_accuracy[/bold] {info['date']}: {_common.describe_machine(info)}")
     started = time.perf_counter()
+    if args.coarse:
+        coarse = measure_coarse(console)
+        print_coarse(console, coarse)
+        _common.write_json(args.json, {"machine": info, "grid": GRID, "default": default_label(), "coarse": coarse,
+                                       "seconds": time.perf_counter() - started})
+        if args.markdown:
+            Path(args.markdown).write_text(markdown_coarse(coarse) + "\n")
+        return 0
 
     ests = list(engine.estimators())
     schs = list(engine.schemes())

@@ -23,6 +23,7 @@ from engine.hooks import hookimpl
 from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate_multiquadric
 from engine.types import DerivativeEstimator
 from engine.energy import BLEND as ENERGY_BLEND, estimate_min_energy
+from engine.selection import CANDIDATES, CV_LIMIT, CV_SITES, estimate_selected
 
 
 ESTIMATORS = (
@@ -79,6 +80,15 @@ ESTIMATORS = (
         "patches relative to a local fit's curvature, plus a pull towards that fit's gradients "
         "(multiquadric up to a few hundred sites, cubic above); one sparse SPD solve, exact on quadratics.",
         parameters={"scheme": "bezier-c1", "blend": ENERGY_BLEND, "reference": "local"},
+    ),
+    DerivativeEstimator(
+        name="cv-select",
+        estimate=estimate_selected,
+        label="Cross-validated choice",
+        description="Chooses among multiquadric, min-energy, the pure energy and cubic by the "
+        f"leave-one-out error of the surface at {CV_SITES} isolated interior sites; up to {CV_LIMIT} "
+        "sites, about 0.5 s at 50.",
+        parameters={"candidates": CANDIDATES, "left_out": CV_SITES, "max_sites": CV_LIMIT},
     ),
     DerivativeEstimator(
         name="auto",

@@ -1,0 +1,197 @@
+r"""Choosing the derivative estimator from the data: leave-one-out cross-validation of the surface.
+
+No estimator is best on every coarse data set. The global multiquadric is the most accurate on
+smooth data, but overshoots near cliff-like data, where the minimum-energy gradients stay calm;
+on some node sets the local cubic wins. :func:`estimate_selected` lets the data decide, with
+nothing but the data.
+
+The rule (estimator ``cv-select``)
+    Leave out, one at a time, up to ``CV_SITES`` interior sites (sites that are not vertices of
+    the convex hull, so the hull, and the region the surface covers, does not change; taken
+    evenly along the sites' order on a Morton (Z-order) sort so they are spread over the domain).
+    For each, triangulate the remaining sites, estimate the gradients with every candidate,
+    build the default ``bezier-c1`` surface and evaluate it at the left-out site. A candidate's
+    score is the RMS of these errors; the candidate with the lowest score is used on all the
+    data. Ties go to the earlier candidate in :data:`CANDIDATES`.
+
+    What is cross-validated is the *surface* (estimate and patches together), the quantity the
+    user sees, not the estimator's own interpolant: Rippa's identity (:mod:`engine.multiquadric`)
+    gives the multiquadric's own leave-one-out errors for free, but not the patches' built from
+    its gradients, and those are what is compared with the other candidates.
+
+The candidates (:data:`CANDIDATES`)
+    ``multiquadric`` (global, shape by Rippa's LOO on each reduced set), ``min-energy`` (the
+    energy of the patches relative to the multiquadric's curvature, pulled towards its
+    gradients, :mod:`engine.energy`), ``energy`` (the pure bending energy of the patches:
+    matplotlib's min_E idea on this project's element) and ``cubic`` (Renka's weighted cubic).
+    Within one fold the multiquadric fit and the energy assembly are shared by the candidates
+    that use them.
+
+Cost
+    ``CV_SITES`` + 1 triangulations, multiquadric fits and energy assemblies: about 0.5 s at
+    36–64 sites on one idle core (0.02–0.1 s for the multiquadric alone), growing as n³ with
+    the multiquadric fits; it refuses more than :data:`CV_LIMIT` sites.
+
+Measured (benchmarks/RESULTS.md, "Coarse families"): on 4 node sets × 13 functions the choice
+is *no better than the multiquadric alone* (which is what ``auto`` uses at these sizes): 16
+left-out sites cannot tell apart candidates whose grid errors differ by less than ~30 %, and
+where they differ more (clustered sites) the errors at the sites miss the errors in the gaps.
+So this is the registered estimator ``cv-select``, not the default.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from scipy.spatial import ConvexHull, cKDTree
+
+from engine import bezier
+from engine.derivatives import CUBIC_NEIGHBOURS, estimate_weighted
+from engine.energy import BLEND, energy_system, minimise, remove_plane
+from engine.multiquadric import IllConditionedError, estimate_multiquadric
+from engine.triangulation import Triangulation, triangulate
+
+#: sites left out one at a time (fewer if there are fewer interior sites)
+CV_SITES = 16
+#: the selection refuses more sites than this (its cost grows as n³ with the multiquadric fits)
+CV_LIMIT = 300
+CANDIDATES = ("multiquadric", "min-energy", "energy", "cubic")
+#: which interior sites are left out (cross_validation_sites)
+SPREAD = "isolated"
+
+
+class _Fold:
+    """One data set (all sites, or all but one): the shared pieces the candidates are made of."""
+
+    def __init__(self, triangulation: Triangulation, z: np.ndarray):
+        self.triangulation = triangulation
+        self.z = z
+        self._mq: tuple[np.ndarray, np.ndarray] | None | bool = False
+        self._energy = None
+
+    def multiquadric(self) -> tuple[np.ndarray, np.ndarray] | None:
+        if self._mq is False:
+            try:
+                self._mq = estimate_multiquadric(self.triangulation, self.z)
+            except IllConditionedError:
+                self._mq = None
+        return self._mq
+
+    def energy(self):
+        """``(system, slope)``: the plain energy system of the data with its plane removed."""
+        if self._energy is None:
+            residual, slope = remove_plane(self.triangulation.unit_points, self.z)
+            self._energy = (energy_system(self.triangulation, residual, "bezier-c1"), slope)
+        return self._energy
+
+
+def _multiquadric(fold: _Fold):
+    return fold.multiquadric()
+
+
+def _min_energy(fold: _Fold):
+    mq = fold.multiquadric()
+    if mq is None:
+        return None
+    g_mq, h_mq = mq
+    system, slope = fold.energy()
+    g = minimise(system, BLEND, g_mq - slope, system.linear_for(h_mq)) + slope
+    return g, h_mq
+
+
+def _pure_energy(fold: _Fold):
+    system, slope = fold.energy()
+    return minimise(system, 0.0, np.zeros((fold.triangulation.npoints, 2))) + slope, None
+
+
+def _cubic(fold: _Fold):
+    return estimate_weighted(fold.triangulation, fold.z, k=CUBIC_NEIGHBOURS, degree=3)
+
+
+_ESTIMATES: dict[str, Callable[[_Fold], tuple[np.ndarray, np.ndarray | None] | None]] = {
+    "multiquadric": _multiquadric, "min-energy": _min_energy, "energy": _pure_energy, "cubic": _cubic,
+}
+
+
+def cross_validation_scores(triangulation: Triangulation, z: np.ndarray, candidates=CANDIDATES,
+                            sites: int = CV_SITES, spread: str = SPREAD) -> dict[str, float]:
+    """RMS leave-one-out error of the ``bezier-c1`` surface of each candidate (module docstring);
+    ``inf`` for a candidate that cannot be built on some fold."""
+    z = np.asarray(z, dtype=float)
+    points = triangulation.unit_points
+    left_out = cross_validation_sites(points, sites, spread)
+    squared = {name: [] for name in candidates}
+    keep = np.ones(len(points), dtype=bool)
+    for k in left_out:
+        keep[:] = True
+        keep[k] = False
+        try:
+            reduced = triangulate(points[keep, 0], points[keep, 1])
+        except ValueError:  # the others are collinear or degenerate: this fold says nothing
+            continue
+        fold = _Fold(reduced, z[keep])
+        at = np.column_stack(reduced.normalization.to_unit(points[k : k + 1, 0], points[k : k + 1, 1]))
+        simplex = reduced.delaunay.find_simplex(at, tol=1e-10)
+        if simplex[0] < 0:
+            continue
+        bary = bezier.barycentric(at, reduced.unit_points[reduced.triangles[simplex]])
+        for name in candidates:
+            estimate = _ESTIMATES[name](fold)
+            if estimate is None:
+                squared[name].append(np.inf)
+                continue
+            net = bezier.build_bezier_c1(reduced, fold.z, estimate[0])
+            value = bezier.values_bezier_c1(net, reduced, simplex, bary)[0]
+            squared[name].append((value - z[k]) ** 2)
+    return {name: float(np.sqrt(np.mean(e))) if e else np.inf for name, e in squared.items()}
+
+
+def cross_validation_sites(points: np.ndarray, count: int = CV_SITES, spread: str = SPREAD) -> np.ndarray:
+    """Up to ``count`` interior sites (not hull vertices): with ``spread="isolated"`` those
+    farthest from their nearest neighbour (leaving them out opens the largest holes, where the
+    grid errors are made: in clustered data, sites in the clusters say little), with
+    ``"even"`` every m-th site in order of a space-filling (Morton) sort of the points."""
+    n = len(points)
+    hull = ConvexHull(points).vertices
+    interior = np.setdiff1d(np.arange(n), hull)
+    if len(interior) <= count:
+        return interior
+    if spread == "isolated":
+        distance = cKDTree(points).query(points[interior], k=2)[0][:, 1]
+        return np.sort(interior[np.argsort(-distance, kind="stable")[:count]])
+    lo, span = points.min(axis=0), np.ptp(points, axis=0)
+    cells = np.clip(((points[interior] - lo) / np.where(span > 0, span, 1) * 1023).astype(np.int64), 0, 1023)
+    order = interior[np.argsort(_morton(cells[:, 0], cells[:, 1]), kind="stable")]
+    return order[np.linspace(0, len(order) - 1, count).round().astype(int)]
+
+
+def _morton(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Interleave the bits of two 10-bit integers (Z-order key)."""
+    key = np.zeros_like(i)
+    for bit in range(10):
+        key |= ((i >> bit) & 1) << (2 * bit) | ((j >> bit) & 1) << (2 * bit + 1)
+    return key
+
+
+def select_estimator(triangulation: Triangulation, z: np.ndarray, candidates=CANDIDATES) -> str:
+    """The candidate with the lowest cross-validation score (ties: the earlier one)."""
+    scores = cross_validation_scores(triangulation, z, candidates)
+    best = min(candidates, key=lambda name: scores[name])
+    return best if np.isfinite(scores[best]) else candidates[0]
+
+
+def estimate_selected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Gradients (and Hessians, when the chosen estimator gives them) of the candidate chosen by
+    :func:`select_estimator`, computed on all the data."""
+    z = np.asarray(z, dtype=float)
+    if triangulation.npoints > CV_LIMIT:
+        raise ValueError(
+            f"cv-select rebuilds the surface {CV_SITES} times with a dense multiquadric and is meant "
+            f"for up to {CV_LIMIT} sites; got {triangulation.npoints}. Use 'auto'"
+        )
+    name = select_estimator(triangulation, z)
+    estimate = _ESTIMATES[name](_Fold(triangulation, z))
+    if estimate is None:  # only the multiquadric-based ones can fail, and then they scored inf
+        estimate = _cubic(_Fold(triangulation, z))
+    return estimate
