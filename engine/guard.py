@@ -1,26 +1,20 @@
 """The one check between the engine and plugin code: every registered object is guarded.
 
-A plugin is code we did not write: its test function may return the wrong shape, its estimator
-NaN, its scheme gradients of shape (m,) instead of (m, 2). :func:`guard` wraps each callable of
-a registered object, built-ins included, once, when it is registered; every call then checks
-what came back against the field's :class:`engine.types.Returns` and turns a problem into one
-sentence naming the plugin, the object and the part, e.g.::
+:func:`guard` wraps each callable of a registered object, built-ins included, once, when it is
+registered. Every call then gets the caller's data as read-only views and has what it returns
+checked against the field's :class:`engine.types.Returns` (shapes, types, finiteness); a problem
+is one sentence naming the plugin, the object and the part::
 
     plugin 'my_plugin': estimator 'wobbly' returned gradients of shape (3,); expected (36, 2)
 
-instead of a broadcasting error three calls later. Exceptions raised by plugin code are turned
-the same way: a ``ValueError`` (the documented way to reject input) stays a ``ValueError`` with
-the plugin named in front; anything else, ``SystemExit`` and ``KeyboardInterrupt`` included,
-becomes a :class:`PluginError` (the user's own Ctrl-C is let through, see
-:func:`is_user_interrupt`). The built-ins' own exceptions pass through unchanged: they are the
-engine's messages about the data, not a plugin's fault.
+A plugin's ``ValueError`` (the documented way to reject input) stays a ``ValueError`` with the
+plugin named in front; anything else it raises, ``SystemExit`` and ``KeyboardInterrupt``
+included, becomes a :class:`PluginError` (the user's own Ctrl-C goes through, see
+:func:`is_user_interrupt`). A built-in is not blamed as a plugin: its ``ValueError`` passes
+unchanged and a bad result is a ``ValueError`` about the data.
 
-The data a plugin receives (``z``, gradients) comes as read-only views, so a plugin cannot
-change the caller's arrays. Checking costs a shape comparison and one ``isfinite`` pass a call.
-
-Text a plugin supplies reaches the terminal (labels in menus, exception messages in errors):
-:func:`printable` escapes control and bidirectional-override characters, and names must match
-:data:`NAME_PATTERN`.
+Text a plugin supplies reaches the terminal: :func:`printable` escapes control and
+bidirectional-override characters, and names must match :data:`NAME_PATTERN`.
 """
 
 from __future__ import annotations
@@ -36,6 +30,7 @@ import unicodedata
 from typing import Any, Callable
 
 import numpy as np
+import pluggy
 
 from engine.types import Part, Returns
 
@@ -44,27 +39,20 @@ class PluginError(Exception):
     """A plugin failed to load, raised in a hook, or registered or returned something invalid."""
 
 
-#: What a plugin name and a registered object's name must look like: a letter, then letters,
-#: digits, ``_``, ``.`` or ``-``; at most 64 characters. Such names are safe on a terminal and
-#: usable on the command line (``--functions a,b``).
+#: Plugin names and registered objects' names: a letter, then letters, digits, ``_``, ``.`` or
+#: ``-``; at most 64 characters. Safe on a terminal, usable on the command line (``--functions a,b``).
 NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
 
 
 def name_problem(name: Any) -> str | None:
     """Why ``name`` is not a valid plugin or object name, or ``None`` if it is.
 
-    >>> name_problem("bezier-c1") is None
-    True
     >>> name_problem("two words")
     "name 'two words' is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
     """
     if isinstance(name, str) and NAME_PATTERN.fullmatch(name):
         return None
-    shown = printable(repr(name)[:80])
-    return f"name {shown} is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
-
-
-_UNSAFE_CATEGORIES = {"Cc", "Cf", "Zl", "Zp"}  # controls, format (bidi overrides), line breaks
+    return f"name {printable(repr(name)[:80])} is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
 
 
 def printable(text: str) -> str:
@@ -75,45 +63,26 @@ def printable(text: str) -> str:
     """
     if text.isprintable():
         return text
-    return "".join(
-        (f"\\x{ord(ch):02x}" if ord(ch) < 0x100 else f"\\u{ord(ch):04x}")
-        if unicodedata.category(ch) in _UNSAFE_CATEGORIES else ch
-        for ch in text
-    )
+    return "".join((f"\\x{ord(ch):02x}" if ord(ch) < 0x100 else f"\\u{ord(ch):04x}")
+                   if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") else ch for ch in text)
 
 
-# ----------------------------------------------------------------------------------------------
-# describing exceptions
+_NOT_PLUGIN_CODE = (os.path.dirname(__file__) + os.sep, os.path.dirname(pluggy.__file__) + os.sep)
+_STDLIB = sysconfig.get_paths()["stdlib"] + os.sep
+_SITE = tuple(sysconfig.get_paths()[key] + os.sep for key in ("purelib", "platlib"))
 
 
 def describe_exception(exc: BaseException) -> str:
     """``"ZeroDivisionError: division by zero (at plugin.py:12)"``: type, message, and the
-    innermost frame of plugin code, so its author knows where to look without a traceback."""
-    text = printable(f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__)
-    if isinstance(exc, SyntaxError):
-        return text  # its message already carries file and line
-    frames = [frame for frame in traceback.extract_tb(exc.__traceback__) if _is_plugin_frame(frame.filename)]
-    if not frames:
-        return text
-    last = frames[-1]
-    return printable(f"{text} (at {os.path.basename(last.filename)}:{last.lineno})")
-
-
-_STDLIB = sysconfig.get_paths()["stdlib"] + os.sep
-_SITE = tuple({sysconfig.get_paths()[key] + os.sep for key in ("purelib", "platlib")})
-_HOST = os.path.dirname(os.path.abspath(__file__)) + os.sep
-_PLUGGY = os.path.dirname(os.path.abspath(__import__("pluggy").__file__)) + os.sep
-
-
-def _is_plugin_frame(filename: str) -> bool:
-    """Frames worth pointing a plugin author at: not ``<frozen ...>``, the stdlib, pluggy or
-    the engine itself."""
-    if filename.startswith("<"):
-        return False
-    path = os.path.abspath(filename)
-    if path.startswith((_HOST, _PLUGGY)):
-        return False
-    return path.startswith(_SITE) or not path.startswith(_STDLIB)  # site-packages lies inside stdlib
+    innermost frame of plugin code (not the engine, pluggy or the stdlib), so its author knows
+    where to look without a traceback."""
+    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if not f.filename.startswith("<")
+              and not os.path.abspath(f.filename).startswith(_NOT_PLUGIN_CODE)
+              and (f.filename.startswith(_SITE) or not f.filename.startswith(_STDLIB))]
+    if frames and not isinstance(exc, SyntaxError):  # a SyntaxError's message has file and line
+        text += f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})"
+    return printable(text)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -121,7 +90,7 @@ def _is_plugin_frame(filename: str) -> bool:
 
 
 class UserInterrupt(KeyboardInterrupt):
-    """The ``KeyboardInterrupt`` a real SIGINT raises once :func:`watch_user_interrupts` ran."""
+    """What a real SIGINT raises once :func:`watch_user_interrupts` ran."""
 
 
 def _sigint(signum: int, frame: Any) -> None:
@@ -129,67 +98,62 @@ def _sigint(signum: int, frame: Any) -> None:
 
 
 def watch_user_interrupts() -> None:
-    """Make Ctrl-C raise :class:`UserInterrupt`, so it can be told from a plugin's own
-    ``raise KeyboardInterrupt``. Only replaces Python's default handler, only from the main
-    thread; behaves exactly like it otherwise (a ``KeyboardInterrupt`` all the same)."""
+    """Make Ctrl-C raise :class:`UserInterrupt` (still a ``KeyboardInterrupt``), so it can be told
+    from a plugin's own ``raise KeyboardInterrupt``. Replaces only Python's default handler."""
     if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _sigint)
 
 
 def is_user_interrupt(exc: BaseException) -> bool:
-    """Whether ``exc`` is the user's Ctrl-C (to be let through), not a plugin's doing.
-
-    A ``KeyboardInterrupt`` outside the main thread is always a plugin's (signals reach only the
-    main thread); in it, the user's once :func:`watch_user_interrupts` installed its handler,
-    and, if someone else installed theirs, any (never swallow a Ctrl-C we cannot tell apart).
-    """
-    if not isinstance(exc, KeyboardInterrupt) or threading.current_thread() is not threading.main_thread():
-        return False
-    return isinstance(exc, UserInterrupt) or signal.getsignal(signal.SIGINT) is not _sigint
+    """Whether ``exc`` is the user's Ctrl-C: in the main thread (signals reach no other), and a
+    :class:`UserInterrupt`, or any ``KeyboardInterrupt`` if someone else handles SIGINT (never
+    swallow a Ctrl-C we cannot tell apart)."""
+    return (isinstance(exc, KeyboardInterrupt) and threading.current_thread() is threading.main_thread()
+            and (isinstance(exc, UserInterrupt) or signal.getsignal(signal.SIGINT) is not _sigint))
 
 
 # ----------------------------------------------------------------------------------------------
-# checking what a call returned
+# checking one call
 
 
-def _numbers(what: str, part: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        array = np.asarray(value)
-        if array.dtype.kind not in "c":  # complex data stays complex; everything else is float
-            array = array.astype(float, copy=False)
-    except (TypeError, ValueError):
-        raise PluginError(f"{what} returned {part} of type {type(value).__name__}; expected an array of shape {shape}") from None
-    return array
+def _array(value: Any) -> np.ndarray:
+    """Float, or complex if complex (complex data stays complex); raises on non-numbers."""
+    array = np.asarray(value)
+    return array if array.dtype.kind == "c" else array.astype(float, copy=False)
+
+
+def _readonly(value: Any) -> Any:
+    if value is None:
+        return None
+    view = _array(value).view()
+    view.flags.writeable = False
+    return view
+
+
+def _expected(part: Part, lead: tuple[int, ...]) -> tuple[int, ...]:
+    return lead if part.columns is None else (*lead, part.columns)
 
 
 def _check_part(what: str, part: Part, value: Any, lead: tuple[int, ...], hint: str) -> np.ndarray | None:
     if value is None and part.optional:
         return None
-    shape = lead if part.columns is None else (*lead, part.columns)
-    array = _numbers(what, part.name, value, shape)
+    shape = _expected(part, lead)
+    try:
+        array = _array(value)
+    except (TypeError, ValueError):
+        raise PluginError(f"{what} returned {part.name} of type {type(value).__name__}; expected an array of shape {shape}") from None
     if array.shape != shape:
         raise PluginError(f"{what} returned {part.name} of shape {array.shape}; expected {shape}{hint}")
-    if part.finite:
-        bad = ~np.isfinite(array)
-        if bad.any():
-            rows = np.flatnonzero(bad.any(axis=-1)) if array.ndim > 1 else np.flatnonzero(bad)
-            raise PluginError(
-                f"{what} returned {int(bad.sum())} non-finite {part.name} value(s) (NaN or inf), first at index "
-                f"{int(rows[0])}; every value must be finite"
-            )
+    bad = ~np.isfinite(array) if part.finite else None
+    if bad is not None and bad.any():
+        first = np.flatnonzero(bad.any(axis=-1) if array.ndim > 1 else bad)[0]
+        raise PluginError(f"{what} returned {int(bad.sum())} non-finite {part.name} value(s) (NaN or inf), "
+                          f"first at index {first}; every value must be finite")
     return array
 
 
-def _describe(value: Any) -> str:
-    if isinstance(value, np.ndarray):
-        return f"an array of shape {value.shape}"
-    if isinstance(value, (tuple, list)):
-        return f"a {type(value).__name__} of length {len(value)}"
-    return f"a {type(value).__name__}"
-
-
 def check_result(what: str, returns: Returns, result: Any, args: tuple) -> Any:
-    """``result`` checked against ``returns`` for a call with positional ``args``: float (or
+    """``result`` of a call with positional ``args``, checked against ``returns``: float (or
     complex) arrays of the contract's shapes, or :class:`PluginError` naming ``what``."""
     if returns.parts is None:
         return result
@@ -197,36 +161,18 @@ def check_result(what: str, returns: Returns, result: Any, args: tuple) -> Any:
     if len(returns.parts) == 1:
         return _check_part(what, returns.parts[0], result, lead, returns.hint)
     if not isinstance(result, (tuple, list)) or len(result) != len(returns.parts):
-        expected = ", ".join(
-            f"{p.name} {lead if p.columns is None else (*lead, p.columns)}" + (" or None" if p.optional else "")
-            for p in returns.parts
-        )
-        raise PluginError(f"{what} returned {_describe(result)}; expected a tuple ({expected})")
+        got = f"a {type(result).__name__}" + (f" of length {len(result)}" if isinstance(result, (tuple, list)) else "")
+        if isinstance(result, np.ndarray):
+            got = f"an array of shape {result.shape}"
+        expected = ", ".join(f"{p.name} {_expected(p, lead)}" + (" or None" if p.optional else "") for p in returns.parts)
+        raise PluginError(f"{what} returned {got}; expected a tuple ({expected})")
     return tuple(_check_part(what, p, v, lead, returns.hint) for p, v in zip(returns.parts, result))
-
-
-# ----------------------------------------------------------------------------------------------
-# the guard
-
-
-def _readonly(value: Any) -> Any:
-    if value is None:
-        return None
-    view = np.asarray(value)
-    if view.dtype.kind not in "c":
-        view = view.astype(float, copy=False)
-    view = view.view()
-    view.flags.writeable = False
-    return view
 
 
 @dataclasses.dataclass(frozen=True)
 class Guarded:
-    """A plugin callable that checks every call and names its plugin when something is wrong.
-
-    A module-level class rather than a closure, so a guarded object can still be pickled when
-    its callable can (to worker processes).
-    """
+    """A plugin callable that checks every call (module docstring). A module-level class, not
+    a closure, so a guarded object pickles (to worker processes) when its callable does."""
 
     function: Callable[..., Any]
     what: str  # "plugin 'p': scheme 's' (evaluate)"
@@ -234,17 +180,18 @@ class Guarded:
     builtin: bool = False
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        if self.returns.readonly:
-            args = tuple(_readonly(a) if i in self.returns.readonly else a for i, a in enumerate(args))
+        args = tuple(_readonly(a) if i in self.returns.readonly else a for i, a in enumerate(args))
         try:
             result = self.function(*args, **kwargs)
-        except PluginError:
+        except (PluginError, UserInterrupt):
             raise
-        except BaseException as exc:
-            if self.builtin or is_user_interrupt(exc):
+        except ValueError as exc:
+            if self.builtin:
                 raise
-            if isinstance(exc, ValueError):
-                raise ValueError(printable(f"{self.what}: {exc}")) from exc
+            raise ValueError(printable(f"{self.what}: {exc}")) from exc
+        except BaseException as exc:
+            if is_user_interrupt(exc) or (self.builtin and not isinstance(exc, Exception)):
+                raise
             raise PluginError(f"{self.what} raised {describe_exception(exc)}") from exc
         try:
             return check_result(self.what, self.returns, result, args)
@@ -254,13 +201,17 @@ class Guarded:
             raise
 
 
+# ----------------------------------------------------------------------------------------------
+# at registration
+
+
 def contracts(obj: Any) -> dict[str, Returns]:
     """The callable fields of a registrable object and their contracts."""
     return {f.name: f.metadata["returns"] for f in dataclasses.fields(obj) if "returns" in f.metadata}
 
 
 def registration_problem(obj: Any) -> str | None:
-    """Why ``obj`` (already of a registrable type) cannot be registered, or ``None``.
+    """Why ``obj`` (of a registrable type) cannot be registered, or ``None``.
 
     >>> from engine.types import TestFunction
     >>> registration_problem(TestFunction(name="nf", f=3))
@@ -269,59 +220,48 @@ def registration_problem(obj: Any) -> str | None:
     problem = name_problem(obj.name)
     if problem is not None:
         return problem
-    defaults = {f.name: f.default for f in dataclasses.fields(obj)}
+    optional = {f.name: f.default is None for f in dataclasses.fields(obj)}
     for name in contracts(obj):
-        fn, optional = getattr(obj, name), defaults[name] is None
-        if fn is None and optional:
-            continue
-        if not callable(fn):
-            return f"{obj.name!r}: {name} must be callable{' or None' if optional else ''}, got {type(fn).__name__}"
-    for text_field in ("label", "description"):
-        value = getattr(obj, text_field, None)
-        if value is not None and not isinstance(value, str):
-            return f"{obj.name!r}: {text_field} must be a string, got {type(value).__name__}"
+        fn = getattr(obj, name)
+        if not callable(fn) and not (fn is None and optional[name]):
+            return f"{obj.name!r}: {name} must be callable{' or None' if optional[name] else ''}, got {type(fn).__name__}"
+    for name in ("label", "description"):
+        if not isinstance(getattr(obj, name, None), (str, type(None))):
+            return f"{obj.name!r}: {name} must be a string, got {type(getattr(obj, name)).__name__}"
     invalid = obj.invalid()
     return None if invalid is None else f"{obj.name!r}: {invalid}"
 
 
 def guard(obj: Any, plugin: str | None, *, builtin: bool = False) -> Any:
-    """A copy of a registrable object whose callables check every call (module docstring) and
-    whose label and description are safe to print.
+    """A copy of ``obj`` whose callables check every call and whose texts are safe to print.
 
     Parameters
     ----------
     obj : TestFunction, DerivativeEstimator or PatchScheme
-        What a plugin registered (see :func:`registration_problem` first).
+        What a plugin registered (checked by :func:`registration_problem` first).
     plugin : str or None
         The plugin that registered it, named in every message.
     builtin : bool
-        A built-in's exceptions pass through unchanged, and a bad result is a ``ValueError``
-        (about the data), not a :class:`PluginError`.
+        Whether it is a built-in's: then not blamed as a plugin (module docstring).
 
     Returns
     -------
     object
-        A copy of ``obj`` with each callable field wrapped in a :class:`Guarded`.
+        A copy of ``obj``, each callable field wrapped in a :class:`Guarded`.
 
     Examples
     --------
     >>> from engine.types import TestFunction
-    >>> tf = guard(TestFunction(name="bad", f=lambda x, y: 1.0), "p")
-    >>> tf(np.zeros(3), np.zeros(3))
+    >>> guard(TestFunction(name="bad", f=lambda x, y: 1.0), "p")(np.zeros(3), np.zeros(3))
     Traceback (most recent call last):
     ...
     engine.guard.PluginError: plugin 'p': test function 'bad' returned values of shape (); expected (3,) (one value per input point: write a constant as 0 * x + c)
     """
-    thing = f"{obj.noun} {obj.name!r}"
-    prefix = f"plugin {plugin!r}: {thing}" if plugin and not builtin else thing
-    changes: dict[str, Any] = {}
-    for name, returns in contracts(obj).items():
-        fn = getattr(obj, name)
-        if fn is not None:
-            what = f"{prefix} ({returns.role})" if returns.role else prefix
-            changes[name] = Guarded(fn, what, returns, builtin)
-    for text_field in ("label", "description"):
-        value = getattr(obj, text_field, None)
-        if isinstance(value, str):
-            changes[text_field] = printable(value)
+    prefix = f"{obj.noun} {obj.name!r}" if builtin or not plugin else f"plugin {plugin!r}: {obj.noun} {obj.name!r}"
+    changes: dict[str, Any] = {
+        name: Guarded(getattr(obj, name), f"{prefix} ({returns.role})" if returns.role else prefix, returns, builtin)
+        for name, returns in contracts(obj).items() if getattr(obj, name) is not None
+    }
+    changes.update({name: printable(getattr(obj, name)) for name in ("label", "description")
+                    if isinstance(getattr(obj, name, None), str)})
     return dataclasses.replace(obj, **changes)

@@ -1,34 +1,20 @@
-"""The plugin host: pluggy finds, blocks, loads and calls the plugins; this module records who
-registered what and keeps a broken plugin from taking the others (or the program) down.
+"""The plugin host: pluggy loads, blocks, checks and calls the plugins; this module records who
+registered what and keeps a broken plugin from taking the others, or the program, down.
 
-Plugins come from these places, and only these (plugins run code, so nothing is ever picked up
-from the current directory implicitly):
+Plugins come from these places only (nothing is picked up from the current directory): the
+built-ins, entry points of the group ``bezsurf.builtins`` (declared in bezsurf's
+``pyproject.toml``; the engine never names the ``plugins`` package); installed distributions'
+entry points of the group ``bezsurf``; the files in ``BEZSURF_PLUGINS``; ``--plugin FILE``.
 
-1. the built-ins, entry points of the group ``bezsurf.builtins`` (the ``plugins`` package
-   declares its modules there in bezsurf's ``pyproject.toml``; the engine never names them);
-2. installed distributions exposing entry points of the group ``bezsurf``;
-3. files listed in ``BEZSURF_PLUGINS`` (``os.pathsep``-separated);
-4. files named on the command line, ``bezsurf --plugin FILE`` (see :func:`configure`).
-
-Entry points are loaded by pluggy (``load_setuptools_entrypoints``, one name at a time so one
-that fails does not stop the rest), blocked by pluggy (``set_blocked``: ``BEZSURF_DISABLE_PLUGINS``
-names a plugin by its entry-point or distribution name, a file by its stem or path; built-ins
-cannot be blocked), checked by pluggy (``check_pending``: a hook implementation with no such
-hook) and called by pluggy: each hook once per plugin, through
-``pm.subset_hook_caller(hook, remove_plugins=<the others>)``, with a ``register`` callback bound
-to that plugin. That callback is the one path of attribution (:meth:`Registry.owner`), and
-calling per plugin keeps a plugin that raises from stopping the others. Every object registered,
-built-ins included, is stored wrapped by :func:`engine.guard.guard`, the one check of what
-plugins return.
-
-Loading is lazy: nothing is imported until something asks (``engine.functions()``,
-``reconstruct``, ``bezsurf plugins``), and a hook runs the first time its kind is needed. Plugin
-code (an import, a hook) runs on a daemon thread for at most ``BEZSURF_PLUGIN_TIMEOUT`` seconds
-(default :data:`DEFAULT_TIMEOUT`); one that takes longer is reported and abandoned, so a plugin
-that hangs cannot hang the program. Anything plugin code raises, ``SystemExit`` and
-``KeyboardInterrupt`` included, is a problem of that plugin: recorded in
-:attr:`Registry.problems` (and on its :class:`PluginInfo`) and passed to ``on_problem`` (by
-default emitted as a :class:`PluginWarning`).
+pluggy loads the entry points (``load_setuptools_entrypoints``, one name at a time so one that
+fails does not stop the rest), blocks what ``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``),
+refuses hook implementations without a hook (``check_pending``) and calls each hook once per
+plugin (``subset_hook_caller``) with a ``register`` callback bound to that plugin: the one path
+of attribution (:meth:`Registry.owner`). Every registered object is stored guarded
+(:func:`engine.guard.guard`). Loading is lazy (a hook runs when its kind is first needed), and
+plugin code runs on a daemon thread for at most ``BEZSURF_PLUGIN_TIMEOUT`` seconds. Whatever
+plugin code raises, ``SystemExit`` included, is a problem of that plugin: in
+:attr:`Registry.problems`, on its :class:`PluginInfo`, and passed to ``on_problem``.
 """
 
 from __future__ import annotations
@@ -338,25 +324,20 @@ class Registry:
                           version=None if builtin or ep.dist is None else printable(ep.dist.version),
                           builtin=builtin, origin="built-in" if builtin else "entry point",
                           distribution=None if builtin else dist and printable(dist))
-        bad_name = name_problem(ep.name)
-        if bad_name is not None:
-            info.name, info.status = f"{info.name} ({info.distribution})", "failed"
+        refusal = name_problem(ep.name)
+        if refusal is None and ep.name in self._infos:
+            refusal = f"name {ep.name!r} is already taken by {self._infos[ep.name].source}"
+        if refusal is not None:  # listed under a name of its own
+            info.name = f"{info.name} ({info.distribution})"
             self._infos[info.name] = info
-            self._note(info.name, f"entry point {printable(ep.value)}: plugin {bad_name}; not loaded")
-            return
+            return self._fail(info, f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
         if self._blocker.matches(ep.name, dist):
-            if builtin:
-                self._note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
-            else:
+            if not builtin:
                 self._pm.set_blocked(ep.name)
                 info.status = "disabled"
                 self._infos[ep.name] = info
                 return
-        if ep.name in self._infos:
-            info.name, info.status = f"{ep.name} ({info.distribution})", "failed"
-            self._infos[info.name] = info
-            self._note(info.name, f"plugin name {ep.name!r} is already taken by {self._infos[ep.name].source}; not loaded")
-            return
+            self._note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
         self._infos[ep.name] = info
         status, result = self._run(lambda: self._pm.load_setuptools_entrypoints(group, name=ep.name))
         if status == "timeout":
@@ -568,30 +549,23 @@ def _import_file(path: Path) -> ModuleType:
 # the environment and the process-wide registry
 
 
-def environment_files(environ: Mapping[str, str] | None = None) -> list[PluginFile]:
-    """The plugin files named in ``BEZSURF_PLUGINS`` (``os.pathsep``-separated)."""
+def _environment(environ: Mapping[str, str] | None) -> tuple[list[PluginFile], list[str]]:
+    """The files in ``BEZSURF_PLUGINS`` (``os.pathsep``-separated) and the names in
+    ``BEZSURF_DISABLE_PLUGINS`` (comma-separated)."""
     env = os.environ if environ is None else environ
-    return [PluginFile(p, origin=ENV_PLUGINS) for p in env.get(ENV_PLUGINS, "").split(os.pathsep) if p.strip()]
+    files = [PluginFile(p, origin=ENV_PLUGINS) for p in env.get(ENV_PLUGINS, "").split(os.pathsep) if p.strip()]
+    return files, [n.strip() for n in env.get(ENV_DISABLE, "").split(",") if n.strip()]
 
 
-def environment_disabled(environ: Mapping[str, str] | None = None) -> list[str]:
-    """The plugin names in ``BEZSURF_DISABLE_PLUGINS`` (comma-separated)."""
-    env = os.environ if environ is None else environ
-    return [n.strip() for n in env.get(ENV_DISABLE, "").split(",") if n.strip()]
-
-
-def _environment_timeout(note: Callable[[str | None, str], None], environ: Mapping[str, str] | None = None) -> float:
-    text = (os.environ if environ is None else environ).get(ENV_TIMEOUT, "").strip()
-    if not text:
-        return DEFAULT_TIMEOUT
+def _environment_timeout(note: Callable[[str | None, str], None]) -> float:
+    text = os.environ.get(ENV_TIMEOUT, "").strip()
     try:
-        value = float(text)
+        if not text or 0 < float(text) < float("inf"):
+            return float(text or DEFAULT_TIMEOUT)
     except ValueError:
-        value = float("nan")
-    if not 0 < value < float("inf"):
-        note(None, f"{ENV_TIMEOUT}={text!r} is not a positive number of seconds; using {DEFAULT_TIMEOUT:g}")
-        return DEFAULT_TIMEOUT
-    return value
+        pass
+    note(None, f"{ENV_TIMEOUT}={text!r} is not a positive number of seconds; using {DEFAULT_TIMEOUT:g}")
+    return DEFAULT_TIMEOUT
 
 
 def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry_points: bool = True,
@@ -623,24 +597,18 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     go to ``on_problem`` (the CLI prints ``bezsurf: warning: ...``), or become :class:`PluginWarning`.
     """
     watch_user_interrupts()
-    files = [*environment_files(environ), *(PluginFile(os.fspath(p), ORIGIN_COMMAND_LINE) for p in paths)]
-    registry = Registry(files=files, disabled=environment_disabled(environ), on_problem=on_problem,
-                        timeout=_environment_timeout(lambda plugin, text: None, environ) if environ is not None else None)
+    files, disabled = _environment(environ)
+    files += [PluginFile(os.fspath(p), ORIGIN_COMMAND_LINE) for p in paths]
+    registry = Registry(files=files, disabled=disabled, on_problem=(held := []).append if paths else on_problem)
     set_default_registry(registry)
     if not paths:
         return registry
-    held: list[str] = []
-    registry.on_problem = held.append
     registry.load_all()
     registry.on_problem = on_problem
     fatal = registry.requested_problems() if strict else []
     for text in held:
-        if text in fatal:
-            continue  # in the error raised below; don't print it twice
-        if on_problem is not None:
-            on_problem(text)
-        else:
-            warnings.warn(text, PluginWarning, stacklevel=2)
+        if text not in fatal:  # the fatal ones are in the error raised below
+            warnings.warn(text, PluginWarning, stacklevel=2) if on_problem is None else on_problem(text)
     if fatal:
         raise PluginError("; ".join(fatal))
     return registry
@@ -655,7 +623,8 @@ def default_registry() -> Registry:
     global _default
     with _default_lock:
         if _default is None:
-            _default = Registry(files=environment_files(), disabled=environment_disabled())
+            files, disabled = _environment(None)
+            _default = Registry(files=files, disabled=disabled)
         return _default
 
 

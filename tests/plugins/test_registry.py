@@ -815,6 +815,10 @@ def test_built_ins_are_guarded_too_but_their_failures_are_about_the_data_not_a_p
     with pytest.raises(ValueError, match=r"^scheme 'nan' \(evaluate\) returned 2 non-finite values value\(s\)") as caught:
         guarded.evaluate(None, None, np.array([0, 1]), np.zeros((2, 3)))
     assert not isinstance(caught.value, PluginError)
+    broken = guard(engine.PatchScheme(name="broken", build=lambda t, z, g: 1 / 0, evaluate=lambda *a: None),
+                   "plugins.schemes", builtin=True)
+    with pytest.raises(PluginError, match=r"^scheme 'broken' \(build\) raised ZeroDivisionError"):
+        broken.build(None, np.zeros(3), np.zeros((3, 2)))
 
 
 # ----------------------------------------------------------------------------------------------
