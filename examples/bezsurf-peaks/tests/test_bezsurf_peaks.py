@@ -1,18 +1,22 @@
-"""How a plugin tests itself: build a registry holding the plugin, install it, reset it after.
+"""How a plugin tests itself: a registry of the built-ins and this plugin, installed as the
+process-wide one for the test and reset after.
 
 Run with ``pytest`` from this directory once bezsurf and this package are installed
 (``pip install -e .``). bezsurf's own test-suite runs these too (tests/plugins/test_example_package.py).
+A private registry (``entry_points=False``) because the installed entry point has already
+registered this very module on the default one.
 """
 
 import numpy as np
 
 import bezsurf_peaks
 import engine
-from engine.registry import build_registry, set_default_registry
+from engine.registry import Registry, set_default_registry
 
 
-def registry_with_plugin():
-    registry = build_registry([("peaks", bezsurf_peaks, "test")], entry_points=False)
+def registry_with_plugin() -> Registry:
+    registry = Registry(entry_points=False)
+    registry.register(bezsurf_peaks, "peaks")
     assert registry.problems == []
     return registry
 
