@@ -122,23 +122,22 @@ class Locator:
             corners = self.points[self.triangles[current]]
             b = barycentric(px[active], py[active], corners)
             worst = np.argmin(b, axis=1)
-            # Beyond a hull edge's line, a point is outside the convex hull by at least its
-            # distance to that line (the hull is convex): more than the tolerance is outside
-            # whatever the barycentric tolerance says (a thin boundary triangle), less is a
-            # candidate for the closed hull, settled by snap_to_hull.
+            # Beyond a hull edge, a point is outside the triangulation, or on it within the
+            # tolerance: decided after the walk (_closed_hull). Inside a thin boundary triangle by
+            # the barycentric tolerance but farther than the hull tolerance beyond its hull edge
+            # counts as beyond too, so the two tolerances never disagree.
             beyond = (b < 0) & (self.neighbors[current] < 0)
             flagged = np.flatnonzero(beyond.any(axis=1))
-            distance = np.zeros(len(active))
+            too_far = np.zeros(len(active), dtype=bool)
             if len(flagged):
                 gap = np.where(beyond[flagged], -b[flagged], 0.0) * _heights(corners[flagged])
-                distance[flagged] = gap.max(axis=1)
-            too_far = distance > self.tolerance
+                too_far[flagged] = gap.max(axis=1) > self.tolerance
             inside = (b[np.arange(len(active)), worst] >= -EPS) & ~too_far
             simplex[active[inside]] = current[inside]
             bary[active[inside]] = b[inside]
             across = self.neighbors[current, worst]
-            beyond_hull = (beyond & (b < -EPS)).any(axis=1) & ~inside | too_far
-            near_hull.append(active[beyond_hull & ~too_far])
+            beyond_hull = ((beyond & (b < -EPS)).any(axis=1) & ~inside) | too_far
+            near_hull.append(active[beyond_hull])
             walking = ~inside & ~beyond_hull
             active, current = active[walking], across[walking]
         if len(active):  # pathological rounding: let Qhull's robust search settle the rest
@@ -149,10 +148,33 @@ class Locator:
             near_hull.append(active[~ok])
         if near_hull:
             candidates = np.concatenate(near_hull)
+            candidates = candidates[self._within_hull_lines(px[candidates], py[candidates])]
             if len(candidates):
                 t, coordinates = self.snap_to_hull(px[candidates], py[candidates])
                 simplex[candidates], bary[candidates] = t, coordinates
         return simplex, bary
+
+    @cached_property
+    def _hull_lines(self) -> np.ndarray:
+        """(h, 3) outward unit normals and offsets of the convex hull's edges (Qhull's
+        ``ConvexHull``, which merges collinear sites: its edges are convex, unlike the chain of
+        tiny triangulation edges along sites on a line, whose lines rounding tilts)."""
+        from scipy.spatial import ConvexHull
+
+        return ConvexHull(self.points).equations
+
+    def _within_hull_lines(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Which points are within :attr:`tolerance` of the inner side of every hull line: a
+        cheap bound (the distance to a convex polygon is at least the largest of these) that
+        leaves :meth:`snap_to_hull` only the points that may be on the closed hull."""
+        lines = self._hull_lines
+        keep = np.empty(len(px), dtype=bool)
+        step = max(1, SNAP_CHUNK // len(lines))
+        for start in range(0, len(px), step):
+            rows = slice(start, start + step)
+            signed = np.outer(px[rows], lines[:, 0]) + np.outer(py[rows], lines[:, 1]) + lines[:, 2]
+            keep[rows] = signed.max(axis=1) <= self.tolerance
+        return keep
 
     @cached_property
     def _hull_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -200,11 +200,33 @@ def triangulate_sites(sites: Sites) -> Triangulation:
             f"(index ~ nearest site: {pairs}); merge or remove them"
         )
     _check_separation(delaunay)
+    _check_flat(delaunay)
     return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
 
 
 #: sites closer than this (relative to the extent of the data) are near-duplicates
 MIN_SEPARATION = 1e-9
+
+
+#: a triangle whose doubled area is below this × its longest edge² is flat (collinear corners
+#: to within rounding): Qhull emits such triangles for sites on a line at the hull
+FLAT_AREA = 64 * np.finfo(float).eps
+
+
+def _check_flat(delaunay: Delaunay) -> None:
+    """Reject a triangulation with a flat triangle, naming its corners: no patch can be built
+    over zero area (its barycentric gradients are infinite)."""
+    corners = delaunay.points[delaunay.simplices]
+    e1, e2, e3 = (corners[:, (k + 1) % 3] - corners[:, k] for k in range(3))
+    doubled = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    longest = np.maximum.reduce([np.einsum("ij,ij->i", e, e) for e in (e1, e2, e3)])
+    flat = np.flatnonzero(doubled <= FLAT_AREA * longest)
+    if len(flat):
+        a, b, c = (int(i) for i in delaunay.simplices[flat[0]])
+        raise ValueError(
+            f"sites {a}, {b} and {c} are collinear to within rounding, and the triangulation joins them "
+            f"into a flat triangle ({len(flat)} such triangle(s)): remove the middle one or perturb them"
+        )
 
 
 def _check_separation(delaunay: Delaunay) -> None:

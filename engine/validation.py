@@ -119,6 +119,33 @@ def check_not_collinear(x: np.ndarray, y: np.ndarray) -> None:
         )
 
 
+def check_scales(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
+    """Reject data whose differences or slopes do not fit in floating point.
+
+    The method works with coordinate differences (the extent) and slopes (Δz / Δx): an extent
+    that overflows, one below the smallest normal double (subnormal coordinates lose their
+    digits, and slopes over them are infinite), or slopes beyond ~1e300 cannot give a surface
+    with finite gradients.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        extent = max(float(x.max()) - float(x.min()), float(y.max()) - float(y.min()))
+        spread = float(z.max()) - float(z.min())
+    if not np.isfinite(extent):
+        raise ValueError("the sites' coordinates span more than the floating-point range; rescale them")
+    if 0 < extent < np.finfo(float).tiny:
+        raise ValueError(
+            f"the sites span only {extent:.3g}, below the smallest normal double "
+            f"({np.finfo(float).tiny:.3g}): their slopes would overflow; rescale the coordinates"
+        )
+    if not np.isfinite(spread):
+        raise ValueError("z spans more than the floating-point range; rescale the values")
+    if extent > 0 and spread / extent > np.finfo(float).max / 1e4:
+        raise ValueError(
+            f"z varies by {spread:.3g} over an extent of {extent:.3g}: slopes of {spread / extent:.3g} "
+            "overflow floating point; rescale the values or the coordinates"
+        )
+
+
 def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The checks that run before triangulating: shapes, count, finiteness, collinearity.
 
@@ -128,5 +155,6 @@ def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarra
     xs, ys, zs = as_sites(x, y, z)
     check_count(len(xs))
     check_finite(xs, ys, zs)
+    check_scales(xs, ys, zs)
     check_not_collinear(xs, ys)
     return xs, ys, zs

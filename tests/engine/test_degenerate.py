@@ -1,0 +1,120 @@
+"""Accepted data give a correct surface, or a ValueError saying what is degenerate (issue 10, §2).
+
+Nine kinds of point sets, at offsets to 1e9, extents 1e-12 to 1e150 and z scales 0 to 1e12,
+through every estimator and scheme: either the surface interpolates its data (relative 1e-8)
+with finite gradients, or ``reconstruct`` raises a ``ValueError``; never another exception,
+never a RuntimeWarning. (z up to 1e300 waits for z to be scaled internally, issue 10 §2, the
+conformance work; ``check_scales`` already refuses slopes that cannot be represented.)
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, note, settings
+from hypothesis import strategies as st
+
+import engine
+
+KINDS = ("uniform", "near-collinear", "clustered", "duplicates", "near-duplicates", "lattice",
+         "three", "line-plus-one", "circle")
+
+
+def point_set(kind: str, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit-square sites of one kind (the test maps them to an offset and an extent)."""
+    if kind == "near-collinear":
+        u = rng.random(n)
+        return u, 0.3 * u + 1e-7 * rng.standard_normal(n)
+    if kind == "clustered":  # two tight clusters far apart
+        c = rng.integers(0, 2, n)
+        return c + 1e-4 * rng.random(n), 0.5 * c + 1e-4 * rng.random(n)
+    if kind in ("duplicates", "near-duplicates"):
+        u, v = rng.random(n), rng.random(n)
+        k = n // 3
+        u[:k], v[:k] = u[n - k:] + (1e-12 if kind == "near-duplicates" else 0.0), v[n - k:]
+        return u, v
+    if kind == "lattice":  # cocircular quadruples everywhere
+        m = max(2, int(np.sqrt(n)))
+        g = np.arange(m) / (m - 1)
+        gx, gy = np.meshgrid(g, g)
+        return gx.ravel(), gy.ravel()
+    if kind == "three":  # a needle triangle
+        return np.array([0.0, 1.0, 0.5]), np.array([0.0, 0.0, 1e-7 * (1 + rng.random())])
+    if kind == "line-plus-one":  # a fan of thin triangles over sites on a line
+        u = np.append(rng.random(n - 1), 0.5)
+        return u, np.append(0.2 * u[:-1], 0.3)
+    if kind == "circle":
+        t = 2 * np.pi * rng.random(n)
+        return 0.5 + 0.5 * np.cos(t), 0.5 + 0.5 * np.sin(t)
+    return rng.random(n), rng.random(n)
+
+
+DATA_WORDS = ("collinear", "coincide", "duplicate", "apart", "same point", "at least", "span", "overflow",
+              "condition", "singular", "rows", "flat")
+
+
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    kind=st.sampled_from(KINDS),
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(3, 50),
+    offset=st.sampled_from([0.0, 4.5e5, 5.2e6, 1e9]),
+    log_extent=st.floats(-12, 150),
+    z_scale=st.sampled_from([0.0, 1e-300, 1e-12, 1.0, 1e12]),
+    estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf", "multiquadric", "min-energy", "auto"]),
+    scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]),
+)
+def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
+        kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
+    if estimator not in engine.estimators() or scheme not in engine.schemes():
+        pytest.skip(f"{estimator}/{scheme} not registered here")
+    rng = np.random.default_rng(seed)
+    u, v = point_set(kind, rng, n)
+    extent = 10.0**log_extent
+    x, y = offset + extent * u, offset + extent * v
+    z = z_scale * (np.sin(3 * u) + v)
+    note(f"{kind}: n={len(u)} offset={offset:g} extent={extent:g} z_scale={z_scale:g} {estimator}/{scheme}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        warnings.simplefilter("ignore", engine.validation.DuplicateSitesWarning)
+        try:
+            surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
+        except ValueError as exc:
+            assert any(word in str(exc) for word in DATA_WORDS), f"not about the data: {exc}"
+            assert "plugin 'plugins" not in str(exc), f"a built-in blamed as a plugin: {exc}"
+            return
+        values = surf(surf.x, surf.y)
+        gx, gy = surf.gradient(surf.x, surf.y)
+    data = np.asarray(surf.z)
+    assert np.isfinite(values).all(), f"{int(np.sum(~np.isfinite(values)))} sites evaluate to NaN"
+    assert np.isfinite(gx).all() and np.isfinite(gy).all(), "non-finite gradients at the sites"
+    scale = max(float(np.abs(data).max()), np.finfo(float).tiny)
+    assert np.abs(values - data).max() <= 1e-8 * scale, "the surface misses its data"
+
+
+def test_subnormal_coordinates_are_refused_with_the_reason():
+    """Regression: x = [0, 0, 4.94e-318] gave multiquadric gradients of ±inf."""
+    with pytest.raises(ValueError, match="below the smallest normal double"):
+        engine.reconstruct([0.0, 0.0, 4.94e-318], [0.0, 4.94e-318, 0.0], [1.0, 2.0, 3.0], estimator="multiquadric")
+
+
+def test_slopes_beyond_the_float_range_are_refused():
+    with pytest.raises(ValueError, match="overflow floating point"):
+        engine.reconstruct([0.0, 1e-10, 0.0], [0.0, 0.0, 1e-10], [0.0, 1e300, -1e300])
+
+
+def test_sites_on_a_line_at_the_hull_evaluate_at_their_own_values():
+    """Regression: sites on a line (one apex) at a 1e9 offset, extent 1e132: hull sites were
+    lost by the walk (the lines of the tiny hull edges are tilted by rounding)."""
+    rng = np.random.default_rng(12)
+    n = int(rng.integers(3, 60))
+    u = np.append(rng.random(n - 1), 0.5)
+    v = np.append(0.2 * u[:-1], 0.3)
+    extent = 10 ** rng.uniform(0, 140)
+    x, y, z = 1e9 + extent * u, 1e9 + extent * v, np.sin(3 * u) + v
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, z, estimator="cubic", scheme="bezier-c1")
+        np.testing.assert_allclose(surf(surf.x, surf.y), surf.z, rtol=1e-8, atol=1e-8)
