@@ -146,6 +146,7 @@ class Locator:
             simplex[active[ok]] = found[ok]
             bary[active[ok]] = barycentric(px[active[ok]], py[active[ok]], self.points[self.triangles[found[ok]]])
             near_hull.append(active[~ok])
+        _exact_at_corners(simplex, bary, px, py, self.points[self.triangles[np.maximum(simplex, 0)]])
         if near_hull:
             candidates = np.concatenate(near_hull)
             candidates = candidates[self._within_hull_lines(px[candidates], py[candidates])]
@@ -410,6 +411,17 @@ def hull_tolerance(triangulation: Triangulation) -> float:
     scale = triangulation.normalization.scale
     magnitude = max(float(np.abs(triangulation.x).max()) / scale[0], float(np.abs(triangulation.y).max()) / scale[1])
     return HULL_ULPS * np.finfo(float).eps * (1.0 + magnitude)
+
+
+def _exact_at_corners(simplex: np.ndarray, bary: np.ndarray, px: np.ndarray, py: np.ndarray,
+                      corners: np.ndarray) -> None:
+    """A query at a corner of its triangle gets exactly that corner's barycentric coordinates
+    (Cramer's rule in a needle triangle is off by rounding × its aspect ratio, so a site would
+    miss its own value by 1e-8 relative)."""
+    at = (corners[..., 0] == px[:, None]) & (corners[..., 1] == py[:, None]) & (simplex >= 0)[:, None]
+    rows = np.flatnonzero(at.any(axis=1))
+    if len(rows):
+        bary[rows] = at[rows].astype(float)
 
 
 def _heights(corners: np.ndarray) -> np.ndarray:
