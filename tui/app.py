@@ -82,6 +82,8 @@ class BezsurfApp(App):
         Binding("plus,equals_sign", "zoom(1)", "zoom", key_display="+/-", id="zoom-in", tooltip="Zoom the 3-D views"),
         Binding("minus", "zoom(-1)", "zoom out", show=False, id="zoom-out", tooltip="Zoom the 3-D views out"),
         Binding("r", "reset_view", "reset", id="reset-view", tooltip="Back to MATLAB's view: az -37.5°, el 30°"),
+        Binding("l", "lighting", "light", show=False, id="lighting", tooltip="Light surf with a headlight, or not"),
+        Binding("a", "aspect", "aspect", show=False, id="aspect", tooltip="Keep the 3-D box's proportions, or fill the pane"),
         Binding("q", "quit", "quit", id="quit", tooltip="Leave bezsurf (even while a build runs)"),
     ]
 
@@ -396,6 +398,12 @@ class BezsurfApp(App):
 
     def action_zoom(self, direction: int) -> None:
         self.camera = self.camera.zoomed(ZOOM_STEP if direction > 0 else 1 / ZOOM_STEP)
+
+    def action_lighting(self) -> None:
+        self.camera = self.camera.with_lighting()
+
+    def action_aspect(self) -> None:
+        self.camera = self.camera.with_aspect_kept()
 
     def action_reset_view(self) -> None:
         self.camera = Camera()

@@ -198,3 +198,28 @@ def test_html_export_keeps_colours_and_escapes_text():
     assert html.startswith("<!DOCTYPE html>")
     assert "<title>a &lt;b&gt; square</title>" in html
     assert "color: #" in html and "⣀" in html
+
+
+def test_the_renderer_uses_only_plotexts_public_api():
+    from pathlib import Path
+
+    import tui.render
+
+    for module in Path(tui.render.__file__).parent.glob("*.py"):
+        source = module.read_text(encoding="utf-8")
+        assert "plotext._" not in source and "_figure_class" not in source, module.name
+
+
+def test_pictures_drawn_in_threads_at_once_equal_those_drawn_one_by_one(table1_build):
+    """plotext 5 draws on one module-level figure: the renderer must not let two threads
+    (the app's two panes) mix their pictures."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tui.render.pipeline import scene_for
+
+    jobs = [(view, size) for view in ("triplot", "contour") for size in ((60, 20), (90, 30), (120, 40))] * 3
+    scenes = {view: scene_for(view, table1_build, grid=17) for view in ("triplot", "contour")}
+    alone = {(view, size): render_scene(scenes[view], *size) for view, size in set(jobs)}
+    with ThreadPoolExecutor(max_workers=6) as pool:
+        together = list(pool.map(lambda job: render_scene(scenes[job[0]], *job[1]), jobs))
+    assert together == [alone[job] for job in jobs]

@@ -1,30 +1,31 @@
-"""Draw a :class:`~tui.render.scene.Scene` with plotext into a string of text with ANSI colours.
+"""Draw a :class:`~tui.render.scene.Scene` into a string of text with ANSI colours.
 
 This is the one renderer both front ends use: the Textual app shows the string (as Rich
 ``Text``) in its plot panes, and ``bezsurf plot`` prints it or saves it as text or HTML. It
 never imports Textual.
 
-How a picture is made:
+How a picture is made (:func:`draw_scene` gives the :class:`Picture` of steps 1-3):
 
-1. the size in characters fixes plotext's canvas (the frame, tick labels and title take the
-   rest; :func:`canvas_size` mirrors plotext's own arithmetic, and a test pins it);
+1. the size in characters fixes the canvas (for 2-D views plotext's frame, tick labels, axis
+   names and title take the rest; :func:`canvas_size` mirrors plotext's own arithmetic, and a
+   test pins it);
 2. the scene is mapped to *pixels* of that canvas, braille resolution (2 x 4 per character);
-   2-D views fill the canvas, 3-D views go through the orthographic
-   :class:`~tui.render.camera.Camera` with the plot box kept in proportion;
+   2-D views fill the canvas; 3-D views go through the orthographic
+   :class:`~tui.render.camera.Camera`, stretched to fill it (:func:`fit_projection`);
 3. lines, sites and axes are rasterised with numpy (:mod:`tui.render.raster`), hidden lines
-   removed with a depth buffer of the surface, and each character cell gets one colour
-   (the nearest thing in it), so the output does not depend on plotext's drawing order;
-4. the pixels go to plotext as one braille scatter, filled cells (``surf``) as half-block
-   text with foreground and background colours, labels as text; plotext lays out the frame,
-   ticks and title and builds the string.
-
-Every plot gets its own plotext figure object, so nothing leaks between plots or threads
-through plotext's module-level figure.
+   removed with a depth buffer of the surface, ``surf`` filled in half-block cells and lit
+   (:func:`phong`); each character cell gets one colour (the nearest thing in it), so the
+   output does not depend on any drawing order; labels are placed so that none overlap;
+4. 2-D views go to plotext (one braille scatter, labels as text), which lays out the frame,
+   ticks and title and builds the string, through its public module API under a lock
+   (plotext 5 has one module-level figure); 3-D views have no frame to lay out and are
+   written out directly (:mod:`tui.render.ansi`), several times faster.
 """
 
 from __future__ import annotations
 
 import re
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,25 +76,18 @@ def canvas_size(width: int, height: int, *, frame: bool, title: bool, xticks: bo
                 labels: bool = False) -> tuple[int, int]:
     """The size in characters of plotext's data canvas inside a ``width x height`` figure.
 
-    Mirrors ``plotext._build.build_plot``: the frame takes a row or column on each side, the
-    lower x tick labels one row, the left y tick labels their width, the title one row, the
-    axis labels (``xlabel``, ``ylabel``) one row under everything.
+    Mirrors plotext 5's ``build_plot`` (in its ``_build`` module): the frame takes a row or
+    column on each side, the lower x tick labels one row, the left y tick labels their width,
+    the title one row, the axis labels (``xlabel``, ``ylabel``) one row under everything.
     """
     cols = width - (2 if frame else 0) - ytick_width
     rows = height - (2 if frame else 0) - (1 if xticks else 0) - (1 if title else 0) - (1 if labels else 0)
     return cols, rows
 
 
-def new_figure(width: int, height: int):
-    """A fresh plotext figure object of exactly ``width x height`` characters, no colours of
-    its own (the terminal's foreground and background show through)."""
-    from plotext._figure import _figure_class
-
-    fig = _figure_class()
-    fig._limit_size(False, False)  # do not shrink to the terminal running us
-    fig.plotsize(width, height)
-    fig.theme("clear")
-    return fig
+#: plotext 5's public API draws on one module-level figure: one picture at a time (the app's
+#: two panes draw in worker threads)
+_PLOTEXT = threading.Lock()
 
 
 # bit of each dot in a braille cell, indexed [column 0-1, row 0-3 from the top] (Unicode order)
@@ -398,9 +392,20 @@ def _fit(text: str, width: int) -> str:
 
 
 def _plotext_build(picture: Picture) -> str:
-    """Hand pixels and cells to a fresh plotext figure and let it lay out and build the text."""
+    """Lay out frame, ticks, labels and title with plotext around the pixels and cells, and
+    let it build the text; through plotext's public module API, one picture at a time."""
+    import plotext
+
+    with _PLOTEXT:
+        plotext.clear_figure()
+        plotext.limit_size(False, False)  # do not shrink to the terminal running us
+        plotext.plot_size(picture.layout.width, picture.layout.height)
+        plotext.theme("clear")  # no colours of its own: the terminal's show through
+        return _plotext_draw(plotext, picture)
+
+
+def _plotext_draw(fig, picture: Picture) -> str:
     layout, canvas, cells = picture.layout, picture.canvas, picture.cells
-    fig = new_figure(layout.width, layout.height)
     fig.frame(picture.frame)
     if picture.title is not None:  # plotext leaves out a title wider than the figure
         fig.title(_fit(picture.title, layout.canvas_cols - 2))

@@ -1,0 +1,25 @@
+"""The app's keys for the renderer's options: ``l`` lighting, ``a`` aspect kept."""
+
+from __future__ import annotations
+
+from tui import BezsurfApp
+
+from tui_helpers import ready, settle
+
+
+async def test_l_switches_the_light_and_a_the_aspect_and_the_panes_redraw():
+    app = BezsurfApp(show_timings=False)
+    async with app.run_test(size=(140, 44)) as pilot:
+        await ready(pilot)
+        assert app.camera.lighting and not app.camera.keep_aspect
+        lit = app.axis2.drawn.ansi
+        await pilot.press("l")
+        await settle(pilot)
+        assert not app.axis2.drawn.camera.lighting and app.axis2.drawn.ansi != lit
+        await pilot.press("a")
+        await settle(pilot)
+        assert app.axis2.drawn.camera.keep_aspect and app.camera.keep_aspect
+        await pilot.press("l", "a")
+        await settle(pilot)
+        assert app.axis2.drawn.camera.lighting and not app.axis2.drawn.camera.keep_aspect
+        assert app.axis2.drawn.ansi == lit
