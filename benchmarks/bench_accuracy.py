@@ -165,6 +165,20 @@ def wins(result: dict, rivals: tuple[str, ...] = ("scipy CT", "mpl min_E")) -> d
 # --------------------------------------------------------------------------- parameter scans
 
 
+def private_registry(estimators: list) -> "engine.registry.Registry":
+    """A private registry with the built-ins and the benchmark's temporary ``estimators``,
+    registered as a plugin like anyone's."""
+
+    class BenchmarkEstimators:
+        @engine.hookimpl
+        def bezsurf_derivative_estimators(self, register):
+            for estimator in estimators:
+                register(estimator)
+
+    return engine.registry.build_registry([("bench_accuracy", BenchmarkEstimators(), "benchmarks/bench_accuracy.py")],
+                                          entry_points=False, warn=False)
+
+
 def scan_parameters(sets: tuple[str, ...], cubic_ks, rbf_ks, console: Console) -> dict:
     """Mean log10 max (and RMS) error over the six functions, per neighbour count and data set,
     with the default scheme, through temporary estimators in a private registry."""
@@ -298,11 +312,11 @@ def measure_coarse(console: Console) -> dict:
     import matplotlib.tri as mtri
     from engine import selection
 
-    registry = engine.registry.build_registry(warn=False)
-    for name in CANDIDATE_ESTIMATORS:
-        registry.estimators[f"candidate {name}"] = engine.DerivativeEstimator(
-            name=f"candidate {name}",
+    registry = private_registry([
+        engine.DerivativeEstimator(
+            name=f"candidate-{name}",
             estimate=(lambda nm: lambda tri, z: selection._ESTIMATES[nm](selection._Fold(tri, z)))(name))
+        for name in CANDIDATE_ESTIMATORS])
     engine.registry.set_default_registry(registry)
     cases = []
     try:
@@ -320,7 +334,7 @@ def measure_coarse(console: Console) -> dict:
                     case["errors"][label] = {"max": e[0], "rms": e[1]}
                     case["seconds"][label] = seconds
 
-                for label, est in [("default", None)] + [(c, f"candidate {c}") for c in CANDIDATE_ESTIMATORS]:
+                for label, est in [("default", None)] + [(c, f"candidate-{c}") for c in CANDIDATE_ESTIMATORS]:
                     started = time.perf_counter()
                     surf = engine.reconstruct(x, y, z, estimator=est)
                     seconds = time.perf_counter() - started

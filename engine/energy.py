@@ -80,9 +80,11 @@ Blending with the data-fitted estimate (exact on quadratics)
     same argument gives exactness on linear data for ``reference=None`` (:math:`\hat H = 0`,
     :math:`\hat g` = 0, pure energy), which is matplotlib's min_E idea on these patches.
 
-    ``BLEND`` (:math:`\lambda`) was chosen on the accuracy benchmark
-    (``benchmarks/bench_accuracy.py``, coarse families); small :math:`\lambda` trusts the energy,
-    large :math:`\lambda` returns the reference fit.
+    ``BLEND`` (:math:`\lambda`) = 0.3 was picked from an exploratory scan of 0.01, 0.05, 0.3 and 1
+    on four coarse node sets × 13 functions (small :math:`\lambda` trusts the energy, large
+    :math:`\lambda` returns the reference fit). No value made the estimator better than the
+    multiquadric alone overall: it is calmer at steep fronts and worse on smooth data
+    (benchmarks/RESULTS.md, "Coarse families"), so it is not the default.
 
 Cost: one local fit, :math:`2C + 1` builds, a few vectorised passes over the triangles and
 one sparse factorisation of a :math:`2n` system with the Delaunay graph's sparsity.

@@ -28,8 +28,8 @@ The candidates (:data:`CANDIDATES`)
     that use them.
 
 Cost
-    ``CV_SITES`` + 1 triangulations, multiquadric fits and energy assemblies: about 0.5 s at
-    36–64 sites on one idle core (0.02–0.1 s for the multiquadric alone), growing as n³ with
+    ``CV_SITES`` + 1 triangulations, multiquadric fits and energy assemblies: 0.5–1 s at
+    36–64 sites, 2 s at 100 (measured on a loaded machine; 0.01–0.05 s for the multiquadric alone), growing as n³ with
     the multiquadric fits; it refuses more than :data:`CV_LIMIT` sites.
 
 Measured (benchmarks/RESULTS.md, "Coarse families"): on 4 node sets × 13 functions the choice

@@ -1,0 +1,60 @@
+"""The claim of benchmarks/RESULTS.md ("Coarse families") on a few of its cases: on coarse data the
+default and min-energy surfaces beat both scipy's CloughTocher2DInterpolator and matplotlib's
+CubicTriInterpolator(kind="min_E") in max and RMS error on the 33 x 33 grid (errors only, no
+timing; the full table comes from benchmarks/bench_accuracy.py --coarse)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import engine
+
+pytest.importorskip("matplotlib")
+
+
+def reference_errors(x, y, f):
+    """(max, RMS) of scipy CT and matplotlib min_E on the grid nodes inside the hull."""
+    import matplotlib.tri as mtri
+    from scipy.interpolate import CloughTocher2DInterpolator
+    from scipy.spatial import Delaunay
+
+    gx, gy = np.meshgrid(np.linspace(x.min(), x.max(), 33), np.linspace(y.min(), y.max(), 33))
+    delaunay = Delaunay(np.column_stack([x, y]))
+    inside = delaunay.find_simplex(np.column_stack([gx.ravel(), gy.ravel()])).reshape(gx.shape) >= 0
+    truth = f(gx, gy)
+    out = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for values in (CloughTocher2DInterpolator(delaunay, f(x, y))(gx, gy),
+                       mtri.CubicTriInterpolator(mtri.Triangulation(x, y), f(x, y), kind="min_E")(gx, gy)):
+            d = np.abs(np.ma.filled(np.ma.asarray(values, dtype=float), np.nan) - truth)[inside]
+            out.append((d.max(), np.sqrt(np.mean(d * d))))
+    return out
+
+
+def boundary_layer(x, y):
+    return np.exp(-8 * x)
+
+
+def renka_brown_f7(x, y):
+    return 2 * np.cos(10 * x) * np.sin(10 * y) + np.sin(10 * x * y)
+
+
+CASES = [
+    ("default", "table1", boundary_layer, 0.5),  # measured 0.27 (max), 0.25 (RMS)
+    ("default", "halton:64", engine.functions()["saddle"], 0.6),  # 0.35, 0.38
+    ("min-energy", "halton:64", renka_brown_f7, 0.85),  # 0.69, 0.56
+]
+
+
+@pytest.mark.parametrize("estimator, data, f, bound", CASES, ids=["default-table1-boundary", "default-halton64-saddle", "min-energy-halton64-rb-f7"])
+def test_beats_both_references_in_max_and_rms(estimator, data, f, bound):
+    x, y = engine.datasets.sites(data)
+    surf = engine.reconstruct(x, y, f(x, y), estimator=None if estimator == "default" else estimator)
+    ours = engine.errors(surf, f, grid=33)
+    (ct_max, ct_rms), (me_max, me_rms) = reference_errors(x, y, f)
+    assert ours.max_error < bound * min(ct_max, me_max)
+    assert ours.rms_error < bound * min(ct_rms, me_rms)
