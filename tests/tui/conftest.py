@@ -31,7 +31,7 @@ def pytest_pyfunc_call(pyfuncitem):
     import inspect
 
     if inspect.iscoroutinefunction(pyfuncitem.obj):
-        kwargs = {name: pyfuncitem.funcargs[name] for name in pyfuncitem._fixtureinfo.argnames}
+        kwargs = {name: pyfuncitem.funcargs[name] for name in inspect.signature(pyfuncitem.obj).parameters}
         asyncio.run(pyfuncitem.obj(**kwargs))
         return True
     return None
