@@ -74,7 +74,7 @@ async def test_every_control_exists_with_a_label_and_the_menu_lists_every_functi
         assert "[t]" in str(app.query_one("#triplot", Button).label)
 
 
-async def test_buttons_draw_their_views():
+async def test_axis2_buttons_draw_their_views_and_clear_empties_both_axes():
     app = make_app()
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
@@ -83,19 +83,25 @@ async def test_buttons_draw_their_views():
             await settle(pilot)
             assert shown(app.axis2, view)
             assert app.axis2_view == view
+        await pilot.click("#clear")
+        await settle(pilot)
+        assert shown(app.axis1, "empty") and shown(app.axis2, "empty")
+        assert app.axis1_view is None and app.axis2_view is None
+        await pilot.click("#triplot")
+        await settle(pilot)
+        assert shown(app.axis1, "triplot") and shown(app.axis2, "empty")
+
+
+async def test_trimesh_buttons_lift_the_triangles_to_each_function():
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
         for name, f in engine.functions().items():
             await pilot.click(f"#{trimesh_id(name)}")
             await settle(pilot)
             assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == name
             start = app.axis1.scene.lines.start
             np.testing.assert_allclose(start[:, 2], f(start[:, 0], start[:, 1]))
-        await pilot.click("#triplot")
-        await settle(pilot)
-        assert shown(app.axis1, "triplot")
-        await pilot.click("#clear")
-        await settle(pilot)
-        assert shown(app.axis1, "empty") and shown(app.axis2, "empty")
-        assert app.axis1_view is None and app.axis2_view is None
 
 
 async def test_keys_draw_their_views():
@@ -219,7 +225,21 @@ async def test_newest_request_wins():
         assert app.axis2.scene.info["function"] == "steep"
 
 
-async def test_open_dialog_accepts_a_spec_and_a_file(tmp_path):
+async def test_open_dialog_accepts_a_data_spec():
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        await pilot.press("o")
+        await settle(pilot)
+        assert app.screen.query("#data-path")
+        await pilot.press(*"uniform:50", "enter")
+        await settle(pilot)
+        assert app.built.data.spec == "uniform:50" and app.settings.data == "uniform:50"
+        assert "50 sites" in app.status.text
+        assert app.query_one("#data", Select).value == "uniform:50"  # offered in the menu now
+
+
+async def test_open_dialog_accepts_a_file_whose_z_is_reconstructed(tmp_path):
     rng = np.random.default_rng(2)
     x, y = rng.random(40), rng.random(40)
     path = tmp_path / "scan.csv"
@@ -229,19 +249,10 @@ async def test_open_dialog_accepts_a_spec_and_a_file(tmp_path):
         await ready(pilot)
         await pilot.press("o")
         await settle(pilot)
-        assert app.screen.query("#data-path")
-        await pilot.press(*"uniform:50", "enter")
-        await settle(pilot)
-        assert app.built.data.spec == "uniform:50"
-        assert "50 sites" in app.status.text
-        await pilot.press("o")
-        await settle(pilot)
-        assert app.screen.query("#data-path")
         app.screen.query_one("#data-path").value = str(path)
         await pilot.press("enter")
         await settle(pilot)
         assert app.built.data.is_file
-        await settle(pilot)
         assert "scan.csv" in app.status.text and "z from file" in app.status.text and "residual" in app.status.text
         assert app.built.residual < 1e-9
         assert app.query_one("#function", Select).disabled
