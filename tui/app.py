@@ -9,7 +9,15 @@ Everything slow happens in worker threads: loading the engine (scipy) and the pl
 reconstructing the surface, evaluating it on the grid and drawing. A newer request cancels
 an older one; results only reach the widgets through ``call_from_thread``. When something
 fails (bad data, a plugin raising) the app says so in a notification and keeps the last
-good state on screen.
+good state on screen. Workers run on daemon threads (:mod:`tui.daemon_executor`), so ``q``
+quits even while a build or a drawing never returns.
+
+Data flow (Textual's guide: attributes down, messages up): the app's state is a handful of
+reactive attributes (``settings``, ``grid_size``, ``axis1_view``, ``axis2_view``, ``camera``);
+their watchers start the builds and drawings and set the widgets' own attributes (the control
+panel's ``settings``, the status line's ``build``). Widgets report what the user did with their
+own messages (``ControlPanel.SettingChanged``, ``ControlPanel.ViewRequested``,
+``PlotPane.Failed``), handled here with ``@on(Message, "#id")``.
 """
 
 from __future__ import annotations
