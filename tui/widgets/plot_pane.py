@@ -175,7 +175,8 @@ class PlotPane(Static, can_focus=True):
             return
         self.border_subtitle = ""
         self.drawn = drawn
-        self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"))
+        # the pane's size comes from the layout (1fr), never from its picture: no relayout
+        self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"), layout=False)
         self.post_message(self.Drew(self, drawn))
 
     def _failed(self, generation: int, request: ViewRequest | None, error: BaseException) -> None:

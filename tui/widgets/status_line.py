@@ -90,7 +90,8 @@ class StatusLine(Static):
                     break
         else:
             self.text = self.message
-        self.update(f"{self.text}  ⟳ {self.busy}" if self.busy else self.text)
+        # one row, as wide as the screen whatever it says: no relayout
+        self.update(f"{self.text}  ⟳ {self.busy}" if self.busy else self.text, layout=False)
 
 
 __all__ = ["StatusLine", "format_error", "format_seconds", "status_text"]
