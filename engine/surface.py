@@ -269,6 +269,7 @@ def reconstruct(
     gradients: tuple[Any, Any] | None = None,
     rescale: bool = False,
     fill_value: float = np.nan,
+    triangulator: str = "qhull",
 ) -> Surface:
     """Build the smooth surface through scattered points ``(x, y, z)``.
 
@@ -290,6 +291,9 @@ def reconstruct(
     fill_value:
         The value of points outside the convex hull of the sites (default NaN), as scipy's
         interpolators' ``fill_value``. Gradients there are NaN.
+    triangulator:
+        Delaunay backend, ``"qhull"`` (default) or ``"triangle"`` (Shewchuk's Triangle, optional
+        package, faster on large sets): the same triangles up to co-circular ties.
 
     Raises ``ValueError`` naming the problem for bad input (NaN, mismatched lengths, fewer than
     three sites, collinear sites, duplicate sites with different values) and
@@ -308,7 +312,7 @@ def reconstruct(
     scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
     xs, ys, zs = validation.validate_sites(x, y, z)
     if gradients is not None:
-        xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale)
+        xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
         unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
         unit_hessians = None
         estimator_name = "exact"
@@ -316,13 +320,13 @@ def reconstruct(
         estimator_name = estimator or DEFAULT_ESTIMATOR
         estimator_obj = registry.get("estimators", estimator_name)  # guarded: its results are checked
         if estimator_obj.needs_triangulation or len(xs) < OVERLAP_MIN_SITES:
-            xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale)
+            xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
             estimate = estimator_obj.estimate(triangulation, zs)
         else:
             try:
-                triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj)
+                triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj, triangulator)
             except CoincidentSitesError as reported:  # exact duplicates, most likely: merge, estimate again
-                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported)
+                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported, triangulator)
                 estimate = estimator_obj.estimate(triangulation, zs)
         unit_gradients, unit_hessians = estimate
     net = scheme_obj.build(triangulation, zs, unit_gradients)
@@ -336,7 +340,7 @@ def reconstruct(
 OVERLAP_MIN_SITES = 5000
 
 
-def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator):
+def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: DerivativeEstimator, triangulator: str = "qhull"):
     """Run ``estimator`` (one that needs only the sites) in a worker thread while Qhull
     triangulates here: ``(triangulation, (gradients, hessians))``.
 
@@ -350,7 +354,7 @@ def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: Derivati
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-estimate") as pool:
         pending = pool.submit(estimator.estimate, sites, zs)
         try:
-            triangulation = triangulate_sites(sites)  # here, so Qhull's memory comes from the main arena
+            triangulation = triangulate_sites(sites, triangulator)  # here, so Qhull's memory comes from the main arena
         except BaseException:
             pending.cancel()
             raise  # the data's problem first; the pool waits for the estimate to finish
@@ -359,7 +363,7 @@ def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: Derivati
 
 
 def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
-                  reported: CoincidentSitesError | None = None):
+                  reported: CoincidentSitesError | None = None, triangulator: str = "qhull"):
     """Triangulate validated sites: ``(x, y, z, kept, triangulation)``.
 
     Exact duplicates are rare, and Qhull reports them anyway (as points it could not use), so
@@ -369,7 +373,7 @@ def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
     """
     if reported is None:
         try:
-            return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale)
+            return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale, triangulator=triangulator)
         except CoincidentSitesError as exc:
             reported = exc
     xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
@@ -377,7 +381,7 @@ def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
         raise reported  # coincident up to rounding but not equal: nothing to merge
     validation.check_count(len(xs))
     validation.check_not_collinear(xs, ys)
-    return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale)
+    return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale, triangulator=triangulator)
 
 
 def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int) -> np.ndarray:

@@ -170,19 +170,33 @@ def unit_sites(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Sites:
     return Sites(x, y, points, normalization)
 
 
-def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Triangulation:
+#: Delaunay backends: Qhull (scipy, the default) and Shewchuk's Triangle (the optional
+#: ``triangle`` package, several times faster on large sets; its licence forbids commercial
+#: redistribution without the author's permission, so it is never required)
+TRIANGULATORS = ("qhull", "triangle")
+
+
+def triangulate(x: np.ndarray, y: np.ndarray, rescale: bool = False, triangulator: str = "qhull") -> Triangulation:
     """Delaunay-triangulate sites ``(x, y)`` (already validated: finite, distinct, ≥ 3).
 
     Raises ``ValueError`` naming the problem if the sites are collinear, or if Qhull could not
     use some sites (coincident up to rounding), instead of letting a ``QhullError`` escape.
+    ``triangulator`` picks the backend (:data:`TRIANGULATORS`); both give the same triangles
+    up to the choice among co-circular ties.
     """
-    return triangulate_sites(unit_sites(x, y, rescale=rescale))
+    return triangulate_sites(unit_sites(x, y, rescale=rescale), triangulator)
 
 
-def triangulate_sites(sites: Sites) -> Triangulation:
+def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulation:
     """:func:`triangulate` for sites whose unit coordinates are already computed (Qhull works on
     the very same array, so an estimator given ``sites`` sees the triangulation's points)."""
     x, points = sites.x, sites.unit_points
+    if triangulator == "triangle":
+        delaunay = _TriangleDelaunay(points)
+        _check_separation(delaunay)
+        return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
+    if triangulator != "qhull":
+        raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
     try:
         delaunay = Delaunay(points)
     except QhullError as exc:
@@ -202,6 +216,81 @@ def triangulate_sites(sites: Sites) -> Triangulation:
     _check_separation(delaunay)
     _check_flat(delaunay)
     return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
+
+
+class _TriangleDelaunay:
+    """The part of :class:`scipy.spatial.Delaunay` the engine uses, computed by Triangle.
+
+    Triangle (Shewchuk 1996) returns counter-clockwise triangles and, with switch ``n``, the
+    neighbour opposite each corner (-1 on the hull): scipy's conventions. A site Triangle did
+    not use is a duplicate (Triangle drops repeats silently): reported as Qhull's are.
+    """
+
+    def __init__(self, points: np.ndarray):
+        try:
+            import triangle
+        except ImportError:
+            raise ValueError("triangulator 'triangle' needs the triangle package: pip install triangle") from None
+        self.points = points
+        # Q: quiet; n: neighbours. Triangle wants a writable buffer; the sites are read-only
+        out = triangle.triangulate({"vertices": np.array(points, dtype=float)}, "Qn")
+        if "triangles" not in out or not len(out["triangles"]):
+            raise ValueError(
+                f"cannot triangulate the {len(points)} sites: they are collinear or nearly so "
+                "(all sites on one line span no area)"
+            )
+        self.simplices = np.ascontiguousarray(out["triangles"], dtype=np.int32)
+        self.neighbors = np.ascontiguousarray(out["neighbors"], dtype=np.int32)
+        used = np.zeros(len(points), dtype=bool)
+        used[self.simplices.ravel()] = True
+        unused = np.flatnonzero(~used)
+        if len(unused):
+            from scipy.spatial import cKDTree
+
+            _, nearest = cKDTree(points[used]).query(points[unused])
+            nearest = np.flatnonzero(used)[nearest]
+            pairs = ", ".join(f"{a} ~ {b}" for a, b in list(zip(unused, nearest))[:5])
+            raise CoincidentSitesError(
+                f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
+                f"(index ~ nearest site: {pairs}); merge or remove them"
+            )
+        self.coplanar = np.zeros((0, 3), dtype=np.int32)
+
+    @cached_property
+    def vertex_neighbor_vertices(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR ``(indptr, indices)`` of the sites joined to each site (scipy's layout)."""
+        t = self.simplices
+        a = np.concatenate([t[:, 0], t[:, 1], t[:, 2], t[:, 1], t[:, 2], t[:, 0]])
+        b = np.concatenate([t[:, 1], t[:, 2], t[:, 0], t[:, 0], t[:, 1], t[:, 2]])
+        pairs = np.unique(a.astype(np.int64) * len(self.points) + b)
+        a, b = pairs // len(self.points), pairs % len(self.points)
+        indptr = np.zeros(len(self.points) + 1, dtype=np.int32)
+        np.cumsum(np.bincount(a, minlength=len(self.points)), out=indptr[1:])
+        return indptr, b.astype(np.int32)
+
+    def find_simplex(self, xi: np.ndarray) -> np.ndarray:
+        """Triangle holding each point (-1 outside): the rare fall-back of
+        :meth:`engine.locate.Locator.locate`, by the triangles around the nearest site."""
+        from scipy.spatial import cKDTree
+
+        xi = np.asarray(xi, dtype=float).reshape(-1, 2)
+        found = np.full(len(xi), -1, dtype=np.intp)
+        _, nearest = cKDTree(self.points).query(xi)
+        t = self.simplices
+        incident = np.argsort(t.ravel(), kind="stable") // 3
+        starts = np.searchsorted(np.sort(t.ravel()), np.arange(len(self.points) + 1))
+        for k, (p, site) in enumerate(zip(xi, nearest)):
+            for tri in incident[starts[site] : starts[site + 1]]:
+                v = self.points[t[tri]]
+                m = np.column_stack([v[1] - v[0], v[2] - v[0]])
+                try:
+                    b1, b2 = np.linalg.solve(m, p - v[0])
+                except np.linalg.LinAlgError:
+                    continue
+                if min(b1, b2, 1 - b1 - b2) >= -1e-10:
+                    found[k] = tri
+                    break
+        return found
 
 
 #: sites closer than this (relative to the extent of the data) are near-duplicates

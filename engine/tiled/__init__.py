@@ -117,12 +117,16 @@ def _as_source(source: Any):
 
 def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
             estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
-            crs: str | None = None, compute=None) -> Prepared:
+            crs: str | None = None, compute=None, triangulator: str = "qhull") -> Prepared:
     """Read the source's global facts (two passes: extremes and hulls, then bin counts).
 
     ``compute`` runs a list of dask delayed objects (default ``dask.compute``, e.g. a
     distributed client's ``lambda objs: client.gather(client.compute(objs))``).
     """
+    from engine.triangulation import TRIANGULATORS
+
+    if triangulator not in TRIANGULATORS:
+        raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
     source = _as_source(source)
     if isinstance(source, FileSource):
         import dask
@@ -152,7 +156,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
         counts = source.bin_counts(norm, bins)
     bins = bins.with_counts(counts)
     name, scheme_name, whole = resolve_choices(estimator, scheme, total.count)
-    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole)
+    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole, triangulator)
     if bounds is None:
         bounds = (total.xmin, total.ymin, total.xmax, total.ymax)
     layout = Layout.make(bounds, cell, tile)
@@ -163,7 +167,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
 
 def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
          client=None, estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
-         crs: str | None = None):
+         crs: str | None = None, triangulator: str = "qhull"):
     """The surface through all the points of ``source`` as a lazy raster, tile by tile.
 
     Parameters
@@ -180,7 +184,7 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     client:
         A :class:`distributed.Client` to read the global facts with (the raster then computes
         on it too, as the default scheduler); ``None`` uses dask's default scheduler.
-    estimator, scheme, rescale:
+    estimator, scheme, rescale, triangulator:
         As for :func:`engine.reconstruct`. Only the built-in local estimators (``cubic``,
         ``renka``, ``rbf``, ``lsq``, ``auto``) and built-in schemes can be tiled.
     crs:
@@ -212,7 +216,7 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     compute = None
     if client is not None:
         compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
-    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute)
+    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute, triangulator)
     return as_dataarray(prepared, client)
 
 

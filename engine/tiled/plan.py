@@ -161,6 +161,7 @@ class GlobalFacts:
     estimator: str  # resolved: "auto" only when ``whole``
     scheme: str
     whole: bool = False  # every tile reads every site (an estimator choice that is global)
+    triangulator: str = "qhull"
 
 
 def normalization_of(xmin: float, xmax: float, ymin: float, ymax: float, rescale: bool) -> Normalization:

@@ -141,7 +141,7 @@ def _triangulate(xs: np.ndarray, ys: np.ndarray, facts: GlobalFacts):
     norm = facts.normalization
     points = np.empty((len(xs), 2))
     points[:, 0], points[:, 1] = norm.to_unit(xs, ys)
-    return triangulate_sites(Sites(xs, ys, points, norm))
+    return triangulate_sites(Sites(xs, ys, points, norm), facts.triangulator)
 
 
 def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray, uy: np.ndarray) -> bool:

@@ -75,6 +75,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a distributed scheduler, e.g. tcp://host:8786")
     p.add_argument("--crs", metavar="CRS", help="CRS of the output (EPSG:25832, WKT ...) [from the LAS/LAZ header]")
     p.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
+    p.add_argument("--triangulator", choices=("qhull", "triangle"), default="qhull",
+                   help="Delaunay backend: qhull, or Shewchuk's Triangle (faster; pip install triangle, "
+                   "non-commercial licence) [qhull]")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
     p.set_defaults(func=run_dem)
 
@@ -101,7 +104,7 @@ def run_dem(args: argparse.Namespace) -> int:
         if client is not None:
             compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
         prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
-                                 args.estimator, args.scheme, args.rescale, crs, compute)
+                                 args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
         dem = tiled.as_dataarray(prepared, client)
         if not args.quiet:
             ny, nx = prepared.shape
