@@ -19,7 +19,7 @@ ends, exact, without any global tolerance.
 
 from __future__ import annotations
 
-import warnings
+from concurrent.futures import ThreadPoolExecutor
 from typing import Protocol
 
 import numpy as np
@@ -27,7 +27,7 @@ from scipy.spatial import cKDTree
 
 from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHBOURS
 from engine.registry import default_registry
-from engine.surface import Surface
+from engine.surface import OVERLAP_MIN_SITES, Surface
 from engine.tiled import certify
 from engine.tiled.plan import GlobalFacts, Layout
 from engine.triangulation import CoincidentSitesError, Sites, triangulate_sites
@@ -122,26 +122,43 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
     reports coincident sites, estimate, build), but the normalisation is the global one.
     """
     registry = default_registry()
+    estimator = registry.get("estimators", facts.estimator)  # guarded, as in reconstruct
     xs, ys, zs = validation.validate_sites(x, y, z)
+    estimate = None
     try:
-        triangulation = _triangulate(xs, ys, facts)
+        if estimator.needs_triangulation or len(xs) < OVERLAP_MIN_SITES:
+            triangulation = _triangulate(_sites(xs, ys, facts), facts)
+        else:  # as reconstruct does: the estimate in a thread while Qhull (no GIL) runs here
+            sites = _sites(xs, ys, facts)
+            with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-tile-estimate") as pool:
+                pending = pool.submit(estimator.estimate, sites, zs)
+                try:
+                    triangulation = _triangulate(sites, facts)
+                except BaseException:
+                    pending.cancel()
+                    raise
+                estimate = pending.result()
     except CoincidentSitesError as reported:
         xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
         if kept is None:
             raise reported from None
-        triangulation = _triangulate(xs, ys, facts)
-    estimator = registry.get("estimators", facts.estimator)  # guarded, as in reconstruct
-    gradients, hessians = estimator.estimate(triangulation, zs)
+        triangulation, estimate = _triangulate(_sites(xs, ys, facts), facts), None
+    gradients, hessians = estimate if estimate is not None else estimator.estimate(triangulation, zs)
     scheme = registry.get("schemes", facts.scheme)
     net = scheme.build(triangulation, zs, gradients)
     return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0)
 
 
-def _triangulate(xs: np.ndarray, ys: np.ndarray, facts: GlobalFacts):
+def _sites(xs: np.ndarray, ys: np.ndarray, facts: GlobalFacts) -> Sites:
+    """The sites in the global unit coordinates (the same arithmetic as ``unit_sites``)."""
     norm = facts.normalization
     points = np.empty((len(xs), 2))
     points[:, 0], points[:, 1] = norm.to_unit(xs, ys)
-    return triangulate_sites(Sites(xs, ys, points, norm), facts.triangulator)
+    return Sites(xs, ys, points, norm)
+
+
+def _triangulate(sites: Sites, facts: GlobalFacts):
+    return triangulate_sites(sites, facts.triangulator)
 
 
 def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray, uy: np.ndarray) -> bool:

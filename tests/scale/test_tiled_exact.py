@@ -102,3 +102,12 @@ def test_property_any_points_any_tiling_match_the_global_raster(n, seed, tile, c
     z = np.cos(4 * x) + y
     dem = tiled.grid((x, y, z), cell=cell, tile=tile, estimator=estimator, scheme=scheme)
     assert_same_raster(dem.values, global_raster(x, y, z, dem, estimator=estimator, scheme=scheme))
+
+
+def test_large_tiles_estimating_beside_qhull_match_the_global_surface():
+    from engine.surface import OVERLAP_MIN_SITES
+
+    x, y, z = random_points(3 * OVERLAP_MIN_SITES, seed=11)
+    dem = tiled.grid((x, y, z), cell=0.01, tile=64)  # 2 x 2 tiles of over 5000 sites each
+    assert dem.chunks == ((64, 36), (64, 36))
+    assert_same_raster(dem.values, global_raster(x, y, z, dem))
