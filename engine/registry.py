@@ -248,11 +248,12 @@ class Registry:
         if problem is not None:
             raise ValueError(f"plugin {problem}")
         with self._lock:
+            blocked = self._blocker.matches(name)  # before loading, which reports names never matched
             self._load()
             if name in self._infos:
                 raise ValueError(f"plugin name {name!r} is already taken by {self._infos[name].source}")
             info = PluginInfo(name=name, source=printable(source))
-            if self._blocker.matches(name):
+            if blocked:
                 info.status = "disabled"
                 self._infos[name] = info
                 return

@@ -12,28 +12,24 @@ from __future__ import annotations
 import json
 import sys
 import tomllib
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import engine
-from engine.registry import ENV_DISABLE, ENV_PLUGINS, PluginWarning, build_registry, configure, set_default_registry
+from engine.registry import ENV_DISABLE, PluginWarning, build_registry, configure, set_default_registry
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "bezsurf-peaks"
 PYPROJECT = tomllib.loads((EXAMPLE / "pyproject.toml").read_text())
 
 
 @pytest.fixture(autouse=True)
-def clean(monkeypatch):
-    monkeypatch.delenv(ENV_PLUGINS, raising=False)
-    monkeypatch.delenv(ENV_DISABLE, raising=False)
+def forget_modules():
     before = set(sys.modules)
     try:
         yield
     finally:
-        set_default_registry(None)
         for name in set(sys.modules) - before:  # forget the example's and the fakes' modules
             if name.startswith(("bezsurf_peaks", "broken_ep")):
                 del sys.modules[name]
@@ -60,9 +56,7 @@ def installed_example(tmp_path, monkeypatch):
 
 
 def quiet_build(**kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginWarning)
-        return build_registry(**kwargs)
+    return build_registry(warn=False, **kwargs)
 
 
 # ----------------------------------------------------------------------------------------------

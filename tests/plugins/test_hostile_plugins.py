@@ -14,33 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from engine.registry import ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, set_default_registry
+from engine.registry import ENV_PLUGINS, ENV_TIMEOUT, PluginWarning
 from tui.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 ESCAPES = ("\x1b[2J\x1b[H\x1b[41mPWN", "\x1b]0;TITLE\x07")
-
-
-@pytest.fixture(autouse=True)
-def clean(monkeypatch):
-    for name in (ENV_PLUGINS, ENV_DISABLE, ENV_TIMEOUT):
-        monkeypatch.delenv(name, raising=False)
-    monkeypatch.setenv("COLUMNS", "200")
-    set_default_registry(None)
-    try:
-        yield
-    finally:
-        set_default_registry(None)
-
-
-@pytest.fixture
-def write(tmp_path):
-    def write(name: str, source: str) -> str:
-        path = tmp_path / name
-        path.write_text(textwrap.dedent(source))
-        return str(path)
-
-    return write
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -80,8 +58,10 @@ def test_the_registry_holds_the_label_escaped_and_refuses_the_name(write, monkey
     import engine
 
     monkeypatch.setenv(ENV_PLUGINS, write("hostile.py", HOSTILE))
-    assert engine.functions()["pwn"].title == "\\x1b[2J\\x1b[H\\x1b[41mPWN"
-    problems = engine.registry.default_registry().problems
+    with pytest.warns(PluginWarning, match="is not valid"):
+        assert engine.functions()["pwn"].title == "\\x1b[2J\\x1b[H\\x1b[41mPWN"
+    with pytest.warns(PluginWarning, match="raised RuntimeError"):
+        problems = engine.registry.default_registry().problems
     assert any("name '\\x1b]0;TITLE\\x07' is not valid" in text for text in problems)
     assert all("\x1b" not in text for text in problems)
 

@@ -15,7 +15,6 @@ import sys
 import textwrap
 import time
 import types
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +33,6 @@ from engine.registry import (
     Registry,
     configure,
     default_registry,
-    set_default_registry,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,58 +41,7 @@ ESCAPES = ("\x1b[2J\x1b[H\x1b[41mPWN", "\x1b]0;TITLE\x07", "left\u202eright")
 
 
 # ----------------------------------------------------------------------------------------------
-# fixtures
-
-
-@pytest.fixture(autouse=True)
-def clean_environment(monkeypatch):
-    """No plugin variables from the developer's shell; the default registry fresh and reset."""
-    for name in (ENV_PLUGINS, ENV_DISABLE, ENV_TIMEOUT):
-        monkeypatch.delenv(name, raising=False)
-    set_default_registry(None)
-    try:
-        yield
-    finally:
-        set_default_registry(None)
-
-
-@pytest.fixture
-def registry():
-    """The process-wide registry; its problems are collected in ``registry.reported``."""
-    registry = default_registry()
-    registry.reported = []
-    registry.on_problem = registry.reported.append
-    return registry
-
-
-@pytest.fixture
-def plugin(registry):
-    """``plugin(name, obj)``: register a plugin object on the process-wide registry; every one
-    is unregistered afterwards."""
-    names = []
-
-    def register(name: str, obj) -> Registry:
-        registry.register(obj, name, source="test")
-        names.append(name)
-        return registry
-
-    try:
-        yield register
-    finally:
-        for name in names:
-            registry.unregister(name)
-
-
-@pytest.fixture
-def plugin_file(tmp_path):
-    """Write a plugin file: ``plugin_file("name", source) -> Path``."""
-
-    def write(name: str, source: str) -> Path:
-        path = tmp_path / f"{name}.py"
-        path.write_text(textwrap.dedent(source))
-        return path
-
-    return write
+# helpers (the fixtures are in conftest.py)
 
 
 def module(name: str, **attributes) -> types.ModuleType:

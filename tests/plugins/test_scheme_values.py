@@ -10,35 +10,23 @@ import pytest
 
 import engine
 from engine import bezier
-from engine.registry import PluginError, default_registry, set_default_registry
+from engine.registry import PluginError
 
 
 @pytest.fixture
-def scheme_plugin():
-    """``scheme_plugin(scheme)``: a plugin registering ``scheme`` on the process-wide registry,
-    unregistered afterwards; returns the registry."""
-    set_default_registry(None)
-    registry = default_registry()
-    registry.on_problem = lambda text: None
-    names = []
+def scheme_plugin(plugin):
+    """``scheme_plugin(scheme) -> registry``: a plugin registering ``scheme`` (conftest's ``plugin``)."""
 
     def register(scheme: engine.PatchScheme):
         @engine.hookimpl
         def bezsurf_patch_schemes(register):
             register(scheme)
 
-        plugin = types.ModuleType(scheme.name)
-        plugin.bezsurf_patch_schemes = bezsurf_patch_schemes
-        registry.register(plugin, scheme.name, source="test")
-        names.append(scheme.name)
-        return registry
+        module = types.ModuleType(scheme.name)
+        module.bezsurf_patch_schemes = bezsurf_patch_schemes
+        return plugin(scheme.name, module)
 
-    try:
-        yield register
-    finally:
-        for name in names:
-            registry.unregister(name)
-        set_default_registry(None)
+    return register
 
 
 def _sites():
