@@ -4,9 +4,17 @@ Run by hand (takes about a minute)::
 
     python benchmarks/bench_tui.py            # table1 and halton:10000, pane and full size
     python benchmarks/bench_tui.py --quick    # fewer repeats
+    python benchmarks/bench_tui.py --views    # fill ratios and redraws only (no app start-up)
 
-Targets (issue 3): every view of table1 redraws in under 100 ms at 200x60, under 1 s for
-10 000 sites; the app shows its first frame within 1.5 s of launch.
+Targets (issues 3 and 11): every view of table1 redraws in under 100 ms at 200x60, under 1 s
+for 10 000 sites, with surf lit; the app shows its first frame within 1.5 s of launch. At
+MATLAB's view surf, mesh and trimesh fill >= 85 % of the plot area in the binding direction
+and >= 60 % in the other, at 80x24, 140x44 and 240x70.
+
+*Fill* is the bounding box of what a 3-D view draws (the surface and the box's floor and z
+axis; labels and colour bar not counted) over the data area (the canvas less the colour bar),
+as ``tests/tui/test_layout.py`` checks it; *surface only* is the same for the surface's own
+projected vertices.
 
 *Redraw* is what a rotation, zoom, resize or theme change costs: drawing a built scene
 (``render_scene``). *Rebuild* adds building the scene (grid evaluation, contour tracing) from
@@ -62,6 +70,32 @@ def bench_views(spec: str, repeats: int) -> list[tuple]:
             rows.append((spec, f"redraw {view}", label, lo * 1000, med * 1000))
         lo, med = best_of(lambda: render_scene(scene_for(view, built), *PANE_200x60, camera=camera), repeats)
         rows.append((spec, f"rebuild {view}", "pane 85x56", lo * 1000, med * 1000))
+    return rows
+
+
+def fill_ratios() -> list[tuple]:
+    """(view, size, scene width, scene height, surface width, surface height) fractions."""
+    import numpy as np
+
+    from tui.render.draw import PX, PY, draw_scene
+    from tui.render.pipeline import build, load_data, scene_for
+
+    built = build(load_data("table1"), "franke")
+    rows = []
+    for view in ("surf", "mesh", "trimesh"):
+        scene = scene_for(view, built)
+        for size in ((80, 24), (140, 44), (240, 70)):
+            picture = draw_scene(scene, *size)
+            layout = picture.layout
+            c0, r0, c1, r1 = picture.drawn_box()
+            drawn = picture.scene
+            points = drawn.faces.triangles.reshape(-1, 3)
+            p = picture.projection(points[np.isfinite(points).all(axis=1)])
+            cols, lines = np.floor(p[:, 0] / PX), np.floor(p[:, 1] / PY)
+            rows.append((view, f"{size[0]}x{size[1]}",
+                         (c1 - c0 + 1) / layout.data_cols, (r1 - r0 + 1) / layout.canvas_rows,
+                         (cols.max() - cols.min() + 1) / layout.data_cols,
+                         (lines.max() - lines.min() + 1) / layout.canvas_rows))
     return rows
 
 
@@ -124,14 +158,23 @@ def _reap(pid: int, fd: int, timeout: float = 10.0) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--views", action="store_true", help="fill ratios and redraws only")
     args = parser.parse_args()
     repeats = 3 if args.quick else 7
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores; best and median of {repeats} runs\n")
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; "
+          f"best and median of {repeats} runs\n")
+    print("fill at MATLAB's view (az -37.5, el 30), table1 franke: width x height of the data area")
+    print(f"{'view':8} {'size':8} {'scene':>13} {'surface only':>14}")
+    for view, size, sw, sh, cw, ch in fill_ratios():
+        print(f"{view:8} {size:8} {sw:6.2f} x {sh:4.2f} {cw:7.2f} x {ch:4.2f}")
+    print()
     print(f"{'data':14} {'step':24} {'size':12} {'best ms':>9} {'median ms':>10}")
     for spec in ("table1", "halton:10000"):
         for row in bench_views(spec, repeats):
             print(f"{row[0]:14} {row[1]:24} {row[2]:12} {row[3]:9.1f} {row[4]:10.1f}")
         print()
+    if args.views:
+        return 0
     frames = first_frame(3 if args.quick else 5)
     print("time to first frame (control column and axes painted), 200x60 pty:")
     print("  " + ", ".join(f"{f:.2f} s" for f, _ in frames) + f"   best {min(f for f, _ in frames):.2f} s")

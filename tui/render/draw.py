@@ -357,15 +357,7 @@ class Picture:
     def _compose(self) -> str:
         layout = self.layout
         grid = CellGrid(layout.canvas_cols, layout.canvas_rows)
-        cols, rows, glyphs, rgb = self.canvas.cells()
-        if len(cols):
-            grid.put_many(cols, rows, np.array(glyphs, dtype="<U1"), rgb)
-        if self.cells.fill is not None:
-            c, r, g, fg, bg = self.cells.fill
-            grid.put_many(c, r, g, fg, bg)
-        for col, row, text, fg, bg, align in self.cells.items:
-            start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
-            grid.put(start, row, text, fg=fg, bg=bg)
+        _write_canvas(grid, self)
         return grid.to_ansi(None if self.title is None else _fit(self.title, layout.width), layout.width)
 
     def drawn_box(self) -> tuple[int, int, int, int] | None:
@@ -392,40 +384,61 @@ def _fit(text: str, width: int) -> str:
 
 
 def _plotext_build(picture: Picture) -> str:
-    """Lay out frame, ticks, labels and title with plotext around the pixels and cells, and
-    let it build the text; through plotext's public module API, one picture at a time."""
+    """Lay out frame, ticks, axis names and title with plotext, then write the picture's own
+    cells into its canvas.
+
+    plotext draws only what it is good at, the frame and its labels, through its public
+    module API, one picture at a time. The canvas cells go in afterwards
+    (:class:`~tui.render.ansi.CellGrid`): handing them to plotext as thousands of markers
+    made its build most of a redraw (0.8 of 1.2 s for a 10 000-site triplot at 200x60).
+    :func:`canvas_size` says where the canvas is; a test pins it to plotext's layout.
+    """
     import plotext
 
+    layout = picture.layout
     with _PLOTEXT:
         plotext.clear_figure()
         plotext.limit_size(False, False)  # do not shrink to the terminal running us
-        plotext.plot_size(picture.layout.width, picture.layout.height)
+        plotext.plot_size(layout.width, layout.height)
         plotext.theme("clear")  # no colours of its own: the terminal's show through
-        return _plotext_draw(plotext, picture)
+        plotext.frame(picture.frame)
+        if picture.title is not None:  # plotext leaves out a title wider than the figure
+            plotext.title(_fit(picture.title, layout.canvas_cols - 2))
+        plotext.xticks(*(picture.xticks or ([],)))
+        plotext.yticks(*(picture.yticks or ([],)))
+        if picture.xlabel is not None:
+            plotext.xlabel(picture.xlabel)
+        if picture.ylabel is not None:
+            plotext.ylabel(picture.ylabel)
+        wpx, hpx = layout.pixels
+        plotext.scatter([0], [0], marker=" ")  # plotext leaves out the ticks of a plot without data
+        plotext.xlim(0, wpx - 1)
+        plotext.ylim(0, hpx - 1)
+        frame = to_plain(plotext.build()).split("\n")
+    frame = [line for line in frame if line or len(frame) == 1][: layout.height]
+    grid = CellGrid(layout.width, len(frame))
+    for k, line in enumerate(frame):
+        grid.put(0, len(frame) - 1 - k, line[: layout.width])
+    # the canvas sits inside the frame, right of the y tick labels, above the x tick labels
+    # and the axis names' row
+    left = layout.ytick_width + (1 if picture.frame else 0)
+    bottom = (1 if picture.frame else 0) + (1 if picture.xticks else 0) + (1 if picture.xlabel or picture.ylabel else 0)
+    _write_canvas(grid, picture, left, bottom)
+    return grid.to_ansi()
 
 
-def _plotext_draw(fig, picture: Picture) -> str:
-    layout, canvas, cells = picture.layout, picture.canvas, picture.cells
-    fig.frame(picture.frame)
-    if picture.title is not None:  # plotext leaves out a title wider than the figure
-        fig.title(_fit(picture.title, layout.canvas_cols - 2))
-    fig.xticks(*(picture.xticks or ([],)))
-    fig.yticks(*(picture.yticks or ([],)))
-    if picture.xlabel is not None:
-        fig.xlabel(picture.xlabel)
-    if picture.ylabel is not None:
-        fig.ylabel(picture.ylabel)
-    wpx, hpx = layout.pixels
-    cols, rows, glyphs, rgb = canvas.cells()
+def _write_canvas(grid: CellGrid, picture: Picture, left: int = 0, bottom: int = 0) -> None:
+    """The picture's pixels, filled cells and text, in that order, into ``grid`` with the
+    canvas' lower left corner at cell (left, bottom)."""
+    cols, rows, glyphs, rgb = picture.canvas.cells()
     if len(cols):
-        x, y = _cell_to_data(cols, rows, layout)
-        fig.scatter(np.asarray(x).tolist(), np.asarray(y).tolist(), marker=glyphs, color=_rgb_list(rgb))
-    for col, row, text, fg, bg, align in cells.items:
-        x, y = _cell_to_data(col, row, layout)
-        fig.text(text, x, y, color=fg if fg is not None else "default", background=bg, alignment=align)
-    fig.xlim(0, wpx - 1)
-    fig.ylim(0, hpx - 1)
-    return fig.build()
+        grid.put_many(cols + left, rows + bottom, np.array(glyphs, dtype="<U1"), rgb)
+    if picture.cells.fill is not None:
+        c, r, g, fg, bg = picture.cells.fill
+        grid.put_many(c + left, r + bottom, g, fg, bg)
+    for col, row, text, fg, bg, align in picture.cells.items:
+        start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
+        grid.put(start + left, row + bottom, text, fg=fg, bg=bg)
 
 
 def _render_message(scene: Scene, width: int, height: int, show_title: bool) -> Picture:
