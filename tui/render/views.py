@@ -239,20 +239,20 @@ AUTO_GRID_LIMITS = {"surf": (17, 121), "mesh": (9, 61), "contour": (33, 129)}
 
 def auto_grid(view: str, cols: int, rows: int) -> int:
     """Grid nodes per axis for ``view`` drawn in ``cols x rows`` characters: about one node
-    per half-block for ``surf`` (a cell is two square half-blocks tall), a wire every three
-    braille dots for ``mesh`` (denser would be a solid patch), one node per braille dot
+    per half-block for ``surf`` (a cell is two square half-blocks tall), a wire every four
+    braille dots for ``mesh`` (denser reads as a texture, not wires), one node per braille dot
     column for ``contour``; rounded to a multiple of 4 plus 1 (so that redraws at nearby
     sizes share it), within :data:`AUTO_GRID_LIMITS`.
 
     >>> auto_grid("surf", 126, 42), auto_grid("mesh", 126, 42), auto_grid("contour", 40, 12)
-    (97, 61, 81)
+    (97, 49, 81)
     """
     low, high = AUTO_GRID_LIMITS[view]
     if view == "surf":
         # the surface's floor diagonal spans the width: a grid line every 1.3 columns
         wanted = max(cols, 2 * rows) / 1.3
     elif view == "mesh":
-        wanted = max(2 * cols, 4 * rows) / 3 / 1.3
+        wanted = max(2 * cols, 4 * rows) / 4 / 1.3
     else:
         wanted = max(2 * cols, 4 * rows)
     n = 4 * int(round(wanted / 4)) + 1
