@@ -93,6 +93,8 @@ class BezsurfApp(App):
         Binding("l", "lighting", "light", show=False, id="lighting", tooltip="Light surf with a headlight, or not"),
         Binding("a", "aspect", "aspect", show=False, id="aspect", tooltip="Keep the 3-D box's proportions, or fill the pane"),
         Binding("q", "quit", "quit", id="quit", tooltip="Leave bezsurf (even while a build runs)"),
+        # Ctrl+C quits too (Textual only hints at Ctrl+Q); with text selected it still copies
+        Binding("ctrl+c", "quit", "quit", show=False, id="quit-ctrl-c", tooltip="Leave bezsurf"),
     ]
 
     #: what the surface is built from; a change rebuilds it (unless it is the built one)

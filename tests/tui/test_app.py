@@ -387,6 +387,16 @@ async def test_unknown_start_up_settings_fall_back_to_the_default_with_a_notific
         assert app.query_one("#grid", Select).value == 40 and app.axis2.scene.info["grid"] == (40, 40)
 
 
+@pytest.mark.parametrize("key", ["q", "ctrl+c"])
+async def test_q_and_ctrl_c_quit(key):
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        await pilot.press(key)
+        await pilot.pause()
+        assert app.return_code == 0 and not app.is_running
+
+
 # A build that never returns (an estimator plugin whose hook hangs) must not keep bezsurf alive
 # after ``q``: the app runs headless in a child process, which has to end by itself.
 HANGING_BUILD = r"""
