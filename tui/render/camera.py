@@ -33,8 +33,10 @@ import numpy as np
 #: MATLAB's default 3-D view
 DEFAULT_AZIMUTH = -37.5
 DEFAULT_ELEVATION = 30.0
-#: relative side lengths of the plot box (x, y, z)
-BOX_ASPECT = (1.0, 1.0, 0.75)
+#: relative side lengths of the plot box (x, y, z): a cube, as MATLAB's default 3-D axes
+#: (``PlotBoxAspectRatio`` [1 1 1]); the height reads better in coarse terminal cells than
+#: a flatter box
+BOX_ASPECT = (1.0, 1.0, 1.0)
 MIN_ZOOM, MAX_ZOOM = 0.25, 8.0
 
 
@@ -111,7 +113,7 @@ def to_box(
     ``bounds`` is ``(xmin, xmax, ymin, ymax, zmin, zmax)``; a flat axis (min == max) maps to 0.
 
     >>> to_box(np.array([[0.0, 0, 0], [1, 2, 3]]), (0, 1, 0, 2, 0, 3)).tolist()
-    [[-0.5, -0.5, -0.375], [0.5, 0.5, 0.375]]
+    [[-0.5, -0.5, -0.5], [0.5, 0.5, 0.5]]
     """
     points = np.asarray(points, dtype=float)
     lo = np.array(bounds[0::2], dtype=float)
