@@ -735,7 +735,7 @@ def test_misbehaving_scheme_fails_evaluation_naming_the_plugin(plugin, registry)
         register(engine.PatchScheme(name="flaky", build=base.build, evaluate=evaluate))
 
     plugin("flaky", module("flaky", bezsurf_patch_schemes=bezsurf_patch_schemes))
-    surf = engine.reconstruct(*_sites(), scheme="flaky")
+    surf = engine.reconstruct(*_sites(), estimator="cubic", scheme="flaky")
     with pytest.raises(PluginError, match=r"plugin 'flaky': scheme 'flaky' \(evaluate\) returned gradients of shape "
                                           r"\(2,\); expected \(2, 2\)"):
         surf(np.array([0.4, 0.5]), np.array([0.5, 0.5]))
@@ -748,7 +748,7 @@ def test_scheme_build_that_raises_names_the_plugin(plugin):
 
     plugin("nobuild", module("nobuild", bezsurf_patch_schemes=bezsurf_patch_schemes))
     with pytest.raises(PluginError, match=r"plugin 'nobuild': scheme 'nobuild' \(build\) raised ZeroDivisionError"):
-        engine.reconstruct(*_sites(), scheme="nobuild")
+        engine.reconstruct(*_sites(), estimator="cubic", scheme="nobuild")
 
 
 def test_built_ins_are_guarded_too_but_their_failures_are_about_the_data_not_a_plugin(registry):
@@ -836,4 +836,4 @@ def test_documented_example_plugins_load_and_work(tmp_path):
     np.testing.assert_allclose(np.column_stack(surf.gradient(xq, yq)), [[2.0, -3.0]] * 3, atol=1e-9)
     # and the linear scheme interpolates any data
     z = f(x, y)
-    assert engine.reconstruct(x, y, z, scheme="linear").residual() < 1e-12
+    assert engine.reconstruct(x, y, z, estimator="cubic", scheme="linear").residual() < 1e-12

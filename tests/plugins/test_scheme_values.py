@@ -56,7 +56,7 @@ def test_plugin_values_serve_grids_and_point_values_but_not_gradients(scheme_plu
         return bezier.evaluate_bezier_c1(*args)
 
     scheme_plugin(engine.PatchScheme(name="counted", build=bezier.build_bezier_c1, evaluate=evaluate, values=values))
-    surf = engine.reconstruct(*_sites(), scheme="counted")
+    surf = engine.reconstruct(*_sites(), estimator="cubic", scheme="counted")
     xs = np.linspace(0, 1, 40)
     surf.grid(xs, xs)
     surf(xs, xs)
@@ -72,7 +72,7 @@ def test_misbehaving_values_fail_naming_the_plugin(scheme_plugin):
 
     scheme_plugin(engine.PatchScheme(name="flaky", build=bezier.build_bezier_c1, evaluate=bezier.evaluate_bezier_c1,
                                      values=values))
-    surf = engine.reconstruct(*_sites(), scheme="flaky")
+    surf = engine.reconstruct(*_sites(), estimator="cubic", scheme="flaky")
     message = r"plugin 'flaky': scheme 'flaky' \(values\) returned values of shape \(\d+, 1\); expected \(\d+,\)"
     with pytest.raises(PluginError, match=message):
         surf.grid(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
