@@ -416,4 +416,4 @@ class BezsurfApp(App):
         self.camera = self.camera.with_aspect_kept()
 
     def action_reset_view(self) -> None:
-        self.camera = Camera()
+        self.camera = Camera(keep_aspect=self.camera.keep_aspect, lighting=self.camera.lighting)

@@ -23,3 +23,14 @@ async def test_l_switches_the_light_and_a_the_aspect_and_the_panes_redraw():
         await settle(pilot)
         assert app.axis2.drawn.camera.lighting and not app.axis2.drawn.camera.keep_aspect
         assert app.axis2.drawn.ansi == lit
+
+
+async def test_r_resets_the_angle_and_zoom_but_keeps_light_and_aspect():
+    app = BezsurfApp(show_timings=False)
+    async with app.run_test(size=(140, 44)) as pilot:
+        await ready(pilot)
+        await pilot.press("l", "a", "left", "plus", "r")
+        await settle(pilot)
+        camera = app.camera
+        assert (camera.azimuth, camera.elevation, camera.zoom) == (-37.5, 30.0, 1.0)
+        assert not camera.lighting and camera.keep_aspect
