@@ -24,9 +24,10 @@ from engine.tiled.plan import Bins, GlobalFacts, Layout, combine, hull_of, norma
 from engine.tiled.sources import ArraySource, FileSource, expand_paths, file_source
 from engine.tiled.tile import NEAREST, SCHEME_READS_NEIGHBOURS, grid_block, tile_values, whole_surface
 
-#: nodes along a side of a tile by default: 512² nodes, about as many sites plus the halo,
-#: some 0.3 GiB of working memory per task
-DEFAULT_TILE = 512
+#: nodes along a side of a tile by default: 256² nodes, about as many sites plus a 20 % halo;
+#: measured at 10⁶ points on 2 cores (benchmarks/RESULTS.md, Triangle both sides): 0.89 × the
+#: global wall time and 0.53 × its peak memory, where 512² tiles (4 tasks) took 1.59 × and 1.01 ×
+DEFAULT_TILE = 256
 
 __all__ = ["DEFAULT_TILE", "ArraySource", "FileSource", "Prepared", "as_dataarray", "grid", "prepare"]
 

@@ -69,7 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--bounds", type=bounds_spec, metavar="XMIN,YMIN,XMAX,YMAX",
                    help="raster extent [the points' bounding box]")
     p.add_argument("--tile", type=options.integer(16, 8192), default=None, metavar="NODES",
-                   help="nodes along a side of a tile (one task) [512]")
+                   help="nodes along a side of a tile (one task) [256]")
     p.add_argument("--workers", type=options.integer(1, 1024), default=None, metavar="N",
                    help="threads of the local scheduler [all cores]")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a distributed scheduler, e.g. tcp://host:8786")
