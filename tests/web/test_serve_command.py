@@ -31,3 +31,13 @@ def test_a_bad_port_is_one_line_and_exit_2(port, capsys):
     assert main(["serve", "--port", port]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--port" in err
+
+
+def test_an_address_in_use_is_one_line_and_exit_2(capsys):
+    import socket
+
+    with socket.create_server(("127.0.0.1", 0)) as taken:
+        port = taken.getsockname()[1]
+        assert main(["serve", "--port", str(port)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"127.0.0.1:{port}" in err and "in use" in err

@@ -58,11 +58,23 @@ def app_command(args: argparse.Namespace) -> str:
     return shlex.join(argv)
 
 
+def _check_free(host: str, port: int) -> None:
+    """Fail in one line before textual-serve prints its banner when the address is taken."""
+    import socket
+
+    try:
+        with socket.create_server((host, port)):
+            pass
+    except OSError as exc:
+        raise options.UsageError(f"cannot serve on {host}:{port}: {exc.strerror or exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         from textual_serve.server import Server
     except ImportError:
         raise options.UsageError("bezsurf serve needs textual-serve: pip install 'bezsurf[web]'") from None
+    _check_free(args.host, args.port)
     # the app runs as ``python -m tui.cli.main``: make this very copy of bezsurf importable there
     root = str(Path(__file__).resolve().parents[2])
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
