@@ -24,6 +24,7 @@ from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate
 from engine.types import DerivativeEstimator
 from engine.energy import BLEND as ENERGY_BLEND, estimate_min_energy
 from engine.selection import CANDIDATES, CV_LIMIT, CV_SITES, estimate_selected
+from engine.projection import BLEND as PROJ_BLEND, BOUNDARY_WEIGHT, LOO_SCALE, estimate_projected
 
 
 ESTIMATORS = (
@@ -89,6 +90,15 @@ ESTIMATORS = (
         f"leave-one-out error of the surface at {CV_SITES} isolated interior sites; up to {CV_LIMIT} "
         "sites, about 0.5 s at 50.",
         parameters={"candidates": CANDIDATES, "left_out": CV_SITES, "max_sites": CV_LIMIT},
+    ),
+    DerivativeEstimator(
+        name="mq-projected",
+        estimate=estimate_projected,
+        label="Multiquadric, projected",
+        description="Gradients whose Goodman-Said patches are the least-squares fit of the global "
+        "multiquadric between the sites (pulled towards its gradients where its leave-one-out error "
+        f"is large); one sparse solve after the multiquadric, exact on quadratics; up to {MQ_MAX_SITES} sites.",
+        parameters={"blend": PROJ_BLEND, "boundary_weight": BOUNDARY_WEIGHT, "loo_scale": LOO_SCALE},
     ),
     DerivativeEstimator(
         name="auto",
