@@ -20,8 +20,12 @@ def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
     """The ``want`` columns of the array in a ``.npy`` file, as 1-D float arrays."""
     try:
         array = np.load(path, mmap_mode="r", allow_pickle=False)
-    except ValueError as exc:
-        raise DataFileError(path, f"not a readable .npy array ({exc})") from None
+    except MemoryError:
+        raise
+    except Exception as exc:  # a damaged header: ValueError, SyntaxError from its dict, EOFError...
+        raise DataFileError(path, f"not a readable .npy array ({_first_line(exc)})") from None
+    if array.dtype.hasobject:
+        raise DataFileError(path, "holds Python objects, not numbers (refused: loading them could run code)")
     return _columns_of(path, array, columns, want)
 
 
@@ -30,29 +34,50 @@ def read_npz(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
     columns of its single 2-D array."""
     try:
         archive = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise DataFileError(path, f"not a readable .npz archive ({exc})") from None
-    with archive:
-        names = list(archive.files)
-        if not names:
-            raise DataFileError(path, "no data rows (the archive holds no arrays)")
-        spec = column_choice.parse_spec(columns, len(want))
-        if spec is None and len(names) == 1:
-            return _columns_of(path, archive[names[0]], None, want)
-        if spec is not None and len(names) == 1 and all(isinstance(s, int) for s in spec):
-            return _columns_of(path, archive[names[0]], columns, want)
-        chosen = column_choice.resolve(path, columns, names, len(names), want)
-        arrays = []
-        for index in chosen:
-            a = np.asarray(archive[names[index]])
-            if a.ndim != 1:
-                raise DataFileError(path, f"array {names[index]!r} has shape {a.shape}, expected 1-D")
-            arrays.append(_as_float(path, a, names[index]))
-        lengths = {len(a) for a in arrays}
-        if len(lengths) > 1:
-            detail = ", ".join(f"{names[i]}: {len(a)}" for i, a in zip(chosen, arrays))
-            raise DataFileError(path, f"arrays have different lengths ({detail})")
-        return arrays
+    except MemoryError:
+        raise
+    except Exception as exc:  # BadZipFile, a damaged member header...
+        raise DataFileError(path, f"not a readable .npz archive ({_first_line(exc)})") from None
+    try:
+        with archive:
+            return _read_archive(path, archive, columns, want)
+    except (DataFileError, MemoryError):
+        raise
+    except Exception as exc:  # zipfile.BadZipFile, zlib.error, EOFError, ValueError...
+        # arrays are read lazily: truncation or an object array shows up only now
+        problem = _first_line(exc)
+        if "allow_pickle" in problem:
+            problem = "holds Python objects, not numbers (refused: loading them could run code)"
+        raise DataFileError(path, f"not a readable .npz archive ({problem})") from None
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _read_archive(path: Path, archive, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
+    """The chosen arrays of an open archive (read lazily, so errors surface here)."""
+    names = list(archive.files)
+    if not names:
+        raise DataFileError(path, "no data rows (the archive holds no arrays)")
+    spec = column_choice.parse_spec(columns, len(want))
+    if spec is None and len(names) == 1:
+        return _columns_of(path, archive[names[0]], None, want)
+    if spec is not None and len(names) == 1 and all(isinstance(s, int) for s in spec):
+        return _columns_of(path, archive[names[0]], columns, want)
+    chosen = column_choice.resolve(path, columns, names, len(names), want)
+    arrays = []
+    for index in chosen:
+        a = np.asarray(archive[names[index]])
+        if a.ndim != 1:
+            raise DataFileError(path, f"array {names[index]!r} has shape {a.shape}, expected 1-D")
+        arrays.append(_as_float(path, a, names[index]))
+    lengths = {len(a) for a in arrays}
+    if len(lengths) > 1:
+        detail = ", ".join(f"{names[i]}: {len(a)}" for i, a in zip(chosen, arrays))
+        raise DataFileError(path, f"arrays have different lengths ({detail})")
+    return arrays
 
 
 def _columns_of(

@@ -45,11 +45,17 @@ def resolve(
     header: Sequence[str] | None,
     ncols: int,
     want: Sequence[str] = ("x", "y", "z"),
+    line: int | None = None,
 ) -> tuple[int, ...]:
     """Indices of the wanted columns in a table with ``ncols`` columns and an optional header.
 
-    Raises :class:`DataFileError` naming the missing column and listing the available ones.
+    Raises :class:`DataFileError` naming the missing column and listing the available ones
+    (and ``line``, the text line the columns were read from, when given).
     """
+
+    def error(problem: str) -> DataFileError:
+        return DataFileError(path, f"{problem} (line {line})" if line else problem, [line] if line else [])
+
     spec = parse_spec(columns, len(want))
     names = [str(h) for h in header] if header is not None else None
     available = ", ".join(names) if names else f"{ncols} unnamed columns"
@@ -60,30 +66,25 @@ def resolve(
                 return tuple(found)  # type: ignore[arg-type]
             if ncols == len(want):
                 return tuple(range(ncols))
-            raise DataFileError(
-                path,
-                f"cannot tell which columns are {', '.join(want)} among ({available}); "
-                f"choose them with --columns, e.g. --columns {','.join(names[: len(want)])}",
-            )
+            if ncols < len(want):
+                raise error(f"{ncols} column(s) ({available}), need {len(want)}: {', '.join(want)}")
+            raise error(f"cannot tell which columns are {', '.join(want)} among ({available}); "
+                        f"choose them with --columns, e.g. --columns {','.join(names[: len(want)])}")
         if ncols < len(want):
-            raise DataFileError(path, f"{ncols} column(s), need {len(want)} ({', '.join(want)})")
+            raise error(f"{ncols} column(s), need {len(want)} ({', '.join(want)})")
         return tuple(range(len(want)))
     indices = []
     for item in spec:
         if isinstance(item, int):
             if item >= ncols:
-                raise DataFileError(
-                    path, f"no column {item} (columns are 0-based; the file has {ncols}: {available})"
-                )
+                raise error(f"no column {item} (columns are 0-based; the file has {ncols}: {available})")
             indices.append(item)
             continue
         if names is None:
-            raise DataFileError(
-                path, f"no column named {item!r}: the file has no header, choose columns by 0-based index"
-            )
+            raise error(f"no column named {item!r}: the file has no header, choose columns by 0-based index")
         index = _find(names, item)
         if index is None:
-            raise DataFileError(path, f"no column named {item!r} (columns: {available})")
+            raise error(f"no column named {item!r} (columns: {available})")
         indices.append(index)
     return tuple(indices)
 

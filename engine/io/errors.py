@@ -19,9 +19,23 @@ class DataFileError(ValueError):
 
     def __init__(self, path: str | Path, problem: str, lines: Sequence[int] = ()):
         self.path = Path(path)
+        problem = quote_limit(problem, MESSAGE_LIMIT)
         self.problem = problem
         self.lines = tuple(int(line) for line in lines)
         super().__init__(f"{self.path}: {problem}")
+
+
+#: characters of a problem a message may hold: a header of a million column names must not
+#: become a message of megabytes
+MESSAGE_LIMIT = 400
+
+
+def quote_limit(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters, saying how much was left out."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"
 
 
 def list_some(numbers: Sequence[int], total: int | None = None, limit: int = 5) -> str:

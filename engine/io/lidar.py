@@ -27,12 +27,22 @@ def read_las(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
             "reading LAS/LAZ files needs laspy: pip install 'bezsurf[lidar]' (or pip install laspy; "
             "for .laz also lazrs: pip install 'laspy[lazrs]')",
         ) from None
+    with open(path, "rb") as handle:
+        signature = handle.read(4)
+    if signature != b"LASF":
+        raise DataFileError(path, "not a LAS file (it does not start with the signature LASF)")
     try:
         las = laspy.read(path)
-    except Exception as exc:  # laspy's LaspyException and I/O errors from a broken file
+    except Exception as exc:  # laspy's LaspyException, numpy's errors on cut records, I/O errors
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        hint = " (for .laz install a backend: pip install 'laspy[lazrs]')" if "laz" in message.lower() else ""
-        raise DataFileError(path, f"laspy could not read it: {message}{hint}") from None
+        if "laz" in message.lower():
+            raise DataFileError(path, f"laspy could not read it: {message} "
+                                "(for .laz install a backend: pip install 'laspy[lazrs]')") from None
+        raise DataFileError(path, f"not a readable LAS file: its header or point records are damaged "
+                            f"or cut short (laspy: {message})") from None
+    claimed, found = int(las.header.point_count), len(las.points)
+    if found < claimed:
+        raise DataFileError(path, f"truncated: the header says {claimed} points but the file holds {found}")
     names = ["x", "y", "z"] + [n for n in las.point_format.dimension_names if n.lower() not in ("x", "y", "z")]
     chosen = column_choice.resolve(path, columns, names, len(names), want)
     return [np.asarray(getattr(las, names[i]), dtype=float) for i in chosen]

@@ -72,6 +72,8 @@ def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: bool |
         raise FileNotFoundError(f"{path}: no such file")
     if path.is_dir():
         raise DataFileError(path, "is a directory, not a data file")
+    if path.is_file() and path.stat().st_size == 0:
+        raise DataFileError(path, "no data rows (the file is empty)", [1])
     suffix = path.suffix.lower()
     if suffix == ".npy":
         return arrays.read_npy(path, columns, want), None, "row"

@@ -66,7 +66,8 @@ def read_table(
     path = Path(path)
     size = os.path.getsize(path)
     layout = sniff(path)
-    usecols = column_choice.resolve(path, columns, layout.header, layout.ncols, want)
+    header_line = layout.first_data_line - 1 if layout.header is not None else layout.first_data_line
+    usecols = column_choice.resolve(path, columns, layout.header, layout.ncols, want, line=header_line)
     capacity = _count_lines(path) + 1
     out = np.empty((len(usecols), capacity))
     rows = 0
@@ -153,13 +154,17 @@ def sniff(path: Path) -> Layout:
 
 
 def _refuse_binary(path: Path, head: bytes) -> None:
-    control = sum(head.count(bytes([c])) for c in range(32) if c not in (9, 10, 12, 13))
+    controls = [c for c in range(32) if c not in (9, 10, 12, 13)]
+    control = sum(head.count(bytes([c])) for c in controls)
     if b"\x00" in head or control > len(head) // 100:
+        first = min(p for p in (head.find(bytes([c])) for c in controls) if p >= 0)
+        line = head[:first].count(b"\n") + 1
         raise DataFileError(
             path,
-            "this is a binary file, not delimited text (it holds NUL/control bytes); "
+            f"this is a binary file, not delimited text (a NUL or control byte on line {line}); "
             "text tables must be CSV, TSV or whitespace-separated. If it is a .npy, .npz, .ply, "
             ".las or .laz file, give it that suffix",
+            [line],
         )
 
 
