@@ -6,33 +6,65 @@ or Ctrl-C) never sees a half-written file, and an existing file is only replaced
 complete new one. On any exception the temporary file is removed and the target is left as
 it was.
 
-The temporary name keeps the target's suffix (``.out.csv.tmp-k2j3.csv``) because some
-writers pick the format from it (meshio) or append one if missing (``numpy.save``).
+The temporary name keeps the target's suffix (``.out.csv.tmp-4711-k2j3.csv``) because some
+writers pick the format from it (meshio) or append one if missing (``numpy.save``); it holds
+the writer's process id, so a temporary left by a killed process (SIGKILL runs no clean-up) is
+recognised as stale and removed by the next write to the same target.
+
+What is not a regular file is not replaced: a symbolic link is written through (the file it
+points to is replaced, the link stays), and a device or FIFO (``/dev/null``, a named pipe) is
+written directly, since renaming over it would replace the device with a file.
+Errors name the target, never the temporary.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Iterator
 
 
+#: the target meaning standard output
+STDOUT = "-"
+
+
 @contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
     """Yield a temporary path to write to; on success it is renamed to ``path``.
 
     For writers that want a file name (``meshio.write``, ``numpy.save``)::
 
         with atomic_path("surface.obj") as tmp:
             meshio.write(tmp, mesh)
+
+    ``path`` ``"-"`` is standard output: the complete file is copied there (``suffix`` names
+    the temporary's format, as the target's suffix does otherwise).
     """
-    target = Path(path)
+    if str(path) == STDOUT:
+        with _to_stdout(suffix) as temporary:
+            yield temporary
+        return
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
+    if is_special(target):
+        try:
+            yield target
+        except OSError as exc:
+            raise OSError(exc.errno, f"{path}: cannot write: {exc.strerror or exc}") from None
+        return
     directory = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise IsADirectoryError(f"{path}: is a directory; give a file name")
     if not directory.is_dir():
-        raise FileNotFoundError(f"{target}: directory {directory} does not exist")
-    fd, name = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.tmp-", suffix=target.suffix)
+        raise FileNotFoundError(f"{path}: directory {directory} does not exist")
+    remove_stale(target)
+    try:
+        fd, name = tempfile.mkstemp(dir=directory, prefix=f"{_prefix(target)}{os.getpid()}-", suffix=target.suffix)
+    except OSError as exc:
+        raise OSError(exc.errno, f"{path}: cannot write in {directory}: {exc.strerror or exc}") from None
     os.close(fd)
     temporary = Path(name)
     try:
@@ -40,9 +72,77 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         _fsync(temporary)
         os.chmod(temporary, _default_mode(target))
         os.replace(temporary, target)
+    except OSError as exc:
+        temporary.unlink(missing_ok=True)
+        text = str(exc.strerror or exc)
+        raise OSError(exc.errno, f"{path}: cannot write: {text}") from None
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def _to_stdout(suffix: str) -> Iterator[Path]:
+    import shutil
+    import sys
+
+    fd, name = tempfile.mkstemp(prefix="bezsurf-", suffix=suffix)
+    os.close(fd)
+    temporary = Path(name)
+    try:
+        yield temporary
+        sys.stdout.flush()
+        with open(temporary, "rb") as handle:
+            shutil.copyfileobj(handle, sys.stdout.buffer)
+        sys.stdout.buffer.flush()
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def is_special(path: str | Path) -> bool:
+    """True for an existing file that is not a regular file or a directory (a device, a FIFO,
+    a socket): outputs are written into it, never renamed over it."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
+
+
+def _prefix(target: Path) -> str:
+    return f".{target.name}.tmp-"
+
+
+def remove_stale(target: Path) -> list[Path]:
+    """Remove temporaries of ``target`` left by processes that no longer run; return them."""
+    directory = target.parent if str(target.parent) else Path(".")
+    pattern = re.compile(re.escape(_prefix(target)) + r"(\d+)-[A-Za-z0-9_]+" + re.escape(target.suffix) + "$")
+    removed = []
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return removed
+    for name in names:
+        match = pattern.match(name)
+        if match and not _running(int(match.group(1))):
+            try:
+                (directory / name).unlink()
+                removed.append(directory / name)
+            except OSError:
+                pass
+    return removed
+
+
+def _running(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # it exists but is someone else's
+        return True
+    return True
 
 
 @contextmanager

@@ -68,15 +68,17 @@ def write_grid(
     ys: np.ndarray,
     z: np.ndarray,
     gradient: tuple[np.ndarray, np.ndarray] | None = None,
+    file_format: str | None = None,
 ) -> None:
-    """Write a gridded surface, ``z[j, i] = S(xs[i], ys[j])``, in the format the suffix says.
+    """Write a gridded surface, ``z[j, i] = S(xs[i], ys[j])``, in the format the suffix (or
+    ``file_format``: ``csv``, ``npy``, ``npz``) says.
 
     * ``.csv``: one row per node, columns ``x,y,z`` (``gx,gy`` with a gradient), x fastest;
     * ``.npy``: the ``(ny, nx)`` array ``z`` alone;
     * ``.npz``: arrays ``x`` (nx,), ``y`` (ny,), ``z`` (ny, nx) and ``gx``, ``gy``.
     """
     path = Path(path)
-    suffix = path.suffix.lower()
+    suffix = f".{file_format}" if file_format else path.suffix.lower()
     if suffix not in GRID_SUFFIXES:
         raise ValueError(f"{path}: grid output must end in {', '.join(GRID_SUFFIXES)}")
     if suffix == ".csv":
@@ -86,14 +88,16 @@ def write_grid(
             table.update(gx=gradient[0], gy=gradient[1])
         write_table(path, table)
     elif suffix == ".npy":
-        with atomic_path(path) as temporary:
-            np.save(temporary, np.asarray(z, dtype=float))
+        if gradient is not None:
+            raise ValueError(f"{path}: a .npy file holds z alone; write the gradient to .npz or .csv")
+        with atomic_path(path, suffix) as temporary, open(temporary, "wb") as handle:  # no .npy appended
+            np.save(handle, np.asarray(z, dtype=float))
     else:
         arrays = {"x": xs, "y": ys, "z": z}
         if gradient is not None:
             arrays.update(gx=gradient[0], gy=gradient[1])
-        with atomic_path(path) as temporary:
-            np.savez(temporary, **arrays)
+        with atomic_path(path, suffix) as temporary, open(temporary, "wb") as handle:
+            np.savez(handle, **arrays)
 
 
 def refine_triangles(
@@ -229,13 +233,12 @@ def write_mesh(path: str | Path, mesh: Any, file_format: str | None = None) -> s
     """
     import meshio
 
-    path = Path(path)
-    name = (file_format or path.suffix.lstrip(".")).lower()
+    name = (file_format or Path(path).suffix.lstrip(".")).lower()
     if name not in MESH_FORMATS:
         raise ValueError(f"unknown mesh format {name!r}: use one of {', '.join(MESH_FORMATS)}")
     if name == "vtk":
         mesh = meshio.Mesh(mesh.points, mesh.cells, point_data={"z": mesh.points[:, 2].copy()})
     options = {"binary": True} if name == "stl" else {}  # binary STL: compact, what viewers expect
-    with atomic_path(path) as temporary:
+    with atomic_path(path, suffix=f".{name}") as temporary:
         meshio.write(temporary, mesh, file_format=MESH_FORMATS[name], **options)
     return name

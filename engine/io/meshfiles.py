@@ -58,12 +58,20 @@ PLY_HEADER_LIMIT = 1 << 20
 
 
 def _check_header(path: Path) -> None:
-    """Refuse a PLY file whose header never ends: meshio reads header lines until
-    ``end_header`` and, at the end of a truncated file, loops for ever."""
-    if path.suffix.lower() != ".ply":
+    """Refuse a PLY file whose header never ends, or an OFF file with nothing after ``OFF``:
+    meshio reads lines until it finds them and, at the end of a truncated file, loops for ever.
+    (Other meshio formats with such loops, Nastran, Tecplot, SU2, MDPA, FLAC3D, Medit, Gmsh,
+    are not guarded yet.)"""
+    suffix = path.suffix.lower()
+    if suffix not in (".ply", ".off"):
         return
     with open(path, "rb") as handle:
         head = handle.read(PLY_HEADER_LIMIT)
+    if suffix == ".off":
+        lines = [line.strip() for line in head.splitlines()[1:]]
+        if not any(line and not line.startswith(b"#") for line in lines):
+            raise DataFileError(path, "truncated OFF: no vertex count after the OFF line", [2])
+        return
     if not head.startswith(b"ply"):
         raise DataFileError(path, "not a PLY file (it does not start with 'ply')", [1])
     if b"end_header" not in head:

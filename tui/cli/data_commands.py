@@ -56,7 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_surface_options(p)
     p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y)")
-    p.add_argument("--out", metavar="OUT.csv", help="write CSV here instead of stdout")
+    options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output")
     p.add_argument("--gradient", action="store_true", help="add columns gx, gy (the surface gradient)")
     p.set_defaults(func=run_eval)
 
@@ -72,7 +72,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--bbox", type=_bbox, metavar="XMIN,XMAX,YMIN,YMAX", help="grid extent (default: the data's bounding box)"
     )
-    p.add_argument("--out", required=True, metavar="OUT", help="output file: .csv, .npy or .npz")
+    options.add_output(p, required=True, metavar="OUT", help="output file: .csv, .npy or .npz (- writes CSV)")
     p.add_argument("--gradient", action="store_true", help="also write gx, gy (CSV and NPZ)")
     p.set_defaults(func=run_grid)
 
@@ -87,7 +87,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=("obj", "stl", "ply", "vtk"), help="mesh format (default: from --out)")
     p.add_argument("--resolution", type=options.integer(1), default=4, metavar="N",
                    help="split each triangle edge in N [4]")
-    p.add_argument("--out", required=True, metavar="FILE", help="output mesh file")
+    options.add_output(p, required=True, help="output mesh file (- needs --format)")
     p.set_defaults(func=run_export)
 
 
@@ -130,7 +130,7 @@ def run_eval(args: argparse.Namespace) -> int:
     outside = int(np.isnan(table["z"]).sum())
     if outside:
         _note(f"{outside} of {len(qx)} query points are outside the convex hull of the data: their values are NaN")
-    if args.out:
+    if args.out and args.out != "-":
         write_table(args.out, table)
         _note(f"wrote {len(qx)} values to {args.out}")
         return 0
@@ -148,8 +148,10 @@ def run_grid(args: argparse.Namespace) -> int:
 
     from engine.io.export import grid_axes, write_grid
 
-    if not args.out.lower().endswith((".csv", ".npy", ".npz")):
+    if args.out != "-" and not args.out.lower().endswith((".csv", ".npy", ".npz")):
         raise ValueError(f"{args.out}: grid output must end in .csv, .npy or .npz")
+    if args.gradient and args.out.lower().endswith(".npy"):
+        raise ValueError(f"{args.out}: a .npy file holds z alone; write --gradient to .npz or .csv")
     surf = build_surface(args)
     xs, ys = grid_axes(args.bbox or surf.bounds, args.size)
     gradient = None
@@ -158,7 +160,7 @@ def run_grid(args: argparse.Namespace) -> int:
         gradient = (gx, gy)
     else:
         z = surf.grid(xs, ys)
-    write_grid(args.out, xs, ys, z, gradient=gradient)
+    write_grid(args.out, xs, ys, z, gradient=gradient, file_format="csv" if args.out == "-" else None)
     outside = int(np.isnan(z).sum())
     note = f" ({outside} nodes outside the convex hull are NaN)" if outside else ""
     _note(f"wrote a {len(xs)} x {len(ys)} grid to {args.out}{note}")
@@ -168,7 +170,7 @@ def run_grid(args: argparse.Namespace) -> int:
 def run_export(args: argparse.Namespace) -> int:
     from engine.io.export import surface_mesh, write_mesh
 
-    suffix = args.out.rsplit(".", 1)[-1].lower() if "." in args.out else ""
+    suffix = args.out.rsplit(".", 1)[-1].lower() if "." in os.path.basename(args.out) else ""
     name = args.format or suffix
     if name not in ("obj", "stl", "ply", "vtk"):
         raise ValueError(f"{args.out}: give --format obj|stl|ply|vtk or an output file with one of those suffixes")

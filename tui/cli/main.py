@@ -60,6 +60,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that the same clean-up runs (temporary files removed)."""
+
+
+def _terminate_like_interrupt() -> None:
+    import signal
+    import threading
+
+    def terminated(signum, frame):
+        raise _Terminated()
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, terminated)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
     from tui.cli import options
@@ -72,10 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = parser.parse_args([*(argv if argv is not None else sys.argv[1:]), "tui"])
     except options.UsageError as exc:
         return fail(str(exc))
+    _terminate_like_interrupt()
     try:
         configure_plugins(args.plugins)
         options.check(args)
         return int(args.func(args) or 0)
+    except _Terminated:
+        return 143
     except KeyboardInterrupt:
         return 130
     except (ValueError, OSError) as exc:

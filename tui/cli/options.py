@@ -164,6 +164,38 @@ def add_grid(parser: argparse.ArgumentParser, *, default: int | None = 33, help:
                         + f", {GRID_MIN} to {GRID_MAX}{suffix}")
 
 
+def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metavar: str = "FILE",
+               help: str = "output file") -> None:
+    """``--out FILE`` (``-``: standard output) and ``--force``.
+
+    The policy (docs/data.md, "Writing files"): an output never replaces one of the command's
+    input files; an existing file is replaced only with ``--force``; a symbolic link is written
+    through (the file it points to is replaced); a device or FIFO (``/dev/null``) is written
+    into directly. Outputs appear complete or not at all (:mod:`engine.io.atomic`).
+    """
+    parser.add_argument("--out", required=required, metavar=metavar, help=f"{help}; - for standard output")
+    parser.add_argument("--force", action="store_true", help="replace an existing output file")
+    _add_check(parser, _check_output)
+
+
+def _check_output(args: argparse.Namespace) -> None:
+    out = args.out
+    if out is None or out == "-":
+        return
+    if os.path.isdir(out):
+        raise UsageError(f"--out {out}: is a directory; give a file name")
+    inputs = [getattr(args, "data", None), getattr(args, "at", None), *getattr(args, "plugins", [])]
+    for given in inputs:
+        if given and is_file_spec(given) and os.path.exists(given) and os.path.exists(out) \
+                and os.path.samefile(given, out):
+            raise UsageError(f"--out {out} is the input file {given}: refusing to write over it")
+    if os.path.lexists(out) and not args.force:
+        from engine.io.atomic import is_special
+
+        if not is_special(out):
+            raise UsageError(f"--out {out} exists: add --force to replace it")
+
+
 # --- checks after parsing ------------------------------------------------------------------
 
 

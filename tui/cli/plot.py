@@ -53,8 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
     parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",
                         help="ANSI colours on standard output [auto: when it is a terminal]")
-    parser.add_argument("--out", default=None, metavar="FILE",
-                        help="write to FILE.txt (plain text), FILE.html, or FILE.png/.svg/.pdf instead of standard output")
+    options.add_output(parser, help="write to FILE.txt (plain text), FILE.html, or FILE.png/.svg/.pdf "
+                       "instead of standard output")
     parser.set_defaults(func=run)
 
 
@@ -77,7 +77,7 @@ def parse_size(text: str | None) -> tuple[int, int]:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = args.out
+    out = None if args.out == "-" else args.out
     suffix = os.path.splitext(out)[1].lower() if out else ""
     if out and suffix not in TEXT_SUFFIXES + FIGURE_SUFFIXES:
         raise ValueError(f"--out {out}: use a .txt, .html, .png, .svg or .pdf file")

@@ -1,0 +1,130 @@
+"""Files out (issue 10, §5): never lose the user's data, never replace what is not a regular file."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from engine.io.atomic import atomic_path, remove_stale
+from tui.cli.main import main
+
+
+@pytest.fixture
+def data(tmp_path):
+    path = tmp_path / "good.csv"
+    x, y = np.meshgrid(np.linspace(0, 1, 5), np.linspace(0, 1, 5))
+    np.savetxt(path, np.column_stack([x.ravel(), y.ravel(), (x + y).ravel()]), delimiter=",",
+               header="x,y,z", comments="")
+    return path
+
+
+def test_an_output_never_replaces_an_input(data, tmp_path, capsys):
+    before = data.read_bytes()
+    assert main(["eval", "--data", str(data), "--at", str(data), "--out", str(data), "--force"]) == 2
+    assert "is the input file" in capsys.readouterr().err
+    assert data.read_bytes() == before
+
+
+def test_an_existing_file_is_replaced_only_with_force(data, tmp_path, capsys):
+    out = tmp_path / "z.npy"
+    out.write_bytes(b"precious")
+    assert main(["grid", "--data", str(data), "--size", "4", "--out", str(out)]) == 2
+    assert "exists: add --force to replace it" in capsys.readouterr().err
+    assert out.read_bytes() == b"precious"
+    assert main(["grid", "--data", str(data), "--size", "4", "--out", str(out), "--force"]) == 0
+    assert np.load(out).shape == (4, 4)
+
+
+def test_a_symlink_is_written_through(data, tmp_path):
+    real = tmp_path / "real.csv"
+    real.write_text("old\n")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    assert main(["eval", "--data", str(data), "--at", str(data), "--out", str(link), "--force"]) == 0
+    assert link.is_symlink() and real.read_text().startswith("x,y,z")
+
+
+def test_a_fifo_is_written_into_not_replaced(data, tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen([sys.executable, "-c", f"import sys; sys.stdout.write(open({str(fifo)!r}).read())"],
+                              stdout=subprocess.PIPE, text=True)
+    assert main(["eval", "--data", str(data), "--at", str(data), "--out", str(fifo)]) == 0
+    text, _ = reader.communicate(timeout=30)
+    assert text.startswith("x,y,z\n") and fifo.is_fifo()
+
+
+def test_dev_null_stays_a_device(data):
+    assert main(["grid", "--data", str(data), "--size", "4", "--out", os.devnull]) == 2  # no suffix: refused
+    assert main(["export", "--data", str(data), "--format", "obj", "--out", os.devnull]) == 0
+    assert not os.path.isfile(os.devnull) and not os.path.exists(os.devnull + ".npy")
+
+
+def test_out_dash_is_standard_output(data, capfdbinary):
+    assert main(["grid", "--data", str(data), "--size", "3", "--out", "-"]) == 0
+    out = capfdbinary.readouterr().out.decode()
+    assert out.splitlines()[0] == "x,y,z" and len(out.splitlines()) == 10
+    assert main(["export", "--data", str(data), "--format", "obj", "--out", "-"]) == 0
+    assert b"\nv " in capfdbinary.readouterr().out
+    assert not os.path.exists("-")
+
+
+def test_gradient_to_npy_is_refused_not_dropped(data, tmp_path, capsys):
+    assert main(["grid", "--data", str(data), "--size", "4", "--gradient", "--out", str(tmp_path / "g.npy")]) == 2
+    assert "holds z alone" in capsys.readouterr().err
+
+
+def test_errors_name_the_target_not_the_temporary(data, tmp_path, capsys):
+    assert main(["grid", "--data", str(data), "--size", "4", "--out", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if os.access(locked, os.W_OK):
+            pytest.skip("running as root: a read-only directory is writable")
+        assert main(["grid", "--data", str(data), "--size", "4", "--out", str(locked / "z.npy")]) == 2
+        err = capsys.readouterr().err
+        assert f"{locked / 'z.npy'}: cannot write" in err and ".tmp-" not in err
+    finally:
+        locked.chmod(0o700)
+
+
+def test_a_stale_temporary_of_a_killed_writer_is_removed(tmp_path):
+    target = tmp_path / "mesh.obj"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".mesh.obj.tmp-{dead.pid}-abc123.obj"
+    stale.write_text("half a mesh")
+    live = tmp_path / f".mesh.obj.tmp-{os.getpid()}-def456.obj"
+    live.write_text("being written")
+    with atomic_path(target) as temporary:
+        temporary.write_text("whole\n")
+    assert not stale.exists() and live.exists() and target.read_text() == "whole\n"
+    assert remove_stale(target) == []
+
+
+def test_sigterm_cleans_up_like_ctrl_c(data, tmp_path):
+    """SIGTERM mid-export leaves no temporary file (it did: 2.2 GB)."""
+    code = (
+        "import sys, time, meshio\n"
+        "from tui.cli.main import main\n"
+        "real = meshio.write\n"
+        "def slow(*a, **k):\n"  # the temporary is written, not yet renamed: then the signal
+        "    real(*a, **k); print('ready', flush=True); time.sleep(30)\n"
+        "meshio.write = slow\n"
+        f"sys.exit(main(['export', '--data', {str(data)!r}, '--out', {str(tmp_path / 'm.obj')!r}]))\n"
+    )
+    env = dict(os.environ, PYTHONPATH=os.getcwd())
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
+    assert child.stdout.readline().strip() == "ready"
+    child.send_signal(signal.SIGTERM)
+    assert child.wait(timeout=30) == 143
+    time.sleep(0.1)
+    assert [p.name for p in tmp_path.iterdir()] == ["good.csv"]  # no .m.obj.tmp-... left
