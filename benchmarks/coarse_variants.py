@@ -3,7 +3,8 @@
 Run by hand: ``python benchmarks/coarse_variants.py [--only NAME ...]``. Prints, per variant,
 the win rates and median ratios against the better of scipy CT and matplotlib min_E, and the
 worst ratio to today's default (the adoption rule of issue 12's follow-up: no case > 1.25 ×).
-References and the default are cached in /tmp/coarse_refs.npz between runs.
+References and the default are cached in /tmp/coarse_refs.json between runs (delete it after
+changing the default); each variant's errors go to /tmp/acc2/NAME.json.
 """
 from __future__ import annotations
 
@@ -142,6 +143,7 @@ def main():
         if args.only and name not in args.only:
             continue
         errs = measure(name, estimate, refs)
+        Path("/tmp/acc2").mkdir(exist_ok=True)
         Path(f"/tmp/acc2/{name}.json").write_text(json.dumps(errs))
         print(name, summary(errs, refs), flush=True)
 
