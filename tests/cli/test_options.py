@@ -99,3 +99,35 @@ def test_help_and_version_work_in_a_fresh_interpreter():
     for flag in ("--help", "--version"):
         out = subprocess.run([sys.executable, "-m", "tui.cli.main", flag], capture_output=True, text=True)
         assert out.returncode == 0 and "bezsurf" in out.stdout
+
+
+def test_warnings_are_one_bezsurf_line(tmp_path, capsys):
+    path = tmp_path / "dup.csv"
+    path.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,3\n1,1,4\n1,1,4\n")
+    import warnings
+
+    saved = warnings.showwarning
+    try:
+        assert main(["grid", "--data", str(path), "--size", "3", "--out", str(tmp_path / "g.npy")]) == 0
+    finally:
+        warnings.showwarning = saved
+    err = capsys.readouterr().err
+    assert "bezsurf: warning: merged 1 duplicate site(s) with equal values" in err
+    assert "DuplicateSitesWarning" not in err and ".py:" not in err
+
+
+def test_report_on_a_file_maps_its_sites_onto_the_unit_square(tmp_path):
+    import engine
+    from tui.cli.report import rows
+
+    rng = np.random.default_rng(2)
+    u, v = rng.random(60), rng.random(60)
+    path = tmp_path / "utm.csv"
+    np.savetxt(path, np.column_stack([4.5e5 + 800 * u, 5.2e6 + 800 * v, np.zeros(60)]), delimiter=",",
+               header="x,y,z", comments="")
+    table = rows(str(path), ["franke"], ["cubic"], ["bezier-c1"], 17)
+    f = engine.functions()["franke"]
+    uu = (u - u.min()) / (u.max() - u.min())
+    vv = (v - v.min()) / (v.max() - v.min())
+    expected = engine.errors(engine.reconstruct(uu, vv, f(uu, vv), estimator="cubic"), f, grid=17).max_error
+    assert table[0]["max_error"] == pytest.approx(expected, rel=1e-9) and table[0]["max_error"] > 1e-4

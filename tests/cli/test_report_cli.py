@@ -41,7 +41,8 @@ def test_a_data_file_gives_its_sites_and_columns_can_be_chosen(capsys, tmp_path)
     rows = run_json(capsys, "--data", str(path), "--columns", "east,north,id", "--functions", "saddle")
     assert rows[0]["n"] == 60
     f = engine.functions()["saddle"]
-    assert rows[0]["max_error"] == engine.errors(engine.reconstruct(x, y, f(x, y)), f).max_error
+    u, v = (x - x.min()) / np.ptp(x), (y - y.min()) / np.ptp(y)  # the file's sites on the unit square
+    assert rows[0]["max_error"] == engine.errors(engine.reconstruct(u, v, f(u, v)), f).max_error
 
 
 def test_unknown_names_are_one_line_errors(capsys):

@@ -75,6 +75,20 @@ def _terminate_like_interrupt() -> None:
         signal.signal(signal.SIGTERM, terminated)
 
 
+def _warnings_as_one_line() -> None:
+    """Our warnings (merged duplicates, ...) as one ``bezsurf: warning:`` line, without the
+    source path and code line Python shows; numpy's RuntimeWarnings never reach the user
+    (a result they would concern is checked and reported as an error instead)."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning):
+            return
+        print(f"bezsurf: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
     from tui.cli import options
@@ -88,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except options.UsageError as exc:
         return fail(str(exc))
     _terminate_like_interrupt()
+    _warnings_as_one_line()
     try:
         configure_plugins(args.plugins)
         options.check(args)

@@ -1,7 +1,7 @@
 """``bezsurf report``: max and RMS errors against the true functions, as a table or JSON.
 
-For every function × estimator × scheme asked for, the sites of the data set are sampled from
-the function, the surface is rebuilt and compared with the function on a grid × grid lattice
+For every function × estimator × scheme asked for, the sites of the data set (a data file's
+sites mapped onto the unit square, where the test functions live) are sampled from the function, the surface is rebuilt and compared with the function on a grid × grid lattice
 (:func:`engine.errors`). An ``exact`` row per scheme, built from the function's analytic
 gradient, is the reference: it shows the error of the patch scheme alone. A function registered
 without a gradient gets that row marked unavailable instead of an error.
@@ -49,7 +49,9 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     import engine
     from engine.io import load_sites
 
-    x, y, _ = load_sites(data, columns=columns, drop_nan=drop_nan)
+    x, y, values = load_sites(data, columns=columns, drop_nan=drop_nan)
+    if values is not None:
+        x, y = to_unit_square(x, y)
     table = engine.functions()
     out: list[dict[str, Any]] = []
     failures: list[ValueError] = []
@@ -87,6 +89,22 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     return out
 
 
+def to_unit_square(x, y):
+    """A data file's sites mapped onto [0, 1]² by their bounding box (each axis on its own).
+
+    The test functions are defined on the unit square: sampled at a file's own coordinates
+    (UTM metres) they are constant or meaningless, and the table would show errors of 0. The
+    map keeps the file's distribution of sites, which is what a report on a file measures.
+    """
+    import numpy as np
+
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    spans = [float(a.max() - a.min()) for a in (x, y)]
+    if min(spans) <= 0:
+        raise ValueError("the file's sites span no area: there is nothing to map onto the unit square")
+    return (x - x.min()) / spans[0], (y - y.min()) / spans[1]
+
+
 def run(args: argparse.Namespace) -> int:
     # options.check has turned --functions, --estimators and --schemes into checked lists
     results = rows(args.data, args.functions, args.estimators, args.schemes, args.grid, args.columns, args.drop_nan)
@@ -103,7 +121,8 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
     from rich.table import Table
 
     n = results[0]["n"] if results else 0
-    table = Table(title=f"Errors on a {args.grid}x{args.grid} grid, data {args.data} (n = {n})")
+    mapped = " (its sites mapped onto [0, 1]²)" if options.is_file_spec(args.data) else ""
+    table = Table(title=f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})")
     for column in ("function", "estimator", "scheme"):
         table.add_column(column)
     table.add_column("max error", justify="right")
