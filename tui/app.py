@@ -101,8 +101,8 @@ class BezsurfApp(App):
     settings: reactive[Settings] = reactive(Settings, init=False)
     #: the engine and plugins have loaded (the first build starts then)
     engine_ready: reactive[bool] = reactive(False, init=False)
-    #: grid nodes per axis for mesh, surf and contour
-    grid_size: reactive[int] = reactive(33, init=False)
+    #: grid nodes per axis for mesh, surf and contour (None: as many as the pane shows)
+    grid_size: reactive[int | None] = reactive(None, init=False)
     #: what Axis 1 and Axis 2 show
     axis1_view: reactive[Axis1View] = reactive(("triplot", None), init=False)
     axis2_view: reactive[str | None] = reactive("surf", init=False)
@@ -115,7 +115,7 @@ class BezsurfApp(App):
         function: str = "franke",
         estimator: str | None = None,
         scheme: str | None = None,
-        grid: int = 33,
+        grid: int | None = None,
         *,
         columns: str | None = None,
         drop_nan: bool = False,
@@ -125,11 +125,12 @@ class BezsurfApp(App):
     ) -> None:
         """``show_timings=False`` shows no build time (deterministic snapshots); ``axis1`` /
         ``axis2`` are the views drawn once the first surface is built (None: empty);
-        ``columns`` and ``drop_nan`` say how to read data files (``--columns``, ``--drop-nan``)."""
+        ``columns`` and ``drop_nan`` say how to read data files (``--columns``, ``--drop-nan``);
+        ``grid=None`` fits axis 2's grid to the pane (:func:`tui.render.views.auto_grid`)."""
         super().__init__()
         self.read_options = {"columns": columns, "drop_nan": drop_nan}
         self.set_reactive(BezsurfApp.settings, Settings(data, function, estimator, scheme))
-        self.set_reactive(BezsurfApp.grid_size, int(grid))
+        self.set_reactive(BezsurfApp.grid_size, None if grid is None else int(grid))
         self.set_reactive(BezsurfApp.axis1_view, (axis1, None) if axis1 else None)
         self.set_reactive(BezsurfApp.axis2_view, axis2)
         self.good: Settings | None = None  # the settings of self.built
@@ -295,7 +296,7 @@ class BezsurfApp(App):
     def watch_axis2_view(self) -> None:
         self._refresh_axis2()
 
-    def watch_grid_size(self, grid: int) -> None:
+    def watch_grid_size(self, grid: int | None) -> None:
         self.controls.grid = grid
         self._refresh_axis2()
 
@@ -365,7 +366,7 @@ class BezsurfApp(App):
 
     @on(ControlPanel.SettingChanged, "#grid")
     def _grid_chosen(self, event: ControlPanel.SettingChanged) -> None:
-        self.grid_size = int(event.value)
+        self.grid_size = None if event.value is None else int(event.value)
 
     @on(ControlPanel.SettingChanged, ".setting")
     def _setting_chosen(self, event: ControlPanel.SettingChanged) -> None:

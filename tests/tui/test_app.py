@@ -9,7 +9,8 @@ from textual.widgets import Button, Select
 import engine
 from tui import BezsurfApp
 from tui.render.camera import Camera
-from tui.widgets.controls import trimesh_id
+from tui.render.views import auto_grid
+from tui.widgets.controls import GRID_FIT, trimesh_id
 
 from tui_helpers import Notes, ready, settle, shown
 
@@ -27,7 +28,13 @@ async def test_startup_draws_triplot_and_surf_and_reports_the_build():
         surf = app.built.surface
         tri = surf.triangulation
         assert app.axis1.scene.info == {"sites": 36, "triangles": tri.ntriangles, "edges": len(tri.edges)}
-        np.testing.assert_allclose(app.axis2.scene.info["Z"], surf.grid(np.linspace(0, 1, 33), np.linspace(0, 1, 33)))
+        # surf's grid follows the pane: the renderer's auto_grid at Axis 2's size, said in the border
+        n = auto_grid("surf", *app.axis2.content_size)
+        assert n > 33 and app.axis2.drawn.grid == (n, n)
+        fine = app.axis2.scene.refine(n).info["Z"]
+        np.testing.assert_allclose(fine, surf.grid(np.linspace(0, 1, n), np.linspace(0, 1, n)))
+        assert f"surf: franke on a {n}x{n} grid (fits the pane)" in app.axis2.border_title
+        assert app.query_one("#grid", Select).value == GRID_FIT and app.grid_size is None
         expected = engine.errors(surf, engine.functions()["franke"])
         status = app.status.text
         for part in ("table1", "36 sites", f"{tri.ntriangles} triangles", "franke",
@@ -198,6 +205,12 @@ async def test_grid_select_changes_the_surface_views_only():
         assert shown(app.axis2, "mesh") and app.axis2.scene.info["grid"] == (17, 17)
         assert app.built is built
         assert len(app.axis2.scene.lines) == 2 * 16 * 17
+        assert "on a 17x17 grid" in app.axis2.border_title and "fits the pane" not in app.axis2.border_title
+        app.query_one("#grid", Select).value = GRID_FIT  # back to following the pane
+        await settle(pilot)
+        n = auto_grid("mesh", *app.axis2.content_size)
+        assert app.grid_size is None and app.axis2.drawn.grid == (n, n) != (17, 17)
+        assert f"on a {n}x{n} grid (fits the pane)" in app.axis2.border_title
 
 
 async def test_function_menu_opens_from_the_keyboard():
@@ -366,7 +379,7 @@ async def test_a_drawing_failure_is_a_notification_not_a_crash(monkeypatch):
         def broken(*args, **kwargs):
             raise RuntimeError("renderer bug")
 
-        monkeypatch.setattr(draw, "render_scene", broken)
+        monkeypatch.setattr(draw, "draw_scene", broken)
         await pilot.press("m")
         await settle(pilot)
         assert notes.count("renderer bug") == 1
@@ -385,6 +398,13 @@ async def test_unknown_start_up_settings_fall_back_to_the_default_with_a_notific
         assert notes.count("nope") == 1
         assert app.built.function_name == "franke" and app.settings.function == "franke"
         assert app.query_one("#grid", Select).value == 40 and app.axis2.scene.info["grid"] == (40, 40)
+
+
+def test_bezsurf_tui_follows_the_pane_unless_given_a_grid():
+    from tui.cli.main import build_parser
+
+    assert build_parser().parse_args(["tui"]).grid is None
+    assert build_parser().parse_args(["tui", "--grid", "40"]).grid == 40
 
 
 @pytest.mark.parametrize("key", ["q", "ctrl+c"])

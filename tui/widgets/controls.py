@@ -31,6 +31,9 @@ from textual.widgets import Button, Label, Select
 DATA_CHOICES = ("table1", "halton:100", "halton:1000", "halton:10000", "uniform:100", "uniform:1000")
 #: grid resolutions (nodes per axis) for mesh, surf and contour
 GRID_CHOICES = (17, 25, 33, 49, 65, 97)
+#: the grid menu's first entry: the grid follows the pane (the app's ``grid_size`` is None);
+#: a string because the menu skips None values (and Select has its own blank)
+GRID_FIT = "fit"
 #: the one option of a menu until the engine has loaded
 LOADING_VALUE = "__loading__"
 LOADING = [("loading…", LOADING_VALUE)]
@@ -77,8 +80,8 @@ class ControlPanel(VerticalScroll):
 
     #: the settings shown in the menus (set by the app)
     settings: reactive[Settings] = reactive(Settings, init=False)
-    #: the grid resolution shown in the grid menu (set by the app)
-    grid: reactive[int] = reactive(33, init=False)
+    #: the grid resolution shown in the grid menu (set by the app; None: it follows the pane)
+    grid: reactive[int | None] = reactive(None, init=False)
     #: the engine's functions, estimators and schemes (set by the app once the engine loaded)
     choices: reactive[Choices | None] = reactive(None, init=False)
     #: the surface comes from a file's z: the function menu does not apply
@@ -86,7 +89,8 @@ class ControlPanel(VerticalScroll):
 
     @dataclass
     class SettingChanged(Message):
-        """The user picked ``value`` for ``setting`` (one of :data:`BUILD_SETTINGS` or ``grid``)."""
+        """The user picked ``value`` for ``setting`` (one of :data:`BUILD_SETTINGS` or ``grid``,
+        whose value is None for "fit the pane")."""
 
         select: Select
         setting: str
@@ -118,17 +122,18 @@ class ControlPanel(VerticalScroll):
         def control(self) -> Button:
             return self.button
 
-    def __init__(self, settings: Settings = Settings(), grid: int = 33, *, id: str | None = None) -> None:
+    def __init__(self, settings: Settings = Settings(), grid: int | None = None, *, id: str | None = None) -> None:
         super().__init__(id=id)
+        grid = None if grid is None else int(grid)
         self.set_reactive(ControlPanel.settings, settings)
-        self.set_reactive(ControlPanel.grid, int(grid))
+        self.set_reactive(ControlPanel.grid, grid)
         self._data_choices = list(DATA_CHOICES)
         if settings.data not in self._data_choices:
             self._data_choices.append(settings.data)
-        self._grid_choices = sorted(set(GRID_CHOICES) | {int(grid)})
+        self._grid_choices: list[Any] = [GRID_FIT, *sorted(set(GRID_CHOICES) | ({grid} if grid else set()))]
         # The values this panel last put into each menu itself: a Select.Changed carrying one of
         # them is the echo of the app's state, not the user's choice, so it posts nothing.
-        self._shown: dict[str, Any] = {"data": settings.data, "grid": int(grid)}
+        self._shown: dict[str, Any] = {"data": settings.data, "grid": _grid_value(grid)}
         self._values: dict[str, list[Any]] = {"data": list(self._data_choices), "grid": list(self._grid_choices)}
 
     def compose(self) -> ComposeResult:
@@ -161,7 +166,7 @@ class ControlPanel(VerticalScroll):
         yield Select(LOADING, id="scheme", allow_blank=False, compact=True, classes="setting",
                      tooltip="Which triangular patches fill the triangles")
         yield Label("Grid  \\[g]", classes="control-label")
-        yield Select([(f"{n} x {n}", n) for n in self._grid_choices], id="grid", value=self.grid,
+        yield Select([(_grid_label(n), n) for n in self._grid_choices], id="grid", value=_grid_value(self.grid),
                      allow_blank=False, compact=True, tooltip="Grid nodes per axis for mesh, surf and contour")
 
     # -- attributes down ----------------------------------------------------------------------
@@ -188,8 +193,8 @@ class ControlPanel(VerticalScroll):
         for setting in BUILD_SETTINGS:
             self._show(setting, getattr(settings, setting))
 
-    def watch_grid(self, grid: int) -> None:
-        self._show("grid", grid)
+    def watch_grid(self, grid: int | None) -> None:
+        self._show("grid", _grid_value(grid))
 
     def watch_file_data(self, file_data: bool) -> None:
         self.query_one("#function", Select).disabled = file_data
@@ -231,6 +236,8 @@ class ControlPanel(VerticalScroll):
         if value != select.value or value == self._shown.get(select.id):
             return  # stale (the menu has moved on since), or the echo of a value set above
         self._shown[select.id] = value
+        if select.id == "grid" and value == GRID_FIT:
+            value = None
         self.post_message(self.SettingChanged(select, select.id, value))
 
     @on(Button.Pressed, "ViewButton")
@@ -244,6 +251,15 @@ class ControlPanel(VerticalScroll):
     def _open_pressed(self, event: Button.Pressed) -> None:
         event.stop()
         self.post_message(self.OpenRequested(event.button))
+
+
+def _grid_value(grid: int | None) -> Any:
+    """The grid menu's value for the app's grid size (None: follow the pane)."""
+    return GRID_FIT if grid is None else int(grid)
+
+
+def _grid_label(value: Any) -> str:
+    return "fit the pane" if value == GRID_FIT else f"{value} x {value}"
 
 
 def _short(spec: str, width: int = 22) -> str:

@@ -32,6 +32,10 @@ class ViewRequest:
     meta: Any = None  # what the app asked for, given back as ``PlotPane.shown_meta``
 
 
+#: how :func:`tui.render.pipeline.axis2_scene` titles a grid that follows the pane
+FITTED = "on a grid fitted to the pane"
+
+
 @dataclass(frozen=True)
 class Drawn:
     """What the pane drew last (for the status line, and tests asserting on the picture)."""
@@ -42,6 +46,22 @@ class Drawn:
     camera: Camera
     dark: bool
     ansi: str
+    #: the grid drawn, ``(nx, ny)``, for a grid view (a pane-following one: the size's grid)
+    grid: tuple[int, int] | None = None
+    #: what the renderer thinned to fit the pane's resolution ("" if nothing)
+    note: str = ""
+
+    @property
+    def title(self) -> str:
+        """The scene's title with the grid actually drawn ("surf: franke on a 97x97 grid
+        (fits the pane)" when the grid follows the pane)."""
+        title = self.scene.title or self.scene.view
+        if self.scene.refine is None or self.grid is None:
+            return title
+        fitted = f"on a {self.grid[0]}x{self.grid[1]} grid (fits the pane)"
+        if FITTED in title:  # tui.render.pipeline's wording for a pane-following grid
+            return title.replace(FITTED, fitted)
+        return f"{title} {fitted}"  # contour's title names no grid
 
     @property
     def view(self) -> str:
@@ -144,7 +164,7 @@ class PlotPane(Static, can_focus=True):
     @work(thread=True, exclusive=True, group="draw")
     def _draw(self, generation: int, request: ViewRequest | None, scene: Scene, width: int, height: int,
               camera: Camera, dark: bool) -> None:
-        from tui.render.draw import render_scene
+        from tui.render.draw import draw_scene
 
         worker = get_current_worker()
         try:
@@ -155,14 +175,16 @@ class PlotPane(Static, can_focus=True):
             if width < 1 or height < 1:  # not laid out yet: keep the scene, draw on resize
                 self.app.call_from_thread(self._adopt, generation, request, scene, None)
                 return
-            ansi = render_scene(scene, width, height, camera=camera, dark=dark, title=False)
+            picture = draw_scene(scene, width, height, camera=camera, dark=dark, title=False)
+            ansi = picture.ansi()
         except Exception as exc:  # a plugin raising, bad data, a bug: report, keep the old picture
             if not worker.is_cancelled:
                 self.app.call_from_thread(self._failed, generation, request, exc)
             return
         if worker.is_cancelled:
             return
-        drawn = Drawn(scene, width, height, camera, dark, ansi)
+        shown = picture.scene if picture.scene is not None else scene  # a pane-following grid: this size's
+        drawn = Drawn(scene, width, height, camera, dark, ansi, shown.info.get("grid"), picture.note)
         self.app.call_from_thread(self._adopt, generation, request, scene, drawn)
 
     def _adopt(self, generation: int, request: ViewRequest | None, scene: Scene, drawn: Drawn | None) -> None:
@@ -173,7 +195,9 @@ class PlotPane(Static, can_focus=True):
             self.border_title = f"{self.label} · {scene.title or scene.view}" if scene.view != "empty" else self.label
         if generation != self._generation or drawn is None:
             return
-        self.border_subtitle = ""
+        if drawn.scene.view != "empty":
+            self.border_title = f"{self.label} · {drawn.title}"
+        self.border_subtitle = drawn.note
         self.drawn = drawn
         # the pane's size comes from the layout (1fr), never from its picture: no relayout
         self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"), layout=False)
