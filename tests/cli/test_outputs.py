@@ -128,3 +128,13 @@ def test_sigterm_cleans_up_like_ctrl_c(data, tmp_path):
     assert child.wait(timeout=30) == 143
     time.sleep(0.1)
     assert [p.name for p in tmp_path.iterdir()] == ["good.csv"]  # no .m.obj.tmp-... left
+
+
+def test_what_cannot_fit_is_refused_before_any_work(data, tmp_path, capsys):
+    """Regression: grid --size 100000 ended in a traceback (_ArrayMemoryError, 74.5 GiB)."""
+    assert main(["grid", "--data", str(data), "--size", "100000000", "--out", str(tmp_path / "z.npy")]) == 2
+    err = capsys.readouterr().err
+    assert "needs about" in err and "choose a smaller --size" in err and err.count("\n") == 1
+    assert main(["export", "--data", str(data), "--resolution", "1000000", "--out", str(tmp_path / "m.obj")]) == 2
+    assert "choose a smaller --resolution" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == [data]

@@ -152,6 +152,9 @@ def run_grid(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.out}: grid output must end in .csv, .npy or .npz")
     if args.gradient and args.out.lower().endswith(".npy"):
         raise ValueError(f"{args.out}: a .npy file holds z alone; write --gradient to .npz or .csv")
+    nodes = args.size[0] * args.size[1]
+    check_fits(nodes * 8 * (3 if args.gradient else 1) * (3 if args.out.lower().endswith((".csv", "-")) else 1),
+               f"a {args.size[0]} x {args.size[1]} grid", "--size")
     surf = build_surface(args)
     xs, ys = grid_axes(args.bbox or surf.bounds, args.size)
     gradient = None
@@ -177,11 +180,25 @@ def run_export(args: argparse.Namespace) -> int:
     if args.format and suffix and suffix != args.format:
         raise ValueError(f"--format {args.format} does not match the suffix of {args.out}")
     surf = build_surface(args)
+    # per sub-triangle: about half a vertex (x, y, z, barycentrics, owner: ~72 bytes) and a face
+    check_fits(surf.triangulation.ntriangles * args.resolution**2 * 100,
+               f"a mesh of {surf.triangulation.ntriangles * args.resolution**2} triangles", "--resolution")
     mesh = surface_mesh(surf, args.resolution)
     write_mesh(args.out, mesh, name)
     ntri = len(mesh.cells[0].data)
     _note(f"wrote {len(mesh.points)} vertices and {ntri} triangles to {args.out} ({name})")
     return 0
+
+
+def check_fits(nbytes: int, what: str, option: str) -> None:
+    """Refuse, before any work, what cannot fit in the memory available now (one line)."""
+    try:
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not a POSIX system: no estimate
+        return
+    if nbytes > available:
+        raise ValueError(f"{what} needs about {nbytes / 2**30:.1f} GiB, and {available / 2**30:.1f} GiB "
+                         f"of memory is free: choose a smaller {option}")
 
 
 def _note(message: str) -> None:
