@@ -30,7 +30,8 @@ Cubic Bézier triangle (Farin 1986, "Triangular Bernstein–Bézier patches", CA
         (:func:`quadratic_precision_interior`); C0 only.
     ``bezier-c1``
         Goodman & Said (1991): a rational blend of three cubics, each with its own
-        :math:`b_{111}` making one cross-boundary derivative linear; C1.
+        :math:`b_{111}` making one cross-boundary derivative linear (along scipy's
+        affine-invariant centroid directions); C1.
     ``clough-tocher``
         the Clough–Tocher split into three cubic micro-triangles, with scipy's affine-invariant
         cross-boundary directions; C1.
@@ -701,30 +702,31 @@ def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np
     where :math:`P_i` is the cubic with the common boundary ordinates
     (:func:`boundary_ordinates`) and its own interior ordinate :math:`b^{(i)}_{111}`, chosen so
     that the derivative of :math:`P_i` across the edge opposite :math:`V_i` is *linear* along
-    that edge (:func:`linear_cross_derivative_interior`). The direction used is the edge's
-    normal :math:`\nabla\lambda_i` (barycentric components
-    :math:`d_a = \nabla\lambda_a\cdot\nabla\lambda_i`), which depends on the edge alone, so
-    both triangles at an edge have the same linear normal derivative: the one interpolating
-    :math:`g\cdot n` at the edge's two end vertices. On that edge :math:`P = P_i` and
+    that edge (:func:`linear_cross_derivative_interior`). The direction used is scipy's
+    affine-invariant one (:func:`goodman_said_directions`): the line joining the centroids of
+    the two triangles at the edge (on the hull, the median to the opposite vertex). Both
+    triangles at an edge use the same line, so they have the same linear cross-boundary
+    derivative: the one interpolating :math:`g\cdot d` at the edge's two end vertices. (Goodman
+    and Said take the edge normal, which is not affine invariant: under a shear the
+    surface changed by 2 % of the data range on scipy's boundary-triangle test.) On that edge :math:`P = P_i` and
     :math:`\nabla P = \nabla P_i` (the other weights vanish there, and so do
     :math:`P_j - P_i = 6uvw(\dots)`), so the blend is **C1**. Since all boundary ordinates
     come from vertex values and gradients, only gradients (no Hessians) are needed. With exact
-    gradients of a quadratic every :math:`P_i` is that quadratic (its normal derivative is
-    linear already), so quadratics are reproduced. Unlike Clough–Tocher's centroid
-    directions, the normal is not affine invariant: on very thin triangles the patch can
-    bulge more.
+    gradients of a quadratic every :math:`P_i` is that quadratic (its derivative in any
+    direction is linear already), so quadratics are reproduced. Every quantity is barycentric,
+    so given gradients that transform as gradients, the surface commutes with affine maps of
+    the plane.
 
     Storage: columns 0–8 the boundary ordinates (:data:`CUBIC_INDICES` order), 9–11 the
     interior ordinates :math:`b^{(1)}_{111}, b^{(2)}_{111}, b^{(3)}_{111}`.
     """
-    def fill(vertices, f, g, grad_lambda, _):
+    def fill(vertices, f, g, grad_lambda, rows):
         cubic = boundary_ordinates(vertices, f, g)
         ordinates = np.empty((len(cubic), 12))
         ordinates[:, :9] = cubic[:, :9]
-        gx, gy = grad_lambda[..., 0], grad_lambda[..., 1]
+        directions = goodman_said_directions(triangulation, rows)
         for i in range(3):
-            normal = gx * gx[:, i : i + 1] + gy * gy[:, i : i + 1]  # d_a = ∇λ_a · ∇λ_i
-            ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, normal, i)
+            ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, directions[:, i], i)
         return ordinates
 
     return _build_chunked("bezier-c1", triangulation, z, gradients, 12, fill)
@@ -862,6 +864,25 @@ def _micro_table() -> np.ndarray:
 _MICRO = _micro_table()
 
 
+def neighbour_centroids(triangulation: "Triangulation", rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    r"""Barycentric coordinates, in each triangle of ``rows``, of the centroid of the triangle
+    across each of its edges: ``(c, hull)`` with ``c`` (ntri, 3 edges, 3 coordinates) and
+    ``hull`` (ntri, 3) true where the edge has no neighbour (``c`` is then meaningless).
+
+    Both the Clough–Tocher and the Goodman–Said scheme take their cross-boundary direction
+    along the line joining the centroids of the two triangles at an edge (scipy,
+    ``_interpnd.pyx``): both triangles agree on it, and it moves with any affine map of the
+    plane, so the schemes are affine invariant.
+    """
+    points, triangles = triangulation.unit_points, triangulation.triangles
+    vertices = points[triangles[rows]]
+    neighbors = triangulation.neighbors[rows]
+    other = points[triangles[np.where(neighbors >= 0, neighbors, 0)]].sum(axis=2) / 3  # (c, 3 edges, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a flat (zero-area) triangle gives inf/NaN
+        c = barycentric(other, vertices[:, None, :, :])
+    return c, neighbors < 0
+
+
 def clough_tocher_directions(triangulation: "Triangulation", rows: slice = slice(None)) -> np.ndarray:
     r"""scipy's affine-invariant cross-boundary directions, as parameters :math:`g_k` (ntri, 3)
     (for the triangles ``rows``).
@@ -873,7 +894,8 @@ def clough_tocher_directions(triangulation: "Triangulation", rows: slice = slice
     on the direction (so the interpolant is C1) and, since the centroids move with any affine
     map, the interpolant is affine invariant (the edge normal, suggested in the literature,
     is not, and gives huge oscillations on thin triangles). With :math:`c` the barycentric
-    coordinates of :math:`V_4'` in this triangle, :math:`V_4' - V_4 = (3c_k - 1)\,w_k`, so
+    coordinates of :math:`V_4'` in this triangle (:func:`neighbour_centroids`),
+    :math:`V_4' - V_4 = (3c_k - 1)\,w_k`, so
 
     .. math::
 
@@ -882,20 +904,41 @@ def clough_tocher_directions(triangulation: "Triangulation", rows: slice = slice
     the second form being the one scipy evaluates. On the convex hull (no neighbour)
     :math:`g_k = -1/2`: the direction from the edge's midpoint to the centroid.
     """
-    points, triangles = triangulation.unit_points, triangulation.triangles
-    vertices = points[triangles[rows]]
-    neighbors = triangulation.neighbors[rows]
-    other = points[triangles[np.where(neighbors >= 0, neighbors, 0)]].sum(axis=2) / 3  # (c, 3 edges, 2)
-    c = barycentric(other, vertices[:, None, :, :])  # (ntri, 3 edges, 3 coordinates)
-    g = np.empty(neighbors.shape)
+    c, hull = neighbour_centroids(triangulation, rows)
+    g = np.empty(hull.shape)
     with np.errstate(divide="ignore", invalid="ignore"):  # hull rows hold a stand-in neighbour
         for k in range(3):
             ca, cb = c[:, k, (k + 2) % 3], c[:, k, (k + 1) % 3]
             g[:, k] = (2 * ca + cb - 1) / (2 - 3 * ca - 3 * cb)
     # A zero denominator needs the two centroids on a line parallel to the edge, i.e. a
     # degenerate (zero-area) neighbour; fall back to the hull's median direction there too.
-    g[(neighbors < 0) | ~np.isfinite(g)] = -0.5
+    g[hull | ~np.isfinite(g)] = -0.5
     return g
+
+
+def goodman_said_directions(triangulation: "Triangulation", rows: slice = slice(None)) -> np.ndarray:
+    r"""Cross-boundary directions of the Goodman–Said blend, in barycentric components
+    (ntri, 3 edges, 3), for the triangles ``rows``.
+
+    The direction across the edge opposite :math:`V_i` is :math:`V_4' - V_4`, from this
+    triangle's centroid to its neighbour's (as in :func:`clough_tocher_directions`), whose
+    barycentric components are :math:`d = c - (\tfrac13, \tfrac13, \tfrac13)` with :math:`c`
+    the neighbour centroid's coordinates; they sum to zero and :math:`d_i < -\tfrac13` (the
+    neighbour's centroid is beyond the edge), so the direction is never parallel to the edge.
+    On the hull (and beside a zero-area neighbour, whose centroid may lie on the edge) it is
+    the median from the edge's midpoint to :math:`V_i`, :math:`d = e_i - (e_j + e_k)/2`.
+    Either is defined by barycentric (affine) quantities alone, so the blend is affine
+    invariant; both triangles at an interior edge use the same line, so it stays C1.
+    """
+    c, hull = neighbour_centroids(triangulation, rows)
+    d = c - 1.0 / 3.0
+    for i in range(3):
+        di = d[:, i, i]
+        bad = hull[:, i] | ~np.isfinite(d[:, i]).all(axis=1) | ~(di < -1e-3)
+        median = np.full(3, -0.5)
+        median[i] = 1.0
+        d[bad, i] = median
+    return d
 
 
 def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> ControlNet:

@@ -1,8 +1,9 @@
 """Delaunay triangulation of the sites, in unit coordinates, with the adjacency the method needs.
 
-Coordinates are normalised before anything else: the sites are centred on their bounding box and
-divided by its larger side, so they lie in about [-0.5, 0.5]². A similarity transform leaves the
-Delaunay triangulation unchanged, keeps far-from-origin data (UTM metres) from losing digits to
+Coordinates are normalised before anything else: the sites are centred on their centroid and
+divided by √2 times their largest distance from it, so they lie in about [-0.5, 0.5]²
+(:meth:`Normalization.fit`). A similarity transform leaves the Delaunay triangulation unchanged
+(and the normalisation moves with the data, so the surface is invariant under rotation), keeps far-from-origin data (UTM metres) from losing digits to
 cancellation, and makes every tolerance in the engine independent of units. With
 ``rescale=True`` each axis is scaled on its own instead (as scipy's ``griddata(rescale=True)``),
 which suits data whose x and y are in different units; the triangulation is then Delaunay in the
@@ -35,14 +36,27 @@ class Normalization:
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, rescale: bool = False) -> "Normalization":
-        lo = np.array([x.min(), y.min()])
-        hi = np.array([x.max(), y.max()])
-        extent = hi - lo
+        """The map for sites ``(x, y)``: a similarity by default, per-axis with ``rescale``.
+
+        The default centres the sites on their centroid and divides by ``√2`` times the
+        largest distance from it: both move with the sites under translation, rotation and
+        uniform scaling (a bounding box does not rotate with the data, which moved the
+        multiquadric default's surface by 1.3e-6 under an 18° rotation), so the unit
+        coordinates of rotated data are the rotated unit coordinates, to rounding. The factor
+        √2 keeps sites spread over a square in about [-0.5, 0.5]², as the bounding box did.
+        ``rescale=True`` maps the bounding box to the unit square, as scipy's
+        ``rescale=True`` does: anisotropic by design, so it is not rotation invariant.
+        """
         if rescale:
-            scale = np.where(extent > 0, extent, 1.0)
-        else:
-            scale = np.full(2, extent.max() if extent.max() > 0 else 1.0)
-        return cls(offset=(lo + hi) / 2, scale=scale)
+            lo = np.array([x.min(), y.min()])
+            hi = np.array([x.max(), y.max()])
+            extent = hi - lo
+            return cls(offset=(lo + hi) / 2, scale=np.where(extent > 0, extent, 1.0))
+        centre = np.array([x.mean(), y.mean()])
+        # hypot: no overflow or underflow in the squares, whatever the units
+        radius = float(np.hypot(x - centre[0], y - centre[1]).max())
+        scale = np.sqrt(2.0) * radius
+        return cls(offset=centre, scale=np.full(2, scale if scale > 0 and np.isfinite(scale) else 1.0))
 
     def to_unit(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return (x - self.offset[0]) / self.scale[0], (y - self.offset[1]) / self.scale[1]
