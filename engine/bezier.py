@@ -156,6 +156,14 @@ def barycentric(points_xy: np.ndarray, triangle_vertices: np.ndarray) -> np.ndar
     dv = dx[..., 2] * dy[..., 0] - dx[..., 0] * dy[..., 2]
     dw = dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0]
     delta = _doubled_area(v)
+    # Normalise by the sum of the numerators where it agrees with Δ: both are Δ in exact
+    # arithmetic, but the sum makes the coordinates add up to 1 to rounding, so a site of a
+    # thin triangle gets exactly (0, 1, 0) (two numerators are exactly 0 there) instead of
+    # (0, 1 - 5e-10, 0) when Δ of a triangle 1e-8 wide carries its own rounding. Far from the
+    # triangle the sum cancels, so Δ stays there.
+    total = du + dv + dw
+    close = np.abs(total - delta) <= 1e-6 * np.abs(delta)
+    delta = np.where(close, total, delta)
     return np.stack([du, dv, dw], axis=-1) / delta[..., None]
 
 

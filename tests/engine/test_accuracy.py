@@ -10,14 +10,18 @@ from scipy.interpolate import CloughTocher2DInterpolator
 import engine
 
 #: max errors of the default (auto + bezier-c1) on table1, 33 x 33 grid, as measured when the
-#: default was chosen (benchmarks/RESULTS.md); a change that makes any of them worse fails here
+#: default was chosen (benchmarks/RESULTS.md); a change that makes any of them worse fails here.
+#: Re-measured when bezier-c1 took scipy's affine-invariant directions instead of the edge
+#: normals (issue 13): franke 0.077677 -> 0.080446, saddle 0.018335 -> 0.019203, gentle
+#: 0.0023488 -> 0.0028009 (the largest errors sit in hull triangles, where the direction is now
+#: the median), steep 0.015944 -> 0.015468, sphere 0.0020638 -> 0.0020216, cliff unchanged
 COMMITTED_MAX_ERRORS = {
-    "franke": 0.077677,
+    "franke": 0.080446,
     "cliff": 0.038466,
-    "saddle": 0.018335,
-    "gentle": 0.0023488,
-    "steep": 0.015944,
-    "sphere": 0.0020638,
+    "saddle": 0.019203,
+    "gentle": 0.0028009,
+    "steep": 0.015468,
+    "sphere": 0.0020216,
 }
 
 
