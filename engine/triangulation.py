@@ -1,7 +1,7 @@
 """Delaunay triangulation of the sites, in unit coordinates, with the adjacency the method needs.
 
-Coordinates are normalised before anything else: the sites are centred on their centroid and
-divided by √2 times their largest distance from it, so they lie in about [-0.5, 0.5]²
+Coordinates are normalised before anything else: the sites are centred on the centroid of
+their convex hull and divided by √2 times their largest distance from it, so they lie in about [-0.5, 0.5]²
 (:meth:`Normalization.fit`). A similarity transform leaves the Delaunay triangulation unchanged
 (and the normalisation moves with the data, so the surface is invariant under rotation), keeps far-from-origin data (UTM metres) from losing digits to
 cancellation, and makes every tolerance in the engine independent of units. With
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
+from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 
 class CoincidentSitesError(ValueError):
@@ -38,23 +38,25 @@ class Normalization:
     def fit(cls, x: np.ndarray, y: np.ndarray, rescale: bool = False) -> "Normalization":
         """The map for sites ``(x, y)``: a similarity by default, per-axis with ``rescale``.
 
-        The default centres the sites on their centroid and divides by ``√2`` times the
-        largest distance from it: both move with the sites under translation, rotation and
-        uniform scaling (a bounding box does not rotate with the data, which moved the
-        multiquadric default's surface by 1.3e-6 under an 18° rotation), so the unit
-        coordinates of rotated data are the rotated unit coordinates, to rounding. The factor
-        √2 keeps sites spread over a square in about [-0.5, 0.5]², as the bounding box did.
-        ``rescale=True`` maps the bounding box to the unit square, as scipy's
+        The default centres the sites on the centroid of their convex hull (the polygon's area
+        centroid) and divides by ``√2`` times the largest distance of a site from it. Both
+        move with the sites under translation, rotation and uniform scaling, so the unit
+        coordinates of rotated data are the rotated unit coordinates, to rounding (a bounding
+        box does not rotate with the data: it moved the multiquadric default's surface by
+        6e-7 under an 18° rotation). The factor √2 keeps sites spread over a square in about
+        [-0.5, 0.5]², as the bounding box did. Both depend on the hull's vertices alone, so
+        any superset of them gives the same map (the tiled engine fits it from per-chunk
+        hulls). ``rescale=True`` maps the bounding box to the unit square, as scipy's
         ``rescale=True`` does: anisotropic by design, so it is not rotation invariant.
         """
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
         if rescale:
             lo = np.array([x.min(), y.min()])
             hi = np.array([x.max(), y.max()])
             extent = hi - lo
             return cls(offset=(lo + hi) / 2, scale=np.where(extent > 0, extent, 1.0))
-        centre = np.array([x.mean(), y.mean()])
-        # hypot: no overflow or underflow in the squares, whatever the units
-        radius = float(np.hypot(x - centre[0], y - centre[1]).max())
+        centre, radius = hull_centre_and_radius(x, y)
         scale = np.sqrt(2.0) * radius
         return cls(offset=centre, scale=np.full(2, scale if scale > 0 and np.isfinite(scale) else 1.0))
 
@@ -72,6 +74,49 @@ class Normalization:
         """Convert (…, 3) second derivatives (fxx, fxy, fyy) from unit coordinates."""
         sx, sy = self.scale
         return hessians / np.array([sx * sx, sx * sy, sy * sy])
+
+
+def hull_centre_and_radius(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
+    """Area centroid (2,) of the convex hull of the sites and the largest distance of a site
+    from it (attained at a hull vertex: distance to a point is convex).
+
+    Only points outside the octagon of the extremes in x, y, x + y and x − y can be hull
+    vertices (Akl & Toussaint 1978), so Qhull sees a few per cent of uniform data; points
+    within rounding of the octagon's edges are kept. Collinear sites (no area) fall back to
+    their mean.
+    """
+    lo = np.array([x.min(), y.min()])
+    hi = np.array([x.max(), y.max()])
+    origin = (lo + hi) / 2  # subtracted first: no digits lost to offsets like UTM's
+    px, py = x - origin[0], y - origin[1]
+    candidates = np.column_stack([px, py])
+    if len(px) > 64:
+        s, d = px + py, px - py
+        corners = candidates[[np.argmin(px), np.argmin(s), np.argmin(py), np.argmax(d),
+                              np.argmax(px), np.argmax(s), np.argmax(py), np.argmin(d)]]
+        # the octagon, counter-clockwise from the leftmost point; repeated corners are harmless
+        a, b = corners, np.roll(corners, -1, axis=0)
+        edge = b - a
+        extent = float(np.max(hi - lo))
+        slack = 1e-9 * extent * extent
+        inside = np.ones(len(px), dtype=bool)
+        for k in range(len(a)):
+            if not np.any(edge[k]):
+                continue
+            cross = edge[k, 0] * (py - a[k, 1]) - edge[k, 1] * (px - a[k, 0])
+            inside &= cross > slack
+        candidates = candidates[~inside]
+    try:
+        polygon = candidates[ConvexHull(candidates).vertices]  # counter-clockwise in 2-D
+    except (QhullError, ValueError):
+        return origin + candidates.mean(axis=0), float(np.hypot(*(candidates - candidates.mean(axis=0)).T).max())
+    rel = polygon - polygon[0]
+    cross = rel[1:-1, 0] * rel[2:, 1] - rel[2:, 0] * rel[1:-1, 1]  # fan from the first vertex
+    area = cross.sum()
+    centre_rel = ((rel[1:-1] + rel[2:]) * cross[:, None]).sum(axis=0) / (3 * area)
+    centre = polygon[0] + centre_rel
+    radius = float(np.hypot(polygon[:, 0] - centre[0], polygon[:, 1] - centre[1]).max())
+    return origin + centre, radius
 
 
 class Sites:

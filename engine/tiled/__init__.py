@@ -143,7 +143,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     total = combine(summaries)
     if total.count < 3:
         raise ValueError(f"need at least 3 sites to triangulate, got {total.count}")
-    norm = normalization_of(total.xmin, total.xmax, total.ymin, total.ymax, rescale)
+    norm = normalization_of(total, rescale)
     hx, hy = norm.to_unit(total.hull_x, total.hull_y)
     hull = hull_of(np.column_stack([hx, hy]), total.count)
     lo = np.array(norm.to_unit(total.xmin, total.ymin), dtype=float)

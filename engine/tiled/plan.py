@@ -164,9 +164,12 @@ class GlobalFacts:
     triangulator: str = "qhull"
 
 
-def normalization_of(xmin: float, xmax: float, ymin: float, ymax: float, rescale: bool) -> Normalization:
-    """Exactly ``Normalization.fit(all x, all y)``: it uses only the extremes."""
-    return Normalization.fit(np.array([xmin, xmax]), np.array([ymin, ymax]), rescale=rescale)
+def normalization_of(total: "Summary", rescale: bool) -> Normalization:
+    """Exactly ``Normalization.fit(all x, all y)``: it uses only the extremes (``rescale``) or
+    the hull's vertices, which the chunks' hull vertices include."""
+    if rescale:
+        return Normalization.fit(np.array([total.xmin, total.xmax]), np.array([total.ymin, total.ymax]), rescale=True)
+    return Normalization.fit(total.hull_x, total.hull_y)
 
 
 def hull_of(unit_points: np.ndarray, count: int) -> np.ndarray:

@@ -42,7 +42,7 @@ LSQ_RINGS = 4
 LSQ_FALLBACK_NEAREST = 7
 #: schemes whose patch on a triangle reads only that triangle, or also the triangles across
 #: its edges (Clough–Tocher's cross-boundary directions join the two centroids)
-SCHEME_READS_NEIGHBOURS = {"bezier": False, "bezier-c1": False, "clough-tocher": True}
+SCHEME_READS_NEIGHBOURS = {"bezier": False, "bezier-c1": True, "clough-tocher": True}  # bezier-c1: centroid directions (issue 13)
 #: halo in bins (about √32 site spacings each) a tile starts with
 INITIAL_HALO = 2
 

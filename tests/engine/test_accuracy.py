@@ -12,16 +12,17 @@ import engine
 #: max errors of the default (auto + bezier-c1) on table1, 33 x 33 grid, as measured when the
 #: default was chosen (benchmarks/RESULTS.md); a change that makes any of them worse fails here.
 #: Re-measured when bezier-c1 took scipy's affine-invariant directions instead of the edge
-#: normals (issue 13): franke 0.077677 -> 0.080446, saddle 0.018335 -> 0.019203, gentle
-#: 0.0023488 -> 0.0028009 (the largest errors sit in hull triangles, where the direction is now
-#: the median), steep 0.015944 -> 0.015468, sphere 0.0020638 -> 0.0020216, cliff unchanged
+#: normals and unit coordinates from the hull's centroid and radius (issue 13): franke
+#: 0.077677 -> 0.080463, saddle 0.018335 -> 0.019194, gentle 0.0023488 -> 0.0028007 (the
+#: largest errors sit in hull triangles, where the direction is now the median), steep
+#: 0.015944 -> 0.015469, sphere 0.0020638 -> 0.0020193, cliff unchanged
 COMMITTED_MAX_ERRORS = {
-    "franke": 0.080446,
+    "franke": 0.080463,
     "cliff": 0.038466,
-    "saddle": 0.019203,
-    "gentle": 0.0028009,
-    "steep": 0.015468,
-    "sphere": 0.0020216,
+    "saddle": 0.019194,
+    "gentle": 0.0028007,
+    "steep": 0.015469,
+    "sphere": 0.0020193,
 }
 
 
