@@ -45,8 +45,13 @@ def renka_brown_f7(x, y):
 
 CASES = [
     ("default", "table1", boundary_layer, 0.5),  # measured 0.27 (max), 0.25 (RMS)
-    ("default", "halton:64", engine.functions()["saddle"], 0.6),  # 0.35, 0.38
-    ("min-energy", "halton:64", renka_brown_f7, 0.85),  # 0.69, 0.56
+    # 0.35, 0.38 with bezier-c1's edge normals; 0.69, 0.55 with its affine-invariant centroid
+    # directions (issue 13), which cost accuracy on these sites
+    ("default", "halton:64", engine.functions()["saddle"], 0.8),
+    # 0.69, 0.56 with the edge normals; 1.22, 0.89 with the centroid directions: the min-energy
+    # fit minimises bezier-c1's energy, so it follows the scheme's change (issue 13)
+    pytest.param("min-energy", "halton:64", renka_brown_f7, 0.85, marks=pytest.mark.xfail(
+        strict=True, reason="max error 1.22 x the better reference since bezier-c1 became affine invariant")),
 ]
 
 
