@@ -87,8 +87,17 @@ def hull_centre_and_radius(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, fl
     """
     lo = np.array([x.min(), y.min()])
     hi = np.array([x.max(), y.max()])
-    origin = (lo + hi) / 2  # subtracted first: no digits lost to offsets like UTM's
-    px, py = x - origin[0], y - origin[1]
+    origin = lo / 2 + hi / 2  # subtracted first: no digits lost to offsets like UTM's
+    # and divided by the extent, so no square below overflows or underflows (extents 1e-300..1e300)
+    unit = float(np.max(hi / 2 - lo / 2))
+    unit = unit if unit > 0 and np.isfinite(unit) else 1.0
+    px, py = (x - origin[0]) / unit, (y - origin[1]) / unit
+    centre, radius = _unit_hull_centre_and_radius(px, py)
+    return origin + centre * unit, radius * unit
+
+
+def _unit_hull_centre_and_radius(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`hull_centre_and_radius` of sites already centred and scaled into [-1, 1]²."""
     candidates = np.column_stack([px, py])
     if len(px) > 64:
         s, d = px + py, px - py
@@ -97,8 +106,7 @@ def hull_centre_and_radius(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, fl
         # the octagon, counter-clockwise from the leftmost point; repeated corners are harmless
         a, b = corners, np.roll(corners, -1, axis=0)
         edge = b - a
-        extent = float(np.max(hi - lo))
-        slack = 1e-9 * extent * extent
+        slack = 1e-9
         inside = np.ones(len(px), dtype=bool)
         for k in range(len(a)):
             if not np.any(edge[k]):
@@ -109,14 +117,15 @@ def hull_centre_and_radius(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, fl
     try:
         polygon = candidates[ConvexHull(candidates).vertices]  # counter-clockwise in 2-D
     except (QhullError, ValueError):
-        return origin + candidates.mean(axis=0), float(np.hypot(*(candidates - candidates.mean(axis=0)).T).max())
+        mean = candidates.mean(axis=0)
+        return mean, float(np.hypot(*(candidates - mean).T).max())
     rel = polygon - polygon[0]
     cross = rel[1:-1, 0] * rel[2:, 1] - rel[2:, 0] * rel[1:-1, 1]  # fan from the first vertex
     area = cross.sum()
     centre_rel = ((rel[1:-1] + rel[2:]) * cross[:, None]).sum(axis=0) / (3 * area)
     centre = polygon[0] + centre_rel
     radius = float(np.hypot(polygon[:, 0] - centre[0], polygon[:, 1] - centre[1]).max())
-    return origin + centre, radius
+    return centre, radius
 
 
 class Sites:
