@@ -14,6 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from scipy.spatial import Delaunay
+
+from engine.given import BucketLocator, GivenTriangulation, given_triangulation
 from engine.locate import Locator
 from engine.registry import default_registry
 from engine.triangulation import CoincidentSitesError, Triangulation, triangulate, triangulate_sites, unit_sites
@@ -55,15 +58,18 @@ class Surface:
         net: Any,
         build_seconds: float,
         fill_value: float = np.nan,
+        imaginary: "Surface | None" = None,
     ):
         self.fill_value = float(fill_value)
+        #: complex data: the imaginary part's surface, on the same triangulation (``None`` for real data)
+        self._imaginary = imaginary
         self._triangulation = triangulation
         self._z = _readonly(z)
         self._unit_gradients = unit_gradients
         self._unit_hessians = unit_hessians
         self._scheme = scheme
         self._net = net
-        self._locator = Locator(triangulation)
+        self._locator = BucketLocator(triangulation) if isinstance(triangulation, GivenTriangulation) else Locator(triangulation)
         self.estimator = estimator
         self.scheme = scheme.name
         self.build_seconds = build_seconds
@@ -84,12 +90,18 @@ class Surface:
 
     @property
     def z(self) -> np.ndarray:
+        """(n,) values at the sites (complex for complex data)."""
+        if self._imaginary is not None:
+            return _readonly(self._z + 1j * self._imaginary._z)
         return self._z
 
     @property
     def gradients(self) -> np.ndarray:
-        """(n, 2) gradients at the sites, in the user's coordinates."""
-        return _readonly(self._triangulation.normalization.gradient_to_user(self._unit_gradients))
+        """(n, 2) gradients at the sites, in the user's coordinates (complex for complex data)."""
+        g = self._triangulation.normalization.gradient_to_user(self._unit_gradients)
+        if self._imaginary is not None:
+            g = g + 1j * self._imaginary.gradients
+        return _readonly(g)
 
     @property
     def hessians(self) -> np.ndarray | None:
@@ -97,7 +109,10 @@ class Surface:
         gave none (e.g. exact gradients were supplied)."""
         if self._unit_hessians is None:
             return None
-        return _readonly(self._triangulation.normalization.hessian_to_user(self._unit_hessians))
+        h = self._triangulation.normalization.hessian_to_user(self._unit_hessians)
+        if self._imaginary is not None:
+            h = h + 1j * self._imaginary.hessians
+        return _readonly(h)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -113,15 +128,32 @@ class Surface:
     # ---------------------------------------------------------------- evaluation
     def __call__(self, x: Any, y: Any = None) -> np.ndarray:
         """Values at the query points; :attr:`fill_value` outside the convex hull."""
-        return self._evaluate(x, y, want_gradient=False)[0]
+        values = self._evaluate(x, y, want_gradient=False)[0]
+        if self._imaginary is not None:
+            values = values + 1j * self._imaginary(x, y)
+        return values
 
     def gradient(self, x: Any, y: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """``(∂S/∂x, ∂S/∂y)`` at the query points; NaN outside the convex hull (whatever
         :attr:`fill_value` is: there is no surface there to differentiate)."""
         _, gx, gy = self._evaluate(x, y, want_gradient=True)
+        if self._imaginary is not None:
+            ix, iy = self._imaginary.gradient(x, y)
+            return gx + 1j * ix, gy + 1j * iy
         return gx, gy
 
     def grid(self, xs: Any, ys: Any, gradient: bool = False):
+        """The surface on the grid ``xs × ys``; see :meth:`_grid_real` (complex data: the
+        real and imaginary parts' grids combined)."""
+        result = self._grid_real(xs, ys, gradient)
+        if self._imaginary is None:
+            return result
+        other = self._imaginary._grid_real(xs, ys, gradient)
+        if not gradient:
+            return result + 1j * other
+        return tuple(a + 1j * b for a, b in zip(result, other))
+
+    def _grid_real(self, xs: Any, ys: Any, gradient: bool = False):
         """The surface on the grid ``xs × ys`` (1-D, monotonic): ``Z`` of shape
         (len(ys), len(xs)) as ``numpy.meshgrid`` would lay it out, or ``(Z, GX, GY)``.
 
@@ -229,6 +261,11 @@ class Surface:
         values = np.full(len(simplex), np.nan)
         grads = np.full((len(simplex), 2), np.nan) if gradient else None
         self._evaluate_located(simplex, bary, values, grads)
+        if self._imaginary is not None:
+            other = self._imaginary.at_barycentric(simplex, bary, gradient)
+            if not gradient:
+                return values + 1j * other
+            return values + 1j * other[0], grads[:, 0] + 1j * other[1], grads[:, 1] + 1j * other[2]
         if not gradient:
             return values
         return values, grads[:, 0], grads[:, 1]
@@ -270,13 +307,18 @@ def reconstruct(
     rescale: bool = False,
     fill_value: float = np.nan,
     triangulator: str = "qhull",
+    triangles: Any = None,
 ) -> Surface:
     """Build the smooth surface through scattered points ``(x, y, z)``.
 
     Parameters
     ----------
     x, y, z:
-        1-D arrays of equal length; or ``reconstruct(points, values)`` with points (n, 2).
+        1-D arrays of equal length; or ``reconstruct(points, values)`` with points (n, 2), or
+        ``reconstruct(delaunay, values)`` with a :class:`scipy.spatial.Delaunay` (its triangles
+        are used, as ``triangles=``). Complex values are interpolated part by part on one
+        triangulation with the same estimator (for the linear estimators, the same weights;
+        the multiquadric chooses its shape for each part).
     estimator:
         Name of a registered derivative estimator (``engine.estimators()``); default
         ``engine.DEFAULT_ESTIMATOR``. Ignored when ``gradients`` is given.
@@ -291,6 +333,12 @@ def reconstruct(
     fill_value:
         The value of points outside the convex hull of the sites (default NaN), as scipy's
         interpolators' ``fill_value``. Gradients there are NaN.
+    triangles:
+        ``(ntri, 3)`` site indices: use these triangles instead of a Delaunay triangulation
+        (matplotlib's ``Triangulation(x, y, triangles)``; any non-overlapping mesh, convex or
+        not, flat triangles included). Validated (:mod:`engine.given`): indices, repeated
+        vertices or triangles, overlaps are ``ValueError``\ s; clockwise triangles are
+        reordered. Estimators that need a triangulation use these triangles.
     triangulator:
         Delaunay backend, ``"qhull"`` (default) or ``"triangle"`` (Shewchuk's Triangle, optional
         package, faster on large sets): the same triangles up to co-circular ties.
@@ -308,9 +356,32 @@ def reconstruct(
     from engine import DEFAULT_ESTIMATOR, DEFAULT_SCHEME
 
     started = time.perf_counter()
+    if isinstance(x, Delaunay):  # scipy's convention: a triangulation as ``points``
+        if rescale:
+            raise ValueError("Rescaling is not supported when passing a Delaunay triangulation as ``points``.")
+        if triangles is not None:
+            raise ValueError("give either a Delaunay triangulation as points or triangles=, not both")
+        x, triangles = np.asarray(x.points), np.asarray(x.simplices)
+    options = dict(estimator=estimator, scheme=scheme, rescale=rescale, fill_value=fill_value,
+                   triangulator=triangulator)
+    values = y if z is None else z
+    if values is not None and np.iscomplexobj(np.asarray(values)):
+        return _reconstruct_complex(x, y, z, gradients, triangles, options)
     registry = default_registry()
     scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
     xs, ys, zs = validation.validate_sites(x, y, z)
+    if triangles is not None:
+        triangulation = given_triangulation(unit_sites(xs, ys, rescale=rescale), triangles)
+        if gradients is not None:
+            unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, None, len(xs)))
+            unit_hessians, estimator_name = None, "exact"
+        else:
+            estimator_name = estimator or DEFAULT_ESTIMATOR
+            unit_gradients, unit_hessians = registry.get("estimators", estimator_name).estimate(triangulation, zs)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # flat triangles' nets are never read
+            net = scheme_obj.build(triangulation, zs, unit_gradients)
+        return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net,
+                       time.perf_counter() - started, fill_value=fill_value)
     if gradients is not None:
         xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
         unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
@@ -333,6 +404,56 @@ def reconstruct(
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed,
                    fill_value=fill_value)
+
+
+def _reconstruct_complex(x, y, z, gradients, triangles, options) -> Surface:
+    """Complex values: the real and imaginary parts are reconstructed on one triangulation
+    (the real part's, after any merge of duplicate sites) with the same estimator; the
+    estimators are linear in z for a fixed triangulation, so both parts get the same weights
+    (the multiquadric's shape search excepted: it runs for each part)."""
+    values = np.asarray(y if z is None else z)
+    parts = []
+    for take in (np.real, np.imag):
+        g = None if gradients is None else tuple(take(np.asarray(c)) for c in gradients)
+        if not parts:
+            first = take(values)
+            real = reconstruct(x, first, **options, gradients=g, triangles=triangles) if z is None else \
+                reconstruct(x, y, first, **options, gradients=g, triangles=triangles)
+            parts.append(real)
+            continue
+        tri = real.triangulation
+        part = take(values)
+        if len(part) != tri.npoints:  # duplicates were merged: keep the same sites
+            part = _merged_values(real, x, y, z, part)
+        parts.append(_on_triangulation(real, tri, part, g, options))
+    real, imaginary = parts
+    real._imaginary = imaginary
+    return real
+
+
+def _merged_values(real: Surface, x, y, z, part: np.ndarray) -> np.ndarray:
+    """The imaginary parts of the sites the real part kept after merging duplicates."""
+    xs, ys, _ = validation.as_sites(x, y, np.zeros(len(part)) if z is not None else None) if z is not None \
+        else validation.as_sites(x, np.zeros(len(part)))
+    _, _, _, kept = validation.merge_duplicates(xs, ys, part)
+    return part[kept]
+
+
+def _on_triangulation(real: Surface, tri: Triangulation, zs: np.ndarray, gradients, options) -> Surface:
+    """The surface of ``zs`` on ``real``'s triangulation, with ``real``'s estimator and scheme."""
+    registry = default_registry()
+    scheme_obj: PatchScheme = registry.get("schemes", real.scheme)
+    zs = np.asarray(zs, dtype=float)
+    validation.check_finite(tri.x, tri.y, zs)
+    if gradients is not None:
+        unit_gradients = tri.normalization.gradient_to_unit(_exact_gradients(gradients, None, tri.npoints))
+        unit_hessians = None
+    else:
+        unit_gradients, unit_hessians = registry.get("estimators", real.estimator).estimate(tri, zs)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        net = scheme_obj.build(tri, zs, unit_gradients)
+    return Surface(tri, zs, unit_gradients, unit_hessians, real.estimator, scheme_obj, net, 0.0,
+                   fill_value=options["fill_value"])
 
 
 #: below this many sites Qhull takes under ~15 ms, less than starting a thread and handing the

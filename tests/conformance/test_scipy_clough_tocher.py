@@ -22,9 +22,11 @@ message it checks is part of the contract scipy users rely on.
 from __future__ import annotations
 
 import os
+import pickle
 
 import numpy as np
 import pytest
+from scipy.spatial import Delaunay
 
 import engine
 from tests.conformance.conftest import ESTIMATORS, SCHEMES
@@ -153,3 +155,75 @@ def test_boundary_tri_symmetry(scheme):
     w2 = ip(p2)
     np.testing.assert_allclose(w1, v1, rtol=1e-7)
     np.testing.assert_allclose(w2, v2, rtol=1e-7)
+
+
+# scipy: TestCloughTocher2DInterpolator.test_tri_input (a Delaunay object as points, complex values)
+def test_tri_input(estimator, scheme):
+    x = np.array([(0, 0), (-0.5, -0.5), (-0.5, 0.5), (0.5, 0.5), (0.25, 0.3)], dtype=np.float64)
+    y = np.arange(x.shape[0], dtype=np.float64)
+    y = y - 3j * y
+    tri = Delaunay(x)
+    if estimator == "lsq":  # not applicable: the paper's quadratic fit needs six sites, and says so
+        with pytest.raises(ValueError, match="at least 6"):
+            engine.reconstruct(tri, y, estimator=estimator, scheme=scheme)
+        return
+    surf = engine.reconstruct(tri, y, estimator=estimator, scheme=scheme)
+    np.testing.assert_almost_equal(y, surf(x))
+    np.testing.assert_array_equal(surf.triangulation.triangles, tri.simplices)  # its triangles are used
+
+
+# scipy: TestCloughTocher2DInterpolator.test_tri_input_rescale
+def test_tri_input_rescale():
+    x = np.array([(0, 0), (-5, -5), (-5, 5), (5, 5), (2.5, 3)], dtype=np.float64)
+    y = np.arange(x.shape[0], dtype=np.float64)
+    y = y - 3j * y
+    tri = Delaunay(x)
+    match = "Rescaling is not supported when passing a Delaunay triangulation as ``points``."
+    with pytest.raises(ValueError, match=match):
+        engine.reconstruct(tri, y, rescale=True)(x)
+
+
+# scipy: TestCloughTocher2DInterpolator.test_tripoints_input_rescale
+def test_tripoints_input_rescale(estimator, scheme):
+    x = np.array([(0, 0), (-5, -5), (-5, 5), (5, 5), (2.5, 3)], dtype=np.float64)
+    y = np.arange(x.shape[0], dtype=np.float64)
+    y = y - 3j * y
+    tri = Delaunay(x)
+    if estimator == "lsq":  # not applicable: the paper's quadratic fit needs six sites, and says so
+        with pytest.raises(ValueError, match="at least 6"):
+            engine.reconstruct(tri.points, y, estimator=estimator, scheme=scheme)
+        return
+    yi = engine.reconstruct(tri.points, y, estimator=estimator, scheme=scheme)(x)
+    yi_rescale = engine.reconstruct(tri.points, y, rescale=True, estimator=estimator, scheme=scheme)(x)
+    np.testing.assert_almost_equal(yi, yi_rescale)
+
+
+# scipy: TestCloughTocher2DInterpolator.test_pickle (complex values)
+def test_pickle(scheme):
+    rng = np.random.RandomState(1234)
+    x = rng.rand(30, 2)
+    y = rng.rand(30) + 1j * rng.rand(30)
+    ip = engine.reconstruct(x, y, scheme=scheme)
+    ip2 = pickle.loads(pickle.dumps(ip))
+    np.testing.assert_almost_equal(ip(0.5, 0.5), ip2(0.5, 0.5))
+
+
+def test_complex_values_are_the_real_and_imaginary_surfaces(scheme):
+    """Beyond scipy: the parts share the triangulation, and the complex surface is the real
+    part's plus i times the imaginary part's, values, gradients and grids alike."""
+    rng = np.random.RandomState(1234)
+    x = rng.rand(40, 2)
+    re, im = np.sin(3 * x[:, 0]) * x[:, 1], np.cos(2 * x[:, 1]) + x[:, 0]
+    both = engine.reconstruct(x, re + 1j * im, scheme=scheme, estimator="cubic")
+    real = engine.reconstruct(x, re, scheme=scheme, estimator="cubic")
+    imag = engine.reconstruct(x, im, scheme=scheme, estimator="cubic")
+    q = rng.rand(100, 2) * 0.6 + 0.2
+    np.testing.assert_allclose(both(q), real(q) + 1j * imag(q), rtol=0, atol=1e-13)
+    gx, gy = both.gradient(q)
+    rx, ry = real.gradient(q)
+    ix, iy = imag.gradient(q)
+    np.testing.assert_allclose(gx, rx + 1j * ix, atol=1e-12)
+    np.testing.assert_allclose(gy, ry + 1j * iy, atol=1e-12)
+    xs, ys = np.linspace(0.2, 0.8, 7), np.linspace(0.3, 0.7, 5)
+    np.testing.assert_allclose(both.grid(xs, ys), real.grid(xs, ys) + 1j * imag.grid(xs, ys), atol=1e-13)
+    assert both.z.dtype.kind == "c" and both.gradients.dtype.kind == "c"
