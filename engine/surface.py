@@ -337,7 +337,7 @@ def reconstruct(
         ``(ntri, 3)`` site indices: use these triangles instead of a Delaunay triangulation
         (matplotlib's ``Triangulation(x, y, triangles)``; any non-overlapping mesh, convex or
         not, flat triangles included). Validated (:mod:`engine.given`): indices, repeated
-        vertices or triangles, overlaps are ``ValueError``\ s; clockwise triangles are
+        vertices or triangles and overlaps raise ``ValueError``; clockwise triangles are
         reordered. Estimators that need a triangulation use these triangles.
     triangulator:
         Delaunay backend, ``"qhull"`` (default) or ``"triangle"`` (Shewchuk's Triangle, optional
