@@ -35,8 +35,9 @@ BEZIER_C1 = PatchScheme(
     description=(
         "Goodman & Said (1991): on each triangle a rational blend of three cubic Bézier "
         "triangles with the same boundary control points, each with its interior point chosen so "
-        "that its derivative normal to one edge is linear along that edge. The blend is smooth "
-        "(C1) across edges, interpolates values and gradients at the sites, needs only gradients "
+        "that its derivative across one edge (along scipy's affine-invariant centroid-to-centroid "
+        "direction) is linear along that edge. The blend is smooth "
+        "(C1) across edges, affine invariant, interpolates values and gradients at the sites, needs only gradients "
         "and reproduces quadratics. The default scheme."
     ),
 )
