@@ -27,7 +27,7 @@ from typing import Iterator
 import numpy as np
 
 from engine.bezier import barycentric
-from engine.triangulation import Normalization, Sites, Triangulation, _readonly
+from engine.triangulation import Normalization, Sites, Triangulation, readonly
 
 #: a triangle whose doubled area is below this times the squared extent is flat
 FLAT = 1e-13
@@ -182,9 +182,9 @@ class GivenTriangulation(Triangulation):
     def __init__(self, sites: Sites, triangles: np.ndarray, neighbors: np.ndarray, flat: np.ndarray):
         Sites.__init__(self, sites.x, sites.y, sites.unit_points, sites.normalization)
         self.delaunay = None
-        self._triangles = _readonly(triangles)
-        self._neighbors = _readonly(neighbors)
-        self.flat = _readonly(flat)
+        self._triangles = readonly(triangles)
+        self._neighbors = readonly(neighbors)
+        self.flat = readonly(flat)
 
     @cached_property
     def vertex_neighbors(self) -> tuple[np.ndarray, np.ndarray]:
@@ -192,7 +192,7 @@ class GivenTriangulation(Triangulation):
         both = np.concatenate([e, e[:, ::-1]])
         both = both[np.lexsort((both[:, 1], both[:, 0]))]
         indptr = np.searchsorted(both[:, 0], np.arange(self.npoints + 1))
-        return _readonly(indptr), _readonly(both[:, 1].copy())
+        return readonly(indptr), readonly(both[:, 1].copy())
 
     def __repr__(self) -> str:
         return f"GivenTriangulation(npoints={self.npoints}, ntriangles={self.ntriangles}, flat={int(self.flat.sum())})"

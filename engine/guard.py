@@ -32,6 +32,7 @@ from typing import Any, Callable
 import numpy as np
 import pluggy
 
+from engine.triangulation import readonly
 from engine.types import Part, Returns
 
 
@@ -123,11 +124,7 @@ def _array(value: Any) -> np.ndarray:
 
 
 def _readonly(value: Any) -> Any:
-    if value is None:
-        return None
-    view = _array(value).view()
-    view.flags.writeable = False
-    return view
+    return None if value is None else readonly(_array(value))
 
 
 def _expected(part: Part, lead: tuple[int, ...]) -> tuple[int, ...]:

@@ -9,17 +9,17 @@ scheme) → evaluation at located points. Each step is a pure function of the on
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from scipy.spatial import Delaunay
 
+from engine.background import run_beside
 from engine.given import BucketLocator, GivenTriangulation, given_triangulation
 from engine.locate import Locator
 from engine.registry import default_registry
-from engine.triangulation import CoincidentSitesError, Triangulation, triangulate, triangulate_sites, unit_sites
+from engine.triangulation import CoincidentSitesError, Triangulation, readonly, triangulate, triangulate_sites, unit_sites
 from engine.types import DerivativeEstimator, PatchScheme
 from engine import validation
 
@@ -64,7 +64,7 @@ class Surface:
         #: complex data: the imaginary part's surface, on the same triangulation (``None`` for real data)
         self._imaginary = imaginary
         self._triangulation = triangulation
-        self._z = _readonly(z)
+        self._z = readonly(z)
         self._unit_gradients = unit_gradients
         self._unit_hessians = unit_hessians
         self._scheme = scheme
@@ -92,7 +92,7 @@ class Surface:
     def z(self) -> np.ndarray:
         """(n,) values at the sites (complex for complex data)."""
         if self._imaginary is not None:
-            return _readonly(self._z + 1j * self._imaginary._z)
+            return readonly(self._z + 1j * self._imaginary._z)
         return self._z
 
     @property
@@ -101,7 +101,7 @@ class Surface:
         g = self._triangulation.normalization.gradient_to_user(self._unit_gradients)
         if self._imaginary is not None:
             g = g + 1j * self._imaginary.gradients
-        return _readonly(g)
+        return readonly(g)
 
     @property
     def hessians(self) -> np.ndarray | None:
@@ -112,7 +112,7 @@ class Surface:
         h = self._triangulation.normalization.hessian_to_user(self._unit_hessians)
         if self._imaginary is not None:
             h = h + 1j * self._imaginary.hessians
-        return _readonly(h)
+        return readonly(h)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -472,15 +472,13 @@ def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: Derivati
     may only be its consequence; ``CoincidentSitesError`` is left to the caller's merge.
     """
     sites = unit_sites(xs, ys, rescale=rescale)
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-estimate") as pool:
-        pending = pool.submit(estimator.estimate, sites, zs)
-        try:
-            triangulation = triangulate_sites(sites, triangulator)  # here, so Qhull's memory comes from the main arena
-        except BaseException:
-            pending.cancel()
-            raise  # the data's problem first; the pool waits for the estimate to finish
-        estimate = pending.result()
-    return triangulation, estimate
+    pending = run_beside(estimator.estimate, sites, zs, name="bezsurf-estimate")
+    try:
+        triangulation = triangulate_sites(sites, triangulator)  # here, so Qhull's memory comes from the main arena
+    except BaseException:
+        pending.exception()  # let the estimate finish before the data's problem is raised
+        raise
+    return triangulation, pending.result()
 
 
 def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
@@ -527,9 +525,3 @@ def _query_arrays(x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
             raise ValueError(f"query points must have shape (..., 2) when y is omitted, got {points.shape}")
         return points[..., 0], points[..., 1]
     return np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    view = np.asarray(a).view()
-    view.flags.writeable = False
-    return view

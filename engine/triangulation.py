@@ -139,9 +139,9 @@ class Sites:
     """
 
     def __init__(self, x: np.ndarray, y: np.ndarray, unit_points: np.ndarray, normalization: Normalization):
-        self._x = _readonly(x)
-        self._y = _readonly(y)
-        self._unit = _readonly(unit_points)
+        self._x = readonly(x)
+        self._y = readonly(y)
+        self._unit = readonly(unit_points)
         self.normalization = normalization
 
     @property
@@ -181,8 +181,8 @@ class Triangulation(Sites):
     def __init__(self, x: np.ndarray, y: np.ndarray, delaunay: Delaunay, normalization: Normalization):
         super().__init__(x, y, delaunay.points, normalization)
         self.delaunay = delaunay
-        self._triangles = _readonly(delaunay.simplices)
-        self._neighbors = _readonly(delaunay.neighbors)
+        self._triangles = readonly(delaunay.simplices)
+        self._neighbors = readonly(delaunay.neighbors)
 
     @property
     def triangles(self) -> np.ndarray:
@@ -203,7 +203,7 @@ class Triangulation(Sites):
         """CSR adjacency ``(indptr, indices)``: the sites joined to site i by an edge are
         ``indices[indptr[i]:indptr[i+1]]`` (scipy's ``vertex_neighbor_vertices``)."""
         indptr, indices = self.delaunay.vertex_neighbor_vertices
-        return _readonly(indptr), _readonly(indices)
+        return readonly(indptr), readonly(indices)
 
     @cached_property
     def edges(self) -> np.ndarray:
@@ -211,7 +211,7 @@ class Triangulation(Sites):
         tris = self._triangles
         e = np.concatenate([tris[:, [1, 2]], tris[:, [2, 0]], tris[:, [0, 1]]])
         e.sort(axis=1)
-        return _readonly(np.unique(e, axis=0))
+        return readonly(np.unique(e, axis=0))
 
     @cached_property
     def interior_edges(self) -> np.ndarray:
@@ -222,7 +222,7 @@ class Triangulation(Sites):
         keep = t < u
         t, i, u = t[keep], i[keep], u[keep]
         j = np.argmax(self._neighbors[u] == t[:, None], axis=1)
-        return _readonly(np.stack([t, i, u, j], axis=1))
+        return readonly(np.stack([t, i, u, j], axis=1))
 
     def __repr__(self) -> str:
         return f"Triangulation(npoints={self.npoints}, ntriangles={self.ntriangles})"
@@ -411,7 +411,8 @@ def _check_separation(delaunay: Delaunay) -> None:
         )
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
+def readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: what the engine hands out never aliases writable state."""
     view = np.asarray(a).view()
     view.flags.writeable = False
     return view

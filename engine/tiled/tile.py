@@ -19,12 +19,12 @@ ends, exact, without any global tolerance.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from typing import Protocol
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from engine.background import run_beside
 from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHBOURS
 from engine.registry import default_registry
 from engine.surface import OVERLAP_MIN_SITES, Surface
@@ -130,14 +130,13 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
             triangulation = _triangulate(_sites(xs, ys, facts), facts)
         else:  # as reconstruct does: the estimate in a thread while Qhull (no GIL) runs here
             sites = _sites(xs, ys, facts)
-            with ThreadPoolExecutor(max_workers=1, thread_name_prefix="bezsurf-tile-estimate") as pool:
-                pending = pool.submit(estimator.estimate, sites, zs)
-                try:
-                    triangulation = _triangulate(sites, facts)
-                except BaseException:
-                    pending.cancel()
-                    raise
-                estimate = pending.result()
+            pending = run_beside(estimator.estimate, sites, zs, name="bezsurf-tile-estimate")
+            try:
+                triangulation = _triangulate(sites, facts)
+            except BaseException:
+                pending.exception()  # the estimate finishes before the data's problem is raised
+                raise
+            estimate = pending.result()
     except CoincidentSitesError as reported:
         xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
         if kept is None:
