@@ -199,30 +199,6 @@ for _tau in (0.05, 0.1, 0.2):
         VARIANTS[f"loocap{_cap}-me-{_tau}"] = loo_weighted("me", _tau, cap=_cap)
 
 
-def _solve_errors(squared, tail, rhs, shape):
-    """Like engine.multiquadric._solve, but returns (errors vector, solution) or None."""
-    from scipy.linalg import lapack
-    n, m = len(squared), tail.shape[1]
-    system = np.zeros((n + m, n + m))
-    system[:n, :n] = np.sqrt(1.0 + shape * shape * squared)
-    system[:n, n:] = tail
-    system[n:, :n] = tail.T
-    norm = np.abs(system).sum(axis=0).max()
-    lwork = int(lapack.dsytrf_lwork(n + m)[0])
-    factor, pivots, info = lapack.dsytrf(system, lower=1, lwork=max(lwork, 1), overwrite_a=1)
-    if info != 0:
-        return None
-    rcond, info = lapack.dsycon(factor, pivots, norm, lower=1)
-    if info != 0 or not rcond >= mq.MIN_RCOND:
-        return None
-    solved, info = lapack.dsytrs(factor, pivots, np.column_stack([np.eye(n + m), rhs]), lower=1)
-    inverse, solution = solved[:, :-1], solved[:, -1]
-    diagonal = np.diag(inverse)[:n]
-    if np.any(diagonal == 0) or not np.all(np.isfinite(solution)):
-        return None
-    return solution[:n] / diagonal, solution
-
-
 def mq_criterion(criterion):
     """The multiquadric with its shape minimising criterion(errors, points) (scan + golden)."""
     def estimate(tri, z):
@@ -238,7 +214,7 @@ def mq_criterion(criterion):
 
         def score(s):
             if s not in tried:
-                r = _solve_errors(squared, tail, rhs, float(np.exp(s)))
+                r = mq.loo_errors(squared, tail, rhs, float(np.exp(s)))
                 tried[s] = None if r is None else (criterion(r[0], interior), r[1])
             return np.inf if tried[s] is None else tried[s][0]
 

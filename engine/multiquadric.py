@@ -185,8 +185,18 @@ def _tail_columns(points: np.ndarray) -> np.ndarray:
 
 
 def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
-    """``(loo_rms, c)`` for one shape via a symmetric indefinite (Bunch–Kaufman) factorisation
-    and inverse; ``None`` when its reciprocal condition is below ``MIN_RCOND``."""
+    """``(loo_rms, c)`` for one shape; ``None`` when it is not well conditioned."""
+    solved = loo_errors(squared, tail, rhs, shape)
+    if solved is None:
+        return None
+    errors, solution = solved
+    return float(np.sqrt(np.mean(errors * errors))), solution
+
+
+def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
+    """Rippa's leave-one-out errors ``eₖ = cₖ / (M⁻¹)ₖₖ`` and the coefficients ``c`` for one shape,
+    via a symmetric indefinite (Bunch–Kaufman) factorisation and inverse; ``None`` when its
+    reciprocal condition is below ``MIN_RCOND``."""
     n, m = len(squared), tail.shape[1]
     system = np.zeros((n + m, n + m))
     system[:n, :n] = np.sqrt(1.0 + shape * shape * squared)
@@ -209,5 +219,4 @@ def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float)
     diagonal = np.diag(inverse)[:n]
     if np.any(diagonal == 0) or not np.all(np.isfinite(solution)):
         return None
-    errors = solution[:n] / diagonal
-    return float(np.sqrt(np.mean(errors * errors))), solution
+    return solution[:n] / diagonal, solution
