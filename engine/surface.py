@@ -127,30 +127,112 @@ class Surface:
 
     # ---------------------------------------------------------------- evaluation
     def __call__(self, x: Any, y: Any = None) -> np.ndarray:
-        """Values at the query points; :attr:`fill_value` outside the convex hull."""
+        """Values of the surface at query points.
+
+        Parameters
+        ----------
+        x, y : array_like
+            Query coordinates (broadcast together); or ``surf(points)`` with points of shape
+            (..., 2).
+
+        Returns
+        -------
+        ndarray
+            ``S(x, y)``, shaped like the broadcast queries (complex for complex data);
+            :attr:`fill_value` outside the convex hull of the sites (a point within a few rounding
+            errors of the hull counts as inside, see :mod:`engine.locate`).
+
+        Examples
+        --------
+        >>> import engine
+        >>> x, y = engine.datasets.table1()
+        >>> surf = engine.reconstruct(x, y, x * y)
+        >>> round(float(surf(0.5, 0.25)), 12)
+        0.125
+        """
         values = self._evaluate(x, y, want_gradient=False)[0]
         if self._imaginary is not None:
             values = values + 1j * self._imaginary(x, y)
         return values
 
     def gradient(self, x: Any, y: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """``(∂S/∂x, ∂S/∂y)`` at the query points; NaN outside the convex hull (whatever
-        :attr:`fill_value` is: there is no surface there to differentiate)."""
+        """The exact gradient of the piecewise cubic at query points.
+
+        Parameters
+        ----------
+        x, y : array_like
+            Query coordinates, as for :meth:`__call__`.
+
+        Returns
+        -------
+        gx, gy : ndarray
+            ``(∂S/∂x, ∂S/∂y)``; NaN outside the convex hull whatever :attr:`fill_value` is
+            (there is no surface there to differentiate).
+        """
         _, gx, gy = self._evaluate(x, y, want_gradient=True)
         if self._imaginary is not None:
             ix, iy = self._imaginary.gradient(x, y)
             return gx + 1j * ix, gy + 1j * iy
         return gx, gy
 
-    def grid(self, xs: Any, ys: Any, gradient: bool = False):
-        """The surface on the grid ``xs × ys``; see :meth:`_grid_real` (complex data: the
-        real and imaginary parts' grids combined)."""
-        result = self._grid_real(xs, ys, gradient)
+    def grid(self, xs: Any, ys: Any) -> np.ndarray:
+        """The surface on the rectilinear grid ``xs × ys``: the fast path for many nodes.
+
+        Parameters
+        ----------
+        xs, ys : array_like
+            1-D, monotonic (ascending or descending) node coordinates.
+
+        Returns
+        -------
+        ndarray
+            ``Z`` of shape ``(len(ys), len(xs))``, laid out as ``numpy.meshgrid(xs, ys)``;
+            :attr:`fill_value` outside the hull. Equal to ``surf(*numpy.meshgrid(xs, ys))``.
+
+        Raises
+        ------
+        ValueError
+            An axis with NaN or infinite values, or one that is not monotonic.
+
+        See Also
+        --------
+        grid_gradient : the same with the gradient at every node.
+
+        Examples
+        --------
+        >>> import numpy as np, engine
+        >>> x, y = engine.datasets.halton(50)
+        >>> engine.reconstruct(x, y, x + y).grid(np.linspace(0.2, 0.8, 4), [0.5, 0.6]).shape
+        (2, 4)
+        """
+        values = self._grid_real(xs, ys, gradient=False)
+        if self._imaginary is None:
+            return values
+        return values + 1j * self._imaginary._grid_real(xs, ys, gradient=False)
+
+    def grid_gradient(self, xs: Any, ys: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Values and exact gradients on the grid ``xs × ys``.
+
+        Parameters
+        ----------
+        xs, ys : array_like
+            1-D, monotonic node coordinates, as for :meth:`grid`.
+
+        Returns
+        -------
+        Z, GX, GY : ndarray
+            Each of shape ``(len(ys), len(xs))``: the values (as :meth:`grid`) and ``∂S/∂x``,
+            ``∂S/∂y`` (NaN outside the hull).
+
+        Raises
+        ------
+        ValueError
+            As :meth:`grid`.
+        """
+        result = self._grid_real(xs, ys, gradient=True)
         if self._imaginary is None:
             return result
-        other = self._imaginary._grid_real(xs, ys, gradient)
-        if not gradient:
-            return result + 1j * other
+        other = self._imaginary._grid_real(xs, ys, gradient=True)
         return tuple(a + 1j * b for a, b in zip(result, other))
 
     def _grid_real(self, xs: Any, ys: Any, gradient: bool = False):

@@ -68,7 +68,7 @@ def test_grid_interpolates_the_data_at_nodes_that_are_sites(scheme):
 def test_grid_gradients_match_pointwise_gradients(sites, scheme):
     surf = engine.reconstruct(*sites, scheme=scheme)
     xs, ys = np.linspace(-0.1, 1.1, 67), _uneven_axis(0.0, 1.0, 53)
-    z, gx, gy = surf.grid(xs, ys, gradient=True)
+    z, gx, gy = surf.grid_gradient(xs, ys)
     X, Y = np.meshgrid(xs, ys)
     rx, ry = surf.gradient(X, Y)
     np.testing.assert_allclose(z, surf(X, Y), rtol=0, atol=1e-12, equal_nan=True)

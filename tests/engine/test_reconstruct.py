@@ -135,7 +135,7 @@ def test_grid_fast_path_matches_pointwise_evaluation():
     surf = engine.reconstruct(x, y, engine.functions()["cliff"](x, y))
     xs = np.linspace(-0.1, 1.1, 57)
     ys = np.linspace(0.0, 1.0, 43)
-    z, gx, gy = surf.grid(xs, ys, gradient=True)
+    z, gx, gy = surf.grid_gradient(xs, ys)
     X, Y = np.meshgrid(xs, ys)
     assert z.shape == (43, 57)
     np.testing.assert_allclose(z, surf(X, Y), rtol=0, atol=1e-13, equal_nan=True)

@@ -112,7 +112,7 @@ def test_unknown_mesh_format_is_refused(tmp_path, surface):
 
 def test_grid_csv_npy_npz_round_trip(tmp_path, surface):
     xs, ys = grid_axes(surface.bounds, (7, 5))
-    z, gx, gy = surface.grid(xs, ys, gradient=True)
+    z, gx, gy = surface.grid_gradient(xs, ys)
     write_grid(tmp_path / "g.csv", xs, ys, z, gradient=(gx, gy))
     rows = np.genfromtxt(tmp_path / "g.csv", delimiter=",", names=True)
     assert rows.dtype.names == ("x", "y", "z", "gx", "gy")

@@ -61,7 +61,7 @@ def test_plugin_values_serve_grids_and_point_values_but_not_gradients(scheme_plu
     surf.grid(xs, xs)
     surf(xs, xs)
     assert calls == {"values": 2, "evaluate": 0}
-    surf.grid(xs, xs, gradient=True)
+    surf.grid_gradient(xs, xs)
     surf.gradient(xs, xs)
     assert calls == {"values": 2, "evaluate": 2}
 
@@ -78,4 +78,4 @@ def test_misbehaving_values_fail_naming_the_plugin(scheme_plugin):
         surf.grid(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
     with pytest.raises(PluginError, match=message):
         surf(np.array([0.4, 0.5]), np.array([0.5, 0.5]))
-    assert np.isfinite(surf.grid(np.linspace(0.2, 0.8, 5), np.linspace(0.2, 0.8, 5), gradient=True)[0]).all()
+    assert np.isfinite(surf.grid_gradient(np.linspace(0.2, 0.8, 5), np.linspace(0.2, 0.8, 5))[0]).all()

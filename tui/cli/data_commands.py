@@ -159,7 +159,7 @@ def run_grid(args: argparse.Namespace) -> int:
     xs, ys = grid_axes(args.bbox or surf.bounds, args.size)
     gradient = None
     if args.gradient:
-        z, gx, gy = surf.grid(xs, ys, gradient=True)
+        z, gx, gy = surf.grid_gradient(xs, ys)
         gradient = (gx, gy)
     else:
         z = surf.grid(xs, ys)

@@ -229,7 +229,7 @@ def surface_grid(surface: Any, n: int, gradient: bool = False):
     ys = np.linspace(ymin, ymax, n)
     if not gradient:
         return xs, ys, np.asarray(surface.grid(xs, ys), dtype=float)
-    Z, GX, GY = surface.grid(xs, ys, gradient=True)
+    Z, GX, GY = surface.grid_gradient(xs, ys)
     return xs, ys, np.asarray(Z, dtype=float), (np.asarray(GX, dtype=float), np.asarray(GY, dtype=float))
 
 
