@@ -24,9 +24,25 @@ class ErrorSummary(NamedTuple):
 
 
 def errors(surf: Surface, f: Callable[[np.ndarray, np.ndarray], np.ndarray], grid: int = 33) -> ErrorSummary:
-    """Max and RMS error of ``surf`` against ``f`` on a ``grid × grid`` grid over the data's
-    bounding box.
+    """Max and RMS error of a surface against the function its data were sampled from.
 
+    Parameters
+    ----------
+    surf : Surface
+        What :func:`engine.reconstruct` returned.
+    f : callable
+        ``f(x, y)``, vectorised: the exact function (a registered test function, or any).
+    grid : int, optional
+        Nodes per axis of the grid over the sites' bounding box (33, as Franke's study).
+
+    Returns
+    -------
+    ErrorSummary
+        ``max_error`` and ``rms_error`` over the nodes inside the convex hull (the others have
+        no surface to compare).
+
+    Examples
+    --------
     >>> import engine
     >>> x, y = engine.datasets.table1()
     >>> f = engine.functions()["gentle"]

@@ -43,8 +43,8 @@ class Surface:
     >>> import engine
     >>> x, y = engine.datasets.table1()
     >>> surf = engine.reconstruct(x, y, 2 * x - y)
-    >>> round(float(surf(0.3, 0.6)), 12)
-    0.0
+    >>> abs(float(surf(0.3, 0.6))) < 1e-12  # exact on linear data
+    True
     """
 
     def __init__(
@@ -395,40 +395,57 @@ def reconstruct(
 
     Parameters
     ----------
-    x, y, z:
+    x, y, z : array_like
         1-D arrays of equal length; or ``reconstruct(points, values)`` with points (n, 2), or
         ``reconstruct(delaunay, values)`` with a :class:`scipy.spatial.Delaunay` (its triangles
         are used, as ``triangles=``). Complex values are interpolated part by part on one
         triangulation with the same estimator (for the linear estimators, the same weights;
         the multiquadric chooses its shape for each part).
-    estimator:
+    estimator : str, optional
         Name of a registered derivative estimator (``engine.estimators()``); default
         ``engine.DEFAULT_ESTIMATOR``. Ignored when ``gradients`` is given.
-    scheme:
+    scheme : str, optional
         Name of a registered patch scheme (``engine.schemes()``); default
         ``engine.DEFAULT_SCHEME`` (``bezier-c1``).
-    gradients:
+    gradients : tuple of array_like, optional
         ``(gx, gy)`` exact gradients at the sites, bypassing estimation (a reference).
-    rescale:
+    rescale : bool, optional
         Scale x and y independently to the unit square before triangulating (for data whose
         axes are in different units), as scipy's ``griddata(rescale=True)``.
-    fill_value:
+    fill_value : float, optional
         The value of points outside the convex hull of the sites (default NaN), as scipy's
         interpolators' ``fill_value``. Gradients there are NaN.
-    triangles:
+    triangles : array_like of int, optional
         ``(ntri, 3)`` site indices: use these triangles instead of a Delaunay triangulation
         (matplotlib's ``Triangulation(x, y, triangles)``; any non-overlapping mesh, convex or
         not, flat triangles included). Validated (:mod:`engine.given`): indices, repeated
         vertices or triangles and overlaps raise ``ValueError``; clockwise triangles are
         reordered. Estimators that need a triangulation use these triangles.
-    triangulator:
+    triangulator : {'qhull', 'triangle'}, optional
         Delaunay backend, ``"qhull"`` (default) or ``"triangle"`` (Shewchuk's Triangle, optional
         package, faster on large sets): the same triangles up to co-circular ties.
 
-    Raises ``ValueError`` naming the problem for bad input (NaN, mismatched lengths, fewer than
-    three sites, collinear sites, duplicate sites with different values) and
-    :class:`engine.PluginError` naming the plugin when a plugin's estimator or scheme misbehaves.
+    Returns
+    -------
+    Surface
+        The C1 (or C0, per scheme) piecewise-cubic interpolant: call it, take its gradient, or
+        evaluate it on a grid.
 
+    Raises
+    ------
+    ValueError
+        Bad input, naming the problem: NaN or infinite values, mismatched lengths, fewer than
+        three sites, collinear or degenerate sites, duplicate sites with different values,
+        invalid ``triangles``, an unknown estimator or scheme.
+    engine.PluginError
+        A plugin's estimator or scheme misbehaved (the message names the plugin).
+
+    See Also
+    --------
+    scipy.interpolate.CloughTocher2DInterpolator, matplotlib.tri.CubicTriInterpolator
+
+    Examples
+    --------
     >>> import engine
     >>> x, y = engine.datasets.halton(50)
     >>> surf = engine.reconstruct(x, y, x * y)

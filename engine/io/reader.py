@@ -35,16 +35,36 @@ def load(
     drop_nan: bool = False,
     progress: bool | None = None,
 ) -> PointSet:
-    """Read scattered points ``(x, y, z)`` from a file.
+    """Read scattered points ``(x, y, z)`` from a file, the format chosen by its suffix.
 
-    ``columns`` picks x, y, z by header name or 0-based index (``"lon,lat,height"``,
-    ``"0,1,3"``). Rows with NaN, empty or infinite values are an error listing their line
-    numbers unless ``drop_nan=True``. ``progress=None`` shows a progress bar on stderr for
-    files over 20 MB; ``True``/``False`` force it on/off.
+    Parameters
+    ----------
+    path : str or Path
+        A text (.csv .tsv .txt .xyz …), NumPy (.npy .npz), mesh (.ply .obj .vtk …, through
+        meshio) or LAS/LAZ file (the ``lidar`` extra).
+    columns : str or sequence, optional
+        Which columns hold x, y, z: header names or 0-based indices (``"lon,lat,height"``,
+        ``"0,1,3"``); default ``x,y,z`` or the first three.
+    drop_nan : bool, optional
+        Leave out rows with NaN, empty or infinite values instead of failing on them.
+    progress : bool, optional
+        A progress bar on stderr; ``None`` (default) shows one for files over 20 MB.
 
-    Raises :class:`engine.io.DataFileError` (a ``ValueError``) naming the file, the line and
-    the problem; ``OSError`` if the file cannot be opened.
+    Returns
+    -------
+    PointSet
+        ``x``, ``y``, ``z`` as float arrays, and how many rows ``drop_nan`` left out.
 
+    Raises
+    ------
+    DataFileError
+        A ``ValueError`` naming the file, the line and the problem (bad values, NaN rows with
+        their line numbers, a truncated or damaged file).
+    OSError
+        The file cannot be opened.
+
+    Examples
+    --------
     >>> import engine, tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "pts.csv"
     >>> _ = p.write_text("x,y,z\\n0,0,1\\n1,0,2\\n0,1,3\\n")
