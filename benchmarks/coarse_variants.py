@@ -218,19 +218,7 @@ def mq_criterion(criterion):
                 tried[s] = None if r is None else (criterion(r[0], interior), r[1])
             return np.inf if tried[s] is None else tried[s][0]
 
-        scan = np.linspace(np.log(mq.SHAPE_RANGE[0]), np.log(mq.SHAPE_RANGE[1]), mq.SHAPE_SCAN)
-        errors = np.array([score(s) for s in scan])
-        best = int(np.argmin(errors))
-        lo, hi = scan[max(best - 1, 0)], scan[min(best + 1, mq.SHAPE_SCAN - 1)]
-        golden = (np.sqrt(5.0) - 1.0) / 2.0
-        a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
-        for _ in range(mq.SHAPE_REFINE):
-            if score(a) <= score(b):
-                hi, b = b, a
-                a = hi - golden * (hi - lo)
-            else:
-                lo, a = a, b
-                b = lo + golden * (hi - lo)
+        mq.search_log_shape(score)
         s = min((s for s in tried if tried[s] is not None), key=lambda s: tried[s][0])
         sol = tried[s][1]
         return mq.MultiquadricFit(points, float(np.exp(s)), sol[:n], sol[n:], tried[s][0]).derivatives()

@@ -49,6 +49,8 @@ with the local cubic fit (:data:`engine.derivatives.AUTO_GLOBAL_LIMIT`).
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -125,6 +127,37 @@ class MultiquadricFit:
             hessians += np.array([2 * t[3], t[4], 2 * t[5]])
         return gradients, hessians
 
+
+def search_log_shape(score: Callable[[float], float]) -> None:
+    """Minimise ``score(log ε)``: a geometric scan of ``SHAPE_SCAN`` shapes over ``SHAPE_RANGE``,
+    then ``SHAPE_REFINE`` golden-section steps around the best. ``score`` keeps what it computed
+    (the caller picks its best from there); it returns inf for an untrustworthy shape.
+
+    Raises
+    ------
+    IllConditionedError
+        No shape of the scan gives a finite score.
+    """
+    scan = np.linspace(np.log(SHAPE_RANGE[0]), np.log(SHAPE_RANGE[1]), SHAPE_SCAN)
+    errors = np.array([score(s) for s in scan])
+    if not np.isfinite(errors).any():
+        raise IllConditionedError(
+            f"multiquadric: no shape parameter gives a system with reciprocal condition ≥ {MIN_RCOND:g} "
+            "for these sites (are some of them nearly coincident?); use 'cubic' or 'auto'"
+        )
+    best = int(np.argmin(errors))
+    lo, hi = scan[max(best - 1, 0)], scan[min(best + 1, SHAPE_SCAN - 1)]
+    golden = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
+    for _ in range(SHAPE_REFINE):  # golden-section search for the minimum in [lo, hi]
+        if score(a) <= score(b):
+            hi, b = b, a
+            a = hi - golden * (hi - lo)
+        else:
+            lo, a = a, b
+            b = lo + golden * (hi - lo)
+
+
 def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     """Solve for the interpolant with the cross-validated shape (see the module docstring)."""
     n = len(points)
@@ -145,24 +178,7 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
         result = tried[log_shape]
         return np.inf if result is None else result[0]
 
-    scan = np.linspace(np.log(SHAPE_RANGE[0]), np.log(SHAPE_RANGE[1]), SHAPE_SCAN)
-    errors = np.array([loo(s) for s in scan])
-    if not np.isfinite(errors).any():
-        raise IllConditionedError(
-            f"multiquadric: no shape parameter gives a system with reciprocal condition ≥ {MIN_RCOND:g} "
-            "for these sites (are some of them nearly coincident?); use 'cubic' or 'auto'"
-        )
-    best = int(np.argmin(errors))
-    lo, hi = scan[max(best - 1, 0)], scan[min(best + 1, SHAPE_SCAN - 1)]
-    golden = (np.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - golden * (hi - lo), lo + golden * (hi - lo)
-    for _ in range(SHAPE_REFINE):  # golden-section search for the minimum in [lo, hi]
-        if loo(a) <= loo(b):
-            hi, b = b, a
-            a = hi - golden * (hi - lo)
-        else:
-            lo, a = a, b
-            b = lo + golden * (hi - lo)
+    search_log_shape(loo)
     log_shape = min((s for s in tried if tried[s] is not None), key=lambda s: tried[s][0])
     loo_rms, solution = tried[log_shape]
     return MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms)
