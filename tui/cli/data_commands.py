@@ -47,48 +47,36 @@ RESOLUTION parts); the mesh covers the convex hull exactly and passes through th
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``eval``, ``grid`` and ``export`` sub-commands."""
-    p = subparsers.add_parser(
-        "eval",
-        help="surface values (and gradients) at query points",
-        description="Evaluate the surface through the data at the points of a query file.",
-        epilog=EVAL_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    add_surface_options(p)
+    p = surface_command(subparsers, "eval", run_eval, EVAL_EXAMPLES, help="surface values (and gradients) at query points",
+                        description="Evaluate the surface through the data at the points of a query file.")
     p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y)")
     options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output")
     p.add_argument("--gradient", action="store_true", help="add columns gx, gy (the surface gradient)")
-    p.set_defaults(func=run_eval)
 
-    p = subparsers.add_parser(
-        "grid",
-        help="surface on a regular grid (CSV, NPY or NPZ)",
-        description="Evaluate the surface through the data on a regular grid of NX x NY nodes.",
-        epilog=GRID_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    add_surface_options(p)
+    p = surface_command(subparsers, "grid", run_grid, GRID_EXAMPLES, help="surface on a regular grid (CSV, NPY or NPZ)",
+                        description="Evaluate the surface through the data on a regular grid of NX x NY nodes.")
     p.add_argument("--size", required=True, type=_size, metavar="NX,NY", help="nodes along x and y (N means N,N)")
-    p.add_argument(
-        "--bbox", type=_bbox, metavar="XMIN,XMAX,YMIN,YMAX", help="grid extent (default: the data's bounding box)"
-    )
+    p.add_argument("--bbox", type=_bbox, metavar="XMIN,XMAX,YMIN,YMAX",
+                   help="grid extent (default: the data's bounding box)")
     options.add_output(p, required=True, metavar="OUT", help="output file: .csv, .npy or .npz (- writes CSV)")
     p.add_argument("--gradient", action="store_true", help="also write gx, gy (CSV and NPZ)")
-    p.set_defaults(func=run_grid)
 
-    p = subparsers.add_parser(
-        "export",
-        help="triangle mesh of the surface (OBJ, STL, PLY, VTK)",
-        description="Write the surface through the data as a triangle mesh, via meshio.",
-        epilog=EXPORT_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    add_surface_options(p)
+    p = surface_command(subparsers, "export", run_export, EXPORT_EXAMPLES,
+                        help="triangle mesh of the surface (OBJ, STL, PLY, VTK)",
+                        description="Write the surface through the data as a triangle mesh, via meshio.")
     p.add_argument("--format", choices=("obj", "stl", "ply", "vtk"), help="mesh format (default: from --out)")
     p.add_argument("--resolution", type=options.integer(1), default=4, metavar="N",
                    help="split each triangle edge in N [4]")
     options.add_output(p, required=True, help="output mesh file (- needs --format)")
-    p.set_defaults(func=run_export)
+
+
+def surface_command(subparsers: argparse._SubParsersAction, name: str, run, epilog: str, *, help: str,
+                    description: str) -> argparse.ArgumentParser:
+    """A command building a surface from ``--data`` (see :func:`add_surface_options`)."""
+    parser = options.add_command(subparsers, name, run, epilog, help=help, description=description)
+    add_surface_options(parser)
+    options.add_quiet(parser)
+    return parser
 
 
 def add_surface_options(parser: argparse.ArgumentParser) -> None:

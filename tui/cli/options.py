@@ -100,7 +100,27 @@ def data_spec(text: str) -> str:
     return spec
 
 
-# --- the shared options --------------------------------------------------------------------
+# --- commands and the shared options ------------------------------------------------------
+
+
+def add_command(subparsers: argparse._SubParsersAction, name: str, run: Callable[[argparse.Namespace], int],
+                epilog: str, *, help: str, description: str) -> argparse.ArgumentParser:
+    """A sub-command's parser, calling ``run(args)``: one-line ``help`` in ``bezsurf --help``,
+    a ``description`` (a module docstring: its first line) and an epilog of examples laid out
+    as written."""
+    parser = subparsers.add_parser(name, help=help, description=description.strip().splitlines()[0],
+                                   epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.set_defaults(func=run)
+    return parser
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress bars and no "wrote ..." notes on stderr (errors, warnings and
+    facts about the result, such as NaN counts, still show).
+
+    Progress bars are drawn only when stderr is a terminal; see :mod:`tui.cli.progress`.
+    """
+    parser.add_argument("--quiet", action="store_true", help="no progress bars or notes on stderr (errors and warnings still show)")
 
 
 def add_data(parser: argparse.ArgumentParser, *, default: str | None = "table1", required: bool = False,

@@ -29,13 +29,8 @@ EPILOG = """examples:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "plot",
-        help="draw a view (triplot, trimesh, mesh, surf, contour) as text, HTML or a figure",
-        description=__doc__.splitlines()[0],
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = options.add_command(subparsers, "plot", run, EPILOG, description=__doc__,
+                                 help="draw a view (triplot, trimesh, mesh, surf, contour) as text, HTML or a figure")
     parser.add_argument("view", choices=VIEWS, help="what to draw")
     options.add_data(parser)
     options.add_function(parser)
@@ -55,7 +50,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="ANSI colours on standard output [auto: when it is a terminal]")
     options.add_output(parser, help="write to FILE.txt (plain text), FILE.html, or FILE.png/.svg/.pdf "
                        "instead of standard output")
-    parser.set_defaults(func=run)
 
 
 def parse_size(text: str | None) -> tuple[int, int]:

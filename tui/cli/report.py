@@ -24,18 +24,13 @@ EPILOG = """examples:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "report",
-        help="error table of reconstructions against the test functions",
-        description=__doc__.splitlines()[0],
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = options.add_command(subparsers, "report", run, EPILOG, description=__doc__,
+                                 help="error table of reconstructions against the test functions")
     options.add_data(parser, help="table1 | halton:N | uniform:N | a data file (its sites)")
     options.add_many(parser)
     options.add_grid(parser, help="measure the errors on an N x N lattice")
     parser.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
-    parser.set_defaults(func=run)
+    options.add_quiet(parser)
 
 
 def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int,

@@ -19,20 +19,14 @@ examples:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "tui",
-        help="open the terminal app (the default command)",
-        description=__doc__.splitlines()[0],
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = options.add_command(subparsers, "tui", run, EPILOG, description=__doc__,
+                                 help="open the terminal app (the default command)")
     options.add_data(parser)
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
     options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
                      "(default: as many as the pane shows)")
-    parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
