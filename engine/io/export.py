@@ -15,6 +15,7 @@ seams: ``r = 1`` gives the Delaunay triangulation itself lifted to the data valu
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -226,19 +227,98 @@ def surface_mesh(surface: Any, resolution: int = 4):
     return meshio.Mesh(points, [("triangle", faces)])
 
 
+class StlOriginWarning(UserWarning):
+    """Binary STL coordinates were written relative to an origin (said in the message and in
+    the file's 80-byte header), because float32 cannot hold them as they are."""
+
+
+#: float32 rounding (half an ulp, relative) and how much of the extent it may cost at most
+FLOAT32_EPS = 2.0**-24
+STL_TOLERANCE = 1e-5
+
+
+def stl_origin(points: np.ndarray) -> np.ndarray:
+    """The origin binary STL coordinates are written relative to: zero on each axis whose
+    float32 rounding costs less than ``STL_TOLERANCE`` of the data's extent, otherwise a round
+    number (the minimum rounded down to a multiple of the power of ten above the extent).
+
+    Binary STL stores float32 (24-bit mantissa): at UTM coordinates, x ≈ 4.5e5 and
+    y ≈ 5.2e6, y is rounded to 0.5 m and thin triangles flip. Relative to an origin near the
+    data, the rounding is a fraction of the extent again.
+
+    >>> stl_origin(np.array([[450123.0, 5200456.0, 12.0], [451100.0, 5201300.0, 30.0]])).tolist()
+    [450000.0, 5200000.0, 0.0]
+    """
+    points = np.asarray(points, dtype=float)
+    low, high = points.min(axis=0), points.max(axis=0)
+    extent = max(float(np.max(high - low)), np.finfo(float).tiny)
+    origin = np.zeros(points.shape[1])
+    for axis in range(points.shape[1]):
+        largest = max(abs(low[axis]), abs(high[axis]))
+        if largest * FLOAT32_EPS <= STL_TOLERANCE * extent:
+            continue
+        step = 10.0 ** np.ceil(np.log10(extent))
+        origin[axis] = np.floor(low[axis] / step) * step
+    return origin
+
+
+def flipped_in_float32(points: np.ndarray, faces: np.ndarray) -> int:
+    """How many triangles change orientation (or collapse) when their vertices are rounded to
+    float32: what a viewer of a binary STL would draw inside out."""
+    def signed_area(p: np.ndarray) -> np.ndarray:
+        a, b, c = (p[faces[:, k], :2].astype(float) for k in range(3))
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+    exact = signed_area(points)
+    rounded = signed_area(points.astype(np.float32))
+    return int(np.count_nonzero(np.sign(rounded) != np.sign(exact)))
+
+
 def write_mesh(path: str | Path, mesh: Any, file_format: str | None = None) -> str:
     """Write a triangle mesh as OBJ, STL, PLY or VTK (legacy), by ``file_format`` or suffix.
 
     Returns the format written. The file is complete or absent, never partial.
+
+    STL is binary, and binary STL holds float32: where the coordinates are too large for
+    their extent (UTM metres), they are written relative to :func:`stl_origin`, which a
+    :class:`StlOriginWarning` and the file's header state (``origin x y z``). If triangles
+    would still flip in float32, nothing is written and a ``ValueError`` says so.
     """
     import meshio
 
     name = (file_format or Path(path).suffix.lstrip(".")).lower()
     if name not in MESH_FORMATS:
         raise ValueError(f"unknown mesh format {name!r}: use one of {', '.join(MESH_FORMATS)}")
+    header = None
     if name == "vtk":
         mesh = meshio.Mesh(mesh.points, mesh.cells, point_data={"z": mesh.points[:, 2].copy()})
+    if name == "stl":
+        mesh, header = _relative_for_stl(path, mesh)
     options = {"binary": True} if name == "stl" else {}  # binary STL: compact, what viewers expect
     with atomic_path(path, suffix=f".{name}") as temporary:
         meshio.write(temporary, mesh, file_format=MESH_FORMATS[name], **options)
+        if header is not None:
+            with open(temporary, "r+b") as handle:  # the 80-byte header says where the origin is
+                handle.write(header)
     return name
+
+
+def _relative_for_stl(path: str | Path, mesh: Any) -> tuple[Any, bytes]:
+    import meshio
+
+    points = np.asarray(mesh.points, dtype=float)
+    origin = stl_origin(points)
+    if np.any(origin):
+        points = points - origin
+        shown = " ".join(f"{value:.17g}" for value in origin)
+        warnings.warn(StlOriginWarning(
+            f"{path}: binary STL holds float32, too coarse for these coordinates: written "
+            f"relative to the origin {shown} (x y z; also in the file's header)"), stacklevel=3)
+    faces = mesh.cells[0].data
+    flipped = flipped_in_float32(points, faces)
+    if flipped:
+        raise ValueError(f"{path}: {flipped} of {len(faces)} triangles would flip in binary STL's float32 "
+                         "coordinates; write .ply, .obj or .vtk instead (float64)")
+    text = f"bezsurf surface; origin {' '.join(f'{value:.17g}' for value in origin)}"
+    header = text.encode("ascii")[:79].ljust(79) + b"\n"
+    return meshio.Mesh(points, mesh.cells), header

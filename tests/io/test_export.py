@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import warnings
+
 import meshio
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
 import engine
-from engine.io.export import grid_axes, refine_triangles, surface_mesh, write_grid, write_mesh, write_table
+from engine.io.export import (StlOriginWarning, flipped_in_float32, grid_axes, refine_triangles, stl_origin,
+                              surface_mesh, write_grid, write_mesh, write_table)
 
 
 @pytest.fixture(scope="module")
@@ -143,3 +146,58 @@ def test_write_table_to_a_stream(capsys):
 
     write_table(sys.stdout, {"x": np.array([0.5, 1.0]), "z": np.array([np.nan, 0.1])})
     assert capsys.readouterr().out == "x,z\n0.5,nan\n1,0.1\n"
+
+
+def _utm_surface():
+    rng = np.random.default_rng(3)
+    x = 4.5e5 + 1000 * rng.random(2000)
+    y = 5.2e6 + 1000 * rng.random(2000)
+    return engine.reconstruct(x, y, np.sin(x / 100) + np.cos(y / 200))
+
+
+def test_stl_at_utm_coordinates_is_written_relative_to_a_stated_origin(tmp_path):
+    """Regression: binary STL is float32; at UTM coordinates y was rounded to 0.5 m and 127 of
+    63 584 triangles flipped. Now the coordinates are relative to an origin that a warning and
+    the header state, and no triangle flips."""
+    mesh = surface_mesh(_utm_surface(), resolution=4)
+    path = tmp_path / "utm.stl"
+    with pytest.warns(StlOriginWarning, match=r"utm.stl: .*relative to the origin 450000 5200000 0"):
+        write_mesh(path, mesh)
+    header = path.read_bytes()[:80].decode("ascii")
+    assert header.startswith("bezsurf surface; origin 450000 5200000 0") and not header.startswith("solid")
+    back = meshio.read(path)
+    origin = np.array([float(v) for v in header.split("origin")[1].split()])
+    points = back.points.astype(float) + origin
+    faces = back.cells_dict["triangle"]
+    a, b = points[faces][..., 0], points[faces][..., 1]
+    areas = (a[:, 1] - a[:, 0]) * (b[:, 2] - b[:, 0]) - (a[:, 2] - a[:, 0]) * (b[:, 1] - b[:, 0])
+    assert np.count_nonzero(areas <= 0) == 0
+    # float32 relative to the origin: within ~1e-4 m of the float64 mesh (extent 1000 m)
+    expected = mesh.points[mesh.cells[0].data].reshape(-1, 3)
+    np.testing.assert_allclose(np.sort(points[faces].reshape(-1, 3), axis=0), np.sort(expected, axis=0), atol=2e-4)
+
+
+def test_stl_near_the_origin_keeps_its_coordinates(tmp_path, surface):
+    path = tmp_path / "plain.stl"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_mesh(path, surface_mesh(surface, resolution=1))
+    assert path.read_bytes()[:80].decode("ascii").startswith("bezsurf surface; origin 0 0 0")
+
+
+def test_stl_that_would_flip_in_float32_is_refused_and_not_written(tmp_path):
+    x, y = engine.datasets.halton(30, seed=1)
+    mesh = meshio.Mesh(np.column_stack([x * 1e-46, y * 1e-46, x]), [("triangle", engine.reconstruct(x, y, x).triangulation.triangles)])
+    assert flipped_in_float32(mesh.points, mesh.cells[0].data) > 0  # float32 has no such numbers
+    path = tmp_path / "tiny.stl"
+    with pytest.raises(ValueError, match=r"tiny.stl: \d+ of \d+ triangles would flip in binary STL's float32.*\.ply"):
+        write_mesh(path, mesh)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_stl_origin_is_a_round_number_below_the_data():
+    points = np.array([[450123.0, 5200456.0, 12.0], [451100.0, 5201300.0, 30.0]])
+    origin = stl_origin(points)
+    assert origin.tolist() == [450000.0, 5200000.0, 0.0]
+    assert np.all(points - origin >= 0)
+    assert stl_origin(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])).tolist() == [0.0, 0.0, 0.0]
