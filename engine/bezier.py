@@ -63,12 +63,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 from math import factorial
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from engine.triangulation import Triangulation
+    from engine.types import FittedFunction
 
 #: Multi-indices (i, j, k) of the cubic ordinates b_ijk, in storage order.
 CUBIC_INDICES: tuple[tuple[int, int, int], ...] = (
@@ -697,7 +698,83 @@ def linear_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edg
     return ((q0 + q2) / 2 - dj * b((j, 2), (k, 1)) - dk * b((j, 1), (k, 2))) / di
 
 
-def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> ControlNet:
+def edge_midpoint_slopes(vertices: np.ndarray, directions: np.ndarray,
+                         gradient_at: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    r"""Derivatives (ntri, 3) of the estimator's function at each edge's midpoint, along each
+    edge's cross-boundary direction.
+
+    The edge opposite :math:`V_i` has midpoint :math:`M_i = (V_j + V_k)/2`; a direction with
+    barycentric components :math:`d` (:math:`\sum_a d_a = 0`) is the vector
+    :math:`\sum_a d_a V_a`, so the slope is :math:`\nabla s(M_i)\cdot\sum_a d_a V_a`. Both
+    triangles at an interior edge evaluate :math:`\nabla s` at the same point (the sum of the
+    same two vertices) along the same line, which keeps the full elements C1.
+
+    Parameters
+    ----------
+    vertices : (ntri, 3, 2) unit coordinates; directions : (ntri, 3 edges, 3) barycentric
+        components; gradient_at : unit points (m, 2) -> gradients (m, 2), the ``gradient`` of
+        an estimator's fitted function (:class:`engine.types.FittedFunction`).
+
+    Raises
+    ------
+    ValueError
+        ``gradient_at`` returned something other than finite gradients, one row per midpoint.
+    """
+    ntri = len(vertices)
+    midpoints = np.empty((ntri, 3, 2))
+    for i in range(3):
+        midpoints[:, i] = (vertices[:, (i + 1) % 3] + vertices[:, (i + 2) % 3]) / 2
+    # each interior edge's midpoint once: both of its triangles get the very same gradient
+    unique, index = np.unique(midpoints.reshape(-1, 2), axis=0, return_inverse=True)
+    gradients = np.asarray(gradient_at(unique), dtype=float)
+    if gradients.shape != (len(unique), 2) or not np.isfinite(gradients).all():
+        raise ValueError(
+            f"the estimator's fitted function gave gradients {gradients.shape} (or non-finite) for "
+            f"{len(unique)} edge midpoints; expected finite gradients of shape ({len(unique)}, 2)"
+        )
+    vectors = np.einsum("tea,tax->tex", directions, vertices)  # (ntri, 3 edges, 2)
+    return np.einsum("tex,tex->te", gradients[index.reshape(-1)].reshape(ntri, 3, 2), vectors)
+
+
+def quadratic_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edge: int,
+                                        midpoint_slope: np.ndarray) -> np.ndarray:
+    r"""The :math:`b_{111}` that gives the derivative across one edge a prescribed value at the
+    edge's midpoint (the *full* element's rule; :func:`linear_cross_derivative_interior` is the
+    reduced one).
+
+    With :math:`q_0, q_1, q_2` as in :func:`linear_cross_derivative_interior`, the derivative
+    in direction :math:`d` at the midpoint (:math:`\lambda_j = \lambda_k = \tfrac12`) is
+    :math:`3(q_0 + 2q_1 + q_2)/4`; setting it to the slope :math:`t` gives
+    :math:`q_1 = 2t/3 - (q_0 + q_2)/2`, and
+
+    .. math::
+
+        b_{111} = \bigl(2t/3 - (q_0 + q_2)/2 - d_j b_{2e_j+e_k} - d_k b_{e_j+2e_k}\bigr) / d_i .
+
+    The cross-boundary derivative is then the quadratic through the two vertex slopes and
+    :math:`t`. Given a cubic's exact gradients and slope, :math:`b_{111}` is the cubic's own, so
+    the patch reproduces cubics; when :math:`t` is the mean of the vertex slopes this is the
+    linear rule.
+
+    Parameters
+    ----------
+    net : (ntri, 10) ordinates (``b111`` ignored); direction : (ntri, 3); edge : i in 0..2;
+    midpoint_slope : (ntri,) the derivative :math:`t` along ``direction`` at the midpoint.
+    """
+    i, j, k = edge, (edge + 1) % 3, (edge + 2) % 3
+
+    def b(*parts):
+        return net[:, _CUBIC[_index(*parts)]]
+
+    di, dj, dk = direction[:, i], direction[:, j], direction[:, k]
+    q0 = di * b((i, 1), (j, 2)) + dj * b((j, 3)) + dk * b((j, 2), (k, 1))
+    q2 = di * b((i, 1), (k, 2)) + dj * b((j, 1), (k, 2)) + dk * b((k, 3))
+    q1 = 2 * midpoint_slope / 3 - (q0 + q2) / 2
+    return (q1 - dj * b((j, 2), (k, 1)) - dk * b((j, 1), (k, 2))) / di
+
+
+def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray,
+                    fitted: "FittedFunction | None" = None) -> ControlNet:
     r"""Control nets of the Goodman–Said C1 interpolant: (ntri, 12) ordinates.
 
     Goodman & Said (1991), "A C1 triangular interpolant suitable for scattered data
@@ -733,8 +810,13 @@ def build_bezier_c1(triangulation: "Triangulation", z: np.ndarray, gradients: np
         ordinates = np.empty((len(cubic), 12))
         ordinates[:, :9] = cubic[:, :9]
         directions = goodman_said_directions(triangulation, rows)
-        for i in range(3):
-            ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, directions[:, i], i)
+        if fitted is None:
+            for i in range(3):
+                ordinates[:, 9 + i] = linear_cross_derivative_interior(cubic, directions[:, i], i)
+        else:
+            slopes = edge_midpoint_slopes(vertices, directions, fitted.gradient)
+            for i in range(3):
+                ordinates[:, 9 + i] = quadratic_cross_derivative_interior(cubic, directions[:, i], i, slopes[:, i])
         return ordinates
 
     return _build_chunked("bezier-c1", triangulation, z, gradients, 12, fill)
@@ -771,6 +853,8 @@ def evaluate_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex:
     :math:`V_i`, :math:`P` is the polynomial :math:`P_i` continued — the same smooth extension
     a cubic patch has — and inside nothing changes.
     """
+    if isinstance(net, RefinedNet):  # built with a fitted function: on the 4-split
+        return evaluate_bezier_c1(*net.query(triangulation, simplex, bary))
     query = _Query(net, triangulation, "bezier-c1", 12, simplex, bary)
     lam = query.lam
     cubic = np.empty((10, query.m))
@@ -815,6 +899,8 @@ def values_bezier_c1(net: ControlNet, triangulation: "Triangulation", simplex: n
     :math:`|N| \le s \max|b|` keeps :math:`6TB` under :math:`10^{-230}\max|b|`, so the
     result is :func:`evaluate_bezier_c1`'s limit rule to rounding.
     """
+    if isinstance(net, RefinedNet):  # built with a fitted function: on the 4-split
+        return values_bezier_c1(*net.query(triangulation, simplex, bary))
     query = _Query(net, triangulation, "bezier-c1", 12, simplex, bary)
     values = query.cubic_values((0, 1, 2, 3, 4, 5, 6, 7, 8, None))
     b1, b2, b3 = query.run_take(net.ordinates, (9, 10, 11))
@@ -949,7 +1035,8 @@ def goodman_said_directions(triangulation: "Triangulation", rows: slice = slice(
     return d
 
 
-def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray) -> ControlNet:
+def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray,
+                        fitted: "FittedFunction | None" = None) -> ControlNet:
     r"""Control nets of the Clough–Tocher element: (ntri, 19) ordinates.
 
     Each triangle is split at its centroid :math:`V_4` into three cubic micro-triangles
@@ -990,11 +1077,24 @@ def build_clough_tocher(triangulation: "Triangulation", z: np.ndarray, gradients
             b, d = (a + 1) % 3, (a + 2) % 3
             set_c((c((a, 3)) + c((a, 2), (b, 1)) + c((a, 2), (d, 1))) / 3, (a, 2), (four, 1))
 
+        if fitted is not None:  # the full element: slopes at the midpoints along w_k
+            barycentric_w = np.full((len(f), 3, 3), 1.0 / 3.0)  # w_k = (V4 - A) + g_k (B - A)
+            for k in range(3):
+                A, B = (k + 1) % 3, (k + 2) % 3
+                barycentric_w[:, k, A] -= 1.0 + directions[:, k]
+                barycentric_w[:, k, B] += directions[:, k]
+            midpoint = edge_midpoint_slopes(vertices, barycentric_w, fitted.gradient)
         for k in range(3):  # 3. cross-boundary points of the edge opposite V_k
             A, B = (k + 1) % 3, (k + 2) % 3
             aaa, aab, abb, bbb = c((A, 3)), c((A, 2), (B, 1)), c((A, 1), (B, 2)), c((B, 3))
             aa4, bb4 = c((A, 2), (four, 1)), c((B, 2), (four, 1))
-            value = (directions[:, k] * (-aaa + 3 * aab - 3 * abb + bbb) + (-aaa + 2 * aab - abb + aa4 + bb4)) / 2
+            if fitted is None:
+                value = (directions[:, k] * (-aaa + 3 * aab - 3 * abb + bbb) + (-aaa + 2 * aab - abb + aa4 + bb4)) / 2
+            else:  # q1 = 2t/3 - (q0 + q2)/2 solved for c_AB4, the w-derivative's Bernstein q's
+                gk = directions[:, k]
+                q0 = -(1 + gk) * aaa + gk * aab + aa4
+                q2 = -(1 + gk) * abb + gk * bbb + bb4
+                value = 2 * midpoint[:, k] / 3 - (q0 + q2) / 2 + (1 + gk) * aab - gk * abb
             set_c(value, (A, 1), (B, 1), (four, 1))
 
         for a in range(3):  # 4. next to the centroid, then the centroid
@@ -1028,6 +1128,8 @@ def evaluate_clough_tocher(
     ``micro`` (m,) forces the micro-triangle (for tests of continuity across the split
     edges); by default it is ``argmin(bary)``, as in scipy.
     """
+    if isinstance(net, RefinedNet):  # built with a fitted function: on the 4-split
+        return evaluate_clough_tocher(*net.query(triangulation, simplex, bary))
     query = _Query(net, triangulation, "clough-tocher", 19, simplex, bary)
     k, ordinates, local = _micro_cubics(query, micro)
     m, points = query.m, np.arange(query.m)
@@ -1046,6 +1148,8 @@ def values_clough_tocher(net: ControlNet, triangulation: "Triangulation", simple
     gradients (de Casteljau point by point in the micro-triangle holding the point: the micro
     cubic changes with the point, so the power form of :meth:`_Query.cubic_values` would need
     three per triangle)."""
+    if isinstance(net, RefinedNet):  # built with a fitted function: on the 4-split
+        return values_clough_tocher(*net.query(triangulation, simplex, bary))
     query = _Query(net, triangulation, "clough-tocher", 19, simplex, bary)
     _, ordinates, local = _micro_cubics(query)
     return _cubic_value_rows(ordinates, local)[0]
@@ -1069,3 +1173,173 @@ def _micro_cubics(query: _Query, micro: np.ndarray | None = None) -> tuple[np.nd
     for j in range(10):
         np.take(flat, _MICRO[k, j] * query.net.ntriangles + query.simplex, out=ordinates[j], mode="clip")
     return k, ordinates, local
+
+
+# --------------------------------------------------------------------------------------------
+# The 4-split: the full elements on each triangle split at its edge midpoints
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class MidpointRefinement:
+    r"""Each triangle :math:`V_0V_1V_2` split at its edge midpoints :math:`M_i` (on the edge
+    opposite :math:`V_i`) into four: :math:`4t` = :math:`(V_0, M_2, M_1)`, :math:`4t+1` =
+    :math:`(M_2, V_1, M_0)`, :math:`4t+2` = :math:`(M_1, M_0, V_2)` and the middle :math:`4t+3`
+    = :math:`(M_0, M_1, M_2)`, all counter-clockwise. Shared edges share their midpoint, so the
+    mesh is conforming; it has what the schemes read of a triangulation (``unit_points``: the
+    sites, then the midpoints; ``triangles``, ``neighbors``, ``npoints``, ``ntriangles``).
+
+    A point with coordinates :math:`\lambda` in triangle :math:`t` lies in corner :math:`k`
+    when :math:`\lambda_k \ge \tfrac12`, with coordinates :math:`2\lambda - e_k` there
+    (:math:`P = \lambda_k V_k + \dots` and :math:`M = (V_a + V_b)/2`), else in the middle one,
+    with coordinates :math:`1 - 2\lambda` (:meth:`locate`).
+    """
+
+    unit_points: np.ndarray
+    triangles: np.ndarray
+    neighbors: np.ndarray
+    nsites: int
+
+    @property
+    def npoints(self) -> int:
+        return len(self.unit_points)
+
+    @property
+    def ntriangles(self) -> int:
+        return len(self.triangles)
+
+    @property
+    def midpoints(self) -> np.ndarray:
+        """The new vertices (unit coordinates), one per edge of the triangulation."""
+        return self.unit_points[self.nsites:]
+
+    @classmethod
+    def of(cls, triangulation: "Triangulation") -> "MidpointRefinement":
+        """The 4-split of ``triangulation``."""
+        points, t = triangulation.unit_points, triangulation.triangles
+        n = len(points)
+        ends = [np.stack([t[:, (i + 1) % 3] for i in range(3)], axis=1), np.stack([t[:, (i + 2) % 3] for i in range(3)], axis=1)]
+        low, high = np.minimum(*ends), np.maximum(*ends)
+        edges, index = np.unique((low.astype(np.int64) * n + high).ravel(), return_inverse=True)
+        m = n + index.reshape(t.shape)  # m[:, i]: the midpoint of the edge opposite vertex i
+        midpoints = (points[edges // n] + points[edges % n]) / 2
+        v0, v1, v2 = t[:, 0], t[:, 1], t[:, 2]
+        m0, m1, m2 = m[:, 0], m[:, 1], m[:, 2]
+        split = np.stack([np.stack(c, axis=1) for c in ((v0, m2, m1), (m2, v1, m0), (m1, m0, v2), (m0, m1, m2))],
+                         axis=1).reshape(-1, 3)
+        return cls(_readonly(np.vstack([points, midpoints])), _readonly(split), _readonly(_mesh_neighbors(split)), n)
+
+    def locate(self, simplex: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sub-triangles (m,) and coordinates in them (m, 3) of points given in the coarse
+        triangles (class docstring)."""
+        simplex = np.asarray(simplex)
+        bary = np.asarray(bary, dtype=float)
+        if simplex.ndim != 1 or bary.shape != (len(simplex), 3):
+            raise ValueError(
+                f"simplex must be (m,) triangle indices and bary (m, 3); got {simplex.shape} and {bary.shape}"
+            )
+        rows = np.arange(len(simplex))
+        k = np.argmax(bary, axis=1)
+        corner = bary[rows, k] >= 0.5
+        local = 1.0 - 2.0 * bary
+        doubled = 2.0 * bary[corner]
+        doubled[np.arange(len(doubled)), k[corner]] -= 1.0
+        local[corner] = doubled
+        return 4 * simplex.astype(np.intp, copy=False) + np.where(corner, k, 3), local
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+def _mesh_neighbors(triangles: np.ndarray) -> np.ndarray:
+    """``neighbors[t, i]``: the triangle across the edge opposite vertex i, -1 on the boundary
+    (a conforming mesh: each interior edge is shared by exactly two triangles)."""
+    n = int(triangles.max()) + 1
+    a = np.stack([triangles[:, (i + 1) % 3] for i in range(3)], axis=1).astype(np.int64)
+    b = np.stack([triangles[:, (i + 2) % 3] for i in range(3)], axis=1).astype(np.int64)
+    key = (np.minimum(a, b) * n + np.maximum(a, b)).ravel()
+    order = np.argsort(key, kind="stable")
+    pair = key[order][1:] == key[order][:-1]
+    first, second = order[:-1][pair], order[1:][pair]
+    neighbors = np.full(key.shape, -1, dtype=np.intp)
+    neighbors[first], neighbors[second] = second // 3, first // 3
+    return neighbors.reshape(triangles.shape)
+
+
+@dataclass(frozen=True, eq=False)
+class RefinedNet:
+    """A net built on the :class:`MidpointRefinement` of the triangulation (:func:`build_bezier_c1_split`,
+    :func:`build_clough_tocher_split`); the scheme's ``evaluate`` and ``values`` read it through
+    :meth:`query`."""
+
+    scheme: str
+    mesh: MidpointRefinement
+    net: ControlNet
+
+    @property
+    def ntriangles(self) -> int:
+        return self.mesh.ntriangles // 4
+
+    @property
+    def nbytes(self) -> int:
+        return self.net.nbytes + self.mesh.unit_points.nbytes + self.mesh.triangles.nbytes + self.mesh.neighbors.nbytes
+
+    def query(self, triangulation: "Triangulation", simplex, bary):
+        """``(net, mesh, sub_simplex, sub_bary)`` for points given in ``triangulation``'s triangles."""
+        if triangulation.ntriangles != self.ntriangles:
+            raise ValueError(
+                f"control net has {self.ntriangles} triangles but the triangulation has "
+                f"{triangulation.ntriangles}: it was built for another triangulation"
+            )
+        return (self.net, self.mesh, *self.mesh.locate(simplex, bary))
+
+    def __repr__(self) -> str:
+        return f"RefinedNet({self.scheme!r}, ntriangles={self.ntriangles}, split into {self.mesh.ntriangles})"
+
+
+def _split_data(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray, fitted: "FittedFunction"):
+    """The 4-split and the data at its vertices: the sites' own, then the fitted function's
+    values and gradients at the edge midpoints."""
+    z, gradients = _check_data(triangulation, z, gradients)
+    mesh = MidpointRefinement.of(triangulation)
+    midpoints = mesh.midpoints
+    values = np.asarray(fitted(midpoints), dtype=float)
+    slopes = np.asarray(fitted.gradient(midpoints), dtype=float)
+    if values.shape != (len(midpoints),) or slopes.shape != (len(midpoints), 2) \
+            or not (np.isfinite(values).all() and np.isfinite(slopes).all()):
+        raise ValueError(
+            f"the estimator's fitted function gave values {values.shape} and gradients {slopes.shape} "
+            f"(or non-finite ones) at {len(midpoints)} edge midpoints; expected finite ({len(midpoints)},) "
+            f"and ({len(midpoints)}, 2)"
+        )
+    return mesh, np.concatenate([z, values]), np.vstack([gradients, slopes])
+
+
+def build_bezier_c1_split(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray,
+                          fitted: "FittedFunction") -> RefinedNet:
+    r"""``bezier-c1`` with an estimator's fitted function :math:`s`: the full Goodman–Said
+    element on the :class:`MidpointRefinement` of the triangulation.
+
+    The edge midpoints become vertices with :math:`s` and :math:`\nabla s` as their data, and
+    every cross-boundary derivative takes its midpoint value from :math:`\nabla s`
+    (:func:`quadratic_cross_derivative_interior`). Why: a cubic patch between the sites is
+    where the surface loses what the global interpolant has (benchmarks/RESULTS.md); halving
+    every edge and matching :math:`s` there brings the patches to within :math:`O(h^4/16)`
+    of it. The result interpolates the sites' values and gradients, is C1 (the split is
+    conforming and every edge's two triangles share its direction and midpoint slope),
+    affine invariant given an affine-invariant :math:`s`, and reproduces cubics given a
+    cubic's data and :math:`s`.
+    """
+    mesh, values, slopes = _split_data(triangulation, z, gradients, fitted)
+    return RefinedNet("bezier-c1", mesh, build_bezier_c1(mesh, values, slopes, fitted))
+
+
+def build_clough_tocher_split(triangulation: "Triangulation", z: np.ndarray, gradients: np.ndarray,
+                              fitted: "FittedFunction") -> RefinedNet:
+    """``clough-tocher`` with an estimator's fitted function: the full Clough–Tocher element on
+    the :class:`MidpointRefinement` (as :func:`build_bezier_c1_split`)."""
+    mesh, values, slopes = _split_data(triangulation, z, gradients, fitted)
+    return RefinedNet("clough-tocher", mesh, build_clough_tocher(mesh, values, slopes, fitted))
