@@ -59,7 +59,9 @@ def bezsurf_derivative_estimators(register: Callable[[DerivativeEstimator], None
     ``estimate(triangulation, z)`` must return ``(gradients, hessians)`` with shapes (n, 2)
     and (n, 3) or ``None``, finite, in the triangulation's unit coordinates
     (``triangulation.unit_points``). The engine checks shapes and finiteness on every call and
-    names the plugin when they are wrong.
+    names the plugin when they are wrong. An estimator that fits one function through the data
+    may also offer it as ``fitted`` (values and gradients anywhere), from which ``bezier-c1``
+    and ``clough-tocher`` take the cross-boundary derivatives of their full elements.
 
     Parameters
     ----------

@@ -49,6 +49,8 @@ with the local cubic fit (:data:`engine.derivatives.AUTO_GLOBAL_LIMIT`).
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from typing import Callable
 
 import numpy as np
@@ -78,8 +80,49 @@ class IllConditionedError(ValueError):
 def estimate_multiquadric(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gradients (n, 2) and Hessians (n, 3) of the global multiquadric interpolant at the sites
     (unit coordinates), its shape chosen by leave-one-out cross-validation."""
-    fit = fit_multiquadric(triangulation.unit_points, z)
-    return fit.derivatives()
+    return _fit_and_keep(triangulation.unit_points, z).derivatives()
+
+
+def fitted_function(triangulation: Triangulation, z: np.ndarray, max_sites: int = MAX_SITES) -> "MultiquadricFit | None":
+    """The interpolant itself, values ``s(points)`` and ``s.gradient(points)`` at any unit points
+    (the estimator's ``fitted``, for the full patch elements); ``None`` above ``max_sites``
+    sites or where no shape is well conditioned (``auto`` then takes the cubic fit).
+
+    It takes the fit :func:`estimate_multiquadric` just made for the same sites and values
+    (one shape search per surface, not two), or fits them itself."""
+    if triangulation.npoints > max_sites:
+        return None
+    points, z = np.ascontiguousarray(triangulation.unit_points, dtype=float), np.ascontiguousarray(z, dtype=float)
+    with _KEPT_LOCK:
+        fit = _KEPT.pop(_key(points, z), None)
+    if fit is None:
+        try:
+            fit = fit_multiquadric(points, z)
+        except IllConditionedError:
+            return None
+    return fit
+
+
+#: fits made by estimate_multiquadric, each taken (once) by fitted_function for the same inputs.
+#: Taken, not looked up: a second estimate of the same data fits again (honest timings, and a
+#: cache keyed by bytes would hide nothing else); a few are kept for estimates nobody follows up
+_KEPT: "OrderedDict[bytes, MultiquadricFit]" = OrderedDict()
+_KEPT_LOCK = threading.Lock()
+_KEPT_MAX = 4
+
+
+def _key(points: np.ndarray, z: np.ndarray) -> bytes:
+    return b"%d|" % len(points) + points.tobytes() + z.tobytes()
+
+
+def _fit_and_keep(points: np.ndarray, z: np.ndarray) -> "MultiquadricFit":
+    points, z = np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(z, dtype=float)
+    fit = fit_multiquadric(points, z)
+    with _KEPT_LOCK:
+        _KEPT[_key(points, z)] = fit
+        while len(_KEPT) > _KEPT_MAX:
+            _KEPT.popitem(last=False)
+    return fit
 
 
 class MultiquadricFit:
@@ -97,6 +140,25 @@ class MultiquadricFit:
         d = at[:, None, :] - self.points[None, :, :]
         phi = np.sqrt(1.0 + self.shape**2 * (d * d).sum(axis=2))
         return phi @ self.weights + _quadratic_basis(at)[:, : len(self.tail)] @ self.tail
+
+    def gradient(self, at: np.ndarray) -> np.ndarray:
+        """∇s (m, 2) at the points ``at`` (m, 2): :meth:`derivatives` without the Hessians."""
+        at = np.asarray(at, dtype=float)
+        px, py = self.points[:, 0], self.points[:, 1]
+        eps2 = self.shape * self.shape
+        # Σ_j λ_j (p − p_j) / φ_j = p Σ_j w_j − Σ_j w_j p_j with w_j = λ_j / φ_j: two products
+        # (m, n) @ (n, ·) instead of an (m, n, 2) temporary
+        w = 1.0 + eps2 * ((at[:, 0, None] - px) ** 2 + (at[:, 1, None] - py) ** 2)
+        np.sqrt(w, out=w)
+        np.divide(self.weights, w, out=w)
+        gradients = eps2 * (at * w.sum(axis=1)[:, None] - w @ self.points)
+        t = self.tail
+        gradients[:, 0] += t[1]
+        gradients[:, 1] += t[2]
+        if len(t) == 6:
+            gradients[:, 0] += 2 * t[3] * at[:, 0] + t[4] * at[:, 1]
+            gradients[:, 1] += t[4] * at[:, 0] + 2 * t[5] * at[:, 1]
+        return gradients
 
     def derivatives(self, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """∇s (m, 2) and (s_xx, s_xy, s_yy) (m, 3) at the points ``at`` (m, 2), by default the

@@ -474,18 +474,20 @@ def reconstruct(
         if gradients is not None:
             unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, None, len(xs)))
             unit_hessians, estimator_name = None, "exact"
+            estimator_obj = None
         else:
             estimator_name = estimator or DEFAULT_ESTIMATOR
-            unit_gradients, unit_hessians = registry.get("estimators", estimator_name).estimate(triangulation, zs)
+            estimator_obj = registry.get("estimators", estimator_name)
+            unit_gradients, unit_hessians = estimator_obj.estimate(triangulation, zs)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # flat triangles' nets are never read
-            net = scheme_obj.build(triangulation, zs, unit_gradients)
+            net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
         return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net,
                        time.perf_counter() - started, fill_value=fill_value)
     if gradients is not None:
         xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
         unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
         unit_hessians = None
-        estimator_name = "exact"
+        estimator_name, estimator_obj = "exact", None
     else:
         estimator_name = estimator or DEFAULT_ESTIMATOR
         estimator_obj = registry.get("estimators", estimator_name)  # guarded: its results are checked
@@ -499,7 +501,7 @@ def reconstruct(
                 xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported, triangulator)
                 estimate = estimator_obj.estimate(triangulation, zs)
         unit_gradients, unit_hessians = estimate
-    net = scheme_obj.build(triangulation, zs, unit_gradients)
+    net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed,
                    fill_value=fill_value)
@@ -546,11 +548,12 @@ def _on_triangulation(real: Surface, tri: Triangulation, zs: np.ndarray, gradien
     validation.check_finite(tri.x, tri.y, zs)
     if gradients is not None:
         unit_gradients = tri.normalization.gradient_to_unit(_exact_gradients(gradients, None, tri.npoints))
-        unit_hessians = None
+        unit_hessians, estimator_obj = None, None
     else:
-        unit_gradients, unit_hessians = registry.get("estimators", real.estimator).estimate(tri, zs)
+        estimator_obj = registry.get("estimators", real.estimator)
+        unit_gradients, unit_hessians = estimator_obj.estimate(tri, zs)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        net = scheme_obj.build(tri, zs, unit_gradients)
+        net = scheme_obj.build_with(estimator_obj, tri, zs, unit_gradients)
     return Surface(tri, zs, unit_gradients, unit_hessians, real.estimator, scheme_obj, net, 0.0,
                    fill_value=options["fill_value"])
 

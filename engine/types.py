@@ -193,6 +193,15 @@ class TestFunction(_Registrable):
         return None
 
 
+class FittedFunction(Protocol):
+    """The function an estimator fitted through the data (:attr:`DerivativeEstimator.fitted`),
+    in unit coordinates: ``s(points (m, 2)) -> values (m,)`` and ``s.gradient(points) -> (m, 2)``."""
+
+    def __call__(self, points: np.ndarray) -> np.ndarray: ...
+
+    def gradient(self, points: np.ndarray) -> np.ndarray: ...
+
+
 class EstimateFn(Protocol):
     def __call__(
         self, triangulation: "Triangulation", z: np.ndarray
@@ -224,6 +233,12 @@ class DerivativeEstimator(_Registrable):
         :class:`engine.triangulation.Sites` (the same attributes, no triangles) and (from
         ``engine.surface.OVERLAP_MIN_SITES`` sites on) runs while Qhull triangulates, which on
         two cores hides most of its cost.
+    fitted : callable, optional
+        ``fitted(triangulation, z) -> FittedFunction or None``, called after ``estimate`` with
+        the same arguments (so it may reuse the fit): for an estimator that fits one function
+        through the data (a global interpolant), that function (:class:`FittedFunction`);
+        ``None`` when it has none for these data. A scheme with ``build_full`` then takes its
+        cross-boundary derivatives at the edge midpoints from it (:meth:`PatchScheme.build_with`).
     """
 
     kind: ClassVar[str] = "estimators"
@@ -238,6 +253,8 @@ class DerivativeEstimator(_Registrable):
     description: str = ""
     parameters: dict[str, Any] = field(default_factory=dict)
     needs_triangulation: bool = True
+    fitted: Callable[..., Any] | None = field(default=None, metadata=_contract(
+        parts=None, readonly=(1,), role="fitted"))
 
 
 @dataclass(frozen=True)
@@ -266,8 +283,14 @@ class PatchScheme(_Registrable):
         to ``evaluate(...)[0]`` up to rounding. Views, reports and ``surf(x, y)`` need only
         values, and a scheme that skips the gradients does less work (on grids the built-in
         ``bezier`` and ``bezier-c1`` take about half the time of their ``evaluate``); without
-        it the engine calls ``evaluate`` and drops the gradients. It is the last field, so
-        positional construction is unchanged.
+        it the engine calls ``evaluate`` and drops the gradients.
+    build_full : callable, optional
+        ``build_full(triangulation, z, gradients, fitted) -> net``, read by the same
+        ``evaluate`` and ``values``: the net when the estimator offers its fitted function
+        (:attr:`DerivativeEstimator.fitted`), e.g. the full Clough–Tocher element, whose
+        cross-boundary derivatives at the edge midpoints come from ``fitted.gradient``.
+        ``values`` and ``build_full`` are the last fields, so positional construction is
+        unchanged.
 
     Notes
     -----
@@ -290,6 +313,18 @@ class PatchScheme(_Registrable):
     description: str = ""
     values: Callable[..., np.ndarray] | None = field(default=None, metadata=_contract(
         parts=(Part("values"),), shape=points_shape, role="values"))
+    build_full: Callable[..., Any] | None = field(default=None, metadata=_contract(
+        parts=None, readonly=(1, 2), role="build_full"))
+
+    def build_with(self, estimator: DerivativeEstimator | None, triangulation: "Triangulation",
+                   z: np.ndarray, gradients: np.ndarray) -> Any:
+        """The net for ``gradients`` from ``estimator`` (``None``: exact gradients): ``build_full``
+        with the estimator's fitted function when both are offered, else ``build``."""
+        if self.build_full is not None and estimator is not None and estimator.fitted is not None:
+            fitted = estimator.fitted(triangulation, z)
+            if fitted is not None:
+                return self.build_full(triangulation, z, gradients, fitted)
+        return self.build(triangulation, z, gradients)
 
     def invalid(self) -> str | None:
         if self.continuity not in (0, 1):

@@ -20,7 +20,7 @@ from engine.derivatives import (
     estimate_weighted,
 )
 from engine.hooks import hookimpl
-from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate_multiquadric
+from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate_multiquadric, fitted_function as mq_fitted
 from engine.types import DerivativeEstimator
 from engine.energy import BLEND as ENERGY_BLEND, estimate_min_energy
 from engine.selection import CANDIDATES, CV_LIMIT, CV_SITES, estimate_selected
@@ -72,6 +72,7 @@ ESTIMATORS = (
         f"on sparse data; dense O(n^3), up to {MQ_MAX_SITES} sites.",
         parameters={"shape_range": SHAPE_RANGE, "max_sites": MQ_MAX_SITES, "tail": "quadratic"},
         needs_triangulation=False,
+        fitted=mq_fitted,
     ),
     DerivativeEstimator(
         name="min-energy",
