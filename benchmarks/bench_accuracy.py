@@ -310,12 +310,15 @@ def measure_coarse(console: Console) -> dict:
     registry), scipy CT and matplotlib min_E, max and RMS error on the 33 × 33 grid (inside
     the hull), and build seconds."""
     import matplotlib.tri as mtri
-    from engine import selection
+    from engine import multiquadric, selection
 
+    # each candidate as registered: the multiquadric with its fitted function (the 4-split full
+    # element), the others reduced
     registry = private_registry([
         engine.DerivativeEstimator(
             name=f"candidate-{name}",
-            estimate=(lambda nm: lambda tri, z: selection._ESTIMATES[nm](selection._Fold(tri, z)))(name))
+            estimate=(lambda nm: lambda tri, z: selection._ESTIMATES[nm](selection._Fold(tri, z)))(name),
+            fitted=multiquadric.fitted_function if name == "multiquadric" else None)
         for name in CANDIDATE_ESTIMATORS])
     engine.registry.set_default_registry(registry)
     cases = []

@@ -106,9 +106,11 @@ ESTIMATORS = (
         estimate=estimate_auto,
         label="Auto (multiquadric, cubic when large)",
         description=f"The default: multiquadric up to {AUTO_GLOBAL_LIMIT} sites (sparse data, where it is "
-        "the most accurate), cubic above (nearly as accurate there, and far cheaper).",
+        "the most accurate; the schemes then split each triangle at its edge midpoints and follow the "
+        "interpolant there), cubic above (nearly as accurate there, and far cheaper).",
         parameters={"multiquadric_up_to": AUTO_GLOBAL_LIMIT},
         needs_triangulation=False,
+        fitted=partial(mq_fitted, max_sites=AUTO_GLOBAL_LIMIT),  # up to the limit: the 4-split full element
     ),
 )
 

@@ -144,7 +144,7 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
         triangulation, estimate = _triangulate(_sites(xs, ys, facts), facts), None
     gradients, hessians = estimate if estimate is not None else estimator.estimate(triangulation, zs)
     scheme = registry.get("schemes", facts.scheme)
-    net = scheme.build(triangulation, zs, gradients)
+    net = scheme.build_with(estimator, triangulation, zs, gradients)  # as reconstruct does
     return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0)
 
 

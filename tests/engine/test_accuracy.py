@@ -15,14 +15,21 @@ import engine
 #: normals and unit coordinates from the hull's centroid and radius (issue 13): franke
 #: 0.077677 -> 0.080463, saddle 0.018335 -> 0.019194, gentle 0.0023488 -> 0.0028007 (the
 #: largest errors sit in hull triangles, where the direction is now the median), steep
-#: 0.015944 -> 0.015469, sphere 0.0020638 -> 0.0020193, cliff unchanged
+#: 0.015944 -> 0.015469, sphere 0.0020638 -> 0.0020193, cliff unchanged.
+#: Re-measured when auto (multiquadric up to 300 sites) began to hand its interpolant to the
+#: schemes, which build the full element on the 4-split at the edge midpoints (issue 12: 44 ->
+#: 52 of 65 coarse cases below both CT and min_E in max error, benchmarks/RESULTS.md): franke
+#: 0.080463 -> 0.077929, saddle 0.019194 -> 0.013802, gentle 0.0028007 -> 0.00019646, steep
+#: 0.015469 -> 0.012689; worse: cliff 0.038466 -> 0.039973 (+3.9 %) and sphere 0.0020193 ->
+#: 0.002077 (+2.9 %), whose maxima sit on or next to the hull at x = 1, where the surface now
+#: follows the multiquadric between the sites and the multiquadric is the less accurate there
 COMMITTED_MAX_ERRORS = {
-    "franke": 0.080463,
-    "cliff": 0.038466,
-    "saddle": 0.019194,
-    "gentle": 0.0028007,
-    "steep": 0.015469,
-    "sphere": 0.0020193,
+    "franke": 0.077929,
+    "cliff": 0.039973,
+    "saddle": 0.013802,
+    "gentle": 0.00019646,
+    "steep": 0.012689,
+    "sphere": 0.002077,
 }
 
 
