@@ -17,7 +17,7 @@ import engine
 #: largest errors sit in hull triangles, where the direction is now the median), steep
 #: 0.015944 -> 0.015469, sphere 0.0020638 -> 0.0020193, cliff unchanged.
 #: Re-measured when auto (multiquadric up to 300 sites) began to hand its interpolant to the
-#: schemes, which build the full element on the 4-split at the edge midpoints (issue 12: 44 ->
+#: schemes, which build the full element on the 4-split at the edge midpoints (issue 12: 42 ->
 #: 52 of 65 coarse cases below both CT and min_E in max error, benchmarks/RESULTS.md): franke
 #: 0.080463 -> 0.077929, saddle 0.019194 -> 0.013802, gentle 0.0028007 -> 0.00019646, steep
 #: 0.015469 -> 0.012689; worse: cliff 0.038466 -> 0.039973 (+3.9 %) and sphere 0.0020193 ->
