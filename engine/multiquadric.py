@@ -137,6 +137,9 @@ class MultiquadricFit:
 
     def __call__(self, at: np.ndarray) -> np.ndarray:
         """Values of the interpolant at the points ``at`` (m, 2)."""
+        rows = _rows_per_pass(len(self.points))
+        if len(at) > rows:  # in passes: the temporaries are (rows, n, 2)
+            return np.concatenate([self(at[i:i + rows]) for i in range(0, len(at), rows)])
         d = at[:, None, :] - self.points[None, :, :]
         phi = np.sqrt(1.0 + self.shape**2 * (d * d).sum(axis=2))
         return phi @ self.weights + _quadratic_basis(at)[:, : len(self.tail)] @ self.tail
@@ -144,6 +147,9 @@ class MultiquadricFit:
     def gradient(self, at: np.ndarray) -> np.ndarray:
         """∇s (m, 2) at the points ``at`` (m, 2): :meth:`derivatives` without the Hessians."""
         at = np.asarray(at, dtype=float)
+        rows = _rows_per_pass(len(self.points))
+        if len(at) > rows:
+            return np.concatenate([self.gradient(at[i:i + rows]) for i in range(0, len(at), rows)])
         px, py = self.points[:, 0], self.points[:, 1]
         eps2 = self.shape * self.shape
         # Σ_j λ_j (p − p_j) / φ_j = p Σ_j w_j − Σ_j w_j p_j with w_j = λ_j / φ_j: two products
@@ -188,6 +194,12 @@ class MultiquadricFit:
             gradients[:, 1] += t[4] * x + 2 * t[5] * y
             hessians += np.array([2 * t[3], t[4], 2 * t[5]])
         return gradients, hessians
+
+
+def _rows_per_pass(n: int) -> int:
+    """Query points per pass of :meth:`MultiquadricFit.__call__` and ``gradient``: about 2²⁰
+    (point, centre) pairs, so a 4-split's midpoints at 2000 sites stay at tens of MiB."""
+    return max(1, (1 << 20) // max(n, 1))
 
 
 def search_log_shape(score: Callable[[float], float]) -> None:

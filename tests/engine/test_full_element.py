@@ -332,3 +332,15 @@ def test_a_plugin_estimators_fitted_function_reaches_schemes_with_build_full_onl
         assert np.abs(values_reduced - expected).max() > 1e-6
     finally:
         set_default_registry(None)
+
+
+def test_multiquadric_values_and_gradients_in_passes_equal_one_pass(monkeypatch):
+    rng = np.random.default_rng(21)
+    points = rng.random((30, 2)) - 0.5
+    fit = multiquadric.fit_multiquadric(points, np.cos(4 * points[:, 0]) * points[:, 1])
+    at = rng.random((500, 2)) - 0.5
+    whole = fit(at), fit.gradient(at)
+    monkeypatch.setattr(multiquadric, "_rows_per_pass", lambda n: 7)
+    # equal to the rounding of sums over large weights (the flat shapes'), not bit for bit
+    np.testing.assert_allclose(fit(at), whole[0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fit.gradient(at), whole[1], rtol=0, atol=1e-9)
