@@ -37,7 +37,7 @@ from textual.worker import get_current_worker
 
 from tui.daemon_executor import DaemonThreadExecutor
 from tui.render.camera import Camera
-from tui.widgets.controls import Choices, ControlPanel, Settings
+from tui.widgets.controls import FILE_TRIMESH_NOTE, Choices, ControlPanel, Settings
 from tui.widgets.data_dialog import DataDialog
 from tui.widgets.plot_pane import PlotPane, ViewRequest
 from tui.widgets.status_line import StatusLine
@@ -69,7 +69,7 @@ class BezsurfApp(App):
     BINDINGS = [
         Binding("t", "triplot", "triplot", id="triplot", tooltip="Axis 1: the Delaunay triangulation"),
         Binding("1", "trimesh(1)", "trimesh", key_display="1-9", id="trimesh",
-                tooltip="Axis 1: triangles lifted to function 1-9 of the list"),
+                tooltip="Axis 1: triangles lifted to function 1-9 of the list (a data file: to its z)"),
         *[Binding(str(k), f"trimesh({k})", f"trimesh {k}", show=False, id=f"trimesh-{k}",
                   tooltip=f"Axis 1: triangles lifted to function {k} of the list") for k in range(2, 10)],
         Binding("m", "axis2('mesh')", "mesh", id="mesh", tooltip="Axis 2: wireframe of the surface"),
@@ -269,6 +269,9 @@ class BezsurfApp(App):
         self.status.busy = ""
         self.status.build = built
         self.controls.file_data = built.data.is_file
+        if built.data.is_file and self.axis1_view is not None and self.axis1_view[1] is not None:
+            # a test function's trimesh becomes the file's own z (see action_trimesh)
+            self.set_reactive(BezsurfApp.axis1_view, ("trimesh", None))
         self._refresh_axis1()
         self._refresh_axis2()
 
@@ -377,6 +380,15 @@ class BezsurfApp(App):
         self.axis1_view = ("triplot", None)
 
     def action_trimesh(self, index: int) -> None:
+        if self.built is not None and self.built.data.is_file:
+            # the test functions live on [0, 1]^2 and are sampled at generated sites: at a
+            # file's coordinates they mean nothing, so a file's trimesh is of its own z
+            if index == 1:
+                self.axis1_view = ("trimesh", None)
+            else:
+                self.notify(f"{FILE_TRIMESH_NOTE} Press 1 for the trimesh of {self.built.data.label}'s z.",
+                            severity="warning")
+            return
         if 1 <= index <= len(self.functions):
             self.axis1_view = ("trimesh", self.functions[index - 1])
         else:

@@ -269,9 +269,51 @@ async def test_open_dialog_accepts_a_file_whose_z_is_reconstructed(tmp_path):
         assert "scan.csv" in app.status.text and "z from file" in app.status.text and "residual" in app.status.text
         assert app.built.residual < 1e-9
         assert app.query_one("#function", Select).disabled
-        await pilot.press("1")  # trimesh of franke at the file's sites still works
+
+
+async def test_a_data_file_s_trimesh_is_of_its_own_z_never_a_test_function_at_its_coordinates(tmp_path):
+    """The test functions live on [0, 1]^2 and are sampled at generated sites: evaluated at a
+    file's (say UTM) coordinates they are meaningless, so for a file trimesh shows its z."""
+    rng = np.random.default_rng(3)
+    x, y = 4.5e5 + 100 * rng.random(30), 5.2e6 + 100 * rng.random(30)
+    z = 0.01 * (x - 4.5e5) + 0.02 * (y - 5.2e6)
+    path = tmp_path / "utm.csv"
+    np.savetxt(path, np.column_stack([x, y, z]), delimiter=",", header="x,y,z", comments="")
+    app = make_app()
+    notes = Notes(app)
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        await pilot.press("2")  # trimesh of cliff on table1's generated sites
         await settle(pilot)
-        assert shown(app.axis1, "trimesh")
+        assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == "cliff"
+        app.open_data(str(path))
+        await settle(pilot)
+        # the cliff trimesh became the file's z, and the panel offers only that
+        assert app.built.data.is_file and app.axis1_view == ("trimesh", None)
+        assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == "utm.csv"
+        start = app.axis1.scene.lines.start
+        np.testing.assert_allclose(start[:, 2], 0.01 * (start[:, 0] - 4.5e5) + 0.02 * (start[:, 1] - 5.2e6))
+        assert not app.query_one("#trimesh-buttons").display and app.query_one("#trimesh-data").display
+        assert "generated sites" in str(app.query_one("#trimesh-note").render())
+        await pilot.press("t")
+        await settle(pilot)
+        await pilot.press("3")  # saddle: refused with the reason, axis 1 unchanged
+        await settle(pilot)
+        assert notes.count("Test functions apply to generated sites") == 1 and shown(app.axis1, "triplot")
+        await pilot.press("1")
+        await settle(pilot)
+        assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == "utm.csv"
+        await pilot.press("t")
+        await settle(pilot)
+        await pilot.click("#trimesh-data")
+        await settle(pilot)
+        assert shown(app.axis1, "trimesh") and app.axis1.scene.info["function"] == "utm.csv"
+        app.open_data("table1")  # generated sites again: one button per function
+        await settle(pilot)
+        assert app.query_one("#trimesh-buttons").display and not app.query_one("#trimesh-data").display
+        await pilot.press("3")
+        await settle(pilot)
+        assert app.axis1.scene.info["function"] == "saddle"
 
 
 async def test_bad_data_is_reported_and_the_state_kept(tmp_path):

@@ -9,7 +9,8 @@ handles them with ``@on(ControlPanel.SettingChanged, "#grid")`` and the like.
 
 Ids (for key bindings, ``@on`` selectors and tests): ``#function`` (the pop-up menu),
 ``#triplot``, ``#trimesh-<function>`` (one per registered function, like the paper's
-``trimesh_za`` ... ``trimesh_zf``), ``#mesh``, ``#surf``, ``#contour``, ``#clear``, the selects
+``trimesh_za`` ... ``trimesh_zf``; for a data file ``#trimesh-data`` instead, of its own z),
+``#mesh``, ``#surf``, ``#contour``, ``#clear``, the selects
 ``#data``, ``#estimator``, ``#scheme``, ``#grid`` and the button ``#open`` for a data file.
 Buttons for Axis 1 carry the class ``axis1``, those for Axis 2 ``axis2``.
 """
@@ -37,6 +38,8 @@ GRID_FIT = "fit"
 #: the one option of a menu until the engine has loaded
 LOADING_VALUE = "__loading__"
 LOADING = [("loading…", LOADING_VALUE)]
+#: why a data file's trimesh has one button, not one per test function
+FILE_TRIMESH_NOTE = "Test functions apply to generated sites; a file has its own z."
 #: the settings a surface is built from, in the order of the menus
 BUILD_SETTINGS = ("function", "data", "estimator", "scheme")
 
@@ -143,8 +146,13 @@ class ControlPanel(VerticalScroll):
         yield Label("Axis 1", classes="section")
         yield ViewButton("triplot  \\[t]", "triplot", id="triplot", classes="axis1",
                          tooltip="2-D Delaunay triangulation with its sites")
-        yield Label("trimesh  \\[1-9]", classes="control-label")
+        yield Label("trimesh  \\[1-9]", classes="control-label", id="trimesh-label")
         yield Grid(id="trimesh-buttons")
+        # a data file brings its own z: the test functions (defined on [0, 1]^2 and sampled at
+        # generated sites) mean nothing at its coordinates, so its trimesh is of z alone
+        yield ViewButton("z from file  \\[1]", "trimesh", None, id="trimesh-data", classes="axis1",
+                         tooltip="trimesh: the triangulation lifted to the file's z")
+        yield Label(FILE_TRIMESH_NOTE, id="trimesh-note")
         yield Label("Axis 2", classes="section")
         yield ViewButton("mesh  \\[m]", "mesh", id="mesh", classes="axis2",
                          tooltip="Wireframe of the reconstructed surface on the grid")
@@ -198,6 +206,10 @@ class ControlPanel(VerticalScroll):
 
     def watch_file_data(self, file_data: bool) -> None:
         self.query_one("#function", Select).disabled = file_data
+        self.query_one("#trimesh-buttons", Grid).display = not file_data
+        self.query_one("#trimesh-data", ViewButton).display = file_data
+        self.query_one("#trimesh-note", Label).display = file_data
+        self.query_one("#trimesh-label", Label).update("trimesh  \\[1]" if file_data else "trimesh  \\[1-9]")
 
     def values(self, setting: str) -> list[Any]:
         """The values the ``setting`` menu offers (its options' values, in order)."""
