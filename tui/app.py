@@ -65,6 +65,9 @@ class BezsurfApp(App):
     CSS_PATH = "app.tcss"
     TITLE = "bezsurf"
     HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (110, "-wide")]
+    #: the arrow keys turn the 3-D views from the start (focused as the screen is composed,
+    #: not moved there later: each focus change rebuilds the footer)
+    AUTO_FOCUS = "#axis2"
 
     BINDINGS = [
         Binding("t", "triplot", "triplot", id="triplot", tooltip="Axis 1: the Delaunay triangulation"),
@@ -174,7 +177,6 @@ class BezsurfApp(App):
 
     def on_mount(self) -> None:
         self.status.busy = "loading the engine and plugins…"
-        self.axis2.focus()
         self._load_engine()
 
     # -- loading the engine (worker) ---------------------------------------------------------

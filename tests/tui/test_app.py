@@ -21,7 +21,8 @@ def make_app(**kwargs) -> BezsurfApp:
     return BezsurfApp(show_timings=False, **kwargs)
 
 
-async def test_startup_draws_triplot_and_surf_and_reports_the_build():
+async def test_startup_draws_triplot_and_surf_reports_the_build_and_offers_every_control():
+    """The first screen (one app for both halves: nothing here changes its state)."""
     app = make_app()
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
@@ -44,24 +45,6 @@ async def test_startup_draws_triplot_and_surf_and_reports_the_build():
         # the picture handed to the pane is the scene at the pane's size
         assert (app.axis1.drawn.width, app.axis1.drawn.height) == tuple(app.axis1.content_size)
         assert "0.4" in app.axis1.drawn.plain and "x" in app.axis2.drawn.plain.split()
-
-
-@pytest.mark.parametrize("data", ["halton:100", "uniform:500"])
-async def test_the_data_set_given_at_startup_is_the_one_built(data):
-    """``bezsurf tui --data …``: the data menu's initial table1 must not override it (listed
-    choice or not)."""
-    app = make_app(data=data)
-    async with app.run_test(size=BIG) as pilot:
-        await ready(pilot)
-        assert app.built.data.spec == data and app.settings.data == data
-        assert app.query_one("#data", Select).value == data
-        assert f"{data} │" in app.status.text
-
-
-async def test_every_control_exists_with_a_label_and_the_menu_lists_every_function():
-    app = make_app()
-    async with app.run_test(size=BIG) as pilot:
-        await ready(pilot)
         assert app.controls.values("function") == list(engine.functions())
         for control in ("#triplot", "#mesh", "#surf", "#contour", "#clear", "#open"):
             assert str(app.query_one(control, Button).label).strip()
@@ -79,6 +62,18 @@ async def test_every_control_exists_with_a_label_and_the_menu_lists_every_functi
             assert (key, description) in footer
         # and the control's label names its key
         assert "[t]" in str(app.query_one("#triplot", Button).label)
+
+
+@pytest.mark.parametrize("data", ["halton:100", "uniform:500"])
+async def test_the_data_set_given_at_startup_is_the_one_built(data):
+    """``bezsurf tui --data …``: the data menu's initial table1 must not override it (listed
+    choice or not)."""
+    app = make_app(data=data)
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        assert app.built.data.spec == data and app.settings.data == data
+        assert app.query_one("#data", Select).value == data
+        assert f"{data} │" in app.status.text
 
 
 async def test_axis2_buttons_draw_their_views_and_clear_empties_both_axes():
@@ -138,7 +133,7 @@ async def test_keys_draw_their_views():
         assert shown(app.axis1, "triplot")
 
 
-async def test_arrows_rotate_and_plus_minus_zoom_the_3d_views():
+async def test_arrows_rotate_and_plus_minus_zoom_the_3d_views_and_leave_2d_views_alone():
     app = make_app(axis1="trimesh")
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot, "trimesh", "surf")
@@ -158,16 +153,13 @@ async def test_arrows_rotate_and_plus_minus_zoom_the_3d_views():
         await settle(pilot)
         assert app.axis2.drawn.camera == Camera()
         assert app.axis2.drawn.plain == before  # back to MATLAB's view, same picture
-
-
-async def test_rotating_leaves_2d_views_alone():
-    app = make_app(axis2="contour")
-    async with app.run_test(size=BIG) as pilot:
-        await ready(pilot, "triplot", "contour")
-        drawn = app.axis1.drawn
+        await pilot.press("t", "c")  # both axes 2-D: rotating turns the camera, redraws nothing
+        await settle(pilot)
+        drawn = app.axis1.drawn, app.axis2.drawn
         await pilot.press("right")
         await settle(pilot)
-        assert app.axis1.drawn is drawn and app.camera == Camera().rotated(7.5, 0)
+        assert (app.axis1.drawn, app.axis2.drawn) == drawn and drawn[0].scene.view == "triplot"
+        assert drawn[1].scene.view == "contour" and app.camera == Camera().rotated(7.5, 0)
 
 
 async def test_changing_the_function_estimator_scheme_and_data_rebuilds():
@@ -177,7 +169,6 @@ async def test_changing_the_function_estimator_scheme_and_data_rebuilds():
         app.query_one("#function", Select).value = "cliff"
         await settle(pilot)
         assert app.built.function_name == "cliff"
-        await settle(pilot)
         assert "cliff" in app.status.text and app.axis2.scene.info["function"] == "cliff"
         cliff = engine.functions()["cliff"]
         np.testing.assert_allclose(app.built.surface.z, cliff(app.built.surface.x, app.built.surface.y))
@@ -191,7 +182,6 @@ async def test_changing_the_function_estimator_scheme_and_data_rebuilds():
         app.query_one("#data", Select).value = "halton:100"
         await settle(pilot)
         assert app.built.data.spec == "halton:100"
-        await settle(pilot)
         assert "100 sites" in app.status.text and app.axis1.scene.info["sites"] == 100
 
 
@@ -233,7 +223,6 @@ async def test_newest_request_wins():
             app.query_one("#function", Select).value = name
         await settle(pilot)
         assert app.settings.function == "steep"
-        await settle(pilot)
         assert app.built.function_name == "steep" and "steep" in app.status.text
         assert app.axis2.scene.info["function"] == "steep"
 
@@ -327,7 +316,6 @@ async def test_bad_data_is_reported_and_the_state_kept(tmp_path):
         app.open_data(str(bad))
         await settle(pilot)
         assert notes.count("bad.csv") == 1
-        await settle(pilot)
         assert app.built is built and app.settings.data == "table1"
         assert app.query_one("#data", Select).value == "table1"
         assert shown(app.axis1, "triplot") and shown(app.axis2, "surf")
@@ -365,13 +353,11 @@ async def test_a_plugin_that_raises_leaves_the_app_alive_with_a_notification(bro
         app.query_one("#function", Select).value = "broken"
         await settle(pilot)
         assert notes.count("this plugin is broken") == 1
-        await settle(pilot)
         assert app.built is built and app.status.text == status
         assert app.query_one("#function", Select).value == "franke"
         await pilot.click(f"#{trimesh_id('broken')}")
         await settle(pilot)
         assert notes.count("this plugin is broken") == 2
-        await settle(pilot)
         assert shown(app.axis1, "triplot") and app.axis1_view == ("triplot", None)
         await pilot.press("s")  # and the app still works
         await settle(pilot)
@@ -387,7 +373,6 @@ async def test_layout_side_by_side_when_wide_and_stacked_when_narrow():
         await pilot.resize_terminal(80, 24)
         await settle(pilot)
         assert app.axis2.region.y > app.axis1.region.y
-        await settle(pilot)
         a1, a2 = app.axis1.region, app.axis2.region
         assert a2.x == a1.x and a1.width >= 40
         for pane in (app.axis1, app.axis2):

@@ -1,4 +1,4 @@
-"""The app's keys for the renderer's options: ``l`` lighting, ``a`` aspect kept."""
+"""The app's keys for the renderer's options: ``l`` lighting, ``a`` aspect kept, ``r`` reset."""
 
 from __future__ import annotations
 
@@ -7,7 +7,9 @@ from tui import BezsurfApp
 from tui_helpers import ready, settle
 
 
-async def test_l_switches_the_light_and_a_the_aspect_and_the_panes_redraw():
+async def test_l_switches_the_light_a_the_aspect_and_r_resets_only_the_angle_and_zoom():
+    """One app: the first half ends where it started (light on, aspect free), the second
+    half starts from there."""
     app = BezsurfApp(show_timings=False)
     async with app.run_test(size=(140, 44)) as pilot:
         await ready(pilot)
@@ -24,13 +26,9 @@ async def test_l_switches_the_light_and_a_the_aspect_and_the_panes_redraw():
         assert app.axis2.drawn.camera.lighting and not app.axis2.drawn.camera.keep_aspect
         assert app.axis2.drawn.ansi == lit
 
-
-async def test_r_resets_the_angle_and_zoom_but_keeps_light_and_aspect():
-    app = BezsurfApp(show_timings=False)
-    async with app.run_test(size=(140, 44)) as pilot:
-        await ready(pilot)
         await pilot.press("l", "a", "left", "plus", "r")
         await settle(pilot)
         camera = app.camera
         assert (camera.azimuth, camera.elevation, camera.zoom) == (-37.5, 30.0, 1.0)
         assert not camera.lighting and camera.keep_aspect
+        assert app.axis2.drawn.camera == camera  # and the pane drew with it
