@@ -199,9 +199,10 @@ def test_the_app_in_a_browser_renders_and_switches_a_view_on_a_key(tmp_path):
     profile.mkdir()
     browser = None
     try:
-        wait_for_port(port, server)
+        # the browser starts while the server does (neither needs the other until the page loads)
         browser = subprocess.Popen([CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}"], stdout=subprocess.DEVNULL,
                                    stderr=subprocess.DEVNULL, start_new_session=True)
+        wait_for_port(port, server)
         active = profile / "DevToolsActivePort"  # Chromium writes its debugging port here
         deadline = time.monotonic() + 15
         while not (active.exists() and active.read_text().strip()):
