@@ -11,6 +11,7 @@ from tui import BezsurfApp
 from tui.render.camera import Camera
 from tui.render.views import auto_grid
 from tui.widgets.controls import GRID_FIT, trimesh_id
+from tui.widgets.plot_pane import TITLE_MARGIN, fit_title
 
 from tui_helpers import Notes, ready, settle, shown
 
@@ -34,7 +35,12 @@ async def test_startup_draws_triplot_and_surf_reports_the_build_and_offers_every
         assert n > 33 and app.axis2.drawn.grid == (n, n)
         fine = app.axis2.scene.refine(n).info["Z"]
         np.testing.assert_allclose(fine, surf.grid(np.linspace(0, 1, n), np.linspace(0, 1, n)))
-        assert f"surf: franke on a {n}x{n} grid (fits the pane)" in app.axis2.border_title
+        assert app.axis2.full_title == f"surf: franke on a {n}x{n} grid (fits the pane)"
+        # the border says as much as fits (Textual cuts nothing), the tooltip all of it
+        assert app.axis2.border_title == fit_title("Axis 2", app.axis2.full_title, app.axis2.outer_size.width)
+        assert len(app.axis2.border_title) <= app.axis2.outer_size.width - TITLE_MARGIN
+        assert app.axis2.border_title.startswith(f"Axis 2 · surf: franke on a {n}x{n} grid")
+        assert app.axis2.tooltip == f"Axis 2 · {app.axis2.full_title}"
         assert app.query_one("#grid", Select).value == GRID_FIT and app.grid_size is None
         expected = engine.errors(surf, engine.functions()["franke"])
         status = app.status.text
@@ -195,12 +201,12 @@ async def test_grid_select_changes_the_surface_views_only():
         assert shown(app.axis2, "mesh") and app.axis2.scene.info["grid"] == (17, 17)
         assert app.built is built
         assert len(app.axis2.scene.lines) == 2 * 16 * 17
-        assert "on a 17x17 grid" in app.axis2.border_title and "fits the pane" not in app.axis2.border_title
+        assert app.axis2.full_title == "mesh: franke on a 17x17 grid" and app.axis2.border_title.endswith("17x17 grid")
         app.query_one("#grid", Select).value = GRID_FIT  # back to following the pane
         await settle(pilot)
         n = auto_grid("mesh", *app.axis2.content_size)
         assert app.grid_size is None and app.axis2.drawn.grid == (n, n) != (17, 17)
-        assert f"on a {n}x{n} grid (fits the pane)" in app.axis2.border_title
+        assert app.axis2.full_title.endswith(f"on a {n}x{n} grid (fits the pane)")
 
 
 async def test_function_menu_opens_from_the_keyboard():
@@ -364,12 +370,20 @@ async def test_a_plugin_that_raises_leaves_the_app_alive_with_a_notification(bro
         assert shown(app.axis2, "surf")
 
 
-async def test_layout_side_by_side_when_wide_and_stacked_when_narrow():
+def titles_fit(pane, view: str) -> bool:
+    """The pane's border names ``view`` and fits its width, with nothing cut by Textual."""
+    title = pane.border_title
+    return (len(title) <= pane.outer_size.width - TITLE_MARGIN and "…" not in title
+            and title.removeprefix(f"{pane.label} · ").startswith(f"{view}:") and pane.full_title.startswith(view))
+
+
+async def test_layout_side_by_side_when_wide_and_stacked_when_narrow_and_titles_always_fit():
     app = make_app()
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         a1, a2 = app.axis1.region, app.axis2.region
         assert a2.x > a1.x and a2.y == a1.y
+        assert titles_fit(app.axis1, "triplot") and titles_fit(app.axis2, "surf")
         await pilot.resize_terminal(80, 24)
         await settle(pilot)
         assert app.axis2.region.y > app.axis1.region.y
@@ -379,9 +393,31 @@ async def test_layout_side_by_side_when_wide_and_stacked_when_narrow():
             assert (pane.drawn.width, pane.drawn.height) == tuple(pane.content_size)
             assert pane.drawn.plain.count("\n") == pane.drawn.height - 1
         assert len(app.status.text) <= 78 and "max" in app.status.text
-        await pilot.resize_terminal(*BIG)
+        # 80 columns: the long titles lose words, never the view, the function or the grid
+        assert titles_fit(app.axis1, "triplot") and titles_fit(app.axis2, "surf")
+        n = app.axis2.drawn.grid[0]
+        assert app.axis2.border_title == f"Axis 2 · surf: franke on a {n}x{n} grid"  # no parenthesis
+        assert app.axis2.full_title == f"surf: franke on a {n}x{n} grid (fits the pane)"
+        await pilot.press("1", "c")
         await settle(pilot)
+        assert titles_fit(app.axis1, "trimesh") and titles_fit(app.axis2, "contour")
+        for size, views in ((BIG, ("trimesh", "contour")), ((240, 70), ("trimesh", "mesh"))):
+            await pilot.resize_terminal(*size)
+            if views[1] == "mesh":
+                await pilot.press("m")
+            await settle(pilot)
+            assert titles_fit(app.axis1, views[0]) and titles_fit(app.axis2, views[1])
+        assert app.axis2.border_title == f"Axis 2 · {app.axis2.full_title}"  # room for all of it at 240
         assert app.axis2.region.x > app.axis1.region.x
+
+
+def test_fit_title_examples():
+    import doctest
+
+    import tui.widgets.plot_pane as plot_pane
+
+    result = doctest.testmod(plot_pane)
+    assert result.attempted >= 3 and result.failed == 0
 
 
 async def test_theme_change_redraws_for_a_light_background():

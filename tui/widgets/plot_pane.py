@@ -9,6 +9,7 @@ same worker, so a slow build never blocks the interface.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -20,6 +21,45 @@ from textual.worker import get_current_worker
 
 from tui.render.camera import Camera
 from tui.render.scene import Scene, empty_scene
+
+
+#: the border's corners and the blanks around a title take this many of a pane's columns
+#: (Textual's ``render_border_label``)
+TITLE_MARGIN = 6
+
+#: shorter and shorter forms of a view's title, each applied to the one before
+_SHORTER = (
+    (re.compile(r"\s*\([^()]*\)$"), ""),  # "… grid (fits the pane)": the parenthesis
+    (re.compile(r" on an? (\d+x\d+) grid"), r" \1"),  # "surf: franke on a 41x41 grid": "surf: franke 41x41"
+    (re.compile(r",.*$"), ""),  # "triplot: table1, 36 sites, 54 triangles": "triplot: table1"
+)
+
+
+def fit_title(label: str, title: str, width: int) -> str:
+    """The longest form of "``label`` · ``title``" that fits a border ``width`` columns wide.
+
+    The title loses its parenthesis, then its wording, then all but its first clause, and at
+    last the axis label, so at 80 columns a pane still says what it shows ("Axis 2 · surf:
+    franke 41x41") instead of a cut sentence; the pane's tooltip keeps the whole title. What
+    does not fit even then is cut by Textual, with an ellipsis.
+
+    >>> fit_title("Axis 2", "surf: franke on a 41x41 grid (fits the pane)", 54)
+    'Axis 2 · surf: franke on a 41x41 grid'
+    >>> fit_title("Axis 2", "surf: franke on a 41x41 grid (fits the pane)", 34)
+    'Axis 2 · surf: franke 41x41'
+    >>> fit_title("Axis 1", "triplot: table1, 36 sites, 54 triangles", 22)
+    'triplot: table1'
+    """
+    if not title:
+        return label
+    room = width - TITLE_MARGIN
+    forms = [title]
+    for pattern, replacement in _SHORTER:
+        shorter = pattern.sub(replacement, forms[-1])
+        if shorter != forms[-1] and shorter:
+            forms.append(shorter)
+    candidates = [f"{label} · {form}" for form in forms] + [forms[-1]]
+    return next((c for c in candidates if len(c) <= room), candidates[-1])
 
 
 @dataclass(frozen=True)
@@ -105,6 +145,9 @@ class PlotPane(Static, can_focus=True):
     def __init__(self, label: str, *, id: str | None = None, classes: str | None = None) -> None:
         super().__init__("", id=id, classes=classes)
         self.label = label
+        #: what the pane shows, in full ("surf: franke on a 61x61 grid (fits the pane)"; "" when
+        #: empty); the border shows as much of it as fits (:func:`fit_title`), the tooltip all
+        self.full_title = ""
         self.border_title = label
         self.camera = Camera()
         self.scene: Scene = empty_scene()
@@ -132,7 +175,7 @@ class PlotPane(Static, can_focus=True):
         self._scene_key = None
         self.shown_meta = None
         self.scene = empty_scene(message)
-        self.border_title = self.label
+        self._set_title("")
         self.border_subtitle = ""
         self.redraw()
 
@@ -154,6 +197,7 @@ class PlotPane(Static, can_focus=True):
 
     # -- events -------------------------------------------------------------------------------
     def on_resize(self) -> None:
+        self._set_title(self.full_title)
         self.redraw()
 
     def on_mount(self) -> None:
@@ -192,16 +236,27 @@ class PlotPane(Static, can_focus=True):
             self.scene = scene
             self._scene_key = request.key
             self.shown_meta = request.meta
-            self.border_title = f"{self.label} · {scene.title or scene.view}" if scene.view != "empty" else self.label
+            self._set_title(scene.title or scene.view if scene.view != "empty" else "")
         if generation != self._generation or drawn is None:
             return
         if drawn.scene.view != "empty":
-            self.border_title = f"{self.label} · {drawn.title}"
+            self._set_title(drawn.title)
         self.border_subtitle = drawn.note
+        self._update_tooltip()
         self.drawn = drawn
         # the pane's size comes from the layout (1fr), never from its picture: no relayout
         self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"), layout=False)
         self.post_message(self.Drew(self, drawn))
+
+    def _set_title(self, title: str) -> None:
+        """Show ``title`` in the border as far as it fits the pane's width, all of it in the tooltip."""
+        self.full_title = title
+        self.border_title = fit_title(self.label, title, self.outer_size.width or 10**6)
+        self._update_tooltip()
+
+    def _update_tooltip(self) -> None:
+        lines = [f"{self.label} · {self.full_title}" if self.full_title else "", str(self.border_subtitle or "")]
+        self.tooltip = "\n".join(line for line in lines if line) or None
 
     def _failed(self, generation: int, request: ViewRequest | None, error: BaseException) -> None:
         if request is not None and request is self._request:
