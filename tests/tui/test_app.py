@@ -325,6 +325,16 @@ async def test_bad_data_is_reported_and_the_state_kept(tmp_path):
         assert app.built is built and app.settings.data == "table1"
         assert app.query_one("#data", Select).value == "table1"
         assert shown(app.axis1, "triplot") and shown(app.axis2, "surf")
+        # a PLY cut after its header (issue 10 §4: once "building broken.ply" for ever)
+        ply = tmp_path / "broken.ply"
+        ply.write_text("ply\nformat ascii 1.0\nelement vertex 3\n")
+        app.open_data(str(ply))
+        await settle(pilot)
+        assert notes.count("broken.ply") == 1 and app.status.busy == ""
+        assert app.built is built and app.settings.data == "table1"
+        await pilot.press("q")  # and q still quits
+        await pilot.pause()
+        assert app.return_code == 0 and not app.is_running
 
 
 class BrokenPlugin:
@@ -480,53 +490,61 @@ async def test_q_and_ctrl_c_quit(key):
         assert app.return_code == 0 and not app.is_running
 
 
-# A build that never returns (an estimator plugin whose hook hangs) must not keep bezsurf alive
-# after ``q``: the app runs headless in a child process, which has to end by itself.
-HANGING_BUILD = r"""
-import sys, threading, time
+# A build that never returns must not keep bezsurf alive after ``q``: neither a reader stuck on
+# a file that never ends (a FIFO, a dead network mount) nor an estimator plugin whose hook hangs.
+# The apps run headless, one after the other, in a child process, which has to end by itself.
+HANGING_BUILDS = r"""
+import asyncio, threading, time
 import engine
+import tui.render.pipeline as pipeline
 from engine.registry import build_registry, set_default_registry
 from tui import BezsurfApp
 
 entered = threading.Event()
 
 
-class Sleepy:
-    @engine.hookimpl
-    def bezsurf_derivative_estimators(self, register):
-        def estimate(triangulation, z):
-            entered.set()
-            time.sleep(600)  # hangs, as a plugin waiting on a dead server would
-
-        register(engine.DerivativeEstimator(name="sleepy", estimate=estimate))
-
-
-set_default_registry(build_registry([("sleepy", Sleepy(), "test")]))
+def hang(*args, **kwargs):
+    entered.set()
+    time.sleep(600)
 
 
 async def press_q_during_the_build(pilot):
-    import asyncio
-
-    assert await asyncio.to_thread(entered.wait, 4), "the build never reached the plugin"
+    assert await asyncio.to_thread(entered.wait, 10), "the build never reached the hanging call"
     assert pilot.app.status.busy.startswith("building")
     await pilot.press("q")
 
 
-app = BezsurfApp(estimator="sleepy")
-app.run(headless=True, size=(120, 40), auto_pilot=press_q_during_the_build)
-print("quit", app.return_code, flush=True)
+def run(app):
+    entered.clear()
+    app.run(headless=True, size=(120, 40), auto_pilot=press_q_during_the_build)
+    print("quit", app.return_code, flush=True)
+
+
+read = pipeline.load_data
+pipeline.load_data = lambda spec, **options: hang() if spec == "stuck.ply" else read(spec, **options)
+run(BezsurfApp(data="stuck.ply"))
+
+
+class Sleepy:
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(self, register):
+        register(engine.DerivativeEstimator(name="sleepy", estimate=hang))
+
+
+set_default_registry(build_registry([("sleepy", Sleepy(), "test")]))
+run(BezsurfApp(estimator="sleepy"))
 """
 
 
-def test_q_quits_while_a_plugin_hangs_the_build():
+def test_q_quits_while_a_reader_or_a_plugin_hangs_the_build():
     import os
     import subprocess
     import sys
     import time
 
     started = time.monotonic()
-    done = subprocess.run([sys.executable, "-c", HANGING_BUILD], capture_output=True, text=True, timeout=20,
+    done = subprocess.run([sys.executable, "-c", HANGING_BUILDS], capture_output=True, text=True, timeout=60,
                           env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.split() == ["quit", "0"]
-    assert time.monotonic() - started < 10  # the 600 s hook was abandoned, not waited for
+    assert done.stdout.split() == ["quit", "0", "quit", "0"]
+    assert time.monotonic() - started < 30  # the 600 s calls were abandoned, not waited for
