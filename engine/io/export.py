@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -201,12 +201,19 @@ def _site_owner(tris: np.ndarray, n: int) -> np.ndarray:
     return owner
 
 
-def surface_mesh(surface: Any, resolution: int = 4):
+#: vertices evaluated at a time by :func:`surface_mesh` (one ``progress`` call each)
+MESH_CHUNK = 1 << 18
+
+
+def surface_mesh(surface: Any, resolution: int = 4, progress: Callable[[int, int], None] | None = None):
     """The surface as a :class:`meshio.Mesh` of triangles (see the module docstring).
 
     Vertices at the data sites carry the data values; the others the surface's value at their
     (triangle, barycentric) position, known from the refinement: no point location, so no vertex
     is lost to rounding at the hull, at any coordinate offset.
+
+    ``progress``, if given, is called as ``progress(vertices_done, vertices)`` as the
+    vertices are evaluated, :data:`MESH_CHUNK` at a time (the result does not depend on it).
     """
     import meshio
 
@@ -216,8 +223,11 @@ def surface_mesh(surface: Any, resolution: int = 4):
     n = len(x)
     pz = np.empty_like(px)
     pz[:n] = np.asarray(surface.z, dtype=float)
-    if len(px) > n:
-        pz[n:] = surface.at_barycentric(owner[n:], bary[n:])
+    for start in range(n, len(px), MESH_CHUNK):
+        stop = min(start + MESH_CHUNK, len(px))
+        pz[start:stop] = surface.at_barycentric(owner[start:stop], bary[start:stop])
+        if progress:
+            progress(stop, len(px))
     if not np.all(np.isfinite(pz)):  # a scheme's failure, not the points': never write it
         raise ValueError(f"{int(np.sum(~np.isfinite(pz)))} mesh vertices evaluate to NaN or infinity; "
                          "cannot export the mesh")

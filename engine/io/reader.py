@@ -16,7 +16,7 @@ they go to the text reader.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -33,7 +33,7 @@ def load(
     path: str | Path,
     columns: ColumnSpec = None,
     drop_nan: bool = False,
-    progress: bool | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> PointSet:
     """Read scattered points ``(x, y, z)`` from a file, the format chosen by its suffix.
 
@@ -47,8 +47,9 @@ def load(
         ``"0,1,3"``); default ``x,y,z`` or the first three.
     drop_nan : bool, optional
         Leave out rows with NaN, empty or infinite values instead of failing on them.
-    progress : bool, optional
-        A progress bar on stderr; ``None`` (default) shows one for files over 20 MB.
+    progress : callable, optional
+        Called as ``progress(bytes_read, file_size)`` after each chunk of a text file, for a
+        front end's progress bar (the engine draws nothing).
 
     Returns
     -------
@@ -77,7 +78,8 @@ def load(
 
 
 def load_xy(
-    path: str | Path, columns: ColumnSpec = None, drop_nan: bool = False, progress: bool | None = None
+    path: str | Path, columns: ColumnSpec = None, drop_nan: bool = False,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Read query points ``(x, y)`` (two columns) with the same formats and rules as :func:`load`."""
     path = Path(path)
@@ -86,7 +88,7 @@ def load_xy(
     return points.x, points.y
 
 
-def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: bool | None):
+def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: Callable[[int, int], None] | None):
     """(list of columns, row-naming function or None, word for a row)."""
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
@@ -103,5 +105,5 @@ def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: bool |
         return lidar.read_las(path, columns, want), None, "point"
     if suffix not in TEXT_SUFFIXES and suffix in meshfiles.meshio_suffixes():
         return meshfiles.read_mesh_points(path, columns, want), None, "vertex"
-    table = text.read_table(path, columns, want, progress)
+    table = text.read_table(path, columns, want, progress or None)  # False (tiled sources): none
     return list(table.values), table.line_of, "line"

@@ -20,6 +20,7 @@ def load_sites(
     columns: ColumnSpec = None,
     drop_nan: bool = False,
     report: Callable[[str], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Sites of a data spec.
 
@@ -33,6 +34,8 @@ def load_sites(
         Leave out a file's rows with NaN or missing values instead of failing.
     report : callable, optional
         Told, in one sentence, how many rows ``drop_nan`` left out.
+    progress : callable, optional
+        Called as ``progress(bytes_read, file_size)`` while a text file is read.
 
     Returns
     -------
@@ -60,7 +63,7 @@ def load_sites(
         return x, y, None
     from engine.io.reader import load
 
-    data = load(spec, columns=columns, drop_nan=drop_nan)
+    data = load(spec, columns=columns, drop_nan=drop_nan, progress=progress)
     if report is not None and data.dropped:
         report(f"{spec}: left out {data.dropped} row(s) with NaN or missing values (--drop-nan)")
     return data.x, data.y, data.z

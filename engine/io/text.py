@@ -26,7 +26,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from engine.io import columns as column_choice
-from engine.io import progress as progress_bar
 from engine.io.errors import DataFileError, list_some
 
 #: cells read as NaN (compared lower-case, after stripping quotes and spaces)
@@ -60,9 +59,12 @@ def read_table(
     path: str | Path,
     columns: column_choice.ColumnSpec = None,
     want: Sequence[str] = ("x", "y", "z"),
-    progress: bool | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Table:
-    """Read the ``want`` columns of a text table (see the module docstring for the rules)."""
+    """Read the ``want`` columns of a text table (see the module docstring for the rules).
+
+    ``progress``, if given, is called as ``progress(bytes_read, file_size)`` after each chunk.
+    """
     path = Path(path)
     size = os.path.getsize(path)
     layout = sniff(path)
@@ -78,31 +80,31 @@ def read_table(
         for _ in range(layout.first_data_line - 1):
             handle.readline()
         line_number = layout.first_data_line
-        show = progress_bar.wanted(progress, size)
-        with progress_bar.byte_progress(f"reading {path.name}", size, show) as advance:
-            while True:
-                chunk = list(itertools.islice(handle, CHUNK_LINES))
-                if not chunk:
-                    break
-                if show:
-                    advance(sum(map(len, chunk)))
-                block = _parse_fast(chunk, layout.delimiter, usecols)
-                if block is None:
-                    block, chunk_problems, chunk_lines = _parse_slow(chunk, line_number, layout, usecols, want)
-                    problems.extend(chunk_problems[: max(0, 5 - len(problems))])
-                    problem_lines.extend(chunk_lines)
-                if not problem_lines:
-                    count = block.shape[0]
-                    if rows + count > out.shape[1]:  # only if the line count was off; never expected
-                        out = np.concatenate([out, np.empty((out.shape[0], rows + count))], axis=1)
-                    out[:, rows : rows + count] = block.T
-                    nonfinite = ~np.isfinite(block).all(axis=1)
-                    if nonfinite.any():
-                        lines = _data_line_numbers(chunk, line_number)
-                        for r in np.flatnonzero(nonfinite):
-                            bad_lines[rows + int(r)] = int(lines[r])
-                    rows += count
-                line_number += len(chunk)
+        done = 0
+        while True:
+            chunk = list(itertools.islice(handle, CHUNK_LINES))
+            if not chunk:
+                break
+            if progress:
+                done += sum(map(len, chunk))  # characters, close to bytes for ASCII numbers
+                progress(min(done, size), size)
+            block = _parse_fast(chunk, layout.delimiter, usecols)
+            if block is None:
+                block, chunk_problems, chunk_lines = _parse_slow(chunk, line_number, layout, usecols, want)
+                problems.extend(chunk_problems[: max(0, 5 - len(problems))])
+                problem_lines.extend(chunk_lines)
+            if not problem_lines:
+                count = block.shape[0]
+                if rows + count > out.shape[1]:  # only if the line count was off; never expected
+                    out = np.concatenate([out, np.empty((out.shape[0], rows + count))], axis=1)
+                out[:, rows : rows + count] = block.T
+                nonfinite = ~np.isfinite(block).all(axis=1)
+                if nonfinite.any():
+                    lines = _data_line_numbers(chunk, line_number)
+                    for r in np.flatnonzero(nonfinite):
+                        bad_lines[rows + int(r)] = int(lines[r])
+                rows += count
+            line_number += len(chunk)
     if problem_lines:
         raise DataFileError(
             path,

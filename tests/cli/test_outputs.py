@@ -138,3 +138,22 @@ def test_what_cannot_fit_is_refused_before_any_work(data, tmp_path, capsys):
     assert main(["export", "--data", str(data), "--resolution", "1000000", "--out", str(tmp_path / "m.obj")]) == 2
     assert "choose a smaller --resolution" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == [data]
+
+
+def test_what_merely_is_big_runs_only_with_force(data, tmp_path, capsys, monkeypatch):
+    """Big work (over data_commands.BIG_BYTES, 1 GiB; lowered here) asks for --force before any
+    work; with it, the command runs. What cannot fit is refused even with --force."""
+    from tui.cli import data_commands
+
+    monkeypatch.setattr(data_commands, "BIG_BYTES", 10_000)
+    out = tmp_path / "z.npy"
+    assert main(["grid", "--data", str(data), "--size", "50", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "a 50 x 50 grid needs about" in err and "add --force to go ahead, or choose a smaller --size" in err
+    assert not out.exists()
+    assert main(["export", "--data", str(data), "--resolution", "20", "--out", str(tmp_path / "m.ply")]) == 2
+    assert "add --force to go ahead, or choose a smaller --resolution" in capsys.readouterr().err
+    assert main(["grid", "--data", str(data), "--size", "50", "--out", str(out), "--force"]) == 0
+    assert np.load(out).shape == (50, 50)
+    assert main(["grid", "--data", str(data), "--size", "100000000", "--out", str(out), "--force"]) == 2
+    assert "of memory is free: choose a smaller --size" in capsys.readouterr().err

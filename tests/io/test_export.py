@@ -201,3 +201,14 @@ def test_stl_origin_is_a_round_number_below_the_data():
     assert origin.tolist() == [450000.0, 5200000.0, 0.0]
     assert np.all(points - origin >= 0)
     assert stl_origin(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_surface_mesh_reports_progress_and_chunks_change_nothing(surface, monkeypatch):
+    import engine.io.export as export
+
+    whole = surface_mesh(surface, resolution=5)
+    monkeypatch.setattr(export, "MESH_CHUNK", 50)
+    calls = []
+    chunked = surface_mesh(surface, resolution=5, progress=lambda done, total: calls.append((done, total)))
+    np.testing.assert_array_equal(chunked.points, whole.points)
+    assert calls[-1] == (len(whole.points), len(whole.points)) and len(calls) == -(-(len(whole.points) - 60) // 50)

@@ -202,13 +202,20 @@ def test_missing_file_is_an_os_error(tmp_path):
         load(tmp_path / "nope.csv")
 
 
-def test_progress_bar_does_not_change_the_result(tmp_path, points, capsys):
+def test_progress_is_reported_in_bytes_and_does_not_change_the_result(tmp_path, points, capsys, monkeypatch):
+    import engine.io.text as text
+
+    monkeypatch.setattr(text, "CHUNK_LINES", 7)  # several chunks
     path = tmp_path / "p.csv"
     np.savetxt(path, points, delimiter=",", fmt="%.17g")
-    shown = load(path, progress=True)
-    hidden = load(path, progress=False)
+    calls = []
+    shown = load(path, progress=lambda done, total: calls.append((done, total)))
+    hidden = load(path)
     np.testing.assert_array_equal(shown.z, hidden.z)
-    assert capsys.readouterr().out == ""  # the bar goes to stderr, never stdout
+    size = path.stat().st_size
+    assert len(calls) == -(-len(points) // 7) and calls[-1] == (size, size)
+    assert all(a[0] < b[0] for a, b in zip(calls, calls[1:]))
+    assert capsys.readouterr() == ("", "")  # the engine draws nothing
 
 
 def test_columns_are_contiguous_read_only_float_arrays(tmp_path, points):
@@ -229,13 +236,6 @@ def test_old_mac_line_endings_are_read(tmp_path):
     path = tmp_path / "mac.csv"
     path.write_bytes(b"x,y,z\r0,0,1\r1,0,2\r0,1,3\r")
     assert load(path).z.tolist() == [1, 2, 3]
-
-
-def test_progress_bar_is_automatic_only_for_large_files():
-    from engine.io.progress import LARGE_FILE_BYTES, wanted
-
-    assert wanted(None, LARGE_FILE_BYTES + 1) and not wanted(None, LARGE_FILE_BYTES)
-    assert wanted(True, 10) and not wanted(False, 10**12)
 
 
 def test_decimal_commas_get_a_hint(tmp_path):

@@ -8,10 +8,15 @@ write their output atomically (never a partial file).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 
-from tui.cli import options
+from tui.cli import options, progress
+from tui.cli.progress import Reporter
+
+#: data files larger than this get a reading bar (on a terminal)
+LARGE_FILE_BYTES = 20 * 1024 * 1024
 
 EVAL_EXAMPLES = """\
 examples:
@@ -87,21 +92,32 @@ def add_surface_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
 
 
-def build_surface(args: argparse.Namespace):
-    """The surface through the sites ``args`` names (file or generated set + ``--function``)."""
+def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
+    """The surface through the sites ``args`` names (file or generated set + ``--function``),
+    with a bar while a large file is read and a spinner while a large surface is built."""
     import engine
     from engine.io import load_sites
 
-    x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=_note)
+    reporter = reporter or progress.for_args(args)
+    with reporter.task(f"reading {os.path.basename(args.data)}") as update:
+        x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=reporter.note,
+                             progress=update if _large_file(args.data) else None)
     if args.function:  # options.check refused --function with a data file
         z = engine.functions()[args.function](x, y)
     elif z is None:
         raise ValueError(f"{args.data} is a generated site set without values: add --function NAME (e.g. franke)")
+    big = len(x) >= progress.LARGE_SITES
     try:
-        return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale)
+        with reporter.stage(f"building the surface from {len(x)} sites") if big else contextlib.nullcontext():
+            return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale)
     except ValueError as exc:
         hint = " (indices count the data rows from 0)" if "ind" in str(exc) and options.is_file_spec(args.data) else ""
         raise ValueError(f"{args.data}: {exc}{hint}") from None
+
+
+def _large_file(spec: str) -> bool:
+    """A data file big enough to deserve a reading bar (smaller ones are read in a blink)."""
+    return options.is_file_spec(spec) and os.path.getsize(spec) > LARGE_FILE_BYTES
 
 
 def run_eval(args: argparse.Namespace) -> int:
@@ -110,17 +126,18 @@ def run_eval(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    surf = build_surface(args)
+    reporter = progress.for_args(args)
+    surf = build_surface(args, reporter)
     qx, qy = load_xy(args.at, drop_nan=args.drop_nan)
     table = {"x": qx, "y": qy, "z": surf(qx, qy)}
     if args.gradient:
         table["gx"], table["gy"] = surf.gradient(qx, qy)
     outside = int(np.isnan(table["z"]).sum())
     if outside:
-        _note(f"{outside} of {len(qx)} query points are outside the convex hull of the data: their values are NaN")
+        reporter.note(f"{outside} of {len(qx)} query points are outside the convex hull of the data: their values are NaN")
     if args.out and args.out != "-":
         write_table(args.out, table)
-        _note(f"wrote {len(qx)} values to {args.out}")
+        reporter.note(f"wrote {len(qx)} values to {args.out}")
         return 0
     try:
         write_table(sys.stdout, table)
@@ -129,6 +146,10 @@ def run_eval(args: argparse.Namespace) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # keep Python's exit-time flush from failing again
     return 0
+
+
+#: grid nodes evaluated at a time (whole rows): the unit of the grid's progress bar
+GRID_CHUNK_NODES = 1 << 18
 
 
 def run_grid(args: argparse.Namespace) -> int:
@@ -142,19 +163,26 @@ def run_grid(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.out}: a .npy file holds z alone; write --gradient to .npz or .csv")
     nodes = args.size[0] * args.size[1]
     check_fits(nodes * 8 * (3 if args.gradient else 1) * (3 if args.out.lower().endswith((".csv", "-")) else 1),
-               f"a {args.size[0]} x {args.size[1]} grid", "--size")
-    surf = build_surface(args)
+               f"a {args.size[0]} x {args.size[1]} grid", "--size", args.force)
+    reporter = progress.for_args(args)
+    surf = build_surface(args, reporter)
     xs, ys = grid_axes(args.bbox or surf.bounds, args.size)
-    gradient = None
-    if args.gradient:
-        z, gx, gy = surf.grid_gradient(xs, ys)
-        gradient = (gx, gy)
-    else:
-        z = surf.grid(xs, ys)
-    write_grid(args.out, xs, ys, z, gradient=gradient, file_format="csv" if args.out == "-" else None)
-    outside = int(np.isnan(z).sum())
+    layers = np.empty((3 if args.gradient else 1, len(ys), len(xs)))
+    rows = max(1, GRID_CHUNK_NODES // len(xs))
+    # by blocks of whole rows, bar or not (so the output never depends on the terminal); the
+    # values are those of one surf.grid call, to rounding at nodes on shared edges
+    with reporter.task(f"evaluating a {len(xs)} x {len(ys)} grid", total=len(ys)) as update:
+        for start in range(0, len(ys), rows):
+            block = ys[start : start + rows]
+            layers[:, start : start + len(block)] = surf.grid_gradient(xs, block) if args.gradient \
+                else surf.grid(xs, block)[None]
+            update(start + len(block))
+    gradient = (layers[1], layers[2]) if args.gradient else None
+    with reporter.stage(f"writing {args.out}"):
+        write_grid(args.out, xs, ys, layers[0], gradient=gradient, file_format="csv" if args.out == "-" else None)
+    outside = int(np.isnan(layers[0]).sum())
     note = f" ({outside} nodes outside the convex hull are NaN)" if outside else ""
-    _note(f"wrote a {len(xs)} x {len(ys)} grid to {args.out}{note}")
+    reporter.note(f"wrote a {len(xs)} x {len(ys)} grid to {args.out}{note}")
     return 0
 
 
@@ -167,30 +195,39 @@ def run_export(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.out}: give --format obj|stl|ply|vtk or an output file with one of those suffixes")
     if args.format and suffix and suffix != args.format:
         raise ValueError(f"--format {args.format} does not match the suffix of {args.out}")
-    surf = build_surface(args)
+    reporter = progress.for_args(args)
+    surf = build_surface(args, reporter)
     # per sub-triangle: about half a vertex (x, y, z, barycentrics, owner: ~72 bytes) and a face
     check_fits(surf.triangulation.ntriangles * args.resolution**2 * 100,
-               f"a mesh of {surf.triangulation.ntriangles * args.resolution**2} triangles", "--resolution")
-    mesh = surface_mesh(surf, args.resolution)
-    write_mesh(args.out, mesh, name)
+               f"a mesh of {surf.triangulation.ntriangles * args.resolution**2} triangles", "--resolution", args.force)
+    with reporter.task("evaluating the mesh vertices") as update:
+        mesh = surface_mesh(surf, args.resolution, progress=update)
+    with reporter.stage(f"writing {args.out}"):
+        write_mesh(args.out, mesh, name)
     ntri = len(mesh.cells[0].data)
-    _note(f"wrote {len(mesh.points)} vertices and {ntri} triangles to {args.out} ({name})")
+    reporter.note(f"wrote {len(mesh.points)} vertices and {ntri} triangles to {args.out} ({name})")
     return 0
 
 
-def check_fits(nbytes: int, what: str, option: str) -> None:
-    """Refuse, before any work, what cannot fit in the memory available now (one line)."""
+#: work estimated to need more memory than this is "big": it runs only with --force, since it
+#: takes minutes and most of the machine (a mistyped --resolution 500 ran for 10 minutes)
+BIG_BYTES = 1 << 30
+
+
+def check_fits(nbytes: int, what: str, option: str, force: bool = False) -> None:
+    """Refuse, before any work, what cannot fit in the memory available now, and what merely
+    is big (over :data:`BIG_BYTES`) unless ``force`` (one line each)."""
     try:
         available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # not a POSIX system: no estimate
-        return
-    if nbytes > available:
+        available = None
+    if available is not None and nbytes > available:
         raise ValueError(f"{what} needs about {nbytes / 2**30:.1f} GiB, and {available / 2**30:.1f} GiB "
                          f"of memory is free: choose a smaller {option}")
+    if nbytes > BIG_BYTES and not force:
+        raise ValueError(f"{what} needs about {nbytes / 2**30:.1f} GiB and will take minutes: "
+                         f"add --force to go ahead, or choose a smaller {option}")
 
-
-def _note(message: str) -> None:
-    print(f"bezsurf: {message}", file=sys.stderr)
 
 
 def _size(text: str) -> tuple[int, int]:

@@ -115,8 +115,8 @@ def add_command(subparsers: argparse._SubParsersAction, name: str, run: Callable
 
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:
-    """``--quiet``: no progress bars and no "wrote ..." notes on stderr (errors, warnings and
-    facts about the result, such as NaN counts, still show).
+    """``--quiet``: no progress bars and no notes on stderr ("wrote ...", NaN counts); errors
+    and warnings still show.
 
     Progress bars are drawn only when stderr is a terminal; see :mod:`tui.cli.progress`.
     """
@@ -191,10 +191,13 @@ def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metav
     The policy (docs/data.md, "Writing files"): an output never replaces one of the command's
     input files; an existing file is replaced only with ``--force``; a symbolic link is written
     through (the file it points to is replaced); a device or FIFO (``/dev/null``) is written
-    into directly. Outputs appear complete or not at all (:mod:`engine.io.atomic`).
+    into directly. Outputs appear complete or not at all (:mod:`engine.io.atomic`). ``--force``
+    also lets work estimated at over 1 GiB run (what cannot fit in free memory is refused
+    anyway; ``tui.cli.data_commands.check_fits``).
     """
     parser.add_argument("--out", required=required, metavar=metavar, help=f"{help}; - for standard output")
-    parser.add_argument("--force", action="store_true", help="replace an existing output file")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing output file; go ahead with work that is big (over 1 GiB)")
     _add_check(parser, _check_output)
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import Any, Callable
 
 from tui.cli import options
 
@@ -34,13 +34,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int,
-         columns: str | None = None, drop_nan: bool = False) -> list[dict[str, Any]]:
+         columns: str | None = None, drop_nan: bool = False,
+         progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
     """One dict per (function, estimator or exact, scheme) with the measured errors; for a data
     file only its sites are used (the values come from each function).
 
     A combination that cannot be built (an estimator's size limit, a failing plugin) gets
     ``max_error = None`` and its reason in ``note``, and the other rows are still measured; if
-    no combination can be built at all (bad data), the first error is raised as it is."""
+    no combination can be built at all (bad data), the first error is raised as it is.
+    ``progress(rows_done, rows)`` is called after each row."""
     import engine
     from engine.io import load_sites
 
@@ -50,6 +52,7 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     table = engine.functions()
     out: list[dict[str, Any]] = []
     failures: list[ValueError] = []
+    total = len(functions) * len(schemes) * (len(estimators) + 1)
     for name in functions:
         f = table[name]
         z = f(x, y)
@@ -62,6 +65,8 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                     "data": data,
                     "n": int(len(x)),
                 }
+                if progress and out:
+                    progress(len(out), total)
                 if estimator == "exact" and f.gradient is None:
                     row.update(max_error=None, rms_error=None, note=f"{name} has no analytic gradient")
                     out.append(row)
@@ -79,6 +84,8 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                 summary = engine.errors(surf, f, grid=grid)
                 row.update(max_error=summary.max_error, rms_error=summary.rms_error)
                 out.append(row)
+    if progress:
+        progress(len(out), total)
     if failures and all(row["max_error"] is None for row in out):
         raise failures[0]
     return out
@@ -102,7 +109,12 @@ def to_unit_square(x, y):
 
 def run(args: argparse.Namespace) -> int:
     # options.check has turned --functions, --estimators and --schemes into checked lists
-    results = rows(args.data, args.functions, args.estimators, args.schemes, args.grid, args.columns, args.drop_nan)
+    from tui.cli import progress
+
+    count = len(args.functions) * len(args.schemes) * (len(args.estimators) + 1)
+    with progress.for_args(args).task(f"measuring {count} combinations", total=count) as update:
+        results = rows(args.data, args.functions, args.estimators, args.schemes, args.grid, args.columns,
+                       args.drop_nan, progress=update)
     if args.json:
         json.dump(results, sys.stdout, indent=2)
         sys.stdout.write("\n")

@@ -1,0 +1,102 @@
+"""Progress on long work (issue 10, §6): a rich bar on stderr when it is a terminal (here a
+pseudo-terminal), nothing when it is piped or with --quiet, and the same output files either way."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tui.cli.main import main
+from tui.cli.progress import Reporter
+
+pty = pytest.importorskip("pty")
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _run(argv: list[str], terminal: bool) -> tuple[int, bytes]:
+    """Run ``bezsurf argv`` in a child with stderr on a pseudo-terminal (or a pipe): (code, stderr)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="120")
+    command = [sys.executable, "-m", "tui.cli.main", *argv]
+    if not terminal:
+        done = subprocess.run(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              env=env, timeout=120)
+        return done.returncode, done.stderr
+    master, slave = pty.openpty()
+    child = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave, env=env)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 1 << 16)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(master)
+    return child.wait(timeout=120), out
+
+
+@pytest.mark.slow  # three child processes
+@pytest.mark.parametrize(
+    "command, shown",
+    [
+        (["grid", "--data", "halton:300", "--function", "franke", "--size", "700,300", "--gradient"],
+         b"evaluating a 700 x 300 grid"),
+        (["export", "--data", "halton:300", "--function", "franke", "--resolution", "12"],
+         b"evaluating the mesh vertices"),
+    ],
+)
+def test_a_bar_on_a_terminal_nothing_when_piped_or_quiet_and_the_same_file(tmp_path, command, shown):
+    suffix = ".npz" if command[0] == "grid" else ".obj"
+    outs = {how: tmp_path / f"{how}{suffix}" for how in ("terminal", "piped", "quiet")}
+    code, terminal = _run([*command, "--out", str(outs["terminal"])], terminal=True)
+    assert code == 0 and shown in terminal and b"\x1b[" in terminal, terminal[-400:]
+    code, piped = _run([*command, "--out", str(outs["piped"])], terminal=False)
+    assert code == 0 and shown not in piped and b"\x1b" not in piped and piped.count(b"\n") == 1  # "wrote ..."
+    code, quiet = _run([*command, "--out", str(outs["quiet"]), "--quiet"], terminal=True)
+    assert code == 0 and quiet == b""
+    # (meshio dates its OBJ header comment: compare what follows it)
+    files = [b"".join(line for line in path.read_bytes().splitlines(True) if not line.startswith(b"#"))
+             for path in outs.values()]
+    assert files[0] == files[1] == files[2] and len(files[0]) > 1000
+
+
+@pytest.mark.slow  # a child process
+def test_report_shows_its_combinations_on_a_terminal():
+    code, terminal = _run(["report", "--functions", "franke,cliff", "--schemes", "all", "--grid", "9"], terminal=True)
+    assert code == 0 and b"measuring" in terminal and b"combinations" in terminal
+
+
+def test_the_grid_in_row_blocks_equals_the_whole_grid(tmp_path, monkeypatch):
+    """The grid is always evaluated in blocks of rows (the bar's steps): the values of one call,
+    to rounding (a node on a shared edge may be evaluated from the other triangle), NaN at the same nodes."""
+    import engine
+    from tui.cli import data_commands
+
+    monkeypatch.setattr(data_commands, "GRID_CHUNK_NODES", 74)  # blocks of 2 rows
+    out = tmp_path / "g.npz"
+    assert main(["grid", "--data", "halton:200", "--function", "franke", "--size", "37,23", "--gradient",
+                 "--out", str(out), "--quiet"]) == 0
+    x, y = engine.datasets.halton(200)
+    surf = engine.reconstruct(x, y, engine.functions()["franke"](x, y))
+    with np.load(out) as saved:
+        whole = surf.grid_gradient(saved["x"], saved["y"])
+        for name, expected in zip(("z", "gx", "gy"), whole):
+            np.testing.assert_array_equal(np.isnan(saved[name]), np.isnan(expected))
+            np.testing.assert_allclose(saved[name], expected, rtol=1e-13, atol=1e-15)
+
+
+def test_the_reporter_draws_nothing_off_a_terminal_and_notes_unless_quiet(capsys):
+    reporter = Reporter()
+    assert not reporter.show  # pytest's stderr is not a terminal
+    with reporter.task("work", total=3) as update:
+        update(3)
+    reporter.note("done")
+    Reporter(quiet=True).note("hidden")
+    assert capsys.readouterr().err == "bezsurf: done\n"
