@@ -283,46 +283,107 @@ def estimate_polyharmonic(
 
     (terms with r_j = 0 vanish), divided by h and h² for unit coordinates.
 
+    Two cases where "the k nearest" or "Π_2" is not what the sites support:
+
+    - *Ties.* Sites with the k-th nearest distance (to ``TIE_TOLERANCE`` of it) are all taken
+      or all left out (all left out only if more than ``TIE_EXTRA`` are tied), so the
+      neighbourhood is a function of the distances, not of which of equal distances rounding
+      makes smaller. Unlike Renka's weights, which vanish at the radius, the spline weighs
+      every neighbour alike, and an arbitrary pick among tied sites moved its gradients by
+      1.7e-2 under a rotation of matplotlib's co-circular rings (3.2e-4 in the surface).
+    - *Tail.* Sites not unisolvent for Π_2 (e.g. 5 of 7 on a line, or on one conic: the
+      smallest singular value of ``P`` below ``RANK_RCOND`` of the largest) make the
+      quadratic-tail system singular; those sites take a linear tail (still a valid order
+      for ``r³``: non-singular on any three non-collinear sites), which keeps linear precision.
+      Only sites whose neighbours are collinear fall back to a least-squares solve.
+
     A spline interpolant uses sparse data far better than a least-squares polynomial: it is
     the most accurate estimator here on 36–100 sites, at about 60 µs a site.
     """
     points = triangulation.unit_points
     n = len(points)
     k = min(k, n)
-    _, index = cKDTree(points).query(points, k=k, workers=-1)
-    index = np.asarray(index).reshape(n, k)
-    npoly = 3 if degree == 1 else 6
-    size = k + npoly
+    want = min(k + TIE_EXTRA, n)
+    distance, index = cKDTree(points).query(points, k=want, workers=-1)
+    distance, index = np.asarray(distance).reshape(n, want), np.asarray(index).reshape(n, want)
+    sizes = np.full(n, k)
+    if want > k:
+        kth = distance[:, k - 1 : k]
+        sizes = np.count_nonzero(distance <= kth * (1 + TIE_TOLERANCE), axis=1)
+        saturated = sizes == want  # more ties than were queried: leave the tied sites out
+        sizes[saturated] = np.count_nonzero(distance[saturated] < kth[saturated] * (1 - TIE_TOLERANCE), axis=1)
     gradients = np.empty((n, 2))
     hessians = np.empty((n, 3))
-    for start in range(0, n, chunk):
-        sites = np.arange(start, min(start + chunk, n))
-        nb = index[sites]
-        d = points[nb] - points[sites][:, None, :]  # (c, k, 2)
-        h = np.sqrt((d * d).sum(axis=2)).max(axis=1)
-        xi = d / h[:, None, None]
-        diff = xi[:, :, None, :] - xi[:, None, :, :]
-        poly = monomials(xi[..., 0], xi[..., 1], degree, constant=True)  # (c, k, npoly)
-        system = np.zeros((len(sites), size, size))
-        system[:, :k, :k] = np.sqrt((diff * diff).sum(axis=3)) ** power
-        system[:, :k, k:] = poly
-        system[:, k:, :k] = np.swapaxes(poly, 1, 2)
-        rhs = np.zeros((len(sites), size))
-        rhs[:, :k] = z[nb]
-        solution = _solve_or_lstsq(system, rhs)
-        lam, c = solution[:, :k], solution[:, k:]
-        r = np.sqrt((xi * xi).sum(axis=2))  # (c, k)
-        safe_r = np.where(r > 0, r, 1.0)
-        radial = np.where(r > 0, power * safe_r ** (power - 2), 0.0)
-        g = c[:, 1:3] - np.einsum("ck,ck,ckd->cd", lam, radial, xi)
-        curvature = np.where(r > 0, power * (power - 2) * safe_r ** (power - 4), 0.0)
-        outer = xi[..., [0, 0, 1]] * xi[..., [0, 1, 1]] * curvature[..., None]
-        hess = np.einsum("ck,ck->c", lam, radial)[:, None] * np.array([1.0, 0.0, 1.0]) + np.einsum("ck,ckt->ct", lam, outer)
-        if degree >= 2:
-            hess = hess + np.stack([2 * c[:, 3], c[:, 4], 2 * c[:, 5]], axis=1)
-        gradients[sites] = g / h[:, None]
-        hessians[sites] = hess / (h * h)[:, None]
+    for size in np.unique(sizes):
+        group = np.flatnonzero(sizes == size)
+        for start in range(0, len(group), chunk):
+            sites = group[start : start + chunk]
+            g, hess = _spline_derivatives(points, z, sites, index[sites, :size], power, degree)
+            gradients[sites] = g
+            hessians[sites] = hess
     return gradients, hessians
+
+
+#: relative band of distances that count as tied with the k-th nearest (unit coordinates carry
+#: rounding of about 1e-10 of the extent at UTM offsets, far inside it)
+TIE_TOLERANCE = 1e-7
+#: extra neighbours queried to see past ties at the k-th (a square grid ties 4 or 8 at a time)
+TIE_EXTRA = 16
+
+
+def _spline_derivatives(points, z, sites, nb, power, degree):
+    """:func:`estimate_polyharmonic` for one group of sites with neighbourhoods ``nb`` (c, k)."""
+    k = nb.shape[1]
+    d = points[nb] - points[sites][:, None, :]  # (c, k, 2)
+    h = np.sqrt((d * d).sum(axis=2)).max(axis=1)
+    xi = d / h[:, None, None]
+    diff = xi[:, :, None, :] - xi[:, None, :, :]
+    kernel = np.sqrt((diff * diff).sum(axis=3)) ** power
+    gradients = np.empty((len(sites), 2))
+    hessians = np.zeros((len(sites), 3))
+    rows = np.arange(len(sites))
+    if degree >= 2:
+        poly = monomials(xi[..., 0], xi[..., 1], 2, constant=True)
+        if k >= 6:
+            singular = np.linalg.svd(poly, compute_uv=False)
+            unisolvent = singular[:, -1] > RANK_RCOND * singular[:, 0]
+        else:
+            unisolvent = np.zeros(len(sites), dtype=bool)
+        batches = [(rows[unisolvent], 2), (rows[~unisolvent], 1)]
+    else:
+        batches = [(rows, 1)]
+    for part, deg in batches:
+        if not len(part):
+            continue
+        g, hess = _spline_solve(kernel[part], xi[part], z[nb[part]], power, deg)
+        gradients[part] = g / h[part, None]
+        hessians[part] = hess / (h[part] * h[part])[:, None]
+    return gradients, hessians
+
+
+def _spline_solve(kernel, xi, values, power, degree):
+    """Solve the bordered systems (c, k + npoly) and differentiate at ξ = 0 (local units)."""
+    c, k = values.shape
+    poly = monomials(xi[..., 0], xi[..., 1], degree, constant=True)  # (c, k, npoly)
+    size = k + poly.shape[2]
+    system = np.zeros((c, size, size))
+    system[:, :k, :k] = kernel
+    system[:, :k, k:] = poly
+    system[:, k:, :k] = np.swapaxes(poly, 1, 2)
+    rhs = np.zeros((c, size))
+    rhs[:, :k] = values
+    solution = _solve_or_lstsq(system, rhs)
+    lam, coef = solution[:, :k], solution[:, k:]
+    r = np.sqrt((xi * xi).sum(axis=2))  # (c, k)
+    safe_r = np.where(r > 0, r, 1.0)
+    radial = np.where(r > 0, power * safe_r ** (power - 2), 0.0)
+    g = coef[:, 1:3] - np.einsum("ck,ck,ckd->cd", lam, radial, xi)
+    curvature = np.where(r > 0, power * (power - 2) * safe_r ** (power - 4), 0.0)
+    outer = xi[..., [0, 0, 1]] * xi[..., [0, 1, 1]] * curvature[..., None]
+    hess = np.einsum("ck,ck->c", lam, radial)[:, None] * np.array([1.0, 0.0, 1.0]) + np.einsum("ck,ckt->ct", lam, outer)
+    if degree >= 2:
+        hess = hess + np.stack([2 * coef[:, 3], coef[:, 4], 2 * coef[:, 5]], axis=1)
+    return g, hess
 
 
 def _solve_or_lstsq(system: np.ndarray, rhs: np.ndarray) -> np.ndarray:

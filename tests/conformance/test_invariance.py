@@ -99,3 +99,18 @@ def test_bounding_box_normalisation_is_gone():
     assert inside.sum() > 300
     np.testing.assert_array_equal(np.isfinite(after), inside)
     assert np.abs(after - before)[inside].max() < 1e-10
+
+
+def test_rbf_neighbourhoods_do_not_depend_on_rounding_of_ties():
+    """Regression: on a square grid distances tie 4 or 8 at a time, and ``rbf`` (whose spline
+    weighs all its 40 neighbours alike) took whichever tied sites rounding ordered first: a
+    rotation with a UTM offset moved its gradients by 3.5e-3 (matplotlib's rings: 1.7e-2).
+    Tied sites are now all taken or all left out."""
+    g = np.linspace(0, 1, 12)
+    X, Y = np.meshgrid(g, g)
+    sites = np.column_stack([X.ravel(), Y.ravel()])
+    z = f(sites[:, 0], sites[:, 1])
+    A = rotation(0.3)
+    before = engine.reconstruct(sites, z, estimator="rbf").gradients
+    after = engine.reconstruct(sites @ A.T + np.array([4.5e5, 5.2e6]), z, estimator="rbf").gradients
+    np.testing.assert_allclose(after, before @ A.T, rtol=0, atol=1e-6)  # measured 1.4e-8

@@ -172,10 +172,6 @@ def test_triinterpcubic_C1_continuity(scheme_name):
 # matplotlib: test_triinterp_colinear (six integer affine maps, flat triangles)
 @pytest.mark.parametrize("transformation", [[1, 0], [0, 1], [1, 1], [1, 2], [-2, -1], [-2, 1]])
 def test_triinterp_colinear(transformation, estimator, scheme):
-    if estimator == "rbf":
-        # 5 of the 7 sites are collinear, so they are not unisolvent for the spline's quadratic
-        # tail; its least-squares fallback then misses the plane (0.15 off): a known limit
-        pytest.xfail("rbf's quadratic tail is singular on these sites (5 of 7 collinear)")
     x0 = np.array([1.5, 0, 1, 2, 3, 1.5, 1.5])
     y0 = np.array([-1, 0, 0, 0, 0, 0.0, 1])
     x = transformation[0] * x0 + transformation[1] * y0
@@ -225,10 +221,6 @@ def transformations_data():
 
 # matplotlib: test_triinterp_transformations (rotation)
 def test_triinterp_transformations_rotation(estimator, scheme):
-    if estimator == "rbf":
-        # the local polyharmonic systems on these co-circular sites amplify the rounding of
-        # the rotated coordinates to 3.2e-4: not invariant to matplotlib's decimal 6
-        pytest.xfail("rbf amplifies rounding of rotated coordinates to 3.2e-4 here")
     x0, y0, z0, triangles, xs0, ys0, n_angles = transformations_data()
     reference = engine.reconstruct(x0, y0, z0, triangles=triangles, estimator=estimator, scheme=scheme)(xs0, ys0)
     theta = 2 * np.pi / n_angles
@@ -243,10 +235,6 @@ def test_triinterp_transformations_rotation(estimator, scheme):
 # matplotlib: test_triinterp_transformations (expansion along one axis by 987654.321)
 @pytest.mark.parametrize("scaled_axis", ["x", "y"])
 def test_triinterp_transformations_expansion(scaled_axis, estimator, scheme):
-    if estimator == "rbf":
-        # the local polyharmonic systems amplify the rounding of the rescaled coordinates
-        # to 3e-4 on these (co-circular) sites: not invariant to matplotlib's decimal 6
-        pytest.xfail("rbf amplifies rounding of rescaled coordinates to 3e-4 here")
     # matplotlib's estimators are affine invariant; ours weigh neighbours by distance, so the
     # invariance under a one-axis stretch is the one rescale=True gives (scipy's convention),
     # and every scheme is affine invariant given the same gradients
