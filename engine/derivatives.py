@@ -13,9 +13,13 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     ``q_x = d/h``, ``q_y = e/h`` (Eq. 4 at the site) and ``q_xx = 2a/h²``, ``q_xy = b/h²``,
     ``q_yy = 2c/h²`` (Eq. 5). Sites with too few neighbours for a well-posed fit (hull corners,
     neighbours on a line or a conic) take the next ring of Delaunay neighbours, ring by ring,
-    until at least ``min_sites`` sites give a fit with reciprocal condition ≥ ``min_rcond``
-    (6 and 1e-2: of 6/7/9/12 sites and 1e-3/1e-2, the smallest mean log error over the six
-    functions on table1, halton:100 and halton:1000).
+    until at least ``min_sites`` sites give a fit with reciprocal condition ≥ ``min_rcond``.
+    The condition is the ratio of extreme singular values of the design with the ξη column
+    scaled by √2, which a rotation, translation or scaling of the data leaves unchanged, so the
+    choice of ring does not depend on the axes (QR's diagonal ratio did: a 0.3 rad rotation
+    flipped it at sites, moving the surface by 4e-4). 6 sites and 3e-3: of 6/7/9/12 sites
+    and 1e-2/3e-3/1e-3, the smallest mean log10 max error over the six functions on table1,
+    halton:100 and halton:1000 (−2.103; the QR test at 1e-2 gave −2.081).
     Because the fit does not pass through the site and weighs far and near neighbours alike, it
     is the least accurate estimator here; it is kept as the paper's method.
 
@@ -71,7 +75,7 @@ SPLINE_NEIGHBOURS = 40
 WEIGHT_FLOOR = 0.1
 #: the paper's fit: fewest sites and smallest reciprocal condition accepted before growing a ring
 LSQ_MIN_SITES = 6
-LSQ_MIN_RCOND = 1e-2
+LSQ_MIN_RCOND = 3e-3
 
 
 def monomials(xi: np.ndarray, eta: np.ndarray, degree: int, constant: bool) -> np.ndarray:
@@ -197,7 +201,8 @@ def estimate_lsq(
         h = np.sqrt(np.where(mask, dx * dx + dy * dy, 0.0).max(axis=1))
         xi, eta = dx / h[:, None], dy / h[:, None]
         design = _paper_columns(xi, eta)
-        coef, rcond = solve_stacked(design, z[index], mask.astype(float))
+        coef, _ = solve_stacked(design, z[index], mask.astype(float))
+        rcond = _invariant_rcond(design, mask)
         enough = (mask.sum(axis=1) >= min_sites) & (rcond >= min_rcond)
         if depth == max_depth:
             enough[:] = rcond >= RANK_RCOND
@@ -211,6 +216,19 @@ def estimate_lsq(
         g, _ = estimate_weighted(triangulation, z, k=6, degree=1)
         gradients[pending] = g[pending]
     return gradients, hessians
+
+
+def _invariant_rcond(design: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """σ_min / σ_max of each fit's design (s, m, 6), padding rows zeroed, with the ξη column
+    scaled by √2: a rotation of (ξ, η) acts orthogonally on (ξ², √2 ξη, η²) and on (ξ, η), so
+    these singular values, unlike QR's diagonal ratio, do not change under a rotation (nor under
+    a translation or scaling, since ξ, η are relative to the site and to ``h``). The decision to
+    grow a ring then depends on the geometry, not on the orientation of the axes."""
+    scaled = design * mask[..., None]
+    scaled[..., 1] *= np.sqrt(2.0)
+    singular = np.linalg.svd(scaled, compute_uv=False)
+    top = singular[:, 0]
+    return np.where(top > 0, singular[:, -1] / np.where(top > 0, top, 1.0), 0.0)
 
 
 def _paper_columns(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:

@@ -9,8 +9,10 @@ affine map (shear, one-axis stretch) is an invariance of every *scheme* given gr
 transform as gradients (all three schemes are built from barycentric quantities only; see
 ``test_scipy_clough_tocher.test_boundary_tri_symmetry``), and of every estimator when
 ``rescale=True`` absorbs a one-axis stretch; the estimators weigh neighbours by Euclidean
-distance, so a shear changes them (measured on these data: 6e-4 to 1e-2). ``lsq`` is the
-exception to "to rounding": its ring-growing threshold can flip under rounding (see below).
+distance, so a shear changes them (measured on these data: 6e-4 to 1e-2). ``lsq``'s
+ring-growing test is a singular-value ratio that a similarity leaves unchanged, so it holds to
+rounding too (it used QR's diagonal ratio, which a rotation changed, flipping the choice of ring
+at 2 of 400 points by 4.2e-4).
 """
 
 from __future__ import annotations
@@ -45,15 +47,7 @@ MAPS = {
 }
 
 
-#: lsq grows a site's ring of neighbours until its fit's reciprocal condition reaches 1e-2: a
-#: threshold that a rounding error of the mapped coordinates can flip at a site (measured:
-#: 4.2e-4 at 2 of 400 points under a 0.3 rad rotation), so lsq is invariant only up to that choice
-LSQ_THRESHOLD = pytest.mark.xfail(reason="lsq's ring-growing test can flip at one site under rounding", strict=False)
-CASES = [
-    pytest.param(name, kind, marks=[LSQ_THRESHOLD] if name == "lsq" else [])
-    for name in ESTIMATORS
-    for kind in MAPS
-]
+CASES = [(name, kind) for name in ESTIMATORS for kind in MAPS]
 
 
 @pytest.mark.parametrize(("estimator_name", "kind"), CASES)
@@ -114,3 +108,18 @@ def test_rbf_neighbourhoods_do_not_depend_on_rounding_of_ties():
     before = engine.reconstruct(sites, z, estimator="rbf").gradients
     after = engine.reconstruct(sites @ A.T + np.array([4.5e5, 5.2e6]), z, estimator="rbf").gradients
     np.testing.assert_allclose(after, before @ A.T, rtol=0, atol=1e-6)  # measured 1.4e-8
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lsq_ring_choice_is_rotation_invariant(seed):
+    """Regression over several site sets and angles: ``lsq``'s decision to take another ring
+    of neighbours is the same before and after a rotation, so its gradients rotate exactly
+    (to rounding). With QR's diagonal ratio as the test, a rotation flipped it at some sites."""
+    rng = np.random.default_rng(100 + seed)
+    sites = rng.random((120, 2))
+    z = f(sites[:, 0], sites[:, 1])
+    before = engine.reconstruct(sites, z, estimator="lsq").gradients
+    for angle in (0.3, 1.0, 2.2, -0.7):
+        A = rotation(angle)
+        after = engine.reconstruct(sites @ A.T, z, estimator="lsq").gradients
+        np.testing.assert_allclose(after, before @ A.T, rtol=0, atol=1e-9 * np.abs(before).max())

@@ -13,7 +13,7 @@ Correspondence (scipy → here):
 - ``assert_almost_equal`` → ``np.testing.assert_almost_equal`` (decimal 7).
 
 Cases that cannot apply as scipy states them: ``test_dense`` with ``lsq`` fails scipy's
-tolerance (a strict xfail, measured below) and with ``multiquadric`` takes minutes at 904
+tolerance (a strict xfail: the paper's unweighted fit, measured below) and with ``multiquadric`` takes minutes at 904
 sites (run with ``BEZSURF_SLOW_TESTS=1``). Every other case of the class is restated. ``test_tri_input_rescale`` of
 the class (a Delaunay object with ``rescale=True`` must raise) is restated too, since the
 message it checks is part of the contract scipy users rely on.
@@ -82,10 +82,16 @@ def test_quadratic_smoketest(estimator, scheme, rescale):
                        err_msg=f"Function {j}")
 
 
-#: the paper's unweighted quadratic fit misses scipy's dense tolerance on cos(2πx) sin(2πy):
-#: max error 1.8e-2 at one of the 50 points against atol 5e-3 + rtol 1e-2 (renka 1.6e-3,
-#: cubic 8.8e-4): a measured limit of that estimator, kept visible as a strict xfail
-LSQ_DENSE = pytest.mark.xfail(strict=True, reason="lsq: max error 1.8e-2 on cos*sin, scipy allows 5e-3 + 1e-2|f|")
+#: the paper's unweighted quadratic fit cannot meet scipy's dense tolerance on cos(2πx) sin(2πy):
+#: 3 of the 50 points exceed 5e-3 + 1e-2|f| (worst 1.29 × with bezier, 1.31 × bezier-c1, 1.49 ×
+#: clough-tocher, max error 2.2e-2; renka 0.30 ×, cubic 0.06 ×). The cause is sites a few 1e-3
+#: from the hull edge y = 0: their Delaunay neighbours lie on one side and along the edge, and a
+#: fit weighing them all alike misses ∂z/∂y by up to 5. Larger neighbourhoods make it worse
+#: (measured: 6–20 sites, reciprocal condition 3e-3–1e-1: 1.29–4.3 ×), because far sites count
+#: as much as near ones; weighting them is what makes renka a different estimator. A strict xfail
+#: keeps the limit visible.
+LSQ_DENSE = pytest.mark.xfail(strict=True, reason="lsq (the paper's unweighted fit): 1.3-1.5 x scipy's "
+                              "5e-3 + 1e-2|f| on cos*sin at 3 of 50 points beside the hull edge")
 #: the global multiquadric solves ~25 dense (n+6)² systems: at scipy's 904 sites that is
 #: 150-450 s on this machine (it passed when run so); `auto` switches to `cubic` above 300
 #: sites, so the default is covered in the fast suite
