@@ -26,6 +26,46 @@ from engine import validation
 
 #: points evaluated per pass, bounding the schemes' temporaries (~0.5 KiB a point)
 EVAL_CHUNK = 1 << 17
+#: values whose largest magnitude lies within 2^±VALUE_EXPONENT_BAND are used as they are; beyond,
+#: they are scaled by a power of two (see :func:`scaled_values`)
+VALUE_EXPONENT_BAND = 64
+
+
+def scaled_values(z: np.ndarray) -> tuple[np.ndarray, int]:
+    """``(z · 2^-e, e)``: the values brought near 1 by a power of two, as the coordinates are
+    brought to unit size.
+
+    The method is affine in z (every estimator and scheme is linear in the values for fixed
+    sites), so it commutes with the scaling; and multiplying by a power of two is exact in
+    binary floating point, so the surface built from the scaled values, times ``2^e``, is the
+    surface of ``z`` to the last bit, only without the overflow of z ≈ 1e300 squared in an
+    estimator's sums (or the underflow of z ≈ 1e-300). ``e`` is 0 while max |z| lies within
+    2^±64 (where nothing can overflow, and the scaling would change no digit anyway), else the
+    binary exponent of max |z|. Values below ``2^-1074`` of max |z| (a dynamic range beyond
+    the double's) become 0.
+
+    Every path that builds a :class:`Surface` (``reconstruct``, given triangles, complex parts,
+    ``engine.tiled``'s tiles) calls this and hands ``e`` to the Surface, which scales what it
+    returns.
+
+    >>> scaled_values(np.array([3e300, -1e300]))[1], scaled_values(np.array([0.5, 2.0]))[1]
+    (999, 0)
+    """
+    z = np.asarray(z, dtype=float)
+    top = float(np.max(np.abs(z))) if z.size else 0.0
+    exponent = int(np.frexp(top)[1]) if top > 0 else 0
+    if abs(exponent) <= VALUE_EXPONENT_BAND:
+        return z, 0
+    with np.errstate(under="ignore"):
+        return np.ldexp(z, -exponent), exponent
+
+
+def _unscaled(a: np.ndarray, exponent: int) -> np.ndarray:
+    """``a · 2^exponent``; a result beyond the double range is ±inf (it is not representable)."""
+    if exponent == 0:
+        return a
+    with np.errstate(over="ignore", under="ignore"):
+        return np.ldexp(a, exponent)
 
 
 class Surface:
@@ -59,8 +99,12 @@ class Surface:
         build_seconds: float,
         fill_value: float = np.nan,
         imaginary: "Surface | None" = None,
+        z_exponent: int = 0,
     ):
         self.fill_value = float(fill_value)
+        #: ``z``, the gradients, the Hessians and the nets are stored for values ``z · 2^-e``
+        #: (:func:`scaled_values`); everything returned is scaled back
+        self._z_exponent = int(z_exponent)
         #: complex data: the imaginary part's surface, on the same triangulation (``None`` for real data)
         self._imaginary = imaginary
         self._triangulation = triangulation
@@ -91,14 +135,15 @@ class Surface:
     @property
     def z(self) -> np.ndarray:
         """(n,) values at the sites (complex for complex data)."""
+        z = _unscaled(self._z, self._z_exponent)
         if self._imaginary is not None:
-            return readonly(self._z + 1j * self._imaginary._z)
-        return self._z
+            return readonly(z + 1j * self._imaginary.z)
+        return readonly(z)
 
     @property
     def gradients(self) -> np.ndarray:
         """(n, 2) gradients at the sites, in the user's coordinates (complex for complex data)."""
-        g = self._triangulation.normalization.gradient_to_user(self._unit_gradients)
+        g = _unscaled(self._triangulation.normalization.gradient_to_user(self._unit_gradients), self._z_exponent)
         if self._imaginary is not None:
             g = g + 1j * self._imaginary.gradients
         return readonly(g)
@@ -109,7 +154,7 @@ class Surface:
         gave none (e.g. exact gradients were supplied)."""
         if self._unit_hessians is None:
             return None
-        h = self._triangulation.normalization.hessian_to_user(self._unit_hessians)
+        h = _unscaled(self._triangulation.normalization.hessian_to_user(self._unit_hessians), self._z_exponent)
         if self._imaginary is not None:
             h = h + 1j * self._imaginary.hessians
         return readonly(h)
@@ -264,11 +309,11 @@ class Surface:
         grads = np.full((size, 2), np.nan) if gradient else None
         for nodes, simplex, bary in self._locator.scan_grid(ux, uy):
             if grads is None:
-                values[nodes] = self._values(simplex, bary)
+                values[nodes] = _unscaled(self._values(simplex, bary), self._z_exponent)
             else:
                 v, g = self._scheme.evaluate(self._net, self._triangulation, simplex, bary)
-                values[nodes] = v
-                grads[nodes] = norm.gradient_to_user(g)
+                values[nodes] = _unscaled(v, self._z_exponent)
+                grads[nodes] = _unscaled(norm.gradient_to_user(g), self._z_exponent)
         shape = (len(ys), len(xs))
 
         def arrange(a: np.ndarray) -> np.ndarray:
@@ -285,7 +330,7 @@ class Surface:
 
     def residual(self) -> float:
         """max |S(x_i, y_i) − z_i| over the sites: ~1e-15 for an interpolant."""
-        return float(np.nanmax(np.abs(self(self.x, self.y) - self._z)))
+        return float(np.nanmax(np.abs(self(self.x, self.y) - self.z)))
 
     def _evaluate(self, x: Any, y: Any, want_gradient: bool):
         px, py = _query_arrays(x, y)
@@ -358,11 +403,11 @@ class Surface:
         for start in range(0, len(found), EVAL_CHUNK):
             rows = found[start : start + EVAL_CHUNK]
             if grads is None:
-                values[rows] = self._values(simplex[rows], bary[rows])
+                values[rows] = _unscaled(self._values(simplex[rows], bary[rows]), self._z_exponent)
                 continue
             v, g = self._scheme.evaluate(self._net, self._triangulation, simplex[rows], bary[rows])
-            values[rows] = v
-            grads[rows] = self._triangulation.normalization.gradient_to_user(g)
+            values[rows] = _unscaled(v, self._z_exponent)
+            grads[rows] = _unscaled(self._triangulation.normalization.gradient_to_user(g), self._z_exponent)
 
     def _values(self, simplex: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Values alone at located points: the scheme's ``values`` if it has one, else the
@@ -469,10 +514,11 @@ def reconstruct(
     registry = default_registry()
     scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
     xs, ys, zs = validation.validate_sites(x, y, z)
+    zs, exponent = scaled_values(zs)  # z ≈ 1e±300 neither overflows nor underflows inside
     if triangles is not None:
         triangulation = given_triangulation(unit_sites(xs, ys, rescale=rescale), triangles)
         if gradients is not None:
-            unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, None, len(xs)))
+            unit_gradients = _scaled_gradients(triangulation, _exact_gradients(gradients, None, len(xs)), exponent)
             unit_hessians, estimator_name = None, "exact"
             estimator_obj = None
         else:
@@ -482,10 +528,10 @@ def reconstruct(
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # flat triangles' nets are never read
             net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
         return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net,
-                       time.perf_counter() - started, fill_value=fill_value)
+                       time.perf_counter() - started, fill_value=fill_value, z_exponent=exponent)
     if gradients is not None:
         xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
-        unit_gradients = triangulation.normalization.gradient_to_unit(_exact_gradients(gradients, kept, len(xs)))
+        unit_gradients = _scaled_gradients(triangulation, _exact_gradients(gradients, kept, len(xs)), exponent)
         unit_hessians = None
         estimator_name, estimator_obj = "exact", None
     else:
@@ -504,7 +550,7 @@ def reconstruct(
     net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed,
-                   fill_value=fill_value)
+                   fill_value=fill_value, z_exponent=exponent)
 
 
 def _reconstruct_complex(x, y, z, gradients, triangles, options) -> Surface:
@@ -546,8 +592,9 @@ def _on_triangulation(real: Surface, tri: Triangulation, zs: np.ndarray, gradien
     scheme_obj: PatchScheme = registry.get("schemes", real.scheme)
     zs = np.asarray(zs, dtype=float)
     validation.check_finite(tri.x, tri.y, zs)
+    zs, exponent = scaled_values(zs)
     if gradients is not None:
-        unit_gradients = tri.normalization.gradient_to_unit(_exact_gradients(gradients, None, tri.npoints))
+        unit_gradients = _scaled_gradients(tri, _exact_gradients(gradients, None, tri.npoints), exponent)
         unit_hessians, estimator_obj = None, None
     else:
         estimator_obj = registry.get("estimators", real.estimator)
@@ -555,7 +602,7 @@ def _on_triangulation(real: Surface, tri: Triangulation, zs: np.ndarray, gradien
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         net = scheme_obj.build_with(estimator_obj, tri, zs, unit_gradients)
     return Surface(tri, zs, unit_gradients, unit_hessians, real.estimator, scheme_obj, net, 0.0,
-                   fill_value=options["fill_value"])
+                   fill_value=options["fill_value"], z_exponent=exponent)
 
 
 #: below this many sites Qhull takes under ~15 ms, less than starting a thread and handing the
@@ -603,6 +650,15 @@ def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
     validation.check_count(len(xs))
     validation.check_not_collinear(xs, ys)
     return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale, triangulator=triangulator)
+
+
+def _scaled_gradients(triangulation: Triangulation, gradients: np.ndarray, exponent: int) -> np.ndarray:
+    """The user's exact gradients in unit coordinates, for the values scaled by ``2^-exponent``."""
+    unit = triangulation.normalization.gradient_to_unit(gradients)
+    if exponent == 0:
+        return unit
+    with np.errstate(under="ignore"):
+        return np.ldexp(unit, -exponent)
 
 
 def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int) -> np.ndarray:

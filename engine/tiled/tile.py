@@ -27,7 +27,7 @@ from scipy.spatial import cKDTree
 from engine.background import run_beside
 from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHBOURS
 from engine.registry import default_registry
-from engine.surface import OVERLAP_MIN_SITES, Surface
+from engine.surface import OVERLAP_MIN_SITES, Surface, scaled_values
 from engine.tiled import certify
 from engine.tiled.plan import GlobalFacts, Layout
 from engine.triangulation import CoincidentSitesError, Sites, triangulate_sites
@@ -124,6 +124,7 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
     registry = default_registry()
     estimator = registry.get("estimators", facts.estimator)  # guarded, as in reconstruct
     xs, ys, zs = validation.validate_sites(x, y, z)
+    zs, exponent = scaled_values(zs)  # as reconstruct: exact, so tiles stay bit-equal to it
     estimate = None
     try:
         if estimator.needs_triangulation or len(xs) < OVERLAP_MIN_SITES:
@@ -145,7 +146,7 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
     gradients, hessians = estimate if estimate is not None else estimator.estimate(triangulation, zs)
     scheme = registry.get("schemes", facts.scheme)
     net = scheme.build_with(estimator, triangulation, zs, gradients)  # as reconstruct does
-    return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0)
+    return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0, z_exponent=exponent)
 
 
 def _sites(xs: np.ndarray, ys: np.ndarray, facts: GlobalFacts) -> Sites:
