@@ -19,7 +19,9 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     choice of ring does not depend on the axes (QR's diagonal ratio did: a 0.3 rad rotation
     flipped it at sites, moving the surface by 4e-4). 6 sites and 3e-3: of 6/7/9/12 sites
     and 1e-2/3e-3/1e-3, the smallest mean log10 max error over the six functions on table1,
-    halton:100 and halton:1000 (−2.103; the QR test at 1e-2 gave −2.081).
+    halton:100 and halton:1000 (−2.103; the QR test at 1e-2 gave −2.081). Sites still without
+    a well-posed fit after four rings (and every site of data with fewer than six) take the
+    plane through their nearest sites.
     Because the fit does not pass through the site and weighs far and near neighbours alike, it
     is the least accurate estimator here; it is kept as the paper's method.
 
@@ -196,6 +198,8 @@ def estimate_lsq(
         if not len(pending):
             break
         index, mask = ring_neighbourhoods(triangulation, pending, depth)
+        if index.shape[1] < 6:  # every ring still has fewer sites than a quadric's coefficients
+            continue
         dx = points[index, 0] - points[pending, 0][:, None]
         dy = points[index, 1] - points[pending, 1][:, None]
         h = np.sqrt(np.where(mask, dx * dx + dy * dy, 0.0).max(axis=1))
@@ -212,7 +216,7 @@ def estimate_lsq(
         gradients[done] = np.stack([d[enough] / hh, e[enough] / hh], axis=1)
         hessians[done] = np.stack([2 * a[enough], b[enough], 2 * c[enough]], axis=1) / (hh * hh)[:, None]
         pending = pending[~enough]
-    if len(pending):  # still degenerate after max_depth rings: a plane through the nearest sites
+    if len(pending):  # still degenerate after max_depth rings (or < 6 sites): a plane through the nearest sites
         g, _ = estimate_weighted(triangulation, z, k=6, degree=1)
         gradients[pending] = g[pending]
     return gradients, hessians

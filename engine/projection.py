@@ -171,4 +171,7 @@ def leave_one_out_errors(fit: MultiquadricFit, z: np.ndarray) -> np.ndarray:
     system[n:, :n] = tail.T
     inverse = inv(system)
     c = inverse[:, :n] @ z
-    return np.abs(c[:n] / np.diag(inverse)[:n])
+    # as few sites as tail terms (3): no site can be left out (inf/NaN); the caller then keeps
+    # the multiquadric's gradients
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(c[:n] / np.diag(inverse)[:n])

@@ -1,11 +1,14 @@
 """Accepted data give a correct surface, or a ValueError saying what is degenerate (issue 10, §2).
 
-Nine kinds of point sets, at offsets to 1e9, extents 1e-12 to 1e150 and z scales 0, 1e-12 to 1e12,
-through every estimator and scheme: either the surface interpolates its data (relative 1e-8)
-with finite gradients, or ``reconstruct`` raises a ``ValueError``; never another exception,
-never a RuntimeWarning. (z scales of 1e-300 and 1e300 wait for z to be scaled internally,
-issue 10 §2, the conformance work: products of z with coordinates underflow or overflow today;
-``check_scales`` already refuses slopes that cannot be represented.)
+Nine kinds of point sets, at offsets to 1e9, extents 1e-12 to 1e150 and z scales 0 and 1e-300
+to 1e300, through every built-in estimator and scheme: either the surface interpolates its data
+(relative 1e-8) with finite gradients, or ``reconstruct`` raises a ``ValueError`` about the data;
+never another exception, never a RuntimeWarning. z ≈ 1e±300 works because z is scaled by a
+power of two inside (:func:`engine.surface.scaled_values`); ``check_scales`` refuses slopes
+that cannot be represented (z 1e300 over an extent of 1e-12).
+
+The suite runs hypothesis's default number of examples; ``--hypothesis-profile=fuzz``
+(tests/conftest.py) runs 2000, the counts in benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, note, settings
+from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 
 import engine
@@ -56,21 +59,28 @@ DATA_WORDS = ("collinear", "coincide", "duplicate", "apart", "same point", "at l
               "condition", "singular", "rows", "flat")
 
 
-@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+ESTIMATORS = ("lsq", "renka", "cubic", "rbf", "multiquadric", "min-energy", "cv-select", "mq-projected", "auto")
+SLOW_ESTIMATORS = ("cv-select",)
+
+
+#: a generous deadline per example: most take milliseconds, but the machine may be shared
+@settings(deadline=15_000, suppress_health_check=[HealthCheck.too_slow])
 @given(
     kind=st.sampled_from(KINDS),
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(3, 50),
     offset=st.sampled_from([0.0, 4.5e5, 5.2e6, 1e9]),
     log_extent=st.floats(-12, 150),
-    z_scale=st.sampled_from([0.0, 1e-12, 1.0, 1e12]),
-    estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf", "multiquadric", "min-energy", "auto"]),
+    z_scale=st.sampled_from([0.0, 1e-300, 1e-150, 1e-12, 1.0, 1e12, 1e150, 1e300]),
+    estimator=st.sampled_from(ESTIMATORS),
     scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]),
 )
 def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
         kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
     if estimator not in engine.estimators() or scheme not in engine.schemes():
         pytest.skip(f"{estimator}/{scheme} not registered here")
+    if estimator in SLOW_ESTIMATORS:
+        n = min(n, 25)  # cross-validation of whole surfaces: keep the example within its deadline
     rng = np.random.default_rng(seed)
     u, v = point_set(kind, rng, n)
     extent = 10.0**log_extent
@@ -85,6 +95,7 @@ def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
         except ValueError as exc:
             assert any(word in str(exc) for word in DATA_WORDS), f"not about the data: {exc}"
             assert "plugin 'plugins" not in str(exc), f"a built-in blamed as a plugin: {exc}"
+            event(f"ValueError: {next(word for word in DATA_WORDS if word in str(exc))}")  # the counts in RESULTS.md
             return
         values = surf(surf.x, surf.y)
         gx, gy = surf.gradient(surf.x, surf.y)
@@ -93,6 +104,7 @@ def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
     assert np.isfinite(gx).all() and np.isfinite(gy).all(), "non-finite gradients at the sites"
     scale = max(float(np.abs(data).max()), np.finfo(float).tiny)
     assert np.abs(values - data).max() <= 1e-8 * scale, "the surface misses its data"
+    event("correct surface")
 
 
 def test_subnormal_coordinates_are_refused_with_the_reason():
@@ -119,3 +131,16 @@ def test_sites_on_a_line_at_the_hull_evaluate_at_their_own_values():
         warnings.simplefilter("error", RuntimeWarning)
         surf = engine.reconstruct(x, y, z, estimator="cubic", scheme="bezier-c1")
         np.testing.assert_allclose(surf(surf.x, surf.y), surf.z, rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS)
+def test_three_sites_give_their_plane_with_every_estimator(estimator):
+    """Regression (found by the property above once it ran every estimator): ``mq-projected`` on
+    three sites divided by zero in its leave-one-out errors (no site of a plane through three
+    can be left out), a RuntimeWarning reported as a plugin error."""
+    x, y = np.array([0.1, 0.9, 0.4]), np.array([0.2, 0.3, 0.8])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, 2 * x - 3 * y + 1, estimator=estimator)
+        q = np.array([[0.4, 0.4], [0.3, 0.3], [0.5, 0.5]])
+        np.testing.assert_allclose(surf(q), 2 * q[:, 0] - 3 * q[:, 1] + 1, rtol=0, atol=1e-12)
