@@ -276,11 +276,23 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond = solve_stacked(design, dz[pending], weights[pending])
         ok = rcond >= RANK_RCOND if deg > 1 else np.ones(len(pending), dtype=bool)
+        if deg == 1 and np.any(rcond < RANK_RCOND):  # neighbours (nearly) on a line
+            weak = rcond < RANK_RCOND
+            coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
         gradients[pending[ok]] = g
         hessians[pending[ok]] = hs
         pending = pending[~ok]
     return gradients, hessians
+
+
+def _minimum_norm_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The slope of the weighted plane fit along the neighbours' line only (s, 2): when they are
+    (nearly) collinear the data say nothing about the slope across it, and the plain solve
+    returns dz / (rounding), up to 1e8 times the data's slopes (1e308, i.e. inf, for z ≈ 1e300)
+    on sites along a line. The pseudo-inverse at ``RANK_RCOND`` sets the undetermined part to 0."""
+    root = np.sqrt(weights)
+    return np.einsum("skm,sm->sk", np.linalg.pinv(design * root[..., None], rcond=RANK_RCOND), dz * root)
 
 
 def estimate_polyharmonic(

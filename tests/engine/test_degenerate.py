@@ -144,3 +144,20 @@ def test_three_sites_give_their_plane_with_every_estimator(estimator):
         surf = engine.reconstruct(x, y, 2 * x - 3 * y + 1, estimator=estimator)
         q = np.array([[0.4, 0.4], [0.3, 0.3], [0.5, 0.5]])
         np.testing.assert_allclose(surf(q), 2 * q[:, 0] - 3 * q[:, 1] + 1, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic"])
+def test_sites_on_a_line_get_slopes_the_data_support(estimator):
+    """Regression (found by the property above with z ≈ 1e300): sites on a line whose nearest
+    neighbours are all on that line got a plane fit whose slope across the line was
+    dz / rounding, ~1e8 times the data's slopes, inf for z ≈ 1e300. Now the undetermined part
+    is 0 and every gradient is of the data's size."""
+    rng = np.random.default_rng(0)
+    u, v = point_set("line-plus-one", rng, 11)
+    for z_scale in (1.0, 1e300):
+        z = z_scale * (np.sin(3 * u) + v)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            surf = engine.reconstruct(4.5e5 + u, 4.5e5 + v, z, estimator=estimator)
+        assert np.abs(surf.gradients).max() < 10 * z_scale  # the data's slopes are about 3
+        np.testing.assert_allclose(surf(surf.x, surf.y), z, rtol=1e-12, atol=0)
