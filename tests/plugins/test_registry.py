@@ -752,9 +752,9 @@ def test_scheme_build_that_raises_names_the_plugin(plugin):
 
 
 def test_built_ins_are_guarded_too_but_their_failures_are_about_the_data_not_a_plugin(registry):
-    x, y = np.array([0.0, 1.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0, 1.0])
-    with pytest.raises(ValueError) as caught:  # lsq needs more sites than a square has
-        engine.reconstruct(x, y, x + y, estimator="lsq")
+    x, y = np.random.default_rng(0).random((2, 2001))
+    with pytest.raises(ValueError) as caught:  # the multiquadric's dense solve is for up to 2000 sites
+        engine.reconstruct(x, y, x + y, estimator="multiquadric")
     assert "plugin" not in str(caught.value)
     nan_scheme = engine.PatchScheme(name="nan", build=lambda t, z, g: None,
                                     evaluate=lambda n, t, s, b: (np.full(len(s), np.nan), np.zeros((len(s), 2))))
