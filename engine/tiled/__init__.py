@@ -15,12 +15,14 @@ Dask and xarray are imported only here, when a raster is asked for: ``engine.rec
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any, Sequence
 
 import numpy as np
 
 from engine.tiled.plan import Bins, GlobalFacts, Layout, combine, hull_of, normalization_of
+from engine.tiled.partition import BlockSource, TableSource, is_table
 from engine.tiled.sources import ArraySource, FileSource, expand_paths, file_source
 from engine.tiled.tile import NEAREST, SCHEME_READS_NEIGHBOURS, grid_block, tile_values, whole_surface
 
@@ -29,7 +31,7 @@ from engine.tiled.tile import NEAREST, SCHEME_READS_NEIGHBOURS, grid_block, tile
 #: global wall time and 0.53 × its peak memory, where 512² tiles (4 tasks) took 1.59 × and 1.01 ×
 DEFAULT_TILE = 256
 
-__all__ = ["DEFAULT_TILE", "ArraySource", "FileSource", "Prepared", "as_dataarray", "grid", "prepare"]
+__all__ = ["DEFAULT_TILE", "ArraySource", "BlockSource", "FileSource", "TableSource", "Prepared", "as_dataarray", "grid", "prepare"]
 
 
 class Prepared:
@@ -98,17 +100,29 @@ def _names() -> dict[str, set[str]]:
     return {kind: set(registry.kind(kind)) for kind in ("estimators", "schemes")}
 
 
-def _as_source(source: Any):
+def _block_bins(norm, bins: Bins, layout: Layout) -> int:
+    """Bins along a side of a partition block: a tile's extent, so a tile with its halo reads
+    about four blocks (a block per tile would leave most reads spanning nine)."""
+    ux0, uy0 = norm.to_unit(0.0, 0.0)
+    ux1, uy1 = norm.to_unit(layout.tile * layout.cell, layout.tile * layout.cell)
+    extent = max(abs(float(ux1 - ux0)), abs(float(uy1 - uy0)))
+    return max(1, min(max(bins.shape), math.ceil(extent / bins.width)))
+
+
+def _as_source(source: Any, scratch: str | None = None, columns=None, drop_nan: bool = False):
     from engine.io import PointSet
 
-    if isinstance(source, (ArraySource, FileSource)):
+    if isinstance(source, (ArraySource, FileSource, TableSource)):
         return source
     if isinstance(source, PointSet):
         return ArraySource(source.x, source.y, source.z)
     if isinstance(source, (str, os.PathLike)) or (
         isinstance(source, (list, tuple)) and source and all(isinstance(s, (str, os.PathLike)) for s in source)
     ):
-        return file_source(expand_paths(source))
+        paths = expand_paths(source)
+        if is_table(paths):
+            return TableSource(paths, columns, drop_nan, scratch=scratch)
+        return file_source(paths)
     if isinstance(source, (list, tuple)) and len(source) == 3:
         return ArraySource(*source)
     raise ValueError(
@@ -118,26 +132,34 @@ def _as_source(source: Any):
 
 def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
             estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
-            crs: str | None = None, compute=None, triangulator: str = "qhull") -> Prepared:
+            crs: str | None = None, compute=None, triangulator: str = "qhull",
+            scratch: str | None = None) -> Prepared:
     """Read the source's global facts (two passes: extremes and hulls, then bin counts).
 
     ``compute`` runs a list of dask delayed objects (default ``dask.compute``, e.g. a
-    distributed client's ``lambda objs: client.gather(client.compute(objs))``).
+    distributed client's ``lambda objs: client.gather(client.compute(objs))``). Tables (CSV,
+    Parquet) are shuffled by block into a temporary directory under ``scratch`` (default the
+    system's temporary directory; on a cluster, storage every worker reads), removed when the
+    prepared source is garbage-collected (:mod:`engine.tiled.partition`).
     """
     from engine.triangulation import TRIANGULATORS
 
     if triangulator not in TRIANGULATORS:
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
-    source = _as_source(source)
-    if isinstance(source, FileSource):
-        import dask
+    source = _as_source(source, scratch)
+    import dask
 
-        run = compute or (lambda objs: dask.compute(*objs))
+    run = compute or (lambda objs: dask.compute(*objs))
+    if isinstance(source, FileSource):
         summaries = list(run([dask.delayed(source.summarize_file)(p) for p in source.paths]))
         empty = [p for p, s in zip(source.paths, summaries) if s.count == 0]
         if empty:
             raise ValueError(f"{empty[0]}: holds no points")
         source.bounds = [(s.xmin, s.xmax, s.ymin, s.ymax) for s in summaries]
+    elif isinstance(source, TableSource):
+        summaries = [s for s in source.summaries(run) if s.count]
+        if not summaries:
+            raise ValueError(f"{source.paths[0]}: holds no points")
     else:
         summaries = source.summaries()
     total = combine(summaries)
@@ -149,18 +171,19 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     lo = np.array(norm.to_unit(total.xmin, total.ymin), dtype=float)
     hi = np.array(norm.to_unit(total.xmax, total.ymax), dtype=float)
     bins = Bins.plan(lo, hi, total.count)
-    if isinstance(source, FileSource):
-        import dask
-
-        counts = sum(run([dask.delayed(source.counts_file)(p, norm, bins) for p in source.paths]))
-    else:
-        counts = source.bin_counts(norm, bins)
-    bins = bins.with_counts(counts)
     name, scheme_name, whole = resolve_choices(estimator, scheme, total.count)
-    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole, triangulator)
     if bounds is None:
         bounds = (total.xmin, total.ymin, total.xmax, total.ymax)
     layout = Layout.make(bounds, cell, tile)
+    if isinstance(source, FileSource):
+        counts = sum(run([dask.delayed(source.counts_file)(p, norm, bins) for p in source.paths]))
+    elif isinstance(source, TableSource):
+        source = source.partition(norm, bins, _block_bins(norm, bins, layout), run)
+        counts = source.counts
+    else:
+        counts = source.bin_counts(norm, bins)
+    bins = bins.with_counts(counts)
+    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole, triangulator)
     if isinstance(source, ArraySource):
         source.prepare(facts)
     return Prepared(source, facts, layout, crs if crs is not None else getattr(source, "crs", None))
@@ -168,7 +191,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
 
 def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
          client=None, estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
-         crs: str | None = None, triangulator: str = "qhull"):
+         crs: str | None = None, triangulator: str = "qhull", scratch: str | None = None):
     """The surface through all the points of ``source`` as a lazy raster, tile by tile.
 
     Parameters
@@ -190,12 +213,17 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
         ``renka``, ``rbf``, ``lsq``, ``auto``) and built-in schemes can be tiled.
     crs:
         Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any).
+    scratch:
+        Directory for the blocks a CSV or Parquet source is shuffled into (on a cluster,
+        one every worker reads); default the system's temporary directory.
 
     Returns
     -------
     xarray.DataArray
         (y, x) heights, rows north up, NaN outside the convex hull of all points, with ``x`` and
         ``y`` coordinates and ``attrs`` (``cell``, ``estimator``, ``scheme``, ``crs``).
+        Files (LAS/LAZ, or CSV/Parquet tables, partitioned with :mod:`dask.dataframe`) are
+        read by the tasks: no process holds all the points.
 
     Raises
     ------
@@ -217,7 +245,7 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     compute = None
     if client is not None:
         compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
-    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute, triangulator)
+    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute, triangulator, scratch)
     return as_dataarray(prepared, client)
 
 

@@ -78,6 +78,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--triangulator", choices=("qhull", "triangle"), default="qhull",
                    help="Delaunay backend: qhull, or Shewchuk's Triangle (faster; pip install triangle, "
                    "non-commercial licence) [qhull]")
+    p.add_argument("--scratch", metavar="DIR",
+                   help="where CSV/Parquet input is shuffled into blocks, removed after (on a cluster: storage "
+                   "every worker reads) [the system's temporary directory; with --scheduler, beside --out]")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
     p.set_defaults(func=run_dem)
 
@@ -97,14 +100,18 @@ def run_dem(args: argparse.Namespace) -> int:
         raise ValueError("bezsurf dem needs Dask and xarray: pip install 'bezsurf[scale]'") from None
     import engine.tiled as tiled
 
+    if args.scratch and not Path(args.scratch).is_dir():
+        raise options.UsageError(f"--scratch {args.scratch}: no such directory")
     client = _client(args) if args.scheduler else None
+    source = None
     try:
-        source = _source(args)
+        source = _source(args, scratch=args.scratch or (str(out.parent) if client is not None else None))
         compute = None
         if client is not None:
             compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
         prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
                                  args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
+        source = prepared.source
         dem = tiled.as_dataarray(prepared, client)
         if not args.quiet:
             ny, nx = prepared.shape
@@ -113,6 +120,8 @@ def run_dem(args: argparse.Namespace) -> int:
         _write(dem, out, suffix, prepared.crs, client, progress=not args.quiet and sys.stderr.isatty(),
                workers=args.workers)
     finally:
+        if isinstance(source, tiled.BlockSource):
+            source.cleanup()  # the shuffled blocks: gone whether the run succeeded or not
         if client is not None:
             client.close()
     if not args.quiet:
@@ -151,10 +160,13 @@ def _client(args: argparse.Namespace):
     return client
 
 
-def _source(args: argparse.Namespace):
+def _source(args: argparse.Namespace, scratch: str | None):
     """What :func:`engine.tiled.prepare` reads: LAS/LAZ files stay on disk (each task reads the
-    files touching its tile); one other file or a generated set is read here."""
+    files touching its tile); CSV-like text and Parquet tables are partitioned with
+    dask.dataframe (:mod:`engine.tiled.partition`); one other file or a generated set is read
+    here."""
     import engine
+    from engine.tiled.partition import TableSource, is_table
     from engine.tiled.sources import FileReader, expand_paths, file_source
 
     if not options.is_file_spec(args.data):
@@ -165,6 +177,8 @@ def _source(args: argparse.Namespace):
             raise ValueError(f"--data {args.data} is a generated site set without values: add --function NAME")
         return x, y, engine.functions()[args.function](x, y)
     paths = expand_paths(args.data)
+    if is_table(paths):
+        return TableSource(paths, args.columns, args.drop_nan, scratch=scratch)
     reader = FileReader(args.columns, args.drop_nan)
     if len(paths) == 1 and Path(paths[0]).suffix.lower() not in (".las", ".laz"):
         return engine.tiled.ArraySource(*reader(paths[0]))

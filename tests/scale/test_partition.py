@@ -1,0 +1,110 @@
+"""CSV and Parquet input partitioned with dask.dataframe: shuffled into blocks of bins, each tile
+reading only the blocks its tile and halo touch, and the raster still equal to the global one."""
+
+from __future__ import annotations
+
+import gc
+import os
+
+import numpy as np
+import pytest
+
+import engine
+import engine.tiled as tiled
+from engine.tiled import partition
+from engine.tiled.partition import TableSource
+from scale_data import clustered_points, random_points
+from test_tiled_exact import assert_same_raster
+from tui.cli.main import main
+
+pd = pytest.importorskip("pandas")
+pytest.importorskip("pyarrow")
+
+
+def write_csv(path, x, y, z) -> None:
+    np.savetxt(path, np.column_stack([x, y, z]), delimiter=",", header="x,y,z", comments="")
+
+
+def test_a_csv_in_several_partitions_gives_the_global_raster_and_leaves_no_blocks(tmp_path):
+    x, y, z = random_points(3000, seed=21)
+    data = tmp_path / "points.csv"
+    write_csv(data, x, y, z)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    source = TableSource([str(data)], blocksize=25_000, scratch=str(scratch))
+    assert source.dataframe().npartitions >= 4
+    prepared = tiled.prepare(source, cell=0.02, tile=8)
+    blocks = prepared.source
+    assert len(blocks.keys) > 4 and len(os.listdir(scratch)) == 1
+    dem = tiled.as_dataarray(prepared)
+    values = dem.values
+    points = engine.load(data)  # the global path's own reader: the same floats
+    reference = engine.reconstruct(points.x, points.y, points.z).grid(dem.x.values, dem.y.values)
+    assert_same_raster(values, reference)
+    del prepared, blocks, dem
+    gc.collect()
+    assert os.listdir(scratch) == []  # the shuffled blocks go with the source
+
+
+def test_parquet_files_with_row_groups_give_the_global_raster(tmp_path):
+    x, y, z = clustered_points(2400, seed=22)
+    frame = pd.DataFrame({"east": x, "north": y, "height": z, "intensity": np.arange(len(x))})
+    for k in range(3):  # three files, two row groups each
+        part = frame.iloc[k * 800 : (k + 1) * 800]
+        part.to_parquet(tmp_path / f"part{k}.parquet", row_group_size=len(part) // 2 + 1)
+    source = TableSource([str(p) for p in sorted(tmp_path.glob("*.parquet"))], columns="east,north,height")
+    assert source.dataframe().npartitions >= 3
+    dem = tiled.grid(source, cell=0.02, bounds=(0, 0, 1, 1), tile=9, scheme="clough-tocher")
+    reference = engine.reconstruct(x, y, z, scheme="clough-tocher").grid(dem.x.values, dem.y.values)
+    assert_same_raster(dem.values, reference)
+
+
+def test_a_tile_reads_only_the_blocks_near_it(tmp_path, monkeypatch):
+    x, y, z = random_points(6000, seed=23)
+    data = tmp_path / "points.parquet"
+    pd.DataFrame({"x": x, "y": y, "z": z}).to_parquet(data, row_group_size=1000)
+    prepared = tiled.prepare(str(data), cell=0.01, tile=10, scratch=str(tmp_path))
+    blocks = prepared.source
+    read = []
+    real = partition._read_block
+    monkeypatch.setattr(partition, "_read_block", lambda directory, key: read.append(key) or real(directory, key))
+    from engine.tiled.tile import tile_values
+
+    stats: dict = {}
+    tile_values(prepared.facts, prepared.layout, blocks, 0, 0, stats)  # the north-west corner
+    assert stats["sites"] < len(x) / 10
+    assert 0 < len(set(read)) <= 4 < len(blocks.keys) / 4
+
+
+def test_rows_with_missing_values_are_refused_naming_the_file_or_dropped(tmp_path):
+    x, y, z = random_points(400, seed=24)
+    data = tmp_path / "holes.csv"
+    write_csv(data, x, y, z)
+    text = data.read_text().splitlines()
+    text[100] = text[100].rsplit(",", 1)[0] + ",NA"
+    data.write_text("\n".join(text) + "\n")
+    with pytest.raises(ValueError, match=r"holes\.csv: 1 row\(s\) hold missing"):
+        tiled.grid(TableSource([str(data)]), cell=0.05)
+    dem = tiled.grid(TableSource([str(data)], drop_nan=True), cell=0.05, tile=7)
+    points = engine.load(data, drop_nan=True)
+    assert len(points.x) == len(x) - 1
+    reference = engine.reconstruct(points.x, points.y, points.z).grid(dem.x.values, dem.y.values)
+    np.testing.assert_allclose(dem.values, reference, rtol=1e-9)
+
+
+def test_dem_reads_parquet_and_a_garbled_csv_is_one_line(tmp_path, capsys):
+    x, y, z = random_points(900, seed=25)
+    data = tmp_path / "points.parquet"
+    pd.DataFrame({"x": x, "y": y, "z": z}).to_parquet(data)
+    out = tmp_path / "dem.npy"
+    assert main(["dem", "--data", str(data), "--cell", "0.02", "--tile", "16", "--out", str(out), "--quiet"]) == 0
+    reference = engine.reconstruct(x, y, z).grid(*(np.load(tmp_path / "dem.xy.npz")[a] for a in "xy"))
+    np.testing.assert_allclose(np.load(out), reference, rtol=1e-9)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.npy", "dem.xy.npz", "points.parquet"]
+    capsys.readouterr()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y,z\n1,2,3\n4,five,6\n7,8,9\n")
+    code = main(["dem", "--data", str(bad), "--cell", "1", "--out", str(tmp_path / "bad.tif")])
+    err = capsys.readouterr().err
+    assert code == 2 and "bad.csv" in err and err.count("\n") == 1
+    assert not (tmp_path / "bad.tif").exists()
