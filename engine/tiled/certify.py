@@ -145,3 +145,47 @@ def rectangle_misses_hull(hull: np.ndarray, x0: float, x1: float, y0: float, y1:
     normal = np.column_stack([d[:, 1], -d[:, 0]]) / np.sqrt((d * d).sum(axis=1))[:, None]
     dist = (corners_x[None, :] - a[:, None, 0]) * normal[:, None, 0] + (corners_y[None, :] - a[:, None, 1]) * normal[:, None, 1]
     return bool((dist.min(axis=1) > OUTSIDE_MARGIN).any())
+
+
+def bins_touched(bins: Bins, centre: np.ndarray, radius: np.ndarray) -> tuple[int, int, int, int]:
+    """The half-open rectangle of bins ``(bx0, bx1, by0, by1)`` the disks' bounding boxes
+    touch (grown by the same margin as :func:`disks_known`, clipped to the grid)."""
+    nby, nbx = bins.shape
+    r = radius * (1 + RADIUS_MARGIN) + ABSOLUTE_MARGIN
+    lo = np.floor((centre - r[:, None] - bins.origin) / bins.width).min(axis=0)
+    hi = np.floor((centre + r[:, None] - bins.origin) / bins.width).max(axis=0) + 1
+    return (int(np.clip(lo[0], 0, nbx)), int(np.clip(hi[0], 0, nbx)), int(np.clip(lo[1], 0, nby)), int(np.clip(hi[1], 0, nby)))
+
+
+def clip_to_hull(hull: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smaller disks holding each disk's part inside the (convex, counter-clockwise) hull.
+
+    The hull lies on the inner side of each of its edges' lines. A disk whose centre lies a
+    distance d beyond such a line meets the hull only in the minor segment the line cuts
+    off, which lies in the disk on that chord as diameter (Thales): centre the foot of the
+    perpendicular, radius ``sqrt(r² - d²)``. The line farthest from the centre gives the
+    smallest chord. A disk entirely beyond a line (``d >= r``) holds no site at all.
+
+    Returns the new centres, radii, and which disks miss the hull (the radius is grown by the
+    margins first, the distance shrunk, so rounding can only enlarge a disk).
+    """
+    a = hull
+    d = np.roll(hull, -1, axis=0) - a
+    normal = np.column_stack([d[:, 1], -d[:, 0]]) / np.sqrt((d * d).sum(axis=1))[:, None]  # outward
+    r = radius * (1 + RADIUS_MARGIN) + ABSOLUTE_MARGIN
+    new_centre, new_radius = centre.copy(), r.copy()
+    missed = np.zeros(len(r), dtype=bool)
+    for start in range(0, len(r), 1 << 12):
+        rows = slice(start, start + (1 << 12))
+        c = centre[rows]
+        beyond = (c[:, None, 0] - a[None, :, 0]) * normal[None, :, 0] + (c[:, None, 1] - a[None, :, 1]) * normal[None, :, 1]
+        j = beyond.argmax(axis=1)
+        far = beyond[np.arange(len(j)), j] - ABSOLUTE_MARGIN
+        out = far > 0
+        missed[rows] = out & (far >= r[rows])
+        cut = out & ~missed[rows]
+        foot = c - far[:, None] * normal[j]
+        chord = np.sqrt(np.maximum(r[rows] ** 2 - far ** 2, 0.0))
+        new_centre[rows] = np.where(cut[:, None], foot, c)
+        new_radius[rows] = np.where(cut, chord, r[rows])
+    return new_centre, new_radius, missed

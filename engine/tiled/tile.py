@@ -81,15 +81,16 @@ def tile_values(facts: GlobalFacts, layout: Layout, source: PointSource, row: in
     by0, by1 = bins.bin_range(uy.min(), uy.max(), 1)
     halo = INITIAL_HALO
     attempts = 0
+    covered = (max(bx0 - halo, 0), min(bx1 + halo, nbx), max(by0 - halo, 0), min(by1 + halo, nby))
     while True:
         attempts += 1
-        covered = (max(bx0 - halo, 0), min(bx1 + halo, nbx), max(by0 - halo, 0), min(by1 + halo, nby))
         whole = facts.whole or covered == (0, nbx, 0, nby)
         if whole:
             covered = (0, nbx, 0, nby)
         x, y, z = source.read(facts, covered)
         if stats is not None:
-            stats.update(halo=halo, attempts=attempts, sites=len(x))
+            stats.update(halo=halo, attempts=attempts, sites=len(x), covered=covered)
+        needed = None
         if whole or len(x) >= 3:
             try:
                 surf = build_surface(x, y, z, facts)
@@ -97,9 +98,33 @@ def tile_values(facts: GlobalFacts, layout: Layout, source: PointSource, row: in
                 if whole:
                     raise
                 surf = None  # collinear so far: read more
-            if surf is not None and (whole or certified(surf, facts, covered, ux, uy)):
-                return surf.grid(xs, ys)
-        halo *= 2
+            if surf is not None:
+                verdict = True if whole else certified(surf, facts, covered, ux, uy)
+                if verdict is True:
+                    return surf.grid(xs, ys)
+                needed = verdict
+        covered, halo = _widen(covered, needed, halo, (bx0, bx1, by0, by1), bins.shape)
+
+
+def _widen(covered, needed, halo: int, core, shape) -> tuple[tuple[int, int, int, int], int]:
+    """The next rectangle of bins to read, and its nominal halo.
+
+    When the certificates name the disks that failed (``needed``: the bins their bounding
+    boxes touch), the rectangle grows to hold them, plus one bin: only towards where the
+    unknown sites may be (a sliver along the hull reaches far along it, not across). When
+    they cannot say (a node outside the tile's hull, an edge that should be a hull edge), or
+    growing to them would not grow the rectangle, the halo doubles on every side. Either way
+    the rectangle strictly grows, so the loop ends, at the latest with every bin.
+    """
+    nby, nbx = shape
+    bx0, bx1, by0, by1 = core
+    doubled = (max(bx0 - 2 * halo, 0), min(bx1 + 2 * halo, nbx), max(by0 - 2 * halo, 0), min(by1 + 2 * halo, nby))
+    union = lambda a, b: (min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3]))  # noqa: E731
+    if needed is not None:
+        grown = union(covered, (max(needed[0] - 1, 0), min(needed[1] + 1, nbx), max(needed[2] - 1, 0), min(needed[3] + 1, nby)))
+        if grown != covered:
+            return grown, halo
+    return union(covered, doubled), 2 * halo
 
 
 def whole_surface(facts: GlobalFacts, source: PointSource) -> Surface:
@@ -161,9 +186,18 @@ def _triangulate(sites: Sites, facts: GlobalFacts):
     return triangulate_sites(sites, facts.triangulator)
 
 
-def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray, uy: np.ndarray) -> bool:
+def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray,
+              uy: np.ndarray) -> bool | tuple[int, int, int, int] | None:
     """Whether every node of the grid ``ux × uy`` (unit) depends only on global triangles and
-    neighbourhoods (see the module docstring)."""
+    neighbourhoods (see the module docstring).
+
+    Returns True, or what the tile lacks: the half-open rectangle of bins that the failed
+    disks and balls touch, and two bins around a node no tile triangle holds though it is
+    inside the global hull, or around an edge of the tile's hull that is not the global
+    hull's (the sites beyond are missing); None when the tile holds too few sites to say.
+    """
+    width = facts.bins.width
+    wanted: list[tuple[np.ndarray, np.ndarray]] = []  # (centres (m, 2), radii (m,)) to read around
     tri = surf.triangulation
     points, triangles, neighbors = tri.unit_points, tri.triangles, tri.neighbors
     found = np.zeros(len(ux) * len(uy), dtype=bool)
@@ -175,11 +209,13 @@ def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, i
     lost = np.flatnonzero(~found)
     if len(lost):
         gx, gy = np.meshgrid(np.sort(ux), np.sort(uy))
-        if not certify.outside_hull(facts.hull, gx.ravel()[lost], gy.ravel()[lost]).all():
-            return False
+        px, py = gx.ravel()[lost], gy.ravel()[lost]
+        inside = ~certify.outside_hull(facts.hull, px, py)
+        if inside.any():
+            wanted.append((np.column_stack([px[inside], py[inside]]), np.full(int(inside.sum()), 2 * width)))
     used = np.flatnonzero(used)
     if not len(used):
-        return True
+        return _verdict(facts, wanted)
     check = np.zeros(len(triangles), dtype=bool)
     check[used] = True
     edges_to_hull = []
@@ -204,17 +240,73 @@ def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, i
     for t, i in edges_to_hull:
         a = points[triangles[t, (i + 1) % 3]]
         b = points[triangles[t, (i + 2) % 3]]
-        if not certify.hull_edges_global(facts.hull, a, b).all():
-            return False
+        local = ~certify.hull_edges_global(facts.hull, a, b)
+        if local.any():
+            a, b = a[local], b[local]
+            wanted.append(((a + b) / 2, np.sqrt(((b - a) ** 2).sum(axis=1)) / 2 + 2 * width))
     check = np.flatnonzero(check)
     centre, radius = certify.circumdisks(points, triangles[check])
     _clip_to_hull(tri, facts, check, centre, radius)
-    if not certify.disks_known(facts.bins, covered, centre, radius).all():
-        return False
+    known = certify.disks_known(facts.bins, covered, centre, radius)
+    if not known.all():  # huge circumdisks near the hull: only their part inside it can hold sites
+        bad = np.flatnonzero(~known)
+        centre, radius = centre[bad], radius[bad]
+        centre, radius, missed = certify.clip_to_hull(facts.hull, centre, radius)
+        known = missed | certify.disks_known(facts.bins, covered, centre, radius)
     if tri.npoints < nearest + 1:
-        return False
-    distance, _ = cKDTree(points).query(points[vertices], k=nearest + 1)
-    return bool(certify.disks_known(facts.bins, covered, points[vertices], distance[:, nearest]).all())
+        return None
+    # a vertex with enough sites close by, deep inside the rectangle, needs no k-d tree query
+    # (see _crowded_deep); the others are measured
+    ask = vertices[~_crowded_deep(facts.bins, covered, points, vertices, nearest)]
+    ball = np.zeros(0)
+    if len(ask):
+        distance, _ = cKDTree(points).query(points[ask], k=nearest + 1)
+        ball = distance[:, nearest]
+    known_balls = certify.disks_known(facts.bins, covered, points[ask], ball)
+    wanted += [(centre[~known], radius[~known]), (points[ask][~known_balls], ball[~known_balls])]
+    return _verdict(facts, wanted)
+
+
+def _verdict(facts: GlobalFacts, wanted) -> bool | tuple[int, int, int, int] | None:
+    """True when nothing is wanted, else the bins the wanted disks touch (None if unbounded)."""
+    wanted = [(c, r) for c, r in wanted if len(r)]
+    if not wanted:
+        return True
+    centre = np.concatenate([c for c, _ in wanted])
+    radius = np.concatenate([r for _, r in wanted])
+    if not (np.isfinite(radius).all() and np.isfinite(centre).all()):
+        return None
+    return certify.bins_touched(facts.bins, centre, radius)
+
+
+#: a vertex whose 3 × 3 bins hold this many more tile sites than it needs neighbours, with
+#: three bins of the rectangle read on every side, has its ball of neighbours inside (below)
+DEEP_BINS = 3
+
+
+def _crowded_deep(bins, covered, points: np.ndarray, vertices: np.ndarray, nearest: int) -> np.ndarray:
+    """Which vertices have their ball of ``nearest`` neighbours inside the rectangle, by counting.
+
+    A vertex in bin b has every site of the 3 × 3 bins around b within 2√2 bin widths (plus
+    rounding); if those bins hold at least ``nearest + 1`` tile sites (itself and ``nearest``
+    others), its ``nearest``-th neighbour is no farther, and the ball of that radius lies
+    within bins b - 3 … b + 3. When those are all read, the ball is certified without a
+    query: the interior of a tile, which is most of it.
+    """
+    bx0, bx1, by0, by1 = covered
+    w, h = bx1 - bx0, by1 - by0
+    if w < 2 * DEEP_BINS + 1 or h < 2 * DEEP_BINS + 1:
+        return np.zeros(len(vertices), dtype=bool)
+    bx, by = bins.index(points[:, 0], points[:, 1])
+    counts = np.bincount(np.clip(by - by0, 0, h - 1) * w + np.clip(bx - bx0, 0, w - 1), minlength=w * h).reshape(h, w)
+    table = np.zeros((h + 1, w + 1), dtype=np.int64)
+    table[1:, 1:] = counts.cumsum(0).cumsum(1)
+    vx, vy = bx[vertices] - bx0, by[vertices] - by0
+    deep = (vx >= DEEP_BINS) & (vx < w - DEEP_BINS) & (vy >= DEEP_BINS) & (vy < h - DEEP_BINS)
+    x0, x1 = np.clip(vx - 1, 0, w), np.clip(vx + 2, 0, w)
+    y0, y1 = np.clip(vy - 1, 0, h), np.clip(vy + 2, 0, h)
+    near = table[y1, x1] - table[y0, x1] - table[y1, x0] + table[y0, x0]
+    return deep & (near >= nearest + 1)
 
 
 def _clip_to_hull(tri, facts: GlobalFacts, check: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> None:
