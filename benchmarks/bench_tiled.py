@@ -1,23 +1,38 @@
-"""Tiled rasters (``engine.tiled``, ``bezsurf dem``) against the global reconstruct + grid.
+"""Tiled rasters (``bezsurf dem``) against the global reconstruct + grid and GDAL's ``gdal_grid``.
 
-Uniform random terrain, n points on [0, √n]² (one point per unit area), raster with cell 1
-(about n nodes). Each case runs in a fresh interpreter so that its peak resident memory
-(``ru_maxrss``) is its own:
+Uniform random terrain, n points on [0, √n]² (one point per unit area) written once to
+Parquet (and to CSV for GDAL), raster of cell 1 over [0, √n]² (about n nodes). Each case runs
+in a fresh process, so that its peak resident memory (``ru_maxrss``) and CPU time are its own:
 
-* ``global``: ``engine.reconstruct(x, y, z).grid(xs, ys)`` on the same nodes;
-* ``tiled``: ``engine.tiled.grid(...).compute()`` on dask's threaded scheduler (2 threads),
-  checked equal to the global raster when both ran (max relative difference printed);
-* ``tile``: one interior tile's task alone (sites read, halo, time, peak memory above the
-  process after the global facts).
+* ``global``: read the Parquet file, ``engine.reconstruct(x, y, z, triangulator=…)``,
+  ``.grid(xs, ys)`` on the raster's nodes (the same backend as the tiled side);
+* ``dem``: ``bezsurf dem --data points.parquet ... --out dem.npy`` (the command itself: the
+  points are partitioned with dask.dataframe, no process holds them all) on dask's threaded
+  scheduler (one process: its peak is the whole run's);
+* ``dem-cluster``: the same command on a ``distributed.LocalCluster`` of ``--workers``
+  single-threaded worker processes (``--scheduler``): peak memory *per worker*, CPU summed
+  over the workers and the client (cluster start-up, ~3 s, not counted: it is an existing
+  cluster);
+* ``gdal``: ``gdal_grid -a linear`` on the same points (CSV through a VRT) and raster;
+* ``tile``: one interior tile's task alone (sites read, halo, time, CPU, extra peak), for the
+  on-paper estimate.
 
-    python benchmarks/bench_tiled.py --n 1000000 --tile 512 --json tiled.json
+Errors are against the exact terrain at the nodes both rasters define. The load average is
+recorded: on a shared machine wall times move with it, CPU times much less.
+
+    python benchmarks/bench_tiled.py --n 1000000 --triangulator triangle --results
+    python benchmarks/bench_tiled.py --n 10000000 --triangulator triangle --skip global --results
+
+``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -26,119 +41,282 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+WORK = Path(os.environ.get("BEZSURF_BENCH_DIR", "/tmp/bench_tiled"))
+RESULTS = ROOT / "benchmarks" / "RESULTS.md"
+START, END = "<!-- bench_tiled:start -->", "<!-- bench_tiled:end -->"
 
 
-def points(n: int, seed: int = 0):
+def terrain(x, y):
     import numpy as np
 
-    rng = np.random.default_rng(seed)
-    side = float(np.sqrt(n))
-    x, y = rng.random((2, n)) * side
-    return x, y, 50 + 10 * np.sin(x / 37) * np.cos(y / 53) + 0.01 * x, side
+    return 50 + 10 * np.sin(x / 37) * np.cos(y / 53) + 0.01 * x
 
 
-def maxrss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+def side_of(n: int) -> float:
+    return float(n) ** 0.5
 
 
-def case_global(n: int, tile: int, triangulator: str = "qhull") -> dict:
+def nodes(n: int):
     import numpy as np
+
+    side = side_of(n)
+    count = int(np.ceil(side - 1e-9))
+    return (np.arange(count) + 0.5), side - (np.arange(count) + 0.5)
+
+
+def data(n: int, seed: int = 0) -> tuple[Path, Path]:
+    """points_n.parquet (row groups of 10⁶) and points_n.csv (+ .vrt for GDAL), made once."""
+    import numpy as np
+
+    WORK.mkdir(parents=True, exist_ok=True)
+    parquet, csv = WORK / f"points_{n}.parquet", WORK / f"points_{n}.csv"
+    if not parquet.exists() or not csv.exists():
+        import pandas as pd
+
+        rng = np.random.default_rng(seed)
+        x, y = rng.random((2, n)) * side_of(n)
+        frame = pd.DataFrame({"x": x, "y": y, "z": terrain(x, y)})
+        frame.to_parquet(parquet, row_group_size=1_000_000)
+        frame.to_csv(csv, index=False, float_format="%.17g")
+    vrt = csv.with_suffix(".vrt")
+    vrt.write_text(f'<OGRVRTDataSource><OGRVRTLayer name="{csv.stem}"><SrcDataSource>{csv}</SrcDataSource>'
+                   f'<SrcLayer>{csv.stem}</SrcLayer><GeometryType>wkbPoint</GeometryType>'
+                   '<GeometryField encoding="PointFromColumns" x="x" y="y" z="z"/></OGRVRTLayer></OGRVRTDataSource>')
+    return parquet, csv
+
+
+def usage() -> dict:
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return {"peak_mib": me.ru_maxrss / 1024, "cpu_s": me.ru_utime + me.ru_stime}
+
+
+def error_against_exact(values, n: int) -> float:
+    import numpy as np
+
+    xs, ys = nodes(n)
+    exact = terrain(xs[None, :], ys[:, None])
+    inside = np.isfinite(values)
+    return float(np.max(np.abs(values[inside] - exact[inside])))
+
+
+# ------------------------------------------------------------------ cases (run in children)
+
+
+def case_global(n: int, triangulator: str, workers: int) -> dict:
+    import numpy as np
+    import pandas as pd
 
     import engine
 
-    x, y, z, side = points(n)
-    base = maxrss_mib()
+    parquet, _ = data(n)
     t0 = time.perf_counter()
+    frame = pd.read_parquet(parquet)
+    x, y, z = (frame[c].to_numpy() for c in "xyz")
     surf = engine.reconstruct(x, y, z, triangulator=triangulator)
     t1 = time.perf_counter()
-    xs = 0 + (np.arange(int(np.ceil(side))) + 0.5)
-    ys = side - (np.arange(int(np.ceil(side))) + 0.5)
-    values = surf.grid(xs, ys)
+    values = surf.grid(*nodes(n))
     t2 = time.perf_counter()
-    np.save(f"/tmp/bench_tiled_global_{n}_{triangulator}.npy", values)
-    return {"build_s": t1 - t0, "grid_s": t2 - t1, "wall_s": t2 - t0, "peak_mib": maxrss_mib(), "data_mib": base}
+    np.save(WORK / f"global_{n}_{triangulator}.npy", values)
+    return {"build_s": t1 - t0, "grid_s": t2 - t1, "wall_s": t2 - t0, **usage(),
+            "max_error": error_against_exact(values, n)}
 
 
-def case_tiled(n: int, tile: int, triangulator: str = "qhull", workers: int = 2) -> dict:
-    import dask
+def _dem_argv(n: int, triangulator: str, out: Path, tile: int) -> list[str]:
+    parquet, _ = data(n)
+    side = side_of(n)
+    return ["dem", "--data", str(parquet), "--cell", "1", "--bounds", f"0,0,{side!r},{side!r}", "--tile", str(tile),
+            "--triangulator", triangulator, "--out", str(out), "--scratch", str(WORK), "--quiet"]
+
+
+def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: str | None = None) -> dict:
     import numpy as np
 
-    import engine.tiled as tiled
+    import engine.tiled
+    from tui.cli.main import main
 
-    x, y, z, side = points(n)
-    base = maxrss_mib()
+    out = WORK / f"dem_{n}_{triangulator}.npy"
+    argv = _dem_argv(n, triangulator, out, tile or engine.tiled.DEFAULT_TILE)
+    argv += ["--scheduler", scheduler] if scheduler else ["--workers", str(workers)]
     t0 = time.perf_counter()
-    prepared = tiled.prepare((x, y, z), cell=1.0, bounds=(0, 0, side, side), tile=tile, triangulator=triangulator)
-    t1 = time.perf_counter()
-    dem = tiled.as_dataarray(prepared)
-    with dask.config.set(scheduler="threads", num_workers=workers):
-        values = dem.data.compute()
-    t2 = time.perf_counter()
-    out = {"prepare_s": t1 - t0, "tiles_s": t2 - t1, "wall_s": t2 - t0, "peak_mib": maxrss_mib(),
-           "data_mib": base, "tiles": prepared.tiles, "shape": list(values.shape)}
-    reference = Path(f"/tmp/bench_tiled_global_{n}_{triangulator}.npy")
+    code = main(argv)
+    wall = time.perf_counter() - t0
+    if code:
+        raise SystemExit(f"bezsurf dem failed ({code})")
+    values = np.load(out)
+    result = {"wall_s": wall, **usage(), "max_error": error_against_exact(values, n)}
+    reference = WORK / f"global_{n}_{triangulator}.npy"
     if reference.exists():
         ref = np.load(reference)
-        if ref.shape == values.shape:
-            inside = ~np.isnan(ref)
-            out["same_nan"] = bool(np.array_equal(np.isnan(ref), np.isnan(values)))
-            out["max_rel_diff"] = float(np.max(np.abs(values[inside] - ref[inside]) / np.abs(ref[inside])))
-    return out
+        inside = np.isfinite(ref)
+        result["same_nan"] = bool(np.array_equal(inside, np.isfinite(values)))
+        result["max_rel_diff"] = float(np.max(np.abs(values[inside] - ref[inside]) / np.abs(ref[inside])))
+    return result
 
 
-def case_tile(n: int, tile: int, triangulator: str = "qhull") -> dict:
+def case_dem_cluster(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=50) as cluster, Client(cluster) as client:
+        result = case_dem(n, triangulator, workers, tile, scheduler=cluster.scheduler_address)
+        peaks = client.run(usage)
+    result["client_peak_mib"], result["client_cpu_s"] = result.pop("peak_mib"), result.pop("cpu_s")
+    result["worker_peak_mib"] = max(p["peak_mib"] for p in peaks.values())
+    result["cpu_s"] = result["client_cpu_s"] + sum(p["cpu_s"] for p in peaks.values())
+    result["peak_mib"] = result["worker_peak_mib"]
+    return result
+
+
+def case_tile(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    import numpy as np
+    import pandas as pd
+
     import engine.tiled as tiled
     from engine.tiled.tile import tile_values
 
-    x, y, z, side = points(n)
-    prepared = tiled.prepare((x, y, z), cell=1.0, bounds=(0, 0, side, side), tile=tile, triangulator=triangulator)
+    parquet, _ = data(n)
+    frame = pd.read_parquet(parquet)
+    side = side_of(n)
+    prepared = tiled.prepare(tuple(frame[c].to_numpy() for c in "xyz"), cell=1.0, bounds=(0, 0, side, side),
+                             tile=tile or tiled.DEFAULT_TILE, triangulator=triangulator)
     rows, cols = prepared.layout.chunks()
     r, c = len(rows) // 2, len(cols) // 2
-    del x, y, z
-    base = maxrss_mib()
+    del frame
+    before = usage()
     stats: dict = {}
     t0 = time.perf_counter()
     tile_values(prepared.facts, prepared.layout, prepared.source, r, c, stats)
     elapsed = time.perf_counter() - t0
-    return {"tile_s": elapsed, "nodes": rows[r] * cols[c], "extra_peak_mib": maxrss_mib() - base, **stats}
+    after = usage()
+    return {"tile_s": elapsed, "tile_cpu_s": after["cpu_s"] - before["cpu_s"], "nodes": int(rows[r] * cols[c]),
+            "extra_peak_mib": after["peak_mib"] - before["peak_mib"], **stats}
 
 
-CASES = {"global": case_global, "tiled": case_tiled, "tile": case_tile}
+def case_gdal(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    import numpy as np
+    import rasterio
+
+    _, csv = data(n)
+    xs, _ = nodes(n)
+    out = WORK / f"gdal_{n}.tif"
+    count = len(xs)
+    argv = ["gdal_grid", "-q", "-a", "linear:nodata=nan", "-txe", "0", repr(float(count)), "-tye", repr(side_of(n)),
+            repr(side_of(n) - count), "-outsize", str(count), str(count), "-of", "GTiff", "-ot", "Float64",
+            "-zfield", "z", "-l", csv.stem, str(csv.with_suffix(".vrt")), str(out)]
+    t0 = time.perf_counter()
+    child = subprocess.Popen(argv)
+    _, status, rusage = os.wait4(child.pid, 0)
+    wall = time.perf_counter() - t0
+    if status:
+        raise SystemExit(f"gdal_grid failed: {' '.join(argv)}")
+    with rasterio.open(out) as raster:
+        values = raster.read(1)
+    return {"wall_s": wall, "peak_mib": rusage.ru_maxrss / 1024, "cpu_s": rusage.ru_utime + rusage.ru_stime,
+            "max_error": error_against_exact(np.where(np.isfinite(values), values, np.nan), n)}
 
 
-def run_child(name: str, n: int, tile: int, triangulator: str) -> dict:
-    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(ROOT / 'benchmarks')!r}); "
-            f"import json, bench_tiled as b; print(json.dumps(b.CASES[{name!r}]({n}, {tile}, {triangulator!r})))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+CASES = {"global": case_global, "dem": case_dem, "dem-cluster": case_dem_cluster, "gdal": case_gdal, "tile": case_tile}
+
+
+def run_child(name: str, n: int, triangulator: str, workers: int, tile: int) -> dict:
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(ROOT / 'benchmarks')!r})\n"
+            "if __name__ == '__main__':\n"
+            f"    import json, bench_tiled as b; print(json.dumps(b.CASES[{name!r}]({n}, {triangulator!r}, {workers}, {tile})))\n")
+    load = os.getloadavg()[0]
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
     if done.returncode:
-        raise SystemExit(f"{name} n={n}: failed\n{done.stderr}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+        raise SystemExit(f"{name} n={n}: failed\n{done.stderr[-3000:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result["load"] = [round(load, 1), round(os.getloadavg()[0], 1)]
+    return result
+
+
+# ------------------------------------------------------------------ the RESULTS.md table
+
+
+def table(rows: list[dict]) -> str:
+    def get(row, case, key, fmt="{:.1f}"):
+        value = row.get(case, {}).get(key)
+        return "–" if value is None else fmt.format(value)
+
+    lines = ["| n | case | wall s | CPU s | peak MiB (per worker) | wall / global | peak / global | "
+             "max error (exact terrain) | max rel. diff to global | load avg (start, end) |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for row in rows:
+        g = row.get("global", {})
+        for case in ("global", "dem", "dem-cluster", "gdal"):
+            if case not in row:
+                continue
+            r = row[case]
+            ratio = lambda key: ("–" if not g or case == "global" else f"{r[key] / g[key]:.2f}")  # noqa: E731
+            label = {"global": "global reconstruct + grid", "dem": f"dem, threads ({row['workers']})",
+                     "dem-cluster": f"dem, LocalCluster {row['workers']} × 1", "gdal": "gdal_grid -a linear"}[case]
+            lines.append(f"| {row['n']:.0e} | {label} | {get(row, case, 'wall_s')} | {get(row, case, 'cpu_s')} | "
+                         f"{get(row, case, 'peak_mib', '{:.0f}')} | {ratio('wall_s')} | {ratio('peak_mib')} | "
+                         f"{get(row, case, 'max_error', '{:.1e}')} | {get(row, case, 'max_rel_diff', '{:.1e}')} | "
+                         f"{r['load'][0]}, {r['load'][1]} |")
+    by_n = {row["n"]: row for row in rows}
+    small, large = min(by_n, default=None), max(by_n, default=None)
+    if small is not None and large != small:
+        for case in ("dem", "dem-cluster", "gdal"):
+            if case in by_n[small] and case in by_n[large]:
+                a, b = by_n[small][case], by_n[large][case]
+                lines.append(f"\n{case}: {large / small:.0f} × the points cost {b['wall_s'] / a['wall_s']:.1f} × the wall "
+                             f"time and {b['cpu_s'] / a['cpu_s']:.1f} × the CPU (goal ×10 ± 25 %); peak per worker "
+                             f"{a['peak_mib']:.0f} → {b['peak_mib']:.0f} MiB.")
+    tiles = [row for row in rows if "tile" in row]
+    if tiles:
+        lines.append("\nOne interior tile's task alone (after the global facts):\n")
+        lines.append("| n | tile nodes | sites read | halo (bins) | attempts | wall s | CPU s | extra peak MiB |")
+        lines.append("|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for row in tiles:
+            t = row["tile"]
+            lines.append(f"| {row['n']:.0e} | {t['nodes']} | {t['sites']} | {t['halo']} | {t['attempts']} | "
+                         f"{t['tile_s']:.2f} | {t['tile_cpu_s']:.2f} | {t['extra_peak_mib']:.0f} |")
+    return "\n".join(lines)
+
+
+def write_results(rows: list[dict], command: str) -> None:
+    text = RESULTS.read_text()
+    body = (f"{START}\n`{command}` ({time.strftime('%Y-%m-%d %H:%M', time.gmtime())} UTC, "
+            f"{os.cpu_count()} cores, triangulator {rows[0]['triangulator']} on every side)\n\n{table(rows)}\n{END}")
+    if START in text and END in text:
+        head, rest = text.split(START, 1)
+        text = head + body + rest.split(END, 1)[1]
+    else:
+        text = text.replace("## Tiled rasters on Dask\n", f"## Tiled rasters on Dask\n\n{body}\n", 1)
+    RESULTS.write_text(text)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[1_000_000])
-    parser.add_argument("--tile", type=int, default=512)
-    parser.add_argument("--triangulator", default="qhull", choices=("qhull", "triangle"),
-                        help="the same backend on both sides")
-    parser.add_argument("--skip-global", action="store_true", help="only the tiled cases (e.g. at 10^7)")
-    parser.add_argument("--json", type=Path)
+    parser.add_argument("--triangulator", default="triangle", choices=("qhull", "triangle"),
+                        help="the same backend on both sides [triangle]")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--tile", type=int, default=0, help="nodes along a tile's side [engine.tiled.DEFAULT_TILE]")
+    parser.add_argument("--skip", nargs="*", default=[], choices=sorted(CASES), help="cases to leave out")
+    parser.add_argument("--json", type=Path, help="write the measurements here too")
+    parser.add_argument("--results", action="store_true", help="rewrite the table in benchmarks/RESULTS.md")
     args = parser.parse_args()
-    results = []
+    rows = []
     for n in args.n:
-        row = {"n": n, "tile": args.tile, "triangulator": args.triangulator}
-        for name in ("global", "tiled", "tile"):
-            if name == "global" and args.skip_global:
+        data(n)
+        for stale in WORK.glob(f"global_{n}_*.npy"):
+            stale.unlink()
+        row = {"n": n, "triangulator": args.triangulator, "workers": args.workers}
+        for name in ("global", "dem", "dem-cluster", "gdal", "tile"):
+            if name in args.skip or (name == "gdal" and shutil.which("gdal_grid") is None):
                 continue
-            row[name] = run_child(name, n, args.tile, args.triangulator)
+            row[name] = run_child(name, n, args.triangulator, args.workers, args.tile)
             print(n, name, json.dumps(row[name]), flush=True)
-        if "global" in row:
-            row["wall_ratio"] = row["tiled"]["wall_s"] / row["global"]["wall_s"]
-            row["peak_ratio"] = row["tiled"]["peak_mib"] / row["global"]["peak_mib"]
-            print(n, "ratios", f"wall {row['wall_ratio']:.2f}", f"peak {row['peak_ratio']:.2f}", flush=True)
-        results.append(row)
+        rows.append(row)
     if args.json:
-        args.json.write_text(json.dumps(results, indent=1))
+        args.json.write_text(json.dumps(rows, indent=1))
+    print(table(rows))
+    if args.results:
+        write_results(rows, "python benchmarks/bench_tiled.py " + " ".join(sys.argv[1:]))
 
 
 if __name__ == "__main__":
