@@ -13,7 +13,9 @@ in a fresh process, so that its peak resident memory (``ru_maxrss``) and CPU tim
   single-threaded worker processes (``--scheduler``): peak memory *per worker*, CPU summed
   over the workers and the client (cluster start-up, ~3 s, not counted: it is an existing
   cluster);
-* ``gdal``: ``gdal_grid -a linear`` on the same points (CSV through a VRT) and raster;
+* ``gdal``: ``gdal_grid -a linear:radius=0`` on the same points (CSV through a VRT) and raster
+  (radius 0: nodata outside the triangulation, as bezsurf; the default -1 fills those nodes
+  with the nearest point's value);
 * ``tile``: one interior tile's task alone (sites read, halo, time, CPU, extra peak), for the
   on-paper estimate.
 
@@ -102,7 +104,7 @@ def error_against_exact(values, n: int) -> float:
 # ------------------------------------------------------------------ cases (run in children)
 
 
-def case_global(n: int, triangulator: str, workers: int) -> dict:
+def case_global(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     import numpy as np
     import pandas as pd
 
@@ -200,7 +202,7 @@ def case_gdal(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     xs, _ = nodes(n)
     out = WORK / f"gdal_{n}.tif"
     count = len(xs)
-    argv = ["gdal_grid", "-q", "-a", "linear:nodata=nan", "-txe", "0", repr(float(count)), "-tye", repr(side_of(n)),
+    argv = ["gdal_grid", "-q", "-a", "linear:radius=0:nodata=nan", "-txe", "0", repr(float(count)), "-tye", repr(side_of(n)),
             repr(side_of(n) - count), "-outsize", str(count), str(count), "-of", "GTiff", "-ot", "Float64",
             "-zfield", "z", "-l", csv.stem, str(csv.with_suffix(".vrt")), str(out)]
     t0 = time.perf_counter()
