@@ -33,6 +33,8 @@ ABSOLUTE_MARGIN = 1e-12
 OUTSIDE_MARGIN = 1e-9
 #: disks left for the exact bin-by-bin test, at most; more and the tile simply widens its halo
 EXACT_TESTS = 2000
+#: times a disk is cut down by the hull's edge lines (clip_to_hull)
+CLIP_ROUNDS = 4
 
 
 def circumdisks(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -175,17 +177,20 @@ def clip_to_hull(hull: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> tu
     r = radius * (1 + RADIUS_MARGIN) + ABSOLUTE_MARGIN
     new_centre, new_radius = centre.copy(), r.copy()
     missed = np.zeros(len(r), dtype=bool)
-    for start in range(0, len(r), 1 << 12):
-        rows = slice(start, start + (1 << 12))
-        c = centre[rows]
-        beyond = (c[:, None, 0] - a[None, :, 0]) * normal[None, :, 0] + (c[:, None, 1] - a[None, :, 1]) * normal[None, :, 1]
-        j = beyond.argmax(axis=1)
-        far = beyond[np.arange(len(j)), j] - ABSOLUTE_MARGIN
-        out = far > 0
-        missed[rows] = out & (far >= r[rows])
-        cut = out & ~missed[rows]
-        foot = c - far[:, None] * normal[j]
-        chord = np.sqrt(np.maximum(r[rows] ** 2 - far ** 2, 0.0))
-        new_centre[rows] = np.where(cut[:, None], foot, c)
-        new_radius[rows] = np.where(cut, chord, r[rows])
+    # the new disk holds disk ∩ hull too, so it can be cut again, by another line (near a
+    # corner of the hull one line leaves a huge chord; the next one cuts it down)
+    for _ in range(CLIP_ROUNDS):
+        for start in range(0, len(r), 1 << 12):
+            rows = slice(start, start + (1 << 12))
+            c, rr = new_centre[rows], new_radius[rows]
+            beyond = (c[:, None, 0] - a[None, :, 0]) * normal[None, :, 0] + (c[:, None, 1] - a[None, :, 1]) * normal[None, :, 1]
+            j = beyond.argmax(axis=1)
+            far = beyond[np.arange(len(j)), j] - ABSOLUTE_MARGIN
+            out = far > 0
+            missed[rows] |= out & (far >= rr)
+            cut = out & ~missed[rows]
+            foot = c - far[:, None] * normal[j]
+            chord = np.sqrt(np.maximum(rr ** 2 - far ** 2, 0.0)) * (1 + RADIUS_MARGIN) + ABSOLUTE_MARGIN
+            new_centre[rows] = np.where(cut[:, None], foot, c)
+            new_radius[rows] = np.where(cut, chord, rr)
     return new_centre, new_radius, missed
