@@ -66,20 +66,20 @@ def nodes(n: int):
     return (np.arange(count) + 0.5), side - (np.arange(count) + 0.5)
 
 
-def data(n: int, seed: int = 0) -> tuple[Path, Path]:
-    """points_n.parquet (row groups of 10⁶) and points_n.csv (+ .vrt for GDAL), made once."""
+def data(n: int, seed: int = 0, text: bool = False) -> tuple[Path, Path]:
+    """points_n.parquet (row groups of 10⁶) and, with ``text``, points_n.csv (+ .vrt for
+    GDAL), made once."""
     import numpy as np
+    import pandas as pd
 
     WORK.mkdir(parents=True, exist_ok=True)
     parquet, csv = WORK / f"points_{n}.parquet", WORK / f"points_{n}.csv"
-    if not parquet.exists() or not csv.exists():
-        import pandas as pd
-
+    if not parquet.exists():
         rng = np.random.default_rng(seed)
         x, y = rng.random((2, n)) * side_of(n)
-        frame = pd.DataFrame({"x": x, "y": y, "z": terrain(x, y)})
-        frame.to_parquet(parquet, row_group_size=1_000_000)
-        frame.to_csv(csv, index=False, float_format="%.17g")
+        pd.DataFrame({"x": x, "y": y, "z": terrain(x, y)}).to_parquet(parquet, row_group_size=1_000_000)
+    if text and not csv.exists():
+        pd.read_parquet(parquet).to_csv(csv, index=False, float_format="%.17g")
     vrt = csv.with_suffix(".vrt")
     vrt.write_text(f'<OGRVRTDataSource><OGRVRTLayer name="{csv.stem}"><SrcDataSource>{csv}</SrcDataSource>'
                    f'<SrcLayer>{csv.stem}</SrcLayer><GeometryType>wkbPoint</GeometryType>'
@@ -92,13 +92,15 @@ def usage() -> dict:
     return {"peak_mib": me.ru_maxrss / 1024, "cpu_s": me.ru_utime + me.ru_stime}
 
 
-def error_against_exact(values, n: int) -> float:
+def error_against_exact(values, n: int) -> dict:
+    """Max |error| over the nodes the raster defines, and over those 2 cells or more from the
+    raster's edge (the hull runs along it: the boundary rows are where sliver triangles are)."""
     import numpy as np
 
     xs, ys = nodes(n)
-    exact = terrain(xs[None, :], ys[:, None])
-    inside = np.isfinite(values)
-    return float(np.max(np.abs(values[inside] - exact[inside])))
+    error = np.abs(values - terrain(xs[None, :], ys[:, None]))
+    inner = error[2:-2, 2:-2]
+    return {"max_error": float(np.nanmax(error)), "max_error_interior": float(np.nanmax(inner))}
 
 
 # ------------------------------------------------------------------ cases (run in children)
@@ -120,7 +122,7 @@ def case_global(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     t2 = time.perf_counter()
     np.save(WORK / f"global_{n}_{triangulator}.npy", values)
     return {"build_s": t1 - t0, "grid_s": t2 - t1, "wall_s": t2 - t0, **usage(),
-            "max_error": error_against_exact(values, n)}
+            **error_against_exact(values, n)}
 
 
 def _dem_argv(n: int, triangulator: str, out: Path, tile: int) -> list[str]:
@@ -145,7 +147,7 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
     if code:
         raise SystemExit(f"bezsurf dem failed ({code})")
     values = np.load(out)
-    result = {"wall_s": wall, **usage(), "max_error": error_against_exact(values, n)}
+    result = {"wall_s": wall, **usage(), **error_against_exact(values, n)}
     reference = WORK / f"global_{n}_{triangulator}.npy"
     if reference.exists():
         ref = np.load(reference)
@@ -198,7 +200,7 @@ def case_gdal(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     import numpy as np
     import rasterio
 
-    _, csv = data(n)
+    _, csv = data(n, text=True)
     xs, _ = nodes(n)
     out = WORK / f"gdal_{n}.tif"
     count = len(xs)
@@ -214,7 +216,7 @@ def case_gdal(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     with rasterio.open(out) as raster:
         values = raster.read(1)
     return {"wall_s": wall, "peak_mib": rusage.ru_maxrss / 1024, "cpu_s": rusage.ru_utime + rusage.ru_stime,
-            "max_error": error_against_exact(np.where(np.isfinite(values), values, np.nan), n)}
+            **error_against_exact(np.where(np.isfinite(values), values, np.nan), n)}
 
 
 CASES = {"global": case_global, "dem": case_dem, "dem-cluster": case_dem_cluster, "gdal": case_gdal, "tile": case_tile}
@@ -243,8 +245,8 @@ def table(rows: list[dict]) -> str:
         return "–" if value is None else fmt.format(value)
 
     lines = ["| n | case | wall s | CPU s | peak MiB (per worker) | wall / global | peak / global | "
-             "max error (exact terrain) | max rel. diff to global | load avg (start, end) |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "max error (exact terrain) | same, 2 cells from the edge | max rel. diff to global | load avg (start, end) |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for row in rows:
         g = row.get("global", {})
         for case in ("global", "dem", "dem-cluster", "gdal"):
@@ -256,7 +258,8 @@ def table(rows: list[dict]) -> str:
                      "dem-cluster": f"dem, LocalCluster {row['workers']} × 1", "gdal": "gdal_grid -a linear"}[case]
             lines.append(f"| {row['n']:.0e} | {label} | {get(row, case, 'wall_s')} | {get(row, case, 'cpu_s')} | "
                          f"{get(row, case, 'peak_mib', '{:.0f}')} | {ratio('wall_s')} | {ratio('peak_mib')} | "
-                         f"{get(row, case, 'max_error', '{:.1e}')} | {get(row, case, 'max_rel_diff', '{:.1e}')} | "
+                         f"{get(row, case, 'max_error', '{:.1e}')} | {get(row, case, 'max_error_interior', '{:.1e}')} | "
+                         f"{get(row, case, 'max_rel_diff', '{:.1e}')} | "
                          f"{r['load'][0]}, {r['load'][1]} |")
     by_n = {row["n"]: row for row in rows}
     small, large = min(by_n, default=None), max(by_n, default=None)
