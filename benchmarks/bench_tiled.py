@@ -74,12 +74,17 @@ def data(n: int, seed: int = 0, text: bool = False) -> tuple[Path, Path]:
 
     WORK.mkdir(parents=True, exist_ok=True)
     parquet, csv = WORK / f"points_{n}.parquet", WORK / f"points_{n}.csv"
+    # written beside and renamed: an interrupted run must not leave a short file for the next
     if not parquet.exists():
         rng = np.random.default_rng(seed)
         x, y = rng.random((2, n)) * side_of(n)
-        pd.DataFrame({"x": x, "y": y, "z": terrain(x, y)}).to_parquet(parquet, row_group_size=1_000_000)
+        partial = parquet.with_suffix(".partial")
+        pd.DataFrame({"x": x, "y": y, "z": terrain(x, y)}).to_parquet(partial, row_group_size=1_000_000)
+        partial.replace(parquet)
     if text and not csv.exists():
-        pd.read_parquet(parquet).to_csv(csv, index=False, float_format="%.17g")
+        partial = csv.with_suffix(".partial")
+        pd.read_parquet(parquet).to_csv(partial, index=False, float_format="%.17g")
+        partial.replace(csv)
     vrt = csv.with_suffix(".vrt")
     vrt.write_text(f'<OGRVRTDataSource><OGRVRTLayer name="{csv.stem}"><SrcDataSource>{csv}</SrcDataSource>'
                    f'<SrcLayer>{csv.stem}</SrcLayer><GeometryType>wkbPoint</GeometryType>'

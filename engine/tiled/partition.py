@@ -76,7 +76,10 @@ def read_table(paths: Sequence[str], columns=None, drop_nan: bool = False, block
         except Exception as exc:  # pyarrow's ArrowInvalid and friends: not a Parquet file
             raise DataFileError(paths[0], f"not a readable Parquet file ({_first_line(exc)})") from None
         use = column_choice.resolve(paths[0], columns, names, len(names))
-        frame = dd.read_parquet(paths, columns=[names[i] for i in use])
+        # row groups gathered into partitions of at most ``blocksize`` (dask's default, 256 MiB,
+        # would make one partition of a 10⁷-point file)
+        frame = dd.read_parquet(paths, columns=[names[i] for i in use], split_row_groups="adaptive",
+                                blocksize=blocksize)
         frame = frame.rename(columns=dict(zip([names[i] for i in use], "xyz")))
         return frame.astype("float64")
     from engine.io.text import sniff
