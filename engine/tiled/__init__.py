@@ -26,9 +26,10 @@ from engine.tiled.partition import BlockSource, TableSource, is_table
 from engine.tiled.sources import ArraySource, FileSource, expand_paths, file_source
 from engine.tiled.tile import NEAREST, SCHEME_READS_NEIGHBOURS, grid_block, tile_values, whole_surface
 
-#: nodes along a side of a tile by default: 256² nodes, about as many sites plus a 20 % halo;
-#: measured at 10⁶ points on 2 cores (benchmarks/RESULTS.md, Triangle both sides): 0.89 × the
-#: global wall time and 0.53 × its peak memory, where 512² tiles (4 tasks) took 1.59 × and 1.01 ×
+#: nodes along a side of a tile by default: 256² nodes, about as many sites plus a 20 % halo,
+#: ~1.1 CPU s and ~55 MiB a tile; measured at 10⁶ points on 2 cores (benchmarks/RESULTS.md,
+#: Triangle both sides): 0.76 × the global wall time and 0.54 × its peak memory, where 512²
+#: tiles (4 tasks) took 1.59 × and 1.01 × (two tiles at a time, and the last two alone)
 DEFAULT_TILE = 256
 
 __all__ = ["DEFAULT_TILE", "ArraySource", "BlockSource", "FileSource", "TableSource", "Prepared", "as_dataarray", "grid", "prepare"]

@@ -12,9 +12,10 @@ depend on is certified global (:mod:`engine.tiled.certify`):
   three rings, and the ball of its fall-back plane fit;
 * NaN for the nodes no tile triangle holds (they must lie outside the global hull).
 
-When a certificate fails the halo doubles and the tile is rebuilt; a halo that reaches the
-whole bin grid reads every site, and is then the global computation itself, so every tile
-ends, exact, without any global tolerance.
+When a certificate fails, the tile reads the bins the failed disks touch too (or, when a
+failure names no region, doubles its halo) and is rebuilt; the rectangle grows strictly, and
+one that reaches the whole bin grid reads every site, which is the global computation itself,
+so every tile ends, exact, without any global tolerance.
 """
 
 from __future__ import annotations
