@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 from textual.widgets import Button, Select
@@ -11,7 +13,7 @@ from tui import BezsurfApp
 from tui.render.camera import Camera
 from tui.render.views import auto_grid
 from tui.widgets.controls import GRID_FIT, trimesh_id
-from tui.widgets.plot_pane import TITLE_MARGIN, fit_title
+from tui.widgets.plot_pane import BUSY_AFTER, TITLE_MARGIN, fit_title
 
 from tui_helpers import Notes, ready, settle, shown
 
@@ -440,7 +442,7 @@ async def test_theme_change_redraws_for_a_light_background():
         assert not app.axis1.drawn.dark and not app.axis2.drawn.dark
 
 
-async def test_a_drawing_failure_is_a_notification_not_a_crash(monkeypatch):
+async def test_a_drawing_failure_is_a_notification_not_a_crash_and_a_slow_one_says_drawing(monkeypatch):
     import tui.render.draw as draw
 
     app = make_app()
@@ -461,6 +463,21 @@ async def test_a_drawing_failure_is_a_notification_not_a_crash(monkeypatch):
         await pilot.press("c")
         await settle(pilot)
         assert shown(app.axis2, "contour")
+        # a drawing slower than BUSY_AFTER says so in the border until its picture is up
+        release, real = threading.Event(), draw.draw_scene
+
+        def slow(*args, **kwargs):
+            release.wait(10)
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(draw, "draw_scene", slow)
+        await pilot.press("s")
+        await pilot.pause(2 * BUSY_AFTER)
+        assert app.axis2.border_subtitle == "drawing…" and app.axis2_view == "surf"
+        assert app.axis2.view == "contour"  # the old picture stays until the new one is drawn
+        release.set()
+        await settle(pilot)
+        assert shown(app.axis2, "surf") and app.axis2.border_subtitle == ""
 
 
 async def test_unknown_start_up_settings_fall_back_to_the_default_with_a_notification():

@@ -23,6 +23,10 @@ from tui.render.camera import Camera
 from tui.render.scene import Scene, empty_scene
 
 
+#: a drawing that takes longer than this (seconds) says so in the border; a quicker one
+#: changes the picture without flashing "drawing…" (and without an extra repaint)
+BUSY_AFTER = 0.25
+
 #: the border's corners and the blanks around a title take this many of a pane's columns
 #: (Textual's ``render_border_label``)
 TITLE_MARGIN = 6
@@ -156,6 +160,7 @@ class PlotPane(Static, can_focus=True):
         self.shown_meta: Any = None
         self._scene_key: Any = None
         self._generation = 0
+        self._busy_timer: Any = None  # says "drawing…" once BUSY_AFTER has passed
 
     # -- public API (UI thread) --------------------------------------------------------------
     @property
@@ -166,11 +171,13 @@ class PlotPane(Static, can_focus=True):
     def show(self, request: ViewRequest) -> None:
         """Build (if not cached) and draw the view of ``request``."""
         self._request = request
-        self.border_subtitle = "drawing…"
         self.redraw()
+        self._stop_busy()
+        self._busy_timer = self.set_timer(BUSY_AFTER, self._say_busy)
 
     def clear(self, message: str = "") -> None:
         """Empty the axis (MATLAB's ``cla``)."""
+        self._stop_busy()
         self._request = None
         self._scene_key = None
         self.shown_meta = None
@@ -241,12 +248,22 @@ class PlotPane(Static, can_focus=True):
             return
         if drawn.scene.view != "empty":
             self._set_title(drawn.title)
+        self._stop_busy()
         self.border_subtitle = drawn.note
         self._update_tooltip()
         self.drawn = drawn
         # the pane's size comes from the layout (1fr), never from its picture: no relayout
         self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"), layout=False)
         self.post_message(self.Drew(self, drawn))
+
+    def _say_busy(self) -> None:
+        self._busy_timer = None
+        self.border_subtitle = "drawing…"
+
+    def _stop_busy(self) -> None:
+        if self._busy_timer is not None:
+            self._busy_timer.stop()
+            self._busy_timer = None
 
     def _set_title(self, title: str) -> None:
         """Show ``title`` in the border as far as it fits the pane's width, all of it in the tooltip."""
@@ -261,5 +278,6 @@ class PlotPane(Static, can_focus=True):
     def _failed(self, generation: int, request: ViewRequest | None, error: BaseException) -> None:
         if request is not None and request is self._request:
             self._request = None
+        self._stop_busy()
         self.border_subtitle = ""
         self.post_message(self.Failed(self, request.view if request is not None else self.scene.view, error))
