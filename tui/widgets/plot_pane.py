@@ -161,6 +161,7 @@ class PlotPane(Static, can_focus=True):
         self._scene_key: Any = None
         self._generation = 0
         self._busy_timer: Any = None  # says "drawing…" once BUSY_AFTER has passed
+        self._busy = False  # a requested view is not drawn yet
 
     # -- public API (UI thread) --------------------------------------------------------------
     @property
@@ -173,6 +174,7 @@ class PlotPane(Static, can_focus=True):
         self._request = request
         self.redraw()
         self._stop_busy()
+        self._busy = True
         self._busy_timer = self.set_timer(BUSY_AFTER, self._say_busy)
 
     def clear(self, message: str = "") -> None:
@@ -257,10 +259,13 @@ class PlotPane(Static, can_focus=True):
         self.post_message(self.Drew(self, drawn))
 
     def _say_busy(self) -> None:
+        # the timer's callback waits in the pane's queue: the picture may have come first
         self._busy_timer = None
-        self.border_subtitle = "drawing…"
+        if self._busy:
+            self.border_subtitle = "drawing…"
 
     def _stop_busy(self) -> None:
+        self._busy = False
         if self._busy_timer is not None:
             self._busy_timer.stop()
             self._busy_timer = None
