@@ -72,7 +72,9 @@ async def test_startup_draws_triplot_and_surf_reports_the_build_and_offers_every
         assert "[t]" in str(app.query_one("#triplot", Button).label)
 
 
-@pytest.mark.parametrize("data", ["halton:100", "uniform:500"])
+# listed in the menu or not; above the default's global multiquadric (300 sites), whose fit on
+# 100 sites costs seconds of CPU and says nothing about which data set was built
+@pytest.mark.parametrize("data", ["halton:1000", "uniform:500"])
 async def test_the_data_set_given_at_startup_is_the_one_built(data):
     """``bezsurf tui --data …``: the data menu's initial table1 must not override it (listed
     choice or not)."""
@@ -187,10 +189,10 @@ async def test_changing_the_function_estimator_scheme_and_data_rebuilds():
         await settle(pilot)
         assert app.built.surface.scheme == "clough-tocher"
         assert "lsq + clough-tocher" in app.status.text
-        app.query_one("#data", Select).value = "halton:100"
+        app.query_one("#data", Select).value = "halton:1000"
         await settle(pilot)
-        assert app.built.data.spec == "halton:100"
-        assert "100 sites" in app.status.text and app.axis1.scene.info["sites"] == 100
+        assert app.built.data.spec == "halton:1000"
+        assert "1000 sites" in app.status.text and app.axis1.scene.info["sites"] == 1000
 
 
 async def test_grid_select_changes_the_surface_views_only():

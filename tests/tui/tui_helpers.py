@@ -13,7 +13,7 @@ import asyncio
 
 from textual.worker import WorkerCancelled, WorkerState
 
-TIMEOUT = 15.0
+TIMEOUT = 60.0  # a hang guard only: at a load of 15 on 2 cores a build of 3 s of CPU took 20 s
 #: the app's own worker groups (loading, building, drawing); Textual's widgets run their own
 #: long-lived workers (DirectoryTree's loader waits for ever), which are not the app's work
 APP_GROUPS = ("engine", "build", "draw")
