@@ -111,3 +111,24 @@ def test_large_tiles_estimating_beside_qhull_match_the_global_surface():
     dem = tiled.grid((x, y, z), cell=0.01, tile=64)  # 2 x 2 tiles of over 5000 sites each
     assert dem.chunks == ((64, 36), (64, 36))
     assert_same_raster(dem.values, global_raster(x, y, z, dem))
+
+
+def test_interior_balls_certified_by_counting_still_give_the_global_raster(monkeypatch):
+    """Tiles wide enough (over 7 bins) that most neighbour balls are certified by counting the
+    sites of their 3 x 3 bins, not measured with a k-d tree: the raster is still the global one."""
+    from engine.tiled import tile as tile_module
+
+    counted = []
+    real = tile_module._crowded_deep
+
+    def spy(*args):
+        deep = real(*args)
+        counted.append((int(deep.sum()), len(deep)))
+        return deep
+
+    monkeypatch.setattr(tile_module, "_crowded_deep", spy)
+    x, y, z = random_points(12_000, seed=13)
+    dem = tiled.grid((x, y, z), cell=0.01, tile=50)  # 2 x 2 tiles of ~12 bins with their halo
+    values = dem.values
+    assert sum(d for d, _ in counted) > 0.3 * sum(n for _, n in counted)  # 44 % here (small tiles: a wide band)
+    assert_same_raster(values, global_raster(x, y, z, dem))
