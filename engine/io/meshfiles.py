@@ -7,9 +7,11 @@ ignored. Columns are chosen among the vertex coordinates ``x``, ``y``, ``z`` (or
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import io
+import threading
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -30,16 +32,22 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
 
     _check_header(path)
     chatter = io.StringIO()
+    limit = read_seconds(path.stat().st_size)
     try:
-        # meshio prints its complaints and calls exit(1) on some broken files (an empty .ply or
-        # .vtk): keep both from reaching the user, and say it once, naming the file
-        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
-            mesh = meshio.read(path)
-    except (KeyboardInterrupt, MemoryError):
-        raise
-    except BaseException as exc:  # assorted errors on malformed files, and SystemExit
-        raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
-                            f"{_reason(exc, chatter.getvalue())}") from None
+        with time_limit(limit):
+            try:
+                # meshio prints its complaints and calls exit(1) on some broken files (an empty
+                # .ply or .vtk): keep both from reaching the user, and say it once, naming the file
+                with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+                    mesh = meshio.read(path)
+            except (KeyboardInterrupt, MemoryError, ReadTimeout):
+                raise
+            except BaseException as exc:  # assorted errors on malformed files, and SystemExit
+                raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
+                                    f"{_reason(exc, chatter.getvalue())}") from None
+    except ReadTimeout:
+        raise DataFileError(path, f"meshio did not finish reading it as {path.suffix or 'a mesh'} in {limit:.3g} s: "
+                            "the file is probably truncated or damaged") from None
     try:
         points = np.asarray(mesh.points, dtype=float)
     except (TypeError, ValueError):
@@ -53,6 +61,60 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
     return [np.ascontiguousarray(points[:, i]) for i in chosen]
 
 
+#: how long meshio may take to read a file: a base plus a rate per megabyte (its slowest ASCII
+#: readers manage a few MB/s); meshio's readers for Nastran, MDPA and others loop for ever on
+#: some truncated files, reading past the end
+READ_SECONDS_BASE = 5.0
+READ_SECONDS_PER_MB = 2.0
+
+
+def read_seconds(size: int) -> float:
+    """The time limit for reading a mesh file of ``size`` bytes."""
+    return READ_SECONDS_BASE + READ_SECONDS_PER_MB * size / 2**20
+
+
+class ReadTimeout(Exception):
+    """Raised inside a read that ran over its :func:`time_limit`."""
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float) -> Iterator[None]:
+    """Interrupt the block with :class:`ReadTimeout` if it runs longer than ``seconds``.
+
+    meshio's endless loops are Python loops, so an exception raised in the reading thread
+    ends them: a timer thread raises it there with ``PyThreadState_SetAsyncExc``. Unlike
+    ``signal.alarm`` this works in any thread (the TUI reads files in a worker thread) and
+    covers every format meshio reads, present and future, not only the loops found so far.
+    Outside CPython the block runs without a limit.
+    """
+    set_async = getattr(getattr(ctypes, "pythonapi", None), "PyThreadState_SetAsyncExc", None)
+    if set_async is None:  # pragma: no cover - not CPython
+        yield
+        return
+    thread = ctypes.c_ulong(threading.get_ident())
+    lock = threading.Lock()
+    state = {"active": True, "fired": False}
+
+    def fire() -> None:
+        with lock:
+            if state["active"]:
+                state["fired"] = True
+                set_async(thread, ctypes.py_object(ReadTimeout))
+
+    timer = threading.Timer(seconds, fire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        with lock:
+            state["active"] = False
+        timer.cancel()
+        if state["fired"]:
+            set_async(thread, ctypes.c_void_p(None))  # drop it if it has not been raised yet
+            raise ReadTimeout()
+
+
 #: how much of a PLY file may be header: real headers are a few hundred bytes
 PLY_HEADER_LIMIT = 1 << 20
 
@@ -60,8 +122,8 @@ PLY_HEADER_LIMIT = 1 << 20
 def _check_header(path: Path) -> None:
     """Refuse a PLY file whose header never ends, or an OFF file with nothing after ``OFF``:
     meshio reads lines until it finds them and, at the end of a truncated file, loops for ever.
-    (Other meshio formats with such loops, Nastran, Tecplot, SU2, MDPA, FLAC3D, Medit, Gmsh,
-    are not guarded yet.)"""
+    (Other formats with such loops are caught by :func:`time_limit`; these two are common
+    enough to fail at once.)"""
     suffix = path.suffix.lower()
     if suffix not in (".ply", ".off"):
         return

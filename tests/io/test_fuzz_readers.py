@@ -4,6 +4,7 @@ never a hang, never meshio's exit(1) (issue 10, §4)."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import signal
 import warnings
@@ -11,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, note, settings
+from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 
 import engine
-from engine.io import DataFileError
+from engine.io import DataFileError, meshfiles, reader
 
 POINTS = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 2.0], [0.0, 1.0, 3.0], [1.0, 1.0, 4.5], [0.5, 0.25, -1.0]])
 TEXT = (".csv", ".tsv", ".txt", ".xyz")
@@ -49,12 +50,23 @@ def _valid_bytes(suffix: str) -> bytes:
     mesh = meshio.Mesh(POINTS, [("triangle", np.array([[0, 1, 2], [1, 3, 2]]))])
     path = Path(_SCRATCH) / f"valid{suffix}"
     options = {"binary": False} if suffix in (".ply", ".vtk") else {}
-    meshio.write(path, mesh, **options)
+    try:
+        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+            warnings.simplefilter("ignore")
+            meshio.write(path, mesh, **options)
+    except Exception as exc:  # a writer needing an optional module (netCDF4 for Exodus)
+        pytest.skip(f"meshio cannot write {suffix} here: {exc}")
     return path.read_bytes()
 
 
 _SCRATCH = "/tmp"
-SUFFIXES = (".csv", ".tsv", ".txt", ".xyz", ".npy", ".npz", ".ply", ".obj", ".vtk", ".off", ".las")
+#: every suffix engine.load reads through meshio, except those meshio cannot write here (HDF5
+#: formats without h5py, and formats of volume cells only) to make a valid file from
+MESH_SUFFIXES = tuple(sorted(
+    s for s in meshfiles.meshio_suffixes()
+    if s not in reader.TEXT_SUFFIXES and s not in (".cgns", ".f3grid", ".h5m", ".hmf", ".med", ".su2", ".svg", ".xdmf", ".xmf")
+))
+SUFFIXES = (".csv", ".tsv", ".txt", ".xyz", ".npy", ".npz", ".las", *MESH_SUFFIXES)
 
 
 @st.composite
@@ -103,8 +115,11 @@ def _alarm(signum, frame):
 
 @settings(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(case=damaged())
-def test_a_damaged_file_reads_or_fails_with_one_clear_error(tmp_path, case):
+def test_a_damaged_file_reads_or_fails_with_one_clear_error(tmp_path, case, monkeypatch):
     suffix, how, data = case
+    # meshio loops for ever on some truncated files (Nastran, Gmsh, TetGen, MDPA, Tecplot):
+    # its reads get a shorter time limit here than the 5 s users get, to keep the run short
+    monkeypatch.setattr(meshfiles, "READ_SECONDS_BASE", 0.5)
     if not _VALID[suffix]:
         pytest.skip(f"no writer for {suffix} here")
     path = tmp_path / f"damaged{suffix}"
@@ -117,16 +132,54 @@ def test_a_damaged_file_reads_or_fails_with_one_clear_error(tmp_path, case):
             warnings.simplefilter("error")
             points = engine.load(path)
         assert len(points.x) == len(points.y) == len(points.z) >= 1
+        outcome = "points"
         assert np.isfinite(points.x).all() and np.isfinite(points.z).all()
     except DataFileError as exc:
         message = str(exc)
         assert message.startswith(str(path)) and "\n" not in message, message
         assert len(message) < 1000
+        outcome = "did not finish" if "did not finish" in message else "DataFileError"
         if suffix in TEXT and "empty" not in message and "encoding" not in message:
             assert exc.lines or "line" in message, f"a text error without its line: {message}"
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+    event(f"{suffix}: {outcome}")  # counts by format and outcome: pytest --hypothesis-show-statistics
+
+
+def test_a_mesh_reader_that_never_returns_is_stopped_with_a_data_file_error(tmp_path, monkeypatch):
+    """Regression: meshio's Nastran reader loops for ever on a file cut after its header."""
+    monkeypatch.setattr(meshfiles, "READ_SECONDS_BASE", 0.5)
+    path = tmp_path / "cut.nas"
+    path.write_text("$ Nastran file\nBEGIN BULK")
+    with pytest.raises(DataFileError, match=r"cut.nas: meshio did not finish reading it as .nas in 0.5 s: .*truncated"):
+        engine.load(path)
+
+
+def test_the_time_limit_works_in_any_thread_and_leaves_nothing_pending():
+    import threading
+    import time
+
+    def spin():
+        while True:
+            pass
+
+    caught = []
+
+    def worker():
+        try:
+            with meshfiles.time_limit(0.2):
+                spin()
+        except meshfiles.ReadTimeout:
+            caught.append("stopped")
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join(5)
+    assert caught == ["stopped"]
+    with meshfiles.time_limit(0.05):
+        pass
+    time.sleep(0.2)  # the cancelled timer raises nothing later
 
 
 def test_a_ply_cut_inside_its_header_fails_at_once(tmp_path):
