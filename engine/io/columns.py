@@ -58,7 +58,7 @@ def resolve(
 
     spec = parse_spec(columns, len(want))
     names = [str(h) for h in header] if header is not None else None
-    available = ", ".join(names) if names else f"{ncols} unnamed columns"
+    available = _some(names) if names else f"{ncols} unnamed columns"
     if spec is None:
         if names is not None:
             found = [_find(names, w) for w in want]
@@ -95,3 +95,15 @@ def _find(names: Sequence[str], wanted: str) -> int | None:
         return list(names).index(wanted)
     folded = [i for i, name in enumerate(names) if name.strip().lower() == wanted.strip().lower()]
     return folded[0] if len(folded) == 1 else None
+
+
+#: column names a message lists at most (a header can have a million)
+NAMES_SHOWN = 10
+
+
+def _some(names: Sequence[str]) -> str:
+    """``"a, b, c"``, or the first :data:`NAMES_SHOWN` names and how many more there are;
+    each name cut to 40 characters."""
+    shown = ", ".join(name if len(name) <= 40 else f"{name[:40]}..." for name in names[:NAMES_SHOWN])
+    rest = len(names) - NAMES_SHOWN
+    return f"{shown} and {rest} more" if rest > 0 else shown
