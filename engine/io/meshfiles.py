@@ -40,8 +40,11 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
                 # .ply or .vtk): keep both from reaching the user, and say it once, naming the file
                 with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
                     mesh = meshio.read(path)
-            except (KeyboardInterrupt, MemoryError, ReadTimeout):
+            except (KeyboardInterrupt, ReadTimeout):
                 raise
+            except MemoryError:  # a damaged count asking for petabytes, or a file beyond this machine
+                raise DataFileError(path, "meshio ran out of memory reading it: a damaged vertex or cell "
+                                    "count, or a file too large for the free memory") from None
             except BaseException as exc:  # assorted errors on malformed files, and SystemExit
                 raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
                                     f"{_reason(exc, chatter.getvalue())}") from None

@@ -104,7 +104,7 @@ def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: Callab
     if suffix in LIDAR_SUFFIXES:
         return lidar.read_las(path, columns, want), None, "point"
     double = "".join(path.suffixes[-2:]).lower()  # meshio's compressed .vol.gz, .post.gz, .dato.gz
-    if double in meshfiles.meshio_suffixes() or suffix not in TEXT_SUFFIXES and suffix in meshfiles.meshio_suffixes():
+    if len(path.suffixes) > 1 and double in meshfiles.meshio_suffixes() or suffix not in TEXT_SUFFIXES and suffix in meshfiles.meshio_suffixes():
         return meshfiles.read_mesh_points(path, columns, want), None, "vertex"
     table = text.read_table(path, columns, want, progress or None)  # False (tiled sources): none
     return list(table.values), table.line_of, "line"

@@ -246,3 +246,18 @@ def test_a_message_quotes_at_most_a_few_hundred_characters(tmp_path):
         engine.load(path)
     message = str(caught.value)  # the advice at its end survives the cut
     assert len(message) < 300 and message.endswith("choose them with --columns, e.g. --columns column0,column1,column2 (line 1)")
+
+
+def test_a_damaged_count_asking_for_petabytes_is_a_data_file_error(tmp_path, monkeypatch):
+    """Regression (found by the fuzz): a garbled .meshb count made numpy ask for 4.48 PiB and
+    the MemoryError escaped engine.load."""
+    import meshio
+
+    def greedy(path, *args, **kwargs):
+        raise MemoryError("Unable to allocate 4.48 PiB")
+
+    monkeypatch.setattr(meshio, "read", greedy)
+    path = tmp_path / "count.meshb"
+    path.write_bytes(b"\x01\x00\x00\x00" + bytes(60))
+    with pytest.raises(DataFileError, match="count.meshb: meshio ran out of memory reading it: a damaged"):
+        engine.load(path)
