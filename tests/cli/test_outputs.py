@@ -50,6 +50,14 @@ def test_a_symlink_is_written_through(data, tmp_path):
     assert link.is_symlink() and real.read_text().startswith("x,y,z")
 
 
+def test_a_link_to_nothing_yet_creates_its_target_without_force(data, tmp_path):
+    target = tmp_path / "new.csv"
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    assert main(["eval", "--data", str(data), "--at", str(data), "--out", str(link)]) == 0
+    assert link.is_symlink() and target.read_text().startswith("x,y,z")
+
+
 def test_a_fifo_is_written_into_not_replaced(data, tmp_path):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

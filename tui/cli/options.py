@@ -212,7 +212,8 @@ def _check_output(args: argparse.Namespace) -> None:
         if given and is_file_spec(given) and os.path.exists(given) and os.path.exists(out) \
                 and os.path.samefile(given, out):
             raise UsageError(f"--out {out} is the input file {given}: refusing to write over it")
-    if os.path.lexists(out) and not args.force:
+    # os.path.exists follows a link: a link to nothing yet replaces nothing, so it needs no --force
+    if os.path.exists(out) and not args.force:
         from engine.io.atomic import is_special
 
         if not is_special(out):
