@@ -15,6 +15,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import engine
 from engine import bezier, multiquadric
@@ -344,3 +346,25 @@ def test_multiquadric_values_and_gradients_in_passes_equal_one_pass(monkeypatch)
     # equal to the rounding of sums over large weights (the flat shapes'), not bit for bit
     np.testing.assert_allclose(fit(at), whole[0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(fit.gradient(at), whole[1], rtol=0, atol=1e-9)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(8, 80), seed=st.integers(0, 2**31 - 1), scheme=st.sampled_from(["bezier-c1", "clough-tocher"]))
+def test_split_reproduces_cubics_and_is_c1_on_any_sites(n, seed, scheme):
+    """For random sites: the split full element, given a random cubic's values, gradients and
+    fitted function, is that cubic (values and gradients) and C1 across every edge of the split."""
+    rng = np.random.default_rng(seed)
+    tri = triangulate(rng.random(n), rng.random(n))
+    cubic = random_polynomial(rng, 3)
+    build, evaluate_net = FULL[scheme + "-split"]
+    split = build(tri, *cubic(tri.unit_points), field_of(cubic))
+    simplex, bary, points = random_queries(tri, rng, m=200)
+    values, gradients = evaluate_net(split, tri, simplex, bary)
+    expected, expected_gradient = cubic(points)
+    scale = 1.0 + np.abs(expected).max()
+    assert np.abs(values - expected).max() < 1e-9 * scale
+    assert np.abs(gradients - expected_gradient).max() < 1e-6 * (1.0 + np.abs(expected_gradient).max())
+    t, bary_t, u, bary_u = edge_samples(mesh_edges(split.mesh))
+    grad_t = evaluate_net(split.net, split.mesh, t, bary_t)[1]
+    grad_u = evaluate_net(split.net, split.mesh, u, bary_u)[1]
+    assert np.abs(grad_t - grad_u).max() < 1e-7 * (1.0 + np.abs(grad_t).max())
