@@ -95,6 +95,8 @@ def fitted_function(triangulation: Triangulation, z: np.ndarray, max_sites: int 
     points, z = np.ascontiguousarray(triangulation.unit_points, dtype=float), np.ascontiguousarray(z, dtype=float)
     with _KEPT_LOCK:
         fit = _KEPT.pop(_key(points, z), None)
+    if isinstance(fit, IllConditionedError):  # the estimate found no shape either
+        return None
     if fit is None:
         try:
             fit = fit_multiquadric(points, z)
@@ -106,7 +108,7 @@ def fitted_function(triangulation: Triangulation, z: np.ndarray, max_sites: int 
 #: fits made by estimate_multiquadric, each taken (once) by fitted_function for the same inputs.
 #: Taken, not looked up: a second estimate of the same data fits again (honest timings, and a
 #: cache keyed by bytes would hide nothing else); a few are kept for estimates nobody follows up
-_KEPT: "OrderedDict[bytes, MultiquadricFit]" = OrderedDict()
+_KEPT: "OrderedDict[bytes, MultiquadricFit | IllConditionedError]" = OrderedDict()
 _KEPT_LOCK = threading.Lock()
 _KEPT_MAX = 4
 
@@ -116,12 +118,19 @@ def _key(points: np.ndarray, z: np.ndarray) -> bytes:
 
 
 def _fit_and_keep(points: np.ndarray, z: np.ndarray) -> "MultiquadricFit":
+    """:func:`fit_multiquadric`, kept for :func:`fitted_function` (its failure too, so ``auto``
+    falling back to the cubic fit does not search the shapes a second time)."""
     points, z = np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(z, dtype=float)
-    fit = fit_multiquadric(points, z)
+    try:
+        fit = kept = fit_multiquadric(points, z)
+    except IllConditionedError as exc:
+        fit, kept = None, exc
     with _KEPT_LOCK:
-        _KEPT[_key(points, z)] = fit
+        _KEPT[_key(points, z)] = kept
         while len(_KEPT) > _KEPT_MAX:
             _KEPT.popitem(last=False)
+    if fit is None:
+        raise kept
     return fit
 
 

@@ -368,3 +368,24 @@ def test_split_reproduces_cubics_and_is_c1_on_any_sites(n, seed, scheme):
     grad_t = evaluate_net(split.net, split.mesh, t, bary_t)[1]
     grad_u = evaluate_net(split.net, split.mesh, u, bary_u)[1]
     assert np.abs(grad_t - grad_u).max() < 1e-7 * (1.0 + np.abs(grad_t).max())
+
+
+def test_auto_on_sites_without_a_well_conditioned_multiquadric_searches_the_shapes_once(monkeypatch):
+    """Nearly coincident sites: the estimate falls back to the cubic fit and the scheme to the
+    reduced element, without a second (failing) shape search."""
+    calls = []
+    real_fit = multiquadric.fit_multiquadric
+
+    def counted(*args):
+        calls.append(1)
+        return real_fit(*args)
+
+    monkeypatch.setattr(multiquadric, "fit_multiquadric", counted)
+    rng = np.random.default_rng(22)
+    x, y = rng.random(30), rng.random(30)
+    x[1], y[1] = x[0] + 1e-9, y[0]  # a rounding error apart: no shape is trusted
+    z = np.sin(3 * x) + y
+    surf = engine.reconstruct(x, y, z)
+    assert len(calls) == 1
+    assert isinstance(surf._net, bezier.ControlNet)  # reduced: auto took the cubic fit
+    np.testing.assert_array_equal(surf._net.ordinates, bezier.build_bezier_c1(surf.triangulation, surf.z, surf._unit_gradients).ordinates)
