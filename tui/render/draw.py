@@ -27,6 +27,7 @@ from __future__ import annotations
 import re
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -211,20 +212,10 @@ def _colors255(rgb01: np.ndarray) -> np.ndarray:
 # public entry point
 
 
-def render_scene(
-    scene: Scene,
-    width: int,
-    height: int,
-    camera: Camera | None = None,
-    dark: bool = True,
-    title: bool = True,
-) -> str:
-    """Draw ``scene`` in ``width x height`` characters; return plotext's ANSI-coloured text.
+def render_scene(scene: Scene, width: int, height: int, **options: Any) -> str:
+    """Draw ``scene`` in ``width x height`` characters; return the ANSI-coloured text.
 
-    ``camera`` orients 3-D scenes (default: MATLAB's az -37.5°, el 30°) and says whether they
-    keep their proportions and are lit; ``dark`` picks colours for a dark or light
-    background; ``title=False`` leaves out the title row (the app shows the title in the pane
-    border instead).
+    ``options`` are :func:`draw_scene`'s (``camera``, ``dark``, ``title``).
 
     >>> from tui.render.views import triplot_view
     >>> s = triplot_view(np.array([0., 1, 0]), np.array([0., 0, 1]), np.array([[0, 1, 2]]))
@@ -232,7 +223,7 @@ def render_scene(
     >>> len(lines), max(len(line) for line in lines)
     (12, 40)
     """
-    return draw_scene(scene, width, height, camera=camera, dark=dark, title=title).ansi()
+    return draw_scene(scene, width, height, **options).ansi()
 
 
 def draw_scene(
@@ -243,8 +234,14 @@ def draw_scene(
     dark: bool = True,
     title: bool = True,
 ) -> Picture:
-    """Like :func:`render_scene`, but the :class:`Picture` before it becomes text (its layout,
-    pixels, labels), for measuring what is drawn where."""
+    """Draw ``scene`` in ``width x height`` characters: the :class:`Picture` before it becomes
+    text (its layout, pixels, labels), for measuring what is drawn where.
+
+    ``camera`` orients 3-D scenes (default: MATLAB's az -37.5°, el 30°) and says whether they
+    keep their proportions and are lit; ``dark`` picks colours for a dark or light
+    background; ``title=False`` leaves out the title row (the app shows the title in the pane
+    border instead).
+    """
     width = max(int(width), MIN_WIDTH)
     height = max(int(height), MIN_HEIGHT)
     camera = camera or Camera()

@@ -9,7 +9,7 @@ which heights, which contour levels) without parsing terminal output.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Callable
 
 import numpy as np
@@ -22,8 +22,15 @@ AXIS2_VIEWS = ("mesh", "surf", "contour")
 Bounds = tuple[float, float, float, float, float, float]
 
 
+class _Counted:
+    """A batch of drawing elements whose count is the length of its first field."""
+
+    def __len__(self) -> int:
+        return len(getattr(self, fields(self)[0].name))
+
+
 @dataclass(frozen=True)
-class Lines:
+class Lines(_Counted):
     """Straight segments ``start[k] -> end[k]``, each (m, dims), in data coordinates.
 
     ``values`` (m, 2) are the heights at both ends, for colouring by the colour map; ``None``
@@ -34,12 +41,9 @@ class Lines:
     end: np.ndarray
     values: np.ndarray | None = None
 
-    def __len__(self) -> int:
-        return len(self.start)
-
 
 @dataclass(frozen=True)
-class Faces:
+class Faces(_Counted):
     """Triangles (m, 3, 3) in data coordinates: filled and coloured by height when the scene
     is filled (surf), otherwise only used to hide the lines behind them (mesh, trimesh).
 
@@ -50,9 +54,6 @@ class Faces:
 
     triangles: np.ndarray
     gradients: np.ndarray | None = None
-
-    def __len__(self) -> int:
-        return len(self.triangles)
 
 
 @dataclass(frozen=True)
