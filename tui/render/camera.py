@@ -124,47 +124,27 @@ def to_box(
     return unit * np.asarray(aspect, dtype=float)
 
 
-def turning_bound(
-    camera: Camera, aspect: tuple[float, float, float] = BOX_ASPECT, content: np.ndarray | None = None
-) -> tuple[float, float, float]:
-    r"""What the 3-D scene covers on screen as it turns through every azimuth at ``camera``'s
+def turning_bound(camera: Camera, aspect: tuple[float, float, float] = BOX_ASPECT) -> tuple[float, float, float]:
+    r"""What the plot box covers on screen as it turns through every azimuth at ``camera``'s
     elevation: ``(half_width, v_low, v_high)`` in box units (u = 0 is the box's axis).
 
     A point at height :math:`z` and distance :math:`\rho` from the box's vertical axis turns on a
     circle whose orthographic image at elevation :math:`e` has :math:`|u| \le \rho` and
     :math:`z\cos e - \rho|\sin e| \le v \le z\cos e + \rho|\sin e|`, whatever the azimuth.
-    The bound is the union of these for the floor of the box (always drawn), the z axis
-    (drawn on the box's leftmost vertical edge, which changes with the azimuth: sampled every
-    half degree) and the ``content`` points (box coordinates, (k, 3)): the box's own corners
-    when there is none. Fitting it to the pane, instead of the picture's outline at this very
-    azimuth, keeps the picture the same size while it turns.
+    Everything a 3-D view draws lies in the box, whose corners have the largest :math:`\rho`;
+    and the views draw the box's floor and back walls up to its top edges, so at most
+    azimuths the picture reaches this bound. Fitting it to the pane, instead of the picture's
+    outline at this very azimuth, keeps the picture the same size while it turns, whatever
+    the data.
 
     >>> turning_bound(Camera(elevation=90), (1.0, 1.0, 0.75))
     (0.7071067811865476, -0.7071067811865476, 0.7071067811865476)
     """
     half = np.asarray(aspect, dtype=float) / 2
     e = np.radians(camera.elevation)
-    s, ce = float(np.sin(e)), float(np.cos(e))
-    se = abs(s)
+    se, ce = abs(float(np.sin(e))), float(np.cos(e))
     r = float(np.hypot(half[0], half[1]))
-    lows = [float(-half[2] * ce - r * se)]
-    highs = [float(-half[2] * ce + r * se)]
-    if content is None or not len(content):
-        highs.append(float(half[2] * ce + r * se))
-    else:
-        p = np.asarray(content, dtype=float).reshape(-1, 3)
-        rho = np.hypot(p[:, 0], p[:, 1])
-        lows.append(float(np.min(p[:, 2] * ce - rho * se)))
-        highs.append(float(np.max(p[:, 2] * ce + rho * se)))
-        # the z axis' top: on the leftmost corner of the floor at each azimuth
-        az = np.radians(np.arange(0.0, 360.0, 0.5))
-        corners = np.array([[sx * half[0], sy * half[1]] for sx in (-1, 1) for sy in (-1, 1)])
-        u = np.cos(az)[:, None] * corners[:, 0] + np.sin(az)[:, None] * corners[:, 1]
-        v = s * (-np.sin(az)[:, None] * corners[:, 0] + np.cos(az)[:, None] * corners[:, 1])
-        left = np.argmin(u, axis=1)
-        top = v[np.arange(len(az)), left] + half[2] * ce
-        highs.append(float(np.max(top)))
-    return r, min(lows), max(highs)
+    return r, float(-half[2] * ce - r * se), float(half[2] * ce + r * se)
 
 
 def box_corners(aspect: tuple[float, float, float] = BOX_ASPECT) -> np.ndarray:

@@ -55,6 +55,7 @@ class Palette:
     line: RGB  # triangulation edges, trimesh wireframe
     site: RGB  # data sites
     axis: RGB  # 3-D box axes and ticks
+    grid: RGB  # 3-D box back walls and their grid lines (dimmer than the axes)
     text: RGB | None  # tick labels; None = the terminal's default foreground
 
     def level_colors(self, t: np.ndarray) -> np.ndarray:
@@ -64,8 +65,10 @@ class Palette:
         return rgb if self.dark else rgb * 0.78
 
 
-DARK = Palette(dark=True, line=(102, 178, 255), site=(255, 96, 96), axis=(150, 150, 150), text=None)
-LIGHT = Palette(dark=False, line=(0, 70, 170), site=(200, 0, 0), axis=(110, 110, 110), text=None)
+DARK = Palette(dark=True, line=(102, 178, 255), site=(255, 96, 96), axis=(150, 150, 150), grid=(88, 88, 88),
+               text=None)
+LIGHT = Palette(dark=False, line=(0, 70, 170), site=(200, 0, 0), axis=(110, 110, 110), grid=(185, 185, 185),
+                text=None)
 
 
 def palette(dark: bool) -> Palette:

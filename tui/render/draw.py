@@ -50,7 +50,7 @@ LIGHT = np.array([0.3, 0.35, 0.89]) / np.linalg.norm([0.3, 0.35, 0.89])
 AMBIENT, DIFFUSE, SPECULAR, SHININESS = 0.35, 0.65, 0.25, 10.0
 
 # drawing priorities: when several things share a character cell, the highest one colours it
-_AXIS, _LINE, _SITE = 0.0, 1.0, 3.0
+_GRID, _AXIS, _LINE, _SITE = -1.0, 0.0, 1.0, 3.0
 
 
 @dataclass(frozen=True)
@@ -685,22 +685,21 @@ class Projection:
 
 def fit_projection(
     bounds, camera: Camera, wpx: int, hpx: int, margin: tuple[int, int, int, int] | tuple[int, int],
-    content: np.ndarray | None = None,
 ) -> Projection:
     """Fit the 3-D scene into ``wpx x hpx`` pixels less ``margin`` (left, right, bottom, top;
     or (horizontal, vertical) on both sides) for the tick labels.
 
-    What is fitted is :func:`~tui.render.camera.turning_bound`: everything the floor and z axis
-    of the plot box and the ``content`` (plot-box coordinates, (k, 3)) cover on screen at this
-    elevation, for *any* azimuth, so turning the view never changes the size of the picture. By default it is stretched to the area in both directions independently
-    (MATLAB's stretch-to-fill axes, ``daspect`` auto); ``camera.keep_aspect`` scales both
-    directions alike instead (the box keeps its proportions, ``axis vis3d``).
-    ``camera.zoom`` scales on top of that.
+    What is fitted is :func:`~tui.render.camera.turning_bound`: what the plot box, and so
+    everything drawn in it, covers on screen at this elevation for *any* azimuth, so turning
+    the view never changes the size of the picture. By default it is stretched to the area in
+    both directions independently (MATLAB's stretch-to-fill axes, ``daspect`` auto);
+    ``camera.keep_aspect`` scales both directions alike instead (the box keeps its
+    proportions, ``axis vis3d``). ``camera.zoom`` scales on top of that.
     """
     if len(margin) == 2:
         margin = (margin[0], margin[0], margin[1], margin[1])
     left, right, bottom, top = (max(int(m), 0) for m in margin)
-    half_u, v_low, v_high = turning_bound(camera, content=content)
+    half_u, v_low, v_high = turning_bound(camera)
     width = max(wpx - left - right, 2)
     height = max(hpx - bottom - top, 2)
     su = (width - 1) / (2 * half_u)
@@ -722,25 +721,6 @@ def _cached(scene: Scene, key: str, make):
     return cache[key]
 
 
-def _content_points(scene: Scene) -> np.ndarray:
-    """The finite data points of a 3-D scene in plot-box coordinates (k, 3)."""
-    return _cached(scene, "content", lambda: _box_points(scene))
-
-
-def _box_points(scene: Scene) -> np.ndarray:
-    parts = []
-    if scene.faces is not None and len(scene.faces):
-        parts.append(scene.faces.triangles.reshape(-1, 3))
-    if scene.lines is not None and len(scene.lines):
-        parts.append(scene.lines.start)
-        parts.append(scene.lines.end)
-    if not parts:
-        return np.zeros((0, 3))
-    points = np.concatenate(parts)
-    points = points[np.isfinite(points).all(axis=1)]
-    return to_box(points, scene.bounds)
-
-
 def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palette, show_title: bool) -> Picture:
     cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
     if cols < 4 or rows < 2:
@@ -751,17 +731,18 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     wpx, hpx = layout.data_pixels
     axes = _box_ticks(scene, data_cols, rows)
     margin = _label_margin(axes, wpx, hpx)
-    project = fit_projection(scene.bounds, camera, wpx, hpx, margin, _content_points(scene))
+    project = fit_projection(scene.bounds, camera, wpx, hpx, margin)
     canvas = PixelCanvas(cols, rows)
     cells = Cells()
 
-    _draw_box_axes(scene, project, axes, layout, canvas, cells, pal)
-
-    notes = []
     zbuffer: DepthBuffer | None = None
     if scene.faces is not None and len(scene.faces) and not scene.filled:
         tri = project(scene.faces.triangles)
         zbuffer = rasterize_triangles(tri[..., :2], tri[..., 2], wpx, hpx)
+    _draw_back_walls(scene, project, axes[2][0], layout, canvas, pal, zbuffer)
+    _draw_box_axes(scene, project, axes, layout, canvas, cells, pal)
+
+    notes = []
     if scene.lines is not None and len(scene.lines):
         a = project(scene.lines.start)
         b = project(scene.lines.end)
@@ -919,6 +900,39 @@ def _label_margin(axes, wpx: int, hpx: int) -> tuple[int, int, int, int]:
     under = min(2 * PY + 1, hpx // 5)
     over = min(PY // 2, hpx // 10)
     return left, right, under, over
+
+
+def _draw_back_walls(scene: Scene, project: Projection, zticks: np.ndarray, layout: Layout, canvas: PixelCanvas,
+                     pal: Palette, zbuffer: DepthBuffer | None) -> None:
+    """The vertical walls of the plot box that face away from the viewer, outlined, with a
+    grid line at every z tick: MATLAB's 3-D axes with ``grid on`` (``surf`` and ``mesh`` turn
+    it on), heights read against them. Dimmer than the axes, behind everything: ``surf``'s
+    cells cover them, and for ``mesh`` and ``trimesh`` the surface's depth buffer hides them."""
+    x0, x1, y0, y1, z0, z1 = scene.bounds
+    if not z1 > z0:
+        return
+    towards_viewer = project.camera.matrix()[2]  # depth component of a direction
+    starts, ends = [], []
+    # each wall: (outward normal, its two bottom corners)
+    for normal, a, b in (((-1, 0, 0), (x0, y0), (x0, y1)), ((1, 0, 0), (x1, y0), (x1, y1)),
+                         ((0, -1, 0), (x0, y0), (x1, y0)), ((0, 1, 0), (x0, y1), (x1, y1))):
+        if np.dot(normal, towards_viewer) > -1e-9:  # faces the viewer, or edge-on
+            continue
+        for z in np.concatenate([zticks[(zticks > z0) & (zticks < z1)], [z1]]):
+            starts.append((*a, z))
+            ends.append((*b, z))
+        for corner in (a, b):
+            starts.append((*corner, z0))
+            ends.append((*corner, z1))
+    if not starts:
+        return
+    wpx, hpx = layout.data_pixels
+    pa, pb = project(np.array(starts, dtype=float)), project(np.array(ends, dtype=float))
+    ix, iy, _, d = segment_pixels(pa[:, :2], pb[:, :2], wpx, hpx, depth=(pa[:, 2], pb[:, 2]))
+    if zbuffer is not None:
+        keep = _not_hidden(zbuffer, ix, iy, d)
+        ix, iy = ix[keep], iy[keep]
+    canvas.add(ix, iy, pal.grid, _GRID)
 
 
 def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canvas: PixelCanvas, cells: Cells,
