@@ -122,3 +122,40 @@ def test_2d_labels_fit_their_row_at_every_size():
         xlabels, ylabels = tick_rows(plain)
         assert len(set(xlabels)) == len(xlabels) >= 2 and len(set(ylabels)) == len(ylabels) >= 2
         assert all(len(line) == size[0] for line in plain.split("\n"))
+
+
+def frame_lines(plain: str) -> tuple[list[str], int, int, int]:
+    """The lines of a 2-D plot, the indices of its frame's top and bottom lines, and the
+    column of its y axis."""
+    lines = plain.split("\n")
+    top = next(i for i, line in enumerate(lines) if "┌" in line)
+    bottom = next(i for i, line in enumerate(lines) if "└" in line)
+    return lines, top, bottom, lines[top].index("┌")
+
+
+@pytest.mark.parametrize("size", SIZES)
+@pytest.mark.parametrize("which", ["triplot", "contour", "utm contour"])
+def test_2d_axis_names_sit_beside_their_axes(table1_build, which, size):
+    if which == "utm contour":
+        scene, xname, yname, yoffset = contour_view(*utm_grid(), "utm"), "x +4.5e5", "y", "+5.2e6"
+    else:
+        scene, xname, yname, yoffset = scene_for(which, table1_build), "x", "y", ""
+    lines, top, bottom, axis = frame_lines(to_plain(draw_scene(scene, *size).ansi()))
+    # y: once, in the tick labels' column right against the axis, on a row of its own (no
+    # tick there), in the middle half of the axis
+    rows = [i for i in range(top + 1, bottom) if lines[i][:axis].strip() == yname]
+    assert len(rows) == 1, (rows, lines)
+    row = rows[0]
+    assert lines[row][axis - 1 - len(yname):axis] == yname + " " and lines[row][axis] == "│"
+    assert abs(row - (top + bottom) / 2) <= (bottom - top) / 4 + 0.5
+    # its offset above it, level with the frame's top edge; nothing else in that corner
+    assert lines[top][:axis].strip() == yoffset
+    # x: centred in the row under the x tick labels, alone there (the y name is not there)
+    names = lines[bottom + 2]
+    assert names.strip() == xname
+    centre = (names.index(xname) + len(xname) / 2)
+    assert abs(centre - (axis + lines[bottom].rindex("┘")) / 2) <= 2
+    # the tick labels are intact and none touches another on its row
+    xlabels, ylabels = tick_rows("\n".join(lines))
+    assert len(set(xlabels)) == len(xlabels) >= 2 and len(set(ylabels)) == len(ylabels) >= 2
+    assert all(len(line) == size[0] for line in lines)

@@ -339,8 +339,8 @@ class Picture:
     frame: bool = False
     xticks: tuple[list[float], list[str]] | None = None
     yticks: tuple[list[float], list[str]] | None = None
-    xlabel: str | None = None  # the row under the x tick labels: y's name on the left, x's centred
-    ylabel: str | None = None
+    xlabel: str | None = None  # x's name (and offset), centred in the row under the x tick labels
+    ylabel: str | None = None  # y's name beside the y axis, its offset (after a blank) above it
     note: str = ""  # what was thinned or aggregated to fit the pane's resolution (also in the title)
     projection: "Projection | None" = None  # 3-D views: data -> pixels of the data area
     scene: Scene | None = None  # what was drawn (a pane-following grid view: at this size's grid)
@@ -405,8 +405,6 @@ def _plotext_build(picture: Picture) -> str:
         plotext.yticks(*(picture.yticks or ([],)))
         if picture.xlabel is not None:
             plotext.xlabel(picture.xlabel)
-        if picture.ylabel is not None:
-            plotext.ylabel(picture.ylabel)
         wpx, hpx = layout.pixels
         plotext.scatter([0], [0], marker=" ")  # plotext leaves out the ticks of a plot without data
         plotext.xlim(0, wpx - 1)
@@ -419,9 +417,29 @@ def _plotext_build(picture: Picture) -> str:
     # the canvas sits inside the frame, right of the y tick labels, above the x tick labels
     # and the axis names' row
     left = layout.ytick_width + (1 if picture.frame else 0)
-    bottom = (1 if picture.frame else 0) + (1 if picture.xticks else 0) + (1 if picture.xlabel or picture.ylabel else 0)
+    bottom = (1 if picture.frame else 0) + (1 if picture.xticks else 0) + (1 if picture.xlabel else 0)
     _write_canvas(grid, picture, left, bottom)
+    if picture.ylabel:
+        _write_y_name(grid, picture.ylabel, layout, bottom)
     return grid.to_ansi()
+
+
+def _write_y_name(grid: CellGrid, label: str, layout: Layout, bottom: int) -> None:
+    """y's name in the tick-label column, right against the axis, in the free row nearest the
+    middle of the axis (half a row nearer if it has blank rows above and below, where it
+    reads best as the axis' name); its offset (``+5.2e6``), if any, at the top of the column, level
+    with the frame's top edge, where matplotlib writes it. The column is wide enough for
+    both (:func:`_render_2d`)."""
+    name, _, offset = label.partition(" ")
+    end = layout.ytick_width - 1  # the column's last cell is the blank before the axis
+    rows = range(bottom, bottom + layout.canvas_rows)
+    free = {r for r in rows if not "".join(grid.chars[r, :end].tolist()).strip()}
+    if free:
+        middle = bottom + (layout.canvas_rows - 1) / 2
+        row = min(free, key=lambda r: (abs(r - middle) - 0.5 * (r - 1 in free and r + 1 in free), r))
+        grid.put(end - len(name), row, name)
+    if offset:
+        grid.put(end - len(offset), bottom + layout.canvas_rows, offset)
 
 
 def _write_canvas(grid: CellGrid, picture: Picture, left: int = 0, bottom: int = 0) -> None:
@@ -519,7 +537,9 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
     yt = nice_ticks(ymin, ymax, max(2, min(6, rows_guess // 3))) if ymax > ymin else np.array([ymin])
     ylabels, yoffset = tick_labels(yt)
     ylabels = [s + " " for s in ylabels]
-    ytick_width = max(len(s) for s in ylabels) if ylabels else 0
+    # the y name and offset go in the tick labels' column (:func:`_write_y_name`)
+    ytick_width = max([len(s) for s in ylabels] + ([len(yoffset) + 1, 2] if names else []))
+    ylabels = [s.rjust(ytick_width) for s in ylabels]  # plotext's column is its widest label
     cols, rows = canvas_size(width, height, frame=True, title=show_title, xticks=True, ytick_width=ytick_width,
                              labels=names)
     if cols < 4 or rows < 2:
