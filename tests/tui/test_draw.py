@@ -189,7 +189,7 @@ def test_pixel_canvas_encodes_braille_and_picks_the_cell_colour_by_priority():
     canvas.add(np.array([0]), np.array([0]), (200, 0, 0), 5.0)  # dot 7, higher priority
     cols, rows, glyphs, rgb = canvas.cells()
     assert cols.tolist() == [0] and rows.tolist() == [0]
-    assert glyphs == [chr(0x2800 + 0x01 + 0x80 + 0x40)]
+    assert glyphs.tolist() == [chr(0x2800 + 0x01 + 0x80 + 0x40)]
     assert rgb.tolist() == [[200, 0, 0]]
 
 

@@ -29,14 +29,12 @@ class CellGrid:
 
     def put(self, col: int, row: int, text: str, fg=None, bg=None) -> None:
         """Write ``text`` from cell (col, row) to the right, clipped at the grid's edges."""
-        if not 0 <= row < self.rows:
+        first, last = max(col, 0), min(col + len(text), self.cols)
+        if not 0 <= row < self.rows or first >= last:
             return
-        for k, ch in enumerate(text):
-            c = col + k
-            if 0 <= c < self.cols:
-                self.chars[row, c] = ch
-                self.fg[row, c] = fg if fg is not None else -1
-                self.bg[row, c] = bg if bg is not None else -1
+        self.chars[row, first:last] = list(text[first - col:last - col])
+        self.fg[row, first:last] = fg if fg is not None else -1
+        self.bg[row, first:last] = bg if bg is not None else -1
 
     def put_many(self, cols: np.ndarray, rows: np.ndarray, chars, fg: np.ndarray, bg: np.ndarray | None = None) -> None:
         """Write one character per cell at ``(cols[k], rows[k])`` (vectorised)."""

@@ -27,6 +27,7 @@ from __future__ import annotations
 import re
 import threading
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -93,6 +94,8 @@ _PLOTEXT = threading.Lock()
 
 # bit of each dot in a braille cell, indexed [column 0-1, row 0-3 from the top] (Unicode order)
 _BRAILLE_BITS = np.array([[0x01, 0x02, 0x04, 0x40], [0x08, 0x10, 0x20, 0x80]], dtype=np.int64)
+#: the 256 braille characters, indexed by their dot bits
+_BRAILLE = np.array([chr(0x2800 + bits) for bits in range(256)], dtype="<U1")
 
 
 class PixelCanvas:
@@ -127,7 +130,7 @@ class PixelCanvas:
         return (np.concatenate(self._ix), np.concatenate(self._iy),
                 np.concatenate(self._rgb), np.concatenate(self._priority))
 
-    def cells(self) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
+    def cells(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Lit character cells ``(col, row, glyph, rgb)``, rows counted from the bottom: the
         pixels of each cell encoded as one Unicode braille character (U+2800 + dot bits), in
         the colour of the cell's highest-priority pixel (ties: the first added)."""
@@ -143,8 +146,7 @@ class PixelCanvas:
         lit = cell[winners]
         bits = np.zeros(self.cols * self.rows, dtype=np.int64)
         np.bitwise_or.at(bits, cell, _BRAILLE_BITS[ix % PX, PY - 1 - iy % PY])
-        glyphs = [chr(0x2800 + b) for b in bits[lit].tolist()]
-        return lit % self.cols, lit // self.cols, glyphs, rgb[winners]
+        return lit % self.cols, lit // self.cols, _BRAILLE[bits[lit]], rgb[winners]
 
     def lit(self) -> np.ndarray:
         """Boolean (height, width) image of the lit pixels, row 0 at the bottom."""
@@ -381,39 +383,26 @@ def _fit(text: str, width: int) -> str:
 
 
 def _plotext_build(picture: Picture) -> str:
-    """Lay out frame, ticks, axis names and title with plotext, then write the picture's own
-    cells into its canvas.
+    """Lay out frame, ticks, x's name and title with plotext, then write the picture's own
+    cells into its canvas (and y's name beside its axis).
 
     plotext draws only what it is good at, the frame and its labels, through its public
-    module API, one picture at a time. The canvas cells go in afterwards
+    module API (:func:`_plotext_frame`). The canvas cells go in afterwards
     (:class:`~tui.render.ansi.CellGrid`): handing them to plotext as thousands of markers
     made its build most of a redraw (0.8 of 1.2 s for a 10 000-site triplot at 200x60).
     :func:`canvas_size` says where the canvas is; a test pins it to plotext's layout.
     """
-    import plotext
-
     layout = picture.layout
-    with _PLOTEXT:
-        plotext.clear_figure()
-        plotext.limit_size(False, False)  # do not shrink to the terminal running us
-        plotext.plot_size(layout.width, layout.height)
-        plotext.theme("clear")  # no colours of its own: the terminal's show through
-        plotext.frame(picture.frame)
-        if picture.title is not None:  # plotext leaves out a title wider than the figure
-            plotext.title(_fit(picture.title, layout.canvas_cols - 2))
-        plotext.xticks(*(picture.xticks or ([],)))
-        plotext.yticks(*(picture.yticks or ([],)))
-        if picture.xlabel is not None:
-            plotext.xlabel(picture.xlabel)
-        wpx, hpx = layout.pixels
-        plotext.scatter([0], [0], marker=" ")  # plotext leaves out the ticks of a plot without data
-        plotext.xlim(0, wpx - 1)
-        plotext.ylim(0, hpx - 1)
-        frame = to_plain(plotext.build()).split("\n")
-    frame = [line for line in frame if line or len(frame) == 1][: layout.height]
+
+    def ticks(t):
+        return None if t is None else (tuple(t[0]), tuple(t[1]))
+
+    title = None if picture.title is None else _fit(picture.title, layout.canvas_cols - 2)
+    frame = _plotext_frame(layout.width, layout.height, layout.pixels, picture.frame, title,
+                           ticks(picture.xticks), ticks(picture.yticks), picture.xlabel)
     grid = CellGrid(layout.width, len(frame))
     for k, line in enumerate(frame):
-        grid.put(0, len(frame) - 1 - k, line[: layout.width])
+        grid.put(0, len(frame) - 1 - k, line)
     # the canvas sits inside the frame, right of the y tick labels, above the x tick labels
     # and the axis names' row
     left = layout.ytick_width + (1 if picture.frame else 0)
@@ -422,6 +411,38 @@ def _plotext_build(picture: Picture) -> str:
     if picture.ylabel:
         _write_y_name(grid, picture.ylabel, layout, bottom)
     return grid.to_ansi()
+
+
+@lru_cache(maxsize=32)
+def _plotext_frame(width: int, height: int, pixels: tuple[int, int], frame: bool, title: str | None,
+                   xticks: tuple | None, yticks: tuple | None, xlabel: str | None) -> tuple[str, ...]:
+    """The lines of plotext's empty figure: frame, ticks, x's name and title, as plain text.
+
+    It depends only on the size and the labels, not on what is drawn: a redraw at the same
+    size (a theme change, a new function on the same grid of ticks) takes it from the cache,
+    where plotext's build was a third of a redraw. One picture at a time: plotext 5's module
+    API has one figure."""
+    import plotext
+
+    with _PLOTEXT:
+        plotext.clear_figure()
+        plotext.limit_size(False, False)  # do not shrink to the terminal running us
+        plotext.plot_size(width, height)
+        plotext.theme("clear")  # no colours of its own: the terminal's show through
+        plotext.frame(frame)
+        if title is not None:  # plotext leaves out a title wider than the figure
+            plotext.title(title)
+        plotext.xticks(*(xticks or ([],)))
+        plotext.yticks(*(yticks or ([],)))
+        if xlabel is not None:
+            plotext.xlabel(xlabel)
+        wpx, hpx = pixels
+        plotext.scatter([0], [0], marker=" ")  # plotext leaves out the ticks of a plot without data
+        plotext.xlim(0, wpx - 1)
+        plotext.ylim(0, hpx - 1)
+        lines = to_plain(plotext.build()).split("\n")
+    lines = [line for line in lines if line or len(lines) == 1][:height]
+    return tuple(line[:width] for line in lines)
 
 
 def _write_y_name(grid: CellGrid, label: str, layout: Layout, bottom: int) -> None:
@@ -447,7 +468,7 @@ def _write_canvas(grid: CellGrid, picture: Picture, left: int = 0, bottom: int =
     canvas' lower left corner at cell (left, bottom)."""
     cols, rows, glyphs, rgb = picture.canvas.cells()
     if len(cols):
-        grid.put_many(cols + left, rows + bottom, np.array(glyphs, dtype="<U1"), rgb)
+        grid.put_many(cols + left, rows + bottom, glyphs, rgb)
     if picture.cells.fill is not None:
         c, r, g, fg, bg = picture.cells.fill
         grid.put_many(c + left, r + bottom, g, fg, bg)
@@ -695,11 +716,17 @@ class Projection:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """(..., 3) data points -> (..., 3) = (px, py, depth in pixel units)."""
-        q = self.camera.project(to_box(points, self.bounds))
-        out = np.empty_like(q)
-        out[..., 0] = self.centre[0] + self.scale * q[..., 0]
-        out[..., 1] = self.centre[1] + (self.scale if self.vscale is None else self.vscale) * q[..., 1]
-        out[..., 2] = self.scale * q[..., 2]
+        return self.from_box(to_box(points, self.bounds))
+
+    def from_box(self, box: np.ndarray) -> np.ndarray:
+        """The same from plot-box coordinates (:func:`~tui.render.camera.to_box`), which do
+        not change while the view turns (the renderer keeps them per scene): one product
+        with the camera's rotation, scaled, plus the centre."""
+        vscale = self.scale if self.vscale is None else self.vscale
+        matrix = self.camera.matrix() * np.array([[self.scale], [vscale], [self.scale]])
+        out = np.asarray(box, dtype=float) @ matrix.T
+        out[..., 0] += self.centre[0]
+        out[..., 1] += self.centre[1]
         return out
 
 
@@ -741,6 +768,13 @@ def _cached(scene: Scene, key: str, make):
     return cache[key]
 
 
+def _in_box(scene: Scene, part: str) -> np.ndarray:
+    """The scene's face triangles (``"triangles"``) or line ends (``"start"``, ``"end"``) in
+    plot-box coordinates, computed once per scene."""
+    owner = scene.faces if part == "triangles" else scene.lines
+    return _cached(scene, f"box:{part}", lambda: to_box(getattr(owner, part), scene.bounds))
+
+
 def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palette, show_title: bool) -> Picture:
     cols, rows = canvas_size(width, height, frame=False, title=show_title, xticks=False, ytick_width=0)
     if cols < 4 or rows < 2:
@@ -757,15 +791,15 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
 
     zbuffer: DepthBuffer | None = None
     if scene.faces is not None and len(scene.faces) and not scene.filled:
-        tri = project(scene.faces.triangles)
+        tri = project.from_box(_in_box(scene, "triangles"))
         zbuffer = rasterize_triangles(tri[..., :2], tri[..., 2], wpx, hpx)
     _draw_back_walls(scene, project, axes[2][0], layout, canvas, pal, zbuffer)
     _draw_box_axes(scene, project, axes, layout, canvas, cells, pal)
 
     notes = []
     if scene.lines is not None and len(scene.lines):
-        a = project(scene.lines.start)
-        b = project(scene.lines.end)
+        a = project.from_box(_in_box(scene, "start"))
+        b = project.from_box(_in_box(scene, "end"))
         values = scene.lines.values if scene.lines.values is not None else np.zeros((len(a), 2))
         index, dots, _ = _thin(a, b)
         if dots > 0.1 * len(a):
@@ -809,7 +843,7 @@ def _fill_faces(scene: Scene, project: Projection, layout: Layout, cells: Cells,
     """surf: depth-buffer the faces at half-block resolution (each character cell is two
     square pixels, top and bottom), colour by height and, when the camera's light is on,
     light each pixel with the surface normal interpolated there (Phong shading)."""
-    tri = project(scene.faces.triangles)  # braille pixel units
+    tri = project.from_box(_in_box(scene, "triangles"))  # braille pixel units
     # half-block pixel (c, r): column c, half-row r; centre in braille pixels (2c + 0.5, 2r + 0.5)
     hx = (tri[..., 0] - 0.5) / 2
     hy = (tri[..., 1] - 0.5) / 2
