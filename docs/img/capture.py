@@ -1,0 +1,71 @@
+"""Make the pictures of docs/tui.md: each view drawn by the renderer, and the app itself.
+
+Run from the repository's root (needs ``rsvg-convert``, Debian's librsvg2-bin)::
+
+    python docs/img/capture.py
+
+Each view is drawn by ``render_scene`` at 110 x 34 (what ``bezsurf plot VIEW --size 110x34``
+prints), recorded by Rich as SVG; the app at 160 x 48 after ``1`` (trimesh) is saved by
+``App.save_screenshot``. ``rsvg-convert`` turns the SVGs into PNGs.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+OUT = ROOT / "docs" / "img"
+VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
+
+
+def to_png(svg: str, png: Path) -> None:
+    """Rich writes runs of blanks as no-break spaces; rsvg drops those at the start of a text
+    run unless the document preserves white space, which shifted every label to the left."""
+    svg = svg.replace("<svg ", '<svg xml:space="preserve" ', 1)
+    with tempfile.NamedTemporaryFile("w", suffix=".svg", delete=False) as f:
+        f.write(svg)
+    subprocess.run(["rsvg-convert", f.name, "-o", str(png)], check=True)
+    Path(f.name).unlink()
+
+
+def views(size: tuple[int, int] = (110, 34)) -> None:
+    from rich.console import Console
+    from rich.text import Text
+
+    from tui.render.draw import render_scene
+    from tui.render.pipeline import build, load_data, scene_for
+
+    built = build(load_data("table1"), "franke")
+    for view in VIEWS:
+        ansi = render_scene(scene_for(view, built), *size)
+        console = Console(record=True, width=size[0], file=open("/dev/null", "w"), color_system="truecolor",
+                          force_terminal=True)
+        console.print(Text.from_ansi(ansi), end="", overflow="crop", no_wrap=True)
+        to_png(console.export_svg(title=f"bezsurf plot {view} --size {size[0]}x{size[1]}"), OUT / f"view-{view}.png")
+
+
+async def app(size: tuple[int, int] = (160, 48), keys: tuple[str, ...] = ("1",)) -> None:
+    sys.path.insert(0, str(ROOT / "tests" / "tui"))
+    from tui_helpers import settle
+
+    from tui.app import BezsurfApp
+
+    bezsurf = BezsurfApp(show_timings=False)
+    async with bezsurf.run_test(size=size) as pilot:
+        await settle(pilot)
+        for key in keys:
+            await pilot.press(key)
+            await settle(pilot)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = bezsurf.save_screenshot(filename="app.svg", path=tmp)
+            to_png(Path(path).read_text(), OUT / "app.png")
+
+
+if __name__ == "__main__":
+    views()
+    asyncio.run(app())
