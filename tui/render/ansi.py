@@ -63,22 +63,21 @@ class CellGrid:
 
 
 def _line(chars: np.ndarray, fg: np.ndarray, bg: np.ndarray) -> str:
-    # a new run wherever either colour changes
+    # a new run wherever either colour changes; the runs' colours read as Python ints once
+    # (formatting numpy scalars one by one was a quarter of a 3-D redraw)
     key = np.concatenate([fg, bg], axis=1)
     change = np.ones(len(chars), dtype=bool)
     change[1:] = np.any(key[1:] != key[:-1], axis=1)
-    starts = np.flatnonzero(change).tolist() + [len(chars)]
+    starts = np.flatnonzero(change)
+    bounds = starts.tolist() + [len(chars)]
+    text = "".join(chars.tolist())
     parts = []
-    for a, b in zip(starts[:-1], starts[1:]):
-        text = "".join(chars[a:b].tolist())
-        f, g = fg[a], bg[a]
-        if f[0] < 0 and g[0] < 0:
-            parts.append(text)
+    for a, b, (fr, fg_, fb, br, bg_, bb) in zip(bounds[:-1], bounds[1:], key[starts].tolist()):
+        if fr < 0 and br < 0:
+            parts.append(text[a:b])
             continue
-        escape = ""
-        if g[0] >= 0:
-            escape += f"\x1b[48;2;{g[0]};{g[1]};{g[2]}m"
-        if f[0] >= 0:
-            escape += f"\x1b[38;2;{f[0]};{f[1]};{f[2]}m"
-        parts.append(escape + text + RESET)
+        escape = f"\x1b[48;2;{br};{bg_};{bb}m" if br >= 0 else ""
+        if fr >= 0:
+            escape += f"\x1b[38;2;{fr};{fg_};{fb}m"
+        parts.append(escape + text[a:b] + RESET)
     return "".join(parts)

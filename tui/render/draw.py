@@ -789,11 +789,11 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     canvas = PixelCanvas(cols, rows)
     cells = Cells()
 
-    zbuffer: DepthBuffer | None = None
+    hiding: np.ndarray | None = None
     if scene.faces is not None and len(scene.faces) and not scene.filled:
         tri = project.from_box(_in_box(scene, "triangles"))
-        zbuffer = rasterize_triangles(tri[..., :2], tri[..., 2], wpx, hpx)
-    _draw_back_walls(scene, project, axes[2][0], layout, canvas, pal, zbuffer)
+        hiding = _hiding_depth(rasterize_triangles(tri[..., :2], tri[..., 2], wpx, hpx))
+    _draw_back_walls(scene, project, axes[2][0], layout, canvas, pal, hiding)
     _draw_box_axes(scene, project, axes, layout, canvas, cells, pal)
 
     notes = []
@@ -806,8 +806,8 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
             notes.append(f"{dots} edges under a dot as dots")
         ix, iy, seg, d = segment_pixels(a[index, :2], b[index, :2], wpx, hpx, depth=(a[index, 2], b[index, 2]))
         seg = index[seg]
-        if zbuffer is not None:
-            keep = _not_hidden(zbuffer, ix, iy, d)
+        if hiding is not None:
+            keep = d >= hiding[iy, ix]
             ix, iy, seg, d = ix[keep], iy[keep], seg[keep], d[keep]
         if scene.lines.values is not None and scene.color_range is not None:
             rgb = _level_colors(values.mean(axis=1)[seg], scene.color_range, pal)
@@ -825,18 +825,14 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
                    note=", ".join(notes))
 
 
-def _not_hidden(zbuffer: DepthBuffer, ix: np.ndarray, iy: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """A line pixel is hidden only if it is behind the surface at its pixel and at all eight
-    neighbours (by more than half a pixel): lines on the surface, whose depth equals the
-    surface's up to rounding, stay visible, and silhouettes are not nibbled."""
-    z = zbuffer.depth
-    padded = np.pad(z, 1, constant_values=-np.inf)
-    h, w = z.shape
-    lowest = np.full_like(z, np.inf)
-    for dy in (0, 1, 2):
-        for dx in (0, 1, 2):
-            lowest = np.minimum(lowest, padded[dy : dy + h, dx : dx + w])
-    return d >= lowest[iy, ix] - 0.5
+def _hiding_depth(zbuffer: DepthBuffer) -> np.ndarray:
+    """Per pixel, the depth a line must reach to be seen: a line pixel is hidden only if it is
+    behind the surface at its pixel and at all eight neighbours (by more than half a pixel),
+    so lines on the surface, whose depth equals the surface's up to rounding, stay visible,
+    and silhouettes are not nibbled. Computed once per picture, for the lines and the walls."""
+    from scipy.ndimage import minimum_filter
+
+    return minimum_filter(zbuffer.depth, size=3, mode="constant", cval=-np.inf) - 0.5
 
 
 def _fill_faces(scene: Scene, project: Projection, layout: Layout, cells: Cells, pal: Palette) -> None:
@@ -957,7 +953,7 @@ def _label_margin(axes, wpx: int, hpx: int) -> tuple[int, int, int, int]:
 
 
 def _draw_back_walls(scene: Scene, project: Projection, zticks: np.ndarray, layout: Layout, canvas: PixelCanvas,
-                     pal: Palette, zbuffer: DepthBuffer | None) -> None:
+                     pal: Palette, hiding: np.ndarray | None) -> None:
     """The vertical walls of the plot box that face away from the viewer, outlined, with a
     grid line at every z tick: MATLAB's 3-D axes with ``grid on`` (``surf`` and ``mesh`` turn
     it on), heights read against them. Dimmer than the axes, behind everything: ``surf``'s
@@ -983,8 +979,8 @@ def _draw_back_walls(scene: Scene, project: Projection, zticks: np.ndarray, layo
     wpx, hpx = layout.data_pixels
     pa, pb = project(np.array(starts, dtype=float)), project(np.array(ends, dtype=float))
     ix, iy, _, d = segment_pixels(pa[:, :2], pb[:, :2], wpx, hpx, depth=(pa[:, 2], pb[:, 2]))
-    if zbuffer is not None:
-        keep = _not_hidden(zbuffer, ix, iy, d)
+    if hiding is not None:  # :func:`_hiding_depth`
+        keep = d >= hiding[iy, ix]
         ix, iy = ix[keep], iy[keep]
     canvas.add(ix, iy, pal.grid, _GRID)
 
