@@ -11,13 +11,15 @@ for 10 000 sites, with surf lit; the app shows its first frame within 1.5 s of l
 MATLAB's view surf, mesh and trimesh fill >= 85 % of the plot area in the binding direction
 and >= 60 % in the other, at 80x24, 140x44 and 240x70.
 
-*Fill* is the bounding box of what a 3-D view draws (the surface and the box's floor and z
-axis; labels and colour bar not counted) over the data area (the canvas less the colour bar),
-as ``tests/tui/test_layout.py`` checks it; *surface only* is the same for the surface's own
-projected vertices.
+*Fill* is the bounding box of what a 3-D view draws (the surface and the plot box: floor, z
+axis, back walls; labels and colour bar not counted), read off the rendered text, over the
+data area (the canvas less the colour bar), as ``tests/tui/test_layout.py`` checks it;
+*surface only* is the same for the surface's own projected vertices.
 
-*Redraw* is what a rotation, zoom, resize or theme change costs: drawing a built scene
-(``render_scene``). *Rebuild* adds building the scene (grid evaluation, contour tracing) from
+*Redraw* is what a rotation costs: drawing a built scene (``render_scene``) at a new camera
+angle each time (a zoom or theme change costs the same; a resize also builds the grid for
+the new size once). Both wall and CPU time are reported: on a shared machine the wall time
+is mostly waiting for a core. *Rebuild* adds building the scene (grid evaluation, contour tracing) from
 a reconstructed surface, what choosing another view costs. Both are timed at the size of one
 plot pane of a 200x60 terminal (what the app draws) and at the full 200x60 (the worst case,
 ``bezsurf plot --size 200x60``). The reconstruction itself is reported apart.
@@ -42,35 +44,66 @@ VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
 PANE_200x60 = (85, 56)
 
 
-def best_of(fn, repeats: int) -> float:
-    times = []
+def best_of(fn, repeats: int) -> tuple[float, float, float]:
+    """Best and median wall seconds of ``repeats`` calls, and the best CPU seconds (this
+    process's, ``time.process_time``): on a shared machine the wall time is mostly waiting
+    for a core, the CPU time is what the code costs (an idle machine's wall time)."""
+    times, cpu = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
         times.append(time.perf_counter() - t)
-    return min(times), statistics.median(times)
+        cpu.append(time.process_time() - c)
+    return min(times), statistics.median(times), min(cpu)
 
 
 def bench_views(spec: str, repeats: int) -> list[tuple]:
     from tui.render.camera import Camera
-    from tui.render.draw import render_scene
+    from tui.render.draw import _plotext_frame, render_scene
     from tui.render.pipeline import build, load_data, scene_for
 
     build(load_data("table1"), "franke")  # imports and first-call costs, not timed
     t = time.perf_counter()
     built = build(load_data(spec), "franke")
     rebuild_s = time.perf_counter() - t
-    rows = [(spec, "reconstruct + errors", "", rebuild_s * 1000, rebuild_s * 1000)]
-    camera = Camera().rotated(15, 5)
+    rows = [(spec, "reconstruct + errors", "", rebuild_s * 1000, rebuild_s * 1000, float("nan"))]
     for view in VIEWS:
         scene = scene_for(view, built)
         render_scene(scene, *PANE_200x60)  # warm up
         for label, size in (("pane 85x56", PANE_200x60), ("full 200x60", (200, 60))):
-            lo, med = best_of(lambda: render_scene(scene, *size, camera=camera), repeats)
-            rows.append((spec, f"redraw {view}", label, lo * 1000, med * 1000))
-        lo, med = best_of(lambda: render_scene(scene_for(view, built), *PANE_200x60, camera=camera), repeats)
-        rows.append((spec, f"rebuild {view}", "pane 85x56", lo * 1000, med * 1000))
+            render_scene(scene, *size)  # the grid that suits this size (built once per size)
+            # a rotation: each redraw at another camera, as the arrow keys give
+            cameras = iter([Camera().rotated(15 * k, 5) for k in range(1, repeats + 1)])
+            lo, med, cpu = best_of(lambda: render_scene(scene, *size, camera=next(cameras)), repeats)
+            rows.append((spec, f"redraw {view}", label, lo * 1000, med * 1000, cpu * 1000))
+        camera = Camera().rotated(15, 5)
+        if scene.dims == 2:  # plotext's frame is cached per size: what a first draw at a size costs
+            def uncached():
+                _plotext_frame.cache_clear()
+                render_scene(scene, 200, 60, camera=camera)
+
+            lo, med, cpu = best_of(uncached, repeats)
+            rows.append((spec, f"redraw {view}, new frame", "full 200x60", lo * 1000, med * 1000, cpu * 1000))
+        lo, med, cpu = best_of(lambda: render_scene(scene_for(view, built), *PANE_200x60, camera=camera), repeats)
+        rows.append((spec, f"rebuild {view}", "pane 85x56", lo * 1000, med * 1000, cpu * 1000))
     return rows
+
+
+def drawn_fraction(picture) -> tuple[float, float]:
+    """Width and height of the bounding box of a picture's graphic cells (braille dots, half
+    and full blocks; not labels) in its data area, read off the rendered text, as fractions
+    of the data area."""
+    import re
+
+    from tui.render.draw import to_plain
+
+    graphic = re.compile("[\u2801-\u28ff\u2580-\u259f]")
+    cols = picture.layout.data_cols
+    hits = [(row, m.start()) for row, line in enumerate(to_plain(picture.ansi()).split("\n"))
+            for m in graphic.finditer(line[:cols])]
+    rows, columns = [r for r, _ in hits], [c for _, c in hits]
+    return ((max(columns) - min(columns) + 1) / cols,
+            (max(rows) - min(rows) + 1) / picture.layout.canvas_rows)
 
 
 def fill_ratios() -> list[tuple]:
@@ -87,13 +120,11 @@ def fill_ratios() -> list[tuple]:
         for size in ((80, 24), (140, 44), (240, 70)):
             picture = draw_scene(scene, *size)
             layout = picture.layout
-            c0, r0, c1, r1 = picture.drawn_box()
             drawn = picture.scene
             points = drawn.faces.triangles.reshape(-1, 3)
             p = picture.projection(points[np.isfinite(points).all(axis=1)])
             cols, lines = np.floor(p[:, 0] / PX), np.floor(p[:, 1] / PY)
-            rows.append((view, f"{size[0]}x{size[1]}",
-                         (c1 - c0 + 1) / layout.data_cols, (r1 - r0 + 1) / layout.canvas_rows,
+            rows.append((view, f"{size[0]}x{size[1]}", *drawn_fraction(picture),
                          (cols.max() - cols.min() + 1) / layout.data_cols,
                          (lines.max() - lines.min() + 1) / layout.canvas_rows))
     return rows
@@ -168,11 +199,12 @@ def main() -> int:
     for view, size, sw, sh, cw, ch in fill_ratios():
         print(f"{view:8} {size:8} {sw:6.2f} x {sh:4.2f} {cw:7.2f} x {ch:4.2f}")
     print()
-    print(f"{'data':14} {'step':24} {'size':12} {'best ms':>9} {'median ms':>10}")
+    print(f"{'data':14} {'step':24} {'size':12} {'best ms':>9} {'median ms':>10} {'best CPU ms':>12}")
     for spec in ("table1", "halton:10000"):
         for row in bench_views(spec, repeats):
-            print(f"{row[0]:14} {row[1]:24} {row[2]:12} {row[3]:9.1f} {row[4]:10.1f}")
+            print(f"{row[0]:14} {row[1]:24} {row[2]:12} {row[3]:9.1f} {row[4]:10.1f} {row[5]:12.1f}")
         print()
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
     if args.views:
         return 0
     frames = first_frame(3 if args.quick else 5)
