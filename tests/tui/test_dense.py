@@ -30,9 +30,13 @@ def test_contour_levels_are_written_on_their_curves(plane_grid):
     assert not overlaps(picture.cells.boxes("label"))
 
 
-@pytest.mark.parametrize("size", [(60, 16), (80, 24), (140, 44), (240, 70)])
+@pytest.mark.parametrize("size", [(60, 16), (80, 24), (76, 46), (110, 34), (140, 44), (240, 70)])
 def test_contour_labels_never_overlap_and_stay_inside(table1_build, size):
-    check_labels(draw_scene(scene_for("contour", table1_build), *size))
+    picture = draw_scene(scene_for("contour", table1_build), *size)
+    check_labels(picture)
+    # and two labels on one row are two cells apart at least ("0.9⠤0.8" reads as one)
+    labels = sorted(picture.cells.boxes("label"))
+    assert all(b0 - a1 >= 3 for (ra, _, a1), (rb, b0, _) in zip(labels, labels[1:]) if ra == rb), labels
 
 
 def test_subdot_edges_as_dots_leave_the_picture_unchanged():

@@ -187,15 +187,16 @@ class Cells:
         return out
 
     def label(self, col: int, row: int, text: str, fg=None, align: str = "left", cols: int | None = None,
-              rows: int | None = None) -> bool:
-        """Place a label unless it overlaps (or abuts) another label or leaves the area
-        ``cols x rows`` (when given)."""
+              rows: int | None = None, gap: int = 1) -> bool:
+        """Place a label unless it comes within ``gap`` blank cells of another label (it
+        overlaps or abuts it, with the default 1) or leaves the area ``cols x rows`` (when
+        given)."""
         start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
         end = start + len(text)
         if start < 0 or (cols is not None and end > cols) or row < 0 or (rows is not None and row >= rows):
             return False
         spans = self._taken.setdefault(int(row), [])
-        if any(start <= b and a <= end for a, b in spans):
+        if any(start < b + gap and a < end + gap for a, b in spans):
             return False
         spans.append((start, end))
         self.put(start, row, text, fg=fg, align="left", kind="label")
@@ -657,7 +658,8 @@ def _label_contours(candidates, cells: Cells, cols: int, rows: int) -> None:
         for where in (0.5, 0.3, 0.7, 0.15, 0.85):
             k = int(np.searchsorted(along, where * length))
             col, row = int(np.floor(cell[min(k, len(cell) - 1), 0])), int(np.floor(cell[min(k, len(cell) - 1), 1]))
-            if cells.label(col, row, text, fg=rgb, align="center", cols=cols, rows=rows):
+            # two cells apart at least: with one, the line between reads as part of them
+            if cells.label(col, row, text, fg=rgb, align="center", cols=cols, rows=rows, gap=2):
                 break
 
 
