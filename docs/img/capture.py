@@ -12,6 +12,8 @@ prints), recorded by Rich as SVG; the app at 160 x 48 after ``1`` (trimesh) is s
 from __future__ import annotations
 
 import asyncio
+import html
+import re
 import subprocess
 import sys
 import tempfile
@@ -23,10 +25,26 @@ OUT = ROOT / "docs" / "img"
 VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
 
 
+_RUN = re.compile(r'<text([^>]*?) x="([0-9.]+)"([^>]*?) textLength="([0-9.]+)"([^>]*)>([^<]*)</text>')
+
+
+def _one_per_cell(match: re.Match) -> str:
+    """A text run as one ``<text>`` per character at its cell's x: rsvg ignores
+    ``textLength``, so a run in a font whose braille glyphs are narrower than a cell
+    ended short, and a label after braille dots moved left onto its neighbour."""
+    before, x, middle, length, after, content = match.groups()
+    chars = html.unescape(content)
+    if not chars:
+        return match.group(0)
+    width = float(length) / len(chars)
+    return "".join(f'<text{before} x="{float(x) + k * width:.1f}"{middle}{after}>{html.escape(ch)}</text>'
+                   for k, ch in enumerate(chars) if not ch.isspace())
+
+
 def to_png(svg: str, png: Path) -> None:
-    """Rich writes runs of blanks as no-break spaces; rsvg drops those at the start of a text
-    run unless the document preserves white space, which shifted every label to the left."""
-    svg = svg.replace("<svg ", '<svg xml:space="preserve" ', 1)
+    """Rich's SVG (as ``App.save_screenshot`` writes it) to a PNG with ``rsvg-convert``,
+    each character placed in its own cell (:func:`_one_per_cell`)."""
+    svg = _RUN.sub(_one_per_cell, svg)
     with tempfile.NamedTemporaryFile("w", suffix=".svg", delete=False) as f:
         f.write(svg)
     subprocess.run(["rsvg-convert", f.name, "-o", str(png)], check=True)
