@@ -113,13 +113,22 @@ _ONE_PER_POINT = " (one value per input point: write a constant as 0 * x + c)"
 
 
 class _Registrable:
-    """What every registrable type has: a name, an optional label, the kind it belongs to."""
+    """What every registrable type has: a name, an optional label, the kind it belongs to.
 
-    kind: ClassVar[str]  # the registry's table: "functions"
-    hook: ClassVar[str]  # the hook that registers it: "bezsurf_test_functions"
-    noun: ClassVar[str]  # in messages: "test function 'franke'"
+    A subclass names its kind in its class statement, ``class TestFunction(_Registrable,
+    kind="functions", hook="bezsurf_test_functions", noun="test function")``: the registry's
+    table, the hook that registers it, and the word messages use ("test function 'franke'").
+    """
+
+    kind: ClassVar[str]
+    hook: ClassVar[str]
+    noun: ClassVar[str]
     name: str
     label: str | None
+
+    def __init_subclass__(cls, *, kind: str, hook: str, noun: str, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.kind, cls.hook, cls.noun = kind, hook, noun
 
     @property
     def title(self) -> str:
@@ -136,7 +145,7 @@ class _Registrable:
 
 
 @dataclass(frozen=True)
-class TestFunction(_Registrable):
+class TestFunction(_Registrable, kind="functions", hook="bezsurf_test_functions", noun="test function"):
     """A bivariate function ``z = f(x, y)`` to reconstruct and measure errors against.
 
     Parameters
@@ -164,9 +173,6 @@ class TestFunction(_Registrable):
     """
 
     __test__ = False  # not a pytest test class, despite the name
-    kind: ClassVar[str] = "functions"
-    hook: ClassVar[str] = "bezsurf_test_functions"
-    noun: ClassVar[str] = "test function"
 
     name: str
     f: ArrayFn = field(metadata=_contract(parts=(Part("values", finite=False),), hint=_ONE_PER_POINT))
@@ -209,7 +215,8 @@ class EstimateFn(Protocol):
 
 
 @dataclass(frozen=True)
-class DerivativeEstimator(_Registrable):
+class DerivativeEstimator(_Registrable, kind="estimators", hook="bezsurf_derivative_estimators",
+                          noun="estimator"):
     """Estimates first (and optionally second) partial derivatives at every site.
 
     Parameters
@@ -241,9 +248,6 @@ class DerivativeEstimator(_Registrable):
         cross-boundary derivatives at the edge midpoints from it (:meth:`PatchScheme.build_with`).
     """
 
-    kind: ClassVar[str] = "estimators"
-    hook: ClassVar[str] = "bezsurf_derivative_estimators"
-    noun: ClassVar[str] = "estimator"
 
     name: str
     estimate: EstimateFn = field(metadata=_contract(
@@ -258,7 +262,7 @@ class DerivativeEstimator(_Registrable):
 
 
 @dataclass(frozen=True)
-class PatchScheme(_Registrable):
+class PatchScheme(_Registrable, kind="schemes", hook="bezsurf_patch_schemes", noun="scheme"):
     """Builds per-triangle control nets and evaluates them.
 
     Parameters
@@ -300,9 +304,6 @@ class PatchScheme(_Registrable):
     costs nothing), so do not rely on it being C-contiguous.
     """
 
-    kind: ClassVar[str] = "schemes"
-    hook: ClassVar[str] = "bezsurf_patch_schemes"
-    noun: ClassVar[str] = "scheme"
 
     name: str
     build: Callable[..., Any] = field(metadata=_contract(parts=None, readonly=(1, 2), role="build"))
