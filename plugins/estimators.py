@@ -27,6 +27,13 @@ from engine.selection import CANDIDATES, CV_LIMIT, CV_SITES, estimate_selected
 from engine.projection import BLEND as PROJ_BLEND, BOUNDARY_WEIGHT, LOO_SCALE, estimate_projected
 
 
+def _nearest(name: str, estimate, label: str, description: str, **parameters) -> DerivativeEstimator:
+    """An estimator over each site's nearest sites (no triangles needed): ``estimate`` with
+    ``parameters`` bound, which are also the parameters it reports."""
+    return DerivativeEstimator(name=name, estimate=partial(estimate, **parameters), label=label,
+                               description=description, parameters=parameters, needs_triangulation=False)
+
+
 ESTIMATORS = (
     DerivativeEstimator(
         name="lsq",
@@ -36,33 +43,15 @@ ESTIMATORS = (
         "grown ring by ring until well posed.",
         parameters={"min_sites": LSQ_MIN_SITES, "min_rcond": LSQ_MIN_RCOND},
     ),
-    DerivativeEstimator(
-        name="renka",
-        estimate=partial(estimate_weighted, k=RENKA_NEIGHBOURS, degree=2),
-        label="Renka weighted quadratic",
-        description="Inverse-distance-weighted quadratic through the site over its nearest "
-        "sites (Renka 1988, QSHEP2D).",
-        parameters={"k": RENKA_NEIGHBOURS, "degree": 2},
-        needs_triangulation=False,
-    ),
-    DerivativeEstimator(
-        name="cubic",
-        estimate=partial(estimate_weighted, k=CUBIC_NEIGHBOURS, degree=3),
-        label="Renka weighted cubic",
-        description="Inverse-distance-weighted cubic through the site over its nearest sites "
-        "(Renka 1999, CSHEP2D). The default above a few hundred sites.",
-        parameters={"k": CUBIC_NEIGHBOURS, "degree": 3},
-        needs_triangulation=False,
-    ),
-    DerivativeEstimator(
-        name="rbf",
-        estimate=partial(estimate_polyharmonic, k=SPLINE_NEIGHBOURS, power=3, degree=2),
-        label="Local polyharmonic spline",
-        description="Cubic polyharmonic spline (r^3 + quadratic) through the site and its nearest "
-        "sites, differentiated at the site; about 0.1 ms a site.",
-        parameters={"k": SPLINE_NEIGHBOURS, "kernel": "r^3", "degree": 2},
-        needs_triangulation=False,
-    ),
+    _nearest("renka", estimate_weighted, "Renka weighted quadratic",
+             "Inverse-distance-weighted quadratic through the site over its nearest sites (Renka 1988, QSHEP2D).",
+             k=RENKA_NEIGHBOURS, degree=2),
+    _nearest("cubic", estimate_weighted, "Renka weighted cubic",
+             "Inverse-distance-weighted cubic through the site over its nearest sites (Renka 1999, CSHEP2D). "
+             "The default above a few hundred sites.", k=CUBIC_NEIGHBOURS, degree=3),
+    _nearest("rbf", estimate_polyharmonic, "Local polyharmonic spline",
+             "Cubic polyharmonic spline (r^3 + quadratic) through the site and its nearest sites, "
+             "differentiated at the site; about 0.1 ms a site.", k=SPLINE_NEIGHBOURS, power=3, degree=2),
     DerivativeEstimator(
         name="multiquadric",
         estimate=estimate_multiquadric,
