@@ -10,7 +10,7 @@ registered through these very hooks.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, TypeVar
 
 import pluggy
 
@@ -22,25 +22,43 @@ PROJECT_NAME = "bezsurf"
 hookspec = pluggy.HookspecMarker(PROJECT_NAME)
 hookimpl = pluggy.HookimplMarker(PROJECT_NAME)
 
+F = TypeVar("F", bound=Callable[..., None])
 
-@hookspec
-def bezsurf_test_functions(register: Callable[[TestFunction], None]) -> None:
-    """Register test functions: surfaces ``z = f(x, y)`` to sample and reconstruct.
-
-    A registered function appears in ``engine.functions()``, ``bezsurf report --functions``,
-    ``bezsurf plot --function`` and the app's function menu.
-
-    Parameters
+# Every hook takes the same parameter and returns nothing; these sections are written once and
+# put before each hook's Examples (inspect.getdoc and help() show the whole numpydoc docstring).
+_SHARED_SECTIONS = """Parameters
     ----------
     register : callable
-        Call ``register(engine.TestFunction(...))`` once per function. Its ``gradient`` and
-        ``hessian`` are optional; without ``gradient`` the exact-derivative reference is
-        reported as unavailable.
+        Call ``register(engine.{value_type}(...))`` once per object the plugin contributes; the
+        host checks it (type, name, callables) and records which plugin registered it.
 
     Returns
     -------
     None
         A return value is reported as a mistake and ignored.
+
+    """
+
+
+def _spec(value_type: str) -> Callable[[F], F]:
+    """:data:`hookspec`, with the shared sections (for ``value_type``) added to the docstring."""
+
+    def decorate(function: F) -> F:
+        if function.__doc__:  # None under python -OO
+            intro, examples = function.__doc__.split("Examples\n", 1)
+            function.__doc__ = f"{intro}{_SHARED_SECTIONS.format(value_type=value_type)}Examples\n{examples}"
+        return hookspec(function)
+
+    return decorate
+
+
+@_spec("TestFunction")
+def bezsurf_test_functions(register: Callable[[TestFunction], None]) -> None:
+    """Register test functions: surfaces ``z = f(x, y)`` to sample and reconstruct.
+
+    A registered function appears in ``engine.functions()``, ``bezsurf report --functions``,
+    ``bezsurf plot --function`` and the app's function menu. Its ``gradient`` and ``hessian``
+    are optional; without ``gradient`` the exact-derivative reference is reported as unavailable.
 
     Examples
     --------
@@ -52,7 +70,7 @@ def bezsurf_test_functions(register: Callable[[TestFunction], None]) -> None:
     """
 
 
-@hookspec
+@_spec("DerivativeEstimator")
 def bezsurf_derivative_estimators(register: Callable[[DerivativeEstimator], None]) -> None:
     """Register derivative estimators: per-site gradients (and Hessians) from scattered data.
 
@@ -62,16 +80,6 @@ def bezsurf_derivative_estimators(register: Callable[[DerivativeEstimator], None
     names the plugin when they are wrong. An estimator that fits one function through the data
     may also offer it as ``fitted`` (values and gradients anywhere), from which ``bezier-c1``
     and ``clough-tocher`` take the cross-boundary derivatives of their full elements.
-
-    Parameters
-    ----------
-    register : callable
-        Call ``register(engine.DerivativeEstimator(...))`` once per estimator.
-
-    Returns
-    -------
-    None
-        A return value is reported as a mistake and ignored.
 
     Examples
     --------
@@ -84,7 +92,7 @@ def bezsurf_derivative_estimators(register: Callable[[DerivativeEstimator], None
     """
 
 
-@hookspec
+@_spec("PatchScheme")
 def bezsurf_patch_schemes(register: Callable[[PatchScheme], None]) -> None:
     """Register patch schemes: how each triangle is filled from vertex values and gradients.
 
@@ -93,16 +101,6 @@ def bezsurf_patch_schemes(register: Callable[[PatchScheme], None]) -> None:
     for query points given by triangle index and barycentric coordinates; the optional
     ``values(...)`` returns the values alone. All work in unit coordinates. Set
     ``continuity=0`` for a scheme that is only C0 across edges.
-
-    Parameters
-    ----------
-    register : callable
-        Call ``register(engine.PatchScheme(...))`` once per scheme.
-
-    Returns
-    -------
-    None
-        A return value is reported as a mistake and ignored.
 
     Examples
     --------
