@@ -5,7 +5,6 @@ thing."""
 from __future__ import annotations
 
 import json
-import textwrap
 import warnings
 
 import pytest
@@ -51,16 +50,6 @@ def clean(monkeypatch):
         yield
     finally:
         set_default_registry(None)
-
-
-@pytest.fixture
-def write(tmp_path):
-    def write(name: str, source: str) -> str:
-        path = tmp_path / name
-        path.write_text(textwrap.dedent(source))
-        return str(path)
-
-    return write
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:

@@ -3,7 +3,6 @@ process-wide registry for one test (unregistered in ``finally``)."""
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -53,18 +52,6 @@ def plugin(registry):
 
 
 @pytest.fixture
-def write(tmp_path):
-    """``write("name.py", source) -> str``: a file (a plugin, a query) in the test's directory."""
-
-    def write(name: str, source: str) -> str:
-        path = tmp_path / name
-        path.write_text(textwrap.dedent(source))
-        return str(path)
-
-    return write
-
-
-@pytest.fixture
 def plugin_file(write):
-    """``plugin_file("name", source) -> Path``: a plugin file ``name.py``."""
+    """``plugin_file("name", source) -> Path``: a plugin file ``name.py`` (``write`` is in tests/conftest.py)."""
     return lambda name, source: Path(write(f"{name}.py", source))
