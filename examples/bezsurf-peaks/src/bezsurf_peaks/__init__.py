@@ -17,25 +17,13 @@ __version__ = "0.1.0"
 
 @engine.hookimpl
 def bezsurf_test_functions(register):
-    register(
-        engine.TestFunction(
-            name="peaks",
-            f=peaks,
-            gradient=peaks_gradient,
-            hessian=peaks_hessian,
-            label="MATLAB peaks on [0, 1]²",
-        )
-    )
+    register(engine.TestFunction(name="peaks", f=peaks, gradient=peaks_gradient, hessian=peaks_hessian,
+                                 label="MATLAB peaks on [0, 1]²"))
 
 
 @engine.hookimpl
 def bezsurf_derivative_estimators(register):
-    register(
-        engine.DerivativeEstimator(
-            name="linear-lsq",
-            estimate=plane_fit_gradients,
-            label="plane fit (least squares)",
-            description="Least-squares plane through each site and its Delaunay neighbours; "
-            "gradients only, exact for planes.",
-        )
-    )
+    register(engine.DerivativeEstimator(
+        name="linear-lsq", estimate=plane_fit_gradients, label="plane fit (least squares)",
+        description="Least-squares plane through each site and its Delaunay neighbours; gradients only, exact for planes.",
+    ))
