@@ -1,68 +1,53 @@
-"""The plugin host: pluggy loads, blocks, checks and calls the plugins; this module records who
+"""The plugin host: pluggy loads, blocks, checks and calls the plugins; the registry records who
 registered what and keeps a broken plugin from taking the others, or the program, down.
 
 Plugins come from these places only (nothing is picked up from the current directory): the
-built-ins, entry points of the group ``bezsurf.builtins`` (declared in bezsurf's
-``pyproject.toml``; the engine never names the ``plugins`` package); installed distributions'
-entry points of the group ``bezsurf``; the files in ``BEZSURF_PLUGINS``; ``--plugin FILE``.
+built-ins (entry points of the group ``bezsurf.builtins`` in bezsurf's ``pyproject.toml``; the
+engine never names the ``plugins`` package), installed entry points of the group ``bezsurf``,
+the files in ``BEZSURF_PLUGINS`` and ``--plugin FILE`` (:mod:`engine.plugin_files`).
 
-pluggy loads the entry points (``load_setuptools_entrypoints``, one name at a time so one that
-fails does not stop the rest), blocks what ``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``),
-refuses hook implementations without a hook (``check_pending``) and calls each hook once per
-plugin (``subset_hook_caller``) with a ``register`` callback bound to that plugin: the one path
-of attribution (:meth:`Registry.owner`). Every registered object is stored guarded
-(:func:`engine.guard.guard`). Loading is lazy (a hook runs when its kind is first needed), and
-plugin code runs on a daemon thread for at most ``BEZSURF_PLUGIN_TIMEOUT`` seconds. Whatever
-plugin code raises, ``SystemExit`` included, is a problem of that plugin: in
-:attr:`Registry.problems`, on its :class:`PluginInfo`, and passed to ``on_problem``.
+pluggy loads each entry point (``load_setuptools_entrypoints``), blocks what
+``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``), refuses unknown hooks (``check_pending``)
+and calls each plugin's hook (``subset_hook_caller``) with its own ``register`` callback: the
+one path of attribution. Every registered object is stored guarded (:func:`engine.guard.guard`).
+A hook runs when its kind is first needed; plugin code runs beside the caller
+(:func:`engine.background.run_beside`) for at most ``BEZSURF_PLUGIN_TIMEOUT`` seconds, and
+whatever it raises, ``SystemExit`` included, is that plugin's problem: in :attr:`Registry.problems`,
+on its :class:`PluginInfo`, and passed to ``on_problem`` (default: a :class:`PluginWarning`).
 """
 
 from __future__ import annotations
 
 import difflib
-import hashlib
-import importlib.util
+import itertools
 import os
-import re
-import sys
 import threading
 import warnings
 from dataclasses import asdict, dataclass, field
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
-from types import MappingProxyType, ModuleType
+from types import MappingProxyType
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import pluggy
 
 from engine import hooks
+from engine.background import run_beside
 from engine.guard import PluginError, describe_exception, guard, name_problem, printable, registration_problem
 from engine.guard import watch_user_interrupts
+from engine.plugin_files import (DEFAULT_TIMEOUT, ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, ORIGIN_COMMAND_LINE,
+                                 PluginFile, block_key, file_problem, from_environment, import_file,
+                                 timeout_from_environment)
 from engine.types import KINDS
 
-#: entry-point groups: the built-ins, then everyone else's
-BUILTIN_GROUP = "bezsurf.builtins"
-GROUP = hooks.PROJECT_NAME
-
-#: environment variables read by :func:`configure` and :func:`default_registry`
-ENV_PLUGINS = "BEZSURF_PLUGINS"
-ENV_DISABLE = "BEZSURF_DISABLE_PLUGINS"
-ENV_TIMEOUT = "BEZSURF_PLUGIN_TIMEOUT"
-
-#: seconds plugin code may take to import or to run one hook
-DEFAULT_TIMEOUT = 10.0
-
-#: ``PluginInfo.origin`` of a file named with ``--plugin``: its problems make the CLI fail
-ORIGIN_COMMAND_LINE = "--plugin"
+BUILTIN_GROUP, GROUP = "bezsurf.builtins", hooks.PROJECT_NAME  # entry-point groups
 
 #: hook name -> (registry kind, value type), from :data:`engine.types.KINDS`
 HOOK_KINDS: dict[str, tuple[str, type]] = {cls.hook: (cls.kind, cls) for cls in KINDS}
 
-__all__ = [
-    "DEFAULT_TIMEOUT", "ENV_DISABLE", "ENV_PLUGINS", "ENV_TIMEOUT", "HOOK_KINDS", "PluginError",
-    "PluginFile", "PluginInfo", "PluginWarning", "Registry", "build_registry", "configure",
-    "default_registry", "set_default_registry",
-]
+__all__ = ["DEFAULT_TIMEOUT", "ENV_DISABLE", "ENV_PLUGINS", "ENV_TIMEOUT", "HOOK_KINDS", "PluginError",
+           "PluginFile", "PluginInfo", "PluginWarning", "Registry", "build_registry", "configure",
+           "default_registry", "set_default_registry"]
 
 
 class PluginWarning(UserWarning):
@@ -71,12 +56,11 @@ class PluginWarning(UserWarning):
 
 @dataclass
 class PluginInfo:
-    """What the registry knows about one plugin, for ``bezsurf plugins``.
+    """What the registry knows about one plugin, for ``bezsurf plugins`` (every text printable).
 
-    ``status`` is ``"loaded"``, ``"disabled"`` (blocked by ``BEZSURF_DISABLE_PLUGINS``, never
-    imported) or ``"failed"``. ``origin`` says who asked for it: ``"built-in"``,
-    ``"entry point"``, ``"BEZSURF_PLUGINS"``, ``"--plugin"`` or ``"object"``
-    (:meth:`Registry.register`). Every text here is safe to print (:func:`engine.guard.printable`).
+    ``status`` is ``"loaded"``, ``"disabled"`` (blocked, never imported) or ``"failed"``;
+    ``origin`` is ``"built-in"``, ``"entry point"``, ``"BEZSURF_PLUGINS"``, ``"--plugin"`` or
+    ``"object"`` (:meth:`Registry.register`).
     """
 
     name: str
@@ -91,11 +75,6 @@ class PluginInfo:
     path: str | None = None
     distribution: str | None = None
 
-    @property
-    def requested(self) -> bool:
-        """Named explicitly for this run (``--plugin``): its problems are errors, not warnings."""
-        return self.origin == ORIGIN_COMMAND_LINE
-
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (``bezsurf plugins --json``)."""
         data = asdict(self)
@@ -103,36 +82,12 @@ class PluginInfo:
         return data
 
 
-@dataclass(frozen=True)
-class PluginFile:
-    """A plugin file to load: its path and who named it (``--plugin`` or ``BEZSURF_PLUGINS``)."""
-
-    path: str
-    origin: str = ORIGIN_COMMAND_LINE
-
-
 _in_plugin_code = threading.local()  # set on the threads that run plugin code
 
 
-class _Blocker:
-    """Names from ``BEZSURF_DISABLE_PLUGINS``, compared case-insensitively with ``-``, ``_``
-    and ``.`` equivalent (as distribution names are); remembers which names matched."""
-
-    def __init__(self, names: Iterable[str]):
-        self._names = {self._key(n): n.strip() for n in names if n.strip()}
-        self._used: set[str] = set()
-
-    @staticmethod
-    def _key(name: str) -> str:
-        return re.sub(r"[-_.]+", "-", name.strip()).lower()
-
-    def matches(self, *aliases: str | None) -> bool:
-        hits = {self._key(a) for a in aliases if a} & self._names.keys()
-        self._used |= hits
-        return bool(hits)
-
-    def unused(self) -> list[str]:
-        return [original for key, original in self._names.items() if key not in self._used]
+def _as_plugin_code(code: Callable[[], Any]) -> Any:
+    _in_plugin_code.active = True
+    return code()
 
 
 class Registry:
@@ -141,43 +96,38 @@ class Registry:
     Parameters
     ----------
     entry_points : bool
-        Load installed plugins (the entry-point group ``bezsurf``). The built-ins are always loaded.
+        Load installed plugins (the entry-point group ``bezsurf``); the built-ins always load.
     files : iterable of path or PluginFile
         Plugin files (a bare path counts as ``--plugin``).
     disabled : iterable of str
         Plugin names to block before they are imported.
     timeout : float, optional
-        Seconds plugin code may take to import or run one hook; default ``BEZSURF_PLUGIN_TIMEOUT``
-        or :data:`DEFAULT_TIMEOUT`.
+        Seconds plugin code may take to import or run one hook (default ``BEZSURF_PLUGIN_TIMEOUT``).
     on_problem : callable, optional
         Called with each problem's sentence; default: emit a :class:`PluginWarning`.
 
     Examples
     --------
     >>> registry = Registry(entry_points=False)
-    >>> registry.owner("functions", "franke")
-    'plugins.functions'
-    >>> sorted(registry.schemes)
-    ['bezier', 'bezier-c1', 'clough-tocher']
+    >>> registry.owner("functions", "franke"), sorted(registry.schemes)
+    ('plugins.functions', ['bezier', 'bezier-c1', 'clough-tocher'])
     """
 
     def __init__(self, *, entry_points: bool = True, files: Iterable[str | os.PathLike[str] | PluginFile] = (),
                  disabled: Iterable[str] = (), timeout: float | None = None,
                  on_problem: Callable[[str], None] | None = None):
-        self.on_problem = on_problem
-        self._entry_points = entry_points
+        self.on_problem, self._entry_points, self._timeout = on_problem, entry_points, timeout
         self._files = [f if isinstance(f, PluginFile) else PluginFile(os.fspath(f)) for f in files]
-        self._blocker = _Blocker(disabled)
-        self._timeout = timeout
+        self._disabled = {block_key(n): n.strip() for n in disabled if n.strip()}  # key -> as written
         self._pm = pluggy.PluginManager(hooks.PROJECT_NAME)
         self._pm.add_hookspecs(hooks)
         self._tables: dict[str, dict[str, Any]] = {cls.kind: {} for cls in KINDS}
-        self._owners: dict[tuple[str, str], str] = {}
         self._infos: dict[str, PluginInfo] = {}
         self._problems: list[tuple[str | None, str]] = []  # (plugin, sentence), in order
         self._unflushed: list[str] = []
+        self._used_blocks: set[str] = set()
+        self._collected: set[str] = set()  # kinds whose hooks have run
         self._loaded = False
-        self._collected: set[str] = set()
         self._lock = threading.RLock()
 
     # -- what users read ---------------------------------------------------------------------
@@ -189,8 +139,7 @@ class Registry:
         self._need(kind)
         return MappingProxyType(self._tables[kind])
 
-    def __getattr__(self, name: str) -> Mapping[str, Any]:
-        # registry.functions, .estimators, .schemes: one attribute per kind in engine.types.KINDS
+    def __getattr__(self, name: str) -> Mapping[str, Any]:  # .functions, .estimators, .schemes
         if name.startswith("_") or name not in self._tables:
             raise AttributeError(name)
         return self.kind(name)
@@ -200,15 +149,14 @@ class Registry:
         table = self.kind(kind)
         if name in table:
             return table[name]
-        known = ", ".join(sorted(table)) or "none"
         broken = [text for _, text in self._problems if f"{name!r}" in text]
         hint = f" ({broken[0]})" if broken else ""
-        raise ValueError(printable(f"unknown {kind[:-1]} {name!r}{hint}; available: {known}"))
+        raise ValueError(printable(f"unknown {kind[:-1]} {name!r}{hint}; available: {', '.join(sorted(table)) or 'none'}"))
 
     def owner(self, kind: str, name: str) -> str | None:
         """The name of the plugin that registered ``name`` under ``kind``, or ``None``."""
         self._need(kind)
-        return self._owners.get((kind, name))
+        return next((p for p, info in self._infos.items() if name in info.registered.get(kind, ())), None)
 
     @property
     def plugins(self) -> Mapping[str, PluginInfo]:
@@ -223,56 +171,52 @@ class Registry:
         return [text for _, text in self._problems]
 
     def requested_problems(self) -> list[str]:
-        """Problems of plugins the user named on the command line (fatal for the CLI)."""
-        return [text for plugin, text in self._problems if plugin in self._infos and self._infos[plugin].requested]
+        """Problems of the files named with ``--plugin`` (fatal for the CLI)."""
+        return [text for p, text in self._problems if p in self._infos and self._infos[p].origin == ORIGIN_COMMAND_LINE]
 
     def load_all(self) -> None:
         """Import every plugin and run every hook now (``bezsurf plugins``, ``--plugin``)."""
-        for cls in KINDS:
-            self._need(cls.kind)
+        for kind in self._tables:
+            self._need(kind)
 
     # -- adding and removing plugins (tests, plugins' own tests) ------------------------------
 
     def register(self, plugin: Any, name: str, *, source: str = "object") -> None:
         """Register a plugin object (a module or any object with hook implementations).
 
-        The built-ins and installed plugins are loaded first, so they keep their names; hooks
-        of kinds already in use run at once. Pair with :meth:`unregister` (in a ``finally``).
+        The built-ins and installed plugins load first, so they keep their names; hooks of kinds
+        already in use run at once. Pair with :meth:`unregister` (in a ``finally``).
 
         Raises
         ------
         ValueError
             ``name`` is not a valid plugin name or is already taken.
         """
-        problem = name_problem(name)
-        if problem is not None:
+        if (problem := name_problem(name)) is not None:
             raise ValueError(f"plugin {problem}")
         with self._lock:
-            blocked = self._blocker.matches(name)  # before loading, which reports names never matched
+            blocked = self._blocked(name)  # before loading, which reports the names never used
             self._load()
             if name in self._infos:
                 raise ValueError(f"plugin name {name!r} is already taken by {self._infos[name].source}")
-            info = PluginInfo(name=name, source=printable(source))
+            info = self._add(PluginInfo(name=name, source=printable(source)))
             if blocked:
-                info.status = "disabled"
-                self._infos[name] = info
-                return
+                return self._disable(info)
             self._register(plugin, info)
             for cls in KINDS:
                 if cls.kind in self._collected:
-                    self._call_hook(name, cls)
+                    self._call(cls, only=name)
             self._flush()
 
     def unregister(self, name: str) -> None:
         """Remove a plugin and everything it registered (what :meth:`register` added)."""
         with self._lock:
-            if self._pm.get_plugin(name) is not None:
-                self._pm.unregister(name=name)
+            self._drop(name)
+            self._pm.unblock(name)
             info = self._infos.pop(name, None)
             for kind, names in (info.registered.items() if info else ()):
                 for obj_name in names:
                     self._tables[kind].pop(obj_name, None)
-                    self._owners.pop((kind, obj_name), None)
             self._problems = [(p, text) for p, text in self._problems if p != name]
 
     # -- loading -----------------------------------------------------------------------------
@@ -284,10 +228,7 @@ class Registry:
             self._load()
             if kind not in self._collected:
                 self._collected.add(kind)
-                cls = next(c for c in KINDS if c.kind == kind)
-                implementers = {impl.plugin_name for impl in getattr(self._pm.hook, cls.hook).get_hookimpls()}
-                for name in [n for n in self._infos if n in implementers]:
-                    self._call_hook(name, cls)
+                self._call(HOOK_KINDS[next(c.hook for c in KINDS if c.kind == kind)][1])
             self._flush()
 
     def _load(self) -> None:
@@ -296,57 +237,54 @@ class Registry:
         self._loaded = True
         watch_user_interrupts()
         if self._timeout is None:
-            self._timeout = _environment_timeout(self._note)
-        builtins = _group(BUILTIN_GROUP)
+            self._timeout, problem = timeout_from_environment()
+            if problem:
+                self._note(None, problem)
+        builtins = list(entry_points(group=BUILTIN_GROUP))
         if not builtins:
-            self._note(None, "no built-in plugins found (entry-point group 'bezsurf.builtins'): "
+            self._note(None, f"no built-in plugins found (entry-point group {BUILTIN_GROUP!r}): "
                              "install bezsurf (pip install -e .) rather than running it from a bare source tree")
         for ep in builtins:
-            self._load_entry_point(ep, BUILTIN_GROUP)
-        self._infos = dict(sorted(self._infos.items(), key=lambda item: self._hook_order(item[0])))
-        for ep in _group(GROUP) if self._entry_points else ():
-            self._load_entry_point(ep, GROUP)
+            self._load_entry_point(ep, builtin=True)
+        # built-ins are listed (and called) in the order of their kinds, not their names
+        order = {hook: i for i, hook in enumerate(HOOK_KINDS)}
+        self._infos = dict(sorted(self._infos.items(), key=lambda item: min(
+            (order[c.name] for c in self._pm.get_hookcallers(self._pm.get_plugin(item[0])) or () if c.name in order),
+            default=len(order))))
+        for ep in entry_points(group=GROUP) if self._entry_points else ():
+            self._load_entry_point(ep, builtin=False)
         seen: set[Path] = set()
         for spec in self._files:
             self._load_file(spec, seen)
-        for name in self._blocker.unused():
-            known = ", ".join(sorted(self._infos)) or "none"
-            self._note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name (plugins: {known})")
+        for key, name in self._disabled.items():
+            if key not in self._used_blocks:
+                self._note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name "
+                                 f"(plugins: {', '.join(sorted(self._infos)) or 'none'})")
 
-    def _hook_order(self, name: str) -> int:
-        """Built-ins are listed (and called) in the order of the hooks they implement."""
-        implemented = {c.name for c in self._pm.get_hookcallers(self._pm.get_plugin(name)) or ()}
-        return min((i for i, hook in enumerate(HOOK_KINDS) if hook in implemented), default=len(HOOK_KINDS))
-
-    def _load_entry_point(self, ep: EntryPoint, group: str) -> None:
-        builtin = group == BUILTIN_GROUP
+    def _load_entry_point(self, ep: EntryPoint, builtin: bool) -> None:
         dist = ep.dist.name if ep.dist is not None else None
-        info = PluginInfo(name=printable(ep.name), source="built-in" if builtin else printable(f"entry point {ep.value} ({dist or '?'})"),
-                          version=None if builtin or ep.dist is None else printable(ep.dist.version),
-                          builtin=builtin, origin="built-in" if builtin else "entry point",
-                          distribution=None if builtin else dist and printable(dist))
+        info = PluginInfo(
+            name=printable(ep.name), builtin=builtin, origin="built-in" if builtin else "entry point",
+            source="built-in" if builtin else printable(f"entry point {ep.value} ({dist or '?'})"),
+            version=None if builtin or ep.dist is None else printable(ep.dist.version),
+            distribution=None if builtin or dist is None else printable(dist))
         refusal = name_problem(ep.name)
         if refusal is None and ep.name in self._infos:
             refusal = f"name {ep.name!r} is already taken by {self._infos[ep.name].source}"
         if refusal is not None:  # listed under a name of its own
             info.name = f"{info.name} ({info.distribution})"
-            self._infos[info.name] = info
-            return self._fail(info, f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
-        if self._blocker.matches(ep.name, dist):
+            return self._fail(self._add(info), f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
+        self._add(info)
+        if self._blocked(ep.name, dist):
             if not builtin:
-                self._pm.set_blocked(ep.name)
-                info.status = "disabled"
-                self._infos[ep.name] = info
-                return
+                return self._disable(info)
             self._note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
-        self._infos[ep.name] = info
+        group = BUILTIN_GROUP if builtin else GROUP
         status, result = self._run(lambda: self._pm.load_setuptools_entrypoints(group, name=ep.name))
         if status == "timeout":
             self._pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
             self._fail(info, f"loading entry point {ep.value} {result}")
-        elif status == "error" and isinstance(result, (pluggy.PluginValidationError, ValueError)) \
-                and self._pm.get_plugin(ep.name) is not None:
-            self._pm.unregister(name=ep.name)  # pluggy keeps the hooks before the bad one
+        elif isinstance(result, (pluggy.PluginValidationError, ValueError)) and self._drop(ep.name):
             self._fail(info, f"cannot be registered: {result}")
         elif status == "error":
             self._fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
@@ -359,29 +297,17 @@ class Registry:
             return
         seen.add(path)
         stem, shown = path.stem, printable(spec.path)
-        name, n = stem, 1
-        while name in self._infos:  # two files called plugin.py: plugin, plugin-2
-            n += 1
-            name = f"{stem}-{n}"
+        name = next(n for n in itertools.chain([stem], (f"{stem}-{k}" for k in itertools.count(2))) if n not in self._infos)
         info = PluginInfo(name=name, source=printable(str(path)), origin=spec.origin, path=printable(str(path)))
-        where = "--plugin" if spec.origin == ORIGIN_COMMAND_LINE else spec.origin
-        bad_name = name_problem(stem)
-        if bad_name is not None:
-            info.name = name = f"plugin{len(self._infos)}"
-            self._infos[name] = info
-            return self._fail(info, f"plugin file {shown} ({where}): its {bad_name}; rename the file")
-        if self._blocker.matches(stem, spec.path, str(path)):
-            self._pm.set_blocked(name)
-            info.status = "disabled"
-            self._infos[name] = info
-            return
-        self._infos[name] = info
-        if not path.is_file():
-            problem = "is a directory" if path.is_dir() else "does not exist"
-            return self._fail(info, f"plugin file {shown} ({where}) {problem}; give the path of a .py file")
-        if path.suffix != ".py":
-            return self._fail(info, f"plugin file {shown} ({where}) is not a Python file (.py)")
-        status, result = self._run(lambda: _import_file(path))
+        if (bad_name := name_problem(stem)) is not None:
+            info.name = f"plugin{len(self._infos)}"
+            return self._fail(self._add(info), f"plugin file {shown} ({spec.origin}): its {bad_name}; rename the file")
+        self._add(info)
+        if self._blocked(stem, spec.path, str(path)):
+            return self._disable(info)
+        if (problem := file_problem(path)) is not None:
+            return self._fail(info, f"plugin file {shown} ({spec.origin}) {problem}")
+        status, result = self._run(lambda: import_file(path))
         if status == "timeout":
             return self._fail(info, f"importing plugin file {shown} {result}")
         if status == "error":
@@ -391,15 +317,13 @@ class Registry:
         self._register(result, info)
 
     def _register(self, plugin: Any, info: PluginInfo) -> None:
-        self._infos[info.name] = info
         try:
-            hash(plugin)  # pluggy's subset_hook_caller keeps plugins in a set
+            hash(plugin)  # subset_hook_caller keeps the other plugins in a set
             self._pm.register(plugin, name=info.name)
         except TypeError:
             return self._fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
         except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
-            if self._pm.get_plugin(info.name) is not None:  # pluggy keeps the hooks before the bad one
-                self._pm.unregister(name=info.name)
+            self._drop(info.name)
             return self._fail(info, f"cannot be registered: {exc}")
         self._lint(info)
 
@@ -410,12 +334,11 @@ class Registry:
         try:
             self._pm.check_pending()
         except pluggy.PluginValidationError:
-            unknown = sorted(c.name for c in callers if not c.has_spec())
-            for hook in unknown:
+            for hook in sorted(c.name for c in callers if not c.has_spec()):
                 close = difflib.get_close_matches(hook, list(HOOK_KINDS), n=1)
                 hint = f" (did you mean {close[0]}?)" if close else ""
                 self._note(info.name, f"{hook} is not a bezsurf hook{hint}; the plugin is not loaded")
-            self._pm.unregister(name=info.name)
+            self._drop(info.name)
             info.status = "failed"
             return
         implemented = {c.name for c in callers}
@@ -427,77 +350,72 @@ class Registry:
 
     # -- calling hooks -----------------------------------------------------------------------
 
-    def _call_hook(self, name: str, cls: type) -> None:
-        info = self._infos[name]
-        if cls.hook not in info.hooks:
+    def _call(self, cls: type, only: str | None = None) -> None:
+        """Call ``cls``'s hook of every plugin that implements it (or of plugin ``only``), one
+        plugin at a time, each with a ``register`` of its own."""
+        implementers = {impl.plugin_name for impl in getattr(self._pm.hook, cls.hook).get_hookimpls()}
+        for info in [i for n, i in self._infos.items() if n in implementers and only in (None, n)]:
             info.hooks.append(cls.hook)
-        others = [p for n, p in self._pm.list_name_plugin() if n != name and p is not None]
-        call = self._pm.subset_hook_caller(cls.hook, remove_plugins=others)
-        register, close = self._register_callback(info, cls)
-        status, result = self._run(lambda: call(register=register))
-        close()
-        if status == "timeout":
-            self._note(name, f"{cls.hook} {result}")
-        elif status == "error":
-            self._note(name, f"{cls.hook} raised {describe_exception(result)}")
-        elif result:  # pluggy collects what the implementation returned, if anything
-            self._note(name, f"{cls.hook} returned {type(result[0]).__name__}; the return value is ignored: "
-                             "call register(...) for each object instead")
+            others = [p for n, p in self._pm.list_name_plugin() if n != info.name and p is not None]
+            offered: list[Any] = []
+            call = self._pm.subset_hook_caller(cls.hook, remove_plugins=others)
+            status, result = self._run(lambda: call(register=offered.append))
+            for obj in offered[:]:  # a copy: a hook abandoned at its time limit may still register
+                self._accept(obj, cls, info)
+            if status == "timeout":
+                self._note(info.name, f"{cls.hook} {result}")
+            elif status == "error":
+                self._note(info.name, f"{cls.hook} raised {describe_exception(result)}")
+            elif result:  # pluggy collects what the implementation returned, if anything
+                self._note(info.name, f"{cls.hook} returned {type(result[0]).__name__}; the return value is "
+                                      "ignored: call register(...) for each object instead")
 
-    def _register_callback(self, info: PluginInfo, cls: type) -> tuple[Callable[[Any], None], Callable[[], None]]:
-        """``register`` for one hook call of one plugin, and ``close`` to refuse later calls
-        (from a hook abandoned at its time limit)."""
-        gate, state = threading.Lock(), {"open": True}
-        table = self._tables[cls.kind]
-
-        def register(obj: Any) -> None:
-            with gate:
-                if not state["open"]:
-                    return
-                if not isinstance(obj, cls):
-                    return self._note(info.name, f"{cls.hook} registered {type(obj).__name__}, expected engine.{cls.__name__}")
-                problem = registration_problem(obj)
-                if problem is not None:
-                    return self._note(info.name, f"{cls.hook}: {problem}; not registered")
-                if obj.name in table:
-                    first = self._owners[(cls.kind, obj.name)]
-                    return self._note(info.name, f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {first!r}; "
-                                                 f"the second registration (by {info.name!r}) is ignored")
-                table[obj.name] = guard(obj, info.name, builtin=info.builtin)
-                self._owners[(cls.kind, obj.name)] = info.name
-                info.registered.setdefault(cls.kind, []).append(obj.name)
-
-        def close() -> None:
-            with gate:
-                state["open"] = False
-
-        return register, close
+    def _accept(self, obj: Any, cls: type, info: PluginInfo) -> None:
+        """Store what ``info``'s hook registered, guarded, if it is valid and its name is free."""
+        if not isinstance(obj, cls):
+            return self._note(info.name, f"{cls.hook} registered {type(obj).__name__}, expected engine.{cls.__name__}")
+        if (problem := registration_problem(obj)) is not None:
+            return self._note(info.name, f"{cls.hook}: {problem}; not registered")
+        if obj.name in self._tables[cls.kind]:
+            return self._note(info.name, f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin "
+                                         f"{self.owner(cls.kind, obj.name)!r}; the second registration "
+                                         f"(by {info.name!r}) is ignored")
+        self._tables[cls.kind][obj.name] = guard(obj, info.name, builtin=info.builtin)
+        info.registered.setdefault(cls.kind, []).append(obj.name)
 
     def _run(self, code: Callable[[], Any]) -> tuple[str, Any]:
-        """Run plugin code on a daemon thread for at most the time limit:
-        ``("ok", value)``, ``("error", exception)`` or ``("timeout", sentence)``.
+        """Run plugin code beside the caller for at most the time limit: ``("ok", value)``,
+        ``("error", exception)`` or ``("timeout", sentence)``. Whatever it raises is the plugin's
+        (a thread gets no signals, so not even a ``KeyboardInterrupt`` there is the user's); the
+        user's Ctrl-C interrupts the wait."""
+        future = run_beside(_as_plugin_code, code, name="bezsurf-plugin")
+        try:
+            error = future.exception(timeout=self._timeout)
+        except TimeoutError:
+            return "timeout", f"did not finish within {self._timeout:g} s and was abandoned (set {ENV_TIMEOUT} to allow longer)"
+        return ("error", error) if error is not None else ("ok", future.result())
 
-        Anything it raises is the plugin's (a thread gets no signals, so even a
-        ``KeyboardInterrupt`` there is not the user's); the user's Ctrl-C interrupts the wait.
-        """
-        outcome: dict[str, Any] = {}
+    # -- bookkeeping -------------------------------------------------------------------------
 
-        def target() -> None:
-            _in_plugin_code.active = True
-            try:
-                outcome["ok"] = code()
-            except BaseException as exc:  # SystemExit, KeyboardInterrupt, GeneratorExit too
-                outcome["error"] = exc
+    def _add(self, info: PluginInfo) -> PluginInfo:
+        self._infos[info.name] = info
+        return info
 
-        worker = threading.Thread(target=target, name="bezsurf-plugin", daemon=True)
-        worker.start()
-        worker.join(self._timeout)
-        if worker.is_alive():
-            return "timeout", (f"did not finish within {self._timeout:g} s and was abandoned "
-                               f"(set {ENV_TIMEOUT} to allow longer)")
-        return ("error", outcome["error"]) if "error" in outcome else ("ok", outcome.get("ok"))
+    def _blocked(self, *aliases: str | None) -> bool:
+        hits = {block_key(a) for a in aliases if a} & self._disabled.keys()
+        self._used_blocks |= hits
+        return bool(hits)
 
-    # -- problems ----------------------------------------------------------------------------
+    def _disable(self, info: PluginInfo) -> None:
+        self._pm.set_blocked(info.name)
+        info.status = "disabled"
+
+    def _drop(self, name: str) -> bool:
+        """Unregister ``name`` from pluggy if it is there (pluggy keeps the hooks before a bad one)."""
+        registered = self._pm.get_plugin(name) is not None
+        if registered:
+            self._pm.unregister(name=name)
+        return registered
 
     def _note(self, plugin: str | None, message: str) -> None:
         message = printable(message)
@@ -521,52 +439,8 @@ class Registry:
                 warnings.warn(text, PluginWarning, stacklevel=4)
 
 
-def _group(group: str) -> list[EntryPoint]:
-    return list(entry_points(group=group))
-
-
-def _import_file(path: Path) -> ModuleType:
-    """Import one file under a unique module name (its directory is *not* put on ``sys.path``).
-
-    The module is entered in ``sys.modules`` while it runs, as a normal import would (dataclasses
-    and pickling look it up there), and removed again if it fails.
-    """
-    digest = hashlib.sha1(str(path).encode()).hexdigest()[:10]
-    module_name = f"bezsurf_plugin_{re.sub(r'[^0-9A-Za-z_]', '_', path.stem)}_{digest}"
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    if spec is None or spec.loader is None:  # pragma: no cover - .py files always have a loader
-        raise ImportError(f"cannot import {path}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        sys.modules.pop(module_name, None)
-        raise
-    return module
-
-
 # ----------------------------------------------------------------------------------------------
-# the environment and the process-wide registry
-
-
-def _environment(environ: Mapping[str, str] | None) -> tuple[list[PluginFile], list[str]]:
-    """The files in ``BEZSURF_PLUGINS`` (``os.pathsep``-separated) and the names in
-    ``BEZSURF_DISABLE_PLUGINS`` (comma-separated)."""
-    env = os.environ if environ is None else environ
-    files = [PluginFile(p, origin=ENV_PLUGINS) for p in env.get(ENV_PLUGINS, "").split(os.pathsep) if p.strip()]
-    return files, [n.strip() for n in env.get(ENV_DISABLE, "").split(",") if n.strip()]
-
-
-def _environment_timeout(note: Callable[[str | None, str], None]) -> float:
-    text = os.environ.get(ENV_TIMEOUT, "").strip()
-    try:
-        if not text or 0 < float(text) < float("inf"):
-            return float(text or DEFAULT_TIMEOUT)
-    except ValueError:
-        pass
-    note(None, f"{ENV_TIMEOUT}={text!r} is not a positive number of seconds; using {DEFAULT_TIMEOUT:g}")
-    return DEFAULT_TIMEOUT
+# the process-wide registry
 
 
 def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry_points: bool = True,
@@ -598,7 +472,7 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     go to ``on_problem`` (the CLI prints ``bezsurf: warning: ...``), or become :class:`PluginWarning`.
     """
     watch_user_interrupts()
-    files, disabled = _environment(environ)
+    files, disabled = from_environment(environ)
     files += [PluginFile(os.fspath(p), ORIGIN_COMMAND_LINE) for p in paths]
     registry = Registry(files=files, disabled=disabled, on_problem=(held := []).append if paths else on_problem)
     set_default_registry(registry)
@@ -624,7 +498,7 @@ def default_registry() -> Registry:
     global _default
     with _default_lock:
         if _default is None:
-            files, disabled = _environment(None)
+            files, disabled = from_environment()
             _default = Registry(files=files, disabled=disabled)
         return _default
 
