@@ -1,0 +1,248 @@
+"""How plugins get into pluggy: the built-ins and installed entry points, plugin files and plugin
+objects, less the blocked ones, each checked for the mistakes pluggy leaves to its host.
+
+pluggy loads each entry point (``load_setuptools_entrypoints``), blocks what
+``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``), and refuses unknown hooks
+(``check_pending``) and bad signatures. The :class:`Loader` adds what users see: a
+:class:`PluginInfo` for each plugin, one sentence for each problem, and a time limit on plugin
+code, which runs beside the caller (:func:`engine.background.run_beside`): whatever it raises,
+``SystemExit`` included, is that plugin's problem, not the end of the program.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import pluggy
+
+from engine import hooks
+from engine.background import run_beside
+from engine.guard import describe_exception, name_problem, printable
+from engine.plugin_files import ENV_DISABLE, ENV_TIMEOUT, PluginFile, block_key, file_problem, import_file
+from engine.types import KINDS
+
+BUILTIN_GROUP, GROUP = "bezsurf.builtins", hooks.PROJECT_NAME  # entry-point groups
+HOOKS = [cls.hook for cls in KINDS]
+PLUGIN_THREAD = "bezsurf-plugin"  # the name of the threads that run plugin code
+
+
+@dataclass
+class PluginInfo:
+    """What the host knows about one plugin, for ``bezsurf plugins`` (every text printable).
+
+    ``status`` is ``"loaded"``, ``"disabled"`` (blocked, never imported) or ``"failed"``;
+    ``origin`` is ``"built-in"``, ``"entry point"``, ``"BEZSURF_PLUGINS"``, ``"--plugin"`` or
+    ``"object"`` (:meth:`engine.registry.Registry.register`).
+    """
+
+    name: str
+    source: str
+    version: str | None = None
+    builtin: bool = False
+    hooks: list[str] = field(default_factory=list)
+    registered: dict[str, list[str]] = field(default_factory=dict)
+    errors: list[str] = field(default_factory=list)
+    origin: str = "object"
+    status: str = "loaded"
+    path: str | None = None
+    distribution: str | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (``bezsurf plugins --json``)."""
+        data = asdict(self)
+        data["problems"] = data.pop("errors")
+        return data
+
+
+class Loader:
+    """A pluggy ``PluginManager`` with bezsurf's hooks, the plugins loaded into it and their problems.
+
+    Parameters
+    ----------
+    disabled : iterable of str
+        Names to block (``BEZSURF_DISABLE_PLUGINS``), compared by :func:`engine.plugin_files.block_key`.
+    timeout : float
+        Seconds plugin code may take to import or run one hook.
+    """
+
+    def __init__(self, disabled: Iterable[str], timeout: float):
+        self.pm = pluggy.PluginManager(hooks.PROJECT_NAME)
+        self.pm.add_hookspecs(hooks)
+        self.timeout = timeout
+        self.infos: dict[str, PluginInfo] = {}
+        self.problems: list[tuple[str | None, str]] = []  # (plugin, sentence), in order
+        self.unreported: list[str] = []
+        self._disabled = {block_key(n): n.strip() for n in disabled if n.strip()}  # key -> as written
+        self._used_blocks: set[str] = set()
+
+    def load(self, *, entry_points: bool, files: Iterable[PluginFile]) -> None:
+        """The built-ins, then installed entry points (if ``entry_points``), then ``files``."""
+        builtins = _group(BUILTIN_GROUP)
+        if not builtins:
+            self.note(None, f"no built-in plugins found (entry-point group {BUILTIN_GROUP!r}): "
+                            "install bezsurf (pip install -e .) rather than running it from a bare source tree")
+        for ep in builtins:
+            self._load_entry_point(ep, builtin=True)
+        # built-ins are listed and called in the order of their kinds (entry points come sorted by name)
+        self.infos = dict(sorted(self.infos.items(), key=lambda item: min(
+            [HOOKS.index(c.name) for c in self.pm.get_hookcallers(self.pm.get_plugin(item[0])) or ()
+             if c.name in HOOKS], default=len(HOOKS))))
+        for ep in _group(GROUP) if entry_points else ():
+            self._load_entry_point(ep, builtin=False)
+        seen: set[Path] = set()
+        for spec in files:
+            self._load_file(spec, seen)
+        for key, name in self._disabled.items():
+            if key not in self._used_blocks:
+                self.note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name "
+                                f"(plugins: {', '.join(sorted(self.infos)) or 'none'})")
+
+    def _load_entry_point(self, ep: EntryPoint, builtin: bool) -> None:
+        dist = ep.dist.name if ep.dist is not None else None
+        info = PluginInfo(
+            name=printable(ep.name), builtin=builtin, origin="built-in" if builtin else "entry point",
+            source="built-in" if builtin else printable(f"entry point {ep.value} ({dist or '?'})"),
+            version=None if builtin or ep.dist is None else printable(ep.dist.version),
+            distribution=None if builtin or dist is None else printable(dist))
+        refusal = name_problem(ep.name)
+        if refusal is None and ep.name in self.infos:
+            refusal = f"name {ep.name!r} is already taken by {self.infos[ep.name].source}"
+        if refusal is not None:  # listed under a name of its own
+            info.name = f"{info.name} ({info.distribution})"
+            return self.fail(self.add(info), f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
+        self.add(info)
+        if self.blocked(ep.name, dist):
+            if not builtin:
+                return self.disable(info)
+            self.note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
+        group = BUILTIN_GROUP if builtin else GROUP
+        status, result = self.run(lambda: self.pm.load_setuptools_entrypoints(group, name=ep.name))
+        if status == "timeout":
+            self.pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
+            self.fail(info, f"loading entry point {ep.value} {result}")
+        elif isinstance(result, (pluggy.PluginValidationError, ValueError)) and self.drop(ep.name):
+            self.fail(info, f"cannot be registered: {result}")
+        elif status == "error":
+            self.fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
+        else:
+            self._lint(info)
+
+    def _load_file(self, spec: PluginFile, seen: set[Path]) -> None:
+        path = Path(spec.path).expanduser().resolve()
+        if path in seen:  # named twice (say in BEZSURF_PLUGINS and --plugin): load once
+            return
+        seen.add(path)
+        stem, shown = path.stem, printable(spec.path)
+        names = itertools.chain([stem], (f"{stem}-{k}" for k in itertools.count(2)))  # plugin, plugin-2
+        info = PluginInfo(name=next(n for n in names if n not in self.infos), source=printable(str(path)),
+                          origin=spec.origin, path=printable(str(path)))
+        if (bad_name := name_problem(stem)) is not None:
+            info.name = f"plugin{len(self.infos)}"
+            return self.fail(self.add(info), f"plugin file {shown} ({spec.origin}): its {bad_name}; rename the file")
+        self.add(info)
+        if self.blocked(stem, spec.path, str(path)):
+            return self.disable(info)
+        if (problem := file_problem(path)) is not None:
+            return self.fail(info, f"plugin file {shown} ({spec.origin}) {problem}")
+        status, result = self.run(lambda: import_file(path))
+        if status == "timeout":
+            return self.fail(info, f"importing plugin file {shown} {result}")
+        if status == "error":
+            return self.fail(info, f"plugin file {shown} failed to import: {describe_exception(result)}")
+        version = getattr(result, "__version__", None)
+        info.version = printable(version) if isinstance(version, str) else None
+        self.register(result, info)
+
+    def register(self, plugin: Any, info: PluginInfo) -> None:
+        """Register ``plugin`` with pluggy as ``info.name`` and check it (:meth:`_lint`)."""
+        try:
+            hash(plugin)  # subset_hook_caller keeps the other plugins in a set
+            self.pm.register(plugin, name=info.name)
+        except TypeError:
+            return self.fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
+        except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
+            self.drop(info.name)
+            return self.fail(info, f"cannot be registered: {exc}")
+        self._lint(info)
+
+    def _lint(self, info: PluginInfo) -> None:
+        """Mistakes that would pass silently: a hook pluggy does not know, a missing decorator."""
+        plugin = self.pm.get_plugin(info.name)
+        callers = self.pm.get_hookcallers(plugin) or []
+        try:
+            self.pm.check_pending()
+        except pluggy.PluginValidationError:
+            for hook in sorted(c.name for c in callers if not c.has_spec()):
+                close = difflib.get_close_matches(hook, HOOKS, n=1)
+                hint = f" (did you mean {close[0]}?)" if close else ""
+                self.note(info.name, f"{hook} is not a bezsurf hook{hint}; the plugin is not loaded")
+            self.drop(info.name)
+            info.status = "failed"
+            return
+        implemented = {c.name for c in callers}
+        for hook in HOOKS:
+            if hook not in implemented and callable(getattr(plugin, hook, None)):
+                self.note(info.name, f"{hook} is not decorated with @engine.hookimpl; it is never called")
+        if not implemented and not info.errors:
+            self.note(info.name, "implements no bezsurf hooks (" + ", ".join(HOOKS) + ")")
+
+    def run(self, code: Callable[[], Any]) -> tuple[str, Any]:
+        """Run plugin code beside the caller for at most the time limit: ``("ok", value)``,
+        ``("error", exception)`` or ``("timeout", sentence)``. Whatever it raises is the plugin's
+        (a thread gets no signals, so not even a ``KeyboardInterrupt`` there is the user's); the
+        user's Ctrl-C interrupts the wait."""
+        future = run_beside(code, name=PLUGIN_THREAD)
+        try:
+            error = future.exception(timeout=self.timeout)
+        except TimeoutError:
+            return "timeout", f"did not finish within {self.timeout:g} s and was abandoned (set {ENV_TIMEOUT} to allow longer)"
+        return ("error", error) if error is not None else ("ok", future.result())
+
+    # -- bookkeeping -------------------------------------------------------------------------
+
+    def owner(self, kind: str, name: str) -> str | None:
+        """The plugin that registered ``name`` under ``kind`` (its :attr:`PluginInfo.registered`)."""
+        return next((p for p, info in self.infos.items() if name in info.registered.get(kind, ())), None)
+
+    def add(self, info: PluginInfo) -> PluginInfo:
+        self.infos[info.name] = info
+        return info
+
+    def blocked(self, *aliases: str | None) -> bool:
+        """Whether ``BEZSURF_DISABLE_PLUGINS`` names any of ``aliases`` (and which names were used)."""
+        hits = {block_key(a) for a in aliases if a} & self._disabled.keys()
+        self._used_blocks |= hits
+        return bool(hits)
+
+    def disable(self, info: PluginInfo) -> None:
+        self.pm.set_blocked(info.name)
+        info.status = "disabled"
+
+    def drop(self, name: str) -> bool:
+        """Unregister ``name`` from pluggy if it is there (pluggy keeps the hooks before a bad one)."""
+        registered = self.pm.get_plugin(name) is not None
+        if registered:
+            self.pm.unregister(name=name)
+        return registered
+
+    def note(self, plugin: str | None, message: str) -> None:
+        """Record a problem of ``plugin`` (``None``: of the configuration) as one printable sentence."""
+        message = printable(message)
+        text = f"plugin {plugin!r}: {message}" if plugin is not None else message
+        self.problems.append((plugin, text))
+        if plugin in self.infos:
+            self.infos[plugin].errors.append(message)
+        self.unreported.append(text)
+
+    def fail(self, info: PluginInfo, message: str) -> None:
+        info.status = "failed"
+        self.note(info.name, message)
+
+
+def _group(group: str) -> list[EntryPoint]:
+    return list(entry_points(group=group))
