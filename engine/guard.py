@@ -9,112 +9,26 @@ is one sentence naming the plugin, the object and the part::
 
 A plugin's ``ValueError`` (the documented way to reject input) stays a ``ValueError`` with the
 plugin named in front; anything else it raises, ``SystemExit`` and ``KeyboardInterrupt``
-included, becomes a :class:`PluginError` (the user's own Ctrl-C goes through, see
-:func:`is_user_interrupt`). A built-in is not blamed as a plugin: its ``ValueError`` passes
+included, becomes a :class:`PluginError` (the user's own Ctrl-C goes through:
+:mod:`engine.interrupts`). A built-in is not blamed as a plugin: its ``ValueError`` passes
 unchanged and a bad result is a ``ValueError`` about the data.
-
-Text a plugin supplies reaches the terminal: :func:`printable` escapes control and
-bidirectional-override characters, and names must match :data:`NAME_PATTERN`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
-import re
-import signal
-import sysconfig
-import threading
-import traceback
-import unicodedata
 from typing import Any, Callable
 
 import numpy as np
-import pluggy
 
+from engine.interrupts import UserInterrupt, is_user_interrupt
+from engine.plugin_text import describe_exception, name_problem, printable
 from engine.triangulation import readonly
 from engine.types import Part, Returns
 
 
 class PluginError(Exception):
     """A plugin failed to load, raised in a hook, or registered or returned something invalid."""
-
-
-#: Plugin names and registered objects' names: a letter, then letters, digits, ``_``, ``.`` or
-#: ``-``; at most 64 characters. Safe on a terminal, usable on the command line (``--functions a,b``).
-NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
-
-
-def name_problem(name: Any) -> str | None:
-    """Why ``name`` is not a valid plugin or object name, or ``None`` if it is.
-
-    >>> name_problem("two words")
-    "name 'two words' is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
-    """
-    if isinstance(name, str) and NAME_PATTERN.fullmatch(name):
-        return None
-    return f"name {printable(repr(name)[:80])} is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
-
-
-def printable(text: str) -> str:
-    r"""``text`` with control, format (bidi override) and line-separator characters escaped.
-
-    >>> printable("\x1b]0;TITLE\x07 Bézier")
-    '\\x1b]0;TITLE\\x07 Bézier'
-    """
-    if text.isprintable():
-        return text
-    return "".join((f"\\x{ord(ch):02x}" if ord(ch) < 0x100 else f"\\u{ord(ch):04x}")
-                   if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") else ch for ch in text)
-
-
-_NOT_PLUGIN_CODE = (os.path.dirname(__file__) + os.sep, os.path.dirname(pluggy.__file__) + os.sep)
-_STDLIB = sysconfig.get_paths()["stdlib"] + os.sep
-_SITE = tuple(sysconfig.get_paths()[key] + os.sep for key in ("purelib", "platlib"))
-
-
-def describe_exception(exc: BaseException) -> str:
-    """``"ZeroDivisionError: division by zero (at plugin.py:12)"``: type, message, and the
-    innermost frame of plugin code (not the engine, pluggy or the stdlib), so its author knows
-    where to look without a traceback."""
-    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-    frames = [f for f in traceback.extract_tb(exc.__traceback__) if not f.filename.startswith("<")
-              and not os.path.abspath(f.filename).startswith(_NOT_PLUGIN_CODE)
-              and (f.filename.startswith(_SITE) or not f.filename.startswith(_STDLIB))]
-    if frames and not isinstance(exc, SyntaxError):  # a SyntaxError's message has file and line
-        text += f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})"
-    return printable(text)
-
-
-# ----------------------------------------------------------------------------------------------
-# telling the user's Ctrl-C from a plugin's KeyboardInterrupt
-
-
-class UserInterrupt(KeyboardInterrupt):
-    """What a real SIGINT raises once :func:`watch_user_interrupts` ran."""
-
-
-def _sigint(signum: int, frame: Any) -> None:
-    raise UserInterrupt
-
-
-def watch_user_interrupts() -> None:
-    """Make Ctrl-C raise :class:`UserInterrupt` (still a ``KeyboardInterrupt``), so it can be told
-    from a plugin's own ``raise KeyboardInterrupt``. Replaces only Python's default handler."""
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-        signal.signal(signal.SIGINT, _sigint)
-
-
-def is_user_interrupt(exc: BaseException) -> bool:
-    """Whether ``exc`` is the user's Ctrl-C: in the main thread (signals reach no other), and a
-    :class:`UserInterrupt`, or any ``KeyboardInterrupt`` if someone else handles SIGINT (never
-    swallow a Ctrl-C we cannot tell apart)."""
-    return (isinstance(exc, KeyboardInterrupt) and threading.current_thread() is threading.main_thread()
-            and (isinstance(exc, UserInterrupt) or signal.getsignal(signal.SIGINT) is not _sigint))
-
-
-# ----------------------------------------------------------------------------------------------
-# checking one call
 
 
 def _array(value: Any) -> np.ndarray:
@@ -198,44 +112,13 @@ class Guarded:
             raise
 
 
-# ----------------------------------------------------------------------------------------------
-# at registration
-
-
-def contracts(obj: Any) -> dict[str, Returns]:
-    """The callable fields of a registrable object and their contracts."""
-    return {f.name: f.metadata["returns"] for f in dataclasses.fields(obj) if "returns" in f.metadata}
-
-
-def registration_problem(obj: Any) -> str | None:
-    """Why ``obj`` (of a registrable type) cannot be registered, or ``None``.
-
-    >>> from engine.types import TestFunction
-    >>> registration_problem(TestFunction(name="nf", f=3))
-    "'nf': f must be callable, got int"
-    """
-    problem = name_problem(obj.name)
-    if problem is not None:
-        return problem
-    optional = {f.name: f.default is None for f in dataclasses.fields(obj)}
-    for name in contracts(obj):
-        fn = getattr(obj, name)
-        if not callable(fn) and not (fn is None and optional[name]):
-            return f"{obj.name!r}: {name} must be callable{' or None' if optional[name] else ''}, got {type(fn).__name__}"
-    for name in ("label", "description"):
-        if not isinstance(getattr(obj, name, None), (str, type(None))):
-            return f"{obj.name!r}: {name} must be a string, got {type(getattr(obj, name)).__name__}"
-    invalid = obj.invalid()
-    return None if invalid is None else f"{obj.name!r}: {invalid}"
-
-
 def guard(obj: Any, plugin: str | None, *, builtin: bool = False) -> Any:
     """A copy of ``obj`` whose callables check every call and whose texts are safe to print.
 
     Parameters
     ----------
     obj : TestFunction, DerivativeEstimator or PatchScheme
-        What a plugin registered (checked by :func:`registration_problem` first).
+        What a plugin registered (checked by its ``registration_problem()`` first).
     plugin : str or None
         The plugin that registered it, named in every message.
     builtin : bool
@@ -257,7 +140,7 @@ def guard(obj: Any, plugin: str | None, *, builtin: bool = False) -> Any:
     prefix = f"{obj.noun} {obj.name!r}" if builtin or not plugin else f"plugin {plugin!r}: {obj.noun} {obj.name!r}"
     changes: dict[str, Any] = {
         name: Guarded(getattr(obj, name), f"{prefix} ({returns.role})" if returns.role else prefix, returns, builtin)
-        for name, returns in contracts(obj).items() if getattr(obj, name) is not None
+        for name, returns in obj.contracts().items() if getattr(obj, name) is not None
     }
     changes.update({name: printable(getattr(obj, name)) for name in ("label", "description")
                     if isinstance(getattr(obj, name, None), str)})

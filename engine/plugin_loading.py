@@ -22,7 +22,7 @@ import pluggy
 
 from engine import hooks
 from engine.background import run_beside
-from engine.guard import describe_exception, name_problem, printable
+from engine.plugin_text import describe_exception, name_problem, printable
 from engine.plugin_files import ENV_DISABLE, ENV_TIMEOUT, PluginFile, block_key, file_problem, import_file
 from engine.types import KINDS
 

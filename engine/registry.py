@@ -20,11 +20,12 @@ import warnings
 from types import MappingProxyType
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from engine.guard import PluginError, describe_exception, guard, name_problem, printable, registration_problem
-from engine.guard import watch_user_interrupts
+from engine.guard import PluginError, guard
+from engine.interrupts import watch_user_interrupts
 from engine.plugin_files import (DEFAULT_TIMEOUT, ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, ORIGIN_COMMAND_LINE,
                                  PluginFile, from_environment, timeout_from_environment)
 from engine.plugin_loading import PLUGIN_THREAD, Loader, PluginInfo
+from engine.plugin_text import describe_exception, name_problem, printable
 from engine.types import KINDS
 
 #: hook name -> (registry kind, value type), from :data:`engine.types.KINDS`
@@ -209,7 +210,7 @@ class Registry:
         note = functools.partial(self._loader.note, info.name)
         if not isinstance(obj, cls):
             return note(f"{cls.hook} registered {type(obj).__name__}, expected engine.{cls.__name__}")
-        if (problem := registration_problem(obj)) is not None:
+        if (problem := obj.registration_problem()) is not None:
             return note(f"{cls.hook}: {problem}; not registered")
         if obj.name in self._tables[cls.kind]:
             return note(f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {self._loader.owner(cls.kind, obj.name)!r}; "

@@ -17,7 +17,8 @@ class to subclass, so a plugin stays a few lines long::
 Each type also says, as data, everything the host needs to know about its kind: the hook that
 registers it (``hook``), the registry table it goes in (``kind``), the word messages use
 (``noun``) and, in each callable field's ``metadata["returns"]``, a :class:`Returns`: what the
-callable must return, checked on every call by :func:`engine.guard.guard`. Adding a kind of
+callable must return, checked on every call by :func:`engine.guard.guard`; each object says
+why it cannot be registered (``registration_problem()``). Adding a kind of
 plugin object is a new class here, listed in :data:`KINDS`, plus its hookspec in
 :mod:`engine.hooks`; the registry, the guard and ``bezsurf plugins`` read the rest from here.
 """
@@ -25,10 +26,12 @@ plugin object is a new class here, listed in :data:`KINDS`, plus its hookspec in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Protocol
 
 import numpy as np
+
+from engine.plugin_text import name_problem
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from engine.triangulation import Triangulation
@@ -135,8 +138,31 @@ class _Registrable:
         """The label if one was given, else the name."""
         return self.label or self.name
 
+    @classmethod
+    def contracts(cls) -> dict[str, Returns]:
+        """The callable fields and their contracts (each field's ``metadata["returns"]``)."""
+        return {f.name: f.metadata["returns"] for f in fields(cls) if "returns" in f.metadata}
+
+    def registration_problem(self) -> str | None:
+        """Why the object cannot be registered, or ``None``: its name, its callables and texts,
+        then what its own kind checks (:meth:`invalid`).
+
+        >>> TestFunction(name="nf", f=3).registration_problem()
+        "'nf': f must be callable, got int"
+        """
+        if (problem := name_problem(self.name)) is not None:
+            return problem
+        for f in fields(self):
+            value, optional = getattr(self, f.name), f.default is None
+            if "returns" in f.metadata and not callable(value) and not (value is None and optional):
+                return f"{self.name!r}: {f.name} must be callable{' or None' if optional else ''}, got {type(value).__name__}"
+            if f.name in ("label", "description") and not isinstance(value, (str, type(None))):
+                return f"{self.name!r}: {f.name} must be a string, got {type(value).__name__}"
+        invalid = self.invalid()
+        return None if invalid is None else f"{self.name!r}: {invalid}"
+
     def invalid(self) -> str | None:
-        """Why the object cannot be registered (beyond name and callables), or ``None``."""
+        """What this kind refuses beyond names, callables and texts, or ``None``."""
         return None
 
 
@@ -151,7 +177,7 @@ class TestFunction(_Registrable, kind="functions", hook="bezsurf_test_functions"
     Parameters
     ----------
     name : str
-        Registry key (``"franke"``); see :data:`engine.guard.NAME_PATTERN`.
+        Registry key (``"franke"``); see :data:`engine.plugin_text.NAME_PATTERN`.
     f : callable
         ``f(x, y) -> z``, vectorised over numpy arrays of any (equal) shape, in the user's
         coordinates; returns an array of that shape (NaN where undefined).

@@ -22,7 +22,8 @@ import pytest
 
 import engine
 from engine import hooks
-from engine.guard import NAME_PATTERN, guard, printable
+from engine.guard import guard
+from engine.plugin_text import NAME_PATTERN, printable
 from engine.registry import (
     ENV_DISABLE,
     ENV_PLUGINS,
