@@ -19,6 +19,8 @@ import json
 import sys
 from typing import Any
 
+from tui.cli import options
+
 EXAMPLES = """\
 examples:
   bezsurf plugins                                   # table of every plugin
@@ -33,16 +35,12 @@ See docs/plugins.md.
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plugins`` sub-command."""
-    p = subparsers.add_parser(
-        "plugins",
+    parser = options.add_command(
+        subparsers, "plugins", run, EXAMPLES,
         help="list plugins: built-in and installed, what they registered, their problems",
-        description="List every plugin (built-in and external): name, version, source, hooks "
-        "implemented, the test functions, estimators and schemes it registered, and problems.",
-        epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.set_defaults(func=run)
+        description="List every plugin (built-in and external): name, version, source, hooks implemented, "
+        "the test functions, estimators and schemes it registered, and problems.")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
 def listing(registry: Any) -> dict[str, Any]:
