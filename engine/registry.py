@@ -160,7 +160,6 @@ class Registry:
         """Remove a plugin and everything it registered (what :meth:`register` added)."""
         with self._lock:
             self._loader.drop(name)
-            self._loader.pm.unblock(name)
             info = self._loader.infos.pop(name, None)
             for kind, names in (info.registered.items() if info else ()):
                 for obj_name in names:
