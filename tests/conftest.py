@@ -20,3 +20,19 @@ def write(tmp_path):
         return str(path)
 
     return write
+
+
+@pytest.fixture
+def clean_plugin_environment(monkeypatch):
+    """No plugin variables from the developer's shell, wide tables (rich folds long cells at
+    the default 80 columns); the process-wide registry fresh before and reset after."""
+    from engine.registry import ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, set_default_registry
+
+    for name in (ENV_PLUGINS, ENV_DISABLE, ENV_TIMEOUT):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("COLUMNS", "200")
+    set_default_registry(None)
+    try:
+        yield
+    finally:
+        set_default_registry(None)

@@ -10,7 +10,7 @@ import warnings
 import pytest
 
 from tui.cli.main import main
-from engine.registry import ENV_DISABLE, ENV_PLUGINS, PluginWarning, set_default_registry
+from engine.registry import ENV_DISABLE, ENV_PLUGINS, PluginWarning
 
 GOOD = """
     import engine
@@ -41,15 +41,7 @@ BROKEN_RESULTS = """
 """
 
 
-@pytest.fixture(autouse=True)
-def clean(monkeypatch):
-    monkeypatch.delenv(ENV_PLUGINS, raising=False)
-    monkeypatch.delenv(ENV_DISABLE, raising=False)
-    monkeypatch.setenv("COLUMNS", "200")  # rich folds long cells at the default 80
-    try:
-        yield
-    finally:
-        set_default_registry(None)
+pytestmark = pytest.mark.usefixtures("clean_plugin_environment")  # tests/conftest.py
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:

@@ -7,21 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from engine.registry import ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, Registry, default_registry, set_default_registry
+from engine.registry import Registry, default_registry
 
 
 @pytest.fixture(autouse=True)
-def clean_environment(monkeypatch):
-    """No plugin variables from the developer's shell, wide tables; the default registry fresh
-    before and reset after."""
-    for name in (ENV_PLUGINS, ENV_DISABLE, ENV_TIMEOUT):
-        monkeypatch.delenv(name, raising=False)
-    monkeypatch.setenv("COLUMNS", "200")  # rich folds long cells at the default 80
-    set_default_registry(None)
-    try:
-        yield
-    finally:
-        set_default_registry(None)
+def clean_environment(clean_plugin_environment):
+    """Every plugin test starts from a clean plugin environment (tests/conftest.py)."""
 
 
 @pytest.fixture
