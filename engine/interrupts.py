@@ -28,7 +28,10 @@ def watch_user_interrupts() -> None:
 
 def is_user_interrupt(exc: BaseException) -> bool:
     """Whether ``exc`` is the user's Ctrl-C: in the main thread (signals reach no other), and a
-    :class:`UserInterrupt`, or any ``KeyboardInterrupt`` if someone else handles SIGINT (never
-    swallow a Ctrl-C we cannot tell apart)."""
-    return (isinstance(exc, KeyboardInterrupt) and threading.current_thread() is threading.main_thread()
-            and (isinstance(exc, UserInterrupt) or signal.getsignal(signal.SIGINT) is not _sigint))
+    :class:`UserInterrupt`, or any ``KeyboardInterrupt`` while another Python handler has SIGINT
+    (never swallow a Ctrl-C we cannot tell apart). With SIGINT ignored (``SIG_IGN``) or not
+    handled by Python, no ``KeyboardInterrupt`` is the user's."""
+    if not isinstance(exc, KeyboardInterrupt) or threading.current_thread() is not threading.main_thread():
+        return False
+    handler = signal.getsignal(signal.SIGINT)
+    return isinstance(exc, UserInterrupt) or (callable(handler) and handler is not _sigint)

@@ -712,6 +712,16 @@ def test_the_users_ctrl_c_during_plugin_code_is_not_swallowed(plugin):
     assert not isinstance(caught.value, PluginError)
 
 
+def test_a_plugins_keyboard_interrupt_is_its_own_while_sigint_is_ignored(plugin):
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as some libraries leave it: no Ctrl-C can arrive
+    try:
+        plugin("wobbly", estimator_plugin("wobbly", lambda t, z: _raise(KeyboardInterrupt())))
+        with pytest.raises(PluginError, match="plugin 'wobbly': estimator 'wobbly' raised KeyboardInterrupt"):
+            engine.reconstruct(*_sites(), estimator="wobbly")
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def test_plugin_estimator_cannot_modify_the_callers_values(plugin):
     def in_place(triangulation, z):
         z[0] = 99.0
