@@ -705,10 +705,14 @@ def test_the_users_ctrl_c_during_plugin_code_is_not_swallowed(plugin):
         signal.raise_signal(signal.SIGINT)  # as if the user pressed Ctrl-C while the plugin ran
         return np.zeros((len(z), 2)), None
 
-    plugin("slow", estimator_plugin("slow", interrupted))
-    x, y, z = _sites()
-    with pytest.raises(KeyboardInterrupt) as caught:
-        engine.reconstruct(x, y, z, estimator="slow")
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # a fresh process's (an earlier test may ignore it)
+    try:
+        plugin("slow", estimator_plugin("slow", interrupted))
+        x, y, z = _sites()
+        with pytest.raises(KeyboardInterrupt) as caught:
+            engine.reconstruct(x, y, z, estimator="slow")
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert not isinstance(caught.value, PluginError)
 
 
