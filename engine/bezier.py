@@ -687,15 +687,7 @@ def linear_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edg
     ----------
     net : (ntri, 10) ordinates (``b111`` is ignored); direction : (ntri, 3); edge : i in 0..2.
     """
-    i, j, k = edge, (edge + 1) % 3, (edge + 2) % 3
-
-    def b(*parts):
-        return net[:, _CUBIC[_index(*parts)]]
-
-    di, dj, dk = direction[:, i], direction[:, j], direction[:, k]
-    q0 = di * b((i, 1), (j, 2)) + dj * b((j, 3)) + dk * b((j, 2), (k, 1))
-    q2 = di * b((i, 1), (k, 2)) + dj * b((j, 1), (k, 2)) + dk * b((k, 3))
-    return ((q0 + q2) / 2 - dj * b((j, 2), (k, 1)) - dk * b((j, 1), (k, 2))) / di
+    return _cross_derivative_interior(net, direction, edge, None)
 
 
 def edge_midpoint_slopes(vertices: np.ndarray, directions: np.ndarray,
@@ -761,6 +753,12 @@ def quadratic_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, 
     net : (ntri, 10) ordinates (``b111`` ignored); direction : (ntri, 3); edge : i in 0..2;
     midpoint_slope : (ntri,) the derivative :math:`t` along ``direction`` at the midpoint.
     """
+    return _cross_derivative_interior(net, direction, edge, midpoint_slope)
+
+
+def _cross_derivative_interior(net: np.ndarray, direction: np.ndarray, edge: int,
+                               midpoint_slope: np.ndarray | None) -> np.ndarray:
+    """Both rules: :math:`q_1 = (q_0 + q_2)/2` (linear) or :math:`2t/3 - (q_0 + q_2)/2` (full)."""
     i, j, k = edge, (edge + 1) % 3, (edge + 2) % 3
 
     def b(*parts):
@@ -769,7 +767,7 @@ def quadratic_cross_derivative_interior(net: np.ndarray, direction: np.ndarray, 
     di, dj, dk = direction[:, i], direction[:, j], direction[:, k]
     q0 = di * b((i, 1), (j, 2)) + dj * b((j, 3)) + dk * b((j, 2), (k, 1))
     q2 = di * b((i, 1), (k, 2)) + dj * b((j, 1), (k, 2)) + dk * b((k, 3))
-    q1 = 2 * midpoint_slope / 3 - (q0 + q2) / 2
+    q1 = (q0 + q2) / 2 if midpoint_slope is None else 2 * midpoint_slope / 3 - (q0 + q2) / 2
     return (q1 - dj * b((j, 2), (k, 1)) - dk * b((j, 1), (k, 2))) / di
 
 

@@ -33,6 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from engine.tiled.plan import Bins, GlobalFacts, Summary, summarize
+from engine.tiled.sources import points_in_bins
 
 #: suffixes read as tables through dask.dataframe (one large file, or a glob of them)
 TEXT_SUFFIXES = frozenset({".csv", ".tsv", ".txt", ".xyz"})
@@ -254,19 +255,14 @@ class BlockSource:
             self._finalizer()
 
     def read(self, facts: GlobalFacts, covered):
-        bins, norm = facts.bins, facts.normalization
+        return points_in_bins(self._blocks(facts, covered), facts, covered)
+
+    def _blocks(self, facts: GlobalFacts, covered):
+        """The points of each stored block under the rectangle, one block at a time."""
         bx0, bx1, by0, by1 = covered
-        columns = block_columns(bins, self.block)
-        xs, ys, zs = [], [], []
+        columns = block_columns(facts.bins, self.block)
         for cy in range(by0 // self.block, (max(by1, by0 + 1) - 1) // self.block + 1):
             for cx in range(bx0 // self.block, (max(bx1, bx0 + 1) - 1) // self.block + 1):
                 key = cy * columns + cx
-                if key not in self.keys:
-                    continue
-                x, y, z = _read_block(self.directory, key)
-                bx, by = bins.index(*norm.to_unit(x, y))
-                keep = (bx >= bx0) & (bx < bx1) & (by >= by0) & (by < by1)
-                xs.append(x[keep]), ys.append(y[keep]), zs.append(z[keep])
-        if not xs:
-            return np.zeros(0), np.zeros(0), np.zeros(0)
-        return np.concatenate(xs), np.concatenate(ys), np.concatenate(zs)
+                if key in self.keys:
+                    yield _read_block(self.directory, key)

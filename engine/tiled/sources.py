@@ -19,7 +19,7 @@ import glob as globbing
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -86,9 +86,12 @@ class FileSource:
         return bins.count(*norm.to_unit(x, y))
 
     def read(self, facts: GlobalFacts, covered):
+        return points_in_bins(self._touching(facts, covered), facts, covered)
+
+    def _touching(self, facts: GlobalFacts, covered):
+        """The points of each file whose header bounds reach into the rectangle, one file at a time."""
         bins, norm = facts.bins, facts.normalization
         bx0, bx1, by0, by1 = covered
-        xs, ys, zs = [], [], []
         for path, (xmin, xmax, ymin, ymax) in zip(self.paths, self.bounds):
             ux0, uy0 = norm.to_unit(xmin, ymin)
             ux1, uy1 = norm.to_unit(xmax, ymax)
@@ -96,13 +99,25 @@ class FileSource:
             fy0, fy1 = bins.bin_range(float(uy0), float(uy1), 1)
             if fx1 <= bx0 or fx0 >= bx1 or fy1 <= by0 or fy0 >= by1:
                 continue  # the file's points all lie in bins outside the rectangle
-            x, y, z = self.reader(path)
-            bx, by = bins.index(*norm.to_unit(x, y))
-            keep = (bx >= bx0) & (bx < bx1) & (by >= by0) & (by < by1)
-            xs.append(x[keep]), ys.append(y[keep]), zs.append(z[keep])
-        if not xs:
-            return np.zeros(0), np.zeros(0), np.zeros(0)
-        return np.concatenate(xs), np.concatenate(ys), np.concatenate(zs)
+            yield self.reader(path)
+
+
+def points_in_bins(chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], facts: GlobalFacts,
+                   covered: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points of ``chunks`` (x, y, z arrays each) whose bins lie in the rectangle
+    ``covered`` = (bx0, bx1, by0, by1), bins counted as the plan counts them, concatenated.
+
+    ``chunks`` may be a generator: each chunk is filtered as it comes, so only the kept points
+    of all chunks are held at once."""
+    bx0, bx1, by0, by1 = covered
+    kept = []
+    for x, y, z in chunks:
+        bx, by = facts.bins.index(*facts.normalization.to_unit(x, y))
+        keep = (bx >= bx0) & (bx < bx1) & (by >= by0) & (by < by1)
+        kept.append((x[keep], y[keep], z[keep]))
+    if not kept:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    return tuple(np.concatenate(part) for part in zip(*kept))
 
 
 def expand_paths(data: str | os.PathLike | Sequence) -> list[str]:

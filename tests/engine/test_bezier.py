@@ -188,10 +188,16 @@ def test_gradient_matches_finite_differences_of_values(name, tri):
     rng = np.random.default_rng(7)
     build, evaluate_net = SCHEMES[name]
     net = build(tri, *bumps(tri.unit_points))
+    gradients, finite = gradients_and_central_differences(net, evaluate_net, tri, rng)
+    np.testing.assert_allclose(gradients, finite, rtol=0, atol=1e-6 * np.abs(gradients).max())
+
+
+def gradients_and_central_differences(net, evaluate_net, tri, rng, h=1e-6):
+    """A net's exact gradients at 300 random inner points and central differences of its values
+    there (step ``h``, staying in the same triangle)."""
     simplex, bary, points = random_queries(tri, rng, m=300, margin=0.01)
     _, gradients = evaluate_net(net, tri, simplex, bary)
     vertices = tri.unit_points[tri.triangles[simplex]]
-    h = 1e-6
     finite = np.empty_like(gradients)
     for axis in range(2):
         step = np.zeros(2)
@@ -199,8 +205,7 @@ def test_gradient_matches_finite_differences_of_values(name, tri):
         plus = evaluate_net(net, tri, simplex, bezier.barycentric(points + step, vertices))[0]
         minus = evaluate_net(net, tri, simplex, bezier.barycentric(points - step, vertices))[0]
         finite[:, axis] = (plus - minus) / (2 * h)
-    scale = np.abs(gradients).max()
-    np.testing.assert_allclose(gradients, finite, rtol=0, atol=1e-6 * scale)
+    return gradients, finite
 
 
 def edge_samples(tri, s=(0.1, 0.3, 0.5, 0.77, 0.9)):

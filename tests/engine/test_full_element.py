@@ -22,7 +22,8 @@ import engine
 from engine import bezier, multiquadric
 from engine.triangulation import triangulate
 
-from tests.engine.test_bezier import bumps, edge_samples, random_polynomial, random_queries
+from tests.engine.test_bezier import (bumps, edge_samples, gradients_and_central_differences, random_polynomial,
+                                     random_queries)
 
 FULL = {
     "bezier-c1": (bezier.build_bezier_c1, bezier.evaluate_bezier_c1),
@@ -202,17 +203,7 @@ def test_full_element_gradient_matches_finite_differences_of_values(name, tri):
     rng = np.random.default_rng(15)
     build, evaluate_net = FULL[name]
     net = build(tri, *bumps(tri.unit_points), field_of(bumps))
-    simplex, bary, points = random_queries(tri, rng, m=300, margin=0.01)
-    _, gradients = evaluate_net(net, tri, simplex, bary)
-    vertices = tri.unit_points[tri.triangles[simplex]]
-    h = 1e-6
-    finite = np.empty_like(gradients)
-    for axis in range(2):
-        step = np.zeros(2)
-        step[axis] = h
-        plus = evaluate_net(net, tri, simplex, bezier.barycentric(points + step, vertices))[0]
-        minus = evaluate_net(net, tri, simplex, bezier.barycentric(points - step, vertices))[0]
-        finite[:, axis] = (plus - minus) / (2 * h)
+    gradients, finite = gradients_and_central_differences(net, evaluate_net, tri, rng)
     np.testing.assert_allclose(gradients, finite, rtol=0, atol=1e-6 * np.abs(gradients).max())
 
 
