@@ -55,7 +55,9 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-def test_plugins_table_lists_built_ins_and_a_plugin_file(capsys, write):
+def test_plugins_table_lists_built_ins_and_a_plugin_file(capsys, write, monkeypatch):
+    # wide enough that rich does not fold the plugin file's path, however long the temp dir is
+    monkeypatch.setenv("COLUMNS", "400")
     path = write("planes.py", GOOD)
     code, out, err = run(capsys, "--plugin", path, "plugins")
     assert code == 0, err
