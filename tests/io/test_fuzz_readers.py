@@ -240,11 +240,11 @@ def test_a_message_quotes_at_most_a_few_hundred_characters(tmp_path):
     path.write_text(",".join(f"column{i}" for i in range(100_000)) + "\n" + ",".join("1" * 100_000) + "\n")
     with pytest.raises(DataFileError) as caught:
         engine.load(path, columns="a,b,c")
-    message = str(caught.value)
+    message = str(caught.value).replace(str(path), "wide.csv")  # the temp dir's length is not ours
     assert len(message) < 300 and "(columns: column0, column1," in message and "column9 and 99990 more)" in message
     with pytest.raises(DataFileError) as caught:
         engine.load(path)
-    message = str(caught.value)  # the advice at its end survives the cut
+    message = str(caught.value).replace(str(path), "wide.csv")  # the advice at its end survives the cut
     assert len(message) < 300 and message.endswith("choose them with --columns, e.g. --columns column0,column1,column2 (line 1)")
 
 
