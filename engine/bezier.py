@@ -67,6 +67,8 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
+from engine.triangulation import readonly
+
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from engine.triangulation import Triangulation
     from engine.types import FittedFunction
@@ -1225,7 +1227,8 @@ class MidpointRefinement:
         m0, m1, m2 = m[:, 0], m[:, 1], m[:, 2]
         split = np.stack([np.stack(c, axis=1) for c in ((v0, m2, m1), (m2, v1, m0), (m1, m0, v2), (m0, m1, m2))],
                          axis=1).reshape(-1, 3)
-        return cls(_readonly(np.vstack([points, midpoints])), _readonly(split), _readonly(_mesh_neighbors(split)), n)
+        return cls(readonly(np.vstack([points, midpoints])), readonly(np.ascontiguousarray(split)),
+                   readonly(np.ascontiguousarray(_mesh_neighbors(split))), n)
 
     def locate(self, simplex: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sub-triangles (m,) and coordinates in them (m, 3) of points given in the coarse
@@ -1244,12 +1247,6 @@ class MidpointRefinement:
         doubled[np.arange(len(doubled)), k[corner]] -= 1.0
         local[corner] = doubled
         return 4 * simplex.astype(np.intp, copy=False) + np.where(corner, k, 3), local
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a
 
 
 def _mesh_neighbors(triangles: np.ndarray) -> np.ndarray:

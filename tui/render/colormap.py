@@ -41,11 +41,6 @@ def parula(t: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(t, grid, _PARULA[:, c]) for c in range(3)], axis=-1)
 
 
-def to_rgb255(colors: np.ndarray) -> list[RGB]:
-    """Float RGB rows in [0, 1] to a list of integer 0-255 tuples (what plotext takes)."""
-    c = np.clip(np.rint(np.asarray(colors, dtype=float).reshape(-1, 3) * 255), 0, 255).astype(int)
-    return [tuple(row) for row in c.tolist()]
-
 
 @dataclass(frozen=True)
 class Palette:

@@ -37,7 +37,7 @@ from tui.render.camera import BOX_ASPECT, Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
 from tui.render.scene import Scene
-from tui.render.ticks import format_ticks, format_value, nice_ticks, tick_labels
+from tui.render.ticks import nice_ticks, tick_labels
 from tui.render.views import auto_grid
 
 MIN_WIDTH, MIN_HEIGHT = 12, 5
@@ -316,17 +316,6 @@ class _NullFile:
 # ---------------------------------------------------------------------------------------------
 # helpers shared by 2-D and 3-D
 
-
-def _cell_to_data(col: float, row: float, layout: Layout) -> tuple[float, float]:
-    """Data coordinates (in pixel units, the figure's x/y limits) plotext maps to a cell.
-
-    Plotext maps text and one-character markers with ``floor(0.5 + (n - 1) * t)`` over the
-    canvas' n columns/rows; inverting that for the cell centre gives an exact placement.
-    """
-    wpx, hpx = layout.pixels
-    x = col * (wpx - 1) / max(layout.canvas_cols - 1, 1)
-    y = row * (hpx - 1) / max(layout.canvas_rows - 1, 1)
-    return x, y
 
 
 @dataclass

@@ -73,18 +73,6 @@ def format_ticks(ticks: np.ndarray) -> list[str]:
     return [_clean(s) for s in labels]
 
 
-def format_value(value: float) -> str:
-    """One number in at most about 7 characters (status lines, colour bars).
-
-    >>> format_value(0.012345), format_value(123456.0), format_value(-0.5)
-    ('0.0123', '1.23e+05', '-0.5')
-    """
-    if not math.isfinite(value):
-        return str(value)
-    if value != 0 and (abs(value) >= 1e4 or abs(value) < 1e-3):
-        return f"{value:.3g}"
-    return _clean(f"{value:.3g}") if abs(value) < 1 else _clean(f"{value:.4g}")
-
 
 def _clean(label: str) -> str:
     if "." in label and "e" not in label:

@@ -260,11 +260,3 @@ def auto_grid(view: str, cols: int, rows: int) -> int:
 
 
 GRID_VIEWS: dict[str, Callable[..., Scene]] = {"mesh": mesh_view, "surf": surf_view, "contour": contour_view}
-
-
-def surface_view(view: str, surface: Any, grid: int = 33, name: str = "") -> Scene:
-    """Build axis 2's ``mesh``, ``surf`` or ``contour`` view of an engine ``Surface``."""
-    if view not in GRID_VIEWS:
-        raise ValueError(f"unknown surface view {view!r}; choose one of {', '.join(GRID_VIEWS)}")
-    xs, ys, Z = surface_grid(surface, grid)
-    return GRID_VIEWS[view](xs, ys, Z, name=name)
