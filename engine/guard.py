@@ -1,4 +1,4 @@
-"""The one check between the engine and plugin code: every registered object is guarded.
+"""The boundary between the engine and plugin code: what crosses it is checked once, here.
 
 :func:`guard` wraps each callable of a registered object, built-ins included, once, when it is
 registered. Every call then gets the caller's data as read-only views and has what it returns
@@ -9,26 +9,92 @@ is one sentence naming the plugin, the object and the part::
 
 A plugin's ``ValueError`` (the documented way to reject input) stays a ``ValueError`` with the
 plugin named in front; anything else it raises, ``SystemExit`` and ``KeyboardInterrupt``
-included, becomes a :class:`PluginError` (the user's own Ctrl-C goes through:
-:mod:`engine.interrupts`). A built-in is not blamed as a plugin: its ``ValueError`` passes
-unchanged and a bad result is a ``ValueError`` about the data.
+included, becomes a :class:`PluginError`, described in one line (:func:`describe_exception`).
+The user's own Ctrl-C still goes through: once :func:`watch_user_interrupts` ran, a real SIGINT
+raises :class:`UserInterrupt`. A built-in is not blamed as a plugin: its ``ValueError`` passes
+unchanged and a bad result is a ``ValueError`` about the data. Text a plugin supplies (labels,
+versions, messages) can reach the terminal, so it is shown through :func:`printable`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable
+import os
+import signal
+import sysconfig
+import threading
+import traceback
+import unicodedata
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
+import pluggy
 
-from engine.interrupts import UserInterrupt, is_user_interrupt
-from engine.plugin_text import describe_exception, name_problem, printable
 from engine.triangulation import readonly
-from engine.types import Part, Returns
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from engine.types import Part, Returns
 
 
 class PluginError(Exception):
     """A plugin failed to load, raised in a hook, or registered or returned something invalid."""
+
+
+def printable(text: str) -> str:
+    r"""``text`` with control, format (bidi override) and line-separator characters escaped.
+
+    >>> printable("\x1b]0;TITLE\x07 Bézier")
+    '\\x1b]0;TITLE\\x07 Bézier'
+    """
+    if text.isprintable():
+        return text
+    return "".join((f"\\x{ord(ch):02x}" if ord(ch) < 0x100 else f"\\u{ord(ch):04x}")
+                   if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") else ch for ch in text)
+
+
+_NOT_PLUGIN_CODE = (os.path.dirname(__file__) + os.sep, os.path.dirname(pluggy.__file__) + os.sep)
+_STDLIB = sysconfig.get_paths()["stdlib"] + os.sep
+_SITE = tuple(sysconfig.get_paths()[key] + os.sep for key in ("purelib", "platlib"))
+
+
+def describe_exception(exc: BaseException) -> str:
+    """``"ZeroDivisionError: division by zero (at plugin.py:12)"``: type, message, and the
+    innermost frame of plugin code (not the engine, pluggy or the stdlib), so its author knows
+    where to look without a traceback."""
+    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if not f.filename.startswith("<")
+              and not os.path.abspath(f.filename).startswith(_NOT_PLUGIN_CODE)
+              and (f.filename.startswith(_SITE) or not f.filename.startswith(_STDLIB))]
+    if frames and not isinstance(exc, SyntaxError):  # a SyntaxError's message has file and line
+        text += f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})"
+    return printable(text)
+
+
+class UserInterrupt(KeyboardInterrupt):
+    """What a real SIGINT raises once :func:`watch_user_interrupts` ran."""
+
+
+def _sigint(signum: int, frame: Any) -> None:
+    raise UserInterrupt
+
+
+def watch_user_interrupts() -> None:
+    """Make Ctrl-C raise :class:`UserInterrupt` (still a ``KeyboardInterrupt``), so it can be told
+    from a plugin's own ``raise KeyboardInterrupt``. Replaces only Python's default handler."""
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _sigint)
+
+
+def is_user_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is the user's Ctrl-C: in the main thread (signals reach no other), and a
+    :class:`UserInterrupt`, or any ``KeyboardInterrupt`` while another Python handler has SIGINT
+    (never swallow a Ctrl-C we cannot tell apart). With SIGINT ignored (``SIG_IGN``) or not
+    handled by Python, no ``KeyboardInterrupt`` is the user's."""
+    if not isinstance(exc, KeyboardInterrupt) or threading.current_thread() is not threading.main_thread():
+        return False
+    handler = signal.getsignal(signal.SIGINT)
+    return isinstance(exc, UserInterrupt) or (callable(handler) and handler is not _sigint)
+
 
 
 def _array(value: Any) -> np.ndarray:

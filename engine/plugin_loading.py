@@ -2,33 +2,61 @@
 objects, less the blocked ones, each checked for the mistakes pluggy leaves to its host.
 
 pluggy loads each entry point (``load_setuptools_entrypoints``), blocks what
-``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``), and refuses unknown hooks
-(``check_pending``) and bad signatures. The :class:`Loader` adds what users see: a
-:class:`PluginInfo` for each plugin, one sentence for each problem, and a time limit on plugin
-code, which runs beside the caller (:func:`engine.background.run_beside`): whatever it raises,
-``SystemExit`` included, is that plugin's problem, not the end of the program.
+``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``) and refuses unknown hooks (``check_pending``)
+and bad signatures. The :class:`Loader` adds what users see: a :class:`PluginInfo` for each
+plugin, one sentence for each problem, and a time limit on plugin code, which runs beside the
+caller (:func:`engine.background.run_beside`): whatever it raises, ``SystemExit`` included, is
+that plugin's problem, not the end of the program. A plugin *file* is imported under a private
+module name, without putting its directory on ``sys.path``.
 """
 
 from __future__ import annotations
 
 import difflib
+import hashlib
+import importlib.util
 import itertools
+import os
+import re
+import sys
 from dataclasses import asdict, dataclass, field
-from importlib.metadata import EntryPoint, entry_points
+from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from types import ModuleType
+from typing import Any, Callable, Iterable, Mapping, NamedTuple
 
 import pluggy
 
 from engine import hooks
 from engine.background import run_beside
-from engine.plugin_text import describe_exception, name_problem, printable
-from engine.plugin_files import ENV_DISABLE, ENV_TIMEOUT, PluginFile, block_key, file_problem, import_file
-from engine.types import KINDS
+from engine.guard import describe_exception, printable
+from engine.types import KINDS, name_problem
 
+ENV_PLUGINS = "BEZSURF_PLUGINS"  # plugin files, separated by os.pathsep
+ENV_DISABLE = "BEZSURF_DISABLE_PLUGINS"  # plugin names to block, separated by commas
+ENV_TIMEOUT = "BEZSURF_PLUGIN_TIMEOUT"  # seconds plugin code may take to import or to run one hook
+DEFAULT_TIMEOUT = 10.0
 BUILTIN_GROUP, GROUP = "bezsurf.builtins", hooks.PROJECT_NAME  # entry-point groups
 HOOKS = [cls.hook for cls in KINDS]
 PLUGIN_THREAD = "bezsurf-plugin"  # the name of the threads that run plugin code
+
+
+class PluginFile(NamedTuple):
+    """A plugin file to load: its path and who named it (``--plugin`` or ``BEZSURF_PLUGINS``)."""
+
+    path: str
+    origin: str = "--plugin"
+
+
+def from_environment(environ: Mapping[str, str] | None = None) -> tuple[list[PluginFile], list[str]]:
+    """The files in ``BEZSURF_PLUGINS`` and the names in ``BEZSURF_DISABLE_PLUGINS``.
+
+    >>> from_environment({ENV_PLUGINS: "a.py" + os.pathsep + "b.py", ENV_DISABLE: "peaks, x"})[1]
+    ['peaks', 'x']
+    """
+    env = os.environ if environ is None else environ
+    files = [PluginFile(p, ENV_PLUGINS) for p in env.get(ENV_PLUGINS, "").split(os.pathsep) if p.strip()]
+    return files, [n.strip() for n in env.get(ENV_DISABLE, "").split(",") if n.strip()]
 
 
 @dataclass
@@ -37,7 +65,7 @@ class PluginInfo:
 
     ``status`` is ``"loaded"``, ``"disabled"`` (blocked, never imported) or ``"failed"``;
     ``origin`` is ``"built-in"``, ``"entry point"``, ``"BEZSURF_PLUGINS"``, ``"--plugin"`` or
-    ``"object"`` (:meth:`engine.registry.Registry.register`).
+    ``"object"`` (:meth:`engine.registry.Registry.register`); ``hooks`` are those that ran.
     """
 
     name: str
@@ -59,50 +87,62 @@ class PluginInfo:
         return data
 
 
+def _block_key(name: str) -> str:
+    """How ``BEZSURF_DISABLE_PLUGINS`` compares names: case-insensitive, with ``-``, ``_`` and
+    ``.`` equivalent, as distribution names are (``Bezsurf_Peaks`` blocks ``bezsurf-peaks``)."""
+    return re.sub(r"[-_.]+", "-", name.strip()).lower()
+
+
 class Loader:
     """A pluggy ``PluginManager`` with bezsurf's hooks, the plugins loaded into it and their problems.
 
     Parameters
     ----------
     disabled : iterable of str
-        Names to block (``BEZSURF_DISABLE_PLUGINS``), compared by :func:`engine.plugin_files.block_key`.
-    timeout : float
-        Seconds plugin code may take to import or run one hook.
+        Names to block (``BEZSURF_DISABLE_PLUGINS``).
+    report : callable
+        Called with each problem's sentence as it is found.
     """
 
-    def __init__(self, disabled: Iterable[str], timeout: float):
+    def __init__(self, disabled: Iterable[str], report: Callable[[str], None]):
         self.pm = pluggy.PluginManager(hooks.PROJECT_NAME)
         self.pm.add_hookspecs(hooks)
-        self.timeout = timeout
+        self.report, self.timeout = report, DEFAULT_TIMEOUT
         self.infos: dict[str, PluginInfo] = {}
-        self.problems: list[tuple[str | None, str]] = []  # (plugin, sentence), in order
-        self.unreported: list[str] = []
-        self._disabled = {block_key(n): n.strip() for n in disabled if n.strip()}  # key -> as written
+        self.general: list[str] = []  # the problems of no one plugin (the configuration)
+        self._disabled = {_block_key(n): n.strip() for n in disabled if n.strip()}  # key -> as written
         self._used_blocks: set[str] = set()
+
+    @property
+    def problems(self) -> list[str]:
+        """Every problem, one sentence each: the configuration's, then each plugin's."""
+        return self.general + [f"plugin {n!r}: {text}" for n, info in self.infos.items() for text in info.errors]
 
     def load(self, *, entry_points: bool, files: Iterable[PluginFile]) -> None:
         """The built-ins, then installed entry points (if ``entry_points``), then ``files``."""
-        builtins = _group(BUILTIN_GROUP)
+        self.timeout, problem = _timeout_from_environment()
+        if problem:
+            self.note(None, problem)
+        builtins = list(metadata.entry_points(group=BUILTIN_GROUP))
         if not builtins:
             self.note(None, f"no built-in plugins found (entry-point group {BUILTIN_GROUP!r}): "
                             "install bezsurf (pip install -e .) rather than running it from a bare source tree")
         for ep in builtins:
             self._load_entry_point(ep, builtin=True)
-        # built-ins are listed and called in the order of their kinds (entry points come sorted by name)
-        self.infos = dict(sorted(self.infos.items(), key=lambda item: min(
-            [HOOKS.index(c.name) for c in self.pm.get_hookcallers(self.pm.get_plugin(item[0])) or ()
-             if c.name in HOOKS], default=len(HOOKS))))
-        for ep in _group(GROUP) if entry_points else ():
+        for ep in metadata.entry_points(group=GROUP) if entry_points else ():
             self._load_entry_point(ep, builtin=False)
         seen: set[Path] = set()
         for spec in files:
-            self._load_file(spec, seen)
+            path = Path(spec.path).expanduser().resolve()
+            if path not in seen:  # named twice (say in BEZSURF_PLUGINS and --plugin): load once
+                seen.add(path)
+                self._load_file(spec, path)
         for key, name in self._disabled.items():
             if key not in self._used_blocks:
                 self.note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name "
                                 f"(plugins: {', '.join(sorted(self.infos)) or 'none'})")
 
-    def _load_entry_point(self, ep: EntryPoint, builtin: bool) -> None:
+    def _load_entry_point(self, ep: metadata.EntryPoint, builtin: bool) -> None:
         dist = ep.dist.name if ep.dist is not None else None
         info = PluginInfo(
             name=printable(ep.name), builtin=builtin, origin="built-in" if builtin else "entry point",
@@ -132,11 +172,7 @@ class Loader:
         else:
             self._lint(info)
 
-    def _load_file(self, spec: PluginFile, seen: set[Path]) -> None:
-        path = Path(spec.path).expanduser().resolve()
-        if path in seen:  # named twice (say in BEZSURF_PLUGINS and --plugin): load once
-            return
-        seen.add(path)
+    def _load_file(self, spec: PluginFile, path: Path) -> None:
         stem, shown = path.stem, printable(spec.path)
         names = itertools.chain([stem], (f"{stem}-{k}" for k in itertools.count(2)))  # plugin, plugin-2
         info = PluginInfo(name=next(n for n in names if n not in self.infos), source=printable(str(path)),
@@ -147,9 +183,12 @@ class Loader:
         self.add(info)
         if self.blocked(stem, spec.path, str(path)):
             return self.disable(info)
-        if (problem := file_problem(path)) is not None:
+        if not path.is_file():
+            problem = ("is a directory" if path.is_dir() else "does not exist") + "; give the path of a .py file"
             return self.fail(info, f"plugin file {shown} ({spec.origin}) {problem}")
-        status, result = self.run(lambda: import_file(path))
+        if path.suffix != ".py":
+            return self.fail(info, f"plugin file {shown} ({spec.origin}) is not a Python file (.py)")
+        status, result = self.run(lambda: _import_file(path))
         if status == "timeout":
             return self.fail(info, f"importing plugin file {shown} {result}")
         if status == "error":
@@ -205,17 +244,13 @@ class Loader:
 
     # -- bookkeeping -------------------------------------------------------------------------
 
-    def owner(self, kind: str, name: str) -> str | None:
-        """The plugin that registered ``name`` under ``kind`` (its :attr:`PluginInfo.registered`)."""
-        return next((p for p, info in self.infos.items() if name in info.registered.get(kind, ())), None)
-
     def add(self, info: PluginInfo) -> PluginInfo:
         self.infos[info.name] = info
         return info
 
     def blocked(self, *aliases: str | None) -> bool:
         """Whether ``BEZSURF_DISABLE_PLUGINS`` names any of ``aliases`` (and which names were used)."""
-        hits = {block_key(a) for a in aliases if a} & self._disabled.keys()
+        hits = {_block_key(a) for a in aliases if a} & self._disabled.keys()
         self._used_blocks |= hits
         return bool(hits)
 
@@ -233,16 +268,44 @@ class Loader:
     def note(self, plugin: str | None, message: str) -> None:
         """Record a problem of ``plugin`` (``None``: of the configuration) as one printable sentence."""
         message = printable(message)
-        text = f"plugin {plugin!r}: {message}" if plugin is not None else message
-        self.problems.append((plugin, text))
-        if plugin in self.infos:
+        if plugin is None:
+            self.general.append(message)
+        else:
             self.infos[plugin].errors.append(message)
-        self.unreported.append(text)
+        self.report(message if plugin is None else f"plugin {plugin!r}: {message}")
 
     def fail(self, info: PluginInfo, message: str) -> None:
         info.status = "failed"
         self.note(info.name, message)
 
 
-def _group(group: str) -> list[EntryPoint]:
-    return list(entry_points(group=group))
+def _timeout_from_environment() -> tuple[float, str | None]:
+    """``BEZSURF_PLUGIN_TIMEOUT`` in seconds, and the problem if it is not a positive number."""
+    text = os.environ.get(ENV_TIMEOUT, "").strip()
+    try:
+        if not text or 0 < float(text) < float("inf"):
+            return float(text or DEFAULT_TIMEOUT), None
+    except ValueError:
+        pass
+    return DEFAULT_TIMEOUT, f"{ENV_TIMEOUT}={text!r} is not a positive number of seconds; using {DEFAULT_TIMEOUT:g}"
+
+
+def _import_file(path: Path) -> ModuleType:
+    """Import one file under a unique module name (its directory is *not* put on ``sys.path``).
+
+    The module is entered in ``sys.modules`` while it runs, as a normal import would (dataclasses
+    and pickling look it up there), and removed again if it fails.
+    """
+    digest = hashlib.sha1(str(path).encode()).hexdigest()[:10]
+    module_name = f"bezsurf_plugin_{re.sub(r'[^0-9A-Za-z_]', '_', path.stem)}_{digest}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    if spec is None or spec.loader is None:  # pragma: no cover - .py files always have a loader
+        raise ImportError(f"cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(module_name, None)
+        raise
+    return module

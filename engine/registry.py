@@ -20,13 +20,10 @@ import warnings
 from types import MappingProxyType
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from engine.guard import PluginError, guard
-from engine.interrupts import watch_user_interrupts
-from engine.plugin_files import (DEFAULT_TIMEOUT, ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, ORIGIN_COMMAND_LINE,
-                                 PluginFile, from_environment, timeout_from_environment)
-from engine.plugin_loading import PLUGIN_THREAD, Loader, PluginInfo
-from engine.plugin_text import describe_exception, name_problem, printable
-from engine.types import KINDS
+from engine.guard import PluginError, describe_exception, guard, printable, watch_user_interrupts
+from engine.plugin_loading import (DEFAULT_TIMEOUT, ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, HOOKS, PLUGIN_THREAD, Loader,
+                                   PluginFile, PluginInfo, from_environment)
+from engine.types import KINDS, name_problem
 
 #: hook name -> (registry kind, value type), from :data:`engine.types.KINDS`
 HOOK_KINDS: dict[str, tuple[str, type]] = {cls.hook: (cls.kind, cls) for cls in KINDS}
@@ -51,8 +48,6 @@ class Registry:
         Plugin files (a bare path counts as ``--plugin``).
     disabled : iterable of str
         Plugin names to block before they are imported.
-    timeout : float, optional
-        Seconds plugin code may take to import or run one hook (default ``BEZSURF_PLUGIN_TIMEOUT``).
     on_problem : callable, optional
         Called with each problem's sentence; default: emit a :class:`PluginWarning`.
 
@@ -64,14 +59,10 @@ class Registry:
     """
 
     def __init__(self, *, entry_points: bool = True, files: Iterable[str | os.PathLike[str] | PluginFile] = (),
-                 disabled: Iterable[str] = (), timeout: float | None = None,
-                 on_problem: Callable[[str], None] | None = None):
+                 disabled: Iterable[str] = (), on_problem: Callable[[str], None] | None = None):
         self.on_problem, self._entry_points = on_problem, entry_points
         self._files = [f if isinstance(f, PluginFile) else PluginFile(os.fspath(f)) for f in files]
-        limit, problem = (timeout, None) if timeout is not None else timeout_from_environment()
-        self._loader = Loader(disabled, limit)
-        if problem:
-            self._loader.note(None, problem)
+        self._loader = Loader(disabled, report=self._report)
         self._tables: dict[str, dict[str, Any]] = {cls.kind: {} for cls in KINDS}
         self._collected: set[str] = set()  # the kinds whose hooks have run
         self._loaded = False
@@ -96,31 +87,29 @@ class Registry:
         table = self.kind(kind)
         if name in table:
             return table[name]
-        broken = [text for _, text in self._loader.problems if f"{name!r}" in text]
+        broken = [text for text in self._loader.problems if f"{name!r}" in text]
         hint = f" ({broken[0]})" if broken else ""
         raise ValueError(printable(f"unknown {kind[:-1]} {name!r}{hint}; available: {', '.join(sorted(table)) or 'none'}"))
 
     def owner(self, kind: str, name: str) -> str | None:
         """The name of the plugin that registered ``name`` under ``kind``, or ``None``."""
         self._need(kind)
-        return self._loader.owner(kind, name)
+        return self._owner(kind, name)
 
     @property
     def plugins(self) -> Mapping[str, PluginInfo]:
-        """Every plugin (name -> :class:`PluginInfo`), built-ins first, then in load order."""
+        """Every plugin (name -> :class:`PluginInfo`): the built-ins in the order of their kinds
+        (their entry points come sorted by name), then the others in load order."""
         self.load_all()
-        return MappingProxyType(self._loader.infos)
+        infos = sorted(self._loader.infos.values(),
+                       key=lambda i: (not i.builtin, HOOKS.index(i.hooks[0]) if i.builtin and i.hooks else 0))
+        return MappingProxyType({info.name: info for info in infos})
 
     @property
     def problems(self) -> list[str]:
         """Every problem, one sentence each, naming its plugin (everything loaded first)."""
         self.load_all()
-        return [text for _, text in self._loader.problems]
-
-    def requested_problems(self) -> list[str]:
-        """Problems of the files named with ``--plugin`` (fatal for the CLI)."""
-        infos = self._loader.infos
-        return [text for p, text in self._loader.problems if p in infos and infos[p].origin == ORIGIN_COMMAND_LINE]
+        return self._loader.problems
 
     def load_all(self) -> None:
         """Import every plugin and run every hook now (``bezsurf plugins``, ``--plugin``)."""
@@ -154,7 +143,6 @@ class Registry:
             for cls in KINDS:
                 if cls.kind in self._collected:
                     self._call(cls, only=name)
-            self._report()
 
     def unregister(self, name: str) -> None:
         """Remove a plugin and everything it registered (what :meth:`register` added)."""
@@ -164,7 +152,6 @@ class Registry:
             for kind, names in (info.registered.items() if info else ()):
                 for obj_name in names:
                     self._tables[kind].pop(obj_name, None)
-            self._loader.problems = [(p, text) for p, text in self._loader.problems if p != name]
 
     # -- loading and calling hooks -----------------------------------------------------------
 
@@ -176,7 +163,6 @@ class Registry:
             if kind not in self._collected:
                 self._collected.add(kind)
                 self._call(next(cls for cls in KINDS if cls.kind == kind))
-            self._report()
 
     def _load(self) -> None:
         if not self._loaded:
@@ -212,19 +198,20 @@ class Registry:
         if (problem := obj.registration_problem()) is not None:
             return note(f"{cls.hook}: {problem}; not registered")
         if obj.name in self._tables[cls.kind]:
-            return note(f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {self._loader.owner(cls.kind, obj.name)!r}; "
+            return note(f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {self._owner(cls.kind, obj.name)!r}; "
                         f"the second registration (by {info.name!r}) is ignored")
         self._tables[cls.kind][obj.name] = guard(obj, info.name, builtin=info.builtin)
         info.registered.setdefault(cls.kind, []).append(obj.name)
 
-    def _report(self) -> None:
-        """Hand the new problems to ``on_problem``, on the thread that asked."""
-        texts, self._loader.unreported = self._loader.unreported, []
-        for text in texts:
-            if self.on_problem is not None:
-                self.on_problem(text)
-            else:
-                warnings.warn(text, PluginWarning, stacklevel=4)
+    def _owner(self, kind: str, name: str) -> str | None:
+        return next((p for p, info in self._loader.infos.items() if name in info.registered.get(kind, ())), None)
+
+    def _report(self, text: str) -> None:
+        """Hand a problem to ``on_problem`` (or warn) as it is found."""
+        if self.on_problem is not None:
+            self.on_problem(text)
+        else:
+            warnings.warn(text, PluginWarning, stacklevel=2)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -248,7 +235,6 @@ def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry
 
 
 def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = True,
-              environ: Mapping[str, str] | None = None,
               on_problem: Callable[[str], None] | None = None) -> Registry:
     """Install the process-wide registry for this run; the CLI calls this with ``--plugin`` paths.
 
@@ -260,15 +246,16 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     go to ``on_problem`` (the CLI prints ``bezsurf: warning: ...``), or become :class:`PluginWarning`.
     """
     watch_user_interrupts()
-    files, disabled = from_environment(environ)
-    files += [PluginFile(os.fspath(p), ORIGIN_COMMAND_LINE) for p in paths]
+    files, disabled = from_environment()
+    files += [PluginFile(os.fspath(p)) for p in paths]
     registry = Registry(files=files, disabled=disabled, on_problem=(held := []).append if paths else on_problem)
     set_default_registry(registry)
     if not paths:
         return registry
     registry.load_all()
     registry.on_problem = on_problem
-    fatal = registry.requested_problems() if strict else []
+    fatal = [f"plugin {info.name!r}: {text}" for info in registry.plugins.values() if info.origin == "--plugin"
+             for text in info.errors] if strict else []
     for text in held:
         if text not in fatal:  # the fatal ones are in the error raised below
             warnings.warn(text, PluginWarning, stacklevel=2) if on_problem is None else on_problem(text)

@@ -26,17 +26,33 @@ plugin object is a new class here, listed in :data:`KINDS`, plus its hookspec in
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Protocol
 
 import numpy as np
 
-from engine.plugin_text import name_problem
+from engine.guard import printable
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from engine.triangulation import Triangulation
 
 ArrayFn = Callable[[np.ndarray, np.ndarray], Any]
+
+#: Plugin names and registered objects' names: a letter, then letters, digits, ``_``, ``.`` or
+#: ``-``; at most 64 characters. Safe on a terminal, usable on the command line (``--functions a,b``).
+NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
+
+
+def name_problem(name: Any) -> str | None:
+    """Why ``name`` is not a valid plugin or object name, or ``None`` if it is.
+
+    >>> name_problem("two words")
+    "name 'two words' is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
+    """
+    if isinstance(name, str) and NAME_PATTERN.fullmatch(name):
+        return None
+    return f"name {printable(repr(name)[:80])} is not valid: use a letter, then letters, digits, '_', '.' or '-' (at most 64)"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -177,7 +193,7 @@ class TestFunction(_Registrable, kind="functions", hook="bezsurf_test_functions"
     Parameters
     ----------
     name : str
-        Registry key (``"franke"``); see :data:`engine.plugin_text.NAME_PATTERN`.
+        Registry key (``"franke"``); see :data:`NAME_PATTERN`.
     f : callable
         ``f(x, y) -> z``, vectorised over numpy arrays of any (equal) shape, in the user's
         coordinates; returns an array of that shape (NaN where undefined).

@@ -23,7 +23,8 @@ import pytest
 import engine
 from engine import hooks
 from engine.guard import guard
-from engine.plugin_text import NAME_PATTERN, printable
+from engine.guard import printable
+from engine.types import NAME_PATTERN
 from engine.registry import (
     ENV_DISABLE,
     ENV_PLUGINS,
