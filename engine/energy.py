@@ -70,7 +70,9 @@ Blending with the data-fitted estimate (exact on quadratics)
     (so :math:`\lambda` is dimensionless and both terms scale alike). The normal equations
     :math:`(K + \lambda A) g = \lambda A \hat g - b'` (:math:`b'` with :math:`r_{tq} - \hat H_t`
     in place of :math:`r_{tq}`) are sparse, symmetric and, for :math:`\lambda > 0`, positive
-    definite; they are solved by sparse LU (``scipy.sparse.linalg.spsolve``).
+    definite; they are solved by sparse LU (``scipy.sparse.linalg.spsolve``) after a symmetric
+    diagonal (Jacobi) scaling (:func:`solve_spd`: the energy of a sliver is ~1e11 times that of a
+    fat triangle, and unscaled LU lost five digits there).
 
     *Claim: if the reference fit is exact on quadratics, so is the estimator.* For quadratic
     data :math:`q`, :math:`\hat g = \nabla q` and :math:`\hat H = \nabla^2 q`; every scheme here
@@ -190,12 +192,30 @@ def minimise(system: "EnergySystem", blend: float, g_ref: np.ndarray, linear: np
     weights = np.repeat(a, 2)
     matrix = system.matrix + sp.diags(blend * weights)
     rhs = blend * weights * np.asarray(g_ref, dtype=float).ravel() - (system.linear if linear is None else linear)
-    with warnings.catch_warnings():  # a singular system is reported below, not as a warning
-        warnings.simplefilter("ignore", MatrixRankWarning)
-        g = spsolve(matrix.tocsc(), rhs).reshape(n, 2)
+    g = solve_spd(matrix, rhs).reshape(n, 2)
     if not np.all(np.isfinite(g)):
         raise ValueError("min-energy: the energy system is singular for these sites (collinear or coincident?)")
     return g
+
+
+def solve_spd(matrix: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
+    r"""The solution of a sparse symmetric positive (semi-)definite system, by sparse LU on its
+    symmetric diagonal scaling :math:`(DMD)(D^{-1}x) = Db`, :math:`D = \mathrm{diag}(M)^{-1/2}`.
+
+    Why the scaling: the bending energy of a sliver triangle is ~1e11 times that of a fat one, so
+    the diagonal of :math:`K + \lambda A` spans eleven orders of magnitude while the scaled matrix
+    is well conditioned (condition ~1e2–1e3 against ~1e11 unscaled). SuperLU's threshold pivoting
+    on the unscaled matrix then lost five digits (an error of 4e-6 on a quadratic's exact
+    gradients: tests/engine/test_min_energy.py, seed 382); on the scaled one it keeps all but
+    two or three. A non-positive diagonal entry is left unscaled; a singular system gives
+    non-finite values (no warning), which the callers report.
+    """
+    diagonal = matrix.diagonal()
+    scale = np.where(diagonal > 0, 1.0 / np.sqrt(np.where(diagonal > 0, diagonal, 1.0)), 1.0)
+    d = sp.diags(scale)
+    with warnings.catch_warnings():  # a singular system shows as non-finite values
+        warnings.simplefilter("ignore", MatrixRankWarning)
+        return scale * spsolve((d @ matrix @ d).tocsc(), scale * np.asarray(rhs, dtype=float))
 
 
 class EnergySystem:

@@ -66,15 +66,12 @@ are in-sample.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import inv
-from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
 from engine import bezier
-from engine.energy import _composite_rule, colour_sites
+from engine.energy import _composite_rule, colour_sites, solve_spd
 from engine.multiquadric import MultiquadricFit, _quadratic_basis, fit_multiquadric
 from engine.triangulation import Triangulation
 
@@ -114,9 +111,7 @@ def estimate_projected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.
     diagonal = np.where(positive, diagonal, diagonal[positive].mean())
     loo = leave_one_out_errors(fit, z)
     pull = np.repeat(BLEND * (1.0 + (loo / (LOO_SCALE * spread)) ** 2) * diagonal, 2)
-    with warnings.catch_warnings():  # a singular system shows as non-finite values, handled below
-        warnings.simplefilter("ignore", MatrixRankWarning)
-        g = spsolve((normal + sp.diags(pull)).tocsc(), weighted @ target + pull * g_mq.ravel())
+    g = solve_spd(normal + sp.diags(pull), weighted @ target + pull * g_mq.ravel())  # non-finite if singular
     if not np.all(np.isfinite(g)):
         return g_mq, h_mq
     return g.reshape(n, 2), h_mq

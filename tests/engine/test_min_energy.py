@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import engine
@@ -122,6 +122,8 @@ def test_exact_on_linear_data(seed, n, plane, scheme, blend_reference):
 @given(seed=st.integers(0, 10_000), n=st.integers(12, 60), c=st.tuples(*[st.floats(-3, 3)] * 6),
        scheme=st.sampled_from(SCHEMES), blend=st.sampled_from([0.01, 0.3, 3.0]),
        reference=st.sampled_from(["cubic", "multiquadric"]))
+# slivers on the hull: the unscaled sparse LU lost five digits here (3.8e-6), engine.energy.solve_spd
+@example(seed=382, n=55, c=(0, 0, 0, 0, 1.5, 0), scheme="bezier-c1", blend=0.01, reference="cubic")
 def test_blended_estimate_is_exact_on_quadratics(seed, n, c, scheme, blend, reference):
     """The claim of the module docstring: a quadratic-exact reference gives a quadratic-exact
     minimiser, for every λ > 0."""
