@@ -207,11 +207,12 @@ def solve_spd(matrix: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
     is well conditioned (condition ~1e2–1e3 against ~1e11 unscaled). SuperLU's threshold pivoting
     on the unscaled matrix then lost five digits (an error of 4e-6 on a quadratic's exact
     gradients: tests/engine/test_min_energy.py, seed 382); on the scaled one it keeps all but
-    two or three. A non-positive diagonal entry is left unscaled; a singular system gives
+    two or three. A non-positive or non-finite diagonal entry is left unscaled; a singular system gives
     non-finite values (no warning), which the callers report.
     """
     diagonal = matrix.diagonal()
-    scale = np.where(diagonal > 0, 1.0 / np.sqrt(np.where(diagonal > 0, diagonal, 1.0)), 1.0)
+    usable = (diagonal > 0) & np.isfinite(diagonal)
+    scale = np.where(usable, 1.0 / np.sqrt(np.where(usable, diagonal, 1.0)), 1.0)
     d = sp.diags(scale)
     with warnings.catch_warnings():  # a singular system shows as non-finite values
         warnings.simplefilter("ignore", MatrixRankWarning)
