@@ -27,6 +27,8 @@ from scipy.spatial import cKDTree
 
 from engine.background import run_beside
 from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHBOURS
+from engine.derivatives import _weighted_fit as weighted_fit  # one chunk of estimate_weighted's fits
+from engine.locate import Locator
 from engine.registry import default_registry
 from engine.surface import OVERLAP_MIN_SITES, Surface, scaled_values
 from engine.tiled import certify
@@ -38,6 +40,10 @@ from engine import validation
 #: k neighbours weighted up to the (k+1)-th (engine.derivatives.nearest_neighbourhoods); the
 #: spline takes k sites counting the site itself
 NEAREST = {"renka": RENKA_NEIGHBOURS + 1, "cubic": CUBIC_NEIGHBOURS + 1, "rbf": SPLINE_NEIGHBOURS - 1}
+#: the weighted fits: a tile estimates them at the vertices its nodes use only (:func:`surface_at`)
+WEIGHTED = frozenset({"renka", "cubic"})
+#: sites per chunk of fits, as estimate_weighted's (design matrices stay in cache)
+FIT_CHUNK = 4096
 #: ``lsq``: Delaunay rings up to this depth, then a plane over 6 nearest (weighted to the 7th)
 LSQ_RINGS = 4
 LSQ_FALLBACK_NEAREST = 7
@@ -93,18 +99,42 @@ def tile_values(facts: GlobalFacts, layout: Layout, source: PointSource, row: in
             stats.update(halo=halo, attempts=attempts, sites=len(x), covered=covered)
         needed = None
         if whole or len(x) >= 3:
-            try:
-                surf = build_surface(x, y, z, facts)
-            except ValueError:
-                if whole:
-                    raise
-                surf = None  # collinear so far: read more
-            if surf is not None:
-                verdict = True if whole else certified(surf, facts, covered, ux, uy)
-                if verdict is True:
-                    return surf.grid(xs, ys)
-                needed = verdict
+            verdict = _attempt(x, y, z, facts, covered, ux, uy, whole)
+            if isinstance(verdict, Surface):
+                return verdict.grid(xs, ys)
+            needed = verdict
         covered, halo = _widen(covered, needed, halo, (bx0, bx1, by0, by1), bins.shape)
+
+
+def _attempt(x, y, z, facts: GlobalFacts, covered, ux, uy, whole: bool):
+    """One try at the tile's surface from the sites read: the surface, once every node is
+    certified, else what the tile lacks (see :func:`certified`).
+
+    For the weighted fits (``renka``, ``cubic``) the estimate waits for the certificate and is
+    computed only at the vertices the nodes use, from the k-d tree query that certified their
+    neighbourhoods (:func:`surface_at`): the halo's other sites get no fit, and a tile that
+    must widen has spent no estimate. The others estimate every site, as ``reconstruct`` does.
+    """
+    try:
+        if whole or facts.estimator not in WEIGHTED:
+            surf = build_surface(x, y, z, facts)
+        else:
+            triangulation, zs, exponent = triangulated(x, y, z, facts)
+    except ValueError:
+        if whole:
+            raise
+        return None  # collinear so far: read more
+    if whole:
+        return surf
+    if facts.estimator not in WEIGHTED:
+        verdict = certified(surf.triangulation, surf._locator, facts, covered, ux, uy)
+        return surf if verdict is True else verdict
+    locator = Locator(triangulation)
+    fits: dict = {}
+    verdict = certified(triangulation, locator, facts, covered, ux, uy, fits)
+    if verdict is not True:
+        return verdict
+    return surface_at(triangulation, zs, exponent, facts, locator, fits)
 
 
 def _widen(covered, needed, halo: int, core, shape) -> tuple[tuple[int, int, int, int], int]:
@@ -175,6 +205,64 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
     return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0, z_exponent=exponent)
 
 
+def triangulated(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFacts):
+    """``(triangulation, z, exponent)`` as :func:`build_surface` makes them (validated, values
+    scaled, exact duplicates merged only when the triangulator reports coincident sites)."""
+    xs, ys, zs = validation.validate_sites(x, y, z)
+    zs, exponent = scaled_values(zs)
+    try:
+        triangulation = _triangulate(_sites(xs, ys, facts), facts)
+    except CoincidentSitesError as reported:
+        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+        if kept is None:
+            raise reported from None
+        triangulation = _triangulate(_sites(xs, ys, facts), facts)
+    return triangulation, zs, exponent
+
+
+def surface_at(triangulation, zs: np.ndarray, exponent: int, facts: GlobalFacts, locator: Locator, fits: dict) -> Surface:
+    """The tile's surface with the weighted fit (``renka``, ``cubic``) estimated only at the
+    sites ``fits`` names, from their k-d tree query (:func:`certified`).
+
+    Each site's fit reads only its own k nearest sites (Renka's weights reach to the (k+1)-th),
+    so it is the fit ``estimate_weighted`` computes there over all the sites; the gradients of
+    the other sites are left 0: no node's patch reads them (a patch reads the gradients of its
+    own triangle's corners only, and those are the sites named).
+    """
+    registry = default_registry()
+    estimator = registry.get("estimators", facts.estimator)
+    k, degree = estimator.parameters["k"], estimator.parameters["degree"]
+    points = triangulation.unit_points
+    gradients = np.zeros((len(points), 2))
+    hessians = np.zeros((len(points), 3))
+    if "sites" not in fits:  # nothing was measured (no node inside): fit every site
+        fits = neighbours(points, np.arange(len(points)), NEAREST[facts.estimator])
+    sites, distance, index = fits["sites"], fits["distance"], fits["index"]
+    for start in range(0, len(sites), FIT_CHUNK):
+        rows = slice(start, start + FIT_CHUNK)
+        # columns as nearest_neighbourhoods hands them out: the site itself first, then its k
+        # nearest, and the (k+1)-th's distance as the weights' radius
+        g, h = weighted_fit(points, zs, sites[rows], index[rows, 1 : k + 1], distance[rows, 1 : k + 1],
+                            distance[rows, k + 1], degree)
+        gradients[sites[rows]], hessians[sites[rows]] = g, h
+    scheme = registry.get("schemes", facts.scheme)
+    net = scheme.build_with(estimator, triangulation, zs, gradients)  # as reconstruct does
+    surf = Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0, z_exponent=exponent)
+    surf._locator = locator  # its scan table, built for the certificate, serves the grid too
+    return surf
+
+
+def neighbours(points: np.ndarray, sites: np.ndarray, m: int) -> dict:
+    """``sites`` (in the k-d tree's leaf order, so the fits that follow touch memory in cache)
+    with the distances and indices of their ``m + 1`` nearest sites, the site itself first."""
+    tree = cKDTree(points)
+    rank = np.empty(len(points), dtype=np.intp)
+    rank[tree.indices] = np.arange(len(points))
+    sites = sites[np.argsort(rank[sites], kind="stable")]
+    distance, index = tree.query(points[sites], k=m + 1, workers=1)  # one process per core
+    return {"sites": sites, "distance": distance.reshape(len(sites), m + 1), "index": index.reshape(len(sites), m + 1)}
+
+
 def _sites(xs: np.ndarray, ys: np.ndarray, facts: GlobalFacts) -> Sites:
     """The sites in the global unit coordinates (the same arithmetic as ``unit_sites``)."""
     norm = facts.normalization
@@ -187,10 +275,16 @@ def _triangulate(sites: Sites, facts: GlobalFacts):
     return triangulate_sites(sites, facts.triangulator)
 
 
-def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray,
-              uy: np.ndarray) -> bool | tuple[int, int, int, int] | None:
+def certified(tri, locator: Locator, facts: GlobalFacts, covered: tuple[int, int, int, int], ux: np.ndarray,
+              uy: np.ndarray, fits: dict | None = None) -> bool | tuple[int, int, int, int] | None:
     """Whether every node of the grid ``ux × uy`` (unit) depends only on global triangles and
-    neighbourhoods (see the module docstring).
+    neighbourhoods (see the module docstring), on the triangulation ``tri`` located by
+    ``locator`` (the one the surface will grid with, so its scan table is built only once).
+
+    With ``fits`` (a dict), every vertex the nodes use is measured with one k-d tree query,
+    whose results go into ``fits`` (``sites``, ``distance``, ``index``: the fits' own
+    neighbourhoods, :func:`surface_at`); without, a vertex deep in the rectangle is certified
+    by counting instead (:func:`_crowded_deep`).
 
     Returns True, or what the tile lacks: the half-open rectangle of bins that the failed
     disks and balls touch, and two bins around a node no tile triangle holds though it is
@@ -199,12 +293,10 @@ def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, i
     """
     width = facts.bins.width
     wanted: list[tuple[np.ndarray, np.ndarray]] = []  # (centres (m, 2), radii (m,)) to read around
-    tri = surf.triangulation
     points, triangles, neighbors = tri.unit_points, tri.triangles, tri.neighbors
     found = np.zeros(len(ux) * len(uy), dtype=bool)
     used = np.zeros(len(triangles), dtype=bool)
-    # the locator the surface itself will grid with, so its scan table is built only once
-    for nodes, simplex, _ in surf._locator.scan_grid(np.sort(ux), np.sort(uy)):
+    for nodes, simplex, _ in locator.scan_grid(np.sort(ux), np.sort(uy)):
         found[nodes] = True
         used[simplex] = True
     lost = np.flatnonzero(~found)
@@ -256,13 +348,17 @@ def certified(surf: Surface, facts: GlobalFacts, covered: tuple[int, int, int, i
         known = missed | certify.disks_known(facts.bins, covered, centre, radius)
     if tri.npoints < nearest + 1:
         return None
-    # a vertex with enough sites close by, deep inside the rectangle, needs no k-d tree query
-    # (see _crowded_deep); the others are measured
-    ask = vertices[~_crowded_deep(facts.bins, covered, points, vertices, nearest)]
-    ball = np.zeros(0)
-    if len(ask):
-        distance, _ = cKDTree(points).query(points[ask], k=nearest + 1)
-        ball = distance[:, nearest]
+    if fits is not None:  # the fits need every vertex's neighbours: one query measures all
+        fits.update(neighbours(points, vertices, nearest))
+        ask, ball = fits["sites"], fits["distance"][:, nearest]
+    else:
+        # a vertex with enough sites close by, deep inside the rectangle, needs no k-d tree
+        # query (see _crowded_deep); the others are measured
+        ask = vertices[~_crowded_deep(facts.bins, covered, points, vertices, nearest)]
+        ball = np.zeros(0)
+        if len(ask):
+            distance, _ = cKDTree(points).query(points[ask], k=nearest + 1)
+            ball = distance[:, nearest]
     known_balls = certify.disks_known(facts.bins, covered, points[ask], ball)
     wanted += [(centre[~known], radius[~known]), (points[ask][~known_balls], ball[~known_balls])]
     return _verdict(facts, wanted)

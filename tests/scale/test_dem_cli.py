@@ -148,3 +148,32 @@ def test_a_generated_set_with_a_function_gives_a_raster(tmp_path, capsys):
     assert code == 0, err
     assert "400 points -> 20 x 20 raster in 4 tiles" in err
     assert np.load(out).shape == (20, 20)
+
+
+def test_by_default_tiles_reading_their_own_files_run_on_worker_processes(tiles, tmp_path, capsys, monkeypatch):
+    """Without --scheduler (and no scheduler in dask's configuration), LAZ input is computed on
+    --workers processes started once for the run (the tile tasks hold the GIL, so threads would
+    not run two at once), and the raster is the global one."""
+    import dask
+
+    from engine.tiled import local
+
+    started = []
+    real = local.processes
+
+    def spy(workers=None):
+        started.append(workers)
+        return real(workers)
+
+    monkeypatch.setattr(local, "processes", spy)
+    folder, (x, y, z) = tiles
+    out = tmp_path / "dem.npy"
+    with dask.config.set(scheduler=None):  # the tests' synchronous default off: the command's own choice
+        code, err = run(capsys, "--data", folder, "--cell", CELL, "--out", out, "--workers", 2, "--quiet")
+    assert code == 0, err
+    assert started == [2]
+    grid = np.load(tmp_path / "dem.xy.npz")
+    reference = engine.reconstruct(x, y, z).grid(grid["x"], grid["y"])
+    values = np.load(out)
+    np.testing.assert_array_equal(np.isnan(values), np.isnan(reference))
+    np.testing.assert_allclose(values, reference, rtol=1e-9, equal_nan=True)

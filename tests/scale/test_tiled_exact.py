@@ -115,7 +115,8 @@ def test_large_tiles_estimating_beside_qhull_match_the_global_surface():
 
 def test_interior_balls_certified_by_counting_still_give_the_global_raster(monkeypatch):
     """Tiles wide enough (over 7 bins) that most neighbour balls are certified by counting the
-    sites of their 3 x 3 bins, not measured with a k-d tree: the raster is still the global one."""
+    sites of their 3 x 3 bins, not measured with a k-d tree: the raster is still the global one.
+    (``rbf``: the weighted fits measure every vertex anyway, for their own neighbourhoods.)"""
     from engine.tiled import tile as tile_module
 
     counted = []
@@ -127,8 +128,35 @@ def test_interior_balls_certified_by_counting_still_give_the_global_raster(monke
         return deep
 
     monkeypatch.setattr(tile_module, "_crowded_deep", spy)
-    x, y, z = random_points(12_000, seed=13)
-    dem = tiled.grid((x, y, z), cell=0.01, tile=50)  # 2 x 2 tiles of ~12 bins with their halo
+    x, y, z = random_points(3000, seed=13)
+    dem = tiled.grid((x, y, z), cell=0.01, tile=50, estimator="rbf")  # 2 x 2 tiles of ~12 bins with their halo
     values = dem.values
-    assert sum(d for d, _ in counted) > 0.3 * sum(n for _, n in counted)  # 44 % here (small tiles: a wide band)
-    assert_same_raster(values, global_raster(x, y, z, dem))
+    assert sum(d for d, _ in counted) > 0.1 * sum(n for _, n in counted)  # 12 % here (small tiles: a wide band)
+    assert_same_raster(values, global_raster(x, y, z, dem, estimator="rbf"))
+
+
+@pytest.mark.parametrize("estimator", ["cubic", "renka"])
+def test_weighted_fits_only_at_the_vertices_the_nodes_use_still_give_the_global_raster(monkeypatch, estimator):
+    """The weighted fits run only at the vertices of the triangles holding nodes, not at the
+    halo's other sites (their gradients stay 0, read by no node): fewer fits than sites read,
+    and the raster is still the global one."""
+    from engine.tiled import tile as tile_module
+
+    fitted, read = [], []
+    real_fit, real_attempt = tile_module.weighted_fit, tile_module._attempt
+
+    def fit_spy(points, z, sites, *args):
+        fitted.append(len(sites))
+        return real_fit(points, z, sites, *args)
+
+    def attempt_spy(x, *args):
+        read.append(len(x))
+        return real_attempt(x, *args)
+
+    monkeypatch.setattr(tile_module, "weighted_fit", fit_spy)
+    monkeypatch.setattr(tile_module, "_attempt", attempt_spy)
+    x, y, z = random_points(12_000, seed=14)
+    dem = tiled.grid((x, y, z), cell=0.01, tile=50, estimator=estimator)
+    values = dem.values
+    assert 0 < sum(fitted) < 0.9 * sum(read)
+    assert_same_raster(values, global_raster(x, y, z, dem, estimator=estimator))

@@ -71,7 +71,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--tile", type=options.integer(16, 8192), default=None, metavar="NODES",
                    help="nodes along a side of a tile (one task) [256]")
     p.add_argument("--workers", type=options.integer(1, 1024), default=None, metavar="N",
-                   help="threads of the local scheduler [all cores]")
+                   help="processes of the local scheduler (threads for points held in memory: one .npy, a "
+                   "generated set) [all cores]")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a distributed scheduler, e.g. tcp://host:8786")
     p.add_argument("--crs", metavar="CRS", help="CRS of the output (EPSG:25832, WKT ...) [from the LAS/LAZ header]")
     p.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
@@ -109,16 +110,16 @@ def run_dem(args: argparse.Namespace) -> int:
         compute = None
         if client is not None:
             compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
-        prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
-                                 args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
-        source = prepared.source
-        dem = tiled.as_dataarray(prepared, client)
-        if not args.quiet:
-            ny, nx = prepared.shape
-            _note(f"{prepared.facts.count} points -> {nx} x {ny} raster in {prepared.tiles} tiles "
-                  f"({prepared.facts.estimator}, {prepared.facts.scheme})")
-        _write(dem, out, suffix, prepared.crs, client, progress=not args.quiet and sys.stderr.isatty(),
-               workers=args.workers)
+        with _local_scheduler(args, source, client):
+            prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
+                                     args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
+            source = prepared.source
+            dem = tiled.as_dataarray(prepared, client)
+            if not args.quiet:
+                ny, nx = prepared.shape
+                _note(f"{prepared.facts.count} points -> {nx} x {ny} raster in {prepared.tiles} tiles "
+                      f"({prepared.facts.estimator}, {prepared.facts.scheme})")
+            _write(dem, out, suffix, prepared.crs, client, progress=not args.quiet and sys.stderr.isatty())
     finally:
         if isinstance(source, tiled.BlockSource):
             source.cleanup()  # the shuffled blocks: gone whether the run succeeded or not
@@ -160,6 +161,26 @@ def _client(args: argparse.Namespace):
     return client
 
 
+def _local_scheduler(args: argparse.Namespace, source, client):
+    """Where the run computes without ``--scheduler``: on ``--workers`` processes started once
+    (:func:`engine.tiled.local.processes`) when the tasks read their own points from files,
+    on threads when the points are in this process; a scheduler set in dask's own
+    configuration (``DASK_SCHEDULER=threads``, a dask config file) is kept."""
+    import contextlib
+
+    import dask
+
+    from engine.tiled import local
+
+    if client is not None:
+        return contextlib.nullcontext()
+    if dask.config.get("scheduler", None) is not None:
+        return dask.config.set(num_workers=args.workers) if args.workers else contextlib.nullcontext()
+    if local.reads_by_itself(source) and (args.workers or os.cpu_count() or 1) > 1:
+        return local.processes(args.workers)
+    return dask.config.set(scheduler="threads", num_workers=args.workers)
+
+
 def _source(args: argparse.Namespace, scratch: str | None):
     """What :func:`engine.tiled.prepare` reads: LAS/LAZ files stay on disk (each task reads the
     files touching its tile); CSV-like text and Parquet tables are partitioned with
@@ -185,9 +206,8 @@ def _source(args: argparse.Namespace, scratch: str | None):
     return file_source(paths, reader)
 
 
-def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, workers: int | None) -> None:
+def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool) -> None:
     """Compute and write the raster atomically (a temporary beside ``out``, then a rename)."""
-    import dask
     import numpy as np
 
     from engine.io.atomic import atomic_path
@@ -196,17 +216,15 @@ def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool,
         import rioxarray  # noqa: F401  (registers the .rio accessor)
 
         dem = dem.rio.write_crs(crs)
-    settings = {"scheduler": "threads", "num_workers": workers} if client is None else {}
     if suffix == ".zarr":  # chunk by chunk: never the whole raster in memory
         import warnings
 
-        with dask.config.set(**settings), _atomic_directory(out) as tmp, warnings.catch_warnings():
+        with _atomic_directory(out) as tmp, warnings.catch_warnings():
             # zarr 3 warns that consolidated metadata is not in its spec yet; xarray reads it fast
             warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)
             _run(dem.to_dataset(name="z").to_zarr(tmp, mode="w", compute=False), client, progress)
         return
-    with dask.config.set(**settings):
-        values = _run(dem.data, client, progress)
+    values = _run(dem.data, client, progress)
     dem = dem.copy(data=values)
     if suffix in (".tif", ".tiff"):
         import rioxarray  # noqa: F401

@@ -1,0 +1,66 @@
+"""Dask's processes scheduler on this machine, its worker processes started once for a whole run.
+
+A tile task holds the GIL for most of its second (Triangle, the estimate's and the net's numpy
+steps are short calls between Python lines), so on Dask's threaded scheduler two tiles do not
+run at once: measured at 10⁶ points on 2 cores, the threaded ``dem`` took as much CPU time as
+wall time. Dask's *processes* scheduler (:func:`dask.multiprocessing.get`) runs them in worker
+processes. By default it starts a new pool for every ``compute``; a run makes several (the
+input passes, then the tiles), so :func:`processes` starts one pool for all of them, hands it
+to dask as its ``pool``, and stops it at the end. Dask schedules; the pool only runs what dask
+submits.
+
+What crosses to a worker is small: the global facts and a source that names where the points
+are (files, or the blocks the partition pass wrote, :mod:`engine.tiled.partition`); each task
+reads its own points. Sources held in memory (:class:`engine.tiled.ArraySource`) would be
+pickled into every task, so they keep to threads (:func:`reads_by_itself`).
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from typing import Iterator
+
+
+def reads_by_itself(source) -> bool:
+    """Whether a tile task reads its own points from storage (so processes pay off)."""
+    from engine.tiled.partition import BlockSource, TableSource
+    from engine.tiled.sources import FileSource
+
+    return isinstance(source, (FileSource, TableSource, BlockSource))
+
+
+def _ready() -> None:
+    """Each worker's start: dask's own initialiser (it reseeds the random state), and the
+    imports every tile needs, done while the main process still reads the input's facts."""
+    from dask.multiprocessing import initialize_worker_process
+
+    initialize_worker_process()
+    import engine.tiled.tile  # noqa: F401  (numpy, scipy.spatial, the estimators and schemes)
+
+
+@contextmanager
+def processes(workers: int | None = None) -> Iterator[None]:
+    """Within the block, ``dask.compute`` runs on ``workers`` processes (default: all cores),
+    started now and once for every ``compute`` inside.
+
+    Tasks are handed out one at a time (dask's ``chunksize`` 1; its default, 6, batches ready
+    tasks, which leaves one worker idle at the end of 16 tiles on 2 cores). The start method is
+    dask's (``multiprocessing.context``, ``spawn`` unless configured): the workers import only
+    what they run.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    import dask
+
+    count = workers or os.cpu_count() or 1
+    context = multiprocessing.get_context(dask.config.get("multiprocessing.context", "spawn"))
+    pool = ProcessPoolExecutor(count, mp_context=context, initializer=_ready)
+    try:
+        for _ in range(count):  # start the workers now: their imports overlap the main process's
+            pool.submit(int)
+        with dask.config.set(scheduler="processes", pool=pool, num_workers=count, chunksize=1):
+            yield
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
