@@ -4,7 +4,7 @@
 estimator plugin that never returns would keep ``bezsurf tui`` alive after ``q``. A daemon
 thread ends with the process; the caller still gets a ``Future`` to wait on. The plugin host
 runs plugin code (imports, hooks) this way too and waits at most its time limit
-(:meth:`engine.plugin_loading.Loader.run`): a plugin that hangs is abandoned, not waited for.
+(:mod:`engine.plugin_loading`): a plugin that hangs is abandoned, not waited for.
 """
 
 from __future__ import annotations

@@ -96,7 +96,6 @@ def is_user_interrupt(exc: BaseException) -> bool:
     return isinstance(exc, UserInterrupt) or (callable(handler) and handler is not _sigint)
 
 
-
 def _array(value: Any) -> np.ndarray:
     """Float, or complex if complex (complex data stays complex); raises on non-numbers."""
     array = np.asarray(value)
@@ -129,7 +128,7 @@ def _check_part(what: str, part: Part, value: Any, lead: tuple[int, ...], hint: 
     return array
 
 
-def check_result(what: str, returns: Returns, result: Any, args: tuple) -> Any:
+def _check_result(what: str, returns: Returns, result: Any, args: tuple) -> Any:
     """``result`` of a call with positional ``args``, checked against ``returns``: float (or
     complex) arrays of the contract's shapes, or :class:`PluginError` naming ``what``."""
     if returns.parts is None:
@@ -171,21 +170,21 @@ class Guarded:
                 raise
             raise PluginError(f"{self.what} raised {describe_exception(exc)}") from exc
         try:
-            return check_result(self.what, self.returns, result, args)
+            return _check_result(self.what, self.returns, result, args)
         except PluginError as exc:
             if self.builtin:  # a built-in's bad result comes from bad data, not a plugin's bug
                 raise ValueError(str(exc)) from None
             raise
 
 
-def guard(obj: Any, plugin: str | None, *, builtin: bool = False) -> Any:
+def guard(obj: Any, plugin: str, *, builtin: bool = False) -> Any:
     """A copy of ``obj`` whose callables check every call and whose texts are safe to print.
 
     Parameters
     ----------
     obj : TestFunction, DerivativeEstimator or PatchScheme
         What a plugin registered (checked by its ``registration_problem()`` first).
-    plugin : str or None
+    plugin : str
         The plugin that registered it, named in every message.
     builtin : bool
         Whether it is a built-in's: then not blamed as a plugin (module docstring).
@@ -203,7 +202,7 @@ def guard(obj: Any, plugin: str | None, *, builtin: bool = False) -> Any:
     ...
     engine.guard.PluginError: plugin 'p': test function 'bad' returned values of shape (); expected (3,) (one value per input point: write a constant as 0 * x + c)
     """
-    prefix = f"{obj.noun} {obj.name!r}" if builtin or not plugin else f"plugin {plugin!r}: {obj.noun} {obj.name!r}"
+    prefix = f"{obj.noun} {obj.name!r}" if builtin else f"plugin {plugin!r}: {obj.noun} {obj.name!r}"
     changes: dict[str, Any] = {
         name: Guarded(getattr(obj, name), f"{prefix} ({returns.role})" if returns.role else prefix, returns, builtin)
         for name, returns in obj.contracts().items() if getattr(obj, name) is not None

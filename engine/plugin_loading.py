@@ -1,18 +1,20 @@
-"""How plugins get into pluggy: the built-ins and installed entry points, plugin files and plugin
-objects, less the blocked ones, each checked for the mistakes pluggy leaves to its host.
+"""The plugins in pluggy: how they get in (the built-ins and installed entry points, plugin files
+and plugin objects, less the blocked ones), how their hooks are called, and what went wrong.
 
 pluggy loads each entry point (``load_setuptools_entrypoints``), blocks what
-``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``) and refuses unknown hooks (``check_pending``)
-and bad signatures. The :class:`Loader` adds what users see: a :class:`PluginInfo` for each
-plugin, one sentence for each problem, and a time limit on plugin code, which runs beside the
-caller (:func:`engine.background.run_beside`): whatever it raises, ``SystemExit`` included, is
-that plugin's problem, not the end of the program. A plugin *file* is imported under a private
-module name, without putting its directory on ``sys.path``.
+``BEZSURF_DISABLE_PLUGINS`` names (``set_blocked``), refuses unknown hooks (``check_pending``)
+and bad signatures, and calls the hooks (``subset_hook_caller``, one plugin at a time, each with
+a ``register`` of its own: the one path of attribution). The :class:`Plugins` add what users
+see: a :class:`PluginInfo` for each plugin, one sentence for each problem, and a time limit on
+plugin code, which runs beside the caller (:func:`engine.background.run_beside`): whatever it
+raises, ``SystemExit`` included, is that plugin's problem, not the end of the program. A plugin
+*file* is imported under a private module name, without putting its directory on ``sys.path``.
 """
 
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import importlib.util
 import itertools
@@ -93,8 +95,8 @@ def _block_key(name: str) -> str:
     return re.sub(r"[-_.]+", "-", name.strip()).lower()
 
 
-class Loader:
-    """A pluggy ``PluginManager`` with bezsurf's hooks, the plugins loaded into it and their problems.
+class Plugins:
+    """A pluggy ``PluginManager`` with bezsurf's hooks, the plugins in it, their records and problems.
 
     Parameters
     ----------
@@ -142,6 +144,67 @@ class Loader:
                 self.note(None, f"{ENV_DISABLE} names {name!r}, but no plugin has that name "
                                 f"(plugins: {', '.join(sorted(self.infos)) or 'none'})")
 
+    def add_object(self, plugin: Any, name: str, source: str, *, blocked: bool) -> None:
+        """Add a plugin object as ``name`` (:meth:`engine.registry.Registry.register`), unless ``blocked``.
+
+        Raises
+        ------
+        ValueError
+            ``name`` is already taken.
+        """
+        if name in self.infos:
+            raise ValueError(f"plugin name {name!r} is already taken by {self.infos[name].source}")
+        info = self._add(PluginInfo(name=name, source=printable(source)))
+        self._disable(info) if blocked else self._register(plugin, info)
+
+    def remove(self, name: str) -> PluginInfo | None:
+        """Take plugin ``name`` out of pluggy and the records; its record, if it had one."""
+        self._drop(name)
+        return self.infos.pop(name, None)
+
+    def call(self, hook: str, accept: Callable[[Any, PluginInfo], None], only: str | None = None) -> None:
+        """Call ``hook`` of every plugin that implements it (or of plugin ``only``), in load order,
+        one plugin at a time, each under the time limit; ``accept(obj, info)`` gets each object
+        the plugin registered, after its call (pluggy's own order would let a ``tryfirst`` or
+        ``trylast`` hook take a built-in's name)."""
+        implementers = {impl.plugin_name for impl in getattr(self.pm.hook, hook).get_hookimpls()}
+        for info in [i for n, i in self.infos.items() if n in implementers and only in (None, n)]:
+            info.hooks.append(hook)
+            others = self.pm.get_plugins() - {self.pm.get_plugin(info.name)}
+            offered: list[Any] = []
+            call = functools.partial(self.pm.subset_hook_caller(hook, remove_plugins=others), register=offered.append)
+            status, result = self._run(call)
+            for obj in offered[:]:  # a copy: a hook abandoned at its time limit may still register
+                accept(obj, info)
+            if status == "timeout":
+                self.note(info.name, f"{hook} {result}")
+            elif status == "error":
+                self.note(info.name, f"{hook} raised {describe_exception(result)}")
+            elif result:  # pluggy collects what the implementation returned, if anything
+                self.note(info.name, f"{hook} returned {type(result[0]).__name__}; the return value "
+                                     "is ignored: call register(...) for each object instead")
+
+    def owner(self, kind: str, name: str) -> str | None:
+        """The plugin that registered ``name`` under ``kind`` (its :attr:`PluginInfo.registered`)."""
+        return next((p for p, info in self.infos.items() if name in info.registered.get(kind, ())), None)
+
+    def blocked(self, *aliases: str | None) -> bool:
+        """Whether ``BEZSURF_DISABLE_PLUGINS`` names any of ``aliases`` (and which names were used)."""
+        hits = {_block_key(a) for a in aliases if a} & self._disabled.keys()
+        self._used_blocks |= hits
+        return bool(hits)
+
+    def note(self, plugin: str | None, message: str) -> None:
+        """Record a problem of ``plugin`` (``None``: of the configuration) as one printable sentence."""
+        message = printable(message)
+        if plugin is None:
+            self.general.append(message)
+        else:
+            self.infos[plugin].errors.append(message)
+        self.report(message if plugin is None else f"plugin {plugin!r}: {message}")
+
+    # -- the steps --------------------------------------------------------------------------
+
     def _load_entry_point(self, ep: metadata.EntryPoint, builtin: bool) -> None:
         dist = ep.dist.name if ep.dist is not None else None
         info = PluginInfo(
@@ -154,21 +217,21 @@ class Loader:
             refusal = f"name {ep.name!r} is already taken by {self.infos[ep.name].source}"
         if refusal is not None:  # listed under a name of its own
             info.name = f"{info.name} ({info.distribution})"
-            return self.fail(self.add(info), f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
-        self.add(info)
+            return self._fail(self._add(info), f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
+        self._add(info)
         if self.blocked(ep.name, dist):
             if not builtin:
-                return self.disable(info)
+                return self._disable(info)
             self.note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
         group = BUILTIN_GROUP if builtin else GROUP
-        status, result = self.run(lambda: self.pm.load_setuptools_entrypoints(group, name=ep.name))
+        status, result = self._run(functools.partial(self.pm.load_setuptools_entrypoints, group, name=ep.name))
         if status == "timeout":
             self.pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
-            self.fail(info, f"loading entry point {ep.value} {result}")
-        elif isinstance(result, (pluggy.PluginValidationError, ValueError)) and self.drop(ep.name):
-            self.fail(info, f"cannot be registered: {result}")
+            self._fail(info, f"loading entry point {ep.value} {result}")
+        elif isinstance(result, (pluggy.PluginValidationError, ValueError)) and self._drop(ep.name):
+            self._fail(info, f"cannot be registered: {result}")
         elif status == "error":
-            self.fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
+            self._fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
         else:
             self._lint(info)
 
@@ -179,34 +242,34 @@ class Loader:
                           origin=spec.origin, path=printable(str(path)))
         if (bad_name := name_problem(stem)) is not None:
             info.name = f"plugin{len(self.infos)}"
-            return self.fail(self.add(info), f"plugin file {shown} ({spec.origin}): its {bad_name}; rename the file")
-        self.add(info)
+            return self._fail(self._add(info), f"plugin file {shown} ({spec.origin}): its {bad_name}; rename the file")
+        self._add(info)
         if self.blocked(stem, spec.path, str(path)):
-            return self.disable(info)
+            return self._disable(info)
         if not path.is_file():
             problem = ("is a directory" if path.is_dir() else "does not exist") + "; give the path of a .py file"
-            return self.fail(info, f"plugin file {shown} ({spec.origin}) {problem}")
+            return self._fail(info, f"plugin file {shown} ({spec.origin}) {problem}")
         if path.suffix != ".py":
-            return self.fail(info, f"plugin file {shown} ({spec.origin}) is not a Python file (.py)")
-        status, result = self.run(lambda: _import_file(path))
+            return self._fail(info, f"plugin file {shown} ({spec.origin}) is not a Python file (.py)")
+        status, result = self._run(functools.partial(_import_file, path))
         if status == "timeout":
-            return self.fail(info, f"importing plugin file {shown} {result}")
+            return self._fail(info, f"importing plugin file {shown} {result}")
         if status == "error":
-            return self.fail(info, f"plugin file {shown} failed to import: {describe_exception(result)}")
+            return self._fail(info, f"plugin file {shown} failed to import: {describe_exception(result)}")
         version = getattr(result, "__version__", None)
         info.version = printable(version) if isinstance(version, str) else None
-        self.register(result, info)
+        self._register(result, info)
 
-    def register(self, plugin: Any, info: PluginInfo) -> None:
+    def _register(self, plugin: Any, info: PluginInfo) -> None:
         """Register ``plugin`` with pluggy as ``info.name`` and check it (:meth:`_lint`)."""
         try:
             hash(plugin)  # subset_hook_caller keeps the other plugins in a set
             self.pm.register(plugin, name=info.name)
         except TypeError:
-            return self.fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
+            return self._fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
         except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
-            self.drop(info.name)
-            return self.fail(info, f"cannot be registered: {exc}")
+            self._drop(info.name)
+            return self._fail(info, f"cannot be registered: {exc}")
         self._lint(info)
 
     def _lint(self, info: PluginInfo) -> None:
@@ -220,7 +283,7 @@ class Loader:
                 close = difflib.get_close_matches(hook, HOOKS, n=1)
                 hint = f" (did you mean {close[0]}?)" if close else ""
                 self.note(info.name, f"{hook} is not a bezsurf hook{hint}; the plugin is not loaded")
-            self.drop(info.name)
+            self._drop(info.name)
             info.status = "failed"
             return
         implemented = {c.name for c in callers}
@@ -230,7 +293,7 @@ class Loader:
         if not implemented and not info.errors:
             self.note(info.name, "implements no bezsurf hooks (" + ", ".join(HOOKS) + ")")
 
-    def run(self, code: Callable[[], Any]) -> tuple[str, Any]:
+    def _run(self, code: Callable[[], Any]) -> tuple[str, Any]:
         """Run plugin code beside the caller for at most the time limit: ``("ok", value)``,
         ``("error", exception)`` or ``("timeout", sentence)``. Whatever it raises is the plugin's
         (a thread gets no signals, so not even a ``KeyboardInterrupt`` there is the user's); the
@@ -242,39 +305,22 @@ class Loader:
             return "timeout", f"did not finish within {self.timeout:g} s and was abandoned (set {ENV_TIMEOUT} to allow longer)"
         return ("error", error) if error is not None else ("ok", future.result())
 
-    # -- bookkeeping -------------------------------------------------------------------------
-
-    def add(self, info: PluginInfo) -> PluginInfo:
+    def _add(self, info: PluginInfo) -> PluginInfo:
         self.infos[info.name] = info
         return info
 
-    def blocked(self, *aliases: str | None) -> bool:
-        """Whether ``BEZSURF_DISABLE_PLUGINS`` names any of ``aliases`` (and which names were used)."""
-        hits = {_block_key(a) for a in aliases if a} & self._disabled.keys()
-        self._used_blocks |= hits
-        return bool(hits)
-
-    def disable(self, info: PluginInfo) -> None:
+    def _disable(self, info: PluginInfo) -> None:
         self.pm.set_blocked(info.name)
         info.status = "disabled"
 
-    def drop(self, name: str) -> bool:
+    def _drop(self, name: str) -> bool:
         """Unregister ``name`` from pluggy if it is there (pluggy keeps the hooks before a bad one)."""
         registered = self.pm.get_plugin(name) is not None
         if registered:
             self.pm.unregister(name=name)
         return registered
 
-    def note(self, plugin: str | None, message: str) -> None:
-        """Record a problem of ``plugin`` (``None``: of the configuration) as one printable sentence."""
-        message = printable(message)
-        if plugin is None:
-            self.general.append(message)
-        else:
-            self.infos[plugin].errors.append(message)
-        self.report(message if plugin is None else f"plugin {plugin!r}: {message}")
-
-    def fail(self, info: PluginInfo, message: str) -> None:
+    def _fail(self, info: PluginInfo, message: str) -> None:
         info.status = "failed"
         self.note(info.name, message)
 

@@ -4,11 +4,10 @@ Plugins come from these places only (nothing is picked up from the current direc
 built-ins (entry points of the group ``bezsurf.builtins`` in bezsurf's ``pyproject.toml``; the
 engine never names the ``plugins`` package), installed entry points of the group ``bezsurf``,
 the files in ``BEZSURF_PLUGINS`` and ``--plugin FILE``. :mod:`engine.plugin_loading` puts them
-into pluggy; the registry calls each plugin's hook through pluggy (``subset_hook_caller``) with a
-``register`` callback of its own, the one path of attribution, when the hook's kind is first
-needed, and stores every registered object guarded (:func:`engine.guard.guard`). Problems are
-in :attr:`Registry.problems`, on each :class:`PluginInfo`, and passed to ``on_problem``
-(default: a :class:`PluginWarning`).
+into pluggy and calls their hooks; the registry has each hook called when its kind is first
+needed and stores every object registered, guarded (:func:`engine.guard.guard`), once. Problems
+are in :attr:`Registry.problems`, on each :class:`PluginInfo`, and passed to ``on_problem``
+(default: a :class:`PluginWarning`) as they are found.
 """
 
 from __future__ import annotations
@@ -20,17 +19,13 @@ import warnings
 from types import MappingProxyType
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from engine.guard import PluginError, describe_exception, guard, printable, watch_user_interrupts
-from engine.plugin_loading import (DEFAULT_TIMEOUT, ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, HOOKS, PLUGIN_THREAD, Loader,
-                                   PluginFile, PluginInfo, from_environment)
+from engine.guard import PluginError, guard, printable, watch_user_interrupts
+from engine.plugin_loading import (ENV_DISABLE, ENV_PLUGINS, ENV_TIMEOUT, HOOKS, PLUGIN_THREAD, PluginFile, PluginInfo,
+                                   Plugins, from_environment)
 from engine.types import KINDS, name_problem
 
-#: hook name -> (registry kind, value type), from :data:`engine.types.KINDS`
-HOOK_KINDS: dict[str, tuple[str, type]] = {cls.hook: (cls.kind, cls) for cls in KINDS}
-
-__all__ = ["DEFAULT_TIMEOUT", "ENV_DISABLE", "ENV_PLUGINS", "ENV_TIMEOUT", "HOOK_KINDS", "PluginError",
-           "PluginFile", "PluginInfo", "PluginWarning", "Registry", "build_registry", "configure",
-           "default_registry", "set_default_registry"]
+__all__ = ["ENV_DISABLE", "ENV_PLUGINS", "ENV_TIMEOUT", "PluginError", "PluginFile", "PluginInfo", "PluginWarning",
+           "Registry", "build_registry", "configure", "default_registry", "set_default_registry"]
 
 
 class PluginWarning(UserWarning):
@@ -62,9 +57,9 @@ class Registry:
                  disabled: Iterable[str] = (), on_problem: Callable[[str], None] | None = None):
         self.on_problem, self._entry_points = on_problem, entry_points
         self._files = [f if isinstance(f, PluginFile) else PluginFile(os.fspath(f)) for f in files]
-        self._loader = Loader(disabled, report=self._report)
+        self._plugins = Plugins(disabled, report=self._report)
         self._tables: dict[str, dict[str, Any]] = {cls.kind: {} for cls in KINDS}
-        self._collected: set[str] = set()  # the kinds whose hooks have run
+        self._collected: list[type] = []  # the kinds whose hooks have run
         self._loaded = False
         self._lock = threading.RLock()
 
@@ -87,21 +82,21 @@ class Registry:
         table = self.kind(kind)
         if name in table:
             return table[name]
-        broken = [text for text in self._loader.problems if f"{name!r}" in text]
+        broken = [text for text in self._plugins.problems if f"{name!r}" in text]
         hint = f" ({broken[0]})" if broken else ""
         raise ValueError(printable(f"unknown {kind[:-1]} {name!r}{hint}; available: {', '.join(sorted(table)) or 'none'}"))
 
     def owner(self, kind: str, name: str) -> str | None:
         """The name of the plugin that registered ``name`` under ``kind``, or ``None``."""
         self._need(kind)
-        return self._owner(kind, name)
+        return self._plugins.owner(kind, name)
 
     @property
     def plugins(self) -> Mapping[str, PluginInfo]:
         """Every plugin (name -> :class:`PluginInfo`): the built-ins in the order of their kinds
         (their entry points come sorted by name), then the others in load order."""
         self.load_all()
-        infos = sorted(self._loader.infos.values(),
+        infos = sorted(self._plugins.infos.values(),
                        key=lambda i: (not i.builtin, HOOKS.index(i.hooks[0]) if i.builtin and i.hooks else 0))
         return MappingProxyType({info.name: info for info in infos})
 
@@ -109,7 +104,7 @@ class Registry:
     def problems(self) -> list[str]:
         """Every problem, one sentence each, naming its plugin (everything loaded first)."""
         self.load_all()
-        return self._loader.problems
+        return self._plugins.problems
 
     def load_all(self) -> None:
         """Import every plugin and run every hook now (``bezsurf plugins``, ``--plugin``)."""
@@ -132,26 +127,19 @@ class Registry:
         if (problem := name_problem(name)) is not None:
             raise ValueError(f"plugin {problem}")
         with self._lock:
-            blocked = self._loader.blocked(name)  # before loading, which reports the names never used
+            blocked = self._plugins.blocked(name)  # before loading, which reports the names no plugin has
             self._load()
-            if name in self._loader.infos:
-                raise ValueError(f"plugin name {name!r} is already taken by {self._loader.infos[name].source}")
-            info = self._loader.add(PluginInfo(name=name, source=printable(source)))
-            if blocked:
-                return self._loader.disable(info)
-            self._loader.register(plugin, info)
-            for cls in KINDS:
-                if cls.kind in self._collected:
-                    self._call(cls, only=name)
+            self._plugins.add_object(plugin, name, source, blocked=blocked)
+            for cls in self._collected:
+                self._plugins.call(cls.hook, functools.partial(self._accept, cls), only=name)
 
     def unregister(self, name: str) -> None:
         """Remove a plugin and everything it registered (what :meth:`register` added)."""
         with self._lock:
-            self._loader.drop(name)
-            info = self._loader.infos.pop(name, None)
+            info = self._plugins.remove(name)
             for kind, names in (info.registered.items() if info else ()):
                 for obj_name in names:
-                    self._tables[kind].pop(obj_name, None)
+                    del self._tables[kind][obj_name]
 
     # -- loading and calling hooks -----------------------------------------------------------
 
@@ -160,51 +148,29 @@ class Registry:
             return  # a plugin asking during loading sees what is registered so far
         with self._lock:
             self._load()
-            if kind not in self._collected:
-                self._collected.add(kind)
-                self._call(next(cls for cls in KINDS if cls.kind == kind))
+            cls = next(cls for cls in KINDS if cls.kind == kind)
+            if cls not in self._collected:
+                self._collected.append(cls)
+                self._plugins.call(cls.hook, functools.partial(self._accept, cls))
 
     def _load(self) -> None:
         if not self._loaded:
             self._loaded = True
             watch_user_interrupts()
-            self._loader.load(entry_points=self._entry_points, files=self._files)
+            self._plugins.load(entry_points=self._entry_points, files=self._files)
 
-    def _call(self, cls: type, only: str | None = None) -> None:
-        """Call ``cls``'s hook of every plugin that implements it (or of plugin ``only``), one
-        plugin at a time through pluggy, each with a ``register`` of its own."""
-        pm = self._loader.pm
-        implementers = {impl.plugin_name for impl in getattr(pm.hook, cls.hook).get_hookimpls()}
-        for info in [i for n, i in self._loader.infos.items() if n in implementers and only in (None, n)]:
-            info.hooks.append(cls.hook)
-            others = [p for n, p in pm.list_name_plugin() if n != info.name and p is not None]
-            call, offered = pm.subset_hook_caller(cls.hook, remove_plugins=others), []
-            status, result = self._loader.run(lambda: call(register=offered.append))
-            for obj in offered[:]:  # a copy: a hook abandoned at its time limit may still register
-                self._accept(obj, cls, info)
-            if status == "timeout":
-                self._loader.note(info.name, f"{cls.hook} {result}")
-            elif status == "error":
-                self._loader.note(info.name, f"{cls.hook} raised {describe_exception(result)}")
-            elif result:  # pluggy collects what the implementation returned, if anything
-                self._loader.note(info.name, f"{cls.hook} returned {type(result[0]).__name__}; the return value "
-                                             "is ignored: call register(...) for each object instead")
-
-    def _accept(self, obj: Any, cls: type, info: PluginInfo) -> None:
+    def _accept(self, cls: type, obj: Any, info: PluginInfo) -> None:
         """Store what ``info``'s hook registered, guarded, if it is valid and its name is free."""
-        note = functools.partial(self._loader.note, info.name)
+        note = functools.partial(self._plugins.note, info.name)
         if not isinstance(obj, cls):
             return note(f"{cls.hook} registered {type(obj).__name__}, expected engine.{cls.__name__}")
         if (problem := obj.registration_problem()) is not None:
             return note(f"{cls.hook}: {problem}; not registered")
         if obj.name in self._tables[cls.kind]:
-            return note(f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {self._owner(cls.kind, obj.name)!r}; "
+            return note(f"{cls.kind[:-1]} {obj.name!r} is already registered by plugin {self._plugins.owner(cls.kind, obj.name)!r}; "
                         f"the second registration (by {info.name!r}) is ignored")
         self._tables[cls.kind][obj.name] = guard(obj, info.name, builtin=info.builtin)
         info.registered.setdefault(cls.kind, []).append(obj.name)
-
-    def _owner(self, kind: str, name: str) -> str | None:
-        return next((p for p, info in self._loader.infos.items() if name in info.registered.get(kind, ())), None)
 
     def _report(self, text: str) -> None:
         """Hand a problem to ``on_problem`` (or warn) as it is found."""
@@ -258,7 +224,7 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
              for text in info.errors] if strict else []
     for text in held:
         if text not in fatal:  # the fatal ones are in the error raised below
-            warnings.warn(text, PluginWarning, stacklevel=2) if on_problem is None else on_problem(text)
+            registry._report(text)
     if fatal:
         raise PluginError("; ".join(fatal))
     return registry

@@ -106,6 +106,6 @@ ESTIMATORS = (
 
 @hookimpl
 def bezsurf_derivative_estimators(register):
-    """Register ``lsq``, ``renka``, ``cubic``, ``rbf``, ``multiquadric`` and ``auto``."""
+    """Register the estimators of :data:`ESTIMATORS`."""
     for estimator in ESTIMATORS:
         register(estimator)

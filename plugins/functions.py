@@ -227,9 +227,6 @@ def _sphere_hessian(x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 # --- registration ---------------------------------------------------------------------------
 
-#: The built-in test functions, in the order menus and reports list them.
-#: Each is ``TestFunction(name, f, gradient, hessian, label=...)``.
-
 def _bumps(name: str, bumps: tuple[Bump, ...], label: str) -> TestFunction:
     """A sum of separable bumps, its value and derivatives bound to its bump list (partials,
     not closures, so the functions pickle)."""
@@ -237,6 +234,7 @@ def _bumps(name: str, bumps: tuple[Bump, ...], label: str) -> TestFunction:
                         partial(_bumps_hessian, bumps), label=label)
 
 
+#: The built-in test functions, in the order menus and reports list them.
 FUNCTIONS: tuple[TestFunction, ...] = (
     _bumps("franke", _FRANKE_BUMPS, "Franke's exponential"),
     TestFunction("cliff", _cliff, _cliff_gradient, _cliff_hessian, label="Cliff"),

@@ -22,20 +22,19 @@ import pytest
 
 import engine
 from engine import hooks
-from engine.guard import guard
-from engine.guard import printable
-from engine.types import NAME_PATTERN
+from engine.guard import guard, printable
+from engine.plugin_loading import HOOKS
 from engine.registry import (
     ENV_DISABLE,
     ENV_PLUGINS,
     ENV_TIMEOUT,
-    HOOK_KINDS,
     PluginError,
     PluginWarning,
     Registry,
     configure,
     default_registry,
 )
+from engine.types import NAME_PATTERN
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "plugins.md"
@@ -813,7 +812,7 @@ def test_every_hookspec_has_a_numpydoc_docstring_and_a_kind(hook):
     doc = inspect.getdoc(getattr(hooks, hook))
     for section in ("Parameters\n----------\nregister : callable", "Returns\n-------", "Examples\n--------"):
         assert section in doc, f"{hook}'s docstring has no {section.splitlines()[0]} section"
-    assert hook in HOOK_KINDS, f"{hook} is a hookspec the registry never calls"
+    assert hook in HOOKS, f"{hook} is a hookspec the registry never calls"
 
 
 def test_docs_document_no_hooks_that_do_not_exist():

@@ -45,8 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def listing(registry: Any) -> dict[str, Any]:
     """The JSON document ``bezsurf plugins --json`` prints: built-ins first, then load order."""
-    infos = sorted(registry.plugins.values(), key=lambda info: not info.builtin)
-    return {"plugins": [info.as_dict() for info in infos], "problems": list(registry.problems)}
+    return {"plugins": [info.as_dict() for info in registry.plugins.values()], "problems": list(registry.problems)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,7 +67,9 @@ def _print_table(data: dict[str, Any]) -> None:
     from rich.table import Table
     from rich.text import Text
 
-    from engine.registry import HOOK_KINDS
+    from engine.types import KINDS
+
+    kinds = {cls.hook: cls.kind for cls in KINDS}
 
     console = Console(highlight=False)
     table = Table(title="bezsurf plugins", title_justify="left")
@@ -80,7 +81,7 @@ def _print_table(data: dict[str, Any]) -> None:
     for plugin in data["plugins"]:
         lines = []
         for hook in plugin["hooks"]:
-            names = plugin["registered"].get(HOOK_KINDS[hook][0], []) if hook in HOOK_KINDS else []
+            names = plugin["registered"].get(kinds.get(hook, ""), [])
             lines.append(f"{hook.removeprefix('bezsurf_')}: {', '.join(names) or '(nothing)'}")
         if plugin["status"] == "disabled":
             status = Text("disabled", style="yellow")
