@@ -1,19 +1,21 @@
-"""Large tables (CSV, Parquet) partitioned with :mod:`dask.dataframe` into blocks of bins.
+"""Large tables (CSV, Parquet) partitioned with Dask into blocks of bins, in two passes.
 
 A table too large for one process reaches the tiles in three steps, none of which holds all
 the points anywhere:
 
-1. :func:`read_table` opens it as a :class:`dask.dataframe.DataFrame` of ``x, y, z`` (a CSV
-   in byte ranges of ``blocksize``, Parquet by row groups), and the summary pass measures each
-   partition (count, extremes, convex-hull vertices: :func:`engine.tiled.plan.summarize`).
-2. Once the global facts are known, every point gets the id of its *block* — a square of
-   bins about the size of a tile — and the partitions are written out grouped by block
-   (``to_parquet(partition_on="block")``: a shuffle by tile through storage, one small
-   Parquet piece per partition and block).
-3. A tile task reads the blocks its tile *plus halo* touches (:class:`BlockSource`), so the
-   halo points, which belong to neighbouring tiles, reach it without being stored twice: a
-   halo that has to widen (:mod:`engine.tiled.tile`) simply reads more blocks, which fixed
-   halo copies could not serve.
+1. The input is cut into *pieces*, one task each: Parquet row groups in slices of at most
+   :data:`PIECE_ROWS` rows (read with pyarrow), text through :func:`read_table`, a
+   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``. The first pass measures
+   each piece (count, extremes, convex-hull vertices: :func:`engine.tiled.plan.summarize`);
+   text is parsed here, once, and its floats kept in a scratch ``.npy``.
+2. Once the global facts are known, the second pass gives every point the id of its *block*
+   — a square of bins about the size of a tile — and writes each piece sorted by block to one
+   ``.npy`` (a shuffle by tile through storage), returning where each block starts in it and
+   which bins hold points (the occupancy the certificates need: no third pass).
+3. A tile task reads the blocks its tile *plus halo* touches (:class:`BlockSource`,
+   memory-mapped slices of the piece files), so the halo points, which belong to neighbouring
+   tiles, reach it without being stored twice: a halo that has to widen
+   (:mod:`engine.tiled.tile`) simply reads more blocks, which fixed halo copies could not serve.
 
 Values cross every step as float64 unchanged (CSV parsed by pandas correctly rounded, as
 :func:`engine.load` parses it), so tiles see the very sites the global surface would.
@@ -41,6 +43,9 @@ PARQUET_SUFFIXES = frozenset({".parquet", ".pq"})
 TABLE_SUFFIXES = TEXT_SUFFIXES | PARQUET_SUFFIXES
 #: bytes of text per partition (pandas parses ~10⁶ rows of x, y, z in a few seconds)
 BLOCKSIZE = 64 * 2**20
+#: rows of a Parquet piece (one task of each pass): 2¹⁸ rows are 6 MiB of x, y, z, so a
+#: worker's share stays small and even one row group of 10⁶ rows keeps 2 cores busy
+PIECE_ROWS = 1 << 18
 
 
 def is_table(paths: Sequence[str]) -> bool:
@@ -132,20 +137,90 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _points_of(frame, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``x, y, z`` of one partition, refusing non-finite values with the file named."""
-    x, y, z = (frame[c].to_numpy(dtype=float) for c in "xyz")
-    bad = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z))
-    if bad.any():
-        raise ValueError(f"{where}: {int(bad.sum())} row(s) hold missing or non-finite values; "
-                         "leave them out with --drop-nan")
+def _finite(x: np.ndarray, y: np.ndarray, z: np.ndarray, where: str, drop_nan: bool):
+    """``x, y, z`` with non-finite rows refused naming the file (or left out with ``drop_nan``)."""
+    good = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+    if not good.all():
+        if not drop_nan:
+            raise ValueError(f"{where}: {int((~good).sum())} row(s) hold missing or non-finite values; "
+                             "leave them out with --drop-nan")
+        x, y, z = x[good], y[good], z[good]
     return x, y, z
 
 
-def summarize_partition(frame, where: str) -> Summary:
-    """The :class:`Summary` of one partition (a task of the summary pass)."""
-    x, y, _ = _points_of(frame, where)
-    return summarize(x, y)
+def _points_of(frame, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``x, y, z`` of one text partition (a pandas frame), refusing non-finite values."""
+    return _finite(*(frame[c].to_numpy(dtype=float) for c in "xyz"), where, False)
+
+
+@dataclass(frozen=True)
+class ParquetPiece:
+    """Rows ``[start, stop)`` of one row group of a Parquet file: a task's share of the input.
+
+    Read with pyarrow alone (no pandas in the workers): a row group's columns are decoded
+    (a few ms for 10⁶ rows) and sliced, so a large row group feeds several tasks.
+    """
+
+    path: str
+    columns: tuple[str, str, str]
+    row_group: int
+    start: int
+    stop: int
+
+    def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        import pyarrow.parquet as pq
+
+        table = pq.ParquetFile(self.path).read_row_group(self.row_group, columns=list(self.columns))
+        table = table.slice(self.start, self.stop - self.start)
+        return tuple(np.asarray(table.column(c).to_numpy(), dtype=float) for c in self.columns)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class RawPiece:
+    """A text partition as parsed by the first pass: ``(3, m)`` float64 in a scratch ``.npy``
+    (text is parsed once; the second pass reads the floats back)."""
+
+    path: str
+
+    def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        data = np.load(self.path)
+        return data[0], data[1], data[2]
+
+
+def parquet_pieces(paths: Sequence[str], columns=None, piece_rows: int | None = None) -> list[ParquetPiece]:
+    """The pieces of Parquet files: each row group cut into slices of at most ``piece_rows``.
+
+    Columns are chosen as every reader chooses them (``columns="x,y,z"``, names, or the first
+    three; :mod:`engine.io.columns`) from the first file's schema; every file must have them.
+
+    Raises
+    ------
+    engine.io.DataFileError
+        A file that is not Parquet, or lacks the columns.
+    """
+    import pyarrow.parquet as pq
+
+    from engine.io import columns as column_choice
+    from engine.io.errors import DataFileError
+
+    piece_rows = piece_rows or PIECE_ROWS
+    pieces, chosen = [], None
+    for path in paths:
+        try:
+            meta = pq.ParquetFile(path).metadata
+        except Exception as exc:  # pyarrow's ArrowInvalid and friends: not a Parquet file
+            raise DataFileError(path, f"not a readable Parquet file ({_first_line(exc)})") from None
+        names = meta.schema.names
+        if chosen is None:
+            chosen = tuple(names[i] for i in column_choice.resolve(path, columns, names, len(names)))
+        elif not set(chosen) <= set(names):
+            raise DataFileError(path, f"has no column(s) {', '.join(c for c in chosen if c not in names)} "
+                                f"(the first file's {', '.join(chosen)})")
+        for group in range(meta.num_row_groups):
+            rows = meta.row_group(group).num_rows
+            for start in range(0, rows, piece_rows):
+                pieces.append(ParquetPiece(str(path), chosen, group, start, min(start + piece_rows, rows)))
+    return pieces
 
 
 def blocks_of(ux: np.ndarray, uy: np.ndarray, bins: Bins, block: int) -> np.ndarray:
@@ -158,31 +233,45 @@ def block_columns(bins: Bins, block: int) -> int:
     return math.ceil(bins.shape[1] / block)
 
 
-def with_blocks(frame, norm, bins: Bins, block: int, where: str):
-    """The partition with a ``block`` column (the key of the shuffle)."""
-    import pandas as pd
+def first_pass(piece, where: str, drop_nan: bool) -> Summary:
+    """The summary of one piece (a task of the first pass)."""
+    return summarize(*_finite(*piece.read(), where, drop_nan)[:2])
 
+
+def first_pass_text(frame, raw: str, where: str) -> Summary:
+    """The summary of one text partition, its floats kept in ``raw`` for the second pass."""
     x, y, z = _points_of(frame, where)
+    np.save(raw, np.stack([x, y, z]))
+    return summarize(x, y)
+
+
+def second_pass(piece, out: str, norm, bins: Bins, block: int, where: str, drop_nan: bool):
+    """Write one piece sorted by block to ``out`` (``(3, m)`` float64 ``.npy``).
+
+    Returns the blocks present and where each starts in ``out`` (``keys`` (b,), ``starts``
+    (b + 1,)), and which bins hold a point (bit-packed (nby · nbx,) booleans): the shuffle by
+    tile and the occupancy count in one read of the piece.
+    """
+    x, y, z = _finite(*piece.read(), where, drop_nan)
     ux, uy = norm.to_unit(x, y)
-    return pd.DataFrame({"x": x, "y": y, "z": z, "block": blocks_of(ux, uy, bins, block)})
-
-
-def _count_block(directory: str, key: int, norm, bins: Bins) -> np.ndarray:
-    x, y, _ = _read_block(directory, key)
-    return bins.count(*norm.to_unit(x, y))
-
-
-def _read_block(directory: str, key: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(os.path.join(directory, f"block={key}"), columns=["x", "y", "z"])
-    return tuple(table.column(c).to_numpy().astype(float, copy=False) for c in "xyz")  # type: ignore[return-value]
+    bx, by = bins.index(ux, uy)
+    nby, nbx = bins.shape
+    key = (by // block) * block_columns(bins, block) + bx // block
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    np.save(out, np.stack([x[order], y[order], z[order]]))
+    keys, starts = np.unique(key, return_index=True)
+    occupied = np.zeros(nby * nbx, dtype=bool)
+    occupied[by * nbx + bx] = True
+    if isinstance(piece, RawPiece):
+        os.unlink(piece.path)  # the parsed text has been written out by block
+    return keys, np.append(starts, len(key)), np.packbits(occupied)
 
 
 @dataclass
 class TableSource:
-    """Tables not yet partitioned: :func:`engine.tiled.prepare` reads their summaries, then
-    calls :meth:`partition` to shuffle them into a :class:`BlockSource`."""
+    """Tables not yet partitioned: :func:`engine.tiled.prepare` reads their summaries (the
+    first pass), then calls :meth:`partition` to shuffle them into a :class:`BlockSource`."""
 
     paths: list[str]
     columns: object = None
@@ -190,62 +279,108 @@ class TableSource:
     blocksize: int | str = BLOCKSIZE
     scratch: str | None = None  # where the blocks go (shared storage on a cluster)
     crs: str | None = None
+    piece_rows: int | None = None  # rows of a Parquet piece [PIECE_ROWS]
     frame: object = field(default=None, repr=False)
+    _pieces: list | None = field(default=None, repr=False)
+    _directory: str | None = field(default=None, repr=False)
+    _removal: object = field(default=None, repr=False)
+
+    def parquet(self) -> bool:
+        return Path(self.paths[0]).suffix.lower() in PARQUET_SUFFIXES
 
     def dataframe(self):
+        """The text tables as a lazy :class:`dask.dataframe.DataFrame` of ``x, y, z``."""
         if self.frame is None:
             self.frame = read_table(self.paths, self.columns, self.drop_nan, self.blocksize)
         return self.frame
 
+    def pieces(self) -> list:
+        """What the first pass reads, one task each: Parquet slices, or text partitions."""
+        if self._pieces is None:
+            kinds = {Path(p).suffix.lower() in PARQUET_SUFFIXES for p in self.paths}
+            if len(kinds) > 1:
+                from engine.io.errors import DataFileError
+
+                raise DataFileError(self.paths[0], "mixes Parquet and text tables in one --data; convert them to one kind")
+            if self.parquet():
+                self._pieces = parquet_pieces(self.paths, self.columns, self.piece_rows)
+            else:
+                self._pieces = list(self.dataframe().to_delayed())
+        return self._pieces
+
     def _where(self) -> str:
         return self.paths[0] if len(self.paths) == 1 else f"{self.paths[0]} (or another of {len(self.paths)} files)"
 
+    def _scratch(self) -> str:
+        if self._directory is None:
+            self._directory = tempfile.mkdtemp(prefix="bezsurf-blocks-", dir=self.scratch)
+            self._removal = weakref.finalize(self, shutil.rmtree, self._directory, True)  # until a BlockSource owns it
+        return self._directory
+
     def summaries(self, run) -> list[Summary]:
-        """The summary pass: one task per partition (the first read of the tables)."""
+        """The first pass: one task per piece (count, extremes, hull vertices)."""
         import dask
 
-        tasks = [dask.delayed(summarize_partition)(part, self._where()) for part in self.dataframe().to_delayed()]
+        pieces = self.pieces()
+        if self.parquet():
+            tasks = [dask.delayed(first_pass)(piece, self._where(), self.drop_nan) for piece in pieces]
+        else:
+            directory = self._scratch()
+            raws = [os.path.join(directory, f"raw-{k}.npy") for k in range(len(pieces))]
+            tasks = [dask.delayed(first_pass_text)(part, raw, self._where()) for part, raw in zip(pieces, raws)]
         try:
-            return list(run(tasks))
+            summaries = list(run(tasks))
         except ValueError as exc:  # pandas' parse errors (ParserError is a ValueError)
             text = _first_line(exc)
             if any(str(p) in text for p in self.paths):
                 raise
             raise ValueError(f"{self._where()}: cannot be read as a table of numbers ({text})") from None
+        if not self.parquet():
+            self._pieces = [RawPiece(raw) for raw in raws]
+        return summaries
 
     def partition(self, norm, bins: Bins, block: int, run) -> "BlockSource":
-        """Shuffle the points by block into Parquet pieces under a new scratch directory;
-        ``run`` computes a list of dask objects (the local scheduler, or a client's)."""
+        """The second pass: each piece sorted by block into one ``.npy`` under the scratch
+        directory, with the index of its blocks; ``run`` computes a list of dask objects."""
         import dask
 
-        directory = tempfile.mkdtemp(prefix="bezsurf-blocks-", dir=self.scratch)
-        keep = BlockSource(directory, block, (), None)  # removes the directory if anything fails
-        frame = self.dataframe()
-        keyed = frame.map_partitions(with_blocks, norm, bins, block, self._where(),
-                                     meta={"x": "f8", "y": "f8", "z": "f8", "block": "i8"})
-        run([keyed.to_parquet(directory, partition_on=["block"], write_index=False, compute=False)])
-        keys = sorted(int(name.split("=", 1)[1]) for name in os.listdir(directory) if name.startswith("block="))
-        counts = sum(run([dask.delayed(_count_block)(directory, k, norm, bins) for k in keys]))
-        keep.keys = frozenset(keys)
-        keep.counts = counts
+        directory = self._scratch()
+        keep = BlockSource(directory, block, {}, None)  # owns (removes) the directory from now on
+        self._removal.detach()
+        outs = [os.path.join(directory, f"piece-{k}.npy") for k in range(len(self.pieces()))]
+        tasks = [dask.delayed(second_pass)(piece, out, norm, bins, block, self._where(), self.drop_nan)
+                 for piece, out in zip(self.pieces(), outs)]
+        index: dict[int, list[tuple[str, int, int]]] = {}
+        occupied = np.zeros(bins.shape[0] * bins.shape[1], dtype=bool)
+        for out, (keys, starts, packed) in zip(outs, run(tasks)):
+            for key, a, b in zip(keys.tolist(), starts[:-1].tolist(), starts[1:].tolist()):
+                index.setdefault(key, []).append((out, a, b))
+            occupied |= np.unpackbits(packed, count=len(occupied)).astype(bool)
+        keep.index = index
+        keep.keys = frozenset(index)
+        keep.counts = occupied.reshape(bins.shape)
         return keep
 
 
 class BlockSource:
-    """Sites shuffled into blocks of ``block × block`` bins, one Parquet directory per block
-    (``directory/block=K``); a tile reads the blocks its rectangle of bins touches.
+    """Sites shuffled into blocks of ``block × block`` bins: each piece of the input is one
+    ``.npy`` sorted by block, and ``index[key]`` lists ``(file, start, stop)``, the block's
+    columns in each; a tile reads the blocks its rectangle of bins touches (memory-mapped
+    slices: only those points are read).
 
     The scratch directory is removed when this object (the one in the client process) is
-    garbage-collected, or by :meth:`cleanup`.
+    garbage-collected, or by :meth:`cleanup`. ``counts`` (client side only) says which bins
+    hold a point.
     """
 
-    def __init__(self, directory: str, block: int, keys, counts):
-        self.directory, self.block, self.keys, self.counts = directory, block, frozenset(keys), counts
+    def __init__(self, directory: str, block: int, index, counts):
+        self.directory, self.block, self.index, self.counts = directory, block, dict(index), counts
+        self.keys = frozenset(self.index)
         self.crs = None
         self._finalizer = weakref.finalize(self, shutil.rmtree, directory, True)
 
-    def __getstate__(self):  # what workers get: the directory, never the finalizer
-        return {"directory": self.directory, "block": self.block, "keys": self.keys}
+    def __getstate__(self):  # what workers get: the directory and index, never the finalizer
+        return {"directory": self.directory, "block": self.block, "index": self.index, "keys": self.keys}
 
     def __setstate__(self, state):
         self.__dict__.update(state, counts=None, crs=None, _finalizer=None)
@@ -258,11 +393,25 @@ class BlockSource:
         return points_in_bins(self._blocks(facts, covered), facts, covered)
 
     def _blocks(self, facts: GlobalFacts, covered):
-        """The points of each stored block under the rectangle, one block at a time."""
+        """The points of each stored block under the rectangle, one piece file at a time."""
+        ranges: dict[str, list[tuple[int, int]]] = {}
+        for key in self.blocks_under(facts, covered):
+            for path, a, b in self.index.get(key, ()):
+                ranges.setdefault(path, []).append((a, b))
+        for path, spans in ranges.items():
+            yield _read_spans(path, spans)
+
+    def blocks_under(self, facts: GlobalFacts, covered) -> list[int]:
+        """The keys of the blocks that the rectangle of bins ``covered`` touches."""
         bx0, bx1, by0, by1 = covered
         columns = block_columns(facts.bins, self.block)
-        for cy in range(by0 // self.block, (max(by1, by0 + 1) - 1) // self.block + 1):
-            for cx in range(bx0 // self.block, (max(bx1, bx0 + 1) - 1) // self.block + 1):
-                key = cy * columns + cx
-                if key in self.keys:
-                    yield _read_block(self.directory, key)
+        return [cy * columns + cx
+                for cy in range(by0 // self.block, (max(by1, by0 + 1) - 1) // self.block + 1)
+                for cx in range(bx0 // self.block, (max(bx1, bx0 + 1) - 1) // self.block + 1)]
+
+
+def _read_spans(path: str, spans) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Columns ``[a, b)`` of a piece file, for each span (memory-mapped: only they are read)."""
+    data = np.load(path, mmap_mode="r")
+    parts = np.concatenate([data[:, a:b] for a, b in spans], axis=1)
+    return parts[0], parts[1], parts[2]

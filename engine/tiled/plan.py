@@ -207,13 +207,39 @@ def summarize(x: np.ndarray, y: np.ndarray) -> Summary:
         return Summary(0, np.inf, -np.inf, np.inf, -np.inf, np.zeros(0), np.zeros(0))
     keep = np.arange(len(x))
     if len(x) >= 3:
+        candidates = hull_candidates(x, y)
         try:
-            keep = ConvexHull(np.column_stack([x, y])).vertices
+            keep = candidates[ConvexHull(np.column_stack([x[candidates], y[candidates]])).vertices]
         except QhullError:  # collinear chunk: its two ends are its hull
             order = np.lexsort((y, x))
             keep = np.array([order[0], order[-1]])
     return Summary(len(x), float(x.min()), float(x.max()), float(y.min()), float(y.max()),
                    np.asarray(x)[keep].astype(float), np.asarray(y)[keep].astype(float))
+
+
+def hull_candidates(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Indices of the points that may be convex-hull vertices: all but those clearly inside the
+    octagon of the extreme points along x, y, x + y and x − y (Akl and Toussaint 1978, "A fast
+    convex hull algorithm", Inf. Process. Lett. 7). The octagon lies inside the hull, so a
+    point strictly inside it is no hull vertex; "clearly" is a margin of 1e-9 of the extent
+    squared on the cross products, so rounding can only keep a point, never drop a vertex.
+    For 10⁶ uniform points Qhull then sees a few thousand.
+    """
+    s, d = x + y, x - y
+    # extreme points in counter-clockwise order of their outward directions (180°, 225°, … 135°)
+    corners = [np.argmin(x), np.argmin(s), np.argmin(y), np.argmax(d), np.argmax(x), np.argmax(s), np.argmax(y), np.argmin(d)]
+    px, py = x[corners], y[corners]
+    extent = max(float(x.max() - x.min()), float(y.max() - y.min()))
+    margin = 1e-9 * extent * extent
+    if not (np.isfinite(margin) and margin > 0):
+        return np.arange(len(x))
+    inside = np.ones(len(x), dtype=bool)
+    for k in range(8):
+        ax, ay, bx, by = px[k], py[k], px[(k + 1) % 8], py[(k + 1) % 8]
+        if ax == bx and ay == by:
+            continue  # two directions share an extreme point: no edge
+        inside &= (bx - ax) * (y - ay) - (by - ay) * (x - ax) > margin
+    return np.flatnonzero(~inside)
 
 
 def combine(parts) -> Summary:

@@ -53,7 +53,7 @@ def test_parquet_files_with_row_groups_give_the_global_raster(tmp_path):
         part = frame.iloc[k * 800 : (k + 1) * 800]
         part.to_parquet(tmp_path / f"part{k}.parquet", row_group_size=len(part) // 2 + 1)
     source = TableSource([str(p) for p in sorted(tmp_path.glob("*.parquet"))], columns="east,north,height")
-    assert source.dataframe().npartitions >= 3
+    assert len(source.pieces()) >= 6  # a piece per row group
     dem = tiled.grid(source, cell=0.02, bounds=(0, 0, 1, 1), tile=9, scheme="clough-tocher")
     reference = engine.reconstruct(x, y, z, scheme="clough-tocher").grid(dem.x.values, dem.y.values)
     assert_same_raster(dem.values, reference)
@@ -66,8 +66,9 @@ def test_a_tile_reads_only_the_blocks_near_it(tmp_path, monkeypatch):
     prepared = tiled.prepare(str(data), cell=0.01, tile=10, scratch=str(tmp_path))
     blocks = prepared.source
     read = []
-    real = partition._read_block
-    monkeypatch.setattr(partition, "_read_block", lambda directory, key: read.append(key) or real(directory, key))
+    real = partition.BlockSource.blocks_under
+    monkeypatch.setattr(partition.BlockSource, "blocks_under",
+                        lambda self, facts, covered: [k for k in real(self, facts, covered) if k in self.keys and not read.append(k)])
     from engine.tiled.tile import tile_values
 
     stats: dict = {}
@@ -108,3 +109,27 @@ def test_dem_reads_parquet_and_a_garbled_csv_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "bad.csv" in err and err.count("\n") == 1
     assert not (tmp_path / "bad.tif").exists()
+
+
+def test_a_large_row_group_is_cut_into_pieces_each_task_reading_a_slice(tmp_path):
+    x, y, z = random_points(3000, seed=26)
+    data = tmp_path / "one_group.parquet"
+    pd.DataFrame({"x": x, "y": y, "z": z}).to_parquet(data, row_group_size=10_000)  # one row group
+    source = TableSource([str(data)], piece_rows=700, scratch=str(tmp_path))
+    pieces = source.pieces()
+    assert [p.stop - p.start for p in pieces] == [700, 700, 700, 700, 200]
+    dem = tiled.grid(source, cell=0.02, tile=12)
+    assert_same_raster(dem.values, engine.reconstruct(x, y, z).grid(dem.x.values, dem.y.values))
+
+
+def test_non_finite_parquet_values_are_refused_naming_the_file_or_dropped(tmp_path):
+    x, y, z = random_points(500, seed=27)
+    z[17] = np.nan
+    data = tmp_path / "holes.parquet"
+    pd.DataFrame({"x": x, "y": y, "z": z}).to_parquet(data)
+    with pytest.raises(ValueError, match=r"holes\.parquet: 1 row\(s\) hold missing"):
+        tiled.grid(TableSource([str(data)]), cell=0.05)
+    dem = tiled.grid(TableSource([str(data)], drop_nan=True), cell=0.05, tile=7)
+    keep = np.isfinite(z)
+    reference = engine.reconstruct(x[keep], y[keep], z[keep]).grid(dem.x.values, dem.y.values)
+    assert_same_raster(dem.values, reference)

@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 import engine.tiled as tiled
 from scale_data import random_points
@@ -81,3 +82,35 @@ def test_reconstruct_and_grid_work_without_dask_or_xarray():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "True"
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(3, 400), seed=st.integers(0, 2**31), offset=st.sampled_from([0.0, 5e5, 1e9]),
+       extent=st.sampled_from([1e-6, 1.0, 1e6]), kind=st.sampled_from(["uniform", "disk", "line", "lattice"]))
+def test_hull_candidates_keep_every_hull_vertex(n, seed, offset, extent, kind):
+    """The octagon filter before Qhull drops only points inside the hull: the hull of the
+    candidates is the hull of all the points, with the same vertices."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    from engine.tiled.plan import hull_candidates
+
+    rng = np.random.default_rng(seed)
+    if kind == "uniform":
+        u, v = rng.random((2, n))
+    elif kind == "disk":
+        angle, radius = rng.random((2, n)) * [[2 * np.pi], [1.0]]
+        u, v = np.sqrt(radius) * np.cos(angle), np.sqrt(radius) * np.sin(angle)
+    elif kind == "line":
+        u = rng.random(n)
+        v = 0.5 * u
+    else:
+        u, v = np.divmod(np.arange(n), 20)
+        u, v = u / 20.0, v / 20.0
+    x, y = offset + extent * u, offset + extent * v
+    keep = hull_candidates(x, y)
+    try:
+        everything = set(map(tuple, np.column_stack([x, y])[ConvexHull(np.column_stack([x, y])).vertices]))
+    except QhullError:
+        return  # no area: summarize takes the two ends, and keeps every point as a candidate here
+    candidates = np.column_stack([x[keep], y[keep]])
+    assert everything == set(map(tuple, candidates[ConvexHull(candidates).vertices]))
