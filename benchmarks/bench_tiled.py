@@ -2,13 +2,17 @@
 
 Uniform random terrain, n points on [0, √n]² (one point per unit area) written once to
 Parquet (and to CSV for GDAL), raster of cell 1 over [0, √n]² (about n nodes). Each case runs
-in a fresh process, so that its peak resident memory (``ru_maxrss``) and CPU time are its own:
+in a fresh process, so that its peak resident memory (``VmHWM``) and CPU time are its own:
 
 * ``global``: read the Parquet file, ``engine.reconstruct(x, y, z, triangulator=…)``,
   ``.grid(xs, ys)`` on the raster's nodes (the same backend as the tiled side);
-* ``dem``: ``bezsurf dem --data points.parquet ... --out dem.npy`` (the command itself: the
-  points are partitioned with dask.dataframe, no process holds them all) on dask's threaded
-  scheduler (one process: its peak is the whole run's);
+* ``dem``: ``bezsurf dem --data points.parquet ... --out dem.npy`` (the command itself, in a
+  child process: the points are partitioned in pieces, no process holds them all) on its
+  default scheduler, dask's processes scheduler with ``--workers`` processes started once:
+  peak memory *per worker* (each process's ``VmHWM``, sampled every 0.05 s; the main process's
+  is reported beside it), CPU of the command and its workers;
+* ``dem-threads``: the same on dask's threaded scheduler (``DASK_SCHEDULER=threads``): one
+  process, its peak is the whole run's;
 * ``dem-cluster``: the same command on a ``distributed.LocalCluster`` of ``--workers``
   single-threaded worker processes (``--scheduler``): peak memory *per worker*, CPU summed
   over the workers and the client (cluster start-up, ~3 s, not counted: it is an existing
@@ -17,13 +21,15 @@ in a fresh process, so that its peak resident memory (``ru_maxrss``) and CPU tim
   (radius 0: nodata outside the triangulation, as bezsurf; the default -1 fills those nodes
   with the nearest point's value);
 * ``tile``: one interior tile's task alone (sites read, halo, time, CPU, extra peak), for the
-  on-paper estimate.
+  on-paper estimate;
+* ``phases``: ``dem``'s steps one by one (pool start, first pass, second pass, tiles, write),
+  wall and CPU time each, on processes and on threads (at the smallest ``--n`` only).
 
 Errors are against the exact terrain at the nodes both rasters define. The load average is
 recorded: on a shared machine wall times move with it, CPU times much less.
 
-    python benchmarks/bench_tiled.py --n 1000000 --triangulator triangle --results
-    python benchmarks/bench_tiled.py --n 10000000 --triangulator triangle --skip global --results
+    python benchmarks/bench_tiled.py --n 1000000 10000000 --results
+    python benchmarks/bench_tiled.py --n 10000000 --skip global --results    # without the ~9 GiB global build
 
 ``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
@@ -92,9 +98,17 @@ def data(n: int, seed: int = 0, text: bool = False) -> tuple[Path, Path]:
     return parquet, csv
 
 
+def high_water_mib(pid: int | str = "self") -> float:
+    """A process's peak resident memory (``VmHWM``). Not ``ru_maxrss``: Linux carries that over
+    ``exec`` from the parent, so a spawned worker would report its parent's size at the spawn."""
+    with open(f"/proc/{pid}/status") as status:
+        line = next(line for line in status if line.startswith("VmHWM"))
+    return int(line.split()[1]) / 1024
+
+
 def usage() -> dict:
     me = resource.getrusage(resource.RUSAGE_SELF)
-    return {"peak_mib": me.ru_maxrss / 1024, "cpu_s": me.ru_utime + me.ru_stime}
+    return {"peak_mib": high_water_mib(), "cpu_s": me.ru_utime + me.ru_stime}
 
 
 def error_against_exact(values, n: int) -> dict:
@@ -137,22 +151,40 @@ def _dem_argv(n: int, triangulator: str, out: Path, tile: int) -> list[str]:
             "--triangulator", triangulator, "--out", str(out), "--scratch", str(WORK), "--quiet"]
 
 
-def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: str | None = None) -> dict:
+def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: str | None = None,
+             environment: dict | None = None) -> dict:
+    """The command in a child process, its process tree's peaks sampled every 0.05 s (``VmHWM``
+    only grows, so the last sample of each process is its peak, to the last 0.05 s)."""
     import numpy as np
+    import psutil
 
     import engine.tiled
-    from tui.cli.main import main
 
     out = WORK / f"dem_{n}_{triangulator}.npy"
     argv = _dem_argv(n, triangulator, out, tile or engine.tiled.DEFAULT_TILE)
     argv += ["--scheduler", scheduler] if scheduler else ["--workers", str(workers)]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), **(environment or {})}
     t0 = time.perf_counter()
-    code = main(argv)
+    child = subprocess.Popen([sys.executable, "-m", "tui.cli.main", *argv], env=env)
+    peaks: dict[int, float] = {}
+    main = psutil.Process(child.pid)
+    while child.poll() is None:
+        try:
+            for proc in [main, *main.children(recursive=True)]:
+                peaks[proc.pid] = max(peaks.get(proc.pid, 0.0), high_water_mib(proc.pid))
+        except (psutil.Error, OSError, StopIteration):
+            pass  # a process ended between the listing and the read
+        time.sleep(0.05)
     wall = time.perf_counter() - t0
-    if code:
-        raise SystemExit(f"bezsurf dem failed ({code})")
+    if child.returncode:
+        raise SystemExit(f"bezsurf dem failed ({child.returncode})")
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)  # the command and its waited-for workers
+    main_peak = peaks.pop(child.pid, 0.0)
     values = np.load(out)
-    result = {"wall_s": wall, **usage(), **error_against_exact(values, n)}
+    result = {"wall_s": wall, "cpu_s": children.ru_utime + children.ru_stime, "main_peak_mib": main_peak,
+              "worker_peak_mib": max(peaks.values(), default=main_peak), "workers_seen": len(peaks),
+              **error_against_exact(values, n)}
+    result["peak_mib"] = result["worker_peak_mib"]
     reference = WORK / f"global_{n}_{triangulator}.npy"
     if reference.exists():
         ref = np.load(reference)
@@ -162,6 +194,11 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
     return result
 
 
+def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """The command on dask's threaded scheduler (dask's own setting, ``DASK_SCHEDULER``)."""
+    return case_dem(n, triangulator, workers, tile, environment={"DASK_SCHEDULER": "threads"})
+
+
 def case_dem_cluster(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     from distributed import Client, LocalCluster
 
@@ -169,8 +206,9 @@ def case_dem_cluster(n: int, triangulator: str, workers: int, tile: int = 0) -> 
                       dashboard_address=None, silence_logs=50) as cluster, Client(cluster) as client:
         result = case_dem(n, triangulator, workers, tile, scheduler=cluster.scheduler_address)
         peaks = client.run(usage)
-    result["client_peak_mib"], result["client_cpu_s"] = result.pop("peak_mib"), result.pop("cpu_s")
+    result["client_peak_mib"], result["client_cpu_s"] = result.pop("main_peak_mib"), result.pop("cpu_s")
     result["worker_peak_mib"] = max(p["peak_mib"] for p in peaks.values())
+    result["workers_seen"] = len(peaks)
     result["cpu_s"] = result["client_cpu_s"] + sum(p["cpu_s"] for p in peaks.values())
     result["peak_mib"] = result["worker_peak_mib"]
     return result
@@ -224,7 +262,75 @@ def case_gdal(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
             **error_against_exact(np.where(np.isfinite(values), values, np.nan), n)}
 
 
-CASES = {"global": case_global, "dem": case_dem, "dem-cluster": case_dem_cluster, "gdal": case_gdal, "tile": case_tile}
+def case_phases(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """Where ``dem``'s time goes: its steps run here one by one, on the default processes
+    scheduler and on threads, wall and CPU time per phase (CPU of this process and of the
+    workers, read from /proc between phases)."""
+    import dask
+    import numpy as np
+    import psutil
+
+    import engine.tiled as tiled
+    from engine.tiled import local, plan
+    from engine.tiled.partition import TableSource
+
+    parquet, _ = data(n)
+    side = side_of(n)
+    me = psutil.Process()
+
+    def cpu() -> float:
+        """This process, its workers that ended (waited for), and those still running."""
+        reaped = resource.getrusage(resource.RUSAGE_CHILDREN)
+        total = sum(me.cpu_times()[:2]) + reaped.ru_utime + reaped.ru_stime
+        for kid in me.children(recursive=True):
+            try:
+                total += sum(kid.cpu_times()[:2])
+            except psutil.Error:
+                pass  # ended between the listing and the read
+        return total
+
+    result = {}
+    for name, scheduler in (("processes", lambda: local.processes(workers)),
+                            ("threads", lambda: dask.config.set(scheduler="threads", num_workers=workers))):
+        phases = {}
+        marks = [(time.perf_counter(), cpu())]
+
+        def mark(phase: str) -> None:
+            marks.append((time.perf_counter(), cpu()))
+            phases[phase] = {"wall_s": marks[-1][0] - marks[-2][0], "cpu_s": marks[-1][1] - marks[-2][1]}
+
+        with scheduler():
+            mark("start")  # the processes' start (their imports run on beside the first pass)
+            source = TableSource([str(parquet)], scratch=str(WORK))
+            run = lambda objs: dask.compute(*objs)  # noqa: E731
+            summaries = [s for s in source.summaries(run) if s.count]
+            mark("first pass")
+            total = plan.combine(summaries)
+            norm = plan.normalization_of(total, False)
+            hull = plan.hull_of(np.column_stack(norm.to_unit(total.hull_x, total.hull_y)), total.count)
+            lo = np.array(norm.to_unit(total.xmin, total.ymin), dtype=float)
+            hi = np.array(norm.to_unit(total.xmax, total.ymax), dtype=float)
+            bins = plan.Bins.plan(lo, hi, total.count)
+            layout = plan.Layout.make((0, 0, side, side), 1.0, tile or tiled.DEFAULT_TILE)
+            mark("facts")
+            blocks = source.partition(norm, bins, tiled._block_bins(norm, bins, layout), run)
+            mark("second pass")
+            estimator, scheme, whole = tiled.resolve_choices(None, None, total.count)
+            facts = plan.GlobalFacts(total.count, norm, hull, bins.with_counts(blocks.counts), estimator, scheme,
+                                     whole, triangulator)
+            values = tiled.as_dataarray(tiled.Prepared(blocks, facts, layout, None)).data.compute()
+            mark("tiles")
+            np.save(WORK / "phases.npy", values)
+            mark("write")
+            blocks.cleanup()
+        mark("stop")
+        result[name] = phases
+    return result
+
+
+CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
+         "gdal": case_gdal, "tile": case_tile, "phases": case_phases}
+ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases")
 
 
 def run_child(name: str, n: int, triangulator: str, workers: int, tile: int) -> dict:
@@ -254,12 +360,13 @@ def table(rows: list[dict]) -> str:
              "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for row in rows:
         g = row.get("global", {})
-        for case in ("global", "dem", "dem-cluster", "gdal"):
+        for case in ("global", "dem", "dem-threads", "dem-cluster", "gdal"):
             if case not in row:
                 continue
             r = row[case]
             ratio = lambda key: ("–" if not g or case == "global" else f"{r[key] / g[key]:.2f}")  # noqa: E731
-            label = {"global": "global reconstruct + grid", "dem": f"dem, threads ({row['workers']})",
+            label = {"global": "global reconstruct + grid", "dem": f"dem, processes ({row['workers']}, the default)",
+                     "dem-threads": f"dem, threads ({row['workers']})",
                      "dem-cluster": f"dem, LocalCluster {row['workers']} × 1", "gdal": "gdal_grid -a linear"}[case]
             lines.append(f"| {row['n']:.0e} | {label} | {get(row, case, 'wall_s')} | {get(row, case, 'cpu_s')} | "
                          f"{get(row, case, 'peak_mib', '{:.0f}')} | {ratio('wall_s')} | {ratio('peak_mib')} | "
@@ -269,7 +376,7 @@ def table(rows: list[dict]) -> str:
     by_n = {row["n"]: row for row in rows}
     small, large = min(by_n, default=None), max(by_n, default=None)
     if small is not None and large != small:
-        for case in ("dem", "dem-cluster", "gdal"):
+        for case in ("dem", "dem-threads", "dem-cluster", "gdal"):
             if case in by_n[small] and case in by_n[large]:
                 a, b = by_n[small][case], by_n[large][case]
                 lines.append(f"\n{case}: {large / small:.0f} × the points cost {b['wall_s'] / a['wall_s']:.1f} × the wall "
@@ -284,7 +391,25 @@ def table(rows: list[dict]) -> str:
             t = row["tile"]
             lines.append(f"| {row['n']:.0e} | {t['nodes']} | {t['sites']} | {t['halo']} | {t['attempts']} | "
                          f"{t['tile_s']:.2f} | {t['tile_cpu_s']:.2f} | {t['extra_peak_mib']:.0f} |")
+    phased = [row for row in rows if "phases" in row]
+    if phased:
+        lines.append("\nWhere `dem`'s time goes (its steps one by one, `case_phases`; CPU of the process and its "
+                     "workers):\n")
+        lines.append("| n | scheduler | " + " | ".join(f"{p} wall / CPU s" for p in PHASES) + " | total wall / CPU s |")
+        lines.append("|---:|---|" + "---:|" * (len(PHASES) + 1))
+        for row in phased:
+            for name, phases in row["phases"].items():
+                if name == "load":
+                    continue
+                cells = [f"{phases[p]['wall_s']:.2f} / {phases[p]['cpu_s']:.2f}" for p in PHASES]
+                wall = sum(v["wall_s"] for v in phases.values())
+                spent = sum(v["cpu_s"] for v in phases.values())
+                lines.append(f"| {row['n']:.0e} | {name} | " + " | ".join(cells) + f" | {wall:.2f} / {spent:.2f} |")
     return "\n".join(lines)
+
+
+#: the phases of case_phases, in order ("start": the pool's start; "stop": its shut-down)
+PHASES = ("start", "first pass", "facts", "second pass", "tiles", "write", "stop")
 
 
 def write_results(rows: list[dict], command: str) -> None:
@@ -316,9 +441,11 @@ def main() -> None:
         for stale in WORK.glob(f"global_{n}_*.npy"):
             stale.unlink()
         row = {"n": n, "triangulator": args.triangulator, "workers": args.workers}
-        for name in ("global", "dem", "dem-cluster", "gdal", "tile"):
+        for name in ORDER:
             if name in args.skip or (name == "gdal" and shutil.which("gdal_grid") is None):
                 continue
+            if name == "phases" and n != min(args.n):
+                continue  # the profile once, at the smallest size (it runs dem twice more)
             row[name] = run_child(name, n, args.triangulator, args.workers, args.tile)
             print(n, name, json.dumps(row[name]), flush=True)
         rows.append(row)

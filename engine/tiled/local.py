@@ -31,11 +31,17 @@ def reads_by_itself(source) -> bool:
 
 
 def _ready() -> None:
-    """Each worker's start: dask's own initialiser (it reseeds the random state), and the
-    imports every tile needs, done while the main process still reads the input's facts."""
+    """Each worker's start: dask's own initialiser (it reseeds the random state), SIGINT left to
+    the main process, and the imports every tile needs, done while the main process still
+    reads the input's facts."""
+    import signal
+
     from dask.multiprocessing import initialize_worker_process
 
     initialize_worker_process()
+    # Ctrl-C is the main process's to handle (it stops the pool); a worker that took it too
+    # would print a traceback of its own for every running task
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     import engine.tiled.tile  # noqa: F401  (numpy, scipy.spatial, the estimators and schemes)
 
 

@@ -170,7 +170,10 @@ class ParquetPiece:
     def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         import pyarrow.parquet as pq
 
-        table = pq.ParquetFile(self.path).read_row_group(self.row_group, columns=list(self.columns))
+        try:
+            table = pq.ParquetFile(self.path).read_row_group(self.row_group, columns=list(self.columns))
+        except Exception as exc:  # pyarrow's errors: a plain ValueError crosses back from a worker intact
+            raise ValueError(f"{self.path}: not a readable Parquet file ({_first_line(exc)})") from None
         table = table.slice(self.start, self.stop - self.start)
         return tuple(np.asarray(table.column(c).to_numpy(), dtype=float) for c in self.columns)  # type: ignore[return-value]
 

@@ -154,9 +154,19 @@ class FileReader:
 
     def __call__(self, path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         from engine.io import load
+        from engine.io.errors import DataFileError
 
-        points = load(path, columns=self.columns, drop_nan=self.drop_nan, progress=False)
+        try:
+            points = load(path, columns=self.columns, drop_nan=self.drop_nan, progress=False)
+        except DataFileError as exc:
+            raise TaskInputError(str(exc)) from None
         return np.asarray(points.x), np.asarray(points.y), np.asarray(points.z)
+
+
+class TaskInputError(ValueError):
+    """A data file's problem met inside a task, with the reader's whole message. A plain
+    ``ValueError``: ``DataFileError``'s own arguments (path, problem) do not survive the trip
+    back from a worker process, where pickle rebuilds an exception from its message alone."""
 
 
 read_any = FileReader()

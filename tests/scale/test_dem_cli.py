@@ -177,3 +177,18 @@ def test_by_default_tiles_reading_their_own_files_run_on_worker_processes(tiles,
     values = np.load(out)
     np.testing.assert_array_equal(np.isnan(values), np.isnan(reference))
     np.testing.assert_allclose(values, reference, rtol=1e-9, equal_nan=True)
+
+
+def test_an_unreadable_file_met_in_a_worker_process_is_one_line_and_exit_2(tiles, tmp_path, capsys):
+    """The reader's error crosses back from the worker process whole (DataFileError itself does
+    not survive pickling) and is one line naming the file."""
+    import dask
+
+    folder, _ = tiles
+    whole = (folder / "t00.laz").read_bytes()
+    (folder / "t99.laz").write_bytes(whole[: len(whole) // 2])  # its header intact, its points cut short
+    with dask.config.set(scheduler=None):
+        code, err = run(capsys, "--data", folder, "--cell", CELL, "--out", tmp_path / "dem.tif", "--workers", 2)
+    assert code == 2
+    assert "t99.laz" in err and err.count("\n") == 1
+    assert not (tmp_path / "dem.tif").exists()

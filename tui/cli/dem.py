@@ -257,12 +257,23 @@ def _run(lazy, client, progress: bool):
             show(future)
             print(file=sys.stderr)
         return future.result()
+    import contextlib
+
+    bar = contextlib.nullcontext()
     if progress:
         from dask.diagnostics import ProgressBar
 
-        with ProgressBar(out=sys.stderr):
+        bar = ProgressBar(out=sys.stderr)
+    with bar:
+        if not hasattr(lazy, "to_delayed"):  # a store (Zarr): each worker writes its chunks
             return dask.compute(lazy)[0]
-    return dask.compute(lazy)[0]
+        # the tiles come back one by one and are joined here: dask's own final concatenation
+        # would run in a worker, which then holds the whole raster (twice) and sends it back
+        tiles = lazy.to_delayed()
+        values = dask.compute(*tiles.ravel())
+    import numpy as np
+
+    return np.block([list(values[r * tiles.shape[1] : (r + 1) * tiles.shape[1]]) for r in range(tiles.shape[0])])
 
 
 class _atomic_directory:
