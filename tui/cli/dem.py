@@ -259,13 +259,15 @@ def _run(lazy, client, progress: bool):
         return future.result()
     import contextlib
 
+    import dask.array as da
+
     bar = contextlib.nullcontext()
     if progress:
         from dask.diagnostics import ProgressBar
 
         bar = ProgressBar(out=sys.stderr)
     with bar:
-        if not hasattr(lazy, "to_delayed"):  # a store (Zarr): each worker writes its chunks
+        if not isinstance(lazy, da.Array):  # a store (Zarr): each worker writes its chunks
             return dask.compute(lazy)[0]
         # the tiles come back one by one and are joined here: dask's own final concatenation
         # would run in a worker, which then holds the whole raster (twice) and sends it back
