@@ -42,8 +42,10 @@ Derivatives at site ``i``, with ``d_j = p_i − p_j`` and ``φ_j = φ_ε(|d_j|)`
     \\nabla^2 s(p_i) = \\nabla^2\\pi + \\sum_j \\lambda_j
         \\left(\\varepsilon^2 I / \\varphi_j - \\varepsilon^4 d_j d_j^T / \\varphi_j^3\\right).
 
-Cost: one ``O(n³)`` symmetric factorisation and inverse per shape tried (about 25), so this
-is an estimator for up to ``MAX_SITES`` sites; ``auto`` uses it up to its measured crossover
+Cost: one ``O(n³)`` symmetric factorisation per shape tried (about 25, fewer where the flat
+shapes are ill-conditioned: 15 at 904 sites) and one inverse per shape accepted, so this is an
+estimator for up to ``MAX_SITES`` sites (0.04 s of CPU at 300 sites, 0.6 s at 904, on one BLAS
+thread); ``auto`` uses it up to its measured crossover
 with the local cubic fit (:data:`engine.derivatives.AUTO_GLOBAL_LIMIT`).
 """
 
@@ -222,7 +224,9 @@ def search_log_shape(score: Callable[[float], float]) -> None:
         No shape of the scan gives a finite score.
     """
     scan = np.linspace(np.log(SHAPE_RANGE[0]), np.log(SHAPE_RANGE[1]), SHAPE_SCAN)
-    errors = np.array([score(s) for s in scan])
+    # from the sharpest shape down: a score that knows a flatter shape is only worse conditioned
+    # (see fit_multiquadric) can then reject the rest of the scan without solving
+    errors = np.array([score(s) for s in scan[::-1]])[::-1]
     if not np.isfinite(errors).any():
         raise IllConditionedError(
             f"multiquadric: no shape parameter gives a system with reciprocal condition ≥ {MIN_RCOND:g} "
@@ -253,11 +257,23 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     tail = _tail_columns(points)
     rhs = np.concatenate([z, np.zeros(tail.shape[1])])
     tried: dict[float, tuple[float, np.ndarray] | None] = {}
+    # The system's conditioning only worsens as the shape flattens (ε → 0: the smallest
+    # eigenvalue of Φ on Pᵀ's null space falls like a power of ε, Schaback 1995), so a shape
+    # flatter than one already found ill-conditioned is rejected without a factorisation.
+    # Measured: 200 shapes over SHAPE_RANGE on table1, halton:64/100/250, uniform:50/300,
+    # clustered:60 and scipy's 904 dense sites, the accepted shapes are one interval
+    # [ε_min, 40] on every set. At 904 sites 13 of the 16 scanned shapes are below ε_min.
+    rejected = [-np.inf]  # the sharpest log shape found ill-conditioned
 
     def loo(log_shape: float) -> float:
         """Rippa's leave-one-out RMS error for ε = exp(log_shape); inf if untrustworthy."""
         if log_shape not in tried:
-            tried[log_shape] = _solve(squared, tail, rhs, float(np.exp(log_shape)))
+            if log_shape <= rejected[0]:
+                tried[log_shape] = None
+            else:
+                tried[log_shape] = _solve(squared, tail, rhs, float(np.exp(log_shape)))
+                if tried[log_shape] is None:
+                    rejected[0] = max(rejected[0], log_shape)
         result = tried[log_shape]
         return np.inf if result is None else result[0]
 
@@ -297,8 +313,13 @@ def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: fl
     via a symmetric indefinite (Bunch–Kaufman) factorisation and inverse; ``None`` when its
     reciprocal condition is below ``MIN_RCOND``."""
     n, m = len(squared), tail.shape[1]
-    system = np.zeros((n + m, n + m))
-    system[:n, :n] = np.sqrt(1.0 + shape * shape * squared)
+    # Built in Fortran order (the system is symmetric, so it is its own transpose) and in place,
+    # so LAPACK factors it where it lies instead of copying 7 MB at 904 sites
+    system = np.zeros((n + m, n + m), order="F")
+    block = system[:n, :n]
+    np.multiply(squared, shape * shape, out=block)
+    block += 1.0
+    np.sqrt(block, out=block)
     system[:n, n:] = tail
     system[n:, :n] = tail.T
     norm = np.abs(system).sum(axis=0).max()
@@ -309,12 +330,17 @@ def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: fl
     rcond, info = lapack.dsycon(factor, pivots, norm, lower=1)
     if info != 0 or not rcond >= MIN_RCOND:
         return None
-    # one triangular solve for M⁻¹ (its diagonal) and c = M⁻¹ (z, 0) (solved, not multiplied:
-    # backward stable)
-    solved, info = lapack.dsytrs(factor, pivots, np.column_stack([np.eye(n + m), rhs]), lower=1)
+    # c = M⁻¹ (z, 0) by a solve with the factor (backward stable, not a product with the
+    # inverse); the diagonal of M⁻¹ from the same factor by dsytri. Solving M X = I for it
+    # instead (dsytrs with n + m right-hand sides, a rank-1 update per column, memory bound)
+    # took 1.1 s of each shape's 1.2 s at 904 sites; dsytri takes 34 ms, and the two diagonals
+    # agree to rounding (relative 4e-9 at reciprocal condition 1e-10)
+    solution, info = lapack.dsytrs(factor, pivots, rhs, lower=1)
     if info != 0:
         return None
-    inverse, solution = solved[:, :-1], solved[:, -1]
+    inverse, info = lapack.dsytri(factor, pivots, lower=1, overwrite_a=1)
+    if info != 0:
+        return None
     diagonal = np.diag(inverse)[:n]
     if np.any(diagonal == 0) or not np.all(np.isfinite(solution)):
         return None

@@ -1,13 +1,25 @@
 """Hypothesis profiles: ``default`` for the suite; ``fuzz`` for long runs (the counts in
 benchmarks/RESULTS.md): ``pytest --hypothesis-profile=fuzz tests/engine tests/io``. And the
-fixtures several test folders share."""
+fixtures several test folders share; one BLAS thread per test process."""
 
+import os
 import textwrap
 
 import pytest
 from hypothesis import settings
 
 settings.register_profile("fuzz", max_examples=2000)
+
+# One BLAS thread per test process. Under pytest-xdist every core already runs a worker, and
+# with BLAS's default (a thread per core in every process) the threads spin waiting for each
+# other; on a loaded machine a single process suffers the same. Measured on the 2 cores here
+# (load 3): test_dense[multiquadric-plain] (904 sites) took 223 s on the wall and 100 s of CPU
+# with two BLAS threads, 7.6 s and 7.6 s with one; the suite's matrices are too small to gain
+# from a second thread (a 910² factorisation takes 15 ms either way). Set when this file is
+# loaded: before the xdist workers start (they inherit it) and before scipy loads its BLAS in
+# a plain run (numpy's is loaded by then and keeps its threads). A value the developer set is kept.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
 
 @pytest.fixture

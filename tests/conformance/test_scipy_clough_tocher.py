@@ -13,15 +13,14 @@ Correspondence (scipy → here):
 - ``assert_almost_equal`` → ``np.testing.assert_almost_equal`` (decimal 7).
 
 Cases that cannot apply as scipy states them: ``test_dense`` with ``lsq`` fails scipy's
-tolerance (a strict xfail: the paper's unweighted fit, measured below) and with ``multiquadric`` takes minutes at 904
-sites (run with ``BEZSURF_SLOW_TESTS=1``). Every other case of the class is restated. ``test_tri_input_rescale`` of
+tolerance (a strict xfail: the paper's unweighted fit, measured below). Every other case of
+the class is restated. ``test_tri_input_rescale`` of
 the class (a Delaunay object with ``rescale=True`` must raise) is restated too, since the
 message it checks is part of the contract scipy users rely on.
 """
 
 from __future__ import annotations
 
-import os
 import pickle
 
 import numpy as np
@@ -92,17 +91,7 @@ def test_quadratic_smoketest(estimator, scheme, rescale):
 #: keeps the limit visible.
 LSQ_DENSE = pytest.mark.xfail(strict=True, reason="lsq (the paper's unweighted fit): 1.3-1.5 x scipy's "
                               "5e-3 + 1e-2|f| on cos*sin at 3 of 50 points beside the hull edge")
-#: the global multiquadric solves ~25 dense (n+6)² systems: at scipy's 904 sites that is
-#: 150-450 s on this machine (it passed when run so); `auto` switches to `cubic` above 300
-#: sites, so the default is covered in the fast suite
-SLOW_MULTIQUADRIC = pytest.mark.skipif(
-    not os.environ.get("BEZSURF_SLOW_TESTS"),
-    reason="multiquadric on 904 sites takes minutes; set BEZSURF_SLOW_TESTS=1 to run it",
-)
-DENSE_ESTIMATORS = [
-    pytest.param(name, marks={"lsq": [LSQ_DENSE], "multiquadric": [SLOW_MULTIQUADRIC]}.get(name, []))
-    for name in ESTIMATORS
-]
+DENSE_ESTIMATORS = [pytest.param(name, marks={"lsq": [LSQ_DENSE]}.get(name, [])) for name in ESTIMATORS]
 
 
 # scipy: TestCloughTocher2DInterpolator.test_dense
@@ -116,7 +105,8 @@ def test_dense(estimator_name, rescale):
     for j, func in enumerate(funcs):
         values = func(grid[:, 0], grid[:, 1])
         # One estimate per (function, estimator); every scheme is built from the same gradients
-        # (what the estimator gives), so the costly multiquadric runs once, not three times.
+        # (what the estimator gives), so the global multiquadric (0.6 s of CPU at these 904
+        # sites) runs once, not three times.
         first = engine.reconstruct(grid, values, rescale=rescale, estimator=estimator_name, scheme=SCHEMES[0])
         gradients = (first.gradients[:, 0], first.gradients[:, 1])
         for scheme_name in SCHEMES:
