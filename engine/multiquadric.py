@@ -268,12 +268,12 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     def loo(log_shape: float) -> float:
         """Rippa's leave-one-out RMS error for ε = exp(log_shape); inf if untrustworthy."""
         if log_shape not in tried:
-            if log_shape <= rejected[0]:
+            factored = None if log_shape <= rejected[0] else _factor(squared, tail, float(np.exp(log_shape)))
+            if factored is None:  # ill-conditioned (not: no site can be left out, below)
+                rejected[0] = max(rejected[0], log_shape)
                 tried[log_shape] = None
             else:
-                tried[log_shape] = _solve(squared, tail, rhs, float(np.exp(log_shape)))
-                if tried[log_shape] is None:
-                    rejected[0] = max(rejected[0], log_shape)
+                tried[log_shape] = _rms(_loo_from_factor(*factored, rhs, n))
         result = tried[log_shape]
         return np.inf if result is None else result[0]
 
@@ -301,7 +301,11 @@ def _tail_columns(points: np.ndarray) -> np.ndarray:
 
 def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
     """``(loo_rms, c)`` for one shape; ``None`` when it is not well conditioned."""
-    solved = loo_errors(squared, tail, rhs, shape)
+    return _rms(loo_errors(squared, tail, rhs, shape))
+
+
+def _rms(solved):
+    """``(loo_rms, c)`` from ``(errors, c)``; ``None`` stays ``None``."""
     if solved is None:
         return None
     errors, solution = solved
@@ -311,6 +315,13 @@ def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float)
 def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
     """Rippa's leave-one-out errors ``eₖ = cₖ / (M⁻¹)ₖₖ`` and the coefficients ``c`` for one shape,
     via a symmetric indefinite (Bunch–Kaufman) factorisation and inverse; ``None`` when its
+    reciprocal condition is below ``MIN_RCOND`` (or no site can be left out)."""
+    factored = _factor(squared, tail, shape)
+    return None if factored is None else _loo_from_factor(*factored, rhs, len(squared))
+
+
+def _factor(squared: np.ndarray, tail: np.ndarray, shape: float):
+    """The Bunch–Kaufman factor and pivots of the bordered system for one shape; ``None`` when its
     reciprocal condition is below ``MIN_RCOND``."""
     n, m = len(squared), tail.shape[1]
     # Built in Fortran order (the system is symmetric, so it is its own transpose) and in place,
@@ -330,6 +341,12 @@ def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: fl
     rcond, info = lapack.dsycon(factor, pivots, norm, lower=1)
     if info != 0 or not rcond >= MIN_RCOND:
         return None
+    return factor, pivots
+
+
+def _loo_from_factor(factor: np.ndarray, pivots: np.ndarray, rhs: np.ndarray, n: int):
+    """:func:`loo_errors` from the factor: ``None`` when a diagonal entry of ``M⁻¹`` is 0 (no site
+    can be left out, e.g. three sites and a plane tail) or the solution is not finite."""
     # c = M⁻¹ (z, 0) by a solve with the factor (backward stable, not a product with the
     # inverse); the diagonal of M⁻¹ from the same factor by dsytri. Solving M X = I for it
     # instead (dsytrs with n + m right-hand sides, a rank-1 update per column, memory bound)

@@ -48,6 +48,26 @@ def test_chosen_shape_minimises_the_leave_one_out_error_over_the_scan():
             assert fit.loo_rms <= result[0] * (1 + 1e-9)
 
 
+@pytest.mark.parametrize("n", [36, 250])
+def test_shapes_skipped_as_flatter_than_an_ill_conditioned_one_are_ill_conditioned(monkeypatch, n):
+    """The search factors no shape flatter than one found ill-conditioned; each shape it so
+    skipped is indeed ill-conditioned, so the skip cannot change the choice."""
+    p = unit_sites(n, seed=1)
+    z = np.cos(2 * np.pi * p[:, 0]) * np.sin(2 * np.pi * p[:, 1])
+    factored = []
+    real_factor = multiquadric._factor
+    monkeypatch.setattr(multiquadric, "_factor", lambda sq, tail, shape: factored.append(shape) or real_factor(sq, tail, shape))
+    asked = []
+    real_search = multiquadric.search_log_shape
+    monkeypatch.setattr(multiquadric, "search_log_shape", lambda score: real_search(lambda s: asked.append(s) or score(s)))
+    fit_multiquadric(p, z)
+    skipped = sorted(set(np.exp(asked)) - set(factored))
+    assert skipped, "no shape was skipped: the case does not test the skip"
+    squared = ((p[:, None, :] - p[None, :, :]) ** 2).sum(axis=2)
+    for shape in skipped:
+        assert real_factor(squared, multiquadric._tail_columns(p), shape) is None, shape
+
+
 def fixed_shape_fit(p, z, shape):
     squared = ((p[:, None, :] - p[None, :, :]) ** 2).sum(axis=2)
     _, solution = multiquadric._solve(squared, multiquadric._tail_columns(p), np.concatenate([z, np.zeros(6)]), shape)
