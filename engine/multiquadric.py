@@ -257,22 +257,28 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     tail = _tail_columns(points)
     rhs = np.concatenate([z, np.zeros(tail.shape[1])])
     tried: dict[float, tuple[float, np.ndarray] | None] = {}
-    # The system's conditioning only worsens as the shape flattens (ε → 0: the smallest
-    # eigenvalue of Φ on Pᵀ's null space falls like a power of ε, Schaback 1995), so a shape
-    # flatter than one already found ill-conditioned is rejected without a factorisation.
-    # Measured: 200 shapes over SHAPE_RANGE on table1, halton:64/100/250, uniform:50/300,
-    # clustered:60 and scipy's 904 dense sites, the accepted shapes are one interval
-    # [ε_min, 40] on every set. At 904 sites 13 of the 16 scanned shapes are below ε_min.
-    rejected = [-np.inf]  # the sharpest log shape found ill-conditioned
+    # The well-conditioned shapes are one interval: flattening the shape (ε → 0) only worsens
+    # the conditioning (the smallest eigenvalue of Φ on Pᵀ's null space falls like a power of
+    # ε, Schaback 1995), and where the tail is nearly degenerate (sites nearly on a line) a
+    # sharp shape's large Φ swamps it, so conditioning rises, then falls, as ε decreases. A
+    # shape flatter than an ill-conditioned one that is itself flatter than a well-conditioned
+    # one is therefore ill-conditioned, and is rejected without a factorisation. Measured:
+    # 120-200 shapes over SHAPE_RANGE on table1, halton:64/100/250, uniform:50/300,
+    # clustered:60, scipy's 904 dense sites and 192 degenerate sets (tests/engine/
+    # test_degenerate.py's kinds, 4-30 sites): the accepted shapes are one interval on every
+    # set. At 904 sites 13 of the 16 scanned shapes lie below it.
+    sharpest_accepted, ruled_out = [-np.inf], [-np.inf]  # log shapes
 
     def loo(log_shape: float) -> float:
         """Rippa's leave-one-out RMS error for ε = exp(log_shape); inf if untrustworthy."""
         if log_shape not in tried:
-            factored = None if log_shape <= rejected[0] else _factor(squared, tail, float(np.exp(log_shape)))
+            factored = None if log_shape <= ruled_out[0] else _factor(squared, tail, float(np.exp(log_shape)))
             if factored is None:  # ill-conditioned (not: no site can be left out, below)
-                rejected[0] = max(rejected[0], log_shape)
+                if log_shape < sharpest_accepted[0]:
+                    ruled_out[0] = max(ruled_out[0], log_shape)
                 tried[log_shape] = None
             else:
+                sharpest_accepted[0] = max(sharpest_accepted[0], log_shape)
                 tried[log_shape] = _rms(_loo_from_factor(*factored, rhs, n))
         result = tried[log_shape]
         return np.inf if result is None else result[0]
