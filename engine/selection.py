@@ -37,6 +37,44 @@ is *no better than the multiquadric alone* (which is what ``auto`` uses at these
 left-out sites cannot tell apart candidates whose grid errors differ by less than ~30 %, and
 where they differ more (clustered sites) the errors at the sites miss the errors in the gaps.
 So this is the registered estimator ``cv-select``, not the default.
+
+The default ``auto`` (:func:`estimate_auto`, :func:`auto_fitted`): the multiquadric, calmed where the data do not resolve the function
+    Up to :data:`engine.derivatives.AUTO_GLOBAL_LIMIT` sites ``auto`` is the global
+    multiquadric handing its interpolant :math:`s` to the scheme (the 4-split full element).
+    Its shape search already gives, for free, Rippa's leave-one-out errors :math:`e_k` of
+    :math:`s` at every site (:mod:`engine.multiquadric`). Their RMS against the data's spread,
+
+    .. math::
+
+        \rho = \mathrm{RMS}(e) / \mathrm{std}(z),
+
+    says how well the sites resolve the function: :math:`\rho < 1` when the interpolant
+    through the other sites predicts a left-out value better than the data's mean does (on the
+    coarse families 0.000–0.86 for every function the multiquadric handles well), :math:`\rho
+    \ge 1` when it predicts it *worse* (under-resolved oscillation, fewer than three sites per
+    half-period: 1.39 and 1.86 on table1 for ``rb-oscillating`` and ``waves``, where the
+    multiquadric continues the oscillation at full amplitude between the sites). There the
+    surface is the convex blend
+
+    .. math::
+
+        S = w\,s + (1 - w)\,S_E, \qquad w = \min(1, 1/\rho^2)
+          = \min\bigl(1, \mathrm{var}(z) / \overline{e^2}\bigr),
+
+    with :math:`S_E` the ``bezier-c1`` surface of the pure minimum-energy gradients (the calmest
+    surface through the data, matplotlib's min_E idea on these patches, :mod:`engine.energy`):
+    the multiquadric is trusted in proportion to how much better than the mean it predicts,
+    with no constant tuned on the benchmark. The site gradients are blended the same way, and
+    the scheme's fitted function is :math:`w s + (1 - w) S_E` (:class:`CalmedFunction`), so its
+    edge-midpoint data follow the blend. For :math:`\rho \le 1` (every other case measured)
+    ``auto`` is exactly the multiquadric, bit for bit.
+
+    Cost: nothing more for :math:`\rho \le 1` (the errors come with the shape search); for
+    :math:`\rho > 1` one energy assembly and sparse solve (about the multiquadric's own cost at
+    36–100 sites). Above the limit ``auto`` is the cubic fit, unchanged.
+
+    Not fixed by it (benchmarks/RESULTS.md): the gaps of clustered sites, where the
+    leave-one-out errors (at sites inside the clusters) see nothing of the error in the gaps.
 """
 
 from __future__ import annotations
@@ -46,10 +84,14 @@ from typing import Callable
 import numpy as np
 from scipy.spatial import ConvexHull, cKDTree
 
-from engine import bezier
-from engine.derivatives import CUBIC_NEIGHBOURS, estimate_weighted
+import threading
+from collections import OrderedDict
+
+from engine import bezier, derivatives, multiquadric
+from engine.derivatives import AUTO_GLOBAL_LIMIT, CUBIC_NEIGHBOURS, estimate_weighted
 from engine.energy import BLEND, energy_system, minimise, remove_plane
-from engine.multiquadric import IllConditionedError, estimate_multiquadric
+from engine.locate import Locator
+from engine.multiquadric import IllConditionedError, MultiquadricFit, estimate_multiquadric
 from engine.triangulation import Triangulation, triangulate
 
 #: sites left out one at a time (fewer if there are fewer interior sites)
@@ -195,3 +237,125 @@ def estimate_selected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.n
     if estimate is None:  # only the multiquadric-based ones can fail, and then they scored inf
         estimate = _cubic(_Fold(triangulation, z))
     return estimate
+
+
+# --------------------------------------------------------------------------- the default: auto
+
+
+def resolution(fit: MultiquadricFit, z: np.ndarray) -> float:
+    r""":math:`\rho`: the multiquadric's leave-one-out RMS error over the data's standard deviation
+    (module docstring); 0 for constant data."""
+    spread = float(np.std(z))
+    return fit.loo_rms / spread if spread > 0 else 0.0
+
+
+def multiquadric_weight(rho: float) -> float:
+    r""":math:`w = \min(1, 1/\rho^2)`, the multiquadric's share of the ``auto`` surface."""
+    return 1.0 if rho <= 1.0 else 1.0 / (rho * rho)
+
+
+class CalmedFunction:
+    r""":math:`w\,s + (1 - w)\,S_E` (module docstring) as a fitted function
+    (:class:`engine.types.FittedFunction`, unit coordinates): ``s`` the multiquadric fit,
+    ``S_E`` the ``bezier-c1`` surface ``net`` of the minimum-energy gradients on
+    ``triangulation``. Points outside the hull (none of the edge midpoints the schemes ask for)
+    take the multiquadric alone."""
+
+    def __init__(self, fit: MultiquadricFit, triangulation: Triangulation, net, weight: float):
+        self.fit = fit
+        self.triangulation = triangulation
+        self.net = net
+        self.weight = weight
+        self._locator = Locator(triangulation)
+
+    def _energy_surface(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        simplex, bary = self._locator.locate(points[:, 0], points[:, 1])
+        inside = simplex >= 0
+        values, gradients = np.zeros(len(points)), np.zeros((len(points), 2))
+        if inside.any():
+            values[inside], gradients[inside] = bezier.evaluate_bezier_c1(
+                self.net, self.triangulation, simplex[inside], bary[inside])
+        return values, gradients, inside
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        s = self.fit(points)
+        energy, _, inside = self._energy_surface(points)
+        return np.where(inside, self.weight * s + (1 - self.weight) * energy, s)
+
+    def gradient(self, points: np.ndarray) -> np.ndarray:
+        s = self.fit.gradient(points)
+        _, energy, inside = self._energy_surface(points)
+        return np.where(inside[:, None], self.weight * s + (1 - self.weight) * energy, s)
+
+
+#: what estimate_auto made, taken (once) by auto_fitted for the same sites and values (the
+#: engine calls the two in turn; multiquadric.py hands its fit over the same way)
+_MADE: "OrderedDict[bytes, MultiquadricFit | CalmedFunction | None]" = OrderedDict()
+_MADE_LOCK = threading.Lock()
+_MADE_MAX = 4
+
+
+def _key(triangulation, z: np.ndarray) -> bytes:
+    points = np.ascontiguousarray(triangulation.unit_points, dtype=float)
+    return b"%d|" % len(points) + points.tobytes() + np.ascontiguousarray(z, dtype=float).tobytes()
+
+
+def _made(triangulation, z: np.ndarray, fitted) -> None:
+    with _MADE_LOCK:
+        _MADE[_key(triangulation, z)] = fitted
+        while len(_MADE) > _MADE_MAX:
+            _MADE.popitem(last=False)
+
+
+def estimate_auto(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The default estimator (module docstring): up to
+    :data:`engine.derivatives.AUTO_GLOBAL_LIMIT` sites the multiquadric's gradients and Hessians,
+    blended with the minimum-energy gradients when :func:`resolution` exceeds 1 (then no
+    Hessians); above, :func:`engine.derivatives.estimate_auto` (the cubic fit), unchanged.
+
+    Parameters
+    ----------
+    triangulation : the sites' :class:`~engine.triangulation.Triangulation` (unit coordinates);
+        a bare :class:`~engine.triangulation.Sites` (the engine passes one only from 5000 sites
+        on) gets the multiquadric unblended.
+    z : (n,) values at the sites.
+
+    Returns
+    -------
+    gradients (n, 2) and Hessians (n, 3) or ``None``, unit coordinates.
+    """
+    z = np.asarray(z, dtype=float)
+    if triangulation.npoints > AUTO_GLOBAL_LIMIT:
+        return derivatives.estimate_auto(triangulation, z)  # the cubic fit
+    try:
+        g_mq, h_mq = estimate_multiquadric(triangulation, z)
+    except IllConditionedError:  # nearly coincident sites: the cubic fit, no fitted function
+        _made(triangulation, z, None)
+        return estimate_weighted(triangulation, z, k=CUBIC_NEIGHBOURS, degree=3)
+    fit = multiquadric.fitted_function(triangulation, z)  # the fit just made (taken, not refitted)
+    w = multiquadric_weight(resolution(fit, z))
+    if w == 1.0 or not isinstance(triangulation, Triangulation):
+        _made(triangulation, z, fit)
+        return g_mq, h_mq
+    residual, slope = remove_plane(triangulation.unit_points, z)
+    g_energy = minimise(energy_system(triangulation, residual, "bezier-c1"), 0.0, np.zeros_like(g_mq)) + slope
+    net = bezier.build_bezier_c1(triangulation, z, g_energy)
+    _made(triangulation, z, CalmedFunction(fit, triangulation, net, w))
+    return w * g_mq + (1 - w) * g_energy, None
+
+
+def auto_fitted(triangulation: Triangulation, z: np.ndarray) -> "MultiquadricFit | CalmedFunction | None":
+    """``auto``'s fitted function: the one :func:`estimate_auto` made for these sites and values
+    (the multiquadric, or the calmed blend), ``None`` above the size limit or without a
+    well-conditioned multiquadric."""
+    if triangulation.npoints > AUTO_GLOBAL_LIMIT:
+        return None
+    with _MADE_LOCK:
+        key = _key(triangulation, z)
+        made = _MADE.pop(key) if key in _MADE else False
+    if made is False:  # not estimated just before: estimate now
+        estimate_auto(triangulation, z)
+        with _MADE_LOCK:
+            made = _MADE.pop(_key(triangulation, z), None)
+    return made

@@ -14,7 +14,6 @@ from engine.derivatives import (
     LSQ_MIN_SITES,
     RENKA_NEIGHBOURS,
     SPLINE_NEIGHBOURS,
-    estimate_auto,
     estimate_lsq,
     estimate_polyharmonic,
     estimate_weighted,
@@ -23,7 +22,7 @@ from engine.hooks import hookimpl
 from engine.multiquadric import MAX_SITES as MQ_MAX_SITES, SHAPE_RANGE, estimate_multiquadric, fitted_function as mq_fitted
 from engine.types import DerivativeEstimator
 from engine.energy import BLEND as ENERGY_BLEND, estimate_min_energy
-from engine.selection import CANDIDATES, CV_LIMIT, CV_SITES, estimate_selected
+from engine.selection import CANDIDATES, CV_LIMIT, CV_SITES, auto_fitted, estimate_auto, estimate_selected
 from engine.projection import BLEND as PROJ_BLEND, BOUNDARY_WEIGHT, LOO_SCALE, estimate_projected
 
 
@@ -96,10 +95,12 @@ ESTIMATORS = (
         label="Auto (multiquadric, cubic when large)",
         description=f"The default: multiquadric up to {AUTO_GLOBAL_LIMIT} sites (sparse data, where it is "
         "the most accurate; the schemes then split each triangle at its edge midpoints and follow the "
-        "interpolant there), cubic above (nearly as accurate there, and far cheaper).",
-        parameters={"multiquadric_up_to": AUTO_GLOBAL_LIMIT},
-        needs_triangulation=False,
-        fitted=partial(mq_fitted, max_sites=AUTO_GLOBAL_LIMIT),  # up to the limit: the 4-split full element
+        "interpolant there), blended with the minimum-energy surface by min(1, var z / its mean squared "
+        "leave-one-out error) where it predicts left-out sites worse than the mean; cubic above "
+        "(nearly as accurate there, and far cheaper).",
+        parameters={"multiquadric_up_to": AUTO_GLOBAL_LIMIT, "calmed_above_loo_rms": "std z"},
+        needs_triangulation=False,  # a bare set of sites reaches it only from 5000 sites on: the cubic fit
+        fitted=auto_fitted,  # up to the limit: the 4-split full element on the (calmed) multiquadric
     ),
 )
 

@@ -63,3 +63,34 @@ def test_beats_both_references_in_max_and_rms(estimator, data, f, bound):
     (ct_max, ct_rms), (me_max, me_rms) = reference_errors(x, y, f)
     assert ours.max_error < bound * min(ct_max, me_max)
     assert ours.rms_error < bound * min(ct_rms, me_rms)
+
+
+def candidate_errors(x, y, f):
+    """Grid errors (max, RMS) of auto's candidates as benchmarks/bench_accuracy.py measures them:
+    the multiquadric as registered (its split full element), min-energy, the pure energy and the
+    cubic fit on the reduced bezier-c1 element."""
+    from engine import bezier, selection
+    from engine.surface import Surface
+
+    z = f(x, y)
+    mq = engine.reconstruct(x, y, z, estimator="multiquadric")
+    out = {"multiquadric": engine.errors(mq, f, grid=33)}
+    tri = mq.triangulation
+    for name in ("min-energy", "energy", "cubic"):
+        g = selection._ESTIMATES[name](selection._Fold(tri, mq.z))[0]
+        surf = Surface(tri, mq.z, g, None, name, engine.schemes()["bezier-c1"], bezier.build_bezier_c1(tri, mq.z, g), 0.0)
+        out[name] = engine.errors(surf, f, grid=33)
+    return out
+
+
+@pytest.mark.parametrize("f", [renka_brown_f7, lambda x, y: np.cos(4 * np.pi * x) * np.cos(4 * np.pi * y)],
+                         ids=["rb-oscillating", "waves"])
+def test_auto_is_within_a_quarter_of_its_best_candidate_where_the_data_do_not_resolve_the_function(f):
+    """RESULTS.md (coarse families): on table1 the multiquadric alone was 1.33 x / 1.42 x the best
+    candidate (rb-oscillating, max / RMS) and 1.35 x (waves, max); the calmed auto measures
+    1.15 / 1.16 and 1.08 / 0.99."""
+    x, y = engine.datasets.table1()
+    ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f, grid=33)
+    candidates = candidate_errors(x, y, f).values()
+    assert ours.max_error < 1.25 * min(e.max_error for e in candidates)
+    assert ours.rms_error < 1.25 * min(e.rms_error for e in candidates)

@@ -76,3 +76,61 @@ def test_interpolates_and_is_c1():
     surf = engine.reconstruct(x, y, z, estimator="cv-select")
     np.testing.assert_allclose(surf(x, y), z, atol=1e-12)
     assert surf.continuity == 1 and surf.scheme == "bezier-c1"
+
+
+# --------------------------------------------------------------------------- auto: the calmed multiquadric
+
+
+def rb_oscillating(x, y):
+    """Renka & Brown (1999) F7: two periods of an oscillation over the square."""
+    return 2 * np.cos(10 * x) * np.sin(10 * y) + np.sin(10 * x * y)
+
+
+def waves(x, y):
+    return np.cos(4 * np.pi * x) * np.cos(4 * np.pi * y)
+
+
+def test_auto_is_the_multiquadric_bit_for_bit_where_it_resolves_the_data():
+    """rho <= 1 (the multiquadric predicts left-out sites better than the mean): nothing changes."""
+    x, y = engine.datasets.table1()
+    z = engine.functions()["franke"](x, y)
+    fit = engine.multiquadric.fit_multiquadric(triangulate(x, y).unit_points, z)
+    assert selection.resolution(fit, z) < 1
+    auto, mq = (engine.reconstruct(x, y, z, estimator=name) for name in ("auto", "multiquadric"))
+    np.testing.assert_array_equal(auto.gradients, mq.gradients)
+    np.testing.assert_array_equal(auto.hessians, mq.hessians)
+    qx, qy = engine.datasets.halton(300, seed=4)
+    np.testing.assert_array_equal(auto(qx, qy), mq(qx, qy))
+
+
+@pytest.mark.parametrize("f", [rb_oscillating, waves], ids=["rb-oscillating", "waves"])
+def test_auto_blends_in_the_energy_surface_by_the_multiquadrics_loo_error(f):
+    """rho > 1 on table1 (under-resolved oscillation): the site gradients are
+    w g_mq + (1 - w) g_energy with w = 1 / rho², and the fitted function the schemes split
+    with is the same blend of the two surfaces."""
+    x, y = engine.datasets.table1()
+    z = f(x, y)
+    tri = triangulate(x, y)
+    fit = engine.multiquadric.fit_multiquadric(tri.unit_points, z)
+    rho = selection.resolution(fit, z)
+    assert rho > 1
+    w = selection.multiquadric_weight(rho)
+    assert w == pytest.approx(1 / rho**2)
+    g, h = selection.estimate_auto(tri, z)
+    fitted = selection.auto_fitted(tri, z)
+    assert h is None and isinstance(fitted, selection.CalmedFunction) and fitted.weight == w
+    g_mq = fit.derivatives()[0]
+    g_energy = selection._pure_energy(selection._Fold(tri, z))[0]
+    np.testing.assert_allclose(g, w * g_mq + (1 - w) * g_energy, rtol=1e-9, atol=1e-9 * np.abs(g).max())
+    at = tri.unit_points[tri.triangles].mean(axis=1)  # centroids
+    net = engine.bezier.build_bezier_c1(tri, z, g_energy)
+    simplex = np.arange(tri.ntriangles)
+    values, slopes = engine.bezier.evaluate_bezier_c1(net, tri, simplex, np.full((len(simplex), 3), 1 / 3))
+    np.testing.assert_allclose(fitted(at), w * fit(at) + (1 - w) * values, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fitted.gradient(at), w * fit.gradient(at) + (1 - w) * slopes, rtol=1e-12, atol=1e-12)
+    surf = engine.reconstruct(x, y, z)  # the default, through the engine: interpolates, split full element
+    np.testing.assert_allclose(surf(x, y), z, atol=1e-12)
+    assert type(surf._net).__name__ == "RefinedNet"
+    # at the sites the blend passes through the data and has the blended gradients
+    np.testing.assert_allclose(fitted(tri.unit_points), z, atol=1e-10)
+    np.testing.assert_allclose(fitted.gradient(tri.unit_points), g, atol=1e-8 * np.abs(g).max())
