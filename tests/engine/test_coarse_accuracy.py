@@ -88,7 +88,7 @@ def candidate_errors(x, y, f):
 def test_auto_is_within_a_quarter_of_its_best_candidate_where_the_data_do_not_resolve_the_function(f):
     """RESULTS.md (coarse families): on table1 the multiquadric alone was 1.33 x / 1.42 x the best
     candidate (rb-oscillating, max / RMS) and 1.35 x (waves, max); the calmed auto measures
-    1.15 / 1.16 and 1.08 / 0.99."""
+    1.15 / 1.15 and 1.09 / 0.99."""
     x, y = engine.datasets.table1()
     ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f, grid=33)
     candidates = candidate_errors(x, y, f).values()
