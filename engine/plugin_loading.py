@@ -228,9 +228,8 @@ class Plugins:
         if status == "timeout":
             self.pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
             self._fail(info, f"loading entry point {ep.value} {result}")
-        elif isinstance(result, (pluggy.PluginValidationError, ValueError)) and self._drop(ep.name):
-            self._fail(info, f"cannot be registered: {result}")
-        elif status == "error":
+        elif status == "error":  # raised on import, or pluggy refused it (a hook with a wrong signature)
+            self._drop(ep.name)  # pluggy < 1.7 keeps the hooks registered before a refused one
             self._fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
         else:
             self._lint(info)
@@ -268,7 +267,7 @@ class Plugins:
         except TypeError:
             return self._fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
         except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
-            self._drop(info.name)
+            self._drop(info.name)  # pluggy < 1.7 keeps the hooks registered before a refused one
             return self._fail(info, f"cannot be registered: {exc}")
         self._lint(info)
 
@@ -313,12 +312,10 @@ class Plugins:
         self.pm.set_blocked(info.name)
         info.status = "disabled"
 
-    def _drop(self, name: str) -> bool:
-        """Unregister ``name`` from pluggy if it is there (pluggy keeps the hooks before a bad one)."""
-        registered = self.pm.get_plugin(name) is not None
-        if registered:
+    def _drop(self, name: str) -> None:
+        """Unregister ``name`` from pluggy if it is there."""
+        if self.pm.get_plugin(name) is not None:
             self.pm.unregister(name=name)
-        return registered
 
     def _fail(self, info: PluginInfo, message: str) -> None:
         info.status = "failed"

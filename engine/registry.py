@@ -211,7 +211,7 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     broken installed plugin should not break commands that do not use it. The other problems
     go to ``on_problem`` (the CLI prints ``bezsurf: warning: ...``), or become :class:`PluginWarning`.
     """
-    watch_user_interrupts()
+    watch_user_interrupts()  # here, on the main thread: plugins may first load on a worker thread
     files, disabled = from_environment()
     files += [PluginFile(os.fspath(p)) for p in paths]
     registry = Registry(files=files, disabled=disabled, on_problem=(held := []).append if paths else on_problem)

@@ -31,7 +31,7 @@ def forget_modules():
         yield
     finally:
         for name in set(sys.modules) - before:  # forget the example's and the fakes' modules
-            if name.startswith(("bezsurf_peaks", "broken_ep")):
+            if name.startswith(("bezsurf_peaks", "broken_ep")):  # broken_ep, broken_ep_signature
                 del sys.modules[name]
 
 
@@ -161,6 +161,25 @@ def test_broken_entry_point_is_a_problem_and_blocking_it_skips_the_import(tmp_pa
     registry = configure([])
     assert registry.plugins["broken"].status == "disabled"
     assert not marker.exists()
+
+
+def test_an_entry_point_with_a_wrong_hook_signature_is_refused_and_none_of_its_hooks_is_used(tmp_path, monkeypatch):
+    (tmp_path / "code").mkdir()
+    (tmp_path / "code" / "broken_ep_signature.py").write_text(
+        "import engine\n\n"
+        "@engine.hookimpl\ndef bezsurf_derivative_estimators(register):\n"
+        "    register(engine.DerivativeEstimator(name='flat', estimate=lambda t, z: None))\n\n"
+        "@engine.hookimpl\ndef bezsurf_test_functions(reg):\n    pass\n")
+    install_distribution(tmp_path / "site", "bezsurf-wrong", "1.0", {"wrong": "broken_ep_signature"})
+    monkeypatch.syspath_prepend(str(tmp_path / "code"))
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    registry = quiet_build()
+    info = registry.plugins["wrong"]
+    assert info.status == "failed" and info.hooks == []
+    [problem] = info.errors
+    assert problem.startswith("failed to load entry point broken_ep_signature: PluginValidationError: ")
+    assert "'reg'" in problem  # pluggy's sentence names the parameter the hookspec does not have
+    assert "flat" not in registry.estimators
 
 
 def test_an_entry_point_name_taken_by_another_distribution_is_not_loaded(tmp_path, monkeypatch, installed_example):
