@@ -159,3 +159,48 @@ def test_2d_axis_names_sit_beside_their_axes(table1_build, which, size):
     xlabels, ylabels = tick_rows("\n".join(lines))
     assert len(set(xlabels)) == len(xlabels) >= 2 and len(set(ylabels)) == len(ylabels) >= 2
     assert all(len(line) == size[0] for line in lines)
+
+
+def _read_back(label: str, extra: str) -> float:
+    """The value a tick label stands for, with the axis' factor (``×1e4``) and offset (``+4.5e5``)."""
+    value = float(label)
+    for part in extra.split():
+        if part.startswith("×1e"):
+            value *= 10.0 ** int(part[3:])
+        else:
+            value += float(part)
+    return value
+
+
+@settings(max_examples=200, deadline=None)
+@given(lo=st.floats(-1e7, 1e7), span_exp=st.floats(-2, 6), count=st.integers(2, 6))
+def test_tick_labels_read_back_exactly_and_never_repeat(lo, span_exp, count):
+    from tui.render.ticks import nice_ticks, tick_labels
+
+    hi = lo + 10.0 ** span_exp
+    ticks = nice_ticks(lo, hi, count)
+    labels, extra = tick_labels(ticks, (lo, hi))
+    assert len(set(labels)) == len(labels)
+    for tick, label in zip(ticks, labels):
+        assert _read_back(label, extra) == pytest.approx(tick, abs=1e-6 * (hi - lo))
+    assert not any("e" in s for s in labels), (labels, extra)  # the exponent is written once, in extra
+    if max(abs(lo), abs(hi)) / (hi - lo) >= 1000:  # a narrow axis far from 0: an offset, short labels
+        assert any(part[0] in "+-" for part in extra.split()), (labels, extra)
+        assert max(len(s) for s in labels) <= 6, (labels, extra)
+
+
+def test_a_single_tick_at_utm_coordinates_reads_as_its_neighbours_do():
+    """A pane narrow enough for one x tick (surf beside its colour bar in a 140x44 app) writes
+    it as ``500`` with ``x +4.5e5`` like the y axis, not ``4.505`` with ``×1e5``."""
+    from tui.render.ticks import tick_labels
+
+    assert tick_labels(np.array([450500.0]), axis=(450000.6, 450799.0)) == (["500"], "+4.5e5")
+    xs = np.linspace(450_000.6, 450_799.0, 21)
+    ys = np.linspace(5_200_003.0, 5_200_597.0, 21)
+    X, Y = np.meshgrid(xs, ys)
+    scene = surf_view(xs, ys, 300 + 0.01 * (X - 450_000), "utm")
+    for size in [(53, 42), (60, 30), (45, 20)]:
+        picture = draw_scene(scene, *size, title=False)
+        texts = [item[2] for item, kind in zip(picture.cells.items, picture.cells.kinds) if kind == "label"]
+        assert not any("×" in t for t in texts), (size, texts)
+        assert "x +4.5e5" in texts and "y +5.2e6" in texts, (size, texts)

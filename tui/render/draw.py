@@ -489,7 +489,7 @@ def _legend_ticks(scene: Scene, rows: int) -> tuple[np.ndarray, list[str], str]:
         values = np.array([c.level for c in scene.contours], dtype=float)
     else:
         values = nice_ticks(*scene.color_range, int(np.clip(rows // 4, 2, 5)))
-    labels, offset = tick_labels(values)
+    labels, offset = tick_labels(values, scene.color_range)
     return values, labels, offset
 
 
@@ -546,7 +546,7 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
     names = height >= 10  # a row for the axis names (and offsets) when there is room
     rows_guess = height - 4 - names
     yt = nice_ticks(ymin, ymax, max(2, min(6, rows_guess // 3))) if ymax > ymin else np.array([ymin])
-    ylabels, yoffset = tick_labels(yt)
+    ylabels, yoffset = tick_labels(yt, (ymin, ymax))
     ylabels = [s + " " for s in ylabels]
     # the y name and offset go in the tick labels' column (:func:`_write_y_name`)
     ytick_width = max([len(s) for s in ylabels] + ([len(yoffset) + 1, 2] if names else []))
@@ -623,7 +623,7 @@ def _x_ticks(lo: float, hi: float, cols: int) -> tuple[np.ndarray, list[str], st
         return np.array([lo]), labels, offset
     for count in range(max(2, min(6, cols // 9)), 1, -1):
         ticks = nice_ticks(lo, hi, count)
-        labels, offset = tick_labels(ticks)
+        labels, offset = tick_labels(ticks, (lo, hi))
         gap = np.min(np.diff(ticks)) / (hi - lo) * (cols - 1) if len(ticks) > 1 else cols
         if gap >= max(len(s) for s in labels) + 2:
             break
@@ -922,7 +922,7 @@ def _box_ticks(scene: Scene, data_cols: int, rows: int) -> list[tuple[np.ndarray
         lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
         room = data_cols / 18 if axis < 2 else rows / 4
         ticks = nice_ticks(lo, hi, int(np.clip(room, 2, 5))) if hi > lo else np.array([lo])
-        labels, offset = tick_labels(ticks)
+        labels, offset = tick_labels(ticks, (lo, hi))
         out.append((ticks, labels, offset))
     return out
 

@@ -81,14 +81,16 @@ def _clean(label: str) -> str:
 
 
 
-def tick_labels(ticks: np.ndarray) -> tuple[list[str], str]:
+def tick_labels(ticks: np.ndarray, axis: tuple[float, float] | None = None) -> tuple[list[str], str]:
     """Labels for ticks with few digits, and the text that makes them exact: ``""``, an
     offset added to every label (``"+4.5e5"``) or a factor (``"×1e4"``), as matplotlib's
     ``ScalarFormatter`` writes once at the end of the axis.
 
     An offset is used when the ticks share leading digits (UTM coordinates: ``450000, 450250,
     450500`` read ``0 250 500`` with ``+4.5e5``), so no two labels read the same; a factor when
-    the values are very large or very small but start near zero.
+    the values are very large or very small but start near zero. ``axis``, the axis' range
+    ``(lo, hi)``, decides the offset when the ticks alone cannot: a narrow axis with room for
+    one tick still reads ``500`` with ``+4.5e5`` (as its neighbours do), not ``4.505`` ``×1e5``.
 
     >>> tick_labels(np.array([450000.0, 450250.0, 450500.0]))
     (['0', '250', '500'], '+4.5e5')
@@ -96,6 +98,8 @@ def tick_labels(ticks: np.ndarray) -> tuple[list[str], str]:
     (['0', '2', '4'], '×1e4')
     >>> tick_labels(np.array([0.0, 0.5, 1.0]))
     (['0', '0.5', '1'], '')
+    >>> tick_labels(np.array([450500.0]), axis=(450000.6, 450799.0))
+    (['500'], '+4.5e5')
     """
     ticks = np.asarray(ticks, dtype=float)
     finite = ticks[np.isfinite(ticks)]
@@ -104,12 +108,16 @@ def tick_labels(ticks: np.ndarray) -> tuple[list[str], str]:
     lo, hi = float(finite.min()), float(finite.max())
     big = max(abs(lo), abs(hi))
     span = hi - lo
+    if axis is not None and np.all(np.isfinite(axis)):
+        span = max(span, abs(float(axis[1]) - float(axis[0])))
     offset = 0.0
     if span > 0 and big / span >= 100:
         # round the lowest tick down at the first digit the ticks differ in: what is left has
         # about as many digits as the span
         unit = 10.0 ** (math.floor(math.log10(span)) + 1)
         offset = math.floor(lo / unit) * unit
+        if hi - offset >= 1e4:  # the ticks cross a round number (9089000 to 9091000): one digit finer
+            offset = math.floor(lo / (unit / 10)) * (unit / 10)
         if offset == 0.0 or abs(offset) < span:
             offset = 0.0
     rest = ticks - offset
@@ -128,8 +136,17 @@ def tick_labels(ticks: np.ndarray) -> tuple[list[str], str]:
 
 
 def _short_sci(value: float) -> str:
-    """``450000`` -> ``"4.5e5"``: scientific notation with as few digits as are exact."""
-    exponent = math.floor(math.log10(value)) if value > 0 else 0
-    mantissa = value / 10.0**exponent
-    text = _clean(f"{mantissa:.6f}")
-    return f"{text}e{exponent}" if exponent else text
+    """``450000`` -> ``"4.5e5"``: scientific notation with as few digits as are exact
+    (``5234567.5`` -> ``"5.2345675e6"``: the offset must not round what the labels add to),
+    or the plain number when that is as short (``14``)."""
+    if value == 0:
+        return "0"
+    for digits in range(0, 17):
+        text = f"{value:.{digits}e}"
+        if float(text) == value:
+            break
+    mantissa, _, exponent = text.partition("e")
+    exponent = str(int(exponent))
+    sci = mantissa if exponent == "0" else f"{mantissa}e{exponent}"
+    plain = _clean(f"{value:.12f}")
+    return plain if float(plain) == value and len(plain) <= len(sci) else sci  # +14, not +1.4e1
