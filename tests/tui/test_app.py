@@ -12,7 +12,7 @@ import engine
 from tui import BezsurfApp
 from tui.render.camera import Camera
 from tui.render.views import auto_grid
-from tui.widgets.controls import GRID_FIT, trimesh_id
+from tui.widgets.controls import FILE_TRIMESH_NOTE, GRID_FIT, trimesh_id
 from tui.widgets.plot_pane import BUSY_AFTER, TITLE_MARGIN, fit_title
 
 from tui_helpers import Notes, ready, settle, shown
@@ -293,7 +293,12 @@ async def test_a_data_file_s_trimesh_is_of_its_own_z_never_a_test_function_at_it
         start = app.axis1.scene.lines.start
         np.testing.assert_allclose(start[:, 2], 0.01 * (start[:, 0] - 4.5e5) + 0.02 * (start[:, 1] - 5.2e6))
         assert not app.query_one("#trimesh-buttons").display and app.query_one("#trimesh-data").display
-        assert "generated sites" in str(app.query_one("#trimesh-note").render())
+        note = app.query_one("#trimesh-note")
+        assert "generated sites" in str(note.render())
+        # the note wraps inside the control column, whole (it was one line cut at the column's edge)
+        column = app.query_one("#controls").scrollable_content_region
+        assert note.region.x + note.region.width <= column.x + column.width
+        assert note.region.width * note.region.height >= len(FILE_TRIMESH_NOTE)
         await pilot.press("t")
         await settle(pilot)
         await pilot.press("3")  # saddle: refused with the reason, axis 1 unchanged
