@@ -69,22 +69,26 @@ class BezsurfApp(App):
     #: not moved there later: each focus change rebuilds the footer)
     AUTO_FOCUS = "#axis2"
 
+    #: The footer shows the keys no control shows (turning the 3-D views, quitting), so it
+    #: fits at 80 columns; every control names its own key in its label ("mesh  [m]"), and
+    #: Textual's keys panel (``?``) lists them all.
     BINDINGS = [
-        Binding("t", "triplot", "triplot", id="triplot", tooltip="Axis 1: the Delaunay triangulation"),
-        Binding("1", "trimesh(1)", "trimesh", key_display="1-9", id="trimesh",
+        Binding("t", "triplot", "triplot", show=False, id="triplot", tooltip="Axis 1: the Delaunay triangulation"),
+        Binding("1", "trimesh(1)", "trimesh", key_display="1-9", show=False, id="trimesh",
                 tooltip="Axis 1: triangles lifted to function 1-9 of the list (a data file: to its z)"),
         *[Binding(str(k), f"trimesh({k})", f"trimesh {k}", show=False, id=f"trimesh-{k}",
                   tooltip=f"Axis 1: triangles lifted to function {k} of the list") for k in range(2, 10)],
-        Binding("m", "axis2('mesh')", "mesh", id="mesh", tooltip="Axis 2: wireframe of the surface"),
-        Binding("s", "axis2('surf')", "surf", id="surf", tooltip="Axis 2: surface coloured by height"),
-        Binding("c", "axis2('contour')", "contour", id="contour", tooltip="Axis 2: contour lines"),
-        Binding("x", "clear", "clear", id="clear", tooltip="Erase both axes"),
-        Binding("f", "open_menu('function')", "function", id="function", tooltip="Choose the test function"),
-        Binding("d", "open_menu('data')", "data", id="data", tooltip="Choose the data set"),
-        Binding("o", "open_data", "open", id="open", tooltip="Open a data file or type a data spec"),
-        Binding("e", "open_menu('estimator')", "estimator", id="estimator", tooltip="Choose the derivative estimator"),
-        Binding("p", "open_menu('scheme')", "scheme", id="scheme", tooltip="Choose the patch scheme"),
-        Binding("g", "open_menu('grid')", "grid", id="grid", tooltip="Choose the grid resolution"),
+        Binding("m", "axis2('mesh')", "mesh", show=False, id="mesh", tooltip="Axis 2: wireframe of the surface"),
+        Binding("s", "axis2('surf')", "surf", show=False, id="surf", tooltip="Axis 2: surface coloured by height"),
+        Binding("c", "axis2('contour')", "contour", show=False, id="contour", tooltip="Axis 2: contour lines"),
+        Binding("x", "clear", "clear", show=False, id="clear", tooltip="Erase both axes"),
+        Binding("f", "open_menu('function')", "function", show=False, id="function", tooltip="Choose the test function"),
+        Binding("d", "open_menu('data')", "data", show=False, id="data", tooltip="Choose the data set"),
+        Binding("o", "open_data", "open", show=False, id="open", tooltip="Open a data file or type a data spec"),
+        Binding("e", "open_menu('estimator')", "estimator", show=False, id="estimator",
+                tooltip="Choose the derivative estimator"),
+        Binding("p", "open_menu('scheme')", "scheme", show=False, id="scheme", tooltip="Choose the patch scheme"),
+        Binding("g", "open_menu('grid')", "grid", show=False, id="grid", tooltip="Choose the grid resolution"),
         Binding("left", "rotate(-1, 0)", "rotate", key_display="←↑↓→", id="rotate-left",
                 tooltip="Rotate the 3-D views"),
         Binding("right", "rotate(1, 0)", "rotate", show=False, id="rotate-right", tooltip="Rotate the 3-D views"),
@@ -92,9 +96,11 @@ class BezsurfApp(App):
         Binding("down", "rotate(0, -1)", "rotate", show=False, id="rotate-down", tooltip="Rotate the 3-D views"),
         Binding("plus,equals_sign", "zoom(1)", "zoom", key_display="+/-", id="zoom-in", tooltip="Zoom the 3-D views"),
         Binding("minus", "zoom(-1)", "zoom out", show=False, id="zoom-out", tooltip="Zoom the 3-D views out"),
+        Binding("l", "lighting", "light", id="lighting", tooltip="Light surf with a headlight, or not"),
+        Binding("a", "aspect", "aspect", id="aspect", tooltip="Keep the 3-D box's proportions, or fill the pane"),
         Binding("r", "reset_view", "reset", id="reset-view", tooltip="Back to MATLAB's view: az -37.5°, el 30°"),
-        Binding("l", "lighting", "light", show=False, id="lighting", tooltip="Light surf with a headlight, or not"),
-        Binding("a", "aspect", "aspect", show=False, id="aspect", tooltip="Keep the 3-D box's proportions, or fill the pane"),
+        Binding("question_mark", "keys", "keys", key_display="?", id="keys",
+                tooltip="Show or hide every key (Textual's keys panel)"),
         Binding("q", "quit", "quit", id="quit", tooltip="Leave bezsurf (even while a build runs)"),
         # Ctrl+C quits too (Textual only hints at Ctrl+Q); with text selected it still copies
         Binding("ctrl+c", "quit", "quit", show=False, id="quit-ctrl-c", tooltip="Leave bezsurf"),
@@ -429,6 +435,12 @@ class BezsurfApp(App):
 
     def action_aspect(self) -> None:
         self.camera = self.camera.with_aspect_kept()
+
+    def action_keys(self) -> None:
+        if self.screen.query("HelpPanel"):
+            self.action_hide_help_panel()
+        else:
+            self.action_show_help_panel()
 
     def action_reset_view(self) -> None:
         self.camera = Camera(keep_aspect=self.camera.keep_aspect, lighting=self.camera.lighting)

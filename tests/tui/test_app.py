@@ -6,7 +6,7 @@ import threading
 
 import numpy as np
 import pytest
-from textual.widgets import Button, Select
+from textual.widgets import Button, Footer, Select
 
 import engine
 from tui import BezsurfApp
@@ -60,16 +60,20 @@ async def test_startup_draws_triplot_and_surf_reports_the_build_and_offers_every
             assert app.query_one(f"#{trimesh_id(name)}", Button)
         for select in ("#function", "#estimator", "#scheme", "#data", "#grid"):
             assert app.query_one(select, Select).value is not Select.NULL
-        # every control has a key binding shown in the footer, with a tooltip
-        shown_bindings = [b.binding for b in app.screen.active_bindings.values() if b.binding.show]
-        assert all(b.tooltip and b.id for b in shown_bindings)
-        footer = {(b.key, b.description) for b in shown_bindings}
-        for key, description in (("t", "triplot"), ("1", "trimesh"), ("m", "mesh"), ("s", "surf"), ("c", "contour"),
-                                 ("x", "clear"), ("f", "function"), ("d", "data"), ("o", "open"), ("e", "estimator"),
-                                 ("p", "scheme"), ("g", "grid"), ("left", "rotate"), ("r", "reset"), ("q", "quit")):
-            assert (key, description) in footer
-        # and the control's label names its key
-        assert "[t]" in str(app.query_one("#triplot", Button).label)
+        # every key has a binding with a tooltip; the footer shows those no control shows
+        bindings = {b.id: b for b in BezsurfApp.BINDINGS}
+        assert all(b.tooltip and b.id for b in bindings.values())
+        footer = {(b.binding.key, b.binding.description) for b in app.screen.active_bindings.values() if b.binding.show}
+        assert footer == {("left", "rotate"), ("plus", "zoom"), ("equals_sign", "zoom"), ("l", "light"),
+                          ("a", "aspect"), ("r", "reset"), ("question_mark", "keys"), ("q", "quit")}
+        # and each control names its own key in its label
+        for control, key in (("#triplot", "t"), ("#mesh", "m"), ("#surf", "s"), ("#contour", "c"),
+                             ("#clear", "x"), ("#open", "o")):
+            assert f"[{key}]" in str(app.query_one(control, Button).label) and bindings[control[1:]].key == key
+        labels = [str(label.render()) for label in app.query("#controls .control-label")]
+        for name, key in (("Function", "f"), ("trimesh", "1-9"), ("Data set", "d"), ("Estimator", "e"),
+                          ("Scheme", "p"), ("Grid", "g")):
+            assert any(label.startswith(name) and label.endswith(f"[{key}]") for label in labels), (name, labels)
 
 
 # listed in the menu or not; above the default's global multiquadric (300 sites), whose fit on
@@ -394,6 +398,35 @@ def titles_fit(pane, view: str) -> bool:
     title = pane.border_title
     return (len(title) <= pane.outer_size.width - TITLE_MARGIN and "…" not in title
             and title.removeprefix(f"{pane.label} · ").startswith(f"{view}:") and pane.full_title.startswith(view))
+
+
+async def test_the_footer_fits_at_80_columns_whatever_has_focus():
+    """Every key the footer shows is on screen at 80 x 24 (it used to scroll, cutting "function"
+    to "funct" and hiding the camera keys), with the plot, a button or a menu focused."""
+    app = make_app()
+    async with app.run_test(size=(80, 24)) as pilot:
+        await ready(pilot)
+        footer = app.query_one(Footer)
+        for focus in ("#axis2", "#mesh", "#function", "#axis1"):
+            app.set_focus(app.query_one(focus))
+            await settle(pilot)
+            keys = list(footer.query("FooterKey"))
+            shown = {b.binding.action for b in app.screen.active_bindings.values() if b.binding.show}
+            assert len(keys) >= len(shown) >= 5, (focus, len(keys), shown)  # (a menu takes the arrows)
+            assert footer.max_scroll_x == 0 and footer.virtual_size.width <= footer.size.width, focus
+            for key in keys:
+                assert footer.region.x <= key.region.x and key.region.right <= footer.region.right, (focus, key.region)
+            # and no two keys share a column
+            spans = sorted((key.region.x, key.region.right) for key in keys)
+            assert all(a_end <= b_start for (_, a_end), (b_start, _) in zip(spans, spans[1:])), (focus, spans)
+        # ? opens the keys panel, which lists the keys the footer leaves out, and closes it
+        app.set_focus(app.query_one("#axis2"))
+        await pilot.press("question_mark")
+        await settle(pilot)
+        assert app.screen.query("HelpPanel")
+        await pilot.press("question_mark")
+        await settle(pilot)
+        assert not app.screen.query("HelpPanel")
 
 
 async def test_layout_side_by_side_when_wide_and_stacked_when_narrow_and_titles_always_fit():
