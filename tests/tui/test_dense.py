@@ -52,12 +52,37 @@ def test_subdot_edges_as_dots_leave_the_picture_unchanged():
     assert len(thinned - whole) <= 0.05 * len(whole) and len(thinned & whole) >= 0.8 * len(whole)
 
 
-def test_a_dense_triplot_is_thinned_and_says_so():
+@pytest.mark.parametrize("size", [(80, 24), (100, 30)])
+def test_a_dense_triplot_draws_the_edges_it_can_show_and_the_sites_and_says_so(size):
+    """2,000 sites in a small pane: every cell crossed by several edges was a wall of dots
+    (0.76-0.86 of the dots lit, sites unmarked). Now the short edges are left to their sites
+    (one dot each), the long ones (hull slivers, gaps in the data) are drawn: a readable scatter."""
+    from tui.render.draw import SEEN_EDGE, to_plain
+
     built = build(load_data("halton:2000"), "franke")
-    picture = draw_scene(scene_for("triplot", built), 80, 24)
-    assert "sites unmarked" in picture.note and "thinned to the pane" in picture.title
+    scene = scene_for("triplot", built)
+    picture = draw_scene(scene, *size)
+    assert "thinned to the pane" in picture.title and "short edges as sites" in picture.note
+    wpx, hpx = picture.layout.data_pixels
+    lit = picture.canvas.lit()[:hpx, :wpx]
+    assert lit.mean() < 0.3, lit.mean()
+    # every site lights its own dot, in the site colour
+    xmin, xmax, ymin, ymax = scene.bounds[:4]
+    ix = np.rint((scene.sites[:, 0] - xmin) / (xmax - xmin) * (wpx - 1)).astype(int)
+    iy = np.rint((scene.sites[:, 1] - ymin) / (ymax - ymin) * (hpx - 1)).astype(int)
+    assert lit[iy, ix].all()
+    # what is drawn as lines are exactly the edges at least SEEN_EDGE dots long (in the line colour)
+    sx, sy = (wpx - 1) / (xmax - xmin), (hpx - 1) / (ymax - ymin)
+    d = scene.lines.end - scene.lines.start
+    length = np.hypot(d[:, 0] * sx, d[:, 1] * sy)
+    long = length >= SEEN_EDGE
+    assert 0 < long.sum() < 0.2 * len(length)
+    count = int(picture.note.split()[0])
+    assert count == len(length) - long.sum()
     colours = np.concatenate(picture.canvas._rgb)
-    assert not (colours == (255, 96, 96)).all(axis=1).any()  # no site colour drawn
+    line = np.array((102, 178, 255))
+    assert (colours == line).all(axis=1).sum() >= long.sum()  # at least a dot per long edge
+    assert len(to_plain(picture.ansi()).split("\n")) == size[1]
 
 
 def test_a_sparse_triplot_marks_its_sites(table1_build):

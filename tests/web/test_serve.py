@@ -175,7 +175,7 @@ async def drive(port: int, devtools_port: int, shots: Path) -> tuple[str, str]:
             # the app renders: its control column, both axes, and the first build's status line
             await screen.until(r"Axis 2 · surf:")
             await screen.until(r"36 sites")
-            for part in ("triplot", "Function", "Estimator", "c contour"):
+            for part in ("triplot", "Function", "Estimator", "contour  [c]", "q quit"):
                 assert part in screen.text
             before = await devtools.screenshot(shots / "serve-surf.png")
 

@@ -577,7 +577,16 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
     if scene.lines is not None and len(scene.lines):
         start, end = to_px(scene.lines.start), to_px(scene.lines.end)
         index, dots, dense = _thin(start, end)
-        if dots > 0.1 * len(start):
+        if dense:
+            # finer than the pane: a cell's worth of short edges is a solid block that reads
+            # as nothing, so only the edges long enough to be seen as lines are drawn (the
+            # big and long triangles, where the data leave gaps) and the short ones are left
+            # to their sites, which show where the data are
+            length = np.hypot(*(end[index] - start[index]).T)
+            seen = length >= SEEN_EDGE
+            notes.append(f"{len(start) - int(seen.sum())} short edges as sites")
+            index = index[seen]
+        elif dots > 0.1 * len(start):
             notes.append(f"{dots} edges under a dot as dots")
         ix, iy, seg, _ = segment_pixels(start[index], end[index], wpx, hpx)
         seg = index[seg]
@@ -600,8 +609,9 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
                 candidates.append((p, text, rgb))
         _label_contours(candidates, cells, data_cols, rows)
     if scene.sites is not None and len(scene.sites):
-        if dense:  # the sites are where the edges meet; marking them would only hide the edges
-            notes.append("sites unmarked")
+        if dense:  # one dot each, under the long edges
+            p = np.rint(to_px(scene.sites)).astype(np.intp)
+            canvas.add(p[:, 0], p[:, 1], pal.site, _GRID)
         else:
             _draw_sites(canvas, to_px(scene.sites), (wpx, hpx), pal, rows * data_cols)
     if legend and data_cols < cols:
@@ -655,6 +665,9 @@ def _label_contours(candidates, cells: Cells, cols: int, rows: int) -> None:
 #: below this median edge length in braille dots a triangulation is denser than the pane shows
 #: (a character cell is 2 x 4 dots): its sites are not marked
 DENSE_EDGE = 6.0
+#: in a dense triangulation, edges shorter than this (in braille dots: two cells' height) are
+#: not drawn as lines, their sites show where they are
+SEEN_EDGE = 8.0
 
 
 def _thin(start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, int, bool]:
