@@ -115,12 +115,15 @@ def tick_labels(ticks: np.ndarray, axis: tuple[float, float] | None = None) -> t
         # round the lowest tick down at the first digit the ticks differ in: what is left has
         # about as many digits as the span
         unit = 10.0 ** (math.floor(math.log10(span)) + 1)
-        offset = math.floor(lo / unit) * unit
-        if hi - offset >= 1e4:  # the ticks cross a round number (9089000 to 9091000): one digit finer
-            offset = math.floor(lo / (unit / 10)) * (unit / 10)
+        if hi - math.floor(lo / unit + 1e-9) * unit >= 1e4:
+            unit /= 10  # the ticks cross a round number (9089000 to 9091000): one digit finer
+        # rounded to the unit's decimals: 41323829 * 0.1 is 4132382.9000000004, above the tick
+        offset = round(math.floor(lo / unit + 1e-9) * unit, max(0, -math.floor(math.log10(unit))))
         if offset == 0.0 or abs(offset) < span:
             offset = 0.0
     rest = ticks - offset
+    if offset:
+        rest[np.abs(rest) < 1e-6 * unit] = 0.0  # what is left of the rounding
     small = np.nanmax(np.abs(rest)) if len(rest) else 0.0
     factor = 0
     if small >= 1e4 or (0 < small < 1e-3):
@@ -148,5 +151,5 @@ def _short_sci(value: float) -> str:
     mantissa, _, exponent = text.partition("e")
     exponent = str(int(exponent))
     sci = mantissa if exponent == "0" else f"{mantissa}e{exponent}"
-    plain = _clean(f"{value:.12f}")
-    return plain if float(plain) == value and len(plain) <= len(sci) else sci  # +14, not +1.4e1
+    plain = _clean(repr(float(value))) if "e" not in repr(float(value)) else ""
+    return plain if plain and len(plain) <= len(sci) else sci  # +14, not +1.4e1
