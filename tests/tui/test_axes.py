@@ -204,3 +204,23 @@ def test_a_single_tick_at_utm_coordinates_reads_as_its_neighbours_do():
         texts = [item[2] for item, kind in zip(picture.cells.items, picture.cells.kinds) if kind == "label"]
         assert not any("×" in t for t in texts), (size, texts)
         assert "x +4.5e5" in texts and "y +5.2e6" in texts, (size, texts)
+
+
+@pytest.mark.parametrize("view", ["surf", "trimesh"])
+def test_z_name_is_never_stacked_between_tick_labels(table1_build, view):
+    """``1 / z / 0.5`` on three rows of one column reads as a list of ticks (issue 11's "1 / y
+    0.5 / 0" stacked): z's name has a blank row above and below it among the tick labels, or
+    sits over the top of the z axis."""
+    scene = scene_for(view, table1_build)
+    for size in [(80, 24), (60, 22), (140, 44), (100, 30)]:
+        for az, el in ANGLES[:3]:
+            for keep in (False, True):
+                picture = draw_scene(scene, *size, camera=Camera(az, el, keep_aspect=keep))
+                boxes = picture.cells.boxes("label")
+                texts = [item[2] for item, kind in zip(picture.cells.items, picture.cells.kinds) if kind == "label"]
+                names = [b for b, t in zip(boxes, texts) if t == "z" or t.startswith("z ")]
+                assert len(names) == 1, (size, az, el, keep, texts)
+                row, first, last = names[0]
+                for (r, a, b), text in zip(boxes, texts):
+                    if abs(r - row) == 1 and a <= last + 1 and first - 1 <= b:
+                        raise AssertionError(f"z's name against {text!r} at {size}, az {az}, el {el}, keep {keep}")

@@ -1039,12 +1039,12 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
         canvas.add(ix, iy, pal.axis, _AXIS)
         if axis == 2:
             label_at = tp + np.array([-PX * 2.5, 0.0])  # a blank between label and tick mark
-            align = "right"
-            # in the column of the tick labels, half way between the two middle ones
-            middle = len(tp) // 2
-            name_v = (tp[middle - 1, 1] + tp[middle, 1]) / 2 if len(tp) >= 2 else ep[:, 1].mean()
-            name_at = np.array([ep[0, 0] - PX * 2.5, name_v])
-            name_align = "right"
+            for (px, py), label in zip(label_at, labels):
+                col, row = _px_to_cell(px, py)
+                cells.label(col, row, label, fg=pal.text, align="right", cols=layout.data_cols,
+                            rows=layout.canvas_rows)
+            _place_z_name(cells, name, tp, ep, label_at, layout, pal)
+            continue
         else:
             # one row under (or over) the edge, shifted sideways the way the edge faces
             side = np.sign(outward[0]) if abs(outward[0]) > 0.35 else 0.0
@@ -1057,6 +1057,30 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
         for (px, py), label in zip(label_at, labels):
             col, row = _px_to_cell(px, py)
             cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows)
+
+
+def _place_z_name(cells: Cells, name: str, tp: np.ndarray, ep: np.ndarray, label_at: np.ndarray, layout: Layout,
+                  pal: Palette) -> None:
+    """z's name: in the column of the tick labels half way between the two middle ones when
+    it has a blank row above and below there (``0.75 / z / 0.5`` on three rows reads as one
+    more tick); else over the top of the z axis, where it names the axis it ends; else in any
+    free row of the tick column nearest the middle."""
+    col = _px_to_cell(ep[0, 0] - PX * 2.5, 0.0)[0]
+    tick_rows = {_px_to_cell(px, py)[1] for px, py in label_at}
+    middle = len(tp) // 2
+    name_v = (tp[middle - 1, 1] + tp[middle, 1]) / 2 if len(tp) >= 2 else ep[:, 1].mean()
+    row = _px_to_cell(0.0, name_v)[1]
+    top_col, top_row = _px_to_cell(ep[1, 0], ep[1, 1] + PY)
+    candidates = []
+    if not tick_rows & {row - 1, row, row + 1}:
+        candidates.append((col, row, "right"))
+    candidates.append((top_col, top_row, "center"))
+    bottom, top = sorted(_px_to_cell(0.0, v)[1] for v in ep[:, 1])
+    candidates += [(col, r, "right") for r in sorted(range(bottom, top + 1), key=lambda r: abs(r - row))
+                   if r not in tick_rows]
+    for c, r, align in candidates:
+        if cells.label(c, r, name, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows):
+            return
 
 
 def _px_to_cell(px: float, py: float) -> tuple[int, int]:
