@@ -155,7 +155,9 @@ class Plugins:
         if name in self.infos:
             raise ValueError(f"plugin name {name!r} is already taken by {self.infos[name].source}")
         info = self._add(PluginInfo(name=name, source=printable(source)))
-        self._disable(info) if blocked else self._register(plugin, info)
+        if blocked:
+            return self._disable(info)
+        self._register(plugin, info)
 
     def remove(self, name: str) -> PluginInfo | None:
         """Take plugin ``name`` out of pluggy and the records; its record, if it had one."""

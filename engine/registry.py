@@ -185,16 +185,14 @@ class Registry:
 
 
 def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry_points: bool = True,
-                   files: Iterable[str | os.PathLike[str] | PluginFile] = (), disabled: Iterable[str] = (),
                    warn: bool = True) -> Registry:
-    """A private registry: the built-ins, installed entry points, ``files`` and the
+    """A private registry: the built-ins, installed entry points (with ``entry_points``) and the
     ``(name, plugin, source)`` objects; with ``warn``, problems become :class:`PluginWarning`.
 
     >>> build_registry(entry_points=False).owner("estimators", "cubic")
     'plugins.estimators'
     """
-    registry = Registry(entry_points=entry_points, files=files, disabled=disabled,
-                        on_problem=None if warn else (lambda text: None))
+    registry = Registry(entry_points=entry_points, on_problem=None if warn else (lambda text: None))
     for name, plugin, source in plugin_objects:
         registry.register(plugin, name, source=source)
     return registry

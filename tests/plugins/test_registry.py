@@ -22,7 +22,7 @@ import pytest
 
 import engine
 from engine import hooks
-from engine.guard import guard, printable
+from engine.guard import Guarded, guard, printable
 from engine.plugin_loading import HOOKS
 from engine.registry import (
     ENV_DISABLE,
@@ -34,7 +34,7 @@ from engine.registry import (
     configure,
     default_registry,
 )
-from engine.types import NAME_PATTERN
+from engine.types import KINDS, NAME_PATTERN
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "plugins.md"
@@ -764,6 +764,20 @@ def test_scheme_build_that_raises_names_the_plugin(plugin):
     plugin("nobuild", module("nobuild", bezsurf_patch_schemes=bezsurf_patch_schemes))
     with pytest.raises(PluginError, match=r"plugin 'nobuild': scheme 'nobuild' \(build\) raised ZeroDivisionError"):
         engine.reconstruct(*_sites(), estimator="cubic", scheme="nobuild")
+
+
+def test_every_registered_callable_is_guarded_exactly_once_built_ins_included(plugin):
+    registry = plugin("planes", function_plugin(gradient=lambda x, y: (1 + 0 * x, 2 + 0 * y)))
+    checked = 0
+    for cls in KINDS:
+        for obj in registry.kind(cls.kind).values():
+            for field_name in cls.contracts():
+                wrapped = getattr(obj, field_name)
+                if wrapped is not None:
+                    assert isinstance(wrapped, Guarded) and not isinstance(wrapped.function, Guarded), (obj.name, field_name)
+                    checked += 1
+    assert checked >= 6 + 9 + 3 * 2  # every built-in's callables, and the plugin's f and gradient
+    assert registry.functions["plane"].gradient.what == "plugin 'planes': test function 'plane' (gradient)"
 
 
 def test_built_ins_are_guarded_too_but_their_failures_are_about_the_data_not_a_plugin(registry):
