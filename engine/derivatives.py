@@ -9,21 +9,31 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
 
 ``lsq`` — the paper's Eq. 1–5 (after Renka & Cline 1984, ref. [21] of the paper)
     Unweighted least-squares fit of all six coefficients of
-    ``q(ξ, η) = aξ² + bξη + cη² + dξ + eη + f`` to the site and its Delaunay neighbours, so
+    ``q(ξ, η) = aξ² + bξη + cη² + dξ + eη + f`` to the site and its nearest neighbours, so
     ``q_x = d/h``, ``q_y = e/h`` (Eq. 4 at the site) and ``q_xx = 2a/h²``, ``q_xy = b/h²``,
-    ``q_yy = 2c/h²`` (Eq. 5). Sites with too few neighbours for a well-posed fit (hull corners,
-    neighbours on a line or a conic) take the next ring of Delaunay neighbours, ring by ring,
-    until at least ``min_sites`` sites give a fit with reciprocal condition ≥ ``min_rcond``.
+    ``q_yy = 2c/h²`` (Eq. 5); exact on quadratics, as any such fit over six or more sites that
+    determine a quadric. The neighbours: of the sites within two Delaunay rings, the nearest
+    ``m``, with ``m`` growing from ``min_sites`` (6) until the fit's reciprocal condition
+    reaches ``min_rcond`` (3e-2); sites without such a fit take the candidates of three rings,
+    then four (then the best conditioned fit ≥ ``RANK_RCOND``, then a plane through the
+    nearest sites, as do all sites of data with fewer than six).
+    Why nearest first, not ring by ring as the paper: beside the hull a site's Delaunay
+    neighbours include sites far along the hull edge (the long thin triangles a Delaunay
+    triangulation has there), so its first ring is wide and nearly collinear, the second
+    reaches across much of the data, and an unweighted fit over it misses the gradient by more
+    than its size (scipy's dense case: |∇f| = 6.3, error 5.2 at a site 0.003 from the edge,
+    failing scipy's tolerance 1.5 ×). The nearest sites that give a well-posed fit keep the
+    fit local everywhere. Mean log10 max error, six functions, lsq × bezier-c1 (rings at 3e-3
+    → nearest first at 3e-2): table1 −1.556 → −1.592, halton:100 −1.938 → −2.169,
+    halton:1000 −2.814 → −3.513 (benchmarks/RESULTS.md); of 1e-2/2e-2/3e-2/4e-2 and 6 or 7
+    sites, 3e-2 and 6 gave the smallest mean over the three sets bar 0.01 (7 sites: −2.433
+    against −2.424) and the widest margin on scipy's case (0.30 × its tolerance).
     The condition is the ratio of extreme singular values of the design with the ξη column
-    scaled by √2, which a rotation, translation or scaling of the data leaves unchanged, so the
-    choice of ring does not depend on the axes (QR's diagonal ratio did: a 0.3 rad rotation
-    flipped it at sites, moving the surface by 4e-4). 6 sites and 3e-3: of 6/7/9/12 sites
-    and 1e-2/3e-3/1e-3, the smallest mean log10 max error over the six functions on table1,
-    halton:100 and halton:1000 (−2.103; the QR test at 1e-2 gave −2.081). Sites still without
-    a well-posed fit after four rings (and every site of data with fewer than six) take the
-    plane through their nearest sites.
-    Because the fit does not pass through the site and weighs far and near neighbours alike, it
-    is the least accurate estimator here; it is kept as the paper's method.
+    scaled by √2, which a rotation, translation or scaling of the data leaves unchanged, and
+    a neighbourhood ends only between two distinct distances (tied sites all in or all out),
+    so the choice does not depend on the axes. Because the fit does not pass through the
+    site and weighs far and near neighbours alike, it is still less accurate than ``renka``
+    or ``cubic``; it is kept as the paper's method.
 
 ``renka`` — Renka's weighted quadratic nodal function (QSHEP2D, Renka 1988, ACM TOMS 660)
     Least-squares fit of ``z_j − z_i ≈ dξ + eη + aξ² + bξη + cη²`` (constrained to pass through
@@ -77,7 +87,13 @@ SPLINE_NEIGHBOURS = 40
 WEIGHT_FLOOR = 0.1
 #: the paper's fit: fewest sites and smallest reciprocal condition accepted before growing a ring
 LSQ_MIN_SITES = 6
-LSQ_MIN_RCOND = 3e-3
+LSQ_MIN_RCOND = 3e-2
+#: candidates for lsq's neighbourhoods: the sites within 2 Delaunay rings, then 3, then 4 for the
+#: sites still without a well-posed fit (engine/tiled certifies the 4 rings of a tile's sites)
+LSQ_FIRST_DEPTH = 2
+LSQ_MAX_DEPTH = 4
+#: sites per pass of lsq's fits (their candidate arrays are (chunk, ~40))
+LSQ_CHUNK = 8192
 
 
 def monomials(xi: np.ndarray, eta: np.ndarray, degree: int, constant: bool) -> np.ndarray:
@@ -186,40 +202,106 @@ def ring_neighbourhoods(triangulation: Triangulation, sites: np.ndarray, depth: 
 
 
 def estimate_lsq(
-    triangulation: Triangulation, z: np.ndarray, min_sites: int = LSQ_MIN_SITES, min_rcond: float = LSQ_MIN_RCOND, max_depth: int = 4
+    triangulation: Triangulation, z: np.ndarray, min_sites: int = LSQ_MIN_SITES, min_rcond: float = LSQ_MIN_RCOND,
+    max_depth: int = LSQ_MAX_DEPTH, chunk: int = LSQ_CHUNK,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The paper's unweighted quadratic least-squares fit over Delaunay rings (Eq. 1–5)."""
+    """The paper's unweighted quadratic least-squares fit (Eq. 1–5) over each site's nearest
+    Delaunay neighbours (the module docstring says how they are chosen)."""
     points = triangulation.unit_points
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
     pending = np.arange(n)
-    for depth in range(1, max_depth + 1):
+    for depth in range(LSQ_FIRST_DEPTH, max_depth + 1):
+        if n < 6:  # fewer sites than a quadric's coefficients: the plane below
+            break
+        last = depth == max_depth
+        still = []
+        for start in range(0, len(pending), chunk):
+            sites = pending[start : start + chunk]
+            done, g, h = _nearest_first_fits(triangulation, points, z, sites, depth, min_sites,
+                                             min_rcond if not last else None, min_rcond)
+            gradients[sites[done]] = g[done]
+            hessians[sites[done]] = h[done]
+            still.append(sites[~done])
+        pending = np.concatenate(still) if still else pending[:0]
         if not len(pending):
             break
-        index, mask = ring_neighbourhoods(triangulation, pending, depth)
-        if index.shape[1] < 6:  # every ring still has fewer sites than a quadric's coefficients
-            continue
-        dx = points[index, 0] - points[pending, 0][:, None]
-        dy = points[index, 1] - points[pending, 1][:, None]
-        h = np.sqrt(np.where(mask, dx * dx + dy * dy, 0.0).max(axis=1))
-        xi, eta = dx / h[:, None], dy / h[:, None]
-        design = _paper_columns(xi, eta)
-        coef, _ = solve_stacked(design, z[index], mask.astype(float))
-        rcond = _invariant_rcond(design, mask)
-        enough = (mask.sum(axis=1) >= min_sites) & (rcond >= min_rcond)
-        if depth == max_depth:
-            enough[:] = rcond >= RANK_RCOND
-        a, b, c, d, e = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
-        done = pending[enough]
-        hh = h[enough]
-        gradients[done] = np.stack([d[enough] / hh, e[enough] / hh], axis=1)
-        hessians[done] = np.stack([2 * a[enough], b[enough], 2 * c[enough]], axis=1) / (hh * hh)[:, None]
-        pending = pending[~enough]
-    if len(pending):  # still degenerate after max_depth rings (or < 6 sites): a plane through the nearest sites
+    if len(pending):  # no well-posed quadratic within max_depth rings (or < 6 sites): a plane through the nearest sites
         g, _ = estimate_weighted(triangulation, z, k=6, degree=1)
         gradients[pending] = g[pending]
     return gradients, hessians
+
+
+def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_rcond, accept_rcond):
+    """:func:`estimate_lsq` for ``sites`` with the candidates of ``depth`` rings: the fit over
+    the nearest ``m`` candidates, ``m`` growing from ``min_sites`` until its invariant
+    reciprocal condition reaches ``min_rcond``. With ``min_rcond=None`` (the last depth) a site
+    takes the first fit whose condition reaches ``accept_rcond``, else the best conditioned of
+    those ≥ ``RANK_RCOND``. Returns (done mask, gradients, Hessians) for ``sites``."""
+    index, mask = ring_neighbourhoods(triangulation, sites, depth)
+    dx = points[index, 0] - points[sites, 0][:, None]
+    dy = points[index, 1] - points[sites, 1][:, None]
+    distance = np.where(mask, np.hypot(dx, dy), np.inf)
+    order = np.argsort(distance, axis=1, kind="stable")  # the site itself (distance 0) first
+    index = np.take_along_axis(index, order, axis=1)
+    distance = np.take_along_axis(distance, order, axis=1)
+    count = mask.sum(axis=1)
+    # a neighbourhood of m sites may end only between two distinct distances: sites tied with
+    # the m-th (to TIE_TOLERANCE) are all in or all out, so the choice depends on the geometry,
+    # not on which of equal distances rounding makes smaller (a rotation would change it)
+    width = index.shape[1]
+    columns = np.arange(width + 1)
+    ends = np.zeros((len(sites), width + 1), dtype=bool)
+    ends[:, 1:width] = distance[:, 1:] > distance[:, :-1] * (1 + TIE_TOLERANCE)
+    ends[np.arange(len(sites)), count] = True  # all the candidates
+    ends &= (columns >= min_sites) & (columns <= count[:, None])
+    big = width + 1
+    next_end = np.where(ends, columns, big)
+    next_end = np.minimum.accumulate(next_end[:, ::-1], axis=1)[:, ::-1]  # smallest allowed size ≥ column
+    next_end = np.column_stack([next_end, np.full(len(sites), big)])  # past every candidate: none
+    done = np.zeros(len(sites), dtype=bool)
+    gradients = np.zeros((len(sites), 2))
+    hessians = np.zeros((len(sites), 3))
+    best_rcond = np.zeros(len(sites))
+    size = next_end[:, min(min_sites, width)] if min_sites <= width else np.full(len(sites), big)
+    active = np.flatnonzero(size < big)
+    target = accept_rcond if min_rcond is None else min_rcond
+    while len(active):
+        m = size[active]
+        wide = int(m.max())
+        rows = np.arange(wide)[None, :] < m[:, None]
+        g, h, rcond = _paper_fit(points, z, sites[active], index[active, :wide], rows)
+        if min_rcond is None:  # the last depth: keep the best conditioned fit seen
+            better = (rcond > best_rcond[active]) & (rcond >= RANK_RCOND)
+            keep = active[better]
+            gradients[keep], hessians[keep], best_rcond[keep] = g[better], h[better], rcond[better]
+            done[keep] = True
+        accepted = rcond >= target
+        gradients[active[accepted]] = g[accepted]
+        hessians[active[accepted]] = h[accepted]
+        done[active[accepted]] = True
+        active = active[~accepted]
+        size[active] = next_end[active, size[active] + 1]
+        active = active[size[active] < big]
+    return done, gradients, hessians
+
+
+def _paper_fit(points, z, sites, index, rows):
+    """The unweighted fit of Eq. 2 over ``index`` (s, m) where ``rows``: gradients (s, 2),
+    Hessians (s, 3) at the sites and the invariant reciprocal condition (s,)."""
+    dx = points[index, 0] - points[sites, 0][:, None]
+    dy = points[index, 1] - points[sites, 1][:, None]
+    h = np.sqrt(np.where(rows, dx * dx + dy * dy, 0.0).max(axis=1))
+    h = np.where(h > 0, h, 1.0)
+    xi, eta = dx / h[:, None], dy / h[:, None]
+    design = _paper_columns(xi, eta)
+    coef, _ = solve_stacked(design, z[index], rows.astype(float))
+    rcond = _invariant_rcond(design, rows)
+    a, b, c, d, e = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
+    gradients = np.stack([d / h, e / h], axis=1)
+    hessians = np.stack([2 * a, b, 2 * c], axis=1) / (h * h)[:, None]
+    return gradients, hessians, rcond
 
 
 def _invariant_rcond(design: np.ndarray, mask: np.ndarray) -> np.ndarray:

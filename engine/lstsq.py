@@ -52,8 +52,11 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
     rcond = np.empty(n)
     for start in range(0, n, CHUNK):
         stop = min(start + CHUNK, n)
-        a = np.ascontiguousarray(np.moveaxis(design[start:stop], 0, -1))  # (m, k, c)
-        b = np.ascontiguousarray(rhs[start:stop].T)  # (m, c)
+        # copies, always: the solve works in place, and for a chunk of one problem the moved
+        # axes are already contiguous, so ascontiguousarray would hand back the caller's
+        # arrays (lsq then read its invariant condition from a design overwritten by R)
+        a = np.array(np.moveaxis(design[start:stop], 0, -1), order="C")  # (m, k, c)
+        b = np.array(rhs[start:stop].T, order="C")  # (m, c)
         if weights is not None:
             root = np.sqrt(np.asarray(weights[start:stop], dtype=float).T)
             a *= root[:, None, :]

@@ -38,8 +38,8 @@ ESTIMATORS = (
         name="lsq",
         estimate=estimate_lsq,
         label="Least squares (paper)",
-        description="The paper's Eq. 1-5: unweighted quadratic fit over Delaunay neighbours, "
-        "grown ring by ring until well posed.",
+        description="The paper's Eq. 1-5: unweighted quadratic fit over the nearest sites (of its "
+        "Delaunay rings) that make it well posed.",
         parameters={"min_sites": LSQ_MIN_SITES, "min_rcond": LSQ_MIN_RCOND},
     ),
     _nearest("renka", estimate_weighted, "Renka weighted quadratic",

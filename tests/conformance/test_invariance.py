@@ -10,7 +10,7 @@ transform as gradients (all three schemes are built from barycentric quantities 
 ``test_scipy_clough_tocher.test_boundary_tri_symmetry``), and of every estimator when
 ``rescale=True`` absorbs a one-axis stretch; the estimators weigh neighbours by Euclidean
 distance, so a shear changes them (measured on these data: 6e-4 to 1e-2). ``lsq``'s
-ring-growing test is a singular-value ratio that a similarity leaves unchanged, so it holds to
+neighbourhood-growing test is a singular-value ratio that a similarity leaves unchanged, so it holds to
 rounding too (it used QR's diagonal ratio, which a rotation changed, flipping the choice of ring
 at 2 of 400 points by 4.2e-4).
 """
@@ -111,10 +111,11 @@ def test_rbf_neighbourhoods_do_not_depend_on_rounding_of_ties():
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_lsq_ring_choice_is_rotation_invariant(seed):
-    """Regression over several site sets and angles: ``lsq``'s decision to take another ring
-    of neighbours is the same before and after a rotation, so its gradients rotate exactly
-    (to rounding). With QR's diagonal ratio as the test, a rotation flipped it at some sites."""
+def test_lsq_neighbourhood_choice_is_rotation_invariant(seed):
+    """Regression over several site sets and angles: ``lsq``'s decision to take another
+    neighbour is the same before and after a rotation, so its gradients rotate exactly (to
+    rounding). With QR's diagonal ratio as the test, a rotation flipped it at some sites; so
+    did a condition read from a design the solve had overwritten (a stack of one problem)."""
     rng = np.random.default_rng(100 + seed)
     sites = rng.random((120, 2))
     z = f(sites[:, 0], sites[:, 1])

@@ -12,9 +12,10 @@ Correspondence (scipy → here):
   (``rtol=1e-7`` for float64, ``atol=0``) unless the case gives its own.
 - ``assert_almost_equal`` → ``np.testing.assert_almost_equal`` (decimal 7).
 
-Cases that cannot apply as scipy states them: ``test_dense`` with ``lsq`` fails scipy's
-tolerance (a strict xfail: the paper's unweighted fit, measured below). Every other case of
-the class is restated. ``test_tri_input_rescale`` of
+Every case of the class is restated, for every estimator where it estimates gradients (``lsq``
+passed ``test_dense`` only once its neighbourhoods became the nearest sites that give a
+well-posed fit: over Delaunay rings its error beside the hull edge was 1.3–1.5 × scipy's
+tolerance; see :mod:`engine.derivatives`). ``test_tri_input_rescale`` of
 the class (a Delaunay object with ``rescale=True`` must raise) is restated too, since the
 message it checks is part of the contract scipy users rely on.
 """
@@ -81,22 +82,9 @@ def test_quadratic_smoketest(estimator, scheme, rescale):
                        err_msg=f"Function {j}")
 
 
-#: the paper's unweighted quadratic fit cannot meet scipy's dense tolerance on cos(2πx) sin(2πy):
-#: 3 of the 50 points exceed 5e-3 + 1e-2|f| (worst 1.29 × with bezier, 1.31 × bezier-c1, 1.49 ×
-#: clough-tocher, max error 2.2e-2; renka 0.30 ×, cubic 0.06 ×). The cause is sites a few 1e-3
-#: from the hull edge y = 0: their Delaunay neighbours lie on one side and along the edge, and a
-#: fit weighing them all alike misses ∂z/∂y by up to 5. Larger neighbourhoods make it worse
-#: (measured: 6–20 sites, reciprocal condition 3e-3–1e-1: 1.29–4.3 ×), because far sites count
-#: as much as near ones; weighting them is what makes renka a different estimator. A strict xfail
-#: keeps the limit visible.
-LSQ_DENSE = pytest.mark.xfail(strict=True, reason="lsq (the paper's unweighted fit): 1.3-1.5 x scipy's "
-                              "5e-3 + 1e-2|f| on cos*sin at 3 of 50 points beside the hull edge")
-DENSE_ESTIMATORS = [pytest.param(name, marks={"lsq": [LSQ_DENSE]}.get(name, [])) for name in ESTIMATORS]
-
-
 # scipy: TestCloughTocher2DInterpolator.test_dense
 @pytest.mark.parametrize("rescale", [False, True], ids=["plain", "rescale"])
-@pytest.mark.parametrize("estimator_name", DENSE_ESTIMATORS)
+@pytest.mark.parametrize("estimator_name", ESTIMATORS)
 def test_dense(estimator_name, rescale):
     funcs = QUADRATIC + [lambda x, y: np.cos(2 * np.pi * x) * np.sin(2 * np.pi * y)]
     rng = np.random.RandomState(4321)  # scipy: "use a different seed than the check!"

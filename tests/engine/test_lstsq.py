@@ -1,0 +1,34 @@
+"""engine.lstsq.solve_stacked: the stacked Householder solve against LAPACK, and its inputs kept."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from engine.lstsq import solve_stacked
+
+
+@pytest.mark.parametrize("count", [1, 2, 5])
+def test_leaves_the_design_and_the_right_hand_sides_unchanged(count):
+    """Regression: for a stack of one problem the solve wrote R over the caller's design (its
+    moved axes were contiguous, so no copy was made), and lsq then took the reciprocal
+    condition of that, which flipped its choice of neighbourhood under a rotation."""
+    rng = np.random.default_rng(count)
+    design, rhs, weights = rng.random((count, 9, 6)), rng.random((count, 9)), rng.random((count, 9))
+    kept = design.copy(), rhs.copy(), weights.copy()
+    solve_stacked(design, rhs, weights)
+    solve_stacked(design, rhs)
+    for before, after in zip(kept, (design, rhs, weights)):
+        np.testing.assert_array_equal(after, before)
+
+
+@pytest.mark.parametrize("count", [1, 3, 1500])  # 1500: two chunks
+def test_matches_lapack_least_squares(count):
+    rng = np.random.default_rng(0)
+    design, rhs, weights = rng.random((count, 12, 6)), rng.random((count, 12)), rng.random((count, 12)) + 0.1
+    coef, rcond = solve_stacked(design, rhs, weights)
+    root = np.sqrt(weights)
+    for i in range(0, count, max(1, count // 7)):
+        expected = np.linalg.lstsq(design[i] * root[i, :, None], rhs[i] * root[i], rcond=None)[0]
+        np.testing.assert_allclose(coef[i], expected, rtol=1e-9, atol=1e-12)
+    assert np.all((rcond > 0) & (rcond <= 1))
