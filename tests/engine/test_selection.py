@@ -134,3 +134,26 @@ def test_auto_blends_in_the_energy_surface_by_the_multiquadrics_loo_error(f):
     # at the sites the blend passes through the data and has the blended gradients
     np.testing.assert_allclose(fitted(tri.unit_points), z, atol=1e-10)
     np.testing.assert_allclose(fitted.gradient(tri.unit_points), g, atol=1e-8 * np.abs(g).max())
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), n=st.integers(12, 80))
+def test_auto_on_unresolved_data_interpolates_with_the_blended_gradients(seed, n):
+    """Noise is the extreme of data that do not resolve a function (rho > 1 in every example):
+    the calmed surface still interpolates, is finite in the hull, and has at the sites the
+    gradients the estimate returned."""
+    x, y = engine.datasets.uniform(n, seed=seed)
+    z = np.random.default_rng(seed).normal(size=n)
+    tri = triangulate(x, y)
+    fit = engine.multiquadric.fit_multiquadric(tri.unit_points, z)
+    w = selection.multiquadric_weight(selection.resolution(fit, z))
+    surf = engine.reconstruct(x, y, z)
+    np.testing.assert_allclose(surf(x, y), z, atol=1e-10)
+    qx, qy = engine.datasets.halton(200, seed=seed % 7)
+    values = surf(qx * np.ptp(x) + x.min(), qy * np.ptp(y) + y.min())
+    assert np.isfinite(values[~np.isnan(values)]).all()
+    assert w < 1
+    g, h = selection.estimate_auto(tri, z)
+    selection.auto_fitted(tri, z)  # taken, as the engine does
+    assert h is None and surf.hessians is None
+    np.testing.assert_allclose(surf._unit_gradients, g, rtol=1e-9, atol=1e-9 * np.abs(g).max())
