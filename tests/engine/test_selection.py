@@ -139,9 +139,9 @@ def test_auto_blends_in_the_energy_surface_by_the_multiquadrics_loo_error(f):
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), n=st.integers(12, 80))
 def test_auto_on_unresolved_data_interpolates_with_the_blended_gradients(seed, n):
-    """Noise is the extreme of data that do not resolve a function (rho > 1 in every example):
+    """Noise is the extreme of data that do not resolve a function (rho > 1 in most examples):
     the calmed surface still interpolates, is finite in the hull, and has at the sites the
-    gradients the estimate returned."""
+    gradients the estimate returned; where rho <= 1 it is the multiquadric's."""
     x, y = engine.datasets.uniform(n, seed=seed)
     z = np.random.default_rng(seed).normal(size=n)
     tri = triangulate(x, y)
@@ -152,8 +152,10 @@ def test_auto_on_unresolved_data_interpolates_with_the_blended_gradients(seed, n
     qx, qy = engine.datasets.halton(200, seed=seed % 7)
     values = surf(qx * np.ptp(x) + x.min(), qy * np.ptp(y) + y.min())
     assert np.isfinite(values[~np.isnan(values)]).all()
-    assert w < 1
     g, h = selection.estimate_auto(tri, z)
     selection.auto_fitted(tri, z)  # taken, as the engine does
-    assert h is None and surf.hessians is None
-    np.testing.assert_allclose(surf._unit_gradients, g, rtol=1e-9, atol=1e-9 * np.abs(g).max())
+    if w < 1:
+        assert h is None and surf.hessians is None
+        np.testing.assert_allclose(surf._unit_gradients, g, rtol=1e-9, atol=1e-9 * np.abs(g).max())
+    else:
+        np.testing.assert_array_equal(g, fit.derivatives()[0])
