@@ -180,10 +180,6 @@ class Registry:
             warnings.warn(text, PluginWarning, stacklevel=2)
 
 
-# ----------------------------------------------------------------------------------------------
-# the process-wide registry
-
-
 def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry_points: bool = True,
                    warn: bool = True) -> Registry:
     """A private registry: the built-ins, installed entry points (with ``entry_points``) and the
@@ -196,6 +192,10 @@ def build_registry(plugin_objects: Iterable[tuple[str, Any, str]] = (), *, entry
     for name, plugin, source in plugin_objects:
         registry.register(plugin, name, source=source)
     return registry
+
+
+# ----------------------------------------------------------------------------------------------
+# the process-wide registry
 
 
 def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = True,
@@ -212,7 +212,8 @@ def configure(paths: Sequence[str | os.PathLike[str]] = (), *, strict: bool = Tr
     watch_user_interrupts()  # here, on the main thread: plugins may first load on a worker thread
     files, disabled = from_environment()
     files += [PluginFile(os.fspath(p)) for p in paths]
-    registry = Registry(files=files, disabled=disabled, on_problem=(held := []).append if paths else on_problem)
+    held: list[str] = []  # with paths, the problems wait until it is known which are fatal
+    registry = Registry(files=files, disabled=disabled, on_problem=held.append if paths else on_problem)
     set_default_registry(registry)
     if not paths:
         return registry
