@@ -1,6 +1,7 @@
 """Replay the coarse families (bench_accuracy --coarse) for variant estimators of the default.
 
-Run by hand: ``python benchmarks/coarse_variants.py [--only NAME ...]``. Prints, per variant,
+Run by hand: ``python benchmarks/coarse_variants.py [--only NAME ...]``, or ``--calming`` for the
+measurements behind the calmed ``auto`` (its own table, no variants). Prints, per variant,
 the win rates and median ratios against the better of scipy CT and matplotlib min_E, and the
 worst ratio to today's default (the adoption rule of issue 12's follow-up: no case > 1.25 ×).
 References and the default are cached in /tmp/coarse_refs.json between runs (delete it after
@@ -133,10 +134,61 @@ def summary(errs, refs):
     return " | ".join(line)
 
 
+def calming() -> None:
+    """The measurements behind the calmed ``auto`` (engine/selection.py): per case ρ (the
+    multiquadric's leave-one-out RMS / std z), the multiquadric's (as registered: the split) and
+    the default's errors over the best of auto's four candidates, and the exact convex blend
+    w·s + (1 − w)·S_energy of the two surfaces on the grid: its ratio at w = min(1, 1/ρ²) and the
+    largest w (step 0.05) that keeps the blend within 1.25 × the best candidate (max and RMS)."""
+    from engine import selection
+    from engine.triangulation import triangulate
+
+    registry = ba.private_registry([
+        engine.DerivativeEstimator(
+            name=f"candidate-{name}",
+            estimate=(lambda nm: lambda tri, z: selection._ESTIMATES[nm](selection._Fold(tri, z)))(name),
+            fitted=mq.fitted_function if name == "multiquadric" else None)
+        for name in ba.CANDIDATE_ESTIMATORS])
+    engine.registry.set_default_registry(registry)
+    print("| data | function | ρ | multiquadric / best (max, RMS) | default / best | blend at w = min(1, 1/ρ²) | largest w within 1.25 × |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    try:
+        for spec, make in ba.COARSE_SETS.items():
+            x, y = make()
+            proto = ba.GridProtocol(x, y)
+            for fname, f in ba.coarse_functions().items():
+                z = f(x, y)
+                truth = f(proto.gx, proto.gy)[proto.inside]
+                grids = {name: engine.reconstruct(x, y, z, estimator=f"candidate-{name}").grid(proto.xs, proto.ys)[proto.inside]
+                         for name in ba.CANDIDATE_ESTIMATORS}
+                default = engine.reconstruct(x, y, z).grid(proto.xs, proto.ys)[proto.inside]
+
+                def errors(values):
+                    d = np.abs(values - truth)
+                    return np.array([d.max(), np.sqrt(np.mean(d * d))])
+
+                best = np.min([errors(v) for v in grids.values()], axis=0)
+                rho = selection.resolution(mq.fit_multiquadric(triangulate(x, y).unit_points, z), z)
+
+                def blend(w):
+                    return errors(w * grids["multiquadric"] + (1 - w) * grids["energy"]) / best
+
+                ok = [w for w in np.linspace(0, 1, 21) if blend(w).max() <= 1.25]
+                r_mq, r_default, r_blend = errors(grids["multiquadric"]) / best, errors(default) / best, blend(selection.multiquadric_weight(rho))
+                print(f"| {spec} | {fname} | {rho:.3f} | {r_mq[0]:.2f}, {r_mq[1]:.2f} | {r_default[0]:.2f}, {r_default[1]:.2f} | "
+                      f"{r_blend[0]:.2f}, {r_blend[1]:.2f} | {f'{max(ok):.2f}' if ok else '–'} |", flush=True)
+    finally:
+        engine.registry.set_default_registry(None)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--only", nargs="*")
+    parser.add_argument("--calming", action="store_true", help="the table behind the calmed auto, nothing else")
     args = parser.parse_args()
+    if args.calming:
+        calming()
+        return
     refs = references()
     print("default", summary({k: v["default"] for k, v in refs.items()}, refs), flush=True)
     for name, estimate in VARIANTS.items():
