@@ -5,7 +5,7 @@ Run from the repository's root (needs ``rsvg-convert``, Debian's librsvg2-bin)::
     python docs/img/capture.py
 
 Each view is drawn by ``render_scene`` at 110 x 34 (what ``bezsurf plot VIEW --size 110x34``
-prints), recorded by Rich as SVG; the app at 160 x 48 after ``1`` (trimesh) is saved by
+prints), and the triplot of 2,000 Halton sites at 100 x 30, recorded by Rich as SVG; the app at 160 x 48 after ``1`` (trimesh) is saved by
 ``App.save_screenshot``. ``rsvg-convert`` turns the SVGs into PNGs.
 """
 
@@ -51,20 +51,30 @@ def to_png(svg: str, png: Path) -> None:
     Path(f.name).unlink()
 
 
-def views(size: tuple[int, int] = (110, 34)) -> None:
+def _plot_png(view: str, built, size: tuple[int, int], title: str, png: Path) -> None:
     from rich.console import Console
     from rich.text import Text
 
     from tui.render.draw import render_scene
-    from tui.render.pipeline import build, load_data, scene_for
+    from tui.render.pipeline import scene_for
+
+    ansi = render_scene(scene_for(view, built), *size)
+    with open("/dev/null", "w") as null:
+        console = Console(record=True, width=size[0], file=null, color_system="truecolor", force_terminal=True)
+        console.print(Text.from_ansi(ansi), end="", overflow="crop", no_wrap=True)
+    to_png(console.export_svg(title=title), png)
+
+
+def views(size: tuple[int, int] = (110, 34)) -> None:
+    from tui.render.pipeline import build, load_data
 
     built = build(load_data("table1"), "franke")
     for view in VIEWS:
-        ansi = render_scene(scene_for(view, built), *size)
-        console = Console(record=True, width=size[0], file=open("/dev/null", "w"), color_system="truecolor",
-                          force_terminal=True)
-        console.print(Text.from_ansi(ansi), end="", overflow="crop", no_wrap=True)
-        to_png(console.export_svg(title=f"bezsurf plot {view} --size {size[0]}x{size[1]}"), OUT / f"view-{view}.png")
+        _plot_png(view, built, size, f"bezsurf plot {view} --size {size[0]}x{size[1]}", OUT / f"view-{view}.png")
+    # a dense triangulation, thinned to the pane
+    dense = build(load_data("halton:2000"), "franke")
+    _plot_png("triplot", dense, (100, 30), "bezsurf plot triplot --data halton:2000 --size 100x30",
+              OUT / "view-triplot-2000.png")
 
 
 async def app(size: tuple[int, int] = (160, 48), keys: tuple[str, ...] = ("1",)) -> None:

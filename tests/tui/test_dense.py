@@ -37,6 +37,11 @@ def test_contour_labels_never_overlap_and_stay_inside(table1_build, size):
     # and two labels on one row are two cells apart at least ("0.9⠤0.8" reads as one)
     labels = sorted(picture.cells.boxes("label"))
     assert all(b0 - a1 >= 3 for (ra, _, a1), (rb, b0, _) in zip(labels, labels[1:]) if ra == rb), labels
+    # nor stacked on the rows just above or below one another ("0.9 / 1 / 1.1" hid the curves)
+    on_curves = [box for box in labels if box[0] < picture.layout.canvas_rows]
+    for i, (ra, a0, a1) in enumerate(on_curves):
+        for rb, b0, b1 in on_curves[i + 1:]:
+            assert not (abs(ra - rb) == 1 and a0 < b1 + 3 and b0 < a1 + 3), ((ra, a0, a1), (rb, b0, b1))
 
 
 def test_subdot_edges_as_dots_leave_the_picture_unchanged():

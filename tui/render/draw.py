@@ -187,17 +187,18 @@ class Cells:
         return out
 
     def label(self, col: int, row: int, text: str, fg=None, align: str = "left", cols: int | None = None,
-              rows: int | None = None, gap: int = 1) -> bool:
+              rows: int | None = None, gap: int = 1, rows_apart: int = 0) -> bool:
         """Place a label unless it comes within ``gap`` blank cells of another label (it
-        overlaps or abuts it, with the default 1) or leaves the area ``cols x rows`` (when
-        given)."""
+        overlaps or abuts it, with the default 1) on its row or the ``rows_apart`` rows above
+        and below, or leaves the area ``cols x rows`` (when given)."""
         start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
         end = start + len(text)
         if start < 0 or (cols is not None and end > cols) or row < 0 or (rows is not None and row >= rows):
             return False
+        for near in range(int(row) - rows_apart, int(row) + rows_apart + 1):
+            if any(start < b + gap and a < end + gap for a, b in self._taken.get(near, ())):
+                return False
         spans = self._taken.setdefault(int(row), [])
-        if any(start < b + gap and a < end + gap for a, b in spans):
-            return False
         spans.append((start, end))
         self.put(start, row, text, fg=fg, align="left", kind="label")
         return True
@@ -657,8 +658,9 @@ def _label_contours(candidates, cells: Cells, cols: int, rows: int) -> None:
         for where in (0.5, 0.3, 0.7, 0.15, 0.85):
             k = int(np.searchsorted(along, where * length))
             col, row = int(np.floor(cell[min(k, len(cell) - 1), 0])), int(np.floor(cell[min(k, len(cell) - 1), 1]))
-            # two cells apart at least: with one, the line between reads as part of them
-            if cells.label(col, row, text, fg=rgb, align="center", cols=cols, rows=rows, gap=2):
+            # two cells apart at least: with one, the line between reads as part of them; and
+            # not in the rows just above and below another (a column of labels hides the curves)
+            if cells.label(col, row, text, fg=rgb, align="center", cols=cols, rows=rows, gap=2, rows_apart=1):
                 break
 
 
