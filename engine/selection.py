@@ -1,4 +1,5 @@
-r"""Choosing the derivative estimator from the data: leave-one-out cross-validation of the surface.
+r"""Choosing the derivative estimator from the data: leave-one-out cross-validation of the surface
+(``cv-select``), and the default ``auto``, the multiquadric calmed by its own leave-one-out error.
 
 No estimator is best on every coarse data set. The global multiquadric is the most accurate on
 smooth data, but overshoots near cliff-like data, where the minimum-energy gradients stay calm;
@@ -33,7 +34,7 @@ Cost
     the multiquadric fits; it refuses more than :data:`CV_LIMIT` sites.
 
 Measured (benchmarks/RESULTS.md, "Coarse families"): on 4 node sets × 13 functions the choice
-is *no better than the multiquadric alone* (which is what ``auto`` uses at these sizes): 16
+is *no better than the multiquadric alone* (which ``auto`` is at these sizes, but calmed, below): 16
 left-out sites cannot tell apart candidates whose grid errors differ by less than ~30 %, and
 where they differ more (clustered sites) the errors at the sites miss the errors in the gaps.
 So this is the registered estimator ``cv-select``, not the default.
