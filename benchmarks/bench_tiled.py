@@ -300,7 +300,7 @@ def case_phases(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
             phases[phase] = {"wall_s": marks[-1][0] - marks[-2][0], "cpu_s": marks[-1][1] - marks[-2][1]}
 
         with scheduler():
-            mark("start")  # the processes' start (their imports run on beside the first pass)
+            mark("start")  # the processes' start (spawned ones import beside the first pass)
             source = TableSource([str(parquet)], scratch=str(WORK))
             run = lambda objs: dask.compute(*objs)  # noqa: E731
             summaries = [s for s in source.summaries(run) if s.count]
@@ -315,6 +315,8 @@ def case_phases(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
             mark("facts")
             blocks = source.partition(norm, bins, tiled._block_bins(norm, bins, layout), run)
             mark("second pass")
+        with scheduler():  # as the command does: fresh workers for the tiles
+            mark("restart")
             estimator, scheme, whole = tiled.resolve_choices(None, None, total.count)
             facts = plan.GlobalFacts(total.count, norm, hull, bins.with_counts(blocks.counts), estimator, scheme,
                                      whole, triangulator)
@@ -408,8 +410,9 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-#: the phases of case_phases, in order ("start": the pool's start; "stop": its shut-down)
-PHASES = ("start", "first pass", "facts", "second pass", "tiles", "write", "stop")
+#: the phases of case_phases, in order ("start": the pool's start; "restart": the passes' pool
+#: stopped, the tiles' started; "stop": its shut-down)
+PHASES = ("start", "first pass", "facts", "second pass", "restart", "tiles", "write", "stop")
 
 
 def write_results(rows: list[dict], command: str) -> None:

@@ -5,9 +5,9 @@ steps are short calls between Python lines), so on Dask's threaded scheduler two
 run at once: measured at 10⁶ points on 2 cores, the threaded ``dem`` took as much CPU time as
 wall time. Dask's *processes* scheduler (:func:`dask.multiprocessing.get`) runs them in worker
 processes. By default it starts a new pool for every ``compute``; a run makes several (the
-input passes, then the tiles), so :func:`processes` starts one pool for all of them, hands it
-to dask as its ``pool``, and stops it at the end. Dask schedules; the pool only runs what dask
-submits.
+input passes, then the tiles), so :func:`processes` starts one pool for all of them (forked
+when safe, :func:`start_method`), hands it to dask as its ``pool``, and stops it at the end.
+Dask schedules; the pool only runs what dask submits.
 
 What crosses to a worker is small: the global facts and a source that names where the points
 are (files, or the blocks the partition pass wrote, :mod:`engine.tiled.partition`); each task
@@ -45,6 +45,29 @@ def _ready() -> None:
     import engine.tiled.tile  # noqa: F401  (numpy, scipy.spatial, the estimators and schemes)
 
 
+def start_method():
+    """How the workers start: dask's ``multiprocessing.context`` if configured; else ``fork``
+    where there is one and this process runs no other thread, else ``spawn`` (dask's default).
+
+    A forked worker starts in milliseconds with numpy, scipy and the engine already imported;
+    a spawned one imports them again (measured: 1.2 CPU s for 2 workers, 3.7 s wall at load
+    10, against 0.4 s forked). A fork copies the locks other threads may hold, so with any
+    thread running it is not used. The pool is started before any point is read, so a fork
+    copies only the interpreter.
+    """
+    import multiprocessing
+    import threading
+
+    import dask
+
+    configured = dask.config.get("multiprocessing.context", None)
+    if configured:
+        return multiprocessing.get_context(configured)
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
 @contextmanager
 def processes(workers: int | None = None) -> Iterator[None]:
     """Within the block, ``dask.compute`` runs on ``workers`` processes (default: all cores),
@@ -52,19 +75,16 @@ def processes(workers: int | None = None) -> Iterator[None]:
 
     Tasks are handed out one at a time (dask's ``chunksize`` 1; its default, 6, batches ready
     tasks, which leaves one worker idle at the end of 16 tiles on 2 cores). The start method is
-    dask's (``multiprocessing.context``, ``spawn`` unless configured): the workers import only
-    what they run.
+    :func:`start_method`'s.
     """
-    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     import dask
 
     count = workers or os.cpu_count() or 1
-    context = multiprocessing.get_context(dask.config.get("multiprocessing.context", "spawn"))
-    pool = ProcessPoolExecutor(count, mp_context=context, initializer=_ready)
+    pool = ProcessPoolExecutor(count, mp_context=start_method(), initializer=_ready)
     try:
-        for _ in range(count):  # start the workers now: their imports overlap the main process's
+        for _ in range(count):  # start the workers now (spawned ones import beside the main process)
             pool.submit(int)
         with dask.config.set(scheduler="processes", pool=pool, num_workers=count, chunksize=1):
             yield

@@ -152,7 +152,7 @@ def test_a_generated_set_with_a_function_gives_a_raster(tmp_path, capsys):
 
 def test_by_default_tiles_reading_their_own_files_run_on_worker_processes(tiles, tmp_path, capsys, monkeypatch):
     """Without --scheduler (and no scheduler in dask's configuration), LAZ input is computed on
-    --workers processes started once for the run (the tile tasks hold the GIL, so threads would
+    --workers processes (once for the input passes, once for the tiles; the tile tasks hold the GIL, so threads would
     not run two at once), and the raster is the global one."""
     import dask
 
@@ -171,7 +171,7 @@ def test_by_default_tiles_reading_their_own_files_run_on_worker_processes(tiles,
     with dask.config.set(scheduler=None):  # the tests' synchronous default off: the command's own choice
         code, err = run(capsys, "--data", folder, "--cell", CELL, "--out", out, "--workers", 2, "--quiet")
     assert code == 0, err
-    assert started == [2]
+    assert started == [2, 2]  # the input passes' workers, then fresh ones for the tiles
     grid = np.load(tmp_path / "dem.xy.npz")
     reference = engine.reconstruct(x, y, z).grid(grid["x"], grid["y"])
     values = np.load(out)

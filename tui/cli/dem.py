@@ -94,11 +94,11 @@ def run_dem(args: argparse.Namespace) -> int:
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise options.UsageError(f"--out {args.out}: directory {out.parent} does not exist")
     crs = _check_crs(args.crs) if args.crs else None
-    try:
-        import dask  # noqa: F401
-        import xarray  # noqa: F401
-    except ImportError:
-        raise ValueError("bezsurf dem needs Dask and xarray: pip install 'bezsurf[scale]'") from None
+    import importlib.util
+
+    # found, not imported: xarray (and pandas with it) loads later, while the workers start
+    if any(importlib.util.find_spec(name) is None for name in ("dask", "xarray")):
+        raise ValueError("bezsurf dem needs Dask and xarray: pip install 'bezsurf[scale]'")
     import engine.tiled as tiled
 
     if args.scratch and not Path(args.scratch).is_dir():
@@ -113,7 +113,11 @@ def run_dem(args: argparse.Namespace) -> int:
         with _local_scheduler(args, source, client):
             prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
                                      args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
-            source = prepared.source
+        source = prepared.source
+        # fresh workers for the tiles (forked in milliseconds): the input passes leave pyarrow's
+        # or laspy's libraries and buffers resident in theirs (measured at 10⁶ points: 53 MiB
+        # at the start, 238 after the passes; a tile adds ~90)
+        with _local_scheduler(args, source, client):
             dem = tiled.as_dataarray(prepared, client)
             if not args.quiet:
                 ny, nx = prepared.shape
