@@ -3,6 +3,7 @@ pseudo-terminal), nothing when it is piped or with --quiet, and the same output 
 
 from __future__ import annotations
 
+import io
 import os
 import subprocess
 import sys
@@ -42,29 +43,55 @@ def _run(argv: list[str], terminal: bool) -> tuple[int, bytes]:
     return child.wait(timeout=120), out
 
 
-@pytest.mark.slow  # three child processes
+class TerminalStream(io.StringIO):
+    """A captured stream that says it is a terminal (``--quiet`` must draw nothing even there)."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.slow  # a child process
 @pytest.mark.parametrize(
     "command, shown",
     [
-        (["grid", "--data", "halton:300", "--function", "franke", "--size", "700,300", "--gradient"],
-         b"evaluating a 700 x 300 grid"),
-        (["export", "--data", "halton:300", "--function", "franke", "--resolution", "12"],
+        (["grid", "--data", "halton:100", "--function", "franke", "--size", "70,30", "--gradient"],
+         b"evaluating a 70 x 30 grid"),
+        (["export", "--data", "halton:100", "--function", "franke", "--resolution", "4"],
          b"evaluating the mesh vertices"),
     ],
 )
-def test_a_bar_on_a_terminal_nothing_when_piped_or_quiet_and_the_same_file(tmp_path, command, shown):
+def test_a_bar_on_a_terminal_nothing_when_piped_or_quiet_and_the_same_file(tmp_path, monkeypatch, capsys, command, shown):
+    """On a real pseudo-terminal (a child process) the bar is drawn; with stderr not a terminal
+    (pytest's capture, as a pipe) and with --quiet on a terminal (a stream that says it is
+    one) nothing but the one "wrote" line, resp. nothing at all; the three files are the same.
+    Only the terminal run needs a child: the other two are the same code in this process."""
     suffix = ".npz" if command[0] == "grid" else ".obj"
     outs = {how: tmp_path / f"{how}{suffix}" for how in ("terminal", "piped", "quiet")}
     code, terminal = _run([*command, "--out", str(outs["terminal"])], terminal=True)
     assert code == 0 and shown in terminal and b"\x1b[" in terminal, terminal[-400:]
-    code, piped = _run([*command, "--out", str(outs["piped"])], terminal=False)
-    assert code == 0 and shown not in piped and b"\x1b" not in piped and piped.count(b"\n") == 1  # "wrote ..."
-    code, quiet = _run([*command, "--out", str(outs["quiet"]), "--quiet"], terminal=True)
-    assert code == 0 and quiet == b""
+    capsys.readouterr()
+    assert main([*command, "--out", str(outs["piped"])]) == 0
+    piped = capsys.readouterr().err
+    assert shown.decode() not in piped and "\x1b" not in piped and piped.count("\n") == 1  # "wrote ..."
+    quiet = TerminalStream()
+    monkeypatch.setattr(sys, "stderr", quiet)
+    assert main([*command, "--out", str(outs["quiet"]), "--quiet"]) == 0
+    assert quiet.getvalue() == ""
+    monkeypatch.undo()
     # (meshio dates its OBJ header comment: compare what follows it)
     files = [b"".join(line for line in path.read_bytes().splitlines(True) if not line.startswith(b"#"))
              for path in outs.values()]
     assert files[0] == files[1] == files[2] and len(files[0]) > 1000
+
+
+def test_a_terminal_stream_gets_the_bar_in_process(monkeypatch):
+    """Guards the quiet case above: the same stream without --quiet does get the bar, so its
+    silence there is --quiet's."""
+    stream = TerminalStream()
+    monkeypatch.setattr(sys, "stderr", stream)
+    with Reporter().task("evaluating", total=2) as update:
+        update(1)
+    assert "evaluating" in stream.getvalue()
 
 
 @pytest.mark.slow  # a child process
