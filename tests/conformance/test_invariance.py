@@ -9,7 +9,7 @@ affine map (shear, one-axis stretch) is an invariance of every *scheme* given gr
 transform as gradients (all three schemes are built from barycentric quantities only; see
 ``test_scipy_clough_tocher.test_boundary_tri_symmetry``), and of every estimator when
 ``rescale=True`` absorbs a one-axis stretch; the estimators weigh neighbours by Euclidean
-distance, so a shear changes them (measured on these data: 6e-4 to 1e-2). ``lsq``'s
+distance, so a shear changes them even on the same triangles (measured on these data: 6e-4 to 2e-2). ``lsq``'s
 neighbourhood-growing test is a singular-value ratio that a similarity leaves unchanged, so it holds to
 rounding too (it used QR's diagonal ratio, which a rotation changed, flipping the choice of ring
 at 2 of 400 points by 4.2e-4).
@@ -124,3 +124,52 @@ def test_lsq_neighbourhood_choice_is_rotation_invariant(seed):
         A = rotation(angle)
         after = engine.reconstruct(sites @ A.T, z, estimator="lsq").gradients
         np.testing.assert_allclose(after, before @ A.T, rtol=0, atol=1e-9 * np.abs(before).max())
+
+
+#: the built-in estimators outside the conformance suites' set (global or cross-validated ones)
+OTHER_ESTIMATORS = ("min-energy", "mq-projected", "cv-select")
+SHEAR = np.array([[1.0, 0.6], [0.0, 1.0]])
+
+
+@pytest.mark.parametrize("estimator_name", OTHER_ESTIMATORS)
+def test_similarity_invariance_of_the_other_estimators(estimator_name):
+    """The README's table for the estimators not in ``ESTIMATORS``: one map that is a
+    rotation, a scaling and a translation at once."""
+    A, b, tol = MAPS["rotation+scaling+translation"]
+    sites = SITES[:50]  # cv-select refits its candidates 16 times
+    z = f(sites[:, 0], sites[:, 1])
+    q = QUERIES[:100]
+    before = engine.reconstruct(sites, z, estimator=estimator_name)(q)
+    after = engine.reconstruct(sites @ A.T + b, z, estimator=estimator_name)(q @ A.T + b)
+    assert np.all(np.isfinite(before))
+    np.testing.assert_allclose(after, before, rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize("scheme_name", SCHEMES)
+def test_every_scheme_is_affine_invariant_given_gradients_that_transform_as_gradients(scheme_name):
+    """A shear (not a similarity) with the gradients mapped by A^{-T} and the same triangles
+    (Delaunay's are not affine invariant): the schemes are built from barycentric quantities
+    only, so the surface is the same function of the mapped points."""
+    A, b = SHEAR @ rotation(0.4) @ np.diag([1.0, 3.0]), np.array([2.0, -1.0])
+    z = f(SITES[:, 0], SITES[:, 1])
+    before = engine.reconstruct(SITES, z, scheme=scheme_name, estimator="cubic")
+    mapped = before.gradients @ np.linalg.inv(A)
+    after = engine.reconstruct(SITES @ A.T + b, z, scheme=scheme_name, gradients=(mapped[:, 0], mapped[:, 1]),
+                               triangles=np.asarray(before.triangulation.triangles))
+    np.testing.assert_allclose(after(QUERIES @ A.T + b), before(QUERIES), rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("estimator_name", ESTIMATORS + OTHER_ESTIMATORS)
+def test_a_shear_is_not_an_invariance_of_the_estimators(estimator_name):
+    """The README's ✗: every estimator measures neighbours (or its radial functions) by
+    Euclidean distance, which a shear changes, so even on the same triangles the surface moves
+    by far more than rounding (measured 6e-4 to 2e-2 on these data). Guards the table against
+    an unnoticed invariance."""
+    sites = SITES[:50]
+    z = f(sites[:, 0], sites[:, 1])
+    q = QUERIES[:100]
+    base = engine.reconstruct(sites, z, estimator=estimator_name)
+    before = base(q)
+    after = engine.reconstruct(sites @ SHEAR.T, z, estimator=estimator_name,
+                               triangles=np.asarray(base.triangulation.triangles))(q @ SHEAR.T)
+    assert np.nanmax(np.abs(after - before)) > 1e-5
