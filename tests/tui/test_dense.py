@@ -44,6 +44,20 @@ def test_contour_labels_never_overlap_and_stay_inside(table1_build, size):
             assert not (abs(ra - rb) == 1 and a0 < b1 + 3 and b0 < a1 + 3), ((ra, a0, a1), (rb, b0, b1))
 
 
+@pytest.mark.parametrize("size", [(52, 10), (60, 16), (80, 24)])
+def test_a_small_contour_keeps_its_curves_visible(table1_build, size):
+    """At 80x24 the app's contour pane is 6 rows: 11 labels covered the curves they named. At
+    most one label per CELLS_PER_LABEL cells; the legend still lists the levels."""
+    from tui.render.draw import CELLS_PER_LABEL
+
+    picture = draw_scene(scene_for("contour", table1_build), *size, title=False)
+    layout = picture.layout
+    labels = picture.cells.boxes("label")
+    on_curves = [b for b in labels if b[0] < layout.canvas_rows and b[2] < layout.data_cols]
+    assert 1 <= len(on_curves) <= max(3, layout.data_cols * layout.canvas_rows // CELLS_PER_LABEL)
+    assert picture.cells.boxes("legend")
+
+
 def test_subdot_edges_as_dots_leave_the_picture_unchanged():
     rng = np.random.default_rng(3)
     start = rng.uniform(0, 60, (4000, 2))

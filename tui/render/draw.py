@@ -654,15 +654,25 @@ def _label_contours(candidates, cells: Cells, cols: int, rows: int) -> None:
         if length >= 3 * (len(text) + 2):
             scored.append((length, cell, np.concatenate([[0.0], np.cumsum(step)]), text, rgb))
     scored.sort(key=lambda item: -item[0])
+    # in a small pane the labels would cover the curves they name: one per CELLS_PER_LABEL
+    # cells of the area at most (the legend still lists every level)
+    room = max(3, cols * rows // CELLS_PER_LABEL)
+    placed = 0
     for length, cell, along, text, rgb in scored:
+        if placed >= room:
+            break
         for where in (0.5, 0.3, 0.7, 0.15, 0.85):
             k = int(np.searchsorted(along, where * length))
             col, row = int(np.floor(cell[min(k, len(cell) - 1), 0])), int(np.floor(cell[min(k, len(cell) - 1), 1]))
             # two cells apart at least: with one, the line between reads as part of them; and
             # not in the rows just above and below another (a column of labels hides the curves)
             if cells.label(col, row, text, fg=rgb, align="center", cols=cols, rows=rows, gap=2, rows_apart=1):
+                placed += 1
                 break
 
+
+#: the most contour labels a picture gets: one per this many character cells of the data area
+CELLS_PER_LABEL = 48
 
 #: below this median edge length in braille dots a triangulation is denser than the pane shows
 #: (a character cell is 2 x 4 dots): its sites are not marked
