@@ -410,8 +410,13 @@ async def test_the_footer_fits_at_80_columns_whatever_has_focus():
         for focus in ("#axis2", "#mesh", "#function", "#axis1"):
             app.set_focus(app.query_one(focus))
             await settle(pilot)
-            keys = list(footer.query("FooterKey"))
             shown = {b.binding.action for b in app.screen.active_bindings.values() if b.binding.show}
+            # a focus change recomposes the footer after the next refresh: wait for its keys
+            for _ in range(100):
+                keys = list(footer.query("FooterKey"))
+                if len(keys) > len(shown):  # (and the palette's)
+                    break
+                await pilot.pause(0.02)
             assert len(keys) >= len(shown) >= 5, (focus, len(keys), shown)  # (a menu takes the arrows)
             assert footer.max_scroll_x == 0 and footer.virtual_size.width <= footer.size.width, focus
             for key in keys:
