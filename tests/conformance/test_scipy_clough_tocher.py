@@ -82,25 +82,30 @@ def test_quadratic_smoketest(estimator, scheme, rescale):
                        err_msg=f"Function {j}")
 
 
-# scipy: TestCloughTocher2DInterpolator.test_dense
+#: scipy's test_dense functions: its four quadratics and cos(2πx) sin(2πy)
+DENSE_FUNCTIONS = QUADRATIC + [lambda x, y: np.cos(2 * np.pi * x) * np.sin(2 * np.pi * y)]
+
+
+# scipy: TestCloughTocher2DInterpolator.test_dense (its loop over functions as a parameter, so
+# the 904-site cases spread over the test workers)
+@pytest.mark.parametrize("j", range(len(DENSE_FUNCTIONS)), ids=["x2", "y2", "x2-y2", "xy", "cos-sin"])
 @pytest.mark.parametrize("rescale", [False, True], ids=["plain", "rescale"])
 @pytest.mark.parametrize("estimator_name", ESTIMATORS)
-def test_dense(estimator_name, rescale):
-    funcs = QUADRATIC + [lambda x, y: np.cos(2 * np.pi * x) * np.sin(2 * np.pi * y)]
+def test_dense(estimator_name, rescale, j):
+    func = DENSE_FUNCTIONS[j]
     rng = np.random.RandomState(4321)  # scipy: "use a different seed than the check!"
     grid = np.r_[np.array([(0, 0), (0, 1), (1, 0), (1, 1)], dtype=float), rng.rand(30 * 30, 2)]
     p = np.random.RandomState(1234).rand(50, 2)
-    for j, func in enumerate(funcs):
-        values = func(grid[:, 0], grid[:, 1])
-        # One estimate per (function, estimator); every scheme is built from the same gradients
-        # (what the estimator gives), so the global multiquadric (0.6 s of CPU at these 904
-        # sites) runs once, not three times.
-        first = engine.reconstruct(grid, values, rescale=rescale, estimator=estimator_name, scheme=SCHEMES[0])
-        gradients = (first.gradients[:, 0], first.gradients[:, 1])
-        for scheme_name in SCHEMES:
-            ip = engine.reconstruct(grid, values, rescale=rescale, gradients=gradients, scheme=scheme_name)
-            np.testing.assert_allclose(ip(p), func(p[:, 0], p[:, 1]), atol=5e-3, rtol=1e-2,
-                                       err_msg=f"Function {j}, {scheme_name}")
+    values = func(grid[:, 0], grid[:, 1])
+    # One estimate per (function, estimator); every scheme is built from the same gradients
+    # (what the estimator gives), so the global multiquadric (0.6 s of CPU at these 904
+    # sites) runs once, not three times.
+    first = engine.reconstruct(grid, values, rescale=rescale, estimator=estimator_name, scheme=SCHEMES[0])
+    gradients = (first.gradients[:, 0], first.gradients[:, 1])
+    for scheme_name in SCHEMES:
+        ip = engine.reconstruct(grid, values, rescale=rescale, gradients=gradients, scheme=scheme_name)
+        np.testing.assert_allclose(ip(p), func(p[:, 0], p[:, 1]), atol=5e-3, rtol=1e-2,
+                                   err_msg=f"Function {j}, {scheme_name}")
 
 
 # scipy: TestCloughTocher2DInterpolator.test_wrong_ndim
