@@ -60,6 +60,22 @@ def test_the_app_is_not_opened_when_its_options_are_bad(capsys, monkeypatch, tmp
     assert "is a directory" in capsys.readouterr().err
 
 
+def test_plain_bezsurf_takes_the_app_s_options(capsys, monkeypatch, tmp_path):
+    """``bezsurf --data X`` is ``bezsurf tui --data X`` (argparse read X as a command name)."""
+    import tui.cli.tui_command as tui_command
+
+    opened = []
+    monkeypatch.setattr(tui_command, "run", lambda args: opened.append((args.data, args.grid)) or 0)
+    assert main(["--data", "halton:200", "--grid", "9"]) == 0
+    assert main([]) == 0
+    assert opened[0] == ("halton:200", 9), opened
+    assert len(opened) == 2 and opened[1][0] != "halton:200"
+    assert main(["--data", str(tmp_path / "nosuch.csv")]) == 2
+    assert "--data " in _one_error_line(capsys)
+    assert main(["--plugin", str(tmp_path / "nosuch.py"), "--data", "table1"]) == 2
+    assert "nosuch.py" in _one_error_line(capsys)
+
+
 @pytest.mark.parametrize("command", [["eval", "--at", "q.csv"], ["grid", "--size", "5", "--out", "g.npy"],
                                      ["export", "--out", "m.obj"], ["plot", "surf"]])
 def test_function_with_a_data_file_is_refused_by_every_command(tmp_path, capsys, command):

@@ -57,7 +57,28 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module_name in COMMAND_MODULES:
         importlib.import_module(module_name).register(subparsers)
+    parser.set_defaults(commands=tuple(subparsers.choices))  # for with_default_command
     return parser
+
+
+def with_default_command(argv: Sequence[str], commands: Sequence[str]) -> list[str]:
+    """``bezsurf [--plugin F] [tui options]`` means ``bezsurf [--plugin F] tui [tui options]``.
+
+    argparse alone would take the first word after the top-level options for a command name
+    (``bezsurf --data table1`` read ``table1`` as one), so the app's options are moved behind
+    an explicit ``tui`` unless a command, ``--help`` or ``--version`` is already there.
+
+    >>> with_default_command(["--plugin", "p.py", "--data", "table1"], ["tui", "plot"])
+    ['--plugin', 'p.py', 'tui', '--data', 'table1']
+    >>> with_default_command(["plot", "surf"], ["tui", "plot"])
+    ['plot', 'surf']
+    """
+    top = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    top.add_argument("--plugin", dest="plugins", action="append", default=[])
+    known, rest = top.parse_known_args(list(argv))
+    if rest and (rest[0] in commands or rest[0] in ("-h", "--help", "--version")):
+        return list(argv)
+    return [*(word for path in known.plugins for word in ("--plugin", path)), "tui", *rest]
 
 
 class _Terminated(KeyboardInterrupt):
@@ -96,9 +117,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = build_parser()
     try:
+        argv = with_default_command(sys.argv[1:] if argv is None else argv, parser.get_default("commands"))
         args = parser.parse_args(argv)
-        if args.command is None:
-            args = parser.parse_args([*(argv if argv is not None else sys.argv[1:]), "tui"])
     except options.UsageError as exc:
         return fail(str(exc))
     _terminate_like_interrupt()
