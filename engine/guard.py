@@ -96,14 +96,12 @@ def is_user_interrupt(exc: BaseException) -> bool:
     return isinstance(exc, UserInterrupt) or (callable(handler) and handler is not _sigint)
 
 
-def _array(value: Any) -> np.ndarray:
-    """Float, or complex if complex (complex data stays complex); raises on non-numbers."""
-    array = np.asarray(value)
-    return array if array.dtype.kind == "c" else array.astype(float, copy=False)
-
-
 def _readonly(value: Any) -> Any:
-    return None if value is None else readonly(_array(value))
+    """A read-only float (or, for complex data, complex) view of an argument."""
+    if value is None:
+        return None
+    array = np.asarray(value)
+    return readonly(array if array.dtype.kind == "c" else array.astype(float, copy=False))
 
 
 def _expected(part: Part, lead: tuple[int, ...]) -> tuple[int, ...]:
@@ -115,7 +113,10 @@ def _check_part(what: str, part: Part, value: Any, lead: tuple[int, ...], hint: 
         return None
     shape = _expected(part, lead)
     try:
-        array = _array(value)
+        array = np.asarray(value)
+        if array.dtype.kind == "c":  # plugins see real data only (complex data is split), so this is a bug
+            raise PluginError(f"{what} returned complex {part.name}; expected real numbers")
+        array = array.astype(float, copy=False)
     except (TypeError, ValueError):
         raise PluginError(f"{what} returned {part.name} of type {type(value).__name__}; expected an array of shape {shape}") from None
     if array.shape != shape:

@@ -644,6 +644,12 @@ def test_test_function_hessian_of_the_wrong_shape_names_the_plugin(plugin):
         registry.functions["h"].hessian(np.zeros(3), np.zeros(3))
 
 
+def test_test_function_returning_complex_values_names_the_plugin_instead_of_dropping_the_imaginary_part(plugin):
+    f = plugin("cplx", function_plugin("cplx", f=lambda x, y: x + 1j * y)).functions["cplx"]
+    with pytest.raises(PluginError, match=r"^plugin 'cplx': test function 'cplx' returned complex values; expected real numbers$"):
+        f(np.zeros(2), np.ones(2))
+
+
 def test_test_function_that_raises_names_the_plugin(plugin):
     registry = plugin("div", function_plugin("div", f=lambda x, y: 1 // 0))
     with pytest.raises(PluginError, match=r"plugin 'div': test function 'div' raised ZeroDivisionError"):
