@@ -261,47 +261,62 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
     next_end = np.minimum.accumulate(next_end[:, ::-1], axis=1)[:, ::-1]  # smallest allowed size ≥ column
     next_end = np.column_stack([next_end, np.full(len(sites), big)])  # past every candidate: none
     done = np.zeros(len(sites), dtype=bool)
-    gradients = np.zeros((len(sites), 2))
-    hessians = np.zeros((len(sites), 3))
+    chosen = np.zeros(len(sites), dtype=np.intp)  # the size each done site takes
     best_rcond = np.zeros(len(sites))
     size = next_end[:, min(min_sites, width)] if min_sites <= width else np.full(len(sites), big)
     active = np.flatnonzero(size < big)
     target = accept_rcond if min_rcond is None else min_rcond
-    while len(active):
+    while len(active):  # the conditions only; each site is solved once, at its size, below
         m = size[active]
         wide = int(m.max())
         rows = np.arange(wide)[None, :] < m[:, None]
-        g, h, rcond = _paper_fit(points, z, sites[active], index[active, :wide], rows)
+        rcond = _fit_rcond(points, sites[active], index[active, :wide], rows)
         if min_rcond is None:  # the last depth: keep the best conditioned fit seen
             better = (rcond > best_rcond[active]) & (rcond >= RANK_RCOND)
             keep = active[better]
-            gradients[keep], hessians[keep], best_rcond[keep] = g[better], h[better], rcond[better]
+            chosen[keep], best_rcond[keep] = m[better], rcond[better]
             done[keep] = True
         accepted = rcond >= target
-        gradients[active[accepted]] = g[accepted]
-        hessians[active[accepted]] = h[accepted]
+        chosen[active[accepted]] = m[accepted]
         done[active[accepted]] = True
         active = active[~accepted]
         size[active] = next_end[active, size[active] + 1]
         active = active[size[active] < big]
+    gradients = np.zeros((len(sites), 2))
+    hessians = np.zeros((len(sites), 3))
+    fit = np.flatnonzero(done)
+    if len(fit):
+        m = chosen[fit]
+        rows = np.arange(int(m.max()))[None, :] < m[:, None]
+        gradients[fit], hessians[fit] = _paper_fit(points, z, sites[fit], index[fit, : rows.shape[1]], rows)
     return done, gradients, hessians
 
 
-def _paper_fit(points, z, sites, index, rows):
-    """The unweighted fit of Eq. 2 over ``index`` (s, m) where ``rows``: gradients (s, 2),
-    Hessians (s, 3) at the sites and the invariant reciprocal condition (s,)."""
+def _local_design(points, sites, index, rows):
+    """Eq. 2's columns over ``index`` (s, m) in the sites' local coordinates, scaled by the
+    farthest of ``rows``: the design (s, m, 6) and that radius (s,)."""
     dx = points[index, 0] - points[sites, 0][:, None]
     dy = points[index, 1] - points[sites, 1][:, None]
     h = np.sqrt(np.where(rows, dx * dx + dy * dy, 0.0).max(axis=1))
     h = np.where(h > 0, h, 1.0)
-    xi, eta = dx / h[:, None], dy / h[:, None]
-    design = _paper_columns(xi, eta)
+    return _paper_columns(dx / h[:, None], dy / h[:, None]), h
+
+
+def _fit_rcond(points, sites, index, rows):
+    """The invariant reciprocal condition (s,) of the fit over ``index`` where ``rows``."""
+    design, _ = _local_design(points, sites, index, rows)
+    return _invariant_rcond(design, rows)
+
+
+def _paper_fit(points, z, sites, index, rows):
+    """The unweighted fit of Eq. 2 over ``index`` (s, m) where ``rows``: gradients (s, 2) and
+    Hessians (s, 3) at the sites."""
+    design, h = _local_design(points, sites, index, rows)
     coef, _ = solve_stacked(design, z[index], rows.astype(float))
-    rcond = _invariant_rcond(design, rows)
     a, b, c, d, e = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
     gradients = np.stack([d / h, e / h], axis=1)
     hessians = np.stack([2 * a, b, 2 * c], axis=1) / (h * h)[:, None]
-    return gradients, hessians, rcond
+    return gradients, hessians
 
 
 def _invariant_rcond(design: np.ndarray, mask: np.ndarray) -> np.ndarray:
