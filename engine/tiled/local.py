@@ -5,8 +5,8 @@ steps are short calls between Python lines), so on Dask's threaded scheduler two
 run at once: measured at 10⁶ points on 2 cores, the threaded ``dem`` took as much CPU time as
 wall time. Dask's *processes* scheduler (:func:`dask.multiprocessing.get`) runs them in worker
 processes. By default it starts a new pool for every ``compute``; a run makes several (the
-input passes, then the tiles), so :func:`processes` starts one pool for all of them (forked
-when safe, :func:`start_method`), hands it to dask as its ``pool``, and stops it at the end.
+input passes, then the tiles), so :func:`processes` starts one pool for all of them (from a
+fork server, :func:`start_method`), hands it to dask as its ``pool``, and stops it at the end.
 Dask schedules; the pool only runs what dask submits.
 
 What crosses to a worker is small: the global facts and a source that names where the points
@@ -46,25 +46,27 @@ def _ready() -> None:
 
 
 def start_method():
-    """How the workers start: dask's ``multiprocessing.context`` if configured; else ``fork``
-    where there is one and this process runs no other thread, else ``spawn`` (dask's default).
+    """How the workers start: dask's ``multiprocessing.context`` if configured; else from a
+    *fork server* where there is one (the workers fork from a clean process that imported the
+    tile code once), else ``spawn`` (dask's default: each worker imports it again).
 
-    A forked worker starts in milliseconds with numpy, scipy and the engine already imported;
-    a spawned one imports them again (measured: 1.2 CPU s for 2 workers, 3.7 s wall at load
-    10, against 0.4 s forked). A fork copies the locks other threads may hold, so with any
-    thread running it is not used. The pool is started before any point is read, so a fork
-    copies only the interpreter.
+    Not a plain ``fork`` of this process, though it starts workers fastest (0.4 s for two at
+    load 10, against 1.9–2.1 s from the fork server and 3.7 s spawned): a fork copies the locks
+    of every native thread, and libraries start their own (LAZ decompression's thread pool,
+    pyarrow's); a worker forked from a pytest process that had written LAZ files hung for ever
+    on such a lock.
     """
     import multiprocessing
-    import threading
 
     import dask
 
     configured = dask.config.get("multiprocessing.context", None)
     if configured:
         return multiprocessing.get_context(configured)
-    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
-        return multiprocessing.get_context("fork")
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["engine.tiled.tile"])  # ignored once the server runs
+        return context
     return multiprocessing.get_context("spawn")
 
 
@@ -84,7 +86,7 @@ def processes(workers: int | None = None) -> Iterator[None]:
     count = workers or os.cpu_count() or 1
     pool = ProcessPoolExecutor(count, mp_context=start_method(), initializer=_ready)
     try:
-        for _ in range(count):  # start the workers now (spawned ones import beside the main process)
+        for _ in range(count):  # start the workers now, beside the main process's own work
             pool.submit(int)
         with dask.config.set(scheduler="processes", pool=pool, num_workers=count, chunksize=1):
             yield
