@@ -114,7 +114,7 @@ def run_dem(args: argparse.Namespace) -> int:
             prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
                                      args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
         source = prepared.source
-        # fresh workers for the tiles (forked in milliseconds): the input passes leave pyarrow's
+        # fresh workers for the tiles (forked from the fork server): the input passes leave pyarrow's
         # or laspy's libraries and buffers resident in theirs (measured at 10⁶ points: 53 MiB
         # at the start, 238 after the passes; a tile adds ~90)
         with _local_scheduler(args, source, client):
