@@ -167,21 +167,27 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
     t0 = time.perf_counter()
     child = subprocess.Popen([sys.executable, "-m", "tui.cli.main", *argv], env=env)
     peaks: dict[int, float] = {}
+    spent: dict[int, float] = {}  # each process's own CPU time at its last sample
     main = psutil.Process(child.pid)
     while child.poll() is None:
         try:
             for proc in [main, *main.children(recursive=True)]:
                 peaks[proc.pid] = max(peaks.get(proc.pid, 0.0), high_water_mib(proc.pid))
+                times = proc.cpu_times()
+                spent[proc.pid] = times.user + times.system
         except (psutil.Error, OSError, StopIteration):
             pass  # a process ended between the listing and the read
         time.sleep(0.05)
     wall = time.perf_counter() - t0
     if child.returncode:
         raise SystemExit(f"bezsurf dem failed ({child.returncode})")
-    children = resource.getrusage(resource.RUSAGE_CHILDREN)  # the command and its waited-for workers
+    # the command's own CPU exactly; its workers' (children of a fork server, which nobody waits
+    # for) as last sampled, at most 0.05 s before each ended
+    command = resource.getrusage(resource.RUSAGE_CHILDREN)
+    spent.pop(child.pid, None)
     main_peak = peaks.pop(child.pid, 0.0)
     values = np.load(out)
-    result = {"wall_s": wall, "cpu_s": children.ru_utime + children.ru_stime, "main_peak_mib": main_peak,
+    result = {"wall_s": wall, "cpu_s": command.ru_utime + command.ru_stime + sum(spent.values()), "main_peak_mib": main_peak,
               "worker_peak_mib": max(peaks.values(), default=main_peak), "workers_seen": len(peaks),
               **error_against_exact(values, n)}
     result["peak_mib"] = result["worker_peak_mib"]
@@ -279,12 +285,17 @@ def case_phases(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     me = psutil.Process()
 
     def cpu() -> float:
-        """This process, its workers that ended (waited for), and those still running."""
+        """This process and the processes it started: those running (their own time, and that of
+        the workers they waited for: the fork server's), and those it waited for."""
         reaped = resource.getrusage(resource.RUSAGE_CHILDREN)
         total = sum(me.cpu_times()[:2]) + reaped.ru_utime + reaped.ru_stime
-        for kid in me.children(recursive=True):
+        for kid in me.children(recursive=False):
             try:
-                total += sum(kid.cpu_times()[:2])
+                times = kid.cpu_times()
+                total += times.user + times.system + times.children_user + times.children_system
+                for grandchild in kid.children(recursive=True):
+                    times = grandchild.cpu_times()
+                    total += times.user + times.system
             except psutil.Error:
                 pass  # ended between the listing and the read
         return total
