@@ -56,7 +56,9 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     most accurate on sparse data (on table1 and halton:100 it comes within a few per cent of
     exact gradients), but dense and O(n³).
 
-``auto`` — the default: ``multiquadric`` up to ``AUTO_GLOBAL_LIMIT`` sites, ``cubic`` above.
+``auto`` — the default: ``multiquadric`` up to ``AUTO_GLOBAL_LIMIT`` sites (calmed towards the
+    minimum-energy surface where its own leave-one-out error exceeds the data's spread, see
+    :mod:`engine.selection`), ``cubic`` above.
     ``benchmarks/RESULTS.md`` has the measurements behind every ``k`` and the limit.
 
 Sites whose fit is rank deficient (fewer sites than unknowns, or neighbours on a line) fall back
@@ -534,9 +536,10 @@ AUTO_GLOBAL_LIMIT = 300
 
 
 def estimate_auto(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The default: :func:`engine.multiquadric.estimate_multiquadric` (global, shape by
-    cross-validation) for up to ``AUTO_GLOBAL_LIMIT`` sites, :func:`estimate_weighted` (cubic,
-    k = 17) above.
+    """The size rule of the default: :func:`engine.multiquadric.estimate_multiquadric` (global,
+    shape by cross-validation) for up to ``AUTO_GLOBAL_LIMIT`` sites, :func:`estimate_weighted`
+    (cubic, k = 17) above. The registered ``auto`` (:func:`engine.selection.estimate_auto`)
+    adds the calming of the multiquadric on data it does not resolve.
 
     Sparse data starves every local fit, and there the global interpolant's gradients are
     the closest to exact; from a few hundred sites on the local cubic is nearly as accurate

@@ -27,7 +27,7 @@ from typing import Iterator
 import numpy as np
 
 from engine.bezier import barycentric
-from engine.triangulation import Normalization, Sites, Triangulation, readonly
+from engine.triangulation import Sites, Triangulation, readonly
 
 #: a triangle whose doubled area is below this times the squared extent is flat
 FLAT = 1e-13

@@ -32,7 +32,7 @@ from numpy.testing import assert_array_almost_equal, assert_array_less
 from scipy.spatial import Delaunay
 
 import engine
-from tests.conformance.conftest import C1_SCHEMES, ESTIMATORS, SCHEMES
+from tests.conformance.conftest import C1_SCHEMES
 
 
 def meshgrid_triangles(n):

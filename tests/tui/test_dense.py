@@ -6,7 +6,7 @@ import pytest
 from tui.render.draw import PX, PY, _thin, draw_scene
 from tui.render.pipeline import build, load_data, scene_for
 from tui.render.raster import segment_pixels
-from tui.render.views import contour_view, triplot_view
+from tui.render.views import contour_view
 
 from test_axes import check_labels, overlaps
 
