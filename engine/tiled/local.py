@@ -1,9 +1,11 @@
 """Dask's processes scheduler on this machine, its worker processes started once for a whole run.
 
-A tile task holds the GIL for most of its second (Triangle, the estimate's and the net's numpy
-steps are short calls between Python lines), so on Dask's threaded scheduler two tiles do not
-run at once: measured at 10⁶ points on 2 cores, the threaded ``dem`` took as much CPU time as
-wall time. Dask's *processes* scheduler (:func:`dask.multiprocessing.get`) runs them in worker
+The tile code first held the GIL for most of a task (the estimate beside Triangle), so on Dask's
+threaded scheduler two tiles did not run at once (measured at 10⁶ points on 2 cores: CPU time =
+wall time). The tile now spends most of its time in numpy and k-d tree calls that release the
+GIL, and threads run in parallel too, but processes are still faster on the whole command (at
+10⁶, quiet: 11.5 s against 12.7 s) and hold less per process (239 against 476 MiB). Dask's
+*processes* scheduler (:func:`dask.multiprocessing.get`) runs tasks in worker
 processes. By default it starts a new pool for every ``compute``; a run makes several (the
 input passes, then the tiles), so :func:`processes` starts one pool for all of them (from a
 fork server, :func:`start_method`), hands it to dask as its ``pool``, and stops it at the end.
