@@ -152,8 +152,8 @@ def test_a_generated_set_with_a_function_gives_a_raster(tmp_path, capsys):
 
 def test_by_default_tiles_reading_their_own_files_run_on_worker_processes(tiles, tmp_path, capsys, monkeypatch):
     """Without --scheduler (and no scheduler in dask's configuration), LAZ input is computed on
-    --workers processes, started for the input passes and again for the tiles (the tile tasks
-    hold the GIL, so threads would not run two at once), and the raster is the global one."""
+    --workers processes, started for the input passes and again for the tiles, and the raster
+    is the global one."""
     import dask
 
     from engine.tiled import local
