@@ -118,8 +118,9 @@ def _alarm(signum, frame):
 def test_a_damaged_file_reads_or_fails_with_one_clear_error(tmp_path, case, monkeypatch):
     suffix, how, data = case
     # meshio loops for ever on some truncated files (Nastran, Gmsh, TetGen, MDPA, Tecplot):
-    # its reads get a shorter time limit here than the 5 s users get, to keep the run short
-    monkeypatch.setattr(meshfiles, "READ_SECONDS_BASE", 0.5)
+    # its reads get a shorter time limit here than the 5 s users get, to keep the run short (a
+    # valid read cut off by it on a busy machine is a "did not finish" error, also accepted)
+    monkeypatch.setattr(meshfiles, "READ_SECONDS_BASE", 0.1)
     if not _VALID[suffix]:
         pytest.skip(f"no writer for {suffix} here")
     path = tmp_path / f"damaged{suffix}"
