@@ -76,6 +76,10 @@ from engine.triangulation import Triangulation
 
 #: a fit whose reciprocal condition number is below this is treated as rank deficient
 RANK_RCOND = 1e-7
+#: a plane fit below this is taken as one over (nearly) collinear neighbours: its slope across
+#: their line is amplified by up to 1 / rcond, so 1e-7 let a site's slope reach 1e6 times the
+#: data's (inf for z near 1e300: found by the degenerate-data property test's fuzz profile)
+PLANE_RCOND = 1e-5
 #: nearest sites per fit. Renka recommends NQ = 13 (quadratic) and NC = 17 (cubic); for the
 #: spline a scan of 20/30/40 on table1 and halton:100 chose 40 (benchmarks/RESULTS.md)
 RENKA_NEIGHBOURS = 13
@@ -375,8 +379,8 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond = solve_stacked(design, dz[pending], weights[pending])
         ok = rcond >= RANK_RCOND if deg > 1 else np.ones(len(pending), dtype=bool)
-        if deg == 1 and np.any(rcond < RANK_RCOND):  # neighbours (nearly) on a line
-            weak = rcond < RANK_RCOND
+        if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
+            weak = rcond < PLANE_RCOND
             coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
         gradients[pending[ok]] = g
@@ -389,9 +393,9 @@ def _minimum_norm_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray)
     """The slope of the weighted plane fit along the neighbours' line only (s, 2): when they are
     (nearly) collinear the data say nothing about the slope across it, and the plain solve
     returns dz / (rounding), up to 1e8 times the data's slopes (1e308, i.e. inf, for z ≈ 1e300)
-    on sites along a line. The pseudo-inverse at ``RANK_RCOND`` sets the undetermined part to 0."""
+    on sites along a line. The pseudo-inverse at ``PLANE_RCOND`` sets the undetermined part to 0."""
     root = np.sqrt(weights)
-    return np.einsum("skm,sm->sk", np.linalg.pinv(design * root[..., None], rcond=RANK_RCOND), dz * root)
+    return np.einsum("skm,sm->sk", np.linalg.pinv(design * root[..., None], rcond=PLANE_RCOND), dz * root)
 
 
 def estimate_polyharmonic(

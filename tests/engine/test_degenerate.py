@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, note, settings
+from hypothesis import HealthCheck, event, example, given, note, settings
 from hypothesis import strategies as st
 
 import engine
@@ -75,6 +75,10 @@ SLOW_ESTIMATORS = ("cv-select",)
     estimator=st.sampled_from(ESTIMATORS),
     scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]),
 )
+# the fuzz profile found it: a plane over three sites 1e-7 off a line took its slope across the
+# line from that offset (1e6 times the data's slopes, -inf at z = 1e300)
+@example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="lsq",
+         scheme="bezier")
 def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
         kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
     if estimator not in engine.estimators() or scheme not in engine.schemes():
