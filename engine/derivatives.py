@@ -510,6 +510,12 @@ def _spline_solve(kernel, xi, values, power, degree):
     rhs = np.zeros((c, size))
     rhs[:, :k] = values
     solution = _solve_or_lstsq(system, rhs)
+    if degree == 1:  # neighbours (nearly) on a line: their offsets across it would set that slope
+        singular = np.linalg.svd(poly, compute_uv=False)
+        collinear = singular[:, -1] < PLANE_RCOND * singular[:, 0]
+        if collinear.any():  # the minimum-norm answer leaves the undetermined slope at 0
+            solution[collinear] = np.einsum("cij,cj->ci", np.linalg.pinv(system[collinear], rcond=PLANE_RCOND),
+                                            rhs[collinear])
     lam, coef = solution[:, :k], solution[:, k:]
     r = np.sqrt((xi * xi).sum(axis=2))  # (c, k)
     safe_r = np.where(r > 0, r, 1.0)

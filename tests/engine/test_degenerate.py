@@ -79,6 +79,10 @@ SLOW_ESTIMATORS = ("cv-select",)
 # line from that offset (1e6 times the data's slopes, -inf at z = 1e300)
 @example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="lsq",
          scheme="bezier")
+@example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="rbf",
+         scheme="bezier")
+@example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="multiquadric",
+         scheme="bezier")
 def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
         kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
     if estimator not in engine.estimators() or scheme not in engine.schemes():
