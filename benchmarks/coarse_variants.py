@@ -106,18 +106,23 @@ def references():
     return refs
 
 
+def coarse_cases():
+    """Every (data set, function) case of the coarse families, with its sites, values and grid."""
+    for spec, make in ba.COARSE_SETS.items():
+        x, y = make()
+        proto = ba.GridProtocol(x, y)
+        for fname, f in ba.coarse_functions().items():
+            yield spec, fname, f, x, y, f(x, y), proto
+
+
 def measure(name, estimate, refs):
     registry = ba.private_registry([engine.DerivativeEstimator(name=f"variant-{name}", estimate=estimate)])
     engine.registry.set_default_registry(registry)
     errs = {}
     try:
-        for spec, make in ba.COARSE_SETS.items():
-            x, y = make()
-            proto = ba.GridProtocol(x, y)
-            for fname, f in ba.coarse_functions().items():
-                z = f(x, y)
-                surf = engine.reconstruct(x, y, z, estimator=f"variant-{name}")
-                errs[f"{spec}|{fname}"] = proto.errors(surf.grid(proto.xs, proto.ys), f(proto.gx, proto.gy))[:2]
+        for spec, fname, f, x, y, z, proto in coarse_cases():
+            surf = engine.reconstruct(x, y, z, estimator=f"variant-{name}")
+            errs[f"{spec}|{fname}"] = proto.errors(surf.grid(proto.xs, proto.ys), f(proto.gx, proto.gy))[:2]
     finally:
         engine.registry.set_default_registry(None)
     return errs
@@ -153,30 +158,26 @@ def calming() -> None:
     print("| data | function | ρ | multiquadric / best (max, RMS) | default / best | blend at w = min(1, 1/ρ²) | largest w within 1.25 × |")
     print("|---|---|---:|---:|---:|---:|---:|")
     try:
-        for spec, make in ba.COARSE_SETS.items():
-            x, y = make()
-            proto = ba.GridProtocol(x, y)
-            for fname, f in ba.coarse_functions().items():
-                z = f(x, y)
-                truth = f(proto.gx, proto.gy)[proto.inside]
-                grids = {name: engine.reconstruct(x, y, z, estimator=f"candidate-{name}").grid(proto.xs, proto.ys)[proto.inside]
-                         for name in ba.CANDIDATE_ESTIMATORS}
-                default = engine.reconstruct(x, y, z).grid(proto.xs, proto.ys)[proto.inside]
+        for spec, fname, f, x, y, z, proto in coarse_cases():
+            truth = f(proto.gx, proto.gy)[proto.inside]
+            grids = {name: engine.reconstruct(x, y, z, estimator=f"candidate-{name}").grid(proto.xs, proto.ys)[proto.inside]
+                     for name in ba.CANDIDATE_ESTIMATORS}
+            default = engine.reconstruct(x, y, z).grid(proto.xs, proto.ys)[proto.inside]
 
-                def errors(values):
-                    d = np.abs(values - truth)
-                    return np.array([d.max(), np.sqrt(np.mean(d * d))])
+            def errors(values):
+                d = np.abs(values - truth)
+                return np.array([d.max(), np.sqrt(np.mean(d * d))])
 
-                best = np.min([errors(v) for v in grids.values()], axis=0)
-                rho = selection.resolution(mq.fit_multiquadric(triangulate(x, y).unit_points, z), z)
+            best = np.min([errors(v) for v in grids.values()], axis=0)
+            rho = selection.resolution(mq.fit_multiquadric(triangulate(x, y).unit_points, z), z)
 
-                def blend(w):
-                    return errors(w * grids["multiquadric"] + (1 - w) * grids["energy"]) / best
+            def blend(w):
+                return errors(w * grids["multiquadric"] + (1 - w) * grids["energy"]) / best
 
-                ok = [w for w in np.linspace(0, 1, 21) if blend(w).max() <= 1.25]
-                r_mq, r_default, r_blend = errors(grids["multiquadric"]) / best, errors(default) / best, blend(selection.multiquadric_weight(rho))
-                print(f"| {spec} | {fname} | {rho:.3f} | {r_mq[0]:.2f}, {r_mq[1]:.2f} | {r_default[0]:.2f}, {r_default[1]:.2f} | "
-                      f"{r_blend[0]:.2f}, {r_blend[1]:.2f} | {f'{max(ok):.2f}' if ok else '–'} |", flush=True)
+            ok = [w for w in np.linspace(0, 1, 21) if blend(w).max() <= 1.25]
+            r_mq, r_default, r_blend = errors(grids["multiquadric"]) / best, errors(default) / best, blend(selection.multiquadric_weight(rho))
+            print(f"| {spec} | {fname} | {rho:.3f} | {r_mq[0]:.2f}, {r_mq[1]:.2f} | {r_default[0]:.2f}, {r_default[1]:.2f} | "
+                  f"{r_blend[0]:.2f}, {r_blend[1]:.2f} | {f'{max(ok):.2f}' if ok else '–'} |", flush=True)
     finally:
         engine.registry.set_default_registry(None)
 
