@@ -109,11 +109,6 @@ class Surface:
         self._imaginary = imaginary
         self._triangulation = triangulation
         self._z = readonly(z)
-        with np.errstate(over="ignore", invalid="ignore"):
-            user = _unscaled(triangulation.normalization.gradient_to_user(unit_gradients), self._z_exponent)
-        if not np.all(np.isfinite(user)):  # every estimator can meet it: a guard here, not in each
-            raise ValueError("the slopes at the sites overflow the double range: the sites are (nearly) collinear "
-                             "or z is too large for their spacing; rescale z or the coordinates")
         self._unit_gradients = unit_gradients
         self._unit_hessians = unit_hessians
         self._scheme = scheme
@@ -122,6 +117,11 @@ class Surface:
         self.estimator = estimator
         self.scheme = scheme.name
         self.build_seconds = build_seconds
+        with np.errstate(over="ignore", invalid="ignore"):
+            slopes_finite = np.all(np.isfinite(self.gradients))
+        if not slopes_finite:  # every estimator can meet it: a guard here, not in each
+            raise ValueError("the slopes at the sites overflow the double range: the sites are (nearly) collinear "
+                             "or z is too large for their spacing; rescale z or the coordinates")
 
     # ---------------------------------------------------------------- read-only views
     @property
