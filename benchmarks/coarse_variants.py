@@ -9,7 +9,8 @@ changing the default); each variant's errors go to /tmp/acc2/NAME.json. The meas
 RESULTS.md's follow-ups have their own flags: ``--gap-cv`` and ``--rcond`` (follow-up 4),
 ``--consensus``, ``--kriging``, ``--power-bound``, ``--weighted-loo``, ``--thinned-loo`` and
 ``--flat-end``
-(follow-up 5: each over the coarse and the held-out sets).
+(follow-up 5: each over the coarse and the held-out sets), ``--energy-ratio``,
+``--distance-loo`` and ``--variable-shape`` (follow-up 6, the same sets).
 """
 from __future__ import annotations
 
@@ -667,6 +668,147 @@ def flat_end() -> None:
               f"({max(ratios)[1]}); above 1.01 on {sum(r > 1.01 for r, _ in ratios)} of {len(ratios)}", flush=True)
 
 
+
+# ------------------------------------------------------------------ follow-up 6: two more signals
+
+
+def _separation(cases, signal, label) -> None:
+    """How well a per-case ``signal`` (larger = distrust the multiquadric) singles out the cases
+    where the default is more than 1.25 × its best candidate: for each of them, its signal and
+    the number of cases at least as high where the default *is* the best (within 5 %) and the
+    calmer ``energy`` surface more than 1.25 × worse, i.e. where acting on the signal would hurt."""
+    rows = []
+    for key, case in cases.items():
+        errs = {n: _errors(case, case["grids"][n]) for n in (*ba.CANDIDATE_ESTIMATORS, "default")}
+        best = np.min([errs[n] for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+        rows.append((key, float(signal(case)), np.max(errs["default"] / best), np.min(errs["energy"] / errs["default"])))
+    losing = [r for r in rows if r[2] > 1.25]
+    safe = [r for r in rows if r[2] <= 1.05 and r[3] > 1.25]
+    print(f"{label}: {len(losing)} losing cases, {len(safe)} where the multiquadric must stay", flush=True)
+    for key, value, ratio, _ in sorted(losing, key=lambda r: -r[1]):
+        above = sum(r[1] >= value for r in safe)
+        print(f"  {key[0]} {key[1]} {key[2]}: signal {value:.3g} ({ratio:.2f} x best); "
+              f"{above} of {len(safe)} must-stay cases at or above it", flush=True)
+
+
+def energy_ratio() -> None:
+    r"""Follow-up 6, idea 1: the bending energy of the multiquadric's patches over the least
+    possible, :math:`E(g_{mq}) / E(g_E)` (the plain energy system of :mod:`engine.energy`, plane
+    removed): a surface that bends far more than it must between the sites might be the one
+    overshooting in the gaps. Needs nothing but the data."""
+    from engine.multiquadric import estimate_multiquadric
+    from engine.triangulation import triangulate
+
+    def ratio(case):
+        p, z = case["unit"], case["z"]
+        tri = triangulate(p[:, 0], p[:, 1])
+        residual, slope = remove_plane(tri.unit_points, z)
+        system = energy_system(tri, residual, "bezier-c1")
+        g_mq = estimate_multiquadric(tri, z)[0]
+        g_e = minimise(system, 0.0, np.zeros((tri.npoints, 2))) + slope
+        return system(g_mq - slope) / system(g_e - slope)
+
+    _separation(_hole_cases(), ratio, "energy ratio E(g_mq) / E(g_E)")
+
+
+def distance_loo(count=40) -> None:
+    r"""Follow-up 6, idea 2: the shape by a leave-one-out error carried to the grid's distances.
+    Site k's leave-one-out error is a prediction at distance :math:`d_k` (its nearest
+    neighbour); a grid node x is predicted at :math:`\delta(x)` from the nearest site, larger in
+    the holes. Per shape, fit :math:`\log|e_k| = a + p \log d_k` by least squares and score
+    :math:`\sqrt{\mathrm{mean}_x\, e^{2(a + p \log \delta(x)) + 2 s^2}}` (:math:`s^2` the
+    fit's residual variance, the lognormal mean); against plain Rippa over a geometric scan of
+    ``count`` shapes (0.5–40, above MIN_RCOND), the interpolant's own grid errors."""
+    from scipy.spatial import cKDTree
+
+    cases = _hole_cases()
+    shapes = np.geomspace(0.5, 40, count)
+    for group, members in _cases_by_group(cases):
+        ratios = []
+        for key, case in members:
+            p = case["unit"]
+            tree = cKDTree(p)
+            log_d = np.log(tree.query(p, k=2)[0][:, 1])
+            delta = tree.query(case["gunit"])[0]
+            log_delta = np.log(delta[delta > 1e-9])
+            design = np.column_stack([np.ones_like(log_d), log_d])
+            rows = []
+            for shape in shapes:
+                k = kriging_sd(case, shape)
+                if k is None:
+                    continue
+                log_e = np.log(np.abs(_loo_vector(case, shape)) + 1e-14)
+                (a, slope), *_ = np.linalg.lstsq(design, log_e, rcond=None)
+                spread = np.var(log_e - design @ np.array([a, slope]))
+                carried = np.sqrt(np.mean(np.exp(2 * (a + slope * log_delta) + 2 * spread)))
+                rows.append((k["loo"], carried, _errors(case, k["values"])))
+            plain, carried = min(rows, key=lambda r: r[0])[2], min(rows, key=lambda r: r[1])[2]
+            ratios.append((carried / plain, f"{key[1]} {key[2]}"))
+        _print_shape_ratios("distance-carried / plain leave-one-out shape, interpolant's grid errors", group, ratios,
+                            lambda name, q: abs(q[0] - 1) > 0.5 or abs(q[1] - 1) > 0.5 or "rb-wave" in name)
+
+
+
+def _variable_shape_fit(case, scale, shapes):
+    """Rippa's leave-one-out shape for the multiquadric with site j's shape ``c · scale[j]``:
+    the kernel matrix A_ij = φ_j(|x_i − x_j|) is no longer symmetric, but Rippa's identity
+    e_k = a_k / (A⁻¹)_kk holds for any invertible bordered system. ``(grid values, c)`` at the
+    best ``c`` of ``shapes`` above MIN_RCOND."""
+    p, g, z = case["unit"], case["gunit"], case["z"]
+    n, tail = len(p), mq._tail_columns(p)
+    m = tail.shape[1]
+    squared, grid_squared = ((p[:, None] - p[None]) ** 2).sum(-1), ((g[:, None] - p[None]) ** 2).sum(-1)
+    best = (np.inf, None, None)
+    for c in shapes:
+        eps2 = (c * scale) ** 2
+        system = np.zeros((n + m, n + m))
+        system[:n, :n] = np.sqrt(1 + squared * eps2[None, :])
+        system[:n, n:], system[n:, :n] = tail, tail.T
+        if 1 / np.linalg.cond(system, 1) < mq.MIN_RCOND:
+            continue
+        inverse = np.linalg.inv(system)
+        coef = inverse @ np.concatenate([z, np.zeros(m)])
+        loo = float(np.sqrt(np.mean((coef[:n] / np.diag(inverse)[:n]) ** 2)))
+        if loo < best[0]:
+            values = np.sqrt(1 + grid_squared * eps2[None, :]) @ coef[:n] + mq._quadratic_basis(g)[:, :m] @ coef[n:]
+            best = (loo, values, c)
+    return best[1], best[2]
+
+
+def variable_shape(count=48) -> None:
+    r"""Follow-up 6, idea 3: spatially variable shapes (Kansa & Carlson 1992; Fornberg & Zuev
+    2007), sharp kernels in the clusters and flatter ones at isolated sites: site j's shape
+    :math:`c\,(\bar\rho / \rho_j)^\beta` with :math:`\rho_j` the distance to its k-th nearest
+    neighbour, :math:`\bar\rho` their geometric mean, and one :math:`c` by Rippa's
+    leave-one-out error over a geometric scan of ``count`` values (0.5–40); β = 0 is today's
+    constant shape over the same scan. For β ∈ {0.5, 1} and k ∈ {1, 3, 6}: how often the
+    interpolant's own grid errors are more than 1.25 × worse or better than with β = 0, their
+    geometric mean ratio, and the ratio on the six cases where the default is more than 1.25 ×
+    its best candidate."""
+    from scipy.spatial import cKDTree
+
+    cases = _hole_cases()
+    shapes = np.geomspace(0.5, 40, count)
+    errors = {}
+    for beta, k in [(0.0, 1)] + [(b, k) for b in (0.5, 1.0) for k in (1, 3, 6)]:
+        for key, case in cases.items():
+            rho = cKDTree(case["unit"]).query(case["unit"], k=k + 1)[0][:, k]
+            values, _ = _variable_shape_fit(case, (np.exp(np.log(rho).mean()) / rho) ** beta, shapes)
+            errors[(beta, k, key)] = _errors(case, values)
+    losing = [key for key, case in cases.items()
+              if np.max(_errors(case, case["grids"]["default"])
+                        / np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)) > 1.25]
+    for beta, k in [(b, k) for b in (0.5, 1.0) for k in (1, 3, 6)]:
+        for group, members in _cases_by_group(cases):
+            q = np.array([errors[(beta, k, key)] / errors[(0.0, 1, key)] for key, _ in members])
+            print(f"beta {beta}, k {k} [{group}, {len(q)} cases]: max > 1.25 x worse on {int((q[:, 0] > 1.25).sum())}, "
+                  f"better on {int((q[:, 0] < 0.8).sum())}; RMS worse on {int((q[:, 1] > 1.25).sum())}, better on "
+                  f"{int((q[:, 1] < 0.8).sum())}; geometric mean {np.exp(np.log(q).mean(0)).round(2)}, worst {q.max(0).round(2)}")
+        print("   the losing cases: " + ", ".join(
+            f"{key[1]} {key[2]} {errors[(beta, k, key)][0] / errors[(0.0, 1, key)][0]:.2f}/"
+            f"{errors[(beta, k, key)][1] / errors[(0.0, 1, key)][1]:.2f}" for key in losing), flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--only", nargs="*")
@@ -679,9 +821,14 @@ def main():
     parser.add_argument("--weighted-loo", action="store_true", help="follow-up 5: the shape by an area-weighted LOO error")
     parser.add_argument("--flat-end", action="store_true", help="follow-up 5: the shape search's flat end, off and on")
     parser.add_argument("--thinned-loo", action="store_true", help="follow-up 5: the shape by LOO on thinned sites")
+    parser.add_argument("--energy-ratio", action="store_true", help="follow-up 6: the patches' energy over the least")
+    parser.add_argument("--distance-loo", action="store_true", help="follow-up 6: the shape by LOO carried to the grid")
+    parser.add_argument("--variable-shape", action="store_true", help="follow-up 6: shapes varying with the spacing")
     args = parser.parse_args()
     for flag, run in (("consensus", consensus), ("kriging", kriging), ("power_bound", power_bound),
-                      ("weighted_loo", weighted_loo), ("thinned_loo", thinned_loo), ("flat_end", flat_end)):
+                      ("weighted_loo", weighted_loo), ("thinned_loo", thinned_loo), ("flat_end", flat_end),
+                      ("energy_ratio", energy_ratio), ("distance_loo", distance_loo),
+                      ("variable_shape", variable_shape)):
         if getattr(args, flag):
             run()
             return

@@ -84,7 +84,9 @@ The default ``auto`` (:func:`estimate_auto`, :func:`auto_fitted`): the multiquad
     they fix. Nor, over the held-out sets too (follow-up 5), the candidates' consensus (the
     one nearest their pointwise median), the multiquadric's kriging variance as an error
     estimate in the holes, or the power-function bound and an area-weighted leave-one-out error
-    as shape criteria. What helped is the multiquadric's own shape search: accepting flatter,
+    as shape criteria; nor (follow-up 6) the patches' bending energy over the least possible, a
+    leave-one-out error carried to the grid's distances from the sites, or shapes varying with
+    the local spacing. What helped is the multiquadric's own shape search: accepting flatter,
     worse-conditioned shapes (:data:`engine.multiquadric.MIN_RCOND`), and reaching the flat end
     of the accepted ones (:data:`engine.multiquadric.SHAPE_EDGE`, uniform:50 ``rb-oscillating``).
 """
