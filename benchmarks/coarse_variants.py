@@ -573,15 +573,12 @@ def weighted_loo(count=40) -> None:
         ratios = []
         for key, case in members:
             shares = _lumped_areas(case["unit"])
-            rows = []
-            for shape in shapes:
-                k = kriging_sd(case, shape)
-                if k is None:
-                    continue
+
+            def weighted(shape, _):
                 e = _loo_vector(case, shape)
-                rows.append((np.sqrt(np.mean(e * e)), np.sqrt(np.sum(shares * e * e) / shares.sum()), _errors(case, k["values"])))
-            plain, weighted = min(rows, key=lambda r: r[0])[2], min(rows, key=lambda r: r[1])[2]
-            ratios.append((weighted / plain, f"{key[1]} {key[2]}"))
+                return np.sqrt(np.sum(shares * e * e) / shares.sum())
+
+            ratios.append((_against_rippa(case, shapes, weighted), f"{key[1]} {key[2]}"))
         _print_shape_ratios("area-weighted / plain leave-one-out shape, interpolant's grid errors", group, ratios)
 
 
@@ -590,6 +587,18 @@ def _loo_vector(case, shape):
     tail = mq._tail_columns(p)
     squared = ((p[:, None] - p[None]) ** 2).sum(-1)
     return mq.loo_errors(squared, tail, np.concatenate([case["z"], np.zeros(tail.shape[1])]), shape)[0]
+
+
+def _against_rippa(case, shapes, score):
+    """The interpolant's (max, RMS) grid errors at the shape minimising ``score(shape, kriging)``
+    over those at the shape minimising Rippa's leave-one-out RMS, over the ``shapes`` above
+    MIN_RCOND (``kriging`` is :func:`kriging_sd` at that shape)."""
+    rows = []
+    for shape in shapes:
+        k = kriging_sd(case, shape)
+        if k is not None:
+            rows.append((k["loo"], score(shape, k), _errors(case, k["values"])))
+    return min(rows, key=lambda r: r[1])[2] / min(rows, key=lambda r: r[0])[2]
 
 
 def _thinned(points, radius):
@@ -621,16 +630,14 @@ def thinned_loo(count=40, fraction=0.5) -> None:
             p = case["unit"]
             keep = _thinned(p, fraction * np.sqrt(ConvexHull(p).volume / len(p)))
             sub = dict(unit=p[keep], z=case["z"][keep])
-            rows = []
-            for shape in shapes:
-                k = kriging_sd(case, shape)
-                if k is None:
-                    continue
-                e = _loo_vector(sub, shape) if len(keep) > 8 else None
-                thin = np.inf if e is None else float(np.sqrt(np.mean(e * e)))
-                rows.append((k["loo"], thin, _errors(case, k["values"])))
-            plain, thin = min(rows, key=lambda r: r[0])[2], min(rows, key=lambda r: r[1])[2]
-            ratios.append((thin / plain, f"{key[1]} {key[2]} ({len(p)} -> {len(keep)} sites)"))
+
+            def thin(shape, _):
+                if len(keep) <= 8:
+                    return np.inf
+                e = _loo_vector(sub, shape)
+                return float(np.sqrt(np.mean(e * e)))
+
+            ratios.append((_against_rippa(case, shapes, thin), f"{key[1]} {key[2]} ({len(p)} -> {len(keep)} sites)"))
         _print_shape_ratios("thinned / plain leave-one-out shape, interpolant's grid errors", group, ratios,
                             lambda name, q: abs(q[0] - 1) > 0.25 or abs(q[1] - 1) > 0.25 or "rb-wave" in name)
 
@@ -732,18 +739,14 @@ def distance_loo(count=40) -> None:
             delta = tree.query(case["gunit"])[0]
             log_delta = np.log(delta[delta > 1e-9])
             design = np.column_stack([np.ones_like(log_d), log_d])
-            rows = []
-            for shape in shapes:
-                k = kriging_sd(case, shape)
-                if k is None:
-                    continue
+
+            def carried(shape, _):
                 log_e = np.log(np.abs(_loo_vector(case, shape)) + 1e-14)
                 (a, slope), *_ = np.linalg.lstsq(design, log_e, rcond=None)
                 spread = np.var(log_e - design @ np.array([a, slope]))
-                carried = np.sqrt(np.mean(np.exp(2 * (a + slope * log_delta) + 2 * spread)))
-                rows.append((k["loo"], carried, _errors(case, k["values"])))
-            plain, carried = min(rows, key=lambda r: r[0])[2], min(rows, key=lambda r: r[1])[2]
-            ratios.append((carried / plain, f"{key[1]} {key[2]}"))
+                return np.sqrt(np.mean(np.exp(2 * (a + slope * log_delta) + 2 * spread)))
+
+            ratios.append((_against_rippa(case, shapes, carried), f"{key[1]} {key[2]}"))
         _print_shape_ratios("distance-carried / plain leave-one-out shape, interpolant's grid errors", group, ratios,
                             lambda name, q: abs(q[0] - 1) > 0.5 or abs(q[1] - 1) > 0.5 or "rb-wave" in name)
 
