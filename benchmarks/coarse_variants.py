@@ -567,19 +567,16 @@ def weighted_loo(count=40) -> None:
     with a_k the site's lumped area (the grid RMS is an area integral; sites in a cluster stand
     for little of it, isolated ones for much), against plain Rippa; over a geometric scan of
     ``count`` shapes (0.3–40, above MIN_RCOND), the interpolant's own grid errors."""
-    cases = _hole_cases()
-    shapes = np.geomspace(0.3, 40, count)
-    for group, members in _cases_by_group(cases):
-        ratios = []
-        for key, case in members:
-            shares = _lumped_areas(case["unit"])
+    def criterion(case):
+        shares = _lumped_areas(case["unit"])
 
-            def weighted(shape, _):
-                e = _loo_vector(case, shape)
-                return np.sqrt(np.sum(shares * e * e) / shares.sum())
+        def weighted(shape, _):
+            e = _loo_vector(case, shape)
+            return np.sqrt(np.sum(shares * e * e) / shares.sum())
 
-            ratios.append((_against_rippa(case, shapes, weighted), f"{key[1]} {key[2]}"))
-        _print_shape_ratios("area-weighted / plain leave-one-out shape, interpolant's grid errors", group, ratios)
+        return weighted, ""
+
+    _compare_shapes("area-weighted / plain leave-one-out shape, interpolant's grid errors", np.geomspace(0.3, 40, count), criterion)
 
 
 def _loo_vector(case, shape):
@@ -599,6 +596,17 @@ def _against_rippa(case, shapes, score):
         if k is not None:
             rows.append((k["loo"], score(shape, k), _errors(case, k["values"])))
     return min(rows, key=lambda r: r[1])[2] / min(rows, key=lambda r: r[0])[2]
+
+
+def _compare_shapes(label: str, shapes, criterion, shown=None) -> None:
+    """Per group, each case's :func:`_against_rippa` ratio for the score ``criterion(case)``
+    returns (with a note for the case's name), printed by :func:`_print_shape_ratios`."""
+    for group, members in _cases_by_group(_hole_cases()):
+        ratios = []
+        for key, case in members:
+            score, note = criterion(case)
+            ratios.append((_against_rippa(case, shapes, score), f"{key[1]} {key[2]}{note}"))
+        _print_shape_ratios(label, group, ratios, *(() if shown is None else (shown,)))
 
 
 def _thinned(points, radius):
@@ -622,24 +630,21 @@ def thinned_loo(count=40, fraction=0.5) -> None:
     errors."""
     from scipy.spatial import ConvexHull
 
-    cases = _hole_cases()
-    shapes = np.geomspace(0.3, 40, count)
-    for group, members in _cases_by_group(cases):
-        ratios = []
-        for key, case in members:
-            p = case["unit"]
-            keep = _thinned(p, fraction * np.sqrt(ConvexHull(p).volume / len(p)))
-            sub = dict(unit=p[keep], z=case["z"][keep])
+    def criterion(case):
+        p = case["unit"]
+        keep = _thinned(p, fraction * np.sqrt(ConvexHull(p).volume / len(p)))
+        sub = dict(unit=p[keep], z=case["z"][keep])
 
-            def thin(shape, _):
-                if len(keep) <= 8:
-                    return np.inf
-                e = _loo_vector(sub, shape)
-                return float(np.sqrt(np.mean(e * e)))
+        def thin(shape, _):
+            if len(keep) <= 8:
+                return np.inf
+            e = _loo_vector(sub, shape)
+            return float(np.sqrt(np.mean(e * e)))
 
-            ratios.append((_against_rippa(case, shapes, thin), f"{key[1]} {key[2]} ({len(p)} -> {len(keep)} sites)"))
-        _print_shape_ratios("thinned / plain leave-one-out shape, interpolant's grid errors", group, ratios,
-                            lambda name, q: abs(q[0] - 1) > 0.25 or abs(q[1] - 1) > 0.25 or "rb-wave" in name)
+        return thin, f" ({len(p)} -> {len(keep)} sites)"
+
+    _compare_shapes("thinned / plain leave-one-out shape, interpolant's grid errors", np.geomspace(0.3, 40, count), criterion,
+                    lambda name, q: abs(q[0] - 1) > 0.25 or abs(q[1] - 1) > 0.25 or "rb-wave" in name)
 
 
 def flat_end() -> None:
@@ -728,28 +733,24 @@ def distance_loo(count=40) -> None:
     ``count`` shapes (0.5–40, above MIN_RCOND), the interpolant's own grid errors."""
     from scipy.spatial import cKDTree
 
-    cases = _hole_cases()
-    shapes = np.geomspace(0.5, 40, count)
-    for group, members in _cases_by_group(cases):
-        ratios = []
-        for key, case in members:
-            p = case["unit"]
-            tree = cKDTree(p)
-            log_d = np.log(tree.query(p, k=2)[0][:, 1])
-            delta = tree.query(case["gunit"])[0]
-            log_delta = np.log(delta[delta > 1e-9])
-            design = np.column_stack([np.ones_like(log_d), log_d])
+    def criterion(case):
+        p = case["unit"]
+        tree = cKDTree(p)
+        log_d = np.log(tree.query(p, k=2)[0][:, 1])
+        delta = tree.query(case["gunit"])[0]
+        log_delta = np.log(delta[delta > 1e-9])
+        design = np.column_stack([np.ones_like(log_d), log_d])
 
-            def carried(shape, _):
-                log_e = np.log(np.abs(_loo_vector(case, shape)) + 1e-14)
-                (a, slope), *_ = np.linalg.lstsq(design, log_e, rcond=None)
-                spread = np.var(log_e - design @ np.array([a, slope]))
-                return np.sqrt(np.mean(np.exp(2 * (a + slope * log_delta) + 2 * spread)))
+        def carried(shape, _):
+            log_e = np.log(np.abs(_loo_vector(case, shape)) + 1e-14)
+            (a, slope), *_ = np.linalg.lstsq(design, log_e, rcond=None)
+            spread = np.var(log_e - design @ np.array([a, slope]))
+            return np.sqrt(np.mean(np.exp(2 * (a + slope * log_delta) + 2 * spread)))
 
-            ratios.append((_against_rippa(case, shapes, carried), f"{key[1]} {key[2]}"))
-        _print_shape_ratios("distance-carried / plain leave-one-out shape, interpolant's grid errors", group, ratios,
-                            lambda name, q: abs(q[0] - 1) > 0.5 or abs(q[1] - 1) > 0.5 or "rb-wave" in name)
+        return carried, ""
 
+    _compare_shapes("distance-carried / plain leave-one-out shape, interpolant's grid errors", np.geomspace(0.5, 40, count), criterion,
+                    lambda name, q: abs(q[0] - 1) > 0.5 or abs(q[1] - 1) > 0.5 or "rb-wave" in name)
 
 
 def _variable_shape_fit(case, scale, shapes):
