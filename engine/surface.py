@@ -9,6 +9,7 @@ scheme) → evaluation at located points. Each step is a pure function of the on
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from engine.locate import Locator
 from engine.registry import default_registry
 from engine.triangulation import CoincidentSitesError, Triangulation, readonly, triangulate, triangulate_sites, unit_sites
 from engine.types import DerivativeEstimator, PatchScheme
-from engine import validation
+from engine import bezier, validation
 
 
 #: points evaluated per pass, bounding the schemes' temporaries (~0.5 KiB a point)
@@ -59,6 +60,17 @@ def scaled_values(z: np.ndarray) -> tuple[np.ndarray, int]:
     with np.errstate(under="ignore"):
         return np.ldexp(z, -exponent), exponent
 
+
+
+def _in_axis_order(flat: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Values of the grid with both axes ascending (row-major, ``len(xs) * len(ys)``) laid out
+    as ``numpy.meshgrid(xs, ys)`` for the axes as given (either may be descending)."""
+    grid = flat.reshape(len(ys), len(xs))
+    if len(ys) > 1 and ys[0] > ys[-1]:
+        grid = grid[::-1]
+    if len(xs) > 1 and xs[0] > xs[-1]:
+        grid = grid[:, ::-1]
+    return grid
 
 def _unscaled(a: np.ndarray, exponent: int) -> np.ndarray:
     """``a · 2^exponent``; a result beyond the double range is ±inf (it is not representable)."""
@@ -309,29 +321,36 @@ class Surface:
                 raise ValueError(f"grid axis {name} must be monotonic")
         norm = self._triangulation.normalization
         ux, uy = norm.to_unit(xs_sorted, ys_sorted)
+        chunks = self._locator.scan_grid(ux, uy)
+        if not gradient:
+            return self._values_located(chunks, xs, ys)
         size = len(xs) * len(ys)
         values = np.full(size, self.fill_value)
-        grads = np.full((size, 2), np.nan) if gradient else None
-        for nodes, simplex, bary in self._locator.scan_grid(ux, uy):
-            if grads is None:
-                values[nodes] = _unscaled(self._values(simplex, bary), self._z_exponent)
-            else:
-                v, g = self._scheme.evaluate(self._net, self._triangulation, simplex, bary)
-                values[nodes] = _unscaled(v, self._z_exponent)
-                grads[nodes] = _unscaled(norm.gradient_to_user(g), self._z_exponent)
-        shape = (len(ys), len(xs))
+        grads = np.full((size, 2), np.nan)
+        for nodes, simplex, bary in chunks:
+            v, g = self._scheme.evaluate(self._net, self._triangulation, simplex, bary)
+            values[nodes] = _unscaled(v, self._z_exponent)
+            grads[nodes] = _unscaled(norm.gradient_to_user(g), self._z_exponent)
+        return tuple(_in_axis_order(a, xs, ys) for a in (values, grads[:, 0], grads[:, 1]))
 
-        def arrange(a: np.ndarray) -> np.ndarray:
-            a = a.reshape(shape)
-            if flip_y:
-                a = a[::-1]
-            if flip_x:
-                a = a[:, ::-1]
-            return a
+    def grid_located(self, chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], xs: np.ndarray,
+                     ys: np.ndarray) -> np.ndarray:
+        """:meth:`grid` of a real surface from its grid nodes already located: the chunks
+        ``(nodes, simplex, bary)`` of its locator's :meth:`~engine.locate.Locator.scan_grid` of
+        ``xs × ys`` with both axes ascending (the unit coordinates of the axes sorted; the nodes
+        index that sorted grid, row-major), so a caller that scanned the grid for its own
+        reasons (a raster tile's certificate, :mod:`engine.tiled.tile`) does not scan it again.
+        The values equal :meth:`grid`'s bit for bit; a complex surface, whose imaginary part
+        has no such scan, grids afresh."""
+        if self._imaginary is not None:
+            return self.grid(xs, ys)
+        return self._values_located(chunks, np.asarray(xs, dtype=float).ravel(), np.asarray(ys, dtype=float).ravel())
 
-        if not gradient:
-            return arrange(values)
-        return arrange(values), arrange(grads[:, 0]), arrange(grads[:, 1])
+    def _values_located(self, chunks, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        values = np.full(len(xs) * len(ys), self.fill_value)
+        for nodes, simplex, bary in chunks:
+            values[nodes] = _unscaled(self._values(simplex, bary), self._z_exponent)
+        return _in_axis_order(values, xs, ys)
 
     def residual(self) -> float:
         """max |S(x_i, y_i) − z_i| over the sites: ~1e-15 for an interpolant."""
@@ -416,7 +435,10 @@ class Surface:
 
     def _values(self, simplex: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Values alone at located points: the scheme's ``values`` if it has one, else the
-        values of its ``evaluate`` (a plugin scheme need not provide ``values``)."""
+        values of its ``evaluate`` (a plugin scheme need not provide ``values``); on a net built
+        on some triangles only (:func:`engine.bezier.build_on`), those triangles' rows."""
+        if isinstance(self._net, bezier.SubsetNet):
+            return bezier.values_on(self.scheme, self._net, simplex, bary)
         if self._scheme.values is not None:
             return self._scheme.values(self._net, self._triangulation, simplex, bary)
         return self._scheme.evaluate(self._net, self._triangulation, simplex, bary)[0]

@@ -32,7 +32,7 @@ from engine.derivatives import CUBIC_NEIGHBOURS, RENKA_NEIGHBOURS, SPLINE_NEIGHB
 from engine.derivatives import _weighted_fit as weighted_fit  # one chunk of estimate_weighted's fits
 from engine.locate import Locator
 from engine.registry import default_registry
-from engine.surface import OVERLAP_MIN_SITES, Surface, _unscaled, scaled_values
+from engine.surface import OVERLAP_MIN_SITES, Surface, scaled_values
 from engine.tiled import certify
 from engine.tiled.plan import GlobalFacts, Layout, range_sums, summed_area_table
 from engine.triangulation import CoincidentSitesError, Sites, triangulate_sites
@@ -115,7 +115,7 @@ def tile_values(facts: GlobalFacts, layout: Layout, source: PointSource, row: in
             verdict = _attempt(x, y, z, facts, region, ux, uy, whole, located)
             if isinstance(verdict, Surface):
                 if "scan" in located:
-                    return grid_from_scan(verdict, located["scan"], xs, ys)
+                    return verdict.grid_located(located["scan"], xs, ys)
                 return verdict.grid(xs, ys)
             needed = verdict
         region, halo = _widen(region, needed, halo, core)
@@ -201,33 +201,6 @@ def _widen(region: certify.Region, needed, halo: int, core) -> tuple[certify.Reg
             return grown, halo
 
 
-def grid_from_scan(surf: Surface, scan: list, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """``surf.grid(xs, ys)`` from the chunks ``(nodes, simplex, bary)`` that ``surf``'s locator
-    scanned for the certificate (:func:`certified`), instead of scanning the grid again.
-
-    The same computation as :meth:`engine.surface.Surface.grid`: the grid's axes sorted
-    ascending in unit coordinates (the certificate sorts the unit axes, ``grid`` converts the
-    sorted axes: the same values, the conversion being monotone), the scheme's values chunk by
-    chunk, scaled back, NaN where no triangle holds a node, then the axes put back in order.
-    """
-    if surf._imaginary is not None:  # complex data: its imaginary part has no scan here
-        return surf.grid(xs, ys)
-    values = np.full(len(xs) * len(ys), surf.fill_value)
-    net = surf._net
-    for nodes, simplex, bary in scan:
-        if isinstance(net, bezier.SubsetNet):  # the net of the node-holding triangles (surface_at)
-            chunk = bezier.values_on(surf.scheme, net, simplex, bary)
-        else:
-            chunk = surf._values(simplex, bary)
-        values[nodes] = _unscaled(chunk, surf._z_exponent)
-    values = values.reshape(len(ys), len(xs))
-    if len(ys) > 1 and ys[0] > ys[-1]:
-        values = values[::-1]
-    if len(xs) > 1 and xs[0] > xs[-1]:
-        values = values[:, ::-1]
-    return values
-
-
 def whole_surface(facts: GlobalFacts, source: PointSource) -> Surface:
     """The global surface itself, for an estimator choice that reads every site (``whole``):
     built once, and every tile evaluates its nodes on it (:func:`grid_block`)."""
@@ -300,7 +273,7 @@ def surface_at(triangulation, zs: np.ndarray, exponent: int, facts: GlobalFacts,
     own triangle's corners only, and those are the sites named). Likewise the control net is
     built only on the triangles that hold nodes (``fits["triangles"]``,
     :func:`engine.bezier.build_on`): a third of the tile's, the halo's being the rest. Such a
-    surface evaluates its nodes through :func:`grid_from_scan` (its ``grid`` would refuse).
+    surface evaluates its nodes through :meth:`Surface.grid_located` (the certificate's scan).
     """
     registry = default_registry()
     estimator = registry.get("estimators", facts.estimator)
@@ -322,7 +295,7 @@ def surface_at(triangulation, zs: np.ndarray, exponent: int, facts: GlobalFacts,
     scheme = registry.get("schemes", facts.scheme)
     if only is not None and facts.scheme in bezier.SUBSET_SCHEMES and estimator.fitted is None:
         # the rows of the triangles that hold nodes only, each the very row the full net has
-        # (and the one reconstruct's net has there), read by grid_from_scan
+        # (and the one reconstruct's net has there), read by Surface.grid_located
         net = bezier.build_on(facts.scheme, triangulation, zs, gradients, only)
     else:
         net = scheme.build_with(estimator, triangulation, zs, gradients)  # as reconstruct does
@@ -366,7 +339,7 @@ def certified(tri, locator: Locator, facts: GlobalFacts, covered: tuple[int, int
     whose results go into ``fits`` (``sites``, ``distance``, ``index``: the fits' own
     neighbourhoods, :func:`surface_at`); without, a vertex deep in the rectangle is certified
     by counting instead (:func:`_crowded_deep`). ``located`` (a dict), if given, receives the
-    chunks ``(nodes, simplex, bary)`` of the grid's scan as ``scan`` (:func:`grid_from_scan`).
+    chunks ``(nodes, simplex, bary)`` of the grid's scan as ``scan`` (:meth:`Surface.grid_located`).
 
     ``covered``: the bins read, a rectangle or a :class:`engine.tiled.certify.Region`.
 

@@ -139,7 +139,6 @@ def test_tiles_build_only_the_triangles_holding_nodes_and_match_the_global_raste
 @pytest.mark.parametrize("flip", [(False, True), (True, False), (True, True), (False, False)])
 def test_a_grid_from_the_certificates_scan_equals_surface_grid_bit_for_bit(scheme, flip):
     import engine
-    from engine.tiled.tile import grid_from_scan
 
     x, y, z = random_points(500, seed=8)
     surf = engine.reconstruct(x, y, z, scheme=scheme)
@@ -149,7 +148,7 @@ def test_a_grid_from_the_certificates_scan_equals_surface_grid_bit_for_bit(schem
     scan = list(surf._locator.scan_grid(np.sort(ux), np.sort(uy)))
     expected = surf.grid(xs, ys)
     assert np.isnan(expected).any() and np.isfinite(expected).any()
-    np.testing.assert_array_equal(grid_from_scan(surf, scan, xs, ys), expected)
+    np.testing.assert_array_equal(surf.grid_located(scan, xs, ys), expected)
 
 
 def test_a_tile_scans_its_grid_once(monkeypatch):
@@ -197,3 +196,19 @@ def _worker_blas():
     import os
 
     return os.getpid(), os.environ.get("OPENBLAS_NUM_THREADS")
+
+
+def test_a_surface_on_a_subset_net_grids_its_triangles_and_refuses_the_others():
+    import engine
+
+    x, y, z = random_points(300, seed=5)
+    surf = engine.reconstruct(x, y, z, estimator="cubic", scheme="bezier-c1")
+    xs, ys = np.linspace(0.3, 0.6, 25), np.linspace(0.6, 0.35, 19)  # a descending axis too
+    expected, wider = surf.grid(xs, ys), surf.grid(np.linspace(0, 1, 30), np.linspace(0, 1, 30))
+    ux, uy = surf.triangulation.normalization.to_unit(xs, ys)
+    used = np.unique(np.concatenate([s for _, s, _ in surf._locator.scan_grid(np.sort(ux), np.sort(uy))]))
+    surf._net = bezier.build_on("bezier-c1", surf.triangulation, surf._z, surf._unit_gradients, used)
+    np.testing.assert_array_equal(surf.grid(xs, ys), expected)
+    with pytest.raises(ValueError, match="triangles the net was not built on"):
+        surf.grid(np.linspace(0, 1, 30), np.linspace(0, 1, 30))
+    assert np.isfinite(wider).any()
