@@ -47,7 +47,35 @@ def _ready() -> None:
     # Ctrl-C is the main process's to handle (it stops the pool); a worker that took it too
     # would print a traceback of its own for every running task
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _keep_freed_memory()
     import engine.tiled.tile  # noqa: F401  (numpy, scipy.spatial, the estimators and schemes)
+
+
+#: glibc's mallopt parameters (malloc.h) and the values a tile worker sets: blocks below 32 MiB
+#: come from the heap, whose freed top is kept (up to 1 GiB) and grown 256 MiB at a time
+_MALLOPT = {-3: 32 << 20, -1: 1 << 30, -2: 256 << 20}  # M_MMAP_THRESHOLD, M_TRIM_THRESHOLD, M_TOP_PAD
+
+
+def _keep_freed_memory() -> bool:
+    """Keep a tile's freed temporaries mapped for the next tile (glibc only; elsewhere nothing).
+
+    By default glibc serves each large temporary (a tile's arrays are 1–30 MiB) by ``mmap`` and
+    returns it to the system on ``free``, so every tile faults its pages in again: 16 tiles of
+    10⁶ points, one after another, took 84 000 minor faults and 0.6–1.0 s of system time, 8 500
+    and 0.1–0.5 s with these settings (benchmarks/RESULTS.md, "Tiled rasters"). Set in the
+    worker, not by ``MALLOC_*`` variables in the environment, so no other process inherits them.
+    Returns whether the allocator took them. A distributed cluster's workers are not touched:
+    their allocator is the cluster's to set (distributed's ``nanny.pre-spawn-environ``).
+    """
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        mallopt = ctypes.CDLL(name).mallopt if name else None
+    except (OSError, AttributeError):  # not glibc (musl, macOS): its allocator as it is
+        return False
+    return mallopt is not None and all([mallopt(parameter, value) == 1 for parameter, value in _MALLOPT.items()])
 
 
 def start_method():

@@ -4,6 +4,8 @@ triangles that hold their nodes) and one scan of a tile's nodes (the certificate
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -212,3 +214,43 @@ def test_a_surface_on_a_subset_net_grids_its_triangles_and_refuses_the_others():
     with pytest.raises(ValueError, match="triangles the net was not built on"):
         surf.grid(np.linspace(0, 1, 30), np.linspace(0, 1, 30))
     assert np.isfinite(wider).any()
+
+
+def _refaults_of_tile_like_temporaries() -> int:
+    """Minor page faults of five cycles of 4–30 MiB temporaries, freed in a different order
+    than allocated (as a tile's are), after one cycle to warm up."""
+    import resource
+
+    def cycle():
+        a = np.ones(30 << 17)
+        b = np.ones(16 << 17)
+        del a
+        c, d = np.ones(24 << 17), np.ones(4 << 17)
+        del b, c, d
+
+    cycle()
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(5):
+        cycle()
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+
+def test_the_tiles_worker_processes_keep_freed_temporaries_mapped():
+    """A tile worker keeps its freed temporaries for the next tile (local._keep_freed_memory):
+    the same allocations fault no pages in again, where a process with glibc's defaults (the
+    control: a fresh interpreter) faults hundreds."""
+    import platform
+    import subprocess
+    import sys
+
+    import dask
+
+    from engine.tiled import local
+
+    if platform.libc_ver()[0] != "glibc":
+        pytest.skip("the setting is glibc's")
+    control = subprocess.run([sys.executable, "-c", "import test_tile_subset as t; print(t._refaults_of_tile_like_temporaries())"],
+                             capture_output=True, text=True, check=True, cwd=Path(__file__).parent)
+    with local.processes(1):
+        in_worker = dask.compute(dask.delayed(_refaults_of_tile_like_temporaries)())[0]
+    assert int(control.stdout) > 200 and in_worker < 20
