@@ -208,8 +208,9 @@ def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> 
 def case_dem_cluster(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=50) as cluster, Client(cluster) as client:
+    # no dashboard, and the scheduler's HTTP server (there even so) on a free port, not 8787
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+                      scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster, Client(cluster) as client:
         result = case_dem(n, triangulator, workers, tile, scheduler=cluster.scheduler_address)
         peaks = client.run(usage)
     result["client_peak_mib"], result["client_cpu_s"] = result.pop("main_peak_mib"), result.pop("cpu_s")

@@ -20,8 +20,9 @@ distributed = pytest.importorskip("distributed")
 def test_a_worker_killed_mid_run_leaves_the_raster_complete_and_identical():
     x, y, z = random_points(3000, seed=12)
     expected = tiled.grid((x, y, z), cell=0.02, tile=8).values  # synchronous, in this process
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, silence_logs=50) as cluster, \
+    # no dashboard, and the scheduler's HTTP server (there even so) on a free port, not 8787
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster, \
             distributed.Client(cluster) as client:
         dem = tiled.grid((x, y, z), cell=0.02, tile=8, client=client)  # 49 tiles
         before = set(client.run(os.getpid).values())

@@ -166,8 +166,10 @@ def test_on_a_distributed_client_the_tiles_get_their_views_and_the_raster_is_glo
     x, y, z = random_points(3000, seed=36)
     data = tmp_path / "points.parquet"
     write_parquet(data, x, y, z, rows=300)
+    # no dashboard, and the scheduler's HTTP server (there even so) on a free port, not 8787
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
-                                  silence_logs=50) as cluster, distributed.Client(cluster) as client:
+                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster, \
+            distributed.Client(cluster) as client:
         dem = tiled.grid(TableSource([str(data)], scratch=str(tmp_path), shuffle=True, group_points=500),
                          cell=0.02, tile=10, client=client)
         values = client.compute(dem.data).result()
