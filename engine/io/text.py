@@ -76,7 +76,10 @@ def read_table(
     bad_lines: dict[int, int] = {}  # row index -> line number, for rows holding NaN/inf
     problems: list[str] = []
     problem_lines: list[int] = []
-    with open(path, encoding=layout.encoding, newline=None) as handle:
+    # A byte that is not UTF-8 past the sniffed start (a damaged or mixed file) becomes U+FFFD:
+    # in a number it is that line's parse error, in a comment nothing, never a bare
+    # UnicodeDecodeError from the middle of the read
+    with open(path, encoding=layout.encoding, errors="replace", newline=None) as handle:
         for _ in range(layout.first_data_line - 1):
             handle.readline()
         line_number = layout.first_data_line
@@ -133,7 +136,7 @@ def sniff(path: Path) -> Layout:
         codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
     except UnicodeDecodeError:
         encoding = "latin-1"  # numbers are ASCII; only header names could be affected
-    with open(path, encoding=encoding, newline=None) as handle:
+    with open(path, encoding=encoding, errors="replace", newline=None) as handle:  # as read_table
         for number, line in enumerate(handle, start=1):
             content = line.split("#", 1)[0].strip()
             if content:

@@ -81,6 +81,25 @@ def test_latin1_header_is_read(tmp_path):
     assert load(path).z.tolist() == [1, 2, 3]
 
 
+def test_a_byte_that_is_not_utf8_past_the_start_is_its_lines_error_or_harmless_in_a_comment(tmp_path):
+    # found by the fuzz profile: a garbled last byte raised a bare UnicodeDecodeError
+    head = "x\ty\tz\n" + "".join(f"{i}\t{i % 7}\t{i * 0.5}\n" for i in range(20000))  # past the sniffed start
+    assert len(head) > text_reader._SNIFF_BYTES
+    damaged = tmp_path / "damaged.tsv"
+    damaged.write_bytes(head.encode() + b"0.5\t0.25\t-1.HH43w\xdd")
+    with pytest.raises(DataFileError) as info:
+        load(damaged)
+    assert str(info.value).startswith(str(damaged)) and info.value.lines == (20002,)
+    short = tmp_path / "short.tsv"  # the bad byte inside the sniffed start, at the very end
+    short.write_bytes(b"x\ty\tz\n0\t0\t1\n1\t0\t2\n0\t1\t3\n0.5\t0.25\t-1.HH43w\xdd")
+    with pytest.raises(DataFileError) as info:
+        load(short)
+    assert info.value.lines == (5,)
+    commented = tmp_path / "commented.tsv"
+    commented.write_bytes(head.encode() + b"# r\xe9sum\xe9 of the survey\n1\t1\t9\n")
+    assert load(commented).z[-1] == 9
+
+
 def test_five_percent_bad_rows_are_all_counted_with_line_numbers(tmp_path, points):
     rng = np.random.default_rng(0)
     rows = rng.random((1000, 3))
