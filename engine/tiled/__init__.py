@@ -214,7 +214,8 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
         As for :func:`engine.reconstruct`. Only the built-in local estimators (``cubic``,
         ``renka``, ``rbf``, ``lsq``, ``auto``) and built-in schemes can be tiled.
     crs:
-        Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any).
+        Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any; no such
+        attribute when there is none).
     scratch:
         Directory for the blocks a CSV or Parquet source is shuffled into (on a cluster,
         one every worker reads); default the system's temporary directory.
@@ -223,7 +224,8 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     -------
     xarray.DataArray
         (y, x) heights, rows north up, NaN outside the convex hull of all points, with ``x`` and
-        ``y`` coordinates and ``attrs`` (``cell``, ``estimator``, ``scheme``, ``crs``).
+        ``y`` coordinates and ``attrs`` (``cell``, ``estimator``, ``scheme``, ``tile``, and ``crs``
+        if known).
         Files (LAS/LAZ, or CSV/Parquet tables, partitioned with :mod:`dask.dataframe`) are
         read by the tasks: no process holds all the points.
 
@@ -264,8 +266,9 @@ def as_dataarray(prepared: Prepared, client=None):
     import xarray as xr
 
     layout, facts = prepared.layout, prepared.facts
-    attrs = {"cell": layout.cell, "estimator": facts.estimator, "scheme": facts.scheme,
-             "tile": layout.tile, "crs": prepared.crs or ""}
+    attrs = {"cell": layout.cell, "estimator": facts.estimator, "scheme": facts.scheme, "tile": layout.tile}
+    if prepared.crs:  # only a known one: rioxarray reads any attrs["crs"] as a CRS, and "" is none
+        attrs["crs"] = prepared.crs
     return xr.DataArray(as_dask_array(prepared, client), dims=("y", "x"),
                         coords={"y": layout.ys(), "x": layout.xs()}, name="z", attrs=attrs)
 

@@ -31,6 +31,11 @@ from engine.triangulation import Normalization
 SITES_PER_BIN = 32
 #: at most this many bins (their summed-area table is 8 bytes a bin, shipped to every task)
 MAX_BINS = 1 << 20
+#: at most this many tiles, one task each: a Dask graph of millions of tasks takes its
+#: scheduler hours and gigabytes before the first tile runs (10⁹ points at cell 1 in 256²
+#: tiles are 15 300); a cell mistaken by orders of magnitude (degrees for metres) is refused
+#: at once instead of hanging
+MAX_TILES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,14 @@ class Layout:
             raise ValueError(f"bounds must be finite XMIN,YMIN,XMAX,YMAX with XMIN <= XMAX and YMIN <= YMAX, got {bounds}")
         if int(tile) < 1:
             raise ValueError(f"tile must be at least 1 node, got {tile}")
-        return cls(xmin, ymin, xmax, ymax, cell, int(tile))
+        layout = cls(xmin, ymin, xmax, ymax, cell, int(tile))
+        tiles = math.ceil(layout.nx / layout.tile) * math.ceil(layout.ny / layout.tile)
+        if tiles > MAX_TILES:
+            raise ValueError(
+                f"a raster of {layout.nx:,} × {layout.ny:,} nodes at cell {cell:g} is {tiles:.3g} tiles of "
+                f"{layout.tile}² nodes, more than {MAX_TILES:,}; give a larger cell (the bounds span "
+                f"{xmax - xmin:g} × {ymax - ymin:g}) or larger tiles")
+        return layout
 
     @property
     def nx(self) -> int:

@@ -99,6 +99,30 @@ def test_text_data_to_each_format_carries_x_and_y(suffix, tmp_path, capsys):
     assert np.isclose(dem.x.values[0], x.min() + CELL / 2) and np.isclose(dem.y.values[0], y.max() - CELL / 2)
 
 
+@pytest.mark.parametrize("suffix", [".tif", ".nc", ".zarr", ".npy"])
+def test_text_data_without_a_crs_writes_every_format_with_none(suffix, tmp_path, capsys):
+    import rasterio
+    import xarray as xr
+
+    x, y, z = survey(400, seed=2)
+    data = tmp_path / "points.csv"
+    np.savetxt(data, np.column_stack([x, y, z]), delimiter=",", header="x,y,z", comments="")
+    out = tmp_path / f"dem{suffix}"
+    code, err = run(capsys, "--data", data, "--cell", 100, "--out", out, "--quiet")
+    assert code == 0, err  # a GeoTIFF once took attrs["crs"] == "" for a CRS: a traceback
+    if suffix == ".tif":
+        with rasterio.open(out) as raster:
+            assert raster.crs is None and raster.shape == (10, 10)
+            values = raster.read(1)
+    elif suffix == ".npy":
+        values = np.load(out)
+    else:
+        dem = (xr.open_zarr(out) if suffix == ".zarr" else xr.open_dataset(out))["z"].load()
+        assert "crs" not in dem.attrs
+        values = dem.values
+    assert np.isfinite(values).any()
+
+
 def test_files_with_different_crs_are_refused_before_any_work(tiles, tmp_path, capsys):
     folder, _ = tiles
     x, y, z = survey(50, seed=3)
@@ -119,6 +143,8 @@ def test_files_with_different_crs_are_refused_before_any_work(tiles, tmp_path, c
         (["--data", "halton:300", "--function", "franke", "--cell", "0.1", "--estimator", "multiquadric"],
          "cannot be tiled"),
         (["--data", "halton:50", "--function", "franke", "--cell", "0.1", "--bounds", "1,0,0,1"], "XMIN < XMAX"),
+        # a cell mistaken by orders of magnitude: refused at once (it hung building 1.5e13 tasks)
+        (["--data", "halton:50", "--function", "franke", "--cell", "1e-9"], "more than 1,048,576"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2_with_no_output(argv, message, tmp_path, capsys, monkeypatch):
