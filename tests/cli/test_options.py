@@ -147,3 +147,17 @@ def test_report_on_a_file_maps_its_sites_onto_the_unit_square(tmp_path):
     vv = (v - v.min()) / (v.max() - v.min())
     expected = engine.errors(engine.reconstruct(uu, vv, f(uu, vv), estimator="cubic"), f, grid=17).max_error
     assert table[0]["max_error"] == pytest.approx(expected, rel=1e-9) and table[0]["max_error"] > 1e-4
+
+
+def test_a_list_of_numbers_starting_with_a_minus_sign_is_an_option_s_value(tmp_path, capsys):
+    from tui.cli.main import with_negative_values_attached
+
+    assert with_negative_values_attached(["grid", "--bbox", "-1,2,-1.5e0,2", "--size", "3,3"]) == \
+        ["grid", "--bbox=-1,2,-1.5e0,2", "--size", "3,3"]
+    # a single negative number argparse reads itself; an option name stays an option
+    assert with_negative_values_attached(["plot", "--azimuth", "-30", "--out", "-"]) == ["plot", "--azimuth", "-30", "--out", "-"]
+    assert with_negative_values_attached(["grid", "--bbox", "--size"]) == ["grid", "--bbox", "--size"]
+    out = tmp_path / "g.npz"
+    assert main(["grid", "--data", "table1", "--function", "franke", "--size", "3,3", "--bbox", "-1,2,-1,2",
+                 "--out", str(out), "--quiet"]) == 0, capsys.readouterr().err
+    assert np.load(out)["x"].tolist() == [-1.0, 0.5, 2.0]

@@ -218,3 +218,39 @@ def test_an_unreadable_file_met_in_a_worker_process_is_one_line_and_exit_2(tiles
     assert code == 2
     assert "t99.laz" in err and err.count("\n") == 1
     assert not (tmp_path / "dem.tif").exists()
+
+
+@pytest.mark.parametrize("suffix", [".tif", ".zarr"])
+def test_an_existing_raster_is_replaced_only_with_force_and_never_an_input(suffix, tmp_path, capsys):
+    import xarray as xr
+
+    out = tmp_path / f"dem{suffix}"
+    if suffix == ".zarr":  # a directory: someone's data until --force says otherwise
+        out.mkdir()
+        (out / "precious").write_text("keep")
+    else:
+        out.write_bytes(b"precious")
+    argv = ["--data", "halton:200", "--function", "franke", "--cell", 0.1, "--out", out, "--quiet"]
+    code, err = run(capsys, *argv)
+    assert code == 2 and "exists: add --force to replace it" in err and err.count("\n") == 1
+    assert (out / "precious").read_text() == "keep" if suffix == ".zarr" else out.read_bytes() == b"precious"
+    code, err = run(capsys, *argv, "--force")
+    assert code == 0, err
+    if suffix == ".zarr":
+        assert not (out / "precious").exists() and xr.open_zarr(out)["z"].shape == (10, 10)
+    points = tmp_path / "points.npy"
+    np.save(points, np.column_stack(survey(300, seed=4)))
+    before = points.read_bytes()
+    code, err = run(capsys, "--data", points, "--cell", CELL, "--out", points, "--force")
+    assert code == 2 and "is the input file" in err and points.read_bytes() == before
+
+
+def test_bounds_that_start_with_a_minus_sign_are_read_as_bounds(tmp_path, capsys):
+    import xarray as xr
+
+    out = tmp_path / "dem.nc"
+    code, err = run(capsys, "--data", "halton:100", "--function", "franke", "--cell", 0.25,
+                    "--bounds", "-1,-0.5,2,1.5", "--out", out, "--quiet")
+    assert code == 0, err  # was "argument --bounds: expected one argument"
+    dem = xr.open_dataset(out)["z"].load()
+    assert dem.shape == (8, 12) and np.isclose(float(dem.x[0]), -0.875) and np.isclose(float(dem.y[0]), 1.375)

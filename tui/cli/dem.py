@@ -65,7 +65,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_method(p)
     p.add_argument("--cell", required=True, type=options.number(positive=True), metavar="SIZE",
                    help="cell size (node spacing), in the data's units")
-    p.add_argument("--out", required=True, metavar="FILE", help=f"output raster ({' '.join(SUFFIXES)})")
+    options.add_output(p, required=True, help=f"output raster ({' '.join(SUFFIXES)})", directories=(".zarr",),
+                       standard_output=False, force_help="replace an existing output raster")
     p.add_argument("--bounds", type=bounds_spec, metavar="XMIN,YMIN,XMAX,YMAX",
                    help="raster extent [the points' bounding box]")
     p.add_argument("--tile", type=options.integer(16, 8192), default=None, metavar="NODES",

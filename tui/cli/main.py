@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from typing import Sequence
 
@@ -81,6 +82,30 @@ def with_default_command(argv: Sequence[str], commands: Sequence[str]) -> list[s
     return [*(word for path in known.plugins for word in ("--plugin", path)), "tui", *rest]
 
 
+#: a list of numbers that starts with a minus sign ("-10,-10,10,10", "-1e3,5"): never an option
+_NEGATIVE_LIST = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)+$")
+
+
+def with_negative_values_attached(argv: Sequence[str]) -> list[str]:
+    """``--bounds -10,-10,10,10`` as ``--bounds=-10,-10,10,10``.
+
+    argparse takes a word that starts with ``-`` for an option unless it is a single negative
+    number, so a comma-separated list of them (bounds, a box) after its option was "expected one
+    argument". Such a word cannot be an option; it is attached to the option before it.
+
+    >>> with_negative_values_attached(["dem", "--bounds", "-10,-10,10,10", "--cell", "-1"])
+    ['dem', '--bounds=-10,-10,10,10', '--cell', '-1']
+    """
+    words = list(argv)
+    out: list[str] = []
+    for word in words:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_LIST.match(word):
+            out[-1] = f"{out[-1]}={word}"
+        else:
+            out.append(word)
+    return out
+
+
 class _Terminated(KeyboardInterrupt):
     """SIGTERM, raised like Ctrl-C so that the same clean-up runs (temporary files removed)."""
 
@@ -117,7 +142,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = build_parser()
     try:
-        argv = with_default_command(sys.argv[1:] if argv is None else argv, parser.get_default("commands"))
+        argv = with_negative_values_attached(sys.argv[1:] if argv is None else argv)
+        argv = with_default_command(argv, parser.get_default("commands"))
         args = parser.parse_args(argv)
     except options.UsageError as exc:
         return fail(str(exc))

@@ -185,27 +185,29 @@ def add_grid(parser: argparse.ArgumentParser, *, default: int | None = 33, help:
 
 
 def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metavar: str = "FILE",
-               help: str = "output file") -> None:
-    """``--out FILE`` (``-``: standard output) and ``--force``.
+               help: str = "output file", directories: tuple[str, ...] = (), standard_output: bool = True,
+               force_help: str = "replace an existing output file; go ahead with work that is big (over 1 GiB)") -> None:
+    """``--out FILE`` (``-``: standard output, unless ``standard_output`` is false) and ``--force``.
 
     The policy (docs/data.md, "Writing files"): an output never replaces one of the command's
     input files; an existing file is replaced only with ``--force``; a symbolic link is written
     through (the file it points to is replaced); a device or FIFO (``/dev/null``) is written
     into directly. Outputs appear complete or not at all (:mod:`engine.io.atomic`). ``--force``
     also lets work estimated at over 1 GiB run (what cannot fit in free memory is refused
-    anyway; ``tui.cli.data_commands.check_fits``).
+    anyway; ``tui.cli.data_commands.check_fits``). An output whose name ends in one of
+    ``directories`` (``.zarr``) is a directory: an existing one is an existing output.
     """
-    parser.add_argument("--out", required=required, metavar=metavar, help=f"{help}; - for standard output")
-    parser.add_argument("--force", action="store_true",
-                        help="replace an existing output file; go ahead with work that is big (over 1 GiB)")
-    _add_check(parser, _check_output)
+    parser.add_argument("--out", required=required, metavar=metavar,
+                        help=f"{help}; - for standard output" if standard_output else help)
+    parser.add_argument("--force", action="store_true", help=force_help)
+    _add_check(parser, lambda args: _check_output(args, directories))
 
 
-def _check_output(args: argparse.Namespace) -> None:
+def _check_output(args: argparse.Namespace, directories: tuple[str, ...] = ()) -> None:
     out = args.out
     if out is None or out == "-":
         return
-    if os.path.isdir(out):
+    if os.path.isdir(out) and not out.rstrip("/").lower().endswith(directories):
         raise UsageError(f"--out {out}: is a directory; give a file name")
     inputs = [getattr(args, "data", None), getattr(args, "at", None), *getattr(args, "plugins", [])]
     for given in inputs:
