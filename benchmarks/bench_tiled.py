@@ -148,7 +148,7 @@ def _dem_argv(n: int, triangulator: str, out: Path, tile: int) -> list[str]:
     parquet, _ = data(n)
     side = side_of(n)
     return ["dem", "--data", str(parquet), "--cell", "1", "--bounds", f"0,0,{side!r},{side!r}", "--tile", str(tile),
-            "--triangulator", triangulator, "--out", str(out), "--scratch", str(WORK), "--quiet"]
+            "--triangulator", triangulator, "--out", str(out), "--force", "--scratch", str(WORK), "--quiet"]
 
 
 def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: str | None = None,
