@@ -319,6 +319,9 @@ class Surface:
         for name, axis in (("xs", xs_sorted), ("ys", ys_sorted)):
             if np.any(np.diff(axis) < 0):
                 raise ValueError(f"grid axis {name} must be monotonic")
+        if not (len(xs) and len(ys)):  # an empty grid: nothing to locate
+            empty = np.full((len(ys), len(xs)), self.fill_value)
+            return empty if not gradient else (empty, empty.copy(), empty.copy())
         norm = self._triangulation.normalization
         ux, uy = norm.to_unit(xs_sorted, ys_sorted)
         chunks = self._locator.scan_grid(ux, uy)
@@ -506,9 +509,9 @@ def reconstruct(
     Raises
     ------
     ValueError
-        Bad input, naming the problem: NaN or infinite values, mismatched lengths, fewer than
-        three sites, collinear or degenerate sites, duplicate sites with different values,
-        invalid ``triangles``, an unknown estimator or scheme.
+        Bad input, naming the problem: NaN or infinite values, a masked array that masks any,
+        mismatched lengths, fewer than three sites, collinear or degenerate sites, duplicate
+        sites with different values, invalid ``triangles``, an unknown estimator or scheme.
     engine.PluginError
         A plugin's estimator or scheme misbehaved (the message names the plugin).
 
@@ -535,6 +538,10 @@ def reconstruct(
         x, triangles = np.asarray(x.points), np.asarray(x.simplices)
     options = dict(estimator=estimator, scheme=scheme, rescale=rescale, fill_value=fill_value,
                    triangulator=triangulator)
+    if z is None:
+        validation.refuse_masked(points=x, values=y)
+    else:
+        validation.refuse_masked(x=x, y=y, z=z)
     values = y if z is None else z
     if values is not None and np.iscomplexobj(np.asarray(values)):
         return _reconstruct_complex(x, y, z, gradients, triangles, options)

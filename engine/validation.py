@@ -49,6 +49,26 @@ def as_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return xs, ys, zs
 
 
+def refuse_masked(**arrays) -> None:
+    """Reject a masked array that masks anything: ``numpy.asarray`` would hand on the values
+    under its mask, so data the user marked missing would shape the surface. Each keyword
+    names its array in the message.
+
+    >>> refuse_masked(z=np.ma.masked_array([1.0, 2.0, 3.0], mask=[0, 1, 0]))
+    Traceback (most recent call last):
+    ...
+    ValueError: z is a masked array with 1 masked value(s) (at index 1); the values under a mask would be used: leave those points out or fill them (numpy.ma.filled)
+    """
+    for name, array in arrays.items():
+        if isinstance(array, np.ma.MaskedArray) and np.ma.is_masked(array):
+            mask = np.ma.getmaskarray(array)
+            rows = np.flatnonzero(mask.reshape(len(mask), -1).any(axis=1)) if mask.ndim else np.array([0])
+            raise ValueError(
+                f"{name} is a masked array with {int(mask.sum())} masked value(s) (at index {_describe_indices(rows)}); "
+                "the values under a mask would be used: leave those points out or fill them (numpy.ma.filled)"
+            )
+
+
 def check_finite(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
     """Reject NaN or infinite coordinates or values, naming the first offending indices."""
     for name, arr in (("x", x), ("y", y), ("z", z)):

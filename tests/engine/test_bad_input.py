@@ -110,3 +110,17 @@ def test_any_finite_input_either_interpolates_or_raises_value_error(rows):
     # 1e9: there the residual is rounding times that slope, so the bound is loose on purpose.
     scale = max(1.0, np.abs(data[:, 2]).max())
     assert surf.residual() <= 1e-6 * scale
+
+
+@pytest.mark.parametrize("field", [0, 1, 2])
+def test_a_masked_array_that_masks_a_value_is_refused_naming_the_index(field):
+    data = list(sites())
+    data[field] = np.ma.masked_array(data[field], mask=np.arange(20) == 5)  # numpy.asarray would drop the mask
+    with pytest.raises(ValueError, match=rf"{'xyz'[field]} is a masked array with 1 masked value\(s\) \(at index 5\)"):
+        engine.reconstruct(*data)
+    points = np.ma.masked_array(np.column_stack(sites()[:2]))
+    points[3, 1] = np.ma.masked
+    with pytest.raises(ValueError, match=r"points is a masked array .* \(at index 3\)"):
+        engine.reconstruct(points, sites()[2])
+    unmasked = [np.ma.masked_array(a) for a in sites()]  # masks nothing: the same surface
+    np.testing.assert_array_equal(engine.reconstruct(*unmasked)(0.5, 0.5), engine.reconstruct(*sites())(0.5, 0.5))

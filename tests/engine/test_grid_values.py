@@ -178,3 +178,12 @@ def test_values_just_outside_a_triangle_follow_evaluates_clipping_rule(sites, gr
     values = bezier.values_bezier_c1(surf._net, tri, simplex, bary)
     assert np.all(np.isfinite(values))
     np.testing.assert_allclose(values, expected, rtol=0, atol=1e-13)
+
+
+def test_a_grid_with_an_empty_axis_is_empty_shaped_as_meshgrid():
+    x, y = engine.datasets.halton(40)
+    for z in (x + y, x + 1j * y):
+        surf = engine.reconstruct(x, y, z)
+        for xs, ys in (([], [0.5]), ([0.2, 0.4], []), ([], [])):
+            assert surf.grid(xs, ys).shape == np.meshgrid(xs, ys)[0].shape == surf(*np.meshgrid(xs, ys)).shape
+            assert all(g.shape == (len(ys), len(xs)) for g in surf.grid_gradient(xs, ys))
