@@ -30,6 +30,13 @@ def as_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     >>> x, y, z = as_sites([[0, 0], [1, 0], [0, 1]], [1, 2, 3]); x.tolist(), z.tolist()
     ([0.0, 1.0, 0.0], [1.0, 2.0, 3.0])
     """
+    named = {"points": x, "values": y} if z is None else {"x": x, "y": y, "z": z}
+    for name, given in named.items():
+        if given is not None and np.iscomplexobj(given):  # a float cast would drop the imaginary part
+            if name in ("z", "values"):
+                raise ValueError(f"{name} holds complex numbers; this takes real values: give the real and "
+                                 "imaginary parts one at a time (engine.reconstruct takes complex values)")
+            raise ValueError(f"{name} holds complex numbers; site coordinates must be real")
     if z is None:
         points = np.asarray(x, dtype=float)
         if y is None:
@@ -88,12 +95,14 @@ def check_count(n: int) -> None:
 
 
 def merge_duplicates(
-    x: np.ndarray, y: np.ndarray, z: np.ndarray
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, by_position: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """Merge exact repeats of a site with equal z; reject repeats with different z.
 
     Returns ``(x, y, z, kept)`` where ``kept`` are the indices of the original sites that
-    survive (``None`` when nothing was merged, the common case, so no copy is made).
+    survive (``None`` when nothing was merged, the common case, so no copy is made). The
+    messages name the sites by index, or with ``by_position`` by their (x, y) (for the sites a
+    raster tile read, whose indices are not the user's).
     """
     order = np.lexsort((y, x))
     xs, ys = x[order], y[order]
@@ -104,8 +113,12 @@ def merge_duplicates(
     conflict = same & (zs[1:] != zs[:-1])
     if conflict.any():
         k = np.flatnonzero(conflict)
-        pairs = ", ".join(f"{int(order[i])} and {int(order[i + 1])}" for i in k[:5])
         more = f" (and {len(k) - 5} more)" if len(k) > 5 else ""
+        if by_position:
+            sites = ", ".join(f"({float(xs[i])!r}, {float(ys[i])!r}) with z {float(zs[i])!r} and {float(zs[i + 1])!r}"
+                              for i in k[:5])
+            raise ValueError(f"duplicate sites with different values at (x, y) = {sites}{more}; average or remove them first")
+        pairs = ", ".join(f"{int(order[i])} and {int(order[i + 1])}" for i in k[:5])
         raise ValueError(
             f"duplicate sites with different values: indices {pairs}{more} share (x, y) but not z; "
             "average or remove them first"
@@ -114,11 +127,11 @@ def merge_duplicates(
     keep = np.ones(len(x), dtype=bool)
     keep[drop] = False
     kept = np.flatnonzero(keep)
-    warnings.warn(
-        f"merged {len(drop)} duplicate site(s) with equal values (indices {_describe_indices(np.sort(drop))})",
-        DuplicateSitesWarning,
-        stacklevel=3,
-    )
+    where = (f"at (x, y) = {', '.join(f'({float(x[i])!r}, {float(y[i])!r})' for i in np.sort(drop)[:3])}"
+             + (f" and {len(drop) - 3} more" if len(drop) > 3 else "")) if by_position \
+        else f"indices {_describe_indices(np.sort(drop))}"
+    warnings.warn(f"merged {len(drop)} duplicate site(s) with equal values ({where})", DuplicateSitesWarning,
+                  stacklevel=3)
     return x[kept], y[kept], z[kept], kept
 
 

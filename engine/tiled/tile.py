@@ -238,7 +238,7 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
                 raise
             estimate = pending.result()
     except CoincidentSitesError as reported:
-        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs, by_position=True)
         if kept is None:
             raise reported from None
         triangulation, estimate = _triangulate(_sites(xs, ys, facts), facts), None
@@ -256,7 +256,7 @@ def triangulated(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFacts
     try:
         triangulation = _triangulate(_sites(xs, ys, facts), facts)
     except CoincidentSitesError as reported:
-        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs, by_position=True)
         if kept is None:
             raise reported from None
         triangulation = _triangulate(_sites(xs, ys, facts), facts)

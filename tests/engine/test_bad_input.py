@@ -124,3 +124,12 @@ def test_a_masked_array_that_masks_a_value_is_refused_naming_the_index(field):
         engine.reconstruct(points, sites()[2])
     unmasked = [np.ma.masked_array(a) for a in sites()]  # masks nothing: the same surface
     np.testing.assert_array_equal(engine.reconstruct(*unmasked)(0.5, 0.5), engine.reconstruct(*sites())(0.5, 0.5))
+
+
+def test_complex_coordinates_are_refused_not_cast():
+    x, y, z = sites()
+    with pytest.raises(ValueError, match="x holds complex numbers; site coordinates must be real"):
+        engine.reconstruct(x + 1j, y, z)
+    with pytest.raises(ValueError, match="points holds complex numbers"):
+        engine.reconstruct(np.column_stack([x, y]) + 0j, z)
+    assert np.iscomplexobj(engine.reconstruct(x, y, z + 1j)(0.5, 0.5))  # complex values are supported

@@ -114,3 +114,15 @@ def test_hull_candidates_keep_every_hull_vertex(n, seed, offset, extent, kind):
         return  # no area: summarize takes the two ends, and keeps every point as a candidate here
     candidates = np.column_stack([x[keep], y[keep]])
     assert everything == set(map(tuple, candidates[ConvexHull(candidates).vertices]))
+
+
+def test_in_memory_input_a_tile_could_not_read_right_is_refused_by_name():
+    x, y, z = random_points(300, seed=21)
+    with pytest.raises(ValueError, match=r"z holds complex numbers; this takes real values"):
+        tiled.grid((x, y, z + 1j * z), cell=0.1)  # a float cast dropped the imaginary part
+    with pytest.raises(ValueError, match=r"z is a masked array with 1 masked value\(s\) \(at index 7\)"):
+        tiled.grid((x, y, np.ma.masked_array(z, mask=np.arange(300) == 7)), cell=0.1)
+    # a tile's indices are not the user's: a conflict is named by its position
+    x, y, z = np.r_[x, x[:1]], np.r_[y, y[:1]], np.r_[z, z[:1] + 1]
+    with pytest.raises(ValueError, match=rf"duplicate sites with different values at \(x, y\) = \({float(x[0])!r}, {float(y[0])!r}\)"):
+        tiled.grid((x, y, z), cell=0.1).values
