@@ -113,7 +113,7 @@ class Surface:
         imaginary: "Surface | None" = None,
         z_exponent: int = 0,
     ):
-        self.fill_value = float(fill_value)
+        self.fill_value = float(validation.real_array(fill_value, "fill_value"))
         #: ``z``, the gradients, the Hessians and the nets are stored for values ``z · 2^-e``
         #: (:func:`scaled_values`); everything returned is scaled back
         self._z_exponent = int(z_exponent)
@@ -307,8 +307,8 @@ class Surface:
         a chunk's temporaries, plus the locator's per-triangle table, built on the first grid
         and kept (~112 bytes a triangle).
         """
-        xs = np.asarray(xs, dtype=float).ravel()
-        ys = np.asarray(ys, dtype=float).ravel()
+        xs = validation.real_array(xs, "grid axis xs").ravel()
+        ys = validation.real_array(ys, "grid axis ys").ravel()
         for name, axis in (("xs", xs), ("ys", ys)):
             if not np.all(np.isfinite(axis)):
                 raise ValueError(f"grid axis {name} contains NaN or infinite values")
@@ -700,7 +700,8 @@ def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int
         gx, gy = gradients
     except (TypeError, ValueError):
         raise ValueError("gradients must be a pair (gx, gy) of arrays, one value per site") from None
-    g = np.column_stack([np.asarray(gx, dtype=float).ravel(), np.asarray(gy, dtype=float).ravel()])
+    g = np.column_stack([validation.real_array(gx, "gradients of real values").ravel(),
+                         validation.real_array(gy, "gradients of real values").ravel()])
     if kept is not None and len(g) != n:
         g = g[kept]
     if g.shape != (n, 2):
@@ -712,8 +713,8 @@ def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int
 
 def _query_arrays(x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
     if y is None:
-        points = np.asarray(x, dtype=float)
+        points = validation.real_array(x, "the query points")
         if points.shape[-1:] != (2,):
             raise ValueError(f"query points must have shape (..., 2) when y is omitted, got {points.shape}")
         return points[..., 0], points[..., 1]
-    return np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    return np.broadcast_arrays(validation.real_array(x, "query x"), validation.real_array(y, "query y"))

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import warnings
 
+from typing import Any
+
 import numpy as np
 
 
@@ -74,6 +76,14 @@ def refuse_masked(**arrays) -> None:
                 f"{name} is a masked array with {int(mask.sum())} masked value(s) (at index {_describe_indices(rows)}); "
                 "the values under a mask would be used: leave those points out or fill them (numpy.ma.filled)"
             )
+
+
+def real_array(values: Any, name: str) -> np.ndarray:
+    """``values`` as a float array; a complex one is a ValueError naming it (a float cast would
+    drop the imaginary part, with only a warning)."""
+    if np.iscomplexobj(values):
+        raise ValueError(f"{name} must be real, got complex numbers")
+    return np.asarray(values, dtype=float)
 
 
 def check_finite(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:

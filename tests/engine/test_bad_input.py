@@ -133,3 +133,14 @@ def test_complex_coordinates_are_refused_not_cast():
     with pytest.raises(ValueError, match="points holds complex numbers"):
         engine.reconstruct(np.column_stack([x, y]) + 0j, z)
     assert np.iscomplexobj(engine.reconstruct(x, y, z + 1j)(0.5, 0.5))  # complex values are supported
+
+
+def test_complex_queries_gradients_and_fill_values_are_refused_not_cast():
+    x, y, z = sites()
+    surf = engine.reconstruct(x, y, z)
+    for call, name in ((lambda: surf(0.5 + 1j, 0.5), "query x"), (lambda: surf(np.array([[0.5, 0.5j]])), "the query points"),
+                       (lambda: surf.grid([0.5j], [0.5]), "grid axis xs"),
+                       (lambda: engine.reconstruct(x, y, z, gradients=(np.ones(20) * 1j, np.zeros(20))), "gradients of real values"),
+                       (lambda: engine.reconstruct(x, y, z, fill_value=1j), "fill_value")):
+        with pytest.raises(ValueError, match=f"{name} must be real, got complex numbers"):
+            call()
