@@ -231,6 +231,26 @@ class TestFunction(_Registrable, kind="functions", hook="bezsurf_test_functions"
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         return np.asarray(self.f(x, y), dtype=float)
 
+    def sample(self, x: Any, y: Any) -> np.ndarray:
+        """The function at the sites ``(x, y)``, as data to reconstruct from: every value finite,
+        else a ``ValueError`` naming the function (and, for a plugin's, the plugin).
+
+        >>> TestFunction(name="root", f=lambda x, y: np.sqrt(x - 0.5)).sample([0.9, 0.1], [0.0, 0.0])
+        Traceback (most recent call last):
+        ...
+        ValueError: test function 'root' is NaN or infinite at 1 of the 2 sites (first at (x, y) = (0.1, 0)); it cannot be sampled as data
+        """
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        with np.errstate(all="ignore"):  # what is undefined is reported below, not warned about
+            z = self(x, y)
+        bad = ~np.isfinite(z)
+        if bad.any():
+            who = getattr(self.f, "what", f"test function {self.name!r}")  # a guarded plugin's names its plugin
+            first = np.flatnonzero(bad.ravel())[0]
+            raise ValueError(f"{who} is NaN or infinite at {int(bad.sum())} of the {z.size} sites (first at (x, y) = "
+                             f"({x.ravel()[first]:.6g}, {y.ravel()[first]:.6g})); it cannot be sampled as data")
+        return z
+
     def invalid(self) -> str | None:
         try:
             xmin, xmax, ymin, ymax = (float(v) for v in self.domain)

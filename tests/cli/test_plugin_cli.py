@@ -38,6 +38,7 @@ BROKEN_RESULTS = """
     @engine.hookimpl
     def bezsurf_test_functions(register):
         register(engine.TestFunction(name="scalar", f=lambda x, y: 1.0))
+        register(engine.TestFunction(name="half", f=lambda x, y: np.where(x > 0.5, np.nan, x)))
 """
 
 
@@ -166,3 +167,16 @@ def test_commands_that_do_not_use_the_broken_plugin_still_succeed(capsys, broken
     code, out, err = run(capsys, "eval", "--data", "halton:30", "--function", "franke", "--at", broken_results)
     assert code == 0, err
     assert out.splitlines()[0] == "x,y,z" and len(out.splitlines()) == 3
+
+
+def test_a_function_undefined_at_a_site_is_named_with_its_plugin_and_the_report_goes_on(capsys, broken_results):
+    expected = "plugin 'sloppy': test function 'half' is NaN or infinite at"
+    for command in (["eval", "--data", "halton:30", "--function", "half", "--at", broken_results],
+                    ["plot", "surf", "--function", "half"]):
+        code, _, err = run(capsys, *command)
+        assert code == 2 and expected in err and err.count("\n") == 1, err  # it said "z has 15 non-finite value(s)"
+    code, out, err = run(capsys, "report", "--functions", "half,franke", "--json")
+    assert code == 0, err
+    rows = json.loads(out)
+    assert all(expected in row["note"] for row in rows if row["function"] == "half")
+    assert all(row["max_error"] is not None for row in rows if row["function"] == "franke" and row["estimator"] != "exact")

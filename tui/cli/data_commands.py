@@ -103,7 +103,7 @@ def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
         x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=reporter.note,
                              progress=update if _large_file(args.data) else None)
     if args.function:  # options.check refused --function with a data file
-        z = engine.functions()[args.function](x, y)
+        z = engine.functions()[args.function].sample(x, y)
     elif z is None:
         raise ValueError(f"{args.data} is a generated site set without values: add --function NAME (e.g. franke)")
     big = len(x) >= progress.LARGE_SITES

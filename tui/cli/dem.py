@@ -238,7 +238,7 @@ def _source(args: argparse.Namespace, scratch: str | None):
         x, y, z = load_sites(args.data)
         if not args.function:
             raise ValueError(f"--data {args.data} is a generated site set without values: add --function NAME")
-        return x, y, engine.functions()[args.function](x, y)
+        return x, y, engine.functions()[args.function].sample(x, y)
     paths = expand_paths(args.data)
     if is_table(paths):
         return TableSource(paths, args.columns, args.drop_nan, scratch=scratch)

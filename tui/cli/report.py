@@ -55,7 +55,14 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     total = len(functions) * len(schemes) * (len(estimators) + 1)
     for name in functions:
         f = table[name]
-        z = f(x, y)
+        try:
+            z = f.sample(x, y)
+        except ValueError as exc:  # undefined at a site: its rows say so, the other functions go on
+            failures.append(exc)
+            out.extend({"function": name, "estimator": estimator, "scheme": scheme, "data": data, "n": int(len(x)),
+                        "max_error": None, "rms_error": None, "note": str(exc)}
+                       for scheme in schemes for estimator in [*estimators, "exact"])
+            continue
         for scheme in schemes:
             for estimator in [*estimators, "exact"]:
                 row: dict[str, Any] = {
@@ -137,8 +144,10 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
     notes: list[str] = []
     for row in results:
         if row["max_error"] is None:
-            notes.append(row.get("note", ""))
-            cells = ("unavailable", f"note {len(notes)}")
+            note = row.get("note", "")
+            if note not in notes:  # rows failing alike (a function undefined at a site) share one note
+                notes.append(note)
+            cells = ("unavailable", f"note {notes.index(note) + 1}")
         else:
             cells = (f"{row['max_error']:.3e}", f"{row['rms_error']:.3e}")
         style = "dim" if row["estimator"] == "exact" else None

@@ -94,10 +94,7 @@ def build(data: DataSet, function: str | None, estimator: str | None = None, sch
         z = data.z
     else:
         f = lookup_function(function)
-        z = f(data.x, data.y)  # registered functions are guarded: a plugin's failure names it
-        if not np.all(np.isfinite(z)):
-            bad = int(np.sum(~np.isfinite(z)))
-            raise ValueError(f"test function {f.name!r} is NaN or infinite at {bad} of the {len(z)} sites")
+        z = f.sample(data.x, data.y)  # registered functions are guarded: a plugin's failure names it
     surface = engine.reconstruct(data.x, data.y, z, estimator=estimator, scheme=scheme)
     if f is not None:
         summary = engine.errors(surface, f, grid=error_grid)
