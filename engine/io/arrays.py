@@ -91,7 +91,13 @@ def _columns_of(
         raise DataFileError(
             path, f"array has shape {array.shape}; expected (n, {len(want)}) with one point per row"
         )
-    chosen = column_choice.resolve(path, columns, None, array.shape[1], want)
+    rows, width = array.shape
+    if columns is None and rows == len(want) and width > rows:
+        # np.array([x, y, z]) saved as it is: read by rows it would be 3 points of its first 3 values
+        raise DataFileError(
+            path, f"array has shape {array.shape}: is it {', '.join(want)} as rows? Points are read one per row, "
+            f"shape (n, {len(want)}): save its transpose (array.T), or choose its columns explicitly to read {rows} points")
+    chosen = column_choice.resolve(path, columns, None, width, want)
     return [_as_float(path, array[:, i], f"column {i}") for i in chosen]
 
 

@@ -49,6 +49,14 @@ def test_npy_of_wrong_shape_is_refused(tmp_path):
         load(tmp_path / "flat.npy")
 
 
+def test_npy_of_x_y_z_as_rows_is_refused_not_read_as_three_points(tmp_path, points):
+    np.save(tmp_path / "rows.npy", points.T)  # np.array([x, y, z]): by rows, 3 points of 25 values
+    with pytest.raises(DataFileError, match=r"shape \(3, 25\): is it x, y, z as rows\? .*array\.T"):
+        load(tmp_path / "rows.npy")
+    three = load(tmp_path / "rows.npy", columns="0,1,2")  # asked for explicitly: three points
+    np.testing.assert_array_equal(three.z, points.T[:, 2])
+
+
 def test_npy_object_arrays_are_not_unpickled(tmp_path):
     np.save(tmp_path / "o.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
     with pytest.raises(DataFileError, match="not a readable .npy"):
