@@ -41,6 +41,12 @@ def errors(surf: Surface, f: Callable[[np.ndarray, np.ndarray], np.ndarray], gri
         ``max_error`` and ``rms_error`` over the nodes inside the convex hull (the others have
         no surface to compare).
 
+    Raises
+    ------
+    ValueError
+        ``grid`` below 2, no node inside the hull, or ``f`` not finite (or of another shape) at
+        a node inside it.
+
     Examples
     --------
     >>> import engine
@@ -56,11 +62,20 @@ def errors(surf: Surface, f: Callable[[np.ndarray, np.ndarray], np.ndarray], gri
     xs = np.linspace(xmin, xmax, int(grid))
     ys = np.linspace(ymin, ymax, int(grid))
     approx = surf.grid(xs, ys)
-    gx, gy = np.meshgrid(xs, ys)
-    truth = np.asarray(f(gx, gy), dtype=float)
-    diff = np.abs(approx - truth)
-    inside = np.isfinite(diff)
+    inside = np.isfinite(approx)  # the surface is finite exactly inside the hull
     if not inside.any():
-        return ErrorSummary(float("nan"), float("nan"), int(grid), 0)
-    d = diff[inside]
+        raise ValueError(f"no node of the {int(grid)} x {int(grid)} grid over the sites' bounding box lies inside "
+                         "their convex hull: use a larger grid")
+    gx, gy = np.meshgrid(xs, ys)
+    with np.errstate(all="ignore"):  # an undefined truth is reported below
+        truth = np.asarray(f(gx, gy), dtype=float)
+    if truth.shape != approx.shape:
+        raise ValueError(f"f returned values of shape {truth.shape} on a grid of shape {approx.shape}")
+    undefined = inside & ~np.isfinite(truth)
+    if undefined.any():  # left out, the errors would silently be measured on fewer nodes
+        # a registered function by its name (a plugin's by its plugin too, as guard names it)
+        who = getattr(getattr(f, "f", None), "what", None) or (f"test function {f.name!r}" if hasattr(f, "name") else "f")
+        raise ValueError(f"{who} is NaN or infinite at {int(undefined.sum())} of the {int(inside.sum())} grid nodes "
+                         "inside the hull: the error cannot be measured there")
+    d = np.abs(approx[inside] - truth[inside])
     return ErrorSummary(float(d.max()), float(np.sqrt(np.mean(d * d))), int(grid), int(inside.sum()))

@@ -39,6 +39,9 @@ BROKEN_RESULTS = """
     def bezsurf_test_functions(register):
         register(engine.TestFunction(name="scalar", f=lambda x, y: 1.0))
         register(engine.TestFunction(name="half", f=lambda x, y: np.where(x > 0.5, np.nan, x)))
+        # finite at table1's sites, undefined in a small disk between them
+        register(engine.TestFunction(name="holey", f=lambda x, y: np.where(
+            (x - 0.45) ** 2 + (y - 0.52) ** 2 < 0.0004, np.nan, x + y)))
 """
 
 
@@ -180,3 +183,13 @@ def test_a_function_undefined_at_a_site_is_named_with_its_plugin_and_the_report_
     rows = json.loads(out)
     assert all(expected in row["note"] for row in rows if row["function"] == "half")
     assert all(row["max_error"] is not None for row in rows if row["function"] == "franke" and row["estimator"] != "exact")
+
+
+def test_a_function_undefined_between_the_sites_has_no_error_rather_than_one_on_fewer_nodes(capsys, broken_results):
+    code, out, err = run(capsys, "report", "--functions", "holey,franke", "--json")
+    assert code == 0, err
+    holey = [row for row in json.loads(out) if row["function"] == "holey" and row["estimator"] != "exact"]
+    assert holey and all(row["max_error"] is None and "plugin 'sloppy': test function 'holey' is NaN or infinite at 1 of "
+                         "the 1089 grid nodes inside the hull" in row["note"] for row in holey)
+    code, out, err = run(capsys, "plot", "surf", "--function", "holey", "--size", "60x16")
+    assert code == 0 and err == ""  # the surface stands; the status shows its residual

@@ -96,3 +96,15 @@ def test_errors_grid_is_validated():
     surf = engine.reconstruct(x, y, x)
     with pytest.raises(ValueError, match="grid"):
         engine.errors(surf, lambda a, b: a, grid=1)
+
+
+def test_errors_are_never_measured_on_fewer_nodes_in_silence():
+    x, y = engine.datasets.halton(50)
+    surf = engine.reconstruct(x, y, x + y)
+    with pytest.raises(ValueError, match="no node of the 2 x 2 grid .* lies inside their convex hull"):
+        engine.errors(surf, lambda a, b: a + b, grid=2)  # the corners: halton has none of them
+    with pytest.raises(ValueError, match=r"f is NaN or infinite at \d+ of the \d+ grid nodes inside the hull"):
+        engine.errors(surf, lambda a, b: np.where(a > 0.5, np.nan, a + b))
+    with pytest.raises(ValueError, match=r"f returned values of shape \(3,\)"):
+        engine.errors(surf, lambda a, b: np.ones(3))
+    assert engine.errors(surf, lambda a, b: a + b, grid=5).max_error < 1e-12

@@ -83,12 +83,12 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                         surf = engine.reconstruct(x, y, z, scheme=scheme, gradients=f.gradient(x, y))
                     else:
                         surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
+                    summary = engine.errors(surf, f, grid=grid)  # refuses an f undefined inside the hull
                 except ValueError as exc:
                     failures.append(exc)
                     row.update(max_error=None, rms_error=None, note=str(exc))
                     out.append(row)
                     continue
-                summary = engine.errors(surf, f, grid=grid)
                 row.update(max_error=summary.max_error, rms_error=summary.rms_error)
                 out.append(row)
     if progress:

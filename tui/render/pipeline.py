@@ -97,8 +97,12 @@ def build(data: DataSet, function: str | None, estimator: str | None = None, sch
         z = f.sample(data.x, data.y)  # registered functions are guarded: a plugin's failure names it
     surface = engine.reconstruct(data.x, data.y, z, estimator=estimator, scheme=scheme)
     if f is not None:
-        summary = engine.errors(surface, f, grid=error_grid)
-        max_error, rms_error, residual = summary.max_error, summary.rms_error, None
+        try:
+            summary = engine.errors(surface, f, grid=error_grid)
+            max_error, rms_error, residual = summary.max_error, summary.rms_error, None
+        except ValueError:  # f undefined somewhere inside the hull: the surface stands, shown by its residual
+            max_error = rms_error = None
+            residual = float(surface.residual())
     else:
         max_error = rms_error = None
         residual = float(surface.residual())
