@@ -12,6 +12,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from engine.surface import Surface
+from engine.types import TestFunction
 
 
 class ErrorSummary(NamedTuple):
@@ -73,8 +74,7 @@ def errors(surf: Surface, f: Callable[[np.ndarray, np.ndarray], np.ndarray], gri
         raise ValueError(f"f returned values of shape {truth.shape} on a grid of shape {approx.shape}")
     undefined = inside & ~np.isfinite(truth)
     if undefined.any():  # left out, the errors would silently be measured on fewer nodes
-        # a registered function by its name (a plugin's by its plugin too, as guard names it)
-        who = getattr(getattr(f, "f", None), "what", None) or (f"test function {f.name!r}" if hasattr(f, "name") else "f")
+        who = f.described if isinstance(f, TestFunction) else "f"
         raise ValueError(f"{who} is NaN or infinite at {int(undefined.sum())} of the {int(inside.sum())} grid nodes "
                          "inside the hull: the error cannot be measured there")
     d = np.abs(approx[inside] - truth[inside])

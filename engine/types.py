@@ -245,11 +245,16 @@ class TestFunction(_Registrable, kind="functions", hook="bezsurf_test_functions"
             z = self(x, y)
         bad = ~np.isfinite(z)
         if bad.any():
-            who = getattr(self.f, "what", f"test function {self.name!r}")  # a guarded plugin's names its plugin
             first = np.flatnonzero(bad.ravel())[0]
-            raise ValueError(f"{who} is NaN or infinite at {int(bad.sum())} of the {z.size} sites (first at (x, y) = "
-                             f"({x.ravel()[first]:.6g}, {y.ravel()[first]:.6g})); it cannot be sampled as data")
+            raise ValueError(f"{self.described} is NaN or infinite at {int(bad.sum())} of the {z.size} sites (first at "
+                             f"(x, y) = ({x.ravel()[first]:.6g}, {y.ravel()[first]:.6g})); it cannot be sampled as data")
         return z
+
+    @property
+    def described(self) -> str:
+        """How messages name it: ``test function 'name'``, after its plugin for a plugin's (the
+        guarded callable, :func:`engine.guard.guard`, carries that text)."""
+        return getattr(self.f, "what", f"test function {self.name!r}")
 
     def invalid(self) -> str | None:
         try:
