@@ -165,3 +165,13 @@ def test_what_merely_is_big_runs_only_with_force(data, tmp_path, capsys, monkeyp
     assert np.load(out).shape == (50, 50)
     assert main(["grid", "--data", str(data), "--size", "100000000", "--out", str(out), "--force"]) == 2
     assert "of memory is free: choose a smaller --size" in capsys.readouterr().err
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly_as_sigpipe_would():
+    # `bezsurf grid --out - | head -1`: it printed "bezsurf: error: [Errno 32] Broken pipe", exit 2
+    child = subprocess.Popen([sys.executable, "-m", "tui.cli.main", "grid", "--data", "halton:40", "--function", "franke",
+                              "--size", "400,400", "--out", "-"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert child.stdout.readline() == b"x,y,z\n"
+    child.stdout.close()  # the reader is done
+    assert child.wait(timeout=60) == 141
+    assert child.stderr.read() == b""

@@ -135,6 +135,18 @@ def _warnings_as_one_line() -> None:
     warnings.showwarning = show
 
 
+def _quiet_broken_pipe() -> int:
+    """Exit as a process killed by SIGPIPE would (128 + 13), with no message: the rest of the
+    output goes to /dev/null, so Python's own flush of standard output at exit does not fail
+    again (the way the Python documentation, "Note on SIGPIPE", recommends)."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return 141
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
     from tui.cli import options
@@ -157,6 +169,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 143
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `bezsurf grid --out - | head`: the reader has what it wanted
+        return _quiet_broken_pipe()
     except (ValueError, OSError) as exc:
         return fail(str(exc))
     except Exception as exc:  # plugin errors and anything unexpected: one line, not a traceback
