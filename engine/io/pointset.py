@@ -61,6 +61,14 @@ class PointSet:
         return f"PointSet(n={self.n}, source={self.source!r})"
 
 
+def nonfinite_message(count: int, names: list, row_word: str = "row") -> str:
+    """The message for ``count`` rows (or lines) with NaN, missing or infinite values, the first
+    of them ``names``."""
+    many = "s" if count > 1 else ""
+    return (f"{count} {row_word}{many} with NaN, missing or infinite values ({row_word}{many} "
+            f"{list_some(list(names), total=count)}); fix them, or pass --drop-nan (drop_nan=True) to leave those rows out")
+
+
 def finish(
     path: str | Path,
     x: np.ndarray,
@@ -82,14 +90,7 @@ def finish(
         rows = np.flatnonzero(bad)
         if not drop_nan:
             names = row_names(rows[:5]) if row_names is not None else rows[:5]
-            shown = list_some(list(names), total=len(rows))
-            many = "s" if len(rows) > 1 else ""
-            raise DataFileError(
-                path,
-                f"{len(rows)} {row_word}{many} with NaN, missing or infinite values ({row_word}{many} {shown}); "
-                "fix them, or pass --drop-nan (drop_nan=True) to leave those rows out",
-                lines=names,
-            )
+            raise DataFileError(path, nonfinite_message(len(rows), list(names), row_word), lines=names)
         keep = ~bad
         x, y, z = x[keep], y[keep], z[keep]
         dropped = len(rows)

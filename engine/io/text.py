@@ -67,47 +67,31 @@ def read_table(
     """
     path = Path(path)
     size = os.path.getsize(path)
-    layout = sniff(path)
-    header_line = layout.first_data_line - 1 if layout.header is not None else layout.first_data_line
-    usecols = column_choice.resolve(path, columns, layout.header, layout.ncols, want, line=header_line)
+    layout, usecols = _layout_and_columns(path, columns, want)
     capacity = _count_lines(path) + 1
     out = np.empty((len(usecols), capacity))
     rows = 0
     bad_lines: dict[int, int] = {}  # row index -> line number, for rows holding NaN/inf
     problems: list[str] = []
     problem_lines: list[int] = []
-    # A byte that is not UTF-8 past the sniffed start (a damaged or mixed file) becomes U+FFFD:
-    # in a number it is that line's parse error, in a comment nothing, never a bare
-    # UnicodeDecodeError from the middle of the read
-    with open(path, encoding=layout.encoding, errors="replace", newline=None) as handle:
-        for _ in range(layout.first_data_line - 1):
-            handle.readline()
-        line_number = layout.first_data_line
-        done = 0
-        while True:
-            chunk = list(itertools.islice(handle, CHUNK_LINES))
-            if not chunk:
-                break
-            if progress:
-                done += sum(map(len, chunk))  # characters, close to bytes for ASCII numbers
-                progress(min(done, size), size)
-            block = _parse_fast(chunk, layout.delimiter, usecols)
-            if block is None:
-                block, chunk_problems, chunk_lines = _parse_slow(chunk, line_number, layout, usecols, want)
-                problems.extend(chunk_problems[: max(0, 5 - len(problems))])
-                problem_lines.extend(chunk_lines)
-            if not problem_lines:
-                count = block.shape[0]
-                if rows + count > out.shape[1]:  # only if the line count was off; never expected
-                    out = np.concatenate([out, np.empty((out.shape[0], rows + count))], axis=1)
-                out[:, rows : rows + count] = block.T
-                nonfinite = ~np.isfinite(block).all(axis=1)
-                if nonfinite.any():
-                    lines = _data_line_numbers(chunk, line_number)
-                    for r in np.flatnonzero(nonfinite):
-                        bad_lines[rows + int(r)] = int(lines[r])
-                rows += count
-            line_number += len(chunk)
+    done = 0
+    for chunk, line_number, block, chunk_problems, chunk_lines in _chunks(path, layout, usecols, want):
+        if progress:
+            done += sum(map(len, chunk))  # characters, close to bytes for ASCII numbers
+            progress(min(done, size), size)
+        problems.extend(chunk_problems[: max(0, 5 - len(problems))])
+        problem_lines.extend(chunk_lines)
+        if not problem_lines:
+            count = block.shape[0]
+            if rows + count > out.shape[1]:  # only if the line count was off; never expected
+                out = np.concatenate([out, np.empty((out.shape[0], rows + count))], axis=1)
+            out[:, rows : rows + count] = block.T
+            nonfinite = ~np.isfinite(block).all(axis=1)
+            if nonfinite.any():
+                lines = _data_line_numbers(chunk, line_number)
+                for r in np.flatnonzero(nonfinite):
+                    bad_lines[rows + int(r)] = int(lines[r])
+            rows += count
     if problem_lines:
         raise DataFileError(
             path,
@@ -122,6 +106,63 @@ def read_table(
         return np.array([bad_lines.get(int(i), -1) for i in indices], dtype=int)
 
     return Table(values=out[:, :rows], line_of=line_of)
+
+
+def first_problem(path: str | Path, columns: column_choice.ColumnSpec = None, want: Sequence[str] = ("x", "y", "z"),
+                  drop_nan: bool = False) -> DataFileError | None:
+    """What :func:`read_table` (and :func:`engine.load`) would say is wrong with a text table, found
+    by streaming it one chunk at a time (for tables too large to read whole: ``bezsurf dem``):
+    the bad lines of the first chunk that has any, else, unless ``drop_nan``, the first lines
+    with NaN or infinite values; ``None`` when there is nothing to say.
+
+    It stops at the first chunk with something wrong, so the lines it names are the first ones
+    and a count is of the lines read so far (the message then says up to which line).
+    """
+    from engine.io.pointset import nonfinite_message
+
+    path = Path(path)
+    layout, usecols = _layout_and_columns(path, columns, want)
+    chunks = _chunks(path, layout, usecols, want)
+    for chunk, line_number, block, problems, lines in chunks:
+        nonfinite: list[int] = []
+        if not lines and not drop_nan:
+            nonfinite = list(_data_line_numbers(chunk, line_number)[~np.isfinite(block).all(axis=1)])
+        if not lines and not nonfinite:
+            continue
+        last = next(chunks, None) is None
+        more = "" if last else f" (counted up to line {line_number + len(chunk) - 1}; the rest was not read)"
+        if lines:
+            return DataFileError(path, _describe_problems(problems[:5], lines) + more, lines=lines[:5])
+        return DataFileError(path, nonfinite_message(len(nonfinite), nonfinite[:5], "line") + more, lines=nonfinite[:5])
+    return None
+
+
+def _layout_and_columns(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]):
+    """The table's :class:`Layout` and the indices of the ``want`` columns."""
+    layout = sniff(path)
+    header_line = layout.first_data_line - 1 if layout.header is not None else layout.first_data_line
+    return layout, column_choice.resolve(path, columns, layout.header, layout.ncols, want, line=header_line)
+
+
+def _chunks(path: Path, layout: Layout, usecols: tuple[int, ...], want: Sequence[str]):
+    """The data lines, ``CHUNK_LINES`` at a time: ``(chunk, its first line number, values,
+    problems, problem line numbers)``, the values parsed by numpy, or line by line where numpy
+    refused (the problems then say what is wrong, and those lines are not among the values)."""
+    # A byte that is not UTF-8 past the sniffed start (a damaged or mixed file) becomes U+FFFD:
+    # in a number it is that line's parse error, in a comment nothing, never a bare
+    # UnicodeDecodeError from the middle of the read
+    with open(path, encoding=layout.encoding, errors="replace", newline=None) as handle:
+        for _ in range(layout.first_data_line - 1):
+            handle.readline()
+        line_number = layout.first_data_line
+        while chunk := list(itertools.islice(handle, CHUNK_LINES)):
+            block = _parse_fast(chunk, layout.delimiter, usecols)
+            problems: list[str] = []
+            lines: list[int] = []
+            if block is None:
+                block, problems, lines = _parse_slow(chunk, line_number, layout, usecols, want)
+            yield chunk, line_number, block, problems, lines
+            line_number += len(chunk)
 
 
 def sniff(path: Path) -> Layout:

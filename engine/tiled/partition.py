@@ -121,12 +121,33 @@ def read_table(paths: Sequence[str], columns=None, drop_nan: bool = False, block
     try:
         frame = _read_csv(paths, layout, use, blocksize)
     except ValueError as exc:  # dask parses a sample at once: pandas' errors come from here
-        raise DataFileError(paths[0], f"cannot be read as a table of numbers ({_first_line(exc)})") from None
+        raise (_text_problem(paths, columns, drop_nan)
+               or DataFileError(paths[0], f"cannot be read as a table of numbers ({_first_line(exc)})")) from None
     frame = frame[list(use)]
     frame.columns = ["x", "y", "z"]
     if drop_nan:
         frame = frame.dropna()
     return frame
+
+
+#: text tables up to this size are read again, line by line, to name the line a parse error or a
+#: non-finite value is on (pandas' messages name none); a larger one is named by file only
+LOCATE_BYTES = 1 << 30
+
+
+def _text_problem(paths: Sequence[str], columns, drop_nan: bool):
+    """The first problem of the text tables ``paths`` with its line numbers
+    (:func:`engine.io.text.first_problem`, streaming them in order), or ``None``: none found, or
+    the first that is not found in is larger than :data:`LOCATE_BYTES` (so not read again)."""
+    from engine.io.text import first_problem
+
+    for path in paths:
+        if os.path.getsize(path) > LOCATE_BYTES:
+            return None
+        found = first_problem(path, columns, drop_nan=drop_nan)
+        if found is not None:
+            return found
+    return None
 
 
 def _read_csv(paths, layout, use, blocksize):
@@ -546,7 +567,10 @@ class TableSource:
             tasks = [dask.delayed(first_pass_text)(part, raw, self._where()) for part, raw in zip(pieces, raws)]
         try:
             summaries = list(run(tasks))
-        except ValueError as exc:  # pandas' parse errors (ParserError is a ValueError)
+        except ValueError as exc:  # pandas' parse errors (ParserError is a ValueError), non-finite rows
+            located = None if self.parquet() else _text_problem(self.paths, self.columns, self.drop_nan)
+            if located is not None:  # the same words and line numbers as engine.load's
+                raise located from None
             text = _first_line(exc)
             if any(str(p) in text for p in self.paths):
                 raise

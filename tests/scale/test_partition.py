@@ -84,7 +84,7 @@ def test_rows_with_missing_values_are_refused_naming_the_file_or_dropped(tmp_pat
     text = data.read_text().splitlines()
     text[100] = text[100].rsplit(",", 1)[0] + ",NA"
     data.write_text("\n".join(text) + "\n")
-    with pytest.raises(ValueError, match=r"holes\.csv: 1 row\(s\) hold missing"):
+    with pytest.raises(ValueError, match=r"holes\.csv: 1 line with NaN, missing or infinite values \(line 101\)"):
         tiled.grid(TableSource([str(data)]), cell=0.05)
     dem = tiled.grid(TableSource([str(data)], drop_nan=True), cell=0.05, tile=7)
     points = engine.load(data, drop_nan=True)
@@ -133,3 +133,25 @@ def test_non_finite_parquet_values_are_refused_naming_the_file_or_dropped(tmp_pa
     keep = np.isfinite(z)
     reference = engine.reconstruct(x[keep], y[keep], z[keep]).grid(dem.x.values, dem.y.values)
     assert_same_raster(dem.values, reference)
+
+
+@pytest.mark.parametrize("row, cell, expected", [
+    (20, "five", "line 22, column 2 (y): 'five' is not a number"),  # in the sample dask parses at once
+    (15000, "five", "line 15002, column 2 (y): 'five' is not a number"),  # past it: in a task
+    (15000, "nan", "1 line with NaN, missing or infinite values (line 15002)"),
+])
+def test_dem_names_the_line_of_a_bad_cell_as_engine_load_does(row, cell, expected, tmp_path, capsys):
+    x, y, z = random_points(20000, seed=27)
+    x, y, z = (a.tolist() for a in (x, y, z))
+    lines = ["x,y,z"] + [f"{a!r},{b!r},{c!r}" for a, b, c in zip(x, y, z)]
+    lines[row + 1] = f"{x[row]!r},{cell},{z[row]!r}" if cell == "five" else f"{x[row]!r},{y[row]!r},{cell}"
+    data = tmp_path / "points.csv"
+    data.write_text("\n".join(lines) + "\n")
+    assert data.stat().st_size > 256_000 * 2  # the bad line past the sample in the second case
+    code = main(["dem", "--data", str(data), "--cell", "0.05", "--out", str(tmp_path / "dem.tif")])
+    err = capsys.readouterr().err
+    assert code == 2 and err == f"bezsurf: error: {data}: {expected}" + (
+        "; fix them, or pass --drop-nan (drop_nan=True) to leave those rows out\n" if cell == "nan" else "\n"), err
+    with pytest.raises(Exception) as loaded:  # the same words as the in-memory reader's
+        engine.load(data)
+    assert expected in str(loaded.value)
