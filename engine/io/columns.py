@@ -32,10 +32,13 @@ def parse_spec(columns: ColumnSpec, count: int) -> tuple[str | int, ...] | None:
             if item.lstrip("-").isdigit():
                 item = int(item)
         parsed.append(item)
+    flag = "--columns" if count == 3 else "--at-columns"  # the command line's for data, for queries
     if len(parsed) != count:
-        raise ValueError(f"--columns needs {count} columns separated by commas (as in x,y,z or 0,1,2), got {columns!r}")
+        names, indices = ("x,y,z", "0,1,2") if count == 3 else ("x,y", "0,1")
+        raise ValueError(f"{flag} (columns=) needs {count} columns separated by commas (as in {names} or {indices}), "
+                         f"got {columns!r}")
     if any(isinstance(item, int) and item < 0 for item in parsed):
-        raise ValueError(f"--columns indices are 0-based and cannot be negative: {columns!r}")
+        raise ValueError(f"{flag} (columns=) indices are 0-based and cannot be negative: {columns!r}")
     return tuple(parsed)
 
 
@@ -68,8 +71,9 @@ def resolve(
                 return tuple(range(ncols))
             if ncols < len(want):
                 raise error(f"{ncols} column(s) ({available}), need {len(want)}: {', '.join(want)}")
+            flag = "--columns" if len(want) == 3 else "--at-columns"
             raise error(f"cannot tell which columns are {', '.join(want)} among ({available}); "
-                        f"choose them with --columns, e.g. --columns {','.join(names[: len(want)])}")
+                        f"choose them with {flag} (columns=), e.g. {flag} {','.join(names[: len(want)])}")
         if ncols < len(want):
             raise error(f"{ncols} column(s), need {len(want)} ({', '.join(want)})")
         return tuple(range(len(want)))

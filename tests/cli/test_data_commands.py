@@ -155,3 +155,16 @@ def test_every_data_command_has_help_with_examples(command, capsys):
     text = capsys.readouterr().out
     assert "examples:" in text and f"bezsurf {command} --data" in text
     assert "--columns" in text and "--drop-nan" in text
+
+
+def test_eval_chooses_the_query_files_columns_with_at_columns(tmp_path, capsys):
+    queries = tmp_path / "q.csv"
+    queries.write_text("id,east,north\n7,0.4,0.5\n8,0.6,0.3\n")
+    argv = ["eval", "--data", "halton:60", "--function", "franke", "--at", str(queries)]
+    assert main(argv) == 2
+    assert "choose them with --at-columns (columns=), e.g. --at-columns id,east" in capsys.readouterr().err
+    assert main([*argv, "--at-columns", "east,north"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "x,y,z" and [line.split(",")[:2] for line in out[1:]] == [["0.4", "0.5"], ["0.6", "0.3"]]
+    assert main([*argv, "--at-columns", "east"]) == 2
+    assert "--at-columns (columns=) needs 2 columns" in capsys.readouterr().err

@@ -246,7 +246,7 @@ def test_a_message_quotes_at_most_a_few_hundred_characters(tmp_path):
     with pytest.raises(DataFileError) as caught:
         engine.load(path)
     message = str(caught.value).replace(str(path), "wide.csv")  # the advice at its end survives the cut
-    assert len(message) < 300 and message.endswith("choose them with --columns, e.g. --columns column0,column1,column2 (line 1)")
+    assert len(message) < 300 and message.endswith("choose them with --columns (columns=), e.g. --columns column0,column1,column2 (line 1)")
 
 
 def test_a_damaged_count_asking_for_petabytes_is_a_data_file_error(tmp_path, monkeypatch):

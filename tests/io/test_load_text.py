@@ -200,7 +200,7 @@ def test_too_few_columns_and_ambiguous_headers_are_errors(tmp_path):
     with pytest.raises(DataFileError, match=r"2 column\(s\), need 3"):
         load(two)
     wide = write(tmp_path / "wide.csv", "a,b,c,d\n0,0,1,2\n")
-    with pytest.raises(DataFileError, match="choose them with --columns, e.g. --columns a,b,c"):
+    with pytest.raises(DataFileError, match=r"choose them with --columns \(columns=\), e.g. --columns a,b,c"):
         load(wide)
     short = write(tmp_path / "short.csv", "x,y,z\n0,0,1\n1,0\n0,1,3\n")
     with pytest.raises(DataFileError, match=r"line 3: 2 column\(s\), need at least 3"):

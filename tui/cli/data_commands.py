@@ -26,7 +26,8 @@ examples:
   bezsurf eval --data halton:200 --function franke --at q.csv    # generated sites
 
 Query points outside the convex hull of the data get NaN; their count is printed on stderr.
-The query file takes the same formats as --data (columns x,y by name, or the first two).
+The query file takes the same formats as --data (columns x,y by name, or the first two;
+--at-columns east,north chooses others).
 """
 
 GRID_EXAMPLES = """\
@@ -55,6 +56,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = surface_command(subparsers, "eval", run_eval, EVAL_EXAMPLES, help="surface values (and gradients) at query points",
                         description="Evaluate the surface through the data at the points of a query file.")
     p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y)")
+    p.add_argument("--at-columns", metavar="X,Y", help="columns of the query file holding x, y: header names or "
+                   "0-based indices (default: x,y by name, or the first two)")
     options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output")
     p.add_argument("--gradient", action="store_true", help="add columns gx, gy (the surface gradient)")
 
@@ -128,7 +131,7 @@ def run_eval(args: argparse.Namespace) -> int:
 
     reporter = progress.for_args(args)
     surf = build_surface(args, reporter)
-    qx, qy = load_xy(args.at, drop_nan=args.drop_nan)
+    qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan)
     table = {"x": qx, "y": qy, "z": surf(qx, qy)}
     if args.gradient:
         table["gx"], table["gy"] = surf.gradient(qx, qy)
