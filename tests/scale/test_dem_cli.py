@@ -254,3 +254,17 @@ def test_bounds_that_start_with_a_minus_sign_are_read_as_bounds(tmp_path, capsys
     assert code == 0, err  # was "argument --bounds: expected one argument"
     dem = xr.open_dataset(out)["z"].load()
     assert dem.shape == (8, 12) and np.isclose(float(dem.x[0]), -0.875) and np.isclose(float(dem.y[0]), 1.375)
+
+
+@pytest.mark.parametrize("extra, warned", [(["--bounds", "5,5,6,6"], True), (["--cell", "10"], True),
+                                           (["--bounds", "0.5,0.5,3,3"], False), ([], False)])
+def test_a_raster_wholly_outside_the_points_is_written_with_a_warning(extra, warned, tmp_path, capsys):
+    import xarray as xr
+
+    argv = ["--data", "halton:50", "--function", "franke", "--cell", "0.1", "--out", tmp_path / "dem.nc", "--quiet"]
+    code, err = run(capsys, *argv, *extra)
+    assert code == 0
+    assert (err == "bezsurf: warning: every node of the raster lies outside the points' extent, so every value is NaN "
+                   "(check --bounds and --cell)\n") if warned else err == ""
+    values = xr.open_dataset(tmp_path / "dem.nc")["z"].values
+    assert np.isnan(values).all() == warned

@@ -148,6 +148,9 @@ def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix:
         ny, nx = prepared.shape
         _note(f"{prepared.facts.count} points -> {nx} x {ny} raster in {prepared.tiles} tiles "
               f"({prepared.facts.estimator}, {prepared.facts.scheme})")
+    if prepared.misses_the_points():  # said even with --quiet: a raster of nothing but NaN
+        print("bezsurf: warning: every node of the raster lies outside the points' extent, so every value is "
+              "NaN (check --bounds and --cell)", file=sys.stderr)
     progress = not args.quiet and sys.stderr.isatty()
     if suffix == ".npy":
         _write_npy(_run(dem, client, progress), prepared.layout.xs(), prepared.layout.ys(), out)
