@@ -56,13 +56,10 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     for name in functions:
         f = table[name]
         try:
-            z = f.sample(x, y)
+            z, undefined = f.sample(x, y), None
         except ValueError as exc:  # undefined at a site: its rows say so, the other functions go on
+            z, undefined = None, exc
             failures.append(exc)
-            out.extend({"function": name, "estimator": estimator, "scheme": scheme, "data": data, "n": int(len(x)),
-                        "max_error": None, "rms_error": None, "note": str(exc)}
-                       for scheme in schemes for estimator in [*estimators, "exact"])
-            continue
         for scheme in schemes:
             for estimator in [*estimators, "exact"]:
                 row: dict[str, Any] = {
@@ -74,6 +71,10 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                 }
                 if progress and out:
                     progress(len(out), total)
+                if undefined is not None:
+                    row.update(max_error=None, rms_error=None, note=str(undefined))
+                    out.append(row)
+                    continue
                 if estimator == "exact" and f.gradient is None:
                     row.update(max_error=None, rms_error=None, note=f"{name} has no analytic gradient")
                     out.append(row)
