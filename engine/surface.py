@@ -538,10 +538,6 @@ def reconstruct(
         x, triangles = np.asarray(x.points), np.asarray(x.simplices)
     options = dict(estimator=estimator, scheme=scheme, rescale=rescale, fill_value=fill_value,
                    triangulator=triangulator)
-    if z is None:
-        validation.refuse_masked(points=x, values=y)
-    else:
-        validation.refuse_masked(x=x, y=y, z=z)
     values = y if z is None else z
     if values is not None and np.iscomplexobj(np.asarray(values)):
         return _reconstruct_complex(x, y, z, gradients, triangles, options)

@@ -27,12 +27,14 @@ def _describe_indices(indices: np.ndarray, limit: int = 8) -> str:
 
 
 def as_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Accept ``(x, y, z)`` or ``(points (n, 2), values (n,))`` and return three 1-D float arrays.
+    """Accept ``(x, y, z)`` or ``(points (n, 2), values (n,))`` and return three 1-D float arrays;
+    a complex array, or a masked one that masks values (:func:`refuse_masked`), is a ValueError.
 
     >>> x, y, z = as_sites([[0, 0], [1, 0], [0, 1]], [1, 2, 3]); x.tolist(), z.tolist()
     ([0.0, 1.0, 0.0], [1.0, 2.0, 3.0])
     """
     named = {"points": x, "values": y} if z is None else {"x": x, "y": y, "z": z}
+    refuse_masked(**named)
     for name, given in named.items():
         if given is not None and np.iscomplexobj(given):  # a float cast would drop the imaginary part
             if name in ("z", "values"):

@@ -30,9 +30,8 @@ class ArraySource:
     """Sites held in memory (the Python API with arrays, and the tests)."""
 
     def __init__(self, x, y, z):
-        from engine.validation import as_sites, check_finite, refuse_masked
+        from engine.validation import as_sites, check_finite
 
-        refuse_masked(x=x, y=y, z=z)
         self.x, self.y, self.z = as_sites(x, y, z)
         check_finite(self.x, self.y, self.z)
         self._sorted: tuple | None = None
