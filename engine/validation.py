@@ -139,9 +139,11 @@ def merge_duplicates(
     keep = np.ones(len(x), dtype=bool)
     keep[drop] = False
     kept = np.flatnonzero(keep)
-    where = (f"at (x, y) = {', '.join(f'({float(x[i])!r}, {float(y[i])!r})' for i in np.sort(drop)[:3])}"
-             + (f" and {len(drop) - 3} more" if len(drop) > 3 else "")) if by_position \
-        else f"indices {_describe_indices(np.sort(drop))}"
+    if by_position:
+        shown = ", ".join(f"({float(x[i])!r}, {float(y[i])!r})" for i in np.sort(drop)[:3])
+        where = f"at (x, y) = {shown}" + (f" and {len(drop) - 3} more" if len(drop) > 3 else "")
+    else:
+        where = f"indices {_describe_indices(np.sort(drop))}"
     warnings.warn(f"merged {len(drop)} duplicate site(s) with equal values ({where})", DuplicateSitesWarning,
                   stacklevel=3)
     return x[kept], y[kept], z[kept], kept

@@ -32,7 +32,7 @@ def parse_spec(columns: ColumnSpec, count: int) -> tuple[str | int, ...] | None:
             if item.lstrip("-").isdigit():
                 item = int(item)
         parsed.append(item)
-    flag = "--columns" if count == 3 else "--at-columns"  # the command line's for data, for queries
+    flag = _flag(count)
     if len(parsed) != count:
         names, indices = ("x,y,z", "0,1,2") if count == 3 else ("x,y", "0,1")
         raise ValueError(f"{flag} (columns=) needs {count} columns separated by commas (as in {names} or {indices}), "
@@ -40,6 +40,11 @@ def parse_spec(columns: ColumnSpec, count: int) -> tuple[str | int, ...] | None:
     if any(isinstance(item, int) and item < 0 for item in parsed):
         raise ValueError(f"{flag} (columns=) indices are 0-based and cannot be negative: {columns!r}")
     return tuple(parsed)
+
+
+def _flag(count: int) -> str:
+    """The command line's option that chooses these columns: x, y, z of data, or x, y of queries."""
+    return "--columns" if count == 3 else "--at-columns"
 
 
 def resolve(
@@ -71,7 +76,7 @@ def resolve(
                 return tuple(range(ncols))
             if ncols < len(want):
                 raise error(f"{ncols} column(s) ({available}), need {len(want)}: {', '.join(want)}")
-            flag = "--columns" if len(want) == 3 else "--at-columns"
+            flag = _flag(len(want))
             raise error(f"cannot tell which columns are {', '.join(want)} among ({available}); "
                         f"choose them with {flag} (columns=), e.g. {flag} {','.join(names[: len(want)])}")
         if ncols < len(want):

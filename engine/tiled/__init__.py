@@ -54,11 +54,8 @@ class Prepared:
     def misses_the_points(self) -> bool:
         """Whether every node lies outside the bounding box of the points' convex hull, so every
         value is NaN (bounds or a cell mistyped; a raster that merely overlaps it is not)."""
-        layout = self.layout
-        xs, ys = layout.xs(0, 1), layout.ys(0, 1)
-        x0, x1 = float(xs[0]), float(layout.xs(layout.nx - 1, layout.nx)[0])
-        y1, y0 = float(ys[0]), float(layout.ys(layout.ny - 1, layout.ny)[0])
-        ux, uy = self.facts.normalization.to_unit(np.array([x0, x1]), np.array([y0, y1]))
+        xs, ys = self.layout.xs(), self.layout.ys()  # the corner nodes (a row and a column, not the raster)
+        ux, uy = self.facts.normalization.to_unit(xs[[0, -1]], ys[[0, -1]])
         hull = self.facts.hull
         return bool(ux.max() < hull[:, 0].min() or ux.min() > hull[:, 0].max()
                     or uy.max() < hull[:, 1].min() or uy.min() > hull[:, 1].max())
