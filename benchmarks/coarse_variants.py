@@ -813,38 +813,33 @@ def variable_shape(count=48) -> None:
             f"{errors[(beta, k, key)][1] / errors[(0.0, 1, key)][1]:.2f}" for key in losing), flush=True)
 
 
+#: the measurements with a flag of their own: ``--flag``, what it runs, its help (RESULTS.md's follow-ups)
+MEASUREMENTS = (
+    ("calming", calming, "the table behind the calmed auto, nothing else"),
+    ("gap-cv", gap_cv, "follow-up 4: cross-validation by spatial groups"),
+    ("rcond", rcond_scan, "follow-up 4: the shape search's conditioning bound"),
+    ("consensus", consensus, "follow-up 5: the candidates' consensus in the holes"),
+    ("kriging", kriging, "follow-up 5: the multiquadric's kriging variance"),
+    ("power-bound", power_bound, "follow-up 5: the power-function bound as shape criterion"),
+    ("weighted-loo", weighted_loo, "follow-up 5: the shape by an area-weighted LOO error"),
+    ("flat-end", flat_end, "follow-up 5: the shape search's flat end, off and on"),
+    ("thinned-loo", thinned_loo, "follow-up 5: the shape by LOO on thinned sites"),
+    ("energy-ratio", energy_ratio, "follow-up 6: the patches' energy over the least"),
+    ("distance-loo", distance_loo, "follow-up 6: the shape by LOO carried to the grid"),
+    ("variable-shape", variable_shape, "follow-up 6: shapes varying with the spacing"),
+)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--only", nargs="*")
-    parser.add_argument("--calming", action="store_true", help="the table behind the calmed auto, nothing else")
-    parser.add_argument("--gap-cv", action="store_true", help="follow-up 4: cross-validation by spatial groups")
-    parser.add_argument("--rcond", action="store_true", help="follow-up 4: the shape search's conditioning bound")
-    parser.add_argument("--consensus", action="store_true", help="follow-up 5: the candidates' consensus in the holes")
-    parser.add_argument("--kriging", action="store_true", help="follow-up 5: the multiquadric's kriging variance")
-    parser.add_argument("--power-bound", action="store_true", help="follow-up 5: the power-function bound as shape criterion")
-    parser.add_argument("--weighted-loo", action="store_true", help="follow-up 5: the shape by an area-weighted LOO error")
-    parser.add_argument("--flat-end", action="store_true", help="follow-up 5: the shape search's flat end, off and on")
-    parser.add_argument("--thinned-loo", action="store_true", help="follow-up 5: the shape by LOO on thinned sites")
-    parser.add_argument("--energy-ratio", action="store_true", help="follow-up 6: the patches' energy over the least")
-    parser.add_argument("--distance-loo", action="store_true", help="follow-up 6: the shape by LOO carried to the grid")
-    parser.add_argument("--variable-shape", action="store_true", help="follow-up 6: shapes varying with the spacing")
+    for flag, _, help in MEASUREMENTS:
+        parser.add_argument(f"--{flag}", action="store_true", help=help)
     args = parser.parse_args()
-    for flag, run in (("consensus", consensus), ("kriging", kriging), ("power_bound", power_bound),
-                      ("weighted_loo", weighted_loo), ("thinned_loo", thinned_loo), ("flat_end", flat_end),
-                      ("energy_ratio", energy_ratio), ("distance_loo", distance_loo),
-                      ("variable_shape", variable_shape)):
-        if getattr(args, flag):
+    for flag, run, _ in MEASUREMENTS:
+        if getattr(args, flag.replace("-", "_")):
             run()
             return
-    if args.calming:
-        calming()
-        return
-    if args.gap_cv:
-        gap_cv()
-        return
-    if args.rcond:
-        rcond_scan()
-        return
     refs = references()
     print("default", summary({k: v["default"] for k, v in refs.items()}, refs), flush=True)
     for name, estimate in VARIANTS.items():
