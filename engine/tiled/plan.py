@@ -64,12 +64,21 @@ class Layout:
         if int(tile) < 1:
             raise ValueError(f"tile must be at least 1 node, got {tile}")
         layout = cls(xmin, ymin, xmax, ymax, cell, int(tile))
-        tiles = math.ceil(layout.nx / layout.tile) * math.ceil(layout.ny / layout.tile)
-        if tiles > MAX_TILES:
+        # estimated in floats first: a cell of 1e-300 makes node counts that no float holds (or inf);
+        # the exact count lies within a tile per row and column of this, so twice the limit surely exceeds it
+        across = max((xmax - xmin) / cell, 1.0) / layout.tile  # tiles along x and y, at least one node each
+        down = max((ymax - ymin) / cell, 1.0) / layout.tile
+        if not math.isfinite(across * down):
+            size = "more nodes than a float can count"
+        elif across * down > 2.0 * MAX_TILES:
+            size = f"{across * layout.tile:.3g} × {down * layout.tile:.3g} nodes: {across * down:.3g} tiles"
+        else:
+            count = math.ceil(layout.nx / layout.tile) * math.ceil(layout.ny / layout.tile)
+            size = f"{layout.nx:,} × {layout.ny:,} nodes: {count:,} tiles" if count > MAX_TILES else ""
+        if size:
             raise ValueError(
-                f"a raster of {layout.nx:,} × {layout.ny:,} nodes at cell {cell:g} is {tiles:.3g} tiles of "
-                f"{layout.tile}² nodes, more than {MAX_TILES:,}; give a larger cell (the bounds span "
-                f"{xmax - xmin:g} × {ymax - ymin:g}) or larger tiles")
+                f"a raster at cell {cell:g} has {size}, more than {MAX_TILES:,} tiles of {layout.tile}² nodes; "
+                f"give a larger cell (the bounds span {xmax - xmin:g} × {ymax - ymin:g}) or larger tiles")
         return layout
 
     @property

@@ -106,6 +106,10 @@ def run_dem(args: argparse.Namespace) -> int:
 
     if args.scratch and not Path(args.scratch).is_dir():
         raise options.UsageError(f"--scratch {args.scratch}: no such directory")
+    if args.bounds is not None:  # the raster's size is known before any point is read
+        from engine.tiled.plan import Layout
+
+        _check_fits(Layout.make(args.bounds, args.cell, args.tile or tiled.DEFAULT_TILE), suffix, args.force)
     client = _client(args) if args.scheduler else None
     source = None
     try:
@@ -126,6 +130,7 @@ def run_dem(args: argparse.Namespace) -> int:
                 prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
                                          args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
             source = prepared.source
+            _check_fits(prepared.layout, suffix, args.force)
             # fresh workers for the tiles (forked from the fork server) when the passes ran on processes:
             # they leave pyarrow's or laspy's libraries and buffers resident in theirs (measured at
             # 10⁶ points: 53 MiB at the start, 238 after the passes; a tile adds ~90)
@@ -139,6 +144,22 @@ def run_dem(args: argparse.Namespace) -> int:
     if not args.quiet:
         _note(f"wrote {out}")
     return 0
+
+
+#: bytes a node of a raster assembled in memory (.tif, .nc, .npy) takes: its tile, and the
+#: joined raster (float64 each)
+IN_MEMORY_NODE_BYTES = 16
+
+
+def _check_fits(layout, suffix: str, force: bool) -> None:
+    """Refuse, before any tile, a raster to be assembled in memory that cannot fit there (or, without
+    ``--force``, one over 1 GiB): ``.zarr`` is written tile by tile, so it is never refused."""
+    if suffix == ".zarr":
+        return
+    from tui.cli.data_commands import check_fits
+
+    check_fits(layout.nx * layout.ny * IN_MEMORY_NODE_BYTES, f"a {layout.nx:,} × {layout.ny:,} raster in memory",
+               "raster (a larger --cell or smaller --bounds), or write --out FILE.zarr (tile by tile)", force)
 
 
 def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix: str) -> None:
@@ -155,7 +176,7 @@ def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix:
     if suffix == ".npy":
         _write_npy(_run(dem, client, progress), prepared.layout.xs(), prepared.layout.ys(), out)
     else:
-        _write(dem, out, suffix, prepared.crs, client, progress)
+        _write(dem, out, suffix, prepared.crs, client, progress, prepared.layout)
 
 
 def _import_raster_libraries(labelled: bool) -> None:
@@ -251,16 +272,22 @@ def _source(args: argparse.Namespace, scratch: str | None):
     return file_source(paths, reader)
 
 
-def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool) -> None:
+def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, layout) -> None:
     """Compute and write the raster atomically (a temporary beside ``out``, then a rename)."""
     import numpy as np
 
     from engine.io.atomic import atomic_path
 
-    if crs:
+    geotiff = suffix in (".tif", ".tiff")
+    if crs or geotiff:
         import rioxarray  # noqa: F401  (registers the .rio accessor)
+        from affine import Affine
 
-        dem = dem.rio.write_crs(crs)
+        if crs:
+            dem = dem.rio.write_crs(crs)
+        # the layout's own transform: rioxarray derives one from the coordinates, which for a single
+        # row or column is the identity (origin 0, 0 and 1 × 1 pixels), and is rounded at 1e12
+        dem = dem.rio.write_transform(Affine(layout.cell, 0.0, layout.xmin, 0.0, -layout.cell, layout.ymax))
     if suffix == ".zarr":  # chunk by chunk: never the whole raster in memory
         import warnings
 
@@ -271,15 +298,13 @@ def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool)
         return
     values = _run(dem.data, client, progress)
     dem = dem.copy(data=values)
-    if suffix in (".tif", ".tiff"):
-        import rioxarray  # noqa: F401
-
+    if geotiff:
         import warnings
 
         with atomic_path(out) as tmp, warnings.catch_warnings():
             # rioxarray's own use of Affine's old * operator: not the user's to act on
             warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
-            dem.rio.write_nodata(np.nan, inplace=True).rio.to_raster(tmp, dtype="float64")
+            dem.rio.write_nodata(np.nan, inplace=True).rio.to_raster(tmp, dtype="float64", recalc_transform=False)
     elif suffix == ".nc":
         with atomic_path(out) as tmp:
             dem.to_netcdf(tmp)

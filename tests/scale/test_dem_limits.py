@@ -1,0 +1,83 @@
+"""``bezsurf dem`` at the edges of its options: rasters of one row or column, cells too small to
+count, rasters too large for memory."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tui.cli.main import main
+
+pytest.importorskip("rioxarray")
+
+
+def run(capsys, *argv):
+    code = main(["dem", *map(str, argv)])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bounds, shape", [("0,0.2,1,0.6", (1, 2)), ("0.2,0,0.6,1", (2, 1)), ("0.2,0.2,0.6,0.6", (1, 1))])
+def test_a_geotiff_of_one_row_or_one_column_carries_its_cell_and_origin(bounds, shape, tmp_path, capsys):
+    import rasterio
+
+    out = tmp_path / "dem.tif"
+    code, err = run(capsys, "--data", "halton:200", "--function", "franke", "--cell", 0.5, "--bounds", bounds,
+                    "--out", out, "--quiet")
+    assert code == 0, err
+    assert err == ""  # rioxarray warned "The given matrix is equal to Affine.identity"
+    xmin, _, _, ymax = (float(b) for b in bounds.split(","))
+    with rasterio.open(out) as raster:
+        assert raster.shape == shape
+        # it was the identity (origin 0, 0, pixels 1 × 1): one node says nothing of the spacing
+        assert tuple(raster.transform)[:6] == (0.5, 0.0, xmin, 0.0, -0.5, ymax)
+        assert np.isfinite(raster.read(1)).all()
+
+
+def test_the_transform_of_a_geotiff_is_its_cell_and_bounds_exactly(tmp_path, capsys):
+    import rasterio
+
+    out = tmp_path / "dem.tif"
+    code, err = run(capsys, "--data", "halton:200", "--function", "franke", "--cell", 0.1,
+                    "--bounds", "1e12,1e12,1e12+1,1e12+1".replace("1e12+1", repr(1e12 + 1)), "--out", out, "--quiet")
+    assert code == 0, err
+    with rasterio.open(out) as raster:
+        assert tuple(raster.transform)[:6] == (0.1, 0.0, 1e12, 0.0, -0.1, 1e12 + 1)
+
+
+@pytest.mark.parametrize("cell", ["1e-300", "5e-324"])
+def test_a_cell_too_small_to_count_its_nodes_is_one_line_and_exit_2(cell, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, err = run(capsys, "--data", "halton:50", "--function", "franke", "--cell", cell, "--out", "dem.tif")
+    assert code == 2  # was an OverflowError traceback, exit 1
+    assert "more than 1,048,576" in err and err.count("\n") == 1 and len(err) < 400
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_raster_larger_than_free_memory_is_refused_before_any_tile(tmp_path, capsys, monkeypatch):
+    import engine.tiled
+
+    def never(*args, **kwargs):
+        raise AssertionError("the tiles were built")
+
+    monkeypatch.setattr(engine.tiled, "as_dataarray", never)
+    monkeypatch.chdir(tmp_path)
+    # 10¹² nodes (8 TB) in 15 259 tiles of 8192²: it ran silently until killed
+    code, err = run(capsys, "--data", "halton:50", "--function", "franke", "--cell", "1e-6", "--tile", 8192,
+                    "--out", "dem.tif", "--quiet")
+    assert code == 2
+    assert "GiB of memory is free" in err and ".zarr" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_big_raster_needs_force_and_zarr_is_not_held_in_memory(tmp_path, capsys, monkeypatch):
+    from tui.cli import data_commands
+
+    monkeypatch.setattr(data_commands, "BIG_BYTES", 1000)  # a 20 × 20 raster is "big" (6.4 kB)
+    argv = ["--data", "halton:200", "--function", "franke", "--cell", 0.05, "--quiet"]
+    code, err = run(capsys, *argv, "--out", tmp_path / "dem.nc")
+    assert code == 2 and "add --force" in err and err.count("\n") == 1
+    assert not (tmp_path / "dem.nc").exists()
+    code, err = run(capsys, *argv, "--out", tmp_path / "dem.nc", "--force")
+    assert code == 0, err
+    code, err = run(capsys, *argv, "--out", tmp_path / "dem.zarr")  # written tile by tile
+    assert code == 0, err
