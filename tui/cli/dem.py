@@ -66,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cell", required=True, type=options.number(positive=True), metavar="SIZE",
                    help="cell size (node spacing), in the data's units")
     options.add_output(p, required=True, help=f"output raster ({' '.join(SUFFIXES)})", directories=(".zarr",),
-                       standard_output=False, force_help="replace an existing output raster")
+                       standard_output=False, force_help="replace an existing output raster; go ahead with a raster over 1 GiB in memory")
     p.add_argument("--bounds", type=bounds_spec, metavar="XMIN,YMIN,XMAX,YMAX",
                    help="raster extent [the points' bounding box]")
     p.add_argument("--tile", type=options.integer(16, 8192), default=None, metavar="NODES",
