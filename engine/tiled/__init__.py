@@ -162,7 +162,8 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
 
     run = compute or (lambda objs: dask.compute(*objs))
     if isinstance(source, FileSource):
-        summaries = list(run([dask.delayed(source.summarize_file)(p) for p in source.paths]))
+        summaries, stamps = zip(*run([dask.delayed(source.summarize_file)(p) for p in source.paths]))
+        source.stamps = dict(zip(source.paths, stamps))
         empty = [p for p, s in zip(source.paths, summaries) if s.count == 0]
         if empty:
             raise ValueError(f"{empty[0]}: holds no points")

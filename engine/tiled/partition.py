@@ -43,7 +43,7 @@ from typing import Sequence
 import numpy as np
 
 from engine.tiled.plan import Bins, GlobalFacts, Summary, summarize
-from engine.tiled.sources import points_in_bins
+from engine.tiled.sources import file_stamp, points_in_bins
 
 #: suffixes read as tables through dask.dataframe (one large file, or a glob of them)
 TEXT_SUFFIXES = frozenset({".csv", ".tsv", ".txt", ".xyz"})
@@ -521,6 +521,7 @@ class TableSource:
     _summaries: list | None = field(default=None, repr=False)
     _directory: str | None = field(default=None, repr=False)
     _removal: object = field(default=None, repr=False)
+    _stamps: dict | None = field(default=None, repr=False)  # each path's file_stamp when its pieces were cut
 
     def parquet(self) -> bool:
         return Path(self.paths[0]).suffix.lower() in PARQUET_SUFFIXES
@@ -534,6 +535,7 @@ class TableSource:
     def pieces(self) -> list:
         """What the first pass reads, one task each: Parquet slices, or text partitions."""
         if self._pieces is None:
+            self._stamps = {path: file_stamp(path) for path in self.paths}
             kinds = {Path(p).suffix.lower() in PARQUET_SUFFIXES for p in self.paths}
             if len(kinds) > 1:
                 from engine.io.errors import DataFileError
@@ -575,10 +577,20 @@ class TableSource:
             if any(str(p) in text for p in self.paths):
                 raise
             raise ValueError(f"{self._where()}: cannot be read as a table of numbers ({text})") from None
+        self._check_unchanged()
         if not self.parquet():
             self._pieces = [RawPiece(raw) for raw in raws]
         self._summaries = summaries
         return summaries
+
+    def _check_unchanged(self) -> None:
+        """Refuse tables that changed since their pieces were cut: the pieces are byte ranges or row
+        groups of what the files were then, and the global facts hold only for the points the
+        first pass read (Parquet is read again by the second)."""
+        for path, stamp in (self._stamps or {}).items():
+            if file_stamp(path) != stamp:
+                raise ValueError(f"{path}: changed since this run first read it (its size, modification time or "
+                                 "inode differ); run again once the files are complete")
 
     def index_entries(self, norm, bins: Bins, block: int) -> int:
         """An upper bound on the entries of an index of pieces: for each piece, the blocks its
@@ -642,6 +654,8 @@ class TableSource:
                         os.unlink(path)
             full = spans[:, 2] > spans[:, 1]
             keep.set_index("group", np.concatenate([[0], np.cumsum(full)]), spans[full], offsets)
+        if self.parquet():  # read again by this pass
+            self._check_unchanged()
         keep.counts = occupied
         return keep
 

@@ -70,20 +70,40 @@ Reader = Callable[[str], tuple[np.ndarray, np.ndarray, np.ndarray]]
 @dataclass
 class FileSource:
     """Sites in a set of files; ``bounds[k]`` (xmin, xmax, ymin, ymax) are file k's exact
-    extremes, measured by the summary pass, and index which tiles need which files."""
+    extremes, measured by the summary pass, and index which tiles need which files.
+
+    ``stamps`` maps each path to its :func:`file_stamp` as the summary pass read it: every later
+    read (the bin counts, the tiles) checks it, since the global facts hold only for the points
+    the summary saw (a file still being copied when the run began would otherwise feed the tiles
+    points the facts know nothing of, a raster of neither the old points nor the new).
+    """
 
     paths: list[str]
     reader: Reader
     bounds: list[tuple[float, float, float, float]] = field(default_factory=list)
     crs: str | None = None
+    stamps: dict[str, tuple[int, int, int]] = field(default_factory=dict)
 
-    def summarize_file(self, path: str) -> Summary:
+    def summarize_file(self, path: str) -> tuple[Summary, tuple[int, int, int]]:
+        """The file's :class:`Summary` and its stamp (refused if the file changed while read)."""
+        before = file_stamp(path)
         x, y, _ = self.reader(path)
-        return summarize(x, y)
+        if file_stamp(path) != before:
+            raise TaskInputError(f"{path}: changed while it was being read; run again once it is complete")
+        return summarize(x, y), before
 
     def counts_file(self, path: str, norm, bins: Bins) -> np.ndarray:
-        x, y, _ = self.reader(path)
+        x, y, _ = self.read_file(path)
         return bins.count(*norm.to_unit(x, y))
+
+    def read_file(self, path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, y, z)`` of one file, refused if it is not the file the summary pass read."""
+        points = self.reader(path)
+        expected = self.stamps.get(path)
+        if expected is not None and file_stamp(path) != expected:
+            raise TaskInputError(f"{path}: changed since this run first read it (its size, modification time or inode "
+                                 "differ); run again once the files are complete")
+        return points
 
     def read(self, facts: GlobalFacts, covered):
         return points_in_bins(self._touching(facts, covered), facts, covered)
@@ -99,7 +119,13 @@ class FileSource:
             fy0, fy1 = bins.bin_range(float(uy0), float(uy1), 1)
             if fx1 <= bx0 or fx0 >= bx1 or fy1 <= by0 or fy0 >= by1:
                 continue  # the file's points all lie in bins outside the rectangle
-            yield self.reader(path)
+            yield self.read_file(path)
+
+
+def file_stamp(path: str) -> tuple[int, int, int]:
+    """``(size, modification time in ns, inode)``: what changes when a file is written or replaced."""
+    status = os.stat(path)
+    return status.st_size, status.st_mtime_ns, status.st_ino
 
 
 def points_in_bins(chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], facts: GlobalFacts,
