@@ -326,11 +326,16 @@ class Plugins:
 
 
 def _timeout_from_environment() -> tuple[float, str | None]:
-    """``BEZSURF_PLUGIN_TIMEOUT`` in seconds, and the problem if it is not a positive number."""
+    """``BEZSURF_PLUGIN_TIMEOUT`` in seconds, and the problem if it is not a positive number.
+
+    A limit beyond ``threading.TIMEOUT_MAX`` (about 292 years) is that: a wait any longer
+    overflows (``OverflowError`` from ``Future.exception``)."""
+    import threading
+
     text = os.environ.get(ENV_TIMEOUT, "").strip()
     try:
         if not text or 0 < float(text) < float("inf"):
-            return float(text or DEFAULT_TIMEOUT), None
+            return min(float(text or DEFAULT_TIMEOUT), threading.TIMEOUT_MAX), None
     except ValueError:
         pass
     return DEFAULT_TIMEOUT, f"{ENV_TIMEOUT}={text!r} is not a positive number of seconds; using {DEFAULT_TIMEOUT:g}"
