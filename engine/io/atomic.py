@@ -48,13 +48,13 @@ def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
         with _to_stdout(suffix) as temporary:
             yield temporary
         return
-    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
-    if is_special(target):
+    if is_special(path):  # through any link: /dev/stdout links to /proc/PID/fd/1 -> "pipe:[...]", no name to open
         try:
-            yield target
+            yield Path(path)
         except OSError as exc:
             raise OSError(exc.errno, f"{path}: cannot write: {exc.strerror or exc}") from None
         return
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if target.is_dir():
         raise IsADirectoryError(f"{path}: is a directory; give a file name")

@@ -77,3 +77,18 @@ def test_binary_mode_and_bad_mode(tmp_path):
     with pytest.raises(ValueError, match="mode must be"):
         with atomic_write(tmp_path / "c", "a"):
             pass
+
+
+@pytest.mark.skipif(not os.path.isdir("/dev/fd"), reason="needs /dev/fd (Linux, macOS)")
+def test_a_link_to_a_pipe_is_written_into():
+    # `bezsurf export --out /dev/stdout | ...`: /dev/stdout is a link to /proc/PID/fd/1, which
+    # resolves to a name like "pipe:[954765]" that is no file; it said "cannot write in
+    # /proc/PID/fd: No such file or directory". The link opens the pipe: write through it.
+    read_end, write_end = os.pipe()
+    try:
+        with atomic_write(f"/dev/fd/{write_end}") as handle:
+            handle.write("through the pipe\n")
+        assert os.read(read_end, 100) == b"through the pipe\n"
+    finally:
+        os.close(read_end)
+        os.close(write_end)
