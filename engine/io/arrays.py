@@ -86,6 +86,10 @@ def _columns_of(
     if array.dtype.names:
         names = list(array.dtype.names)
         chosen = column_choice.resolve(path, columns, names, len(names), want)
+        for i in chosen:
+            if array.dtype[names[i]].shape:  # a field with a shape of its own, ("x", "f8", (2,))
+                raise DataFileError(path, f"field {names[i]!r} holds arrays of shape "
+                                    f"{array.dtype[names[i]].shape}, not one number per point")
         return [_as_float(path, array[names[i]], names[i]) for i in chosen]
     if array.ndim != 2:
         raise DataFileError(

@@ -94,6 +94,9 @@ def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: Callab
         raise FileNotFoundError(f"{path}: no such file")
     if path.is_dir():
         raise DataFileError(path, "is a directory, not a data file")
+    if not path.is_file():  # a FIFO would block the second opening for ever: readers open a file more than once
+        raise DataFileError(path, f"is not a regular file ({_kind_of_special(path)}): save the data to a file "
+                            "and give its path")
     if path.is_file() and path.stat().st_size == 0:
         raise DataFileError(path, "no data rows (the file is empty)", [1])
     suffix = path.suffix.lower()
@@ -108,3 +111,15 @@ def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: Callab
         return meshfiles.read_mesh_points(path, columns, want), None, "vertex"
     table = text.read_table(path, columns, want, progress or None)  # False (tiled sources): none
     return list(table.values), table.line_of, "line"
+
+
+def _kind_of_special(path: Path) -> str:
+    """What a path that exists but is neither a regular file nor a directory is, in words."""
+    import stat
+
+    mode = path.stat().st_mode
+    for test, name in ((stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "a special file"  # pragma: no cover - every POSIX kind is named above

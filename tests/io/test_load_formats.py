@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
 
 import meshio
 import numpy as np
@@ -168,3 +170,36 @@ def test_las_round_trip(tmp_path, points):
     data = load(path)
     np.testing.assert_allclose(as_array(data), points, atol=1e-6)
     assert load(path, columns="x,y,intensity").z.tolist() == list(range(len(points)))
+
+
+def test_npy_structured_field_holding_a_subarray_is_refused_naming_the_file(tmp_path):
+    # a field x of shape (2,) per record: "operands could not be broadcast together with shapes
+    # (30,2) (30,)", without the file's name
+    records = np.zeros(5, dtype=[("x", "f8", (2,)), ("y", "f8"), ("z", "f8")])
+    path = tmp_path / "sub.npy"
+    np.save(path, records)
+    with pytest.raises(DataFileError, match=r"sub\.npy: field 'x' holds arrays of shape \(2,\), not one number"):
+        load(path)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes are POSIX")
+@pytest.mark.parametrize("name", ["pipe.csv", "pipe.npy", "pipe.ply"])
+def test_a_named_pipe_is_refused_at_once(tmp_path, name):
+    # `--data fifo` waited for ever: the readers open the file more than once (to sniff it, to
+    # count its lines), and a pipe's data are gone after the first reading
+    path = tmp_path / name
+    os.mkfifo(path)
+    outcome = []
+
+    def read():
+        try:
+            load(path)
+        except DataFileError as exc:
+            outcome.append(str(exc))
+
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    thread.join(5)
+    if thread.is_alive():  # unblock the reader, or the test process would hang at exit
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+    assert outcome and outcome[0].startswith(f"{path}: is not a regular file (a named pipe)")
