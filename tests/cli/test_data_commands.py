@@ -168,3 +168,27 @@ def test_eval_chooses_the_query_files_columns_with_at_columns(tmp_path, capsys):
     assert out[0] == "x,y,z" and [line.split(",")[:2] for line in out[1:]] == [["0.4", "0.5"], ["0.6", "0.3"]]
     assert main([*argv, "--at-columns", "east"]) == 2
     assert "--at-columns (columns=) needs 2 columns" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["values.npy", "values.npz", "values.json"])
+def test_eval_refuses_an_output_suffix_it_would_not_honour(tmp_path, scan, queries, name, capsys):
+    # `eval --out values.npy` wrote CSV text into values.npy ("wrote 32 values"), which
+    # numpy.load then could not read
+    data, _ = scan
+    qpath, _ = queries
+    assert main(["eval", "--data", str(data), "--at", str(qpath), "--out", str(tmp_path / name)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"bezsurf: error: {tmp_path / name}: eval writes CSV: give --out a name ending in .csv or .txt, or - for standard output\n"
+    assert not (tmp_path / name).exists()
+
+
+@pytest.mark.parametrize("bbox", ["0,inf,0,1", "0,1,nan,1", "-1e308,1e308,0,1", "0,1,-1.7e308,1.7e308"])
+def test_grid_refuses_a_bbox_that_is_not_finite_or_spans_more_than_floats_hold(tmp_path, scan, bbox, capsys):
+    # "0,inf,0,1" said "bounding box needs xmin < xmax ..., got 0.0,inf,..." (0 < inf holds) and
+    # "-1e308,1e308,0,1" said "grid axis xs contains NaN or infinite values", both after
+    # building the surface
+    data, _ = scan
+    assert main(["grid", "--data", str(data), "--size", "5", "--bbox", bbox, "--out", str(tmp_path / "g.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bezsurf: error: argument --bbox: expected XMIN,XMAX,YMIN,YMAX with finite extents")
+    assert err.count("\n") == 1 and not (tmp_path / "g.csv").exists()

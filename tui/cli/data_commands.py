@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import os
 import sys
 
@@ -129,6 +130,12 @@ def run_eval(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    if args.out and args.out != "-" and not args.out.lower().endswith((".csv", ".txt")):
+        from engine.io.atomic import is_special
+
+        if not is_special(args.out):  # /dev/stdout, a FIFO: written into as they are
+            raise ValueError(f"{args.out}: eval writes CSV: give --out a name ending in .csv or .txt, "
+                             "or - for standard output")
     reporter = progress.for_args(args)
     surf = build_surface(args, reporter)
     qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan)
@@ -251,6 +258,10 @@ def _bbox(text: str) -> tuple[float, float, float, float]:
         values = [float(p) for p in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected XMIN,XMAX,YMIN,YMAX (numbers), got {text!r}") from None
+    if len(values) == 4 and not all(math.isfinite(v) for v in (values[1] - values[0], values[3] - values[2])):
+        # inf or NaN in a bound, or a span like -1e308..1e308 that overflows: no grid spacing
+        raise argparse.ArgumentTypeError(f"expected XMIN,XMAX,YMIN,YMAX with finite extents "
+                                         f"(XMAX - XMIN and YMAX - YMIN), got {text!r}")
     if len(values) != 4 or not (values[0] < values[1] and values[2] < values[3]):
         raise argparse.ArgumentTypeError(f"expected XMIN,XMAX,YMIN,YMAX with XMIN < XMAX and YMIN < YMAX, got {text!r}")
     return values[0], values[1], values[2], values[3]
