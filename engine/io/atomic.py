@@ -91,10 +91,15 @@ def _to_stdout(suffix: str) -> Iterator[Path]:
     temporary = Path(name)
     try:
         yield temporary
-        sys.stdout.flush()
-        with open(temporary, "rb") as handle:
-            shutil.copyfileobj(handle, sys.stdout.buffer)
-        sys.stdout.buffer.flush()
+        try:
+            sys.stdout.flush()
+            with open(temporary, "rb") as handle:
+                shutil.copyfileobj(handle, sys.stdout.buffer)
+            sys.stdout.buffer.flush()
+        except BrokenPipeError:  # the reader stopped early: the caller ends quietly
+            raise
+        except OSError as exc:  # a full disk behind the redirection: name it, as a file is named
+            raise OSError(exc.errno, f"standard output: cannot write: {exc.strerror or exc}") from None
     finally:
         temporary.unlink(missing_ok=True)
 

@@ -69,7 +69,7 @@ def test_a_fifo_is_written_into_not_replaced(data, tmp_path):
 
 
 def test_dev_null_stays_a_device(data):
-    assert main(["grid", "--data", str(data), "--size", "4", "--out", os.devnull]) == 2  # no suffix: refused
+    assert main(["grid", "--data", str(data), "--size", "4", "--out", os.devnull]) == 0  # no suffix: CSV, as for -
     assert main(["export", "--data", str(data), "--format", "obj", "--out", os.devnull]) == 0
     assert not os.path.isfile(os.devnull) and not os.path.exists(os.devnull + ".npy")
 
@@ -175,3 +175,19 @@ def test_a_reader_that_stops_early_ends_the_command_quietly_as_sigpipe_would():
     child.stdout.close()  # the reader is done
     assert child.wait(timeout=60) == 141
     assert child.stderr.read() == b""
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+@pytest.mark.parametrize("command", [["eval", "--at", "{data}"], ["grid", "--size", "5"],
+                                     ["export", "--format", "obj"]])
+@pytest.mark.parametrize("out", ["/dev/full", "-"])
+def test_a_full_disk_is_one_line_naming_the_output(data, command, out):
+    # it was "bezsurf: error: [Errno 28] /dev/full: cannot write: ..." (the errno first), and
+    # on standard output "bezsurf: error: [Errno 28] No space left on device", naming nothing
+    argv = [word.format(data=data) for word in command]
+    with open("/dev/full", "wb") as full:
+        child = subprocess.run([sys.executable, "-m", "tui.cli.main", *argv, "--data", str(data),
+                                *(["--out", out] if out != "-" or command[0] != "eval" else [])],
+                               stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
+    shown = "/dev/full" if out != "-" else "standard output"
+    assert (child.returncode, child.stderr) == (2, f"bezsurf: error: {shown}: cannot write: No space left on device\n")

@@ -155,6 +155,8 @@ def run_eval(args: argparse.Namespace) -> int:
     except BrokenPipeError:  # `bezsurf eval ... | head`: the reader has what it wanted
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # keep Python's exit-time flush from failing again
+    except OSError as exc:  # a full disk behind the redirection
+        raise OSError(exc.errno, f"standard output: cannot write: {exc.strerror or exc}") from None
     return 0
 
 
@@ -165,14 +167,17 @@ GRID_CHUNK_NODES = 1 << 18
 def run_grid(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from engine.io.atomic import is_special
     from engine.io.export import grid_axes, write_grid
 
-    if args.out != "-" and not args.out.lower().endswith((".csv", ".npy", ".npz")):
+    suffixed = args.out.lower().endswith((".csv", ".npy", ".npz"))
+    as_text = args.out == "-" or is_special(args.out) and not suffixed  # stdout, /dev/stdout, a FIFO: CSV
+    if not as_text and not suffixed:
         raise ValueError(f"{args.out}: grid output must end in .csv, .npy or .npz")
     if args.gradient and args.out.lower().endswith(".npy"):
         raise ValueError(f"{args.out}: a .npy file holds z alone; write --gradient to .npz or .csv")
     nodes = args.size[0] * args.size[1]
-    check_fits(nodes * 8 * (3 if args.gradient else 1) * (3 if args.out.lower().endswith((".csv", "-")) else 1),
+    check_fits(nodes * 8 * (3 if args.gradient else 1) * (3 if as_text or args.out.lower().endswith(".csv") else 1),
                f"a {args.size[0]} x {args.size[1]} grid", "--size", args.force)
     reporter = progress.for_args(args)
     surf = build_surface(args, reporter)
@@ -189,7 +194,7 @@ def run_grid(args: argparse.Namespace) -> int:
             update(start + len(block))
     gradient = (layers[1], layers[2]) if args.gradient else None
     with reporter.stage(f"writing {args.out}"):
-        write_grid(args.out, xs, ys, layers[0], gradient=gradient, file_format="csv" if args.out == "-" else None)
+        write_grid(args.out, xs, ys, layers[0], gradient=gradient, file_format="csv" if as_text else None)
     outside = int(np.isnan(layers[0]).sum())
     note = f" ({outside} nodes outside the convex hull are NaN)" if outside else ""
     reporter.note(f"wrote a {len(xs)} x {len(ys)} grid to {args.out}{note}")

@@ -147,6 +147,14 @@ def _quiet_broken_pipe() -> int:
     return 141
 
 
+def _os_error_message(exc: OSError) -> str:
+    """An ``OSError`` as one line that starts with the file: ``out.npy: cannot write: Permission
+    denied``, not ``[Errno 13] ...`` (``str`` of an ``OSError(errno, text)`` puts the number first)."""
+    if exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    return str(exc.strerror) if exc.errno is not None and exc.strerror else str(exc)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
     from tui.cli import options
@@ -171,7 +179,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:  # `bezsurf grid --out - | head`: the reader has what it wanted
         return _quiet_broken_pipe()
-    except (ValueError, OSError) as exc:
+    except OSError as exc:
+        return fail(_os_error_message(exc))
+    except ValueError as exc:
         return fail(str(exc))
     except Exception as exc:  # plugin errors and anything unexpected: one line, not a traceback
         from engine.registry import PluginError
