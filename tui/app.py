@@ -23,6 +23,7 @@ own messages (``ControlPanel.SettingChanged``, ``ControlPanel.ViewRequested``,
 from __future__ import annotations
 
 import asyncio
+import os
 import threading
 from dataclasses import replace
 from typing import Any
@@ -50,6 +51,15 @@ ZOOM_STEP = 1.25
 
 #: Axis 1's view: ``(view, function)``, the function only for trimesh; ``None``: empty
 Axis1View = tuple[str, str | None] | None
+
+
+def _file_version(spec: str) -> tuple[int, int, int] | None:
+    """What changes when the data file ``spec`` is rewritten; None when it is no file."""
+    try:
+        st = os.stat(spec)
+    except (OSError, ValueError):
+        return None
+    return st.st_ino, st.st_size, st.st_mtime_ns
 
 
 def _describe(error: BaseException) -> str:
@@ -263,13 +273,15 @@ class BezsurfApp(App):
     def _load_data(self, spec: str):
         from tui.render.pipeline import load_data
 
+        # a file rewritten since it was read is read again (never its old contents under its name)
+        version = _file_version(spec)
         with self._data_lock:
             cached = self._data_cache.get(spec)
-        if cached is None:
-            cached = load_data(spec, **self.read_options)
+        if cached is None or cached[0] != version:
+            cached = (version, load_data(spec, **self.read_options))
             with self._data_lock:
                 self._data_cache[spec] = cached
-        return cached
+        return cached[1]
 
     @work(thread=True, exclusive=True, group="build")
     def _build(self, generation: int, settings: Settings) -> None:
@@ -438,8 +450,11 @@ class BezsurfApp(App):
         self.push_screen(DataDialog(), chosen)
 
     def open_data(self, spec: str) -> None:
-        """Switch to the data set or file ``spec``."""
-        self.settings = replace(self.settings, data=spec)
+        """Switch to the data set or file ``spec`` (the one shown: read it again, it may have changed)."""
+        if spec == self.settings.data:
+            self.request_build()
+        else:
+            self.settings = replace(self.settings, data=spec)
 
     def action_rotate(self, d_azimuth: float, d_elevation: float) -> None:
         self.camera = self.camera.rotated(d_azimuth * ROTATE_STEP, d_elevation * ROTATE_STEP)

@@ -274,6 +274,40 @@ async def test_open_dialog_accepts_a_file_whose_z_is_reconstructed(tmp_path):
         assert app.query_one("#function", Select).disabled
 
 
+async def test_opening_a_data_file_again_after_editing_it_shows_the_new_contents(tmp_path):
+    """A file re-opened (with ``o``, or from the data menu after another data set) is read
+    again when it has changed: the app showed the first contents for ever, with the status
+    line naming the file as if it were the new one."""
+    rng = np.random.default_rng(4)
+    x, y = rng.random(30), rng.random(30)
+    path = tmp_path / "scan.csv"
+
+    def write(offset: float) -> None:
+        np.savetxt(path, np.column_stack([x, y, x + offset]), delimiter=",", header="x,y,z", comments="")
+
+    write(0.0)
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        app.open_data(str(path))
+        await settle(pilot)
+        assert app.built.data.is_file and float(np.max(app.built.surface.z)) < 1.5
+        write(100.0)
+        await pilot.press("o")
+        await settle(pilot)
+        app.screen.query_one("#data-path").value = str(path)
+        await pilot.press("enter")
+        await settle(pilot)
+        np.testing.assert_allclose(app.built.surface.z, x + 100.0)
+        assert shown(app.axis2, "surf") and np.nanmin(app.axis2.scene.info["Z"]) > 99
+        write(-50.0)
+        app.open_data("table1")
+        await settle(pilot)
+        app.query_one("#data", Select).value = str(path)
+        await settle(pilot)
+        np.testing.assert_allclose(app.built.surface.z, x - 50.0)
+
+
 async def test_a_data_file_s_trimesh_is_of_its_own_z_never_a_test_function_at_its_coordinates(tmp_path):
     """The test functions live on [0, 1]^2 and are sampled at generated sites: evaluated at a
     file's (say UTM) coordinates they are meaningless, so for a file trimesh shows its z."""
