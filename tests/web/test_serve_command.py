@@ -42,3 +42,29 @@ def test_an_address_in_use_is_one_line_and_exit_2(capsys):
         assert main(["serve", "--port", str(port)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"127.0.0.1:{port}" in err and "in use" in err
+
+
+def test_the_served_app_fits_its_grid_to_the_pane_as_bezsurf_tui_does_unless_given_one():
+    """``bezsurf serve`` started each page's app with ``--grid 33``: the browser showed a
+    33 x 33 surf where ``bezsurf tui`` fits the grid to the pane (57 x 57 at 120 x 40)."""
+    parser = build_parser()
+    argv = shlex.split(app_command(parser.parse_args(["serve"])))
+    tui = argv[argv.index("tui"):]
+    assert "--grid" not in tui
+    assert parser.parse_args(tui).grid is None  # what `bezsurf tui` then uses: the pane's grid
+
+
+@pytest.mark.parametrize("host", ["", "  "])
+def test_an_empty_host_is_refused_not_served_on_every_interface(host, capsys, monkeypatch):
+    """An empty ``--host`` (``--host "$HOST"`` with HOST unset) listened on every interface
+    (``http://:8000``, 0.0.0.0), exposing the app to the network without a word."""
+    import tui.cli.serve as serve
+
+    class NeverServe:
+        def __init__(self, *args, **kwargs) -> None:
+            raise AssertionError("the server was started")
+
+    monkeypatch.setattr(serve, "_server_class", lambda: NeverServe)
+    assert main(["serve", "--host", host, "--port", "8199"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--host" in err and "0.0.0.0" in err

@@ -46,7 +46,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
-    options.add_grid(parser)
+    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
+                     "(default: as many as the pane shows, as in bezsurf tui)")
     parser.set_defaults(func=run)
 
 
@@ -58,8 +59,9 @@ def app_command(args: argparse.Namespace) -> str:
     argv = ["exec", sys.executable, "-m", "tui.cli.main"]  # exec: no shell between server and app
     for plugin in getattr(args, "plugins", ()):
         argv += ["--plugin", os.path.abspath(plugin)]
-    argv += ["tui", "--data", data, "--function", args.function, "--grid", str(args.grid)]
-    for flag, value in (("--columns", args.columns), ("--estimator", args.estimator), ("--scheme", args.scheme)):
+    argv += ["tui", "--data", data, "--function", args.function]
+    for flag, value in (("--columns", args.columns), ("--estimator", args.estimator), ("--scheme", args.scheme),
+                        ("--grid", None if args.grid is None else str(args.grid))):
         if value is not None:
             argv += [flag, value]
     if args.drop_nan:
@@ -141,6 +143,8 @@ def run(args: argparse.Namespace) -> int:
         Server = _server_class()
     except ImportError:
         raise options.UsageError("bezsurf serve needs textual-serve: pip install 'bezsurf[web]'") from None
+    if not args.host.strip():  # the socket layer takes "" for every interface: never by accident
+        raise options.UsageError("--host is empty: give 127.0.0.1 (this machine only) or 0.0.0.0 (every interface)")
     _check_free(args.host, args.port)
     # the app runs as ``python -m tui.cli.main``: make this very copy of bezsurf importable there
     root = str(Path(__file__).resolve().parents[2])
