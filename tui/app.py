@@ -62,6 +62,17 @@ def _file_version(spec: str) -> tuple[int, int, int] | None:
     return st.st_ino, st.st_size, st.st_mtime_ns
 
 
+def _printable(text: str) -> str:
+    """``text`` with control and bidi characters escaped (:func:`engine.guard.printable`)."""
+    if text.isprintable():
+        return text
+    try:
+        from engine.guard import printable
+    except Exception:  # the engine failed to load (that is what the message says): escape alike
+        return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    return printable(text)
+
+
 def _describe(error: BaseException) -> str:
     text = str(error) or type(error).__name__
     return text if isinstance(error, (ValueError, OSError)) else f"{type(error).__name__}: {text}"
@@ -164,6 +175,13 @@ class BezsurfApp(App):
         self._data_lock = threading.Lock()
 
     # -- Textual's machinery ------------------------------------------------------------------
+    def notify(self, message: str, *, title: str = "", severity: Any = "information", timeout: float | None = None,
+               markup: bool = False) -> None:
+        """Textual's notification, as plain text with control characters escaped: messages
+        quote file names, data specs and plugins' words, which are neither markup nor codes."""
+        super().notify(_printable(message), title=_printable(title), severity=severity, timeout=timeout,
+                       markup=markup)
+
     def get_default_screen(self) -> Screen:
         return MainScreen(id="_default")  # no resize loop on exiting while starting (its docstring)
 
@@ -267,7 +285,7 @@ class BezsurfApp(App):
             return
         self._build_generation += 1
         s = self.settings
-        self.status.busy = f"building {s.data} / {s.function} / {s.estimator} + {s.scheme}…"
+        self.status.busy = _printable(f"building {s.data} / {s.function} / {s.estimator} + {s.scheme}…")
         self._build(self._build_generation, s)
 
     def _load_data(self, spec: str):

@@ -105,3 +105,29 @@ def test_png_without_matplotlib_names_the_extra(tmp_path, capsys, monkeypatch):
     assert main(["plot", "surf", "--out", str(tmp_path / "s.svg")]) == 2
     assert "figures extra" in capsys.readouterr().err
     assert not (tmp_path / "s.svg").exists()
+
+
+@pytest.mark.parametrize("name", ["{x}.csv", "{code}.csv", "<b>&.csv"])
+def test_html_title_is_the_file_name_as_it_is(tmp_path, name):
+    """A data file named ``{x}.csv`` ended ``plot --out p.html`` in a KeyError traceback, and
+    ``{code}.csv`` put the whole picture into the page's <title> (Rich fills the page template
+    with str.format)."""
+    import html
+
+    data = tmp_path / name
+    data.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n")
+    out = tmp_path / "p.html"
+    assert main(["plot", "surf", "--data", str(data), "--size", "40x12", "--out", str(out)]) == 0
+    page = out.read_text()
+    title = re.search(r"<title>(.*?)</title>", page, re.S).group(1)
+    assert html.unescape(title).startswith(f"surf: {name} ") and "\n" not in title
+
+
+def test_a_data_file_name_reaches_the_terminal_with_its_control_characters_escaped(tmp_path, capsys):
+    name = "\x1b[2J\x1b]0;TITLE\x07.csv"
+    data = tmp_path / name
+    data.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n")
+    assert main(["plot", "triplot", "--data", str(data), "--size", "60x12", "--color", "always"]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b[2J" not in out and "\x1b]" not in out and "\x07" not in out
+    assert "\\x1b[2J\\x1b]0;TITLE\\x07.csv" in out

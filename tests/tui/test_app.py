@@ -308,6 +308,40 @@ async def test_opening_a_data_file_again_after_editing_it_shows_the_new_contents
         np.testing.assert_allclose(app.built.surface.z, x - 50.0)
 
 
+def rendered(widget) -> list[str]:
+    """The rows of text ``widget`` puts on the screen, its border included."""
+    from textual.geometry import Region
+
+    return [strip.text for strip in widget.render_lines(Region(0, 0, *widget.outer_size))]
+
+
+@pytest.mark.parametrize("name", ["\x1b[2J\x1b[41mPWN.csv", "[red on blue]r.csv", "[@click=app.quit]q.csv"])
+async def test_a_data_file_name_is_shown_as_it_is_never_as_terminal_codes_or_markup(tmp_path, name):
+    """A file's name reached the terminal raw in the pane titles and the status line (a name
+    with ``ESC [2J`` cleared the screen), and was read as Textual markup in the titles
+    ("[red on blue]r.csv" showed as a red "r.csv"; "[@click=app.quit]" made the title quit)."""
+    path = tmp_path / name
+    path.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n")
+    shown_name = name.replace("\x1b", "\\x1b")
+    app = make_app()
+    notes = Notes(app)
+    async with app.run_test(size=BIG, notifications=True) as pilot:
+        await ready(pilot)
+        app.open_data(str(path))
+        await settle(pilot)
+        assert app.built.data.is_file and not notes.messages
+        for widget in (app.axis1, app.axis2, app.status):
+            text = "\n".join(rendered(widget))
+            assert "\x1b" not in text and shown_name in text, (widget, text[:200])
+        app.open_data(str(tmp_path / f"missing {name}"))  # a notification quotes the name
+        await settle(pilot)
+        await pilot.pause()  # the toast is mounted after the notification (call_later)
+        assert notes.count("missing") == 1
+        toasts = app.screen.query("Toast")
+        text = "\n".join("\n".join(rendered(toast)) for toast in toasts)
+        assert f"missing {shown_name}" in text.replace("\n", "") and "\x1b" not in text
+
+
 async def test_a_data_file_s_trimesh_is_of_its_own_z_never_a_test_function_at_its_coordinates(tmp_path):
     """The test functions live on [0, 1]^2 and are sampled at generated sites: evaluated at a
     file's (say UTM) coordinates they are meaningless, so for a file trimesh shows its z."""

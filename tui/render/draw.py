@@ -283,7 +283,8 @@ def to_html(ansi: str, title: str = "bezsurf", dark: bool = True) -> str:
     width = max((len(line) for line in to_plain(ansi).splitlines()), default=80)
     console = Console(record=True, width=width, file=_NullFile(), color_system="truecolor", force_terminal=True)
     console.print(text, end="", overflow="crop", no_wrap=True)
-    page = _HTML_FORMAT.replace("{title}", html.escape(title))
+    # Rich fills the page with str.format: a title's braces ("{x}.csv") are text, not fields
+    page = _HTML_FORMAT.replace("{title}", html.escape(title).replace("{", "{{").replace("}", "}}"))
     return console.export_html(theme=MONOKAI if dark else DEFAULT_TERMINAL_THEME, inline_styles=True, code_format=page)
 
 

@@ -39,11 +39,13 @@ class DataSet:
 
     @property
     def label(self) -> str:
-        if not self.is_file:
-            return self.spec
+        """The name titles and the status line show: the file's name (its control characters
+        escaped: a name such as ``"\\x1b[2J.csv"`` must not reach the terminal as a code)."""
         import os
 
-        return os.path.basename(self.spec) or self.spec
+        from engine.guard import printable
+
+        return printable(os.path.basename(self.spec) or self.spec if self.is_file else self.spec)
 
 
 @dataclass(frozen=True)

@@ -275,4 +275,8 @@ def _grid_label(value: Any) -> str:
 
 
 def _short(spec: str, width: int = 22) -> str:
+    if not spec.isprintable():  # a file name's control characters, escaped (no engine import otherwise)
+        from engine.guard import printable
+
+        spec = printable(spec)
     return spec if len(spec) <= width else "…" + spec[-(width - 1):]

@@ -15,6 +15,7 @@ from typing import Any, Callable
 
 from rich.text import Text
 from textual import work
+from textual.content import Content
 from textual.message import Message
 from textual.widgets import Static
 from textual.worker import get_current_worker
@@ -277,12 +278,14 @@ class PlotPane(Static, can_focus=True):
     def _set_title(self, title: str) -> None:
         """Show ``title`` in the border as far as it fits the pane's width, all of it in the tooltip."""
         self.full_title = title
-        self.border_title = fit_title(self.label, title, self.outer_size.width or 10**6)
+        # plain text, never markup: a title names a data file, and "[@click=app.quit]x.csv" is a file name
+        self.border_title = Content(fit_title(self.label, title, self.outer_size.width or 10**6))
         self._update_tooltip()
 
     def _update_tooltip(self) -> None:
         lines = [f"{self.label} · {self.full_title}" if self.full_title else "", str(self.border_subtitle or "")]
-        self.tooltip = "\n".join(line for line in lines if line) or None
+        text = "\n".join(line for line in lines if line)
+        self.tooltip = Content(text) if text else None
 
     def _failed(self, generation: int, request: ViewRequest | None, error: BaseException) -> None:
         if request is not None and request is self._request:
