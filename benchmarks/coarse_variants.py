@@ -10,7 +10,8 @@ RESULTS.md's follow-ups have their own flags: ``--gap-cv`` and ``--rcond`` (foll
 ``--consensus``, ``--kriging``, ``--power-bound``, ``--weighted-loo``, ``--thinned-loo`` and
 ``--flat-end``
 (follow-up 5: each over the coarse and the held-out sets), ``--energy-ratio``,
-``--distance-loo`` and ``--variable-shape`` (follow-up 6, the same sets).
+``--distance-loo`` and ``--variable-shape`` (follow-up 6, the same sets), ``--seed-family``
+(follow-up 7).
 """
 from __future__ import annotations
 
@@ -291,7 +292,7 @@ def rcond_scan(values=(1e-11, 1e-12, 1e-13, 1e-14, 1e-15)) -> None:
     try:
         for rcond in values:
             mq.MIN_RCOND = rcond
-            for label, sets in (("coarse", ba.COARSE_SETS), ("holdout", ba.HOLDOUT_SETS)):
+            for label, sets in (groups or {"coarse": ba.COARSE_SETS, "holdout": ba.HOLDOUT_SETS}).items():
                 engine.registry.set_default_registry(_candidate_registry())
                 errs, best, refs, shift = {}, {}, {}, 0.0
                 try:
@@ -326,10 +327,11 @@ def rcond_scan(values=(1e-11, 1e-12, 1e-13, 1e-14, 1e-15)) -> None:
 # ------------------------------------------------------------------ follow-up 5: signals for the holes
 
 
-def _hole_cases():
-    """Every case of the coarse and the held-out sets with auto's four candidates' and the
-    default's grid values (NaN outside the hull), the truth, the references' errors, the sites
-    and the grid in unit coordinates, and the multiquadric's cross-validated shape."""
+def _hole_cases(groups=None):
+    """Every case of the coarse and the held-out sets (or of ``groups``, label -> node sets)
+    with auto's four candidates' and the default's grid values (NaN outside the hull), the
+    truth, the references' errors, the sites and the grid in unit coordinates, and the
+    multiquadric's cross-validated shape."""
     import warnings
 
     import matplotlib.tri as mtri
@@ -338,7 +340,7 @@ def _hole_cases():
     cases = {}
     engine.registry.set_default_registry(_candidate_registry())
     try:
-        for label, sets in (("coarse", ba.COARSE_SETS), ("holdout", ba.HOLDOUT_SETS)):
+        for label, sets in (groups or {"coarse": ba.COARSE_SETS, "holdout": ba.HOLDOUT_SETS}).items():
             for spec, make in sets.items():
                 x, y = make()
                 proto, tri = ba.GridProtocol(x, y), triangulate(x, y)
@@ -813,6 +815,150 @@ def variable_shape(count=48) -> None:
             f"{errors[(beta, k, key)][1] / errors[(0.0, 1, key)][1]:.2f}" for key in losing), flush=True)
 
 
+def _hole_radius(case) -> float:
+    """The largest distance from a grid node inside the hull to the nearest site: the radius of
+    the widest hole (unit coordinates)."""
+    from scipy.spatial import cKDTree
+
+    return float(cKDTree(case["unit"]).query(case["gunit"])[0].max())
+
+
+def _variogram_range(case, fraction=0.25, bins=15) -> float:
+    """The shortest lag at which the data's empirical semivariogram (the plane removed; pairs
+    binned by distance quantiles) reaches ``fraction`` of the residual's variance: a
+    correlation length, the scale below which the data say the function varies little."""
+    p = case["unit"]
+    residual, _ = remove_plane(p, case["z"])
+    upper = np.triu_indices(len(p), 1)
+    lag = np.sqrt(((p[:, None] - p[None]) ** 2).sum(-1))[upper]
+    half_squared = 0.5 * (residual[:, None] - residual[None])[upper] ** 2
+    edges = np.quantile(lag, np.linspace(0, 1, bins + 1))
+    for low, high in zip(edges[:-1], edges[1:]):
+        if half_squared[(lag >= low) & (lag < high)].mean() >= fraction * residual.var():
+            return 0.5 * (low + high)
+    return float(lag.max())
+
+
+def _ratios_to_best(case) -> dict:
+    """Each candidate's and the default's (max, RMS) grid errors over the best candidate's."""
+    errs = {n: _errors(case, case["grids"][n]) for n in (*ba.CANDIDATE_ESTIMATORS, "default")}
+    best = np.min([errs[n] for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+    return {n: e / best for n, e in errs.items()}
+
+
+def seed_family(seeds=20, sites=60) -> None:
+    """Follow-up 7: is the hole a property the data can show? Two signals of a hole wider than
+    the function's scale, the widest hole's radius in units of the multiquadric's length 1/ε
+    (ε its cross-validated shape) and over the data's correlation length (the semivariogram's
+    quarter-variance lag), against the six cases the default loses (``_separation``); then the
+    clustered design of the coarse set (``clustered(60, seed)``) over ``seeds`` seeds × the 13
+    functions: how often the default and each candidate alone is more than 1.25 × the best
+    candidate, and per seed which candidate is best on ``rb-wave``, with the signals."""
+    cases = _hole_cases()
+    _separation(cases, lambda case: _hole_radius(case) * case["shape"], "hole radius x shape")
+    _separation(cases, lambda case: _hole_radius(case) / _variogram_range(case), "hole radius / correlation length")
+    family = _hole_cases({"seeds": {f"clustered:{sites} (seed {s})": (lambda s=s: ba.clustered(sites, seed=s))
+                                    for s in range(seeds)}})
+    ratios = {key: _ratios_to_best(case) for key, case in family.items()}
+    for name in ("default", *ba.CANDIDATE_ESTIMATORS):
+        over = [key for key, r in ratios.items() if r[name].max() > 1.25]
+        print(f"{name}: more than 1.25 x the best candidate on {len(over)} of {len(ratios)} cases "
+              f"(worst {max(r[name].max() for r in ratios.values()):.2f})"
+              + (": " + ", ".join(f"seed {k[1].split('seed ')[1][:-1]} {k[2]}" for k in over) if name == "default" else ""),
+              flush=True)
+    wins = sum(bool((_errors(case, case["grids"]["default"]) < np.min(case["refs"], axis=0)).all()) for case in family.values())
+    print(f"default below both references in max and RMS on {wins} of {len(family)} cases", flush=True)
+    known = {key[1] for key in cases} | {"clustered:60 (seed 0)"}  # seed 0 is the coarse set's clustered:60
+    distinct = {**cases, **{key: case for key, case in family.items() if key[1] not in known}}
+    _front_rule(distinct)
+    for spread in ("mean", "max"):
+        _site_calming(distinct, spread)
+    for key, case in family.items():
+        if key[2] == "rb-wave":
+            r = ratios[key]
+            print(f"  {key[1]} rb-wave: best {min(ba.CANDIDATE_ESTIMATORS, key=lambda n: r[n].max())}; default "
+                  f"{r['default'][0]:.2f}/{r['default'][1]:.2f}, energy {r['energy'][0]:.2f}/{r['energy'][1]:.2f}; "
+                  f"hole x shape {_hole_radius(case) * case['shape']:.2f}, rho {case['loo'] / case['z'].std():.3f}", flush=True)
+
+
+def _gradient_anisotropy(case) -> float:
+    """(λ₁ − λ₂) / (λ₁ + λ₂) of Σ ∇z ∇zᵀ over the multiquadric's site gradients: 1 when the
+    data vary in one direction only (a straight front, a boundary layer), 0 when isotropic."""
+    from engine.multiquadric import estimate_multiquadric
+    from engine.triangulation import triangulate
+
+    p = case["unit"]
+    gradients = estimate_multiquadric(triangulate(p[:, 0], p[:, 1]), case["z"])[0]
+    low, high = np.linalg.eigvalsh(gradients.T @ gradients)
+    return float((high - low) / (high + low))
+
+
+def _front_rule(cases, anisotropy=0.93, sharpest=3.0, weight=0.5) -> None:
+    """A straight-front rule, measured and not adopted: where the gradients are one-directional
+    (anisotropy ≥ ``anisotropy``) and the cross-validated shape sharp (ε ≥ ``sharpest``; a
+    boundary layer is one-directional but smooth, ε ≤ 3), blend the default towards the
+    energy surface with ``weight``. How many cases are more than 1.25 × the best candidate
+    before and after, and which it makes so."""
+    before = after = applied = 0
+    hurt = []
+    for key, case in cases.items():
+        best = np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+        ratio = (_errors(case, case["grids"]["default"]) / best).max()
+        if _gradient_anisotropy(case) >= anisotropy and case["shape"] >= sharpest:
+            applied += 1
+            blended = weight * case["grids"]["default"] + (1 - weight) * case["grids"]["energy"]
+            new = (_errors(case, blended) / best).max()
+            if new > 1.25 >= ratio:
+                hurt.append(f"{key[1]} {key[2]} {ratio:.2f} -> {new:.2f}")
+        else:
+            new = ratio
+        before, after = before + (ratio > 1.25), after + (new > 1.25)
+    print(f"front rule (anisotropy >= {anisotropy}, shape >= {sharpest}, weight {weight}) on {len(cases)} cases: "
+          f"applied to {applied}; more than 1.25 x the best candidate (max or RMS) on {before} before, {after} after; "
+          f"made so: {', '.join(hurt) or 'none'}", flush=True)
+
+
+def _site_calming(cases, spread="mean") -> None:
+    r"""The calming of ``auto`` made local, measured and not adopted: site k's weight
+    :math:`w_k = \min(1, v_k / e_k^2)`, :math:`e_k` Rippa's leave-one-out error and :math:`v_k`
+    the spread of the data to its Delaunay neighbours j (``"mean"``: the local semivariogram
+    mean (z_j − z_k)² / 2; ``"max"``: the largest (z_j − z_k)²), the global rule's
+    var z / e² site by site; spread over the grid linearly on the triangles (offline: the grid
+    values blended, not the site gradients) between the default and the energy surface."""
+    from scipy.spatial import Delaunay
+
+    before = after = wins_before = wins_after = 0
+    hurt, fixed = [], []
+    for key, case in cases.items():
+        p, z, grid = case["unit"], case["z"], case["gunit"]
+        delaunay = Delaunay(p)
+        pointer, neighbour = delaunay.vertex_neighbor_vertices
+        squared = [(z[neighbour[pointer[k]:pointer[k + 1]]] - z[k]) ** 2 for k in range(len(p))]
+        v = np.array([q.mean() / 2 if spread == "mean" else q.max() for q in squared])
+        e = _loo_vector(case, case["shape"])
+        site_weight = np.minimum(1.0, v / np.maximum(e * e, np.finfo(float).tiny))
+        simplex = delaunay.find_simplex(grid, tol=1e-9)
+        affine = delaunay.transform[np.maximum(simplex, 0)]
+        b = np.einsum("nij,nj->ni", affine[:, :2], grid - affine[:, 2])
+        w = (np.column_stack([b, 1 - b.sum(1)]) * site_weight[delaunay.simplices[np.maximum(simplex, 0)]]).sum(1)
+        w[simplex < 0] = 1.0
+        values = w * case["grids"]["default"] + (1 - w) * case["grids"]["energy"]
+        best = np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+        old, new = (_errors(case, case["grids"]["default"]) / best).max(), (_errors(case, values) / best).max()
+        before, after = before + (old > 1.25), after + (new > 1.25)
+        if new > 1.25 >= old:
+            hurt.append(f"{key[1]} {key[2]} {old:.2f} -> {new:.2f}")
+        if old > 1.25 >= new:
+            fixed.append(f"{key[1]} {key[2]}")
+        reference = np.min(case["refs"], axis=0)
+        wins_before += bool((_errors(case, case["grids"]["default"]) < reference).all())
+        wins_after += bool((_errors(case, values) < reference).all())
+    print(f"site calming ({spread}) on {len(cases)} cases: more than 1.25 x the best candidate on {before} before, "
+          f"{after} after; below both references in max and RMS on {wins_before} before, {wins_after} after; "
+          f"fixed {len(fixed)} ({', '.join(fixed)}); made so {len(hurt)} (worst: "
+          f"{', '.join(sorted(hurt, key=lambda h: -float(h.rsplit(' ', 1)[1]))[:4])})", flush=True)
+
+
 #: the measurements with a flag of their own: ``--flag``, what it runs, its help (RESULTS.md's follow-ups)
 MEASUREMENTS = (
     ("calming", calming, "the table behind the calmed auto, nothing else"),
@@ -827,6 +973,7 @@ MEASUREMENTS = (
     ("energy-ratio", energy_ratio, "follow-up 6: the patches' energy over the least"),
     ("distance-loo", distance_loo, "follow-up 6: the shape by LOO carried to the grid"),
     ("variable-shape", variable_shape, "follow-up 6: shapes varying with the spacing"),
+    ("seed-family", seed_family, "follow-up 7: hole signals, and the clustered design over 20 seeds"),
 )
 
 
