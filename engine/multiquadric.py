@@ -42,6 +42,25 @@ Derivatives at site ``i``, with ``d_j = p_i − p_j`` and ``φ_j = φ_ε(|d_j|)`
     \\nabla^2 s(p_i) = \\nabla^2\\pi + \\sum_j \\lambda_j
         \\left(\\varepsilon^2 I / \\varphi_j - \\varepsilon^4 d_j d_j^T / \\varphi_j^3\\right).
 
+Straight fronts: a stretched metric
+    An isotropic kernel does not know that a front is straight: across a gap in the sites it
+    rings, where the data say the function is nearly constant along the front (measured over 20
+    draws of clustered sites, benchmarks/RESULTS.md "Coarse families", follow-ups 7–8: 19 of the
+    24 cases where the multiquadric lost by more than 1.25 × were Franke's cliff and a steeper
+    tanh front). Where the site gradients of the isotropic fit are one-directional (anisotropy
+    of their structure tensor :math:`\\sum_i \\nabla s_i \\nabla s_i^T` at least
+    :data:`ANISOTROPY`; :func:`front_direction`), the interpolant is also built in stretched
+    coordinates :math:`q = pA`, :math:`A = V \\operatorname{diag}(a, 1)` with :math:`V` the
+    tensor's eigenvectors (the along-front one first), for each stretch :math:`a` of
+    :data:`STRETCHES`: the kernel :math:`\\varphi_\\varepsilon(|(p - p_j)A|)` reaches
+    :math:`1/a` times further along the front than across. The shape stays the isotropic
+    one's (the across-front scale the data chose); Rippa's leave-one-out error picks the
+    stretch, and the isotropic fit stays unless a stretch predicts better. This is the
+    anisotropic radial basis function of Casciola et al. (2006) with one global metric taken
+    from the data. A linear map keeps every property above: the quadratic tail in :math:`q` is a
+    quadratic in :math:`p` (quadratics stay exact), the sites are interpolated, and the
+    derivatives follow by the chain rule (:class:`MultiquadricFit`).
+
 Cost: one ``O(n³)`` symmetric factorisation per shape tried (about 25, fewer where the flat
 shapes are ill-conditioned: 15 at 904 sites) and one inverse per shape accepted, so this is an
 estimator for up to ``MAX_SITES`` sites (0.04 s of CPU at 300 sites, 0.6 s at 904, on one BLAS
@@ -81,6 +100,14 @@ SHAPE_EDGE = 6
 #: effect under 1e-6 of std z; clustered sites, whose close pairs make flat shapes ill-conditioned
 #: sooner, gain most (clustered sphere max error 0.0077 -> 0.0055, gentle 0.0091 -> 0.0021)
 MIN_RCOND = 1e-13
+#: the gradients' anisotropy (:func:`front_direction`) from which stretched metrics are tried:
+#: 0.8 is an eigenvalue ratio of 1/9, the data varying three times faster across than along.
+#: Measured (benchmarks/RESULTS.md, "Coarse families", follow-up 8) over 338 cases: every case
+#: the stretch made worse had anisotropy ≤ 0.67, every case from 0.75 up gained or kept
+ANISOTROPY = 0.8
+#: the stretches tried along a front, factors √2 apart down to 1/8 (a kernel 8 × longer along
+#: the front than across); down to 1/32 one more case gained and a front in a wide gap lost 2 ×
+STRETCHES = tuple(2.0 ** (-k / 2) for k in range(1, 7))
 
 
 class IllConditionedError(ValueError):
@@ -145,23 +172,36 @@ def _fit_and_keep(points: np.ndarray, z: np.ndarray) -> "MultiquadricFit":
 
 
 class MultiquadricFit:
-    """A solved multiquadric interpolant: centres, shape ε, weights λ and polynomial tail."""
+    r"""A solved multiquadric interpolant: sites, shape ε, weights λ, polynomial tail and metric.
 
-    def __init__(self, points: np.ndarray, shape: float, weights: np.ndarray, tail: np.ndarray, loo_rms: float):
+    ``metric`` (2, 2) is the linear map :math:`A` of the stretched interpolant (module
+    docstring, "Straight fronts"): the kernel and the tail are evaluated at :math:`q = pA`, so
+    :math:`\nabla_p s = A \nabla_q s` and :math:`\nabla_p^2 s = A \nabla_q^2 s A^T`.
+    ``None`` is the identity, the plain isotropic interpolant (and no transform at all)."""
+
+    def __init__(self, points: np.ndarray, shape: float, weights: np.ndarray, tail: np.ndarray, loo_rms: float,
+                 metric: np.ndarray | None = None):
         self.points = points
         self.shape = shape
         self.weights = weights
-        self.tail = tail  # coefficients of 1, x, y[, x², xy, y²]
+        self.tail = tail  # coefficients of 1, x, y[, x², xy, y²] in the metric's coordinates
         self.loo_rms = loo_rms
+        self.metric = metric
+        #: the sites in the metric's coordinates (the kernel's centres)
+        self.centres = points if metric is None else points @ metric
+
+    def _mapped(self, at: np.ndarray) -> np.ndarray:
+        return at if self.metric is None else at @ self.metric
 
     def __call__(self, at: np.ndarray) -> np.ndarray:
         """Values of the interpolant at the points ``at`` (m, 2)."""
         rows = _rows_per_pass(len(self.points))
         if len(at) > rows:  # in passes: the temporaries are (rows, n, 2)
             return np.concatenate([self(at[i:i + rows]) for i in range(0, len(at), rows)])
-        d = at[:, None, :] - self.points[None, :, :]
+        q = self._mapped(at)
+        d = q[:, None, :] - self.centres[None, :, :]
         phi = np.sqrt(1.0 + self.shape**2 * (d * d).sum(axis=2))
-        return phi @ self.weights + _quadratic_basis(at)[:, : len(self.tail)] @ self.tail
+        return phi @ self.weights + _quadratic_basis(q)[:, : len(self.tail)] @ self.tail
 
     def gradient(self, at: np.ndarray) -> np.ndarray:
         """∇s (m, 2) at the points ``at`` (m, 2): :meth:`derivatives` without the Hessians."""
@@ -169,28 +209,29 @@ class MultiquadricFit:
         rows = _rows_per_pass(len(self.points))
         if len(at) > rows:
             return np.concatenate([self.gradient(at[i:i + rows]) for i in range(0, len(at), rows)])
-        px, py = self.points[:, 0], self.points[:, 1]
+        q = self._mapped(at)
+        px, py = self.centres[:, 0], self.centres[:, 1]
         eps2 = self.shape * self.shape
-        # Σ_j λ_j (p − p_j) / φ_j = p Σ_j w_j − Σ_j w_j p_j with w_j = λ_j / φ_j: two products
+        # Σ_j λ_j (q − q_j) / φ_j = q Σ_j w_j − Σ_j w_j q_j with w_j = λ_j / φ_j: two products
         # (m, n) @ (n, ·) instead of an (m, n, 2) temporary
-        w = 1.0 + eps2 * ((at[:, 0, None] - px) ** 2 + (at[:, 1, None] - py) ** 2)
+        w = 1.0 + eps2 * ((q[:, 0, None] - px) ** 2 + (q[:, 1, None] - py) ** 2)
         np.sqrt(w, out=w)
         np.divide(self.weights, w, out=w)
-        gradients = eps2 * (at * w.sum(axis=1)[:, None] - w @ self.points)
+        gradients = eps2 * (q * w.sum(axis=1)[:, None] - w @ self.centres)
         t = self.tail
         gradients[:, 0] += t[1]
         gradients[:, 1] += t[2]
         if len(t) == 6:
-            gradients[:, 0] += 2 * t[3] * at[:, 0] + t[4] * at[:, 1]
-            gradients[:, 1] += t[4] * at[:, 0] + 2 * t[5] * at[:, 1]
-        return gradients
+            gradients[:, 0] += 2 * t[3] * q[:, 0] + t[4] * q[:, 1]
+            gradients[:, 1] += t[4] * q[:, 0] + 2 * t[5] * q[:, 1]
+        return gradients if self.metric is None else gradients @ self.metric.T
 
     def derivatives(self, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """∇s (m, 2) and (s_xx, s_xy, s_yy) (m, 3) at the points ``at`` (m, 2), by default the
-        centres (formulas in the module docstring)."""
-        at = self.points if at is None else at
+        sites (formulas in the module docstring)."""
+        q = self.centres if at is None else self._mapped(at)
         eps2 = self.shape * self.shape
-        d = at[:, None, :] - self.points[None, :, :]  # d_ij = p_i − p_j
+        d = q[:, None, :] - self.centres[None, :, :]  # d_ij = q_i − q_j
         phi = np.sqrt(1.0 + eps2 * (d * d).sum(axis=2))
         lam_phi = self.weights[None, :] / phi  # λ_j / φ_ij
         gradients = eps2 * np.einsum("ij,ijd->id", lam_phi, d)
@@ -204,7 +245,7 @@ class MultiquadricFit:
             ],
             axis=1,
         )
-        x, y = at[:, 0], at[:, 1]
+        x, y = q[:, 0], q[:, 1]
         t = self.tail
         gradients[:, 0] += t[1]
         gradients[:, 1] += t[2]
@@ -212,7 +253,12 @@ class MultiquadricFit:
             gradients[:, 0] += 2 * t[3] * x + t[4] * y
             gradients[:, 1] += t[4] * x + 2 * t[5] * y
             hessians += np.array([2 * t[3], t[4], 2 * t[5]])
-        return gradients, hessians
+        if self.metric is None:
+            return gradients, hessians
+        a = self.metric
+        full = np.stack([hessians[:, [0, 1]], hessians[:, [1, 2]]], axis=1)  # (m, 2, 2)
+        full = a @ full @ a.T
+        return gradients @ a.T, np.column_stack([full[:, 0, 0], full[:, 0, 1], full[:, 1, 1]])
 
 
 def _rows_per_pass(n: int) -> int:
@@ -313,7 +359,38 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     search_log_shape(loo)
     log_shape = min((s for s in tried if tried[s] is not None), key=lambda s: tried[s][0])
     loo_rms, solution = tried[log_shape]
-    return MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms)
+    fit = MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms)
+    return _stretched(fit, z)
+
+
+def front_direction(gradients: np.ndarray) -> tuple[float, np.ndarray]:
+    r"""The anisotropy :math:`(\lambda_1 - \lambda_2) / (\lambda_1 + \lambda_2)` of the
+    gradients' structure tensor :math:`\sum_i \nabla s_i \nabla s_i^T` (1: the data vary in
+    one direction only; 0: alike in all), and its eigenvectors as columns, the direction
+    *along* the front (the smaller eigenvalue) first."""
+    values, vectors = np.linalg.eigh(gradients.T @ gradients)
+    total = values.sum()
+    return (float((values[1] - values[0]) / total) if total > 0 else 0.0), vectors
+
+
+def _stretched(fit: MultiquadricFit, z: np.ndarray) -> MultiquadricFit:
+    """The isotropic ``fit``, or the interpolant stretched along a straight front where the data
+    have one and Rippa's leave-one-out error says the stretch predicts better (module
+    docstring, "Straight fronts")."""
+    anisotropy, vectors = front_direction(fit.gradient(fit.points))
+    if anisotropy < ANISOTROPY:
+        return fit
+    n, best = len(fit.points), fit
+    rhs = np.concatenate([z, np.zeros(len(fit.tail))])
+    for stretch in STRETCHES:
+        metric = vectors * np.array([stretch, 1.0])  # = V diag(stretch, 1): shorten the along-front axis
+        centres = fit.points @ metric
+        squared = ((centres[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
+        tail = _quadratic_basis(centres)[:, : len(fit.tail)]
+        solved = _rms(loo_errors(squared, tail, rhs, fit.shape))
+        if solved is not None and solved[0] < best.loo_rms:
+            best = MultiquadricFit(fit.points, fit.shape, solved[1][:n], solved[1][n:], solved[0], metric)
+    return best
 
 
 def _quadratic_basis(points: np.ndarray) -> np.ndarray:

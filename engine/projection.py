@@ -155,7 +155,7 @@ def leave_one_out_errors(fit: MultiquadricFit, z: np.ndarray) -> np.ndarray:
     """|e_k| (n,): Rippa's leave-one-out errors of the fitted multiquadric,
     ``e_k = c_k / (M⁻¹)_kk`` (:mod:`engine.multiquadric`); its shape passed the fit's
     conditioning test, so the inverse is trustworthy."""
-    points = fit.points
+    points = fit.centres  # the kernel's own coordinates (the sites, or the stretched sites)
     n = len(points)
     tail = _quadratic_basis(points)[:, : len(fit.tail)]
     m = tail.shape[1]

@@ -89,10 +89,12 @@ The default ``auto`` (:func:`estimate_auto`, :func:`auto_fitted`): the multiquad
     the local spacing. What helped is the multiquadric's own shape search: accepting flatter,
     worse-conditioned shapes (:data:`engine.multiquadric.MIN_RCOND`), and reaching the flat end
     of the accepted ones (:data:`engine.multiquadric.SHAPE_EDGE`, uniform:50 ``rb-oscillating``).
-    Over 20 draws of the clustered design (follow-up 7) ``auto`` is more than 1.25 × its best
-    candidate on 24 of 260 cases, 19 of them straight fronts (Franke's cliff, ``front``) that
-    ring across the clusters' gaps; a front rule (one-directional gradients, sharp shape) and
-    a site-by-site calming were measured there and not adopted.
+    Over 20 draws of the clustered design (follow-up 7) the isotropic multiquadric was more than
+    1.25 × its best candidate on 24 of 260 cases, 19 of them straight fronts (Franke's cliff,
+    ``front``) ringing across the clusters' gaps; a blend towards the energy surface there and a
+    site-by-site calming were measured and not adopted. What fixed them is the multiquadric's
+    own kernel, stretched along the front where the data have one (engine/multiquadric.py,
+    "Straight fronts"; follow-up 8): 24 → 5 of the 260.
 """
 
 from __future__ import annotations

@@ -56,7 +56,8 @@ ESTIMATORS = (
         estimate=estimate_multiquadric,
         label="Global multiquadric",
         description="Hardy's multiquadric (+ quadratic) interpolant through all sites, its shape chosen "
-        f"by leave-one-out cross-validation (Rippa 1999), differentiated at the sites. Most accurate "
+        f"by leave-one-out cross-validation (Rippa 1999), its kernel stretched along a straight front "
+        f"where the data have one and that predicts better, differentiated at the sites. Most accurate "
         f"on sparse data; dense O(n^3), up to {MQ_MAX_SITES} sites.",
         parameters={"shape_range": SHAPE_RANGE, "max_sites": MQ_MAX_SITES, "tail": "quadratic"},
         needs_triangulation=False,

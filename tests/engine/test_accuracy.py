@@ -25,10 +25,13 @@ import engine
 #: follows the multiquadric between the sites and the multiquadric is the less accurate there.
 #: Re-measured when the multiquadric's shape search began to accept systems down to reciprocal
 #: condition 1e-13 (was 1e-11; engine.multiquadric.MIN_RCOND): sphere 0.002077 -> 0.0015239,
-#: the other five unchanged (their shapes were well conditioned already)
+#: the other five unchanged (their shapes were well conditioned already).
+#: Re-measured when the multiquadric began to stretch its kernel along straight fronts
+#: (engine/multiquadric.py, "Straight fronts"; RESULTS.md follow-up 8): cliff 0.039973 ->
+#: 0.010823, the other five unchanged (their gradients are not one-directional)
 COMMITTED_MAX_ERRORS = {
     "franke": 0.077929,
-    "cliff": 0.039973,
+    "cliff": 0.010823,
     "saddle": 0.013802,
     "gentle": 0.00019646,
     "steep": 0.012689,

@@ -84,6 +84,33 @@ def candidate_errors(x, y, f):
     return out
 
 
+def steeper_front(x, y):
+    return np.tanh(20 * (y - x))
+
+
+@pytest.mark.parametrize("f, bound", [(engine.functions()["cliff"], 0.4), (steeper_front, 0.85)], ids=["cliff", "front"])
+def test_the_default_beats_both_references_on_straight_fronts_across_clustered_sites(f, bound):
+    """RESULTS.md (coarse families, follow-up 8): the isotropic multiquadric rang across the gaps
+    and lost to the better reference (max 1.41 x on cliff, 1.28 x on the steeper front); stretched
+    along the front it measures 0.22 / 0.15 and 0.69 / 0.55 (max / RMS)."""
+    x, y = clustered(60)
+    ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f, grid=33)
+    (ct_max, ct_rms), (me_max, me_rms) = reference_errors(x, y, f)
+    assert ours.max_error < bound * min(ct_max, me_max)
+    assert ours.rms_error < bound * min(ct_rms, me_rms)
+
+
+def test_auto_is_within_a_quarter_of_its_best_candidate_on_a_front_across_held_out_clustered_sites():
+    """RESULTS.md (coarse families, follow-up 8): on the held-out clustered seed 1 Franke's cliff
+    auto (the isotropic multiquadric) was 1.27 x min-energy (max); stretched it is the best."""
+    x, y = clustered(60, 1)
+    f = engine.functions()["cliff"]
+    ours = engine.errors(engine.reconstruct(x, y, f(x, y)), f, grid=33)
+    candidates = candidate_errors(x, y, f).values()
+    assert ours.max_error < 1.25 * min(e.max_error for e in candidates)
+    assert ours.rms_error < 1.25 * min(e.rms_error for e in candidates)
+
+
 @pytest.mark.parametrize("f", [renka_brown_f7, lambda x, y: np.cos(4 * np.pi * x) * np.cos(4 * np.pi * y)],
                          ids=["rb-oscillating", "waves"])
 def test_auto_is_within_a_quarter_of_its_best_candidate_where_the_data_do_not_resolve_the_function(f):
