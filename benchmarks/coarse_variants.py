@@ -11,7 +11,7 @@ RESULTS.md's follow-ups have their own flags: ``--gap-cv`` and ``--rcond`` (foll
 ``--flat-end``
 (follow-up 5: each over the coarse and the held-out sets), ``--energy-ratio``,
 ``--distance-loo`` and ``--variable-shape`` (follow-up 6, the same sets), ``--seed-family``
-(follow-up 7).
+(follow-up 7), ``--stretch`` (follow-up 8).
 """
 from __future__ import annotations
 
@@ -959,6 +959,63 @@ def _site_calming(cases, spread="mean") -> None:
           f"{', '.join(sorted(hurt, key=lambda h: -float(h.rsplit(' ', 1)[1]))[:4])})", flush=True)
 
 
+#: one-directional functions no rule was chosen on (follow-up 8's fresh family)
+FRONTS = {
+    "front-rotated": lambda x, y: np.tanh(12 * (x + 0.5 * y - 0.75)),
+    "ridge": lambda x, y: np.exp(-30 * (x - y) ** 2),
+    "plane-wave": lambda x, y: np.sin(6 * (x + 2 * y)),
+    "step-y": lambda x, y: 1 / (1 + np.exp(-25 * (y - 0.4))),
+}
+
+
+def _fresh_sets() -> dict:
+    """21 node sets no rule was chosen on: clustered(60) seeds 20–29, clustered(45) seeds 3–7,
+    uniform(50) seeds 4–8 and a Halton set of 80."""
+    sets = {f"clustered:60 (seed {s})": (lambda s=s: ba.clustered(60, seed=s)) for s in range(20, 30)}
+    sets.update({f"clustered:45 (seed {s})": (lambda s=s: ba.clustered(45, seed=s)) for s in range(3, 8)})
+    sets.update({f"uniform:50 (seed {s})": (lambda s=s: engine.datasets.uniform(50, seed=s)) for s in range(4, 9)})
+    sets["halton:80"] = lambda: engine.datasets.halton(80)
+    return sets
+
+
+def _default_verdict(label, cases) -> None:
+    """How often the default is more than 1.25 × its best candidate, and beats both references."""
+    over = [k for k, c in cases.items() if _ratios_to_best(c)["default"].max() > 1.25]
+    errs = {k: _errors(c, c["grids"]["default"]) for k, c in cases.items()}
+    wins = [sum(bool(errs[k][i] < np.min(c["refs"], axis=0)[i]) for k, c in cases.items()) for i in (0, 1)]
+    print(f"{label}: {len(cases)} cases; more than 1.25 x the best candidate (max or RMS) on {len(over)}; "
+          f"below both references: max {wins[0]}, RMS {wins[1]}; over: "
+          + ", ".join(f"{k[1]} {k[2]}" for k in over), flush=True)
+
+
+def stretch() -> None:
+    """Follow-up 8: the multiquadric stretched along straight fronts (engine/multiquadric.py),
+    off (``ANISOTROPY`` out of reach: the isotropic fit, as before) and on, over the 20 seeds of
+    the clustered design (follow-up 7) and over a fresh family: 21 node sets (``_fresh_sets``)
+    × the 13 functions and four one-directional ones (``FRONTS``) no rule was chosen on."""
+    from engine import selection
+
+    seeds = {f"clustered:60 (seed {s})": (lambda s=s: ba.clustered(60, seed=s)) for s in range(20)}
+    everything = {**ba.coarse_functions(), **FRONTS}
+    threshold = mq.ANISOTROPY
+    for label, bound in (("isotropic (before)", 2.0), ("stretched (now)", threshold)):
+        mq.ANISOTROPY = bound
+        mq._KEPT.clear()
+        selection._MADE.clear()
+        try:
+            _default_verdict(f"{label}, clustered(60) seeds 0-19", _hole_cases({"seeds": seeds}))
+            original, ba.coarse_functions = ba.coarse_functions, lambda: everything
+            try:
+                fresh = _hole_cases({"fresh": _fresh_sets()})
+            finally:
+                ba.coarse_functions = original
+            _default_verdict(f"{label}, fresh family", fresh)
+            _default_verdict(f"{label}, fresh family, the four new fronts",
+                             {k: c for k, c in fresh.items() if k[2] in FRONTS})
+        finally:
+            mq.ANISOTROPY = threshold
+
+
 #: the measurements with a flag of their own: ``--flag``, what it runs, its help (RESULTS.md's follow-ups)
 MEASUREMENTS = (
     ("calming", calming, "the table behind the calmed auto, nothing else"),
@@ -974,6 +1031,7 @@ MEASUREMENTS = (
     ("distance-loo", distance_loo, "follow-up 6: the shape by LOO carried to the grid"),
     ("variable-shape", variable_shape, "follow-up 6: shapes varying with the spacing"),
     ("seed-family", seed_family, "follow-up 7: hole signals, and the clustered design over 20 seeds"),
+    ("stretch", stretch, "follow-up 8: the stretched multiquadric, off and on, on 20 seeds and a fresh family"),
 )
 
 
