@@ -81,3 +81,38 @@ def test_a_big_raster_needs_force_and_zarr_is_not_held_in_memory(tmp_path, capsy
     assert code == 0, err
     code, err = run(capsys, *argv, "--out", tmp_path / "dem.zarr")  # written tile by tile
     assert code == 0, err
+
+
+def test_an_output_among_the_files_of_a_glob_or_directory_is_refused_even_with_force(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    folder = tmp_path / "points"
+    folder.mkdir()
+    for k in range(2):
+        x, y = rng.random((2, 200))
+        np.save(folder / f"p{k}.npy", np.column_stack([x + k, y, x + y]))
+    before = (folder / "p0.npy").read_bytes()
+    for data in (f"{folder}/*.npy", folder):
+        code, err = run(capsys, "--data", data, "--cell", 0.1, "--out", folder / "p0.npy", "--force", "--quiet")
+        assert code == 2  # the glob's first file was replaced by the raster
+        assert "is one of the input files of --data" in err and err.count("\n") == 1
+        assert (folder / "p0.npy").read_bytes() == before
+
+
+def test_the_coordinates_beside_a_npy_raster_replace_a_file_only_with_force_and_never_an_input(tmp_path, capsys):
+    argv = ["--data", "halton:100", "--function", "franke", "--cell", 0.1, "--out", tmp_path / "dem.npy", "--quiet"]
+    sidecar = tmp_path / "dem.xy.npz"
+    sidecar.write_bytes(b"precious")
+    code, err = run(capsys, *argv)
+    assert code == 2 and "dem.xy.npz, which exists: add --force" in err and err.count("\n") == 1
+    assert sidecar.read_bytes() == b"precious" and not (tmp_path / "dem.npy").exists()
+    code, err = run(capsys, *argv, "--force")
+    assert code == 0, err
+    assert set(np.load(sidecar)) == {"x", "y"}
+    # the data itself in FILE.xy.npz: silently replaced by the raster's coordinates, even without --force
+    rng = np.random.default_rng(2)
+    x, y = rng.random((2, 200))
+    data = tmp_path / "survey.xy.npz"
+    np.savez(data, x=x, y=y, z=x + y)
+    before = data.read_bytes()
+    code, err = run(capsys, "--data", data, "--cell", 0.1, "--out", tmp_path / "survey.npy", "--force", "--quiet")
+    assert code == 2 and "is one of the input files" in err and data.read_bytes() == before

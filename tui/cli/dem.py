@@ -94,6 +94,7 @@ def run_dem(args: argparse.Namespace) -> int:
         raise options.UsageError(f"--out {args.out}: unknown raster format {suffix or '(none)'}; use {', '.join(SUFFIXES)}")
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise options.UsageError(f"--out {args.out}: directory {out.parent} does not exist")
+    _check_not_an_input(args, out, suffix)
     crs = _check_crs(args.crs) if args.crs else None
     import importlib.util
 
@@ -160,6 +161,33 @@ def _check_fits(layout, suffix: str, force: bool) -> None:
 
     check_fits(layout.nx * layout.ny * IN_MEMORY_NODE_BYTES, f"a {layout.nx:,} × {layout.ny:,} raster in memory",
                "raster (a larger --cell or smaller --bounds), or write --out FILE.zarr (tile by tile)", force)
+
+
+def _sidecar(out: Path) -> Path:
+    """Where a ``.npy`` raster's x and y go: ``FILE.xy.npz`` beside it."""
+    return out.with_name(out.name[: -len(out.suffix)] + ".xy.npz")
+
+
+def _check_not_an_input(args: argparse.Namespace, out: Path, suffix: str) -> None:
+    """Refuse an output (or a ``.npy``'s sidecar) that is one of the files ``--data`` names
+    through a glob or directory (the common check sees only a path given as it is), and an
+    existing sidecar without ``--force``."""
+    targets = [out, _sidecar(out)] if suffix == ".npy" else [out]
+    if suffix == ".npy" and _sidecar(out).exists() and not args.force:
+        raise options.UsageError(f"--out {args.out}: its coordinates go to {_sidecar(out)}, which exists: "
+                                 "add --force to replace it")
+    if not options.is_file_spec(args.data):
+        return
+    from engine.tiled.sources import expand_paths
+
+    try:
+        inputs = expand_paths(args.data)
+    except (FileNotFoundError, OSError):  # reported, in its own words, where the data is read
+        return
+    for target in targets:
+        if target.exists() and any(os.path.samefile(target, given) for given in inputs if os.path.exists(given)):
+            raise options.UsageError(f"--out {args.out}: {target} is one of the input files of --data {args.data}; "
+                                     "refusing to write over it")
 
 
 def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix: str) -> None:
@@ -318,7 +346,7 @@ def _write_npy(values, xs, ys, out: Path) -> None:
 
     from engine.io.atomic import atomic_path
 
-    sidecar = out.with_name(out.name[: -len(out.suffix)] + ".xy.npz")
+    sidecar = _sidecar(out)
     with atomic_path(out) as tmp, atomic_path(sidecar) as tmp_xy:
         np.save(tmp, values)
         np.savez(tmp_xy, x=xs, y=ys)
