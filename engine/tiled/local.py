@@ -35,20 +35,60 @@ def reads_by_itself(source) -> bool:
     return isinstance(source, (FileSource, TableSource, BlockSource))
 
 
-def _ready() -> None:
+def _ready(main: int | None = None) -> None:
     """Each worker's start: dask's own initialiser (it reseeds the random state), SIGINT left to
-    the main process, and the imports every tile needs, done while the main process still
+    the main process, an exit of its own when the main process ``main`` is gone
+    (:func:`_exit_with`), and the imports every tile needs, done while the main process still
     reads the input's facts."""
     import signal
 
     from dask.multiprocessing import initialize_worker_process
 
     initialize_worker_process()
+    if main is not None:
+        _exit_with(main)
     # Ctrl-C is the main process's to handle (it stops the pool); a worker that took it too
     # would print a traceback of its own for every running task
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _keep_freed_memory()
     import engine.tiled.tile  # noqa: F401  (numpy, scipy.spatial, the estimators and schemes)
+
+
+#: seconds between a worker's checks that the main process still runs
+WATCH_SECONDS = 0.5
+
+
+def _exit_with(main: int) -> None:
+    """End this worker once the main process ``main`` has gone, or its parent has (the fork
+    server, which exits with the main process).
+
+    A pool's workers wait on its queue for ever: when the main process is killed outright
+    (SIGKILL, the OOM killer), nothing tells them, and they stayed, each holding its tile's
+    memory, until killed by hand. A daemon thread looks twice a second (Linux's
+    ``prctl(PR_SET_PDEATHSIG)`` fires when the *thread* that started a worker ends, which for a
+    pool started from a thread of its own is long before the run ends).
+    """
+    import threading
+    import time
+
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent and _running(main):
+            time.sleep(WATCH_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="bezsurf-exit-with-main", daemon=True).start()
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's: the pid was reused, so the main process is gone
+        return False
+    return True
 
 
 #: glibc's mallopt parameters (malloc.h) and the values a tile worker sets: blocks below 32 MiB
@@ -123,7 +163,7 @@ def processes(workers: int | None = None) -> Iterator[None]:
     # one BLAS thread a worker (a core each, as distributed's nanny sets), read by the fork server or
     # spawned workers as they start: OpenBLAS's idle threads spun ~50 ms on the other core after each call
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    pool = ProcessPoolExecutor(count, mp_context=start_method(), initializer=_ready)
+    pool = ProcessPoolExecutor(count, mp_context=start_method(), initializer=_ready, initargs=(os.getpid(),))
     # the workers start on a thread of their own (the fork server's first start imports the tile
     # code, ~0.5 s), beside the main process's own work: the block runs at once
     started = run_beside(_start, pool, count, name="bezsurf-workers")
