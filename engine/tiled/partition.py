@@ -34,7 +34,6 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import tempfile
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +43,7 @@ import numpy as np
 
 from engine.tiled.plan import Bins, GlobalFacts, Summary, summarize
 from engine.tiled.sources import file_stamp, points_in_bins
+from engine.tiled.stale import make_directory
 
 #: suffixes read as tables through dask.dataframe (one large file, or a glob of them)
 TEXT_SUFFIXES = frozenset({".csv", ".tsv", ".txt", ".xyz"})
@@ -552,7 +552,8 @@ class TableSource:
 
     def _scratch(self) -> str:
         if self._directory is None:
-            self._directory = tempfile.mkdtemp(prefix="bezsurf-blocks-", dir=self.scratch)
+            # named after this process: a later run removes what a killed one left (engine.tiled.stale)
+            self._directory = make_directory(self.scratch, "bezsurf-blocks-")
             self._removal = weakref.finalize(self, shutil.rmtree, self._directory, True)  # until a BlockSource owns it
         return self._directory
 

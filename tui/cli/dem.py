@@ -13,7 +13,6 @@ import argparse
 import os
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 from tui.cli import options
@@ -388,23 +387,29 @@ def _run(lazy, client, progress: bool):
 class _atomic_directory:
     """Like :func:`engine.io.atomic.atomic_path`, for outputs that are directories (Zarr): write
     into a temporary directory beside the target, then swap it in (the old one, if any, is
-    moved aside first and removed once the new one is in place)."""
+    moved aside first and removed once the new one is in place). The temporaries are named
+    after this process (:mod:`engine.tiled.stale`): those a killed run left are removed first."""
 
     def __init__(self, path: Path):
         self.path = path
 
     def __enter__(self) -> Path:
-        self.tmp = Path(tempfile.mkdtemp(dir=self.path.parent if str(self.path.parent) else ".",
-                                         prefix=f".{self.path.name}.tmp-", suffix=self.path.suffix))
+        from engine.tiled import stale
+
+        parent = self.path.parent if str(self.path.parent) else Path(".")
+        stale.remove_stale(parent, f".{self.path.name}.old-", self.path.suffix)
+        self.tmp = Path(stale.make_directory(parent, f".{self.path.name}.tmp-", self.path.suffix))
         return self.tmp
 
     def __exit__(self, kind, value, traceback) -> None:
         if kind is not None:
             shutil.rmtree(self.tmp, ignore_errors=True)
             return
+        from engine.tiled import stale
+
         old = None
         if self.path.exists():
-            old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
+            old = self.path.with_name(stale.owned_name(f".{self.path.name}.old-", self.path.suffix))
             os.replace(self.path, old)
         os.replace(self.tmp, self.path)
         if old is not None:
