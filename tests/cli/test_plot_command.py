@@ -131,3 +131,16 @@ def test_a_data_file_name_reaches_the_terminal_with_its_control_characters_escap
     out = capsys.readouterr().out
     assert "\x1b[2J" not in out and "\x1b]" not in out and "\x07" not in out
     assert "\\x1b[2J\\x1b]0;TITLE\\x07.csv" in out
+
+
+@pytest.mark.parametrize("view", ["mesh", "surf"])
+def test_the_title_names_the_grid_drawn_not_the_app_s_pane(tmp_path, view):
+    """Without --grid the grid follows --size; the title said "on a grid fitted to the pane"
+    (plot has no pane) and never which grid was drawn."""
+    from tui.render.views import auto_grid
+
+    out = tmp_path / "v.txt"
+    assert main(["plot", view, "--size", "60x20", "--out", str(out)]) == 0
+    n = auto_grid(view, 60, 20)
+    first = out.read_text().splitlines()[0].strip()
+    assert first == f"{view}: franke on a {n}x{n} grid"

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import re
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
@@ -36,7 +36,7 @@ from tui.render.ansi import CellGrid
 from tui.render.camera import BOX_ASPECT, Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
-from tui.render.scene import Scene
+from tui.render.scene import FITTED, Scene, grid_title
 from tui.render.ticks import nice_ticks, tick_labels
 from tui.render.views import auto_grid
 
@@ -255,6 +255,8 @@ def draw_scene(
         n = auto_grid(scene.view, width, height)
         if scene.info["grid"] != (n, n):
             scene = scene.refine(n)
+        if FITTED in scene.title:  # name the grid drawn, not the app's "pane" (bezsurf plot has none)
+            scene = replace(scene, title=grid_title(scene.title, scene.info["grid"]))
     if scene.view == "empty" or scene.message:
         picture = _render_message(scene, width, height, show_title)
     elif scene.dims == 2:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from tui.render.scene import AXIS1_VIEWS, AXIS2_VIEWS, Scene
+from tui.render.scene import AXIS1_VIEWS, AXIS2_VIEWS, FITTED, Scene
 from tui.render.views import GRID_VIEWS, surf_view, surface_grid, triplot_view, trimesh_view
 
 
@@ -154,7 +154,7 @@ def axis2_scene(view: str, built: Build, grid: int | None = None) -> Scene:
             xs, ys, Z = surface_grid(built.surface, n)
             scene = GRID_VIEWS[view](xs, ys, Z, name=name)
         if auto and scene.view == view:
-            scene = replace(scene, title=scene.title.replace(f"on a {n}x{n} grid", "on a grid fitted to the pane"),
+            scene = replace(scene, title=scene.title.replace(f"on a {n}x{n} grid", FITTED),
                             refine=refine)
         return scene
 

@@ -21,6 +21,22 @@ AXIS2_VIEWS = ("mesh", "surf", "contour")
 
 Bounds = tuple[float, float, float, float, float, float]
 
+#: how a view whose grid follows the size it is drawn at (``Scene.refine``) names its grid;
+#: the drawn title names the grid of that size instead (:func:`grid_title`)
+FITTED = "on a grid fitted to the pane"
+
+
+def grid_title(title: str, grid: tuple[int, int], suffix: str = "") -> str:
+    """``title`` naming the grid a pane-following view was drawn on.
+
+    >>> grid_title("surf: franke on a grid fitted to the pane", (41, 41))
+    'surf: franke on a 41x41 grid'
+    >>> grid_title("contour: franke, 12 levels", (97, 97), " (fits the pane)")
+    'contour: franke, 12 levels on a 97x97 grid (fits the pane)'
+    """
+    drawn = f"on a {grid[0]}x{grid[1]} grid{suffix}"
+    return title.replace(FITTED, drawn) if FITTED in title else f"{title} {drawn}"
+
 
 class _Counted:
     """A batch of drawing elements whose count is the length of its first field."""

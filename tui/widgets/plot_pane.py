@@ -21,7 +21,7 @@ from textual.widgets import Static
 from textual.worker import get_current_worker
 
 from tui.render.camera import Camera
-from tui.render.scene import Scene, empty_scene
+from tui.render.scene import Scene, empty_scene, grid_title
 
 
 #: a drawing that takes longer than this (seconds) says so in the border; a quicker one
@@ -81,8 +81,6 @@ class ViewRequest:
     meta: Any = None  # what the app asked for, given back as ``PlotPane.shown_meta``
 
 
-#: how :func:`tui.render.pipeline.axis2_scene` titles a grid that follows the pane
-FITTED = "on a grid fitted to the pane"
 
 
 @dataclass(frozen=True)
@@ -107,10 +105,7 @@ class Drawn:
         title = self.scene.title or self.scene.view
         if self.scene.refine is None or self.grid is None:
             return title
-        fitted = f"on a {self.grid[0]}x{self.grid[1]} grid (fits the pane)"
-        if FITTED in title:  # tui.render.pipeline's wording for a pane-following grid
-            return title.replace(FITTED, fitted)
-        return f"{title} {fitted}"  # contour's title names no grid
+        return grid_title(title, self.grid, " (fits the pane)")  # contour's title names no grid: added
 
     @property
     def view(self) -> str:
