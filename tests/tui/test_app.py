@@ -678,3 +678,13 @@ def test_q_quits_while_a_reader_or_a_plugin_hangs_the_build():
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["quit", "0", "quit", "0"]
     assert time.monotonic() - started < 30  # the 600 s calls were abandoned, not waited for
+
+
+def test_one_triangle_is_one_triangle_in_the_status_line_and_the_triplot_title():
+    """Three sites gave "1 triangles" in the status line and in triplot's title."""
+    from tui.render.pipeline import axis1_scene, build, load_data
+    from tui.widgets.status_line import status_text
+
+    built = build(load_data("halton:3"), "franke")
+    assert " │ 1 triangle │ " in status_text(built, show_timings=False)
+    assert axis1_scene("triplot", built).title == "triplot: halton:3, 3 sites, 1 triangle"

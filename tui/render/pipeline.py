@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from tui.render.scene import AXIS1_VIEWS, AXIS2_VIEWS, FITTED, Scene
-from tui.render.views import GRID_VIEWS, surf_view, surface_grid, triplot_view, trimesh_view
+from tui.render.views import GRID_VIEWS, count, surf_view, surface_grid, triplot_view, trimesh_view
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def axis1_scene(view: str, built: Build, function: str | None = None) -> Scene:
     x, y = np.asarray(surface.x), np.asarray(surface.y)
     triangles = np.asarray(surface.triangulation.triangles)
     if view == "triplot":
-        return triplot_view(x, y, triangles, title=f"triplot: {built.data.label}, {len(x)} sites, {len(triangles)} triangles")
+        return triplot_view(x, y, triangles, title=f"triplot: {built.data.label}, {len(x)} sites, {count(len(triangles), 'triangle')}")
     if function is None or (built.function is not None and function == built.function.name):
         z = np.asarray(surface.z, dtype=float)
         name = built.function_name if built.function is not None else built.data.label

@@ -23,6 +23,15 @@ from tui.render.ticks import nice_ticks
 MAX_LEVELS = 10
 
 
+def count(n: int, noun: str) -> str:
+    """``"1 triangle"``, ``"54 triangles"``.
+
+    >>> count(1, "triangle"), count(54, "triangle")
+    ('1 triangle', '54 triangles')
+    """
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def triangle_edges(triangles: np.ndarray) -> np.ndarray:
     """Unique undirected edges (k, 2), each as (i, j) with i < j, of (m, 3) triangles.
 
@@ -54,7 +63,7 @@ def triplot_view(x: np.ndarray, y: np.ndarray, triangles: np.ndarray, title: str
     ntri = len(np.asarray(triangles).reshape(-1, 3))
     return Scene(
         view="triplot",
-        title=title or f"triplot: {len(x)} sites, {ntri} triangles",
+        title=title or f"triplot: {len(x)} sites, {count(ntri, 'triangle')}",
         dims=2,
         bounds=_bounds(x, y),
         lines=Lines(points[edges[:, 0]], points[edges[:, 1]]),

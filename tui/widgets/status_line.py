@@ -7,6 +7,8 @@ from typing import Any
 from textual.reactive import reactive
 from textual.widgets import Static
 
+from tui.render.views import count
+
 
 def format_error(value: float | None) -> str:
     """Errors in scientific notation with two significant digits (``1.2e-02``)."""
@@ -47,7 +49,7 @@ def status_text(built, show_timings: bool = True, level: int = 0) -> str:
     else:
         accuracy = [f"residual {err(built.residual)}"]
     if level == 0:
-        parts = [built.data.label, f"{n} sites", f"{ntri} triangles", function, method, f"built in {seconds}", *accuracy]
+        parts = [built.data.label, f"{n} sites", count(ntri, "triangle"), function, method, f"built in {seconds}", *accuracy]
         return " │ ".join(parts)
     counts = f"{n} sites · {ntri} tri" if level == 1 else f"{n}s/{ntri}t"
     return " · ".join([built.data.label, counts, function, method, seconds, *accuracy])
