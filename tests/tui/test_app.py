@@ -688,3 +688,33 @@ def test_one_triangle_is_one_triangle_in_the_status_line_and_the_triplot_title()
     built = build(load_data("halton:3"), "franke")
     assert " │ 1 triangle │ " in status_text(built, show_timings=False)
     assert axis1_scene("triplot", built).title == "triplot: halton:3, 3 sites, 1 triangle"
+
+
+class LongNamesPlugin:
+    """Test functions with names as long as names may be (64 characters)."""
+
+    @engine.hookimpl
+    def bezsurf_test_functions(self, register):
+        for name in ("wrongshape", "a_rather_long_function_name", "x" * 64):
+            register(engine.TestFunction(name=name, f=lambda x, y: x + y))
+
+
+async def test_a_long_function_name_keeps_its_trimesh_button_on_one_row():
+    """A plugin function of 9+ letters made its trimesh button several rows tall, the key on a
+    row of its own and the name broken mid-word ("7" / "wrongsha" / "pe"; 9 rows for 64)."""
+    from textual.geometry import Region
+
+    from engine.registry import build_registry, set_default_registry
+
+    set_default_registry(build_registry([("long", LongNamesPlugin(), "test")]))
+    try:
+        app = make_app()
+        async with app.run_test(size=BIG) as pilot:
+            await ready(pilot)
+            for key, name in enumerate(("wrongshape", "a_rather_long_function_name", "x" * 64), start=7):
+                button = app.query_one(f"#{trimesh_id(name)}", Button)
+                rows = [strip.text for strip in button.render_lines(Region(0, 0, *button.outer_size))]
+                assert button.outer_size.height == 1 and rows[0].strip().startswith(f"{key} {name[:5]}"), rows
+                assert name in str(button.tooltip)
+    finally:
+        set_default_registry(None)
