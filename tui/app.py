@@ -334,6 +334,7 @@ class BezsurfApp(App):
         if generation != self._build_generation:
             return
         self.status.busy = ""
+        self.call_after_refresh(self.controls.forget_data, settings.data)  # once the menus show the kept settings
         message = _describe(error)
         if self.good is None:
             if (settings.data, settings.function) != ("table1", "franke"):

@@ -413,6 +413,12 @@ async def test_bad_data_is_reported_and_the_state_kept(tmp_path):
         await settle(pilot)
         assert notes.count("broken.ply") == 1 and app.status.busy == ""
         assert app.built is built and app.settings.data == "table1"
+        # what could not be read is not offered in the data menu (choosing it failed again)
+        app.open_data("halton:abc")
+        await settle(pilot)
+        assert notes.count("halton:abc") == 1
+        assert not {str(bad), str(ply), "halton:abc"} & set(app.controls.values("data"))
+        assert app.query_one("#data", Select).value == "table1"
         await pilot.press("q")  # and q still quits
         await pilot.pause()
         assert app.return_code == 0 and not app.is_running

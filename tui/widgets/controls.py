@@ -211,6 +211,13 @@ class ControlPanel(VerticalScroll):
         self.query_one("#trimesh-note", Label).display = file_data
         self.query_one("#trimesh-label", Label).update("trimesh  \\[1]" if file_data else "trimesh  \\[1-9]")
 
+    def forget_data(self, spec: str) -> None:
+        """Take ``spec`` out of the data menu (it could not be read), unless it is one of the
+        menu's own data sets or the one shown."""
+        if spec in self._data_choices and spec not in DATA_CHOICES and spec != self.settings.data:
+            self._data_choices.remove(spec)
+            self._set_options("data", [(Content(_short(c)), c) for c in self._data_choices])
+
     def values(self, setting: str) -> list[Any]:
         """The values the ``setting`` menu offers (its options' values, in order)."""
         return list(self._values.get(setting, []))
