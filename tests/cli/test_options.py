@@ -38,6 +38,12 @@ def _one_error_line(capsys) -> str:
          "argument --resolution: expected an integer of at least 1"),
         (["plot", "nosuchview"], "argument view: invalid choice"),
         (["grid", "--size", "5", "--out", "g.npy"], "the following arguments are required: --data"),
+        # these three were: "bezsurf: error: expected non-negative integer" (scipy's words, naming
+        # nothing); an empty table with exit 0; an _ArrayMemoryError traceback of 30 lines
+        (["report", "--data", "halton:10:-1"], "--data halton:10:-1: SEED must be at least 0"),
+        (["report", "--functions", ",,"], "--functions ',,' names no function; give NAME,NAME,... or all"),
+        (["report", "--functions", "franke", "--data", "halton:100000000000000"],
+         "out of memory (Unable to allocate"),
     ],
 )
 def test_bad_options_are_one_line_and_exit_2(capsys, argv, message):

@@ -179,6 +179,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:  # `bezsurf grid --out - | head`: the reader has what it wanted
         return _quiet_broken_pipe()
+    except MemoryError as exc:  # what no estimate caught: numpy's "Unable to allocate 745. GiB ..."
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "MemoryError"
+        return fail(f"out of memory ({reason}): choose a smaller input")
     except OSError as exc:
         return fail(_os_error_message(exc))
     except ValueError as exc:

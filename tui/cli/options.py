@@ -255,11 +255,13 @@ def _check_data(args: argparse.Namespace) -> None:
         _, _, rest = spec.partition(":")
         count, _, seed = rest.partition(":")
         try:
-            n, _ = int(count), int(seed or 0)
+            n, s = int(count), int(seed or 0)
         except ValueError:
             raise UsageError(f"--data {spec}: N and SEED must be integers, as in halton:100:7") from None
         if n < 1:
             raise UsageError(f"--data {spec}: the number of points N must be at least 1")
+        if s < 0:  # numpy's and scipy's generators take no negative seed
+            raise UsageError(f"--data {spec}: SEED must be at least 0")
         return
     if not os.path.exists(spec):
         raise UsageError(f"--data {spec}: no such file (or use table1, halton:N, uniform:N)")
@@ -304,6 +306,8 @@ def split_names(text: str | None, available: list[str], kind: str) -> list[str]:
     if not text or text == "all":
         return list(available)
     names = [part.strip() for part in text.split(",") if part.strip()]
+    if not names:  # ",," would measure nothing and print an empty table
+        raise UsageError(f"--{kind}s {text!r} names no {kind}; give NAME,NAME,... or all")
     unknown = [name for name in names if name not in available]
     if unknown:
         raise UsageError(f"unknown {kind} {', '.join(map(repr, unknown))}; available: {', '.join(available)}")
