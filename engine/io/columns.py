@@ -67,16 +67,24 @@ def resolve(
     spec = parse_spec(columns, len(want))
     names = [str(h) for h in header] if header is not None else None
     available = _some(names) if names else f"{ncols} unnamed columns"
+    flag = _flag(len(want))
+
+    def find(wanted: str) -> int | None:
+        matches = _matches(names, wanted)
+        if len(matches) > 1:  # two sensors' "z": taking the first would be a guess
+            raise error(f"{len(matches)} columns are named {wanted!r} ({', '.join(map(str, matches))}); "
+                        f"choose one by 0-based index with {flag} (columns=)")
+        return matches[0] if matches else None
+
     if spec is None:
         if names is not None:
-            found = [_find(names, w) for w in want]
+            found = [find(w) for w in want]
             if all(i is not None for i in found):
                 return tuple(found)  # type: ignore[arg-type]
             if ncols == len(want):
                 return tuple(range(ncols))
             if ncols < len(want):
                 raise error(f"{ncols} column(s) ({available}), need {len(want)}: {', '.join(want)}")
-            flag = _flag(len(want))
             raise error(f"cannot tell which columns are {', '.join(want)} among ({available}); "
                         f"choose them with {flag} (columns=), e.g. {flag} {','.join(names[: len(want)])}")
         if ncols < len(want):
@@ -91,19 +99,23 @@ def resolve(
             continue
         if names is None:
             raise error(f"no column named {item!r}: the file has no header, choose columns by 0-based index")
-        index = _find(names, item)
+        index = find(item)
         if index is None:
             raise error(f"no column named {item!r} (columns: {available})")
         indices.append(index)
+    for a, b in ((a, b) for a in range(len(want)) for b in range(a + 1, len(want))):
+        if indices[a] == indices[b]:  # x against itself: "collinear sites", or queries on a diagonal
+            shown = f"{names[indices[a]]!r} ({indices[a]})" if names is not None else str(indices[a])
+            raise error(f"{flag} (columns=) chooses column {shown} for both {want[a]} and {want[b]}")
     return tuple(indices)
 
 
-def _find(names: Sequence[str], wanted: str) -> int | None:
-    """Index of ``wanted`` in ``names``: exact match, else the one case-insensitive match."""
-    if wanted in names:
-        return list(names).index(wanted)
-    folded = [i for i, name in enumerate(names) if name.strip().lower() == wanted.strip().lower()]
-    return folded[0] if len(folded) == 1 else None
+def _matches(names: Sequence[str] | None, wanted: str) -> list[int]:
+    """Indices of ``wanted`` in ``names``: the exact matches, else the case-insensitive ones."""
+    if names is None:
+        return []
+    exact = [i for i, name in enumerate(names) if name == wanted]
+    return exact or [i for i, name in enumerate(names) if name.strip().lower() == wanted.strip().lower()]
 
 
 #: column names a message lists at most (a header can have a million)

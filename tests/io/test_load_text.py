@@ -261,3 +261,22 @@ def test_decimal_commas_get_a_hint(tmp_path):
     path = write(tmp_path / "eu.csv", "x;y;z\n0,5;1,0;2,25\n")
     with pytest.raises(DataFileError, match=r"'0,5' is not a number \(decimal commas are not supported"):
         load(path)
+
+
+def test_a_column_chosen_twice_is_refused_naming_it(tmp_path):
+    # --columns x,x,z said "all 50 sites are collinear" (x against itself), and --at-columns 0,0
+    # evaluated on the diagonal without a word
+    path = write(tmp_path / "d.csv", "x,y,z\n0,0,1\n1,0,2\n0,1,3\n")
+    with pytest.raises(DataFileError, match=r"d\.csv: --columns \(columns=\) chooses column 'x' \(0\) for both x and y"):
+        load(path, columns="x,X,z")
+    with pytest.raises(DataFileError, match=r"--at-columns \(columns=\) chooses column 'x' \(0\) for both x and y"):
+        load_xy(path, columns="0,0")
+
+
+def test_a_header_naming_the_wanted_column_twice_is_ambiguous_not_the_first(tmp_path):
+    # two columns named z (two sensors): the first was taken without a word
+    path = write(tmp_path / "zz.csv", "x,y,z,z\n0,0,1,5\n1,0,2,6\n0,1,3,7\n")
+    with pytest.raises(DataFileError, match=r"zz\.csv: 2 columns are named 'z' \(2, 3\); choose one by 0-based index "
+                       r"with --columns \(columns=\)"):
+        load(path)
+    assert load(path, columns="0,1,3").z.tolist() == [5, 6, 7]
