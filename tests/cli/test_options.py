@@ -167,3 +167,15 @@ def test_a_list_of_numbers_starting_with_a_minus_sign_is_an_option_s_value(tmp_p
     assert main(["grid", "--data", "table1", "--function", "franke", "--size", "3,3", "--bbox", "-1,2,-1,2",
                  "--out", str(out), "--quiet"]) == 0, capsys.readouterr().err
     assert np.load(out)["x"].tolist() == [-1.0, 0.5, 2.0]
+
+
+def test_a_data_link_to_nothing_or_a_loop_of_links_says_so(tmp_path, capsys):
+    # both said "--data loop: no such file", though `ls` shows the file right there
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    (tmp_path / "dangling.csv").symlink_to(tmp_path / "gone.csv")
+    assert main(["report", "--data", str(tmp_path / "a")]) == 2
+    assert f"--data {tmp_path / 'a'}: a loop of symbolic links" in _one_error_line(capsys)
+    assert main(["report", "--data", str(tmp_path / "dangling.csv")]) == 2
+    assert f"--data {tmp_path / 'dangling.csv'}: a symbolic link to {tmp_path / 'gone.csv'}, which does not exist" \
+        in _one_error_line(capsys)

@@ -264,11 +264,25 @@ def _check_data(args: argparse.Namespace) -> None:
             raise UsageError(f"--data {spec}: SEED must be at least 0")
         return
     if not os.path.exists(spec):
+        if os.path.islink(spec):  # os.path.exists follows links: the file is there, its target is not
+            raise UsageError(f"--data {spec}: {_broken_link(spec)}")
         raise UsageError(f"--data {spec}: no such file (or use table1, halton:N, uniform:N)")
     if os.path.isdir(spec):
         raise UsageError(f"--data {spec}: is a directory, not a data file")
     if not os.access(spec, os.R_OK):
         raise UsageError(f"--data {spec}: permission denied")
+
+
+def _broken_link(path: str) -> str:
+    """Why a symbolic link cannot be followed: a loop, or a target that does not exist."""
+    import errno
+
+    try:
+        os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "a loop of symbolic links"
+    return f"a symbolic link to {os.path.join(os.path.dirname(path), os.readlink(path))}, which does not exist"
 
 
 def _check_function(args: argparse.Namespace) -> None:
