@@ -242,6 +242,10 @@ class Plugins:
         names = itertools.chain([stem], (f"{stem}-{k}" for k in itertools.count(2)))  # plugin, plugin-2
         info = PluginInfo(name=next(n for n in names if n not in self.infos), source=printable(str(path)),
                           origin=spec.origin, path=printable(str(path)))
+        if not spec.path.strip():  # it would resolve to the current directory, named after it
+            info.name = f"plugin{len(self.infos)}"
+            return self._fail(self._add(info), f"plugin file '' ({spec.origin}) is an empty path; "
+                              "give the path of a .py file")
         if (bad_name := name_problem(stem)) is not None:
             info.name = f"plugin{len(self.infos)}"
             return self._fail(self._add(info), f"plugin file {shown} ({spec.origin}): its {bad_name}; rename the file")
@@ -249,8 +253,8 @@ class Plugins:
         if self.blocked(stem, spec.path, str(path)):
             return self._disable(info)
         if not path.is_file():
-            problem = ("is a directory" if path.is_dir() else "does not exist") + "; give the path of a .py file"
-            return self._fail(info, f"plugin file {shown} ({spec.origin}) {problem}")
+            what = "is a directory" if path.is_dir() else "is not a regular file" if path.exists() else "does not exist"
+            return self._fail(info, f"plugin file {shown} ({spec.origin}) {what}; give the path of a .py file")
         if path.suffix != ".py":
             return self._fail(info, f"plugin file {shown} ({spec.origin}) is not a Python file (.py)")
         status, result = self._run(functools.partial(_import_file, path))

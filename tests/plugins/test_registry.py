@@ -238,6 +238,15 @@ def test_missing_file_directory_and_non_python_file_are_problems_naming_them(tmp
     assert f"{text} (--plugin) is not a Python file (.py)" in problems
 
 
+def test_an_empty_path_and_a_device_are_problems_that_say_what_they_are():
+    # --plugin "" was "plugin 'sio': plugin file  (--plugin) is a directory" (the current
+    # directory, named after it), and --plugin /dev/null "does not exist"
+    registry = Registry(files=["", os.devnull], on_problem=lambda text: None)
+    problems = "\n".join(registry.problems)
+    assert "plugin 'plugin3': plugin file '' (--plugin) is an empty path; give the path of a .py file" in problems
+    assert f"plugin 'null': plugin file {os.devnull} (--plugin) is not a regular file; give the path of a .py file" in problems
+
+
 def test_the_same_file_named_twice_is_loaded_once(plugin_file):
     path = plugin_file("planes", GOOD_FILE)
     registry = Registry(files=[path, str(path)])
