@@ -40,6 +40,10 @@ def _one_error_line(capsys) -> str:
         (["grid", "--size", "5", "--out", "g.npy"], "the following arguments are required: --data"),
         # these three were: "bezsurf: error: expected non-negative integer" (scipy's words, naming
         # nothing); an empty table with exit 0; an _ArrayMemoryError traceback of 30 lines
+        # "usage: main.py [--plugin PLUGINS]" and a second line naming main.py, not bezsurf
+        (["--plugin"], "argument --plugin: expected one argument (see bezsurf --help)"),
+        # "unrecognized arguments: nosuch", as if it were an option of the app
+        (["nosuch", "--data", "table1"], "unknown command 'nosuch' (choose from tui, report, plot, plugins, "),
         (["report", "--data", "halton:10:-1"], "--data halton:10:-1: SEED must be at least 0"),
         (["report", "--functions", ",,"], "--functions ',,' names no function; give NAME,NAME,... or all"),
         (["report", "--functions", "franke", "--data", "halton:100000000000000"],

@@ -74,11 +74,15 @@ def with_default_command(argv: Sequence[str], commands: Sequence[str]) -> list[s
     >>> with_default_command(["plot", "surf"], ["tui", "plot"])
     ['plot', 'surf']
     """
-    top = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    from tui.cli.options import Parser, UsageError
+
+    top = Parser(prog="bezsurf", add_help=False, allow_abbrev=False)  # its errors: one line, as the others
     top.add_argument("--plugin", dest="plugins", action="append", default=[])
     known, rest = top.parse_known_args(list(argv))
     if rest and (rest[0] in commands or rest[0] in ("-h", "--help", "--version")):
         return list(argv)
+    if rest and not rest[0].startswith("-"):  # the app takes no positional words: a mistyped command
+        raise UsageError(f"unknown command {rest[0]!r} (choose from {', '.join(commands)}; see bezsurf --help)")
     return [*(word for path in known.plugins for word in ("--plugin", path)), "tui", *rest]
 
 
