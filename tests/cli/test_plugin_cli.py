@@ -193,3 +193,46 @@ def test_a_function_undefined_between_the_sites_has_no_error_rather_than_one_on_
                          "the 1089 grid nodes inside the hull" in row["note"] for row in holey)
     code, out, err = run(capsys, "plot", "surf", "--function", "holey", "--size", "60x16")
     assert code == 0 and err == ""  # the surface stands; the status shows its residual
+
+
+BRACKETS = """
+    import engine
+    __version__ = "[/]1.0 [bold red]forged"
+
+    def refuses(triangulation, z):
+        raise ValueError("needs [/] more [bold red]sites")
+
+    def crashes(triangulation, z):
+        raise RuntimeError("licence server down")
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        register(engine.DerivativeEstimator(name="refuses", estimate=refuses))
+        register(engine.DerivativeEstimator(name="crashes", estimate=crashes))
+"""
+
+
+def test_plugin_text_with_rich_markup_is_shown_as_written(capsys, write):
+    # a version "[/]1.0" ended `bezsurf plugins` in rich's MarkupError traceback (and
+    # "[bold red]" styled the table), as did an estimator's ValueError "needs [/] more" in
+    # `bezsurf report`: rich read plugin text as markup
+    path = write("brackets.py", BRACKETS)
+    code, out, err = run(capsys, "--plugin", path, "plugins")
+    assert code == 0, err
+    assert "[/]1.0 [bold red]forged" in out
+    code, out, err = run(capsys, "--plugin", path, "report", "--functions", "franke", "--estimators", "refuses,lsq")
+    assert code == 0, err
+    assert "plugin 'brackets': estimator 'refuses': needs [/] more [bold red]sites" in out
+
+
+def test_report_with_every_estimator_notes_a_crashing_plugin_and_measures_the_rest(capsys, write):
+    # `report --estimators all` ended with "bezsurf: error: plugin 'brackets': estimator
+    # 'crashes' raised RuntimeError ...", measuring nothing, though a failing plugin's rows are
+    # meant to be noted and the others measured
+    code, out, err = run(capsys, "--plugin", write("brackets.py", BRACKETS), "report", "--functions", "franke",
+                         "--estimators", "crashes,lsq", "--json")
+    assert code == 0, err
+    rows = {row["estimator"]: row for row in json.loads(out)}
+    assert rows["crashes"]["max_error"] is None
+    assert "plugin 'brackets': estimator 'crashes' raised RuntimeError: licence server down" in rows["crashes"]["note"]
+    assert rows["lsq"]["max_error"] > 0 and rows["exact"]["max_error"] > 0

@@ -64,3 +64,12 @@ def test_data_no_combination_can_use_is_one_error(capsys, tmp_path):
     np.savetxt(path, np.column_stack([np.arange(5.0), 2 * np.arange(5.0), np.zeros(5)]), delimiter=",")
     assert main(["report", "--data", str(path), "--functions", "franke"]) == 2
     assert "collinear" in capsys.readouterr().err
+
+
+def test_a_data_file_whose_name_looks_like_markup_is_named_as_it_is(capsys, tmp_path):
+    # the title said "data scan.csv" for sc[red]an.csv: rich took "[red]" for a style
+    x, y = engine.datasets.halton(30, seed=2)
+    path = tmp_path / "sc[red]an.csv"
+    np.savetxt(path, np.column_stack([x, y, x]), delimiter=",", header="x,y,z", comments="")
+    assert main(["report", "--data", str(path), "--functions", "franke"]) == 0
+    assert "sc[red]an.csv" in "".join(capsys.readouterr().out.split())

@@ -90,7 +90,9 @@ def _print_table(data: dict[str, Any]) -> None:
             status = Text(f"{plugin['status']}, {count} problem{'s' if count > 1 else ''}", style="red")
         else:
             status = Text(plugin["status"], style="green")
-        table.add_row(plugin["name"], plugin["version"] or "-", plugin["source"], "\n".join(lines) or "-", status)
+        # Text, not str: rich would read a version "[/]1.0" or a path "/tmp/[red]/p.py" as markup
+        cells = (plugin["name"], plugin["version"] or "-", plugin["source"], "\n".join(lines) or "-")
+        table.add_row(*map(Text, cells), status)
     console.print(table)
     if data["problems"]:
         console.print(Text("problems:", style="bold red"))
@@ -98,4 +100,4 @@ def _print_table(data: dict[str, Any]) -> None:
             console.print(Text(f"  {text}"))
     disabled = [p["name"] for p in data["plugins"] if p["status"] == "disabled"]
     if disabled:
-        console.print(f"disabled by BEZSURF_DISABLE_PLUGINS: {', '.join(disabled)}")
+        console.print(Text(f"disabled by BEZSURF_DISABLE_PLUGINS: {', '.join(disabled)}"))

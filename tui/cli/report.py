@@ -45,19 +45,20 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     ``progress(rows_done, rows)`` is called after each row."""
     import engine
     from engine.io import load_sites
+    from engine.registry import PluginError
 
     x, y, values = load_sites(data, columns=columns, drop_nan=drop_nan)
     if values is not None:
         x, y = to_unit_square(x, y)
     table = engine.functions()
     out: list[dict[str, Any]] = []
-    failures: list[ValueError] = []
+    failures: list[Exception] = []
     total = len(functions) * len(schemes) * (len(estimators) + 1)
     for name in functions:
         f = table[name]
         try:
             z, undefined = f.sample(x, y), None
-        except ValueError as exc:  # undefined at a site: its rows say so, the other functions go on
+        except (ValueError, PluginError) as exc:  # undefined at a site: its rows say so, the other functions go on
             z, undefined = None, exc
             failures.append(exc)
         for scheme in schemes:
@@ -85,7 +86,7 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                     else:
                         surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
                     summary = engine.errors(surf, f, grid=grid)  # refuses an f undefined inside the hull
-                except ValueError as exc:
+                except (ValueError, PluginError) as exc:  # a plugin's estimator or scheme that crashed
                     failures.append(exc)
                     row.update(max_error=None, rms_error=None, note=str(exc))
                     out.append(row)
@@ -134,10 +135,12 @@ def run(args: argparse.Namespace) -> int:
 def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> None:
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
+    # every text as Text: rich would read "[red]" in a file name or a plugin's message as markup
     n = results[0]["n"] if results else 0
     mapped = " (its sites mapped onto [0, 1]²)" if options.is_file_spec(args.data) else ""
-    table = Table(title=f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})")
+    table = Table(title=Text(f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})"))
     for column in ("function", "estimator", "scheme"):
         table.add_column(column)
     table.add_column("max error", justify="right")
@@ -152,8 +155,8 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
         else:
             cells = (f"{row['max_error']:.3e}", f"{row['rms_error']:.3e}")
         style = "dim" if row["estimator"] == "exact" else None
-        table.add_row(row["function"], row["estimator"], row["scheme"], *cells, style=style)
+        table.add_row(*map(Text, (row["function"], row["estimator"], row["scheme"], *cells)), style=style)
     console = Console()
     console.print(table)
     for number, note in enumerate(notes, start=1):
-        console.print(f"note {number}: {note}", highlight=False)
+        console.print(Text(f"note {number}: {note}"), highlight=False)
