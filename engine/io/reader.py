@@ -79,12 +79,15 @@ def load(
 
 def load_xy(
     path: str | Path, columns: ColumnSpec = None, drop_nan: bool = False,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[int, int], None] | None = None, report: Callable[[str], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Read query points ``(x, y)`` (two columns) with the same formats and rules as :func:`load`."""
+    """Read query points ``(x, y)`` (two columns) with the same formats and rules as :func:`load`;
+    ``report``, if given, is told in one sentence how many rows ``drop_nan`` left out."""
     path = Path(path)
     (x, y), row_names, row_word = _read(path, columns, ("x", "y"), progress)
     points = finish(path, x, y, np.zeros_like(x), drop_nan=drop_nan, row_names=row_names, row_word=row_word)
+    if report is not None and points.dropped:
+        report(f"{path}: left out {points.dropped} query row(s) with NaN or missing values (--drop-nan)")
     return points.x, points.y
 
 

@@ -192,3 +192,14 @@ def test_grid_refuses_a_bbox_that_is_not_finite_or_spans_more_than_floats_hold(t
     err = capsys.readouterr().err
     assert err.startswith("bezsurf: error: argument --bbox: expected XMIN,XMAX,YMIN,YMAX with finite extents")
     assert err.count("\n") == 1 and not (tmp_path / "g.csv").exists()
+
+
+def test_eval_says_how_many_query_rows_drop_nan_left_out(tmp_path, capsys):
+    # --drop-nan dropped the query file's NaN rows too, in silence: the output had a row fewer
+    # than the queries, the rest shifted up against them
+    queries = tmp_path / "q.csv"
+    queries.write_text("x,y\n0.5,0.5\nnan,0.3\n0.2,0.2\n")
+    assert main(["eval", "--data", "halton:60", "--function", "franke", "--at", str(queries), "--drop-nan"]) == 0
+    out, err = capsys.readouterr()
+    assert len(out.splitlines()) == 1 + 2
+    assert f"bezsurf: {queries}: left out 1 query row(s) with NaN or missing values (--drop-nan)" in err

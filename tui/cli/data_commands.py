@@ -138,7 +138,7 @@ def run_eval(args: argparse.Namespace) -> int:
                              "or - for standard output")
     reporter = progress.for_args(args)
     surf = build_surface(args, reporter)
-    qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan)
+    qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan, report=reporter.note)
     table = {"x": qx, "y": qy, "z": surf(qx, qy)}
     if args.gradient:
         table["gx"], table["gy"] = surf.gradient(qx, qy)
