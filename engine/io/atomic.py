@@ -13,7 +13,8 @@ recognised as stale and removed by the next write to the same target.
 
 What is not a regular file is not replaced: a symbolic link is written through (the file it
 points to is replaced, the link stays), and a device or FIFO (``/dev/null``, a named pipe) is
-written directly, since renaming over it would replace the device with a file.
+written into, never renamed over (that would replace the device with a file): the writer fills
+a temporary file, copied into the device once complete (a pipe cannot seek, as STL's writer does).
 Errors name the target, never the temporary.
 """
 
@@ -49,10 +50,8 @@ def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
             yield temporary
         return
     if is_special(path):  # through any link: /dev/stdout links to /proc/PID/fd/1 -> "pipe:[...]", no name to open
-        try:
-            yield Path(path)
-        except OSError as exc:
-            raise OSError(exc.errno, f"{path}: cannot write: {exc.strerror or exc}") from None
+        with _to_special(path, suffix or Path(path).suffix) as temporary:
+            yield temporary
         return
     target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
     directory = target.parent if str(target.parent) else Path(".")
@@ -100,6 +99,27 @@ def _to_stdout(suffix: str) -> Iterator[Path]:
             raise
         except OSError as exc:  # a full disk behind the redirection: name it, as a file is named
             raise OSError(exc.errno, f"standard output: cannot write: {exc.strerror or exc}") from None
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+@contextmanager
+def _to_special(path: str | Path, suffix: str) -> Iterator[Path]:
+    """Write a device or FIFO: the writer gets a regular temporary file (STL's writer seeks back
+    to fill in its header, which a pipe cannot), copied into ``path`` once complete."""
+    import shutil
+
+    fd, name = tempfile.mkstemp(prefix="bezsurf-", suffix=suffix)
+    os.close(fd)
+    temporary = Path(name)
+    try:
+        yield temporary
+        with open(temporary, "rb") as source, open(path, "wb") as target:
+            shutil.copyfileobj(source, target)
+    except BrokenPipeError:  # the reader stopped early: the caller ends quietly
+        raise
+    except OSError as exc:
+        raise OSError(exc.errno, f"{path}: cannot write: {exc.strerror or exc}") from None
     finally:
         temporary.unlink(missing_ok=True)
 

@@ -191,3 +191,22 @@ def test_a_full_disk_is_one_line_naming_the_output(data, command, out):
                                stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
     shown = "/dev/full" if out != "-" else "standard output"
     assert (child.returncode, child.stderr) == (2, f"bezsurf: error: {shown}: cannot write: No space left on device\n")
+
+
+@pytest.mark.skipif(not os.path.isdir("/dev/fd"), reason="needs /dev/fd (Linux, macOS)")
+@pytest.mark.parametrize("fmt", ["stl", "npy"])
+def test_a_pipe_gets_the_same_bytes_as_a_file(data, tmp_path, fmt):
+    # `export --format stl --out /dev/stdout | ...` delivered 84 bytes: the STL writer seeks
+    # back to fill in its header, which a pipe cannot do
+    command = ["export", "--format", "stl", "--resolution", "1"] if fmt == "stl" else ["grid", "--size", "4"]
+    assert main([*command, "--data", str(data), "--out", str(tmp_path / f"file.{fmt}")]) == 0
+    read_end, write_end = os.pipe()
+    try:
+        assert main([*command, "--data", str(data), "--out", f"/dev/fd/{write_end}"]) == 0
+        os.close(write_end)
+        received = b"".join(iter(lambda: os.read(read_end, 1 << 16), b""))
+    finally:
+        os.close(read_end)
+    written = (tmp_path / f"file.{fmt}").read_bytes()
+    assert len(written) < 60000  # within a pipe's buffer: nobody reads while the command writes
+    assert received == written if fmt == "stl" else received.startswith(b"x,y,z\n")
