@@ -254,7 +254,7 @@ class Surface:
         Raises
         ------
         ValueError
-            An axis with NaN or infinite values, or one that is not monotonic.
+            An axis that is not 1-D, has NaN or infinite values, or is not monotonic.
 
         See Also
         --------
@@ -307,9 +307,12 @@ class Surface:
         a chunk's temporaries, plus the locator's per-triangle table, built on the first grid
         and kept (~112 bytes a triangle).
         """
-        xs = validation.real_array(xs, "grid axis xs").ravel()
-        ys = validation.real_array(ys, "grid axis ys").ravel()
+        xs = np.atleast_1d(validation.real_array(xs, "grid axis xs"))
+        ys = np.atleast_1d(validation.real_array(ys, "grid axis ys"))
         for name, axis in (("xs", xs), ("ys", ys)):
+            if axis.ndim != 1:  # meshgrid arrays passed for the axes: flattening would misread them
+                raise ValueError(f"grid axis {name} must be 1-D, got shape {axis.shape}; "
+                                 "for points that are not a grid, call the surface itself")
             if not np.all(np.isfinite(axis)):
                 raise ValueError(f"grid axis {name} contains NaN or infinite values")
         flip_x = len(xs) > 1 and xs[0] > xs[-1]

@@ -144,3 +144,17 @@ def test_complex_queries_gradients_and_fill_values_are_refused_not_cast():
                        (lambda: engine.reconstruct(x, y, z, fill_value=1j), "fill_value")):
         with pytest.raises(ValueError, match=f"{name} must be real, got complex numbers"):
             call()
+
+
+def test_a_grid_axis_of_more_than_one_dimension_is_refused_not_flattened():
+    """``surf.grid(GX, GY)`` with meshgrid arrays instead of the axes read every row of GX as
+    more columns (a 2 x 2 block of zeros became four columns at x = 0, silently)."""
+    x, y, z = sites()
+    surf = engine.reconstruct(x, y, z)
+    gx, gy = np.meshgrid([0.2, 0.4], [0.3, 0.6])
+    for call in (lambda: surf.grid(np.zeros((2, 2)), [0.5]), lambda: surf.grid(gx, gy),
+                 lambda: surf.grid_gradient([0.5], gy)):
+        with pytest.raises(ValueError, match=r"grid axis (xs|ys) must be 1-D, got shape \(2, 2\)"):
+            call()
+    assert surf.grid(0.5, [0.5]).shape == (1, 1)  # a scalar is a one-node axis
+
