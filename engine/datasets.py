@@ -82,9 +82,18 @@ def clustered(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 GENERATORS = {"halton": halton, "uniform": uniform}
 
 
+#: the largest generated set: 1.6 GB of coordinates. These sets are for trying and measuring the
+#: in-memory engine, which needs about 0.7 KB a site to build (10⁷ sites take 7 GB); a larger
+#: count is a typo more often than a plan, and numpy's MemoryError would name no limit
+MAX_GENERATED = 10**8
+
+
 def _check_count(n: int) -> int:
     if int(n) != n or n < 1:
         raise ValueError(f"number of points must be a positive integer, got {n!r}")
+    if n > MAX_GENERATED:
+        raise ValueError(f"a generated data set has at most {MAX_GENERATED:.0e} points, got {int(n)}; "
+                         "for more, read them from a file with bezsurf dem, which tiles them")
     return int(n)
 
 

@@ -158,3 +158,15 @@ def test_a_grid_axis_of_more_than_one_dimension_is_refused_not_flattened():
             call()
     assert surf.grid(0.5, [0.5]).shape == (1, 1)  # a scalar is a one-node axis
 
+
+
+def test_a_generated_data_set_beyond_its_limit_is_refused_before_allocating():
+    """``--data halton:99999999999`` (a typo for 9999) ended in numpy's MemoryError (745 GiB)
+    and a traceback; the count is checked first."""
+    from engine.datasets import MAX_GENERATED
+
+    for spec in (f"halton:{MAX_GENERATED + 1}", "uniform:99999999999:3"):
+        with pytest.raises(ValueError, match="a generated data set has at most 1e\\+08 points"):
+            engine.datasets.sites(spec)
+    with pytest.raises(ValueError, match="at most"):
+        engine.datasets.clustered(MAX_GENERATED + 1)
