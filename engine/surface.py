@@ -113,7 +113,7 @@ class Surface:
         imaginary: "Surface | None" = None,
         z_exponent: int = 0,
     ):
-        self.fill_value = float(validation.real_array(fill_value, "fill_value"))
+        self.fill_value = validation.real_number(fill_value, "fill_value")
         #: ``z``, the gradients, the Hessians and the nets are stored for values ``z · 2^-e``
         #: (:func:`scaled_values`); everything returned is scaled back
         self._z_exponent = int(z_exponent)

@@ -88,6 +88,17 @@ def real_array(values: Any, name: str) -> np.ndarray:
     return np.asarray(values, dtype=float)
 
 
+def real_number(value: Any, name: str) -> float:
+    """``value`` as one float; anything else (a string, a sequence, a complex number) is a
+    ValueError naming it, not numpy's TypeError about 0-dimensional arrays."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    array = real_array(value, name)
+    if array.ndim != 0:
+        raise ValueError(f"{name} must be one number, got an array of shape {array.shape}")
+    return float(array)
+
+
 def check_finite(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
     """Reject NaN or infinite coordinates or values, naming the first offending indices."""
     for name, arr in (("x", x), ("y", y), ("z", z)):

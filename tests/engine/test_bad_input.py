@@ -170,3 +170,14 @@ def test_a_generated_data_set_beyond_its_limit_is_refused_before_allocating():
             engine.datasets.sites(spec)
     with pytest.raises(ValueError, match="at most"):
         engine.datasets.clustered(MAX_GENERATED + 1)
+
+
+def test_a_fill_value_that_is_not_one_number_is_a_value_error_naming_it():
+    """``fill_value=[1, 2]`` raised numpy's TypeError ("only 0-dimensional arrays can be
+    converted to Python scalars"), ``fill_value="a"`` a ValueError naming nothing."""
+    x, y, z = sites()
+    for value, message in (([1, 2], r"fill_value must be one number, got an array of shape \(2,\)"),
+                           ("a", "fill_value must be a number, got 'a'"), (1j, "fill_value must be real")):
+        with pytest.raises(ValueError, match=message):
+            engine.reconstruct(x, y, z, fill_value=value)
+    assert engine.reconstruct(x, y, z, fill_value=np.float32(-1))(9.0, 9.0) == -1.0
