@@ -41,13 +41,15 @@ def check_triangles(triangles, n: int) -> np.ndarray:
     if t.ndim != 2 or t.shape[1] != 3 or len(t) == 0:
         raise ValueError(f"triangles must be an (ntri, 3) array of site indices, got shape {t.shape}")
     if not np.issubdtype(t.dtype, np.integer):
-        if not np.all(np.isfinite(t)) or np.any(t != np.round(t)):
+        # floats holding whole numbers are indices; strings, objects and booleans are not
+        if t.dtype.kind != "f" or not np.all(np.isfinite(t)) or np.any(t != np.round(t)):
             raise ValueError("triangles must hold integer site indices")
-    t = t.astype(np.intp)
+    # the range in the given type, before the cast: a cast would wrap huge values (and warn)
     bad = np.flatnonzero(((t < 0) | (t >= n)).any(axis=1))
     if len(bad):
         raise ValueError(f"triangle {bad[0]} has a vertex index outside [0, {n}) ({t[bad[0]].tolist()}): "
                          "indices refer to the sites, counted from 0")
+    t = t.astype(np.intp)
     repeated = np.flatnonzero((t[:, 0] == t[:, 1]) | (t[:, 1] == t[:, 2]) | (t[:, 0] == t[:, 2]))
     if len(repeated):
         raise ValueError(f"triangle {repeated[0]} repeats a vertex ({t[repeated[0]].tolist()})")

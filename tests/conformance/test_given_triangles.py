@@ -29,10 +29,21 @@ def build(triangles, z=None):
     (np.array([[0, 1, 4], [0, 1, 2], [0, 1, 3]]), "three or more"),
     (np.array([[0, 1, 2], [0, 2, 3], [0, 1, 4]]), "overlap"),  # the fan's triangle over the square's
     (np.array([[0, 1, 2], [1, 2, 4]]), "overlap|same side"),
+    # refused in the type given: a cast to int would wrap these (and warn), or raise TypeError
+    (np.array([[0, 1, 2 + 2**62]], dtype=np.int64), r"outside \[0, 5\) \(\[0, 1, 4611686018427387906\]\)"),
+    (np.array([[0, 1, 2**63]], dtype=np.uint64), r"outside \[0, 5\) \(\[0, 1, 9223372036854775808\]\)"),
+    (np.array([[0.0, 1.0, 1e300]]), r"outside \[0, 5\) \(\[0.0, 1.0, 1e\+300\]\)"),
+    (np.array([[0, 1, None]], dtype=object), "integer"),
+    (np.array([["0", "1", "2"]]), "integer"),
+    (np.array([[True, False, True]]), "integer"),
 ])
 def test_bad_triangles_are_refused(triangles, message):
-    with pytest.raises(ValueError, match=message):
-        build(triangles)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning from a cast on the way to the error
+        with pytest.raises(ValueError, match=message):
+            build(triangles)
 
 
 def test_clockwise_triangles_are_reordered():
