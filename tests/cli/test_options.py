@@ -47,12 +47,24 @@ def _one_error_line(capsys) -> str:
         (["report", "--data", "halton:10:-1"], "--data halton:10:-1: SEED must be at least 0"),
         (["report", "--functions", ",,"], "--functions ',,' names no function; give NAME,NAME,... or all"),
         (["report", "--functions", "franke", "--data", "halton:100000000000000"],
-         "out of memory (Unable to allocate"),
+         "a generated data set has at most 1e+08 points, got 100000000000000"),
     ],
 )
 def test_bad_options_are_one_line_and_exit_2(capsys, argv, message):
     assert main(argv) == 2
     assert message in _one_error_line(capsys)
+
+
+def test_running_out_of_memory_is_one_line_and_exit_2(capsys, monkeypatch):
+    """What no limit catches ends as one line, not numpy's MemoryError traceback."""
+    import engine.datasets
+
+    def exhausted(n, seed=0):
+        raise MemoryError("Unable to allocate 745. GiB for an array with shape (99999999999,) and data type float64")
+
+    monkeypatch.setitem(engine.datasets.GENERATORS, "halton", exhausted)
+    assert main(["report", "--functions", "franke", "--data", "halton:100"]) == 2
+    assert "out of memory (Unable to allocate 745. GiB" in _one_error_line(capsys)
 
 
 def test_the_app_is_not_opened_when_its_options_are_bad(capsys, monkeypatch, tmp_path):
