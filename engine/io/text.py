@@ -16,6 +16,7 @@ Lines starting with ``#`` are comments.
 from __future__ import annotations
 
 import codecs
+import csv
 import itertools
 import os
 import re
@@ -156,7 +157,7 @@ def _chunks(path: Path, layout: Layout, usecols: tuple[int, ...], want: Sequence
             handle.readline()
         line_number = layout.first_data_line
         while chunk := list(itertools.islice(handle, CHUNK_LINES)):
-            block = _parse_fast(chunk, layout.delimiter, usecols)
+            block = None if _has_wide_rows(chunk, layout) else _parse_fast(chunk, layout.delimiter, usecols)
             problems: list[str] = []
             lines: list[int] = []
             if block is None:
@@ -239,6 +240,35 @@ def _is_number(cell: str) -> bool:
     return True
 
 
+def _wider_than_header(cells: list[str], layout: Layout) -> bool:
+    """A row with more cells than its header: a value split in two ("1,000.5", an unquoted comma
+    in a cell) would shift the cells after it into the wrong columns. Empty cells past the
+    header's width (a trailing delimiter, "1,2,3,") are harmless."""
+    return layout.header is not None and len(cells) > layout.ncols and any(c.strip() for c in cells[layout.ncols:])
+
+
+def _has_wide_rows(chunk: list[str], layout: Layout) -> bool:
+    """Whether any line of ``chunk`` is :func:`_wider_than_header`: numpy, given ``usecols``,
+    ignores cells beyond them. One count over the chunk settles the common case (every line
+    has exactly the header's delimiters); otherwise the lines are split one by one."""
+    if layout.header is None:
+        return False  # a headerless x y z [more...] table may carry any further columns
+    if layout.delimiter is not None and "".join(chunk).count(layout.delimiter) == (layout.ncols - 1) * len(chunk):
+        return False
+    for line in chunk:
+        content = line.split("#", 1)[0].strip()
+        if content and _wider_than_header(_cells(content, layout.delimiter), layout):
+            return True
+    return False
+
+
+def _cells(content: str, delimiter: str | None) -> list[str]:
+    """The cells of a line, a delimiter inside quotes ("a,b") not splitting (as numpy's parser)."""
+    if delimiter is not None and '"' in content:
+        return next(csv.reader([content], delimiter=delimiter))
+    return _split(content, delimiter)
+
+
 def _parse_fast(chunk: list[str], delimiter: str | None, usecols: tuple[int, ...]) -> np.ndarray | None:
     """numpy's C parser on a chunk of lines: (m, k) floats, or None if any line is not clean."""
     try:
@@ -267,6 +297,11 @@ def _parse_slow(
         if len(cells) < need:
             lines.append(number)
             problems.append(f"line {number}: {len(cells)} column(s), need at least {need}")
+            continue
+        if _wider_than_header(_cells(content, layout.delimiter), layout):
+            lines.append(number)
+            problems.append(f"line {number}: {len(cells)} cells, but the header has {layout.ncols} columns "
+                            "(a thousands separator, or an unquoted comma in a cell?)")
             continue
         row = []
         for k, index in enumerate(usecols):

@@ -280,3 +280,23 @@ def test_a_header_naming_the_wanted_column_twice_is_ambiguous_not_the_first(tmp_
                        r"with --columns \(columns=\)"):
         load(path)
     assert load(path, columns="0,1,3").z.tolist() == [5, 6, 7]
+
+
+def test_a_row_wider_than_the_header_is_an_error_not_a_shifted_row(tmp_path):
+    # "1,000.5,2,3" (a thousands separator) under the header x,y,z was read as x=1, y=0.5, z=2
+    path = write(tmp_path / "t.csv", "x,y,z\n0,0,1\n1,000.5,2,3\n0,1,3\n1,1,4\n")
+    with pytest.raises(DataFileError, match=r"t\.csv: line 3: 4 cells, but the header has 3 columns "
+                       r"\(a thousands separator, or an unquoted comma in a cell\?\)"):
+        load(path)
+    spaced = write(tmp_path / "s.txt", "x y z\n0 0 1\n1 0 2 7\n0 1 3\n")
+    with pytest.raises(DataFileError, match=r"line 3: 4 cells, but the header has 3 columns"):
+        load(spaced)
+
+
+def test_trailing_empty_cells_and_rows_under_a_wide_header_are_read(tmp_path):
+    trailing = write(tmp_path / "t.csv", "x,y,z\n0,0,1,\n1,0,2,\n0,1,3,\n")
+    assert load(trailing).z.tolist() == [1, 2, 3]
+    commented = write(tmp_path / "c.csv", "x,y,z\n0,0,1 # a, b, c\n\n1,0,2\n0,1,3\n")
+    assert load(commented).z.tolist() == [1, 2, 3]
+    quoted = write(tmp_path / "q.csv", 'x,y,site,z\n0,0,"Oslo, N",1\n1,0,"Bergen, W",2\n0,1,x,3\n')
+    assert load(quoted, columns="x,y,z").z.tolist() == [1, 2, 3]
