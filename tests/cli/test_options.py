@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -195,3 +196,17 @@ def test_a_data_link_to_nothing_or_a_loop_of_links_says_so(tmp_path, capsys):
     assert main(["report", "--data", str(tmp_path / "dangling.csv")]) == 2
     assert f"--data {tmp_path / 'dangling.csv'}: a symbolic link to {tmp_path / 'gone.csv'}, which does not exist" \
         in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize("command", ["tui", "report", "plot", "plugins", "eval", "grid", "export", "dem"])
+def test_every_commands_help_reads_as_plain_text(capsys, command):
+    # report, plot and tui opened with their module docstring's markup
+    # ("``bezsurf report``: max and RMS errors..."), and grid and export said "- for standard
+    # output" twice in one line ("(- writes CSV); - for standard output")
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    text = capsys.readouterr().out
+    assert info.value.code == 0 and text.startswith(f"usage: bezsurf {command}")
+    assert "``" not in text
+    out_help = " ".join(text.split()).partition(" --out ")[2].partition(" --force ")[0]
+    assert len(re.findall(r"(?<![\w-])-(?![\w-])", out_help)) <= 1, out_help  # "-" explained once

@@ -67,7 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--size", required=True, type=_size, metavar="NX,NY", help="nodes along x and y (N means N,N)")
     p.add_argument("--bbox", type=_bbox, metavar="XMIN,XMAX,YMIN,YMAX",
                    help="grid extent (default: the data's bounding box)")
-    options.add_output(p, required=True, metavar="OUT", help="output file: .csv, .npy or .npz (- writes CSV)")
+    options.add_output(p, required=True, metavar="OUT", help="output file: .csv, .npy or .npz (CSV where there is no suffix)")
     p.add_argument("--gradient", action="store_true", help="also write gx, gy (CSV and NPZ)")
 
     p = surface_command(subparsers, "export", run_export, EXPORT_EXAMPLES,
@@ -76,7 +76,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=("obj", "stl", "ply", "vtk"), help="mesh format (default: from --out)")
     p.add_argument("--resolution", type=options.integer(1), default=4, metavar="N",
                    help="split each triangle edge in N [4]")
-    options.add_output(p, required=True, help="output mesh file (- needs --format)")
+    options.add_output(p, required=True, help="output mesh file: .obj, .stl, .ply or .vtk (or give --format)")
 
 
 def surface_command(subparsers: argparse._SubParsersAction, name: str, run, epilog: str, *, help: str,

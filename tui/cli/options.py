@@ -108,7 +108,8 @@ def add_command(subparsers: argparse._SubParsersAction, name: str, run: Callable
     """A sub-command's parser, calling ``run(args)``: one-line ``help`` in ``bezsurf --help``,
     a ``description`` (a module docstring: its first line) and an epilog of examples laid out
     as written."""
-    parser = subparsers.add_parser(name, help=help, description=description.strip().splitlines()[0],
+    first = description.strip().splitlines()[0].replace("``", "")  # a docstring's markup is not for a terminal
+    parser = subparsers.add_parser(name, help=help, description=first,
                                    epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.set_defaults(func=run)
     return parser
