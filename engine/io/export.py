@@ -15,6 +15,7 @@ seams: ``r = 1`` gives the Delaunay triangulation itself lifted to the data valu
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -310,7 +311,25 @@ def write_mesh(path: str | Path, mesh: Any, file_format: str | None = None) -> s
         if header is not None:
             with open(temporary, "r+b") as handle:  # the 80-byte header says where the origin is
                 handle.write(header)
+        if name in ("obj", "ply"):
+            _blank_timestamp(temporary)
     return name
+
+
+#: meshio's OBJ and PLY writers stamp their comment line with ``datetime.now().isoformat()``
+_TIMESTAMP = re.compile(rb", \d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?")
+
+
+def _blank_timestamp(path: Path) -> None:
+    """Blank the time meshio wrote into the file's first comment, so the same mesh gives the same
+    bytes (a Makefile, a checked-in mesh). Overwritten with as many spaces, in place: the rest of
+    a large file is not copied, and a comment may end in spaces in both formats."""
+    with open(path, "r+b") as handle:
+        head = handle.read(512)
+        match = _TIMESTAMP.search(head)
+        if match:
+            handle.seek(match.start())
+            handle.write(b" " * (match.end() - match.start()))
 
 
 def _relative_for_stl(path: str | Path, mesh: Any) -> tuple[Any, bytes]:

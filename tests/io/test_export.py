@@ -212,3 +212,16 @@ def test_surface_mesh_reports_progress_and_chunks_change_nothing(surface, monkey
     chunked = surface_mesh(surface, resolution=5, progress=lambda done, total: calls.append((done, total)))
     np.testing.assert_array_equal(chunked.points, whole.points)
     assert calls[-1] == (len(whole.points), len(whole.points)) and len(calls) == -(-(len(whole.points) - 60) // 50)
+
+
+@pytest.mark.parametrize("fmt", ["obj", "stl", "ply", "vtk"])
+def test_the_same_surface_gives_the_same_mesh_file(tmp_path, surface, fmt):
+    # meshio stamps OBJ and PLY with the time it wrote them ("# Created by meshio v5.3.5,
+    # 2026-12-16T15:17:18.100290"): two exports of one surface differed, and a Makefile or a
+    # checked-in mesh saw a change each time
+    mesh = surface_mesh(surface, resolution=1)
+    first, second = tmp_path / f"a.{fmt}", tmp_path / f"b.{fmt}"
+    write_mesh(first, mesh)
+    write_mesh(second, mesh)
+    assert first.read_bytes() == second.read_bytes()
+    assert len(meshio.read(second).points) == len(mesh.points)
