@@ -724,3 +724,28 @@ async def test_a_long_function_name_keeps_its_trimesh_button_on_one_row():
                 assert name in str(button.tooltip)
     finally:
         set_default_registry(None)
+
+
+@pytest.mark.parametrize("driver", [None, "textual.drivers.web_driver:WebDriver"])
+def test_bezsurf_tui_without_a_terminal_says_so_instead_of_running_for_ever(monkeypatch, capsys, driver):
+    """``bezsurf < /dev/null 2> log`` (a script, cron) ran the app for ever, writing its control
+    codes into the log, with no way to quit it; bezsurf serve's pages (TEXTUAL_DRIVER, pipes on
+    purpose) still get the app."""
+    import io
+    import sys
+
+    from tui.cli.main import main
+
+    started = []
+    monkeypatch.setattr(BezsurfApp, "run", lambda self, *a, **k: started.append(self))
+    monkeypatch.setattr(sys, "__stdin__", io.StringIO(""))  # not a terminal, whatever pytest runs in
+    if driver is None:
+        monkeypatch.delenv("TEXTUAL_DRIVER", raising=False)
+    else:
+        monkeypatch.setenv("TEXTUAL_DRIVER", driver)
+    code = main(["tui"])
+    err = capsys.readouterr().err
+    if driver is None:
+        assert code == 2 and not started and err.count("\n") == 1 and "needs a terminal" in err and "bezsurf plot" in err
+    else:
+        assert code == 0 and len(started) == 1

@@ -30,6 +30,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+    import sys
+
+    # Textual reads keys from standard input and draws on standard error; without a terminal
+    # there (a script, cron, `bezsurf < /dev/null 2> log`) the app ran for ever, writing its
+    # control codes into the file, and nothing could make it quit. bezsurf serve's driver
+    # (TEXTUAL_DRIVER) talks through pipes on purpose.
+    if not os.environ.get("TEXTUAL_DRIVER") and not (_is_terminal(sys.__stdin__) and _is_terminal(sys.__stderr__)):
+        raise options.UsageError("the app needs a terminal (its standard input and standard error are not both one); "
+                                 "for a picture in a file use bezsurf plot VIEW --out FILE")
     from tui.app import BezsurfApp
 
     app = BezsurfApp(
@@ -43,3 +53,10 @@ def run(args: argparse.Namespace) -> int:
     )
     app.run()
     return int(app.return_code or 0)
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream is not None and stream.isatty()
+    except (ValueError, OSError):  # closed
+        return False
