@@ -74,8 +74,16 @@ def _printable(text: str) -> str:
 
 
 def _describe(error: BaseException) -> str:
+    """One line about ``error``: its own words for the errors that are sentences for the user
+    (bad data, a file, a plugin named with what it did), with its type for anything else."""
+    try:
+        from engine.guard import PluginError
+    except Exception:  # the engine failed to load: that is the error described
+        PluginError = ()  # type: ignore[assignment,misc]
     text = str(error) or type(error).__name__
-    return text if isinstance(error, (ValueError, OSError)) else f"{type(error).__name__}: {text}"
+    if isinstance(error, (ValueError, OSError, PluginError)):
+        return text
+    return f"{type(error).__name__}: {text}"
 
 
 class BezsurfApp(App):

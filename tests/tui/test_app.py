@@ -456,6 +456,9 @@ async def test_a_plugin_that_raises_leaves_the_app_alive_with_a_notification(bro
         app.query_one("#function", Select).value = "broken"
         await settle(pilot)
         assert notes.count("this plugin is broken") == 1
+        # the plugin named as the command line names it, without Python's class name in front
+        assert notes.count(": plugin 'broken': test function 'broken' raised RuntimeError") == 1
+        assert notes.count("PluginError") == 0
         assert app.built is built and app.status.text == status
         assert app.query_one("#function", Select).value == "franke"
         await pilot.click(f"#{trimesh_id('broken')}")
