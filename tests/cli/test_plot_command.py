@@ -144,3 +144,22 @@ def test_the_title_names_the_grid_drawn_not_the_app_s_pane(tmp_path, view):
     n = auto_grid(view, 60, 20)
     first = out.read_text().splitlines()[0].strip()
     assert first == f"{view}: franke on a {n}x{n} grid"
+
+
+@pytest.mark.parametrize("suffix", [".png", ".svg"])
+def test_a_figure_into_a_named_pipe(tmp_path, suffix):
+    """``--out pipe.png`` (a FIFO a viewer reads) said 'cannot write: File or stream is not
+    seekable' with '[Errno None]' in front, and the reader got nothing."""
+    import os
+    import threading
+
+    pytest.importorskip("matplotlib")
+    fifo = tmp_path / f"pipe{suffix}"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    assert main(["plot", "surf", "--grid", "8", "--out", str(fifo), "--force"]) == 0
+    reader.join(10)
+    start = b"\x89PNG\r\n\x1a\n" if suffix == ".png" else b"<?xml"
+    assert got and got[0].startswith(start) and len(got[0]) > 1000

@@ -13,6 +13,7 @@ SSH and in threads: no pyplot global state). The file is written atomically.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -73,9 +74,12 @@ def render_figure(
     ax.set_title(title if title is not None else f"{view}: {name}")
     import matplotlib
 
+    # drawn into memory, then written: a PNG writer seeks, which a FIFO (``--out pipe.png``) cannot
+    picture = io.BytesIO()
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "bezsurf"}):
-        with atomic_path(path) as temporary:
-            fig.savefig(temporary, format=file_format, dpi=PNG_DPI, metadata=_metadata(file_format))
+        fig.savefig(picture, format=file_format, dpi=PNG_DPI, metadata=_metadata(file_format))
+    with atomic_path(path) as temporary, open(temporary, "wb") as handle:
+        handle.write(picture.getbuffer())
     return path
 
 
