@@ -163,3 +163,23 @@ def test_a_figure_into_a_named_pipe(tmp_path, suffix):
     reader.join(10)
     start = b"\x89PNG\r\n\x1a\n" if suffix == ".png" else b"<?xml"
     assert got and got[0].startswith(start) and len(got[0]) > 1000
+
+
+@pytest.mark.parametrize("view", ["triplot", "trimesh", "surf", "contour"])
+@pytest.mark.parametrize("name", ["数据文件测试数据.csv", "e\u0301chantillon😀.csv"])
+def test_a_file_name_of_wide_or_combining_characters_keeps_every_row_as_wide_as_asked(tmp_path, view, name):
+    """The title row of a file named in CJK (each character two cells) came out wider than
+    --size (52 cells for 40), so a terminal wrapped it and the picture slid; a decomposed é (as
+    macOS names files) made it a cell short. Rows are measured in cells, not characters."""
+    import unicodedata
+
+    from rich.cells import cell_len
+
+    data = tmp_path / name
+    data.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n")
+    for width, height in ((40, 10), (61, 12)):
+        out = tmp_path / f"{view}{width}.txt"
+        assert main(["plot", view, "--data", str(data), "--size", f"{width}x{height}", "--out", str(out)]) == 0
+        rows = out.read_text().rstrip("\n").split("\n")
+        assert len(rows) == height and {cell_len(row) for row in rows} == {width}, [cell_len(r) for r in rows]
+        assert f"{view}: {unicodedata.normalize('NFC', name)[:4]}" in unicodedata.normalize("NFC", rows[0])

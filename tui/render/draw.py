@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from tui.render.ansi import CellGrid
+from tui.render.ansi import CellGrid, cell_width, fit_cells
 from tui.render.camera import BOX_ASPECT, Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
@@ -371,9 +371,13 @@ class Picture:
         return int(min(c)), int(min(r)), int(max(c)), int(max(r))
 
 
+#: what plotext lays out in place of a title (no tick label nor name holds it)
+_TITLE_STAND_IN = "\u2592"
+
+
 def _fit(text: str, width: int) -> str:
-    """``text`` cut to ``width`` characters, with an ellipsis when cut."""
-    return text if len(text) <= width else text[: max(width - 1, 0)] + "…"
+    """``text`` cut to ``width`` terminal cells, with an ellipsis when cut."""
+    return fit_cells(text, width)
 
 
 def _plotext_build(picture: Picture) -> str:
@@ -392,10 +396,16 @@ def _plotext_build(picture: Picture) -> str:
         return None if t is None else (tuple(t[0]), tuple(t[1]))
 
     title = None if picture.title is None else _fit(picture.title, layout.canvas_cols - 2)
-    frame = _plotext_frame(layout.width, layout.height, layout.pixels, picture.frame, title,
+    # plotext centres a title by its length in characters: it places a stand-in as wide in
+    # cells as the title, which is written over it (a wide character takes two cells)
+    stand_in = None if title is None else _TITLE_STAND_IN * cell_width(title)
+    frame = _plotext_frame(layout.width, layout.height, layout.pixels, picture.frame, stand_in,
                            ticks(picture.xticks), ticks(picture.yticks), picture.xlabel)
     grid = CellGrid(layout.width, len(frame))
     for k, line in enumerate(frame):
+        if stand_in and stand_in in line:
+            start = line.index(stand_in)
+            line = line[:start] + title + line[start + len(stand_in):]
         grid.put(0, len(frame) - 1 - k, line)
     # the canvas sits inside the frame, right of the y tick labels, above the x tick labels
     # and the axis names' row
