@@ -172,12 +172,15 @@ def sniff(path: Path) -> Layout:
         head = handle.read(_SNIFF_BYTES)
     if not head.strip():
         raise DataFileError(path, "no data rows (the file is empty)")
-    _refuse_binary(path, head)
-    encoding = "utf-8-sig"
-    try:
-        codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
-    except UnicodeDecodeError:
-        encoding = "latin-1"  # numbers are ASCII; only header names could be affected
+    # UTF-16/32 text (Excel's "Unicode Text") is all NUL bytes to the binary check: its mark says what it is
+    encoding = next((name for mark, name in _WIDE_MARKS if head.startswith(mark)), None)
+    if encoding is None:
+        _refuse_binary(path, head)
+        encoding = "utf-8-sig"
+        try:
+            codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
+        except UnicodeDecodeError:
+            encoding = "latin-1"  # numbers are ASCII; only header names could be affected
     with open(path, encoding=encoding, errors="replace", newline=None) as handle:  # as read_table
         for number, line in enumerate(handle, start=1):
             content = line.split("#", 1)[0].strip()
@@ -198,6 +201,12 @@ def sniff(path: Path) -> Layout:
         ncols=len(cells),
         first_data_line=number + 1 if is_header else number,
     )
+
+
+#: byte-order marks of UTF-32 and UTF-16 text (UTF-32's first: it begins like UTF-16's) and the
+#: codec that reads it (which consumes the mark)
+_WIDE_MARKS = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"),
+               (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))
 
 
 def _refuse_binary(path: Path, head: bytes) -> None:

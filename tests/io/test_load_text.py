@@ -300,3 +300,16 @@ def test_trailing_empty_cells_and_rows_under_a_wide_header_are_read(tmp_path):
     assert load(commented).z.tolist() == [1, 2, 3]
     quoted = write(tmp_path / "q.csv", 'x,y,site,z\n0,0,"Oslo, N",1\n1,0,"Bergen, W",2\n0,1,x,3\n')
     assert load(quoted, columns="x,y,z").z.tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-be", "utf-32"])
+def test_unicode_text_with_a_byte_order_mark_is_read(tmp_path, encoding):
+    # Excel's "Unicode Text" export (UTF-16 with a byte-order mark, tabs, CRLF) was refused as
+    # "a binary file ... If it is a .npy, .npz, .ply, .las or .laz file, give it that suffix"
+    text = "x\ty\tz\r\n0\t0\t1\r\n1\t0\t2\r\n0\t1\t3\r\n"
+    data = text.encode(encoding)
+    if encoding == "utf-16-be":
+        data = "\ufeff".encode(encoding) + data  # the codec adds no mark of its own
+    path = tmp_path / "excel.txt"
+    path.write_bytes(data)
+    assert load(path).z.tolist() == [1, 2, 3]
