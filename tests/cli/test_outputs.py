@@ -210,3 +210,15 @@ def test_a_pipe_gets_the_same_bytes_as_a_file(data, tmp_path, fmt):
     written = (tmp_path / f"file.{fmt}").read_bytes()
     assert len(written) < 60000  # within a pipe's buffer: nobody reads while the command writes
     assert received == written if fmt == "stl" else received.startswith(b"x,y,z\n")
+
+
+def test_eval_into_a_reader_that_stops_early_ends_as_sigpipe_would_like_grid(tmp_path):
+    # `bezsurf eval ... | head -1` exited 0 where `bezsurf grid ... | head -1` exits 141
+    queries = tmp_path / "q.csv"
+    np.savetxt(queries, np.full((50000, 2), 0.5), delimiter=",", header="x,y", comments="")
+    child = subprocess.Popen([sys.executable, "-m", "tui.cli.main", "eval", "--data", "halton:40", "--function",
+                              "franke", "--at", str(queries)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert child.stdout.readline() == b"x,y,z\n"
+    child.stdout.close()  # the reader is done
+    assert child.wait(timeout=60) == 141
+    assert child.stderr.read() == b""

@@ -152,9 +152,8 @@ def run_eval(args: argparse.Namespace) -> int:
     try:
         write_table(sys.stdout, table)
         sys.stdout.flush()
-    except BrokenPipeError:  # `bezsurf eval ... | head`: the reader has what it wanted
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # keep Python's exit-time flush from failing again
+    except BrokenPipeError:  # `bezsurf eval ... | head`: main ends quietly with 141, as grid does
+        raise
     except OSError as exc:  # a full disk behind the redirection
         raise OSError(exc.errno, f"standard output: cannot write: {exc.strerror or exc}") from None
     return 0
