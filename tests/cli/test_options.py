@@ -210,3 +210,12 @@ def test_every_commands_help_reads_as_plain_text(capsys, command):
     assert "``" not in text
     out_help = " ".join(text.split()).partition(" --out ")[2].partition(" --force ")[0]
     assert len(re.findall(r"(?<![\w-])-(?![\w-])", out_help)) <= 1, out_help  # "-" explained once
+
+
+def test_control_characters_in_a_file_name_reach_no_terminal_raw(tmp_path, capsys):
+    # `bezsurf eval --data *.csv` in a directory holding a file named "x\x1b[2J.csv" cleared
+    # the screen with the error naming it
+    name = str(tmp_path / "x\x1b[2J\u202e.csv")
+    assert main(["eval", "--data", name, "--at", name]) == 2
+    err = _one_error_line(capsys)
+    assert "\x1b" not in err and "\u202e" not in err and "x\\x1b[2J\\u202e.csv: no such file" in err

@@ -7,8 +7,11 @@ from typing import Sequence
 
 
 def fail(message: str, code: int = 2) -> int:
-    """Print ``bezsurf: error: message`` on stderr and return the exit code."""
-    print(f"bezsurf: error: {message}", file=sys.stderr)
+    """Print ``bezsurf: error: message`` on stderr and return the exit code; control and
+    bidi-override characters (from a file's name, say) escaped, never sent to the terminal."""
+    from engine.guard import printable
+
+    print(f"bezsurf: error: {printable(str(message))}", file=sys.stderr)
     return code
 
 

@@ -134,7 +134,9 @@ def _warnings_as_one_line() -> None:
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, RuntimeWarning):
             return
-        print(f"bezsurf: warning: {message}", file=sys.stderr)
+        from engine.guard import printable
+
+        print(f"bezsurf: warning: {printable(str(message))}", file=sys.stderr)
 
     warnings.showwarning = show
 
