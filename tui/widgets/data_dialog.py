@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from textual import on
@@ -59,4 +60,5 @@ class DataDialog(ModalScreen[str | None]):
         if not value:
             self.notify("Type a file path or a data spec such as halton:500", severity="warning")
             return
-        self.dismiss(value)
+        # "~/scan.csv" as a shell would read it (no shell reads what is typed here)
+        self.dismiss(os.path.expanduser(value) if value.startswith("~") else value)
