@@ -68,3 +68,20 @@ def test_an_empty_host_is_refused_not_served_on_every_interface(host, capsys, mo
     assert main(["serve", "--host", host, "--port", "8199"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--host" in err and "0.0.0.0" in err
+
+
+def test_a_data_file_that_cannot_be_read_is_one_line_before_serving(tmp_path, capsys, monkeypatch):
+    """``bezsurf serve --data bad.csv`` served the app, and every page that opened it said
+    "Could not build bad.csv … Showing table1 / franke instead."; the file is read once first."""
+    import tui.cli.serve as serve
+
+    class NeverServe:
+        def __init__(self, *args, **kwargs) -> None:
+            raise AssertionError("the server was started")
+
+    monkeypatch.setattr(serve, "_server_class", lambda: NeverServe)
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"x,y,z\n\x00\x01\x02garbage\n")
+    assert main(["serve", "--data", str(bad), "--port", "8199"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad.csv" in err

@@ -146,6 +146,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.host.strip():  # the socket layer takes "" for every interface: never by accident
         raise options.UsageError("--host is empty: give 127.0.0.1 (this machine only) or 0.0.0.0 (every interface)")
     _check_free(args.host, args.port)
+    if options.is_file_spec(args.data):  # read it once: a file every page would fail on is one line here
+        from tui.render.pipeline import load_data
+
+        load_data(args.data, args.columns, args.drop_nan)
     # the app runs as ``python -m tui.cli.main``: make this very copy of bezsurf importable there
     root = str(Path(__file__).resolve().parents[2])
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
