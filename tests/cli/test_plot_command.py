@@ -183,3 +183,17 @@ def test_a_file_name_of_wide_or_combining_characters_keeps_every_row_as_wide_as_
         rows = out.read_text().rstrip("\n").split("\n")
         assert len(rows) == height and {cell_len(row) for row in rows} == {width}, [cell_len(r) for r in rows]
         assert f"{view}: {unicodedata.normalize('NFC', name)[:4]}" in unicodedata.normalize("NFC", rows[0])
+
+
+@pytest.mark.parametrize("env", [{"NO_COLOR": "1"}, {"TERM": "dumb"}])
+def test_color_always_means_colours_even_with_no_color_or_a_dumb_terminal(capsys, monkeypatch, env):
+    """``--color always`` printed no colour at all with NO_COLOR set or TERM=dumb (Rich's own
+    detection won; a command-line flag overrides NO_COLOR, as no-color.org says); auto still
+    gives none to a dumb terminal or with NO_COLOR."""
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    assert main(["plot", "surf", "--size", "40x12", "--color", "always"]) == 0
+    coloured = capsys.readouterr().out
+    assert re.search(r"\x1b\[[0-9;]*m", coloured) and "surf: franke" in coloured
+    assert main(["plot", "surf", "--size", "40x12", "--color", "auto"]) == 0
+    assert not ANSI.search(capsys.readouterr().out)  # not a terminal: plain

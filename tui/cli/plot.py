@@ -106,8 +106,14 @@ def run(args: argparse.Namespace) -> int:
         from rich.console import Console
         from rich.text import Text
 
-        # Rich reduces the 24-bit colours to what the terminal supports (256, 16)
-        Console(width=width, highlight=False, force_terminal=True).print(Text.from_ansi(ansi), crop=True, soft_wrap=False)
+        # Rich reduces the 24-bit colours to what the terminal supports (256, 16); asked for
+        # always, colours come even where Rich would give none (NO_COLOR set, TERM=dumb: a
+        # command-line flag overrides NO_COLOR, no-color.org says), as drawn
+        always = args.color == "always"
+        console = Console(width=width, highlight=False, force_terminal=True, no_color=False if always else None)
+        if always and console.color_system is None:
+            console = Console(width=width, highlight=False, force_terminal=True, no_color=False, color_system="truecolor")
+        console.print(Text.from_ansi(ansi), crop=True, soft_wrap=False)
     else:
         sys.stdout.write(to_plain(ansi) + "\n")
     return 0
