@@ -2,7 +2,8 @@
 
 ``errors(surf, f, grid=33)`` evaluates both on the ``grid × grid`` nodes of the sites'
 bounding box (the protocol of Franke 1979 and Renka & Cline 1984, who used 33 × 33) and
-reports the maximum and root-mean-square absolute error over the nodes inside the convex hull.
+reports the maximum and root-mean-square absolute error over the nodes inside the convex hull
+(the modulus |S − f| where the surface or the function is complex).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from engine.types import TestFunction
 
 
 class ErrorSummary(NamedTuple):
-    """Maximum and RMS absolute error over the ``points`` grid nodes inside the hull."""
+    """Maximum and RMS absolute error (modulus, for complex values) over the ``points`` grid
+    nodes inside the hull."""
 
     max_error: float
     rms_error: float
@@ -69,7 +71,9 @@ def errors(surf: Surface, f: Callable[[np.ndarray, np.ndarray], np.ndarray], gri
                          "their convex hull: use a larger grid")
     gx, gy = np.meshgrid(xs, ys)
     with np.errstate(all="ignore"):  # an undefined truth is reported below
-        truth = np.asarray(f(gx, gy), dtype=float)
+        values = np.asarray(f(gx, gy))
+    # complex values stay complex (a float cast would drop the imaginary part, with a warning)
+    truth = values.astype(complex if np.iscomplexobj(values) else float)
     if truth.shape != approx.shape:
         raise ValueError(f"f returned values of shape {truth.shape} on a grid of shape {approx.shape}")
     undefined = inside & ~np.isfinite(truth)

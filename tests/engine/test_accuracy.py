@@ -111,3 +111,26 @@ def test_errors_are_never_measured_on_fewer_nodes_in_silence():
     with pytest.raises(ValueError, match=r"f returned values of shape \(3,\)"):
         engine.errors(surf, lambda a, b: np.ones(3))
     assert engine.errors(surf, lambda a, b: a + b, grid=5).max_error < 1e-12
+
+
+def test_errors_of_complex_values_are_the_modulus_not_the_real_part():
+    """A complex surface (or function) was measured on its real part alone, after numpy's
+    ComplexWarning: an imaginary part off by 1 gave no error at all."""
+    import warnings
+
+    x, y = engine.datasets.halton(40)
+    f = lambda a, b: np.sin(3 * a) + 1j * b  # noqa: E731
+    surf = engine.reconstruct(x, y, f(x, y))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        exact = engine.errors(surf, f)
+        shifted = engine.errors(surf, lambda a, b: f(a, b) + 1j)
+        real_only = engine.errors(engine.reconstruct(x, y, np.sin(3 * x)), f)
+    assert exact.max_error < 0.01
+    assert shifted.max_error == pytest.approx(1.0, abs=0.01) and shifted.rms_error == pytest.approx(1.0, abs=0.01)
+    real = engine.reconstruct(x, y, np.sin(3 * x))
+    xs, ys = np.linspace(x.min(), x.max(), 33), np.linspace(y.min(), y.max(), 33)
+    grid = real.grid(xs, ys)
+    inside = np.isfinite(grid)
+    modulus = np.abs(grid - f(*np.meshgrid(xs, ys)))[inside]  # the missing imaginary part counts
+    assert real_only.max_error == pytest.approx(modulus.max()) and real_only.max_error > 0.9
