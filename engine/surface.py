@@ -605,7 +605,9 @@ def _reconstruct_complex(x, y, z, gradients, triangles, options) -> Surface:
         part = take(values)
         if len(part) != tri.npoints:  # duplicates were merged: keep the same sites
             part = _merged_values(real, x, y, z, part)
-        parts.append(_on_triangulation(real, tri, part, g, options))
+        # outside the hull the value is fill_value + 0j, as scipy's interpolators give it (a
+        # fill for the imaginary part too made -1 read as -1 - 1j)
+        parts.append(_on_triangulation(real, tri, part, g, {**options, "fill_value": 0.0}))
     real, imaginary = parts
     real._imaginary = imaginary
     return real

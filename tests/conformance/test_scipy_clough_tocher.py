@@ -26,6 +26,7 @@ import pickle
 
 import numpy as np
 import pytest
+from scipy.interpolate import CloughTocher2DInterpolator
 from scipy.spatial import Delaunay
 
 import engine
@@ -209,3 +210,16 @@ def test_complex_values_are_the_real_and_imaginary_surfaces(scheme):
     xs, ys = np.linspace(0.2, 0.8, 7), np.linspace(0.3, 0.7, 5)
     np.testing.assert_allclose(both.grid(xs, ys), real.grid(xs, ys) + 1j * imag.grid(xs, ys), atol=1e-13)
     assert both.z.dtype.kind == "c" and both.gradients.dtype.kind == "c"
+
+
+@pytest.mark.parametrize("fill_value", [-1.0, np.nan])
+def test_complex_values_outside_the_hull_are_the_fill_value_as_scipy_gives_it(fill_value):
+    """scipy: ``fill_value + 0j`` outside; ours filled the imaginary part too (-1 read -1 - 1j)."""
+    rng = np.random.RandomState(1234)
+    x = rng.rand(30, 2)
+    y = rng.rand(30) + 1j * rng.rand(30)
+    outside = np.array([[2.0, 2.0], [-1.0, 0.5]])
+    ours = engine.reconstruct(x, y, fill_value=fill_value)
+    theirs = CloughTocher2DInterpolator(x, y, fill_value=fill_value)(outside)
+    np.testing.assert_array_equal(ours(outside), theirs)
+    np.testing.assert_array_equal(ours.grid([2.0, 3.0], [2.0]), np.full((1, 2), theirs[0]))
