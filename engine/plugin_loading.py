@@ -332,13 +332,13 @@ class Plugins:
 def _timeout_from_environment() -> tuple[float, str | None]:
     """``BEZSURF_PLUGIN_TIMEOUT`` in seconds, and the problem if it is not a positive number.
 
-    A limit beyond ``threading.TIMEOUT_MAX`` (about 292 years) is that: a wait any longer
-    overflows (``OverflowError`` from ``Future.exception``)."""
+    A limit beyond ``threading.TIMEOUT_MAX`` (about 292 years; ``inf`` too) is that: a wait
+    any longer overflows (``OverflowError`` from ``Future.exception``)."""
     import threading
 
     text = os.environ.get(ENV_TIMEOUT, "").strip()
     try:
-        if not text or 0 < float(text) < float("inf"):
+        if not text or float(text) > 0:  # NaN is not
             return min(float(text or DEFAULT_TIMEOUT), threading.TIMEOUT_MAX), None
     except ValueError:
         pass

@@ -597,10 +597,12 @@ def test_a_bad_time_limit_is_reported_and_the_default_used(monkeypatch):
     assert registry.problems == [f"{ENV_TIMEOUT}='soon' is not a positive number of seconds; using 10"]
 
 
-def test_a_time_limit_beyond_the_longest_wait_is_accepted_as_the_longest_wait(monkeypatch, plugin_file):
+@pytest.mark.parametrize("limit", ["1e10", "inf"])
+def test_a_time_limit_beyond_the_longest_wait_is_accepted_as_the_longest_wait(monkeypatch, plugin_file, limit):
     # BEZSURF_PLUGIN_TIMEOUT=1e10 ("no limit, really") ended every command in an OverflowError
-    # traceback from the wait; it now means the longest wait there is, with nothing to report
-    monkeypatch.setenv(ENV_TIMEOUT, "1e10")
+    # traceback from the wait, and "inf" was refused ("not a positive number"); both now mean
+    # the longest wait there is, with nothing to report
+    monkeypatch.setenv(ENV_TIMEOUT, limit)
     registry = configure([str(plugin_file("planes", GOOD_FILE))], on_problem=lambda text: None)
     assert "plane" in registry.functions and registry.problems == []
 
