@@ -120,7 +120,7 @@ def _block_bins(norm, bins: Bins, layout: Layout) -> int:
     return max(1, min(max(bins.shape), math.ceil(extent / bins.width)))
 
 
-def _as_source(source: Any, scratch: str | None = None, columns=None, drop_nan: bool = False):
+def _as_source(source: Any, scratch: str | None = None, columns=None, drop_nan: bool = False, crs: str | None = None):
     from engine.io import PointSet
 
     if isinstance(source, (ArraySource, FileSource, TableSource)):
@@ -133,7 +133,7 @@ def _as_source(source: Any, scratch: str | None = None, columns=None, drop_nan: 
         paths = expand_paths(source)
         if is_table(paths):
             return TableSource(paths, columns, drop_nan, scratch=scratch)
-        return file_source(paths)
+        return file_source(paths, crs=crs)
     if isinstance(source, (list, tuple)) and len(source) == 3:
         return ArraySource(*source)
     raise ValueError(
@@ -157,7 +157,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
 
     if triangulator not in TRIANGULATORS:
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
-    source = _as_source(source, scratch)
+    source = _as_source(source, scratch, crs=crs)
     import dask
 
     run = compute or (lambda objs: dask.compute(*objs))

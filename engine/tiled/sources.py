@@ -210,22 +210,41 @@ def las_crs(path: str) -> str | None:
     return None if crs is None else crs.to_wkt()
 
 
-def file_source(paths: Sequence[str], reader: Reader = read_any) -> FileSource:
+def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None = None) -> FileSource:
     """A :class:`FileSource` for files :func:`engine.load` reads; for LAS/LAZ files the CRS
-    in their headers must agree (checked before any point is read)."""
+    in their headers must agree (checked before any point is read).
+
+    ``crs``, the CRS the caller gives (``--crs``), stands for the files whose header has none; without
+    it, files with a CRS and files without one are refused together (which CRS the latter are in
+    is the user's to say). The source's ``crs`` is the files' own (``None`` if none has one).
+    """
     paths = list(paths)
     lidar = [p for p in paths if Path(p).suffix.lower() in (".las", ".laz")]
-    crs = None
-    if lidar:
-        found = {}
-        for p in lidar:
-            found.setdefault(las_crs(p), []).append(p)
-        if len(found) > 1:
-            names = "; ".join(f"{Path(v[0]).name}{' and others' if len(v) > 1 else ''}: "
-                              f"{_short_crs(k)}" for k, v in found.items())
-            raise ValueError(f"the LAS/LAZ files do not share one CRS ({names}); reproject them to one CRS first")
-        crs = next(iter(found))
-    return FileSource(paths, reader, crs=crs)
+    found: dict = {}
+    for p in lidar:
+        wkt = las_crs(p)
+        same = next((known for known in found if known is not None and wkt is not None and _same_crs(known, wkt)), wkt)
+        found.setdefault(same, []).append(p)
+    missing = found.pop(None, [])
+    if len(found) > 1 or (found and missing and crs is None):
+        names = "; ".join(f"{Path(v[0]).name}{' and others' if len(v) > 1 else ''}: "
+                          f"{_short_crs(k)}" for k, v in [*found.items(), *([(None, missing)] if missing else [])])
+        hint = ("reproject them to one CRS first" if len(found) > 1 else
+                "give --crs (crs=) to say which CRS the files without one are in")
+        raise ValueError(f"the LAS/LAZ files do not share one CRS ({names}); {hint}")
+    return FileSource(paths, reader, crs=next(iter(found), None))
+
+
+def _same_crs(a: str, b: str) -> bool:
+    """Whether two WKT strings name one CRS (written by different software, they differ as text)."""
+    if a == b:
+        return True
+    try:
+        from pyproj import CRS
+
+        return CRS.from_wkt(a).equals(CRS.from_wkt(b), ignore_axis_order=True)
+    except Exception:  # pyproj missing, or a WKT it cannot read: only equal text is the same
+        return False
 
 
 def _short_crs(wkt: str | None) -> str:

@@ -131,6 +131,7 @@ def run_dem(args: argparse.Namespace) -> int:
                                          args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator)
             source = prepared.source
             _check_fits(prepared.layout, suffix, args.force)
+            _warn_if_relabelled(args.crs, crs, getattr(source, "crs", None))
             # fresh workers for the tiles (forked from the fork server) when the passes ran on processes:
             # they leave pyarrow's or laspy's libraries and buffers resident in theirs (measured at
             # 10⁶ points: 53 MiB at the start, 238 after the passes; a tile adds ~90)
@@ -228,6 +229,18 @@ def _check_crs(text: str) -> str:
         raise options.UsageError(f"--crs {text}: not a CRS pyproj knows ({str(exc).splitlines()[0]})") from None
 
 
+def _warn_if_relabelled(given: str | None, wkt: str | None, files: str | None) -> None:
+    """Warn (even with ``--quiet``) when ``--crs`` differs from the CRS in the LAS/LAZ headers: the
+    raster is labelled with it, but the points are not reprojected."""
+    if not (given and wkt and files):
+        return
+    from engine.tiled.sources import _same_crs, _short_crs
+
+    if not _same_crs(wkt, files):
+        print(f"bezsurf: warning: --crs {given} replaces the files' CRS ({_short_crs(files)}) in the raster's "
+              "label; the points are not reprojected", file=sys.stderr)
+
+
 def _client(args: argparse.Namespace):
     """A :class:`distributed.Client` on ``--scheduler``; one line (exit 2) if unreachable."""
     try:
@@ -296,7 +309,7 @@ def _source(args: argparse.Namespace, scratch: str | None):
     reader = FileReader(args.columns, args.drop_nan)
     if len(paths) == 1 and Path(paths[0]).suffix.lower() not in (".las", ".laz"):
         return engine.tiled.ArraySource(*reader(paths[0]))
-    return file_source(paths, reader)
+    return file_source(paths, reader, crs=args.crs)
 
 
 def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, layout) -> None:
