@@ -259,8 +259,19 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     compute = None
     if client is not None:
         compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
+        # a cluster's workers run in directories of their own: the paths they open are absolute
+        source, scratch = _absolute(source), (os.path.abspath(scratch) if scratch else scratch)
     prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute, triangulator, scratch)
     return as_dataarray(prepared, client)
+
+
+def _absolute(source: Any) -> Any:
+    """``source`` with its paths (a path, glob or list of them) made absolute; anything else as it is."""
+    if isinstance(source, (str, os.PathLike)):
+        return os.path.abspath(source)
+    if isinstance(source, (list, tuple)) and source and all(isinstance(s, (str, os.PathLike)) for s in source):
+        return [os.path.abspath(s) for s in source]
+    return source
 
 
 def first_cover(facts: GlobalFacts, layout: Layout, row: int, col: int) -> tuple[int, int, int, int]:

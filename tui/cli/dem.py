@@ -113,7 +113,9 @@ def run_dem(args: argparse.Namespace) -> int:
     client = _client(args) if args.scheduler else None
     source = None
     try:
-        source = _source(args, scratch=args.scratch or (str(out.parent) if client is not None else None))
+        scratch = args.scratch or (str(out.parent) if client is not None else None)
+        # a cluster's workers run in directories of their own: every path they open is absolute
+        source = _source(args, scratch=os.path.abspath(scratch) if scratch else None, absolute=client is not None)
         compute = None
         if client is not None:
             compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
@@ -287,7 +289,7 @@ def _on_processes(args: argparse.Namespace, source, client) -> bool:
             and (args.workers or os.cpu_count() or 1) > 1)
 
 
-def _source(args: argparse.Namespace, scratch: str | None):
+def _source(args: argparse.Namespace, scratch: str | None, absolute: bool = False):
     """What :func:`engine.tiled.prepare` reads: LAS/LAZ files stay on disk (each task reads the
     files touching its tile); CSV-like text and Parquet tables are partitioned with
     dask.dataframe (:mod:`engine.tiled.partition`); one other file or a generated set is read
@@ -304,6 +306,8 @@ def _source(args: argparse.Namespace, scratch: str | None):
             raise ValueError(f"--data {args.data} is a generated site set without values: add --function NAME")
         return x, y, engine.functions()[args.function].sample(x, y)
     paths = expand_paths(args.data)
+    if absolute:  # for workers whose working directory is not this one's (a cluster's)
+        paths = [os.path.abspath(p) for p in paths]
     if is_table(paths):
         return TableSource(paths, args.columns, args.drop_nan, scratch=scratch)
     reader = FileReader(args.columns, args.drop_nan)
