@@ -197,12 +197,28 @@ def test_by_default_tiles_reading_their_own_files_run_on_worker_processes(tiles,
     with dask.config.set(scheduler=None):  # the tests' synchronous default off: the command's own choice
         code, err = run(capsys, "--data", folder, "--cell", CELL, "--out", out, "--workers", 2, "--quiet")
     assert code == 0, err
-    assert started == [2, 2]  # the input passes' workers, then fresh ones for the tiles
+    assert started == [2, 1]  # the input passes' workers, then fresh ones for the tiles (one tile: one)
     grid = np.load(tmp_path / "dem.xy.npz")
     reference = engine.reconstruct(x, y, z).grid(grid["x"], grid["y"])
     values = np.load(out)
     np.testing.assert_array_equal(np.isnan(values), np.isnan(reference))
     np.testing.assert_allclose(values, reference, rtol=1e-9, equal_nan=True)
+
+
+def test_no_more_worker_processes_start_than_there_are_tasks(tiles, tmp_path, capsys, monkeypatch):
+    import dask
+
+    from engine.tiled import local
+
+    started = []
+    real = local.processes
+    monkeypatch.setattr(local, "processes", lambda workers=None: started.append(workers) or real(workers))
+    folder, _ = tiles
+    with dask.config.set(scheduler=None):
+        code, err = run(capsys, "--data", folder, "--cell", CELL, "--tile", 16, "--out", tmp_path / "dem.nc",
+                        "--workers", 64, "--quiet")
+    assert code == 0, err
+    assert started == [4, 4]  # 4 files, then 4 tiles: it started 64 processes twice (25 s for 7)
 
 
 def test_an_unreadable_file_met_in_a_worker_process_is_one_line_and_exit_2(tiles, tmp_path, capsys):

@@ -126,7 +126,7 @@ def run_dem(args: argparse.Namespace) -> int:
         run_beside(_import_raster_libraries, suffix != ".npy", name="bezsurf-imports")
         # tables: the passes on threads here, the tiles' workers starting beside them
         on_threads = _on_processes(args, source, client) and local.passes_on_threads(source)
-        tiles = _local_scheduler(args, source, client)
+        tiles = _local_scheduler(args, source, client, None if on_threads else _input_tasks(source))
         with tiles if on_threads else contextlib.nullcontext():
             with local.threads(args.workers) if on_threads else tiles:
                 prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
@@ -137,7 +137,7 @@ def run_dem(args: argparse.Namespace) -> int:
             # fresh workers for the tiles (forked from the fork server) when the passes ran on processes:
             # they leave pyarrow's or laspy's libraries and buffers resident in theirs (measured at
             # 10⁶ points: 53 MiB at the start, 238 after the passes; a tile adds ~90)
-            with contextlib.nullcontext() if on_threads else _local_scheduler(args, source, client):
+            with contextlib.nullcontext() if on_threads else _local_scheduler(args, source, client, prepared.tiles):
                 _tiles(args, tiled, prepared, client, out, suffix)
     finally:
         if isinstance(source, tiled.BlockSource):
@@ -259,9 +259,17 @@ def _client(args: argparse.Namespace):
     return client
 
 
-def _local_scheduler(args: argparse.Namespace, source, client):
+def _input_tasks(source) -> int | None:
+    """Tasks of a pass over the input when known before it (one a file), else ``None``."""
+    paths = getattr(source, "paths", None)
+    return len(paths) if paths else None
+
+
+def _local_scheduler(args: argparse.Namespace, source, client, tasks: int | None = None):
     """Where the run computes without ``--scheduler``: on ``--workers`` processes started once
     (:func:`engine.tiled.local.processes`) when the tasks read their own points from files,
+    but no more than the ``tasks`` there are (each started process costs a fork and the imports:
+    ``--workers 32`` for two files and one tile took 25 s, 7 s with 2),
     on threads when the points are in this process; a scheduler set in dask's own
     configuration (``DASK_SCHEDULER=threads``, a dask config file) is kept."""
     import contextlib
@@ -275,7 +283,8 @@ def _local_scheduler(args: argparse.Namespace, source, client):
     if dask.config.get("scheduler", None) is not None:
         return dask.config.set(num_workers=args.workers) if args.workers else contextlib.nullcontext()
     if _on_processes(args, source, client):
-        return local.processes(args.workers)
+        workers = args.workers or os.cpu_count() or 1
+        return local.processes(min(workers, tasks) if tasks else args.workers)
     return local.threads(args.workers)
 
 
