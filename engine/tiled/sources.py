@@ -147,7 +147,8 @@ def points_in_bins(chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], 
 
 
 def expand_paths(data: str | os.PathLike | Sequence) -> list[str]:
-    """A path, a directory (its LAS/LAZ files, else all files), a glob, or a list of them:
+    """A path, a directory (its LAS/LAZ files, else all its files but rasters, :data:`RASTER_OUTPUTS`),
+    a glob, or a list of them:
     the sorted list of files. Raises ``FileNotFoundError`` naming what matched nothing."""
     if isinstance(data, (list, tuple)):
         return [p for item in data for p in expand_paths(item)]
@@ -156,7 +157,8 @@ def expand_paths(data: str | os.PathLike | Sequence) -> list[str]:
     if path.is_dir():
         files = sorted(str(p) for p in path.iterdir() if p.is_file() and p.suffix.lower() in (".las", ".laz"))
         if not files:
-            files = sorted(str(p) for p in path.iterdir() if p.is_file() and not p.name.startswith("."))
+            files = sorted(str(p) for p in path.iterdir()
+                           if p.is_file() and not p.name.startswith(".") and not _is_raster_output(p))
         if not files:
             raise FileNotFoundError(f"{text}: directory holds no data files")
         return files
@@ -168,6 +170,17 @@ def expand_paths(data: str | os.PathLike | Sequence) -> list[str]:
             raise FileNotFoundError(f"{text}: no file matches this pattern")
         return files
     raise FileNotFoundError(f"{text}: no such file")
+
+
+#: what ``bezsurf dem`` (and GDAL beside it) writes: a raster in a directory of tables is not data
+#: (nor a ``.npy`` with ``.xy.npz`` coordinates beside it)
+RASTER_OUTPUTS = (".tif", ".tiff", ".nc", ".xy.npz", ".aux.xml", ".ovr")
+
+
+def _is_raster_output(path: Path) -> bool:
+    """A raster, or a ``.npy`` raster with its coordinates beside it (``FILE.xy.npz``, as dem writes)."""
+    name = path.name.lower()
+    return name.endswith(RASTER_OUTPUTS) or (name.endswith(".npy") and path.with_name(path.name[:-4] + ".xy.npz").exists())
 
 
 @dataclass(frozen=True)

@@ -116,3 +116,21 @@ def test_the_coordinates_beside_a_npy_raster_replace_a_file_only_with_force_and_
     before = data.read_bytes()
     code, err = run(capsys, "--data", data, "--cell", 0.1, "--out", tmp_path / "survey.npy", "--force", "--quiet")
     assert code == 2 and "is one of the input files" in err and data.read_bytes() == before
+
+
+def test_a_raster_written_into_a_directory_of_tables_is_not_read_as_data_next_time(tmp_path, capsys):
+    rng = np.random.default_rng(3)
+    folder = tmp_path / "survey"
+    folder.mkdir()
+    for k in range(2):
+        x, y = rng.random((2, 300))
+        np.savetxt(folder / f"part{k}.csv", np.column_stack([x + k, y, x + y]), delimiter=",", header="x,y,z",
+                   comments="")
+    argv = ["--data", folder, "--cell", 0.1, "--quiet", "--force"]
+    for out in ("dem.tif", "dem.nc", "dem.npy"):
+        code, err = run(capsys, *argv, "--out", folder / out)
+        assert code == 0, err
+    (folder / "dem.tif.aux.xml").write_text("<PAMDataset/>")  # what gdalinfo -stats leaves beside it
+    # the second run read dem.tif as a table: "this is a binary file, not delimited text"
+    code, err = run(capsys, *argv, "--out", folder / "dem.tif")
+    assert code == 0, err
