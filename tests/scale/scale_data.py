@@ -35,3 +35,11 @@ def anisotropic_points(n: int, seed: int = 0):
 
 
 DATASETS = {"random": random_points, "clustered": clustered_points, "anisotropic": anisotropic_points}
+
+
+def killed_reader(path):
+    """A file reader whose worker process is killed as it reads (as the OOM killer would end it)."""
+    import os
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)

@@ -284,3 +284,20 @@ def test_a_raster_wholly_outside_the_points_is_written_with_a_warning(extra, war
                    "(check --bounds and --cell)\n") if warned else err == ""
     values = xr.open_dataset(tmp_path / "dem.nc")["z"].values
     assert np.isnan(values).all() == warned
+
+
+def test_a_worker_process_that_dies_is_one_line_and_exit_2(tiles, tmp_path, capsys, monkeypatch):
+    import dask
+
+    from engine.tiled import sources
+    from scale_data import killed_reader
+
+    # every file read kills its worker process (SIGKILL), as the OOM killer would
+    monkeypatch.setattr(sources, "FileReader", lambda columns=None, drop_nan=False: killed_reader)
+    folder, _ = tiles
+    out = tmp_path / "dem.tif"
+    with dask.config.set(scheduler=None):
+        code, err = run(capsys, "--data", folder, "--cell", CELL, "--out", out, "--workers", 2, "--quiet")
+    assert code == 2  # was a 25-line BrokenProcessPool traceback, exit 1
+    assert "a worker process died" in err and f"{out} was not written" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == [folder]

@@ -13,6 +13,7 @@ import argparse
 import os
 import shutil
 import sys
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from tui.cli import options
@@ -139,6 +140,10 @@ def run_dem(args: argparse.Namespace) -> int:
             # 10⁶ points: 53 MiB at the start, 238 after the passes; a tile adds ~90)
             with contextlib.nullcontext() if on_threads else _local_scheduler(args, source, client, prepared.tiles):
                 _tiles(args, tiled, prepared, client, out, suffix)
+    except BrokenProcessPool:  # a worker killed (the OOM killer, a signal): its tiles are lost with the pool
+        raise ChildProcessError(f"a worker process died (killed by a signal, or the system ran out of memory), so "
+                                f"{out} was not written; run again (with fewer --workers or a smaller --tile if "
+                                "memory is short)") from None
     finally:
         if isinstance(source, tiled.BlockSource):
             source.cleanup()  # the shuffled blocks: gone whether the run succeeded or not
