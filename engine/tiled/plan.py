@@ -59,8 +59,10 @@ class Layout:
         cell = float(cell)
         if not (math.isfinite(cell) and cell > 0):
             raise ValueError(f"cell size must be a positive number, got {cell}")
-        if not all(math.isfinite(b) for b in (xmin, ymin, xmax, ymax)) or xmax < xmin or ymax < ymin:
-            raise ValueError(f"bounds must be finite XMIN,YMIN,XMAX,YMAX with XMIN <= XMAX and YMIN <= YMAX, got {bounds}")
+        if not all(math.isfinite(b) for b in (xmin, ymin, xmax, ymax)) or xmax <= xmin or ymax <= ymin:
+            # strictly: (0, 1, 0, 1), Surface.bounds' order (xmin, xmax, ymin, ymax), was a raster of one node
+            raise ValueError(f"bounds must be finite (XMIN, YMIN, XMAX, YMAX) with XMIN < XMAX and YMIN < YMAX, got "
+                             f"{tuple(bounds)} (Surface.bounds is (xmin, xmax, ymin, ymax): reorder it)")
         if int(tile) < 1:
             raise ValueError(f"tile must be at least 1 node, got {tile}")
         layout = cls(xmin, ymin, xmax, ymax, cell, int(tile))

@@ -126,3 +126,17 @@ def test_in_memory_input_a_tile_could_not_read_right_is_refused_by_name():
     x, y, z = np.r_[x, x[:1]], np.r_[y, y[:1]], np.r_[z, z[:1] + 1]
     with pytest.raises(ValueError, match=rf"duplicate sites with different values at \(x, y\) = \({float(x[0])!r}, {float(y[0])!r}\)"):
         tiled.grid((x, y, z), cell=0.1).values
+
+
+def test_bounds_in_the_order_of_surface_bounds_are_refused_not_a_raster_of_one_node():
+    import engine
+
+    rng = np.random.default_rng(8)
+    x, y = rng.random((2, 200))
+    surf = engine.reconstruct(x, y, x + y)
+    # (xmin, xmax, ymin, ymax) read as (xmin, ymin, xmax, ymax): the unit square gave a 1 x 1 raster
+    with pytest.raises(ValueError, match=r"XMIN < XMAX and YMIN < YMAX.*Surface\.bounds is \(xmin, xmax, ymin, ymax\)"):
+        tiled.grid((x, y, x + y), cell=0.1, bounds=(0.0, 1.0, 0.0, 1.0))
+    xmin, xmax, ymin, ymax = surf.bounds
+    dem = tiled.grid((x, y, x + y), cell=0.1, bounds=(xmin, ymin, xmax, ymax))
+    assert dem.shape == (np.ceil((ymax - ymin) / 0.1 - 1e-9), np.ceil((xmax - xmin) / 0.1 - 1e-9))
