@@ -282,8 +282,12 @@ def surface_at(triangulation, zs: np.ndarray, exponent: int, facts: GlobalFacts,
     gradients = np.zeros((len(points), 2))
     hessians = np.zeros((len(points), 3))
     only = fits.get("triangles")  # the triangles holding nodes (certified), if measured
-    if "sites" not in fits:  # nothing was measured (no node inside): fit every site
-        fits = neighbours(points, np.arange(len(points)), NEAREST[facts.estimator])
+    if "sites" not in fits:
+        # nothing was measured: no node lies in a triangle, so no node reads a gradient and none is
+        # fitted (fitting every site raised an IndexError when the tile held fewer than k + 1 sites,
+        # a few far points under the tile; the k-d tree names a missing neighbour n)
+        m = NEAREST[facts.estimator]
+        fits = {"sites": np.zeros(0, np.intp), "distance": np.zeros((0, m + 1)), "index": np.zeros((0, m + 1), np.intp)}
     sites, distance, index = fits["sites"], fits["distance"], fits["index"]
     for start in range(0, len(sites), FIT_CHUNK):
         rows = slice(start, start + FIT_CHUNK)
