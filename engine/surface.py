@@ -80,6 +80,11 @@ def _unscaled(a: np.ndarray, exponent: int) -> np.ndarray:
         return np.ldexp(a, exponent)
 
 
+#: how far :meth:`Surface.at_barycentric` accepts coordinates outside their triangle (below 0, or
+#: summing away from 1): rounding of coordinates computed in floating point, nothing more
+BARYCENTRIC_TOLERANCE = 1e-9
+
+
 class Surface:
     """A C1 (or C0, per scheme) piecewise-cubic interpolant of scattered data.
 
@@ -409,12 +414,27 @@ class Surface:
         >>> bool(np.isclose(surf.at_barycentric([0], [[1.0, 0.0, 0.0]])[0], x[corner] + y[corner]))
         True
         """
-        simplex = np.asarray(triangles, dtype=np.intp).ravel()
-        bary = np.asarray(barycentric, dtype=float).reshape(-1, 3)
+        simplex = np.asarray(triangles).ravel()
+        if simplex.dtype.kind not in "iu" and not (
+                simplex.dtype.kind == "f" and np.all(np.isfinite(simplex)) and np.all(simplex == np.round(simplex))):
+            raise ValueError("triangle indices must be integers")
+        bary = validation.real_array(barycentric, "barycentric coordinates")
+        bary = bary[None] if bary.shape == (3,) else bary
+        if bary.ndim != 2 or bary.shape[1] != 3:
+            raise ValueError(f"barycentric coordinates must be an (m, 3) array, got shape {bary.shape}")
         if len(simplex) != len(bary):
             raise ValueError(f"{len(simplex)} triangles but {len(bary)} barycentric coordinates")
         if len(simplex) and (simplex.min() < 0 or simplex.max() >= self._triangulation.ntriangles):
             raise ValueError(f"triangle indices must lie in [0, {self._triangulation.ntriangles})")
+        # outside its triangle a point is another triangle's: the patch's polynomial continued
+        # there is not the surface
+        off = ~np.isfinite(bary).all(axis=1) | (bary < -BARYCENTRIC_TOLERANCE).any(axis=1) \
+            | (np.abs(bary.sum(axis=1) - 1.0) > BARYCENTRIC_TOLERANCE)
+        if off.any():
+            k = int(np.flatnonzero(off)[0])
+            raise ValueError(f"barycentric coordinates must be finite, at least 0 and sum to 1 (point {k} of "
+                             f"{len(bary)} has {bary[k].tolist()}): a point outside its triangle is not on its patch")
+        simplex = simplex.astype(np.intp)
         values = np.full(len(simplex), np.nan)
         grads = np.full((len(simplex), 2), np.nan) if gradient else None
         self._evaluate_located(simplex, bary, values, grads)

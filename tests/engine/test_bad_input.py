@@ -181,3 +181,27 @@ def test_a_fill_value_that_is_not_one_number_is_a_value_error_naming_it():
         with pytest.raises(ValueError, match=message):
             engine.reconstruct(x, y, z, fill_value=value)
     assert engine.reconstruct(x, y, z, fill_value=np.float32(-1))(9.0, 9.0) == -1.0
+
+
+def test_at_barycentric_refuses_what_is_not_a_point_of_the_triangle():
+    """Coordinates (2, -0.5, -0.5) returned the patch's polynomial continued outside its triangle
+    (-15.4 on data in [-1, 1]), a triangle index 0.5 was read as 0, NaN coordinates blamed the
+    scheme ('scheme 'bezier-c1' (values) returned 1 non-finite values') and an (m, 2) array was
+    numpy's reshape error."""
+    x, y, z = sites()
+    surf = engine.reconstruct(x, y, z)
+    inside = [[0.2, 0.3, 0.5]]
+    for triangles, bary, message in (
+        ([0], [[2.0, -0.5, -0.5]], r"at least 0 and sum to 1 \(point 0 of 1 has \[2.0, -0.5, -0.5\]\)"),
+        ([0, 0], [[0.2, 0.3, 0.5], [0.2, 0.3, 0.4]], "point 1 of 2"),
+        ([0], [[np.nan, 0.5, 0.5]], "must be finite"),
+        ([0.5], inside, "triangle indices must be integers"),
+        (["0"], inside, "triangle indices must be integers"),
+        ([0], [[0.2, 0.8]], r"must be an \(m, 3\) array, got shape \(1, 2\)"),
+        ([0], [[0.2j, 0.3, 0.5]], "barycentric coordinates must be real"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            surf.at_barycentric(triangles, bary)
+    corner = surf.triangulation.triangles[0, 0]
+    assert surf.at_barycentric([0], [1.0, 0.0, 0.0])[0] == pytest.approx(surf.z[corner])  # one point, (3,)
+    assert surf.at_barycentric(np.array([0.0]), [[1 - 2e-10, 1e-10, 1e-10]])[0] == pytest.approx(surf.z[corner])
