@@ -368,9 +368,12 @@ def front_direction(gradients: np.ndarray) -> tuple[float, np.ndarray]:
     gradients' structure tensor :math:`\sum_i \nabla s_i \nabla s_i^T` (1: the data vary in
     one direction only; 0: alike in all), and its eigenvectors as columns, the direction
     *along* the front (the smaller eigenvalue) first."""
-    values, vectors = np.linalg.eigh(gradients.T @ gradients)
-    total = values.sum()
-    return (float((values[1] - values[0]) / total) if total > 0 else 0.0), vectors
+    scale = np.abs(gradients).max(initial=0.0)
+    if not (np.isfinite(scale) and scale > 0):  # flat (or unusable) data: no direction at all
+        return 0.0, np.eye(2)
+    unit = gradients / scale  # the tensor of unscaled gradients of 1e200 would overflow
+    values, vectors = np.linalg.eigh(unit.T @ unit)
+    return float((values[1] - values[0]) / values.sum()), vectors
 
 
 def _stretched(fit: MultiquadricFit, z: np.ndarray) -> MultiquadricFit:

@@ -122,3 +122,14 @@ def test_the_stretch_turns_with_the_data(angle):
     assert (fit.metric is None) == (turned.metric is None)
     nodes = grid_inside(p, 17)
     assert np.max(np.abs(turned(nodes @ rotation.T) - fit(nodes))) < 1e-6 * np.ptp(z)
+
+
+def test_the_front_direction_does_not_depend_on_the_scale_of_the_gradients():
+    gradients = np.array([[1.0, 0.9], [2.0, 2.1], [-1.0, -1.05], [0.5, 0.4]])
+    anisotropy, vectors = front_direction(gradients)
+    for scale in (1e-200, 1e200):
+        scaled, turned = front_direction(gradients * scale)
+        assert scaled == pytest.approx(anisotropy, rel=1e-12)
+        np.testing.assert_allclose(np.abs(turned), np.abs(vectors), atol=1e-12)
+    assert front_direction(np.zeros((5, 2)))[0] == 0.0  # flat data: nothing to stretch along
+    assert front_direction(np.array([[np.inf, 0.0], [0.0, 1.0]]))[0] == 0.0
