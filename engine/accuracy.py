@@ -82,4 +82,7 @@ def errors(surf: Surface, f: Callable[[np.ndarray, np.ndarray], np.ndarray], gri
         raise ValueError(f"{who} is NaN or infinite at {int(undefined.sum())} of the {int(inside.sum())} grid nodes "
                          "inside the hull: the error cannot be measured there")
     d = np.abs(approx[inside] - truth[inside])
-    return ErrorSummary(float(d.max()), float(np.sqrt(np.mean(d * d))), int(grid), int(inside.sum()))
+    largest = float(d.max())
+    # the RMS of d / max: squares of errors beyond 1e154 would overflow to inf
+    rms = largest * float(np.sqrt(np.mean((d / largest) ** 2))) if largest > 0 else 0.0
+    return ErrorSummary(largest, rms, int(grid), int(inside.sum()))

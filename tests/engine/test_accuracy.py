@@ -134,3 +134,17 @@ def test_errors_of_complex_values_are_the_modulus_not_the_real_part():
     inside = np.isfinite(grid)
     modulus = np.abs(grid - f(*np.meshgrid(xs, ys)))[inside]  # the missing imaginary part counts
     assert real_only.max_error == pytest.approx(modulus.max()) and real_only.max_error > 0.9
+
+
+def test_errors_of_huge_values_do_not_overflow_in_the_rms():
+    """Errors beyond 1e154 made the RMS inf (their squares overflow), with a RuntimeWarning."""
+    import warnings
+
+    x, y = engine.datasets.halton(50)
+    f = engine.TestFunction(name="big", f=lambda a, b: 1e160 * np.sin(7 * a) * b)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        big = engine.errors(engine.reconstruct(x, y, f(x, y)), f)
+    small = engine.errors(engine.reconstruct(x, y, f(x, y) / 1e160), lambda a, b: f(a, b) / 1e160)
+    assert big.rms_error == pytest.approx(1e160 * small.rms_error, rel=1e-6)  # the fits round differently
+    assert big.max_error == pytest.approx(1e160 * small.max_error, rel=1e-6)
