@@ -85,3 +85,28 @@ def test_a_data_file_that_cannot_be_read_is_one_line_before_serving(tmp_path, ca
     assert main(["serve", "--data", str(bad), "--port", "8199"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "bad.csv" in err
+
+
+@pytest.mark.parametrize("host, warned", [("127.0.0.1", False), ("localhost", False), ("0.0.0.0", True)])
+def test_serving_beyond_this_machine_warns_what_the_page_can_do(host, warned, capsys, monkeypatch):
+    """``--host 0.0.0.0`` served every visitor an app whose open dialog browses and reads the
+    server's files, without a word."""
+    import tui.cli.serve as serve
+
+    served = []
+
+    class RecordingServer:
+        def __init__(self, command, host, port, title) -> None:
+            served.append((host, port))
+
+        def serve(self) -> None:
+            pass
+
+    monkeypatch.setattr(serve, "_server_class", lambda: RecordingServer)
+    monkeypatch.setattr(serve, "_check_free", lambda host, port: None)
+    import os
+
+    monkeypatch.setenv("PYTHONPATH", os.environ.get("PYTHONPATH", ""))  # serve sets it for its pages
+    assert main(["serve", "--host", host, "--port", "8199"]) == 0 and served == [(host, 8199)]
+    err = capsys.readouterr().err
+    assert ("warning" in err and "reads any file" in err) == warned

@@ -80,6 +80,18 @@ def _check_free(host: str, port: int) -> None:
         raise options.UsageError(f"cannot serve on {host}:{port}: {exc.strerror or exc}") from None
 
 
+def _loopback(host: str) -> bool:
+    """``host`` is this machine only (127.0.0.0/8, ::1, localhost)."""
+    import ipaddress
+
+    if host.lower() in ("localhost", "localhost."):
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:  # a name: it may resolve to anything
+        return False
+
+
 def _server_class() -> type:
     """textual-serve's ``Server``, closing its pages when it stops (imported only to serve)."""
     from textual_serve.server import Server
@@ -153,6 +165,9 @@ def run(args: argparse.Namespace) -> int:
     # the app runs as ``python -m tui.cli.main``: make this very copy of bezsurf importable there
     root = str(Path(__file__).resolve().parents[2])
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
+    if not _loopback(args.host):
+        print(f"bezsurf: warning: {args.host} is reachable from other machines: anyone who opens the page runs "
+              "the app as you, and its open dialog reads any file you can", file=sys.stderr, flush=True)
     print(f"bezsurf: serving the app at http://{args.host}:{args.port} (Ctrl+C stops)", file=sys.stderr, flush=True)
     Server(app_command(args), host=args.host, port=args.port, title="bezsurf").serve()
     return 0
