@@ -754,18 +754,22 @@ def test_bezsurf_tui_without_a_terminal_says_so_instead_of_running_for_ever(monk
         assert code == 0 and len(started) == 1
 
 
-async def test_the_open_dialog_takes_a_path_from_the_home_directory(tmp_path, monkeypatch):
-    """"~/scan.csv" typed in the dialog said "no such file" (no shell expands ~ there)."""
+@pytest.mark.parametrize("typed", ["~/my scan.csv", "'{dir}/my scan.csv' ", '"{dir}/my scan.csv"', "{dir}/my\\ scan.csv"])
+async def test_the_open_dialog_reads_a_path_as_typed_in_a_shell_or_dropped_on_the_terminal(tmp_path, monkeypatch,
+                                                                                           typed):
+    """"~/scan.csv" typed in the dialog said "no such file" (no shell expands ~ there), and so
+    did a file dropped on the terminal, which pastes its path quoted or with backslashes."""
     monkeypatch.setenv("HOME", str(tmp_path))
-    (tmp_path / "scan.csv").write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n1,1,3\n")
+    path = tmp_path / "my scan.csv"
+    path.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n1,1,3\n")
     app = make_app()
     notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
         await pilot.press("o")
         await settle(pilot)
-        app.screen.query_one("#data-path").value = "~/scan.csv"
+        app.screen.query_one("#data-path").value = typed.format(dir=tmp_path)
         await pilot.press("enter")
         await settle(pilot)
-        assert not notes.messages and app.built.data.is_file and "scan.csv" in app.status.text
-        assert app.built.data.spec == str(tmp_path / "scan.csv")
+        assert not notes.messages and app.built.data.is_file and "my scan.csv" in app.status.text
+        assert app.built.data.spec == str(path)

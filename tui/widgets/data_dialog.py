@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shlex
 from pathlib import Path
 
 from textual import on
@@ -60,5 +61,19 @@ class DataDialog(ModalScreen[str | None]):
         if not value:
             self.notify("Type a file path or a data spec such as halton:500", severity="warning")
             return
-        # "~/scan.csv" as a shell would read it (no shell reads what is typed here)
-        self.dismiss(os.path.expanduser(value) if value.startswith("~") else value)
+        self.dismiss(_as_path(value))
+
+
+def _as_path(value: str) -> str:
+    """What was typed or pasted, read as a shell would read one path: ``~`` is the home
+    directory, and a path a terminal pasted quoted or with backslashes (dropping a file on it:
+    ``'/data/my scan.csv'``, ``/data/my\\ scan.csv``) is unquoted, when that names a file and
+    the text as it is does not. No shell reads what is typed here."""
+    if not os.path.exists(value) and any(c in value for c in "'\"\\"):
+        try:
+            words = shlex.split(value)
+        except ValueError:  # an unmatched quote: take it as it is
+            words = []
+        if len(words) == 1 and os.path.exists(os.path.expanduser(words[0])):
+            value = words[0]
+    return os.path.expanduser(value) if value.startswith("~") else value
