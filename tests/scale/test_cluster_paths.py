@@ -41,3 +41,17 @@ def test_relative_paths_reach_workers_that_run_elsewhere(cluster_elsewhere, tmp_
     assert os.listdir(elsewhere) == []
     dem = tiled.grid("points.csv", cell=0.1, client=client)
     assert np.isfinite(dem.values).any()
+
+
+def test_the_progress_bar_on_a_cluster_is_drawn_on_stderr_not_stdout(tmp_path, capsys, monkeypatch):
+    import sys
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster:
+        monkeypatch.setattr(sys.stderr, "isatty", lambda: True)  # a terminal: the bar is shown
+        code = main(["dem", "--data", "halton:200", "--function", "franke", "--cell", "0.05",
+                     "--out", str(tmp_path / "dem.nc"), "--scheduler", cluster.scheduler_address])
+        captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert captured.out == ""  # distributed's bar went to stdout: escape codes in a log of the output
+    assert "100% Completed" in captured.err

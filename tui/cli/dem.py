@@ -389,9 +389,12 @@ def _run(lazy, client, progress: bool):
     if client is not None:
         future = client.compute(lazy)
         if progress:
+            import contextlib
+
             from distributed import progress as show
 
-            show(future)
+            with contextlib.redirect_stdout(sys.stderr):  # distributed draws its bar on stdout
+                show(future)
             print(file=sys.stderr)
         return future.result()
     import contextlib
