@@ -149,7 +149,7 @@ def remove_stale(target: Path) -> list[Path]:
         return removed
     for name in names:
         match = pattern.match(name)
-        if match and not _running(int(match.group(1))):
+        if match and not process_running(int(match.group(1))):
             try:
                 (directory / name).unlink()
                 removed.append(directory / name)
@@ -158,7 +158,9 @@ def remove_stale(target: Path) -> list[Path]:
     return removed
 
 
-def _running(pid: int) -> bool:
+def process_running(pid: int) -> bool:
+    """Whether process ``pid`` runs on this host (ours, or anyone's: it exists but is not ours
+    to signal); what decides that a temporary named after it is stale."""
     if pid == os.getpid():
         return True
     try:

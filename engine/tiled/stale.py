@@ -17,6 +17,8 @@ import shutil
 import socket
 import tempfile
 
+from engine.io.atomic import process_running
+
 
 def make_directory(directory: str | os.PathLike | None, prefix: str, suffix: str = "") -> str:
     """A new directory ``{prefix}{host}-{pid}-{random}{suffix}`` in ``directory`` (default the
@@ -41,7 +43,7 @@ def remove_stale(directory: str | os.PathLike, prefix: str, suffix: str = "") ->
         return removed
     for name in names:
         match = pattern.match(name)
-        if not match or match.group(1) != host or _running(int(match.group(2))):
+        if not match or match.group(1) != host or process_running(int(match.group(2))):
             continue
         path = os.path.join(directory, name)
         try:
@@ -53,15 +55,3 @@ def remove_stale(directory: str | os.PathLike, prefix: str, suffix: str = "") ->
             continue
         removed.append(path)
     return removed
-
-
-def _running(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # it exists but is someone else's
-        return True
-    return True
