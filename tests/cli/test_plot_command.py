@@ -197,3 +197,21 @@ def test_color_always_means_colours_even_with_no_color_or_a_dumb_terminal(capsys
     assert re.search(r"\x1b\[[0-9;]*m", coloured) and "surf: franke" in coloured
     assert main(["plot", "surf", "--size", "40x12", "--color", "auto"]) == 0
     assert not ANSI.search(capsys.readouterr().out)  # not a terminal: plain
+
+
+@pytest.mark.parametrize("label", ["costs $5 and $6", "a$^$b"])
+def test_a_figure_title_shows_a_label_s_dollar_signs_as_they_are(tmp_path, label):
+    """matplotlib read a plugin label's '$' as mathtext: "costs $5 and $6" was titled "costs
+    5and6" in italics, and "a$^$b" ended plot in a parse error dumped into one line."""
+    import xml.etree.ElementTree as ET
+
+    import engine
+    from tui.render.figure import render_figure
+
+    pytest.importorskip("matplotlib")
+    x, y = engine.datasets.table1()
+    f = engine.TestFunction(name="dollars", f=lambda x, y: x + y, label=label)
+    out = tmp_path / "t.svg"
+    render_figure("surf", engine.reconstruct(x, y, f(x, y)), f, out, grid=8)
+    texts = ["".join(t.itertext()) for t in ET.parse(out).iter("{http://www.w3.org/2000/svg}text")]
+    assert f"surf: {label}" in texts

@@ -71,7 +71,8 @@ def render_figure(
     ax = draw(fig, surface, function, int(grid))
     if ax.name == "3d":
         ax.view_init(elev=elevation, azim=azimuth)
-    ax.set_title(title if title is not None else f"{view}: {name}")
+    # parse_math=False: a label's "$" is a dollar, not mathtext ("costs $5 and $6", "a$^$b")
+    ax.set_title(title if title is not None else f"{view}: {name}", parse_math=False)
     import matplotlib
 
     # drawn into memory, then written: a PNG writer seeks, which a FIFO (``--out pipe.png``) cannot
