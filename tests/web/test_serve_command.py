@@ -110,3 +110,11 @@ def test_serving_beyond_this_machine_warns_what_the_page_can_do(host, warned, ca
     assert main(["serve", "--host", host, "--port", "8199"]) == 0 and served == [(host, 8199)]
     err = capsys.readouterr().err
     assert ("warning" in err and "reads any file" in err) == warned
+
+
+def test_help_is_plain_text(capsys):
+    """``bezsurf serve --help`` opened with its docstring's markup ("``bezsurf serve``: …")."""
+    with pytest.raises(SystemExit):
+        main(["serve", "--help"])
+    out = capsys.readouterr().out
+    assert "``" not in out and "bezsurf serve: the terminal app in a web browser" in out

@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "serve",
         help="serve the terminal app in a web browser (textual-serve)",
-        description=__doc__.splitlines()[0],
+        description=__doc__.splitlines()[0].replace("``", ""),  # a docstring's markup is not for a terminal
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
