@@ -127,3 +127,12 @@ def test_the_reporter_draws_nothing_off_a_terminal_and_notes_unless_quiet(capsys
     reporter.note("done")
     Reporter(quiet=True).note("hidden")
     assert capsys.readouterr().err == "bezsurf: done\n"
+
+
+def test_a_note_sends_no_control_character_of_a_file_name_raw(tmp_path, capsys):
+    """``export --out "$(printf 'bad\\x1b[31mname.obj')"`` printed 'wrote ... to bad<ESC>[31mname.obj'
+    raw (found by sweep-io): the terminal turned red."""
+    out = tmp_path / "bad\x1b[31mname.obj"
+    assert main(["export", "--data", "table1", "--function", "franke", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert out.exists() and "\x1b" not in err and "bad\\x1b[31mname.obj" in err

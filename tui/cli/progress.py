@@ -37,9 +37,12 @@ class Reporter:
         self.show = not quiet and bool(isatty and isatty())
 
     def note(self, message: str) -> None:
-        """``bezsurf: message`` on the stream, unless quiet."""
+        """``bezsurf: message`` on the stream, unless quiet; control and bidi-override characters
+        (of a file's name, say) escaped, as :func:`tui.cli.common.fail` does."""
         if not self.quiet:
-            print(f"bezsurf: {message}", file=self.stream)
+            from engine.guard import printable
+
+            print(f"bezsurf: {printable(str(message))}", file=self.stream)
 
     @contextmanager
     def task(self, description: str, total: float | None = None,
