@@ -24,6 +24,8 @@ def _one_error_line(capsys) -> str:
         (["plot", "surf", "--zoom", "0"], "argument --zoom: expected a number greater than 0, got '0'"),
         (["plot", "surf", "--zoom", "-1"], "argument --zoom: expected a number greater than 0, got '-1'"),
         (["plot", "surf", "--azimuth", "nan"], "argument --azimuth: expected a finite number, got 'nan'"),
+        # a negative size is the size's error, not argparse's "expected one argument"
+        (["plot", "surf", "--size", "-5x10"], "--size -5x10 is too small"),
         (["plot", "surf", "--elevation", "inf"], "argument --elevation: expected a finite number"),
         (["plot", "surf", "--grid", "100000"], "argument --grid: expected an integer from 2 to 2000"),
         (["report", "--grid", "0"], "argument --grid: expected an integer from 2 to 2000"),

@@ -87,18 +87,21 @@ def with_default_command(argv: Sequence[str], commands: Sequence[str]) -> list[s
 
 
 #: a list of numbers that starts with a minus sign ("-10,-10,10,10", "-1e3,5"): never an option
-_NEGATIVE_LIST = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)+$")
+_NEGATIVE_LIST = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([,x][-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)+$")
 
 
 def with_negative_values_attached(argv: Sequence[str]) -> list[str]:
     """``--bounds -10,-10,10,10`` as ``--bounds=-10,-10,10,10``.
 
     argparse takes a word that starts with ``-`` for an option unless it is a single negative
-    number, so a comma-separated list of them (bounds, a box) after its option was "expected one
-    argument". Such a word cannot be an option; it is attached to the option before it.
+    number, so a comma-separated list of them (bounds, a box) or a size ``-5x10`` after its
+    option was "expected one argument". Such a word cannot be an option; it is attached to the
+    option before it (which then says what is wrong with the value).
 
     >>> with_negative_values_attached(["dem", "--bounds", "-10,-10,10,10", "--cell", "-1"])
     ['dem', '--bounds=-10,-10,10,10', '--cell', '-1']
+    >>> with_negative_values_attached(["plot", "--size", "-5x10"])
+    ['plot', '--size=-5x10']
     """
     words = list(argv)
     out: list[str] = []
