@@ -23,7 +23,12 @@ def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
     except MemoryError:
         raise
     except Exception as exc:  # a damaged header: ValueError, SyntaxError from its dict, EOFError...
-        raise DataFileError(path, f"not a readable .npy array ({_first_line(exc)})") from None
+        problem = _first_line(exc)
+        if "allow_pickle" in problem:  # numpy's hint to load it unsafely: never for a data file
+            if not _starts_with_npy_magic(path):  # numpy takes any other file for a pickle
+                raise DataFileError(path, "not a .npy file: it does not begin with numpy's header") from None
+            problem = "holds Python objects, not numbers (refused: loading them could run code)"
+        raise DataFileError(path, f"not a readable .npy array ({problem})") from None
     if array.dtype.hasobject:
         raise DataFileError(path, "holds Python objects, not numbers (refused: loading them could run code)")
     return _columns_of(path, array, columns, want)
@@ -49,6 +54,11 @@ def read_npz(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
         if "allow_pickle" in problem:
             problem = "holds Python objects, not numbers (refused: loading them could run code)"
         raise DataFileError(path, f"not a readable .npz archive ({problem})") from None
+
+
+def _starts_with_npy_magic(path: Path) -> bool:
+    with open(path, "rb") as handle:
+        return handle.read(6) == b"\x93NUMPY"
 
 
 def _first_line(exc: BaseException) -> str:

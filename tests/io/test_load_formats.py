@@ -203,3 +203,14 @@ def test_a_named_pipe_is_refused_at_once(tmp_path, name):
     if thread.is_alive():  # unblock the reader, or the test process would hang at exit
         os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
     assert outcome and outcome[0].startswith(f"{path}: is not a regular file (a named pipe)")
+
+
+def test_a_npy_that_is_not_one_is_said_so_without_numpys_hint_to_unpickle_it(tmp_path):
+    """3000 random bytes named .npy said: 'This file contains pickled (object) data. If you trust
+    the file you can load it unsafely using the `allow_pickle=` keyword argument' (found by
+    sweep-views): an invitation to run code from a file nobody vouched for."""
+    path = tmp_path / "garbage.npy"
+    path.write_bytes(np.random.default_rng(0).bytes(3000))
+    with pytest.raises(DataFileError, match="not a .npy file: it does not begin with numpy's header") as caught:
+        load(path)
+    assert "pickle" not in str(caught.value)
