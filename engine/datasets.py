@@ -82,10 +82,11 @@ def clustered(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 GENERATORS = {"halton": halton, "uniform": uniform}
 
 
-#: the largest generated set: 1.6 GB of coordinates. These sets are for trying and measuring the
-#: in-memory engine, which needs about 0.7 KB a site to build (10⁷ sites take 7 GB); a larger
-#: count is a typo more often than a plan, and numpy's MemoryError would name no limit
-MAX_GENERATED = 10**8
+#: the largest generated set (160 MB of coordinates, a few seconds to draw). These sets are for
+#: trying and measuring the in-memory engine, which needs about 0.7 KB a site to build (10⁷ sites
+#: take 7 GB); a larger count is a typo more often than a plan (10⁸ took over a minute and
+#: 1.6 GB before anything was shown), and numpy's MemoryError would name no limit
+MAX_GENERATED = 10**7
 
 
 def _check_count(n: int) -> int:

@@ -50,7 +50,7 @@ def _one_error_line(capsys) -> str:
         (["report", "--data", "halton:10:-1"], "--data halton:10:-1: SEED must be at least 0"),
         (["report", "--functions", ",,"], "--functions ',,' names no function; give NAME,NAME,... or all"),
         (["report", "--functions", "franke", "--data", "halton:100000000000000"],
-         "a generated data set has at most 1e+08 points, got 100000000000000"),
+         "a generated data set has at most 1e+07 points, got 100000000000000"),
     ],
 )
 def test_bad_options_are_one_line_and_exit_2(capsys, argv, message):

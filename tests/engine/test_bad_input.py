@@ -166,7 +166,7 @@ def test_a_generated_data_set_beyond_its_limit_is_refused_before_allocating():
     from engine.datasets import MAX_GENERATED
 
     for spec in (f"halton:{MAX_GENERATED + 1}", "uniform:99999999999:3"):
-        with pytest.raises(ValueError, match="a generated data set has at most 1e\\+08 points"):
+        with pytest.raises(ValueError, match="a generated data set has at most 1e\\+07 points"):
             engine.datasets.sites(spec)
     with pytest.raises(ValueError, match="at most"):
         engine.datasets.clustered(MAX_GENERATED + 1)
