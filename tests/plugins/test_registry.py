@@ -727,8 +727,17 @@ def test_misbehaving_estimator_fails_reconstruct_naming_the_plugin(plugin, estim
 
 def test_the_users_ctrl_c_during_plugin_code_is_not_swallowed(plugin):
     def interrupted(triangulation, z):
-        signal.raise_signal(signal.SIGINT)  # as if the user pressed Ctrl-C while the plugin ran
-        return np.zeros((len(z), 2)), None
+        import gc
+
+        # the handler runs at the next check for signals; an allocation first could start a
+        # garbage collection whose callbacks (hypothesis installs one) would get the interrupt
+        # instead, as an unraisable exception, and this test none
+        gc.disable()
+        try:
+            signal.raise_signal(signal.SIGINT)  # as if the user pressed Ctrl-C while the plugin ran
+            return np.zeros((len(z), 2)), None
+        finally:
+            gc.enable()
 
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # a fresh process's (an earlier test may ignore it)
     try:
