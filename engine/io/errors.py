@@ -25,6 +25,11 @@ class DataFileError(ValueError):
         super().__init__(f"{self.path}: {problem}")
 
 
+class NoPointsError(DataFileError):
+    """A data file that holds no data rows at all (a header alone, an empty LAS tile): a survey
+    of many files may leave it out (:mod:`engine.tiled`), where one file alone cannot."""
+
+
 #: characters of a problem a message may hold: a header of a million column names must not
 #: become a message of megabytes
 MESSAGE_LIMIT = 400

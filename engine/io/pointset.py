@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from engine.io.errors import DataFileError, list_some
+from engine.io.errors import DataFileError, NoPointsError, list_some
 
 
 @dataclass(frozen=True)
@@ -95,6 +95,7 @@ def finish(
         x, y, z = x[keep], y[keep], z[keep]
         dropped = len(rows)
     if len(x) == 0:
-        what = "every row has NaN or missing values" if dropped else "no data rows"
-        raise DataFileError(path, f"no points to read: {what}")
+        if not dropped:
+            raise NoPointsError(path, "no points to read: no data rows")
+        raise DataFileError(path, "no points to read: every row has NaN or missing values")
     return PointSet(x, y, z, source=str(path), dropped=dropped)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from typing import Any, Sequence
 
 import numpy as np
@@ -141,6 +142,10 @@ def _as_source(source: Any, scratch: str | None = None, columns=None, drop_nan: 
     )
 
 
+class EmptyFilesWarning(UserWarning):
+    """Some of the files given hold no points; they are left out (the others make the raster)."""
+
+
 def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
             estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
             crs: str | None = None, compute=None, triangulator: str = "qhull",
@@ -163,10 +168,18 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     run = compute or (lambda objs: dask.compute(*objs))
     if isinstance(source, FileSource):
         summaries, stamps = zip(*run([dask.delayed(source.summarize_file)(p) for p in source.paths]))
-        source.stamps = dict(zip(source.paths, stamps))
         empty = [p for p, s in zip(source.paths, summaries) if s.count == 0]
-        if empty:
-            raise ValueError(f"{empty[0]}: holds no points")
+        if len(empty) == len(source.paths):
+            raise ValueError(f"{empty[0]}: holds no points" if len(empty) == 1 else
+                             f"none of the {len(empty)} files holds a point ({empty[0]}, ...)")
+        if empty:  # a survey's tile over water, or filtered empty: the others still make the raster
+            shown = ", ".join(empty[:3]) + (f" and {len(empty) - 3} more" if len(empty) > 3 else "")
+            warnings.warn(f"left out {len(empty)} of the {len(source.paths)} files, which hold no points: {shown}",
+                          EmptyFilesWarning, stacklevel=2)
+            kept = [k for k, s in enumerate(summaries) if s.count]
+            source.paths = [source.paths[k] for k in kept]
+            summaries, stamps = [summaries[k] for k in kept], [stamps[k] for k in kept]
+        source.stamps = dict(zip(source.paths, stamps))
         source.bounds = [(s.xmin, s.xmax, s.ymin, s.ymax) for s in summaries]
     elif isinstance(source, TableSource):
         summaries = [s for s in source.summaries(run) if s.count]

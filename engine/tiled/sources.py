@@ -193,10 +193,13 @@ class FileReader:
 
     def __call__(self, path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         from engine.io import load
-        from engine.io.errors import DataFileError
+        from engine.io.errors import DataFileError, NoPointsError
 
         try:
             points = load(path, columns=self.columns, drop_nan=self.drop_nan, progress=False)
+        except NoPointsError:  # no rows at all: the summary pass leaves the file out, or says so
+            empty = np.zeros(0)
+            return empty, empty.copy(), empty.copy()
         except DataFileError as exc:
             raise TaskInputError(str(exc)) from None
         return np.asarray(points.x), np.asarray(points.y), np.asarray(points.z)
