@@ -488,6 +488,7 @@ def reconstruct(
     fill_value: float = np.nan,
     triangulator: str = "qhull",
     triangles: Any = None,
+    duplicates: str = "raise",
 ) -> Surface:
     """Build the smooth surface through scattered points ``(x, y, z)``.
 
@@ -519,6 +520,10 @@ def reconstruct(
         not, flat triangles included). Validated (:mod:`engine.given`): indices, repeated
         vertices or triangles and overlaps raise ``ValueError``; clockwise triangles are
         reordered. Estimators that need a triangulation use these triangles.
+    duplicates : {'raise', 'mean'}, optional
+        Sites repeated with different values (overlapping scans or flight lines): a
+        ``ValueError`` naming them (default), or one site with their mean, with a warning.
+        Repeats with equal values are always merged.
     triangulator : {'qhull', 'triangle'}, optional
         Delaunay backend, ``"qhull"`` (default) or ``"triangle"`` (Shewchuk's Triangle, optional
         package, faster on large sets): the same triangles up to co-circular ties.
@@ -559,8 +564,9 @@ def reconstruct(
         if triangles is not None:
             raise ValueError("give either a Delaunay triangulation as points or triangles=, not both")
         x, triangles = np.asarray(x.points), np.asarray(x.simplices)
+    validation.check_duplicates_option(duplicates)
     options = dict(estimator=estimator, scheme=scheme, rescale=rescale, fill_value=fill_value,
-                   triangulator=triangulator)
+                   triangulator=triangulator, duplicates=duplicates)
     values = y if z is None else z
     if values is not None and np.iscomplexobj(np.asarray(values)):
         return _reconstruct_complex(x, y, z, gradients, triangles, options)
@@ -583,7 +589,8 @@ def reconstruct(
         return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net,
                        time.perf_counter() - started, fill_value=fill_value, z_exponent=exponent)
     if gradients is not None:
-        xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
+        xs, ys, zs, kept, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator,
+                                                        duplicates=duplicates)
         unit_gradients = _scaled_gradients(triangulation, _exact_gradients(gradients, kept, len(xs)), exponent)
         unit_hessians = None
         estimator_name, estimator_obj = "exact", None
@@ -591,13 +598,14 @@ def reconstruct(
         estimator_name = estimator or DEFAULT_ESTIMATOR
         estimator_obj = registry.get("estimators", estimator_name)  # guarded: its results are checked
         if estimator_obj.needs_triangulation or len(xs) < OVERLAP_MIN_SITES:
-            xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator)
+            xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, triangulator=triangulator,
+                                                         duplicates=duplicates)
             estimate = estimator_obj.estimate(triangulation, zs)
         else:
             try:
                 triangulation, estimate = _estimate_while_triangulating(xs, ys, zs, rescale, estimator_obj, triangulator)
             except CoincidentSitesError as reported:  # exact duplicates, most likely: merge, estimate again
-                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported, triangulator)
+                xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported, triangulator, duplicates)
                 estimate = estimator_obj.estimate(triangulation, zs)
         unit_gradients, unit_hessians = estimate
     net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
@@ -624,7 +632,7 @@ def _reconstruct_complex(x, y, z, gradients, triangles, options) -> Surface:
         tri = real.triangulation
         part = take(values)
         if len(part) != tri.npoints:  # duplicates were merged: keep the same sites
-            part = _merged_values(real, x, y, z, part)
+            part = _merged_values(real, x, y, z, part, options["duplicates"])
         # outside the hull the value is fill_value + 0j, as scipy's interpolators give it (a
         # fill for the imaginary part too made -1 read as -1 - 1j)
         parts.append(_on_triangulation(real, tri, part, g, {**options, "fill_value": 0.0}))
@@ -633,12 +641,17 @@ def _reconstruct_complex(x, y, z, gradients, triangles, options) -> Surface:
     return real
 
 
-def _merged_values(real: Surface, x, y, z, part: np.ndarray) -> np.ndarray:
-    """The imaginary parts of the sites the real part kept after merging duplicates."""
+def _merged_values(real: Surface, x, y, z, part: np.ndarray, duplicates: str = "raise") -> np.ndarray:
+    """The imaginary parts of the sites the real part kept after merging duplicates (averaged
+    as the real parts were, with ``duplicates="mean"``)."""
     xs, ys, _ = validation.as_sites(x, y, np.zeros(len(part)) if z is not None else None) if z is not None \
         else validation.as_sites(x, np.zeros(len(part)))
-    _, _, _, kept = validation.merge_duplicates(xs, ys, part)
-    return part[kept]
+    import warnings
+
+    with warnings.catch_warnings():  # the real part's merge has said it
+        warnings.simplefilter("ignore", validation.DuplicateSitesWarning)
+        _, _, merged, _ = validation.merge_duplicates(xs, ys, part, duplicates=duplicates)
+    return merged
 
 
 def _on_triangulation(real: Surface, tri: Triangulation, zs: np.ndarray, gradients, options) -> Surface:
@@ -686,7 +699,8 @@ def _estimate_while_triangulating(xs, ys, zs, rescale: bool, estimator: Derivati
 
 
 def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
-                  reported: CoincidentSitesError | None = None, triangulator: str = "qhull"):
+                  reported: CoincidentSitesError | None = None, triangulator: str = "qhull",
+                  duplicates: str = "raise"):
     """Triangulate validated sites: ``(x, y, z, kept, triangulation)``.
 
     Exact duplicates are rare, and Qhull reports them anyway (as points it could not use), so
@@ -699,7 +713,7 @@ def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
             return xs, ys, zs, None, triangulate(xs, ys, rescale=rescale, triangulator=triangulator)
         except CoincidentSitesError as exc:
             reported = exc
-    xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs)
+    xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs, duplicates=duplicates)
     if kept is None:
         raise reported  # coincident up to rounding but not equal: nothing to merge
     validation.check_count(len(xs))

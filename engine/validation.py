@@ -117,10 +117,23 @@ def check_count(n: int) -> None:
         raise ValueError(f"need at least 3 sites to triangulate, got {n}")
 
 
+#: what :func:`merge_duplicates` (and ``reconstruct(duplicates=...)``) does with repeated sites of
+#: different values: refuse them, or give the site their mean
+DUPLICATES = ("raise", "mean")
+
+
+def check_duplicates_option(duplicates: str) -> str:
+    if duplicates not in DUPLICATES:
+        raise ValueError(f"duplicates must be one of {', '.join(map(repr, DUPLICATES))}, got {duplicates!r}")
+    return duplicates
+
+
 def merge_duplicates(
-    x: np.ndarray, y: np.ndarray, z: np.ndarray, by_position: bool = False
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, by_position: bool = False, duplicates: str = "raise"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """Merge exact repeats of a site with equal z; reject repeats with different z.
+    """Merge exact repeats of a site with equal z; repeats with different z are refused, or with
+    ``duplicates="mean"`` merged into one site with their mean (overlapping flight lines of a
+    survey), with a warning saying how many.
 
     Returns ``(x, y, z, kept)`` where ``kept`` are the indices of the original sites that
     survive (``None`` when nothing was merged, the common case, so no copy is made). The
@@ -134,17 +147,28 @@ def merge_duplicates(
         return x, y, z, None
     zs = z[order]
     conflict = same & (zs[1:] != zs[:-1])
+    if conflict.any() and check_duplicates_option(duplicates) == "mean":
+        first = np.flatnonzero(np.concatenate([[True], ~same]))  # the first of each run of one site
+        means = np.add.reduceat(zs, first) / np.diff(np.append(first, len(zs)))
+        kept = np.sort(order[first])
+        values = np.empty(len(x), dtype=np.result_type(z, float))
+        values[order[first]] = means
+        runs = np.diff(np.append(first, len(zs)))
+        warnings.warn(f"merged {int((runs[runs > 1]).sum())} repeated sites into {int((runs > 1).sum())}, "
+                      "their values averaged (duplicates='mean')", DuplicateSitesWarning, stacklevel=3)
+        return x[kept], y[kept], values[kept], kept
     if conflict.any():
         k = np.flatnonzero(conflict)
         more = f" (and {len(k) - 5} more)" if len(k) > 5 else ""
         if by_position:
             sites = ", ".join(f"({float(xs[i])!r}, {float(ys[i])!r}) with z {float(zs[i])!r} and {float(zs[i + 1])!r}"
                               for i in k[:5])
-            raise ValueError(f"duplicate sites with different values at (x, y) = {sites}{more}; average or remove them first")
+            raise ValueError(f"duplicate sites with different values at (x, y) = {sites}{more}; average them "
+                             "(duplicates='mean') or remove them first")
         pairs = ", ".join(f"{int(order[i])} and {int(order[i + 1])}" for i in k[:5])
         raise ValueError(
             f"duplicate sites with different values: indices {pairs}{more} share (x, y) but not z; "
-            "average or remove them first"
+            "average them (duplicates='mean') or remove them first"
         )
     drop = order[1:][same]
     keep = np.ones(len(x), dtype=bool)

@@ -22,6 +22,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from engine import validation
 from engine.tiled.plan import Bins, GlobalFacts, Layout, combine, hull_of, normalization_of
 from engine.tiled.partition import BlockSource, TableSource, is_table
 from engine.tiled.sources import ArraySource, FileSource, expand_paths, file_source
@@ -149,7 +150,7 @@ class EmptyFilesWarning(UserWarning):
 def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
             estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
             crs: str | None = None, compute=None, triangulator: str = "qhull",
-            scratch: str | None = None) -> Prepared:
+            scratch: str | None = None, duplicates: str = "raise") -> Prepared:
     """Read the source's global facts (two passes: extremes and hulls, then bin counts).
 
     ``compute`` runs a list of dask delayed objects (default ``dask.compute``, e.g. a
@@ -162,6 +163,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
 
     if triangulator not in TRIANGULATORS:
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
+    validation.check_duplicates_option(duplicates)
     source = _as_source(source, scratch, crs=crs)
     import dask
 
@@ -208,7 +210,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     else:
         counts = source.bin_counts(norm, bins)
     bins = bins.with_counts(counts)
-    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole, triangulator)
+    facts = GlobalFacts(total.count, norm, hull, bins, name, scheme_name, whole, triangulator, duplicates)
     if isinstance(source, ArraySource):
         source.prepare(facts)
     return Prepared(source, facts, layout, crs if crs is not None else getattr(source, "crs", None))
@@ -216,7 +218,8 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
 
 def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,
          client=None, estimator: str | None = None, scheme: str | None = None, rescale: bool = False,
-         crs: str | None = None, triangulator: str = "qhull", scratch: str | None = None):
+         crs: str | None = None, triangulator: str = "qhull", scratch: str | None = None,
+         duplicates: str = "raise"):
     """The surface through all the points of ``source`` as a lazy raster, tile by tile.
 
     Parameters
@@ -233,7 +236,7 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     client:
         A :class:`distributed.Client` to read the global facts with (the raster then computes
         on it too, as the default scheduler); ``None`` uses dask's default scheduler.
-    estimator, scheme, rescale, triangulator:
+    estimator, scheme, rescale, triangulator, duplicates:
         As for :func:`engine.reconstruct`. Only the built-in local estimators (``cubic``,
         ``renka``, ``rbf``, ``lsq``, ``auto``) and built-in schemes can be tiled.
     crs:
@@ -274,7 +277,8 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
         compute = lambda objs: client.gather(client.compute(list(objs)))  # noqa: E731
         # a cluster's workers run in directories of their own: the paths they open are absolute
         source, scratch = _absolute(source), (os.path.abspath(scratch) if scratch else scratch)
-    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute, triangulator, scratch)
+    prepared = prepare(source, cell, bounds, tile, estimator, scheme, rescale, crs, compute, triangulator, scratch,
+                       duplicates)
     return as_dataarray(prepared, client)
 
 

@@ -197,6 +197,7 @@ class GlobalFacts:
     scheme: str
     whole: bool = False  # every tile reads every site (an estimator choice that is global)
     triangulator: str = "qhull"
+    duplicates: str = "raise"  # as reconstruct's: repeated sites of different values refused, or averaged
 
 
 def normalization_of(total: "Summary", rescale: bool) -> Normalization:

@@ -22,6 +22,7 @@ the triangles that hold nodes, the control net on those triangles, the nodes loc
 
 from __future__ import annotations
 
+import warnings
 from typing import Protocol
 
 import numpy as np
@@ -238,7 +239,7 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
                 raise
             estimate = pending.result()
     except CoincidentSitesError as reported:
-        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs, by_position=True)
+        xs, ys, zs, kept = _merged(xs, ys, zs, facts)
         if kept is None:
             raise reported from None
         triangulation, estimate = _triangulate(_sites(xs, ys, facts), facts), None
@@ -246,6 +247,15 @@ def build_surface(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFact
     scheme = registry.get("schemes", facts.scheme)
     net = scheme.build_with(estimator, triangulation, zs, gradients)  # as reconstruct does
     return Surface(triangulation, zs, gradients, hessians, facts.estimator, scheme, net, 0.0, z_exponent=exponent)
+
+
+def _merged(xs, ys, zs, facts: GlobalFacts):
+    """:func:`engine.validation.merge_duplicates` for a tile's sites, without its warning: a tile
+    sees the repeats of its window only (one site may be in several tiles' halos), and its
+    warning would come from a worker, once a tile; a refusal still names the sites."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", validation.DuplicateSitesWarning)
+        return validation.merge_duplicates(xs, ys, zs, by_position=True, duplicates=facts.duplicates)
 
 
 def triangulated(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFacts):
@@ -256,7 +266,7 @@ def triangulated(x: np.ndarray, y: np.ndarray, z: np.ndarray, facts: GlobalFacts
     try:
         triangulation = _triangulate(_sites(xs, ys, facts), facts)
     except CoincidentSitesError as reported:
-        xs, ys, zs, kept = validation.merge_duplicates(xs, ys, zs, by_position=True)
+        xs, ys, zs, kept = _merged(xs, ys, zs, facts)
         if kept is None:
             raise reported from None
         triangulation = _triangulate(_sites(xs, ys, facts), facts)
