@@ -203,3 +203,27 @@ def test_eval_says_how_many_query_rows_drop_nan_left_out(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert len(out.splitlines()) == 1 + 2
     assert f"bezsurf: {queries}: left out 1 query row(s) with NaN or missing values (--drop-nan)" in err
+
+
+def test_grid_averages_repeated_sites_with_duplicates_mean(tmp_path, capsys):
+    """Two overlapping scans of one surface, the second 0.4 higher where they meet: refused by
+    default (naming the sites), averaged with --duplicates mean, as engine.reconstruct does."""
+    import warnings
+
+    import engine
+    from engine.validation import DuplicateSitesWarning
+
+    x, y = engine.datasets.halton(80)
+    z = np.sin(3 * x) + y
+    data = tmp_path / "scans.csv"
+    rows = np.vstack([np.column_stack([x, y, z]), np.column_stack([x[:20], y[:20], z[:20] + 0.4])])
+    np.savetxt(data, rows, delimiter=",", header="x,y,z", comments="")
+    out = tmp_path / "g.csv"
+    assert main(["grid", "--data", str(data), "--size", "9", "--out", str(out)]) == 2
+    assert "duplicate sites with different values" in capsys.readouterr().err
+    assert main(["grid", "--data", str(data), "--size", "9", "--out", str(out), "--duplicates", "mean"]) == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DuplicateSitesWarning)
+        surf = engine.reconstruct(rows[:, 0], rows[:, 1], rows[:, 2], duplicates="mean")
+    written = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(written[:, 2], surf(written[:, 0], written[:, 1]), rtol=1e-9, atol=1e-12, equal_nan=True)

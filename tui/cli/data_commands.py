@@ -1,8 +1,8 @@
 """``bezsurf eval``, ``bezsurf grid``, ``bezsurf export``: a surface from a data file, used headless.
 
 All three read the data with :func:`engine.load` (``--columns``, ``--drop-nan``), build the
-surface with :func:`engine.reconstruct` (``--estimator``, ``--scheme``, ``--rescale``) and
-write their output atomically (never a partial file).
+surface with :func:`engine.reconstruct` (``--estimator``, ``--scheme``, ``--rescale``,
+``--duplicates``) and write their output atomically (never a partial file).
 """
 
 from __future__ import annotations
@@ -94,6 +94,9 @@ def add_surface_options(parser: argparse.ArgumentParser) -> None:
     options.add_function(parser)
     options.add_method(parser)
     parser.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
+    parser.add_argument("--duplicates", choices=("refuse", "mean"), default="refuse",
+                        help="points at the same x, y with different z (overlapping scans): refuse them, or give "
+                        "the site their mean [refuse]")
 
 
 def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
@@ -113,7 +116,8 @@ def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
     big = len(x) >= progress.LARGE_SITES
     try:
         with reporter.stage(f"building the surface from {len(x)} sites") if big else contextlib.nullcontext():
-            return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale)
+            return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale,
+                                      duplicates="mean" if args.duplicates == "mean" else "raise")
     except ValueError as exc:
         hint = " (indices count the data rows from 0)" if "ind" in str(exc) and options.is_file_spec(args.data) else ""
         raise ValueError(f"{args.data}: {exc}{hint}") from None
