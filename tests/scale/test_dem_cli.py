@@ -84,7 +84,10 @@ def test_text_data_to_each_format_carries_x_and_y(suffix, tmp_path, capsys):
     out = tmp_path / f"dem{suffix}"
     code, err = run(capsys, "--data", data, "--cell", CELL, "--tile", 16, "--crs", "EPSG:25832", "--out", out, "--quiet")
     assert code == 0, err
-    assert err == ""
+    if suffix == ".npy":  # it carries no CRS: said, not dropped in silence
+        assert err.startswith("bezsurf: warning: --crs EPSG:25832 is not recorded: a .npy raster") and err.count("\n") == 1
+    else:
+        assert err == ""
     if suffix == ".zarr":
         dem = xr.open_zarr(out)["z"].load()
         assert dem.encoding["chunks"] == (16, 16)

@@ -99,6 +99,9 @@ def run_dem(args: argparse.Namespace) -> int:
         raise options.UsageError(f"--out {args.out}: directory {out.parent} does not exist")
     _check_not_an_input(args, out, suffix)
     crs = _check_crs(args.crs) if args.crs else None
+    if crs and suffix == ".npy":  # said even with --quiet: the label the user asked for is nowhere
+        print(f"bezsurf: warning: --crs {args.crs} is not recorded: a .npy raster (and its .xy.npz) carries no CRS; "
+              "write .tif, .nc or .zarr to keep it", file=sys.stderr)
     import importlib.util
 
     # found, not imported: xarray (and pandas with it) loads later, while the workers start
