@@ -43,3 +43,19 @@ def killed_reader(path):
     import signal
 
     os.kill(os.getpid(), signal.SIGKILL)
+
+
+def write_las(path, x, y, z, *, scale: float = 0.001, offsets=(0.0, 0.0, 0.0), epsg: int | None = None) -> None:
+    """A LAS file (LAZ by the suffix) of these points, point format 3, LAS 1.4: coordinates
+    stored as counts of ``scale`` from ``offsets``, the CRS ``EPSG:epsg`` in its header if given."""
+    import laspy
+
+    header = laspy.LasHeader(point_format=3, version="1.4")
+    header.scales, header.offsets = [scale] * 3, list(offsets)
+    if epsg is not None:
+        from pyproj import CRS
+
+        header.add_crs(CRS.from_epsg(epsg))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = x, y, z
+    las.write(path)

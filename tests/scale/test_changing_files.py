@@ -8,16 +8,9 @@ import pytest
 
 import engine.tiled as tiled
 from engine.tiled.sources import FileReader, file_source
+from scale_data import write_las
 
 laspy = pytest.importorskip("laspy")
-
-
-def write_las(path, x, y, z) -> None:
-    header = laspy.LasHeader(point_format=3, version="1.4")
-    header.scales, header.offsets = [0.001] * 3, [0, 0, 0]
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = x, y, z
-    las.write(path)
 
 
 @pytest.fixture

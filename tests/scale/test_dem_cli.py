@@ -10,7 +10,7 @@ from tui.cli.main import main
 
 laspy = pytest.importorskip("laspy")
 pytest.importorskip("rioxarray")
-from pyproj import CRS  # noqa: E402  (rioxarray brings pyproj)
+from scale_data import write_las  # noqa: E402
 
 CELL = 40.0
 
@@ -23,14 +23,7 @@ def survey(n: int = 2500, seed: int = 0):
 
 
 def write_laz(path, x, y, z, epsg: int | None = 25832) -> None:
-    header = laspy.LasHeader(point_format=3, version="1.4")
-    header.scales = [0.001] * 3
-    header.offsets = [500000, 5600000, 0]
-    if epsg is not None:
-        header.add_crs(CRS.from_epsg(epsg))
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = x, y, z
-    las.write(path)
+    write_las(path, x, y, z, offsets=(500000, 5600000, 0), epsg=epsg)
 
 
 @pytest.fixture

@@ -9,17 +9,11 @@ from tui.cli.main import main
 
 laspy = pytest.importorskip("laspy")
 rasterio = pytest.importorskip("rasterio")
-from pyproj import CRS  # noqa: E402
+from scale_data import write_las as _write_las  # noqa: E402
 
 
 def write_las(path, x, y, z, epsg) -> None:
-    header = laspy.LasHeader(point_format=3, version="1.4")
-    header.scales, header.offsets = [0.01] * 3, [500000, 5200000, 0]
-    if epsg is not None:
-        header.add_crs(CRS.from_epsg(epsg))
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = x, y, z
-    las.write(path)
+    _write_las(path, x, y, z, scale=0.01, offsets=(500000, 5200000, 0), epsg=epsg)
 
 
 @pytest.fixture

@@ -8,16 +8,9 @@ import numpy as np
 import pytest
 
 import engine.tiled as tiled
+from scale_data import write_las
 
 laspy = pytest.importorskip("laspy")
-
-
-def write_las(path, x, y, z) -> None:
-    header = laspy.LasHeader(point_format=3, version="1.4")
-    header.scales, header.offsets = [0.01] * 3, [0, 0, 0]
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = x, y, z
-    las.write(path)
 
 
 def test_an_empty_tile_among_others_is_left_out_with_a_warning(tmp_path):
