@@ -160,16 +160,18 @@ class BezsurfApp(App):
         *,
         columns: str | None = None,
         drop_nan: bool = False,
+        duplicates: str = "raise",
         show_timings: bool = True,
         axis1: str | None = "triplot",
         axis2: str | None = "surf",
     ) -> None:
         """``show_timings=False`` shows no build time (deterministic snapshots); ``axis1`` /
         ``axis2`` are the views drawn once the first surface is built (None: empty);
-        ``columns`` and ``drop_nan`` say how to read data files (``--columns``, ``--drop-nan``);
+        ``columns`` and ``drop_nan`` say how to read data files (``--columns``, ``--drop-nan``),
+        ``duplicates`` what a build does with their repeated sites of different z (``--duplicates``);
         ``grid=None`` fits axis 2's grid to the pane (:func:`tui.render.views.auto_grid`)."""
         super().__init__()
-        self.read_options = {"columns": columns, "drop_nan": drop_nan}
+        self.read_options = {"columns": columns, "drop_nan": drop_nan, "duplicates": duplicates}
         self.set_reactive(BezsurfApp.settings, Settings(data, function, estimator, scheme))
         self.set_reactive(BezsurfApp.grid_size, None if grid is None else int(grid))
         self.set_reactive(BezsurfApp.axis1_view, (axis1, None) if axis1 else None)

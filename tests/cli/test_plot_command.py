@@ -215,3 +215,28 @@ def test_a_figure_title_shows_a_label_s_dollar_signs_as_they_are(tmp_path, label
     render_figure("surf", engine.reconstruct(x, y, f(x, y)), f, out, grid=8)
     texts = ["".join(t.itertext()) for t in ET.parse(out).iter("{http://www.w3.org/2000/svg}text")]
     assert f"surf: {label}" in texts
+
+
+def test_overlapping_scans_are_refused_or_averaged_with_duplicates_mean(tmp_path, capsys):
+    """The picture commands take --duplicates as grid, eval, export and dem do: a data file with
+    a site measured twice at different heights is refused by default, naming it, and averaged
+    with --duplicates mean (for plot, the app and its served pages alike: tui.render.pipeline)."""
+    import warnings
+
+    import engine
+    from engine.validation import DuplicateSitesWarning
+    from tui.render.pipeline import build, load_data
+
+    x, y = engine.datasets.halton(60)
+    rows = np.vstack([np.column_stack([x, y, np.sin(3 * x) + y]), [[x[0], y[0], 5.0]]])
+    data = tmp_path / "scans.csv"
+    np.savetxt(data, rows, delimiter=",", header="x,y,z", comments="")
+    out = tmp_path / "surf.txt"
+    assert main(["plot", "surf", "--data", str(data), "--size", "40x12", "--out", str(out)]) == 2
+    assert "duplicate sites with different values" in capsys.readouterr().err and not out.exists()
+    assert main(["plot", "surf", "--data", str(data), "--size", "40x12", "--out", str(out), "--duplicates", "mean"]) == 0
+    assert out.exists()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DuplicateSitesWarning)
+        built = build(load_data(str(data), duplicates="mean"), None)
+    assert built.surface(x[0], y[0]) == pytest.approx((np.sin(3 * x[0]) + y[0] + 5.0) / 2)

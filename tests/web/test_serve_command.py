@@ -15,7 +15,8 @@ def test_the_app_command_carries_the_options_and_absolute_paths(tmp_path, monkey
     monkeypatch.chdir(tmp_path)
     (tmp_path / "scan.csv").write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n")
     args = build_parser().parse_args(["--plugin", "mine.py", "serve", "--port", "8123", "--data", "scan.csv",
-                                      "--columns", "x,y,z", "--drop-nan", "--estimator", "lsq", "--grid", "49"])
+                                      "--columns", "x,y,z", "--drop-nan", "--estimator", "lsq", "--grid", "49",
+                                      "--duplicates", "mean"])
     assert (args.host, args.port) == ("127.0.0.1", 8123)
     argv = shlex.split(app_command(args))
     # exec'd by textual-serve's shell: the server's child is the app, which its signals reach
@@ -25,6 +26,9 @@ def test_the_app_command_carries_the_options_and_absolute_paths(tmp_path, monkey
     assert tui[tui.index("--data") + 1] == str(tmp_path / "scan.csv")
     assert tui[tui.index("--grid") + 1] == "49" and tui[tui.index("--estimator") + 1] == "lsq"
     assert "--drop-nan" in tui and tui[tui.index("--columns") + 1] == "x,y,z" and "--scheme" not in tui
+    assert tui[tui.index("--duplicates") + 1] == "mean"
+    plain = build_parser().parse_args(["serve", "--data", "scan.csv"])
+    assert "--duplicates" not in shlex.split(app_command(plain))  # refusing is the app's default too
 
 
 @pytest.mark.parametrize("port", ["0", "65536", "http"])

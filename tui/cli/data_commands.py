@@ -94,9 +94,7 @@ def add_surface_options(parser: argparse.ArgumentParser) -> None:
     options.add_function(parser)
     options.add_method(parser)
     parser.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
-    parser.add_argument("--duplicates", choices=("refuse", "mean"), default="refuse",
-                        help="points at the same x, y with different z (overlapping scans): refuse them, or give "
-                        "the site their mean [refuse]")
+    options.add_duplicates(parser)
 
 
 def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
@@ -117,7 +115,7 @@ def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
     try:
         with reporter.stage(f"building the surface from {len(x)} sites") if big else contextlib.nullcontext():
             return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale,
-                                      duplicates="mean" if args.duplicates == "mean" else "raise")
+                                      duplicates=options.engine_duplicates(args))
     except ValueError as exc:
         hint = " (indices count the data rows from 0)" if "ind" in str(exc) and options.is_file_spec(args.data) else ""
         raise ValueError(f"{args.data}: {exc}{hint}") from None

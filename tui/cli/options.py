@@ -142,6 +142,19 @@ def add_data(parser: argparse.ArgumentParser, *, default: str | None = "table1",
     _add_check(parser, _check_data)
 
 
+def add_duplicates(parser: argparse.ArgumentParser) -> None:
+    """``--duplicates refuse|mean``: a data file's points repeated at one x, y with different z
+    (overlapping scans or flight lines) are refused, naming them, or averaged into one site."""
+    parser.add_argument("--duplicates", choices=("refuse", "mean"), default="refuse",
+                        help="points of a data file at the same x, y with different z (overlapping scans): "
+                        "refuse them, or give the site their mean [refuse]")
+
+
+def engine_duplicates(args: argparse.Namespace) -> str:
+    """``--duplicates`` as :func:`engine.reconstruct` spells it."""
+    return "mean" if getattr(args, "duplicates", "refuse") == "mean" else "raise"
+
+
 def add_function(parser: argparse.ArgumentParser, *, default: str | None = None, with_file: str = "refuse",
                  help: str | None = None) -> None:
     """``--function NAME``: the test function sampled at generated sites.

@@ -33,6 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                  help="draw a view (triplot, trimesh, mesh, surf, contour) as text, HTML or a figure")
     parser.add_argument("view", choices=VIEWS, help="what to draw")
     options.add_data(parser)
+    options.add_duplicates(parser)
     options.add_function(parser)
     options.add_method(parser)
     parser.add_argument("--size", default=None, metavar="WxH",
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
 
     from tui.render.pipeline import build, load_data
 
-    data = load_data(args.data, args.columns, args.drop_nan)
+    data = load_data(args.data, args.columns, args.drop_nan, options.engine_duplicates(args))
     function = None if data.is_file else (args.function or "franke")
     built = build(data, function, args.estimator, args.scheme)
 

@@ -43,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on [127.0.0.1: this machine only]")
     parser.add_argument("--port", type=options.integer(1, 65535), default=8000, help="port to listen on [8000]")
     options.add_data(parser)
+    options.add_duplicates(parser)
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
@@ -66,6 +67,8 @@ def app_command(args: argparse.Namespace) -> str:
             argv += [flag, value]
     if args.drop_nan:
         argv.append("--drop-nan")
+    if args.duplicates != "refuse":
+        argv += ["--duplicates", args.duplicates]
     return shlex.join(argv)
 
 

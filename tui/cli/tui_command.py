@@ -22,6 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = options.add_command(subparsers, "tui", run, EPILOG, description=__doc__,
                                  help="open the terminal app (the default command)")
     options.add_data(parser)
+    options.add_duplicates(parser)
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
@@ -50,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
         grid=args.grid,
         columns=args.columns,
         drop_nan=args.drop_nan,
+        duplicates=options.engine_duplicates(args),
     )
     app.run()
     return int(app.return_code or 0)

@@ -32,6 +32,7 @@ class DataSet:
     x: np.ndarray
     y: np.ndarray
     z: np.ndarray | None = None
+    duplicates: str = "raise"  # what a build does with repeated sites of different z (reconstruct's)
 
     @property
     def is_file(self) -> bool:
@@ -65,13 +66,15 @@ class Build:
         return self.function.name if self.function is not None else "data"
 
 
-def load_data(spec: str, columns: str | None = None, drop_nan: bool = False) -> DataSet:
+def load_data(spec: str, columns: str | None = None, drop_nan: bool = False, duplicates: str = "raise") -> DataSet:
     """Sites of a data spec (``table1``, ``halton:N[:SEED]``, ``uniform:N[:SEED]``, a file);
-    ``columns`` and ``drop_nan`` say how to read a file (``--columns``, ``--drop-nan``)."""
+    ``columns`` and ``drop_nan`` say how to read a file (``--columns``, ``--drop-nan``),
+    ``duplicates`` what its builds do with repeated sites of different z (``--duplicates``)."""
     from engine.io import load_sites
 
     x, y, z = load_sites(spec, columns=columns, drop_nan=drop_nan)
-    return DataSet(spec, np.asarray(x, dtype=float), np.asarray(y, dtype=float), None if z is None else np.asarray(z, dtype=float))
+    return DataSet(spec, np.asarray(x, dtype=float), np.asarray(y, dtype=float),
+                   None if z is None else np.asarray(z, dtype=float), duplicates)
 
 
 def lookup_function(name: str | None) -> Any:
@@ -97,7 +100,7 @@ def build(data: DataSet, function: str | None, estimator: str | None = None, sch
     else:
         f = lookup_function(function)
         z = f.sample(data.x, data.y)  # registered functions are guarded: a plugin's failure names it
-    surface = engine.reconstruct(data.x, data.y, z, estimator=estimator, scheme=scheme)
+    surface = engine.reconstruct(data.x, data.y, z, estimator=estimator, scheme=scheme, duplicates=data.duplicates)
     if f is not None:
         try:
             summary = engine.errors(surface, f, grid=error_grid)
