@@ -202,8 +202,9 @@ def repeats_for(n: int) -> int:
 
 def plan(sizes: list[int], estimators: list[str], schemes: list[str], default_est: str, default_sch: str,
          skip_slow: dict | None) -> list[dict]:
-    from engine import multiquadric
+    import engine
 
+    limits = {name: e.parameters.get("max_sites", math.inf) for name, e in engine.estimators().items()}
     steps: list[dict] = []
     for n in sizes:
         r = repeats_for(n)
@@ -214,8 +215,8 @@ def plan(sizes: list[int], estimators: list[str], schemes: list[str], default_es
         steps.append({"step": "ours_stages", "n": n, "estimator": default_est, "scheme": default_sch})
         if n <= 100_000:
             for e in estimators:
-                if e == "multiquadric" and n > multiquadric.MAX_SITES:
-                    continue  # dense O(n³): it refuses more sites (a clear error)
+                if n > limits.get(e, math.inf):
+                    continue  # dense O(n³) (multiquadric, mq-projected, cv-select): it refuses more sites
                 if e != default_est:
                     steps.append({"step": "ours_build", "n": n, "repeats": r, "estimator": e, "scheme": default_sch})
             for s in schemes:

@@ -88,7 +88,8 @@ ESTIMATORS = (
         description="Gradients whose Goodman-Said patches are the least-squares fit of the global "
         "multiquadric between the sites (pulled towards its gradients where its leave-one-out error "
         f"is large); one sparse solve after the multiquadric, exact on quadratics; up to {MQ_MAX_SITES} sites.",
-        parameters={"blend": PROJ_BLEND, "boundary_weight": BOUNDARY_WEIGHT, "loo_scale": LOO_SCALE},
+        parameters={"blend": PROJ_BLEND, "boundary_weight": BOUNDARY_WEIGHT, "loo_scale": LOO_SCALE,
+                    "max_sites": MQ_MAX_SITES},
     ),
     DerivativeEstimator(
         name="auto",
