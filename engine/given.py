@@ -26,6 +26,7 @@ from typing import Iterator
 
 import numpy as np
 
+from engine import validation
 from engine.bezier import barycentric
 from engine.triangulation import Sites, Triangulation, readonly
 
@@ -40,10 +41,8 @@ def check_triangles(triangles, n: int) -> np.ndarray:
     t = np.asarray(triangles)
     if t.ndim != 2 or t.shape[1] != 3 or len(t) == 0:
         raise ValueError(f"triangles must be an (ntri, 3) array of site indices, got shape {t.shape}")
-    if not np.issubdtype(t.dtype, np.integer):
-        # floats holding whole numbers are indices; strings, objects and booleans are not
-        if t.dtype.kind != "f" or not np.all(np.isfinite(t)) or np.any(t != np.round(t)):
-            raise ValueError("triangles must hold integer site indices")
+    if not validation.holds_indices(t):
+        raise ValueError("triangles must hold integer site indices")
     # the range in the given type, before the cast: a cast would wrap huge values (and warn)
     bad = np.flatnonzero(((t < 0) | (t >= n)).any(axis=1))
     if len(bad):

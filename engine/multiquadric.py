@@ -385,11 +385,13 @@ def _stretched(fit: MultiquadricFit, z: np.ndarray) -> MultiquadricFit:
         return fit
     n, best = len(fit.points), fit
     rhs = np.concatenate([z, np.zeros(len(fit.tail))])
+    along, across = (fit.points @ vectors).T
+    along_squared = (along[:, None] - along[None, :]) ** 2
+    across_squared = (across[:, None] - across[None, :]) ** 2
     for stretch in STRETCHES:
         metric = vectors * np.array([stretch, 1.0])  # = V diag(stretch, 1): shorten the along-front axis
-        centres = fit.points @ metric
-        squared = ((centres[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
-        tail = _quadratic_basis(centres)[:, : len(fit.tail)]
+        squared = stretch * stretch * along_squared + across_squared  # |(p_i − p_j) A|²
+        tail = _quadratic_basis(fit.points @ metric)[:, : len(fit.tail)]
         solved = _rms(loo_errors(squared, tail, rhs, fit.shape))
         if solved is not None and solved[0] < best.loo_rms:
             best = MultiquadricFit(fit.points, fit.shape, solved[1][:n], solved[1][n:], solved[0], metric)

@@ -9,6 +9,7 @@ scheme) → evaluation at located points. Each step is a pure function of the on
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Iterable
 from typing import Any
 
@@ -415,8 +416,7 @@ class Surface:
         True
         """
         simplex = np.asarray(triangles).ravel()
-        if simplex.dtype.kind not in "iu" and not (
-                simplex.dtype.kind == "f" and np.all(np.isfinite(simplex)) and np.all(simplex == np.round(simplex))):
+        if not validation.holds_indices(simplex):
             raise ValueError("triangle indices must be integers")
         bary = validation.real_array(barycentric, "barycentric coordinates")
         bary = bary[None] if bary.shape == (3,) else bary
@@ -646,8 +646,6 @@ def _merged_values(real: Surface, x, y, z, part: np.ndarray, duplicates: str = "
     as the real parts were, with ``duplicates="mean"``)."""
     xs, ys, _ = validation.as_sites(x, y, np.zeros(len(part)) if z is not None else None) if z is not None \
         else validation.as_sites(x, np.zeros(len(part)))
-    import warnings
-
     with warnings.catch_warnings():  # the real part's merge has said it
         warnings.simplefilter("ignore", validation.DuplicateSitesWarning)
         _, _, merged, _ = validation.merge_duplicates(xs, ys, part, duplicates=duplicates)

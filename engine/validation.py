@@ -88,6 +88,13 @@ def real_array(values: Any, name: str) -> np.ndarray:
     return np.asarray(values, dtype=float)
 
 
+def holds_indices(array: np.ndarray) -> bool:
+    """Whether ``array`` can be read as indices: integers, or floats that are whole numbers
+    (strings, objects and booleans are not; the range is the caller's to check)."""
+    return array.dtype.kind in "iu" or (
+        array.dtype.kind == "f" and bool(np.all(np.isfinite(array))) and bool(np.all(array == np.round(array))))
+
+
 def real_number(value: Any, name: str) -> float:
     """``value`` as one float; anything else (a string, a sequence, a complex number) is a
     ValueError naming it, not numpy's TypeError about 0-dimensional arrays."""
@@ -149,14 +156,13 @@ def merge_duplicates(
     conflict = same & (zs[1:] != zs[:-1])
     if conflict.any() and check_duplicates_option(duplicates) == "mean":
         first = np.flatnonzero(np.concatenate([[True], ~same]))  # the first of each run of one site
-        means = np.add.reduceat(zs, first) / np.diff(np.append(first, len(zs)))
-        kept = np.sort(order[first])
-        values = np.empty(len(x), dtype=np.result_type(z, float))
-        values[order[first]] = means
         runs = np.diff(np.append(first, len(zs)))
-        warnings.warn(f"merged {int((runs[runs > 1]).sum())} repeated sites into {int((runs > 1).sum())}, "
+        means = np.add.reduceat(zs, first) / runs
+        in_input_order = np.argsort(order[first])
+        kept = order[first][in_input_order]
+        warnings.warn(f"merged {int(runs[runs > 1].sum())} repeated sites into {int((runs > 1).sum())}, "
                       "their values averaged (duplicates='mean')", DuplicateSitesWarning, stacklevel=3)
-        return x[kept], y[kept], values[kept], kept
+        return x[kept], y[kept], means[in_input_order], kept
     if conflict.any():
         k = np.flatnonzero(conflict)
         more = f" (and {len(k) - 5} more)" if len(k) > 5 else ""
