@@ -77,9 +77,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a distributed scheduler, e.g. tcp://host:8786")
     p.add_argument("--crs", metavar="CRS", help="CRS of the output (EPSG:25832, WKT ...) [from the LAS/LAZ header]")
     p.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
-    p.add_argument("--duplicates", choices=("refuse", "mean"), default="refuse",
-                   help="points at the same x, y with different z (overlapping flight lines): refuse them, "
-                   "or give the site their mean [refuse]")
+    options.add_duplicates(p)
     p.add_argument("--triangulator", choices=("qhull", "triangle"), default="qhull",
                    help="Delaunay backend: qhull, or Shewchuk's Triangle (faster; pip install triangle, "
                    "non-commercial licence) [qhull]")
@@ -138,7 +136,7 @@ def run_dem(args: argparse.Namespace) -> int:
             with local.threads(args.workers) if on_threads else tiles:
                 prepared = tiled.prepare(source, args.cell, args.bounds, args.tile or tiled.DEFAULT_TILE,
                                          args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator,
-                                         duplicates="mean" if args.duplicates == "mean" else "raise")
+                                         duplicates=options.engine_duplicates(args))
             source = prepared.source
             _check_fits(prepared.layout, suffix, args.force)
             _warn_if_relabelled(args.crs, crs, getattr(source, "crs", None))

@@ -146,8 +146,8 @@ def add_duplicates(parser: argparse.ArgumentParser) -> None:
     """``--duplicates refuse|mean``: a data file's points repeated at one x, y with different z
     (overlapping scans or flight lines) are refused, naming them, or averaged into one site."""
     parser.add_argument("--duplicates", choices=("refuse", "mean"), default="refuse",
-                        help="points of a data file at the same x, y with different z (overlapping scans): "
-                        "refuse them, or give the site their mean [refuse]")
+                        help="points of a data file at the same x, y with different z (overlapping scans or "
+                        "flight lines): refuse them, or give the site their mean [refuse]")
 
 
 def engine_duplicates(args: argparse.Namespace) -> str:
