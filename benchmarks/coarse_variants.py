@@ -292,7 +292,7 @@ def rcond_scan(values=(1e-11, 1e-12, 1e-13, 1e-14, 1e-15)) -> None:
     try:
         for rcond in values:
             mq.MIN_RCOND = rcond
-            for label, sets in (groups or {"coarse": ba.COARSE_SETS, "holdout": ba.HOLDOUT_SETS}).items():
+            for label, sets in {"coarse": ba.COARSE_SETS, "holdout": ba.HOLDOUT_SETS}.items():
                 engine.registry.set_default_registry(_candidate_registry())
                 errs, best, refs, shift = {}, {}, {}, 0.0
                 try:
@@ -371,13 +371,17 @@ def _errors(case, values):
     return np.array([d.max(), np.sqrt(np.mean(d * d))])
 
 
+def _best_errors(case):
+    """The (max, RMS) grid errors of the best of auto's candidates on this case, each norm alone."""
+    return np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+
+
 def _rule_verdict(cases, rule, label) -> None:
     """Print, for the coarse and the held-out sets, the verdict of a rule (case -> grid values)."""
     for group in ("coarse", "holdout"):
         keys = [k for k in cases if k[0] == group]
         errs = {f"{k[1]} {k[2]}": _errors(cases[k], rule(cases[k])) for k in keys}
-        best = {f"{k[1]} {k[2]}": np.min([_errors(cases[k], cases[k]["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
-                for k in keys}
+        best = {f"{k[1]} {k[2]}": _best_errors(cases[k]) for k in keys}
         refs = {f"{k[1]} {k[2]}": cases[k]["refs"] for k in keys}
         print(f"{label} [{group}, {len(keys)} cases]:\n    " + _verdict(errs, best, refs), flush=True)
 
@@ -483,7 +487,7 @@ def kriging() -> None:
         d = case["grids"]["multiquadric"] - case["grids"]["energy"]
         u2, d2 = float(np.mean(sd**2)), float(np.mean(d**2))
         parts[key] = (sd, u2, d2)
-        best = np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+        best = _best_errors(case)
         mine = _errors(case, case["grids"]["multiquadric"])
         std = float(np.std(case["z"]))
         print(f"| {key[0]} | {key[1]} | {key[2]} | {case['loo'] / std:.3f} | {np.sqrt(u2) / std:.3f} | "
@@ -693,9 +697,8 @@ def _separation(cases, signal, label) -> None:
     calmer ``energy`` surface more than 1.25 × worse, i.e. where acting on the signal would hurt."""
     rows = []
     for key, case in cases.items():
-        errs = {n: _errors(case, case["grids"][n]) for n in (*ba.CANDIDATE_ESTIMATORS, "default")}
-        best = np.min([errs[n] for n in ba.CANDIDATE_ESTIMATORS], axis=0)
-        rows.append((key, float(signal(case)), np.max(errs["default"] / best), np.min(errs["energy"] / errs["default"])))
+        ratios = _ratios_to_best(case)
+        rows.append((key, float(signal(case)), np.max(ratios["default"]), np.min(ratios["energy"] / ratios["default"])))
     losing = [r for r in rows if r[2] > 1.25]
     safe = [r for r in rows if r[2] <= 1.05 and r[3] > 1.25]
     print(f"{label}: {len(losing)} losing cases, {len(safe)} where the multiquadric must stay", flush=True)
@@ -802,8 +805,7 @@ def variable_shape(count=48) -> None:
             values, _ = _variable_shape_fit(case, (np.exp(np.log(rho).mean()) / rho) ** beta, shapes)
             errors[(beta, k, key)] = _errors(case, values)
     losing = [key for key, case in cases.items()
-              if np.max(_errors(case, case["grids"]["default"])
-                        / np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)) > 1.25]
+              if np.max(_errors(case, case["grids"]["default"]) / _best_errors(case)) > 1.25]
     for beta, k in [(b, k) for b in (0.5, 1.0) for k in (1, 3, 6)]:
         for group, members in _cases_by_group(cases):
             q = np.array([errors[(beta, k, key)] / errors[(0.0, 1, key)] for key, _ in members])
@@ -841,9 +843,8 @@ def _variogram_range(case, fraction=0.25, bins=15) -> float:
 
 def _ratios_to_best(case) -> dict:
     """Each candidate's and the default's (max, RMS) grid errors over the best candidate's."""
-    errs = {n: _errors(case, case["grids"][n]) for n in (*ba.CANDIDATE_ESTIMATORS, "default")}
-    best = np.min([errs[n] for n in ba.CANDIDATE_ESTIMATORS], axis=0)
-    return {n: e / best for n, e in errs.items()}
+    best = _best_errors(case)
+    return {n: _errors(case, case["grids"][n]) / best for n in (*ba.CANDIDATE_ESTIMATORS, "default")}
 
 
 def seed_family(seeds=20, sites=60) -> None:
@@ -902,7 +903,7 @@ def _front_rule(cases, anisotropy=0.93, sharpest=3.0, weight=0.5) -> None:
     before = after = applied = 0
     hurt = []
     for key, case in cases.items():
-        best = np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+        best = _best_errors(case)
         ratio = (_errors(case, case["grids"]["default"]) / best).max()
         if _gradient_anisotropy(case) >= anisotropy and case["shape"] >= sharpest:
             applied += 1
@@ -943,7 +944,7 @@ def _site_calming(cases, spread="mean") -> None:
         w = (np.column_stack([b, 1 - b.sum(1)]) * site_weight[delaunay.simplices[np.maximum(simplex, 0)]]).sum(1)
         w[simplex < 0] = 1.0
         values = w * case["grids"]["default"] + (1 - w) * case["grids"]["energy"]
-        best = np.min([_errors(case, case["grids"][n]) for n in ba.CANDIDATE_ESTIMATORS], axis=0)
+        best = _best_errors(case)
         old, new = (_errors(case, case["grids"]["default"]) / best).max(), (_errors(case, values) / best).max()
         before, after = before + (old > 1.25), after + (new > 1.25)
         if new > 1.25 >= old:
