@@ -11,7 +11,7 @@ RESULTS.md's follow-ups have their own flags: ``--gap-cv`` and ``--rcond`` (foll
 ``--flat-end``
 (follow-up 5: each over the coarse and the held-out sets), ``--energy-ratio``,
 ``--distance-loo`` and ``--variable-shape`` (follow-up 6, the same sets), ``--seed-family``
-(follow-up 7), ``--stretch`` (follow-up 8).
+(follow-up 7), ``--stretch`` (follow-up 8), ``--kernels`` (follow-up 9).
 """
 from __future__ import annotations
 
@@ -188,8 +188,9 @@ def calming() -> None:
         engine.registry.set_default_registry(None)
 
 
-def _candidate_registry():
-    """auto's candidates as bench_accuracy registers them (the multiquadric with its split)."""
+def _candidate_registry(extra=()):
+    """auto's candidates as bench_accuracy registers them (the multiquadric with its split), and
+    ``extra`` estimators (:class:`engine.DerivativeEstimator`, named ``candidate-NAME``)."""
     from engine import selection
 
     return ba.private_registry([
@@ -197,7 +198,7 @@ def _candidate_registry():
             name=f"candidate-{name}",
             estimate=(lambda nm: lambda tri, z: selection._ESTIMATES[nm](selection._Fold(tri, z)))(name),
             fitted=mq.fitted_function if name == "multiquadric" else None)
-        for name in ba.CANDIDATE_ESTIMATORS])
+        for name in ba.CANDIDATE_ESTIMATORS] + list(extra))
 
 
 def _verdict(errs: dict, best: dict, refs: dict) -> str:
@@ -327,18 +328,19 @@ def rcond_scan(values=(1e-11, 1e-12, 1e-13, 1e-14, 1e-15)) -> None:
 # ------------------------------------------------------------------ follow-up 5: signals for the holes
 
 
-def _hole_cases(groups=None):
+def _hole_cases(groups=None, extra=()):
     """Every case of the coarse and the held-out sets (or of ``groups``, label -> node sets)
     with auto's four candidates' and the default's grid values (NaN outside the hull), the
     truth, the references' errors, the sites and the grid in unit coordinates, and the
-    multiquadric's cross-validated shape."""
+    multiquadric's cross-validated shape; also the grid values of the ``extra`` estimators
+    (``candidate-NAME``, keyed ``NAME``: measured, never counted as a candidate)."""
     import warnings
 
     import matplotlib.tri as mtri
     from engine.triangulation import triangulate
 
     cases = {}
-    engine.registry.set_default_registry(_candidate_registry())
+    engine.registry.set_default_registry(_candidate_registry(extra))
     try:
         for label, sets in (groups or {"coarse": ba.COARSE_SETS, "holdout": ba.HOLDOUT_SETS}).items():
             for spec, make in sets.items():
@@ -352,7 +354,8 @@ def _hole_cases(groups=None):
                         grid = engine.reconstruct(x, y, z, **kw).grid(proto.xs, proto.ys)
                         return np.ma.filled(np.ma.asarray(grid, dtype=float), np.nan)[proto.inside]
 
-                    grids = {n: values(estimator=f"candidate-{n}") for n in ba.CANDIDATE_ESTIMATORS}
+                    names = (*ba.CANDIDATE_ESTIMATORS, *(e.name.removeprefix("candidate-") for e in extra))
+                    grids = {n: values(estimator=f"candidate-{n}") for n in names}
                     grids["default"] = values()
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore")
@@ -979,14 +982,16 @@ def _fresh_sets() -> dict:
     return sets
 
 
-def _default_verdict(label, cases) -> None:
-    """How often the default is more than 1.25 × its best candidate, and beats both references."""
-    over = [k for k, c in cases.items() if _ratios_to_best(c)["default"].max() > 1.25]
-    errs = {k: _errors(c, c["grids"]["default"]) for k, c in cases.items()}
+def _default_verdict(label, cases, name="default") -> None:
+    """How often the default (or the grid values ``name``) is more than 1.25 × its best
+    candidate, and beats both references."""
+    errs = {k: _errors(c, c["grids"][name]) for k, c in cases.items()}
+    over = [k for k, c in cases.items() if (errs[k] / _best_errors(c)).max() > 1.25]
     wins = [sum(bool(errs[k][i] < np.min(c["refs"], axis=0)[i]) for k, c in cases.items()) for i in (0, 1)]
     print(f"{label}: {len(cases)} cases; more than 1.25 x the best candidate (max or RMS) on {len(over)}; "
           f"below both references: max {wins[0]}, RMS {wins[1]}; over: "
-          + ", ".join(f"{k[1]} {k[2]}" for k in over), flush=True)
+          + ", ".join(f"{k[1]} {k[2]}" for k in over[:12]) + (f" and {len(over) - 12} more" if len(over) > 12 else ""),
+          flush=True)
 
 
 def stretch() -> None:
@@ -1017,6 +1022,109 @@ def stretch() -> None:
             mq.ANISOTROPY = threshold
 
 
+class _ThinPlateFit:
+    r"""The thin-plate spline :math:`\varphi(r) = r^2 \log r` with the multiquadric's tail
+    (quadratic where the sites are unisolvent for it): the continuous minimiser of the bending
+    energy that min_E minimises over the patches, so the calmest smooth interpolant in a hole.
+    Its leave-one-out RMS error by Rippa's identity, as the multiquadric's."""
+
+    def __init__(self, points, z):
+        n, tail = len(points), mq._tail_columns(points)
+        system = np.zeros((n + tail.shape[1],) * 2)
+        system[:n, :n] = self._kernel(((points[:, None] - points[None]) ** 2).sum(-1))
+        system[:n, n:], system[n:, :n] = tail, tail.T
+        inverse = np.linalg.inv(system)
+        solution = inverse @ np.concatenate([z, np.zeros(tail.shape[1])])
+        self.points, self.weights, self.tail = points, solution[:n], solution[n:]
+        self.loo_rms = float(np.sqrt(np.mean((self.weights / np.diag(inverse)[:n]) ** 2)))
+
+    @staticmethod
+    def _kernel(squared):
+        with np.errstate(divide="ignore", invalid="ignore"):  # r² log r → 0 as r → 0
+            return np.where(squared > 0, 0.5 * squared * np.log(squared), 0.0)
+
+    def __call__(self, at):
+        d = at[:, None] - self.points[None]
+        return self._kernel((d * d).sum(-1)) @ self.weights + mq._quadratic_basis(at)[:, : len(self.tail)] @ self.tail
+
+    def gradient(self, at):
+        d = at[:, None] - self.points[None]
+        squared = (d * d).sum(-1)
+        with np.errstate(divide="ignore", invalid="ignore"):  # ∇ r² log r = (2 log r + 1) d
+            factor = np.where(squared > 0, np.log(squared) + 1.0, 0.0)
+        gradients = np.einsum("ij,ijd->id", factor * self.weights, d)
+        t = self.tail
+        gradients += t[1:3]
+        if len(t) == 6:
+            gradients += np.column_stack([2 * t[3] * at[:, 0] + t[4] * at[:, 1], t[4] * at[:, 0] + 2 * t[5] * at[:, 1]])
+        return gradients
+
+
+def _reml_fit(points, z, count=48):
+    r"""The multiquadric with its shape by restricted maximum likelihood instead of Rippa's
+    leave-one-out error: the kernel :math:`K = -\varphi` read as a Gaussian process's, on the
+    tail's null space :math:`Q` (:math:`Q^T K Q` positive definite), minimising
+    :math:`k \log(z^T Q (Q^T K Q)^{-1} Q^T z / k) + \log\det Q^T K Q` over ``count``
+    well-conditioned shapes, then stretched as the default is."""
+    n, squared = len(points), ((points[:, None] - points[None]) ** 2).sum(-1)
+    tail = mq._tail_columns(points)
+    null = np.linalg.svd(tail, full_matrices=True)[0][:, tail.shape[1]:]
+    rhs = np.concatenate([z, np.zeros(tail.shape[1])])
+    best = (np.inf, None, None)
+    for shape in np.geomspace(*mq.SHAPE_RANGE, count):
+        solved = mq._solve(squared, tail, rhs, float(shape))
+        if solved is None:  # the default's conditioning bound
+            continue
+        try:
+            lower = np.linalg.cholesky(null.T @ -np.sqrt(1 + shape * shape * squared) @ null)
+        except np.linalg.LinAlgError:
+            continue
+        w = np.linalg.solve(lower, null.T @ z)
+        score = len(w) * np.log(max(w @ w, np.finfo(float).tiny) / len(w)) + 2 * np.log(np.diag(lower)).sum()
+        if score < best[0]:
+            best = (score, float(shape), solved)
+    if best[1] is None:
+        return mq.fit_multiquadric(points, z)
+    loo, solution = best[2]
+    return mq._stretched(mq.MultiquadricFit(points, best[1], solution[:n], solution[n:], loo), z)
+
+
+def _fitted_estimator(name, fit):
+    """A measured estimator from ``fit(points, z)``: its site gradients and its fitted function
+    (the 4-split full element, as the multiquadric's), one fit per data set."""
+    kept = {}
+
+    def fitted(tri, z):
+        key = tri.unit_points.tobytes() + np.asarray(z, dtype=float).tobytes()
+        if key not in kept:
+            kept.clear()
+            kept[key] = fit(tri.unit_points, np.asarray(z, dtype=float))
+        return kept[key]
+
+    return engine.DerivativeEstimator(name=f"candidate-{name}", fitted=fitted,
+                                      estimate=lambda tri, z: (fitted(tri, z).gradient(tri.unit_points), None))
+
+
+def kernels() -> None:
+    """Follow-up 9: two more ways to be calm in the holes, each over the coarse and the held-out
+    sets and the 20 seeds of the clustered design: the thin-plate spline alone
+    (``thin-plate``), the default or the thin-plate spline by the lower leave-one-out error
+    (``mq-or-thin-plate``), and the multiquadric's shape by restricted maximum likelihood
+    (``reml-shape``)."""
+    def lower_loo(points, z):
+        plate, default = _ThinPlateFit(points, z), mq.fit_multiquadric(points, z)
+        return plate if plate.loo_rms < default.loo_rms else default
+
+    extra = [_fitted_estimator("thin-plate", _ThinPlateFit), _fitted_estimator("mq-or-thin-plate", lower_loo),
+             _fitted_estimator("reml-shape", _reml_fit)]
+    seeds = {f"clustered:60 (seed {s})": (lambda s=s: ba.clustered(60, seed=s)) for s in range(20)}
+    cases = {**_hole_cases(extra=extra), **_hole_cases({"seeds": seeds}, extra=extra)}
+    for group in ("coarse", "holdout", "seeds"):
+        chosen = {k: c for k, c in cases.items() if k[0] == group}
+        for name in ("default", "thin-plate", "mq-or-thin-plate", "reml-shape"):
+            _default_verdict(f"{name}, {group}", chosen, name)
+
+
 #: the measurements with a flag of their own: ``--flag``, what it runs, its help (RESULTS.md's follow-ups)
 MEASUREMENTS = (
     ("calming", calming, "the table behind the calmed auto, nothing else"),
@@ -1033,6 +1141,7 @@ MEASUREMENTS = (
     ("variable-shape", variable_shape, "follow-up 6: shapes varying with the spacing"),
     ("seed-family", seed_family, "follow-up 7: hole signals, and the clustered design over 20 seeds"),
     ("stretch", stretch, "follow-up 8: the stretched multiquadric, off and on, on 20 seeds and a fresh family"),
+    ("kernels", kernels, "follow-up 9: the thin-plate spline, and the shape by maximum likelihood"),
 )
 
 
