@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from engine import validation
-from engine.tiled.plan import Bins, GlobalFacts, Layout, combine, hull_of, normalization_of
+from engine.tiled.plan import Bins, GlobalFacts, Layout, combine, distinct_count, hull_of, normalization_of
 from engine.tiled.partition import BlockSource, TableSource, is_table
 from engine.tiled.sources import ArraySource, FileSource, expand_paths, file_source
 from engine.tiled.tile import (INITIAL_HALO, NEAREST, SCHEME_READS_NEIGHBOURS, around, grid_block, node_bins, tile_bounds,
@@ -66,7 +66,8 @@ class Prepared:
 def resolve_choices(estimator: str | None, scheme: str | None, count: int) -> tuple[str, str, bool]:
     """``(estimator, scheme, whole)`` as every tile must use them.
 
-    ``auto`` picks by the *global* number of sites, so it is resolved here: the multiquadric
+    ``auto`` picks by the *global* number of distinct sites (``count``: repeats merged, as
+    ``engine.reconstruct`` merges them before it chooses), so it is resolved here: the multiquadric
     (all tiles then read every site: it is a global fit) up to its limit, the cubic above.
     ``multiquadric`` itself fits all sites at once and cannot be tiled. Plugin estimators and
     schemes are refused: their neighbourhoods are unknown, so their seams could not be certified.
@@ -198,7 +199,8 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     lo = np.array(norm.to_unit(total.xmin, total.ymin), dtype=float)
     hi = np.array(norm.to_unit(total.xmax, total.ymax), dtype=float)
     bins = Bins.plan(lo, hi, total.count)
-    name, scheme_name, whole = resolve_choices(estimator, scheme, total.count)
+    # auto chooses by the distinct sites, as reconstruct counts them once repeats are merged
+    name, scheme_name, whole = resolve_choices(estimator, scheme, distinct_count(total))
     if bounds is None:
         bounds = (total.xmin, total.ymin, total.xmax, total.ymax)
     layout = Layout.make(bounds, cell, tile)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from engine.derivatives import AUTO_GLOBAL_LIMIT
 from engine.triangulation import Normalization
 
 #: sites per bin on average: small enough that a halo of a few bins is a few site spacings,
@@ -226,7 +227,13 @@ def hull_of(unit_points: np.ndarray, count: int) -> np.ndarray:
 @dataclass(frozen=True)
 class Summary:
     """Per chunk of sites (a file, a partition): count, extremes and convex-hull vertices, in
-    the user's coordinates; :func:`combine` merges them into the global ones."""
+    the user's coordinates; :func:`combine` merges them into the global ones.
+
+    ``sites`` are the chunk's distinct (x, y), (m, 2) sorted, when there are at most
+    :data:`DISTINCT_UP_TO` of them, else ``None`` (many): ``auto`` chooses by the number of
+    distinct sites, as ``engine.reconstruct`` counts them after merging repeats, and only that
+    number near the limit matters (:func:`distinct_sites`).
+    """
 
     count: int
     xmin: float
@@ -235,12 +242,50 @@ class Summary:
     ymax: float
     hull_x: np.ndarray
     hull_y: np.ndarray
+    sites: np.ndarray | None = None
+
+
+#: a chunk keeps its distinct sites when there are at most this many (one more than ``auto``'s
+#: limit: enough to tell "at most the limit" from "above it")
+DISTINCT_UP_TO = AUTO_GLOBAL_LIMIT + 1
+
+
+def _few_distinct(x: np.ndarray, y: np.ndarray, up_to: int = DISTINCT_UP_TO) -> np.ndarray | None:
+    """The distinct (x, y) of a chunk, sorted, if there are at most ``up_to``, else None.
+
+    Exact equality, as :func:`engine.validation.merge_duplicates` merges (so -0.0 is 0.0). A
+    prefix of ``4 · up_to`` points with more than ``up_to`` distinct ones settles it without a
+    sort of the whole chunk (the common case: a survey's points are distinct).
+    """
+    for stop in (min(len(x), 4 * up_to), len(x)):
+        pairs = np.unique(np.column_stack([x[:stop], y[:stop]]) + 0.0, axis=0)  # + 0.0: -0.0 → 0.0
+        if len(pairs) > up_to:
+            return None
+        if stop == len(x):
+            return pairs
+    return None  # pragma: no cover (the loop returns)
+
+
+def _union(parts) -> np.ndarray | None:
+    """The distinct sites of all the chunks, if at most :data:`DISTINCT_UP_TO`, else None."""
+    sites = [p.sites for p in parts]
+    if any(s is None for s in sites):
+        return None
+    union = np.unique(np.concatenate([np.zeros((0, 2)), *sites]), axis=0)
+    return union if len(union) <= DISTINCT_UP_TO else None
+
+
+def distinct_count(total: "Summary") -> int:
+    """The number of distinct (x, y) that :func:`combine`'s ``total`` holds: exact up to
+    :data:`DISTINCT_UP_TO`, and more than that when it is that (``auto`` compares it with its
+    limit, one less)."""
+    return DISTINCT_UP_TO + 1 if total.sites is None else len(total.sites)
 
 
 def summarize(x: np.ndarray, y: np.ndarray) -> Summary:
     """The :class:`Summary` of one chunk (hull vertices only; all points when under 3)."""
     if len(x) == 0:
-        return Summary(0, np.inf, -np.inf, np.inf, -np.inf, np.zeros(0), np.zeros(0))
+        return Summary(0, np.inf, -np.inf, np.inf, -np.inf, np.zeros(0), np.zeros(0), np.zeros((0, 2)))
     keep = np.arange(len(x))
     if len(x) >= 3:
         candidates = hull_candidates(x, y)
@@ -249,8 +294,9 @@ def summarize(x: np.ndarray, y: np.ndarray) -> Summary:
         except QhullError:  # collinear chunk: its two ends are its hull
             order = np.lexsort((y, x))
             keep = np.array([order[0], order[-1]])
+    x, y = np.asarray(x, float), np.asarray(y, float)
     return Summary(len(x), float(x.min()), float(x.max()), float(y.min()), float(y.max()),
-                   np.asarray(x)[keep].astype(float), np.asarray(y)[keep].astype(float))
+                   x[keep], y[keep], _few_distinct(x, y))
 
 
 def hull_candidates(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -285,4 +331,5 @@ def combine(parts) -> Summary:
         min(p.xmin for p in parts), max(p.xmax for p in parts),
         min(p.ymin for p in parts), max(p.ymax for p in parts),
         np.concatenate([p.hull_x for p in parts]), np.concatenate([p.hull_y for p in parts]),
+        _union(parts),
     )
