@@ -28,6 +28,7 @@ import numpy as np
 
 from engine import validation
 from engine.bezier import barycentric
+from engine.locate import hull_tolerance
 from engine.triangulation import Sites, Triangulation, readonly
 
 #: a triangle whose doubled area is below this times the squared extent is flat
@@ -117,11 +118,18 @@ def _cells(points: np.ndarray, t: np.ndarray, keep: np.ndarray):
     side = max(1, int(np.sqrt(len(idx))))
     size = np.maximum((hi - lo) / side, np.finfo(float).tiny)
     v = points[t[idx]]
-    first = np.clip(((v.min(axis=1) - lo) / size).astype(np.intp), 0, side - 1)  # (k, 2)
-    last = np.clip(((v.max(axis=1) - lo) / size).astype(np.intp), 0, side - 1)
+    indptr, members = _boxes_in_cells(lo, size, side, v.min(axis=1), v.max(axis=1))
+    return lo, size, side, indptr, idx[members]
+
+
+def _boxes_in_cells(lo: np.ndarray, size: np.ndarray, side: int, low: np.ndarray, high: np.ndarray):
+    """CSR ``(indptr, members)`` of the boxes ``low``–``high`` (k, 2) in the cells of the grid
+    ``lo``, ``size``, ``side``: box i is a member of every cell it meets (clipped to the grid)."""
+    first = np.clip(np.floor((low - lo) / size), 0, side - 1).astype(np.intp)  # (k, 2)
+    last = np.clip(np.floor((high - lo) / size), 0, side - 1).astype(np.intp)
     nx, ny = last[:, 0] - first[:, 0] + 1, last[:, 1] - first[:, 1] + 1
     count = nx * ny
-    owner = np.repeat(np.arange(len(idx)), count)
+    owner = np.repeat(np.arange(len(low)), count)
     local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
     cx = first[owner, 0] + local % nx[owner]
     cy = first[owner, 1] + local // nx[owner]
@@ -129,7 +137,7 @@ def _cells(points: np.ndarray, t: np.ndarray, keep: np.ndarray):
     order = np.argsort(cell, kind="stable")
     indptr = np.zeros(side * side + 1, dtype=np.intp)
     np.add.at(indptr, cell + 1, 1)
-    return lo, size, side, np.cumsum(indptr), idx[owner[order]]
+    return np.cumsum(indptr), owner[order]
 
 
 def _check_overlaps(points: np.ndarray, t: np.ndarray, flat: np.ndarray) -> None:
@@ -202,13 +210,45 @@ class GivenTriangulation(Triangulation):
 class BucketLocator:
     """Point location in any non-overlapping mesh: each point tests the non-flat triangles whose
     bounding boxes meet its cell and takes the one where its smallest barycentric coordinate
-    is largest (≥ −``EPS``); otherwise it is outside (simplex −1)."""
+    is largest (≥ −``EPS``).
+
+    The mesh is closed, as :class:`engine.locate.Locator`'s hull is: a point no triangle holds
+    but within the hull tolerance (:func:`engine.locate.hull_tolerance`, a few rounding errors
+    of the coordinates) of a boundary edge belongs to that edge's triangle, at the nearest
+    point of the edge; so points computed on a boundary edge in the user's coordinates,
+    ``(1 - t)·P[a] + t·P[b]``, evaluate at UTM offsets too. A boundary edge is one with no
+    triangle across it, or only a flat one (which holds no point); holes have boundary edges
+    as the outside does. Farther points are outside (simplex −1).
+    """
 
     def __init__(self, triangulation: GivenTriangulation):
         self.triangulation = triangulation
         self.points = triangulation.unit_points
         self.triangles = triangulation.triangles
+        self.tolerance = hull_tolerance(triangulation)
         self._grid = _cells(self.points, self.triangles, ~np.asarray(triangulation.flat))
+
+    @cached_property
+    def _boundary(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(triangle, local edge k, first end, second end, indptr, members) of the boundary
+        edges, binned in the locator's cells by their bounding boxes widened by the tolerance."""
+        flat = np.asarray(self.triangulation.flat)
+        neighbors = np.asarray(self.triangulation.neighbors)
+        open_side = (neighbors < 0) | flat[np.maximum(neighbors, 0)]
+        t, k = np.nonzero(open_side & ~flat[:, None])
+        first = self.points[self.triangles[t, (k + 1) % 3]]
+        second = self.points[self.triangles[t, (k + 2) % 3]]
+        lo, size, side, _, _ = self._grid
+        indptr, members = _boxes_in_cells(lo, size, side, np.minimum(first, second) - self.tolerance,
+                                          np.maximum(first, second) + self.tolerance)
+        return t, k, first, second, indptr, members
+
+    def _cell_of(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """The grid cell (clipped to the grid) of finite points."""
+        lo, size, side, _, _ = self._grid
+        ix = np.clip(np.floor((px - lo[0]) / size[0]), 0, side - 1).astype(np.intp)
+        iy = np.clip(np.floor((py - lo[1]) / size[1]), 0, side - 1).astype(np.intp)
+        return iy * side + ix
 
     def locate(self, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         px = np.asarray(px, dtype=float).ravel()
@@ -218,12 +258,13 @@ class BucketLocator:
         bary = np.full((m, 3), np.nan)
         lo, size, side, indptr, members = self._grid
         finite = np.isfinite(px) & np.isfinite(py)
-        ix = np.floor((np.where(finite, px, lo[0]) - lo[0]) / size[0])
-        iy = np.floor((np.where(finite, py, lo[1]) - lo[1]) / size[1])
+        with np.errstate(over="ignore", invalid="ignore"):  # far-away points are not near: no cast of inf
+            ix = np.floor((np.where(finite, px, lo[0]) - lo[0]) / size[0])
+            iy = np.floor((np.where(finite, py, lo[1]) - lo[1]) / size[1])
         # a point just outside the grid (rounding) still tests the border cells
         near = finite & (ix >= -1) & (ix <= side) & (iy >= -1) & (iy <= side)
         q = np.flatnonzero(near)
-        cell = np.clip(iy[q], 0, side - 1).astype(np.intp) * side + np.clip(ix[q], 0, side - 1).astype(np.intp)
+        cell = self._cell_of(px[q], py[q])
         count = indptr[cell + 1] - indptr[cell]
         owner = np.repeat(np.arange(len(q)), count)
         local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
@@ -237,7 +278,40 @@ class BucketLocator:
         points = q[owner[rows]]
         simplex[points] = cand[rows]  # ties (a shared edge): any one of them, the values agree
         bary[points] = lam[rows]
+        missed = q[simplex[q] < 0]
+        if len(missed):
+            self._snap_to_boundary(missed, px, py, simplex, bary)
         return simplex, bary
+
+    def _snap_to_boundary(self, which: np.ndarray, px: np.ndarray, py: np.ndarray, simplex: np.ndarray,
+                          bary: np.ndarray) -> None:
+        """Give the points ``which`` that lie within :attr:`tolerance` of a boundary edge that
+        edge's triangle and the coordinates of the nearest point on it (in place)."""
+        t, k, first, second, indptr, members = self._boundary
+        cell = self._cell_of(px[which], py[which])
+        count = indptr[cell + 1] - indptr[cell]
+        owner = np.repeat(np.arange(len(which)), count)
+        local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        edge = members[indptr[cell][owner] + local]
+        if not len(edge):
+            return
+        direction = second[edge] - first[edge]
+        rel = np.column_stack([px[which][owner], py[which][owner]]) - first[edge]
+        length2 = np.maximum(np.einsum("ij,ij->i", direction, direction), np.finfo(float).tiny)
+        along = np.clip(np.einsum("ij,ij->i", rel, direction) / length2, 0.0, 1.0)
+        gap = rel - along[:, None] * direction
+        distance2 = np.einsum("ij,ij->i", gap, gap)
+        best = np.full(len(which), np.inf)
+        np.minimum.at(best, owner, distance2)
+        rows = np.flatnonzero((distance2 == best[owner]) & (distance2 <= self.tolerance**2))
+        rows = rows[np.unique(owner[rows], return_index=True)[1]]  # one edge per point
+        points = which[owner[rows]]
+        e = edge[rows]
+        coordinates = np.zeros((len(rows), 3))
+        coordinates[np.arange(len(rows)), (k[e] + 1) % 3] = 1.0 - along[rows]
+        coordinates[np.arange(len(rows)), (k[e] + 2) % 3] = along[rows]
+        simplex[points] = t[e]
+        bary[points] = coordinates
 
     def scan_grid(self, xs: np.ndarray, ys: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The nodes of the grid ``xs × ys`` (row-major, as :meth:`engine.locate.Locator.scan_grid`

@@ -142,3 +142,76 @@ def test_a_nan_query_is_outside_without_a_runtime_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert np.isnan(surf([np.nan, 0.5], [0.5, np.nan])).all()
+
+
+def _boundary_edges(surf):
+    """Edges with no triangle across them (the outside and the holes of a given mesh)."""
+    tri = surf.triangulation
+    t, k = np.nonzero(np.asarray(tri.neighbors) < 0)
+    triangles = np.asarray(tri.triangles)
+    return triangles[t, (k + 1) % 3], triangles[t, (k + 2) % 3]
+
+
+@settings(deadline=None, max_examples=40, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(12, 80),
+    offset=st.sampled_from(OFFSETS),
+    log_extent=st.floats(-3, 4),
+    holes=st.integers(0, 3),
+    scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]),
+)
+def test_a_given_mesh_with_holes_is_closed_at_real_coordinates(seed, n, offset, log_extent, holes, scheme):
+    """Regression: with ``triangles=`` (or a scipy ``Delaunay`` as points), half of the points
+    ``(1 - t)·P[a] + t·P[b]`` on boundary edges evaluated to NaN at UTM offsets: the given mesh's
+    locator had only a barycentric tolerance, none for the rounding of the coordinates."""
+    from scipy.spatial import Delaunay
+
+    extent = 10.0**log_extent
+    x, y, z = _data(seed, n, offset, extent)
+    rng = np.random.default_rng(seed + 1)
+    unit = np.column_stack([(x - offset[0]) / extent, (y - offset[1]) / extent])
+    triangles = Delaunay(unit).simplices
+    keep = np.ones(len(triangles), dtype=bool)
+    keep[rng.choice(len(triangles), size=min(holes, len(triangles) - 1), replace=False)] = False
+    note(f"offset={offset} extent={extent:g} n={n} holes={holes}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            surf = engine.reconstruct(x, y, z, triangles=triangles[keep], scheme=scheme, estimator="cubic")
+        except ValueError as exc:  # the rounding at 1e9 may fold a thin triangle: said so
+            assert "overlap" in str(exc) or "flat" in str(exc), exc
+            return
+        sx, sy = np.asarray(surf.x), np.asarray(surf.y)
+        a, b = _boundary_edges(surf)
+        t = np.concatenate([rng.random((len(a), 7)), np.full((len(a), 1), 0.5)], axis=1)
+        hx = (1 - t) * sx[a][:, None] + t * sx[b][:, None]
+        hy = (1 - t) * sy[a][:, None] + t * sy[b][:, None]
+        used = np.unique(surf.triangulation.triangles[~np.asarray(surf.triangulation.flat)])
+        values = surf(np.concatenate([sx[used], hx.ravel()]), np.concatenate([sy[used], hy.ravel()]))
+        gx, gy = surf.gradient(hx, hy)
+        assert np.isfinite(values).all(), f"{int(np.sum(~np.isfinite(values)))} of {len(values)} points are NaN"
+        assert np.isfinite(gx).all() and np.isfinite(gy).all()
+        np.testing.assert_allclose(values[: len(used)], surf.z[used], rtol=1e-8, atol=1e-8 * np.abs(surf.z).max())
+        # the removed triangles' centroids are in a hole (or outside): NaN, by __call__ and grid
+        gone = triangles[~keep]
+        if len(gone):
+            assert np.isnan(surf(sx[gone].mean(axis=1), sy[gone].mean(axis=1))).all()
+        xs = np.linspace(sx.min(), sx.max(), 23)
+        ys = np.linspace(sy.min(), sy.max(), 19)
+        gx_nodes, gy_nodes = np.meshgrid(xs, ys)
+        np.testing.assert_array_equal(np.isnan(surf.grid(xs, ys)), np.isnan(surf(gx_nodes, gy_nodes)))
+
+
+def test_a_scipy_delaunay_at_utm_coordinates_evaluates_on_its_hull_edges():
+    """The same through scipy's convention, a ``Delaunay`` as the points."""
+    from scipy.spatial import Delaunay
+
+    x, y, z = _data(7, 300, OFFSETS[1], 1000.0)
+    surf = engine.reconstruct(Delaunay(np.column_stack([x, y])), z, estimator="cubic")
+    a, b = _boundary_edges(surf)
+    t = np.random.default_rng(8).random((len(a), 20))
+    hx = (1 - t) * x[a][:, None] + t * x[b][:, None]
+    hy = (1 - t) * y[a][:, None] + t * y[b][:, None]
+    assert np.isfinite(surf(hx, hy)).all()
+    assert np.isfinite(surf.grid(np.linspace(x.min(), x.max(), 40), np.linspace(y.min(), y.max(), 40))).sum() > 0
