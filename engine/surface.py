@@ -208,7 +208,8 @@ class Surface:
         ndarray
             ``S(x, y)``, shaped like the broadcast queries (complex for complex data);
             :attr:`fill_value` outside the convex hull of the sites (a point within a few rounding
-            errors of the hull counts as inside, see :mod:`engine.locate`).
+            errors of the hull counts as inside, see :mod:`engine.locate`). Masked-array queries
+            give a masked array with their mask (the values under it are not evaluated).
 
         Examples
         --------
@@ -235,7 +236,8 @@ class Surface:
         -------
         gx, gy : ndarray
             ``(∂S/∂x, ∂S/∂y)``; NaN outside the convex hull whatever :attr:`fill_value` is
-            (there is no surface there to differentiate).
+            (there is no surface there to differentiate). Masked arrays for masked queries, as
+            :meth:`__call__`.
         """
         _, gx, gy = self._evaluate(x, y, want_gradient=True)
         if self._imaginary is not None:
@@ -260,7 +262,8 @@ class Surface:
         Raises
         ------
         ValueError
-            An axis that is not 1-D, has NaN or infinite values, or is not monotonic.
+            An axis that is not 1-D, has NaN or infinite values, is not monotonic, or is a masked
+            array that masks any node (a grid has no gaps: call the surface at the points).
 
         See Also
         --------
@@ -313,6 +316,7 @@ class Surface:
         a chunk's temporaries, plus the locator's per-triangle table, built on the first grid
         and kept (~112 bytes a triangle).
         """
+        validation.refuse_masked(**{"grid axis xs": xs, "grid axis ys": ys})  # a grid has no gaps
         xs = np.atleast_1d(validation.real_array(xs, "grid axis xs"))
         ys = np.atleast_1d(validation.real_array(ys, "grid axis ys"))
         for name, axis in (("xs", xs), ("ys", ys)):
@@ -369,7 +373,7 @@ class Surface:
         return float(np.nanmax(np.abs(self(self.x, self.y) - self.z)))
 
     def _evaluate(self, x: Any, y: Any, want_gradient: bool):
-        px, py = _query_arrays(x, y)
+        px, py, masked = _query_arrays(x, y)
         shape = px.shape
         px, py = px.ravel(), py.ravel()
         m = len(px)
@@ -382,8 +386,8 @@ class Surface:
             simplex, bary = self._locator.locate(*norm.to_unit(px[rows], py[rows]))
             self._evaluate_located(simplex, bary, values[rows], None if grads is None else grads[rows])
         if not want_gradient:
-            return values.reshape(shape), None, None
-        return values.reshape(shape), grads[:, 0].reshape(shape), grads[:, 1].reshape(shape)
+            return _masked_like(values.reshape(shape), masked), None, None
+        return tuple(_masked_like(a.reshape(shape), masked) for a in (values, grads[:, 0], grads[:, 1]))
 
     def at_barycentric(self, triangles: Any, barycentric: Any, gradient: bool = False):
         """The surface at points given by their triangle and barycentric coordinates.
@@ -406,6 +410,14 @@ class Surface:
         values : ndarray, shape (m,)
             Or ``(values, gx, gy)`` with ``gradient=True``.
 
+        Raises
+        ------
+        ValueError
+            Triangle indices that are not integers or not in ``[0, ntriangles)``, coordinates
+            that are not (m, 3), a count that differs from the triangles', coordinates of a
+            point outside its triangle (beyond :data:`BARYCENTRIC_TOLERANCE`), or a masked array
+            that masks any.
+
         Examples
         --------
         >>> import engine, numpy as np
@@ -415,6 +427,7 @@ class Surface:
         >>> bool(np.isclose(surf.at_barycentric([0], [[1.0, 0.0, 0.0]])[0], x[corner] + y[corner]))
         True
         """
+        validation.refuse_masked(triangles=triangles, barycentric=barycentric)
         simplex = np.asarray(triangles).ravel()
         if not validation.holds_indices(simplex):
             raise ValueError("triangle indices must be integers")
@@ -744,10 +757,29 @@ def _exact_gradients(gradients: tuple[Any, Any], kept: np.ndarray | None, n: int
     return g
 
 
-def _query_arrays(x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+def _query_arrays(x: Any, y: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(px, py, masked)``: the query coordinates as float arrays of one shape, and which of
+    them a masked array masks (``None`` when neither input is a masked array). The values under
+    a mask are not the user's points: they become NaN here, so they are located nowhere."""
     if y is None:
         points = validation.real_array(x, "the query points")
         if points.shape[-1:] != (2,):
             raise ValueError(f"query points must have shape (..., 2) when y is omitted, got {points.shape}")
-        return points[..., 0], points[..., 1]
-    return np.broadcast_arrays(validation.real_array(x, "query x"), validation.real_array(y, "query y"))
+        masked = np.ma.getmaskarray(x).any(axis=-1) if isinstance(x, np.ma.MaskedArray) else None
+        px, py = points[..., 0], points[..., 1]
+    else:
+        px, py = np.broadcast_arrays(validation.real_array(x, "query x"), validation.real_array(y, "query y"))
+        masked = None
+        if isinstance(x, np.ma.MaskedArray) or isinstance(y, np.ma.MaskedArray):
+            masked = np.broadcast_to(np.ma.getmaskarray(x), px.shape) | np.broadcast_to(np.ma.getmaskarray(y), px.shape)
+    if masked is not None and masked.any():
+        px, py = np.where(masked, np.nan, px), np.where(masked, np.nan, py)
+    return px, py, masked
+
+
+def _masked_like(array: np.ndarray, masked: np.ndarray | None) -> np.ndarray:
+    """``array`` as a masked array with the queries' mask, when the queries were masked arrays
+    (numpy.ma's convention: a masked input gives a masked output); else unchanged."""
+    if masked is None:
+        return array
+    return np.ma.masked_array(array, mask=masked.reshape(np.shape(array)))
