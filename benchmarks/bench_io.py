@@ -13,15 +13,19 @@ the text reader's peak is the result plus one chunk of lines.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 import time
 import tracemalloc
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import engine
+import _common  # noqa: E402,F401  (puts the repository root on sys.path)
+import numpy as np  # noqa: E402
+
+import engine  # noqa: E402
 
 
 def make_files(directory: Path, n: int) -> dict[str, Path]:
@@ -61,5 +65,18 @@ def main(n: int = 2_000_000) -> None:
             print(f"{name:8} {size:9.0f} {seconds:8.2f} {peak:9.0f} {peak / result_mb:12.2f}")
 
 
+def _count(text: str) -> int:
+    """A point count such as ``500000`` or ``2e6``."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value >= 1 and value == int(value)):
+        raise argparse.ArgumentTypeError(f"not a whole number of points ≥ 1: {text!r}")
+    return int(value)
+
+
 if __name__ == "__main__":
-    main(int(float(sys.argv[1])) if len(sys.argv) > 1 else 2_000_000)
+    parser = argparse.ArgumentParser(description="Time and peak memory of engine.load on csv, npy and xyz files.")
+    parser.add_argument("n", nargs="?", type=_count, default=2_000_000, help="points (default 2e6)")
+    main(parser.parse_args().n)

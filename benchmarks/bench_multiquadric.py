@@ -15,6 +15,7 @@ values cos 2πx sin 2πy; best of 3 (2 at 904), CPU seconds (``time.process_time
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -40,9 +41,9 @@ def best(run, repeat: int) -> tuple[float, float]:
     return cpu, wall
 
 
-def main() -> int:
+def main(sizes: tuple[int, ...] = SIZES) -> int:
     print(f"{'sites':>6} {'ours CPU s':>11} {'ours wall s':>12} {'scipy CPU s':>12} {'ratio (CPU)':>12}  shape")
-    for n in SIZES:
+    for n in sizes:
         rng = np.random.RandomState(4321)
         sites = np.r_[np.array([(0, 0), (0, 1), (1, 0), (1, 1)], dtype=float), rng.rand(n - 4, 2)] - 0.5
         z = np.cos(2 * np.pi * sites[:, 0]) * np.sin(2 * np.pi * sites[:, 1])
@@ -55,4 +56,7 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    parser = argparse.ArgumentParser(description="The multiquadric's fit against one scipy RBF solve, by size.")
+    parser.add_argument("--sizes", type=lambda text: tuple(int(n) for n in text.split(",")), default=SIZES,
+                        help="comma-separated site counts, each ≥ 5 (default 100,300,600,904)")
+    raise SystemExit(main(parser.parse_args().sizes))
