@@ -34,7 +34,7 @@ MISSING = frozenset({"", "nan", "na", "n/a", "null", "none", "-", "?"})
 #: lines per chunk handed to numpy at once
 CHUNK_LINES = 1 << 17
 _SNIFF_BYTES = 1 << 16
-_DECIMAL_COMMA = re.compile(r"^[-+]?\d+,\d+$")
+_DECIMAL_COMMA = re.compile(r"^[-+]?\d+(,\d+)+(\.\d*)?$")
 
 
 @dataclass(frozen=True)
@@ -189,7 +189,7 @@ def sniff(path: Path) -> Layout:
         else:
             raise DataFileError(path, "no data rows (only blank or comment lines)")
     delimiter = _delimiter(path, content)
-    cells = _split(content, delimiter)
+    cells = _cells(content, delimiter)  # '"Station, ID",x,y,z' has four names, not five
     is_header = not any(_is_number(cell) for cell in cells) and not all(
         _clean(cell).lower() in MISSING for cell in cells
     )
@@ -302,12 +302,12 @@ def _parse_slow(
         if not content:
             continue
         number = first_line + offset
-        cells = _split(content, layout.delimiter)
+        cells = _cells(content, layout.delimiter)  # as numpy's parser: '"3,5",0,0,1' is four cells
         if len(cells) < need:
             lines.append(number)
             problems.append(f"line {number}: {len(cells)} column(s), need at least {need}")
             continue
-        if _wider_than_header(_cells(content, layout.delimiter), layout):
+        if _wider_than_header(cells, layout):
             lines.append(number)
             problems.append(f"line {number}: {len(cells)} cells, but the header has {layout.ncols} columns "
                             "(a thousands separator, or an unquoted comma in a cell?)")
@@ -323,7 +323,8 @@ def _parse_slow(
             except ValueError:
                 label = names[index] if names is not None else want[k]
                 lines.append(number)
-                hint = " (decimal commas are not supported: use a point)" if _DECIMAL_COMMA.match(cell) else ""
+                hint = (" (decimal commas are not supported: use a point; nor are thousands separators)"
+                        if _DECIMAL_COMMA.match(cell) else "")
                 problems.append(f"line {number}, column {index + 1} ({label}): {cell[:40]!r} is not a number{hint}")
                 break
         else:
