@@ -1,7 +1,8 @@
 """Reading points from mesh/point-cloud files through meshio: PLY, OBJ, OFF, VTK, VTU, STL, ...
 
 Only the vertices are used (a scan saved as a mesh is still scattered points); faces are
-ignored. Columns are chosen among the vertex coordinates ``x``, ``y``, ``z`` (or 0, 1, 2).
+ignored. Columns are chosen among the vertex coordinates ``x``, ``y``, ``z`` (or 0, 1, 2) and
+the other per-vertex values (PLY properties, VTK point data) by name.
 """
 
 from __future__ import annotations
@@ -57,11 +58,33 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
         raise DataFileError(path, "its vertices are not numbers") from None
     if points.ndim != 2 or len(points) == 0:
         raise DataFileError(path, "no data rows (the file has no vertices)")
-    if points.shape[1] < len(want):
-        raise DataFileError(path, f"vertices have {points.shape[1]} coordinate(s), need {len(want)}")
+    names, values = vertex_columns(points, mesh.point_data)
+    if columns is None:  # by name only: a vertex value "intensity" is not z because it comes third
+        missing = [w for w in want if not column_choice._matches(names, w)]
+        if missing:
+            raise DataFileError(path, f"its vertices have no {', '.join(missing)} (vertex columns: "
+                                f"{column_choice._some(names)}); choose them with --columns (columns=)")
+    chosen = column_choice.resolve(path, columns, names, len(names), want)
+    return [np.ascontiguousarray(values[i], dtype=float) for i in chosen]
+
+
+def vertex_columns(points: np.ndarray, point_data: dict) -> tuple[list[str], list[np.ndarray]]:
+    """The columns a mesh file holds per vertex: its coordinates ``x``, ``y``, ``z`` and then
+    each numeric per-vertex value meshio read (PLY properties, VTK point data) by name.
+
+    meshio makes coordinates only of *consecutive* ``x y z`` properties: a PLY whose vertex
+    holds ``x y intensity z`` has 2-D points and ``z`` among the point data, where it is found
+    here by name, as ``intensity`` is for ``columns="x,y,intensity"``.
+    """
     names = ["x", "y", "z"][: points.shape[1]]
-    chosen = column_choice.resolve(path, columns, names, points.shape[1], want)
-    return [np.ascontiguousarray(points[:, i]) for i in chosen]
+    values = [points[:, i] for i in range(len(names))]
+    for key, data in point_data.items():
+        data = np.asarray(data)
+        if data.shape == (len(points),) and np.issubdtype(data.dtype, np.number) \
+                and not np.iscomplexobj(data) and str(key) not in names:
+            names.append(str(key))
+            values.append(data)
+    return names, values
 
 
 #: how long meshio may take to read a file: a base plus a rate per megabyte (its slowest ASCII
@@ -141,6 +164,33 @@ def _check_header(path: Path) -> None:
         raise DataFileError(path, "not a PLY file (it does not start with 'ply')", [1])
     if b"end_header" not in head:
         raise DataFileError(path, "truncated PLY: the header has no end_header line")
+    _check_ply_vertex_order(path, head[: head.index(b"end_header")])
+
+
+def _check_ply_vertex_order(path: Path, header: bytes) -> None:
+    """Refuse an ASCII PLY whose vertex properties meshio would misread.
+
+    meshio's ASCII reader takes property 0 as x if it is named x, 1 as y if named y, 2 as z if
+    named z, and then drops as many properties from the *front* of the rest: "z y x" came back
+    as points y (x and z lost), "x a z" as points (x, z) under a dropped "a". It is right
+    exactly when the coordinates it found are a prefix (x; x y; x y z), any other property
+    following them (z of "x y intensity z" is then found by name, :func:`vertex_columns`).
+    """
+    lines = [line.split() for line in header.decode("ascii", "replace").splitlines()]
+    if not any(words[:2] == ["format", "ascii"] for words in lines):
+        return  # meshio's binary reader takes x, y and z by name
+    names: list[str] = []
+    in_vertex = False
+    for words in lines:
+        if words[:1] == ["element"]:
+            in_vertex = words[1:2] == ["vertex"]
+        elif in_vertex and words[:1] == ["property"] and len(words) == 3:  # not "property list ..."
+            names.append(words[2])
+    matched = [i for i, axis in enumerate("xyz") if names[i : i + 1] == [axis]]
+    if matched != list(range(len(matched))) or not matched and any(axis in names for axis in "xyz"):
+        raise DataFileError(path, f"its vertex properties come in the order {' '.join(names[:8])}: meshio, "
+                            "which reads ASCII PLY, finds the coordinates only in the order x y z from the "
+                            "first property; save it with x, y, z first (or as binary PLY)")
 
 
 def _reason(exc: BaseException, chatter: str) -> str:

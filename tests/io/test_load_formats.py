@@ -10,6 +10,7 @@ import meshio
 import numpy as np
 import pytest
 
+import engine
 from engine.io import DataFileError, load
 
 
@@ -118,6 +119,41 @@ def test_mesh_vertices_can_be_reordered_by_columns(tmp_path, points):
     meshio.write(path, meshio.Mesh(points, []))
     data = load(path, columns="z,x,y")
     np.testing.assert_array_equal(data.x, points[:, 2])
+
+
+def _ascii_ply(path, names, rows):
+    header = "".join(f"property double {name}\n" for name in names)
+    body = "".join(" ".join(map(str, row)) + "\n" for row in rows)
+    path.write_text(f"ply\nformat ascii 1.0\nelement vertex {len(rows)}\n{header}end_header\n{body}")
+    return path
+
+
+@pytest.mark.parametrize("order", [("x", "z", "y"), ("x", "y", "intensity", "z"), ("x", "intensity", "y", "z")])
+def test_ply_vertex_properties_are_found_by_name_in_any_order(tmp_path, points, order):
+    # meshio makes coordinates only of consecutive x y z properties (the rest is point data):
+    # "x y intensity z", the layout of some scanners, was "vertices have 2 coordinate(s), need 3"
+    value = {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2], "intensity": 99 + 0 * points[:, 0]}
+    path = _ascii_ply(tmp_path / "scan.ply", order, np.column_stack([value[n] for n in order]).tolist())
+    np.testing.assert_array_equal(as_array(load(path)), points)
+
+
+def test_a_ply_vertex_value_is_chosen_by_name_and_never_taken_for_z_by_position(tmp_path, points):
+    path = _ascii_ply(tmp_path / "flat.ply", ("x", "y", "intensity"), points.tolist())
+    with pytest.raises(DataFileError, match=r"flat\.ply: its vertices have no z \(vertex columns: x, y, "
+                       r"intensity\); choose them with --columns"):
+        load(path)
+    np.testing.assert_array_equal(load(path, columns="x,y,intensity").z, points[:, 2])
+    np.testing.assert_array_equal(engine.io.load_xy(path)[1], points[:, 1])
+
+
+@pytest.mark.parametrize("order", [("z", "y", "x"), ("x", "a", "z"), ("a", "y", "z"), ("intensity", "x", "y", "z")])
+def test_an_ascii_ply_meshio_would_misread_is_refused_naming_the_order(tmp_path, points, order):
+    # meshio read "z y x" as points y alone (z lost, x as point data): labelled by position, x
+    # would have been y's values
+    path = _ascii_ply(tmp_path / "odd.ply", order, np.column_stack([points] * 2)[:, : len(order)].tolist())
+    with pytest.raises(DataFileError, match=rf"odd\.ply: its vertex properties come in the order {' '.join(order)}: "
+                       "meshio, which reads ASCII PLY, finds the coordinates only in the order x y z"):
+        load(path)
 
 
 def test_broken_mesh_file_names_the_reader(tmp_path):
