@@ -32,6 +32,7 @@ import pluggy
 from engine import hooks
 from engine.background import run_beside
 from engine.guard import describe_exception, printable
+from engine.plugin_output import held_output
 from engine.types import KINDS, name_problem
 
 ENV_PLUGINS = "BEZSURF_PLUGINS"  # plugin files, separated by os.pathsep
@@ -176,7 +177,7 @@ class Plugins:
             others = self.pm.get_plugins() - {self.pm.get_plugin(info.name)}
             offered: list[Any] = []
             call = functools.partial(self.pm.subset_hook_caller(hook, remove_plugins=others), register=offered.append)
-            status, result = self._run(call)
+            status, result = self._run(call, info.name)
             for obj in offered[:]:  # a copy: a hook abandoned at its time limit may still register
                 accept(obj, info)
             if status == "timeout":
@@ -227,7 +228,7 @@ class Plugins:
                 return self._disable(info)
             self.note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
         group = BUILTIN_GROUP if builtin else GROUP
-        status, result = self._run(functools.partial(self.pm.load_setuptools_entrypoints, group, name=ep.name))
+        status, result = self._run(functools.partial(self.pm.load_setuptools_entrypoints, group, name=ep.name), info.name)
         if status == "timeout":
             self.pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
             self._fail(info, f"loading entry point {ep.value} {result}")
@@ -257,7 +258,7 @@ class Plugins:
             return self._fail(info, f"plugin file {shown} ({spec.origin}) {what}; give the path of a .py file")
         if path.suffix != ".py":
             return self._fail(info, f"plugin file {shown} ({spec.origin}) is not a Python file (.py)")
-        status, result = self._run(functools.partial(_import_file, path))
+        status, result = self._run(functools.partial(_import_file, path), info.name)
         if status == "timeout":
             return self._fail(info, f"importing plugin file {shown} {result}")
         if status == "error":
@@ -299,15 +300,22 @@ class Plugins:
         if not implemented and not info.errors:
             self.note(info.name, "implements no bezsurf hooks (" + ", ".join(HOOKS) + ")")
 
-    def _run(self, code: Callable[[], Any]) -> tuple[str, Any]:
+    def _run(self, code: Callable[[], Any], plugin: str) -> tuple[str, Any]:
         """Run plugin code beside the caller for at most the time limit: ``("ok", value)``,
         ``("error", exception)`` or ``("timeout", sentence)``. Whatever it raises is the plugin's
         (a thread gets no signals, so not even a ``KeyboardInterrupt`` there is the user's); the
-        user's Ctrl-C interrupts the wait."""
-        future = run_beside(code, name=PLUGIN_THREAD)
-        try:
-            error = future.exception(timeout=self.timeout)
-        except TimeoutError:
+        user's Ctrl-C interrupts the wait. What it prints is held back (:func:`engine.plugin_output.held_output`) and
+        reported in one warning naming ``plugin``, escaped."""
+        with held_output() as hold:
+            future = run_beside(functools.partial(hold.run, code), name=PLUGIN_THREAD)
+            try:
+                error = future.exception(timeout=self.timeout)
+            except TimeoutError:
+                error = TimeoutError
+        if printed := hold.text():  # a warning, not a problem: the plugin works
+            self.report(printable(f"plugin {plugin!r} printed {printed[:200]!r}{' ...' if len(printed) > 200 else ''}; "
+                                  "held back, so that it cannot mix with bezsurf's own output"))
+        if error is TimeoutError:
             return "timeout", f"did not finish within {self.timeout:g} s and was abandoned (set {ENV_TIMEOUT} to allow longer)"
         return ("error", error) if error is not None else ("ok", future.result())
 

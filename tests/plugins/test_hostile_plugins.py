@@ -152,3 +152,61 @@ def test_a_plugin_that_hangs_does_not_hang_the_program(tmp_path, where):
     [sleepy] = [p for p in json.loads(listed.stdout)["plugins"] if p["name"] == "sleepy"]
     assert "did not finish within 1 s and was abandoned" in sleepy["problems"][0]
     assert "franke" in json.loads(listed.stdout)["plugins"][0]["registered"]["functions"]
+
+
+CHATTY = f"""
+    import sys
+    import engine
+    print("loading chatty", {ESCAPES[0]!r})
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        sys.stderr.write("registering {ESCAPES[1]!r}\\n")
+        register(engine.TestFunction(name="chat", f=lambda x, y: x + y))
+"""
+
+
+@pytest.mark.parametrize("how", ["--plugin", ENV_PLUGINS])
+def test_what_a_plugin_prints_never_mixes_into_the_output_and_is_shown_escaped(capsys, write, monkeypatch, tmp_path, how):
+    # a plugin's print at import went into `grid --out -`'s CSV (and `plugins --json`), raw
+    path = write("chatty.py", CHATTY)
+    data = tmp_path / "d.csv"
+    data.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n1,1,2\n")
+    plugin_args = ["--plugin", path] if how == "--plugin" else []
+    if how == ENV_PLUGINS:
+        monkeypatch.setenv(ENV_PLUGINS, path)
+    code, out, err = run(capsys, *plugin_args, "report", "--functions", "chat", "--json")
+    assert code == 0, err
+    assert json.loads(out)[0]["function"] == "chat"
+    assert "\x1b" not in out + err and "\x07" not in out + err
+    assert "bezsurf: warning: plugin 'chatty' printed 'loading chatty \\x1b[2J" in err
+    assert "registering" in err and "held back, so that it cannot mix with bezsurf's own output" in err
+    code, out, err = run(capsys, *plugin_args, "grid", "--data", str(data), "--size", "2", "--out", "-")
+    assert code == 0, err
+    assert out.splitlines() == ["x,y,z", "0,0,0", "1,0,1", "0,1,1", "1,1,2"]
+    code, out, err = run(capsys, *plugin_args, "plugins", "--json")
+    assert code == 0 and json.loads(out)["problems"] == []
+
+
+def test_output_of_other_threads_while_a_plugin_loads_is_not_held(capsys):
+    import threading
+
+    from engine.plugin_output import held_output
+
+    started, release = threading.Event(), threading.Event()
+
+    def plugin_code():
+        started.set()
+        release.wait(5)
+        print("plugin says")
+
+    with held_output() as hold:
+        worker = threading.Thread(target=hold.run, args=(plugin_code,))
+        worker.start()
+        started.wait(5)
+        print("the caller says")
+        release.set()
+        worker.join(5)
+    assert hold.text() == "plugin says"
+    assert capsys.readouterr().out == "the caller says\n"
+    assert not type(sys.stdout).__name__ == "Routed"
