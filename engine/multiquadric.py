@@ -294,7 +294,8 @@ def search_log_shape(score: Callable[[float], float]) -> None:
     if not np.isfinite(errors).any():
         raise IllConditionedError(
             f"multiquadric: no shape parameter gives a system with reciprocal condition ≥ {MIN_RCOND:g} "
-            "for these sites (are some of them nearly coincident?); use 'cubic' or 'auto'"
+            "for these sites (are some of them nearly coincident, or all nearly on one line? For axes "
+            "in different units, rescale=True); use 'cubic' or 'auto'"
         )
     best = int(np.argmin(errors))
     lo, hi = scan[max(best - 1, 0)], scan[min(best + 1, SHAPE_SCAN - 1)]

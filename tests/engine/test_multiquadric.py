@@ -149,6 +149,18 @@ def test_nearly_coincident_sites_are_refused_and_auto_falls_back_to_cubic():
     assert auto.residual() < 1e-12
 
 
+def test_axes_in_different_units_name_rescale_and_build_with_it():
+    """Sites spanning 10⁶ in x and 10⁻³ in y are nearly one line in the isotropic unit
+    coordinates: the refusal says so and names ``rescale=True``, with which they build and
+    interpolate."""
+    p = np.random.default_rng(7).random((40, 2)) * [1e6, 1e-3]
+    z = p[:, 0] / 1e6 + np.sin(p[:, 1] * 3e3)
+    with pytest.raises(IllConditionedError, match=r"nearly on one line.*rescale=True"):
+        engine.reconstruct(p[:, 0], p[:, 1], z, estimator="multiquadric")
+    surf = engine.reconstruct(p[:, 0], p[:, 1], z, estimator="multiquadric", rescale=True)
+    np.testing.assert_allclose(surf(p[:, 0], p[:, 1]), z, rtol=0, atol=1e-10)
+
+
 @pytest.mark.parametrize("spec", ["table1", "halton:100"])
 def test_gradients_are_closer_to_exact_than_every_local_estimator_on_sparse_data(spec):
     """The reason it is the default up to AUTO_GLOBAL_LIMIT sites: its gradients have the
