@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import codecs
 import csv
+import io
 import itertools
 import os
 import re
@@ -110,7 +111,7 @@ def read_table(
 
 
 def first_problem(path: str | Path, columns: column_choice.ColumnSpec = None, want: Sequence[str] = ("x", "y", "z"),
-                  drop_nan: bool = False) -> DataFileError | None:
+                  drop_nan: bool = False, start: tuple[int, int] | None = None) -> DataFileError | None:
     """What :func:`read_table` (and :func:`engine.load`) would say is wrong with a text table, found
     by streaming it one chunk at a time (for tables too large to read whole: ``bezsurf dem``):
     the bad lines of the first chunk that has any, else, unless ``drop_nan``, the first lines
@@ -118,12 +119,15 @@ def first_problem(path: str | Path, columns: column_choice.ColumnSpec = None, wa
 
     It stops at the first chunk with something wrong, so the lines it names are the first ones
     and a count is of the lines read so far (the message then says up to which line).
+    ``start`` = ``(offset, line)``: begin at byte ``offset`` (past the header, at the start of a
+    line), which is line number ``line`` (``bezsurf dem`` finds there the range of a large table
+    that holds its first problem).
     """
     from engine.io.pointset import nonfinite_message
 
     path = Path(path)
     layout, usecols = _layout_and_columns(path, columns, want)
-    chunks = _chunks(path, layout, usecols, want)
+    chunks = _chunks(path, layout, usecols, want, start)
     for chunk, line_number, block, problems, lines in chunks:
         nonfinite: list[int] = []
         if not lines and not drop_nan:
@@ -145,17 +149,23 @@ def _layout_and_columns(path: Path, columns: column_choice.ColumnSpec, want: Seq
     return layout, column_choice.resolve(path, columns, layout.header, layout.ncols, want, line=header_line)
 
 
-def _chunks(path: Path, layout: Layout, usecols: tuple[int, ...], want: Sequence[str]):
+def _chunks(path: Path, layout: Layout, usecols: tuple[int, ...], want: Sequence[str],
+            start: tuple[int, int] | None = None):
     """The data lines, ``CHUNK_LINES`` at a time: ``(chunk, its first line number, values,
     problems, problem line numbers)``, the values parsed by numpy, or line by line where numpy
-    refused (the problems then say what is wrong, and those lines are not among the values)."""
+    refused (the problems then say what is wrong, and those lines are not among the values).
+    ``start``: ``(byte offset, its line number)`` to begin at, past the header."""
     # A byte that is not UTF-8 past the sniffed start (a damaged or mixed file) becomes U+FFFD:
     # in a number it is that line's parse error, in a comment nothing, never a bare
     # UnicodeDecodeError from the middle of the read
-    with open(path, encoding=layout.encoding, errors="replace", newline=None) as handle:
-        for _ in range(layout.first_data_line - 1):
-            handle.readline()
-        line_number = layout.first_data_line
+    with open(path, "rb") as raw, io.TextIOWrapper(raw, encoding=layout.encoding, errors="replace", newline=None) as handle:
+        if start is not None and start[0] > 0:
+            raw.seek(start[0])  # before any read, so the text layer starts there
+            line_number = start[1]
+        else:
+            for _ in range(layout.first_data_line - 1):
+                handle.readline()
+            line_number = layout.first_data_line
         while chunk := list(itertools.islice(handle, CHUNK_LINES)):
             block = None if _has_wide_rows(chunk, layout) else _parse_fast(chunk, layout.delimiter, usecols)
             problems: list[str] = []

@@ -31,6 +31,7 @@ Values cross every step as float64 unchanged (CSV parsed by pandas correctly rou
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import shutil
@@ -131,39 +132,123 @@ def read_table(paths: Sequence[str], columns=None, drop_nan: bool = False, block
 
 
 #: text tables up to this size are read again, line by line, to name the line a parse error or a
-#: non-finite value is on (pandas' messages name none); a larger one is named by file only
+#: non-finite value is on (pandas' messages name none); a larger one is first checked in ranges of
+#: :data:`LOCATE_SPAN` bytes, in parallel, and read line by line from the first range that fails
 LOCATE_BYTES = 1 << 30
+#: bytes of a range of a large text table checked by one task when locating its first problem
+LOCATE_SPAN = 64 * 2**20
 
 
-def _text_problem(paths: Sequence[str], columns, drop_nan: bool):
+def _text_problem(paths: Sequence[str], columns, drop_nan: bool, run=None):
     """The first problem of the text tables ``paths`` with its line numbers
-    (:func:`engine.io.text.first_problem`, streaming them in order), or ``None``: none found, or
-    the first that is not found in is larger than :data:`LOCATE_BYTES` (so not read again)."""
+    (:func:`engine.io.text.first_problem`, streaming them in order; a table larger than
+    :data:`LOCATE_BYTES` from the first of its ranges that fails, :func:`_large_text_problem`),
+    or ``None`` when none is found. ``run`` computes a list of dask objects (default
+    ``dask.compute``)."""
     from engine.io.text import first_problem
 
     for path in paths:
         if os.path.getsize(path) > LOCATE_BYTES:
-            return None
-        found = first_problem(path, columns, drop_nan=drop_nan)
+            found = _large_text_problem(path, columns, drop_nan, run)
+        else:
+            found = first_problem(path, columns, drop_nan=drop_nan)
         if found is not None:
             return found
     return None
 
 
+def _large_text_problem(path: str, columns, drop_nan: bool, run=None):
+    """:func:`engine.io.text.first_problem` of a large text table without reading all of it line
+    by line: its ranges of about :data:`LOCATE_SPAN` bytes, each starting at the start of a line,
+    are parsed as the first pass parses them (pandas), one task each, and counted in lines
+    (``\n``, ``\r\n``, lone ``\r``: Python's universal newlines); the table is read line by
+    line from the first range that fails, knowing its first line's number. UTF-16/32 tables,
+    whose line ends are not single bytes, are not located (``None``)."""
+    import dask
+
+    from engine.io import columns as column_choice
+    from engine.io.text import first_problem, sniff
+
+    layout = sniff(Path(path))
+    if layout.encoding not in ("utf-8-sig", "latin-1"):
+        return None
+    header_line = layout.first_data_line - 1 if layout.header is not None else layout.first_data_line
+    use = column_choice.resolve(path, columns, layout.header, layout.ncols, line=header_line)
+    spans = _line_spans(path, LOCATE_SPAN)
+    run = run or (lambda objs: dask.compute(*objs))
+    checked = run([dask.delayed(_check_span)(path, a, b, layout, use, drop_nan) for a, b in spans])
+    line = 1
+    for (a, _), (lines, bad) in zip(spans, checked):
+        if bad:
+            return first_problem(path, columns, drop_nan=drop_nan, start=(a, line) if a else None)
+        line += lines
+    return None
+
+
+def _line_spans(path: str, span: int) -> list[tuple[int, int]]:
+    """Byte ranges ``[a, b)`` covering the file, each of about ``span`` bytes and starting at the
+    start of a line (after a ``\n``; a file of lone ``\r`` line ends is one range)."""
+    size = os.path.getsize(path)
+    starts = [0]
+    with open(path, "rb") as handle:
+        while starts[-1] + span < size:
+            handle.seek(starts[-1] + span)
+            at = handle.tell()
+            while True:  # the next line end past the cut
+                piece = handle.read(1 << 16)
+                if not piece:
+                    break
+                found = piece.find(b"\n")
+                if found >= 0:
+                    at += found + 1
+                    break
+                at += len(piece)
+            if at >= size:
+                break
+            starts.append(at)
+    return list(zip(starts, [*starts[1:], size]))
+
+
+def _check_span(path: str, a: int, b: int, layout, use, drop_nan: bool) -> tuple[int, bool]:
+    """``(lines, bad)`` of the bytes ``[a, b)`` of a text table: how many lines they hold, and
+    whether pandas fails on them as the first pass parses them (or finds a non-finite value,
+    unless ``drop_nan``). The first range holds the header (skipped as the first pass skips it)."""
+    import pandas as pd
+
+    with open(path, "rb") as handle:
+        handle.seek(a)
+        data = handle.read(b - a)
+    lines = data.count(b"\n") + data.count(b"\r") - data.count(b"\r\n")
+    if data and not data.endswith((b"\n", b"\r")):
+        lines += 1  # a last line without its line end
+    try:
+        frame = pd.read_csv(io.BytesIO(data), **_csv_options(layout, use, skip=a == 0))
+        values = frame[list(use)].to_numpy(dtype=float)
+    except (ValueError, IndexError, KeyError):
+        return lines, True
+    return lines, (not drop_nan) and not bool(np.isfinite(values).all())
+
+
+def _csv_options(layout, use, skip: bool = True) -> dict:
+    """pandas' ``read_csv`` options for a text table of this layout (the first pass's, and the
+    check of a range of a large table's); ``skip`` the lines up to the header's end."""
+    from engine.io.text import MISSING
+
+    return dict(
+        sep=layout.delimiter if layout.delimiter is not None else r"\s+", header=None,
+        skiprows=layout.first_data_line - 1 if skip else 0, names=list(range(layout.ncols)), usecols=list(use),
+        dtype="float64", na_values=sorted(MISSING), keep_default_na=True, skip_blank_lines=True,
+        comment="#",  # as engine.io.text reads them: a '#' starts a comment, a line of one is blank
+        engine="c" if layout.delimiter is not None else "python",
+        encoding=layout.encoding.replace("utf-8-sig", "utf-8"), **_exact_floats(),
+    )
+
+
 def _read_csv(paths, layout, use, blocksize):
     import dask.dataframe as dd
 
-    from engine.io.text import MISSING
-
-    sep = layout.delimiter if layout.delimiter is not None else r"\s+"
-    return dd.read_csv(
-        paths, sep=sep, header=None, skiprows=layout.first_data_line - 1, names=list(range(layout.ncols)),
-        usecols=list(use), dtype="float64", na_values=sorted(MISSING), keep_default_na=True,
-        skip_blank_lines=True, blocksize=blocksize, **_exact_floats(),
-        sample=min(256_000, int(blocksize)) if isinstance(blocksize, int) else 256_000,
-        engine="c" if layout.delimiter is not None else "python",
-        encoding=layout.encoding.replace("utf-8-sig", "utf-8"),
-    )
+    return dd.read_csv(paths, blocksize=blocksize, **_csv_options(layout, use),
+                       sample=min(256_000, int(blocksize)) if isinstance(blocksize, int) else 256_000)
 
 
 def _exact_floats() -> dict:
@@ -571,7 +656,7 @@ class TableSource:
         try:
             summaries = list(run(tasks))
         except ValueError as exc:  # pandas' parse errors (ParserError is a ValueError), non-finite rows
-            located = None if self.parquet() else _text_problem(self.paths, self.columns, self.drop_nan)
+            located = None if self.parquet() else _text_problem(self.paths, self.columns, self.drop_nan, run)
             if located is not None:  # the same words and line numbers as engine.load's
                 raise located from None
             text = _first_line(exc)

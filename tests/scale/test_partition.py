@@ -155,3 +155,21 @@ def test_dem_names_the_line_of_a_bad_cell_as_engine_load_does(row, cell, expecte
     with pytest.raises(Exception) as loaded:  # the same words as the in-memory reader's
         engine.load(data)
     assert expected in str(loaded.value)
+
+
+def test_dem_reads_a_table_with_comment_and_blank_lines_as_engine_load_does(tmp_path):
+    """``#`` starts a comment and blank lines are skipped, in every text reader: dem refused such
+    a table ("could not convert string to float: '# strip 2'") that engine.load reads."""
+    x, y, z = random_points(3000, seed=31)
+    lines = [f"{a!r},{b!r},{c!r}" + ("  # checked" if k % 97 == 0 else "") for k, (a, b, c) in
+             enumerate(zip(x.tolist(), y.tolist(), z.tolist()))]
+    for k in range(0, 3000, 500):
+        lines.insert(k, f"# strip {k // 500}" if k % 1000 else "")
+    data = tmp_path / "strips.csv"
+    data.write_text("# survey 2026\nx,y,z\n" + "\n".join(lines) + "\n")
+    points = engine.load(data)
+    assert len(points.x) == 3000
+    out = tmp_path / "dem.npy"
+    assert main(["dem", "--data", str(data), "--cell", "0.05", "--out", str(out), "--quiet"]) == 0
+    dem = tiled.grid((points.x, points.y, points.z), cell=0.05)
+    np.testing.assert_array_equal(np.load(out), dem.values)
