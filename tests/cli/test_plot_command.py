@@ -240,3 +240,48 @@ def test_overlapping_scans_are_refused_or_averaged_with_duplicates_mean(tmp_path
         warnings.simplefilter("ignore", DuplicateSitesWarning)
         built = build(load_data(str(data), duplicates="mean"), None)
     assert built.surface(x[0], y[0]) == pytest.approx((np.sin(3 * x[0]) + y[0] + 5.0) / 2)
+
+
+@pytest.mark.parametrize("azimuth", [-37.5, 0.0, 30.0, 100.0, -150.0, 170.0])
+def test_a_figure_is_seen_from_where_the_terminal_picture_is(azimuth):
+    """``--azimuth`` is MATLAB's angle in the terminal and in figures alike: matplotlib counts
+    its ``azim`` from +x, MATLAB from -y, so a PNG at -37.5° was turned a quarter turn from
+    the terminal's picture (the corner (x_max, y_min) in front instead of (x_min, y_min))."""
+    pytest.importorskip("matplotlib")
+    import engine
+    from mpl_toolkits.mplot3d import proj3d
+
+    from tui.render.camera import Camera, to_box
+    from tui.render.figure import draw_figure
+
+    x, y = engine.datasets.table1()
+    surface = engine.reconstruct(x, y, x + y)
+    fig = draw_figure("mesh", surface, None, azimuth=azimuth, elevation=30.0, grid=4)
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    corners = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    u, v, _ = proj3d.proj_transform(*corners.T, ax.get_proj())
+    terminal = Camera(azimuth=azimuth, elevation=30.0).project(to_box(corners, (0, 1, 0, 1, 0, 2)))
+    assert np.argmin(v) == np.argmin(terminal[:, 1])  # the corner lowest on screen (in front)
+    assert np.argmin(u) == np.argmin(terminal[:, 0]) and np.argmax(u) == np.argmax(terminal[:, 0])
+
+
+@pytest.mark.parametrize("view", ["surf", "contour", "triplot"])
+def test_a_long_plugin_label_is_wrapped_inside_the_figure(view):
+    """A plugin's label of 200 characters ran off both sides of the figure's title; now it is
+    wrapped (at most three lines, an ellipsis after) and stays within the figure."""
+    pytest.importorskip("matplotlib")
+    import engine
+    from tui.render.figure import TITLE_LINES, draw_figure
+
+    label = "a remarkably long label for a test function, written with far too many words in it " * 3
+    x, y = engine.datasets.table1()
+    f = engine.TestFunction(name="wordy", f=lambda x, y: x + y, label=label)
+    fig = draw_figure(view, engine.reconstruct(x, y, f(x, y)), f, grid=8)
+    fig.canvas.draw()
+    title = fig.axes[0].title
+    box = title.get_window_extent(fig.canvas.get_renderer())
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
+    lines = title.get_text().split("\n")
+    assert 1 < len(lines) <= TITLE_LINES and lines[-1].endswith("…")
+    assert " ".join(lines).startswith(f"{view}: a remarkably long label")

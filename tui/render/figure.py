@@ -6,6 +6,11 @@ vector (SVG, PDF) or high-resolution raster (PNG) files for papers and reports, 
 the paper's MATLAB figures: MATLAB's default camera (azimuth -37.5°, elevation 30°) and a
 parula colour map.
 
+Angles are MATLAB's, as in the terminal (:mod:`tui.render.camera`): azimuth counter-clockwise
+from the negative y axis, so that at -37.5° the corner (x_min, y_min) is nearest. matplotlib
+measures its ``azim`` from the positive x axis: the same view is ``azim = azimuth - 90``
+(:func:`matplotlib_azimuth`).
+
 matplotlib is an optional extra (``pip install 'bezsurf[figures]'``), imported only when a
 figure is drawn, always with the non-interactive Agg canvas (no display needed, safe over
 SSH and in threads: no pyplot global state). The file is written atomically.
@@ -61,18 +66,8 @@ def render_figure(
         raise ValueError(f"{path}: figure files must end in {', '.join(FORMATS)}")
     if int(grid) != grid or grid < 2:
         raise ValueError(f"grid must be an integer of at least 2, got {grid!r}")
-    figure_class, canvas_class = _matplotlib()
+    fig = draw_figure(view, surface, function, azimuth=azimuth, elevation=elevation, grid=grid, title=title)
     from engine.io.atomic import atomic_path
-
-    fig = figure_class(figsize=FIGSIZE, layout="constrained")
-    canvas_class(fig)
-    name = _name(function, surface)
-    draw = {"triplot": _triplot, "trimesh": _trimesh, "mesh": _mesh, "surf": _surf, "contour": _contour}[view]
-    ax = draw(fig, surface, function, int(grid))
-    if ax.name == "3d":
-        ax.view_init(elev=elevation, azim=azimuth)
-    # parse_math=False: a label's "$" is a dollar, not mathtext ("costs $5 and $6", "a$^$b")
-    ax.set_title(title if title is not None else f"{view}: {name}", parse_math=False)
     import matplotlib
 
     # drawn into memory, then written: a PNG writer seeks, which a FIFO (``--out pipe.png``) cannot
@@ -82,6 +77,85 @@ def render_figure(
     with atomic_path(path) as temporary, open(temporary, "wb") as handle:
         handle.write(picture.getbuffer())
     return path
+
+
+def draw_figure(
+    view: str,
+    surface: Any,
+    function: Any,
+    *,
+    azimuth: float = -37.5,
+    elevation: float = 30.0,
+    grid: int = 60,
+    title: str | None = None,
+) -> Any:
+    """The matplotlib ``Figure`` :func:`render_figure` writes (same arguments, no file): for
+    looking at what is drawn where (tests) or drawing more on it before saving.
+
+    Example::
+
+        fig = draw_figure("contour", surface, None, grid=40)
+        fig.savefig("contour.pdf")
+    """
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r}; views: {', '.join(VIEWS)}")
+    if int(grid) != grid or grid < 2:
+        raise ValueError(f"grid must be an integer of at least 2, got {grid!r}")
+    figure_class, canvas_class = _matplotlib()
+    fig = figure_class(figsize=FIGSIZE, layout="constrained")
+    canvas_class(fig)
+    name = _name(function, surface)
+    draw = {"triplot": _triplot, "trimesh": _trimesh, "mesh": _mesh, "surf": _surf, "contour": _contour}[view]
+    ax = draw(fig, surface, function, int(grid))
+    if ax.name == "3d":
+        ax.view_init(elev=elevation, azim=matplotlib_azimuth(azimuth))
+    _set_title(fig, ax, title if title is not None else f"{view}: {name}")
+    return fig
+
+
+def matplotlib_azimuth(azimuth: float) -> float:
+    """matplotlib's ``azim`` for MATLAB's (and the terminal's) ``azimuth``: matplotlib counts
+    from the positive x axis, MATLAB from the negative y axis, both counter-clockwise.
+
+    >>> matplotlib_azimuth(-37.5)  # MATLAB's default view: the corner (x_min, y_min) in front
+    -127.5
+    """
+    return float(azimuth) - 90.0
+
+
+#: a title takes at most this share of the figure's width, and this many lines
+TITLE_WIDTH, TITLE_LINES = 0.94, 3
+
+
+def _set_title(fig, ax, text: str) -> None:
+    """``text`` as the axes' title, wrapped to the figure's width (a plugin's label of 200
+    characters ran off both sides of the figure), at most :data:`TITLE_LINES` lines, the last
+    cut with an ellipsis. The title is centred on the axes, which constrained layout places
+    off the figure's centre when a colour bar is beside them: it is measured against the room
+    on the nearer side."""
+    import textwrap
+
+    # parse_math=False: a label's "$" is a dollar, not mathtext ("costs $5 and $6", "a$^$b")
+    title = ax.set_title(text, parse_math=False)
+    renderer = fig.canvas.get_renderer()
+    width = title.get_window_extent(renderer).width
+    if width <= 0.6 * fig.bbox.width:  # fits whatever the layout: no drawing to find out
+        return
+    fig.canvas.draw()  # places the axes (constrained layout): where its title is centred
+    centre = ax.get_position().x0 + ax.get_position().width / 2
+    room = 2 * min(centre, 1.0 - centre) * TITLE_WIDTH * fig.bbox.width
+    if width <= room:
+        return
+    chars = max(10, int(len(text) * room / width))
+    for _ in range(8):  # proportional fonts: narrow until the widest line fits
+        lines = textwrap.wrap(text, chars, break_long_words=True) or [text]
+        if len(lines) > TITLE_LINES:
+            lines = lines[:TITLE_LINES]
+            lines[-1] = lines[-1][: max(chars - 1, 1)].rstrip() + "…"
+        title.set_text("\n".join(lines))
+        if title.get_window_extent(renderer).width <= room or chars <= 10:
+            return
+        chars = max(10, int(chars * 0.92))
 
 
 def _matplotlib():
