@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 import engine
 from tui.render.pipeline import axis1_scene, axis2_scene
@@ -124,3 +126,57 @@ def test_triplot_and_trimesh_from_plain_arrays():
     assert len(triplot_view(x, y, tris).lines) == 5
     scene = trimesh_view(x, y, x + y, tris, name="sum")
     assert scene.bounds == (0.0, 1.0, 0.0, 1.0, 0.0, 2.0)
+
+
+@pytest.mark.parametrize("view", ["surf", "mesh", "contour"])
+def test_constant_data_are_drawn_flat_at_their_height_not_as_rounding_noise(tmp_path, view):
+    """A data file of one z (3.7) evaluates to 3.7 ± 4e-16 on the grid; that noise was
+    stretched over the whole z axis: a landscape of bumps, the colour bar reading
+    ``×1e-15 +3.69999999999999`` and a tick ``7.549517``, contour spaghetti at 8.9e-16."""
+    from tui.render.draw import render_scene, to_plain
+    from tui.render.pipeline import build, load_data
+
+    rng = np.random.default_rng(1)
+    x, y = rng.random((2, 50))
+    data = tmp_path / "flat.csv"
+    np.savetxt(data, np.column_stack([x, y, np.full(50, 3.7)]), delimiter=",", header="x,y,z", comments="")
+    built = build(load_data(str(data)), None)
+    scene = axis2_scene(view, built, grid=25)
+    assert scene.bounds[4] == scene.bounds[5] == 3.7 and scene.color_range == (3.7, 3.7)
+    text = to_plain(render_scene(scene, 70, 16))
+    assert "3.7" in text and "e-1" not in text and "×1e" not in text and "3.699" not in text
+    if view == "contour":
+        assert not scene.contours and "flat at z = 3.7" in scene.title
+
+
+@given(st.floats(-1e300, 1e300, allow_nan=False), st.integers(0, 4), st.integers(2, 40))
+def test_heights_equal_up_to_rounding_are_one_height_and_distinct_ones_are_not(value, ulps, n):
+    """:func:`flat_height` takes values a few rounding errors apart for one, a value among
+    them, and never merges heights that differ by more than FLAT of their size (near 0, where
+    rounding has no size to be relative to, only exact zeros are one height)."""
+    from tui.render.views import FLAT, flat_height, snap_flat
+
+    assume(abs(value) > 1e-290 or ulps == 0)
+
+    noise = np.random.default_rng(n).integers(-ulps, ulps + 1, n) * np.spacing(value)
+    Z = value + noise
+    height = flat_height(Z)
+    assert height is not None and Z.min() <= height <= Z.max()
+    assert np.all(snap_flat(Z) == height)
+    apart = np.array([value, value + 10 * FLAT * max(abs(value), 1e-300)])
+    if apart[1] != apart[0]:
+        assert flat_height(apart) is None
+
+
+def test_a_flat_figure_has_no_noise_on_its_axes(tmp_path):
+    pytest.importorskip("matplotlib")
+    from tui.render.figure import draw_figure
+
+    x, y = np.random.default_rng(1).random((2, 50))
+    surface = engine.reconstruct(x, y, np.full(50, 3.7))
+    assert np.nanmax(Z := surface.grid(np.linspace(0.1, 0.9, 30), np.linspace(0.1, 0.9, 30))) > np.nanmin(Z)  # noise
+    fig = draw_figure("surf", surface, None, grid=30)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    assert ax.zaxis.get_offset_text().get_text() == ""  # it read "1e-12+3.7"
+    assert ax.get_zlim()[0] < 3.7 < ax.get_zlim()[1]

@@ -210,7 +210,10 @@ def _grid(surface: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     xmin, xmax, ymin, ymax = surface.bounds
     xs, ys = np.linspace(xmin, xmax, n), np.linspace(ymin, ymax, n)
     X, Y = np.meshgrid(xs, ys)
-    return X, Y, np.asarray(surface.grid(xs, ys), dtype=float)
+    from tui.render.views import snap_flat
+
+    # constant data: one height, not its rounding noise drawn as relief (tui.render.views.FLAT)
+    return X, Y, snap_flat(surface.grid(xs, ys))
 
 
 def _axes3d(fig):
@@ -261,11 +264,14 @@ def _surf(fig, surface, function, n):
 def _contour(fig, surface, function, n):
     ax = fig.add_subplot()
     X, Y, Z = _grid(surface, n)
-    lines = ax.contour(X, Y, np.ma.masked_invalid(Z), levels=10, cmap=_colormap(), linewidths=1.0)
-    ax.clabel(lines, inline=True, fontsize=7, fmt="%.3g")
     hull = _hull(surface)
     ax.plot(hull[:, 0], hull[:, 1], color=(0.45, 0.45, 0.45), linewidth=0.6)
-    fig.colorbar(lines, ax=ax, shrink=0.8, label="z")
+    if np.nanmin(Z) == np.nanmax(Z):  # flat: no level curves (matplotlib warns "no contour levels")
+        ax.text(0.5, 0.5, f"flat at z = {np.nanmin(Z):.6g}", transform=ax.transAxes, ha="center", va="center")
+    else:
+        lines = ax.contour(X, Y, np.ma.masked_invalid(Z), levels=10, cmap=_colormap(), linewidths=1.0)
+        ax.clabel(lines, inline=True, fontsize=7, fmt="%.3g")
+        fig.colorbar(lines, ax=ax, shrink=0.8, label="z")
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")

@@ -17,7 +17,7 @@ from typing import Any, Callable
 import numpy as np
 
 from tui.render.scene import ContourLevel, Faces, Lines, Scene, empty_scene
-from tui.render.ticks import nice_ticks
+from tui.render.ticks import format_ticks, nice_ticks
 
 #: at most this many contour levels (MATLAB's contour picks about ten too)
 MAX_LEVELS = 10
@@ -42,6 +42,46 @@ def triangle_edges(triangles: np.ndarray) -> np.ndarray:
     e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
     e.sort(axis=1)
     return np.unique(e, axis=0)
+
+
+#: heights that differ by no more than this share of their size are one height: what is left
+#: of rounding (a surface of constant data evaluates to 3.7 ± 4e-16); drawn as they come,
+#: that noise was stretched over the whole z axis, a landscape of bumps with ticks like
+#: ``7.549517 ×1e-15 +3.69999999999999`` (the tolerance of :func:`~tui.render.ticks.nice_ticks`)
+FLAT = 1e-12
+
+
+def flat_height(Z: np.ndarray) -> float | None:
+    """The one height of ``Z`` if its finite values agree to :data:`FLAT` of their size
+    (the shortest decimal among them: ``3.7``, not ``3.6999999999999997``), else ``None``.
+
+    >>> flat_height(np.array([3.7 - 4e-16, 3.7, 3.7 + 4e-16, np.nan]))
+    3.7
+    >>> flat_height(np.array([0.0, 0.0])), flat_height(np.array([1.0, 1.001]))
+    (0.0, None)
+    """
+    finite = np.asarray(Z, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if len(finite) == 0:
+        return None
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi - lo > FLAT * max(abs(lo), abs(hi)):
+        return None
+    for digits in range(1, 18):
+        value = float(f"{(lo + hi) / 2:.{digits}g}")
+        if lo <= value <= hi:
+            return value
+    return lo
+
+
+def snap_flat(Z: np.ndarray) -> np.ndarray:
+    """``Z`` with its finite values made exactly one height when they are one up to rounding
+    (:func:`flat_height`); otherwise ``Z`` itself."""
+    Z = np.asarray(Z, dtype=float)
+    value = flat_height(Z)
+    if value is None:
+        return Z
+    return np.where(np.isfinite(Z), value, Z)
 
 
 def _bounds(x: np.ndarray, y: np.ndarray, z: np.ndarray | None = None) -> tuple[float, ...]:
@@ -147,6 +187,7 @@ def _grid_scene(view: str, xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: 
     xs, ys, Z = _grid_check(xs, ys, Z)
     if not np.isfinite(Z).any():
         return empty_scene("the surface is undefined on this grid", title=view)
+    Z = snap_flat(Z)
     style = {"lines": grid_lines(xs, ys, Z)} if wireframe else {"filled": True, "legend": "colorbar"}
     return Scene(
         view=view,
@@ -201,7 +242,9 @@ def contour_view(
     xs, ys, Z = _grid_check(xs, ys, Z)
     if not np.isfinite(Z).any():
         return empty_scene("the surface is undefined on this grid", title="contour")
+    Z = snap_flat(Z)
     zmin, zmax = float(np.nanmin(Z)), float(np.nanmax(Z))
+    flat = zmax == zmin
     levels = contour_levels(zmin, zmax) if levels is None else np.asarray(levels, dtype=float)
     generator = contourpy.contour_generator(
         xs, ys, np.ma.masked_invalid(Z), line_type=contourpy.LineType.Separate
@@ -212,7 +255,9 @@ def contour_view(
     )
     return Scene(
         view="contour",
-        title=title or f"contour: {name}, {len(levels)} levels",
+        # a flat surface has no level curves: the title says why the frame is empty
+        title=title or (f"contour: {name}, flat at z = {format_ticks(np.array([zmin]))[0]}" if flat and not len(levels)
+                        else f"contour: {name}, {count(len(levels), 'level')}"),
         dims=2,
         bounds=(float(xs[0]), float(xs[-1]), float(ys[0]), float(ys[-1]), zmin, zmax),
         contours=contours,
