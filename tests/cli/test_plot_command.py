@@ -1,5 +1,6 @@
 """``bezsurf plot``: the same renderer as the app, to standard output, .txt, .html, figures."""
 
+import os
 import re
 
 import numpy as np
@@ -285,3 +286,27 @@ def test_a_long_plugin_label_is_wrapped_inside_the_figure(view):
     lines = title.get_text().split("\n")
     assert 1 < len(lines) <= TITLE_LINES and lines[-1].endswith("…")
     assert " ".join(lines).startswith(f"{view}: a remarkably long label")
+
+
+@pytest.mark.parametrize("view", ["triplot", "surf", "contour"])
+def test_a_narrow_terminal_gets_a_picture_that_fits_or_one_clear_line(capsys, monkeypatch, view):
+    """In a 16-column terminal ``plot`` drew at the terminal's width though ``--size 16x10`` was
+    refused as too small (at least 20x8); below the renderer's 12 columns the picture came out
+    wider than the terminal and wrapped. Now the minimum is the renderer's, the same for both,
+    and a terminal under it is told what to do."""
+    import shutil
+    import sys
+
+    from tui.render.draw import MIN_WIDTH
+
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True)
+    monkeypatch.setattr(shutil, "get_terminal_size", lambda fallback=None: os.terminal_size((16, 10)))
+    assert main(["plot", view, "--color", "never"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 9 and all(len(line) <= 16 for line in lines) and any(line.strip() for line in lines)
+    assert main(["plot", view, "--size", "16x9", "--color", "never"]) == 0
+    assert capsys.readouterr().out.splitlines() == lines
+    monkeypatch.setattr(shutil, "get_terminal_size", lambda fallback=None: os.terminal_size((MIN_WIDTH - 2, 10)))
+    assert main(["plot", view, "--color", "never"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and "the terminal is 10x10 characters" in captured.err and "--size" in captured.err

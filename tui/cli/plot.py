@@ -54,18 +54,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def parse_size(text: str | None) -> tuple[int, int]:
-    """``"120x40"`` -> (120, 40); default: the terminal size (100x40 if there is none)."""
+    """``"120x40"`` -> (120, 40); default: the terminal size (100x40 if there is none).
+
+    The smallest picture is the renderer's (:data:`tui.render.draw.MIN_WIDTH` x
+    ``MIN_HEIGHT``): it draws nothing smaller, so a terminal narrower than that is told so
+    (a picture wider than the terminal wrapped into a jumble of half rows)."""
+    from tui.render.draw import MIN_HEIGHT, MIN_WIDTH
+
     if text is None:
         if sys.stdout.isatty():
             size = shutil.get_terminal_size((100, 40))
-            return size.columns, max(size.lines - 1, 5)
+            w, h = size.columns, size.lines - 1  # the prompt's row stays on screen
+            if w < MIN_WIDTH or h < MIN_HEIGHT:
+                raise ValueError(f"the terminal is {size.columns}x{size.lines} characters: a picture needs at "
+                                 f"least {MIN_WIDTH}x{MIN_HEIGHT + 1}; make it larger, or give --size WxH "
+                                 "(and --out FILE)")
+            return w, h
         return 100, 40
     try:
         w, h = (int(part) for part in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size must look like 120x40 (columns x rows), got {text!r}") from None
-    if w < 20 or h < 8:
-        raise ValueError(f"--size {text} is too small: at least 20x8 characters")
+    if w < MIN_WIDTH or h < MIN_HEIGHT:
+        raise ValueError(f"--size {text} is too small: at least {MIN_WIDTH}x{MIN_HEIGHT} characters")
     if w > 2000 or h > 1000:
         raise ValueError(f"--size {text} is too large: at most 2000x1000 characters")
     return w, h
