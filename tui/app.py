@@ -134,7 +134,8 @@ class BezsurfApp(App):
         Binding("question_mark", "keys", "keys", key_display="?", id="keys",
                 tooltip="Show or hide every key (Textual's keys panel)"),
         Binding("q", "quit", "quit", id="quit", tooltip="Leave bezsurf (even while a build runs)"),
-        # Ctrl+C quits too (Textual only hints at Ctrl+Q); with text selected it still copies
+        # Ctrl+C quits too (Textual only hints at Ctrl+Q); with text selected it copies: the
+        # screens' binding, which says so in the keys panel (tui.main_screen.COPY_OR_QUIT)
         Binding("ctrl+c", "quit", "quit", show=False, id="quit-ctrl-c", tooltip="Leave bezsurf"),
     ]
 

@@ -23,11 +23,33 @@ screen drops those, and the loop cannot start.
 from __future__ import annotations
 
 from textual import events
+from textual.binding import Binding
 from textual.screen import Screen
+
+#: Textual's screens bind ctrl+c to "Copy selected text", which does nothing without a
+#: selection and lets the app's own ctrl+c (quit) run: the keys panel (``?``) said "copy" for
+#: a key that, in this app, mostly quits. One binding that does and says both.
+COPY_OR_QUIT = Binding("ctrl+c,super+c", "copy_or_quit", "copy, or quit", show=False, id="copy-or-quit",
+                       tooltip="Copy the selected text; with nothing selected, leave bezsurf")
+
+
+def copy_or_quit(screen: Screen) -> None:
+    """Copy the text selected on ``screen`` (with the mouse); with none, quit the app."""
+    text = screen.get_selected_text()
+    if text:
+        screen.app.copy_to_clipboard(text)
+    else:
+        screen.app.exit()
 
 
 class MainScreen(Screen):
-    """Textual's default screen that ignores a ``Resize`` whose size is no longer the app's."""
+    """Textual's default screen that ignores a ``Resize`` whose size is no longer the app's,
+    with ctrl+c copying a selection or quitting (:data:`COPY_OR_QUIT`)."""
+
+    BINDINGS = [COPY_OR_QUIT]
+
+    def action_copy_or_quit(self) -> None:
+        copy_or_quit(self)
 
     def on_resize(self, event: events.Resize) -> None:
         if event.size != self.app.size:
@@ -35,4 +57,4 @@ class MainScreen(Screen):
             event.prevent_default()
 
 
-__all__ = ["MainScreen"]
+__all__ = ["COPY_OR_QUIT", "MainScreen", "copy_or_quit"]

@@ -773,3 +773,26 @@ async def test_the_open_dialog_reads_a_path_as_typed_in_a_shell_or_dropped_on_th
         await settle(pilot)
         assert not notes.messages and app.built.data.is_file and "my scan.csv" in app.status.text
         assert app.built.data.spec == str(path)
+
+
+async def test_the_keys_panel_says_what_ctrl_c_does_and_it_does_it():
+    """The keys panel listed ^c as "Copy selected text" (Textual's screen binding), but with
+    nothing selected ctrl+c quits the app: now one binding, described as both."""
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert app.screen.query("HelpPanel")
+        binding = app.active_bindings["ctrl+c"].binding
+        assert "copy" in binding.description and "quit" in binding.description
+        copied = []
+        app.copy_to_clipboard = copied.append
+        app.screen.get_selected_text = lambda: "0.25"
+        await pilot.press("ctrl+c")
+        await pilot.pause()
+        assert copied == ["0.25"] and app.is_running
+        app.screen.get_selected_text = lambda: None
+        await pilot.press("ctrl+c")
+        await pilot.pause()
+        assert app.return_code == 0 and not app.is_running

@@ -13,11 +13,14 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, DirectoryTree, Input, Label
 
+from tui.main_screen import COPY_OR_QUIT, copy_or_quit
+
 
 class DataDialog(ModalScreen[str | None]):
     """Returns the chosen file path or data spec, or ``None`` when cancelled."""
 
-    BINDINGS = [Binding("escape", "cancel", "Cancel", id="cancel", tooltip="Close without opening anything")]
+    BINDINGS = [Binding("escape", "cancel", "Cancel", id="cancel", tooltip="Close without opening anything"),
+                COPY_OR_QUIT]
 
     def __init__(self, start: str | Path = ".") -> None:
         super().__init__()
@@ -55,6 +58,9 @@ class DataDialog(ModalScreen[str | None]):
 
     def action_cancel(self) -> None:
         self.dismiss(None)
+
+    def action_copy_or_quit(self) -> None:
+        copy_or_quit(self)  # the path field, when focused, copies its own selection first
 
     def _submit(self, value: str) -> None:
         value = value.strip()
