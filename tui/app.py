@@ -371,9 +371,10 @@ class BezsurfApp(App):
         self._refresh_axis2()
 
     def watch_camera(self, camera: Camera) -> None:
+        # each 3-D pane says where it is seen from in its bottom border (the app has no header
+        # to show a sub_title in): tui.widgets.plot_pane.camera_label
         for pane in (self.axis1, self.axis2):
             pane.set_camera(camera)
-        self.sub_title = f"az {camera.azimuth:g}°  el {camera.elevation:g}°  zoom {camera.zoom:.2g}"
 
     def _refresh_axis1(self) -> None:
         if self.built is None:

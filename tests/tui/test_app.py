@@ -796,3 +796,22 @@ async def test_the_keys_panel_says_what_ctrl_c_does_and_it_does_it():
         await pilot.press("ctrl+c")
         await pilot.pause()
         assert app.return_code == 0 and not app.is_running
+
+
+async def test_a_turned_3d_view_says_where_it_is_seen_from():
+    """The app set its sub_title to the camera's angles, but it has no header: they were shown
+    nowhere, and a view turned with the arrow keys could not be drawn again with ``bezsurf plot
+    --azimuth --elevation``. Each 3-D pane says them in its bottom border once off the default."""
+    app = make_app(axis1="trimesh", axis2="contour")
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot, axis1="trimesh", axis2="contour")
+        assert str(app.axis1.border_subtitle) == ""  # MATLAB's default view: nothing to say
+        for key in ("left", "left", "up", "plus", "l"):
+            await pilot.press(key)
+        await settle(pilot)
+        assert str(app.axis1.border_subtitle) == "az -52.5° el 37.5° zoom 1.25 · unlit"
+        assert app.axis1.drawn.camera.azimuth == -52.5
+        assert str(app.axis2.border_subtitle) == ""  # contour is 2-D: no camera
+        await pilot.press("r", "l")
+        await settle(pilot)
+        assert str(app.axis1.border_subtitle) == ""

@@ -71,6 +71,28 @@ def fit_title(label: str, title: str, width: int) -> str:
     return next((c for c in candidates if len(c) <= room), candidates[-1])
 
 
+def camera_label(camera: Camera) -> str:
+    """Where a 3-D view is seen from, when that is not MATLAB's default view (``""`` then):
+    the angles ``bezsurf plot --azimuth --elevation --zoom`` takes, and the toggles that are off
+    their default.
+
+    >>> camera_label(Camera()), camera_label(Camera().rotated(-15, 7.5).zoomed(1.25))
+    ('', 'az -52.5° el 37.5° zoom 1.25')
+    >>> camera_label(Camera().with_lighting().with_aspect_kept())
+    'unlit · aspect kept'
+    """
+    default = Camera()
+    parts = []
+    if (camera.azimuth, camera.elevation, camera.zoom) != (default.azimuth, default.elevation, default.zoom):
+        zoom = f" zoom {camera.zoom:.3g}" if camera.zoom != default.zoom else ""
+        parts.append(f"az {camera.azimuth:g}° el {camera.elevation:g}°{zoom}")
+    if not camera.lighting:
+        parts.append("unlit")
+    if camera.keep_aspect:
+        parts.append("aspect kept")
+    return " · ".join(parts)
+
+
 @dataclass(frozen=True)
 class ViewRequest:
     """What a pane should show: a view name, a cache key, and how to build its scene."""
@@ -162,6 +184,7 @@ class PlotPane(Static, can_focus=True):
         self._generation = 0
         self._busy_timer: Any = None  # says "drawing…" once BUSY_AFTER has passed
         self._busy = False  # a requested view is not drawn yet
+        self._note = ""  # "drawing…", or what the renderer thinned (the bottom border, before the camera)
 
     # -- public API (UI thread) --------------------------------------------------------------
     @property
@@ -185,7 +208,7 @@ class PlotPane(Static, can_focus=True):
         self.shown_meta = None
         self.scene = empty_scene(message)
         self._set_title("")
-        self.border_subtitle = ""
+        self._set_note("")
         self.redraw()
 
     def set_camera(self, camera: Camera) -> None:
@@ -251,9 +274,8 @@ class PlotPane(Static, can_focus=True):
         if drawn.scene.view != "empty":
             self._set_title(drawn.title)
         self._stop_busy()
-        self.border_subtitle = drawn.note
-        self._update_tooltip()
         self.drawn = drawn
+        self._set_note(drawn.note)
         # the pane's size comes from the layout (1fr), never from its picture: no relayout
         self.update(Text.from_ansi(drawn.ansi, no_wrap=True, overflow="crop"), layout=False)
         self.post_message(self.Drew(self, drawn))
@@ -262,7 +284,7 @@ class PlotPane(Static, can_focus=True):
         # the timer's callback waits in the pane's queue: the picture may have come first
         self._busy_timer = None
         if self._busy:
-            self.border_subtitle = "drawing…"
+            self._set_note("drawing…")
 
     def _stop_busy(self) -> None:
         self._busy = False
@@ -277,6 +299,14 @@ class PlotPane(Static, can_focus=True):
         self.border_title = Content(fit_title(self.label, title, self.outer_size.width or 10**6))
         self._update_tooltip()
 
+    def _set_note(self, note: str) -> None:
+        """The bottom border: ``note`` and, for a 3-D picture seen from anywhere but MATLAB's
+        default view, where from (:func:`camera_label`: the angles to give ``bezsurf plot``)."""
+        self._note = note
+        camera = camera_label(self.drawn.camera) if self.drawn is not None and self.scene.is_3d else ""
+        self.border_subtitle = Content(" · ".join(part for part in (note, camera) if part))
+        self._update_tooltip()
+
     def _update_tooltip(self) -> None:
         lines = [f"{self.label} · {self.full_title}" if self.full_title else "", str(self.border_subtitle or "")]
         text = "\n".join(line for line in lines if line)
@@ -286,5 +316,5 @@ class PlotPane(Static, can_focus=True):
         if request is not None and request is self._request:
             self._request = None
         self._stop_busy()
-        self.border_subtitle = ""
+        self._set_note("")
         self.post_message(self.Failed(self, request.view if request is not None else self.scene.view, error))
