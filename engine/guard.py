@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 import pluggy
 
+from engine.plugin_output import call_held
 from engine.triangulation import readonly
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -158,8 +159,8 @@ class Guarded:
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         args = tuple(_readonly(a) if i in self.returns.readonly else a for i, a in enumerate(args))
-        try:
-            result = self.function(*args, **kwargs)
+        try:  # a plugin's print must not mix into the output (engine.plugin_output)
+            result = self.function(*args, **kwargs) if self.builtin else call_held(self.what, self.function, *args, **kwargs)
         except (PluginError, UserInterrupt):
             raise
         except ValueError as exc:

@@ -14,9 +14,11 @@ descriptor 1 itself is not stopped.
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import sys
 import threading
+import warnings
 from typing import Any, Callable, Iterator
 
 #: the hold of each thread running plugin code, by thread id
@@ -48,16 +50,43 @@ class Hold:
         self._buffer = io.StringIO()
 
     def run(self, code: Callable[[], Any]) -> Any:
-        """Run ``code`` on this thread with its output held."""
-        _holds[threading.get_ident()] = self._buffer
+        """Run ``code`` on this thread with its output held (a hold inside another, a plugin's
+        estimator calling a plugin's test function, holds until it ends, then the outer again)."""
+        thread = threading.get_ident()
+        outer = _holds.get(thread)
+        _holds[thread] = self._buffer
         try:
             return code()
         finally:
-            _holds.pop(threading.get_ident(), None)
+            if outer is None:
+                _holds.pop(thread, None)
+            else:
+                _holds[thread] = outer
 
     def text(self) -> str:
         """The held output, stripped ('' if nothing was printed)."""
         return self._buffer.getvalue().strip()
+
+
+class PluginOutputWarning(UserWarning):
+    """A plugin's object printed while it ran; what it printed is in the message, escaped."""
+
+
+def call_held(what: str, function: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``function(*args, **kwargs)`` with its output held; what it printed becomes one
+    :class:`PluginOutputWarning` naming ``what`` (``"plugin 'p': estimator 'e' (estimate)"``).
+
+    For the objects plugins register (an estimator's ``estimate`` printing a debug line into
+    ``bezsurf grid --out -``'s CSV), which run on the caller's thread.
+    """
+    with held_output() as hold:
+        try:
+            return hold.run(functools.partial(function, *args, **kwargs))
+        finally:
+            if text := hold.text():  # repr escapes control and bidi characters
+                warnings.warn(PluginOutputWarning(
+                    f"{what} printed {text[:200]!r}{' ...' if len(text) > 200 else ''}; held back, so that it "
+                    "cannot mix with bezsurf's own output"), stacklevel=2)
 
 
 @contextlib.contextmanager

@@ -210,3 +210,38 @@ def test_output_of_other_threads_while_a_plugin_loads_is_not_held(capsys):
     assert hold.text() == "plugin says"
     assert capsys.readouterr().out == "the caller says\n"
     assert not type(sys.stdout).__name__ == "Routed"
+
+
+PRINTING_ESTIMATOR = f"""
+    import numpy as np
+    import engine
+
+    def estimate(triangulation, z):
+        print("estimating", {ESCAPES[0]!r})
+        return np.zeros((len(z), 2)), None
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        register(engine.DerivativeEstimator(name="printing", estimate=estimate))
+"""
+
+
+def test_what_a_registered_object_prints_never_mixes_into_the_output(capsys, write, tmp_path):
+    # an estimator's debug print went into `grid --out -`'s CSV, escape sequence and all
+    path = write("printing.py", PRINTING_ESTIMATOR)
+    data = tmp_path / "d.csv"
+    data.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n1,1,2\n")
+    code, out, err = run(capsys, "--plugin", path, "grid", "--data", str(data), "--size", "2", "--out", "-",
+                         "--estimator", "printing")
+    assert code == 0, err
+    assert out.splitlines() == ["x,y,z", "0,0,0", "1,0,1", "0,1,1", "1,1,2"]
+    assert "\x1b" not in err
+    assert "bezsurf: warning: plugin 'printing': estimator 'printing' printed 'estimating \\x1b[2J" in err
+
+
+def test_a_hold_inside_a_hold_gives_the_outer_one_back():
+    from engine.plugin_output import held_output
+
+    with held_output() as outer, held_output() as inner:
+        outer.run(lambda: (print("before"), inner.run(lambda: print("inside")), print("after")))
+    assert outer.text().split() == ["before", "after"] and inner.text() == "inside"
