@@ -27,20 +27,36 @@ from engine.io.atomic import atomic_path, atomic_write
 #: file formats for triangle meshes -> meshio's format name
 MESH_FORMATS = {"obj": "obj", "stl": "stl", "ply": "ply", "vtk": "vtk"}
 GRID_SUFFIXES = (".csv", ".npy", ".npz")
-#: significant digits in CSV output (beyond any measurement, short enough to read)
-CSV_DIGITS = 15
+#: rows formatted at a time by :func:`write_table`
+CSV_CHUNK_ROWS = 1 << 16
+#: the ".0" of a whole number's repr ("2.0", "100000.0"; exponent forms have none)
+_WHOLE = re.compile(r"\.0(?=[,\n])")
 
 
 def write_table(target: Any, table: Mapping[str, np.ndarray]) -> None:
     """Write equal-length columns as CSV with a header line, to a path (atomically) or an open
-    text stream (e.g. ``sys.stdout``). NaN is written as ``nan``."""
+    text stream (e.g. ``sys.stdout``). NaN is written as ``nan``.
+
+    Each number is written in the shortest form that reads back as the same float (Python's
+    ``repr``): a query's coordinates come back exactly as given (``0.30000000000000004`` is not
+    ``0.3``, nor ``1/3`` a rounded 15 digits), ``0.1`` stays ``0.1`` and ``2.0`` is ``2``. As
+    fast as ``numpy.savetxt``, which formats row by row in Python as well.
+
+    >>> import io
+    >>> out = io.StringIO(); write_table(out, {"x": np.array([0.1 + 0.2, 1 / 3]), "z": np.array([2.0, np.nan])})
+    >>> print(out.getvalue(), end="")
+    x,z
+    0.30000000000000004,2
+    0.3333333333333333,nan
+    """
     names = list(table)
     data = np.column_stack([np.asarray(table[name], dtype=float).ravel() for name in names])
-    fmt = f"%.{CSV_DIGITS}g"
 
     def dump(handle) -> None:
         handle.write(",".join(names) + "\n")
-        np.savetxt(handle, data, fmt=fmt, delimiter=",")
+        for start in range(0, len(data), CSV_CHUNK_ROWS):
+            rows = data[start : start + CSV_CHUNK_ROWS].tolist()
+            handle.write(_WHOLE.sub("", "".join(",".join(map(repr, row)) + "\n" for row in rows)))
 
     if hasattr(target, "write"):
         dump(target)

@@ -7,6 +7,8 @@ import warnings
 import meshio
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
 import engine
@@ -225,3 +227,32 @@ def test_the_same_surface_gives_the_same_mesh_file(tmp_path, surface, fmt):
     write_mesh(second, mesh)
     assert first.read_bytes() == second.read_bytes()
     assert len(meshio.read(second).points) == len(mesh.points)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=1, max_size=30))
+def test_a_csv_table_reads_back_to_exactly_the_floats_written(values):
+    # 15 significant digits turned a query x = 0.30000000000000004 into 0.3, and the grid's
+    # linspace nodes into numbers that are not the nodes: every float now round-trips
+    import io
+
+    column = np.array(values)
+    buffer = io.StringIO()
+    write_table(buffer, {"x": column, "z": -column})
+    lines = buffer.getvalue().splitlines()
+    assert lines[0] == "x,z" and len(lines) == len(values) + 1
+    back = np.array([[float(cell) for cell in line.split(",")] for line in lines[1:]])
+    np.testing.assert_array_equal(back, np.column_stack([column, -column]))
+
+
+def test_eval_writes_the_query_points_as_given(tmp_path, capsys):
+    from tui.cli.main import main
+
+    xs = np.linspace(0.1, 0.9, 7)  # 0.2333333333333333...: more digits than 15
+    data, queries = tmp_path / "d.csv", tmp_path / "q.csv"
+    data.write_text("x,y,z\n0,0,0\n1,0,1\n0,1,1\n1,1,2\n")
+    queries.write_text("x,y\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(xs.tolist(), xs[::-1].tolist())))
+    assert main(["eval", "--data", str(data), "--at", str(queries)]) == 0
+    table = np.loadtxt(capsys.readouterr().out.splitlines(), delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(table[:, 0], xs)
+    np.testing.assert_array_equal(table[:, 1], xs[::-1])
