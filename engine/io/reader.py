@@ -72,7 +72,7 @@ def load(
     >>> engine.load(p).z
     array([1., 2., 3.])
     """
-    path = Path(path)
+    path = _path(path)
     values, row_names, row_word = _read(path, columns, ("x", "y", "z"), progress)
     return finish(path, *values, drop_nan=drop_nan, row_names=row_names, row_word=row_word)
 
@@ -83,12 +83,19 @@ def load_xy(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Read query points ``(x, y)`` (two columns) with the same formats and rules as :func:`load`;
     ``report``, if given, is told in one sentence how many rows ``drop_nan`` left out."""
-    path = Path(path)
+    path = _path(path)
     (x, y), row_names, row_word = _read(path, columns, ("x", "y"), progress)
     points = finish(path, x, y, np.zeros_like(x), drop_nan=drop_nan, row_names=row_names, row_word=row_word)
     if report is not None and points.dropped:
         report(f"{path}: left out {points.dropped} query row(s) with NaN or missing values (--drop-nan)")
     return points.x, points.y
+
+
+def _path(path: str | Path) -> Path:
+    """``path`` as a Path; an empty string is refused (``Path("")`` is the current directory)."""
+    if isinstance(path, str) and not path.strip():
+        raise ValueError("no data file given (the path is empty)")
+    return Path(path)
 
 
 def _read(path: Path, columns: ColumnSpec, want: Sequence[str], progress: Callable[[int, int], None] | None):

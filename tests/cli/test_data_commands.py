@@ -227,3 +227,12 @@ def test_grid_averages_repeated_sites_with_duplicates_mean(tmp_path, capsys):
         surf = engine.reconstruct(rows[:, 0], rows[:, 1], rows[:, 2], duplicates="mean")
     written = np.loadtxt(out, delimiter=",", skiprows=1)
     np.testing.assert_allclose(written[:, 2], surf(written[:, 0], written[:, 1]), rtol=1e-9, atol=1e-12, equal_nan=True)
+
+
+def test_an_empty_query_path_says_so_not_that_the_current_directory_is_a_directory(scan, capsys):
+    # "--at ''" was "bezsurf: error: .: is a directory, not a data file"
+    data, _ = scan
+    assert main(["eval", "--data", str(data), "--at", ""]) == 2
+    assert capsys.readouterr().err == "bezsurf: error: no data file given (the path is empty)\n"
+    with pytest.raises(ValueError, match=r"^no data file given \(the path is empty\)$"):
+        engine.load("")
