@@ -253,10 +253,18 @@ def _clean(cell: str) -> str:
 
 def _is_number(cell: str) -> bool:
     try:
-        float(_clean(cell))
+        _number(_clean(cell))
     except ValueError:
         return False
     return True
+
+
+def _number(cell: str) -> float:
+    """``float(cell)`` as numpy's parser reads numbers: Python's own ``float`` also takes
+    ``1_5`` (as 15), which numpy refuses; a line read line by line must read as numpy would."""
+    if "_" in cell:
+        raise ValueError(cell)
+    return float(cell)
 
 
 def _wider_than_header(cells: list[str], layout: Layout) -> bool:
@@ -329,7 +337,7 @@ def _parse_slow(
                 row.append(np.nan)
                 continue
             try:
-                row.append(float(cell))
+                row.append(_number(cell))
             except ValueError:
                 label = names[index] if names is not None else want[k]
                 lines.append(number)

@@ -76,3 +76,12 @@ def test_a_table_written_by_pythons_csv_module_reads_back_exactly(tmp_path_facto
     data = load(path, drop_nan=missing)
     expected = np.array([r[:3] for r in rows])
     np.testing.assert_array_equal(np.column_stack([data.x, data.y, data.z]), expected)
+
+
+def test_a_cell_numpy_refuses_is_refused_line_by_line_too(tmp_path):
+    # Python's float reads "1_5" as 15: a chunk read line by line (one NA in it) took the
+    # cell "1_5", an id say, for the number 15, where numpy's parser refuses it
+    path = tmp_path / "u.csv"
+    path.write_text("x,y,z\n0,0,1_5\n1,0,2\n0,1,NA\n")
+    with pytest.raises(DataFileError, match=r"u\.csv: line 2, column 3 \(z\): '1_5' is not a number"):
+        load(path, drop_nan=True)
