@@ -15,7 +15,7 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     determine a quadric. The neighbours: of the sites within two Delaunay rings, the nearest
     ``m``, with ``m`` growing from ``min_sites`` (6) until the fit's reciprocal condition
     reaches ``min_rcond`` (3e-2); sites without such a fit take the candidates of three rings,
-    then four (then the best conditioned fit ≥ ``RANK_RCOND``, then a plane through the
+    then four (then the best conditioned fit ≥ ``WEAK_RCOND[2]``, then a plane through the
     nearest sites, as do all sites of data with fewer than six).
     Why nearest first, not ring by ring as the paper: beside the hull a site's Delaunay
     neighbours include sites far along the hull edge (the long thin triangles a Delaunay
@@ -61,8 +61,9 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     :mod:`engine.selection`), ``cubic`` above.
     ``benchmarks/RESULTS.md`` has the measurements behind every ``k`` and the limit.
 
-Sites whose fit is rank deficient (fewer sites than unknowns, or neighbours on a line) fall back
-to the next lower degree (cubic → quadratic → plane), so every site gets finite derivatives.
+Sites whose fit is rank deficient or nearly so (fewer sites than unknowns, neighbours on a line or
+near one circle: ``WEAK_RCOND``) fall back to the next lower degree (cubic → quadratic → plane),
+so every site gets finite derivatives that the data support.
 """
 
 from __future__ import annotations
@@ -74,8 +75,19 @@ from engine.lstsq import solve_stacked
 from engine.multiquadric import IllConditionedError, estimate_multiquadric
 from engine.triangulation import Triangulation
 
-#: a fit whose reciprocal condition number is below this is treated as rank deficient
+#: a fit whose reciprocal condition number is below this is treated as rank deficient (the local
+#: spline's quadratic tail, :func:`estimate_polyharmonic`)
 RANK_RCOND = 1e-7
+#: the smallest reciprocal condition of a quadratic (2) or cubic (3) fit that is used; below, the
+#: site drops a degree. Sites near one circle (a circular track, a radar sweep, or a circle's
+#: sites whose coordinates rounding moved off it at UTM offsets) make a conic through them
+#: almost a null vector of the fit, and its coefficient, residual / σ_min, is then set by the
+#: data's cubic (quartic) part, or by rounding: at 1e-7, 50 sites on a circle with radial
+#: jitter 1e-8…1e-5 (or none, at a 5.2e6 offset) gave slopes 1e4 times the data's and values
+#: 450 times their range between the sites. On random, Halton, lattice, clustered and annulus
+#: sites every quadratic fit has rcond ≥ 3e-3 and 99.7 % of the cubic ones ≥ 1e-4 (measured
+#: with the weights of ``renka`` and ``cubic``): their gradients are unchanged.
+WEAK_RCOND = {2: 1e-3, 3: 1e-4}
 #: a plane fit below this is taken as one over (nearly) collinear neighbours: its slope across
 #: their line is amplified by up to 1 / rcond, so 1e-7 let a site's slope reach 1e6 times the
 #: data's (inf for z near 1e300: found by the degenerate-data property test's fuzz profile)
@@ -242,7 +254,7 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
     """:func:`estimate_lsq` for ``sites`` with the candidates of ``depth`` rings: the fit over
     the nearest ``m`` candidates, ``m`` growing from ``min_sites`` until its invariant
     reciprocal condition reaches ``min_rcond``. At the ``last`` depth a site without such a fit
-    takes the best conditioned of those ≥ ``RANK_RCOND``. Returns (done mask, gradients,
+    takes the best conditioned of those ≥ ``WEAK_RCOND[2]``. Returns (done mask, gradients,
     Hessians) for ``sites``."""
     index, mask = ring_neighbourhoods(triangulation, sites, depth)
     dx = points[index, 0] - points[sites, 0][:, None]
@@ -276,7 +288,7 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
         rows = np.arange(wide)[None, :] < m[:, None]
         rcond = _fit_rcond(points, sites[active], index[active, :wide], rows)
         if last:  # keep the best conditioned fit seen
-            better = (rcond > best_rcond[active]) & (rcond >= RANK_RCOND)
+            better = (rcond > best_rcond[active]) & (rcond >= WEAK_RCOND[2])
             keep = active[better]
             chosen[keep], best_rcond[keep] = m[better], rcond[better]
             done[keep] = True
@@ -376,7 +388,7 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
             continue
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond = solve_stacked(design, dz[pending], weights[pending])
-        ok = rcond >= RANK_RCOND if deg > 1 else np.ones(len(pending), dtype=bool)
+        ok = rcond >= WEAK_RCOND[deg] if deg > 1 else np.ones(len(pending), dtype=bool)
         if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
             weak = rcond < PLANE_RCOND
             coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])

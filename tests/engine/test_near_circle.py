@@ -1,0 +1,69 @@
+"""Sites near one circle (a circular track, a radar sweep, a ring of boreholes): a conic through
+them is almost a null vector of every local quadratic or cubic fit, so a fit that trusts it
+amplifies the data's higher-order part (or the rounding of UTM coordinates) into slopes far
+beyond the data's. Such fits drop a degree (``engine.derivatives.WEAK_RCOND``).
+
+Not yet covered: radial jitter of 1e-4 to 1e-3 of the radius leaves fits just above the
+threshold, whose slopes reach 15 times the data's (values stay within 2.2 times the data's
+range); a threshold high enough for those would change the fits on ordinary data."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, note, settings
+from hypothesis import strategies as st
+
+import engine
+
+
+def ring(seed: int, n: int, jitter: float):
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.random(n)) * 2 * np.pi
+    r = 0.5 * (1 + jitter * rng.standard_normal(n))
+    u, v = 0.5 + r * np.cos(t), 0.5 + r * np.sin(t)
+    return u, v, np.sin(3 * u) + v * v  # slopes at most about 3.6
+
+
+@settings(deadline=None, max_examples=40)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(20, 70),
+       log_jitter=st.one_of(st.just(-np.inf), st.floats(-10, -5)),
+       offset=st.sampled_from([0.0, 5.2e6]),
+       estimator=st.sampled_from(["lsq", "renka", "cubic"]),
+       scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]))
+def test_sites_near_a_circle_get_slopes_and_values_of_the_data_size(seed, n, log_jitter, offset, estimator, scheme):
+    """Regression: 50 sites with radial jitter 1e-8 (or none, 9.5 mm across at a 5.2e6 offset)
+    gave ``cubic`` slopes of 8e4 and values 440 times the data's range at triangle centroids."""
+    u, v, z = ring(seed, n, 10.0**log_jitter)
+    extent = 9.5e-3 if offset else 1.0
+    note(f"jitter={10.0**log_jitter:g} offset={offset} {estimator}/{scheme}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(offset + extent * u, offset + extent * v, z, estimator=estimator, scheme=scheme)
+    assert np.abs(surf.gradients).max() * extent < 20  # the data's slopes are at most about 3.6
+    triangles = np.asarray(surf.triangulation.triangles)
+    centroids = surf(np.asarray(surf.x)[triangles].mean(axis=1), np.asarray(surf.y)[triangles].mean(axis=1))
+    assert np.abs(centroids).max() <= 2 * np.abs(z).max()
+    np.testing.assert_allclose(surf(surf.x, surf.y), z, rtol=1e-8, atol=1e-12)
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic"])
+def test_well_spread_sites_keep_their_quadratic_precision(estimator):
+    """The threshold leaves ordinary sites alone: still exact on a quadratic (Halton, an annulus
+    5 % thick, tight clusters)."""
+    rng = np.random.default_rng(3)
+    th = rng.random(300) * 2 * np.pi
+    rr = 0.45 * (1 + 0.05 * rng.random(300))
+    c = rng.integers(0, 10, 600)
+    centres = rng.random((2, 10))
+    sets = [engine.datasets.halton(200), (0.5 + rr * np.cos(th), 0.5 + rr * np.sin(th)),
+            tuple(centres[:, c] + 0.01 * rng.standard_normal((2, 600)))]
+    for x, y in sets:
+        quadratic = lambda x, y: 1 + x - 2 * y + 3 * x * x - x * y + 2 * y * y  # noqa: E731
+        surf = engine.reconstruct(x, y, quadratic(x, y), estimator=estimator)
+        q = np.column_stack([x[:-1] * 0.5 + x[1:] * 0.5, y[:-1] * 0.5 + y[1:] * 0.5])
+        values = surf(q)
+        inside = np.isfinite(values)
+        np.testing.assert_allclose(values[inside], quadratic(q[inside, 0], q[inside, 1]), atol=1e-9)
