@@ -451,24 +451,51 @@ def estimate_polyharmonic(
     n = len(points)
     k = min(k, n)
     want = min(k + TIE_EXTRA, n)
-    distance, index = cKDTree(points).query(points, k=want, workers=-1)
+    tree = cKDTree(points)
+    distance, index = tree.query(points, k=want, workers=-1)
     distance, index = np.asarray(distance).reshape(n, want), np.asarray(index).reshape(n, want)
     sizes = np.full(n, k)
+    wide: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # size -> (sites, their neighbourhoods)
     if want > k:
         kth = distance[:, k - 1 : k]
         sizes = np.count_nonzero(distance <= kth * (1 + TIE_TOLERANCE), axis=1)
-        saturated = sizes == want  # more ties than were queried: leave the tied sites out
-        sizes[saturated] = np.count_nonzero(distance[saturated] < kth[saturated] * (1 - TIE_TOLERANCE), axis=1)
+        saturated = np.flatnonzero(sizes == want)  # more ties than were queried
+        if len(saturated):
+            sizes[saturated], wide = _past_the_ties(tree, points, distance[saturated], kth[saturated, 0], saturated, k)
     gradients = np.empty((n, 2))
     hessians = np.empty((n, 3))
     for size in np.unique(sizes):
         group = np.flatnonzero(sizes == size)
         for start in range(0, len(group), chunk):
             sites = group[start : start + chunk]
-            g, hess = _spline_derivatives(points, z, sites, index[sites, :size], power, degree)
+            nb = index[sites, :size] if size <= want else wide[size][1][np.searchsorted(wide[size][0], sites)]
+            g, hess = _spline_derivatives(points, z, sites, nb, power, degree)
             gradients[sites] = g
             hessians[sites] = hess
     return gradients, hessians
+
+
+def _past_the_ties(tree, points, distance, kth, sites, k):
+    """Neighbourhood sizes of ``sites`` whose ties at the k-th distance run past the queried
+    neighbours, and the neighbourhoods wider than the query: ``(sizes, {size: (sites, nb)})``.
+
+    All the tied sites are taken when they number at most ``TIE_WIDE`` × k (a site at the
+    centre of a ring of sites ties with the whole ring); else they are all left out, if that
+    leaves at least half of k; else (a ring of thousands) the k nearest as the tree ordered them.
+    Leaving them all out regardless gave the centre of a ring a neighbourhood of itself alone,
+    0/0 in its local coordinates and numpy's "SVD did not converge".
+    """
+    tied = np.asarray(tree.query_ball_point(points[sites], kth * (1 + TIE_TOLERANCE), return_length=True))
+    inner = np.count_nonzero(distance < kth[:, None] * (1 - TIE_TOLERANCE), axis=1)
+    sizes = np.where(inner >= max(k // 2, 1), inner, k)
+    take_all = tied <= TIE_WIDE * k
+    sizes[take_all] = tied[take_all]
+    wide = {}
+    for size in np.unique(tied[take_all]):
+        group = sites[take_all & (tied == size)]
+        _, nb = tree.query(points[group], k=int(size), workers=-1)
+        wide[int(size)] = (group, np.asarray(nb).reshape(len(group), int(size)))
+    return sizes, wide
 
 
 #: relative band of distances that count as tied with the k-th nearest (unit coordinates carry
@@ -476,6 +503,9 @@ def estimate_polyharmonic(
 TIE_TOLERANCE = 1e-7
 #: extra neighbours queried to see past ties at the k-th (a square grid ties 4 or 8 at a time)
 TIE_EXTRA = 16
+#: a site whose ties at the k-th nearest run past ``TIE_EXTRA`` takes them all, up to this many
+#: times k sites (:func:`_past_the_ties`)
+TIE_WIDE = 4
 
 
 def _spline_derivatives(points, z, sites, nb, power, degree):

@@ -67,3 +67,23 @@ def test_well_spread_sites_keep_their_quadratic_precision(estimator):
         values = surf(q)
         inside = np.isfinite(values)
         np.testing.assert_allclose(values[inside], quadratic(q[inside, 0], q[inside, 1]), atol=1e-9)
+
+
+@pytest.mark.parametrize("ring_sites", [44, 60, 200])
+def test_the_centre_of_a_ring_takes_the_whole_ring_with_the_local_spline(ring_sites):
+    """Regression: a site at the centre of more than 56 sites on a circle ties with all of them
+    at the 40th distance; ``rbf`` left every tied site out, fitted the centre alone, divided 0
+    by 0 ("invalid value encountered in divide") and raised numpy's LinAlgError, "SVD did not
+    converge". Now it takes the ring (up to TIE_WIDE × 40 sites), whatever the input order."""
+    t = np.arange(ring_sites) * 2 * np.pi / ring_sites
+    u, v = np.append(0.5 + 0.5 * np.cos(t), 0.5), np.append(0.5 + 0.5 * np.sin(t), 0.5)
+    quadratic = 1 + u - 2 * v + 3 * u * u - u * v + 2 * v * v
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(u, v, quadratic, estimator="rbf")
+        order = np.random.default_rng(0).permutation(len(u))
+        shuffled = engine.reconstruct(u[order], v[order], quadratic[order], estimator="rbf")
+    centre = len(u) - 1
+    np.testing.assert_allclose(surf.gradients[centre], [1 + 3 - 0.5, -2 - 0.5 + 2], atol=1e-8)
+    np.testing.assert_allclose(shuffled.gradients[np.argsort(order)], surf.gradients, atol=1e-9)
+    np.testing.assert_allclose(surf(0.5, 0.5), quadratic[centre], atol=1e-12)
