@@ -78,15 +78,17 @@ from engine.triangulation import Triangulation
 #: a fit whose reciprocal condition number is below this is treated as rank deficient (the local
 #: spline's quadratic tail, :func:`estimate_polyharmonic`)
 RANK_RCOND = 1e-7
-#: the smallest reciprocal condition of a quadratic (2) or cubic (3) fit that is used; below, the
-#: site drops a degree. Sites near one circle (a circular track, a radar sweep, or a circle's
-#: sites whose coordinates rounding moved off it at UTM offsets) make a conic through them
-#: almost a null vector of the fit, and its coefficient, residual / σ_min, is then set by the
-#: data's cubic (quartic) part, or by rounding: at 1e-7, 50 sites on a circle with radial
+#: the smallest reciprocal condition of a quadratic (2) or cubic (3) fit that is used, measured
+#: in the neighbourhood's whitened coordinates (:func:`whitened_rcond`); below, the site drops a
+#: degree. Sites near one circle (a circular track, a radar sweep, or a circle's sites whose
+#: coordinates rounding moved off it at UTM offsets) make a conic through them almost a null
+#: vector of the fit, and its coefficient, residual / σ_min, is then set by the data's cubic
+#: (quartic) part, or by rounding: accepted down to 1e-7, 50 sites on a circle with radial
 #: jitter 1e-8…1e-5 (or none, at a 5.2e6 offset) gave slopes 1e4 times the data's and values
-#: 450 times their range between the sites. On random, Halton, lattice, clustered and annulus
-#: sites every quadratic fit has rcond ≥ 3e-3 and 99.7 % of the cubic ones ≥ 1e-4 (measured
-#: with the weights of ``renka`` and ``cubic``): their gradients are unchanged.
+#: 450 times their range between the sites. Whitening (an affine map making the neighbourhood's
+#: weighted second moments the identity) leaves a conic a conic, but removes the mere
+#: anisotropy of a strip of sites (100 : 1), whose fits are small in rcond yet exact on
+#: quadratics. On random, Halton, lattice, clustered and annulus sites no fit falls below it.
 WEAK_RCOND = {2: 1e-3, 3: 1e-4}
 #: a plane fit below this is taken as one over (nearly) collinear neighbours: its slope across
 #: their line is amplified by up to 1 / rcond, so 1e-7 let a site's slope reach 1e6 times the
@@ -288,7 +290,13 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
         rows = np.arange(wide)[None, :] < m[:, None]
         rcond = _fit_rcond(points, sites[active], index[active, :wide], rows)
         if last:  # keep the best conditioned fit seen
-            better = (rcond > best_rcond[active]) & (rcond >= WEAK_RCOND[2])
+            better = (rcond > best_rcond[active]) & (rcond >= RANK_RCOND)
+            weak = np.flatnonzero(better & (rcond < WEAK_RCOND[2]))
+            if len(weak):  # small, but perhaps only anisotropic: judged whitened
+                pick = active[weak]
+                dx = np.where(rows[weak], points[index[pick, :wide], 0] - points[sites[pick], 0][:, None], 0.0)
+                dy = np.where(rows[weak], points[index[pick, :wide], 1] - points[sites[pick], 1][:, None], 0.0)
+                better[weak] = whitened_rcond(dx, dy, rows[weak].astype(float), 2, constant=True) >= WEAK_RCOND[2]
             keep = active[better]
             chosen[keep], best_rcond[keep] = m[better], rcond[better]
             done[keep] = True
@@ -389,6 +397,11 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond = solve_stacked(design, dz[pending], weights[pending])
         ok = rcond >= WEAK_RCOND[deg] if deg > 1 else np.ones(len(pending), dtype=bool)
+        if deg > 1:  # small, but perhaps only anisotropic: judged whitened
+            weak = np.flatnonzero(~ok & (rcond >= RANK_RCOND))
+            if len(weak):
+                at = pending[weak]
+                ok[weak] = whitened_rcond(xi[at], eta[at], weights[at], deg, constant=False) >= WEAK_RCOND[deg]
         if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
             weak = rcond < PLANE_RCOND
             coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])
@@ -397,6 +410,39 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         hessians[pending[ok]] = hs
         pending = pending[~ok]
     return gradients, hessians
+
+
+def whitened_rcond(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray, degree: int, constant: bool) -> np.ndarray:
+    """σ_min / σ_max (s,) of weighted polynomial fits in whitened local coordinates.
+
+    ``dx, dy`` (s, m) are the neighbours' offsets from their site, ``weights`` (s, m) the rows'
+    weights (0 for padding). The offsets are mapped by ``M^-1/2``, with ``M`` the weighted
+    second-moment matrix of the offsets, so the neighbourhood has no preferred direction or
+    scale; the monomial columns are scaled so that a rotation acts orthogonally on each degree
+    (ξη by √2; ξ²η, ξη² by √3). What remains small is a true near-dependency of the columns,
+    such as the conic through sites on a circle, not the anisotropy of a strip.
+    """
+    w = weights / np.maximum(weights.sum(axis=1, keepdims=True), np.finfo(float).tiny)
+    moments = np.empty(dx.shape[:1] + (2, 2))
+    moments[:, 0, 0] = np.einsum("sm,sm,sm->s", w, dx, dx)
+    moments[:, 0, 1] = moments[:, 1, 0] = np.einsum("sm,sm,sm->s", w, dx, dy)
+    moments[:, 1, 1] = np.einsum("sm,sm,sm->s", w, dy, dy)
+    values, vectors = np.linalg.eigh(moments)
+    values = np.maximum(values, np.finfo(float).tiny * np.maximum(values[:, -1:], np.finfo(float).tiny))
+    root = np.einsum("sij,sj,skj->sik", vectors, 1.0 / np.sqrt(values), vectors)  # M^-1/2
+    px = root[:, 0, 0, None] * dx + root[:, 0, 1, None] * dy
+    py = root[:, 1, 0, None] * dx + root[:, 1, 1, None] * dy
+    design = monomials(px, py, degree, constant)
+    first = 1 if constant else 0
+    if degree >= 2:
+        design[..., first + 3] *= np.sqrt(2.0)
+    if degree >= 3:
+        design[..., first + 6] *= np.sqrt(3.0)
+        design[..., first + 7] *= np.sqrt(3.0)
+    design *= np.sqrt(weights)[..., None]
+    singular = np.linalg.svd(design, compute_uv=False)
+    top = singular[:, 0]
+    return np.where(top > 0, singular[:, -1] / np.where(top > 0, top, 1.0), 0.0)
 
 
 def _minimum_norm_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -87,3 +87,19 @@ def test_the_centre_of_a_ring_takes_the_whole_ring_with_the_local_spline(ring_si
     np.testing.assert_allclose(surf.gradients[centre], [1 + 3 - 0.5, -2 - 0.5 + 2], atol=1e-8)
     np.testing.assert_allclose(shuffled.gradients[np.argsort(order)], surf.gradients, atol=1e-9)
     np.testing.assert_allclose(surf(0.5, 0.5), quadratic[centre], atol=1e-12)
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic"])
+@pytest.mark.parametrize("aspect", [1e-1, 1e-2, 1e-3])
+def test_a_strip_of_sites_keeps_its_quadratic_precision(estimator, aspect):
+    """A strip 100 or 1000 times longer than wide makes every local fit's rcond small without
+    any near-dependency: the fits are judged in whitened coordinates, so they stay exact (a
+    plain threshold on rcond dropped them to planes, errors of 0.1)."""
+    x, y = engine.datasets.halton(40)
+    quadratic = lambda u, v: u * u + 3 * u * v + v * v  # noqa: E731
+    surf = engine.reconstruct(x, aspect * y, quadratic(x, y), estimator=estimator)
+    px, py = np.random.default_rng(0).random((2, 100)) * 0.8 + 0.1
+    values = surf(px, aspect * py)
+    inside = np.isfinite(values)
+    assert inside.sum() > 50
+    np.testing.assert_allclose(values[inside], quadratic(px, py)[inside], atol=1e-9)
