@@ -15,7 +15,8 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
     determine a quadric. The neighbours: of the sites within two Delaunay rings, the nearest
     ``m``, with ``m`` growing from ``min_sites`` (6) until the fit's reciprocal condition
     reaches ``min_rcond`` (3e-2); sites without such a fit take the candidates of three rings,
-    then four (then the best conditioned fit ≥ ``WEAK_RCOND[2]``, then a plane through the
+    then four (then the best conditioned fit ≥ ``RANK_RCOND`` that is ≥ ``WEAK_RCOND[2]``
+    whitened, then a plane through the
     nearest sites, as do all sites of data with fewer than six).
     Why nearest first, not ring by ring as the paper: beside the hull a site's Delaunay
     neighbours include sites far along the hull edge (the long thin triangles a Delaunay
