@@ -73,3 +73,13 @@ def test_a_data_file_whose_name_looks_like_markup_is_named_as_it_is(capsys, tmp_
     np.savetxt(path, np.column_stack([x, y, x]), delimiter=",", header="x,y,z", comments="")
     assert main(["report", "--data", str(path), "--functions", "franke"]) == 0
     assert "sc[red]an.csv" in "".join(capsys.readouterr().out.split())
+
+
+def test_a_data_file_named_with_an_escape_sequence_is_shown_escaped(tmp_path, capsys):
+    # the table's title passed "\x1b[31m" in the file's name to the terminal (rich keeps it)
+    path = tmp_path / "\x1b[31mred.csv"
+    x, y = engine.datasets.halton(30)
+    np.savetxt(path, np.column_stack([x, y, x + y]), delimiter=",", header="x,y,z", comments="")
+    assert main(["report", "--data", str(path), "--functions", "franke", "--grid", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\\x1b[31mred.csv" in out.replace("\n", "").replace(" ", "")

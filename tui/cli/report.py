@@ -5,6 +5,10 @@ sites mapped onto the unit square, where the test functions live) are sampled fr
 (:func:`engine.errors`). An ``exact`` row per scheme, built from the function's analytic
 gradient, is the reference: it shows the error of the patch scheme alone. A function registered
 without a gradient gets that row marked unavailable instead of an error.
+
+``report`` takes no ``--duplicates`` (the commands that build from a file's *values* do): it
+uses only a file's sites, and a site repeated in the file gets one value from each function,
+so the repeats are merged (with a warning) and there is nothing to refuse or average.
 """
 
 from __future__ import annotations
@@ -137,10 +141,13 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
     from rich.table import Table
     from rich.text import Text
 
-    # every text as Text: rich would read "[red]" in a file name or a plugin's message as markup
+    from engine.guard import printable
+
+    # every text as Text: rich would read "[red]" in a file name or a plugin's message as markup;
+    # and printable: rich passes an escape sequence in a file's name to the terminal as it is
     n = results[0]["n"] if results else 0
     mapped = " (its sites mapped onto [0, 1]²)" if options.is_file_spec(args.data) else ""
-    table = Table(title=Text(f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})"))
+    table = Table(title=Text(printable(f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})")))
     for column in ("function", "estimator", "scheme"):
         table.add_column(column)
     table.add_column("max error", justify="right")
@@ -159,4 +166,4 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
     console = Console()
     console.print(table)
     for number, note in enumerate(notes, start=1):
-        console.print(Text(f"note {number}: {note}"), highlight=False)
+        console.print(Text(printable(f"note {number}: {note}")), highlight=False)
