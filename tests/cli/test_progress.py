@@ -136,3 +136,13 @@ def test_a_note_sends_no_control_character_of_a_file_name_raw(tmp_path, capsys):
     assert main(["export", "--data", "table1", "--function", "franke", "--out", str(out)]) == 0
     err = capsys.readouterr().err
     assert out.exists() and "\x1b" not in err and "bad\\x1b[31mname.obj" in err
+
+
+def test_a_bar_shows_a_file_name_as_written_not_as_markup_or_escapes(monkeypatch):
+    # "reading [blink]x.csv" blinked as "reading x.csv" on a terminal; an ESC went through raw
+    stream = TerminalStream()
+    monkeypatch.setattr(sys, "stderr", stream)
+    with Reporter().task("reading [blink]x\x1b[41m.csv", total=2) as update:
+        update(1)
+    drawn = stream.getvalue()
+    assert "[blink]x\\x1b[41m.csv" in drawn and "\x1b[41m" not in drawn and "\x1b[5m" not in drawn

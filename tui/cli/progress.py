@@ -56,7 +56,11 @@ class Reporter:
         from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn,
                                    TimeElapsedColumn, TimeRemainingColumn)
 
-        columns = [SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn()]
+        from engine.guard import printable
+
+        # a file's name, as written: not rich markup ("[blink]x.csv"), no escape sequence
+        description = printable(description)
+        columns = [SpinnerColumn(), TextColumn("{task.description}", markup=False), TimeElapsedColumn()]
         if measured:
             columns[2:2] = [BarColumn(), MofNCompleteColumn()]
             columns.append(TimeRemainingColumn())
