@@ -31,7 +31,7 @@ import pluggy
 
 from engine import hooks
 from engine.background import run_beside
-from engine.guard import describe_exception, printable
+from engine.guard import describe_exception, is_user_interrupt, printable
 from engine.plugin_output import held_output
 from engine.types import KINDS, name_problem
 
@@ -179,7 +179,13 @@ class Plugins:
             call = functools.partial(self.pm.subset_hook_caller(hook, remove_plugins=others), register=offered.append)
             status, result = self._run(call, info.name)
             for obj in offered[:]:  # a copy: a hook abandoned at its time limit may still register
-                accept(obj, info)
+                try:  # checking it runs the plugin's code too (a name whose __hash__ raises)
+                    accept(obj, info)
+                except BaseException as exc:
+                    if is_user_interrupt(exc):
+                        raise
+                    self.note(info.name, f"{hook} registered an object that could not be checked "
+                                         f"({describe_exception(exc)}); not registered")
             if status == "timeout":
                 self.note(info.name, f"{hook} {result}")
             elif status == "error":

@@ -164,6 +164,8 @@ class Registry:
         note = functools.partial(self._plugins.note, info.name)
         if not isinstance(obj, cls):
             return note(f"{cls.hook} registered {type(obj).__name__}, expected engine.{cls.__name__}")
+        if type(obj.name) is not str:  # a subclass could hash, compare and print as it likes
+            return note(f"{cls.hook}: a name must be a str, not {type(obj.name).__name__}; not registered")
         if (problem := obj.registration_problem()) is not None:
             return note(f"{cls.hook}: {problem}; not registered")
         if obj.name in self._tables[cls.kind]:

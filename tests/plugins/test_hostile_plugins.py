@@ -245,3 +245,36 @@ def test_a_hold_inside_a_hold_gives_the_outer_one_back():
     with held_output() as outer, held_output() as inner:
         outer.run(lambda: (print("before"), inner.run(lambda: print("inside")), print("after")))
     assert outer.text().split() == ["before", "after"] and inner.text() == "inside"
+
+
+HOSTILE_OBJECTS = """
+    import engine
+
+    class Name(str):
+        def __hash__(self):
+            raise RuntimeError("no hash for you")
+
+    class Label(str):
+        def __getattribute__(self, name):
+            raise SystemExit(3)
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        register(engine.TestFunction(name=Name("weird"), f=lambda x, y: x))
+        register(engine.TestFunction(name="sneaky", f=lambda x, y: x, label=Label("sneaky")))
+        register(engine.TestFunction(name="fine", f=lambda x, y: x + y))
+"""
+
+
+def test_an_object_whose_checks_run_hostile_code_is_refused_not_a_traceback(capsys, write, monkeypatch):
+    # a name of a str subclass whose __hash__ raised ended `bezsurf plugins` in a traceback
+    monkeypatch.setenv(ENV_PLUGINS, write("objects.py", HOSTILE_OBJECTS))
+    code, out, err = run(capsys, "plugins", "--json")
+    assert code == 0, err
+    problems = json.loads(out)["problems"]
+    assert "plugin 'objects': bezsurf_test_functions: a name must be a str, not Name; not registered" in problems
+    assert any(p.startswith("plugin 'objects': bezsurf_test_functions registered an object that could not be "
+                            "checked (SystemExit: 3") for p in problems), problems
+    import engine
+
+    assert "fine" in engine.functions() and "sneaky" not in engine.functions()
