@@ -59,3 +59,19 @@ def write_las(path, x, y, z, *, scale: float = 0.001, offsets=(0.0, 0.0, 0.0), e
     las = laspy.LasData(header)
     las.x, las.y, las.z = x, y, z
     las.write(path)
+
+
+class SlowReader:
+    """The files' own reader, a tenth of a second slower a file (a run that lasts long enough to
+    be interrupted midway); a plain class, so tasks holding it are pickled to worker processes."""
+
+    def __init__(self, columns=None, drop_nan: bool = False):
+        self.columns, self.drop_nan = columns, drop_nan
+
+    def __call__(self, path):
+        import time
+
+        from engine.tiled.sources import FileReader
+
+        time.sleep(0.1)
+        return FileReader(self.columns, self.drop_nan)(path)

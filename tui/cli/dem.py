@@ -423,6 +423,19 @@ def _run(lazy, client, progress: bool):
     return np.block([list(values[r * tiles.shape[1] : (r + 1) * tiles.shape[1]]) for r in range(tiles.shape[0])])
 
 
+def _drain_local_pool() -> None:
+    """Wait for the tasks running on the local worker processes, if any (the pending ones are
+    cancelled): the pool of :func:`engine.tiled.local.processes`, whose own exit shuts it down
+    again (a no-op then)."""
+    from concurrent.futures import Executor
+
+    import dask
+
+    pool = dask.config.get("pool", None)
+    if isinstance(pool, Executor):
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 class _atomic_directory:
     """Like :func:`engine.io.atomic.atomic_path`, for outputs that are directories (Zarr): write
     into a temporary directory beside the target, then swap it in (the old one, if any, is
@@ -442,6 +455,10 @@ class _atomic_directory:
 
     def __exit__(self, kind, value, traceback) -> None:
         if kind is not None:
+            # the worker processes write the chunks: the tasks running when the run stopped (Ctrl-C,
+            # SIGTERM, a failed tile) would write theirs into it after its removal, leaving a hidden
+            # partial raster; the pool (engine.tiled.local.processes) finishes them first
+            _drain_local_pool()
             shutil.rmtree(self.tmp, ignore_errors=True)
             return
         from engine.tiled import stale
