@@ -223,3 +223,27 @@ def test_pictures_drawn_in_threads_at_once_equal_those_drawn_one_by_one(table1_b
     with ThreadPoolExecutor(max_workers=6) as pool:
         together = list(pool.map(lambda job: render_scene(scenes[job[0]], *job[1]), jobs))
     assert together == [alone[job] for job in jobs]
+
+
+def test_html_keeps_every_column_whatever_font_draws_the_braille():
+    """Few monospace fonts have braille (DejaVu Sans Mono, Menlo, Consolas do not): a browser
+    drew the dots from a proportional font, wider than a column, so each row with braille ran
+    longer than the next (a surf's colour bar a staircase). Each braille character is now in a
+    box one column wide, each wide character in one two columns wide; the rows read as drawn."""
+    import html as html_module
+    import re
+
+    from tui.render.views import surf_view
+
+    xs = ys = np.linspace(0.0, 1.0, 9)
+    scene = surf_view(xs, ys, np.add.outer(ys, xs), name="数据")
+    ansi = render_scene(scene, 50, 16)
+    page = to_html(ansi, title="数据")
+    assert "<title>数据</title>" in page  # the title as it is
+    code = page.split("<pre><code>", 1)[1].split("</code></pre>", 1)[0]
+    assert "pre i { font-style: normal; display: inline-block; width: 1ch; }" in page
+    outside = re.sub(r"<i>[\u2800-\u28ff]</i>", "", code)
+    assert not re.search(r"[\u2800-\u28ff]", outside)  # every braille character boxed
+    assert '<i class="w">数</i><i class="w">据</i>' in code
+    text = html_module.unescape(re.sub(r"<[^>]+>", "", code))
+    assert text.splitlines() == to_plain(ansi).splitlines()  # nothing else changed

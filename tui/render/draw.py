@@ -287,7 +287,29 @@ def to_html(ansi: str, title: str = "bezsurf", dark: bool = True) -> str:
     console.print(text, end="", overflow="crop", no_wrap=True)
     # Rich fills the page with str.format: a title's braces ("{x}.csv") are text, not fields
     page = _HTML_FORMAT.replace("{title}", html.escape(title).replace("{", "{{").replace("}", "}}"))
-    return console.export_html(theme=MONOKAI if dark else DEFAULT_TERMINAL_THEME, inline_styles=True, code_format=page)
+    page = console.export_html(theme=MONOKAI if dark else DEFAULT_TERMINAL_THEME, inline_styles=True, code_format=page)
+    head, _, rest = page.partition("<pre><code>")
+    code, _, tail = rest.partition("</code></pre>")
+    return f"{head}<pre><code>{_fixed_cells(code)}</code></pre>{tail}"
+
+
+def _fixed_cells(code: str) -> str:
+    """The exported picture with each braille character in a box one column (``1ch``) wide,
+    and each wide character (CJK) in one two columns wide.
+
+    Few monospace fonts have braille (DejaVu Sans Mono, Menlo and Consolas do not): a browser
+    takes its dots from a proportional font, wider than a column, and every row with braille
+    came out longer than its neighbours (the colour bar a staircase, the frame's right side
+    beyond its corners). A box of fixed width keeps the columns whatever the font."""
+    out = []
+    for ch in code:
+        if "\u2800" <= ch <= "\u28ff":
+            out.append(f"<i>{ch}</i>")
+        elif ord(ch) > 0x10ff and cell_width(ch) == 2:
+            out.append(f'<i class="w">{ch}</i>')
+        else:
+            out.append(ch)
+    return "".join(out)
 
 
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
@@ -299,7 +321,9 @@ _HTML_FORMAT = """<!DOCTYPE html>
 <title>{title}</title>
 <style>
 body {{ color: {foreground}; background-color: {background}; }}
-pre {{ font-family: 'DejaVu Sans Mono', Menlo, Consolas, monospace; line-height: 1.15; }}
+pre {{ font-family: 'DejaVu Sans Mono', Menlo, Consolas, monospace; line-height: 1; }}
+pre i {{ font-style: normal; display: inline-block; width: 1ch; }}
+pre i.w {{ width: 2ch; }}
 </style>
 </head>
 <body>
