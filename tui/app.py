@@ -86,6 +86,22 @@ def _describe(error: BaseException) -> str:
     return f"{type(error).__name__}: {text}"
 
 
+def _build_name(settings: Settings, method: bool = True) -> str:
+    """What a build is of, for its messages: ``halton:500 / franke / auto + bezier-c1``; a
+    data file is built from its own z, so no test function is named (the menu's stays
+    selected, for the next generated set: naming it said the file was sampled from it)."""
+    try:
+        from engine.datasets import is_generated
+
+        generated = is_generated(settings.data)
+    except Exception:  # the engine failed to load: name everything
+        generated = True
+    parts = [settings.data] + ([settings.function] if generated else [])
+    if method:
+        parts.append(f"{settings.estimator} + {settings.scheme}")
+    return " / ".join(parts)
+
+
 class BezsurfApp(App):
     """The bezsurf terminal app. ``BezsurfApp(data=..., function=...).run()``.
 
@@ -296,7 +312,7 @@ class BezsurfApp(App):
             return
         self._build_generation += 1
         s = self.settings
-        self.status.busy = _printable(f"building {s.data} / {s.function} / {s.estimator} + {s.scheme}…")
+        self.status.busy = _printable(f"building {_build_name(s)}…")
         self._build(self._build_generation, s)
 
     def _load_data(self, spec: str):
@@ -349,14 +365,14 @@ class BezsurfApp(App):
         message = _describe(error)
         if self.good is None:
             if (settings.data, settings.function) != ("table1", "franke"):
-                self.notify(f"Could not build {settings.data} / {settings.function}: {message}. "
+                self.notify(f"Could not build {_build_name(settings, method=False)}: {message}. "
                             "Showing table1 / franke instead.", severity="error", timeout=15)
                 self.settings = replace(settings, data="table1", function="franke")
                 return
             self.notify(f"Could not build the surface: {message}", severity="error", timeout=15)
             return
-        self.notify(f"Could not build {settings.data} / {settings.function} / {settings.estimator} + "
-                    f"{settings.scheme}: {message}. Kept the previous surface.", severity="error", timeout=15)
+        self.notify(f"Could not build {_build_name(settings)}: {message}. Kept the previous surface.",
+                    severity="error", timeout=15)
         self.settings = self.good
 
     # -- views -------------------------------------------------------------------------------

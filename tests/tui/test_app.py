@@ -815,3 +815,26 @@ async def test_a_turned_3d_view_says_where_it_is_seen_from():
         await pilot.press("r", "l")
         await settle(pilot)
         assert str(app.axis1.border_subtitle) == ""
+
+
+async def test_a_data_file_s_messages_name_no_test_function(tmp_path):
+    """A file is built from its own z: "Could not build scan.csv / franke / …" and "building
+    scan.csv / franke / …" said it was sampled from the function still selected in the menu."""
+    collinear = tmp_path / "line.csv"
+    t = np.linspace(0.0, 1.0, 10)
+    np.savetxt(collinear, np.column_stack([t, 2 * t, t * t]), delimiter=",", header="x,y,z", comments="")
+    app = make_app()
+    notes = Notes(app)
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        busy = []
+        app.status.watch_busy = lambda: busy.append(app.status.busy)
+        app.open_data(str(collinear))
+        await settle(pilot)
+        assert busy[0] == f"building {collinear} / auto + bezier-c1…"
+        [note] = [m for m in notes.messages if "line.csv" in m]
+        assert note.startswith(f"Could not build {collinear} / auto + bezier-c1: ") and "franke" not in note
+        assert "collinear" in note
+        app.open_data("halton:abc")  # a generated set still names its function
+        await settle(pilot)
+        assert any(m.startswith("Could not build halton:abc / franke / auto + bezier-c1") for m in notes.messages)
