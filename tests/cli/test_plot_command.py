@@ -310,3 +310,36 @@ def test_a_narrow_terminal_gets_a_picture_that_fits_or_one_clear_line(capsys, mo
     assert main(["plot", view, "--color", "never"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and "the terminal is 10x10 characters" in captured.err and "--size" in captured.err
+
+
+@pytest.mark.parametrize("view", ["triplot", "surf"])
+def test_figure_ticks_at_utm_coordinates_are_short_with_one_offset(view):
+    """At UTM coordinates the figures' x ticks read 450000 450200 … and y 5.2000 … ×1e6 (in
+    3-D the two ran into each other at the box's corner); as in the terminal, an offset is
+    written once (+4.5e5, +5.2e6) and the labels are a few digits."""
+    pytest.importorskip("matplotlib")
+    import engine
+    from tui.render.figure import draw_figure
+
+    x, y = np.random.default_rng(3).random((2, 80))
+    surface = engine.reconstruct(450000 + 1000 * x, 5200000 + 1000 * y, 300 + 20 * x * y)
+    fig = draw_figure(view, surface, None, grid=10)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    for axis, offset in ((ax.xaxis, "+4.5e5"), (ax.yaxis, "+5.2e6")):
+        labels = [t.get_text() for t in axis.get_ticklabels() if t.get_text()]
+        assert labels and all(len(label) <= 5 for label in labels), labels
+        assert len(set(labels)) == len(labels)
+        assert axis.get_major_formatter().get_offset().replace("\N{MINUS SIGN}", "-") == offset
+
+
+def test_a_data_file_s_figure_is_titled_by_its_file_as_in_the_terminal(tmp_path):
+    pytest.importorskip("matplotlib")
+    import xml.etree.ElementTree as ET
+
+    x, y = np.random.default_rng(4).random((2, 30))
+    data = tmp_path / "scan.csv"
+    np.savetxt(data, np.column_stack([x, y, x * y]), delimiter=",", header="x,y,z", comments="")
+    assert main(["plot", "contour", "--data", str(data), "--grid", "8", "--out", str(tmp_path / "c.svg")]) == 0
+    texts = ["".join(t.itertext()) for t in ET.parse(tmp_path / "c.svg").iter("{http://www.w3.org/2000/svg}text")]
+    assert "contour: scan.csv" in texts  # it was "contour: 30 data sites"

@@ -102,11 +102,18 @@ def draw_figure(
     if int(grid) != grid or grid < 2:
         raise ValueError(f"grid must be an integer of at least 2, got {grid!r}")
     figure_class, canvas_class = _matplotlib()
-    fig = figure_class(figsize=FIGSIZE, layout="constrained")
-    canvas_class(fig)
-    name = _name(function, surface)
-    draw = {"triplot": _triplot, "trimesh": _trimesh, "mesh": _mesh, "surf": _surf, "contour": _contour}[view]
-    ax = draw(fig, surface, function, int(grid))
+    import matplotlib
+
+    # ticks with few digits at real coordinates, as in the terminal (tui.render.ticks): an
+    # offset once saving two digits ("+4.5e5", then 0 200 400), where matplotlib's default of
+    # four wrote 450000 450200 … into the y axis' 5.2000 ×1e6 at the 3-D box's corner; the
+    # axes' formatters take the setting when they are made
+    with matplotlib.rc_context({"axes.formatter.useoffset": True, "axes.formatter.offset_threshold": 2}):
+        fig = figure_class(figsize=FIGSIZE, layout="constrained")
+        canvas_class(fig)
+        name = _name(function, surface)
+        draw = {"triplot": _triplot, "trimesh": _trimesh, "mesh": _mesh, "surf": _surf, "contour": _contour}[view]
+        ax = draw(fig, surface, function, int(grid))
     if ax.name == "3d":
         ax.view_init(elev=elevation, azim=matplotlib_azimuth(azimuth))
     _set_title(fig, ax, title if title is not None else f"{view}: {name}")
