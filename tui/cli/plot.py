@@ -139,8 +139,10 @@ def _figure(args: argparse.Namespace, built, out: str) -> int:
             f"PNG/SVG output needs the figures extra (matplotlib): pip install 'bezsurf[figures]' ({exc})"
         ) from None
     try:
+        # a data file's figure is named by the file, as its picture in the terminal is (not "200 data sites")
+        title = f"{args.view}: {built.data.label}" if built.data.is_file else None
         render_figure(args.view, built.surface, built.function, out, azimuth=args.azimuth,
-                      elevation=args.elevation, grid=args.grid or 60)
+                      elevation=args.elevation, grid=args.grid or 60, title=title)
     except ImportError as exc:
         raise ValueError(
             f"PNG/SVG output needs the figures extra (matplotlib): pip install 'bezsurf[figures]' ({exc})"
