@@ -193,7 +193,7 @@ def sniff(path: Path) -> Layout:
             encoding = "latin-1"  # numbers are ASCII; only header names could be affected
     with open(path, encoding=encoding, errors="replace", newline=None) as handle:  # as read_table
         for number, line in enumerate(handle, start=1):
-            content = line.split("#", 1)[0].strip()
+            content = _content(line)
             if content:
                 break
         else:
@@ -283,10 +283,26 @@ def _has_wide_rows(chunk: list[str], layout: Layout) -> bool:
     if layout.delimiter is not None and "".join(chunk).count(layout.delimiter) == (layout.ncols - 1) * len(chunk):
         return False
     for line in chunk:
-        content = line.split("#", 1)[0].strip()
+        content = _content(line)
         if content and _wider_than_header(_cells(content, layout.delimiter), layout):
             return True
     return False
+
+
+def _content(line: str) -> str:
+    """A line without its comment (``#`` and what follows, outside quotes: numpy's parser keeps
+    ``"site #3"`` a cell), stripped."""
+    if "#" not in line:
+        return line.strip()
+    if '"' not in line:
+        return line.split("#", 1)[0].strip()
+    inside = False
+    for index, char in enumerate(line):
+        if char == '"':
+            inside = not inside
+        elif char == "#" and not inside:
+            return line[:index].strip()
+    return line.strip()
 
 
 def _cells(content: str, delimiter: str | None) -> list[str]:
@@ -316,7 +332,7 @@ def _parse_slow(
     need = max(usecols) + 1
     names = layout.header
     for offset, line in enumerate(chunk):
-        content = line.split("#", 1)[0].strip()
+        content = _content(line)
         if not content:
             continue
         number = first_line + offset
@@ -364,7 +380,7 @@ def _describe_problems(problems: list[str], lines: list[int]) -> str:
 def _data_line_numbers(chunk: list[str], first_line: int) -> np.ndarray:
     """1-based line numbers of the lines in ``chunk`` that hold data (not blank, not comment)."""
     return np.array(
-        [first_line + i for i, line in enumerate(chunk) if line.split("#", 1)[0].strip()], dtype=int
+        [first_line + i for i, line in enumerate(chunk) if _content(line)], dtype=int
     )
 
 

@@ -52,25 +52,28 @@ def test_a_quoted_number_with_a_thousands_separator_is_an_error_not_two_numbers(
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
-label = st.text(st.sampled_from('ab ,;"\'1.5-'), max_size=8)
+label = st.text(st.sampled_from('ab ,;"\'1.5-#'), max_size=8)
 
 
 @settings(max_examples=60, deadline=None)
 @given(rows=st.lists(st.tuples(finite, finite, finite, label, label), min_size=1, max_size=12),
        order=st.permutations(["x", "y", "z", "name", "note"]),
-       missing=st.booleans())
-def test_a_table_written_by_pythons_csv_module_reads_back_exactly(tmp_path_factory, rows, order, missing):
-    """Any table csv.writer writes (text columns with commas and quotes, in any place) reads
-    back to exactly the values written, whichever path parsed it (a missing z forces the
-    line-by-line one)."""
+       missing=st.booleans(), quote_text=st.booleans())
+def test_a_table_written_by_pythons_csv_module_reads_back_exactly(tmp_path_factory, rows, order, missing, quote_text):
+    """Any table csv.writer writes (text columns with commas, quotes and '#', in any place)
+    reads back to exactly the values written, whichever path parsed it (a missing z forces the
+    line-by-line one). An unquoted '#' starts a comment (docs/data.md), so with the minimal
+    quoting text cells keep to the other characters."""
+    if not quote_text:
+        rows = [(x, y, z, name.replace("#", ""), note.replace("#", "")) for x, y, z, name, note in rows]
     buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
+    writer = csv.writer(buffer, lineterminator="\n", quoting=csv.QUOTE_NONNUMERIC if quote_text else csv.QUOTE_MINIMAL)
     writer.writerow(order)
     for x, y, z, name, note in rows:
-        cell = {"x": repr(x), "y": repr(y), "z": repr(z), "name": name, "note": note}
+        cell = {"x": x, "y": y, "z": z, "name": name, "note": note}  # csv writes a float as its repr
         writer.writerow([cell[c] for c in order])
     if missing:
-        writer.writerow(["NA" if c == "z" else "0" if c in "xy" else "?" for c in order])
+        writer.writerow(["NA" if c == "z" else 0.0 if c in "xy" else "?" for c in order])
     path = tmp_path_factory.mktemp("csv") / "t.csv"
     path.write_text(buffer.getvalue())
     data = load(path, drop_nan=missing)
@@ -85,3 +88,12 @@ def test_a_cell_numpy_refuses_is_refused_line_by_line_too(tmp_path):
     path.write_text("x,y,z\n0,0,1_5\n1,0,2\n0,1,NA\n")
     with pytest.raises(DataFileError, match=r"u\.csv: line 2, column 3 \(z\): '1_5' is not a number"):
         load(path, drop_nan=True)
+
+
+def test_a_hash_inside_a_quoted_cell_is_not_a_comment_line_by_line_either(tmp_path):
+    # numpy's parser read '"site #3",0,0,1'; the line-by-line one (a chunk with one NA) cut the
+    # line at '#' and said "1 column(s), need at least 4"; the header "point #" was cut too
+    path = tmp_path / "h.csv"
+    path.write_text('"point #",x,y,z\n"site #3",0,0,1\n"b",1,0,2 # a comment\n"c",0,1,3\n"d",1,1,NA\n')
+    data = load(path, drop_nan=True)
+    assert data.x.tolist() == [0, 1, 0] and data.z.tolist() == [1, 2, 3] and data.dropped == 1
