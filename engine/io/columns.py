@@ -8,6 +8,7 @@ convention of point-cloud text files).
 
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
 from typing import Sequence
 
@@ -26,13 +27,18 @@ def parse_spec(columns: ColumnSpec, count: int) -> tuple[str | int, ...] | None:
         return None
     items = columns.split(",") if isinstance(columns, str) else list(columns)
     parsed: list[str | int] = []
+    flag = _flag(count)
     for item in items:
         if isinstance(item, str):
             item = item.strip()
             if item.lstrip("-").isdigit():
                 item = int(item)
+        elif isinstance(item, numbers.Integral) and not isinstance(item, bool):  # numpy's integers too
+            item = int(item)
+        else:  # True would be column 1, 2.0 no column at all
+            raise ValueError(f"{flag} (columns=) takes header names (str) or 0-based indices (int), "
+                             f"got {item!r} of type {type(item).__name__}")
         parsed.append(item)
-    flag = _flag(count)
     if len(parsed) != count:
         names, indices = ("x,y,z", "0,1,2") if count == 3 else ("x,y", "0,1")
         raise ValueError(f"{flag} (columns=) needs {count} columns separated by commas (as in {names} or {indices}), "

@@ -313,3 +313,17 @@ def test_unicode_text_with_a_byte_order_mark_is_read(tmp_path, encoding):
     path = tmp_path / "excel.txt"
     path.write_bytes(data)
     assert load(path).z.tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize("columns", [np.array([0, 1, 2]), (np.int32(0), np.int64(1), 2), ["x", np.uint8(1), "z"]])
+def test_columns_may_be_numpy_integers(tmp_path, columns):
+    # columns=np.array([0, 1, 2]) ended in "AttributeError: 'numpy.int64' object has no attribute 'strip'"
+    path = write(tmp_path / "t.csv", "x,y,z\n0,0,1\n1,0,2\n0,1,3\n")
+    assert load(path, columns=columns).z.tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize("columns", [[0, 1, True], [0, 1, 2.0], [0, 1, None]])
+def test_columns_that_are_neither_names_nor_indices_are_a_value_error(tmp_path, columns):
+    path = write(tmp_path / "t.csv", "x,y,z\n0,0,1\n1,0,2\n0,1,3\n")
+    with pytest.raises(ValueError, match=r"--columns \(columns=\) takes header names \(str\) or 0-based indices \(int\), got"):
+        load(path, columns=columns)
