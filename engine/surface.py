@@ -532,7 +532,9 @@ def reconstruct(
         (matplotlib's ``Triangulation(x, y, triangles)``; any non-overlapping mesh, convex or
         not, flat triangles included). Validated (:mod:`engine.given`): indices, repeated
         vertices or triangles and overlaps raise ``ValueError``; clockwise triangles are
-        reordered. Estimators that need a triangulation use these triangles.
+        reordered. Estimators that need a triangulation use these triangles. The mesh is
+        closed as the hull is: a point within a few rounding errors of a boundary edge (the
+        outside's or a hole's) belongs to that edge's triangle.
     duplicates : {'raise', 'mean'}, optional
         Sites repeated with different values (overlapping scans or flight lines): a
         ``ValueError`` naming them (default), or one site with their mean, with a warning.
@@ -551,6 +553,7 @@ def reconstruct(
     ------
     ValueError
         Bad input, naming the problem: NaN or infinite values, a masked array that masks any,
+        dates or time spans (datetime64, timedelta64: give numbers in a stated unit),
         mismatched lengths, fewer than three sites, collinear or degenerate sites, duplicate
         sites with different values, invalid ``triangles``, an unknown estimator or scheme.
     engine.PluginError

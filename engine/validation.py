@@ -35,6 +35,7 @@ def as_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     named = {"points": x, "values": y} if z is None else {"x": x, "y": y, "z": z}
     refuse_masked(**named)
+    refuse_times(**named)
     for name, given in named.items():
         if given is not None and np.iscomplexobj(given):  # a float cast would drop the imaginary part
             if name in ("z", "values"):
@@ -80,11 +81,24 @@ def refuse_masked(**arrays) -> None:
             )
 
 
+def refuse_times(**arrays) -> None:
+    """Reject datetime64 and timedelta64 arrays: a float cast counts them in their own unit
+    (days for ``datetime64[D]``, seconds for ``[s]``), so sites in one unit and queries in
+    another would be silently apart. Each keyword names its array in the message."""
+    for name, array in arrays.items():
+        kind = getattr(array, "dtype", np.dtype(float)).kind
+        if kind in "mM":
+            raise ValueError(f"{name} holds {'dates' if kind == 'M' else 'time spans'} ({array.dtype}); give numbers "
+                             "in the unit you mean, e.g. (t - t[0]) / numpy.timedelta64(1, 's') for seconds")
+
+
 def real_array(values: Any, name: str) -> np.ndarray:
     """``values`` as a float array; a complex one is a ValueError naming it (a float cast would
-    drop the imaginary part, with only a warning)."""
+    drop the imaginary part, with only a warning), and so are dates and time spans
+    (:func:`refuse_times`)."""
     if np.iscomplexobj(values):
         raise ValueError(f"{name} must be real, got complex numbers")
+    refuse_times(**{name: values})
     return np.asarray(values, dtype=float)
 
 

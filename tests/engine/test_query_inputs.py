@@ -118,3 +118,17 @@ def test_a_grid_axis_or_barycentric_coordinates_that_mask_a_value_are_refused(su
         surf.grid_gradient([0.5], axis)
     with pytest.raises(ValueError, match="barycentric is a masked array"):
         surf.at_barycentric([0], np.ma.masked_array([[0.2, 0.3, 0.5]], mask=[[1, 0, 0]]))
+
+
+def test_dates_and_time_spans_are_refused_not_counted_in_their_own_unit(surf):
+    """Regression: datetime64 sites or queries were cast to floats in their own unit (days for
+    [D], seconds for [s]), so sites in days and queries in seconds were silently apart."""
+    days = np.array(["2020-01-01", "2020-01-02", "2020-01-05"], dtype="datetime64[D]")
+    with pytest.raises(ValueError, match=r"x holds dates \(datetime64\[D\]\)"):
+        engine.reconstruct(days, [0.0, 1.0, 0.0], [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="query x holds dates"):
+        surf(days.astype("datetime64[s]"), 0.5)
+    with pytest.raises(ValueError, match="query y holds time spans"):
+        surf.gradient(0.5, np.array([1], dtype="timedelta64[s]"))
+    with pytest.raises(ValueError, match="grid axis xs holds"):
+        surf.grid(days, [0.5])
