@@ -198,6 +198,7 @@ class BezsurfApp(App):
         self.show_timings = show_timings
         self.functions: list[str] = []
         self._build_generation = 0
+        self._pending_trimesh: int | None = None  # a trimesh key pressed before the functions were known
         self._data_cache: dict[str, Any] = {}
         self._data_lock = threading.Lock()
 
@@ -291,6 +292,9 @@ class BezsurfApp(App):
         self.settings = replace(self.settings, estimator=estimator, scheme=scheme)
         for problem in problems:
             self.notify(problem, title="plugin problem", severity="warning", timeout=12)
+        if self._pending_trimesh is not None:  # a trimesh key pressed while loading
+            index, self._pending_trimesh = self._pending_trimesh, None
+            self.action_trimesh(index)
         self.engine_ready = True
 
     # -- building the surface (worker) -------------------------------------------------------
@@ -472,6 +476,11 @@ class BezsurfApp(App):
             else:
                 self.notify(f"{FILE_TRIMESH_NOTE} Press 1 for the trimesh of {self.built.data.label}'s z.",
                             severity="warning")
+            return
+        if not self.engine_ready and not self.functions:
+            # the menu's functions are not known yet: the key is kept, not refused as "there is
+            # no function 2: 0 are registered" (pressed during the first second)
+            self._pending_trimesh = index
             return
         if 1 <= index <= len(self.functions):
             self.axis1_view = ("trimesh", self.functions[index - 1])

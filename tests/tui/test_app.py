@@ -838,3 +838,28 @@ async def test_a_data_file_s_messages_name_no_test_function(tmp_path):
         app.open_data("halton:abc")  # a generated set still names its function
         await settle(pilot)
         assert any(m.startswith("Could not build halton:abc / franke / auto + bezier-c1") for m in notes.messages)
+
+
+async def test_a_trimesh_key_pressed_while_the_engine_loads_is_kept(monkeypatch):
+    """Pressed in the first second, before the test functions were known, "2" said "there is
+    no function 2: 0 are registered" and was lost; it now shows function 2's trimesh."""
+    import threading
+
+    release = threading.Event()
+    functions = engine.functions
+
+    def slow_functions(*args, **kwargs):
+        assert release.wait(30)
+        return functions(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "functions", slow_functions)
+    app = make_app()
+    notes = Notes(app)
+    async with app.run_test(size=BIG) as pilot:
+        await pilot.pause()
+        assert not app.engine_ready
+        await pilot.press("2")
+        release.set()
+        await settle(pilot)
+        assert app.axis1_view == ("trimesh", "cliff") and shown(app.axis1, "trimesh")
+        assert not notes.count("there is no function")
