@@ -65,7 +65,19 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
             raise DataFileError(path, f"its vertices have no {', '.join(missing)} (vertex columns: "
                                 f"{column_choice._some(names)}); choose them with --columns (columns=)")
     chosen = column_choice.resolve(path, columns, names, len(names), want)
+    if columns is None and "z" in want and len(names) > 3 and names[chosen[-1]] == "z" \
+            and np.ptp(values[chosen[-1]]) == 0:  # a 2-D mesh with its heights as point data
+        import warnings
+
+        others = column_choice._some(names[3:])
+        warnings.warn(FlatMeshWarning(f"{path}: z is {values[chosen[-1]][0]:g} at every vertex; its other per-vertex "
+                                      f"values ({others}) may hold the heights: choose one with --columns x,y,NAME "
+                                      "(columns=)"), stacklevel=3)
     return [np.ascontiguousarray(values[i], dtype=float) for i in chosen]
+
+
+class FlatMeshWarning(UserWarning):
+    """A mesh file's vertices all have one z while it carries other per-vertex values."""
 
 
 def vertex_columns(points: np.ndarray, point_data: dict) -> tuple[list[str], list[np.ndarray]]:

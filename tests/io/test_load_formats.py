@@ -250,3 +250,14 @@ def test_a_npy_that_is_not_one_is_said_so_without_numpys_hint_to_unpickle_it(tmp
     with pytest.raises(DataFileError, match="not a .npy file: it does not begin with numpy's header") as caught:
         load(path)
     assert "pickle" not in str(caught.value)
+
+
+def test_a_flat_mesh_with_heights_as_point_data_warns_naming_them(tmp_path, points):
+    # a 2-D VTK mesh with z = 0 and its elevation as point data read as a flat surface, silently
+    path = tmp_path / "flat.vtk"
+    flat = np.column_stack([points[:, :2], 0 * points[:, 0]])
+    meshio.write(path, meshio.Mesh(flat, [("triangle", np.array([[0, 1, 2], [2, 3, 4]]))], point_data={"height": points[:, 2]}))
+    with pytest.warns(UserWarning, match=r"flat\.vtk: z is 0 at every vertex; its other per-vertex values \(height\) "
+                      r"may hold the heights: choose one with --columns x,y,NAME"):
+        assert load(path).z.tolist() == [0] * len(points)
+    np.testing.assert_array_equal(load(path, columns="x,y,height").z, points[:, 2])
