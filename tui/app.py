@@ -23,6 +23,7 @@ own messages (``ControlPanel.SettingChanged``, ``ControlPanel.ViewRequested``,
 from __future__ import annotations
 
 import asyncio
+import functools
 import os
 import threading
 from dataclasses import replace
@@ -100,6 +101,21 @@ def _build_name(settings: Settings, method: bool = True) -> str:
     if method:
         parts.append(f"{settings.estimator} + {settings.scheme}")
     return " / ".join(parts)
+
+
+def _while_open(callback):
+    """A worker's result, run on the UI thread (``call_from_thread``) only while the app's widgets
+    are there: one that arrives as the app closes (``q``, or a browser page closed while the app
+    starts) finds them being removed and has nowhere to go (it raised ``NoMatches`` and the app
+    ended with status 1)."""
+
+    @functools.wraps(callback)
+    def deliver(self: "BezsurfApp", *args: Any) -> None:
+        if self.query_one_optional("#status", StatusLine) is None:
+            return
+        callback(self, *args)
+
+    return deliver
 
 
 class BezsurfApp(App):
@@ -280,11 +296,13 @@ class BezsurfApp(App):
             return
         self.call_from_thread(self._engine_loaded, choices, defaults, problems)
 
+    @_while_open
     def _engine_failed(self, error: BaseException) -> None:
         self.status.busy = ""
         self.status.message = f"the engine failed to load: {_describe(error)}"
         self.notify(f"The engine failed to load: {_describe(error)}", severity="error", timeout=30)
 
+    @_while_open
     def _engine_loaded(self, choices: Choices, defaults: tuple[str, str], problems: list[str]) -> None:
         self.functions = [name for name, _ in choices.functions]
         self.controls.choices = choices
@@ -347,6 +365,7 @@ class BezsurfApp(App):
         if not worker.is_cancelled:
             self.call_from_thread(self._build_done, generation, settings, built)
 
+    @_while_open
     def _build_done(self, generation: int, settings: Settings, built: Any) -> None:
         if generation != self._build_generation:
             return  # superseded by a newer request
@@ -361,6 +380,7 @@ class BezsurfApp(App):
         self._refresh_axis1()
         self._refresh_axis2()
 
+    @_while_open
     def _build_failed(self, generation: int, settings: Settings, error: BaseException) -> None:
         if generation != self._build_generation:
             return

@@ -863,3 +863,18 @@ async def test_a_trimesh_key_pressed_while_the_engine_loads_is_kept(monkeypatch)
         await settle(pilot)
         assert app.axis1_view == ("trimesh", "cliff") and shown(app.axis1, "trimesh")
         assert not notes.count("there is no function")
+
+
+async def test_a_result_that_arrives_while_the_app_closes_is_dropped_not_raised():
+    """A build (or the engine) finishing after ``q`` meets widgets being removed: with textual
+    8.0 a page closed while the app started ended it with NoMatches and status 1. Each worker
+    result is delivered only while the widgets are there."""
+    app = make_app()
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        built, settings, generation = app.built, app.settings, app._build_generation
+        await app.query_one("#status").remove()  # as the app's closing removes it
+        app._build_done(generation, settings, built)
+        app._build_failed(generation, settings, ValueError("late"))
+        app._engine_failed(RuntimeError("late"))
+        assert app.built is built
