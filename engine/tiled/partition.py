@@ -252,12 +252,15 @@ def _read_csv(paths, layout, use, blocksize):
 
 
 def _exact_floats() -> dict:
-    """pandas' option for correctly rounded parsing: pandas 3's default parser is (it deprecates
+    """pandas' option for correctly rounded parsing, so a tiled raster reads each number as
+    ``engine.load`` does: pandas 3.1's default parser is correctly rounded (it deprecates
     ``float_precision``; measured equal to Python's ``float`` on 6·10⁵ values of 10 and 17
-    digits), before it only ``round_trip`` is."""
+    digits); before it only ``round_trip`` is (pandas 3.0.6's default read 40 % of 2·10⁵
+    17-digit values one unit in the last place off)."""
     import pandas as pd
 
-    return {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    major, minor = (int(part) for part in pd.__version__.split(".")[:2])
+    return {} if (major, minor) >= (3, 1) else {"float_precision": "round_trip"}
 
 
 def _first_line(exc: BaseException) -> str:

@@ -173,3 +173,19 @@ def test_dem_reads_a_table_with_comment_and_blank_lines_as_engine_load_does(tmp_
     assert main(["dem", "--data", str(data), "--cell", "0.05", "--out", str(out), "--quiet"]) == 0
     dem = tiled.grid((points.x, points.y, points.z), cell=0.05)
     np.testing.assert_array_equal(np.load(out), dem.values)
+
+
+def test_the_table_options_parse_every_number_as_engine_load_does():
+    """Whatever pandas is installed, the options dem reads a text table with give each value
+    the float Python (and engine.load) gives it: pandas 3.0's default parser read 40 % of
+    17-digit values one unit in the last place off, and the tiled raster then differed from the
+    global one."""
+    import io
+
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    values = rng.random(20_000) * 10.0 ** rng.integers(-3, 7, 20_000)
+    text = "\n".join(repr(v) for v in values.tolist())
+    read = pd.read_csv(io.StringIO(text), header=None, dtype="float64", engine="c", **partition._exact_floats())
+    np.testing.assert_array_equal(read[0].to_numpy(), values)
