@@ -24,7 +24,8 @@ def interrupt_once_chunks_are_written(directory, stop: threading.Event) -> None:
     """SIGINT to this process as soon as a worker has written a chunk into a temporary Zarr."""
     while not stop.is_set():
         for entry in directory.glob(".dem.zarr.tmp-*"):
-            if any(files for _, _, files in os.walk(entry / "z" / "c")):
+            # a chunk of the array z: zarr 3 writes z/c/0/0, zarr 2 z/0.0 (beside its .z* metadata)
+            if any(not name.startswith((".z", "zarr.json")) for _, _, files in os.walk(entry / "z") for name in files):
                 os.kill(os.getpid(), signal.SIGINT)
                 return
         time.sleep(0.01)
