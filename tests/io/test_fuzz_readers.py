@@ -129,9 +129,14 @@ def test_a_damaged_file_reads_or_fails_with_one_clear_error(tmp_path, case, monk
     previous = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, 10.0)
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(record=True) as shown:
             warnings.simplefilter("error")
+            # the one warning a readable file may earn (a damaged mesh can read flat beside other
+            # per-vertex values): one line naming the file, as the errors below
+            warnings.simplefilter("always", meshfiles.FlatMeshWarning)
             points = engine.load(path)
+        for warning in shown:
+            assert str(warning.message).startswith(str(path)) and "\n" not in str(warning.message), warning
         assert len(points.x) == len(points.y) == len(points.z) >= 1
         outcome = "points"
         assert np.isfinite(points.x).all() and np.isfinite(points.z).all()
