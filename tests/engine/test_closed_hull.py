@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 
 import engine
+from engine.locate import hull_tolerance
 from engine.locate import HULL_ULPS
 
 OFFSETS = [(0.0, 0.0), (4.5e5, 5.2e6), (1e9, 1e9)]
@@ -193,10 +194,17 @@ def test_a_given_mesh_with_holes_is_closed_at_real_coordinates(seed, n, offset, 
         assert np.isfinite(values).all(), f"{int(np.sum(~np.isfinite(values)))} of {len(values)} points are NaN"
         assert np.isfinite(gx).all() and np.isfinite(gy).all()
         np.testing.assert_allclose(values[: len(used)], surf.z[used], rtol=1e-8, atol=1e-8 * np.abs(surf.z).max())
-        # the removed triangles' centroids are in a hole (or outside): NaN, by __call__ and grid
+        # the removed triangles' centroids are in a hole (or outside): NaN, by __call__ and grid;
+        # unless the hole is a sliver whose centroid lies within the hull tolerance of its edges
+        # (at offset / extent ~ 1e11 that is ~1e-3 of the extent), where it belongs to a neighbour
         gone = triangles[~keep]
-        if len(gone):
-            assert np.isnan(surf(sx[gone].mean(axis=1), sy[gone].mean(axis=1))).all()
+        tolerance = hull_tolerance(surf.triangulation) * float(np.max(surf.triangulation.normalization.scale))
+        corners = np.stack([sx[gone], sy[gone]], axis=-1)  # (holes, 3, 2)
+        edges = np.roll(corners, -1, axis=1) - corners
+        area2 = np.abs(edges[:, 0, 0] * edges[:, 2, 1] - edges[:, 0, 1] * edges[:, 2, 0])  # twice the area
+        clear = area2 / np.linalg.norm(edges, axis=2).max(axis=1) / 3 > 4 * tolerance  # centroid to its nearest edge
+        if clear.any():
+            assert np.isnan(surf(sx[gone[clear]].mean(axis=1), sy[gone[clear]].mean(axis=1))).all()
         xs = np.linspace(sx.min(), sx.max(), 23)
         ys = np.linspace(sy.min(), sy.max(), 19)
         gx_nodes, gy_nodes = np.meshgrid(xs, ys)
