@@ -111,6 +111,10 @@ def read_seconds(size: int) -> float:
     return READ_SECONDS_BASE + READ_SECONDS_PER_MB * size / 2**20
 
 
+#: how often a time limit's exception is delivered again after the first (see time_limit)
+REFIRE_SECONDS = 0.1
+
+
 class ReadTimeout(Exception):
     """Raised inside a read that ran over its :func:`time_limit`."""
 
@@ -133,21 +137,28 @@ def time_limit(seconds: float) -> Iterator[None]:
     lock = threading.Lock()
     state = {"active": True, "fired": False}
 
+    def start(delay: float) -> None:
+        state["timer"] = timer = threading.Timer(delay, fire)
+        timer.daemon = True
+        timer.start()
+
     def fire() -> None:
         with lock:
             if state["active"]:
                 state["fired"] = True
                 set_async(thread, ctypes.py_object(ReadTimeout))
+                # an exception that lands in a gc callback or a __del__ is printed and dropped
+                # while the loop goes on: deliver it again until the block has ended
+                start(REFIRE_SECONDS)
 
-    timer = threading.Timer(seconds, fire)
-    timer.daemon = True
-    timer.start()
+    with lock:
+        start(seconds)
     try:
         yield
     finally:
         with lock:
             state["active"] = False
-        timer.cancel()
+            state["timer"].cancel()
         if state["fired"]:
             set_async(thread, ctypes.c_void_p(None))  # drop it if it has not been raised yet
             raise ReadTimeout()

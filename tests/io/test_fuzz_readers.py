@@ -188,6 +188,26 @@ def test_the_time_limit_works_in_any_thread_and_leaves_nothing_pending():
     time.sleep(0.2)  # the cancelled timer raises nothing later
 
 
+def test_a_time_limit_dropped_once_is_delivered_again():
+    """The limit's exception is raised asynchronously: one that lands in a gc callback or a
+    ``__del__`` is printed and dropped while meshio's loop goes on (the fuzz run showed one in
+    hypothesis's gc callback). It is delivered again until the block ends."""
+    import time
+
+    dropped, deadline = [], time.monotonic() + 3.0
+    with pytest.raises(meshfiles.ReadTimeout):
+        with meshfiles.time_limit(0.05):
+            while time.monotonic() < deadline:
+                try:
+                    while time.monotonic() < deadline:
+                        pass
+                except meshfiles.ReadTimeout:
+                    if dropped:  # the second delivery: let it end the block
+                        raise
+                    dropped.append(time.monotonic())  # the first: dropped, as a gc callback would
+    assert dropped and time.monotonic() < deadline, "the limit was delivered once and the loop ran on"
+
+
 def test_a_ply_cut_inside_its_header_fails_at_once(tmp_path):
     """Regression: meshio looped for ever (9 minutes, killed) looking for end_header."""
     path = tmp_path / "broken.ply"
