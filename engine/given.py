@@ -28,7 +28,7 @@ import numpy as np
 
 from engine import validation
 from engine.bezier import barycentric
-from engine.locate import hull_tolerance
+from engine.locate import edge_coordinates, hull_tolerance, nearest_on_segments
 from engine.triangulation import Sites, Triangulation, readonly
 
 #: a triangle whose doubled area is below this times the squared extent is flat
@@ -295,23 +295,16 @@ class BucketLocator:
         edge = members[indptr[cell][owner] + local]
         if not len(edge):
             return
-        direction = second[edge] - first[edge]
         rel = np.column_stack([px[which][owner], py[which][owner]]) - first[edge]
-        length2 = np.maximum(np.einsum("ij,ij->i", direction, direction), np.finfo(float).tiny)
-        along = np.clip(np.einsum("ij,ij->i", rel, direction) / length2, 0.0, 1.0)
-        gap = rel - along[:, None] * direction
-        distance2 = np.einsum("ij,ij->i", gap, gap)
+        along, distance2 = nearest_on_segments(rel, second[edge] - first[edge])
         best = np.full(len(which), np.inf)
         np.minimum.at(best, owner, distance2)
         rows = np.flatnonzero((distance2 == best[owner]) & (distance2 <= self.tolerance**2))
         rows = rows[np.unique(owner[rows], return_index=True)[1]]  # one edge per point
         points = which[owner[rows]]
         e = edge[rows]
-        coordinates = np.zeros((len(rows), 3))
-        coordinates[np.arange(len(rows)), (k[e] + 1) % 3] = 1.0 - along[rows]
-        coordinates[np.arange(len(rows)), (k[e] + 2) % 3] = along[rows]
         simplex[points] = t[e]
-        bary[points] = coordinates
+        bary[points] = edge_coordinates(k[e], along[rows])
 
     def scan_grid(self, xs: np.ndarray, ys: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The nodes of the grid ``xs × ys`` (row-major, as :meth:`engine.locate.Locator.scan_grid`

@@ -199,24 +199,18 @@ class Locator:
         simplex = np.full(m, -1, dtype=np.intp)
         bary = np.full((m, 3), np.nan)
         direction = second - first
-        length2 = np.maximum(np.einsum("ij,ij->i", direction, direction), np.finfo(float).tiny)
         step = max(1, SNAP_CHUNK // max(len(t), 1))
         for start in range(0, m, step):
             rows = slice(start, start + step)
             rel = np.stack([px[rows], py[rows]], axis=-1)[:, None, :] - first[None]  # (c, h, 2)
-            s = np.clip(np.einsum("chd,hd->ch", rel, direction) / length2, 0.0, 1.0)
-            gap = rel - s[..., None] * direction
-            distance2 = np.einsum("chd,chd->ch", gap, gap)
+            s, distance2 = nearest_on_segments(rel, direction)
             nearest = np.argmin(distance2, axis=1)
             c = np.arange(len(nearest))
             ok = distance2[c, nearest] <= self.tolerance**2
-            edge, along = nearest[ok], s[c, nearest][ok]
-            coordinates = np.zeros((len(edge), 3))
-            coordinates[np.arange(len(edge)), (k[edge] + 1) % 3] = 1.0 - along
-            coordinates[np.arange(len(edge)), (k[edge] + 2) % 3] = along
+            edge = nearest[ok]
             index = np.arange(m)[rows][ok]
             simplex[index] = t[edge]
-            bary[index] = coordinates
+            bary[index] = edge_coordinates(k[edge], s[c, nearest][ok])
         return simplex, bary
 
     @cached_property
@@ -404,6 +398,26 @@ class Locator:
             simplex[nodes] = triangles
             bary[nodes] = coordinates
         return simplex, bary
+
+
+def nearest_on_segments(rel: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(along, distance²)`` of points from segments ``first + s·direction``, 0 ≤ s ≤ 1, given
+    ``rel = point − first`` (broadcasting over leading axes): the nearest point's ``s`` and
+    the squared distance to it."""
+    length2 = np.maximum(np.einsum("...d,...d->...", direction, direction), np.finfo(float).tiny)
+    along = np.clip(np.einsum("...d,...d->...", rel, direction) / length2, 0.0, 1.0)
+    gap = rel - along[..., None] * direction
+    return along, np.einsum("...d,...d->...", gap, gap)
+
+
+def edge_coordinates(k: np.ndarray, along: np.ndarray) -> np.ndarray:
+    """(m, 3) barycentric coordinates of the points at ``along`` on edge ``k`` of their
+    triangles (the edge from corner k + 1 to corner k + 2)."""
+    coordinates = np.zeros((len(k), 3))
+    rows = np.arange(len(k))
+    coordinates[rows, (k + 1) % 3] = 1.0 - along
+    coordinates[rows, (k + 2) % 3] = along
+    return coordinates
 
 
 def hull_tolerance(triangulation: Triangulation) -> float:
