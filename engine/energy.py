@@ -95,7 +95,7 @@ one sparse factorisation of a :math:`2n` system with the Delaunay graph's sparsi
 from __future__ import annotations
 
 import warnings
-from typing import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import scipy.sparse as sp
@@ -165,7 +165,8 @@ def estimate_min_energy(
     return _minimise(triangulation, z, scheme, blend, g_ref, h_ref)
 
 
-def _minimise(triangulation, z, scheme, blend, g_ref, h_ref):
+def _minimise(triangulation: Triangulation, z: np.ndarray, scheme: str, blend: float, g_ref: np.ndarray,
+              h_ref: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
     """Solve the normal equations of the module docstring for the reference fit (g_ref, h_ref).
 
     The least-squares plane through the data is taken out first and its gradient added back:
@@ -226,7 +227,7 @@ class EnergySystem:
     ``linear`` is :math:`b` (2n,), ``constant`` is :math:`c`.
     """
 
-    def __init__(self, matrix: sp.csr_matrix, linear: np.ndarray, constant: float, curvature: sp.csr_matrix):
+    def __init__(self, matrix: sp.csr_matrix, linear: np.ndarray, constant: float, curvature: sp.csr_matrix) -> None:
         self.matrix = matrix
         self.linear = linear
         self.constant = constant
@@ -335,14 +336,15 @@ class HessianRule:
     the rule's weights (area included); calling the rule with ordinates gives the Hessians.
     """
 
-    def __init__(self, maps: Callable[[slice], np.ndarray], weights: np.ndarray):
+    def __init__(self, maps: Callable[[slice], np.ndarray], weights: np.ndarray) -> None:
         self.maps = maps
         self.weights = weights
 
     def __call__(self, ordinates: np.ndarray, rows: slice = slice(None)) -> np.ndarray:
+        """The Hessians (len(rows), nq, 3) of the patches with these ordinates at the rule's points."""
         return np.einsum("tj,tjqh->tqh", ordinates, self.maps(rows))
 
-    def __iter__(self):  # unpacks as (rule, weights)
+    def __iter__(self) -> Iterator[object]:  # unpacks as (rule, weights)
         return iter((self, self.weights))
 
 

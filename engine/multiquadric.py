@@ -180,7 +180,7 @@ class MultiquadricFit:
     ``None`` is the identity, the plain isotropic interpolant (and no transform at all)."""
 
     def __init__(self, points: np.ndarray, shape: float, weights: np.ndarray, tail: np.ndarray, loo_rms: float,
-                 metric: np.ndarray | None = None):
+                 metric: np.ndarray | None = None) -> None:
         self.points = points
         self.shape = shape
         self.weights = weights
@@ -415,12 +415,12 @@ def _tail_columns(points: np.ndarray) -> np.ndarray:
     return quadratic[:, :3]
 
 
-def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
+def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float) -> tuple[float, np.ndarray] | None:
     """``(loo_rms, c)`` for one shape; ``None`` when it is not well conditioned."""
     return _rms(loo_errors(squared, tail, rhs, shape))
 
 
-def _rms(solved):
+def _rms(solved: tuple[np.ndarray, np.ndarray] | None) -> tuple[float, np.ndarray] | None:
     """``(loo_rms, c)`` from ``(errors, c)``; ``None`` stays ``None``."""
     if solved is None:
         return None
@@ -428,7 +428,8 @@ def _rms(solved):
     return float(np.sqrt(np.mean(errors * errors))), solution
 
 
-def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float):
+def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray,
+               shape: float) -> tuple[np.ndarray, np.ndarray] | None:
     """Rippa's leave-one-out errors ``eₖ = cₖ / (M⁻¹)ₖₖ`` and the coefficients ``c`` for one shape,
     via a symmetric indefinite (Bunch–Kaufman) factorisation and inverse; ``None`` when its
     reciprocal condition is below ``MIN_RCOND`` (or no site can be left out)."""
@@ -436,7 +437,7 @@ def loo_errors(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: fl
     return None if factored is None else _loo_from_factor(*factored, rhs, len(squared))
 
 
-def _factor(squared: np.ndarray, tail: np.ndarray, shape: float):
+def _factor(squared: np.ndarray, tail: np.ndarray, shape: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The Bunch–Kaufman factor and pivots of the bordered system for one shape; ``None`` when its
     reciprocal condition is below ``MIN_RCOND``."""
     n, m = len(squared), tail.shape[1]
@@ -460,7 +461,8 @@ def _factor(squared: np.ndarray, tail: np.ndarray, shape: float):
     return factor, pivots
 
 
-def _loo_from_factor(factor: np.ndarray, pivots: np.ndarray, rhs: np.ndarray, n: int):
+def _loo_from_factor(factor: np.ndarray, pivots: np.ndarray, rhs: np.ndarray,
+                     n: int) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`loo_errors` from the factor: ``None`` when a diagonal entry of ``M⁻¹`` is 0 (no site
     can be left out, e.g. three sites and a plane tail) or the solution is not finite."""
     # c = M⁻¹ (z, 0) by a solve with the factor (backward stable, not a product with the

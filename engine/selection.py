@@ -99,20 +99,22 @@ The default ``auto`` (:func:`estimate_auto`, :func:`auto_fitted`): the multiquad
 
 from __future__ import annotations
 
-from typing import Callable
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.spatial import ConvexHull, cKDTree
 
-import threading
-from collections import OrderedDict
-
 from engine import bezier, derivatives, multiquadric
 from engine.derivatives import AUTO_GLOBAL_LIMIT, CUBIC_NEIGHBOURS, estimate_weighted
-from engine.energy import BLEND, energy_system, minimise, remove_plane
+from engine.energy import BLEND, EnergySystem, energy_system, minimise, remove_plane
 from engine.locate import Locator
 from engine.multiquadric import IllConditionedError, MultiquadricFit, estimate_multiquadric
 from engine.triangulation import Triangulation, triangulate
+
+#: an estimator's result: site gradients (n, 2) and Hessians (n, 3), or ``None`` for Hessians
+Estimate = tuple[np.ndarray, np.ndarray | None]
 
 #: sites left out one at a time (fewer if there are fewer interior sites)
 CV_SITES = 16
@@ -126,11 +128,11 @@ SPREAD = "isolated"
 class _Fold:
     """One data set (all sites, or all but one): the shared pieces the candidates are made of."""
 
-    def __init__(self, triangulation: Triangulation, z: np.ndarray):
+    def __init__(self, triangulation: Triangulation, z: np.ndarray) -> None:
         self.triangulation = triangulation
         self.z = z
         self._mq: tuple[np.ndarray, np.ndarray] | None | bool = False
-        self._energy = None
+        self._energy: tuple[EnergySystem, np.ndarray] | None = None
 
     def multiquadric(self) -> tuple[np.ndarray, np.ndarray] | None:
         if self._mq is False:
@@ -140,7 +142,7 @@ class _Fold:
                 self._mq = None
         return self._mq
 
-    def energy(self):
+    def energy(self) -> tuple[EnergySystem, np.ndarray]:
         """``(system, slope)``: the plain energy system of the data with its plane removed."""
         if self._energy is None:
             residual, slope = remove_plane(self.triangulation.unit_points, self.z)
@@ -148,11 +150,11 @@ class _Fold:
         return self._energy
 
 
-def _multiquadric(fold: _Fold):
+def _multiquadric(fold: _Fold) -> Estimate | None:
     return fold.multiquadric()
 
 
-def _min_energy(fold: _Fold):
+def _min_energy(fold: _Fold) -> Estimate | None:
     mq = fold.multiquadric()
     if mq is None:
         return None
@@ -162,21 +164,21 @@ def _min_energy(fold: _Fold):
     return g, h_mq
 
 
-def _pure_energy(fold: _Fold):
+def _pure_energy(fold: _Fold) -> Estimate:
     system, slope = fold.energy()
     return minimise(system, 0.0, np.zeros((fold.triangulation.npoints, 2))) + slope, None
 
 
-def _cubic(fold: _Fold):
+def _cubic(fold: _Fold) -> Estimate:
     return estimate_weighted(fold.triangulation, fold.z, k=CUBIC_NEIGHBOURS, degree=3)
 
 
-_ESTIMATES: dict[str, Callable[[_Fold], tuple[np.ndarray, np.ndarray | None] | None]] = {
+_ESTIMATES: dict[str, Callable[[_Fold], Estimate | None]] = {
     "multiquadric": _multiquadric, "min-energy": _min_energy, "energy": _pure_energy, "cubic": _cubic,
 }
 
 
-def cross_validation_scores(triangulation: Triangulation, z: np.ndarray, candidates=CANDIDATES,
+def cross_validation_scores(triangulation: Triangulation, z: np.ndarray, candidates: Sequence[str] = CANDIDATES,
                             sites: int = CV_SITES, spread: str = SPREAD) -> dict[str, float]:
     """RMS leave-one-out error of the ``bezier-c1`` surface of each candidate (module docstring);
     ``inf`` for a candidate that cannot be built on some fold."""
@@ -236,14 +238,14 @@ def _morton(i: np.ndarray, j: np.ndarray) -> np.ndarray:
     return key
 
 
-def select_estimator(triangulation: Triangulation, z: np.ndarray, candidates=CANDIDATES) -> str:
+def select_estimator(triangulation: Triangulation, z: np.ndarray, candidates: Sequence[str] = CANDIDATES) -> str:
     """The candidate with the lowest cross-validation score (ties: the earlier one)."""
     scores = cross_validation_scores(triangulation, z, candidates)
     best = min(candidates, key=lambda name: scores[name])
     return best if np.isfinite(scores[best]) else candidates[0]
 
 
-def estimate_selected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+def estimate_selected(triangulation: Triangulation, z: np.ndarray) -> Estimate:
     """Gradients (and Hessians, when the chosen estimator gives them) of the candidate chosen by
     :func:`select_estimator`, computed on all the data."""
     z = np.asarray(z, dtype=float)
@@ -281,7 +283,7 @@ class CalmedFunction:
     ``triangulation``. Points outside the hull (none of the edge midpoints the schemes ask for)
     take the multiquadric alone."""
 
-    def __init__(self, fit: MultiquadricFit, triangulation: Triangulation, net, weight: float):
+    def __init__(self, fit: MultiquadricFit, triangulation: Triangulation, net: np.ndarray, weight: float) -> None:
         self.fit = fit
         self.triangulation = triangulation
         self.net = net
@@ -299,11 +301,13 @@ class CalmedFunction:
         return values, gradients, inside
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
+        """The blend's values at ``points`` (m, 2), unit coordinates."""
         s = self.fit(points)
         energy, _, inside = self._energy_surface(points)
         return np.where(inside, self.weight * s + (1 - self.weight) * energy, s)
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
+        """The blend's gradients at ``points`` (m, 2), unit coordinates: shape (m, 2)."""
         s = self.fit.gradient(points)
         _, energy, inside = self._energy_surface(points)
         return np.where(inside[:, None], self.weight * s + (1 - self.weight) * energy, s)
@@ -316,12 +320,12 @@ _MADE_LOCK = threading.Lock()
 _MADE_MAX = 4
 
 
-def _key(triangulation, z: np.ndarray) -> bytes:
+def _key(triangulation: Triangulation, z: np.ndarray) -> bytes:
     points = np.ascontiguousarray(triangulation.unit_points, dtype=float)
     return b"%d|" % len(points) + points.tobytes() + np.ascontiguousarray(z, dtype=float).tobytes()
 
 
-def _made(triangulation, z: np.ndarray, fitted) -> None:
+def _made(triangulation: Triangulation, z: np.ndarray, fitted: "MultiquadricFit | CalmedFunction | None") -> None:
     with _MADE_LOCK:
         _MADE[_key(triangulation, z)] = fitted
         while len(_MADE) > _MADE_MAX:
