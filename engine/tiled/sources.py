@@ -235,10 +235,11 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
     is the user's to say). The source's ``crs`` is the files' own (``None`` if none has one).
     """
     paths = list(paths)
-    lidar = [p for p in paths if Path(p).suffix.lower() in (".las", ".laz")]
     found: dict = {}
-    for p in lidar:
-        wkt = las_crs(p)
+    for p in paths:
+        # a text, NumPy or mesh file carries no CRS: beside LAS files that have one it is a file
+        # "without one" (docs/scale.md), never silently taken to be in theirs
+        wkt = las_crs(p) if Path(p).suffix.lower() in (".las", ".laz") else None
         same = next((known for known in found if known is not None and wkt is not None and _same_crs(known, wkt)), wkt)
         found.setdefault(same, []).append(p)
     missing = found.pop(None, [])
@@ -247,7 +248,7 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
                           f"{_short_crs(k)}" for k, v in [*found.items(), *([(None, missing)] if missing else [])])
         hint = ("reproject them to one CRS first" if len(found) > 1 else
                 "give --crs (crs=) to say which CRS the files without one are in")
-        raise ValueError(f"the LAS/LAZ files do not share one CRS ({names}); {hint}")
+        raise ValueError(f"the files do not share one CRS ({names}); {hint}")
     return FileSource(paths, reader, crs=next(iter(found), None))
 
 
