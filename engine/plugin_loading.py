@@ -32,7 +32,7 @@ import pluggy
 from engine import hooks
 from engine.background import run_beside
 from engine.guard import describe_exception, is_user_interrupt, printable
-from engine.plugin_output import held_output
+from engine.plugin_output import held_output, printed_message
 from engine.types import KINDS, name_problem
 
 ENV_PLUGINS = "BEZSURF_PLUGINS"  # plugin files, separated by os.pathsep
@@ -312,15 +312,15 @@ class Plugins:
         (a thread gets no signals, so not even a ``KeyboardInterrupt`` there is the user's); the
         user's Ctrl-C interrupts the wait. What it prints is held back (:func:`engine.plugin_output.held_output`) and
         reported in one warning naming ``plugin``, escaped."""
-        with held_output() as hold:
+        with held_output(f"plugin {plugin!r}") as hold:
             future = run_beside(functools.partial(hold.run, code), name=PLUGIN_THREAD)
             try:
                 error = future.exception(timeout=self.timeout)
             except TimeoutError:
                 error = TimeoutError
-        if printed := hold.text():  # a warning, not a problem: the plugin works
-            self.report(printable(f"plugin {plugin!r} printed {printed[:200]!r}{' ...' if len(printed) > 200 else ''}; "
-                                  "held back, so that it cannot mix with bezsurf's own output"))
+                hold.abandon()  # what it prints from now on is reported at the end (plugin_output.own_stdout)
+        if printed := hold.take():  # a warning, not a problem: the plugin works
+            self.report(printable(printed_message(hold.what, printed)))
         if error is TimeoutError:
             return "timeout", f"did not finish within {self.timeout:g} s and was abandoned (set {ENV_TIMEOUT} to allow longer)"
         return ("error", error) if error is not None else ("ok", future.result())

@@ -167,8 +167,9 @@ def _os_error_message(exc: OSError) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bezsurf`` console script."""
     from tui.cli import options
-    from tui.cli.common import configure_plugins, fail
+    from tui.cli.common import fail
 
+    in_process = argv is not None  # a caller (a test) goes on after main: put standard output back
     parser = build_parser()
     try:
         argv = with_negative_values_attached(sys.argv[1:] if argv is None else argv)
@@ -178,6 +179,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail(str(exc))
     _terminate_like_interrupt()
     _warnings_as_one_line()
+    with _machine_output(args.command, release=in_process):
+        return _run(args)
+
+
+#: commands whose standard output is a terminal app, not bezsurf's text or files
+_APP_COMMANDS = ("tui", "serve")
+
+
+def _machine_output(command: str | None, release: bool):
+    """Standard output written by bezsurf's main thread alone (engine.plugin_output.own_stdout):
+    what plugin code writes to file descriptor 1 or prints from threads of its own is held back
+    and reported, so ``grid --out -``'s CSV and ``plugins --json`` stay whole. Not for the app,
+    which draws on the terminal itself. ``release`` is false in the console script: the process
+    ends next, so the guard stays until it does."""
+    import contextlib
+
+    if command in _APP_COMMANDS:
+        return contextlib.nullcontext()
+    from engine.plugin_output import own_stdout
+
+    return own_stdout(release=release)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from tui.cli import options
+    from tui.cli.common import configure_plugins, fail
+
     try:
         configure_plugins(args.plugins)
         options.check(args)

@@ -1,0 +1,192 @@
+"""What plugin code writes to standard output below ``print`` on its own thread never reaches
+bezsurf's output: prints from threads the plugin starts, ``os.write(1, ...)``, and what a hook
+abandoned at its time limit prints later (engine.plugin_output.own_stdout). Each is held back
+and shown escaped in one warning, naming the plugin where it can be known."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import types
+from pathlib import Path
+
+import pytest
+
+from engine.registry import ENV_PLUGINS, ENV_TIMEOUT
+from tui.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+THREADED = """
+    import os, threading
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        worker = threading.Thread(target=lambda: print("from my thread \\x1b[2J"))
+        worker.start()
+        worker.join()
+        os.write(1, b"straight to fd 1 \\x1b]0;TITLE\\x07\\n")
+        register(engine.TestFunction(name="threaded", f=lambda x, y: x + y))
+"""
+
+
+def run(capfd, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capfd.readouterr()
+    return code, out, err
+
+
+def test_prints_of_a_plugins_thread_and_writes_to_fd_1_stay_out_of_plugins_json(capfd, write):
+    # both went into `bezsurf plugins --json`'s JSON, raw: "from my thread ESC[2J\nstraight to fd 1 ..."
+    code, out, err = run(capfd, "--plugin", write("threaded.py", THREADED), "plugins", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert "threaded" in [p["name"] for p in data["plugins"]] and data["problems"] == []
+    assert "\x1b" not in out + err and "\x07" not in out + err
+    assert err.count("\n") == 1 and err.startswith("bezsurf: warning: plugin 'threaded' printed 'from my thread \\x1b[2J")
+    assert "straight to fd 1 \\x1b]0;TITLE\\x07" in err
+
+
+GATE = "bezsurf_test_gate"  # a module the test and its plugins share: when the late plugin may go on
+
+LATE = f"""
+    import os
+    import engine
+    import {GATE} as gate
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        gate.go.wait(10)  # long past its time limit
+        print("late print")
+        os.write(1, b"late write\\n")
+        gate.done.set()
+"""
+
+RELEASER = f"""
+    import numpy as np
+    import engine
+    import {GATE} as gate
+
+    def estimate(triangulation, z):
+        gate.go.set()  # the abandoned hook goes on while the surface is built
+        gate.done.wait(10)
+        return np.zeros((len(z), 2)), None
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        register(engine.DerivativeEstimator(name="releaser", estimate=estimate))
+"""
+
+
+@pytest.fixture
+def gate(monkeypatch):
+    module = types.ModuleType(GATE)
+    module.go, module.done = threading.Event(), threading.Event()
+    monkeypatch.setitem(sys.modules, GATE, module)
+    yield module
+    module.go.set()
+
+
+def csv_rows(out: str) -> list[list[float]]:
+    lines = out.splitlines()
+    assert lines[0] == "x,y,z"
+    return [[float(cell) for cell in line.split(",")] for line in lines[1:]]
+
+
+def test_what_a_hook_abandoned_at_its_time_limit_prints_later_stays_out_of_grid_csv(capfd, write, monkeypatch, gate):
+    # "late print" and "late write" came out in the middle of `grid --out -`'s CSV
+    monkeypatch.setenv(ENV_PLUGINS, write("late.py", LATE))
+    monkeypatch.setenv(ENV_TIMEOUT, "0.2")
+    code, out, err = run(capfd, "--plugin", write("releaser.py", RELEASER), "grid", "--data", "halton:20",
+                         "--function", "franke", "--estimator", "releaser", "--size", "3", "--out", "-", "--quiet")
+    assert code == 0, err
+    assert gate.done.is_set()
+    assert len(csv_rows(out)) == 9
+    assert "late" not in out
+    assert "plugin 'late': bezsurf_test_functions did not finish within 0.2 s" in err
+    assert "bezsurf: warning: plugin 'late' printed 'late print\\nlate write' after its time limit; held back" in err
+
+
+LINGERING = f"""
+    import os, threading
+    import numpy as np
+    import engine
+    import {GATE} as gate
+
+    def chatter():
+        gate.go.wait(10)
+        print("still here \\x1b[41m")
+        os.write(1, b"still writing\\n")
+        gate.done.set()
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        threading.Thread(target=chatter, daemon=True).start()
+        register(engine.DerivativeEstimator(name="lingering", estimate=estimate))
+
+    def estimate(triangulation, z):
+        gate.go.set()  # the thread the hook started speaks while the surface is built
+        gate.done.wait(10)
+        return np.zeros((len(z), 2)), None
+"""
+
+
+def test_a_thread_a_plugin_leaves_running_is_held_and_reported(capfd, write, gate):
+    code, out, err = run(capfd, "--plugin", write("lingering.py", LINGERING), "grid", "--data", "halton:20",
+                         "--function", "franke", "--estimator", "lingering", "--size", "3", "--out", "-", "--quiet")
+    assert code == 0, err
+    assert len(csv_rows(out)) == 9 and "still" not in out and "\x1b" not in out + err
+    # the print is the plugin's (the hook's thread); a write to fd 1 is the plugin call's running then
+    assert "bezsurf: warning: plugin 'lingering' printed 'still here \\x1b[41m' from a thread it left running" in err
+    assert "bezsurf: warning: plugin 'lingering': estimator 'lingering' printed 'still writing'" in err
+
+
+def test_writes_to_fd_1_outside_any_plugin_call_are_reported_not_output(capfd):
+    import warnings
+
+    from engine.plugin_output import PluginOutputWarning, own_stdout
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with own_stdout():
+            os.write(1, b"a library's \x1b[2J banner\n")
+            print("bezsurf's own")
+    assert capfd.readouterr().out == "bezsurf's own\n"
+    assert [str(w.message) for w in caught if w.category is PluginOutputWarning] == [
+        "code outside any plugin call (a plugin's thread, a library or a child process, writing to file descriptor 1) "
+        "printed \"a library's \\x1b[2J banner\"; held back, so that it cannot mix with bezsurf's own output"]
+
+
+FD_ESTIMATOR = """
+    import os, threading
+    import numpy as np
+    import engine
+
+    def estimate(triangulation, z):
+        os.write(1, b"DEBUG estimate\\n")
+        worker = threading.Thread(target=lambda: print("DEBUG thread"))
+        worker.start()
+        worker.join()
+        return np.zeros((len(z), 2)), None
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        register(engine.DerivativeEstimator(name="noisy", estimate=estimate))
+"""
+
+
+def test_the_console_script_keeps_a_registered_objects_fd_writes_out_of_a_piped_csv(write):
+    # through a real pipe, as `bezsurf grid ... --out - | sort` reads it
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("PYTHONUNBUFFERED", None)  # as a user's shell runs it: stdout block-buffered
+    child = subprocess.run([sys.executable, "-m", "tui.cli.main", "--plugin", write("noisy.py", FD_ESTIMATOR), "grid",
+                            "--data", "halton:20", "--function", "franke", "--estimator", "noisy", "--size", "3",
+                            "--out", "-", "--quiet"], capture_output=True, text=True, env=env, timeout=60)
+    assert child.returncode == 0, child.stderr
+    assert len(csv_rows(child.stdout)) == 9 and "DEBUG" not in child.stdout
+    assert child.stderr.startswith("bezsurf: warning: plugin 'noisy': estimator 'noisy' printed '")
+    assert child.stderr.count("\n") == 1 and "DEBUG estimate" in child.stderr and "DEBUG thread" in child.stderr
