@@ -193,6 +193,20 @@ def test_a_full_disk_is_one_line_naming_the_output(data, command, out):
     assert (child.returncode, child.stderr) == (2, f"bezsurf: error: {shown}: cannot write: No space left on device\n")
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+@pytest.mark.parametrize("command", [["eval", "--at", "{data}", "--data", "{data}"], ["plugins", "--json"],
+                                     ["report", "--functions", "franke"]])
+def test_a_full_disk_behind_block_buffered_standard_output_is_one_line(data, command):
+    # a user's shell leaves stdout block-buffered (no PYTHONUNBUFFERED): the text still buffered at
+    # exit failed again there, "Exception ignored in: <_io.TextIOWrapper name='<stdout>' ...>
+    # OSError: [Errno 28]", exit status 120 (plugins --json and report said nothing else at all)
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONUNBUFFERED"}
+    with open("/dev/full", "wb") as full:
+        child = subprocess.run([sys.executable, "-m", "tui.cli.main", *(word.format(data=data) for word in command)],
+                               stdout=full, stderr=subprocess.PIPE, text=True, timeout=60, env=env)
+    assert (child.returncode, child.stderr) == (2, "bezsurf: error: standard output: cannot write: No space left on device\n")
+
+
 @pytest.mark.skipif(not os.path.isdir("/dev/fd"), reason="needs /dev/fd (Linux, macOS)")
 @pytest.mark.parametrize("fmt", ["stl", "npy"])
 def test_a_pipe_gets_the_same_bytes_as_a_file(data, tmp_path, fmt):

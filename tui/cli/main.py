@@ -147,13 +147,44 @@ def _warnings_as_one_line() -> None:
 def _quiet_broken_pipe() -> int:
     """Exit as a process killed by SIGPIPE would (128 + 13), with no message: the rest of the
     output goes to /dev/null, so Python's own flush of standard output at exit does not fail
-    again (the way the Python documentation, "Note on SIGPIPE", recommends)."""
+    again (the way the Python documentation, "Note on SIGPIPE", recommends). A full disk behind
+    standard output is sent there too, after its one line."""
     import os
 
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())
     os.close(devnull)
     return 141
+
+
+#: how a failed write to standard output is told (engine.io.atomic and the commands say it so too)
+STDOUT_FAILED = "standard output: cannot write"
+
+
+def _flush_standard_output() -> None:
+    """Flush standard output now, so that a full disk behind it is one line naming it: left to
+    the interpreter's exit (``plugins --json`` on a block-buffered pipe), it was "Exception
+    ignored ... OSError: [Errno 28]" and exit status 120."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        raise OSError(exc.errno, f"{STDOUT_FAILED}: {exc.strerror or exc}") from None
+
+
+def _standard_output_failed(exc: OSError) -> bool:
+    """Whether ``exc`` is a failed write to standard output: said so, or one naming no file
+    while standard output cannot be flushed either."""
+    if str(exc.strerror or exc).startswith(STDOUT_FAILED):
+        return True
+    if exc.filename is not None or isinstance(exc, BrokenPipeError):
+        return False
+    try:
+        sys.stdout.flush()
+    except OSError:
+        return True
+    return False
 
 
 def _os_error_message(exc: OSError) -> str:
@@ -209,7 +240,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         configure_plugins(args.plugins)
         options.check(args)
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        _flush_standard_output()
+        return code
     except _Terminated:
         return 143
     except KeyboardInterrupt:
@@ -220,6 +253,10 @@ def _run(args: argparse.Namespace) -> int:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "MemoryError"
         return fail(f"out of memory ({reason}): choose a smaller input")
     except OSError as exc:
+        if _standard_output_failed(exc):  # what is still buffered would fail again at exit
+            _quiet_broken_pipe()
+            if not str(exc.strerror or exc).startswith(STDOUT_FAILED):  # rich's console.print, say
+                return fail(f"{STDOUT_FAILED}: {exc.strerror or exc}")
         return fail(_os_error_message(exc))
     except ValueError as exc:
         return fail(str(exc))
