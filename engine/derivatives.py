@@ -64,7 +64,11 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
 
 Sites whose fit is rank deficient or nearly so (fewer sites than unknowns, neighbours on a line or
 near one circle: ``WEAK_RCOND``) fall back to the next lower degree (cubic → quadratic → plane),
-so every site gets finite derivatives that the data support.
+so every site gets finite derivatives that the data support. ``renka`` and ``cubic`` also drop a
+degree where the fit's gradient has a standard error above ``SPREAD_LIMIT`` of the
+neighbourhood's slope scale (sites 1e-4…1e-2 off one circle, whose fits pass ``WEAK_RCOND`` but
+amplify the data's higher-order part; an exact fit has no such error, so quadratic and cubic
+precision stay), and ``rbf`` keeps its quadratic tail only above ``SPLINE_TAIL_RCOND``.
 """
 
 from __future__ import annotations
@@ -95,6 +99,26 @@ WEAK_RCOND = {2: 1e-3, 3: 1e-4}
 #: their line is amplified by up to 1 / rcond, so 1e-7 let a site's slope reach 1e6 times the
 #: data's (inf for z near 1e300: found by the degenerate-data property test's fuzz profile)
 PLANE_RCOND = 1e-5
+#: a weighted quadratic or cubic fit (``renka``, ``cubic``) whose gradient's standard error
+#: exceeds this fraction of the neighbourhood's own slope scale, max_j |z_j − z_i| / (d_j / R),
+#: drops a degree. The standard error is ‖row of R⁻¹‖ · σ̂ (σ̂² the weighted residual over its
+#: degrees of freedom, :func:`engine.lstsq.solve_stacked`): what the fit's own misfit, amplified
+#: by its conditioning, leaves uncertain in the slope. On data the degree reproduces the residual
+#: is rounding, so quadratic (cubic) precision stays; sites within 1e-4…1e-2 of one circle, whose
+#: fits pass ``WEAK_RCOND`` yet amplify the data's higher-order part, gave slopes 13 × the data's
+#: (max slope error 46 against slopes of 3.6; 0.3 bounds it by 4.6, a plane's error there). On
+#: exact data (table1, halton:100/1000, uniform:3000, a 30 × 30 lattice, clusters) it changes
+#: 0–28 of 216–18000 sites' gradients, with mean log10 max error equal or lower (cubic on
+#: halton:100 −2.300 → −2.344); on data with noise 1e-3 it lowers it on every set (cubic on
+#: clusters −0.249 → −0.802)
+SPREAD_LIMIT = 0.3
+#: the local spline (``rbf``) keeps its quadratic tail only where the whitened reciprocal condition
+#: of the neighbourhood's quadratic design reaches this (else a linear tail): 50 sites within 1e-6
+#: of one circle passed the plain rank test and gave slopes 10 × the data's and values 4 × their
+#: range; 1e-5 bounds the slope error by 1.6 (the linear tail's there), while from 1e-4 of the
+#: radius on the quadratic tail is kept (it is the more accurate there), and table1, halton and
+#: clustered sites keep every fit (mean log10 max errors unchanged)
+SPLINE_TAIL_RCOND = 1e-5
 #: nearest sites per fit. Renka recommends NQ = 13 (quadratic) and NC = 17 (cubic); for the
 #: spline a scan of 20/30/40 on table1 and halton:100 chose 40 (benchmarks/RESULTS.md)
 RENKA_NEIGHBOURS = 13
@@ -396,13 +420,14 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         if index.shape[1] < unknowns or not len(pending):
             continue
         design = monomials(xi[pending], eta[pending], deg, constant=False)
-        coef, rcond = solve_stacked(design, dz[pending], weights[pending])
+        coef, rcond, spread = solve_stacked(design, dz[pending], weights[pending], spread=2)
         ok = rcond >= WEAK_RCOND[deg] if deg > 1 else np.ones(len(pending), dtype=bool)
         if deg > 1:  # small, but perhaps only anisotropic: judged whitened
             weak = np.flatnonzero(~ok & (rcond >= RANK_RCOND))
             if len(weak):
                 at = pending[weak]
                 ok[weak] = whitened_rcond(xi[at], eta[at], weights[at], deg, constant=False) >= WEAK_RCOND[deg]
+            ok &= np.hypot(spread[:, 0], spread[:, 1]) <= SPREAD_LIMIT * _slope_scale(dz[pending], rel[pending], weights[pending])
         if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
             weak = rcond < PLANE_RCOND
             coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])
@@ -411,6 +436,13 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         hessians[pending[ok]] = hs
         pending = pending[~ok]
     return gradients, hessians
+
+
+def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """max_j |dz_j| / rel_j over the rows of weight > 0 (s,): the neighbourhood's own slope scale
+    in the fit's units (z per weight radius R), which a gradient's standard error is measured
+    against (``SPREAD_LIMIT``). ``rel`` is the floored distance ratio d_j / R (> 0)."""
+    return np.max(np.where(weights > 0, np.abs(dz) / rel, 0.0), axis=1)
 
 
 def whitened_rcond(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray, degree: int, constant: bool) -> np.ndarray:
@@ -571,6 +603,11 @@ def _spline_derivatives(points, z, sites, nb, power, degree):
         if k >= 6:
             singular = np.linalg.svd(poly, compute_uv=False)
             unisolvent = singular[:, -1] > RANK_RCOND * singular[:, 0]
+            # judged whitened, as the fits are: near one circle the conic through the sites
+            # makes the quadratic tail's system nearly singular long before RANK_RCOND
+            candidates = np.flatnonzero(unisolvent)
+            unisolvent[candidates] = whitened_rcond(xi[candidates, :, 0], xi[candidates, :, 1], np.ones((len(candidates), k)),
+                                                    2, constant=True) >= SPLINE_TAIL_RCOND
         else:
             unisolvent = np.zeros(len(sites), dtype=bool)
         batches = [(rows[unisolvent], 2), (rows[~unisolvent], 1)]

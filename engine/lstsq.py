@@ -14,7 +14,9 @@ Back substitution on ``R`` then gives ``c``. Rows of weight 0 (padding for neigh
 different sizes) are zero rows and change nothing.
 
 The reciprocal condition estimate ``min|R_jj| / max|R_jj|`` is returned so callers can detect
-rank-deficient neighbourhoods (e.g. collinear neighbours) and enlarge them.
+rank-deficient neighbourhoods (e.g. collinear neighbours) and enlarge them; on request, the
+standard errors of the leading coefficients (the gradient of a local fit), from ``R`` and the
+residual ``Qᵀb`` below row k, which the factorisation has already.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ import numpy as np
 CHUNK = 1024
 
 
-def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | None = None,
+                  spread: int = 0) -> tuple[np.ndarray, ...]:
     """Solve ``min ‖√w (A c − b)‖`` for every problem of a stack.
 
     Parameters
@@ -33,11 +36,18 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
     design: (n, m, k) matrices ``A``.
     rhs: (n, m) right-hand sides ``b``.
     weights: (n, m) non-negative row weights ``w`` (``None``: all ones).
+    spread: how many leading coefficients to give standard errors for (0: none, and only two
+        arrays are returned).
 
     Returns
     -------
     coef: (n, k) least-squares solutions (0 where a problem is singular).
     rcond: (n,) reciprocal condition estimates of ``√w A`` (0 when singular).
+    errors: (n, spread), only if ``spread``: the standard errors ``σ̂ ‖row i of R⁻¹‖`` =
+        ``σ̂ √((AᵀWA)⁻¹)_ii`` of the first ``spread`` coefficients, with ``σ̂²`` the weighted
+        residual over its degrees of freedom (rows of weight > 0 minus k, at least 1): how far
+        the problem's own misfit, amplified by its conditioning, leaves each coefficient
+        uncertain (0 for a fit that reproduces its data).
 
     >>> A = np.array([[[1., 0], [0, 1], [1, 1]]]); b = np.array([[1., 2, 3]])
     >>> np.round(solve_stacked(A, b)[0], 12).tolist()
@@ -50,6 +60,7 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
         raise ValueError(f"each least-squares problem needs at least {k} rows, got {m}")
     coef = np.empty((n, k))
     rcond = np.empty(n)
+    errors = np.empty((n, spread))
     for start in range(0, n, CHUNK):
         stop = min(start + CHUNK, n)
         # copies, always: the solve works in place, and for a chunk of one problem the moved
@@ -61,12 +72,16 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
             root = np.sqrt(np.asarray(weights[start:stop], dtype=float).T)
             a *= root[:, None, :]
             b *= root
-        coef[start:stop], rcond[start:stop] = _householder_solve(a, b)
+        live = np.count_nonzero(np.any(a != 0, axis=1), axis=0) if spread else None  # rows of weight > 0
+        coef[start:stop], rcond[start:stop], errors[start:stop] = _householder_solve(a, b, spread, live)
+    if spread:
+        return coef, rcond, errors
     return coef, rcond
 
 
-def _householder_solve(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """QR-solve the stack ``a`` (m, k, c), ``b`` (m, c) in place; return (c, k) and (c,)."""
+def _householder_solve(a: np.ndarray, b: np.ndarray, spread: int = 0, live: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """QR-solve the stack ``a`` (m, k, c), ``b`` (m, c) in place; return (c, k), (c,) and the
+    standard errors (c, spread) of the first ``spread`` coefficients."""
     m, k, c = a.shape
     diag = np.empty((k, c))
     tiny = np.finfo(float).tiny
@@ -96,4 +111,15 @@ def _householder_solve(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.nda
         if j + 1 < k:
             acc -= np.einsum("jc,jc->c", a[j, j + 1 :, :], coef[j + 1 :])
         coef[j] = acc / safe[j]
-    return coef.T, rcond
+    errors = np.zeros((c, spread))
+    if spread:
+        # row i of R⁻¹ is yᵀ with Rᵀ y = e_i (forward substitution); the coefficient's standard
+        # error is ‖row‖ · ‖residual‖ / √(rows − k), the residual being Qᵀb below row k
+        sigma = np.sqrt(np.einsum("ic,ic->c", b[k:], b[k:]) / np.maximum(live - k, 1))
+        for i in range(spread):
+            y = np.zeros((k, c))
+            for j in range(k):
+                acc = (1.0 if i == j else 0.0) - (np.einsum("lc,lc->c", a[:j, j, :], y[:j]) if j else 0.0)
+                y[j] = acc / safe[j]
+            errors[:, i] = np.sqrt(np.einsum("jc,jc->c", y, y)) * sigma
+    return coef.T, rcond, errors

@@ -32,3 +32,29 @@ def test_matches_lapack_least_squares(count):
         expected = np.linalg.lstsq(design[i] * root[i, :, None], rhs[i] * root[i], rcond=None)[0]
         np.testing.assert_allclose(coef[i], expected, rtol=1e-9, atol=1e-12)
     assert np.all((rcond > 0) & (rcond <= 1))
+
+
+@pytest.mark.parametrize("count", [1, 4, 1100])  # 1100: two chunks
+def test_standard_errors_are_the_textbook_ones(count):
+    """``spread=2``: the standard errors of the first two coefficients, σ̂ √((AᵀWA)⁻¹)_ii with
+    σ̂² = ‖√w (A c − b)‖² / (rows of weight > 0 − k); padding rows (weight 0) are not counted."""
+    rng = np.random.default_rng(count)
+    design, rhs, weights = rng.random((count, 14, 5)), rng.random((count, 14)), rng.random((count, 14)) + 0.1
+    weights[:, -3:] = 0.0  # padding
+    coef, rcond, spread = solve_stacked(design, rhs, weights, spread=2)
+    assert spread.shape == (count, 2)
+    for i in range(0, count, max(1, count // 5)):
+        a, b, w = design[i], rhs[i], weights[i]
+        normal = np.linalg.inv(a.T @ (w[:, None] * a))
+        residual = b - a @ coef[i]
+        sigma2 = np.sum(w * residual**2) / (11 - 5)
+        np.testing.assert_allclose(spread[i], np.sqrt(sigma2 * np.diag(normal)[:2]), rtol=1e-8)
+
+
+def test_an_exact_fit_has_no_spread():
+    """Data the columns reproduce leave only rounding in the residual: standard errors ~0."""
+    rng = np.random.default_rng(1)
+    design = rng.random((3, 10, 4))
+    rhs = np.einsum("nmk,k->nm", design, [1.0, -2.0, 3.0, 0.5])
+    _, _, spread = solve_stacked(design, rhs, spread=2)
+    assert np.all(spread < 1e-12)

@@ -1,11 +1,11 @@
 """Sites near one circle (a circular track, a radar sweep, a ring of boreholes): a conic through
 them is almost a null vector of every local quadratic or cubic fit, so a fit that trusts it
 amplifies the data's higher-order part (or the rounding of UTM coordinates) into slopes far
-beyond the data's. Such fits drop a degree (``engine.derivatives.WEAK_RCOND``).
-
-Not yet covered: radial jitter of 1e-4 to 1e-3 of the radius leaves fits just above the
-threshold, whose slopes reach 15 times the data's (values stay within 2.2 times the data's
-range); a threshold high enough for those would change the fits on ordinary data."""
+beyond the data's. Such fits drop a degree: when their conditioning is poor
+(``engine.derivatives.WEAK_RCOND``), and, for radial jitter of 1e-4 to 1e-2 of the radius whose
+fits pass that bound, when the fit's own misfit amplified by its conditioning leaves the slope
+uncertain by more than ``SPREAD_LIMIT`` of the neighbourhood's slope scale; the local spline keeps
+its quadratic tail only above ``SPLINE_TAIL_RCOND``."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, note, settings
+from hypothesis import example, given, note, settings
 from hypothesis import strategies as st
 
 import engine
@@ -29,20 +29,25 @@ def ring(seed: int, n: int, jitter: float):
 
 @settings(deadline=None, max_examples=40)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(20, 70),
-       log_jitter=st.one_of(st.just(-np.inf), st.floats(-10, -5)),
+       log_jitter=st.one_of(st.just(-np.inf), st.floats(-10, -2)),
        offset=st.sampled_from([0.0, 5.2e6]),
-       estimator=st.sampled_from(["lsq", "renka", "cubic"]),
+       estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf"]),
        scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]))
+@example(seed=9, n=30, log_jitter=-3.0, offset=0.0, estimator="cubic", scheme="bezier-c1")  # slopes 49
+@example(seed=0, n=30, log_jitter=-3.0, offset=0.0, estimator="renka", scheme="bezier-c1")  # 25
+@example(seed=0, n=50, log_jitter=-6.0, offset=0.0, estimator="rbf", scheme="bezier-c1")  # 30
 def test_sites_near_a_circle_get_slopes_and_values_of_the_data_size(seed, n, log_jitter, offset, estimator, scheme):
     """Regression: 50 sites with radial jitter 1e-8 (or none, 9.5 mm across at a 5.2e6 offset)
-    gave ``cubic`` slopes of 8e4 and values 440 times the data's range at triangle centroids."""
+    gave ``cubic`` slopes of 8e4 and values 440 times the data's range at triangle centroids;
+    with jitter 1e-3 of the radius, ``cubic`` and ``renka`` slopes of 49 and 25, and ``rbf``'s
+    of 30 with jitter 1e-6 (the data's slopes are at most 3.6)."""
     u, v, z = ring(seed, n, 10.0**log_jitter)
     extent = 9.5e-3 if offset else 1.0
     note(f"jitter={10.0**log_jitter:g} offset={offset} {estimator}/{scheme}")
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         surf = engine.reconstruct(offset + extent * u, offset + extent * v, z, estimator=estimator, scheme=scheme)
-    assert np.abs(surf.gradients).max() * extent < 20  # the data's slopes are at most about 3.6
+    assert np.abs(surf.gradients).max() * extent < 10  # the data's slopes are at most about 3.6
     triangles = np.asarray(surf.triangulation.triangles)
     centroids = surf(np.asarray(surf.x)[triangles].mean(axis=1), np.asarray(surf.y)[triangles].mean(axis=1))
     assert np.abs(centroids).max() <= 2 * np.abs(z).max()
@@ -103,3 +108,14 @@ def test_a_strip_of_sites_keeps_its_quadratic_precision(estimator, aspect):
     inside = np.isfinite(values)
     assert inside.sum() > 50
     np.testing.assert_allclose(values[inside], quadratic(px, py)[inside], atol=1e-9)
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic", "rbf"])
+@pytest.mark.parametrize("jitter", [1e-3, 1e-2])
+def test_sites_near_a_circle_stay_exact_on_a_quadratic(estimator, jitter):
+    """The slope-uncertainty bound (``SPREAD_LIMIT``) measures the fit's misfit: on a quadratic
+    that is rounding, so sites 1e-3 or 1e-2 off one circle, whose quadratic fits pass
+    ``WEAK_RCOND``, keep them, and their gradients are exact."""
+    u, v, _ = ring(7, 50, jitter)
+    surf = engine.reconstruct(u, v, 1 + u - 2 * v + 3 * u * u - u * v + 2 * v * v, estimator=estimator)
+    np.testing.assert_allclose(surf.gradients, np.column_stack([1 + 6 * u - v, -2 - u + 4 * v]), atol=1e-9)
