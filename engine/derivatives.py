@@ -76,7 +76,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from engine.lstsq import solve_stacked
+from engine.lstsq import LIVE_WEIGHT, solve_stacked
 from engine.multiquadric import IllConditionedError, estimate_multiquadric
 from engine.triangulation import Triangulation
 
@@ -441,8 +441,10 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
 def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """max_j |dz_j| / rel_j over the rows of weight > 0 (s,): the neighbourhood's own slope scale
     in the fit's units (z per weight radius R), which a gradient's standard error is measured
-    against (``SPREAD_LIMIT``). ``rel`` is the floored distance ratio d_j / R (> 0)."""
-    return np.max(np.where(weights > 0, np.abs(dz) / rel, 0.0), axis=1)
+    against (``SPREAD_LIMIT``). ``rel`` is the floored distance ratio d_j / R (> 0); rows count as
+    :func:`engine.lstsq.solve_stacked` counts them (``LIVE_WEIGHT``)."""
+    live = weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)  # a tie at R has a weight of rounding size
+    return np.max(np.where(live, np.abs(dz) / rel, 0.0), axis=1)
 
 
 def whitened_rcond(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray, degree: int, constant: bool) -> np.ndarray:

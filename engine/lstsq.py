@@ -45,7 +45,8 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
     rcond: (n,) reciprocal condition estimates of ``√w A`` (0 when singular).
     errors: (n, spread), only if ``spread``: the standard errors ``σ̂ ‖row i of R⁻¹‖`` =
         ``σ̂ √((AᵀWA)⁻¹)_ii`` of the first ``spread`` coefficients, with ``σ̂²`` the weighted
-        residual over its degrees of freedom (rows of weight > 0 minus k, at least 1): how far
+        residual over its degrees of freedom (rows that carry data, ``LIVE_WEIGHT``, minus k,
+        at least 1): how far
         the problem's own misfit, amplified by its conditioning, leaves each coefficient
         uncertain (0 for a fit that reproduces its data).
 
@@ -72,11 +73,28 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
             root = np.sqrt(np.asarray(weights[start:stop], dtype=float).T)
             a *= root[:, None, :]
             b *= root
-        live = np.count_nonzero(np.any(a != 0, axis=1), axis=0) if spread else None  # rows of weight > 0
+        live = _live_rows(design[start:stop], None if weights is None else weights[start:stop]) if spread else None
         coef[start:stop], rcond[start:stop], errors[start:stop] = _householder_solve(a, b, spread, live)
     if spread:
         return coef, rcond, errors
     return coef, rcond
+
+
+#: rows weighing less than this fraction of their problem's heaviest count as padding in the
+#: residual's degrees of freedom: a neighbour tied with the weight radius has a weight of rounding
+#: size (1e-30), present or not as rounding falls, and a rotation of co-circular sites then moved
+#: the degrees of freedom by one (and a fit's standard error by 7 %, matplotlib's rotation case)
+LIVE_WEIGHT = 1e-10
+
+
+def _live_rows(design: np.ndarray, weights: np.ndarray | None) -> np.ndarray:
+    """Rows (c,) of each problem that carry data: weight above ``LIVE_WEIGHT`` of the heaviest
+    and a design row that is not all zero."""
+    live = np.any(design != 0, axis=2)
+    if weights is not None:
+        weights = np.asarray(weights, dtype=float)
+        live &= weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)
+    return np.count_nonzero(live, axis=1)
 
 
 def _householder_solve(a: np.ndarray, b: np.ndarray, spread: int = 0, live: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -58,3 +58,16 @@ def test_an_exact_fit_has_no_spread():
     rhs = np.einsum("nmk,k->nm", design, [1.0, -2.0, 3.0, 0.5])
     _, _, spread = solve_stacked(design, rhs, spread=2)
     assert np.all(spread < 1e-12)
+
+
+def test_a_weight_of_rounding_size_is_padding_for_the_standard_errors():
+    """A neighbour tied with Renka's weight radius has a weight of rounding size or 0 as rounding
+    falls (a rotation of co-circular sites flips it): both count as padding, so the standard
+    errors, and the degree a fit keeps, do not move by a degree of freedom (matplotlib's
+    rotation case moved them by 7 %)."""
+    rng = np.random.default_rng(2)
+    design, rhs, weights = rng.random((2, 12, 5)), rng.random((2, 12)), rng.random((2, 12)) + 0.1
+    zero, tiny = weights.copy(), weights.copy()
+    zero[:, -1], tiny[:, -1] = 0.0, 1e-30
+    np.testing.assert_allclose(solve_stacked(design, rhs, tiny, spread=2)[2],
+                               solve_stacked(design, rhs, zero, spread=2)[2], rtol=1e-12)
