@@ -47,8 +47,10 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
                 raise DataFileError(path, "meshio ran out of memory reading it: a damaged vertex or cell "
                                     "count, or a file too large for the free memory") from None
             except BaseException as exc:  # assorted errors on malformed files, and SystemExit
-                raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
-                                    f"{_reason(exc, chatter.getvalue())}") from None
+                mesh = _obj_vertices(path) if _obj_count_mismatch(path, exc) else None
+                if mesh is None:
+                    raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
+                                        f"{_reason(exc, chatter.getvalue())}") from None
     except ReadTimeout:
         raise DataFileError(path, f"meshio did not finish reading it as {path.suffix or 'a mesh'} in {limit:.3g} s: "
                             "the file is probably truncated or damaged") from None
@@ -74,6 +76,27 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
                                       f"values ({others}) may hold the heights: choose one with --columns x,y,NAME "
                                       "(columns=)"), stacklevel=3)
     return [np.ascontiguousarray(values[i], dtype=float) for i in chosen]
+
+
+def _obj_count_mismatch(path: Path, exc: BaseException) -> bool:
+    """Whether meshio refused an OBJ file only because it has another number of texture
+    coordinates (``vt``) or normals (``vn``) than vertices: valid OBJ (a textured scan's seams
+    give a vertex several ``vt``), which meshio 5.3 takes for per-vertex data of the wrong length."""
+    return path.suffix.lower() == ".obj" and isinstance(exc, ValueError) and "obj:v" in str(exc)
+
+
+def _obj_vertices(path: Path):
+    """The vertices (``v x y z [w | r g b]`` lines) of an OBJ file, as a mesh with no cells or
+    point data, parsed by numpy; ``None`` if they are not one table of numbers."""
+    import meshio
+
+    with open(path, "rb") as handle:
+        lines = [line[1:].decode("latin-1") for line in handle if line[:2] in (b"v ", b"v\t")]
+    try:
+        points = np.loadtxt(lines, ndmin=2, dtype=float, comments="#")
+    except ValueError:
+        return None
+    return meshio.Mesh(points[:, :3], [])
 
 
 class FlatMeshWarning(UserWarning):

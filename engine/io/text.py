@@ -219,7 +219,19 @@ _WIDE_MARKS = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"),
                (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))
 
 
+#: the first bytes of compressed files and archives, and what to say of each
+_PACKED = ((b"\x1f\x8b", "gzip-compressed", "gunzip -k"), (b"BZh", "bzip2-compressed", "bunzip2 -k"),
+           (b"\xfd7zXZ\x00", "xz-compressed", "unxz -k"), (b"\x28\xb5\x2f\xfd", "zstd-compressed", "unzstd"),
+           (b"PK\x03\x04", "a ZIP archive", "unzip"))
+
+
 def _refuse_binary(path: Path, head: bytes) -> None:
+    for magic, what, command in _PACKED:
+        # 'BZh' could begin a header cell: bzip2's fourth byte is its block size, '1'-'9', then a magic
+        if head.startswith(magic) and (magic != b"BZh" or head[3:4].isdigit() and head[4:10] == b"1AY&SY"):
+            hint = "; if it is NumPy's .npz, give it that suffix" if magic == b"PK\x03\x04" else ""
+            raise DataFileError(path, f"is {what}, not delimited text: decompress it first ({command} "
+                                f"{path.name}) and give the file it makes{hint}", [1])
     controls = [c for c in range(32) if c not in (9, 10, 12, 13)]
     control = sum(head.count(bytes([c])) for c in controls)
     if b"\x00" in head or control > len(head) // 100:

@@ -221,3 +221,17 @@ def test_control_characters_in_a_file_name_reach_no_terminal_raw(tmp_path, capsy
     assert main(["eval", "--data", name, "--at", name]) == 2
     err = _one_error_line(capsys)
     assert "\x1b" not in err and "\u202e" not in err and "x\\x1b[2J\\u202e.csv: no such file" in err
+
+
+@pytest.mark.parametrize("argv, alternative", [
+    (["eval", "--data", "halton:20", "--function", "franke", "--at", "{q}"], " (or - for standard output)"),
+    (["plot", "surf"], " (or - for standard output)"),
+    (["dem", "--data", "{q}", "--cell", "1"], ""),
+])
+def test_an_empty_out_is_refused_not_taken_for_the_terminal(tmp_path, capsys, argv, alternative):
+    # `bezsurf eval ... --out "$OUT"` with OUT unset wrote the CSV to the terminal, exit 0
+    queries = tmp_path / "q.csv"
+    queries.write_text("x,y,z\n0.2,0.3,1\n0.5,0.5,2\n0.6,0.1,3\n")
+    assert main([word.format(q=queries) for word in argv] + ["--out", ""]) == 2
+    err = _one_error_line(capsys)
+    assert err == f"bezsurf: error: --out '': expected a file name{alternative}\n"

@@ -108,6 +108,23 @@ def test_mesh_files_give_their_vertices(tmp_path, points, suffix):
     np.testing.assert_allclose(as_array(data), points, rtol=0, atol=1e-6 if suffix == ".off" else 0)
 
 
+@pytest.mark.parametrize("extra", ["vt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n", "vn 0 0 1\n", "vt 0 0\nvn 0 0 1\nvn 0 1 0\n"])
+def test_an_obj_with_more_or_fewer_texture_coordinates_than_vertices_gives_its_vertices(tmp_path, points, extra):
+    # valid OBJ (a textured scan's seams give a vertex several vt lines): meshio 5.3 refused it,
+    # "len(points) = 25, but len(point_data["obj:vt"]) = 4"
+    path = tmp_path / "textured.obj"
+    path.write_text("# a scan\n" + "".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in points.tolist()) + extra
+                    + "f 1/1 2/2 3/3\nf 2/2 3/3 4/4\n")
+    np.testing.assert_array_equal(as_array(load(path)), points)
+
+
+def test_an_obj_whose_vertices_are_ragged_is_still_refused(tmp_path):
+    path = tmp_path / "ragged.obj"
+    path.write_text("v 0 0 1\nv 1 0 2 0.5 0.5 0.5\nv 0 1 3\nvt 0 0\nf 1 2 3\n")
+    with pytest.raises(DataFileError, match="meshio could not read it as .obj"):
+        load(path)
+
+
 def test_ply_point_cloud_without_faces(tmp_path, points):
     path = tmp_path / "cloud.ply"
     meshio.write(path, meshio.Mesh(points, []))

@@ -171,6 +171,34 @@ def test_empty_files_say_so(tmp_path, content, problem):
     assert str(info.value) == f"{path}: {problem}"
 
 
+@pytest.mark.parametrize("pack, what, command", [
+    ("gzip", "gzip-compressed", "gunzip -k"), ("bz2", "bzip2-compressed", "bunzip2 -k"),
+    ("lzma", "xz-compressed", "unxz -k"), ("zipfile", "a ZIP archive", "unzip")])
+def test_a_compressed_table_says_to_decompress_it(tmp_path, pack, what, command):
+    # it was "this is a binary file ... If it is a .npy, .npz, .ply, .las or .laz file, give it that suffix"
+    import importlib
+
+    text = b"x,y,z\n0,0,1\n1,0,2\n0,1,3\n"
+    path = tmp_path / "scan.csv.packed"
+    if pack == "zipfile":
+        import zipfile
+
+        with zipfile.ZipFile(path, "w") as archive:
+            archive.writestr("scan.csv", text)
+    else:
+        path.write_bytes(importlib.import_module(pack).compress(text))
+    with pytest.raises(DataFileError) as info:
+        load(path)
+    assert str(info.value).startswith(f"{path}: is {what}, not delimited text: decompress it first "
+                                      f"({command} scan.csv.packed)")
+
+
+def test_a_header_starting_with_bzh_is_a_header(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("BZh,y,z\n0,0,1\n1,0,2\n0,1,3\n")
+    assert list(load(path, columns="BZh,y,z").z) == [1, 2, 3]
+
+
 def test_binary_file_passed_as_csv_is_refused_clearly(tmp_path, points):
     npy = tmp_path / "points.npy"
     np.save(npy, points)

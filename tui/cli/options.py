@@ -214,11 +214,13 @@ def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metav
     parser.add_argument("--out", required=required, metavar=metavar,
                         help=f"{help}; - for standard output" if standard_output else help)
     parser.add_argument("--force", action="store_true", help=force_help)
-    _add_check(parser, lambda args: _check_output(args, directories))
+    _add_check(parser, lambda args: _check_output(args, directories, standard_output))
 
 
-def _check_output(args: argparse.Namespace, directories: tuple[str, ...] = ()) -> None:
+def _check_output(args: argparse.Namespace, directories: tuple[str, ...] = (), standard_output: bool = True) -> None:
     out = args.out
+    if out is not None and not out.strip():  # `--out "$OUT"` with OUT unset: it went to the terminal
+        raise UsageError(f"--out {out!r}: expected a file name{' (or - for standard output)' * standard_output}")
     if out is None or out == "-":
         return
     if os.path.isdir(out) and not out.rstrip("/").lower().endswith(directories):
