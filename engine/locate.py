@@ -95,6 +95,13 @@ class Locator:
             table[empty] = nearest
         return lo, size, table.reshape(side, side)
 
+    @cached_property
+    def _box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The sites' bounding box widened by twice the hull tolerance: no point outside it is
+        within the tolerance of the hull."""
+        reach = 2 * self.tolerance
+        return self.points.min(axis=0) - reach, self.points.max(axis=0) + reach
+
     @staticmethod
     def _cells(px, py, lo, size, side):
         i = np.clip(((px - lo[0]) / size[0]).astype(np.intp), 0, side - 1)
@@ -113,7 +120,10 @@ class Locator:
             return simplex, bary
         lo, size, table = self._buckets
         side = table.shape[0]
-        active = np.flatnonzero(np.isfinite(px) & np.isfinite(py))  # NaN queries stay outside
+        # NaN queries, and points farther than the hull tolerance beyond the sites' bounding box
+        # (so beyond the hull), stay outside: no walk, and no cast to a bucket index of 1e300
+        low, high = self._box
+        active = np.flatnonzero((px >= low[0]) & (px <= high[0]) & (py >= low[1]) & (py <= high[1]))
         current = table.ravel()[self._cells(px[active], py[active], lo, size, side)]
         near_hull: list[np.ndarray] = []
         for _ in range(4 * side + 64):
@@ -259,8 +269,11 @@ class Locator:
         yet reported, snapped to it (:meth:`snap_to_hull`): the same closed hull as
         :meth:`locate`'s, so ``surf.grid`` and ``surf(x, y)`` agree on which nodes are outside.
         """
-        xs = np.asarray(xs, dtype=float)
-        ys = np.asarray(ys, dtype=float)
+        # nodes far beyond the sites (or ±inf: 1e300 on data 1e-9 across) are clamped to a unit
+        # past the bounding box, where they stay outside, and the scan's arithmetic stays finite
+        low, high = self._box
+        xs = np.clip(np.asarray(xs, dtype=float), low[0] - 1.0, high[0] + 1.0)
+        ys = np.clip(np.asarray(ys, dtype=float), low[1] - 1.0, high[1] + 1.0)
         covered = np.zeros(len(xs) * len(ys), dtype=bool)
         for nodes, triangles, coordinates in self._scan_triangles(xs, ys):
             covered[nodes] = True

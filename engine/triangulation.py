@@ -61,7 +61,10 @@ class Normalization:
         return cls(offset=centre, scale=np.full(2, scale if scale > 0 and np.isfinite(scale) else 1.0))
 
     def to_unit(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return (x - self.offset[0]) / self.scale[0], (y - self.offset[1]) / self.scale[1]
+        """Unit coordinates of user points; a point too far away for them (1e300 queried on data
+        1e-9 across) is ±inf there, which every locator takes as outside, without a warning."""
+        with np.errstate(over="ignore"):
+            return (x - self.offset[0]) / self.scale[0], (y - self.offset[1]) / self.scale[1]
 
     def gradient_to_user(self, gradients: np.ndarray) -> np.ndarray:
         """d/dx_user = d/dx_unit / scale_x: convert (…, 2) gradients from unit coordinates."""

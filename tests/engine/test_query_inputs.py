@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import engine
@@ -132,3 +132,35 @@ def test_dates_and_time_spans_are_refused_not_counted_in_their_own_unit(surf):
         surf.gradient(0.5, np.array([1], dtype="timedelta64[s]"))
     with pytest.raises(ValueError, match="grid axis xs holds"):
         surf.grid(days, [0.5])
+
+
+@settings(deadline=None, max_examples=40)
+@given(placement=st.sampled_from([(1e-9, 0.0), (1.0, 0.0), (1e6, 0.0), (1e3, 5.2e6), (1e-3, 1e9)]), given_mesh=st.booleans(), exponent=st.floats(19, 308.2), sign=st.sampled_from([-1.0, 1.0]),
+       axis=st.sampled_from(["x", "y"]))
+@example(placement=(1.0, 0.0), given_mesh=False, exponent=20.0, sign=1.0, axis="x")  # "invalid value in cast"
+@example(placement=(1e-9, 0.0), given_mesh=True, exponent=300.0, sign=-1.0, axis="y")  # "overflow in divide"
+def test_far_away_finite_queries_are_outside_without_a_warning(placement, given_mesh, exponent, sign, axis):
+    """Regression: a query at 1e20 (a netCDF fill value is 9.97e36, float32's -3.4e38) gave numpy's
+    "invalid value encountered in cast" from the locator's bucket index, and 1e300 on data 1e-9
+    across "overflow encountered in divide" from the unit map, in calls, gradients and grids.
+    Such points are outside: fill_value, NaN gradients, and no RuntimeWarning."""
+    extent, offset = placement
+    x, y = engine.datasets.halton(40)
+    z = x - 2 * y
+    triangles = engine.reconstruct(x, y, z).triangulation.triangles if given_mesh else None
+    surf = engine.reconstruct(offset + extent * x, offset + extent * y, z, triangles=triangles, fill_value=-7.0)
+    far = sign * min(10.0**exponent, np.finfo(float).max)
+    inside = (offset + extent * x[0], offset + extent * y[0])
+    query = (far, inside[1]) if axis == "x" else (inside[0], far)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert surf(*query) == -7.0
+        assert np.isnan(surf.gradient(*query)).all()
+        axes = ([inside[0], far] if far > 0 else [far, inside[0]]), [inside[1]]
+        if axis == "y":
+            axes = [inside[0]], ([inside[1], far] if far > 0 else [far, inside[1]])
+        values = surf.grid(*axes)
+        np.testing.assert_array_equal(np.isnan(values), False)
+        assert np.sum(values == -7.0) == 1
+        z_grid, gx, gy = surf.grid_gradient(*axes)
+        assert np.isnan(gx).sum() == 1
