@@ -11,6 +11,8 @@ A *data spec* is the string the CLI and the TUI accept: ``table1``, ``halton:N``
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 # (x, y) of Table 1, rows 1..36 in order.
@@ -37,24 +39,28 @@ def table1() -> tuple[np.ndarray, np.ndarray]:
 
 def halton(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``n`` points of a scrambled 2-D Halton sequence in [0, 1]², reproducible by ``seed``.
+    ``ValueError`` unless ``n`` is a positive integer (≤ ``MAX_GENERATED``) and ``seed`` a
+    non-negative integer.
 
     >>> x, y = halton(100, seed=1); x.shape
     (100,)
     """
     from scipy.stats import qmc  # imported here: scipy.stats costs ~0.5 s of start-up
 
-    n = _check_count(n)
+    n, seed = _check_count(n), _check_seed(seed)
     points = qmc.Halton(d=2, scramble=True, rng=seed).random(n)
     return points[:, 0].copy(), points[:, 1].copy()
 
 
 def uniform(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``n`` independent uniform points in [0, 1]², reproducible by ``seed``.
+    ``ValueError`` unless ``n`` is a positive integer (≤ ``MAX_GENERATED``) and ``seed`` a
+    non-negative integer.
 
     >>> x, y = uniform(10); x.shape
     (10,)
     """
-    n = _check_count(n)
+    n, seed = _check_count(n), _check_seed(seed)
     points = np.random.default_rng(seed).random((n, 2))
     return points[:, 0].copy(), points[:, 1].copy()
 
@@ -63,11 +69,12 @@ def clustered(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``n`` sites with wide gaps: the unit square's corners and edge midpoints, the other
     ``n - 8`` in three Gaussian clusters (σ = 0.12, clipped to the square), reproducible by
     ``seed``. The coarse families' clustered set (benchmarks/bench_accuracy.py).
+    ``ValueError`` for fewer than 9 points or a seed as :func:`halton` refuses it.
 
     >>> x, y = clustered(60); x.shape, float(x[4]), float(y[4])
     ((60,), 0.5, 0.0)
     """
-    n = _check_count(n)
+    n, seed = _check_count(n), _check_seed(seed)
     if n < 9:
         raise ValueError(f"a clustered set needs at least 9 points (8 frame the square), got {n}")
     rng = np.random.default_rng(seed)
@@ -89,13 +96,34 @@ GENERATORS = {"halton": halton, "uniform": uniform}
 MAX_GENERATED = 10**7
 
 
+def _is_integral(value) -> bool:
+    """An integer, or a float with an integer value (``100.0``); not a bool, a string, None,
+    NaN or inf (which ``int()`` turned into TypeErrors, OverflowErrors and "invalid literal"
+    messages, and True into 1)."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    if isinstance(value, numbers.Integral):
+        return True
+    return isinstance(value, numbers.Real) and bool(np.isfinite(value)) and float(value) == int(value)
+
+
 def _check_count(n: int) -> int:
-    if int(n) != n or n < 1:
+    """The number of points, validated: a positive integer up to ``MAX_GENERATED``."""
+    if not _is_integral(n) or n < 1:
         raise ValueError(f"number of points must be a positive integer, got {n!r}")
     if n > MAX_GENERATED:
         raise ValueError(f"a generated data set has at most {MAX_GENERATED:.0e} points, got {int(n)}; "
                          "for more, read them from a file with bezsurf dem, which tiles them")
     return int(n)
+
+
+def _check_seed(seed: int) -> int:
+    """The seed, validated: a non-negative integer (numpy's own messages for -1 or 1.5,
+    "expected non-negative integer" and a TypeError, named no seed; None drew a fresh one,
+    which is not reproducible)."""
+    if not _is_integral(seed) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
 
 
 def is_generated(spec: str) -> bool:
