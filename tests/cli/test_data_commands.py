@@ -229,6 +229,17 @@ def test_grid_averages_repeated_sites_with_duplicates_mean(tmp_path, capsys):
     np.testing.assert_allclose(written[:, 2], surf(written[:, 0], written[:, 1]), rtol=1e-9, atol=1e-12, equal_nan=True)
 
 
+@pytest.mark.parametrize("drop_nan", [False, True])
+def test_conflicting_repeats_are_named_by_position_even_after_drop_nan(tmp_path, capsys, drop_nan):
+    # after --drop-nan left out the first row, "indices 0 and 4 ... (indices count the data rows
+    # from 0)" named the file's rows 1 and 5 as 0 and 4: the user was sent to the NaN row
+    data = tmp_path / "scan.csv"
+    data.write_text("x,y,z\n" + "0,0,nan\n" * drop_nan + "0.5,0.5,7\n1,0,2\n0,1,3\n1,1,4\n0.5,0.5,2.5\n")
+    assert main(["grid", "--data", str(data), "--size", "3", "--out", "-", "--quiet", *["--drop-nan"] * drop_nan]) == 2
+    assert capsys.readouterr().err == (f"bezsurf: error: {data}: duplicate sites with different values at (x, y) = "
+                                       "(0.5, 0.5) with z 7.0 and 2.5; average them (--duplicates mean) or remove them first\n")
+
+
 def test_an_empty_query_path_says_so_not_that_the_current_directory_is_a_directory(scan, capsys):
     # "--at ''" was "bezsurf: error: .: is a directory, not a data file"
     data, _ = scan

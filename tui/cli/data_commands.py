@@ -117,8 +117,25 @@ def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
             return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale,
                                       duplicates=options.engine_duplicates(args))
     except ValueError as exc:
-        hint = " (indices count the data rows from 0)" if "ind" in str(exc) and options.is_file_spec(args.data) else ""
-        raise ValueError(f"{args.data}: {exc}{hint}") from None
+        raise ValueError(f"{args.data}: {_for_the_command_line(exc, x, y, z, args)}") from None
+
+
+def _for_the_command_line(exc: ValueError, x, y, z, args: argparse.Namespace) -> str:
+    """The engine's message about a file's sites, as the command line's user can act on it.
+
+    The engine names conflicting duplicates by index, which counts the sites it was given:
+    after ``--drop-nan`` those are no longer the file's rows (index 0 was the file's second row
+    when its first was dropped). The sites are named by their (x, y) instead, found in any
+    format, and the remedy is spelled as the option (``--duplicates mean``)."""
+    message = str(exc)
+    if options.is_file_spec(args.data) and message.startswith("duplicate sites with different values: indices"):
+        from engine.validation import merge_duplicates
+
+        try:
+            merge_duplicates(x, y, z, by_position=True)
+        except ValueError as by_position:
+            message = str(by_position)
+    return message.replace("(duplicates='mean')", "(--duplicates mean)")
 
 
 def _large_file(spec: str) -> bool:
