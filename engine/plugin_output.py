@@ -70,8 +70,35 @@ class Routed:
         for line in lines:
             self.write(line)
 
+    @property
+    def buffer(self) -> "RoutedBuffer":
+        """The binary layer, routed as the text is (``sys.stdout.buffer.write(b"...")``)."""
+        return RoutedBuffer(self)
+
     def __getattr__(self, name: str) -> Any:
         return getattr(self.stream, name)
+
+
+class RoutedBuffer:
+    """``Routed.buffer``: bytes written by plugin code (or, under :func:`own_stdout`, by another
+    thread) are held as text, decoded as UTF-8; everything else is the real stream's buffer."""
+
+    def __init__(self, routed: Routed):
+        self._routed = routed
+
+    def write(self, data: Any) -> int:
+        routed = self._routed
+        thread = threading.current_thread()
+        held = _hold_of(thread)
+        if held is None and routed.main_only and _guard is not None and thread is not _guard.owner:
+            held = _guard.stray
+        if held is not None:
+            held.write(_decode(bytes(data)))
+            return len(data)
+        return routed.stream.buffer.write(data)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._routed.stream.buffer, name)
 
 
 def _hold_of(thread: threading.Thread) -> "Hold | None":
