@@ -224,3 +224,36 @@ def test_z_name_is_never_stacked_between_tick_labels(table1_build, view):
                 for (r, a, b), text in zip(boxes, texts):
                     if abs(r - row) == 1 and a <= last + 1 and first - 1 <= b:
                         raise AssertionError(f"z's name against {text!r} at {size}, az {az}, el {el}, keep {keep}")
+
+
+def _axis_labels(picture):
+    """``(axis, (row, first, last), text)`` of every tick label and axis name of a 3-D picture."""
+    boxes = iter(picture.cells.boxes("label"))
+    return [(group, next(boxes), item[2])
+            for item, kind, group in zip(picture.cells.items, picture.cells.kinds, picture.cells.groups)
+            if kind == "label"]
+
+
+@pytest.mark.parametrize("view", ["surf", "mesh", "trimesh"])
+def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
+    """The previous session's lead: at MATLAB's view the y tick ``1`` sat in the column of the z
+    tick labels, as far under ``0.25`` as the z ticks are apart (``1 0.75 0.5 0.25 1`` read
+    down one column), and the x and y ticks at the front corner read ``0  0``. Labels of
+    different axes whose columns meet are further apart in rows than the z ticks are, and two
+    on one row have three blanks between them."""
+    scene = scene_for(view, table1_build)
+    for size in [(80, 24), (100, 30), (100, 36), (140, 44), (57, 40), (200, 60)]:
+        for az, el in ANGLES:
+            labels = _axis_labels(draw_scene(scene, *size, camera=Camera(az, el)))
+            groups = {g for g, _, _ in labels}
+            assert "z" in groups and groups & {"x", "y"}, (size, az, el, labels)  # (seen edge-on, y has none)
+            zrows = sorted(r for g, (r, _, _), t in labels if g == "z" and t != "z" and not t.startswith("z "))
+            step = min(np.diff(zrows)) if len(zrows) > 1 else 1
+            for i, (g1, (r1, a1, b1), t1) in enumerate(labels):
+                for g2, (r2, a2, b2), t2 in labels[i + 1:]:
+                    if g1 == g2:
+                        continue
+                    if r1 == r2:
+                        assert a2 - b1 > 3 or a1 - b2 > 3, (size, az, el, t1, t2)
+                    elif a1 <= b2 + 1 and a2 <= b1 + 1:  # in one column
+                        assert abs(r1 - r2) > step, (size, az, el, g1, t1, g2, t2)

@@ -166,16 +166,20 @@ class Cells:
     def __init__(self) -> None:
         self.items: list[tuple[int, int, str, object, object, str]] = []
         self.kinds: list[str] = []
-        self._taken: dict[int, list[tuple[int, int]]] = {}
+        #: which axis (or other set of labels) each item belongs to ("" for none)
+        self.groups: list[str] = []
+        self._taken: dict[int, list[tuple[int, int, str]]] = {}
         #: filled cells of surf, as arrays (cols, rows, glyphs, fg (k, 3), bg (k, 3) with -1 =
         #: none): under the labels, over the pixels
         self.fill: tuple[np.ndarray, ...] | None = None
 
-    def put(self, col: int, row: int, text: str, fg=None, bg=None, align: str = "left", kind: str = "drawing") -> None:
+    def put(self, col: int, row: int, text: str, fg=None, bg=None, align: str = "left", kind: str = "drawing",
+            group: str = "") -> None:
         """Place text; ``kind`` says what it is: "drawing" (part of the picture, e.g. the
         filled cells of surf), "label" (tick labels, axis names, contour labels) or "legend"."""
         self.items.append((int(col), int(row), text, fg, bg, align))
         self.kinds.append(kind)
+        self.groups.append(group)
 
     def boxes(self, kind: str) -> list[tuple[int, int, int]]:
         """``(row, first column, last column)`` of every item of ``kind``."""
@@ -187,20 +191,32 @@ class Cells:
         return out
 
     def label(self, col: int, row: int, text: str, fg=None, align: str = "left", cols: int | None = None,
-              rows: int | None = None, gap: int = 1, rows_apart: int = 0) -> bool:
+              rows: int | None = None, gap: int = 1, rows_apart: int = 0, group: str = "",
+              apart: tuple[int, int] = (0, 0)) -> bool:
         """Place a label unless it comes within ``gap`` blank cells of another label (it
         overlaps or abuts it, with the default 1) on its row or the ``rows_apart`` rows above
-        and below, or leaves the area ``cols x rows`` (when given)."""
+        and below, or leaves the area ``cols x rows`` (when given).
+
+        Labels of another ``group`` (another axis' ticks) must keep further off, ``apart`` =
+        (blank cells, rows): a y tick label in the column of the z tick labels, a few rows under
+        them, reads as one more z tick, and ``0  0`` at the corner where x and y meet as one
+        axis' label twice."""
         start = col if align == "left" else col - len(text) // 2 if align == "center" else col - len(text) + 1
         end = start + len(text)
         if start < 0 or (cols is not None and end > cols) or row < 0 or (rows is not None and row >= rows):
             return False
-        for near in range(int(row) - rows_apart, int(row) + rows_apart + 1):
-            if any(start < b + gap and a < end + gap for a, b in self._taken.get(near, ())):
-                return False
+        other_gap, other_rows = max(apart[0], gap), max(apart[1], rows_apart)
+        for near in range(int(row) - other_rows, int(row) + other_rows + 1):
+            for a, b, g in self._taken.get(near, ()):
+                same = g == group
+                if same and abs(near - row) > rows_apart:
+                    continue
+                room = gap if same else other_gap
+                if start < b + room and a < end + room:
+                    return False
         spans = self._taken.setdefault(int(row), [])
-        spans.append((start, end))
-        self.put(start, row, text, fg=fg, align="left", kind="label")
+        spans.append((start, end, group))
+        self.put(start, row, text, fg=fg, align="left", kind="label", group=group)
         return True
 
 
@@ -1068,7 +1084,10 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
     canvas.add(ix, iy, pal.axis, _AXIS)
 
     below = -1.0  # labels hang under the floor edges
-    for axis, edge, name in ((0, x_edge, "x"), (1, y_edge, "y"), (2, z_edge, "z")):
+    # z first: its column of tick labels is the one a reader scans, and x's and y's labels keep
+    # off it (and off each other) by more than the z ticks' spacing (Cells.label's ``apart``)
+    apart = (3, 2)
+    for axis, edge, name in ((2, z_edge, "z"), (0, x_edge, "x"), (1, y_edge, "y")):
         ticks, labels, offset = axes[axis]
         if offset:
             name = f"{name} {offset}"
@@ -1091,7 +1110,9 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
             for (px, py), label in zip(label_at, labels):
                 col, row = _px_to_cell(px, py)
                 cells.label(col, row, label, fg=pal.text, align="right", cols=layout.data_cols,
-                            rows=layout.canvas_rows)
+                            rows=layout.canvas_rows, group="z")
+            rows = sorted({item[1] for item, group in zip(cells.items, cells.groups) if group == "z"})
+            apart = (3, int(np.diff(rows).min()) + 1 if len(rows) > 1 else 2)
             _place_z_name(cells, name, tp, ep, label_at, layout, pal)
             continue
         else:
@@ -1102,10 +1123,12 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
             name_at = ep[:, :2].mean(axis=0) + np.array([side * PX * 3.0, below * PY * 2.0])
             name_align = "center"
         col, row = _px_to_cell(*name_at)
-        cells.label(col, row, name, fg=pal.text, align=name_align, cols=layout.data_cols, rows=layout.canvas_rows)
+        cells.label(col, row, name, fg=pal.text, align=name_align, cols=layout.data_cols, rows=layout.canvas_rows,
+                    group=name[0], apart=apart)
         for (px, py), label in zip(label_at, labels):
             col, row = _px_to_cell(px, py)
-            cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows)
+            cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows,
+                        group=name[0], apart=apart)
 
 
 def _place_z_name(cells: Cells, name: str, tp: np.ndarray, ep: np.ndarray, label_at: np.ndarray, layout: Layout,
@@ -1128,7 +1151,8 @@ def _place_z_name(cells: Cells, name: str, tp: np.ndarray, ep: np.ndarray, label
     candidates += [(col, r, "right") for r in sorted(range(bottom, top + 1), key=lambda r: abs(r - row))
                    if r not in tick_rows]
     for c, r, align in candidates:
-        if cells.label(c, r, name, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows):
+        if cells.label(c, r, name, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows,
+                       group="z"):
             return
 
 
