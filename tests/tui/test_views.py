@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import engine
 from tui.render.pipeline import axis1_scene, axis2_scene
 from tui.render.views import (
+    MAX_LEVELS,
     contour_levels,
     contour_view,
     grid_faces,
@@ -100,7 +101,37 @@ def test_contour_levels_are_round_numbers_strictly_inside_the_range():
     levels = contour_levels(-0.13, 1.21)
     assert levels.min() > -0.13 and levels.max() < 1.21
     assert np.allclose(levels * 10, np.round(levels * 10))
-    assert 5 <= len(levels) <= 12
+    assert 5 <= len(levels) <= MAX_LEVELS
+
+
+def _inside(zmin: float, zmax: float, spacing: float) -> int:
+    """How many multiples of ``spacing`` lie strictly between zmin and zmax."""
+    span = zmax - zmin
+    first = np.floor((zmin + 1e-9 * span) / spacing) + 1
+    last = np.ceil((zmax - 1e-9 * span) / spacing) - 1
+    return int(max(last - first + 1, 0))
+
+
+@example(zmin=0.014472025073268918, zmax=1.2182387084372988)  # franke on table1: 12 levels before
+@settings(max_examples=300, deadline=None)
+@given(zmin=st.floats(-1e6, 1e6), zmax=st.floats(-1e6, 1e6))
+def test_contour_levels_are_at_most_max_levels_at_the_densest_round_spacing_that_allows_it(zmin, zmax):
+    """MAX_LEVELS means what it says (as matplotlib's MaxNLocator: never more levels than
+    asked): the franke surface of table1 had 12 levels under a comment promising at most 10.
+    The spacing is the densest round one (1, 2, 2.5, 5 x 10^k) that keeps to the limit."""
+    assume(zmax - zmin > 1e-6 * max(1.0, abs(zmin), abs(zmax)))
+    levels = contour_levels(zmin, zmax)
+    assert 1 <= len(levels) <= MAX_LEVELS
+    assert levels.min() > zmin and levels.max() < zmax
+    if len(levels) >= 2:
+        spacing = float(np.diff(levels).mean())
+        np.testing.assert_allclose(np.diff(levels), spacing, rtol=1e-6)
+        assert len(levels) == _inside(zmin, zmax, spacing)  # every round level in range is there
+        power = 10.0 ** np.floor(np.log10(spacing))
+        denser = [m * power * 10.0 ** k for k in (-1, 0) for m in (1, 2, 2.5, 5)]
+        for d in denser:
+            if d < spacing * (1 - 1e-9):
+                assert _inside(zmin, zmax, d) > MAX_LEVELS, (d, spacing)
 
 
 def test_all_nan_grid_gives_an_empty_scene_with_a_message():

@@ -19,7 +19,9 @@ import numpy as np
 from tui.render.scene import ContourLevel, Faces, Lines, Scene, empty_scene
 from tui.render.ticks import format_ticks, nice_ticks
 
-#: at most this many contour levels (MATLAB's contour picks about ten too)
+#: at most this many contour levels, strictly between the lowest and highest height (as
+#: matplotlib's ``MaxNLocator(nbins=10)``, whose levels are never more than its bins; MATLAB's
+#: contour also picks about ten)
 MAX_LEVELS = 10
 
 
@@ -215,14 +217,24 @@ def surf_view(xs: np.ndarray, ys: np.ndarray, Z: np.ndarray, name: str = "", tit
 
 
 def contour_levels(zmin: float, zmax: float, max_levels: int = MAX_LEVELS) -> np.ndarray:
-    """Round-number levels strictly between the lowest and highest height.
+    """Round-number levels strictly between the lowest and highest height: the densest
+    round spacing (1, 2, 2.5 or 5 x 10^k, :func:`~tui.render.ticks.nice_ticks`) that gives at
+    most ``max_levels`` of them; the middle height when no round number lies in between.
 
     >>> contour_levels(0.0, 1.0).tolist()
     [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
+    >>> contour_levels(0.0145, 1.218).tolist()  # 0.1 apart would be 12 levels
+    [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
     """
-    levels = nice_ticks(zmin, zmax, max_levels + 2)
     span = zmax - zmin
-    inner = levels[(levels > zmin + 1e-9 * span) & (levels < zmax - 1e-9 * span)]
+    inner = np.zeros(0)
+    # nice_ticks(n) gives at most n round numbers in [zmin, zmax], so at most n strictly inside;
+    # the two ends are seldom round, so ask for more and take the first spacing that fits
+    for ticks in range(max_levels + 2, 1, -1):
+        levels = nice_ticks(zmin, zmax, ticks)
+        inner = levels[(levels > zmin + 1e-9 * span) & (levels < zmax - 1e-9 * span)]
+        if len(inner) <= max_levels:
+            break
     if len(inner) == 0 and span > 0:
         inner = np.array([(zmin + zmax) / 2])
     return inner
