@@ -25,6 +25,7 @@ from __future__ import annotations
 import asyncio
 import functools
 import os
+import re
 import threading
 from dataclasses import replace
 from typing import Any
@@ -43,7 +44,7 @@ from tui.daemon_executor import DaemonThreadExecutor
 from tui.main_screen import MainScreen
 from tui.render.camera import Camera
 from tui.widgets.controls import FILE_TRIMESH_NOTE, Choices, ControlPanel, Settings
-from tui.widgets.data_dialog import DataDialog
+from tui.widgets.data_dialog import DROP_NAN_LABEL, DataDialog
 from tui.widgets.plot_pane import PlotPane, ViewRequest
 from tui.widgets.status_line import StatusLine
 
@@ -85,6 +86,20 @@ def _describe(error: BaseException) -> str:
     if isinstance(error, (ValueError, OSError, PluginError)):
         return text
     return f"{type(error).__name__}: {text}"
+
+
+#: the data readers' advice for rows with NaN, for the command line ("pass --drop-nan
+#: (drop_nan=True)"): in the app there is nothing to pass, the open dialog has a box for it
+_DROP_NAN_ADVICE = re.compile(r"pass --drop-nan(?: \(drop_nan=True\))?")
+
+
+def _in_app_words(message: str) -> str:
+    """A message written for the command line, with its advice said the app's way.
+
+    >>> _in_app_words("a.csv: 1 line with NaN (line 4); fix them, or pass --drop-nan (drop_nan=True) to leave those rows out")
+    'a.csv: 1 line with NaN (line 4); fix them, or open the file again (o) with “leave out rows with NaN or missing values” ticked to leave those rows out'
+    """
+    return _DROP_NAN_ADVICE.sub(f"open the file again (o) with “{DROP_NAN_LABEL}” ticked", message)
 
 
 def _build_name(settings: Settings, method: bool = True) -> str:
@@ -340,8 +355,9 @@ class BezsurfApp(App):
     def _load_data(self, spec: str):
         from tui.render.pipeline import load_data
 
-        # a file rewritten since it was read is read again (never its old contents under its name)
-        version = _file_version(spec)
+        # a file rewritten since it was read is read again (never its old contents under its
+        # name), and so is one read with other options (its NaN rows left out, or not)
+        version = (_file_version(spec), tuple(sorted(self.read_options.items())))
         with self._data_lock:
             cached = self._data_cache.get(spec)
         if cached is None or cached[0] != version:
@@ -386,7 +402,7 @@ class BezsurfApp(App):
             return
         self.status.busy = ""
         self.call_after_refresh(self.controls.forget_data, settings.data)  # once the menus show the kept settings
-        message = _describe(error)
+        message = _in_app_words(_describe(error))
         if self.good is None:
             if (settings.data, settings.function) != ("table1", "franke"):
                 self.notify(f"Could not build {_build_name(settings, method=False)}: {message}. "
@@ -519,14 +535,20 @@ class BezsurfApp(App):
             self.notify(f"The {setting} menu is not available for a data file", severity="warning")
 
     def action_open_data(self) -> None:
+        dialog = DataDialog(drop_nan=self.read_options["drop_nan"])
+
         def chosen(spec: str | None) -> None:
             if spec:
-                self.open_data(spec)
+                self.open_data(spec, drop_nan=dialog.drop_nan)
 
-        self.push_screen(DataDialog(), chosen)
+        self.push_screen(dialog, chosen)
 
-    def open_data(self, spec: str) -> None:
-        """Switch to the data set or file ``spec`` (the one shown: read it again, it may have changed)."""
+    def open_data(self, spec: str, drop_nan: bool | None = None) -> None:
+        """Switch to the data set or file ``spec`` (the one shown: read it again, it may have
+        changed); ``drop_nan`` (the open dialog's box, ``--drop-nan``) leaves out a file's rows
+        with NaN or missing values, from now on (None: as before)."""
+        if drop_nan is not None:
+            self.read_options["drop_nan"] = bool(drop_nan)
         if spec == self.settings.data:
             self.request_build()
         else:

@@ -878,3 +878,32 @@ async def test_a_result_that_arrives_while_the_app_closes_is_dropped_not_raised(
         app._build_failed(generation, settings, ValueError("late"))
         app._engine_failed(RuntimeError("late"))
         assert app.built is built
+
+
+async def test_a_file_with_nan_rows_is_refused_with_advice_the_app_can_follow_and_opens_with_the_box_ticked(tmp_path):
+    """The readers' message ends "fix them, or pass --drop-nan (drop_nan=True)": in the app
+    there is nothing to pass (the dialog had no such choice). The notification now points at
+    the open dialog's box, and ticking it reads the file without those rows."""
+    path = tmp_path / "holes.csv"
+    path.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,nan\n1,1,3\n0.5,0.5,2\n0.2,0.8,\n")
+    app = make_app()
+    notes = Notes(app)
+    async with app.run_test(size=BIG) as pilot:
+        await ready(pilot)
+        await pilot.press("o")
+        await settle(pilot)
+        app.screen.query_one("#data-path").value = str(path)
+        await pilot.press("enter")
+        await settle(pilot)
+        (message,) = [m for m in notes.messages if "holes.csv" in m]
+        assert "--drop-nan" not in message and "drop_nan" not in message, message
+        assert "open the file again (o) with “leave out rows with NaN or missing values” ticked" in message
+        assert not app.built.data.is_file  # kept the previous surface
+        await pilot.press("o")
+        await settle(pilot)
+        app.screen.query_one("#data-path").value = str(path)
+        await pilot.click("#data-drop-nan")
+        await pilot.press("enter")
+        await settle(pilot)
+        assert app.built.data.is_file and len(app.built.surface.x) == 4
+        assert "holes.csv" in app.status.text

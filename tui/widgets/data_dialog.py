@@ -1,4 +1,5 @@
-"""The "open data" dialog: a file picker, or any data spec typed in (``halton:2000:7``)."""
+"""The "open data" dialog: a file picker, or any data spec typed in (``halton:2000:7``), and
+whether rows with NaN or missing values are left out (the command line's ``--drop-nan``)."""
 
 from __future__ import annotations
 
@@ -11,20 +12,35 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
-from textual.widgets import Button, DirectoryTree, Input, Label
+from textual.widgets import Button, Checkbox, DirectoryTree, Input, Label
 
 from tui.main_screen import COPY_OR_QUIT, copy_or_quit
 
 
+#: the dialog's words for ``--drop-nan`` (the app's advice for a file with NaN rows quotes them)
+DROP_NAN_LABEL = "leave out rows with NaN or missing values"
+
+
+class DropNanBox(Checkbox, inherit_bindings=False):
+    """The dialog's box: space ticks it, Enter opens (a Checkbox's Enter ticked it too: typing a
+    path, ticking the box and pressing Enter opened the file with the box unticked again)."""
+
+    BINDINGS = [Binding("space", "toggle_button", "Toggle", show=False)]
+
+
 class DataDialog(ModalScreen[str | None]):
-    """Returns the chosen file path or data spec, or ``None`` when cancelled."""
+    """Returns the chosen file path or data spec, or ``None`` when cancelled; :attr:`drop_nan`
+    says whether the box "leave out rows with NaN …" was ticked."""
 
     BINDINGS = [Binding("escape", "cancel", "Cancel", id="cancel", tooltip="Close without opening anything"),
+                Binding("enter", "open", "Open", show=False, id="open-data", tooltip="Open what the path field says"),
                 COPY_OR_QUIT]
 
-    def __init__(self, start: str | Path = ".") -> None:
+    def __init__(self, start: str | Path = ".", drop_nan: bool = False) -> None:
         super().__init__()
         self.start = Path(start)
+        #: leave out rows with NaN or missing values (the box; ticked at first as ``--drop-nan`` says)
+        self.drop_nan = drop_nan
 
     def compose(self) -> ComposeResult:
         with Vertical(id="data-dialog"):
@@ -32,12 +48,19 @@ class DataDialog(ModalScreen[str | None]):
                         "table1, halton:N, uniform:N")
             yield Input(placeholder="path or data spec, then Enter", id="data-path")
             yield DirectoryTree(self.start, id="data-tree")
+            yield DropNanBox(DROP_NAN_LABEL, self.drop_nan, id="data-drop-nan", compact=True,
+                           tooltip="As bezsurf tui --drop-nan: a file's rows with NaN, missing or infinite values "
+                                   "are left out instead of refused")
             with Horizontal(id="data-buttons"):
                 yield Button("Open", id="data-open", variant="primary", compact=True)
                 yield Button("Cancel", id="data-cancel", compact=True)
 
     def on_mount(self) -> None:
         self.query_one("#data-path", Input).focus()
+
+    @on(Checkbox.Changed, "#data-drop-nan")
+    def _drop_nan_ticked(self, event: Checkbox.Changed) -> None:
+        self.drop_nan = event.value
 
     @on(DirectoryTree.FileSelected, "#data-tree")
     def _file_picked(self, event: DirectoryTree.FileSelected) -> None:
@@ -50,6 +73,9 @@ class DataDialog(ModalScreen[str | None]):
 
     @on(Button.Pressed, "#data-open")
     def _open_pressed(self) -> None:
+        self._submit(self.query_one("#data-path", Input).value)
+
+    def action_open(self) -> None:
         self._submit(self.query_one("#data-path", Input).value)
 
     @on(Button.Pressed, "#data-cancel")
