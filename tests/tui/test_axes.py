@@ -240,13 +240,17 @@ def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
     tick labels, as far under ``0.25`` as the z ticks are apart (``1 0.75 0.5 0.25 1`` read
     down one column), and the x and y ticks at the front corner read ``0  0``. Labels of
     different axes whose columns meet are further apart in rows than the z ticks are, and two
-    on one row have three blanks between them."""
+    on one row have three blanks between them; an axis that would have no number at all
+    then (a small pane: two ticks an axis, both at crowded corners) gets one between them."""
     scene = scene_for(view, table1_build)
-    for size in [(80, 24), (100, 30), (100, 36), (140, 44), (57, 40), (200, 60)]:
+    for size in [(80, 24), (100, 36), (140, 44), (57, 40), (45, 31), (47, 20)]:
         for az, el in ANGLES:
             labels = _axis_labels(draw_scene(scene, *size, camera=Camera(az, el)))
             groups = {g for g, _, _ in labels}
             assert "z" in groups and groups & {"x", "y"}, (size, az, el, labels)  # (seen edge-on, y has none)
+            ticks = {axis: [t for g, _, t in labels if g == axis and not t.startswith(axis)] for axis in "xyz"}
+            if (az, el) == (-37.5, 30):
+                assert all(ticks[axis] for axis in "xyz"), (size, labels)
             zrows = sorted(r for g, (r, _, _), t in labels if g == "z" and t != "z" and not t.startswith("z "))
             step = min(np.diff(zrows)) if len(zrows) > 1 else 1
             for i, (g1, (r1, a1, b1), t1) in enumerate(labels):

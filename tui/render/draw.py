@@ -1125,10 +1125,35 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
         col, row = _px_to_cell(*name_at)
         cells.label(col, row, name, fg=pal.text, align=name_align, cols=layout.data_cols, rows=layout.canvas_rows,
                     group=name[0], apart=apart)
-        for (px, py), label in zip(label_at, labels):
-            col, row = _px_to_cell(px, py)
-            cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows,
-                        group=name[0], apart=apart)
+        placed = [_label_at(cells, px, py, label, pal, align, layout, name[0], apart)
+                  for (px, py), label in zip(label_at, labels)]
+        if any(placed) or not scene.bounds[2 * axis + 1] > scene.bounds[2 * axis]:
+            continue
+        # a small pane has two ticks an axis, both at corners the other axes' labels crowd: a
+        # round number between them, with its tick mark, rather than an axis without a number
+        lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
+        between = [t for t in nice_ticks(lo, hi, 3) if lo < t < hi and not np.isclose(ticks, t).any()]
+        if not between:
+            continue
+        more, more_offset = tick_labels(np.array(between), (lo, hi))
+        if more_offset != offset:
+            continue
+        points = np.repeat(edge[:1], len(between), axis=0)
+        points[:, axis] = between
+        tp = project(points)[:, :2]
+        for (px, py), (tx, ty), label in zip(tp + np.array([side * PX * 1.5, below * PY]), tp, more):
+            if _label_at(cells, px, py, label, pal, align, layout, name[0], apart):
+                ix, iy, _, _ = segment_pixels(np.array([[tx, ty]]), np.array([[tx, ty]]) + outward * 2.0, wpx, hpx)
+                canvas.add(ix, iy, pal.axis, _AXIS)
+                break
+
+
+def _label_at(cells: Cells, px: float, py: float, label: str, pal: Palette, align: str, layout: Layout, group: str,
+              apart: tuple[int, int]) -> bool:
+    """A tick label at pixel ``(px, py)`` of the data area, if it has room there (:meth:`Cells.label`)."""
+    col, row = _px_to_cell(px, py)
+    return cells.label(col, row, label, fg=pal.text, align=align, cols=layout.data_cols, rows=layout.canvas_rows,
+                       group=group, apart=apart)
 
 
 def _place_z_name(cells: Cells, name: str, tp: np.ndarray, ep: np.ndarray, label_at: np.ndarray, layout: Layout,
