@@ -261,3 +261,22 @@ def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
                         assert a2 - b1 > 3 or a1 - b2 > 3, (size, az, el, t1, t2)
                     elif a1 <= b2 + 1 and a2 <= b1 + 1:  # in one column
                         assert abs(r1 - r2) > step, (size, az, el, g1, t1, g2, t2)
+
+
+@pytest.mark.parametrize("scale", [5e-13, 1e-200])
+def test_heights_spanning_less_than_1e_12_get_ticks_and_levels_like_any_other(plane_grid, scale):
+    """Heights in [0, 5e-13] (a residual, a gradient in SI units) read as one value: the z axis
+    and the colour bar had the one tick "0" and the contour one level, though the picture
+    showed the plane's slope. Tiny is not flat: flat is relative (FLAT), as for big heights."""
+    from tui.render.ticks import nice_ticks
+    from tui.render.views import contour_levels
+
+    xs, ys, Z = plane_grid
+    Z = Z * scale
+    assert len(nice_ticks(0.0, 2 * scale, 5)) == 5
+    assert len(contour_levels(float(Z.min()), float(Z.max()))) >= 5
+    picture = draw_scene(surf_view(xs, ys, Z), 80, 24)
+    texts = [item[2] for item, kind, group in zip(picture.cells.items, picture.cells.kinds, picture.cells.groups)
+             if kind == "label" and group == "z"]
+    assert len(texts) >= 3 and any("×1e" in t for t in texts), texts  # two ticks or more, and z's factor
+    assert len(contour_view(xs, ys, Z).contours) >= 5

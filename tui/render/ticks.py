@@ -25,10 +25,17 @@ def nice_ticks(lo: float, hi: float, max_ticks: int = 5) -> np.ndarray:
         return np.zeros(0)
     if hi < lo:
         lo, hi = hi, lo
-    if hi - lo <= 1e-12 * max(1.0, abs(lo), abs(hi)):
+    # one value up to rounding, relative to its size (:data:`tui.render.views.FLAT`): an absolute
+    # floor (it was 1e-12 of max(1, |lo|, |hi|)) made heights spanning [0, 5e-13] one tick "0"
+    # and their contour one level, however they varied
+    if hi - lo <= 1e-12 * max(abs(lo), abs(hi)):
         return np.array([lo])
     max_ticks = max(int(max_ticks), 2)
+    if not math.isfinite(hi - lo):  # beyond the largest float (-1e308 to 1e308): half as large, twice
+        return 2.0 * nice_ticks(lo / 2, hi / 2, max_ticks)
     raw = (hi - lo) / (max_ticks - 1)
+    if not raw > 0 or raw < 1e-300:  # subnormal spans: no round spacing to take a logarithm of
+        return np.array([lo, hi])
     power = 10.0 ** (math.floor(math.log10(raw)) - 1)
     # the densest round spacing that gives at most max_ticks ticks (and, if any does, two or more)
     best = None
