@@ -36,7 +36,7 @@ TITLE_MARGIN = 6
 _SHORTER = (
     (re.compile(r"\s*\([^()]*\)$"), ""),  # "… grid (fits the pane)": the parenthesis
     # "contour: franke, 12 levels on a 105x105 grid": "…, 12 levels, 105x105" (not "12 levels 105x105")
-    (re.compile(r"(\d+ levels) on an? (\d+x\d+) grid"), r"\1, \2"),
+    (re.compile(r"(\d+ levels?) on an? (\d+x\d+) grid"), r"\1, \2"),
     (re.compile(r" on an? (\d+x\d+) grid"), r" \1"),  # "surf: franke on a 41x41 grid": "surf: franke 41x41"
     (re.compile(r",.*$"), ""),  # "triplot: table1, 36 sites, 54 triangles": "triplot: table1"
 )
@@ -56,6 +56,8 @@ def fit_title(label: str, title: str, width: int) -> str:
     'Axis 2 · surf: franke 41x41'
     >>> fit_title("Axis 2", "contour: franke, 12 levels on a 105x105 grid (fits the pane)", 50)
     'Axis 2 · contour: franke, 12 levels, 105x105'
+    >>> fit_title("Axis 2", "contour: flat, 1 level on a 33x33 grid", 46)  # one level too
+    'Axis 2 · contour: flat, 1 level, 33x33'
     >>> fit_title("Axis 1", "triplot: table1, 36 sites, 54 triangles", 22)
     'triplot: table1'
     """
