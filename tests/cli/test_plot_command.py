@@ -343,3 +343,18 @@ def test_a_data_file_s_figure_is_titled_by_its_file_as_in_the_terminal(tmp_path)
     assert main(["plot", "contour", "--data", str(data), "--grid", "8", "--out", str(tmp_path / "c.svg")]) == 0
     texts = ["".join(t.itertext()) for t in ET.parse(tmp_path / "c.svg").iter("{http://www.w3.org/2000/svg}text")]
     assert "contour: scan.csv" in texts  # it was "contour: 30 data sites"
+
+
+def test_a_contour_figure_draws_the_levels_of_the_terminal_picture():
+    """``plot contour`` and ``plot contour --out c.png`` of one surface labelled different
+    curves: the figure took matplotlib's ``levels=10`` (for franke on table1 ten levels
+    against the text picture's six, 0.2 … 1.2)."""
+    pytest.importorskip("matplotlib")
+    from tui.render.figure import draw_figure
+    from tui.render.pipeline import axis2_scene, build, load_data
+
+    built = build(load_data("table1"), "franke")
+    fig = draw_figure("contour", built.surface, built.function, grid=33)
+    (drawn,) = [c for c in fig.axes[0].collections if hasattr(c, "levels")]
+    scene = axis2_scene("contour", built, 33)
+    np.testing.assert_allclose(drawn.levels, scene.info["levels"])

@@ -276,7 +276,12 @@ def _contour(fig, surface, function, n):
     if np.nanmin(Z) == np.nanmax(Z):  # flat: no level curves (matplotlib warns "no contour levels")
         ax.text(0.5, 0.5, f"flat at z = {np.nanmin(Z):.6g}", transform=ax.transAxes, ha="center", va="center")
     else:
-        lines = ax.contour(X, Y, np.ma.masked_invalid(Z), levels=10, cmap=_colormap(), linewidths=1.0)
+        from tui.render.views import contour_levels
+
+        # the levels of the terminal's contour (bezsurf plot contour without --out): a figure
+        # and a text picture of one surface label the same curves
+        levels = contour_levels(float(np.nanmin(Z)), float(np.nanmax(Z)))
+        lines = ax.contour(X, Y, np.ma.masked_invalid(Z), levels=levels, cmap=_colormap(), linewidths=1.0)
         ax.clabel(lines, inline=True, fontsize=7, fmt="%.3g")
         fig.colorbar(lines, ax=ax, shrink=0.8, label="z")
     ax.set_aspect("equal")
