@@ -212,12 +212,15 @@ class BezsurfApp(App):
         show_timings: bool = True,
         axis1: str | None = "triplot",
         axis2: str | None = "surf",
+        data_set: Any = None,
     ) -> None:
         """``show_timings=False`` shows no build time (deterministic snapshots); ``axis1`` /
         ``axis2`` are the views drawn once the first surface is built (None: empty);
         ``columns`` and ``drop_nan`` say how to read data files (``--columns``, ``--drop-nan``),
         ``duplicates`` what a build does with their repeated sites of different z (``--duplicates``);
-        ``grid=None`` fits axis 2's grid to the pane (:func:`tui.render.views.auto_grid`)."""
+        ``grid=None`` fits axis 2's grid to the pane (:func:`tui.render.views.auto_grid`);
+        ``data_set`` is ``data`` already read (a :class:`tui.render.pipeline.DataSet`, as
+        ``bezsurf tui --data FILE`` reads it before the app opens)."""
         super().__init__()
         self.read_options = {"columns": columns, "drop_nan": drop_nan, "duplicates": duplicates}
         self.set_reactive(BezsurfApp.settings, Settings(data, function, estimator, scheme))
@@ -232,6 +235,8 @@ class BezsurfApp(App):
         self._pending_trimesh: int | None = None  # a trimesh key pressed before the functions were known
         self._data_cache: dict[str, Any] = {}
         self._data_lock = threading.Lock()
+        if data_set is not None:
+            self._data_cache[data] = (self._data_version(data), data_set)
 
     # -- Textual's machinery ------------------------------------------------------------------
     def notify(self, message: str, *, title: str = "", severity: Any = "information", timeout: float | None = None,
@@ -352,12 +357,16 @@ class BezsurfApp(App):
         self.status.busy = _printable(f"building {_build_name(s)}…")
         self._build(self._build_generation, s)
 
+    def _data_version(self, spec: str) -> tuple:
+        """What a cached reading of ``spec`` must match: a file rewritten since it was read is
+        read again (never its old contents under its name), and so is one read with other
+        options (its NaN rows left out, or not)."""
+        return _file_version(spec), tuple(sorted(self.read_options.items()))
+
     def _load_data(self, spec: str):
         from tui.render.pipeline import load_data
 
-        # a file rewritten since it was read is read again (never its old contents under its
-        # name), and so is one read with other options (its NaN rows left out, or not)
-        version = (_file_version(spec), tuple(sorted(self.read_options.items())))
+        version = self._data_version(spec)
         with self._data_lock:
             cached = self._data_cache.get(spec)
         if cached is None or cached[0] != version:

@@ -907,3 +907,29 @@ async def test_a_file_with_nan_rows_is_refused_with_advice_the_app_can_follow_an
         await settle(pilot)
         assert app.built.data.is_file and len(app.built.surface.x) == 4
         assert "holes.csv" in app.status.text
+
+
+def test_bezsurf_tui_with_a_bad_data_file_fails_on_the_command_line_and_a_good_one_is_read_once(
+        monkeypatch, capsys, tmp_path):
+    """``bezsurf tui --data holes.csv`` (NaN rows) opened the app on table1 with a notification
+    ("Showing table1 / franke instead"), its advice for the command line just left. It is one
+    line naming the file and line, exit 2, as ``--data nosuch.csv`` is; with --drop-nan the app
+    opens with the rows read on the command line (not read a second time)."""
+    from tui.cli.main import main
+    from tui.render import pipeline
+
+    bad = tmp_path / "holes.csv"
+    bad.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,nan\n1,1,3\n0.5,0.5,2\n")
+    started = []
+    monkeypatch.setattr(BezsurfApp, "run", lambda self, *a, **k: started.append(self))
+    monkeypatch.setenv("TEXTUAL_DRIVER", "textual.drivers.web_driver:WebDriver")  # as if on a terminal
+    code = main(["tui", "--data", str(bad)])
+    err = capsys.readouterr().err
+    assert code == 2 and not started and err.count("\n") == 1
+    assert "holes.csv" in err and "line 4" in err and "--drop-nan" in err
+    reads = []
+    load_data = pipeline.load_data
+    monkeypatch.setattr(pipeline, "load_data", lambda *a, **k: reads.append(a) or load_data(*a, **k))
+    assert main(["tui", "--data", str(bad), "--drop-nan"]) == 0 and len(started) == 1 and len(reads) == 1
+    app = started[0]
+    assert app._load_data(str(bad)).x.size == 4 and len(reads) == 1  # the app has it already

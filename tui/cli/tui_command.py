@@ -38,6 +38,16 @@ def run(args: argparse.Namespace) -> int:
     # there (a script, cron, `bezsurf < /dev/null 2> log`) the app ran for ever, writing its
     # control codes into the file, and nothing could make it quit. bezsurf serve's driver
     # (TEXTUAL_DRIVER) talks through pipes on purpose.
+    # A data file named here is read here: what is wrong with it (NaN rows, a missing column,
+    # a truncated file) is one line naming the file and line, exit 2, as for every command, and
+    # its advice (--drop-nan, --columns) is for this command line; the app opened on table1
+    # with a notification instead. The app takes what was read (no second reading).
+    data_set = None
+    if options.is_file_spec(args.data):
+        from tui.render.pipeline import load_data
+
+        data_set = load_data(args.data, columns=args.columns, drop_nan=args.drop_nan,
+                             duplicates=options.engine_duplicates(args))
     if not os.environ.get("TEXTUAL_DRIVER") and not (_is_terminal(sys.__stdin__) and _is_terminal(sys.__stderr__)):
         raise options.UsageError("the app needs a terminal (its standard input and standard error are not both one); "
                                  "for a picture in a file use bezsurf plot VIEW --out FILE")
@@ -52,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         columns=args.columns,
         drop_nan=args.drop_nan,
         duplicates=options.engine_duplicates(args),
+        data_set=data_set,
     )
     app.run()
     return int(app.return_code or 0)
