@@ -16,7 +16,9 @@ Validation (:func:`check_triangles`), each failure a ``ValueError`` that says wh
   neighbours;
 * overlaps: every edge is shared by at most two triangles, on opposite sides, and no two
   non-flat triangles overlap (their edges cross, or one holds the other's centroid), tested
-  on the pairs that share a cell of the grid.
+  on the pairs that share a cell of the grid;
+* every site is a vertex of a triangle, or an exact repeat of one with its value (merged):
+  the surface on the mesh passes through its vertices only (:func:`vertices_only`).
 """
 
 from __future__ import annotations
@@ -59,6 +61,42 @@ def check_triangles(triangles, n: int) -> np.ndarray:
         dup = first[np.argmax(counts > 1)]
         raise ValueError(f"triangle {dup} ({t[dup].tolist()}) is listed more than once")
     return t
+
+
+def vertices_only(x: np.ndarray, y: np.ndarray, z: np.ndarray, triangles) -> np.ndarray | None:
+    """Which sites a surface on ``triangles`` can keep: ``None`` when every site is a vertex of
+    one, else the mask of the vertices, after checking that each other site repeats a vertex
+    with its value (scipy's ``Delaunay`` leaves such repeats out of its simplices, as
+    ``coplanar``), which the surface then passes through anyway.
+
+    A surface on the given triangles is defined by their vertices alone: any other site lies in
+    a triangle without being interpolated there (a site with z = 9 inside a mesh evaluated to 4.0
+    at its own position, in silence), so it is a ``ValueError`` naming the site.
+    """
+    t = check_triangles(triangles, len(x))
+    used = np.zeros(len(x), dtype=bool)
+    used[t.ravel()] = True
+    if used.all():
+        return None
+    lonely = np.flatnonzero(~used)
+    vertices = np.flatnonzero(used)
+    keys = x[vertices] + 1j * y[vertices]  # complex keys sort by x, then y: exact matching of points
+    order = np.argsort(keys, kind="stable")
+    wanted = x[lonely] + 1j * y[lonely]
+    position = np.minimum(np.searchsorted(keys[order], wanted), len(order) - 1)
+    twin = vertices[order[position]]
+    repeat = keys[order][position] == wanted
+    unsupported = np.flatnonzero(~(repeat & (z[lonely] == z[twin])))
+    if len(unsupported):
+        k = unsupported[0]
+        site = int(lonely[k])
+        if repeat[k]:
+            raise ValueError(f"sites {int(twin[k])} and {site} share (x, y) but not z, and site {site} is a vertex "
+                             "of no given triangle: remove it, or average the two values first")
+        raise ValueError(f"{len(unsupported)} site(s) are a vertex of no given triangle (first: site {site} at "
+                         f"(x, y) = ({x[site]:.6g}, {y[site]:.6g})): the surface on these triangles would not pass "
+                         "through them; add them to the mesh or remove them")
+    return used
 
 
 def given_triangulation(sites: Sites, triangles) -> "GivenTriangulation":

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial import Delaunay
 
 from engine.background import run_beside
-from engine.given import BucketLocator, GivenTriangulation, given_triangulation
+from engine.given import BucketLocator, GivenTriangulation, given_triangulation, vertices_only
 from engine.locate import Locator
 from engine.registry import default_registry
 from engine.triangulation import CoincidentSitesError, Triangulation, readonly, triangulate, triangulate_sites, unit_sites
@@ -531,8 +531,10 @@ def reconstruct(
         ``(ntri, 3)`` site indices: use these triangles instead of a Delaunay triangulation
         (matplotlib's ``Triangulation(x, y, triangles)``; any non-overlapping mesh, convex or
         not, flat triangles included). Validated (:mod:`engine.given`): indices, repeated
-        vertices or triangles and overlaps raise ``ValueError``; clockwise triangles are
-        reordered. Estimators that need a triangulation use these triangles. The mesh is
+        vertices or triangles, overlaps, and sites that are a vertex of no triangle (the
+        surface would not pass through them) raise ``ValueError``, except a repeat of a vertex
+        with its value (scipy's ``Delaunay`` leaves those out, as ``coplanar``), which is
+        merged; clockwise triangles are reordered. Estimators that need a triangulation use these triangles. The mesh is
         closed as the hull is: a point within a few rounding errors of a boundary edge (the
         outside's or a hole's) belongs to that edge's triangle.
     duplicates : {'raise', 'mean'}, optional
@@ -591,9 +593,14 @@ def reconstruct(
     xs, ys, zs = validation.validate_sites(x, y, z)
     zs, exponent = scaled_values(zs)  # z ≈ 1e±300 neither overflows nor underflows inside
     if triangles is not None:
-        triangulation = given_triangulation(unit_sites(xs, ys, rescale=rescale), triangles)
+        triangulation = given_triangulation(unit_sites(xs, ys, rescale=rescale), triangles)  # the mesh's problems first
+        kept = vertices_only(xs, ys, zs, triangles)
+        if kept is not None:  # repeats of vertices with their values, left out: number the rest
+            triangles = (np.cumsum(kept) - 1)[np.asarray(triangles).astype(np.intp)]
+            xs, ys, zs, kept = xs[kept], ys[kept], zs[kept], np.flatnonzero(kept)
+            triangulation = given_triangulation(unit_sites(xs, ys, rescale=rescale), triangles)
         if gradients is not None:
-            unit_gradients = _scaled_gradients(triangulation, _exact_gradients(gradients, None, len(xs)), exponent)
+            unit_gradients = _scaled_gradients(triangulation, _exact_gradients(gradients, kept, len(xs)), exponent)
             unit_hessians, estimator_name = None, "exact"
             estimator_obj = None
         else:
@@ -636,6 +643,18 @@ def _reconstruct_complex(x, y, z, gradients, triangles, options) -> Surface:
     estimators are linear in z for a fixed triangulation, so both parts get the same weights
     (the multiquadric's shape search excepted: it runs for each part)."""
     values = np.asarray(y if z is None else z)
+    if triangles is not None:  # sites that are no vertex, checked on the complex values
+        xs, ys, _ = validation.as_sites(x, y, np.zeros(len(values))) if z is not None \
+            else validation.as_sites(x, np.zeros(len(values)))
+        kept = None
+        if xs.shape == values.shape:
+            given_triangulation(unit_sites(xs, ys, rescale=options["rescale"]), triangles)  # the mesh's problems first
+            kept = vertices_only(xs, ys, values, triangles)
+        if kept is not None:
+            triangles = (np.cumsum(kept) - 1)[np.asarray(triangles).astype(np.intp)]
+            x, y, z, values = xs[kept], ys[kept], values[kept], values[kept]
+            if gradients is not None:
+                gradients = tuple(np.asarray(c)[kept] if np.shape(c) == kept.shape else c for c in gradients)
     parts = []
     for take in (np.real, np.imag):
         g = None if gradients is None else tuple(take(np.asarray(c)) for c in gradients)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial import Delaunay
 
 import engine
 
@@ -64,3 +65,35 @@ def test_a_hole_is_outside():
     assert np.isnan(surf(0.1, 0.5))
     assert np.isfinite(surf(0.9, 0.5))
     assert np.isnan(surf.grid(np.array([0.1, 0.9]), np.array([0.5]))[0, 0])
+
+
+def test_a_site_that_is_a_vertex_of_no_triangle_is_refused_naming_it():
+    """Regression: a site inside the mesh but in no given triangle was accepted and silently
+    not interpolated (z = 9 there, the surface 4.0 at it with ``cubic``, 1.0 with ``lsq``)."""
+    x, y = engine.datasets.halton(30)
+    triangles = Delaunay(np.column_stack([x, y])).simplices
+    with pytest.raises(ValueError, match=r"vertex of no given triangle \(first: site 30 at \(x, y\) = \(0.5, 0.5\)\)"):
+        engine.reconstruct(np.append(x, 0.5), np.append(y, 0.5), np.append(x + y, 9.0), triangles=triangles,
+                           estimator="cubic")
+
+
+@pytest.mark.parametrize("estimator", ["cubic", "lsq", "rbf", "auto"])
+def test_a_delaunay_that_left_out_a_repeated_site_is_used_when_the_repeat_has_its_value(estimator):
+    """scipy's ``Delaunay`` leaves an exact repeat of a point out of its simplices (``coplanar``).
+    Regression: with a different value the repeat was ignored in silence (its z = 5, the surface
+    0.82 there); now that is refused naming both sites, as repeated sites are without triangles,
+    and a repeat with the vertex's own value is merged: every input site is interpolated."""
+    x, y = engine.datasets.halton(30)
+    points = np.vstack([np.column_stack([x, y]), [[x[3], y[3]]]])
+    delaunay = Delaunay(points)
+    assert delaunay.coplanar.shape[0] == 1  # what the case is about
+    with pytest.raises(ValueError, match="sites 3 and 30 share"):
+        engine.reconstruct(delaunay, np.append(x + y, 5.0), estimator=estimator)
+    z = np.append(x + y, x[3] + y[3])
+    surf = engine.reconstruct(delaunay, z, estimator=estimator)
+    np.testing.assert_allclose(surf(points), z, atol=1e-12)
+    assert surf.triangulation.npoints == 30
+    gradients = engine.reconstruct(delaunay, z, gradients=(np.ones(31), 2 * np.ones(31))).gradients
+    np.testing.assert_allclose(gradients, np.tile([1.0, 2.0], (30, 1)))
+    complex_surf = engine.reconstruct(delaunay, z + 1j * z, estimator=estimator)
+    np.testing.assert_allclose(complex_surf(points), z + 1j * z, atol=1e-12)
