@@ -144,15 +144,18 @@ class Surface:
     # ---------------------------------------------------------------- read-only views
     @property
     def triangulation(self) -> Triangulation:
-        """The Delaunay triangulation of the sites (after merging duplicates)."""
+        """The triangulation of the sites (after merging duplicates): their Delaunay
+        triangulation, or the triangles given to :func:`reconstruct`."""
         return self._triangulation
 
     @property
     def x(self) -> np.ndarray:
+        """(n,) site x in the user's coordinates, after merging duplicates (read-only)."""
         return self._triangulation.x
 
     @property
     def y(self) -> np.ndarray:
+        """(n,) site y in the user's coordinates, after merging duplicates (read-only)."""
         return self._triangulation.y
 
     @property
@@ -257,7 +260,9 @@ class Surface:
         -------
         ndarray
             ``Z`` of shape ``(len(ys), len(xs))``, laid out as ``numpy.meshgrid(xs, ys)``;
-            :attr:`fill_value` outside the hull. Equal to ``surf(*numpy.meshgrid(xs, ys))``.
+            :attr:`fill_value` outside the hull. Equal to ``surf(*numpy.meshgrid(xs, ys))`` to
+            rounding (a few units in the last place: the grid's barycentric coordinates come from
+            scan conversion, the points' from Cramer's rule), with the same nodes outside.
 
         Raises
         ------
@@ -583,6 +588,8 @@ def reconstruct(
             raise ValueError("give either a Delaunay triangulation as points or triangles=, not both")
         x, triangles = np.asarray(x.points), np.asarray(x.simplices)
     validation.check_duplicates_option(duplicates)
+    if not isinstance(rescale, (bool, np.bool_)):  # rescale="no" is truthy: it rescaled
+        raise ValueError(f"rescale must be True or False, got {rescale!r}")
     options = dict(estimator=estimator, scheme=scheme, rescale=rescale, fill_value=fill_value,
                    triangulator=triangulator, duplicates=duplicates)
     values = y if z is None else z

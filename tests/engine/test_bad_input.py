@@ -205,3 +205,13 @@ def test_at_barycentric_refuses_what_is_not_a_point_of_the_triangle():
     corner = surf.triangulation.triangles[0, 0]
     assert surf.at_barycentric([0], [1.0, 0.0, 0.0])[0] == pytest.approx(surf.z[corner])  # one point, (3,)
     assert surf.at_barycentric(np.array([0.0]), [[1 - 2e-10, 1e-10, 1e-10]])[0] == pytest.approx(surf.z[corner])
+
+
+@pytest.mark.parametrize("rescale", ["no", "False", 0, 1, None, [True]])
+def test_rescale_that_is_not_a_bool_is_refused(rescale):
+    """Regression: rescale="no" (or "False", 1) was truthy and rescaled the axes in silence,
+    and 0 or None did not: the docstring says bool."""
+    x, y = engine.datasets.halton(20)
+    with pytest.raises(ValueError, match="rescale must be True or False"):
+        engine.reconstruct(x, y, x + y, rescale=rescale)
+    assert engine.reconstruct(x, y, x + y, rescale=np.bool_(True)).triangulation.npoints == 20
