@@ -374,7 +374,7 @@ class Surface:
         return _in_axis_order(values, xs, ys)
 
     def residual(self) -> float:
-        """max |S(x_i, y_i) − z_i| over the sites: ~1e-15 for an interpolant."""
+        """max |S(x_i, y_i) − z_i| over the sites: ~1e-15 times max |z| for an interpolant."""
         return float(np.nanmax(np.abs(self(self.x, self.y) - self.z)))
 
     def _evaluate(self, x: Any, y: Any, want_gradient: bool):
@@ -420,7 +420,8 @@ class Surface:
         ValueError
             Triangle indices that are not integers or not in ``[0, ntriangles)``, coordinates
             that are not (m, 3), a count that differs from the triangles', coordinates of a
-            point outside its triangle (beyond :data:`BARYCENTRIC_TOLERANCE`), or a masked array
+            point outside its triangle (beyond :data:`BARYCENTRIC_TOLERANCE`, or 8 units of
+            rounding of a narrower float the coordinates are given in: float32's), or a masked array
             that masks any.
 
         Examples
@@ -436,8 +437,12 @@ class Surface:
         simplex = np.asarray(triangles).ravel()
         if not validation.holds_indices(simplex):
             raise ValueError("triangle indices must be integers")
+        given = np.asarray(barycentric)
         bary = validation.real_array(barycentric, "barycentric coordinates")
         bary = bary[None] if bary.shape == (3,) else bary
+        # coordinates kept in a narrower float carry its rounding: float32's [0.2, 0.3, 0.5]
+        # sums to 1 + 1.5e-8, beyond the float64 tolerance, and was refused as outside
+        tolerance = max(BARYCENTRIC_TOLERANCE, 8 * float(np.finfo(given.dtype).eps) if given.dtype.kind == "f" else 0.0)
         if bary.ndim != 2 or bary.shape[1] != 3:
             raise ValueError(f"barycentric coordinates must be an (m, 3) array, got shape {bary.shape}")
         if len(simplex) != len(bary):
@@ -446,8 +451,8 @@ class Surface:
             raise ValueError(f"triangle indices must lie in [0, {self._triangulation.ntriangles})")
         # outside its triangle a point is another triangle's: the patch's polynomial continued
         # there is not the surface
-        off = ~np.isfinite(bary).all(axis=1) | (bary < -BARYCENTRIC_TOLERANCE).any(axis=1) \
-            | (np.abs(bary.sum(axis=1) - 1.0) > BARYCENTRIC_TOLERANCE)
+        off = ~np.isfinite(bary).all(axis=1) | (bary < -tolerance).any(axis=1) \
+            | (np.abs(bary.sum(axis=1) - 1.0) > tolerance)
         if off.any():
             k = int(np.flatnonzero(off)[0])
             raise ValueError(f"barycentric coordinates must be finite, at least 0 and sum to 1 (point {k} of "

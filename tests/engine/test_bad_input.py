@@ -215,3 +215,17 @@ def test_rescale_that_is_not_a_bool_is_refused(rescale):
     with pytest.raises(ValueError, match="rescale must be True or False"):
         engine.reconstruct(x, y, x + y, rescale=rescale)
     assert engine.reconstruct(x, y, x + y, rescale=np.bool_(True)).triangulation.npoints == 20
+
+
+@pytest.mark.parametrize("dtype", [np.float32, ">f4", np.float64])
+def test_at_barycentric_takes_coordinates_in_float32_within_their_rounding(dtype):
+    """Regression: float32 coordinates (0.2, 0.3, 0.5), as a mesh file stores them, sum to
+    1 + 1.5e-8 and were refused as 'a point outside its triangle'; they are the point within
+    float32's rounding, so they evaluate as the float64 ones do (to that rounding)."""
+    x, y, z = sites()
+    surf = engine.reconstruct(x, y, z)
+    expected = surf.at_barycentric([0, 1], [[0.2, 0.3, 0.5], [0.6, 0.1, 0.3]])
+    got = surf.at_barycentric(np.array([0, 1], dtype=">i4"), np.array([[0.2, 0.3, 0.5], [0.6, 0.1, 0.3]], dtype=dtype))
+    np.testing.assert_allclose(got, expected, atol=1e-6)
+    with pytest.raises(ValueError, match="at least 0 and sum to 1"):  # farther off than rounding still is outside
+        surf.at_barycentric([0], np.array([[0.2, 0.3, 0.6]], dtype=dtype))
