@@ -1,5 +1,6 @@
 """Hypothesis profiles: ``default`` for the suite; ``fuzz`` for long runs (the counts in
-benchmarks/RESULTS.md): ``pytest --hypothesis-profile=fuzz tests/engine tests/io``. And the
+benchmarks/RESULTS.md): ``pytest --hypothesis-profile=fuzz tests/engine tests/io``, 2000
+examples a property, or 25 × the property's own count where it sets one (at most 2000). And the
 fixtures several test folders share; one BLAS thread per test process."""
 
 import os
@@ -8,7 +9,30 @@ import textwrap
 import pytest
 from hypothesis import settings
 
-settings.register_profile("fuzz", max_examples=2000)
+FUZZ_EXAMPLES = 2000
+#: under the fuzz profile a property that sets its own (small, for the suite's time) count runs
+#: this many times that count, at most FUZZ_EXAMPLES: its count says what one example costs
+FUZZ_FACTOR = 25
+settings.register_profile("fuzz", max_examples=FUZZ_EXAMPLES)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Raise the explicit ``@settings(max_examples=...)`` counts under the fuzz profile.
+
+    Hypothesis lets a test's own settings win over the loaded profile, so without this a
+    property with ``max_examples=12`` ran 12 examples under ``--hypothesis-profile=fuzz`` too."""
+    if settings.default.max_examples != FUZZ_EXAMPLES:
+        return
+    for item in items:
+        test = getattr(item, "obj", None)
+        test = getattr(test, "__func__", test)
+        own = getattr(test, "_hypothesis_internal_use_settings", None)
+        if not getattr(test, "is_hypothesis_test", False) or own is None or getattr(test, "_fuzz_raised", False):
+            continue
+        if own.max_examples < FUZZ_EXAMPLES:
+            test._hypothesis_internal_use_settings = settings(
+                own, max_examples=min(FUZZ_EXAMPLES, FUZZ_FACTOR * own.max_examples))
+        test._fuzz_raised = True
 
 # One BLAS thread per test process. Under pytest-xdist every core already runs a worker, and
 # with BLAS's default (a thread per core in every process) the threads spin waiting for each
