@@ -67,7 +67,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
-from engine.triangulation import readonly
+from engine.triangulation import mesh_neighbors, readonly
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from engine.triangulation import Triangulation
@@ -1375,7 +1375,7 @@ class MidpointRefinement:
         split = np.stack([np.stack(c, axis=1) for c in ((v0, m2, m1), (m2, v1, m0), (m1, m0, v2), (m0, m1, m2))],
                          axis=1).reshape(-1, 3)
         return cls(readonly(np.vstack([points, midpoints])), readonly(np.ascontiguousarray(split)),
-                   readonly(np.ascontiguousarray(_mesh_neighbors(split))), n)
+                   readonly(np.ascontiguousarray(mesh_neighbors(split))), n)
 
     def locate(self, simplex: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sub-triangles (m,) and coordinates in them (m, 3) of points given in the coarse
@@ -1394,21 +1394,6 @@ class MidpointRefinement:
         doubled[np.arange(len(doubled)), k[corner]] -= 1.0
         local[corner] = doubled
         return 4 * simplex.astype(np.intp, copy=False) + np.where(corner, k, 3), local
-
-
-def _mesh_neighbors(triangles: np.ndarray) -> np.ndarray:
-    """``neighbors[t, i]``: the triangle across the edge opposite vertex i, -1 on the boundary
-    (a conforming mesh: each interior edge is shared by exactly two triangles)."""
-    n = int(triangles.max()) + 1
-    a = np.stack([triangles[:, (i + 1) % 3] for i in range(3)], axis=1).astype(np.int64)
-    b = np.stack([triangles[:, (i + 2) % 3] for i in range(3)], axis=1).astype(np.int64)
-    key = (np.minimum(a, b) * n + np.maximum(a, b)).ravel()
-    order = np.argsort(key, kind="stable")
-    pair = key[order][1:] == key[order][:-1]
-    first, second = order[:-1][pair], order[1:][pair]
-    neighbors = np.full(key.shape, -1, dtype=np.intp)
-    neighbors[first], neighbors[second] = second // 3, first // 3
-    return neighbors.reshape(triangles.shape)
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,16 +28,8 @@ from typing import Iterator
 import numpy as np
 
 from engine import bezier
-from engine.triangulation import Triangulation
+from engine.triangulation import HULL_ULPS, Triangulation, hull_tolerance  # noqa: F401 (the closed hull's tolerance, re-exported)
 
-#: The closed hull, in floating point. A point computed on the hull in the user's coordinates,
-#: ``(1 - t)·P[a] + t·P[b]``, is off the hull edge by a few rounding errors of the coordinates
-#: (``ε·|P|``), which at UTM offsets (5e6) is 1e-9 m: far more than a barycentric tolerance on
-#: a thin boundary triangle allows. Points within ``HULL_ULPS·ε·(1 + max|P|/scale)`` (in unit
-#: coordinates, where the data's extent is 1) of the hull therefore count as on it: this many
-#: rounding errors of the largest coordinate, relative to the data's extent, plus as many of
-#: the extent itself. Beyond that a point is outside (``fill_value``).
-HULL_ULPS = 16
 #: barycentric tolerance: points this far outside an edge (relative) still count as inside
 EPS = 1e-10
 #: (triangle, grid row) pairs handled per vectorised pass of the grid scan (a few dozen
@@ -431,13 +423,6 @@ def edge_coordinates(k: np.ndarray, along: np.ndarray) -> np.ndarray:
     coordinates[rows, (k + 1) % 3] = 1.0 - along
     coordinates[rows, (k + 2) % 3] = along
     return coordinates
-
-
-def hull_tolerance(triangulation: Triangulation) -> float:
-    """How far (unit coordinates) from the hull a point still counts as on it (:data:`HULL_ULPS`)."""
-    scale = triangulation.normalization.scale
-    magnitude = max(float(np.abs(triangulation.x).max()) / scale[0], float(np.abs(triangulation.y).max()) / scale[1])
-    return HULL_ULPS * np.finfo(float).eps * (1.0 + magnitude)
 
 
 def _exact_at_corners(simplex: np.ndarray, bary: np.ndarray, px: np.ndarray, py: np.ndarray,

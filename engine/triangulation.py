@@ -285,47 +285,26 @@ def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulatio
             f"(index ~ nearest site: {pairs}); merge or remove them"
         )
     _check_separation(delaunay)
-    _check_flat(delaunay)
-    return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
+    return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, hull_tolerance(sites)), sites.normalization)
 
 
-class _TriangleDelaunay:
-    """The part of :class:`scipy.spatial.Delaunay` the engine uses, computed by Triangle.
+class _MeshDelaunay:
+    """The part of :class:`scipy.spatial.Delaunay` the engine uses, for triangles not straight
+    from Qhull: ``points``, ``simplices`` (counter-clockwise), ``neighbors`` (-1 on the hull),
+    ``coplanar``, the vertex adjacency and point location."""
 
-    Triangle (Shewchuk 1996) returns counter-clockwise triangles and, with switch ``n``, the
-    neighbour opposite each corner (-1 on the hull): scipy's conventions. A site Triangle did
-    not use is a duplicate (Triangle drops repeats silently): reported as Qhull's are.
-    """
-
-    def __init__(self, points: np.ndarray):
-        try:
-            import triangle
-        except ImportError:
-            raise ValueError("triangulator 'triangle' needs the triangle package: pip install triangle") from None
+    def __init__(self, points: np.ndarray, simplices: np.ndarray, neighbors: np.ndarray,
+                 coplanar: np.ndarray | None = None) -> None:
         self.points = points
-        # Q: quiet; n: neighbours. Triangle wants a writable buffer; the sites are read-only
-        out = triangle.triangulate({"vertices": np.array(points, dtype=float)}, "Qn")
-        if "triangles" not in out or not len(out["triangles"]):
-            raise ValueError(
-                f"cannot triangulate the {len(points)} sites: they are collinear or nearly so "
-                "(all sites on one line span no area)"
-            )
-        self.simplices = np.ascontiguousarray(out["triangles"], dtype=np.int32)
-        self.neighbors = np.ascontiguousarray(out["neighbors"], dtype=np.int32)
-        used = np.zeros(len(points), dtype=bool)
-        used[self.simplices.ravel()] = True
-        unused = np.flatnonzero(~used)
-        if len(unused):
-            from scipy.spatial import cKDTree
+        self.simplices = np.ascontiguousarray(simplices, dtype=np.int32)
+        self.neighbors = np.ascontiguousarray(neighbors, dtype=np.int32)
+        self.coplanar = np.zeros((0, 3), dtype=np.int32) if coplanar is None else coplanar
 
-            _, nearest = cKDTree(points[used]).query(points[unused])
-            nearest = np.flatnonzero(used)[nearest]
-            pairs = ", ".join(f"{a} ~ {b}" for a, b in list(zip(unused, nearest))[:5])
-            raise CoincidentSitesError(
-                f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
-                f"(index ~ nearest site: {pairs}); merge or remove them"
-            )
-        self.coplanar = np.zeros((0, 3), dtype=np.int32)
+    @cached_property
+    def convex_hull(self) -> np.ndarray:
+        """(h, 2) the boundary edges (scipy's name: for a Delaunay triangulation, the hull)."""
+        t, i = np.nonzero(self.neighbors < 0)
+        return np.stack([self.simplices[t, (i + 1) % 3], self.simplices[t, (i + 2) % 3]], axis=1)
 
     @cached_property
     def vertex_neighbor_vertices(self) -> tuple[np.ndarray, np.ndarray]:
@@ -339,9 +318,10 @@ class _TriangleDelaunay:
         np.cumsum(np.bincount(a, minlength=len(self.points)), out=indptr[1:])
         return indptr, b.astype(np.int32)
 
-    def find_simplex(self, xi: np.ndarray) -> np.ndarray:
-        """Triangle holding each point (-1 outside): the rare fall-back of
-        :meth:`engine.locate.Locator.locate`, by the triangles around the nearest site."""
+    def find_simplex(self, xi: np.ndarray, tol: float = 1e-10) -> np.ndarray:
+        """Triangle holding each point (-1 outside; barycentric coordinates down to ``-tol``
+        count as inside): the rare fall-back of :meth:`engine.locate.Locator.locate`, by the
+        triangles around the nearest site."""
         from scipy.spatial import cKDTree
 
         xi = np.asarray(xi, dtype=float).reshape(-1, 2)
@@ -358,10 +338,63 @@ class _TriangleDelaunay:
                     b1, b2 = np.linalg.solve(m, p - v[0])
                 except np.linalg.LinAlgError:
                     continue
-                if min(b1, b2, 1 - b1 - b2) >= -1e-10:
+                if min(b1, b2, 1 - b1 - b2) >= -tol:
                     found[k] = tri
                     break
         return found
+
+
+class _TriangleDelaunay(_MeshDelaunay):
+    """The part of :class:`scipy.spatial.Delaunay` the engine uses, computed by Triangle.
+
+    Triangle (Shewchuk 1996) returns counter-clockwise triangles and, with switch ``n``, the
+    neighbour opposite each corner (-1 on the hull): scipy's conventions. A site Triangle did
+    not use is a duplicate (Triangle drops repeats silently): reported as Qhull's are.
+    """
+
+    def __init__(self, points: np.ndarray):
+        try:
+            import triangle
+        except ImportError:
+            raise ValueError("triangulator 'triangle' needs the triangle package: pip install triangle") from None
+        # Q: quiet; n: neighbours. Triangle wants a writable buffer; the sites are read-only
+        out = triangle.triangulate({"vertices": np.array(points, dtype=float)}, "Qn")
+        if "triangles" not in out or not len(out["triangles"]):
+            raise ValueError(
+                f"cannot triangulate the {len(points)} sites: they are collinear or nearly so "
+                "(all sites on one line span no area)"
+            )
+        super().__init__(points, out["triangles"], out["neighbors"])
+        used = np.zeros(len(points), dtype=bool)
+        used[self.simplices.ravel()] = True
+        unused = np.flatnonzero(~used)
+        if len(unused):
+            from scipy.spatial import cKDTree
+
+            _, nearest = cKDTree(points[used]).query(points[unused])
+            nearest = np.flatnonzero(used)[nearest]
+            pairs = ", ".join(f"{a} ~ {b}" for a, b in list(zip(unused, nearest))[:5])
+            raise CoincidentSitesError(
+                f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
+                f"(index ~ nearest site: {pairs}); merge or remove them"
+            )
+
+
+#: The closed hull, in floating point. A point computed on the hull in the user's coordinates,
+#: ``(1 - t)·P[a] + t·P[b]``, is off the hull edge by a few rounding errors of the coordinates
+#: (``ε·|P|``), which at UTM offsets (5e6) is 1e-9 m: far more than a barycentric tolerance on
+#: a thin boundary triangle allows. Points within ``HULL_ULPS·ε·(1 + max|P|/scale)`` (in unit
+#: coordinates, where the data's extent is 1) of the hull therefore count as on it: this many
+#: rounding errors of the largest coordinate, relative to the data's extent, plus as many of
+#: the extent itself. Beyond that a point is outside (``fill_value``).
+HULL_ULPS = 16
+
+
+def hull_tolerance(sites: Sites) -> float:
+    """How far (unit coordinates) from the hull a point still counts as on it (:data:`HULL_ULPS`)."""
+    scale = sites.normalization.scale
+    magnitude = max(float(np.abs(sites.x).max()) / scale[0], float(np.abs(sites.y).max()) / scale[1])
+    return HULL_ULPS * np.finfo(float).eps * (1.0 + magnitude)
 
 
 #: sites closer than this (relative to the extent of the data) are near-duplicates
@@ -373,20 +406,87 @@ MIN_SEPARATION = 1e-9
 FLAT_AREA = 64 * np.finfo(float).eps
 
 
-def _check_flat(delaunay: Delaunay) -> None:
-    """Reject a triangulation with a flat triangle, naming its corners: no patch can be built
-    over zero area (its barycentric gradients are infinite)."""
-    corners = delaunay.points[delaunay.simplices]
-    e1, e2, e3 = (corners[:, (k + 1) % 3] - corners[:, k] for k in range(3))
-    doubled = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    longest = np.maximum.reduce([np.einsum("ij,ij->i", e, e) for e in (e1, e2, e3)])
-    flat = np.flatnonzero(doubled <= FLAT_AREA * longest)
+def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | _MeshDelaunay:
+    """The triangulation without flat triangles (:func:`_flat_triangles`), or a ``ValueError``
+    naming the corners of one it cannot remove: no patch can be built over zero area (its
+    barycentric gradients are infinite), and one of rounding height is built from rounding (its
+    patch, and through the C1 schemes' cross-boundary directions its neighbours', off by up to
+    1e-3 of the data on exact quadratics).
+
+    Sites on one straight stretch of the hull (a rotated grid's edge, a survey clipped along a
+    line) are collinear only to within rounding in unit coordinates, and Qhull may join three of
+    them, ``a``, ``m``, ``b``, into a flat triangle (``m`` the middle one, opposite the long edge
+    ``ab``). Where ``ab`` is the hull, the triangle is dropped: ``m`` keeps its other triangles,
+    and they cover the hull up to a sliver of rounding width, which the locator's hull
+    tolerance gives them. Otherwise it is flipped with the triangle ``(a, p, b)`` across ``ab``
+    into ``(a, p, m)`` and ``(m, p, b)``, which have area since ``m`` lies between ``a`` and
+    ``b``. Chains and fans of such sites take several rounds; what is left flat after them is
+    refused. scipy's ``CloughTocher2DInterpolator`` and matplotlib's ``CubicTriInterpolator``
+    take these sites too (they keep the flat triangle and never locate a point in it)."""
+    points, simplices, neighbors = delaunay.points, np.array(delaunay.simplices), None
+    flat, middle = _flat_triangles(points, simplices, tolerance)
+    if not len(flat):
+        return delaunay
+    neighbors = np.array(delaunay.neighbors)
+    for _ in range(len(flat) + 8):  # each round removes one or more, unless flat ones face each other
+        if not len(flat):
+            break
+        keep = np.ones(len(simplices), dtype=bool)
+        touched: set[int] = set()
+        for t, k in zip(flat.tolist(), middle.tolist()):
+            if t in touched:  # flipped this round as the triangle across another
+                continue
+            across = int(neighbors[t, k])
+            if across < 0:  # the long edge is the hull
+                keep[t] = False
+                touched.add(t)
+            elif across not in touched:
+                m, a, b = simplices[t, k], simplices[t, (k + 1) % 3], simplices[t, (k + 2) % 3]
+                p = int(np.setdiff1d(simplices[across], (a, b))[0])
+                simplices[t], simplices[across] = (a, p, m), (m, p, b)  # counter-clockwise, as (a, p, b)
+                touched.update((t, across))
+        if not touched:
+            break
+        simplices = simplices[keep]
+        neighbors = mesh_neighbors(simplices)
+        flat, middle = _flat_triangles(points, simplices, tolerance)
     if len(flat):
-        a, b, c = (int(i) for i in delaunay.simplices[flat[0]])
+        a, b, c = (int(i) for i in simplices[flat[0]])
         raise ValueError(
             f"sites {a}, {b} and {c} are collinear to within rounding, and the triangulation joins them "
             f"into a flat triangle ({len(flat)} such triangle(s)): remove the middle one or perturb them"
         )
+    return _MeshDelaunay(points, simplices, neighbors, delaunay.coplanar)
+
+
+def _flat_triangles(points: np.ndarray, simplices: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The flat triangles and, for each, its corner opposite the longest edge (the middle one of
+    three collinear sites). Flat: that corner lies within ``tolerance`` (the hull tolerance,
+    :data:`HULL_ULPS` rounding errors of the coordinates) of the long edge, or the doubled area
+    is below ``FLAT_AREA`` × the longest edge²; either way the three sites are collinear up to
+    the rounding of their coordinates."""
+    corners = points[simplices]
+    e1, e2, e3 = (corners[:, (k + 1) % 3] - corners[:, k] for k in range(3))
+    doubled = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    squared = np.stack([np.einsum("ij,ij->i", e, e) for e in (e2, e3, e1)], axis=1)  # edge opposite corner k
+    longest = squared.max(axis=1)
+    flat = np.flatnonzero((doubled <= FLAT_AREA * longest) | (doubled * doubled <= tolerance * tolerance * longest))
+    return flat, np.argmax(squared[flat], axis=1)
+
+
+def mesh_neighbors(triangles: np.ndarray) -> np.ndarray:
+    """``neighbors[t, i]``: the triangle across the edge opposite vertex i, -1 on the boundary
+    (a conforming mesh: each interior edge is shared by exactly two triangles)."""
+    n = int(triangles.max()) + 1
+    a = np.stack([triangles[:, (i + 1) % 3] for i in range(3)], axis=1).astype(np.int64)
+    b = np.stack([triangles[:, (i + 2) % 3] for i in range(3)], axis=1).astype(np.int64)
+    key = (np.minimum(a, b) * n + np.maximum(a, b)).ravel()
+    order = np.argsort(key, kind="stable")
+    pair = key[order][1:] == key[order][:-1]
+    first, second = order[:-1][pair], order[1:][pair]
+    neighbors = np.full(key.shape, -1, dtype=np.intp)
+    neighbors[first], neighbors[second] = second // 3, first // 3
+    return neighbors.reshape(triangles.shape)
 
 
 def _check_separation(delaunay: Delaunay) -> None:
