@@ -432,18 +432,29 @@ def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | 
         if not len(flat):
             break
         keep = np.ones(len(simplices), dtype=bool)
+        uses = np.bincount(simplices.ravel(), minlength=len(points))  # triangles at each site
         touched: set[int] = set()
         for t, k in zip(flat.tolist(), middle.tolist()):
             if t in touched:  # flipped this round as the triangle across another
                 continue
             across = int(neighbors[t, k])
             if across < 0:  # the long edge is the hull
-                keep[t] = False
-                touched.add(t)
+                if uses[simplices[t]].min() > 1:  # never a site's last triangle (all sites on a line)
+                    keep[t] = False
+                    uses[simplices[t]] -= 1
+                    touched.add(t)
             elif across not in touched:
                 m, a, b = simplices[t, k], simplices[t, (k + 1) % 3], simplices[t, (k + 2) % 3]
-                p = int(np.setdiff1d(simplices[across], (a, b))[0])
-                simplices[t], simplices[across] = (a, p, m), (m, p, b)  # counter-clockwise, as (a, p, b)
+                apex = np.setdiff1d(simplices[across], (a, b, m))
+                if len(apex) != 1:  # not a triangle across ab (sites on a line: no flip helps)
+                    continue
+                p = int(apex[0])
+                flipped = np.array([(a, p, m), (m, p, b)])  # counter-clockwise, as (a, p, b)
+                c = points[flipped]
+                area = (c[:, 1, 0] - c[:, 0, 0]) * (c[:, 2, 1] - c[:, 0, 1]) - (c[:, 1, 1] - c[:, 0, 1]) * (c[:, 2, 0] - c[:, 0, 0])
+                if area.min() <= 0:
+                    continue
+                simplices[t], simplices[across] = flipped
                 touched.update((t, across))
         if not touched:
             break
