@@ -243,16 +243,16 @@ def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
     on one row have three blanks between them; an axis that would have no number at all
     then (a small pane: two ticks an axis, both at crowded corners) gets one between them."""
     scene = scene_for(view, table1_build)
-    for size in [(80, 24), (100, 36), (140, 44), (57, 40), (45, 31), (47, 20)]:
+    for size in [(80, 24), (100, 36), (140, 44), (57, 40), (45, 31), (47, 20), (28, 8)]:
         for az, el in ANGLES:
-            labels = _axis_labels(draw_scene(scene, *size, camera=Camera(az, el)))
+            labels = _axis_labels(draw_scene(scene, *size, camera=Camera(az, el), title=False))
             groups = {g for g, _, _ in labels}
             assert "z" in groups and groups & {"x", "y"}, (size, az, el, labels)  # (seen edge-on, y has none)
             ticks = {axis: [t for g, _, t in labels if g == axis and not t.startswith(axis)] for axis in "xyz"}
-            if (az, el) == (-37.5, 30):
+            if (az, el) == (-37.5, 30) and size[0] >= 45:  # (28 x 8 has no room for y's 0.5 either)
                 assert all(ticks[axis] for axis in "xyz"), (size, labels)
             zrows = sorted(r for g, (r, _, _), t in labels if g == "z" and t != "z" and not t.startswith("z "))
-            step = min(np.diff(zrows)) if len(zrows) > 1 else 1
+            step = min(np.diff(zrows)) if len(zrows) > 1 else 3
             for i, (g1, (r1, a1, b1), t1) in enumerate(labels):
                 for g2, (r2, a2, b2), t2 in labels[i + 1:]:
                     if g1 == g2:

@@ -1112,7 +1112,9 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
                 cells.label(col, row, label, fg=pal.text, align="right", cols=layout.data_cols,
                             rows=layout.canvas_rows, group="z")
             rows = sorted({item[1] for item, group in zip(cells.items, cells.groups) if group == "z"})
-            apart = (3, int(np.diff(rows).min()) + 1 if len(rows) > 1 else 2)
+            # with one z tick, as far as the nearest tick spacing could be (a y tick three rows
+            # under z's only one, in its column, read as z's second)
+            apart = (3, int(np.diff(rows).min()) + 1 if len(rows) > 1 else 4)
             _place_z_name(cells, name, tp, ep, label_at, layout, pal)
             continue
         else:
