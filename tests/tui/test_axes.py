@@ -239,7 +239,8 @@ def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
     """The previous session's lead: at MATLAB's view the y tick ``1`` sat in the column of the z
     tick labels, as far under ``0.25`` as the z ticks are apart (``1 0.75 0.5 0.25 1`` read
     down one column), and the x and y ticks at the front corner read ``0  0``. Labels of
-    different axes whose columns meet are further apart in rows than the z ticks are, and two
+    different axes whose columns meet are more than twice as far apart in rows as the z ticks
+    are (at 1.7 times y's 1 still read as z's next tick), and two
     on one row have three blanks between them; an axis that would have no number at all
     then (a small pane: two ticks an axis, both at crowded corners) gets one between them."""
     scene = scene_for(view, table1_build)
@@ -252,7 +253,7 @@ def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
             if (az, el) == (-37.5, 30) and size[0] >= 45:  # (28 x 8 has no room for y's 0.5 either)
                 assert all(ticks[axis] for axis in "xyz"), (size, labels)
             zrows = sorted(r for g, (r, _, _), t in labels if g == "z" and t != "z" and not t.startswith("z "))
-            step = min(np.diff(zrows)) if len(zrows) > 1 else 3
+            step = min(np.diff(zrows)) if len(zrows) > 1 else 2
             for i, (g1, (r1, a1, b1), t1) in enumerate(labels):
                 for g2, (r2, a2, b2), t2 in labels[i + 1:]:
                     if g1 == g2:
@@ -260,7 +261,7 @@ def test_3d_tick_labels_of_different_axes_never_read_as_one(table1_build, view):
                     if r1 == r2:
                         assert a2 - b1 > 3 or a1 - b2 > 3, (size, az, el, t1, t2)
                     elif a1 <= b2 + 1 and a2 <= b1 + 1:  # in one column
-                        assert abs(r1 - r2) > step, (size, az, el, g1, t1, g2, t2)
+                        assert abs(r1 - r2) > 2 * step, (size, az, el, g1, t1, g2, t2)
 
 
 @pytest.mark.parametrize("scale", [5e-13, 1e-200])

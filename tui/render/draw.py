@@ -1085,7 +1085,8 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
 
     below = -1.0  # labels hang under the floor edges
     # z first: its column of tick labels is the one a reader scans, and x's and y's labels keep
-    # off it (and off each other) by more than the z ticks' spacing (Cells.label's ``apart``)
+    # off it (and off each other) by twice the z ticks' spacing (Cells.label's ``apart``): at
+    # one spacing and a little more, y's tick under the column still read as z's next one
     apart = (3, 2)
     for axis, edge, name in ((2, z_edge, "z"), (0, x_edge, "x"), (1, y_edge, "y")):
         ticks, labels, offset = axes[axis]
@@ -1114,7 +1115,7 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
             rows = sorted({item[1] for item, group in zip(cells.items, cells.groups) if group == "z"})
             # with one z tick, as far as the nearest tick spacing could be (a y tick three rows
             # under z's only one, in its column, read as z's second)
-            apart = (3, int(np.diff(rows).min()) + 1 if len(rows) > 1 else 4)
+            apart = (3, max(2 * int(np.diff(rows).min()), 4) if len(rows) > 1 else 4)
             _place_z_name(cells, name, tp, ep, label_at, layout, pal)
             continue
         else:
