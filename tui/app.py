@@ -158,7 +158,7 @@ class BezsurfApp(App):
         *[Binding(str(k), f"trimesh({k})", f"trimesh {k}", show=False, id=f"trimesh-{k}",
                   tooltip=f"Axis 1: triangles lifted to function {k} of the list") for k in range(2, 10)],
         Binding("m", "axis2('mesh')", "mesh", show=False, id="mesh", tooltip="Axis 2: wireframe of the surface"),
-        Binding("s", "axis2('surf')", "surf", show=False, id="surf", tooltip="Axis 2: surface coloured by height"),
+        Binding("s", "axis2('surf')", "surf", show=False, id="surf", tooltip="Axis 2: surface coloured by height and lit"),
         Binding("c", "axis2('contour')", "contour", show=False, id="contour", tooltip="Axis 2: contour lines"),
         Binding("x", "clear", "clear", show=False, id="clear", tooltip="Erase both axes"),
         Binding("f", "open_menu('function')", "function", show=False, id="function", tooltip="Choose the test function"),

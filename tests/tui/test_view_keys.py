@@ -32,3 +32,18 @@ async def test_l_switches_the_light_a_the_aspect_and_r_resets_only_the_angle_and
         assert (camera.azimuth, camera.elevation, camera.zoom) == (-37.5, 30.0, 1.0)
         assert not camera.lighting and camera.keep_aspect
         assert app.axis2.drawn.camera == camera  # and the pane drew with it
+
+
+def test_bezsurf_tui_help_lists_every_key_of_the_app():
+    """``bezsurf tui --help`` listed the keys "also shown in the app's footer" without the
+    footer's l (light), a (aspect) and ? (every key)."""
+    from tui.app import BezsurfApp
+    from tui.cli.tui_command import EPILOG
+
+    words = EPILOG.split("examples:")[0].split()
+    names = {"left": "arrows", "right": "arrows", "up": "arrows", "down": "arrows", "plus": "+", "minus": "-",
+             "question_mark": "?", "ctrl+c": "q"}
+    for binding in BezsurfApp.BINDINGS:
+        key = binding.key.split(",")[0]
+        key = "1-9" if key.isdigit() else names.get(key, key)
+        assert key in words, (binding.key, binding.description)

@@ -157,7 +157,7 @@ class ControlPanel(VerticalScroll):
         yield ViewButton("mesh  \\[m]", "mesh", id="mesh", classes="axis2",
                          tooltip="Wireframe of the reconstructed surface on the grid")
         yield ViewButton("surf  \\[s]", "surf", id="surf", classes="axis2",
-                         tooltip="Surface coloured by height, hidden parts removed")
+                         tooltip="Surface coloured by height and lit (l), hidden parts removed")
         yield ViewButton("contour  \\[c]", "contour", id="contour", classes="axis2",
                          tooltip="Contour lines at labelled levels")
         yield ViewButton("clear axes  \\[x]", None, id="clear", variant="warning", tooltip="Erase both axes")
