@@ -933,3 +933,22 @@ def test_bezsurf_tui_with_a_bad_data_file_fails_on_the_command_line_and_a_good_o
     assert main(["tui", "--data", str(bad), "--drop-nan"]) == 0 and len(started) == 1 and len(reads) == 1
     app = started[0]
     assert app._load_data(str(bad)).x.size == 4 and len(reads) == 1  # the app has it already
+
+
+async def test_the_open_dialog_of_a_short_terminal_scrolls_to_what_it_cannot_show():
+    """At 50 x 16 the dialog showed its sentence and the path field only: the file tree, the
+    NaN box and the Open / Cancel buttons were cut off, out of reach (Tab focused them unseen).
+    The dialog scrolls: each control focused is shown."""
+    app = make_app()
+    async with app.run_test(size=(50, 16)) as pilot:
+        await settle(pilot)
+        await pilot.press("o")
+        await settle(pilot)
+        dialog = app.screen.query_one("#data-dialog")
+        for control in ("#data-tree", "#data-drop-nan", "#data-open", "#data-cancel"):
+            widget = app.screen.query_one(control)
+            widget.focus()
+            await pilot.pause()
+            await pilot.pause()
+            assert widget.region.intersection(dialog.content_region).height >= 1, control  # on screen
+        await pilot.press("escape")
