@@ -281,3 +281,17 @@ def test_heights_spanning_less_than_1e_12_get_ticks_and_levels_like_any_other(pl
              if kind == "label" and group == "z"]
     assert len(texts) >= 3 and any("×1e" in t for t in texts), texts  # two ticks or more, and z's factor
     assert len(contour_view(xs, ys, Z).contours) >= 5
+
+
+def test_every_axis_of_a_small_3d_pane_at_utm_coordinates_has_a_number():
+    """A surf of a UTM scan in a 55 x 40 pane named its y axis "y +5.2e6" with no number at
+    all: its two ticks (500, 1000) sat at crowded corners and the round number between them
+    was the same two again. The finer round numbers are tried, the middle first."""
+    xs = np.linspace(450_000.3, 450_997.2, 21)
+    ys = np.linspace(5_200_007.3, 5_201_499.3, 21)
+    X, Y = np.meshgrid(xs, ys)
+    Z = 100 + 0.01 * (X - 450_000) + np.sin((Y - 5_200_000) / 200)
+    picture = draw_scene(surf_view(xs, ys, Z, "utm"), 55, 40, title=False)
+    labels = _axis_labels(picture)
+    for axis in "xyz":
+        assert [t for g, _, t in labels if g == axis and not t.startswith(axis)], (axis, labels)

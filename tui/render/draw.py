@@ -1135,7 +1135,11 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
         # a small pane has two ticks an axis, both at corners the other axes' labels crowd: a
         # round number between them, with its tick mark, rather than an axis without a number
         lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
-        between = [t for t in nice_ticks(lo, hi, 3) if lo < t < hi and not np.isclose(ticks, t).any()]
+        finer = nice_ticks(lo, hi, 3)
+        if not [t for t in finer if not np.isclose(ticks, t).any()]:  # the same two: one step finer
+            finer = nice_ticks(lo, hi, 5)
+        between = sorted((t for t in finer if lo < t < hi and not np.isclose(ticks, t).any()),
+                         key=lambda t: abs(t - (lo + hi) / 2))  # the middle first, clear of the corners
         if not between:
             continue
         more, more_offset = tick_labels(np.array(between), (lo, hi))
