@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, note, settings
+from hypothesis import HealthCheck, example, given, note, settings
 from hypothesis import strategies as st
 
 import engine
@@ -162,6 +162,8 @@ def _boundary_edges(surf):
     holes=st.integers(0, 3),
     scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]),
 )
+# the fuzz profile: both holes took a hull corner's only triangles, which given meshes now refuse
+@example(seed=809, n=12, offset=(0.0, 0.0), log_extent=0.0, holes=2, scheme="bezier")
 def test_a_given_mesh_with_holes_is_closed_at_real_coordinates(seed, n, offset, log_extent, holes, scheme):
     """Regression: with ``triangles=`` (or a scipy ``Delaunay`` as points), half of the points
     ``(1 - t)·P[a] + t·P[b]`` on boundary edges evaluated to NaN at UTM offsets: the given mesh's
@@ -174,7 +176,13 @@ def test_a_given_mesh_with_holes_is_closed_at_real_coordinates(seed, n, offset, 
     unit = np.column_stack([(x - offset[0]) / extent, (y - offset[1]) / extent])
     triangles = Delaunay(unit).simplices
     keep = np.ones(len(triangles), dtype=bool)
-    keep[rng.choice(len(triangles), size=min(holes, len(triangles) - 1), replace=False)] = False
+    uses = np.bincount(triangles.ravel(), minlength=n)
+    for t in rng.permutation(len(triangles)):  # holes that leave every site a triangle (else refused)
+        if (~keep).sum() >= min(holes, len(triangles) - 1):
+            break
+        if uses[triangles[t]].min() > 1:
+            keep[t] = False
+            uses[triangles[t]] -= 1
     note(f"offset={offset} extent={extent:g} n={n} holes={holes}")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
