@@ -295,3 +295,17 @@ def test_every_axis_of_a_small_3d_pane_at_utm_coordinates_has_a_number():
     labels = _axis_labels(picture)
     for axis in "xyz":
         assert [t for g, _, t in labels if g == axis and not t.startswith(axis)], (axis, labels)
+
+
+@pytest.mark.parametrize("size", [(45, 31), (47, 20)])
+def test_a_small_utm_survey_keeps_a_number_on_every_axis_of_a_small_pane(size):
+    """A 60 m x 42 m survey at UTM coordinates: the round numbers tried between y's two
+    crowded ticks were compared with numpy's default tolerance, 1e-5 of 5.2e6 (52 m), so every
+    one of them (5 m apart) counted as a tick already tried, and y had no number."""
+    xs = np.linspace(450_000.3, 450_060.2, 21)
+    ys = np.linspace(5_200_007.3, 5_200_049.3, 21)
+    X, Y = np.meshgrid(xs, ys)
+    Z = 100 + 0.1 * (X - 450_000) + np.sin((Y - 5_200_000) / 10)
+    labels = _axis_labels(draw_scene(surf_view(xs, ys, Z, "utm"), *size, title=False))
+    for axis in "xyz":
+        assert [t for g, _, t in labels if g == axis and not t.startswith(axis)], (axis, labels)

@@ -1135,10 +1135,13 @@ def _draw_box_axes(scene: Scene, project: Projection, axes, layout: Layout, canv
         # a small pane has two ticks an axis, both at corners the other axes' labels crowd: a
         # round number between them, with its tick mark, rather than an axis without a number
         lo, hi = scene.bounds[2 * axis], scene.bounds[2 * axis + 1]
+        def new(t: float) -> bool:  # not one of the ticks already tried (relative to the span: at UTM
+            return not np.isclose(ticks, t, rtol=0.0, atol=1e-9 * (hi - lo)).any()  # 1e-5 of 5.2e6 is 52 m)
+
         finer = nice_ticks(lo, hi, 3)
-        if not [t for t in finer if not np.isclose(ticks, t).any()]:  # the same two: one step finer
+        if not [t for t in finer if new(t)]:  # the same two: one step finer
             finer = nice_ticks(lo, hi, 5)
-        between = sorted((t for t in finer if lo < t < hi and not np.isclose(ticks, t).any()),
+        between = sorted((t for t in finer if lo < t < hi and new(t)),
                          key=lambda t: abs(t - (lo + hi) / 2))  # the middle first, clear of the corners
         if not between:
             continue
