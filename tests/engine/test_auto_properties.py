@@ -12,7 +12,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import engine
@@ -55,10 +55,12 @@ def inside_points(surf: engine.Surface, rng: np.random.Generator, m: int = 600) 
     return np.concatenate([p[:, 0], tri.x]), np.concatenate([p[:, 1], tri.y])
 
 
-def gradient_jumps(surf: engine.Surface, relative_offset: float) -> np.ndarray:
+def gradient_jumps(surf: engine.Surface) -> tuple[np.ndarray, np.ndarray]:
     """|∇S⁺ − ∇S⁻| at the quarter points of every interior edge, between points on either side
-    along its normal, ``relative_offset`` × the lower of its two triangles' heights away (so both
-    points stay in their triangles, slivers along the hull included)."""
+    along its normal at two distances, δ and δ / 100: δ = 1e-4 × the lower of the edge's two
+    triangles' heights (so the points stay in their triangles, slivers along the hull included),
+    or more where the coordinates' own rounding (an ulp at the data's offset) needs it, and
+    edges where that leaves the points no room are left out."""
     tri = surf.triangulation
     t, i, u, j = tri.interior_edges.T
     a = tri.triangles[t, (i + 1) % 3]
@@ -68,18 +70,24 @@ def gradient_jumps(surf: engine.Surface, relative_offset: float) -> np.ndarray:
     edge = pb - pa
     length = np.hypot(edge[:, 0], edge[:, 1])
     apexes = [tri.triangles[t, i], tri.triangles[u, j]]
-    heights = [np.abs(edge[:, 0] * (tri.y[c] - pa[:, 1]) - edge[:, 1] * (tri.x[c] - pa[:, 0])) / length
-               for c in apexes]
+    height = np.minimum(*[np.abs(edge[:, 0] * (tri.y[c] - pa[:, 1]) - edge[:, 1] * (tri.x[c] - pa[:, 0])) / length
+                          for c in apexes])
+    ulp = np.spacing(max(np.abs(tri.x).max(), np.abs(tri.y).max()))
+    delta = np.maximum(1e-4 * height, 1e4 * ulp)
+    room = delta <= 1e-2 * height
     normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / length[:, None]
-    normal *= (relative_offset * np.minimum(*heights))[:, None]
     jumps = []
-    for s in (0.25, 0.5, 0.75):
-        p = pa + s * edge
-        plus, minus = p + normal, p - normal
-        g1 = np.stack(surf.gradient(plus[:, 0], plus[:, 1]), axis=1)
-        g2 = np.stack(surf.gradient(minus[:, 0], minus[:, 1]), axis=1)
-        jumps.append(np.linalg.norm(g1 - g2, axis=1))
-    return np.max(jumps, axis=0)
+    for step in (delta, delta / 100):
+        offset = normal * step[:, None]
+        largest = np.zeros(len(edge))
+        for s in (0.25, 0.5, 0.75):
+            p = pa + s * edge
+            plus, minus = p + offset, p - offset
+            g1 = np.stack(surf.gradient(plus[:, 0], plus[:, 1]), axis=1)
+            g2 = np.stack(surf.gradient(minus[:, 0], minus[:, 1]), axis=1)
+            largest = np.maximum(largest, np.linalg.norm(g1 - g2, axis=1))
+        jumps.append(largest[room])
+    return jumps[0], jumps[1]
 
 
 site_sets = st.tuples(st.sampled_from(KINDS), st.integers(8, 160), st.integers(0, 2**16))
@@ -146,12 +154,15 @@ def test_exact_on_quadratics_in_the_closed_hull(sites, placement, c):
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(sites=site_sets, placement=placements, function=st.sampled_from(sorted(engine.functions())))
+# the fuzz profile: at 5e5 with an extent of 1e-3, δ = 1e-6 of a height was below an ulp
+@example(sites=("uniform", 26, 222), placement=(5e5, 1e-3), function="franke")
 def test_c1_across_every_interior_edge(sites, placement, function):
     """C1: the jump between points 2δ apart across an edge is O(δ |∇²S|), so it falls 100-fold
-    from δ = 1e-4 to 1e-6 of the edge's triangles' height, down to rounding; a kink would stay."""
+    from δ to δ / 100 (:func:`gradient_jumps`), down to rounding; a kink would stay."""
     (kind, n, seed), (offset, scale) = sites, placement
     surf, *_ = build(kind, n, seed, offset, scale, engine.functions()[function])
-    near, nearer = gradient_jumps(surf, 1e-4), gradient_jumps(surf, 1e-6)
+    near, nearer = gradient_jumps(surf)
+    assume(len(near) > 0)  # at 5e5 with an extent of 1e-3 a clustered set's edges may all be too short
     slope = np.abs(surf.gradients).max() + np.ptp(surf.z) / scale
     rounding = 1e-7 * slope
     assert np.all(nearer <= near / 30 + rounding), (np.max(nearer / (near + rounding)), slope)
@@ -161,5 +172,5 @@ def test_the_c1_measure_finds_the_kink_of_the_c0_scheme():
     """Guards the C1 property: the single Bézier patch (C0) fails the same measure."""
     u, v = node_set("halton", 60, 5)
     surf = engine.reconstruct(u, v, engine.functions()["franke"](u, v), scheme="bezier")
-    near, nearer = gradient_jumps(surf, 1e-4), gradient_jumps(surf, 1e-6)
+    near, nearer = gradient_jumps(surf)
     assert np.max(nearer) > 0.5 * np.max(near) > 0.1
