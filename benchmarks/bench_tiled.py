@@ -30,6 +30,7 @@ recorded: on a shared machine wall times move with it, CPU times much less.
 
     python benchmarks/bench_tiled.py --n 1000000 10000000 --results
     python benchmarks/bench_tiled.py --n 10000000 --skip global --results    # without the ~9 GiB global build
+    python benchmarks/bench_tiled.py --n 1000000 --ties    # what settling co-circular ties costs
 
 ``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
@@ -365,6 +366,53 @@ def case_phases(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     return result
 
 
+def ties_table(sizes: list[int], repeats: int = 2) -> str:
+    """The cost of settling co-circular ties (engine.cocircular) in the triangulation: the
+    engine's ``triangulate_sites`` as it is, and with ``settle_ties`` left out (the code before
+    it), on uniform random sites (no tie: one in-circle test per edge) and on a square lattice
+    (every cell a tie), for both backends; CPU time of this process, best of ``repeats``."""
+    import numpy as np
+
+    import engine.triangulation as triangulation
+
+    settle = triangulation.settle_ties
+    lines = ["| sites | data | triangulator | without settle_ties: wall / CPU s | with: wall / CPU s | "
+             "settle_ties' share of CPU | triangles flipped | load avg (start, end) |",
+             "|---:|---|---|---:|---:|---:|---:|---|"]
+    for n in sizes:
+        side = int(round(n ** 0.5))
+        rng = np.random.default_rng(0)
+        grid = np.meshgrid(np.arange(side, dtype=float), np.arange(side, dtype=float))
+        sets = {"uniform": rng.random((2, side * side)) * side, "lattice": np.stack([a.ravel() for a in grid])}
+        for kind, (x, y) in sets.items():
+            sites = triangulation.unit_sites(x, y)
+            for backend in ("qhull", "triangle"):
+                load = os.getloadavg()[0]
+                timings, flipped = {}, []
+
+                def counted(*a):
+                    changed = settle(*a)
+                    flipped.append(len(changed))
+                    return changed
+
+                for label, patched in (("without", lambda *a: np.zeros(0, dtype=np.intp)), ("with", counted)):
+                    best = None
+                    for _ in range(repeats):
+                        triangulation.settle_ties = patched
+                        w0, c0 = time.perf_counter(), time.process_time()
+                        tri = triangulation.triangulate_sites(sites, backend)
+                        spent = (time.perf_counter() - w0, time.process_time() - c0)
+                        triangulation.settle_ties = settle
+                        best = spent if best is None or spent[1] < best[1] else best
+                    timings[label] = best
+                del tri
+                (w0, c0), (w1, c1) = timings["without"], timings["with"]
+                lines.append(f"| {side * side:.0e} | {kind} | {backend} | {w0:.2f} / {c0:.2f} | {w1:.2f} / {c1:.2f} | "
+                             f"{(c1 - c0) / c1:+.0%} | {flipped[-1]} | {load:.1f}, {os.getloadavg()[0]:.1f} |")
+                print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
 CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
          "gdal": case_gdal, "tile": case_tile, "phases": case_phases}
 ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases")
@@ -476,7 +524,12 @@ def main() -> None:
     parser.add_argument("--skip", nargs="*", default=[], choices=sorted(CASES), help="cases to leave out")
     parser.add_argument("--json", type=Path, help="write the measurements here too")
     parser.add_argument("--results", action="store_true", help="rewrite the table in benchmarks/RESULTS.md")
+    parser.add_argument("--ties", action="store_true",
+                        help="only measure what settling co-circular ties costs the triangulation (printed)")
     args = parser.parse_args()
+    if args.ties:
+        print(ties_table(args.n))
+        return
     rows = []
     for n in args.n:
         data(n)

@@ -22,6 +22,8 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
+from engine.cocircular import settle_ties
+
 
 class CoincidentSitesError(ValueError):
     """Qhull could not use some sites because they coincide with others (up to rounding)."""
@@ -264,6 +266,7 @@ def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulatio
     x, points = sites.x, sites.unit_points
     if triangulator == "triangle":
         delaunay = _TriangleDelaunay(points)
+        settle_ties(points, sites.x, sites.y, delaunay.simplices, delaunay.neighbors)
         _check_separation(delaunay)
         return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
     if triangulator != "qhull":
@@ -284,8 +287,24 @@ def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulatio
             f"{len(unused)} site(s) coincide with others up to rounding and cannot be triangulated "
             f"(index ~ nearest site: {pairs}); merge or remove them"
         )
+    # co-circular ties (lattices) settled by the sites alone, not by Qhull's insertion order
+    changed = settle_ties(points, sites.x, sites.y, delaunay.simplices, delaunay.neighbors)
+    if len(changed):  # find_simplex's walk reads the lifted planes
+        delaunay.equations[changed] = _lifted_planes(delaunay, changed)
     _check_separation(delaunay)
     return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, hull_tolerance(sites)), sites.normalization)
+
+
+def _lifted_planes(delaunay: Delaunay, rows: np.ndarray) -> np.ndarray:
+    """scipy's ``equations`` (unit normal pointing down, offset) of triangles ``rows``: the
+    plane through their corners lifted to ``|p|² · paraboloid_scale + paraboloid_shift``."""
+    points = delaunay.points
+    lift = (points ** 2).sum(axis=1) * delaunay.paraboloid_scale + delaunay.paraboloid_shift
+    a, b, c = (np.column_stack([points[v], lift[v]]) for v in delaunay.simplices[rows].T)
+    normal = np.cross(b - a, c - a)
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    normal[normal[:, 2] > 0] *= -1
+    return np.column_stack([normal, -(normal * a).sum(axis=1)])
 
 
 class _MeshDelaunay:

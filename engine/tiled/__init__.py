@@ -6,8 +6,8 @@ per tile, each computed by a task that reads only the tile's points plus a halo
 choices (:mod:`engine.tiled.plan`), certifies that every triangle and estimator neighbourhood its
 nodes use is the global one, widening the halo until they are (:mod:`engine.tiled.certify`,
 :mod:`engine.tiled.tile`), and evaluates its nodes. The raster therefore equals
-``engine.reconstruct(all points).grid(xs, ys)`` at every node, up to rounding (and up to the
-choice among co-circular ties, which leaves even the global Delaunay triangulation ambiguous).
+``engine.reconstruct(all points).grid(xs, ys)`` at every node, up to rounding, on lattices too
+(co-circular ties are broken by the sites alone, :mod:`engine.cocircular`).
 
 Dask and xarray are imported only here, when a raster is asked for: ``engine.reconstruct`` and
 ``Surface.grid`` never need them (``pip install "bezsurf[scale]"``).

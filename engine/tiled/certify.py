@@ -6,8 +6,9 @@ bounding box).
 
 * **Delaunay is local.** A triangle of the tile's Delaunay triangulation has no tile site
   inside its circumcircle. If its closed circumdisk lies inside :math:`K`, no *global* site is
-  inside either, so it is a triangle of the global Delaunay triangulation (the same one, up to
-  co-circular ties, which make the Delaunay triangulation itself ambiguous).
+  inside either, so it is a triangle of the global Delaunay triangulation. Co-circular ties
+  (a lattice's cells) are settled by the sites on the circle alone (:mod:`engine.cocircular`),
+  all of which the tile holds when the disk is inside :math:`K`: the same choice both ways.
 * **k nearest sites are local.** If the ball around a site whose radius is the distance to its
   m-th nearest tile site lies inside :math:`K`, those m tile sites are its m nearest global
   sites.
