@@ -265,8 +265,39 @@ def _client(args: argparse.Namespace):
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise OSError(f"--scheduler {args.scheduler}: cannot connect ({reason})") from None
     if not args.quiet:
-        _note(f"scheduler {args.scheduler}, dashboard {client.dashboard_link}")
+        _note(f"scheduler {args.scheduler}, {_dashboard(client)}")
     return client
+
+
+def _dashboard(client) -> str:
+    """The scheduler's dashboard link, if it answers there. distributed reports the port of the
+    scheduler's HTTP server as its dashboard whether or not the dashboard runs on it (with
+    ``dask scheduler --no-dashboard`` the link is ``http://host:8787/status`` all the same, and
+    the page is a 404), so the link is asked for once before it is shown."""
+    import urllib.error
+    import urllib.request
+
+    try:
+        link = client.dashboard_link
+    except (KeyError, AttributeError, ValueError):  # no HTTP server at all
+        return "no dashboard"
+    if not link:
+        return "no dashboard"
+    # the client reaches the scheduler directly, not through a web proxy: the page is asked for likewise
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    try:
+        with opener.open(link, timeout=DASHBOARD_TIMEOUT):
+            return f"dashboard {link}"
+    except urllib.error.HTTPError as exc:
+        if exc.code == 404:
+            return "no dashboard (the scheduler runs without one)"
+        return f"dashboard {link} (it answers HTTP {exc.code})"
+    except (urllib.error.URLError, OSError, ValueError):  # refused, unreachable from here, timed out
+        return f"dashboard {link} (not answering from here)"
+
+
+#: seconds to wait for the dashboard page before saying it does not answer
+DASHBOARD_TIMEOUT = 2.0
 
 
 def _input_tasks(source) -> int | None:
