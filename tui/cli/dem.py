@@ -423,16 +423,22 @@ def _run(lazy, client, progress: bool):
     import dask
 
     if client is not None:
-        future = client.compute(lazy)
-        if progress:
-            import contextlib
+        # optimised here, so the keys the workers run are known: what a stop waits for (below)
+        (lazy,) = dask.optimize(lazy)
+        future = client.compute(lazy, optimize_graph=False)
+        try:
+            if progress:
+                import contextlib
 
-            from distributed import progress as show
+                from distributed import progress as show
 
-            with contextlib.redirect_stdout(sys.stderr):  # distributed draws its bar on stdout
-                show(future)
-            print(file=sys.stderr)
-        return future.result()
+                with contextlib.redirect_stdout(sys.stderr):  # distributed draws its bar on stdout
+                    show(future)
+                print(file=sys.stderr)
+            return future.result()
+        except BaseException:  # Ctrl-C, SIGTERM, a failed tile
+            _cancel_on_cluster(client, future, set(lazy.__dask_graph__()))
+            raise
     import contextlib
 
     import dask.array as da
@@ -452,6 +458,36 @@ def _run(lazy, client, progress: bool):
     import numpy as np
 
     return np.block([list(values[r * tiles.shape[1] : (r + 1) * tiles.shape[1]]) for r in range(tiles.shape[0])])
+
+
+def _cancel_on_cluster(client, future, keys: set) -> None:
+    """Cancel a computation on a cluster and wait until its workers have stopped running its
+    tasks. Cancelling only forgets the tasks: those running go on, and a Zarr's store tasks
+    would write their chunks after the temporary directory was removed, leaving a hidden
+    partial raster beside the target (found with a LocalCluster)."""
+    import time
+
+    try:
+        client.cancel(future)
+        deadline = time.monotonic() + CANCEL_WAIT
+        while time.monotonic() < deadline:
+            running = client.run(_executing_keys)
+            if not any(key in keys for found in running.values() for key in found):
+                return
+            time.sleep(0.05)
+        print(f"bezsurf: warning: the cluster still runs tasks of this raster after {CANCEL_WAIT:.0f} s; they may "
+              "leave a temporary beside --out (removed by the next run there)", file=sys.stderr)
+    except (OSError, TimeoutError):  # the scheduler went away: nothing left to wait for there
+        return
+
+
+#: seconds a stopped run waits for the cluster's running tasks to end (a tile takes about one)
+CANCEL_WAIT = 60.0
+
+
+def _executing_keys(dask_worker) -> list:
+    """The keys a worker is running (``client.run`` calls it on each worker)."""
+    return [task.key for task in dask_worker.state.executing]
 
 
 def _drain_local_pool() -> None:
