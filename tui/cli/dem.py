@@ -145,6 +145,8 @@ def run_dem(args: argparse.Namespace) -> int:
             # 10⁶ points: 53 MiB at the start, 238 after the passes; a tile adds ~90)
             with contextlib.nullcontext() if on_threads else _local_scheduler(args, source, client, prepared.tiles):
                 _tiles(args, tiled, prepared, client, out, suffix)
+    except ValueError as exc:
+        raise _naming_the_data(args, exc) from None
     except BrokenProcessPool:  # a worker killed (the OOM killer, a signal): its tiles are lost with the pool
         raise ChildProcessError(f"a worker process died (killed by a signal, or the system ran out of memory), so "
                                 f"{out} was not written; run again (with fewer --workers or a smaller --tile if "
@@ -157,6 +159,22 @@ def run_dem(args: argparse.Namespace) -> int:
     if not args.quiet:
         _note(f"wrote {out}")
     return 0
+
+
+#: how the engine's messages about the sites themselves begin (too few, collinear, repeated
+#: with other values, near-duplicates): they name no file, so dem names --data before them
+ABOUT_THE_SITES = ("need at least 3 sites", "all ", "duplicate sites", "cannot triangulate", "sites ")
+
+
+def _naming_the_data(args: argparse.Namespace, exc: ValueError) -> ValueError:
+    """``exc``, or a ValueError of its text after ``--data PATH:`` when it is about the sites of
+    a file and names none ("need at least 3 sites to triangulate, got 2" said nothing of which
+    input, and a duplicate's advice named the Python option)."""
+    text = str(exc)
+    if options.is_file_spec(args.data) and text.startswith(ABOUT_THE_SITES):
+        # the engine's advice names its Python option; here it is the command's
+        return ValueError(f"--data {args.data}: " + text.replace("(duplicates='mean')", "(--duplicates mean)"))
+    return exc
 
 
 #: bytes a node of a raster assembled in memory (.tif, .nc, .npy) takes: its tile, and the
