@@ -185,13 +185,29 @@ def _start(pool, count: int) -> None:
         pool.submit(int)
 
 
-def threads(workers: int | None = None):
-    """Dask's threaded scheduler on ``workers`` threads, set as the function (see :func:`processes`),
-    inside :func:`processes` too (its ``pool`` would be the threaded scheduler's, so it is unset)."""
+@contextmanager
+def threads(workers: int | None = None) -> Iterator[None]:
+    """Within the block, dask's threaded scheduler runs on a pool of ``workers`` threads of its
+    own (default: all cores), set as the function (see :func:`processes`), inside
+    :func:`processes` too (whose ``pool`` it replaces).
+
+    The pool is this block's, not dask's shared one, so that a run stopped midway (Ctrl-C) can
+    wait for the tasks still running on it before it removes what they write into
+    (``dem``'s temporary Zarr: they went on and left a partial raster beside the target); it
+    is shut down, waiting for them, when the block ends.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
     import dask
     from dask.threaded import get
 
-    return dask.config.set(scheduler=get, num_workers=workers, pool=None)
+    count = workers or os.cpu_count() or 1
+    pool = ThreadPoolExecutor(count, thread_name_prefix="bezsurf-tile")
+    try:
+        with dask.config.set(scheduler=get, num_workers=count, pool=pool):
+            yield
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def passes_on_threads(source) -> bool:
