@@ -96,6 +96,7 @@ def run_dem(args: argparse.Namespace) -> int:
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise options.UsageError(f"--out {args.out}: directory {out.parent} does not exist")
     _check_not_an_input(args, out, suffix)
+    _check_writable(out)
     crs = _check_crs(args.crs) if args.crs else None
     if crs and suffix == ".npy":  # said even with --quiet: the label the user asked for is nowhere
         print(f"bezsurf: warning: --crs {args.crs} is not recorded: a .npy raster (and its .xy.npz) carries no CRS; "
@@ -191,6 +192,20 @@ def _check_fits(layout, suffix: str, force: bool) -> None:
 
     check_fits(layout.nx * layout.ny * IN_MEMORY_NODE_BYTES, f"a {layout.nx:,} × {layout.ny:,} raster in memory",
                "raster (a larger --cell or smaller --bounds), or write --out FILE.zarr (tile by tile)", force)
+
+
+def _check_writable(out: Path) -> None:
+    """Refuse, before any work, an output whose directory takes no new file (a read-only file
+    system, /proc, /sys): the raster was computed whole and then refused (a .zarr's message
+    named its temporary directory, not the target). A file is made there and removed."""
+    import tempfile
+
+    parent = out.parent if str(out.parent) else Path(".")
+    try:
+        with tempfile.TemporaryFile(dir=parent, prefix=f".{out.name}.probe-"):
+            pass
+    except OSError as exc:
+        raise OSError(exc.errno, f"--out {out}: cannot write in {parent}: {exc.strerror or exc}") from None
 
 
 def _sidecar(out: Path) -> Path:
@@ -534,8 +549,11 @@ class _atomic_directory:
         from engine.tiled import stale
 
         parent = self.path.parent if str(self.path.parent) else Path(".")
-        stale.remove_stale(parent, f".{self.path.name}.old-", self.path.suffix)
-        self.tmp = Path(stale.make_directory(parent, f".{self.path.name}.tmp-", self.path.suffix))
+        try:
+            stale.remove_stale(parent, f".{self.path.name}.old-", self.path.suffix)
+            self.tmp = Path(stale.make_directory(parent, f".{self.path.name}.tmp-", self.path.suffix))
+        except OSError as exc:  # the target's name, not the temporary's
+            raise OSError(exc.errno, f"--out {self.path}: cannot write in {parent}: {exc.strerror or exc}") from None
         return self.tmp
 
     def __exit__(self, kind, value, traceback) -> None:

@@ -1,0 +1,42 @@
+"""An output in a directory that takes no new file (/proc here; a read-only file system, /sys)
+is refused before any work, naming --out: the raster was computed whole and then refused, and
+for a .zarr the message named the temporary directory ('/sys/.x.zarr.tmp-HOST-PID-….zarr:
+Operation not permitted'), not the target."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from tui.cli.main import main
+
+
+def unwritable_directory() -> str:
+    try:
+        with open("/proc/bezsurf-probe", "w"):
+            pass
+    except OSError:
+        return "/proc"
+    os.remove("/proc/bezsurf-probe")
+    pytest.skip("no directory here refuses new files")
+
+
+@pytest.mark.parametrize("suffix", [".tif", ".zarr", ".npy", ".nc"])
+def test_an_output_where_no_file_can_be_made_is_refused_before_any_work(tmp_path, capsys, monkeypatch, suffix):
+    import engine.tiled as tiled
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the points were read before the output was checked")
+
+    monkeypatch.setattr(tiled, "prepare", no_work)
+    data = tmp_path / "points.csv"
+    rng = np.random.default_rng(0)
+    np.savetxt(data, np.column_stack([*rng.random((2, 50)), rng.random(50)]), delimiter=",", header="x,y,z", comments="")
+    target = f"{unwritable_directory()}/dem{suffix}"
+    code = main(["dem", "--data", str(data), "--cell", "0.1", "--out", target, "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith(f"bezsurf: error: --out {target}: cannot write in /proc: "), err
+    assert len(err.strip().splitlines()) == 1 and ".tmp-" not in err
