@@ -500,11 +500,14 @@ def _cancel_on_cluster(client, future, keys: set) -> None:
     partial raster beside the target (found with a LocalCluster)."""
     import time
 
+    def executing_keys(dask_worker) -> list:  # nested: pickled by value, no import of this module on the worker
+        return [task.key for task in dask_worker.state.executing]
+
     try:
         client.cancel(future)
         deadline = time.monotonic() + CANCEL_WAIT
         while time.monotonic() < deadline:
-            running = client.run(_executing_keys)
+            running = client.run(executing_keys)
             if not any(key in keys for found in running.values() for key in found):
                 return
             time.sleep(0.05)
@@ -516,11 +519,6 @@ def _cancel_on_cluster(client, future, keys: set) -> None:
 
 #: seconds a stopped run waits for the cluster's running tasks to end (a tile takes about one)
 CANCEL_WAIT = 60.0
-
-
-def _executing_keys(dask_worker) -> list:
-    """The keys a worker is running (``client.run`` calls it on each worker)."""
-    return [task.key for task in dask_worker.state.executing]
 
 
 def _drain_local_pool() -> None:
