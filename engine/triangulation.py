@@ -439,8 +439,9 @@ def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | 
     and they cover the hull up to a sliver of rounding width, which the locator's hull
     tolerance gives them. Otherwise it is flipped with the triangle ``(a, p, b)`` across ``ab``
     into ``(a, p, m)`` and ``(m, p, b)``, which have area since ``m`` lies between ``a`` and
-    ``b``. Chains and fans of such sites take several rounds; what is left flat after them is
-    refused. scipy's ``CloughTocher2DInterpolator`` and matplotlib's ``CubicTriInterpolator``
+    ``b``. Chains and fans of such sites take several rounds; a triangle of zero area left after
+    them is refused, one merely of rounding height (sites near one circle at a UTM offset, a
+    few ulps off their chord) is kept. scipy's ``CloughTocher2DInterpolator`` and matplotlib's ``CubicTriInterpolator``
     take these sites too (they keep the flat triangle and never locate a point in it)."""
     points, simplices, neighbors = delaunay.points, np.array(delaunay.simplices), None
     flat, middle = _flat_triangles(points, simplices, tolerance)
@@ -480,6 +481,7 @@ def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | 
         simplices = simplices[keep]
         neighbors = mesh_neighbors(simplices)
         flat, middle = _flat_triangles(points, simplices, tolerance)
+    flat, _ = _flat_triangles(points, simplices, 0.0)  # what is left of rounding height stays: refuse zero area only
     if len(flat):
         a, b, c = (int(i) for i in simplices[flat[0]])
         raise ValueError(

@@ -33,6 +33,9 @@ def ring(seed: int, n: int, jitter: float):
        offset=st.sampled_from([0.0, 5.2e6]),
        estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf"]),
        scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]))
+# sites off their chord by a few ulps at 5.2e6 were refused as a flat triangle (fixed in 2026-12-16 session 10)
+@example(seed=1603, n=53, log_jitter=-np.inf, offset=5.2e6, estimator="lsq", scheme="bezier")
+@example(seed=157, n=57, log_jitter=-np.inf, offset=5.2e6, estimator="cubic", scheme="bezier-c1")
 @example(seed=9, n=30, log_jitter=-3.0, offset=0.0, estimator="cubic", scheme="bezier-c1")  # slopes 49
 @example(seed=0, n=30, log_jitter=-3.0, offset=0.0, estimator="renka", scheme="bezier-c1")  # 25
 @example(seed=0, n=50, log_jitter=-6.0, offset=0.0, estimator="rbf", scheme="bezier-c1")  # 30
