@@ -276,7 +276,7 @@ def _decode(data: bytes) -> str:
 
 
 @contextlib.contextmanager
-def own_stdout(release: bool = True) -> Iterator[None]:
+def own_stdout(release: bool = True, descriptors: bool = True) -> Iterator[None]:
     """While the block runs, only the thread that entered it (bezsurf's main thread) writes to
     standard output.
 
@@ -288,8 +288,9 @@ def own_stdout(release: bool = True) -> Iterator[None]:
     :class:`PluginOutputWarning`, escaped.
 
     ``release=False`` leaves all this in place (the process ends next: a thread abandoned at its
-    time limit cannot write into the output even then). Without file descriptors (a closed
-    stdout) only the Python-level part applies.
+    time limit cannot write into the output even then). With ``descriptors=False`` (the output
+    is written to descriptor 1 by its name, ``--out /dev/stdout``), or without file descriptors
+    (a closed stdout), only the Python-level part applies.
     """
     global _guard
     original = sys.stdout
@@ -299,6 +300,8 @@ def own_stdout(release: bool = True) -> Iterator[None]:
     original.flush()
     own, sink = None, None
     with contextlib.suppress(OSError, ValueError, AttributeError):
+        if not descriptors:
+            raise ValueError("descriptor 1 is the output itself")
         own = os.dup(1)
         sink_file = tempfile.TemporaryFile()  # unlinked at once: nothing left behind, even on SIGKILL
         sink = os.dup(sink_file.fileno())

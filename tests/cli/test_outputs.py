@@ -207,6 +207,17 @@ def test_a_full_disk_behind_block_buffered_standard_output_is_one_line(data, com
     assert (child.returncode, child.stderr) == (2, "bezsurf: error: standard output: cannot write: No space left on device\n")
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/stdout"), reason="needs /dev/stdout (Linux, macOS)")
+@pytest.mark.parametrize("out", ["/dev/stdout", "/dev/fd/1"])
+def test_out_dev_stdout_writes_into_the_pipe(data, out):
+    # with descriptor 1 on the plugin-output scratch file, /dev/stdout named that file: "--out
+    # /dev/stdout exists: add --force to replace it", and with --force the grid went nowhere
+    child = subprocess.run([sys.executable, "-m", "tui.cli.main", "grid", "--data", str(data), "--size", "2",
+                            "--out", out, "--quiet"], capture_output=True, text=True, timeout=60)
+    assert (child.returncode, child.stderr) == (0, "")
+    assert child.stdout.splitlines() == ["x,y,z", "0,0,0", "1,0,1", "0,1,1", "1,1,2"]
+
+
 @pytest.mark.skipif(not os.path.isdir("/dev/fd"), reason="needs /dev/fd (Linux, macOS)")
 @pytest.mark.parametrize("fmt", ["stl", "npy"])
 def test_a_pipe_gets_the_same_bytes_as_a_file(data, tmp_path, fmt):

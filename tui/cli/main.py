@@ -210,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail(str(exc))
     _terminate_like_interrupt()
     _warnings_as_one_line()
-    with _machine_output(args.command, release=in_process):
+    with _machine_output(args.command, release=in_process, out=getattr(args, "out", None)):
         return _run(args)
 
 
@@ -218,19 +218,33 @@ def main(argv: Sequence[str] | None = None) -> int:
 _APP_COMMANDS = ("tui", "serve")
 
 
-def _machine_output(command: str | None, release: bool):
+def _machine_output(command: str | None, release: bool, out: str | None = None):
     """Standard output written by bezsurf's main thread alone (engine.plugin_output.own_stdout):
     what plugin code writes to file descriptor 1 or prints from threads of its own is held back
     and reported, so ``grid --out -``'s CSV and ``plugins --json`` stay whole. Not for the app,
     which draws on the terminal itself. ``release`` is false in the console script: the process
-    ends next, so the guard stays until it does."""
+    ends next, so the guard stays until it does. An ``out`` that names descriptor 1 itself
+    (``--out /dev/stdout``, ``/dev/fd/1``) keeps the descriptor where it is: the output is
+    written there by name."""
     import contextlib
 
     if command in _APP_COMMANDS:
         return contextlib.nullcontext()
     from engine.plugin_output import own_stdout
 
-    return own_stdout(release=release)
+    return own_stdout(release=release, descriptors=not _names_standard_output(out))
+
+
+def _names_standard_output(path: str | None) -> bool:
+    """Whether ``path`` is the file descriptor 1 points at (``/dev/stdout``, ``/proc/self/fd/1``)."""
+    import os
+
+    if not path or path == "-":
+        return False
+    try:
+        return os.path.samestat(os.stat(path), os.fstat(1))
+    except (OSError, ValueError):
+        return False
 
 
 def _run(args: argparse.Namespace) -> int:
