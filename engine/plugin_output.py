@@ -70,6 +70,16 @@ class Routed:
         for line in lines:
             self.write(line)
 
+    def fileno(self) -> int:
+        """The stream's descriptor for bezsurf; for plugin code (and, under :func:`own_stdout`,
+        any other thread) descriptor 1 itself, which is the scratch file then, so that
+        ``os.write(sys.stdout.fileno(), ...)`` is held as ``os.write(1, ...)`` is."""
+        thread = threading.current_thread()
+        if _guard is not None and _guard.sink is not None and self.stream.fileno() != 1 and (
+                _hold_of(thread) is not None or self.main_only and thread is not _guard.owner):
+            return 1
+        return self.stream.fileno()
+
     @property
     def buffer(self) -> "RoutedBuffer":
         """The binary layer, routed as the text is (``sys.stdout.buffer.write(b"...")``)."""

@@ -31,6 +31,8 @@ THREADED = """
         worker.join()
         os.write(1, b"straight to fd 1 \\x1b]0;TITLE\\x07\\n")
         sys.stdout.buffer.write(b"through the buffer\\n")
+        sys.stdout.flush()
+        os.write(sys.stdout.fileno(), b"to its descriptor\\n")
         register(engine.TestFunction(name="threaded", f=lambda x, y: x + y))
 """
 
@@ -41,7 +43,7 @@ def run(capfd, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-def test_prints_of_a_plugins_thread_and_writes_to_fd_1_or_the_buffer_stay_out_of_plugins_json(capfd, write):
+def test_prints_of_a_plugins_thread_and_writes_to_fd_1_the_buffer_or_fileno_stay_out_of_plugins_json(capfd, write):
     # all three went into `bezsurf plugins --json`'s JSON, raw: "from my thread ESC[2J\nstraight to fd 1 ..."
     code, out, err = run(capfd, "--plugin", write("threaded.py", THREADED), "plugins", "--json")
     assert code == 0, err
@@ -49,7 +51,7 @@ def test_prints_of_a_plugins_thread_and_writes_to_fd_1_or_the_buffer_stay_out_of
     assert "threaded" in [p["name"] for p in data["plugins"]] and data["problems"] == []
     assert "\x1b" not in out + err and "\x07" not in out + err
     assert err.count("\n") == 1 and err.startswith("bezsurf: warning: plugin 'threaded' printed 'from my thread \\x1b[2J")
-    assert "straight to fd 1 \\x1b]0;TITLE\\x07" in err and "through the buffer" in err
+    assert "straight to fd 1 \\x1b]0;TITLE\\x07" in err and "through the buffer" in err and "to its descriptor" in err
 
 
 GATE = "bezsurf_test_gate"  # a module the test and its plugins share: when the late plugin may go on
