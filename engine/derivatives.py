@@ -68,7 +68,9 @@ so every site gets finite derivatives that the data support. ``renka`` and ``cub
 degree where the fit's gradient has a standard error above ``SPREAD_LIMIT`` of the
 neighbourhood's slope scale (sites 1e-4…1e-2 off one circle, whose fits pass ``WEAK_RCOND`` but
 amplify the data's higher-order part; an exact fit has no such error, so quadratic and cubic
-precision stay), and ``rbf`` keeps its quadratic tail only above ``SPLINE_TAIL_RCOND``.
+precision stay), and ``rbf`` keeps its quadratic tail only above ``SPLINE_TAIL_RCOND``. A plane
+fit keeps only the slope directions its misfit leaves determined (:func:`_supported_plane`:
+neighbours along a curved track say nothing of the slope across it).
 """
 
 from __future__ import annotations
@@ -421,21 +423,51 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
             continue
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond, spread = solve_stacked(design, dz[pending], weights[pending], spread=2)
+        scale = _slope_scale(dz[pending], rel[pending], weights[pending])
+        uncertain = np.hypot(spread[:, 0], spread[:, 1]) > SPREAD_LIMIT * scale
         ok = rcond >= WEAK_RCOND[deg] if deg > 1 else np.ones(len(pending), dtype=bool)
         if deg > 1:  # small, but perhaps only anisotropic: judged whitened
             weak = np.flatnonzero(~ok & (rcond >= RANK_RCOND))
             if len(weak):
                 at = pending[weak]
                 ok[weak] = whitened_rcond(xi[at], eta[at], weights[at], deg, constant=False) >= WEAK_RCOND[deg]
-            ok &= np.hypot(spread[:, 0], spread[:, 1]) <= SPREAD_LIMIT * _slope_scale(dz[pending], rel[pending], weights[pending])
+            ok &= ~uncertain
         if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
             weak = rcond < PLANE_RCOND
             coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])
+        if deg == 1:  # neighbours along a curve: the slope across it is what they leave uncertain
+            curve = np.flatnonzero(uncertain & (rcond >= PLANE_RCOND))
+            if len(curve):
+                coef[curve] = _supported_plane(design[curve], dz[pending][curve], weights[pending][curve], scale[curve])
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
         gradients[pending[ok]] = g
         hessians[pending[ok]] = hs
         pending = pending[~ok]
     return gradients, hessians
+
+
+def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """The weighted plane fit's slope (s, 2) along the directions the neighbours determine.
+
+    In the singular basis of the weighted design, the slope's component along singular
+    direction i is ``(uᵢ·b)/σᵢ`` with standard error ``σ̂/σᵢ``; a component whose error exceeds
+    ``SPREAD_LIMIT`` of the slope scale is set to 0, as :func:`_minimum_norm_plane` does for
+    collinear neighbours. Neighbours along a curve (a parabola-shaped or thin elliptical track,
+    once the quadratic fits are refused there) gave a plane whose slope across the track was
+    the along-track curvature over the track's sag: 8–10 where the data's slopes are at most
+    3.6 (errors now 3.2, the data's size). Planes that fit, of any conditioning, are unchanged
+    (σ̂ = 0)."""
+    root = np.sqrt(weights)
+    a, b = design * root[..., None], dz * root
+    u, singular, vt = np.linalg.svd(a, full_matrices=False)
+    along = np.einsum("smk,sm->sk", u, b)
+    residual = b - np.einsum("smk,sk->sm", u, along)
+    live = np.count_nonzero(weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True), axis=1)
+    sigma = np.sqrt(np.einsum("sm,sm->s", residual, residual) / np.maximum(live - 2, 1))
+    tiny = np.finfo(float).tiny
+    supported = sigma[:, None] <= SPREAD_LIMIT * scale[:, None] * singular
+    component = np.where(supported, along / np.maximum(singular, tiny), 0.0)
+    return np.einsum("skj,sk->sj", vt, component)
 
 
 def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.ndarray:

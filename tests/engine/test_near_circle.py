@@ -122,3 +122,37 @@ def test_sites_near_a_circle_stay_exact_on_a_quadratic(estimator, jitter):
     u, v, _ = ring(7, 50, jitter)
     surf = engine.reconstruct(u, v, 1 + u - 2 * v + 3 * u * u - u * v + 2 * v * v, estimator=estimator)
     np.testing.assert_allclose(surf.gradients, np.column_stack([1 + 6 * u - v, -2 - u + 4 * v]), atol=1e-9)
+
+
+def track(kind: str, seed: int, n: int, jitter: float):
+    """Sites along a parabola-shaped or a thin elliptical track (a road's curve, a survey line
+    round a field), offset across the track by ``jitter``; z as :func:`ring`'s."""
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.random(n))
+    if kind == "parabola":
+        u, v = t, (2 * t - 1) ** 2
+    else:
+        u, v = 0.5 + 0.5 * np.cos(2 * np.pi * t), 0.5 + 0.1 * np.sin(2 * np.pi * t)
+    off = jitter * rng.standard_normal(n)
+    u, v = u + 0.3 * off, v + off
+    return u, v, np.sin(3 * u) + v * v
+
+
+@pytest.mark.parametrize("estimator", ["renka", "cubic"])
+@pytest.mark.parametrize(("kind", "jitter"), [("parabola", 0.0), ("parabola", 1e-3), ("ellipse", 0.0)])
+def test_sites_along_a_curved_track_get_slopes_of_the_data_size(estimator, kind, jitter):
+    """Regression: along a curved track the quadratic fits are refused (the conic through the
+    sites), and the plane through a site's curved neighbourhood took its slope across the track
+    from the along-track curvature over the track's sag: errors of 8-10 in the slopes (the data's
+    are at most 3.6). The plane now keeps only the directions its own misfit leaves determined
+    (``engine.derivatives._supported_plane``)."""
+    worst = 0.0
+    for seed in range(6):
+        u, v, z = track(kind, seed, 50, jitter)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            surf = engine.reconstruct(u, v, z, estimator=estimator)
+        exact = np.column_stack([3 * np.cos(3 * u), 2 * v])
+        worst = max(worst, float(np.abs(surf.gradients - exact).max()))
+        np.testing.assert_allclose(surf(u, v), z, atol=1e-12)
+    assert worst < 4.5
