@@ -23,6 +23,15 @@ BIG = (140, 44)  # the size a person tries first (issue 11), wide enough for sid
 def make_app(**kwargs) -> BezsurfApp:
     return BezsurfApp(show_timings=False, **kwargs)
 
+async def open_in_dialog(pilot, typed: str) -> None:
+    """Press ``o``, type ``typed`` into the open dialog's path and press Enter, as a user does."""
+    await pilot.press("o")
+    await settle(pilot)
+    pilot.app.screen.query_one("#data-path").value = typed
+    await pilot.press("enter")
+    await settle(pilot)
+
+
 
 async def test_startup_draws_triplot_and_surf_reports_the_build_and_offers_every_control():
     """The first screen (one app for both halves: nothing here changes its state)."""
@@ -263,11 +272,7 @@ async def test_open_dialog_accepts_a_file_whose_z_is_reconstructed(tmp_path):
     app = make_app()
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
-        await pilot.press("o")
-        await settle(pilot)
-        app.screen.query_one("#data-path").value = str(path)
-        await pilot.press("enter")
-        await settle(pilot)
+        await open_in_dialog(pilot, str(path))
         assert app.built.data.is_file
         assert "scan.csv" in app.status.text and "z from file" in app.status.text and "residual" in app.status.text
         assert app.built.residual < 1e-9
@@ -293,11 +298,7 @@ async def test_opening_a_data_file_again_after_editing_it_shows_the_new_contents
         await settle(pilot)
         assert app.built.data.is_file and float(np.max(app.built.surface.z)) < 1.5
         write(100.0)
-        await pilot.press("o")
-        await settle(pilot)
-        app.screen.query_one("#data-path").value = str(path)
-        await pilot.press("enter")
-        await settle(pilot)
+        await open_in_dialog(pilot, str(path))
         np.testing.assert_allclose(app.built.surface.z, x + 100.0)
         assert shown(app.axis2, "surf") and np.nanmin(app.axis2.scene.info["Z"]) > 99
         write(-50.0)
@@ -766,11 +767,7 @@ async def test_the_open_dialog_reads_a_path_as_typed_in_a_shell_or_dropped_on_th
     notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
-        await pilot.press("o")
-        await settle(pilot)
-        app.screen.query_one("#data-path").value = typed.format(dir=tmp_path)
-        await pilot.press("enter")
-        await settle(pilot)
+        await open_in_dialog(pilot, typed.format(dir=tmp_path))
         assert not notes.messages and app.built.data.is_file and "my scan.csv" in app.status.text
         assert app.built.data.spec == str(path)
 
@@ -890,11 +887,7 @@ async def test_a_file_with_nan_rows_is_refused_with_advice_the_app_can_follow_an
     notes = Notes(app)
     async with app.run_test(size=BIG) as pilot:
         await ready(pilot)
-        await pilot.press("o")
-        await settle(pilot)
-        app.screen.query_one("#data-path").value = str(path)
-        await pilot.press("enter")
-        await settle(pilot)
+        await open_in_dialog(pilot, str(path))
         (message,) = [m for m in notes.messages if "holes.csv" in m]
         assert "--drop-nan" not in message and "drop_nan" not in message, message
         assert "open the file again (o) with “leave out rows with NaN or missing values” ticked" in message
