@@ -320,7 +320,24 @@ def search_log_shape(score: Callable[[float], float]) -> None:
 
 
 def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
-    """Solve for the interpolant with the cross-validated shape (see the module docstring)."""
+    """Solve for the interpolant with the cross-validated shape (see the module docstring).
+
+    The system is set up with the sites in (x, y) order, whatever order they come in, so the
+    fit is a function of the set of sites: the dense factorisation's rounding (up to 5e-8 of
+    the data on a 20 × 14 lattice) no longer depends on the input order, and a tile that holds
+    the same sites in another order gets the same interpolant."""
+    points, z = np.asarray(points, dtype=float), np.asarray(z, dtype=float)
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    if np.all(order[1:] > order[:-1]):
+        return _fit_in_order(points, z)
+    fit = _fit_in_order(points[order], z[order])
+    back = np.empty_like(order)
+    back[order] = np.arange(len(order))
+    return MultiquadricFit(points, fit.shape, fit.weights[back], fit.tail, fit.loo_rms, fit.metric)
+
+
+def _fit_in_order(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+    """:func:`fit_multiquadric` for sites in the order given."""
     n = len(points)
     if n > MAX_SITES:
         raise ValueError(

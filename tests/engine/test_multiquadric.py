@@ -177,3 +177,24 @@ def test_gradients_are_closer_to_exact_than_every_local_estimator_on_sparse_data
         }
         best.append(min(errors, key=errors.get))
     assert best.count("multiquadric") >= 5, best
+
+
+@pytest.mark.parametrize("lattice", [False, True])
+def test_the_fit_does_not_depend_on_the_order_of_the_sites(lattice):
+    """The dense system is solved with the sites in (x, y) order: shuffled sites give the same
+    shape, leave-one-out error and weights to the last bit (before: the factorisation's rounding
+    moved a 20 × 14 lattice's surface by 5e-8, and a tile holding the sites in another order
+    differed from the global surface by as much)."""
+    rng = np.random.default_rng(0)
+    if lattice:
+        i, j = (a.ravel().astype(float) for a in np.meshgrid(np.arange(20), np.arange(14)))
+        points = np.column_stack([3 * i / 60 - 0.5, 0.7 * j / 60 - 0.1])
+        z = np.sin(i / 2.3) * np.cos(j / 1.7)
+    else:
+        points = rng.random((250, 2)) - 0.5
+        z = np.sin(3 * points[:, 0]) * np.cos(2 * points[:, 1])
+    shuffle = rng.permutation(len(z))
+    fit, shuffled = (multiquadric.fit_multiquadric(points[k], z[k]) for k in (np.arange(len(z)), shuffle))
+    assert (shuffled.shape, shuffled.loo_rms) == (fit.shape, fit.loo_rms)
+    np.testing.assert_array_equal(shuffled.weights, fit.weights[shuffle])
+    np.testing.assert_array_equal(shuffled.tail, fit.tail)
