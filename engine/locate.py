@@ -155,6 +155,15 @@ class Locator:
             if len(candidates):
                 t, coordinates = self.snap_to_hull(px[candidates], py[candidates])
                 simplex[candidates], bary[candidates] = t, coordinates
+                # inside every hull line yet off the hull: a walk that left the mesh at a notch
+                # of rounding depth (a flat hull triangle dropped, engine.triangulation), which
+                # a straight walk cannot cross back; the robust search settles them
+                lost = candidates[t < 0]
+                if len(lost):
+                    found = self.triangulation.delaunay.find_simplex(np.column_stack([px[lost], py[lost]]))
+                    ok = found >= 0
+                    simplex[lost[ok]] = found[ok]
+                    bary[lost[ok]] = barycentric(px[lost[ok]], py[lost[ok]], self.points[self.triangles[found[ok]]])
         return simplex, bary
 
     @cached_property

@@ -36,6 +36,8 @@ def ring(seed: int, n: int, jitter: float):
 # sites off their chord by a few ulps at 5.2e6 were refused as a flat triangle (fixed in 2026-12-16 session 10)
 @example(seed=1603, n=53, log_jitter=-np.inf, offset=5.2e6, estimator="lsq", scheme="bezier")
 @example(seed=157, n=57, log_jitter=-np.inf, offset=5.2e6, estimator="cubic", scheme="bezier-c1")
+# a dropped flat hull triangle left a notch the locator's walk left the mesh through: a centroid NaN
+@example(seed=275, n=51, log_jitter=-np.inf, offset=5.2e6, estimator="lsq", scheme="bezier")
 @example(seed=9, n=30, log_jitter=-3.0, offset=0.0, estimator="cubic", scheme="bezier-c1")  # slopes 49
 @example(seed=0, n=30, log_jitter=-3.0, offset=0.0, estimator="renka", scheme="bezier-c1")  # 25
 @example(seed=0, n=50, log_jitter=-6.0, offset=0.0, estimator="rbf", scheme="bezier-c1")  # 30
