@@ -268,7 +268,8 @@ def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulatio
         delaunay = _TriangleDelaunay(points)
         settle_ties(points, sites.x, sites.y, delaunay.simplices, delaunay.neighbors)
         _check_separation(delaunay)
-        return Triangulation(sites.x, sites.y, delaunay, sites.normalization)
+        # Triangle joins sites on a straight stretch of the hull into flat triangles as Qhull does
+        return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, hull_tolerance(sites)), sites.normalization)
     if triangulator != "qhull":
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
     try:
@@ -433,7 +434,8 @@ def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | 
     1e-3 of the data on exact quadratics).
 
     Sites on one straight stretch of the hull (a rotated grid's edge, a survey clipped along a
-    line) are collinear only to within rounding in unit coordinates, and Qhull may join three of
+    line) are collinear only to within rounding in unit coordinates, and Qhull (like Triangle,
+    whose exact predicates see the rounded coordinates' tiny areas) may join three of
     them, ``a``, ``m``, ``b``, into a flat triangle (``m`` the middle one, opposite the long edge
     ``ab``). Where ``ab`` is the hull, the triangle is dropped: ``m`` keeps its other triangles,
     and they cover the hull up to a sliver of rounding width, which the locator's hull

@@ -64,11 +64,31 @@ def test_a_rotated_lattice_at_an_offset_is_accepted_like_scipy_does(angle):
 @example(side=19, angle=1.1045454545454545, offset=5e5, spacing=1.0, estimator="cubic")  # gradient 2e-3 off
 @example(side=22, angle=0.05, offset=5e5, spacing=1.0, estimator="auto")  # refused before: a flat triangle inside the hull
 def test_rotated_lattices_keep_every_site_and_their_quadratic_precision(side, angle, offset, spacing, estimator):
+    check_rotated_lattice(side, angle, offset, spacing, estimator, "qhull")
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(side=st.integers(4, 22), angle=st.floats(0.0, np.pi / 2), offset=st.sampled_from([0.0, 1e4, 5e5, 5.2e6]),
+       spacing=st.sampled_from([0.01, 1.0, 30.0]), estimator=st.sampled_from(["auto", "cubic", "renka", "lsq"]))
+# Triangle's flat hull triangles were kept: errors of 1.2e-2 of the range on a quadratic, and
+# bezier-c1 (the default) failed with "RuntimeWarning: divide by zero" reported as a plugin error
+@example(side=4, angle=0.02596154917881833, offset=0.0, spacing=30.0, estimator="cubic")
+@example(side=11, angle=0.19522371420754953, offset=0.0, spacing=0.01, estimator="cubic")
+@example(side=17, angle=0.8539241397477932, offset=5e5, spacing=30.0, estimator="cubic")
+def test_rotated_lattices_triangulated_by_triangle_get_the_same_repair(side, angle, offset, spacing, estimator):
+    """Regression: the flat triangles of rounding height along a rotated lattice's edges were
+    dropped or flipped for Qhull only (``triangulator="triangle"`` kept them)."""
+    pytest.importorskip("triangle")
+    check_rotated_lattice(side, angle, offset, spacing, estimator, "triangle")
+
+
+def check_rotated_lattice(side, angle, offset, spacing, estimator, triangulator):
+    """Every site kept, no triangle of rounding height, quadratic precision inside and on the hull."""
     x, y, X, Y = rotated_lattice(side, angle, offset, spacing)
     z = quadratic(X / spacing, Y / spacing)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
-        surf = engine.reconstruct(x, y, z, estimator=estimator)
+        surf = engine.reconstruct(x, y, z, estimator=estimator, triangulator=triangulator)
     tri = surf.triangulation
     used = np.zeros(len(x), dtype=bool)
     used[tri.triangles.ravel()] = True

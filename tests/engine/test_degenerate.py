@@ -13,6 +13,7 @@ The suite runs hypothesis's default number of examples; ``--hypothesis-profile=f
 
 from __future__ import annotations
 
+import time
 import warnings
 
 import numpy as np
@@ -63,9 +64,12 @@ ESTIMATORS = ("lsq", "renka", "cubic", "rbf", "multiquadric", "min-energy", "cv-
 SLOW_ESTIMATORS = ("cv-select",)
 
 
-#: a generous deadline per example: most take milliseconds, but the machine may be shared
-@settings(deadline=15_000, suppress_health_check=[HealthCheck.too_slow])
-@given(
+#: CPU seconds one example may take: most take milliseconds. Measured in CPU time, not on the
+#: wall as hypothesis's deadline is, so a loaded machine (the suite beside other work on two
+#: cores) does not fail it while a real slowdown of the engine still does
+CPU_LIMIT = 15.0
+
+GIVEN = dict(
     kind=st.sampled_from(KINDS),
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(3, 50),
@@ -75,6 +79,10 @@ SLOW_ESTIMATORS = ("cv-select",)
     estimator=st.sampled_from(ESTIMATORS),
     scheme=st.sampled_from(["bezier", "bezier-c1", "clough-tocher"]),
 )
+
+
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**GIVEN)
 # the fuzz profile found it: a plane over three sites 1e-7 off a line took its slope across the
 # line from that offset (1e6 times the data's slopes, -inf at z = 1e300)
 @example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="lsq",
@@ -85,10 +93,30 @@ SLOW_ESTIMATORS = ("cv-select",)
          scheme="bezier")
 def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
         kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
+    check_correct_or_refused(kind, seed, n, offset, log_extent, z_scale, estimator, scheme, "qhull")
+
+
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**GIVEN)
+# Triangle's flat triangles over sites on a line were kept (only Qhull's were repaired): every
+# scheme divided by their zero area, a RuntimeWarning reported as a plugin error
+@example(kind="line-plus-one", seed=581148776, n=46, offset=0.0, log_extent=72.60384113146834, z_scale=0.0,
+         estimator="cubic", scheme="bezier")
+@example(kind="line-plus-one", seed=476843097, n=31, offset=0.0, log_extent=73.51306808304444, z_scale=1e300,
+         estimator="renka", scheme="bezier-c1")
+def test_the_triangle_backend_builds_a_correct_surface_or_says_why_not(
+        kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
+    pytest.importorskip("triangle")
+    check_correct_or_refused(kind, seed, n, offset, log_extent, z_scale, estimator, scheme, "triangle")
+
+
+def check_correct_or_refused(kind, seed, n, offset, log_extent, z_scale, estimator, scheme, triangulator):
+    """The surface interpolates its data with finite gradients, or a ValueError about the data."""
     if estimator not in engine.estimators() or scheme not in engine.schemes():
         pytest.skip(f"{estimator}/{scheme} not registered here")
     if estimator in SLOW_ESTIMATORS:
-        n = min(n, 25)  # cross-validation of whole surfaces: keep the example within its deadline
+        n = min(n, 25)  # cross-validation of whole surfaces: keep the example within CPU_LIMIT
+    start = time.process_time()
     rng = np.random.default_rng(seed)
     u, v = point_set(kind, rng, n)
     extent = 10.0**log_extent
@@ -99,20 +127,27 @@ def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
         warnings.simplefilter("error", RuntimeWarning)
         warnings.simplefilter("ignore", engine.validation.DuplicateSitesWarning)
         try:
-            surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme)
+            surf = engine.reconstruct(x, y, z, estimator=estimator, scheme=scheme, triangulator=triangulator)
         except ValueError as exc:
             assert any(word in str(exc) for word in DATA_WORDS), f"not about the data: {exc}"
             assert "plugin 'plugins" not in str(exc), f"a built-in blamed as a plugin: {exc}"
             event(f"ValueError: {next(word for word in DATA_WORDS if word in str(exc))}")  # the counts in RESULTS.md
+            assert_within_cpu_limit(start, len(u))
             return
         values = surf(surf.x, surf.y)
         gx, gy = surf.gradient(surf.x, surf.y)
+    assert_within_cpu_limit(start, len(u))
     data = np.asarray(surf.z)
     assert np.isfinite(values).all(), f"{int(np.sum(~np.isfinite(values)))} sites evaluate to NaN"
     assert np.isfinite(gx).all() and np.isfinite(gy).all(), "non-finite gradients at the sites"
     scale = max(float(np.abs(data).max()), np.finfo(float).tiny)
     assert np.abs(values - data).max() <= 1e-8 * scale, "the surface misses its data"
     event("correct surface")
+
+
+def assert_within_cpu_limit(start: float, n: int) -> None:
+    cpu = time.process_time() - start
+    assert cpu < CPU_LIMIT, f"{cpu:.1f} s of CPU for {n} sites (limit {CPU_LIMIT:g} s)"
 
 
 def test_subnormal_coordinates_are_refused_with_the_reason():
