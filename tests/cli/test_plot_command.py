@@ -358,3 +358,50 @@ def test_a_contour_figure_draws_the_levels_of_the_terminal_picture():
     (drawn,) = [c for c in fig.axes[0].collections if hasattr(c, "levels")]
     scene = axis2_scene("contour", built, 33)
     np.testing.assert_allclose(drawn.levels, scene.info["levels"])
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--zoom", "100"], "argument --zoom: expected a number from 0.25 to 8, got '100'"),
+        (["--zoom", "1e300"], "argument --zoom: expected a number from 0.25 to 8, got '1e300'"),
+        (["--zoom", "0.01"], "argument --zoom: expected a number from 0.25 to 8, got '0.01'"),
+        (["--zoom", "0"], "argument --zoom: expected a number greater than 0, got '0'"),
+        (["--zoom", "nan"], "argument --zoom: expected a finite number, got 'nan'"),
+        (["--elevation", "95"], "argument --elevation: expected a number from -90 to 90, got '95'"),
+        (["--elevation", "-100"], "argument --elevation: expected a number from -90 to 90, got '-100'"),
+        (["--zoom", "2", "--out", "f.png"], "--zoom 2: a figure (--out .png) is drawn whole"),
+    ],
+)
+def test_zoom_and_elevation_outside_what_the_camera_draws_are_refused(tmp_path, monkeypatch, capsys, argv, message):
+    """Before, --zoom 100 (or 1e300) was drawn at 8, --zoom 0.01 at 0.25, --elevation 95 at 90
+    and a figure at zoom 1 whatever --zoom said, all without a word (exit 0)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["plot", "surf", "--size", "60x20", "--out", "s.txt", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert os.listdir(tmp_path) == []
+
+
+def test_the_zoom_range_is_the_cameras():
+    from tui.cli.plot import ELEVATION_RANGE, ZOOM_RANGE
+    from tui.render.camera import MAX_ZOOM, MIN_ZOOM, Camera
+
+    assert ZOOM_RANGE == (MIN_ZOOM, MAX_ZOOM)
+    assert Camera(elevation=ELEVATION_RANGE[1]).rotated(0, 10).elevation == ELEVATION_RANGE[1]
+    assert Camera(elevation=ELEVATION_RANGE[0]).rotated(0, -10).elevation == ELEVATION_RANGE[0]
+
+
+def test_the_ends_of_the_zoom_range_are_drawn_as_the_app_draws_them(tmp_path):
+    from tui.render.camera import Camera
+    from tui.render.draw import render_scene, to_plain
+    from tui.render.pipeline import build, load_data, scene_for
+
+    scene = scene_for("surf", build(load_data("table1"), "franke"))
+    pictures = []
+    for zoom in (0.25, 8.0):
+        out = tmp_path / f"s{zoom}.txt"
+        assert main(["plot", "surf", "--size", "60x20", "--zoom", str(zoom), "--out", str(out)]) == 0
+        assert out.read_text() == to_plain(render_scene(scene, 60, 20, camera=Camera(zoom=zoom))) + "\n"
+        pictures.append(out.read_text())
+    assert pictures[0] != pictures[1]

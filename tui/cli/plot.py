@@ -18,6 +18,11 @@ from tui.cli import options
 VIEWS = ("triplot", "trimesh", "mesh", "surf", "contour")
 TEXT_SUFFIXES = (".txt", ".html", ".htm")
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+#: the zoom factors the app's + and - keys reach (:data:`tui.render.camera.MIN_ZOOM`, ``MAX_ZOOM``;
+#: not imported: ``bezsurf --help`` loads no numpy) and the elevations there are (MATLAB's
+#: ``view``): a value outside was quietly drawn at the nearest one (``--zoom 100`` as 8)
+ZOOM_RANGE = (0.25, 8.0)
+ELEVATION_RANGE = (-90.0, 90.0)
 
 EPILOG = """examples:
   bezsurf plot surf                                  # franke on table1, in the terminal
@@ -40,10 +45,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="picture size in characters [the terminal's, or 100x40 when not a terminal]")
     parser.add_argument("--azimuth", type=options.number(), default=-37.5, metavar="DEG",
                         help="3-D view azimuth in degrees [-37.5]")
-    parser.add_argument("--elevation", type=options.number(), default=30.0, metavar="DEG",
-                        help="3-D view elevation in degrees [30]")
-    parser.add_argument("--zoom", type=options.number(positive=True), default=1.0, metavar="FACTOR",
-                        help="3-D zoom factor, greater than 0 [1]")
+    parser.add_argument("--elevation", type=within(*ELEVATION_RANGE), default=30.0, metavar="DEG",
+                        help="3-D view elevation in degrees, from -90 to 90 [30]")
+    parser.add_argument("--zoom", type=within(*ZOOM_RANGE), default=1.0, metavar="FACTOR",
+                        help="3-D zoom factor of the text views, from 0.25 to 8 (as the app's + and - keys) [1]")
     options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
                      "[on text: follows --size; 60 on figures]")
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
@@ -51,6 +56,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="ANSI colours on standard output [auto: when it is a terminal]")
     options.add_output(parser, help="write to FILE.txt (plain text), FILE.html, or FILE.png/.svg/.pdf "
                        "instead of standard output")
+
+
+def within(low: float, high: float):
+    """A ``type=`` converter for finite numbers in ``[low, high]`` (one line otherwise); for a
+    positive range, what is not positive is told so first, as ``options.number`` says it."""
+    finite = options.number(positive=low > 0)
+
+    def convert(text: str) -> float:
+        value = finite(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number from {low:g} to {high:g}, got {text!r}")
+        return value
+
+    return convert
 
 
 def parse_size(text: str | None) -> tuple[int, int]:
@@ -87,6 +106,12 @@ def run(args: argparse.Namespace) -> int:
     suffix = os.path.splitext(out)[1].lower() if out else ""
     if out and suffix not in TEXT_SUFFIXES + FIGURE_SUFFIXES:
         raise ValueError(f"--out {out}: use a .txt, .html, .png, .svg or .pdf file")
+    if suffix in FIGURE_SUFFIXES and args.zoom != 1.0:
+        # matplotlib's 3-D zoom (set_box_aspect(zoom=)) cuts the surface at the axes' box while
+        # the panes run on past it, and its layout gives up with a warning: a figure was drawn
+        # at zoom 1 without a word instead
+        raise ValueError(f"--zoom {args.zoom:g}: a figure (--out {suffix}) is drawn whole; --zoom is for the "
+                         "text views (the terminal, .txt, .html)")
     width, height = parse_size(args.size)
 
     from tui.render.pipeline import build, load_data
