@@ -26,8 +26,9 @@ class CellGrid:
     def __init__(self, cols: int, rows: int) -> None:
         self.cols, self.rows = int(cols), int(rows)
         self.chars = np.full((self.rows, self.cols), " ", dtype="<U1")
-        self.fg = np.full((self.rows, self.cols, 3), -1, dtype=np.int64)
-        self.bg = np.full((self.rows, self.cols, 3), -1, dtype=np.int64)
+        # int16 holds -1..255 in a quarter of int64's memory (a picture of 2000 x 1000 cells)
+        self.fg = np.full((self.rows, self.cols, 3), -1, dtype=np.int16)
+        self.bg = np.full((self.rows, self.cols, 3), -1, dtype=np.int16)
 
     def put(self, col: int, row: int, text: str, fg=None, bg=None) -> None:
         """Write ``text`` from cell (col, row) to the right, clipped at the grid's edges (a wide

@@ -922,12 +922,16 @@ def _fill_faces(scene: Scene, project: Projection, layout: Layout, cells: Cells,
     if not covered.any():
         return
     lo, hi = scene.color_range
-    height = buffer.value[..., 0]
+    # coloured and lit only where the surface is (the whole half-block grid took five
+    # (rows, cols, 3) float arrays: 500 MB of surf's 880 MB at 2000 x 1000 characters)
+    value = buffer.value[covered]
+    height = value[:, 0]
     t = (height - lo) / (hi - lo) if hi > lo else np.full(height.shape, 0.5)
-    rgb = parula(t)
+    shade = parula(t)
     if lit:
-        rgb = phong(rgb, buffer.value[..., 1:])
-    rgb = _colors255(rgb)
+        shade = phong(shade, value[:, 1:])
+    rgb = np.zeros(covered.shape + (3,), dtype=np.int16)
+    rgb[covered] = _colors255(shade)
     # a cell shows its upper half-block in the foreground colour over the lower one as
     # background ("▀"), or only its lower half ("▄") when the upper one is empty
     top, bottom = covered[1::2], covered[0::2]

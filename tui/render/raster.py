@@ -16,8 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: triangles are rasterised in chunks of at most this many candidate pixels (memory bound)
-CHUNK_PIXELS = 1 << 21
+#: triangles are rasterised in chunks of at most this many candidate pixels (memory bound:
+#: a chunk holds about 15 arrays of this length, ~30 MB; 2**21 made them 250 MB, a third of
+#: ``bezsurf plot mesh --size 2000x1000``'s 765 MB, for no measurable speed)
+CHUNK_PIXELS = 1 << 18
 
 
 def clip_segments(
@@ -120,20 +122,24 @@ class DepthBuffer:
 
     ``depth`` (height, width) is ``-inf`` where no triangle covers the pixel; ``face`` is the
     index of the visible triangle (-1 if none) and ``value`` the per-vertex value interpolated
-    at the pixel (NaN if none), (height, width) or (height, width, k) for k values a vertex.
+    at the pixel (NaN if none), (height, width) or (height, width, k) for k values a vertex;
+    ``None`` when no values were asked for (a buffer only for hiding lines: at braille
+    resolution a channel of float64 is 128 MB for a 2000 x 1000 picture).
     Index as ``buffer.depth[row, column]``.
     """
 
     depth: np.ndarray
     face: np.ndarray
-    value: np.ndarray
+    value: np.ndarray | None
 
     @classmethod
-    def empty(cls, width: int, height: int, channels: tuple[int, ...] = ()) -> "DepthBuffer":
+    def empty(cls, width: int, height: int, channels: tuple[int, ...] | None = ()) -> "DepthBuffer":
+        """A buffer where nothing is drawn yet; ``channels=None``: without values."""
         return cls(
             depth=np.full((height, width), -np.inf),
-            face=np.full((height, width), -1, dtype=np.intp),
-            value=np.full((height, width, *channels), np.nan),
+            # int32: a picture has far fewer than 2**31 triangles, and it halves the array
+            face=np.full((height, width), -1, dtype=np.int32),
+            value=None if channels is None else np.full((height, width, *channels), np.nan),
         )
 
     @property
@@ -159,7 +165,8 @@ def rasterize_triangles(
     shared edge leaves no crack); barycentric coordinates interpolate ``depth`` (m, 3) and
     ``values`` (m, 3) there. Where triangles overlap, the largest depth (nearest the viewer)
     wins. Triangles with a non-finite vertex or no area are skipped. ``values`` may also be
-    (m, 3, k): k values per vertex (a colour and a normal, say), each interpolated.
+    (m, 3, k): k values per vertex (a colour and a normal, say), each interpolated; without
+    them the buffer's ``value`` is ``None``.
 
     >>> tri = np.array([[[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]]])
     >>> buf = rasterize_triangles(tri, np.zeros((1, 3)), 6, 6)
@@ -168,9 +175,10 @@ def rasterize_triangles(
     """
     vertices = np.asarray(vertices, dtype=float).reshape(-1, 3, 2)
     depth = np.asarray(depth, dtype=float).reshape(-1, 3)
-    values = np.zeros_like(depth) if values is None else np.asarray(values, dtype=float)
-    values = values.reshape((-1, 3) + values.shape[2:] if values.ndim >= 2 else (-1, 3))
-    buffer = DepthBuffer.empty(width, height, values.shape[2:])
+    if values is not None:
+        values = np.asarray(values, dtype=float)
+        values = values.reshape((-1, 3) + values.shape[2:] if values.ndim >= 2 else (-1, 3))
+    buffer = DepthBuffer.empty(width, height, None if values is None else values.shape[2:])
     if len(vertices) == 0:
         return buffer
     x, y = vertices[..., 0], vertices[..., 1]
@@ -222,16 +230,18 @@ def _rasterize_chunk(buffer, faces, counts, x0, y0, bw, x, y, area2, depth, valu
     tri, px, py = tri[inside], px[inside].astype(np.intp), py[inside].astype(np.intp)
     bary = np.stack([l0[inside], l1[inside], l2[inside]], axis=1)
     d = np.einsum("ij,ij->i", bary, depth[tri])
-    v = np.einsum("ij,ij...->i...", bary, values[tri])
     flat = py * width + px
     order = np.lexsort((-d, flat))
-    flat, d, v, tri = flat[order], d[order], v[order], tri[order]
+    flat, d, tri, bary = flat[order], d[order], tri[order], bary[order]
     head = np.ones(len(flat), dtype=bool)
     head[1:] = flat[1:] != flat[:-1]
-    flat, d, v, tri = flat[head], d[head], v[head], tri[head]
+    flat, d, tri, bary = flat[head], d[head], tri[head], bary[head]
     current = buffer.depth.reshape(-1)
     nearer = d > current[flat]
-    flat, d, v, tri = flat[nearer], d[nearer], v[nearer], tri[nearer]
+    flat, d, tri, bary = flat[nearer], d[nearer], tri[nearer], bary[nearer]
     current[flat] = d
-    buffer.value.reshape((-1,) + buffer.value.shape[2:])[flat] = v
+    if values is not None:
+        # interpolated only at the pixels kept (the sums are the same, done for fewer pixels)
+        v = np.einsum("ij,ij...->i...", bary, values[tri])
+        buffer.value.reshape((-1,) + buffer.value.shape[2:])[flat] = v
     buffer.face.reshape(-1)[flat] = tri
