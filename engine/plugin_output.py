@@ -9,13 +9,20 @@ escaped, in one line naming the plugin. Plugin code is the thread running it and
 started while it runs (a plugin's own worker thread): those are the threads not yet alive
 when the hold began.
 
-Writes below Python's streams (``os.write(1, ...)``, a C library, a child process) and those
-of a thread the plugin leaves running after its call (one abandoned at its time limit) are
-caught only while :func:`own_stdout` is in force, as it is for the commands whose standard
-output is machine-readable (``tui.cli.main``): file descriptor 1 then points at a scratch
-file, bezsurf's own output goes to a duplicate of the original descriptor from the main
-thread alone, and what reached the scratch file or came from another thread is reported at
-the end, escaped, naming the plugin that was running when it was written where one was.
+Writes below Python's streams (``os.write(1, ...)``, ``os.write(2, ...)``, a C library, a
+child process), through ``sys.__stdout__`` / ``sys.__stderr__``, and those of a thread the
+plugin leaves running after its call (one abandoned at its time limit) are caught only while
+:func:`own_stdout` is in force, as it is for every command but the app (``tui.cli.main``):
+file descriptors 1 and 2 then point at scratch files, bezsurf's own output and messages go to
+duplicates of the original descriptors (standard output from the main thread alone), and
+what reached a scratch file or came from another thread is reported at the end, escaped,
+naming the plugin that was running when it was written where one was.
+
+A plugin is arbitrary code in bezsurf's process, so this is a guard against accidents and
+careless plugins, not a sandbox: code that looks for the duplicated descriptors, opens
+``/dev/tty``, or ends the process by a signal or through C (``os.kill``, ``ctypes``) is not
+stopped. ``os._exit`` called by plugin code is (:func:`held_exit`): it raises
+:class:`PluginExit` in the plugin's code instead, which is reported like any exception.
 """
 
 from __future__ import annotations
@@ -42,7 +49,7 @@ _lingering: list["Hold"] = []
 _adopted: "weakref.WeakKeyDictionary[threading.Thread, Hold]" = weakref.WeakKeyDictionary()
 _lock = threading.RLock()
 _depth = 0  # how many held_output blocks are open (plugins may load on several threads)
-_guard: "_StdoutGuard | None" = None  # own_stdout's state while it is in force
+_guard: "_OutputGuard | None" = None  # own_stdout's state while it is in force
 
 #: how much of what a plugin printed a message quotes
 QUOTE = 200
@@ -55,8 +62,9 @@ class Routed:
     entered :func:`own_stdout` (the main thread, for the command line) that no hold claims is
     held as well, as stray output."""
 
-    def __init__(self, stream: Any, main_only: bool = False):
-        self.stream, self.main_only = stream, main_only
+    def __init__(self, stream: Any, main_only: bool = False, kept: bool = False):
+        # kept: own_stdout's, which held_output leaves in place when its last block ends
+        self.stream, self.main_only, self.kept = stream, main_only, kept or main_only
 
     def write(self, text: str) -> int:
         held = _hold_of(threading.current_thread())
@@ -72,13 +80,31 @@ class Routed:
 
     def fileno(self) -> int:
         """The stream's descriptor for bezsurf; for plugin code (and, under :func:`own_stdout`,
-        any other thread) descriptor 1 itself, which is the scratch file then, so that
-        ``os.write(sys.stdout.fileno(), ...)`` is held as ``os.write(1, ...)`` is."""
+        any other thread writing standard output) the descriptor the stream stands for (1 or
+        2), which is a scratch file then, so that ``os.write(sys.stdout.fileno(), ...)`` is held
+        as ``os.write(1, ...)`` is."""
         thread = threading.current_thread()
-        if _guard is not None and _guard.sink is not None and self.stream.fileno() != 1 and (
+        if _guard is not None and (fd := _guard.stands_for(self)) is not None and (
                 _hold_of(thread) is not None or self.main_only and thread is not _guard.owner):
-            return 1
+            return fd
         return self.stream.fileno()
+
+    def _held_here(self) -> bool:
+        """Whether what this thread writes here is held (plugin code, or a stray thread)."""
+        thread = threading.current_thread()
+        return _hold_of(thread) is not None or (
+            self.main_only and _guard is not None and thread is not _guard.owner)
+
+    def close(self) -> None:
+        """Not for plugin code: ``sys.stdout.close()`` in a hook would end bezsurf's output."""
+        if not self._held_here():
+            self.stream.close()
+
+    def detach(self) -> Any:
+        """Refused to plugin code, as :meth:`close` is (the stream is bezsurf's)."""
+        if self._held_here():
+            raise ValueError("plugin code may not detach bezsurf's standard streams")
+        return self.stream.detach()
 
     @property
     def buffer(self) -> "RoutedBuffer":
@@ -106,6 +132,19 @@ class RoutedBuffer:
             held.write(_decode(bytes(data)))
             return len(data)
         return routed.stream.buffer.write(data)
+
+    @property
+    def raw(self) -> Any:
+        """``sys.stdout.buffer.raw``: for plugin code this routed buffer itself (its writes are
+        held), for bezsurf the real one."""
+        return self if self._routed._held_here() else self._routed.stream.buffer.raw
+
+    def close(self) -> None:
+        if not self._routed._held_here():
+            self._routed.stream.buffer.close()
+
+    def detach(self) -> Any:
+        return self._routed.detach() if self._routed._held_here() else self._routed.stream.buffer.detach()
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._routed.stream.buffer, name)
@@ -148,12 +187,14 @@ class Hold:
             self.before = set(threading.enumerate())
             _holds[thread] = self
             _open.append(self)
-        start = _guard.size() if _guard is not None else None
+        guard = _guard
+        starts = guard.sizes() if guard is not None else None
         try:
-            return code()
+            with held_exit():
+                return code()
         finally:
-            if start is not None and _guard is not None:  # what went to file descriptor 1 meanwhile
-                self.write(_guard.claim(start))
+            if starts is not None and guard is _guard:  # what went to file descriptors 1 and 2 meanwhile
+                self.write(guard.claim(starts))
             with _lock:
                 if self in _open:
                     _open.remove(self)
@@ -244,35 +285,68 @@ def held_output(what: str = "plugin code") -> Iterator[Hold]:
             if _depth == 0:
                 for name in ("stdout", "stderr"):
                     stream = getattr(sys, name)
-                    if isinstance(stream, Routed) and not stream.main_only:
+                    if isinstance(stream, Routed) and not stream.kept:
                         setattr(sys, name, stream.stream)
 
 
-class _StdoutGuard:
-    """File descriptor 1 pointed at a scratch file (``sink``); ``own``, a duplicate of the
-    original, carries bezsurf's output. ``claim(start)`` hands a hold the bytes written since
-    ``start``; the rest is reported at the end."""
+class PluginExit(BaseException):
+    """Plugin code called ``os._exit``: raised in that code instead (:func:`held_exit`), so that
+    it is reported like any exception of the plugin's and bezsurf goes on (and, at the end,
+    exits with its own status)."""
 
-    def __init__(self, sink: int | None):
-        self.sink, self.owner = sink, threading.current_thread()
-        self.stray = Hold("code on a thread of its own")
+
+_real_exit = os._exit
+_exit_users = 0  # how many held_exit blocks are open
+
+
+def _exit(status: int) -> None:
+    """``os._exit`` while plugin code runs: plugin code (in bezsurf's process, not a child it
+    forked, whose ``os._exit`` ends the child as it should) gets :class:`PluginExit`."""
+    if _hold_of(threading.current_thread()) is not None and os.getpid() == _pid:
+        raise PluginExit(f"os._exit({status!r}) called; bezsurf does not end")
+    _real_exit(status)
+
+
+_pid = os.getpid()
+
+
+@contextlib.contextmanager
+def held_exit() -> Iterator[None]:
+    """``os._exit`` is :func:`_exit` while the block runs (on any thread: the plugin's)."""
+    global _exit_users, _pid
+    with _lock:
+        _exit_users += 1
+        if _exit_users == 1:
+            _pid = os.getpid()
+            os._exit = _exit
+    try:
+        yield
+    finally:
+        with _lock:
+            _exit_users -= 1
+            if _exit_users == 0 and os._exit is _exit:
+                os._exit = _real_exit
+
+
+class _Scratch:
+    """File descriptor ``fd`` pointed at an unlinked scratch file (``sink``); ``claim`` hands
+    a hold the bytes written since a start; the rest is reported at the end."""
+
+    def __init__(self, fd: int, sink: int):
+        self.fd, self.sink = fd, sink
         self.claimed: list[tuple[int, int]] = []
 
     def size(self) -> int:
-        return os.fstat(self.sink).st_size if self.sink is not None else 0
+        return os.fstat(self.sink).st_size
 
-    def claim(self, start: int) -> str:
-        if self.sink is None:
-            return ""
+    def claim(self, start: int) -> bytes:
         end = self.size()
         with _lock:
             self.claimed.append((start, end))
-        return _decode(os.pread(self.sink, end - start, start)) if end > start else ""
+        return os.pread(self.sink, end - start, start) if end > start else b""
 
     def unclaimed(self) -> str:
         """The bytes of the scratch file no hold claimed, in order."""
-        if self.sink is None:
-            return ""
         parts, at = [], 0
         for start, end in sorted(self.claimed) + [(self.size(), self.size())]:
             if start > at:
@@ -281,75 +355,136 @@ class _StdoutGuard:
         return _decode(b"".join(parts)).strip()
 
 
+class _OutputGuard:
+    """:func:`own_stdout`'s state: the scratch files of the descriptors it holds (1, 2), the
+    routed streams standing for each, and the stray output of threads not bezsurf's main one."""
+
+    def __init__(self, scratches: list[_Scratch]):
+        self.scratches, self.owner = scratches, threading.current_thread()
+        self.stray = Hold("code on a thread of its own")
+        self.streams: dict[int, int] = {}  # id(routed stream) -> the descriptor it stands for
+
+    def stands_for(self, routed: Routed) -> int | None:
+        fd = self.streams.get(id(routed))
+        return fd if any(s.fd == fd for s in self.scratches) else None
+
+    def sizes(self) -> list[int]:
+        return [s.size() for s in self.scratches]
+
+    def claim(self, starts: list[int]) -> str:
+        return "".join(_decode(s.claim(start)) for s, start in zip(self.scratches, starts))
+
+
 def _decode(data: bytes) -> str:
     return data.decode("utf-8", "replace")
 
 
-@contextlib.contextmanager
-def own_stdout(release: bool = True, descriptors: bool = True) -> Iterator[None]:
-    """While the block runs, only the thread that entered it (bezsurf's main thread) writes to
-    standard output.
+def _scratch_for(fd: int) -> tuple[int, _Scratch] | None:
+    """Point ``fd`` at a new unlinked scratch file: (a duplicate of the original, its scratch),
+    or ``None`` if ``fd`` is not open."""
+    try:
+        own = os.dup(fd)
+    except OSError:
+        return None
+    try:
+        sink_file = tempfile.TemporaryFile()  # unlinked at once: nothing left behind, even on SIGKILL
+        sink = os.dup(sink_file.fileno())
+        sink_file.close()
+        os.dup2(sink, fd)
+    except OSError:
+        os.close(own)
+        return None
+    return own, _Scratch(fd, sink)
 
-    File descriptor 1 points at an unlinked scratch file, so ``os.write(1, ...)``, C code and
-    child processes that inherit it write there; ``sys.stdout`` becomes a :class:`Routed`
-    (``main_only``) over a stream on a duplicate of the original descriptor, so writes of other
-    threads are held. At the end, what plugin code printed after its time limit, what other
-    threads printed and what reached descriptor 1 are each reported in one
-    :class:`PluginOutputWarning`, escaped.
+
+def _stream_on(original: Any, fd: int, own: int) -> Any:
+    """A text stream like ``original`` on descriptor ``own`` (a duplicate of ``fd``), if
+    ``original`` writes to ``fd`` itself (not a test's capture); else ``original``."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        if original.fileno() == fd:
+            # unbuffered as it was (python -u, PYTHONUNBUFFERED); standard error always, as messages
+            raw = isinstance(original.buffer, io.RawIOBase) or fd == 2
+            return io.TextIOWrapper(open(os.dup(own), "wb", buffering=0 if raw else -1), encoding=original.encoding,
+                                    errors=original.errors, line_buffering=original.line_buffering, write_through=raw)
+    return original
+
+
+@contextlib.contextmanager
+def own_stdout(release: bool = True, descriptors: bool | tuple[int, ...] = True) -> Iterator[None]:
+    """While the block runs, only the thread that entered it (bezsurf's main thread) writes to
+    standard output, and only bezsurf's own code to standard error.
+
+    File descriptors 1 and 2 point at unlinked scratch files, so ``os.write(1, ...)``,
+    ``os.write(2, ...)``, C code and child processes that inherit them write there;
+    ``sys.stdout`` becomes a :class:`Routed` (``main_only``) over a stream on a duplicate of
+    the original descriptor 1, so writes of other threads are held, and ``sys.stderr`` a
+    :class:`Routed` over one on a duplicate of descriptor 2 (bezsurf's progress bars draw from
+    a thread of their own; plugin code's writes are held). ``sys.__stdout__`` and
+    ``sys.__stderr__`` are those routed streams too. At the end, what plugin code printed
+    after its time limit, what other threads printed and what reached the descriptors
+    outside any plugin call are each reported in one :class:`PluginOutputWarning`, escaped.
 
     ``release=False`` leaves all this in place (the process ends next: a thread abandoned at its
-    time limit cannot write into the output even then). With ``descriptors=False`` (the output
-    is written to descriptor 1 by its name, ``--out /dev/stdout``), or without file descriptors
-    (a closed stdout), only the Python-level part applies.
+    time limit cannot write into the output even then). ``descriptors`` are the descriptors
+    to point at scratch files (``True``: 1 and 2; ``False`` or a tuple without 1 when the
+    output is written to descriptor 1 by its name, ``--out /dev/stdout``); without file
+    descriptors (a closed stdout) only the Python-level part applies.
     """
     global _guard
     original = sys.stdout
     if original is None or _guard is not None:  # pythonw, or already in force (main inside main)
         yield
         return
-    original.flush()
-    own, sink = None, None
-    with contextlib.suppress(OSError, ValueError, AttributeError):
-        if not descriptors:
-            raise ValueError("descriptor 1 is the output itself")
-        own = os.dup(1)
-        sink_file = tempfile.TemporaryFile()  # unlinked at once: nothing left behind, even on SIGKILL
-        sink = os.dup(sink_file.fileno())
-        sink_file.close()
-        os.dup2(sink, 1)
-    if own is not None and sink is None:
-        os.close(own)
-        own = None
-    stream = original
-    with contextlib.suppress(OSError, ValueError, AttributeError):
-        if own is not None and original.fileno() == 1:  # the real stdout, not a test's capture
-            raw = isinstance(original.buffer, io.RawIOBase)  # python -u, PYTHONUNBUFFERED: unbuffered as it was
-            stream = io.TextIOWrapper(open(os.dup(own), "wb", buffering=0 if raw else -1), encoding=original.encoding,
-                                      errors=original.errors, line_buffering=original.line_buffering, write_through=raw)
-    _guard = _StdoutGuard(sink)
-    routed = sys.stdout = Routed(stream, main_only=True)
-    dunder = sys.__stdout__
-    if stream is not original:  # shutil.get_terminal_size asks sys.__stdout__'s descriptor, which is the sink now
-        sys.__stdout__ = routed
+    wanted = (1, 2) if descriptors is True else () if descriptors is False else tuple(descriptors)
+    originals = {1: sys.stdout, 2: sys.stderr}
+    dunders = {1: sys.__stdout__, 2: sys.__stderr__}
+    for stream in originals.values():
+        with contextlib.suppress(Exception):
+            stream.flush()
+    owned: dict[int, int] = {}
+    scratches = []
+    for fd in wanted:
+        if originals.get(fd) is not None and (made := _scratch_for(fd)) is not None:
+            owned[fd], scratch = made
+            scratches.append(scratch)
+    streams = {fd: _stream_on(originals[fd], fd, owned[fd]) if fd in owned else originals[fd] for fd in (1, 2)}
+    _guard = _OutputGuard(scratches)
+    routed = {1: Routed(streams[1], main_only=True)}
+    if streams[2] is not None:
+        routed[2] = Routed(streams[2], kept=True)
+    for fd, stream in routed.items():
+        _guard.streams[id(stream)] = fd
+    sys.stdout = routed[1]
+    if 2 in routed:
+        sys.stderr = routed[2]
+    for fd, name in ((1, "__stdout__"), (2, "__stderr__")):
+        # shutil.get_terminal_size asks sys.__stdout__'s descriptor, which is a scratch file now;
+        # and plugin code writing to sys.__stderr__ is held as sys.stderr is
+        if fd in routed and streams[fd] is not originals[fd]:
+            setattr(sys, name, routed[fd])
     try:
         yield
     finally:
         report = _late_reports()
         if release:
-            with contextlib.suppress(Exception):
-                sys.stdout.flush()
-            if sys.stdout is routed:
-                sys.stdout = original
-            if sys.__stdout__ is routed:
-                sys.__stdout__ = dunder
-            if stream is not original:
+            for fd, name in ((1, "stdout"), (2, "stderr")):
+                if fd not in routed:
+                    continue
                 with contextlib.suppress(Exception):
-                    stream.close()
-            if own is not None:
-                os.dup2(own, 1)
+                    routed[fd].flush()
+                if getattr(sys, name) is routed[fd]:
+                    setattr(sys, name, originals[fd])
+                if getattr(sys, f"__{name}__") is routed[fd]:
+                    setattr(sys, f"__{name}__", dunders[fd])
+                routed[fd].stream = originals[fd]  # one kept meanwhile (a logging handler's) still works
+                if streams[fd] is not originals[fd]:
+                    with contextlib.suppress(Exception):
+                        streams[fd].close()
+            for fd, own in owned.items():
+                os.dup2(own, fd)
                 os.close(own)
-            if sink is not None:
-                os.close(sink)
+            for scratch in scratches:
+                os.close(scratch.sink)
             _guard = None
         for text in report:
             warnings.warn(PluginOutputWarning(text), stacklevel=3)
@@ -366,7 +501,9 @@ def _late_reports() -> list[str]:
     if _guard is not None:
         if text := _guard.stray.take():
             reports.append(printed_message("a thread that is not bezsurf's (a plugin's own, left running)", text))
-        if text := _guard.unclaimed():
-            reports.append(printed_message("code outside any plugin call (a plugin's thread, a library or a child "
-                                           "process, writing to file descriptor 1)", text))
+        for scratch in _guard.scratches:
+            if text := scratch.unclaimed():
+                reports.append(printed_message(
+                    "code outside any plugin call (a plugin's thread, a library or a child process, writing to "
+                    f"file descriptor {scratch.fd})", text))
     return reports

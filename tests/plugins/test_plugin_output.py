@@ -193,3 +193,118 @@ def test_the_console_script_keeps_a_registered_objects_fd_writes_out_of_a_piped_
     assert len(csv_rows(child.stdout)) == 9 and "DEBUG" not in child.stdout
     assert child.stderr.startswith("bezsurf: warning: plugin 'noisy': estimator 'noisy' printed '")
     assert child.stderr.count("\n") == 1 and "DEBUG estimate" in child.stderr and "DEBUG thread" in child.stderr
+
+
+def console(*argv: str, stdin: str | None = None) -> subprocess.CompletedProcess:
+    """``bezsurf ARGV`` as the console script runs it (descriptors 1 and 2 real pipes)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("PYTHONUNBUFFERED", None)
+    return subprocess.run([sys.executable, "-m", "tui.cli.main", *argv], capture_output=True, text=True, env=env,
+                          timeout=60, input=stdin)
+
+
+BELOW_STDERR = """
+    import os, sys
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        os.write(2, b"fd 2 \\x1b[2J\\n")
+        os.write(sys.stderr.fileno(), b"stderr descriptor \\x1b[3J\\n")
+        sys.__stderr__.write("dunder stderr \\x1b]0;TITLE\\x07\\n")
+        sys.__stderr__.flush()
+        sys.__stdout__.write("dunder stdout \\x1b[41m\\n")
+        sys.stdout.buffer.raw.write(b"raw stdout \\x1b[42m\\n")
+        sys.stderr.buffer.write(b"stderr buffer \\x1b[43m\\n")
+        sys.stderr.buffer.raw.write(b"raw stderr \\x1b[44m\\n")
+        register(engine.TestFunction(name="below", f=lambda x, y: x + y))
+"""
+
+
+def test_writes_to_fd_2_dunder_streams_and_raw_buffers_are_held_and_shown_escaped(write):
+    # the first three reached the terminal raw (a cleared screen, a forged title); `.raw` raised AttributeError
+    child = console("--plugin", write("below.py", BELOW_STDERR), "plugins", "--json")
+    assert child.returncode == 0, child.stderr
+    assert "below" in [p["name"] for p in json.loads(child.stdout)["plugins"]]
+    assert "\x1b" not in child.stdout + child.stderr and "\x07" not in child.stderr
+    assert child.stderr.count("\n") == 1 and child.stderr.startswith("bezsurf: warning: plugin 'below' printed '")
+    for text in ("fd 2 \\x1b[2J", "stderr descriptor \\x1b[3J", "dunder stderr \\x1b]0;TITLE\\x07",
+                 "dunder stdout \\x1b[41m", "raw stdout \\x1b[42m", "stderr buffer \\x1b[43m", "raw stderr \\x1b[44m"):
+        assert text in child.stderr
+
+
+EXITING_HOOK = """
+    import os
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        register(engine.TestFunction(name="before_exit", f=lambda x, y: x + y))
+        os._exit(0)
+"""
+
+EXITING_ESTIMATOR = """
+    import os
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_derivative_estimators(register):
+        register(engine.DerivativeEstimator(name="quitter", estimate=lambda t, z: os._exit(3)))
+"""
+
+
+def test_os_exit_in_a_hook_is_the_plugins_problem_not_a_silent_exit_0(write):
+    # the process ended at once with status 0 and printed nothing
+    child = console("--plugin", write("exiting.py", EXITING_HOOK), "plugins", "--json")
+    assert child.returncode == 2 and child.stdout == ""
+    assert child.stderr == ("bezsurf: error: plugin 'exiting': bezsurf_test_functions raised PluginExit: os._exit(0) "
+                            "called; bezsurf does not end (at exiting.py:8)\n")
+
+
+def test_os_exit_in_a_registered_estimator_fails_the_command_naming_the_plugin(write):
+    # grid ended with status 3, no output and no message
+    child = console("--plugin", write("quitter.py", EXITING_ESTIMATOR), "grid", "--data", "halton:20",
+                    "--function", "franke", "--estimator", "quitter", "--size", "3", "--out", "-", "--quiet")
+    assert child.returncode == 2 and child.stdout == ""
+    assert child.stderr.count("\n") == 1 and child.stderr.startswith("bezsurf: error: plugin 'quitter'")
+    assert "os._exit(3) called" in child.stderr
+
+
+FORKING = """
+    import os
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        pid = os.fork()
+        if pid == 0:
+            os._exit(7)  # a forked child ends as it should
+        _, status = os.waitpid(pid, 0)
+        register(engine.TestFunction(name=f"child{os.waitstatus_to_exitcode(status)}", f=lambda x, y: x + y))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_child_the_plugin_forks_still_ends_with_os_exit(write):
+    child = console("--plugin", write("forking.py", FORKING), "plugins", "--json")
+    assert child.returncode == 0, child.stderr
+    assert json.loads(child.stdout)["plugins"][-1]["registered"] == {"functions": ["child7"]}
+
+
+CLOSING = """
+    import sys
+    import engine
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        sys.stdout.close()
+        sys.stderr.close()
+        register(engine.TestFunction(name="closer", f=lambda x, y: x + y))
+"""
+
+
+def test_a_plugin_closing_the_standard_streams_does_not_end_bezsurfs_output(capfd, write):
+    # the JSON was lost: "I/O operation on closed file"
+    code, out, err = run(capfd, "--plugin", write("closing.py", CLOSING), "plugins", "--json")
+    assert code == 0, err
+    assert json.loads(out)["plugins"][-1]["registered"] == {"functions": ["closer"]}
