@@ -56,7 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``eval``, ``grid`` and ``export`` sub-commands."""
     p = surface_command(subparsers, "eval", run_eval, EVAL_EXAMPLES, help="surface values (and gradients) at query points",
                         description="Evaluate the surface through the data at the points of a query file.")
-    p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y)")
+    p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y); - for standard input")
     p.add_argument("--at-columns", metavar="X,Y", help="columns of the query file holding x, y: header names or "
                    "0-based indices (default: x,y by name, or the first two)")
     options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output")
@@ -105,7 +105,7 @@ def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
 
     reporter = reporter or progress.for_args(args)
     with reporter.task(f"reading {os.path.basename(args.data)}") as update:
-        x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=reporter.note,
+        x, y, z = load_sites(args.data, columns=args.columns, drop_nan=args.drop_nan, report=_noted(reporter),
                              progress=update if _large_file(args.data) else None)
     if args.function:  # options.check refused --function with a data file
         z = engine.functions()[args.function].sample(x, y)
@@ -138,6 +138,13 @@ def _for_the_command_line(exc: ValueError, x, y, z, args: argparse.Namespace) ->
     return message.replace("(duplicates='mean')", "(--duplicates mean)")
 
 
+def _noted(reporter: Reporter):
+    """``reporter.note``, naming a spooled standard input ``<stdin>`` (:func:`tui.cli.common.shown`)."""
+    from tui.cli.common import shown
+
+    return lambda text: reporter.note(shown(text))
+
+
 def _large_file(spec: str) -> bool:
     """A data file big enough to deserve a reading bar (smaller ones are read in a blink)."""
     return options.is_file_spec(spec) and os.path.getsize(spec) > LARGE_FILE_BYTES
@@ -157,7 +164,9 @@ def run_eval(args: argparse.Namespace) -> int:
                              "or - for standard output")
     reporter = progress.for_args(args)
     surf = build_surface(args, reporter)
-    qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan, report=reporter.note)
+    if args.at == "-":  # after the data were read: --data - and --at - are refused there
+        args.at = options.spool_standard_input(args, "--at")
+    qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan, report=_noted(reporter))
     table = {"x": qx, "y": qy, "z": surf(qx, qy)}
     if args.gradient:
         table["gx"], table["gy"] = surf.gradient(qx, qy)

@@ -139,7 +139,9 @@ def _warnings_as_one_line() -> None:
             return
         from engine.guard import printable
 
-        print(f"bezsurf: warning: {printable(str(message))}", file=sys.stderr)
+        from tui.cli.common import shown
+
+        print(f"bezsurf: warning: {printable(shown(str(message)))}", file=sys.stderr)
 
     warnings.showwarning = show
 
@@ -248,6 +250,14 @@ def _names_standard_output(path: str | None) -> bool:
 
 
 def _run(args: argparse.Namespace) -> int:
+    try:
+        return _run_command(args)
+    finally:
+        for cleanup in getattr(args, "_cleanups", ()):  # a spooled standard input (options.spool_standard_input)
+            cleanup()
+
+
+def _run_command(args: argparse.Namespace) -> int:
     from tui.cli import options
     from tui.cli.common import configure_plugins, fail
 

@@ -31,7 +31,7 @@ GRID_MIN, GRID_MAX = 2, 2000
 
 DATA_HELP = (
     "table1 | halton:N[:SEED] | uniform:N[:SEED] | a data file "
-    "(.csv .tsv .txt .xyz .npy .npz .ply .obj .vtk .las .laz ...)"
+    "(.csv .tsv .txt .xyz .npy .npz .ply .obj .vtk .las .laz ...) | - (standard input: text, .npy, .npz, .las, .ply)"
 )
 
 
@@ -261,9 +261,79 @@ def is_file_spec(spec: str | None) -> bool:
     return not (spec == "table1" or head in ("halton", "uniform"))
 
 
+#: the magic numbers of the binary formats a spooled standard input may hold, and the suffix
+#: the readers know each by; anything else is read as text (its delimiter sniffed)
+_MAGIC = ((b"\x93NUMPY", ".npy"), (b"PK\x03\x04", ".npz"), (b"PK\x05\x06", ".npz"), (b"LASF", ".las"),
+          (b"ply\n", ".ply"), (b"ply\r\n", ".ply"))
+
+#: how messages name a spooled standard input (tui.cli.common.shown puts it for the path)
+STANDARD_INPUT = "<stdin>"
+
+#: commands that cannot read data from standard input: the app reads the keyboard there
+_KEYBOARD_COMMANDS = ("tui", "serve")
+
+
+def spool_standard_input(args: argparse.Namespace, option: str) -> str:
+    """``--data -`` (or ``--at -``): standard input copied to a private temporary file (the
+    readers open a file more than once and need its size), named ``stdin`` with the suffix its
+    first bytes say (``.npy``, ``.npz``, ``.las``, ``.ply``; none, read as text, otherwise).
+    The file is removed when the command ends (``args._cleanups``); messages name it
+    :data:`STANDARD_INPUT`. Refused when standard input is a terminal (it would wait for the
+    user to type the data) or the command is the app's (the keyboard is read there)."""
+    import shutil
+    import sys
+    import tempfile
+
+    if getattr(args, "command", None) in _KEYBOARD_COMMANDS:
+        raise UsageError(f"{option} -: the app reads the keyboard on standard input; save the data to a file "
+                         "and give its path")
+    stdin = sys.stdin
+    if stdin is None or stdin.closed:
+        raise UsageError(f"{option} -: standard input is closed; pipe the data in (cat scan.xyz | bezsurf ...)")
+    if stdin.isatty():
+        raise UsageError(f"{option} -: standard input is a terminal; pipe the data in (cat scan.xyz | bezsurf ...) "
+                         "or give the file's path")
+    if getattr(args, "_stdin_taken", None):
+        raise UsageError(f"{args._stdin_taken} - and {option} -: only one of them can be standard input")
+    args._stdin_taken = option
+    directory = tempfile.mkdtemp(prefix="bezsurf-stdin-")
+    cleanups = getattr(args, "_cleanups", None)
+    if cleanups is None:
+        cleanups = args._cleanups = []
+    cleanups.append(lambda: shutil.rmtree(directory, ignore_errors=True))
+    source = getattr(stdin, "buffer", stdin)
+    head = source.read(8)
+    if isinstance(head, str):  # a text stream without a buffer (a test's StringIO)
+        head, source = head.encode(), _Encoded(source)
+    suffix = next((suffix for magic, suffix in _MAGIC if head.startswith(magic)), "")
+    path = os.path.join(directory, "stdin" + suffix)
+    from tui.cli.common import show_as
+
+    show_as(path, STANDARD_INPUT)
+    with open(path, "wb") as spool:
+        spool.write(head)
+        shutil.copyfileobj(source, spool, 1 << 20)
+    return path
+
+
+class _Encoded:
+    """A text stream read as UTF-8 bytes (``shutil.copyfileobj`` into a binary file)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def read(self, size: int = -1) -> bytes:
+        return self.stream.read(size).encode()
+
+
 def _check_data(args: argparse.Namespace) -> None:
     spec = args.data
     if spec is None:
+        return
+    if spec == "-":
+        if getattr(args, "at", None) == "-":  # refused before the data are read (eval spools --at later)
+            raise UsageError("--data - and --at -: only one of them can be standard input")
+        args.data = spool_standard_input(args, "--data")
         return
     if not is_file_spec(spec):
         if spec == "table1":

@@ -50,6 +50,7 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
     import engine
     from engine.io import load_sites
     from engine.registry import PluginError
+    from tui.cli.common import shown
 
     x, y, values = load_sites(data, columns=columns, drop_nan=drop_nan)
     if values is not None:
@@ -71,7 +72,7 @@ def rows(data: str, functions: list[str], estimators: list[str], schemes: list[s
                     "function": name,
                     "estimator": estimator,
                     "scheme": scheme,
-                    "data": data,
+                    "data": shown(data),
                     "n": int(len(x)),
                 }
                 if progress and out:
@@ -147,7 +148,10 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
     # and printable: rich passes an escape sequence in a file's name to the terminal as it is
     n = results[0]["n"] if results else 0
     mapped = " (its sites mapped onto [0, 1]²)" if options.is_file_spec(args.data) else ""
-    table = Table(title=Text(printable(f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})")))
+    from tui.cli.common import shown
+
+    title = shown(f"Errors on a {args.grid}x{args.grid} grid, data {args.data}{mapped} (n = {n})")
+    table = Table(title=Text(printable(title)))
     for column in ("function", "estimator", "scheme"):
         table.add_column(column)
     table.add_column("max error", justify="right")
