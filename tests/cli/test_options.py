@@ -210,7 +210,9 @@ def test_every_commands_help_reads_as_plain_text(capsys, command):
     text = capsys.readouterr().out
     assert info.value.code == 0 and text.startswith(f"usage: bezsurf {command}")
     assert "``" not in text
-    out_help = " ".join(text.split()).partition(" --out ")[2].partition(" --force ")[0]
+    # the option's own entry: the last " --out " (the usage line names it first, then --data's help)
+    words = " ".join(text.split())
+    out_help = words.rpartition(" --out ")[2].partition(" --force ")[0] if " --out " in words else ""
     assert len(re.findall(r"(?<![\w-])-(?![\w-])", out_help)) <= 1, out_help  # "-" explained once
 
 

@@ -31,8 +31,10 @@ GRID_MIN, GRID_MAX = 2, 2000
 
 DATA_HELP = (
     "table1 | halton:N[:SEED] | uniform:N[:SEED] | a data file "
-    "(.csv .tsv .txt .xyz .npy .npz .ply .obj .vtk .las .laz ...) | - (standard input: text, .npy, .npz, .las, .ply)"
+    "(.csv .tsv .txt .xyz .npy .npz .ply .obj .vtk .las .laz ...)"
 )
+#: what --data's help adds where standard input can be read (not the app's commands)
+STDIN_HELP = " | - (standard input: text, .npy, .npz, .las, .ply)"
 
 
 class UsageError(ValueError):
@@ -128,8 +130,9 @@ def add_data(parser: argparse.ArgumentParser, *, default: str | None = "table1",
              help: str | None = None) -> None:
     """``--data SPEC`` with the file options ``--columns`` and ``--drop-nan``."""
     suffix = f" [{default}]" if default else ""
+    stdin = "" if parser.prog.split()[-1] in _KEYBOARD_COMMANDS else STDIN_HELP
     parser.add_argument("--data", type=data_spec, default=default, required=required, metavar="SPEC",
-                        help=(help or DATA_HELP) + suffix)
+                        help=(help or DATA_HELP) + stdin + suffix)
     parser.add_argument(
         "--columns",
         metavar="X,Y,Z",
