@@ -90,6 +90,19 @@ class PluginInfo:
         return data
 
 
+def _listed(name: str, limit: int = 64) -> str:
+    """A refused name as ``bezsurf plugins`` lists it: each character that names may not hold
+    as ``?`` and at most ``limit`` characters, so that it is safe on a terminal (nothing left
+    to escape, which messages quoting it would escape twice) and a column of the table stays
+    narrow (a 300-character entry-point name squeezed every other column to nothing).
+
+    >>> _listed("c\x07tl"), _listed("a" * 80, 8)
+    ('c?tl', 'aaaaa...')
+    """
+    name = re.sub(r"[^A-Za-z0-9_.-]", "?", str(name))
+    return name if len(name) <= limit else name[:limit - 3] + "..."
+
+
 def _block_key(name: str) -> str:
     """How ``BEZSURF_DISABLE_PLUGINS`` compares names: case-insensitive, with ``-``, ``_`` and
     ``.`` equivalent, as distribution names are (``Bezsurf_Peaks`` blocks ``bezsurf-peaks``)."""
@@ -225,8 +238,9 @@ class Plugins:
         refusal = name_problem(ep.name)
         if refusal is None and ep.name in self.infos:
             refusal = f"name {ep.name!r} is already taken by {self.infos[ep.name].source}"
-        if refusal is not None:  # listed under a name of its own
-            info.name = f"{info.name} ({info.distribution})"
+        if refusal is not None:  # listed under a name of its own, made of name characters
+            info.name = next(name for name in (f"{_listed(ep.name)} ({_listed(dist or '?')})" + f" #{k}" * (k > 1)
+                                               for k in itertools.count(1)) if name not in self.infos)
             return self._fail(self._add(info), f"entry point {printable(ep.value)}: plugin {refusal}; not loaded")
         self._add(info)
         if self.blocked(ep.name, dist):

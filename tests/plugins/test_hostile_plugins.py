@@ -278,3 +278,26 @@ def test_an_object_whose_checks_run_hostile_code_is_refused_not_a_traceback(caps
     import engine
 
     assert "fine" in engine.functions() and "sneaky" not in engine.functions()
+
+
+def test_installed_plugins_with_hostile_names_are_listed_narrow_and_escaped_once(capsys, tmp_path, monkeypatch):
+    # a 300-character entry-point name was listed in full: the table's plugin column took all 80
+    # columns (version, source and hooks shrank to nothing); 'c\x07tl' was listed as 'c\\x07tl' (escaped twice)
+    site = tmp_path / "site"
+    for dist, name, module in (("longname", "a" * 300, "longmod"), ("ctl", "c\x07tl", "ctlmod")):
+        info = site / f"{dist}-1.0.dist-info"  # as pip leaves it: metadata and entry points
+        info.mkdir(parents=True)
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
+        (info / "entry_points.txt").write_text(f"[bezsurf]\n{name} = {module}\n")
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.setenv("COLUMNS", "80")
+    assert main(["plugins"]) == 0
+    out, err = capsys.readouterr()
+    assert "\x07" not in out + err and "a" * 80 not in out + err
+    assert "bezsurf: warning: plugin 'c?tl (ctl)': entry point ctlmod: plugin name 'c\\x07tl' is not valid" in err
+    header = next(line for line in out.splitlines() if "plugin" in line and "status" in line)
+    assert all(word in header for word in ("version", "source", "hooks: registered"))
+    assert max(map(len, out.splitlines())) <= 80
+    assert main(["plugins", "--json"]) == 0
+    names = [p["name"] for p in json.loads(capsys.readouterr().out)["plugins"]]
+    assert "c?tl (ctl)" in names and f"{'a' * 61}... (longname)" in names
