@@ -31,7 +31,7 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
     """The vertex coordinates of a mesh file, as 1-D float arrays."""
     import meshio
 
-    _check_header(path)
+    declared, binary = _check_header(path)
     chatter = io.StringIO()
     limit = read_seconds(path.stat().st_size)
     try:
@@ -49,8 +49,9 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
             except BaseException as exc:  # assorted errors on malformed files, and SystemExit
                 mesh = _obj_vertices(path) if _obj_count_mismatch(path, exc) else None
                 if mesh is None:
+                    hint = f" (truncated? its header declares {declared} vertices)" if declared and binary else ""
                     raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
-                                        f"{_reason(exc, chatter.getvalue())}") from None
+                                        f"{_reason(exc, chatter.getvalue())}{hint}") from None
     except ReadTimeout:
         raise DataFileError(path, f"meshio did not finish reading it as {path.suffix or 'a mesh'} in {limit:.3g} s: "
                             "the file is probably truncated or damaged") from None
@@ -58,6 +59,10 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
         points = np.asarray(mesh.points, dtype=float)
     except (TypeError, ValueError):
         raise DataFileError(path, "its vertices are not numbers") from None
+    if declared is not None and (points.ndim != 2 or len(points) < declared):
+        # meshio's ASCII reader stops at the end of the file: 4 of 5 declared vertices made a surface
+        raise DataFileError(path, f"truncated PLY: its header declares {declared} vertices, the file holds "
+                            f"{len(points) if points.ndim == 2 else 0}")
     if points.ndim != 2 or len(points) == 0:
         raise DataFileError(path, "no data rows (the file has no vertices)")
     names, values = vertex_columns(points, mesh.point_data)
@@ -191,26 +196,31 @@ def time_limit(seconds: float) -> Iterator[None]:
 PLY_HEADER_LIMIT = 1 << 20
 
 
-def _check_header(path: Path) -> None:
+def _check_header(path: Path) -> tuple[int | None, bool]:
     """Refuse a PLY file whose header never ends, or an OFF file with nothing after ``OFF``:
     meshio reads lines until it finds them and, at the end of a truncated file, loops for ever.
     (Other formats with such loops are caught by :func:`time_limit`; these two are common
-    enough to fail at once.)"""
+    enough to fail at once.) For a PLY file, the number of vertices its header declares and
+    whether it is binary (``(None, False)`` otherwise)."""
     suffix = path.suffix.lower()
     if suffix not in (".ply", ".off"):
-        return
+        return None, False
     with open(path, "rb") as handle:
         head = handle.read(PLY_HEADER_LIMIT)
     if suffix == ".off":
         lines = [line.strip() for line in head.splitlines()[1:]]
         if not any(line and not line.startswith(b"#") for line in lines):
             raise DataFileError(path, "truncated OFF: no vertex count after the OFF line", [2])
-        return
+        return None, False
     if not head.startswith(b"ply"):
         raise DataFileError(path, "not a PLY file (it does not start with 'ply')", [1])
     if b"end_header" not in head:
         raise DataFileError(path, "truncated PLY: the header has no end_header line")
-    _check_ply_vertex_order(path, head[: head.index(b"end_header")])
+    header = head[: head.index(b"end_header")]
+    _check_ply_vertex_order(path, header)
+    counts = [words[2] for words in (line.split() for line in header.splitlines())
+              if words[:2] == [b"element", b"vertex"] and len(words) == 3]
+    return int(counts[0]) if counts and counts[0].isdigit() else None, b"format binary" in header
 
 
 def _check_ply_vertex_order(path: Path, header: bytes) -> None:

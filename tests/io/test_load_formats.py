@@ -9,6 +9,7 @@ import threading
 import meshio
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 import engine
 from engine.io import DataFileError, load
@@ -278,3 +279,27 @@ def test_a_flat_mesh_with_heights_as_point_data_warns_naming_them(tmp_path, poin
                       r"may hold the heights: choose one with --columns x,y,NAME"):
         assert load(path).z.tolist() == [0] * len(points)
     np.testing.assert_array_equal(load(path, columns="x,y,height").z, points[:, 2])
+
+
+def _ply_bytes(tmp_path, points, binary: bool) -> bytes:
+    path = tmp_path / f"whole-{binary}.ply"
+    meshio.write(path, meshio.Mesh(points, []), binary=binary)
+    return path.read_bytes()
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(binary=st.booleans(), cut=st.floats(0, 1, exclude_max=True), at_line=st.booleans())
+@example(binary=False, cut=0.9, at_line=True)  # 4 of 5 declared vertices: a surface through 4 points, without a word
+def test_a_ply_cut_after_its_header_is_refused_never_read_short(tmp_path, points, binary, cut, at_line):
+    whole = _ply_bytes(tmp_path, points[:5], binary)
+    body = whole.index(b"end_header\n") + len(b"end_header\n")
+    end = body + int(cut * (len(whole) - body))
+    if at_line:  # a whole number of lines (of vertices, for ASCII)
+        end = whole.rindex(b"\n", 0, end) + 1
+    path = tmp_path / "cut.ply"
+    path.write_bytes(whole[:end])
+    with pytest.raises(DataFileError, match=r"cut\.ply: ") as info:
+        load(path)
+    if at_line and not binary:
+        held = whole[body:end].count(b"\n")
+        assert str(info.value).endswith(f"truncated PLY: its header declares 5 vertices, the file holds {held}")
