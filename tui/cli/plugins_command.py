@@ -76,7 +76,7 @@ def _print_table(data: dict[str, Any]) -> None:
     # at most 24 columns wide (cut with an ellipsis; the problems below name it in full): a 64-character
     # name took the whole width of an 80-column terminal, leaving version, source and hooks none
     table.add_column("plugin", style="bold", no_wrap=True, max_width=24)
-    table.add_column("version", overflow="fold", max_width=16)
+    table.add_column("version", overflow="fold")
     table.add_column("source", overflow="fold")
     table.add_column("hooks: registered", overflow="fold", ratio=2, min_width=20)
     table.add_column("status", no_wrap=True)
