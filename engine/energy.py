@@ -33,6 +33,11 @@ The energy
     :math:`P_t` scattering the six local unknowns into the :math:`2n` global ones: a sparse
     symmetric positive semi-definite matrix with the sparsity of the Delaunay graph.
 
+    Needles and flat slivers: each triangle's term is multiplied by
+    :math:`\delta_t = \min(1, q_t/q_0)^2` (:func:`sliver_damping`, :math:`q_t` the shape
+    quality, :math:`q_0` = ``SLIVER_QUALITY``), so that a degenerate element, whose energy
+    grows as :math:`1/q_t^2` whatever the gradients, cannot outweigh the rest of the surface.
+
     ``clough-tocher`` is a cubic on each of its three micro-triangles, so its Hessian is linear
     there and the three-point edge-midpoint rule (exact for quadratics) integrates :math:`E`
     *exactly*. ``bezier-c1`` (Goodman & Said) adds the rational term
@@ -112,6 +117,8 @@ BLEND = 0.3
 GS_SUBDIVISIONS = 4
 #: triangles per assembly pass
 ENERGY_CHUNK = 1024
+#: shape quality (:func:`shape_quality`) below which a triangle's energy is damped by (q / q₀)²
+SLIVER_QUALITY = 0.05
 SCHEMES = ("bezier-c1", "clough-tocher")
 
 
@@ -264,7 +271,7 @@ def energy_system(triangulation: Triangulation, z: np.ndarray, scheme: str = "be
     triangles = triangulation.triangles
     ntri = len(triangles)
     rule = _QUADRATURE[scheme](triangulation)
-    weights = rule.weights
+    weights = rule.weights * sliver_damping(triangulation)[:, None]
     build = {"bezier-c1": bezier.build_bezier_c1, "clough-tocher": bezier.build_clough_tocher}[scheme]
     zero_gradients = build(triangulation, z, np.zeros((n, 2))).ordinates
     colour = colour_sites(triangulation)
@@ -307,6 +314,32 @@ def energy_system(triangulation: Triangulation, z: np.ndarray, scheme: str = "be
          (np.repeat(dof, 9, axis=1).ravel(), np.tile(hessian_dof, (1, 6)).ravel())), shape=(2 * n, 3 * n)
     ).tocsr()
     return EnergySystem(matrix, linear, constant, curvature)
+
+
+def shape_quality(triangulation: Triangulation) -> np.ndarray:
+    r"""(ntri,) :math:`q_t = 4\sqrt3\,A_t / (\ell_1^2 + \ell_2^2 + \ell_3^2)` in unit
+    coordinates: 1 for an equilateral triangle, → 0 for a needle or a flat sliver (a needle of
+    apex angle θ has :math:`q ≈ \sqrt3\,θ`)."""
+    p = triangulation.unit_points[triangulation.triangles]
+    edges = p - np.roll(p, 1, axis=1)
+    squared = np.einsum("tij,tij->t", edges, edges)
+    area = np.abs(bezier._doubled_area(p)) / 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(squared > 0, 4 * np.sqrt(3) * area / squared, 0.0)
+
+
+def sliver_damping(triangulation: Triangulation, quality: float = SLIVER_QUALITY) -> np.ndarray:
+    r"""(ntri,) :math:`\min(1, q_t / q_0)^2`: the factor on each triangle's energy.
+
+    Why: a C1 cubic element on a needle bends by :math:`O(1/q)` even for the *exact*
+    gradients of a smooth function, so its energy grows as :math:`1/q^2` (two sites 1e-8 apart
+    gave the needles beside them 1e19 times the median site's stiffness), and the minimiser
+    then bought those needles' energy with the gradients at their far vertices: errors of 1e3
+    on :math:`\sin 3x + y^2` (tests/engine/test_min_energy.py). Damped, a needle weighs no more
+    than a triangle of quality :math:`q_0`; triangles above :math:`q_0` (all but a few hull
+    slivers on the benchmark's node sets) are untouched. Any positive factor keeps the
+    exactness argument of the module docstring."""
+    return np.minimum(1.0, shape_quality(triangulation) / quality) ** 2
 
 
 def colour_sites(triangulation: Triangulation) -> np.ndarray:

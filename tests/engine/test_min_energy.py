@@ -29,9 +29,11 @@ def quadratic(p, c):
     return value, gradient
 
 
-def total_area(tri):
+def damped_area(tri):
+    """Σ δ_t A_t: the area each triangle's energy is counted over (δ_t, sliver_damping, is 1
+    but on needles and flat slivers)."""
     v = tri.unit_points[tri.triangles]
-    return float(np.abs(bezier._doubled_area(v)).sum() / 2)
+    return float((np.abs(bezier._doubled_area(v)) / 2 * energy.sliver_damping(tri)).sum())
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
@@ -74,7 +76,8 @@ def test_energy_of_a_quadratic_is_its_constant_hessian_norm_times_the_area(schem
     tri = random_triangulation(35, seed=3)
     c = (0.3, -1.0, 2.0, 0.7, -1.1, 0.4)
     z, g = quadratic(tri.unit_points, c)
-    expected = total_area(tri) * ((2 * c[3]) ** 2 + 2 * c[4] ** 2 + (2 * c[5]) ** 2)
+    assert energy.sliver_damping(tri).min() < 1  # a hull sliver: the damping is in play
+    expected = damped_area(tri) * ((2 * c[3]) ** 2 + 2 * c[4] ** 2 + (2 * c[5]) ** 2)
     # rel 1e-7: g^T K g + 2 b^T g + c cancels a few digits on thin triangles
     assert energy.energy_system(tri, z, scheme)(g) == pytest.approx(expected, rel=1e-7)
 
@@ -96,7 +99,9 @@ def test_clough_tocher_energy_is_exact_and_goodman_said_quadrature_has_converged
     exact = integral(*energy.clough_tocher_hessians(tri), net.ordinates)
     fine_points, _ = energy._composite_rule(6)
     assert integral(*energy.clough_tocher_hessians(tri, fine_points), net.ordinates) == pytest.approx(exact, rel=1e-10)
-    assert energy.energy_system(tri, z, "clough-tocher")(g) == pytest.approx(exact, rel=1e-10)
+    rule, weights = energy.clough_tocher_hessians(tri)  # the assembled energy is the damped one
+    damped = integral(rule, weights * energy.sliver_damping(tri)[:, None], net.ordinates)
+    assert energy.energy_system(tri, z, "clough-tocher")(g) == pytest.approx(damped, rel=1e-10)
     gs = bezier.build_bezier_c1(tri, z, g).ordinates
     coarse = integral(*energy.bezier_c1_hessians(tri), gs)
     middle = integral(*energy.bezier_c1_hessians(tri, subdivisions=2 * energy.GS_SUBDIVISIONS), gs)
@@ -217,3 +222,31 @@ def test_reference_curvature_can_be_applied_after_assembly(scheme):
     plain = energy.energy_system(tri, z, scheme)
     direct = energy.energy_system(tri, z, scheme, hessians=h)
     np.testing.assert_allclose(plain.linear_for(h), direct.linear, rtol=1e-10, atol=1e-10 * np.abs(direct.linear).max())
+
+
+def _grid_error(x, y, f, estimator="min-energy"):
+    g = np.linspace(0, 1, 41)
+    gx, gy = (a.ravel() for a in np.meshgrid(g, g))
+    values = engine.reconstruct(x, y, f(x, y), estimator=estimator)(gx, gy)
+    inside = np.isfinite(values)
+    return float(np.abs(values[inside] - f(gx, gy)[inside]).max())
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), n=st.integers(20, 70), k=st.integers(0, 69),
+       exponent=st.floats(-8.5, -4), angle=st.floats(0, 2 * np.pi))
+@example(seed=0, n=40, k=7, exponent=-8, angle=1.0)  # 1.3e3 × the error without the extra site, before
+def test_a_near_duplicate_site_does_not_spoil_the_surface(seed, n, k, exponent, angle):
+    """A site 3e-9 … 1e-4 from another leaves the surface about as accurate as
+    without it. Before the needles beside such a pair were damped (energy.sliver_damping), their
+    energy, 1e19 × a fat triangle's, was bought with the gradients at their far vertices: errors
+    of 100–1000 on sin 3x + y² where the surface without the pair is within 0.03."""
+    x, y = engine.datasets.uniform(n, seed=seed)
+    k %= n
+    d = 10.0**exponent
+    near_x, near_y = np.append(x, x[k] + d * np.cos(angle)), np.append(y, y[k] + d * np.sin(angle))
+
+    def f(x, y):
+        return np.sin(3 * x) + y * y
+
+    assert _grid_error(near_x, near_y, f) <= 10 * _grid_error(x, y, f)
