@@ -76,6 +76,7 @@ from typing import Callable
 
 import numpy as np
 from scipy.linalg import lapack
+from scipy.spatial import cKDTree
 
 from engine.triangulation import Triangulation
 
@@ -108,6 +109,10 @@ ANISOTROPY = 0.8
 #: the stretches tried along a front, factors √2 apart down to 1/8 (a kernel 8 × longer along
 #: the front than across); down to 1/32 one more case gained and a front in a wide gap lost 2 ×
 STRETCHES = tuple(2.0 ** (-k / 2) for k in range(1, 7))
+#: sites closer than this to another (unit coordinates: the data span about 1) are left out of
+#: the fit (:func:`fit_spread_out`), if they are at most this share of the sites (or two)
+NEAR_DUPLICATE = 1e-3
+NEAR_DUPLICATE_SHARE = 0.05
 
 
 class IllConditionedError(ValueError):
@@ -116,8 +121,45 @@ class IllConditionedError(ValueError):
 
 def estimate_multiquadric(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gradients (n, 2) and Hessians (n, 3) of the global multiquadric interpolant at the sites
-    (unit coordinates), its shape chosen by leave-one-out cross-validation."""
+    (unit coordinates), its shape chosen by leave-one-out cross-validation; a site within
+    :data:`NEAR_DUPLICATE` of another is left out of the fit (:func:`fit_spread_out`)."""
     return _fit_and_keep(triangulation.unit_points, z).derivatives()
+
+
+def fit_spread_out(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+    """:func:`fit_multiquadric` over the sites without their near-duplicates: of every group of
+    sites closer than :data:`NEAR_DUPLICATE` (unit coordinates) the first in (x, y) order is
+    kept (so the fit is still a function of the set of sites). The fit's derivatives are still
+    taken at every site (``sites``), the surface still passes through every value.
+
+    Why: a pair of sites closer than that makes every flat shape ill-conditioned, and the
+    flat shapes are the accurate ones. Measured on sin 3x + y² at 40 random sites (6 seeds),
+    with a copy of one site moved by 1e-6 the default's max error grew 5–25 × (0.0024 →
+    0.0225); at 1e-7 no shape was left at all. Without the copy the surface is the same as
+    before to the last bit: no node set of the benchmark (benchmarks/RESULTS.md, "Coarse
+    families", 29 sets) has a pair closer than 0.0025.
+
+    Only stray copies are left out: where more than :data:`NEAR_DUPLICATE_SHARE` of the sites
+    (and more than two) would go, the data are dense clusters, whose sites carry the local shape
+    the global fit cannot resolve (three clusters of 25 sites 1e-4 across: the cubic fit's
+    gradients are exact to 1e-10, a multiquadric through one site of each wrong by 3), and all
+    are fitted, as before (no shape is then well conditioned, and ``auto`` takes the cubic fit)."""
+    points, z = np.asarray(points, dtype=float), np.asarray(z, dtype=float)
+    close = cKDTree(points).query_pairs(NEAR_DUPLICATE, output_type="ndarray")
+    if len(close) == 0:
+        return fit_multiquadric(points, z)
+    partners: dict[int, list[int]] = {}
+    for i, j in close.tolist():
+        partners.setdefault(i, []).append(j)
+        partners.setdefault(j, []).append(i)
+    kept = np.zeros(len(points), dtype=bool)
+    for i in np.lexsort((points[:, 1], points[:, 0])).tolist():  # kept unless close to a kept one
+        kept[i] = not any(kept[j] for j in partners.get(i, ()))
+    if np.count_nonzero(~kept) > max(2, NEAR_DUPLICATE_SHARE * len(points)):
+        return fit_multiquadric(points, z)  # dense clusters, not stray copies: leave them be
+    fit = fit_multiquadric(points[kept], z[kept])
+    fit.sites = points
+    return fit
 
 
 def fitted_function(triangulation: Triangulation, z: np.ndarray, max_sites: int = MAX_SITES) -> "MultiquadricFit | None":
@@ -136,7 +178,7 @@ def fitted_function(triangulation: Triangulation, z: np.ndarray, max_sites: int 
         return None
     if fit is None:
         try:
-            fit = fit_multiquadric(points, z)
+            fit = fit_spread_out(points, z)
         except IllConditionedError:
             return None
     return fit
@@ -159,7 +201,7 @@ def _fit_and_keep(points: np.ndarray, z: np.ndarray) -> "MultiquadricFit":
     falling back to the cubic fit does not search the shapes a second time)."""
     points, z = np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(z, dtype=float)
     try:
-        fit = kept = fit_multiquadric(points, z)
+        fit = kept = fit_spread_out(points, z)
     except IllConditionedError as exc:
         fit, kept = None, exc
     with _KEPT_LOCK:
@@ -189,6 +231,9 @@ class MultiquadricFit:
         self.metric = metric
         #: the sites in the metric's coordinates (the kernel's centres)
         self.centres = points if metric is None else points @ metric
+        #: where :meth:`derivatives` is taken by default: the centres' sites, or every site when
+        #: near-duplicates were left out of the fit (:func:`fit_spread_out`)
+        self.sites: np.ndarray | None = None
 
     def _mapped(self, at: np.ndarray) -> np.ndarray:
         return at if self.metric is None else at @ self.metric
@@ -229,6 +274,8 @@ class MultiquadricFit:
     def derivatives(self, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """∇s (m, 2) and (s_xx, s_xy, s_yy) (m, 3) at the points ``at`` (m, 2), by default the
         sites (formulas in the module docstring)."""
+        if at is None and self.sites is not None:
+            at = self.sites
         q = self.centres if at is None else self._mapped(at)
         eps2 = self.shape * self.shape
         d = q[:, None, :] - self.centres[None, :, :]  # d_ij = q_i − q_j

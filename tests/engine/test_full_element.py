@@ -366,8 +366,9 @@ def test_split_reproduces_cubics_and_is_c1_on_any_sites(n, seed, scheme):
 
 
 def test_auto_on_sites_without_a_well_conditioned_multiquadric_searches_the_shapes_once(monkeypatch):
-    """Nearly coincident sites: the estimate falls back to the cubic fit and the scheme to the
-    reduced element, without a second (failing) shape search."""
+    """Nearly coincident sites, too many to be stray copies (multiquadric.fit_spread_out): the
+    estimate falls back to the cubic fit and the scheme to the reduced element, without a second
+    (failing) shape search."""
     calls = []
     real_fit = multiquadric.fit_multiquadric
 
@@ -378,7 +379,7 @@ def test_auto_on_sites_without_a_well_conditioned_multiquadric_searches_the_shap
     monkeypatch.setattr(multiquadric, "fit_multiquadric", counted)
     rng = np.random.default_rng(22)
     x, y = rng.random(30), rng.random(30)
-    x[1], y[1] = x[0] + 1e-9, y[0]  # a rounding error apart: no shape is trusted
+    x[1:8:2], y[1:8:2] = x[0:8:2] + 1e-9, y[0:8:2]  # four pairs a rounding error apart: no shape is trusted
     z = np.sin(3 * x) + y
     surf = engine.reconstruct(x, y, z)
     assert len(calls) == 1

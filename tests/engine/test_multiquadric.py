@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 import engine
 from engine import multiquadric
@@ -137,16 +139,70 @@ def test_too_many_sites_is_a_clear_error():
         engine.reconstruct(x, y, x, estimator="multiquadric")
 
 
-def test_nearly_coincident_sites_are_refused_and_auto_falls_back_to_cubic():
-    x, y = engine.datasets.table1()
-    x, y = np.append(x, x[3] + 1e-8), np.append(y, y[3])
-    z = np.sin(3 * x) + y
+def test_nearly_coincident_sites_are_left_out_of_the_fit_not_of_the_surface():
+    """A copy of a site 1e-8 away leaves no well-conditioned shape for the full system; the
+    estimate fits the sites without it, takes the derivatives at every site, and the surface
+    still passes through both values. Before, auto fell back to the cubic fit there."""
+    x0, y0 = engine.datasets.table1()
+    x, y = np.append(x0, x0[3] + 1e-8), np.append(y0, y0[3])
+
+    def f(x, y):
+        return np.sin(3 * x) + y
+
+    z = f(x, y)
     with pytest.raises(IllConditionedError, match="nearly coincident"):
         fit_multiquadric(np.column_stack([x, y]), z)
-    auto = engine.reconstruct(x, y, z)
-    cubic = engine.reconstruct(x, y, z, estimator="cubic")
-    np.testing.assert_array_equal(auto.gradients, cubic.gradients)
+    auto, without_copy, cubic = (engine.reconstruct(*data, estimator=name) for data, name in [
+        ((x, y, z), "auto"), ((x0, y0, f(x0, y0)), "auto"), ((x, y, z), "cubic")])
     assert auto.residual() < 1e-12
+    np.testing.assert_allclose(auto.gradients[:-1], without_copy.gradients, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(auto.gradients[-1], auto.gradients[3], rtol=0, atol=1e-6)
+    assert engine.errors(auto, f).max_error < 0.5 * engine.errors(cubic, f).max_error
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(20, 70), k=st.integers(0, 69),
+       exponent=st.floats(-8.5, -3.5), angle=st.floats(0, 2 * np.pi))
+@example(seed=0, n=40, k=7, exponent=-6, angle=0.0)  # 9.3 x the error without the copy, before
+def test_a_near_duplicate_site_leaves_the_default_as_accurate(seed, n, k, exponent, angle):
+    """The default with a copy of a site moved by 3e-9 … 3e-4: within 1.5 × (and 1e-4) of
+    its max error without the copy (multiquadric.fit_spread_out). Before, 5–25 × at 1e-6: the
+    close pair left only sharp shapes well conditioned."""
+    x, y = engine.datasets.uniform(n, seed=seed)
+    k %= n
+    d = 10.0**exponent
+    near_x, near_y = np.append(x, x[k] + d * np.cos(angle)), np.append(y, y[k] + d * np.sin(angle))
+
+    def f(x, y):
+        return np.sin(3 * x) + y * y
+
+    with_copy, without = (engine.errors(engine.reconstruct(a, b, f(a, b)), f).max_error for a, b in [(near_x, near_y), (x, y)])
+    assert with_copy <= 1.5 * without + 1e-4
+
+
+def test_dense_clusters_are_fitted_whole_and_auto_keeps_the_cubic_fit():
+    """Three clusters of 25 sites 1e-4 across: leaving all but one site of each out would give a
+    multiquadric through three sites (gradients wrong by 3); they are not stray copies, so all
+    are fitted, no shape is well conditioned, and auto takes the cubic fit (exact to 1e-9)."""
+    rng = np.random.default_rng(1)
+    points = np.concatenate([centre + 1e-4 * rng.random((25, 2)) for centre in ([0, 0], [1, 0.3], [0.2, 1])])
+    x, y = points.T
+    z = np.sin(3 * x) + y * y
+    exact = np.column_stack([3 * np.cos(3 * x), 2 * y])
+    with pytest.raises(IllConditionedError):
+        multiquadric.fit_spread_out(points, z)
+    auto, cubic = (engine.reconstruct(x, y, z, estimator=name) for name in ("auto", "cubic"))
+    np.testing.assert_array_equal(auto.gradients, cubic.gradients)
+    np.testing.assert_allclose(auto.gradients, exact, rtol=0, atol=1e-9)
+
+
+def test_without_close_pairs_the_spread_out_fit_is_the_fit():
+    points = engine.datasets.halton(64)
+    points = np.column_stack(points)
+    z = np.sin(3 * points[:, 0]) * points[:, 1]
+    fit, spread_out = multiquadric.fit_multiquadric(points, z), multiquadric.fit_spread_out(points, z)
+    assert spread_out.sites is None and spread_out.shape == fit.shape
+    np.testing.assert_array_equal(spread_out.weights, fit.weights)
 
 
 def test_axes_in_different_units_name_rescale_and_build_with_it():
