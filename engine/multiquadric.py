@@ -145,6 +145,7 @@ def fit_spread_out(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     gradients are exact to 1e-10, a multiquadric through one site of each wrong by 3), and all
     are fitted, as before (no shape is then well conditioned, and ``auto`` takes the cubic fit)."""
     points, z = np.asarray(points, dtype=float), np.asarray(z, dtype=float)
+    _refuse_too_many(len(points))  # the user's sites, before any are left out
     close = cKDTree(points).query_pairs(NEAR_DUPLICATE, output_type="ndarray")
     if len(close) == 0:
         return fit_multiquadric(points, z)
@@ -383,14 +384,18 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     return MultiquadricFit(points, fit.shape, fit.weights[back], fit.tail, fit.loo_rms, fit.metric)
 
 
-def _fit_in_order(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
-    """:func:`fit_multiquadric` for sites in the order given."""
-    n = len(points)
+def _refuse_too_many(n: int) -> None:
     if n > MAX_SITES:
         raise ValueError(
             f"the multiquadric estimator solves one dense system over all sites and is meant for "
             f"up to {MAX_SITES} sites; got {n}. Use 'cubic' (or 'auto', which switches to it)"
         )
+
+
+def _fit_in_order(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+    """:func:`fit_multiquadric` for sites in the order given."""
+    n = len(points)
+    _refuse_too_many(n)
     squared = ((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)
     tail = _tail_columns(points)
     rhs = np.concatenate([z, np.zeros(tail.shape[1])])
