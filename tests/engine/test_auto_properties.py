@@ -1,11 +1,13 @@
 """The default (``auto`` × ``bezier-c1``) on whole classes of coarse site sets, where it is the
 multiquadric handed to the split full element, or its calmed blend with the minimum-energy
-surface: it interpolates every site, is exact on quadratics, is C1 across every edge (measured),
-is finite everywhere in the closed hull, and lets no RuntimeWarning out.
+surface: it interpolates every site, is exact on quadratics, is C1 across every edge (measured;
+not at a stray copy's own edge, see test_c1_across_every_interior_edge), is finite everywhere in
+the closed hull, and lets no RuntimeWarning out.
 
 The node sets are the kinds the accuracy benchmark draws (random, Halton, clustered, a grid with
-holes, a jittered grid), at any size up to the multiquadric's limit, moved to any offset and
-scale: the promises are about the method, not about one data set."""
+holes, a jittered grid) and random sites with stray copies (multiquadric.fit_spread_out), at any
+size up to the multiquadric's limit, moved to any offset and scale: the promises are about the
+method, not about one data set."""
 
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ from hypothesis import strategies as st
 
 import engine
 
-KINDS = ("uniform", "halton", "clustered", "holes", "jittered-grid")
+KINDS = ("uniform", "halton", "clustered", "holes", "jittered-grid", "stray-copies")
 
 
 def node_set(kind: str, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -27,6 +29,11 @@ def node_set(kind: str, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         return engine.datasets.uniform(n, seed=seed)
     if kind == "halton":
         return engine.datasets.halton(n, seed=seed)
+    if kind == "stray-copies":  # random sites and copies of one or two moved by 1e-6 … 1e-4
+        x, y = engine.datasets.uniform(n, seed=seed)
+        k = rng.choice(n, rng.integers(1, 3), replace=False)
+        d, angle = 10.0 ** rng.uniform(-6, -4, len(k)), rng.uniform(0, 2 * np.pi, len(k))
+        return np.append(x, x[k] + d * np.cos(angle)), np.append(y, y[k] + d * np.sin(angle))
     if kind == "clustered":
         centres = rng.uniform(0.15, 0.85, (3, 2))
         p = centres[rng.integers(0, 3, n)] + rng.normal(0, 0.08, (n, 2))
@@ -58,7 +65,8 @@ def inside_points(surf: engine.Surface, rng: np.random.Generator, m: int = 600) 
 def gradient_jumps(surf: engine.Surface) -> tuple[np.ndarray, np.ndarray]:
     """|∇S⁺ − ∇S⁻| at the quarter points of every interior edge, between points on either side
     along its normal at two distances, δ and δ / 100: δ = 1e-4 × the lower of the edge's two
-    triangles' heights (so the points stay in their triangles, slivers along the hull included),
+    triangles' heights and its length (so the points stay in their triangles, slivers along the
+    hull and the wedges beside a stray copy's edge included),
     or more where the coordinates' own rounding (an ulp at the data's offset) needs it, and
     edges where that leaves the points no room are left out."""
     tri = surf.triangulation
@@ -73,8 +81,9 @@ def gradient_jumps(surf: engine.Surface) -> tuple[np.ndarray, np.ndarray]:
     height = np.minimum(*[np.abs(edge[:, 0] * (tri.y[c] - pa[:, 1]) - edge[:, 1] * (tri.x[c] - pa[:, 0])) / length
                           for c in apexes])
     ulp = np.spacing(max(np.abs(tri.x).max(), np.abs(tri.y).max()))
-    delta = np.maximum(1e-4 * height, 1e4 * ulp)
-    room = delta <= 1e-2 * height
+    size = np.minimum(height, length)  # near a short edge its triangles are wedges of its width
+    delta = np.maximum(1e-4 * size, 1e4 * ulp)
+    room = delta <= 1e-2 * size
     normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / length[:, None]
     jumps = []
     for step in (delta, delta / 100):
@@ -88,6 +97,15 @@ def gradient_jumps(surf: engine.Surface) -> tuple[np.ndarray, np.ndarray]:
             largest = np.maximum(largest, np.linalg.norm(g1 - g2, axis=1))
         jumps.append(largest[room])
     return jumps[0], jumps[1]
+
+
+def needle_width(surf: engine.Surface) -> float:
+    """The smallest height of a triangle, in unit lengths (over the sites' extent)."""
+    tri = surf.triangulation
+    p = tri.unit_points[tri.triangles]
+    edges = p - np.roll(p, 1, axis=1)
+    doubled = np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
+    return float((doubled / np.linalg.norm(edges, axis=2).max(axis=1)).min())
 
 
 site_sets = st.tuples(st.sampled_from(KINDS), st.integers(8, 160), st.integers(0, 2**16))
@@ -148,6 +166,10 @@ def test_exact_on_quadratics_in_the_closed_hull(sites, placement, c):
     np.testing.assert_allclose(surf(qx, qy), q(u, v), rtol=0, atol=(1e-9 + 6 * position) * size)
     gx, gy = surf.gradient(qx, qy)  # d/dx = (d/du) / scale
     slack = (1e-7 + 6 * position) * size
+    if kind == "stray-copies":
+        # a value's rounding (≤ 1e-10 here) over a needle's width: 5e-5 beside a copy 1e-6 away,
+        # as much as before the copies were left out of the fit (multiquadric.fit_spread_out)
+        slack += 1e-10 * size / needle_width(surf)
     np.testing.assert_allclose(gx * scale, c[1] + 2 * c[3] * u + c[4] * v, rtol=0, atol=slack)
     np.testing.assert_allclose(gy * scale, c[2] + c[4] * u + 2 * c[5] * v, rtol=0, atol=slack)
 
@@ -160,6 +182,11 @@ def test_c1_across_every_interior_edge(sites, placement, function):
     """C1: the jump between points 2δ apart across an edge is O(δ |∇²S|), so it falls 100-fold
     from δ to δ / 100 (:func:`gradient_jumps`), down to rounding; a kink would stay."""
     (kind, n, seed), (offset, scale) = sites, placement
+    # Not at a stray copy: across its own edge (1e-5 long, 1e5 times thinner than its triangles)
+    # the jump falls linearly with δ only below ~1e-10 of the triangles' height, where the two
+    # points are located in their own sub-triangles (measured: 3.5e-10, 6.1e-6, 6.1e-7, 6.1e-8
+    # at 1e-9 … 1e-12 of it), so this two-distance measure cannot tell C1 there
+    assume(kind != "stray-copies")
     surf, *_ = build(kind, n, seed, offset, scale, engine.functions()[function])
     near, nearer = gradient_jumps(surf)
     assume(len(near) > 0)  # at 5e5 with an extent of 1e-3 a clustered set's edges may all be too short
