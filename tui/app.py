@@ -50,6 +50,10 @@ from tui.widgets.status_line import StatusLine
 
 ROTATE_STEP = 7.5  # degrees per arrow key press
 ZOOM_STEP = 1.25
+#: narrower than this, the control column starts hidden (``h`` shows it): at 40 columns it
+#: took 26, leaving the two axes 14 (every control has its key, and the keys panel ``?``
+#: lists them)
+CONTROLS_MIN_WIDTH = 60
 
 #: Axis 1's view: ``(view, function)``, the function only for trimesh; ``None``: empty
 Axis1View = tuple[str, str | None] | None
@@ -178,6 +182,8 @@ class BezsurfApp(App):
         Binding("l", "lighting", "light", id="lighting", tooltip="Light surf with a headlight, or not"),
         Binding("a", "aspect", "aspect", id="aspect", tooltip="Keep the 3-D box's proportions, or fill the pane"),
         Binding("r", "reset_view", "reset", id="reset-view", tooltip="Back to MATLAB's view: az -37.5°, el 30°"),
+        Binding("h", "toggle_controls", "controls", show=False, id="toggle-controls",
+                tooltip="Hide the control column, giving its width to the axes (every control has a key), or show it"),
         Binding("question_mark", "keys", "keys", key_display="?", id="keys",
                 tooltip="Show or hide every key (Textual's keys panel)"),
         Binding("q", "quit", "quit", id="quit", tooltip="Leave bezsurf (even while a build runs)"),
@@ -197,6 +203,9 @@ class BezsurfApp(App):
     axis2_view: reactive[str | None] = reactive("surf", init=False)
     #: the viewpoint of the 3-D views (both axes)
     camera: reactive[Camera] = reactive(Camera, init=False)
+    #: the control column is shown (``h`` toggles it); None: as the width says
+    #: (:data:`CONTROLS_MIN_WIDTH`)
+    controls_shown: reactive[bool | None] = reactive(None, init=False)
 
     def __init__(
         self,
@@ -292,7 +301,28 @@ class BezsurfApp(App):
 
     def on_mount(self) -> None:
         self.status.busy = "loading the engine and plugins…"
+        self._show_controls()
         self._load_engine()
+
+    def on_resize(self) -> None:
+        self._show_controls()
+
+    def watch_controls_shown(self) -> None:
+        self._show_controls()
+
+    def _show_controls(self) -> None:
+        """Show or hide the control column (:attr:`controls_shown`); a hidden column's focus goes
+        to Axis 2, so the keys keep doing what the footer says."""
+        controls = self.query_one_optional("#controls", ControlPanel)
+        if controls is None:
+            return
+        shown = self.controls_shown if self.controls_shown is not None else self.size.width >= CONTROLS_MIN_WIDTH
+        if controls.display == shown:
+            return
+        controls.display = shown
+        focused = self.focused
+        if not shown and focused is not None and controls in focused.ancestors_with_self:
+            self.axis2.focus()
 
     # -- loading the engine (worker) ---------------------------------------------------------
     @work(thread=True, exclusive=True, group="engine")
@@ -540,8 +570,16 @@ class BezsurfApp(App):
         self.axis2_view = None
 
     def action_open_menu(self, setting: str) -> None:
+        if not self.controls.display:
+            # the menus live in the column: shown, then opened once it is laid out
+            self.controls_shown = True
+            self.call_after_refresh(self.action_open_menu, setting)
+            return
         if not self.controls.open_menu(setting):
             self.notify(f"The {setting} menu is not available for a data file", severity="warning")
+
+    def action_toggle_controls(self) -> None:
+        self.controls_shown = not self.controls.display
 
     def action_open_data(self) -> None:
         dialog = DataDialog(drop_nan=self.read_options["drop_nan"])

@@ -10,7 +10,7 @@ EPILOG = """keys (also shown in the app's footer):
   t triplot   1-9 trimesh of function 1-9   m mesh   s surf   c contour   x clear axes
   f function  e estimator  p scheme  d data set  o open a data file  g grid
   arrows rotate the 3-D views   + / - zoom   l light   a keep the aspect   r reset the view
-  ? every key   q quit
+  h hide or show the control column (hidden under 60 columns)   ? every key   q quit
 
 examples:
   bezsurf                                  # table1, franke
