@@ -30,7 +30,7 @@ import threading
 from dataclasses import replace
 from typing import Any
 
-from textual import on, work
+from textual import events, on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Container, Horizontal
@@ -304,19 +304,21 @@ class BezsurfApp(App):
         self._show_controls()
         self._load_engine()
 
-    def on_resize(self) -> None:
-        self._show_controls()
+    def on_resize(self, event: events.Resize) -> None:
+        self._show_controls(event.size.width)  # (the app's own size may still be the old one)
 
     def watch_controls_shown(self) -> None:
         self._show_controls()
 
-    def _show_controls(self) -> None:
-        """Show or hide the control column (:attr:`controls_shown`); a hidden column's focus goes
-        to Axis 2, so the keys keep doing what the footer says."""
+    def _show_controls(self, width: int | None = None) -> None:
+        """Show or hide the control column (:attr:`controls_shown`, else by ``width``, the
+        app's); a hidden column's focus goes to Axis 2, so the keys keep doing what the footer
+        says."""
         controls = self.query_one_optional("#controls", ControlPanel)
         if controls is None:
             return
-        shown = self.controls_shown if self.controls_shown is not None else self.size.width >= CONTROLS_MIN_WIDTH
+        width = self.size.width if width is None else width
+        shown = self.controls_shown if self.controls_shown is not None else width >= CONTROLS_MIN_WIDTH
         if controls.display == shown:
             return
         controls.display = shown

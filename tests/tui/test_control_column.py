@@ -68,3 +68,17 @@ async def test_a_tiny_terminal_starts_without_the_column_and_a_menu_key_brings_i
         await pilot.resize_terminal(100, 30)  # shown by the user: it stays when the terminal grows
         await settle(pilot)
         assert app.query_one("#controls").display
+
+
+async def test_resizing_below_and_above_the_threshold_hides_and_shows_the_column():
+    """Automatic until the user presses h: it follows the terminal's width as it is resized
+    (it once followed the size before the resize: hidden one resize late)."""
+    app = make_app()
+    async with app.run_test(size=(100, 30)) as pilot:
+        await ready(pilot)
+        for width, shown in ((40, False), (20, False), (100, True), (CONTROLS_MIN_WIDTH, True),
+                             (CONTROLS_MIN_WIDTH - 1, False)):
+            await pilot.resize_terminal(width, 24)
+            await settle(pilot)
+            assert app.query_one("#controls").display == shown, width
+            assert app.axis2.region.width == width - (22 if shown else 0), width
