@@ -1,11 +1,12 @@
 """Clean axes: labels never overlap, stay inside their box, read with few digits, and never
 repeat (offset notation at UTM coordinates)."""
 
+import math
 from collections import Counter
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tui.render.camera import Camera
@@ -187,6 +188,25 @@ def test_tick_labels_read_back_exactly_and_never_repeat(lo, span_exp, count):
     if max(abs(lo), abs(hi)) / (hi - lo) >= 1000:  # a narrow axis far from 0: an offset, short labels
         assert any(part[0] in "+-" for part in extra.split()), (labels, extra)
         assert max(len(s) for s in labels) <= 6, (labels, extra)
+
+
+@settings(max_examples=100, deadline=None)
+@given(exponent=st.floats(8, 16), relative=st.floats(-13, -4), count=st.integers(3, 6))
+@example(exponent=15.0, relative=math.log10(961.5 / 1e15), count=5)  # 1e15 + [18.5, 980]: one tick before
+def test_an_axis_far_from_zero_gets_several_ticks_once_floats_tell_them_apart(exponent, relative, count):
+    """Coordinates 1e15 + [18.5, 980] (a span of 7700 float steps) had one tick, "18.5" with
+    "+1e15", as if all were one value: the one-tick rule took spans under 1e-12 of their size
+    for rounding. It is 1e-14 (~45 float steps) now."""
+    from tui.render.ticks import nice_ticks, tick_labels
+
+    lo = 10.0 ** exponent
+    hi = lo + lo * 10.0 ** relative
+    ticks = nice_ticks(lo, hi, count)
+    assert len(ticks) >= 2, (lo, hi, ticks)
+    labels, extra = tick_labels(ticks, (lo, hi))
+    assert len(set(labels)) == len(labels), (labels, extra)
+    for tick, label in zip(ticks, labels):  # exact up to the float steps at this size
+        assert _read_back(label, extra) == pytest.approx(tick, abs=1e-6 * (hi - lo) + 8 * np.spacing(hi))
 
 
 def test_a_single_tick_at_utm_coordinates_reads_as_its_neighbours_do():

@@ -7,6 +7,9 @@ import math
 import numpy as np
 
 _STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
+#: an axis spanning less than this share of its size is one value up to rounding (about 45
+#: float steps): one tick
+TICK_FLAT = 1e-14
 
 
 def nice_ticks(lo: float, hi: float, max_ticks: int = 5) -> np.ndarray:
@@ -25,10 +28,12 @@ def nice_ticks(lo: float, hi: float, max_ticks: int = 5) -> np.ndarray:
         return np.zeros(0)
     if hi < lo:
         lo, hi = hi, lo
-    # one value up to rounding, relative to its size (:data:`tui.render.views.FLAT`): an absolute
-    # floor (it was 1e-12 of max(1, |lo|, |hi|)) made heights spanning [0, 5e-13] one tick "0"
-    # and their contour one level, however they varied
-    if hi - lo <= 1e-12 * max(abs(lo), abs(hi)):
+    # one value up to rounding, relative to its size: an absolute floor (it was 1e-12 of
+    # max(1, |lo|, |hi|)) made heights spanning [0, 5e-13] one tick "0" and their contour one
+    # level, however they varied. 1e-12 relative (the views' FLAT, for heights) was too coarse
+    # for coordinates: 1e15 + [18.5, 980] spans 7700 steps of a float there, yet read as one
+    # tick "18.5 +1e15"; ~45 steps (TICK_FLAT) are left to rounding
+    if hi - lo <= TICK_FLAT * max(abs(lo), abs(hi)):
         return np.array([lo])
     max_ticks = max(int(max_ticks), 2)
     if not math.isfinite(hi - lo):  # beyond the largest float (-1e308 to 1e308): half as large, twice
