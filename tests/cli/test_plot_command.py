@@ -405,3 +405,18 @@ def test_the_ends_of_the_zoom_range_are_drawn_as_the_app_draws_them(tmp_path):
         assert out.read_text() == to_plain(render_scene(scene, 60, 20, camera=Camera(zoom=zoom))) + "\n"
         pictures.append(out.read_text())
     assert pictures[0] != pictures[1]
+
+
+@pytest.mark.parametrize("command", [["plot", "surf", "--size", "60x20"], ["plot", "mesh", "--out", "m.png"],
+                                     ["tui"], ["serve", "--port", "1"]])
+def test_a_grid_finer_than_the_views_draw_is_one_line_before_anything_runs(tmp_path, monkeypatch, capsys, command):
+    """``bezsurf plot surf --grid 1000`` took 1.4 GB for a 100 x 40 picture (a minute of a
+    loaded machine), --grid 2000 (the option's limit, for ``bezsurf report``) ~5.6 GB; ``bezsurf
+    tui --grid 2000`` opened the app, which drew it the same way."""
+    from tui.render.views import VIEW_GRID_MAX
+
+    monkeypatch.chdir(tmp_path)
+    assert main([*command, "--grid", str(VIEW_GRID_MAX + 1)]) == 2
+    err = capsys.readouterr().err
+    assert f"--grid {VIEW_GRID_MAX + 1}: the views draw at most {VIEW_GRID_MAX} x {VIEW_GRID_MAX} nodes" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and os.listdir(tmp_path) == []

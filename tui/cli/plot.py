@@ -49,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="3-D view elevation in degrees, from -90 to 90 [30]")
     parser.add_argument("--zoom", type=within(*ZOOM_RANGE), default=1.0, metavar="FACTOR",
                         help="3-D zoom factor of the text views, from 0.25 to 8 (as the app's + and - keys) [1]")
-    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
+    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour (at most 500) "
                      "[on text: follows --size; 60 on figures]")
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
     parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",
@@ -113,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--zoom {args.zoom:g}: a figure (--out {suffix}) is drawn whole; --zoom is for the "
                          "text views (the terminal, .txt, .html)")
     width, height = parse_size(args.size)
+    from tui.render.views import check_view_grid
+
+    check_view_grid(args.grid)
 
     from tui.render.pipeline import build, load_data
 

@@ -47,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
-    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
+    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour (at most 500) "
                      "(default: as many as the pane shows, as in bezsurf tui)")
     parser.set_defaults(func=run)
 
@@ -160,6 +160,9 @@ def run(args: argparse.Namespace) -> int:
         raise options.UsageError("bezsurf serve needs textual-serve: pip install 'bezsurf[web]'") from None
     if not args.host.strip():  # the socket layer takes "" for every interface: never by accident
         raise options.UsageError("--host is empty: give 127.0.0.1 (this machine only) or 0.0.0.0 (every interface)")
+    from tui.render.views import check_view_grid
+
+    check_view_grid(args.grid)  # every page's app would refuse it: say so once, here
     _check_free(args.host, args.port)
     if options.is_file_spec(args.data):  # read it once: a file every page would fail on is one line here
         from tui.render.pipeline import load_data

@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
-    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour "
+    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour (at most 500) "
                      "(default: as many as the pane shows)")
 
 
@@ -43,6 +43,9 @@ def run(args: argparse.Namespace) -> int:
     # a truncated file) is one line naming the file and line, exit 2, as for every command, and
     # its advice (--drop-nan, --columns) is for this command line; the app opened on table1
     # with a notification instead. The app takes what was read (no second reading).
+    from tui.render.views import check_view_grid
+
+    check_view_grid(args.grid)  # before reading anything: the app would draw it in gigabytes
     data_set = None
     if options.is_file_spec(args.data):
         from tui.render.pipeline import load_data

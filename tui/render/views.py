@@ -299,6 +299,26 @@ def surface_grid(surface: Any, n: int, gradient: bool = False):
     return xs, ys, np.asarray(Z, dtype=float), (np.asarray(GX, dtype=float), np.asarray(GY, dtype=float))
 
 
+#: the finest grid a view is drawn on, nodes per axis: a view holds ~1.4 kB a node (surf's
+#: faces, gradients, normals, their projections), so ``--grid 1000`` took 1.4 GB for a 100 x 40
+#: picture and ``--grid 2000`` (the command line's limit, for ``bezsurf report``) would take
+#: 5 GB; 500 is ~400 MB, and finer than any terminal or figure shows
+VIEW_GRID_MAX = 500
+
+
+def check_view_grid(grid: int | None) -> None:
+    """Refuse a grid finer than :data:`VIEW_GRID_MAX` (``None``, the pane's, is fine).
+
+    >>> check_view_grid(2000)
+    Traceback (most recent call last):
+    ...
+    ValueError: --grid 2000: the views draw at most 500 x 500 nodes (a finer grid takes gigabytes of memory and shows nothing more); give --grid 500 or less
+    """
+    if grid is not None and grid > VIEW_GRID_MAX:
+        raise ValueError(f"--grid {grid}: the views draw at most {VIEW_GRID_MAX} x {VIEW_GRID_MAX} nodes (a finer "
+                         f"grid takes gigabytes of memory and shows nothing more); give --grid {VIEW_GRID_MAX} or less")
+
+
 #: the grid that follows the pane stays within these many nodes per axis (speed), per view
 AUTO_GRID_LIMITS = {"surf": (17, 121), "mesh": (9, 61), "contour": (33, 129)}
 
