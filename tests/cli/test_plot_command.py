@@ -420,3 +420,25 @@ def test_a_grid_finer_than_the_views_draw_is_one_line_before_anything_runs(tmp_p
     err = capsys.readouterr().err
     assert f"--grid {VIEW_GRID_MAX + 1}: the views draw at most {VIEW_GRID_MAX} x {VIEW_GRID_MAX} nodes" in err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and os.listdir(tmp_path) == []
+
+
+def test_the_app_s_unlit_and_aspect_kept_views_can_be_drawn_again(tmp_path):
+    """A 3-D pane's border names what differs from MATLAB's view ("az -52.5° el 37.5° · unlit ·
+    aspect kept") for drawing it again with bezsurf plot, which had no option for the last two."""
+    from tui.render.camera import Camera
+    from tui.render.draw import render_scene, to_plain
+    from tui.render.pipeline import build, load_data, scene_for
+
+    scene = scene_for("surf", build(load_data("table1"), "franke"))
+    pictures = set()
+    for light, aspect in (("on", "fill"), ("off", "fill"), ("on", "keep")):
+        out = tmp_path / f"{light}-{aspect}.html"
+        assert main(["plot", "surf", "--size", "60x20", "--light", light, "--aspect", aspect, "--out", str(out)]) == 0
+        camera = Camera(lighting=light == "on", keep_aspect=aspect == "keep")
+        from tui.render.draw import to_html
+
+        page = to_html(render_scene(scene, 60, 20, camera=camera), title=scene.title)
+        assert out.read_text() == (page if page.endswith("\n") else page + "\n")  # (colours: html, not txt)
+        pictures.add(out.read_text())
+    assert len(pictures) == 3
+    assert main(["plot", "surf", "--light", "off", "--out", str(tmp_path / "s.png")]) == 2

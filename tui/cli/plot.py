@@ -49,6 +49,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="3-D view elevation in degrees, from -90 to 90 [30]")
     parser.add_argument("--zoom", type=within(*ZOOM_RANGE), default=1.0, metavar="FACTOR",
                         help="3-D zoom factor of the text views, from 0.25 to 8 (as the app's + and - keys) [1]")
+    # the app's l and a keys, which its 3-D panes name in their border ("· unlit · aspect
+    # kept"): without these that view could not be drawn again here
+    parser.add_argument("--light", choices=("on", "off"), default="on",
+                        help="surf's headlight in the text views, as the app's l key [on]")
+    parser.add_argument("--aspect", choices=("fill", "keep"), default="fill",
+                        help="3-D text views: stretch the box to fill the picture, or keep its proportions, "
+                        "as the app's a key [fill]")
     options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour (at most 500) "
                      "[on text: follows --size; 60 on figures]")
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
@@ -112,6 +119,10 @@ def run(args: argparse.Namespace) -> int:
         # at zoom 1 without a word instead
         raise ValueError(f"--zoom {args.zoom:g}: a figure (--out {suffix}) is drawn whole; --zoom is for the "
                          "text views (the terminal, .txt, .html)")
+    if suffix in FIGURE_SUFFIXES and (args.light, args.aspect) != ("on", "fill"):
+        given = "--light off" if args.light == "off" else "--aspect keep"
+        raise ValueError(f"{given}: a figure (--out {suffix}) is drawn by matplotlib's own 3-D axes; {given.split()[0]} "
+                         "is for the text views (the terminal, .txt, .html)")
     width, height = parse_size(args.size)
     from tui.render.views import check_view_grid
 
@@ -131,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     from tui.render.pipeline import scene_for
 
     scene = scene_for(args.view, built, grid=args.grid)  # None: the grid follows --size
-    camera = Camera(azimuth=args.azimuth, elevation=args.elevation).zoomed(args.zoom)
+    camera = Camera(azimuth=args.azimuth, elevation=args.elevation, keep_aspect=args.aspect == "keep",
+                    lighting=args.light == "on").zoomed(args.zoom)
     ansi = render_scene(scene, width, height, camera=camera, dark=args.theme == "dark")
     if out:
         from engine.io.atomic import atomic_write

@@ -76,7 +76,7 @@ def fit_title(label: str, title: str, width: int) -> str:
 def camera_label(camera: Camera) -> str:
     """Where a 3-D view is seen from, when that is not MATLAB's default view (``""`` then):
     the angles ``bezsurf plot --azimuth --elevation --zoom`` takes, and the toggles that are off
-    their default.
+    their default (``--light off``, ``--aspect keep``).
 
     >>> camera_label(Camera()), camera_label(Camera().rotated(-15, 7.5).zoomed(1.25))
     ('', 'az -52.5° el 37.5° zoom 1.25')
