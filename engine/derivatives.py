@@ -70,7 +70,10 @@ neighbourhood's slope scale (sites 1e-4…1e-2 off one circle, whose fits pass `
 amplify the data's higher-order part; an exact fit has no such error, so quadratic and cubic
 precision stay), and ``rbf`` keeps its quadratic tail only above ``SPLINE_TAIL_RCOND``. A plane
 fit keeps only the slope directions its misfit leaves determined (:func:`_supported_plane`:
-neighbours along a curved track say nothing of the slope across it).
+neighbours along a curved track say nothing of the slope across it), and a plane much steeper
+than any difference its neighbours show keeps only its best-determined direction
+(:func:`_strong_direction_plane`: on a gently curved track, such as a hyperbola's arm, the
+along-track curvature of z fits as a slope across the track with no misfit at all).
 """
 
 from __future__ import annotations
@@ -114,6 +117,12 @@ PLANE_RCOND = 1e-5
 #: halton:100 −2.300 → −2.344); on data with noise 1e-3 it lowers it on every set (cubic on
 #: clusters −0.249 → −0.802)
 SPREAD_LIMIT = 0.3
+#: a weighted plane fit (the last degree of ``renka`` and ``cubic``, ``lsq``'s fallback) steeper
+#: than this × the neighbourhood's slope scale (the steepest of |z_j − z_i| / (d_j / R)) keeps
+#: only its best-determined direction (:func:`_strong_direction_plane`). Planes on linear data
+#: along lines, rings, parabola and ellipse tracks and hyperbola arcs measure at most 3.5 ×; the
+#: along-track curvature read as a slope across a flat arc, 34-129 ×
+STEEP_PLANE = 8.0
 #: the local spline (``rbf``) keeps its quadratic tail only where the whitened reciprocal condition
 #: of the neighbourhood's quadratic design reaches this (else a linear tail): 50 sites within 1e-6
 #: of one circle passed the plain rank test and gave slopes 10 × the data's and values 4 × their
@@ -439,6 +448,9 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
             curve = np.flatnonzero(uncertain & (rcond >= PLANE_RCOND))
             if len(curve):
                 coef[curve] = _supported_plane(design[curve], dz[pending][curve], weights[pending][curve], scale[curve])
+            steep = np.flatnonzero(np.hypot(coef[:, 0], coef[:, 1]) > STEEP_PLANE * scale)
+            if len(steep):  # ... or the curvature along it, taken for a slope across it
+                coef[steep] = _strong_direction_plane(design[steep], dz[pending][steep], weights[pending][steep])
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
         gradients[pending[ok]] = g
         hessians[pending[ok]] = hs
@@ -468,6 +480,26 @@ def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, sc
     supported = sigma[:, None] <= SPREAD_LIMIT * scale[:, None] * singular
     component = np.where(supported, along / np.maximum(singular, tiny), 0.0)
     return np.einsum("skj,sk->sj", vt, component)
+
+
+def _strong_direction_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The weighted plane fit's slope (s, 2) along its best-determined direction only (the first
+    singular direction of the weighted design), the other component 0: for a plane steeper than
+    ``STEEP_PLANE`` × the neighbourhood's slope scale (:func:`_weighted_fit`).
+
+    Neighbours along a gently curved track (a hyperbola's flat arms, a road's long bend) lie on
+    a conic, so the quadratic fits are refused, and a plane through them fits the along-track
+    curvature of z, z_ss s²/2, by a slope across the track times the track's sag, κ s²/2: a slope
+    z_ss / κ across the track, with no misfit to show it. Sites on y = 1/x got slopes 34-115
+    times the steepest difference the data show (values between the arms 10 times scipy's
+    errors). The data cannot tell such a slope from along-track curvature (z = x + 10 y on a
+    nearly straight arc is the same sites' other reading), so the undetermined part is 0, as
+    for collinear neighbours (:func:`_minimum_norm_plane`)."""
+    root = np.sqrt(weights)
+    u, singular, vt = np.linalg.svd(design * root[..., None], full_matrices=False)
+    along = np.einsum("sm,sm->s", u[:, :, 0], dz * root)
+    strong = along / np.maximum(singular[:, 0], np.finfo(float).tiny)
+    return vt[:, 0, :] * strong[:, None]
 
 
 def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -158,3 +158,61 @@ def test_sites_along_a_curved_track_get_slopes_of_the_data_size(estimator, kind,
         worst = max(worst, float(np.abs(surf.gradients - exact).max()))
         np.testing.assert_allclose(surf(u, v), z, atol=1e-12)
     assert worst < 4.5
+
+
+def hyperbola_arm(start: float, length: float, n: int, spacing: str):
+    """Sites on y = 1/x for x in [start, start + length], evenly spaced or random."""
+    if spacing == "even":
+        x = np.linspace(start, start + length, n)
+    else:
+        x = start + length * np.sort(np.random.default_rng(n).random(n))
+    return x, 1 / x
+
+
+@settings(deadline=None, max_examples=40)
+@given(start=st.floats(0.1, 5.0), length=st.floats(0.3, 10.0), n=st.integers(20, 80),
+       spacing=st.sampled_from(["even", "random"]), estimator=st.sampled_from(["lsq", "renka", "cubic"]))
+# a nearly straight arm: slopes 86 where the data's are at most 2.5 (the arm's sag read as a slope)
+@example(start=2.4247586250488715, length=0.508666704673785, n=58, spacing="even", estimator="cubic")
+@example(start=2.4247586250488715, length=0.508666704673785, n=58, spacing="even", estimator="renka")
+@example(start=2.4247586250488715, length=0.508666704673785, n=58, spacing="even", estimator="lsq")
+@example(start=0.1, length=9.9, n=45, spacing="random", estimator="lsq")  # slopes 61, values 21 off
+def test_sites_on_a_hyperbola_get_slopes_of_the_data_size(start, length, n, spacing, estimator):
+    """Regression: sites on y = 1/x (no jitter) lie on a conic, so the quadratic fits are
+    refused, and the plane through a site's neighbours on a gently curved arm took the
+    along-track curvature of z for a slope across the arm: slopes 34-86 where the data's are at
+    most 2.5 or 3 (``engine.derivatives.STEEP_PLANE``)."""
+    x, y = hyperbola_arm(start, length, n, spacing)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, np.sin(x) + np.cos(y), estimator=estimator)
+    # |∇(sin x + cos y)| ≤ √2; a plane may take 8 × its neighbourhood's slope scale
+    assert np.hypot(*surf.gradients.T).max() < 8 * np.sqrt(2)
+    np.testing.assert_allclose(surf(x, y), np.sin(x) + np.cos(y), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic"])
+def test_a_nearly_straight_hyperbola_arm_is_closer_than_scipy(estimator):
+    """Between the sites (inside their hull, a thin crescent) the surface of the arm above was
+    0.15-0.22 off (scipy's CloughTocher2DInterpolator 0.26, matplotlib's CubicTriInterpolator
+    0.25): the steep cross-track slopes of the test above. Now 0.02-0.04."""
+    from scipy.interpolate import CloughTocher2DInterpolator
+
+    x, y = hyperbola_arm(2.4247586250488715, 0.508666704673785, 58, "even")
+    f = lambda x, y: np.sin(3 * x) + y * y  # noqa: E731
+    surf = engine.reconstruct(x, y, f(x, y), estimator=estimator)
+    tri = np.asarray(surf.triangulation.triangles)
+    w = np.random.default_rng(0).dirichlet([1, 1, 1], size=2000)
+    k = np.random.default_rng(1).integers(0, len(tri), 2000)
+    qx, qy = (w * x[tri[k]]).sum(axis=1), (w * y[tri[k]]).sum(axis=1)
+    ours = np.abs(surf(qx, qy) - f(qx, qy)).max()
+    scipy_error = np.abs(CloughTocher2DInterpolator(np.column_stack([x, y]), f(x, y))(qx, qy) - f(qx, qy)).max()
+    assert ours < 0.25 * scipy_error
+
+
+def test_a_plane_on_a_hyperbola_stays_exact():
+    """The steep-plane rule leaves planes the data show alone: z = x + y on y = 1/x (0.1 to 10)."""
+    x = np.geomspace(0.1, 10, 40)
+    for estimator in ("lsq", "renka", "cubic"):
+        surf = engine.reconstruct(x, 1 / x, x + 1 / x, estimator=estimator)
+        np.testing.assert_allclose(surf.gradients, 1.0, atol=1e-9)
