@@ -86,8 +86,17 @@ from engine.multiquadric import IllConditionedError, estimate_multiquadric
 from engine.triangulation import Triangulation
 
 #: a fit whose reciprocal condition number is below this is treated as rank deficient (the local
-#: spline's quadratic tail, :func:`estimate_polyharmonic`)
+#: spline's quadratic tail, :func:`estimate_polyharmonic`; lsq's last-depth fits)
 RANK_RCOND = 1e-7
+#: the weighted fits' (``renka``, ``cubic``) rank gate before their whitened test: a QR diagonal
+#: ratio the back substitution still solves (its guard drops coefficients below 1e-14 of the
+#: largest), not a measure of the geometry. A strip's neighbourhood 2500 times longer than wide
+#: (x in 0..3e4, y in 0..1, 200 sites, no ``rescale=True``) has a cubic design of rcond ~1e-10
+#: and is exact whitened; at ``RANK_RCOND`` such sites fell to planes that lost the slope across
+#: the strip: errors of 0.3-2.3 (of a range of 2.3) where scipy's CloughTocher2DInterpolator has
+#: 9e-4. (lsq and the spline keep ``RANK_RCOND``: at this floor near-collinear neighbourhoods, 1e-7
+#: across, pass their whitened tests and their slopes reached 4e4.)
+WEIGHTED_RANK_RCOND = 1e-13
 #: the smallest reciprocal condition of a quadratic (2) or cubic (3) fit that is used, measured
 #: in the neighbourhood's whitened coordinates (:func:`whitened_rcond`); below, the site drops a
 #: degree. Sites near one circle (a circular track, a radar sweep, or a circle's sites whose
@@ -436,7 +445,7 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         uncertain = np.hypot(spread[:, 0], spread[:, 1]) > SPREAD_LIMIT * scale
         ok = rcond >= WEAK_RCOND[deg] if deg > 1 else np.ones(len(pending), dtype=bool)
         if deg > 1:  # small, but perhaps only anisotropic: judged whitened
-            weak = np.flatnonzero(~ok & (rcond >= RANK_RCOND))
+            weak = np.flatnonzero(~ok & (rcond >= WEIGHTED_RANK_RCOND))
             if len(weak):
                 at = pending[weak]
                 ok[weak] = whitened_rcond(xi[at], eta[at], weights[at], deg, constant=False) >= WEAK_RCOND[deg]
@@ -683,9 +692,30 @@ def _spline_derivatives(points, z, sites, nb, power, degree):
         if not len(part):
             continue
         g, hess = _spline_solve(kernel[part], xi[part], z[nb[part]], power, deg)
+        if deg == 1:
+            g = _strong_direction_slope(g, xi[part], z[nb[part]] - z[sites[part]][:, None])
         gradients[part] = g / h[part, None]
         hessians[part] = hess / (h[part] * h[part])[:, None]
     return gradients, hessians
+
+
+def _strong_direction_slope(gradients: np.ndarray, xi: np.ndarray, dz: np.ndarray) -> np.ndarray:
+    """The linear-tail spline's slopes (c, 2), in local units, with those steeper than
+    ``STEEP_PLANE`` × the neighbourhood's steepest difference |dz_j| / |ξ_j| projected on the
+    neighbours' main direction (the first right singular vector of their offsets ``xi``).
+
+    The linear tail is taken where the neighbours lie on one conic (a hyperbola's arm), and
+    there, as for the weighted plane (:func:`_strong_direction_plane`), the slope across a gently
+    curved arm is the along-track curvature read as a slope: 101 on y = 1/x (x to 20), where
+    the data's slopes are at most 1.4, and values 300 off between the arms."""
+    r = np.sqrt((xi * xi).sum(axis=2))
+    scale = np.max(np.where(r > 0, np.abs(dz) / np.where(r > 0, r, 1.0), 0.0), axis=1)
+    steep = np.flatnonzero(np.hypot(gradients[:, 0], gradients[:, 1]) > STEEP_PLANE * scale)
+    if len(steep):
+        main = np.linalg.svd(xi[steep], full_matrices=False)[2][:, 0, :]  # (s, 2)
+        gradients = gradients.copy()
+        gradients[steep] = main * np.einsum("sd,sd->s", gradients[steep], main)[:, None]
+    return gradients
 
 
 def _spline_solve(kernel, xi, values, power, degree):

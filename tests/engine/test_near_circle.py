@@ -171,17 +171,19 @@ def hyperbola_arm(start: float, length: float, n: int, spacing: str):
 
 @settings(deadline=None, max_examples=40)
 @given(start=st.floats(0.1, 5.0), length=st.floats(0.3, 10.0), n=st.integers(20, 80),
-       spacing=st.sampled_from(["even", "random"]), estimator=st.sampled_from(["lsq", "renka", "cubic"]))
+       spacing=st.sampled_from(["even", "random"]), estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf"]))
 # a nearly straight arm: slopes 86 where the data's are at most 2.5 (the arm's sag read as a slope)
 @example(start=2.4247586250488715, length=0.508666704673785, n=58, spacing="even", estimator="cubic")
 @example(start=2.4247586250488715, length=0.508666704673785, n=58, spacing="even", estimator="renka")
 @example(start=2.4247586250488715, length=0.508666704673785, n=58, spacing="even", estimator="lsq")
 @example(start=0.1, length=9.9, n=45, spacing="random", estimator="lsq")  # slopes 61, values 21 off
+@example(start=0.05, length=19.95, n=60, spacing="even", estimator="rbf")  # slopes 101, values 300 off
 def test_sites_on_a_hyperbola_get_slopes_of_the_data_size(start, length, n, spacing, estimator):
     """Regression: sites on y = 1/x (no jitter) lie on a conic, so the quadratic fits are
     refused, and the plane through a site's neighbours on a gently curved arm took the
     along-track curvature of z for a slope across the arm: slopes 34-86 where the data's are at
-    most 2.5 or 3 (``engine.derivatives.STEEP_PLANE``)."""
+    most 2.5 or 3 (``engine.derivatives.STEEP_PLANE``); the local spline's linear tail the same
+    (101 where they are at most 1.4)."""
     x, y = hyperbola_arm(start, length, n, spacing)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
@@ -216,3 +218,34 @@ def test_a_plane_on_a_hyperbola_stays_exact():
     for estimator in ("lsq", "renka", "cubic"):
         surf = engine.reconstruct(x, 1 / x, x + 1 / x, estimator=estimator)
         np.testing.assert_allclose(surf.gradients, 1.0, atol=1e-9)
+
+
+@settings(deadline=None, max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(200, 400), log_aspect=st.floats(3.0, 4.5),
+       estimator=st.sampled_from(["auto", "renka", "cubic"]), transpose=st.booleans())
+# x in 0..1e5 and y in 0..1 without rescale=True: 2.3 off (the range), scipy 9e-4
+@example(seed=3, n=200, log_aspect=4.5, estimator="cubic", transpose=False)
+@example(seed=3, n=200, log_aspect=4.5, estimator="renka", transpose=True)
+def test_anisotropic_sites_keep_the_slope_across(seed, n, log_aspect, estimator, transpose):
+    """Regression: sites with x in 0..3e4 and y in 0..1 (different units, no ``rescale=True``)
+    have local neighbourhoods thousands of times longer than wide; their quadratic and cubic
+    designs, small in rcond yet exact whitened, were taken as rank deficient (before the weighted
+    fits' own ``WEIGHTED_RANK_RCOND``, 1e-7), and the planes left lost the slope across: 0.3-2.3 off on data of range 2.3, where
+    scipy's CloughTocher2DInterpolator is 9e-4 off."""
+    from scipy.interpolate import CloughTocher2DInterpolator
+
+    rng = np.random.default_rng(seed)
+    u, v = rng.random(n), rng.random(n)
+    f = lambda u, v: np.sin(3 * u) + v  # noqa: E731
+    aspect = 10.0**log_aspect
+    x, y = (v, aspect * u) if transpose else (aspect * u, v)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, f(u, v), estimator=estimator)
+    q = rng.random((2, 1000)) * 0.9 + 0.05
+    qx, qy = (q[1], aspect * q[0]) if transpose else (aspect * q[0], q[1])
+    ours = np.abs(surf(qx, qy) - f(q[0], q[1]))
+    scipy_error = np.abs(CloughTocher2DInterpolator(np.column_stack([x, y]), f(u, v))(qx, qy) - f(q[0], q[1]))
+    inside = np.isfinite(scipy_error)
+    assert np.isfinite(ours[inside]).all()
+    assert ours[inside].max() < 5 * scipy_error[inside].max() + 1e-9  # before: 100-2000 x
