@@ -22,7 +22,8 @@ A plugin is arbitrary code in bezsurf's process, so this is a guard against acci
 careless plugins, not a sandbox: code that looks for the duplicated descriptors, opens
 ``/dev/tty``, or ends the process by a signal or through C (``os.kill``, ``ctypes``) is not
 stopped. ``os._exit`` called by plugin code is (:func:`held_exit`): it raises
-:class:`PluginExit` in the plugin's code instead, which is reported like any exception.
+:class:`PluginExit` in the plugin's code instead, which is reported like any exception (from
+a thread the plugin left running, only while :func:`own_stdout` is in force: the thread ends).
 """
 
 from __future__ import annotations
@@ -462,11 +463,16 @@ def own_stdout(release: bool = True, descriptors: bool | tuple[int, ...] = True)
         # and plugin code writing to sys.__stderr__ is held as sys.stderr is
         if fd in routed and streams[fd] is not originals[fd]:
             setattr(sys, name, routed[fd])
+    # os._exit from a thread plugin code left running (or a hook abandoned at its time limit)
+    # is that thread's PluginExit until the process ends (release=False) or the block does
+    exits = held_exit()
+    exits.__enter__()
     try:
         yield
     finally:
         report = _late_reports()
         if release:
+            exits.__exit__(None, None, None)
             for fd, name in ((1, "stdout"), (2, "stderr")):
                 if fd not in routed:
                     continue

@@ -308,3 +308,38 @@ def test_a_plugin_closing_the_standard_streams_does_not_end_bezsurfs_output(capf
     code, out, err = run(capfd, "--plugin", write("closing.py", CLOSING), "plugins", "--json")
     assert code == 0, err
     assert json.loads(out)["plugins"][-1]["registered"] == {"functions": ["closer"]}
+
+
+EXITING_LATER = """
+    import os, threading, time
+    import engine
+
+    called, exiting = threading.Event(), threading.Event()
+
+    def later():  # a thread the hook leaves running: it ends the process once bezsurf is at work
+        called.wait(20)
+        exiting.set()
+        os._exit(5)
+
+    def f(x, y):
+        called.set()
+        exiting.wait(20)
+        time.sleep(0.2)  # os._exit, if it is not stopped, ends the process meanwhile
+        return x + y
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        threading.Thread(target=later).start()
+        register(engine.TestFunction(name="later", f=f))
+"""
+
+
+def test_os_exit_from_a_thread_the_plugin_left_running_does_not_end_bezsurf(write):
+    # the process ended with the plugin's status 5 in the middle of the command, printing nothing
+    child = console("--plugin", write("exiting_later.py", EXITING_LATER), "grid", "--data", "halton:20",
+                    "--function", "later", "--size", "3", "--out", "-", "--quiet")
+    assert child.returncode == 0, child.stderr
+    assert len(csv_rows(child.stdout)) == 9
+    # the thread's end (PluginExit, whose traceback threading prints) is held and shown escaped, in one line
+    assert child.stderr.startswith("bezsurf: warning: plugin 'exiting_later' printed 'Exception in thread")
+    assert child.stderr.count("\n") == 1 and "from a thread it left running" in child.stderr
