@@ -113,3 +113,37 @@ def test_standard_input_that_cannot_be_read_is_refused_in_one_line(monkeypatch, 
     # a terminal on stdin would wait for the user to type the points; the app needs the keyboard
     code, out, err = run(monkeypatch, capsys, POINTS.tobytes(), *argv, tty=tty)
     assert (code, out, err) == (2, "", f"bezsurf: error: {message}\n")
+
+
+def _fifo_with(tmp_path, name: str, data: bytes) -> str:
+    """A named pipe a thread writes ``data`` into (as ``<(cat scan.xyz)`` gives one)."""
+    import threading
+
+    path = tmp_path / name
+    os.mkfifo(path)
+
+    def feed():
+        with open(path, "wb") as pipe:
+            pipe.write(data)
+
+    threading.Thread(target=feed, daemon=True).start()
+    return str(path)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_a_named_pipe_is_read_as_the_same_bytes_in_a_file(monkeypatch, capsys, tmp_path):
+    # `--data <(zcat scan.xyz.gz)` said "/dev/fd/63: is not a regular file (a named pipe)"
+    data = text_of(POINTS, " ", "\n", False, True, False)
+    (tmp_path / "scan.xyz").write_bytes(data)
+    argv = ("grid", "--size", "4", "--out", "-", "--quiet")
+    code, from_file, err = run(monkeypatch, capsys, b"", *argv, "--data", str(tmp_path / "scan.xyz"))
+    assert code == 0, err
+    code, from_pipe, err = run(monkeypatch, capsys, b"", *argv, "--data", _fifo_with(tmp_path, "scan.pipe", data))
+    assert (code, err) == (0, "") and from_pipe == from_file
+    queries = _fifo_with(tmp_path, "q.pipe", b"x y\n0.5 0.5\n")
+    code, out, err = run(monkeypatch, capsys, b"", "eval", "--data", str(tmp_path / "scan.xyz"), "--at", queries)
+    assert code == 0, err
+    assert float(out.splitlines()[1].split(",")[2]) == pytest.approx(float(engine.reconstruct(*POINTS.T)(0.5, 0.5)))
+    bad = _fifo_with(tmp_path, "bad.pipe", b"x,y,z\n0,0,zz\n")
+    code, out, err = run(monkeypatch, capsys, b"", *argv, "--data", bad)
+    assert (code, out, err) == (2, "", f"bezsurf: error: {bad}: line 2, column 3 (z): 'zz' is not a number\n")

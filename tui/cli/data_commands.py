@@ -166,6 +166,8 @@ def run_eval(args: argparse.Namespace) -> int:
     surf = build_surface(args, reporter)
     if args.at == "-":  # after the data were read: --data - and --at - are refused there
         args.at = options.spool_standard_input(args, "--at")
+    elif options.is_pipe(args.at):  # --at <(...)
+        args.at = options.spool_pipe(args, args.at)
     qx, qy = load_xy(args.at, columns=args.at_columns, drop_nan=args.drop_nan, report=_noted(reporter))
     table = {"x": qx, "y": qy, "z": surf(qx, qy)}
     if args.gradient:

@@ -283,9 +283,7 @@ def spool_standard_input(args: argparse.Namespace, option: str) -> str:
     The file is removed when the command ends (``args._cleanups``); messages name it
     :data:`STANDARD_INPUT`. Refused when standard input is a terminal (it would wait for the
     user to type the data) or the command is the app's (the keyboard is read there)."""
-    import shutil
     import sys
-    import tempfile
 
     if getattr(args, "command", None) in _KEYBOARD_COMMANDS:
         raise UsageError(f"{option} -: the app reads the keyboard on standard input; save the data to a file "
@@ -299,20 +297,47 @@ def spool_standard_input(args: argparse.Namespace, option: str) -> str:
     if getattr(args, "_stdin_taken", None):
         raise UsageError(f"{args._stdin_taken} - and {option} -: only one of them can be standard input")
     args._stdin_taken = option
+    return _spool(args, getattr(stdin, "buffer", stdin), "stdin", STANDARD_INPUT)
+
+
+def spool_pipe(args: argparse.Namespace, path: str) -> str:
+    """A named pipe (``--data <(zcat scan.xyz.gz)``, ``/dev/stdin`` on a pipe) copied to a
+    private temporary file as :func:`spool_standard_input` copies standard input; messages
+    name it as given. The engine refuses pipes (its readers open a file more than once)."""
+    with open(path, "rb") as pipe:
+        return _spool(args, pipe, os.path.splitext(os.path.basename(path))[0] or "pipe", path)
+
+
+def is_pipe(path: str) -> bool:
+    """Whether ``path`` is a named pipe (what process substitution, ``<(...)``, gives)."""
+    import stat
+
+    try:
+        return stat.S_ISFIFO(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
+
+
+def _spool(args: argparse.Namespace, source, stem: str, name: str) -> str:
+    """``source`` (a binary stream) copied to ``STEM`` + the suffix its first bytes say in a
+    private temporary directory, removed when the command ends (``args._cleanups``);
+    messages name the copy ``name`` (:func:`tui.cli.common.show_as`)."""
+    import shutil
+    import tempfile
+
     directory = tempfile.mkdtemp(prefix="bezsurf-stdin-")
     cleanups = getattr(args, "_cleanups", None)
     if cleanups is None:
         cleanups = args._cleanups = []
     cleanups.append(lambda: shutil.rmtree(directory, ignore_errors=True))
-    source = getattr(stdin, "buffer", stdin)
     head = source.read(8)
     if isinstance(head, str):  # a text stream without a buffer (a test's StringIO)
         head, source = head.encode(), _Encoded(source)
     suffix = next((suffix for magic, suffix in _MAGIC if head.startswith(magic)), "")
-    path = os.path.join(directory, "stdin" + suffix)
+    path = os.path.join(directory, stem + suffix)
     from tui.cli.common import show_as
 
-    show_as(path, STANDARD_INPUT)
+    show_as(path, name)
     with open(path, "wb") as spool:
         spool.write(head)
         shutil.copyfileobj(source, spool, 1 << 20)
@@ -337,6 +362,9 @@ def _check_data(args: argparse.Namespace) -> None:
         if getattr(args, "at", None) == "-":  # refused before the data are read (eval spools --at later)
             raise UsageError("--data - and --at -: only one of them can be standard input")
         args.data = spool_standard_input(args, "--data")
+        return
+    if is_pipe(spec):  # not the keyboard, even for the app: <(...) is a pipe of its own
+        args.data = spool_pipe(args, spec)
         return
     if not is_file_spec(spec):
         if spec == "table1":
