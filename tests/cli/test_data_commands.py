@@ -247,3 +247,14 @@ def test_an_empty_query_path_says_so_not_that_the_current_directory_is_a_directo
     assert capsys.readouterr().err == "bezsurf: error: no data file given (the path is empty)\n"
     with pytest.raises(ValueError, match=r"^no data file given \(the path is empty\)$"):
         engine.load("")
+
+
+@pytest.mark.parametrize("drop_nan", [False, True])
+def test_merged_repeats_of_a_file_are_named_by_position_not_index(tmp_path, capsys, drop_nan):
+    # "merged 1 duplicate site(s) with equal values (indices 4)": an index counting the sites the
+    # engine got, which is neither the file's line (6 or 7) nor, after --drop-nan, its row
+    data = tmp_path / "scan.csv"
+    data.write_text("x,y,z\n" + "0,0,nan\n" * drop_nan + "0.5,0.5,7\n1,0,2\n0,1,3\n1,1,4\n0.5,0.5,7\n")
+    assert main(["grid", "--data", str(data), "--size", "3", "--out", "-", "--quiet", *["--drop-nan"] * drop_nan]) == 0
+    assert capsys.readouterr().err == ("bezsurf: warning: merged 1 duplicate site(s) with equal values (at (x, y) = "
+                                       "(0.5, 0.5))\n")

@@ -12,6 +12,7 @@ import contextlib
 import math
 import os
 import sys
+import warnings
 
 from tui.cli import options, progress
 from tui.cli.progress import Reporter
@@ -113,11 +114,34 @@ def build_surface(args: argparse.Namespace, reporter: Reporter | None = None):
         raise ValueError(f"{args.data} is a generated site set without values: add --function NAME (e.g. franke)")
     big = len(x) >= progress.LARGE_SITES
     try:
-        with reporter.stage(f"building the surface from {len(x)} sites") if big else contextlib.nullcontext():
-            return engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale,
+        with reporter.stage(f"building the surface from {len(x)} sites") if big else contextlib.nullcontext(), \
+                warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            surf = engine.reconstruct(x, y, z, estimator=args.estimator, scheme=args.scheme, rescale=args.rescale,
                                       duplicates=options.engine_duplicates(args))
     except ValueError as exc:
         raise ValueError(f"{args.data}: {_for_the_command_line(exc, x, y, z, args)}") from None
+    for warning in caught:  # as they came, the engine's merged repeats named as the file's user knows them
+        warnings.warn(_warning_for_the_command_line(warning.message, x, y, z, args), stacklevel=2)
+    return surf
+
+
+def _warning_for_the_command_line(message: Warning, x, y, z, args: argparse.Namespace) -> Warning:
+    """The engine names the repeats it merged by index, which counts the sites it was given
+    (not the file's lines, and not even its rows after ``--drop-nan``): for a file they are
+    named by their (x, y), as :func:`_for_the_command_line` names conflicting ones."""
+    from engine.validation import DuplicateSitesWarning, merge_duplicates
+
+    if not (isinstance(message, DuplicateSitesWarning) and "(indices " in str(message)
+            and options.is_file_spec(args.data)):
+        return message
+    with warnings.catch_warnings(record=True) as again:
+        warnings.simplefilter("always")
+        try:
+            merge_duplicates(x, y, z, by_position=True)
+        except ValueError:
+            return message
+    return next((w.message for w in again if isinstance(w.message, DuplicateSitesWarning)), message)
 
 
 def _for_the_command_line(exc: ValueError, x, y, z, args: argparse.Namespace) -> str:
