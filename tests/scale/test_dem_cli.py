@@ -141,6 +141,9 @@ def test_files_with_different_crs_are_refused_before_any_work(tiles, tmp_path, c
         (["--data", "halton:50", "--function", "franke", "--cell", "0.1", "--bounds", "1,0,0,1"], "XMIN < XMAX"),
         # a cell mistaken by orders of magnitude: refused at once (it hung building 1.5e13 tasks)
         (["--data", "halton:50", "--function", "franke", "--cell", "1e-9"], "more than 1,048,576"),
+        # the cluster's own workers run the tiles: --workers was ignored without a word
+        (["--data", "halton:50", "--function", "franke", "--cell", "0.1", "--workers", "4", "--scheduler",
+          "tcp://127.0.0.1:9"], "--workers 4 has no effect with --scheduler"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2_with_no_output(argv, message, tmp_path, capsys, monkeypatch):

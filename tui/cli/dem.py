@@ -73,7 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="nodes along a side of a tile (one task) [256]")
     p.add_argument("--workers", type=options.integer(1, 1024), default=None, metavar="N",
                    help="processes of the local scheduler (threads for points held in memory: one .npy, a "
-                   "generated set) [all cores]")
+                   "generated set) [all cores]; not with --scheduler (the cluster's workers run the tiles)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a distributed scheduler, e.g. tcp://host:8786")
     p.add_argument("--crs", metavar="CRS", help="CRS of the output (EPSG:25832, WKT ...) [from the LAS/LAZ header]")
     p.add_argument("--rescale", action="store_true", help="scale x and y separately (different units)")
@@ -95,6 +95,9 @@ def run_dem(args: argparse.Namespace) -> int:
         raise options.UsageError(f"--out {args.out}: unknown raster format {suffix or '(none)'}; use {', '.join(SUFFIXES)}")
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise options.UsageError(f"--out {args.out}: directory {out.parent} does not exist")
+    if args.workers is not None and args.scheduler:  # refused, not ignored: it would size nothing
+        raise options.UsageError(f"--workers {args.workers} has no effect with --scheduler: the cluster's own workers "
+                                 "run the tiles (size it where it is started, e.g. dask worker --nworkers N)")
     _check_not_an_input(args, out, suffix)
     _check_writable(out)
     crs = _check_crs(args.crs) if args.crs else None
