@@ -67,8 +67,16 @@ def settle_ties(points: np.ndarray, x: np.ndarray, y: np.ndarray, simplices: np.
         t, i, u, j = _independent(t, i, u, j, len(simplices))
         _flip(simplices, neighbors, t, i, u, j)
         changed[t] = changed[u] = True
-        rows = np.unique(np.concatenate([t, u]))
+        # the triangles just flipped, sorted and each once: a mask, not np.unique (numpy 2.4's
+        # hash-based unique took 2-3 CPU s for the 3·10⁶ rows of a 10⁶-site lattice's one round)
+        flipped = np.zeros(len(simplices), dtype=bool)
+        flipped[t] = flipped[u] = True
+        rows = np.flatnonzero(flipped)
     return np.flatnonzero(changed)
+
+
+#: a triangle's next corner counter-clockwise, (i + 1) % 3 as a table
+_NEXT = np.array([1, 2, 0])
 
 
 def _edges_to_flip(points, x, y, simplices, neighbors, rows):
@@ -81,15 +89,21 @@ def _edges_to_flip(points, x, y, simplices, neighbors, rows):
     else:
         inset = np.zeros(len(simplices), dtype=bool)
         inset[rows] = True
+    # corners read by flat index (t·3 + i): cheaper than numpy's 2-D fancy indexing; a copy when
+    # not contiguous, which is read only here
+    flat = simplices.reshape(-1)
     for start in range(0, len(rows), CHUNK // 3):
         r = rows[start : start + CHUNK // 3]
-        nb = neighbors[r]
+        nb = neighbors[start : start + CHUNK // 3] if inset is None else neighbors[r]  # rows = all: a slice
         # each edge once: from the lower-numbered triangle, or from the only one of the pair in rows
         keep = (nb >= 0) & ((nb > r[:, None]) if inset is None else ((nb > r[:, None]) | ~inset[np.maximum(nb, 0)]))
-        rr, i = np.nonzero(keep)
-        t, u = r[rr], nb[rr, i]
-        p, a, b = simplices[t, i], simplices[t, (i + 1) % 3], simplices[t, (i + 2) % 3]
-        q = simplices[u].sum(axis=1, dtype=np.int64) - a - b  # u's corner off the edge
+        e = np.flatnonzero(keep)  # row-major: as np.nonzero lists them
+        rr, i = np.divmod(e, 3)
+        t, u = r[rr], nb.reshape(-1)[e]
+        at = 3 * t
+        p, a, b = flat[at + i], flat[at + _NEXT[i]], flat[at + _NEXT[_NEXT[i]]]
+        u3 = 3 * u
+        q = flat[u3].astype(np.int64) + flat[u3 + 1] + flat[u3 + 2] - a - b  # u's corner off the edge
         flip = np.flatnonzero(_wants_flip(points, x, y, p, a, b, q))
         t, i, u = t[flip], i[flip], u[flip]
         j = np.argmax(neighbors[u] == t[:, None], axis=1)
@@ -101,10 +115,13 @@ def _edges_to_flip(points, x, y, simplices, neighbors, rows):
 def _incircle(points, a, b, c, d):
     """Shewchuk's in-circle determinant of sites ``a, b, c`` (counter-clockwise) and ``d``
     (positive when d is inside their circle), on coordinates relative to d, and its permanent."""
-    pd = points[d]
-    adx, ady = (points[a] - pd).T
-    bdx, bdy = (points[b] - pd).T
-    cdx, cdy = (points[c] - pd).T
+    # the two coordinates as contiguous columns, gathered one by one: the same differences as of
+    # the (n, 2) rows, without their strided views (half of the function's cost on 10⁶ sites)
+    px, py = points[:, 0], points[:, 1]
+    dx, dy = px[d], py[d]
+    adx, ady = px[a] - dx, py[a] - dy
+    bdx, bdy = px[b] - dx, py[b] - dy
+    cdx, cdy = px[c] - dx, py[c] - dy
     alift, blift, clift = adx * adx + ady * ady, bdx * bdx + bdy * bdy, cdx * cdx + cdy * cdy
     bc, cb = bdx * cdy, cdx * bdy
     ca, ac = cdx * ady, adx * cdy
@@ -141,10 +158,9 @@ def _wants_flip(points, x, y, p, a, b, q) -> np.ndarray:
 def _rank_order(x, y, quad):
     """Per row of ``quad`` (m, 4), the argsort of its sites by (x, then y)."""
     qx, qy = x[quad], y[quad]
-    # the rank of each of the four among the four: how many are lexicographically smaller
-    less = (qx[:, :, None] > qx[:, None, :]) | ((qx[:, :, None] == qx[:, None, :]) & (qy[:, :, None] > qy[:, None, :]))
-    rank = less.sum(axis=2)
-    return np.argsort(rank, axis=1, kind="stable")
+    # sorted by x, then y, along each row (the four are distinct sites, so the order is strict):
+    # the same as ranking each among the four by the pairwise comparisons, 7 × cheaper
+    return np.lexsort((qy, qx), axis=-1)
 
 
 def _parity(order) -> np.ndarray:
