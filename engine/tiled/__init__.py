@@ -301,15 +301,16 @@ def first_cover(facts: GlobalFacts, layout: Layout, row: int, col: int) -> tuple
     return around(node_bins(facts.bins, ux, uy), INITIAL_HALO, facts.bins.shape)
 
 
-def as_dataarray(prepared: Prepared, client=None):
-    """The lazy :class:`xarray.DataArray` of a :class:`Prepared` source."""
+def as_dataarray(prepared: Prepared, client=None, data=None):
+    """The lazy :class:`xarray.DataArray` of a :class:`Prepared` source (``data``: the raster's
+    values as they are to be labelled, default :func:`as_dask_array`'s)."""
     import xarray as xr
 
     layout, facts = prepared.layout, prepared.facts
     attrs = {"cell": layout.cell, "estimator": facts.estimator, "scheme": facts.scheme, "tile": layout.tile}
     if prepared.crs:  # only a known one: rioxarray reads any attrs["crs"] as a CRS, and "" is none
         attrs["crs"] = prepared.crs
-    return xr.DataArray(as_dask_array(prepared, client), dims=("y", "x"),
+    return xr.DataArray(as_dask_array(prepared, client) if data is None else data, dims=("y", "x"),
                         coords={"y": layout.ys(), "x": layout.xs()}, name="z", attrs=attrs)
 
 
@@ -320,6 +321,23 @@ def as_dask_array(prepared: Prepared, client=None):
     import dask
     import dask.array as da
 
+    task = tile_tasks(prepared, client)
+    rows, cols = prepared.layout.chunks()
+    blocks = [
+        [da.from_delayed(dask.delayed(function, pure=True)(*arguments), shape=(h, w), dtype=float)
+         for c, w in enumerate(cols) for function, arguments in [task(r, c)]]
+        for r, h in enumerate(rows)
+    ]
+    return da.block(blocks) if blocks else da.zeros((0, 0))
+
+
+def tile_tasks(prepared: Prepared, client=None):
+    """``task(row, col) -> (function, arguments)``: what computes tile (row, col)'s block of the
+    raster, ``function(*arguments)``, the arguments holding dask objects (shared inputs) that
+    dask replaces by their values. For :func:`as_dask_array`, and for
+    :func:`engine.tiled.spool.write_tasks`, whose tasks write the block where it belongs."""
+    import dask
+
     layout, facts, source = prepared.layout, prepared.facts, prepared.source
     views = isinstance(source, BlockSource) and not facts.whole  # each tile gets its own (small) view
     shared = [facts] if views else [facts, source]
@@ -328,20 +346,15 @@ def as_dask_array(prepared: Prepared, client=None):
     else:
         shared = [dask.delayed(item, pure=True) for item in shared]
     facts_in, source_in = shared[0], (None if views else shared[1])
-    rows, cols = layout.chunks()
     if facts.whole:  # a global estimator choice: one global surface, evaluated tile by tile
         surface = dask.delayed(whole_surface, pure=True)(facts_in, source_in)
 
         def task(r, c):
-            return dask.delayed(grid_block, pure=True)(surface, layout, r, c)
+            return grid_block, (surface, layout, r, c)
     else:
         def task(r, c):
             # a block index travels with each task as the rows of the blocks its tile reads first
             # (at 10⁹ points in random order the whole index would be 58·10⁶ rows a task)
             tile_source = source.for_tile(source.blocks_under(facts, first_cover(facts, layout, r, c))) if views else source_in
-            return dask.delayed(tile_values, pure=True)(facts_in, layout, tile_source, r, c)
-    blocks = [
-        [da.from_delayed(task(r, c), shape=(h, w), dtype=float) for c, w in enumerate(cols)]
-        for r, h in enumerate(rows)
-    ]
-    return da.block(blocks) if blocks else da.zeros((0, 0))
+            return tile_values, (facts_in, layout, tile_source, r, c)
+    return task

@@ -239,8 +239,14 @@ def _check_not_an_input(args: argparse.Namespace, out: Path, suffix: str) -> Non
 
 
 def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix: str) -> None:
-    """The raster's tiles, computed and written (a ``.npy`` without xarray: it needs no labels)."""
-    dem = tiled.as_dask_array(prepared, client) if suffix == ".npy" else tiled.as_dataarray(prepared, client)
+    """The raster's tiles, computed and written (a ``.npy`` without xarray: it needs no labels).
+
+    On this machine the tile tasks write their blocks into a file themselves
+    (:mod:`engine.tiled.spool`): the ``.npy`` output, or a spool beside ``--out`` that the GeoTIFF
+    and netCDF writers read back one band of tiles at a time, so this process never holds the
+    raster (it held every tile and their join: at 10⁸ points 1.5 of its 2 GiB). On a cluster,
+    whose workers may not see ``--out``, the tiles come back to be joined here; a Zarr is written
+    chunk by chunk by the workers in both cases."""
     if not args.quiet:
         ny, nx = prepared.shape
         _note(f"{prepared.facts.count} points -> {nx} x {ny} raster in {prepared.tiles} tiles "
@@ -249,10 +255,105 @@ def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix:
         print("bezsurf: warning: every node of the raster lies outside the points' extent, so every value is "
               "NaN (check --bounds and --cell)", file=sys.stderr)
     progress = not args.quiet and sys.stderr.isatty()
-    if suffix == ".npy":
+    if client is None and suffix == ".npy":
+        _write_npy_spooled(prepared, out, progress)
+    elif client is None and suffix != ".zarr":
+        with _spool(out, prepared) as path:
+            _run_writes(prepared, path, 0, progress)
+            dem = tiled.as_dataarray(prepared, data=_spool_module().read_back(prepared, path))
+            _write(dem, out, suffix, prepared.crs, None, False, prepared.layout, spooled=True)
+    elif suffix == ".npy":
+        dem = tiled.as_dask_array(prepared, client)
         _write_npy(_run(dem, client, progress), prepared.layout.xs(), prepared.layout.ys(), out)
     else:
-        _write(dem, out, suffix, prepared.crs, client, progress, prepared.layout)
+        _write(tiled.as_dataarray(prepared, client), out, suffix, prepared.crs, client, progress, prepared.layout)
+
+
+def _spool_module():
+    from engine.tiled import spool
+
+    return spool
+
+
+#: how the spool of a GeoTIFF or netCDF raster beside ``--out`` is named (:mod:`engine.tiled.stale`)
+SPOOL_SUFFIX = ".raw"
+
+
+class _spool:
+    """A file beside ``out`` for the raster's float64 rows (:mod:`engine.tiled.spool`), its
+    space reserved, removed at the end whatever happens; named after this process, so that the
+    one a killed run left is removed by the next run there."""
+
+    def __init__(self, out: Path, prepared):
+        self.out, self.prepared = out, prepared
+
+    def __enter__(self) -> str:
+        import socket
+        import tempfile
+
+        from engine.tiled import stale
+
+        parent = self.out.parent if str(self.out.parent) else Path(".")
+        prefix = f".{self.out.name}.spool-"
+        stale.remove_stale(parent, prefix, SPOOL_SUFFIX)
+        ny, nx = self.prepared.shape
+        try:
+            fd, self.path = tempfile.mkstemp(prefix=f"{prefix}{socket.gethostname()}-{os.getpid()}-",
+                                             suffix=SPOOL_SUFFIX, dir=parent)
+            os.close(fd)
+            _allocate(self.out, self.path, 0, ny * nx * _spool_module().NODE_BYTES)
+        except OSError:
+            self.__exit__(None, None, None)
+            raise
+        return self.path
+
+    def __exit__(self, *exc) -> None:
+        if getattr(self, "path", None):
+            Path(self.path).unlink(missing_ok=True)
+
+
+def _allocate(out: Path, path, offset: int, nbytes: int) -> None:
+    """Reserve the raster's room in ``path`` before any tile: a disk without it is one line naming
+    ``--out`` at once (it was found, if at all, after every tile had been computed)."""
+    try:
+        _spool_module().allocate(path, offset, nbytes)
+    except OSError as exc:
+        parent = out.parent if str(out.parent) else Path(".")
+        raise OSError(exc.errno, f"--out {out}: cannot write the raster's {nbytes / 2**20:,.1f} MiB in {parent}: "
+                      f"{exc.strerror or exc}") from None
+
+
+def _run_writes(prepared, path, offset: int, progress: bool) -> None:
+    """The tile tasks, each writing its block into ``path`` (:func:`engine.tiled.spool.write_tasks`),
+    on the current local scheduler, with a progress bar on the terminal."""
+    import contextlib
+
+    import dask
+
+    bar = contextlib.nullcontext()
+    if progress:
+        from dask.diagnostics import ProgressBar
+
+        bar = ProgressBar(out=sys.stderr)
+    with bar:
+        dask.compute(*_spool_module().write_tasks(prepared, path, offset))
+
+
+def _write_npy_spooled(prepared, out: Path, progress: bool) -> None:
+    """``.npy``: the header, then the tiles written into the file by their tasks (the very bytes
+    ``numpy.save`` writes), atomically; the coordinates beside (``FILE.xy.npz``)."""
+    import numpy as np
+
+    from engine.io.atomic import atomic_path
+
+    ny, nx = prepared.shape
+    with atomic_path(out) as tmp, atomic_path(_sidecar(out)) as tmp_xy:
+        with open(tmp, "wb") as handle:
+            np.lib.format.write_array_header_1_0(handle, {"descr": "<f8", "fortran_order": False, "shape": (ny, nx)})
+            offset = handle.tell()
+        _allocate(out, tmp, offset, ny * nx * _spool_module().NODE_BYTES)
+        _run_writes(prepared, tmp, offset, progress)
+        np.savez(tmp_xy, x=prepared.layout.xs(), y=prepared.layout.ys())
 
 
 def _import_raster_libraries(labelled: bool) -> None:
@@ -402,8 +503,9 @@ def _source(args: argparse.Namespace, scratch: str | None, absolute: bool = Fals
     return file_source(paths, reader, crs=args.crs)
 
 
-def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, layout) -> None:
-    """Compute and write the raster atomically (a temporary beside ``out``, then a rename)."""
+def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, layout, spooled: bool = False) -> None:
+    """Compute and write the raster atomically (a temporary beside ``out``, then a rename);
+    ``spooled``: ``dem`` reads computed values back from a spool, written one band at a time."""
     import numpy as np
 
     from engine.io.atomic import atomic_path
@@ -426,6 +528,9 @@ def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool,
             warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)
             _run(dem.to_dataset(name="z").to_zarr(tmp, mode="w", compute=False), client, progress)
         return
+    if spooled:
+        _write_bands(dem, out, geotiff)
+        return
     values = _run(dem.data, client, progress)
     dem = dem.copy(data=values)
     if geotiff:
@@ -440,6 +545,28 @@ def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool,
             dem.to_netcdf(tmp)
     else:
         _write_npy(values, dem.x.values, dem.y.values, out)
+
+
+def _write_bands(dem, out: Path, geotiff: bool) -> None:
+    """A GeoTIFF or netCDF of ``dem`` read from its spool band by band (dask's synchronous
+    scheduler, here: one band in memory at a time), atomically."""
+    import threading
+    import warnings
+
+    import dask
+    import numpy as np
+
+    from engine.io.atomic import atomic_path
+
+    with atomic_path(out) as tmp, dask.config.set(scheduler="synchronous"):
+        if geotiff:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", category=PendingDeprecationWarning)  # as in _write
+                # a lock: rioxarray then stores the dask array window by window, not all at once
+                dem.rio.write_nodata(np.nan, inplace=True).rio.to_raster(tmp, dtype="float64", recalc_transform=False,
+                                                                         lock=threading.Lock())
+        else:
+            dem.to_netcdf(tmp)
 
 
 def _write_npy(values, xs, ys, out: Path) -> None:
