@@ -65,8 +65,34 @@ def test_a_raster_larger_than_free_memory_is_refused_before_any_tile(tmp_path, c
     code, err = run(capsys, "--data", "halton:50", "--function", "franke", "--cell", "1e-6", "--tile", 8192,
                     "--out", "dem.tif", "--quiet")
     assert code == 2
-    assert "GiB of memory is free" in err and ".zarr" in err and err.count("\n") == 1
+    # written by the tiles' tasks, not held: it is the disk's room that is short
+    assert "GiB on disk (its spool and the output)" in err and "B is free in ." in err and err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_raster_gathered_from_a_cluster_larger_than_free_memory_is_refused(tmp_path):
+    """From a cluster the tiles come back to this process (its workers may not see --out): there
+    the memory is what is short, and .zarr is the way out."""
+    from engine.tiled.plan import Layout
+    from tui.cli.dem import _check_fits
+
+    layout = Layout.make((0, 0, 1, 1), 1e-6, 8192)
+    with pytest.raises(ValueError, match="GiB of memory is free.*zarr"):
+        _check_fits(layout, ".tif", True, tmp_path / "dem.tif", cluster=True)
+    _check_fits(layout, ".zarr", True, tmp_path / "dem.zarr", cluster=True)  # chunk by chunk: never refused
+
+
+def test_a_raster_larger_than_free_memory_but_not_disk_is_written_on_this_machine(tmp_path, monkeypatch):
+    """On this machine a raster need not fit in memory (the tasks write it): only the disk is asked."""
+    import os
+
+    from engine.tiled.plan import Layout
+    from tui.cli.dem import _check_fits
+
+    monkeypatch.setattr(os, "sysconf", lambda name: 1 if name == "SC_AVPHYS_PAGES" else 4096)  # 4 kB free
+    _check_fits(Layout.make((0, 0, 1, 1), 1e-3, 256), ".tif", False, tmp_path / "dem.tif", cluster=False)
+    with pytest.raises(ValueError, match="free memory|of memory is free"):
+        _check_fits(Layout.make((0, 0, 1, 1), 1e-3, 256), ".tif", False, tmp_path / "dem.tif", cluster=True)
 
 
 def test_a_big_raster_needs_force_and_zarr_is_not_held_in_memory(tmp_path, capsys, monkeypatch):

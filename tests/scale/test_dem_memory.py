@@ -112,5 +112,47 @@ def test_a_disk_without_room_for_the_raster_is_refused_before_any_tile(tmp_path,
         code = main(["dem", "--data", "halton:400", "--function", "franke", "--cell", "0.01", "--quiet", "--out", str(out)])
         err = capsys.readouterr().err
         assert code == 2, err
-        assert f"--out {out}: cannot write the raster's" in err and "No space left" in err and err.count("\n") == 1
+        assert err.startswith(f"bezsurf: error: --out {out}: cannot write the raster's"), err
+        assert "No space left" in err and err.count("\n") == 1
         assert not computed and list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_met_writing_a_zarr_names_the_output(tmp_path, capsys, monkeypatch):
+    """A Zarr's chunks are written as they come (their compressed size is not known ahead): a
+    full disk then is one line naming --out, exit 2, and the partial store is removed. It said
+    "No space left on device" and nothing else."""
+    import errno
+
+    pytest.importorskip("zarr")
+    import tui.cli.dem as dem
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(dem, "_run", full)
+    out = tmp_path / "dem.zarr"
+    code = main(["dem", "--data", "halton:400", "--function", "franke", "--cell", "0.05", "--quiet", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err == f"bezsurf: error: --out {out}: cannot write in {tmp_path}: No space left on device\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_spool_a_killed_run_left_is_removed_by_the_next(tmp_path):
+    """A GeoTIFF's spool beside --out (the raster's bytes) stays when its run is killed outright;
+    the next run there removes it, not one a running process owns."""
+    import socket
+    import subprocess
+    import sys
+
+    pytest.importorskip("rioxarray")
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    host = socket.gethostname()
+    stale = tmp_path / f".dem.tif.spool-{host}-{child.pid}-abc123.raw"
+    running = tmp_path / f".dem.tif.spool-{host}-{os.getpid()}-def456.raw"
+    stale.write_bytes(b"\0" * 64), running.write_bytes(b"\0" * 64)
+    assert main(["dem", "--data", "halton:400", "--function", "franke", "--cell", "0.05", "--quiet",
+                 "--out", str(tmp_path / "dem.tif")]) == 0
+    assert not stale.exists() and running.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["dem.tif", running.name])

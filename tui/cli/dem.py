@@ -10,6 +10,7 @@ task reads only the files that touch its tile).
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import shutil
 import sys
@@ -118,7 +119,8 @@ def run_dem(args: argparse.Namespace) -> int:
     if args.bounds is not None:  # the raster's size is known before any point is read
         from engine.tiled.plan import Layout
 
-        _check_fits(Layout.make(args.bounds, args.cell, args.tile or tiled.DEFAULT_TILE), suffix, args.force)
+        _check_fits(Layout.make(args.bounds, args.cell, args.tile or tiled.DEFAULT_TILE), suffix, args.force, out,
+                    bool(args.scheduler))
     client = _client(args) if args.scheduler else None
     source = None
     try:
@@ -142,7 +144,7 @@ def run_dem(args: argparse.Namespace) -> int:
                                          args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator,
                                          duplicates=options.engine_duplicates(args))
             source = prepared.source
-            _check_fits(prepared.layout, suffix, args.force)
+            _check_fits(prepared.layout, suffix, args.force, out, client is not None)
             _warn_if_relabelled(args.crs, crs, getattr(source, "crs", None))
             # fresh workers for the tiles (forked from the fork server) when the passes ran on processes:
             # they leave pyarrow's or laspy's libraries and buffers resident in theirs (measured at
@@ -181,20 +183,45 @@ def _naming_the_data(args: argparse.Namespace, exc: ValueError) -> ValueError:
     return exc
 
 
-#: bytes a node of a raster assembled in memory (.tif, .nc, .npy) takes: its tile, and the
-#: joined raster (float64 each)
+#: bytes a node of a raster assembled in memory (.tif, .nc, .npy from a cluster): its tile, and
+#: the joined raster (float64 each)
 IN_MEMORY_NODE_BYTES = 16
 
 
-def _check_fits(layout, suffix: str, force: bool) -> None:
-    """Refuse, before any tile, a raster to be assembled in memory that cannot fit there (or, without
-    ``--force``, one over 1 GiB): ``.zarr`` is written tile by tile, so it is never refused."""
+def _check_fits(layout, suffix: str, force: bool, out: Path, cluster: bool) -> None:
+    """Refuse, before any tile, a raster that cannot be written: from a cluster (assembled in this
+    process's memory: ``.tif``, ``.nc``, ``.npy``) one larger than the free memory; on this
+    machine (written by the tiles' tasks, :mod:`engine.tiled.spool`) one larger than the free
+    space beside ``--out`` (a GeoTIFF's or netCDF's spool and the output: twice the raster).
+    Without ``--force``, one over 1 GiB either way. ``.zarr`` is written chunk by chunk,
+    compressed, so it is never refused."""
     if suffix == ".zarr":
         return
-    from tui.cli.data_commands import check_fits
+    from tui.cli import data_commands
 
-    check_fits(layout.nx * layout.ny * IN_MEMORY_NODE_BYTES, f"a {layout.nx:,} × {layout.ny:,} raster in memory",
-               "raster (a larger --cell or smaller --bounds), or write --out FILE.zarr (tile by tile)", force)
+    nodes = layout.nx * layout.ny
+    what = f"a {layout.nx:,} × {layout.ny:,} raster"
+    smaller = "raster (a larger --cell or smaller --bounds)"
+    if cluster:
+        data_commands.check_fits(nodes * IN_MEMORY_NODE_BYTES, f"{what} in memory", f"{smaller}, or write --out FILE.zarr "
+                                 "(tile by tile)", force)
+        return
+    copies = 1 if suffix == ".npy" else 2
+    needed = nodes * 8 * copies
+    parent = out.parent if str(out.parent) else Path(".")
+    free = shutil.disk_usage(parent).free
+    if needed > free:
+        raise ValueError(f"--out {out}: {what} needs about {_bytes(needed)} on disk"
+                         f"{' (its spool and the output)' if copies > 1 else ''}, and {_bytes(free)} is free "
+                         f"in {parent}: choose a smaller {smaller}")
+    if nodes * 8 > data_commands.BIG_BYTES and not force:
+        raise ValueError(f"{what} needs about {nodes * 8 / 2**30:.1f} GiB and will take minutes: add --force to go "
+                         f"ahead, or choose a smaller {smaller}")
+
+
+def _bytes(count: int) -> str:
+    """``count`` bytes in GiB, or MiB below one (a small disk said "needs 0.0 GiB, 0.0 GiB free")."""
+    return f"{count / 2**30:.1f} GiB" if count >= 2**30 else f"{count / 2**20:.1f} MiB"
 
 
 def _check_writable(out: Path) -> None:
@@ -347,13 +374,23 @@ def _write_npy_spooled(prepared, out: Path, progress: bool) -> None:
     from engine.io.atomic import atomic_path
 
     ny, nx = prepared.shape
-    with atomic_path(out) as tmp, atomic_path(_sidecar(out)) as tmp_xy:
-        with open(tmp, "wb") as handle:
-            np.lib.format.write_array_header_1_0(handle, {"descr": "<f8", "fortran_order": False, "shape": (ny, nx)})
-            offset = handle.tell()
-        _allocate(out, tmp, offset, ny * nx * _spool_module().NODE_BYTES)
-        _run_writes(prepared, tmp, offset, progress)
-        np.savez(tmp_xy, x=prepared.layout.xs(), y=prepared.layout.ys())
+    no_room = None
+    try:
+        with atomic_path(out) as tmp, atomic_path(_sidecar(out)) as tmp_xy:
+            with open(tmp, "wb") as handle:
+                np.lib.format.write_array_header_1_0(handle, {"descr": "<f8", "fortran_order": False, "shape": (ny, nx)})
+                offset = handle.tell()
+            try:
+                _allocate(out, tmp, offset, ny * nx * _spool_module().NODE_BYTES)
+            except OSError as exc:
+                no_room = exc
+                raise
+            _run_writes(prepared, tmp, offset, progress)
+            np.savez(tmp_xy, x=prepared.layout.xs(), y=prepared.layout.ys())
+    except OSError:
+        if no_room is not None:  # its own words: the two atomic paths prefixed it with both their names
+            raise no_room from None
+        raise
 
 
 def _import_raster_libraries(labelled: bool) -> None:
@@ -664,6 +701,10 @@ def _drain_local_pool() -> None:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: errors of a write that found no room (a full disk, a quota, a file-size limit)
+OUT_OF_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+
+
 class _atomic_directory:
     """Like :func:`engine.io.atomic.atomic_path`, for outputs that are directories (Zarr): write
     into a temporary directory beside the target, then swap it in (the old one, if any, is
@@ -691,6 +732,12 @@ class _atomic_directory:
             # partial raster; the pool (engine.tiled.local.processes) finishes them first
             _drain_local_pool()
             shutil.rmtree(self.tmp, ignore_errors=True)
+            if isinstance(value, OSError) and value.errno in OUT_OF_ROOM:
+                # a chunk's write found the disk full: said naming --out (it was "No space left on
+                # device" and nothing else); a Zarr's compressed size is not known ahead, so not reserved
+                parent = self.path.parent if str(self.path.parent) else Path(".")
+                raise OSError(value.errno, f"--out {self.path}: cannot write in {parent}: "
+                                           f"{value.strerror or os.strerror(value.errno)}") from None
             return
         from engine.tiled import stale
 
