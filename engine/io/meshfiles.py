@@ -155,6 +155,8 @@ def time_limit(seconds: float) -> Iterator[None]:
     ends them: a timer thread raises it there with ``PyThreadState_SetAsyncExc``. Unlike
     ``signal.alarm`` this works in any thread (the TUI reads files in a worker thread) and
     covers every format meshio reads, present and future, not only the loops found so far.
+    It cannot end a read stuck in C code (the HDF5 library under a damaged Exodus file: a
+    fuzzed file hung a test run for 13 minutes), which only a separate process could stop.
     Outside CPython the block runs without a limit.
     """
     set_async = getattr(getattr(ctypes, "pythonapi", None), "PyThreadState_SetAsyncExc", None)
