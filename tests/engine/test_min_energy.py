@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import engine
+from stray_copies import sin_3x_plus_y2, with_stray_copy
 from engine import bezier, energy
 from engine.triangulation import triangulate
 
@@ -241,12 +242,6 @@ def test_a_near_duplicate_site_does_not_spoil_the_surface(seed, n, k, exponent, 
     without it. Before the needles beside such a pair were damped (energy.sliver_damping), their
     energy, 1e19 × a fat triangle's, was bought with the gradients at their far vertices: errors
     of 100–1000 on sin 3x + y² where the surface without the pair is within 0.03."""
-    x, y = engine.datasets.uniform(n, seed=seed)
-    k %= n
-    d = 10.0**exponent
-    near_x, near_y = np.append(x, x[k] + d * np.cos(angle)), np.append(y, y[k] + d * np.sin(angle))
-
-    def f(x, y):
-        return np.sin(3 * x) + y * y
-
+    x, y, near_x, near_y = with_stray_copy(seed, n, k, exponent, angle)
+    f = sin_3x_plus_y2
     assert _grid_error(near_x, near_y, f) <= 10 * _grid_error(x, y, f)

@@ -9,6 +9,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import engine
+from stray_copies import sin_3x_plus_y2, with_stray_copy
 from engine import multiquadric
 from engine.multiquadric import IllConditionedError, fit_multiquadric
 
@@ -168,14 +169,8 @@ def test_a_near_duplicate_site_leaves_the_default_as_accurate(seed, n, k, expone
     """The default with a copy of a site moved by 3e-9 … 3e-4: within 1.5 × (and 1e-4) of
     its max error without the copy (multiquadric.fit_spread_out). Before, 5–25 × at 1e-6: the
     close pair left only sharp shapes well conditioned."""
-    x, y = engine.datasets.uniform(n, seed=seed)
-    k %= n
-    d = 10.0**exponent
-    near_x, near_y = np.append(x, x[k] + d * np.cos(angle)), np.append(y, y[k] + d * np.sin(angle))
-
-    def f(x, y):
-        return np.sin(3 * x) + y * y
-
+    x, y, near_x, near_y = with_stray_copy(seed, n, k, exponent, angle)
+    f = sin_3x_plus_y2
     with_copy, without = (engine.errors(engine.reconstruct(a, b, f(a, b)), f).max_error for a, b in [(near_x, near_y), (x, y)])
     assert with_copy <= 1.5 * without + 1e-4
 
