@@ -11,6 +11,7 @@ import contextlib
 import ctypes
 import io
 import threading
+import warnings
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -39,7 +40,10 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
             try:
                 # meshio prints its complaints and calls exit(1) on some broken files (an empty
                 # .ply or .vtk): keep both from reaching the user, and say it once, naming the file
-                with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+                # (and its readers' warnings: numpy's "genfromtxt: Empty input file" on a PLY
+                # cut after its header reached an engine.load caller before the error)
+                with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter), \
+                        warnings.catch_warnings(record=True):
                     mesh = meshio.read(path)
             except (KeyboardInterrupt, ReadTimeout):
                 raise
@@ -74,8 +78,6 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
     chosen = column_choice.resolve(path, columns, names, len(names), want)
     if columns is None and "z" in want and len(names) > 3 and names[chosen[-1]] == "z" \
             and np.ptp(values[chosen[-1]]) == 0:  # a 2-D mesh with its heights as point data
-        import warnings
-
         others = column_choice._some(names[3:])
         warnings.warn(FlatMeshWarning(f"{path}: z is {values[chosen[-1]][0]:g} at every vertex; its other per-vertex "
                                       f"values ({others}) may hold the heights: choose one with --columns x,y,NAME "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
+import warnings
 
 import meshio
 import numpy as np
@@ -309,3 +310,16 @@ def test_a_ply_cut_after_its_header_is_refused_never_read_short(tmp_path, points
         assert len(load(path).x) == 5
     except DataFileError as exc:
         assert "cut.ply: " in str(exc)
+
+
+def test_a_ply_with_its_header_only_is_one_error_and_no_warning(tmp_path, points):
+    """meshio's ASCII reader left numpy's 'genfromtxt: Empty input file' UserWarning to an
+    engine.load caller before the error; its readers' warnings are now kept with its chatter."""
+    whole = _ply_bytes(tmp_path, points[:5], False)
+    path = tmp_path / "header.ply"
+    path.write_bytes(whole[: whole.index(b"end_header\n") + len(b"end_header\n")])
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.simplefilter("always")
+        with pytest.raises(DataFileError, match=r"header\.ply: truncated PLY: its header declares 5 vertices, the file holds 0$"):
+            load(path)
+    assert not shown, [str(w.message) for w in shown]
