@@ -422,6 +422,17 @@ def test_a_grid_finer_than_the_views_draw_is_one_line_before_anything_runs(tmp_p
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and os.listdir(tmp_path) == []
 
 
+@pytest.mark.parametrize("command", ["plot", "tui", "serve"])
+def test_the_views_help_states_the_grid_bound_they_enforce(command, capsys):
+    """The help said "(at most 500) …, 2 to 2000": the views' bound and the option's, both."""
+    from tui.render.views import VIEW_GRID_MAX
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"2 to {VIEW_GRID_MAX}" in text and "2000" not in text
+
+
 def test_the_app_s_unlit_and_aspect_kept_views_can_be_drawn_again(tmp_path):
     """A 3-D pane's border names what differs from MATLAB's view ("az -52.5° el 37.5° · unlit ·
     aspect kept") for drawing it again with bezsurf plot, which had no option for the last two."""

@@ -193,12 +193,16 @@ def add_many(parser: argparse.ArgumentParser) -> None:
     _add_check(parser, _check_many)
 
 
-def add_grid(parser: argparse.ArgumentParser, *, default: int | None = 33, help: str | None = None) -> None:
-    """``--grid N``: nodes per axis of a view's (or an error measurement's) square grid."""
+def add_grid(parser: argparse.ArgumentParser, *, default: int | None = 33, help: str | None = None,
+             largest: int = GRID_MAX) -> None:
+    """``--grid N``: nodes per axis of a view's (or an error measurement's) square grid.
+
+    ``largest`` is the bound the help states: the views refuse more than theirs themselves, in
+    their own words (tui.render.views.VIEW_GRID_MAX), so the parser keeps the wider one."""
     suffix = f" [{default}]" if default is not None else ""
     parser.add_argument("--grid", type=integer(GRID_MIN, GRID_MAX), default=default, metavar="N",
                         help=(help or "grid nodes per axis for mesh, surf and contour")
-                        + f", {GRID_MIN} to {GRID_MAX}{suffix}")
+                        + f", {GRID_MIN} to {largest}{suffix}")
 
 
 def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metavar: str = "FILE",

@@ -56,7 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--aspect", choices=("fill", "keep"), default="fill",
                         help="3-D text views: stretch the box to fill the picture, or keep its proportions, "
                         "as the app's a key [fill]")
-    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour (at most 500) "
+    options.add_grid(parser, default=None, largest=500, help="grid nodes per axis for mesh, surf and contour "
                      "[on text: follows --size; 60 on figures]")
     parser.add_argument("--theme", choices=("dark", "light"), default="dark", help="colours for a dark or light background [dark]")
     parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",

@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_function(parser, default="franke", with_file="allow",
                          help="test function sampled at generated sites and drawn by trimesh")
     options.add_method(parser)
-    options.add_grid(parser, default=None, help="grid nodes per axis for mesh, surf and contour (at most 500) "
+    options.add_grid(parser, default=None, largest=500, help="grid nodes per axis for mesh, surf and contour "
                      "(default: as many as the pane shows)")
 
 
