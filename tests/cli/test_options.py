@@ -188,6 +188,19 @@ def test_a_list_of_numbers_starting_with_a_minus_sign_is_an_option_s_value(tmp_p
     assert np.load(out)["x"].tolist() == [-1.0, 0.5, 2.0]
 
 
+@pytest.mark.parametrize("value", ["-1e300", "-2.5e1", "-5."])
+def test_a_negative_number_argparse_does_not_read_as_one_is_the_option_s_value(value, capsys):
+    """``--elevation -1e300`` was "expected one argument": argparse takes only ``-\\d+`` and
+    ``-\\d*.\\d+`` for negative numbers. Now the value reaches the option, which judges it."""
+    code = main(["plot", "surf", "--elevation", value, "--size", "40x10", "--out", "-"])
+    err = capsys.readouterr().err
+    assert "expected one argument" not in err
+    if float(value) < -90:
+        assert code == 2 and f"argument --elevation: expected a number from -90 to 90, got '{value}'" in err
+    else:
+        assert code == 0, err
+
+
 def test_a_data_link_to_nothing_or_a_loop_of_links_says_so(tmp_path, capsys):
     # both said "--data loop: no such file", though `ls` shows the file right there
     (tmp_path / "a").symlink_to(tmp_path / "b")

@@ -88,6 +88,9 @@ def with_default_command(argv: Sequence[str], commands: Sequence[str]) -> list[s
 
 #: a list of numbers that starts with a minus sign ("-10,-10,10,10", "-1e3,5"): never an option
 _NEGATIVE_LIST = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?([,x][-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)+$")
+#: a single negative number argparse does not take for one ("-1e300", "-5."): its own test is
+#: ``-\d+`` or ``-\d*.\d+``, so ``--elevation -1e300`` was "expected one argument"
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)[eE][-+]?\d+$|^-\d+\.$")
 
 
 def with_negative_values_attached(argv: Sequence[str]) -> list[str]:
@@ -102,11 +105,14 @@ def with_negative_values_attached(argv: Sequence[str]) -> list[str]:
     ['dem', '--bounds=-10,-10,10,10', '--cell', '-1']
     >>> with_negative_values_attached(["plot", "--size", "-5x10"])
     ['plot', '--size=-5x10']
+    >>> with_negative_values_attached(["plot", "surf", "--elevation", "-1e300"])
+    ['plot', 'surf', '--elevation=-1e300']
     """
     words = list(argv)
     out: list[str] = []
     for word in words:
-        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_LIST.match(word):
+        if out and out[-1].startswith("--") and "=" not in out[-1] \
+                and (_NEGATIVE_LIST.match(word) or _NEGATIVE_NUMBER.match(word)):
             out[-1] = f"{out[-1]}={word}"
         else:
             out.append(word)
