@@ -159,7 +159,7 @@ def fit_spread_out(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     if np.count_nonzero(~kept) > max(2, NEAR_DUPLICATE_SHARE * len(points)):
         return fit_multiquadric(points, z)  # dense clusters, not stray copies: leave them be
     fit = fit_multiquadric(points[kept], z[kept])
-    fit.sites = points
+    fit.sites, fit.kept = points, np.flatnonzero(kept)
     return fit
 
 
@@ -235,6 +235,8 @@ class MultiquadricFit:
         #: where :meth:`derivatives` is taken by default: the centres' sites, or every site when
         #: near-duplicates were left out of the fit (:func:`fit_spread_out`)
         self.sites: np.ndarray | None = None
+        #: which of ``sites`` are the centres (indices, in the centres' order); ``None``: all
+        self.kept: np.ndarray | None = None
 
     def _mapped(self, at: np.ndarray) -> np.ndarray:
         return at if self.metric is None else at @ self.metric

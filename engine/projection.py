@@ -72,7 +72,7 @@ from scipy.linalg import inv
 
 from engine import bezier
 from engine.energy import _composite_rule, colour_sites, solve_spd
-from engine.multiquadric import MultiquadricFit, _quadratic_basis, fit_multiquadric
+from engine.multiquadric import MultiquadricFit, _quadratic_basis, fit_spread_out
 from engine.triangulation import Triangulation
 
 #: β's base value: the pull towards the multiquadric's own gradients
@@ -95,7 +95,7 @@ def estimate_projected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.
         when no multiquadric shape gives a trustworthy system (``auto`` then uses the cubic fit).
     """
     z = np.asarray(z, dtype=float)
-    fit = fit_multiquadric(triangulation.unit_points, z)
+    fit = fit_spread_out(triangulation.unit_points, z)  # stray copies left out, like the estimate's
     g_mq, h_mq = fit.derivatives()
     spread = float(np.std(z))
     if spread == 0.0:  # constant data: the multiquadric's gradients are exact
@@ -152,9 +152,21 @@ def _fit_system(triangulation: Triangulation, z: np.ndarray, fit: MultiquadricFi
 
 
 def leave_one_out_errors(fit: MultiquadricFit, z: np.ndarray) -> np.ndarray:
-    """|e_k| (n,): Rippa's leave-one-out errors of the fitted multiquadric,
-    ``e_k = c_k / (M⁻¹)_kk`` (:mod:`engine.multiquadric`); its shape passed the fit's
-    conditioning test, so the inverse is trustworthy."""
+    """|e_k| (n,) at every site: Rippa's leave-one-out errors of the fitted multiquadric,
+    ``e_k = c_k / (M⁻¹)_kk`` (:mod:`engine.multiquadric`), at the sites it was fitted to; its
+    shape passed the fit's conditioning test, so the inverse is trustworthy. ``z`` holds every
+    site's value. A site the fit left out (a stray copy, :func:`engine.multiquadric.fit_spread_out`)
+    is already left out: its error is that of the fit itself, ``|s(p_k) − z_k|``."""
+    z = np.asarray(z, dtype=float)
+    if fit.kept is None:
+        return _rippa_errors(fit, z)
+    errors = np.abs(fit(fit.sites) - z)
+    errors[fit.kept] = _rippa_errors(fit, z[fit.kept])
+    return errors
+
+
+def _rippa_errors(fit: MultiquadricFit, z: np.ndarray) -> np.ndarray:
+    """Rippa's leave-one-out errors at the fit's centres, ``z`` their values."""
     points = fit.centres  # the kernel's own coordinates (the sites, or the stretched sites)
     n = len(points)
     tail = _quadratic_basis(points)[:, : len(fit.tail)]

@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from stray_copies import sin_3x_plus_y2, with_stray_copy
 
 import engine
-from engine.multiquadric import MultiquadricFit, _quadratic_basis, estimate_multiquadric, fit_multiquadric
+from engine.multiquadric import MultiquadricFit, _quadratic_basis, estimate_multiquadric, fit_multiquadric, fit_spread_out
 from engine.projection import estimate_projected, leave_one_out_errors
 from engine.triangulation import triangulate
 
@@ -52,6 +53,38 @@ def test_leave_one_out_errors_are_those_of_refitting_without_the_site():
         sol = np.linalg.solve(system, np.concatenate([z[keep], np.zeros(6)]))
         refit = MultiquadricFit(pts, fit.shape, sol[:n], sol[n:], 0.0)
         assert errors[k] == pytest.approx(abs(refit(tri.unit_points[k : k + 1])[0] - z[k]), rel=1e-3, abs=1e-12)  # flat shapes: rcond ~1e-11
+
+
+def test_a_site_the_fit_left_out_has_the_fits_own_error_and_the_rest_rippas():
+    """A stray copy is left out of the fit (fit_spread_out): its leave-one-out error is the
+    fit's error there, the other sites' are Rippa's over the sites the fit was made on."""
+    x, y, near_x, near_y = with_stray_copy(3, 40, 7, -6, 0.5)
+    z = sin_3x_plus_y2(near_x, near_y) + np.where(np.arange(41) == 40, 0.01, 0.0)  # the copy disagrees
+    tri = triangulate(near_x, near_y)
+    fit = fit_spread_out(tri.unit_points, z)
+    left_out = np.setdiff1d(np.arange(41), fit.kept)
+    assert len(left_out) == 1
+    errors = leave_one_out_errors(fit, z)
+    assert errors.shape == (41,)
+    refit = fit_multiquadric(tri.unit_points[fit.kept], z[fit.kept])
+    np.testing.assert_allclose(errors[fit.kept], leave_one_out_errors(refit, z[fit.kept]), rtol=1e-6, atol=1e-12)
+    assert errors[left_out[0]] == pytest.approx(abs(fit(tri.unit_points[left_out])[0] - z[left_out[0]]), rel=1e-6)
+    assert errors[left_out[0]] > 0.005
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(20, 70), k=st.integers(0, 69),
+       exponent=st.floats(-8.5, -3.5), angle=st.floats(0, 2 * np.pi))
+@example(seed=1, n=40, k=7, exponent=-6, angle=0.0)  # 6.6 x the error without the copy, before
+def test_a_near_duplicate_site_leaves_it_as_accurate(seed, n, k, exponent, angle):
+    """mq-projected with a copy of a site moved by 3e-9 … 3e-4: within 1.5 × (and 1e-4) of its
+    max error without the copy. Before, 2.3–6.9 × at 1e-6 (6 seeds): it fitted the multiquadric
+    through the close pair, where only sharp shapes are well conditioned."""
+    x, y, near_x, near_y = with_stray_copy(seed, n, k, exponent, angle)
+    f = sin_3x_plus_y2
+    with_copy, without = (engine.errors(engine.reconstruct(a, b, f(a, b), estimator="mq-projected"), f).max_error
+                          for a, b in [(near_x, near_y), (x, y)])
+    assert with_copy <= 1.5 * without + 1e-4
 
 
 def test_keeps_the_multiquadric_gradients_where_it_cannot_predict_its_data():
