@@ -1117,7 +1117,13 @@ def neighbour_centroids(triangulation: "Triangulation", rows: slice = slice(None
     points, triangles = triangulation.unit_points, triangulation.triangles
     vertices = points[triangles[rows]]
     neighbors = triangulation.neighbors[rows]
-    other = points[triangles[np.where(neighbors >= 0, neighbors, 0)]].sum(axis=2) / 3  # (c, 3 edges, 2)
+    across = triangles[np.where(neighbors >= 0, neighbors, 0)]  # (c, 3 edges, 3 corners)
+    # per coordinate and corner, not points[across].sum(axis=2): the same sums in the same
+    # order (so the same bits), without numpy's slow reduction over a length-3 axis
+    other = np.empty(across.shape[:2] + (2,))
+    for d in range(2):
+        coordinate = points[:, d]
+        other[..., d] = (coordinate[across[..., 0]] + coordinate[across[..., 1]] + coordinate[across[..., 2]]) / 3
     with np.errstate(divide="ignore", invalid="ignore"):  # a flat (zero-area) triangle gives inf/NaN
         c = barycentric(other, vertices[:, None, :, :])
     return c, neighbors < 0
