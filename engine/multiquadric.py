@@ -21,6 +21,18 @@ estimator reproduce quadratics exactly (quadratic data gives ``λ = 0``), which 
 the patch schemes build on. With fewer than six sites, or sites on one conic, the tail drops to
 a plane.
 
+Elongated sites
+    The tail's space of quadratics does not depend on its basis, but the monomials of the unit
+    coordinates are nearly dependent on a long thin set: sites 10⁴ times longer than wide
+    (halton:100 with x × 10⁴) gave them a singular-value ratio of 1.5e-9, so the unisolvency
+    test dropped the tail to a plane and the interpolant missed a y² term it could not
+    represent otherwise (max error 0.83 where 0.0008 at an aspect of 10³). Where the sites'
+    principal spreads differ by more than ``TAIL_FRAME_ASPECT``, the tail is built in the sites'
+    own principal axes scaled to unit spread (:func:`_tail_frame`), an affine map, so the same
+    quadratics, and it is evaluated there (its monomials in the unit coordinates would have
+    coefficients of 1/width² and cancel: 0.45 of error on a quadratic at 10⁸ : 1, rotated);
+    the kernel's distances stay those of the plane.
+
 The shape ``ε`` decides the accuracy (large ε: sharp cones, small ε: flat, accurate but
 ill-conditioned). It is chosen from the data alone by leave-one-out cross-validation with
 Rippa's (1999) identity: the error at site ``k`` of the interpolant built without site ``k`` is
@@ -101,6 +113,9 @@ SHAPE_EDGE = 6
 #: effect under 1e-6 of std z; clustered sites, whose close pairs make flat shapes ill-conditioned
 #: sooner, gain most (clustered sphere max error 0.0077 -> 0.0055, gentle 0.0091 -> 0.0021)
 MIN_RCOND = 1e-13
+#: principal spreads of the sites further apart than this get the tail in their own axes
+#: (module docstring, "Elongated sites"); none of the benchmark's node sets comes near (≤ 2)
+TAIL_FRAME_ASPECT = 10.0
 #: the gradients' anisotropy (:func:`front_direction`) from which stretched metrics are tried:
 #: 0.8 is an eigenvalue ratio of 1/9, the data varying three times faster across than along.
 #: Measured (benchmarks/RESULTS.md, "Coarse families", follow-up 8) over 338 cases: every case
@@ -223,13 +238,16 @@ class MultiquadricFit:
     ``None`` is the identity, the plain isotropic interpolant (and no transform at all)."""
 
     def __init__(self, points: np.ndarray, shape: float, weights: np.ndarray, tail: np.ndarray, loo_rms: float,
-                 metric: np.ndarray | None = None) -> None:
+                 metric: np.ndarray | None = None, tail_frame: "TailFrame | None" = None) -> None:
         self.points = points
         self.shape = shape
         self.weights = weights
-        self.tail = tail  # coefficients of 1, x, y[, x², xy, y²] in the metric's coordinates
+        self.tail = tail  # coefficients of 1, r₁, r₂[, r₁², r₁r₂, r₂²] (tail_basis)
         self.loo_rms = loo_rms
         self.metric = metric
+        #: the tail's coordinates ``r = (q − c) W`` of the metric's ``q`` (:func:`_tail_frame`);
+        #: ``None``: ``r = q``
+        self.tail_frame = tail_frame
         #: the sites in the metric's coordinates (the kernel's centres)
         self.centres = points if metric is None else points @ metric
         #: where :meth:`derivatives` is taken by default: the centres' sites, or every site when
@@ -249,7 +267,7 @@ class MultiquadricFit:
         q = self._mapped(at)
         d = q[:, None, :] - self.centres[None, :, :]
         phi = np.sqrt(1.0 + self.shape**2 * (d * d).sum(axis=2))
-        return phi @ self.weights + _quadratic_basis(q)[:, : len(self.tail)] @ self.tail
+        return phi @ self.weights + tail_basis(q, self.tail_frame)[:, : len(self.tail)] @ self.tail
 
     def gradient(self, at: np.ndarray) -> np.ndarray:
         """∇s (m, 2) at the points ``at`` (m, 2): :meth:`derivatives` without the Hessians."""
@@ -266,13 +284,32 @@ class MultiquadricFit:
         np.sqrt(w, out=w)
         np.divide(self.weights, w, out=w)
         gradients = eps2 * (q * w.sum(axis=1)[:, None] - w @ self.centres)
-        t = self.tail
-        gradients[:, 0] += t[1]
-        gradients[:, 1] += t[2]
-        if len(t) == 6:
-            gradients[:, 0] += 2 * t[3] * q[:, 0] + t[4] * q[:, 1]
-            gradients[:, 1] += t[4] * q[:, 0] + 2 * t[5] * q[:, 1]
+        self._add_tail_gradient(gradients, q)
         return gradients if self.metric is None else gradients @ self.metric.T
+
+    def _add_tail_gradient(self, gradients: np.ndarray, q: np.ndarray) -> None:
+        """``gradients += ∇_q`` of the tail at ``q`` (m, 2): ``∇_r`` itself, or ``W ∇_r`` in a frame."""
+        t, frame = self.tail, self.tail_frame
+        if frame is None:
+            along, r = gradients, q  # added in place, the same sums as without frames
+        else:
+            along, r = np.zeros_like(q), (q - frame[0]) @ frame[1]
+        along[:, 0] += t[1]
+        along[:, 1] += t[2]
+        if len(t) == 6:
+            along[:, 0] += 2 * t[3] * r[:, 0] + t[4] * r[:, 1]
+            along[:, 1] += t[4] * r[:, 0] + 2 * t[5] * r[:, 1]
+        if frame is not None:
+            gradients += along @ frame[1].T
+
+    def _tail_hessian(self) -> np.ndarray:
+        """``(T_xx, T_xy, T_yy)`` of the (quadratic) tail in ``q``: ``W H_r Wᵀ`` in a frame."""
+        t = self.tail
+        if self.tail_frame is None:
+            return np.array([2 * t[3], t[4], 2 * t[5]])
+        w = self.tail_frame[1]
+        h = w @ np.array([[2 * t[3], t[4]], [t[4], 2 * t[5]]]) @ w.T
+        return np.array([h[0, 0], h[0, 1], h[1, 1]])
 
     def derivatives(self, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """∇s (m, 2) and (s_xx, s_xy, s_yy) (m, 3) at the points ``at`` (m, 2), by default the
@@ -295,14 +332,9 @@ class MultiquadricFit:
             ],
             axis=1,
         )
-        x, y = q[:, 0], q[:, 1]
-        t = self.tail
-        gradients[:, 0] += t[1]
-        gradients[:, 1] += t[2]
-        if len(t) == 6:
-            gradients[:, 0] += 2 * t[3] * x + t[4] * y
-            gradients[:, 1] += t[4] * x + 2 * t[5] * y
-            hessians += np.array([2 * t[3], t[4], 2 * t[5]])
+        self._add_tail_gradient(gradients, q)
+        if len(self.tail) == 6:
+            hessians += self._tail_hessian()
         if self.metric is None:
             return gradients, hessians
         a = self.metric
@@ -383,7 +415,7 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     fit = _fit_in_order(points[order], z[order])
     back = np.empty_like(order)
     back[order] = np.arange(len(order))
-    return MultiquadricFit(points, fit.shape, fit.weights[back], fit.tail, fit.loo_rms, fit.metric)
+    return MultiquadricFit(points, fit.shape, fit.weights[back], fit.tail, fit.loo_rms, fit.metric, fit.tail_frame)
 
 
 def _refuse_too_many(n: int) -> None:
@@ -399,7 +431,8 @@ def _fit_in_order(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     n = len(points)
     _refuse_too_many(n)
     squared = ((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)
-    tail = _tail_columns(points)
+    frame = _tail_frame(points)
+    tail = _tail_columns(points, frame)
     rhs = np.concatenate([z, np.zeros(tail.shape[1])])
     tried: dict[float, tuple[float, np.ndarray] | None] = {}
     # The well-conditioned shapes are one interval: flattening the shape (ε → 0) only worsens
@@ -431,7 +464,7 @@ def _fit_in_order(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     search_log_shape(loo)
     log_shape = min((s for s in tried if tried[s] is not None), key=lambda s: tried[s][0])
     loo_rms, solution = tried[log_shape]
-    fit = MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms)
+    fit = MultiquadricFit(points, float(np.exp(log_shape)), solution[:n], solution[n:], loo_rms, tail_frame=frame)
     return _stretched(fit, z)
 
 
@@ -463,10 +496,11 @@ def _stretched(fit: MultiquadricFit, z: np.ndarray) -> MultiquadricFit:
     for stretch in STRETCHES:
         metric = vectors * np.array([stretch, 1.0])  # = V diag(stretch, 1): shorten the along-front axis
         squared = stretch * stretch * along_squared + across_squared  # |(p_i − p_j) A|²
-        tail = _quadratic_basis(fit.points @ metric)[:, : len(fit.tail)]
+        frame = _tail_frame(fit.points @ metric)
+        tail = tail_basis(fit.points @ metric, frame)[:, : len(fit.tail)]
         solved = _rms(loo_errors(squared, tail, rhs, fit.shape))
         if solved is not None and solved[0] < best.loo_rms:
-            best = MultiquadricFit(fit.points, fit.shape, solved[1][:n], solved[1][n:], solved[0], metric)
+            best = MultiquadricFit(fit.points, fit.shape, solved[1][:n], solved[1][n:], solved[0], metric, frame)
     return best
 
 
@@ -476,14 +510,38 @@ def _quadratic_basis(points: np.ndarray) -> np.ndarray:
     return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
 
 
-def _tail_columns(points: np.ndarray) -> np.ndarray:
-    """The polynomial tail at the sites: quadratic if the sites are unisolvent for it, else linear."""
-    quadratic = _quadratic_basis(points)
+def _tail_columns(points: np.ndarray, frame: "TailFrame | None" = None) -> np.ndarray:
+    """The polynomial tail at the sites, in the coordinates of ``frame`` (:func:`tail_basis`):
+    quadratic if the sites are unisolvent for it, else linear."""
+    quadratic = tail_basis(points, frame)
     if len(points) >= 6:
         singular = np.linalg.svd(quadratic, compute_uv=False)
         if singular[-1] > 1e-8 * singular[0]:
             return quadratic
     return quadratic[:, :3]
+
+
+#: ``(c, W)``: the tail's coordinates are ``r = (q − c) W``
+TailFrame = tuple[np.ndarray, np.ndarray]
+
+
+def _tail_frame(points: np.ndarray) -> "TailFrame | None":
+    """The sites' principal axes scaled to unit spread, ``(c, W)``, where their spreads differ by
+    more than :data:`TAIL_FRAME_ASPECT` (module docstring, "Elongated sites"); else ``None``,
+    the unit coordinates themselves."""
+    centre = points.mean(axis=0)
+    _, spread, axes = np.linalg.svd(points - centre, full_matrices=False)
+    if len(spread) < 2 or not spread[1] * TAIL_FRAME_ASPECT < spread[0]:
+        return None
+    if not spread[1] > 0:  # collinear: nothing to balance (the tail drops to a plane anyway)
+        return None
+    return centre, axes.T / (spread / np.sqrt(len(points)))
+
+
+def tail_basis(points: np.ndarray, frame: "TailFrame | None" = None) -> np.ndarray:
+    """(m, 6) columns ``1, r₁, r₂, r₁², r₁r₂, r₂²`` of the frame's coordinates ``r`` of the
+    points (the unit coordinates where ``frame`` is ``None``); a linear tail is the first 3."""
+    return _quadratic_basis(points if frame is None else (points - frame[0]) @ frame[1])
 
 
 def _solve(squared: np.ndarray, tail: np.ndarray, rhs: np.ndarray, shape: float) -> tuple[float, np.ndarray] | None:

@@ -72,7 +72,7 @@ from scipy.linalg import inv
 
 from engine import bezier
 from engine.energy import _composite_rule, colour_sites, solve_spd
-from engine.multiquadric import MultiquadricFit, _quadratic_basis, fit_spread_out
+from engine.multiquadric import MultiquadricFit, fit_spread_out, tail_basis
 from engine.triangulation import Triangulation
 
 #: β's base value: the pull towards the multiquadric's own gradients
@@ -169,7 +169,7 @@ def _rippa_errors(fit: MultiquadricFit, z: np.ndarray) -> np.ndarray:
     """Rippa's leave-one-out errors at the fit's centres, ``z`` their values."""
     points = fit.centres  # the kernel's own coordinates (the sites, or the stretched sites)
     n = len(points)
-    tail = _quadratic_basis(points)[:, : len(fit.tail)]
+    tail = tail_basis(points, fit.tail_frame)[:, : len(fit.tail)]
     m = tail.shape[1]
     system = np.zeros((n + m, n + m))
     squared = ((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)

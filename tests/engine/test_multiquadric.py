@@ -200,16 +200,19 @@ def test_without_close_pairs_the_spread_out_fit_is_the_fit():
     np.testing.assert_array_equal(spread_out.weights, fit.weights)
 
 
-def test_axes_in_different_units_name_rescale_and_build_with_it():
-    """Sites spanning 10⁶ in x and 10⁻³ in y are nearly one line in the isotropic unit
-    coordinates: the refusal says so and names ``rescale=True``, with which they build and
-    interpolate."""
+def test_axes_in_different_units_build_and_rescale_resolves_them():
+    """Sites spanning 10⁶ in x and 10⁻³ in y are a strip 10⁹ : 1 in the isotropic unit
+    coordinates. The multiquadric fits it (its tail in the strip's own axes; it refused before,
+    as nearly one line) and interpolates; a function that is not quadratic across the strip is
+    resolved only with ``rescale=True`` (max error 0.55 without, 1.3e-3 with)."""
     p = np.random.default_rng(7).random((40, 2)) * [1e6, 1e-3]
-    z = p[:, 0] / 1e6 + np.sin(p[:, 1] * 3e3)
-    with pytest.raises(IllConditionedError, match=r"nearly on one line.*rescale=True"):
-        engine.reconstruct(p[:, 0], p[:, 1], z, estimator="multiquadric")
-    surf = engine.reconstruct(p[:, 0], p[:, 1], z, estimator="multiquadric", rescale=True)
-    np.testing.assert_allclose(surf(p[:, 0], p[:, 1]), z, rtol=0, atol=1e-10)
+    f = lambda x, y: x / 1e6 + np.sin(y * 3e3)  # noqa: E731
+    z = f(p[:, 0], p[:, 1])
+    gx, gy = np.meshgrid(np.linspace(0, 1e6, 40), np.linspace(0, 1e-3, 40))
+    for rescale in (False, True):
+        surf = engine.reconstruct(p[:, 0], p[:, 1], z, estimator="multiquadric", rescale=rescale)
+        np.testing.assert_allclose(surf(p[:, 0], p[:, 1]), z, rtol=0, atol=1e-10)
+    assert np.nanmax(np.abs(surf(gx, gy) - f(gx, gy))) < 5e-3
 
 
 @pytest.mark.parametrize("spec", ["table1", "halton:100"])
@@ -249,3 +252,65 @@ def test_the_fit_does_not_depend_on_the_order_of_the_sites(lattice):
     assert (shuffled.shape, shuffled.loo_rms) == (fit.shape, fit.loo_rms)
     np.testing.assert_array_equal(shuffled.weights, fit.weights[shuffle])
     np.testing.assert_array_equal(shuffled.tail, fit.tail)
+
+
+def _strip(n, seed, aspect, angle):
+    """halton sites of the unit square stretched ``aspect`` times along x, then rotated:
+    ``(x, y, u, v)`` with ``(u, v)`` the square's coordinates."""
+    u, v = engine.datasets.halton(n, seed=seed)
+    c, s = np.cos(angle), np.sin(angle)
+    return c * aspect * u - s * v, s * aspect * u + c * v, u, v
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(20, 120), seed=st.integers(0, 50), log_aspect=st.floats(1, 7), angle=st.floats(0, np.pi),
+       coef=st.lists(st.floats(-5, 5), min_size=6, max_size=6))
+@example(n=100, seed=0, log_aspect=4, angle=0.0, coef=[1, 2, -3, 0.5, -2, 4])  # error 1.0 before
+@example(n=120, seed=0, log_aspect=7, angle=0.7, coef=[1, 2, -3, 0.5, -2, 4])  # 1.1 before
+def test_sites_in_a_long_strip_keep_the_quadratic_tail(n, seed, log_aspect, angle, coef):
+    """Sites up to 10⁷ times longer than wide, at any angle, no rescale: the default still
+    reproduces a quadratic (of the square's coordinates, so it curves across the strip). Before
+    the tail's frame, the monomials' unisolvency test failed from 10⁴ : 1 and the tail dropped
+    to a plane (max error 1.0–1.4 on this quadratic, scipy CT 0.8–1.4). (At 10⁸ : 1 the
+    sites' own validation starts calling some such strips collinear.)"""
+    x, y, u, v = _strip(n, seed, 10.0**log_aspect, angle)
+    a, b, c, d, e, f = coef
+    q = lambda u, v: a + b * u + c * v + d * u * u + e * u * v + f * v * v  # noqa: E731
+    surf = engine.reconstruct(x, y, q(u, v))
+    gu, gv = np.meshgrid(np.linspace(0.05, 0.95, 15), np.linspace(0.05, 0.95, 15))
+    gx, gy = _strip_points(gu, gv, 10.0**log_aspect, angle)
+    values = surf(gx, gy)
+    inside = np.isfinite(values)
+    assert inside.sum() > 50
+    np.testing.assert_allclose(values[inside], q(gu, gv)[inside], rtol=0, atol=1e-6 * (1 + np.abs(coef).sum()))
+
+
+def _strip_points(u, v, aspect, angle):
+    c, s = np.cos(angle), np.sin(angle)
+    return c * aspect * u - s * v, s * aspect * u + c * v
+
+
+def test_a_strip_curving_across_is_as_accurate_as_at_a_thousand_to_one():
+    """sin 3u + (v − 0.3)² on halton:100 stretched 10⁴ : 1 and rotated: max error 8.1e-4 as at
+    10³ : 1 (0.83 before the tail's frame; scipy CT 0.26, the cubic fit 5.5e-3)."""
+    f = lambda u, v: np.sin(3 * u) + (v - 0.3) ** 2  # noqa: E731
+    gu, gv = np.meshgrid(np.linspace(0, 1, 33), np.linspace(0, 1, 33))
+    errors = {}
+    for aspect in (1e3, 1e4):
+        x, y, u, v = _strip(100, 0, aspect, 0.4)
+        surf = engine.reconstruct(x, y, f(u, v))
+        errors[aspect] = np.nanmax(np.abs(surf(*_strip_points(gu, gv, aspect, 0.4)) - f(gu, gv)))
+    assert errors[1e3] < 2e-3
+    assert errors[1e4] <= 1.1 * errors[1e3]
+
+
+def test_the_tail_frame_is_the_unit_coordinates_below_its_aspect():
+    """On the benchmark's node sets (aspect ≤ 1.5) no frame is used, so nothing moves."""
+    p = unit_sites(100)
+    assert multiquadric._tail_frame(p) is None
+    assert fit_multiquadric(p, np.sin(3 * p[:, 0])).tail_frame is None
+    long = p * np.array([100.0, 1.0])
+    centre, w = multiquadric._tail_frame(long)
+    r = (long - centre) @ w
+    np.testing.assert_allclose(r.mean(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(r.T @ r / len(r), np.eye(2), atol=1e-9)  # unit spread, principal axes
