@@ -588,6 +588,62 @@ def markdown(results: list[dict], scan: dict | None, cross: dict | None = None) 
     return "\n".join(out)
 
 
+# --------------------------------------------------------------------------- long strips
+
+#: functions of the square's coordinates (u, v) sampled on a strip stretched along u
+STRIP_FUNCTIONS = {
+    "quadratic": lambda u, v: 1 + 2 * u - 3 * v + 0.5 * u * u - 2 * u * v + 4 * v * v,
+    "sin 3u + (v-0.3)^2": lambda u, v: np.sin(3 * u) + (v - 0.3) ** 2,
+}
+STRIP_ASPECTS = (1e3, 1e4, 1e6, 1e7)
+
+
+def measure_strips(console: Console) -> list[dict]:
+    """Halton sites of the unit square stretched ``aspect`` times along x and rotated by 0.7
+    rad, no ``rescale``: max error on the square's 33 × 33 grid (inside the hull) of the default,
+    the cubic fit, scipy CT and matplotlib min_E."""
+    from matplotlib.tri import CubicTriInterpolator, Triangulation as MplTriangulation
+    from scipy.interpolate import CloughTocher2DInterpolator
+
+    angle = 0.7
+    c, s = np.cos(angle), np.sin(angle)
+    gu, gv = np.meshgrid(np.linspace(0, 1, GRID), np.linspace(0, 1, GRID))
+    rows = []
+    for fname, f in STRIP_FUNCTIONS.items():
+        for aspect in STRIP_ASPECTS:
+            for n in (50, 200):
+                u, v = engine.datasets.halton(n)
+                x, y = c * aspect * u - s * v, s * aspect * u + c * v
+                gx, gy = c * aspect * gu - s * gv, s * aspect * gu + c * gv
+                z, truth = f(u, v), f(gu, gv)
+                row = {"function": fname, "aspect": aspect, "n": n}
+                candidates = {
+                    "default": lambda: engine.reconstruct(x, y, z)(gx, gy),
+                    "cubic": lambda: engine.reconstruct(x, y, z, estimator="cubic")(gx, gy),
+                    "scipy CT": lambda: CloughTocher2DInterpolator(np.column_stack([x, y]), z)(gx, gy),
+                    "mpl min_E": lambda: np.ma.filled(CubicTriInterpolator(MplTriangulation(x, y), z, kind="min_E")(gx, gy), np.nan),
+                }
+                for name, values in candidates.items():
+                    try:
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            row[name] = float(np.nanmax(np.abs(values() - truth)))
+                    except Exception as exc:  # a reference that cannot take the strip at all
+                        row[name] = f"{type(exc).__name__}"
+                rows.append(row)
+                console.log(f"strip {fname} {aspect:.0e} n={n}: " + ", ".join(f"{k} {row[k]}" for k in candidates))
+    return rows
+
+
+def markdown_strips(rows: list[dict]) -> str:
+    names = ("default", "cubic", "scipy CT", "mpl min_E")
+    lines = ["| function | aspect | n | " + " | ".join(names) + " |", "|---|---:|---:|" + "---:|" * len(names)]
+    for r in rows:
+        cells = [f"{r[k]:.2g}" if isinstance(r[k], float) else r[k] for k in names]
+        lines.append(f"| {r['function']} | {r['aspect']:.0e} | {r['n']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -599,6 +655,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--coarse", action="store_true", help="only the coarse families of issue 12 (5 sets x 13 functions)")
     parser.add_argument("--holdout", action="store_true",
                         help="with --coarse: the held-out node sets (HOLDOUT_SETS) instead of the five")
+    parser.add_argument("--strips", action="store_true",
+                        help="only sites on long strips (10^3 to 10^7 : 1, rotated, no rescale)")
     parser.add_argument("--json", metavar="FILE", help="also write all numbers as JSON")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown")
     args = parser.parse_args(argv)
@@ -607,6 +665,14 @@ def main(argv: list[str] | None = None) -> int:
     info = _common.machine_info()
     console.print(f"[bold]bench_accuracy[/bold] {info['date']}: {_common.describe_machine(info)}")
     started = time.perf_counter()
+    if args.strips:
+        strips = measure_strips(console)
+        console.print(markdown_strips(strips))
+        _common.write_json(args.json, {"machine": info, "grid": GRID, "default": default_label(), "strips": strips,
+                                       "seconds": time.perf_counter() - started})
+        if args.markdown:
+            Path(args.markdown).write_text(markdown_strips(strips) + "\n")
+        return 0
     if args.coarse:
         coarse = measure_coarse(console, HOLDOUT_SETS if args.holdout else None)
         print_coarse(console, coarse)
