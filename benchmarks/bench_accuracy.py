@@ -598,13 +598,28 @@ STRIP_FUNCTIONS = {
 STRIP_ASPECTS = (1e3, 1e4, 1e6, 1e7)
 
 
+STRIP_CANDIDATES = ("default", "cubic", "scipy CT", "mpl min_E")
+
+
+def _strip_values(name: str, x, y, z, gx, gy) -> np.ndarray:
+    """One candidate's values at the grid ``(gx, gy)`` from the sites ``(x, y, z)``."""
+    from matplotlib.tri import CubicTriInterpolator
+    from matplotlib.tri import Triangulation as MplTriangulation
+    from scipy.interpolate import CloughTocher2DInterpolator
+
+    if name == "default":
+        return engine.reconstruct(x, y, z)(gx, gy)
+    if name == "cubic":
+        return engine.reconstruct(x, y, z, estimator="cubic")(gx, gy)
+    if name == "scipy CT":
+        return CloughTocher2DInterpolator(np.column_stack([x, y]), z)(gx, gy)
+    return np.ma.filled(CubicTriInterpolator(MplTriangulation(x, y), z, kind="min_E")(gx, gy), np.nan)
+
+
 def measure_strips(console: Console) -> list[dict]:
     """Halton sites of the unit square stretched ``aspect`` times along x and rotated by 0.7
     rad, no ``rescale``: max error on the square's 33 × 33 grid (inside the hull) of the default,
     the cubic fit, scipy CT and matplotlib min_E."""
-    from matplotlib.tri import CubicTriInterpolator, Triangulation as MplTriangulation
-    from scipy.interpolate import CloughTocher2DInterpolator
-
     angle = 0.7
     c, s = np.cos(angle), np.sin(angle)
     gu, gv = np.meshgrid(np.linspace(0, 1, GRID), np.linspace(0, 1, GRID))
@@ -617,26 +632,20 @@ def measure_strips(console: Console) -> list[dict]:
                 gx, gy = c * aspect * gu - s * gv, s * aspect * gu + c * gv
                 z, truth = f(u, v), f(gu, gv)
                 row = {"function": fname, "aspect": aspect, "n": n}
-                candidates = {
-                    "default": lambda: engine.reconstruct(x, y, z)(gx, gy),
-                    "cubic": lambda: engine.reconstruct(x, y, z, estimator="cubic")(gx, gy),
-                    "scipy CT": lambda: CloughTocher2DInterpolator(np.column_stack([x, y]), z)(gx, gy),
-                    "mpl min_E": lambda: np.ma.filled(CubicTriInterpolator(MplTriangulation(x, y), z, kind="min_E")(gx, gy), np.nan),
-                }
-                for name, values in candidates.items():
+                for name in STRIP_CANDIDATES:
                     try:
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
-                            row[name] = float(np.nanmax(np.abs(values() - truth)))
+                            row[name] = float(np.nanmax(np.abs(_strip_values(name, x, y, z, gx, gy) - truth)))
                     except Exception as exc:  # a reference that cannot take the strip at all
                         row[name] = f"{type(exc).__name__}"
                 rows.append(row)
-                console.log(f"strip {fname} {aspect:.0e} n={n}: " + ", ".join(f"{k} {row[k]}" for k in candidates))
+                console.log(f"strip {fname} {aspect:.0e} n={n}: " + ", ".join(f"{k} {row[k]}" for k in STRIP_CANDIDATES))
     return rows
 
 
 def markdown_strips(rows: list[dict]) -> str:
-    names = ("default", "cubic", "scipy CT", "mpl min_E")
+    names = STRIP_CANDIDATES
     lines = ["| function | aspect | n | " + " | ".join(names) + " |", "|---|---:|---:|" + "---:|" * len(names)]
     for r in rows:
         cells = [f"{r[k]:.2g}" if isinstance(r[k], float) else r[k] for k in names]

@@ -238,7 +238,7 @@ class MultiquadricFit:
     ``None`` is the identity, the plain isotropic interpolant (and no transform at all)."""
 
     def __init__(self, points: np.ndarray, shape: float, weights: np.ndarray, tail: np.ndarray, loo_rms: float,
-                 metric: np.ndarray | None = None, tail_frame: "TailFrame | None" = None) -> None:
+                 metric: np.ndarray | None = None, tail_frame: TailFrame | None = None) -> None:
         self.points = points
         self.shape = shape
         self.weights = weights
@@ -510,7 +510,7 @@ def _quadratic_basis(points: np.ndarray) -> np.ndarray:
     return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
 
 
-def _tail_columns(points: np.ndarray, frame: "TailFrame | None" = None) -> np.ndarray:
+def _tail_columns(points: np.ndarray, frame: TailFrame | None = None) -> np.ndarray:
     """The polynomial tail at the sites, in the coordinates of ``frame`` (:func:`tail_basis`):
     quadratic if the sites are unisolvent for it, else linear."""
     quadratic = tail_basis(points, frame)
@@ -525,7 +525,7 @@ def _tail_columns(points: np.ndarray, frame: "TailFrame | None" = None) -> np.nd
 TailFrame = tuple[np.ndarray, np.ndarray]
 
 
-def _tail_frame(points: np.ndarray) -> "TailFrame | None":
+def _tail_frame(points: np.ndarray) -> TailFrame | None:
     """The sites' principal axes scaled to unit spread, ``(c, W)``, where their spreads differ by
     more than :data:`TAIL_FRAME_ASPECT` (module docstring, "Elongated sites"); else ``None``,
     the unit coordinates themselves."""
@@ -538,7 +538,7 @@ def _tail_frame(points: np.ndarray) -> "TailFrame | None":
     return centre, axes.T / (spread / np.sqrt(len(points)))
 
 
-def tail_basis(points: np.ndarray, frame: "TailFrame | None" = None) -> np.ndarray:
+def tail_basis(points: np.ndarray, frame: TailFrame | None = None) -> np.ndarray:
     """(m, 6) columns ``1, r₁, r₂, r₁², r₁r₂, r₂²`` of the frame's coordinates ``r`` of the
     points (the unit coordinates where ``frame`` is ``None``); a linear tail is the first 3."""
     return _quadratic_basis(points if frame is None else (points - frame[0]) @ frame[1])

@@ -58,7 +58,7 @@ def test_leave_one_out_errors_are_those_of_refitting_without_the_site():
 def test_a_site_the_fit_left_out_has_the_fits_own_error_and_the_rest_rippas():
     """A stray copy is left out of the fit (fit_spread_out): its leave-one-out error is the
     fit's error there, the other sites' are Rippa's over the sites the fit was made on."""
-    x, y, near_x, near_y = with_stray_copy(3, 40, 7, -6, 0.5)
+    _, _, near_x, near_y = with_stray_copy(3, 40, 7, -6, 0.5)
     z = sin_3x_plus_y2(near_x, near_y) + np.where(np.arange(41) == 40, 0.01, 0.0)  # the copy disagrees
     tri = triangulate(near_x, near_y)
     fit = fit_spread_out(tri.unit_points, z)
