@@ -138,6 +138,32 @@ def test_a_full_disk_met_writing_a_zarr_names_the_output(tmp_path, capsys, monke
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_zarr_larger_than_the_free_disk_is_refused_before_any_tile_unless_forced(tmp_path, capsys, monkeypatch):
+    """A Zarr's room was never checked ahead (the other formats reserve theirs): a disk too small
+    met it, if at all, once chunks had been written for minutes. Its uncompressed size bounds it
+    (heights compress little): without --force, one line naming --out, exit 2, before any tile."""
+    import collections
+    import shutil
+
+    pytest.importorskip("zarr")
+    import tui.cli.dem as dem
+
+    computed = []
+    monkeypatch.setattr(engine.tiled, "tile_values", lambda *a: computed.append(a) or marked_tile(*a))
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(dem.shutil, "disk_usage", lambda path: usage(10**6, 10**6 - 2000, 2000))  # 2 kB free
+    out = tmp_path / "dem.zarr"
+    argv = ["dem", "--data", "halton:400", "--function", "franke", "--cell", "0.05", "--quiet", "--out", str(out)]
+    code = main(argv)  # 20 × 20 nodes: 3.1 kB uncompressed
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith(f"bezsurf: error: --out {out}: a 20 × 20 raster takes up to "), err
+    assert f"is free in {tmp_path}" in err and "--force" in err and err.count("\n") == 1, err
+    assert not computed and list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(dem.shutil, "disk_usage", shutil.disk_usage)
+    assert main(argv + ["--force"]) == 0 and computed  # --force tries it (a full disk is met cleanly, above)
+
+
 def test_the_spool_a_killed_run_left_is_removed_by_the_next(tmp_path):
     """A GeoTIFF's spool beside --out (the raster's bytes) stays when its run is killed outright;
     the next run there removes it, not one a running process owns."""

@@ -193,22 +193,30 @@ def _check_fits(layout, suffix: str, force: bool, out: Path, cluster: bool) -> N
     process's memory: ``.tif``, ``.nc``, ``.npy``) one larger than the free memory; on this
     machine (written by the tiles' tasks, :mod:`engine.tiled.spool`) one larger than the free
     space beside ``--out`` (a GeoTIFF's or netCDF's spool and the output: twice the raster).
-    Without ``--force``, one over 1 GiB either way. ``.zarr`` is written chunk by chunk,
-    compressed, so it is never refused."""
-    if suffix == ".zarr":
-        return
+    Without ``--force``, one over 1 GiB either way. ``.zarr`` is written chunk by chunk by the
+    tiles' tasks, compressed, so its size is not known ahead: without ``--force``, one whose
+    uncompressed size (its bound: heights compress little, 0.88 of it measured on a smooth
+    terrain) is larger than the free space beside ``--out`` is refused; it was met, if at all,
+    once chunks had been written for minutes."""
     from tui.cli import data_commands
 
     nodes = layout.nx * layout.ny
     what = f"a {layout.nx:,} × {layout.ny:,} raster"
     smaller = "raster (a larger --cell or smaller --bounds)"
+    parent = out.parent if str(out.parent) else Path(".")
+    if suffix == ".zarr":
+        needed, free = nodes * 8, shutil.disk_usage(parent).free
+        if needed > free and not force:
+            raise ValueError(f"--out {out}: {what} takes up to {_bytes(needed)} uncompressed (Zarr compresses heights "
+                             f"little), and {_bytes(free)} is free in {parent}: choose a smaller {smaller}, or add "
+                             "--force to try (a full disk stops the run, its partial store removed)")
+        return
     if cluster:
         data_commands.check_fits(nodes * IN_MEMORY_NODE_BYTES, f"{what} in memory", f"{smaller}, or write --out FILE.zarr "
                                  "(tile by tile)", force)
         return
     copies = 1 if suffix == ".npy" else 2
     needed = nodes * 8 * copies
-    parent = out.parent if str(out.parent) else Path(".")
     free = shutil.disk_usage(parent).free
     if needed > free:
         raise ValueError(f"--out {out}: {what} needs about {_bytes(needed)} on disk"
