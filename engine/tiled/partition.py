@@ -72,6 +72,10 @@ DENSE = 64
 #: points per file of the shuffle, one task each (2²¹ points are 48 MiB; the task holds them,
 #: one piece's slice and their bins: workers peaked at 331 MiB with it at 10⁷, 161 without)
 GROUP_POINTS = 1 << 21
+#: points a shuffle task holds at a time (:func:`gather_group` gathers its group in parts of
+#: whole blocks): ~110 bytes a point with its bins and sort, so ~28 MiB a task, where the
+#: whole group of 2²¹ points took 225 MiB on each of the command's threads
+PART_POINTS = 1 << 18
 
 
 def is_table(paths: Sequence[str]) -> bool:
@@ -527,21 +531,25 @@ def group_ranges(counts: np.ndarray, target: int) -> list[tuple[int, int]]:
 
 
 def gather_group(first: int, stop: int, directory: str, pieces: int, out: str, norm=None, bins: Bins | None = None,
-                 block: int = 0):
+                 block: int = 0, part_points: int | None = None):
     """One task of the shuffle: the points of blocks ``[first, stop)`` from every piece file
     ``piece-{k}.npy`` (``k < pieces``; each holds them as one contiguous slice, found in its
     ``.starts.npy``: it is sorted by block), sorted by block into ``out`` (within a block, in
     the order of the pieces, as a stable sort of their concatenation); returns where each
     block starts there ((stop - first + 1,)).
 
-    A counting sort: each piece's slice is copied straight to its place in the output (the
-    block's start, plus the points the earlier pieces put in the block), so the task holds
-    the output and one piece's slice at a time, not a concatenation and its sorted copy.
+    The group is gathered in *parts*, consecutive runs of whole blocks holding at most
+    ``part_points`` points (:data:`PART_POINTS`; a larger block is a part of its own), each
+    written into its place in ``out`` before the next is read: the task holds one part, not
+    the group (the group of 2²¹ points held ~110 bytes a point, 225 MiB, on each of the
+    command's threads). In a part, a counting sort: each piece's slice is copied straight to
+    its place (the block's start, plus the points the earlier pieces put in the block).
 
     With the bins (``norm``, ``bins``, ``block``), each block is then sorted by bin, row by row
     (stable), and the task returns ``(block starts, offsets)``: ``offsets[j, m]`` is where local
     bin ``m`` (row-major in the block, ``block²`` of them) of block ``first + j`` starts, from
     the block's start (int32, ``block² + 1`` a block), so a tile reads only its bins' rows.
+    The file is the same, byte for byte, whatever the parts.
     """
     paths, starts = [], []
     for k in range(pieces):
@@ -551,29 +559,65 @@ def gather_group(first: int, stop: int, directory: str, pieces: int, out: str, n
             paths.append(path)
             starts.append(where)
     counts = np.diff(np.array(starts), axis=1) if starts else np.zeros((0, stop - first), np.int64)
-    block_start = np.concatenate([[0], np.cumsum(counts.sum(axis=0))])
-    earlier = np.cumsum(counts, axis=0) - counts  # points of block j in the pieces before piece p
-    data = np.empty((3, int(block_start[-1])))
-    for p, (path, where) in enumerate(zip(paths, starts)):
-        shift = block_start[:-1] + earlier[p] - (where[:-1] - where[0])
-        data[:, np.arange(where[-1] - where[0]) + np.repeat(shift, counts[p])] = \
-            np.load(path, mmap_mode="r")[:, where[0] : where[-1]]
+    sizes = counts.sum(axis=0)
+    block_start = np.concatenate([[0], np.cumsum(sizes)])
+    total = int(block_start[-1])
+    offsets = np.zeros((stop - first, block * block + 1), np.int32) if norm is not None else None
+    with open(out, "wb") as handle:  # the .npy header numpy.save writes for a (3, total) float64 array
+        np.lib.format.write_array_header_1_0(handle, {"descr": "<f8", "fortran_order": False, "shape": (3, total)})
+        header = handle.tell()
+        handle.truncate(header + 3 * 8 * total)
+    fd = os.open(out, os.O_WRONLY)
+    try:
+        for a, b in group_ranges(sizes, part_points or PART_POINTS):
+            data = _gathered_part(paths, starts, counts[:, a:b], a, b, block_start[a : b + 1] - block_start[a])
+            if norm is not None:
+                data, offsets[a:b] = _sorted_by_bin(data, first + a, first + b, block_start[a : b + 1] - block_start[a],
+                                                    norm, bins, block)
+            for row in range(3):  # rows of the (3, total) array: x, then y, then z
+                _write_all(fd, data[row], header + 8 * (row * total + int(block_start[a])))
+            del data
+    finally:
+        os.close(fd)
     if norm is None:
-        np.save(out, data)
         return block_start
-    sizes = np.diff(block_start)
-    keys = np.repeat(np.arange(first, stop), sizes)
+    return block_start, offsets
+
+
+def _gathered_part(paths, starts, counts, a: int, b: int, part_start):
+    """Blocks ``a:b`` (of the group) from every piece, by block, in the pieces' order."""
+    earlier = np.cumsum(counts, axis=0) - counts  # points of block j in the pieces before piece p
+    data = np.empty((3, int(part_start[-1])))
+    for p, (path, where) in enumerate(zip(paths, starts)):
+        s0, s1 = int(where[a]), int(where[b])
+        if s1 == s0:
+            continue
+        shift = part_start[:-1] + earlier[p] - (where[a:b] - s0)
+        data[:, np.arange(s1 - s0) + np.repeat(shift, counts[p])] = np.load(path, mmap_mode="r")[:, s0:s1]
+    return data
+
+
+def _sorted_by_bin(data, first: int, stop: int, block_start, norm, bins: Bins, block: int):
+    """Blocks ``[first, stop)`` (their points in ``data``, by block) sorted by bin, row-major, in
+    each block (stable), and where each block's bins start from the block's start."""
+    keys = np.repeat(np.arange(first, stop), np.diff(block_start))
     bx, by = bins.index(*norm.to_unit(data[0], data[1]))
     columns = block_columns(bins, block)
-    local = (by - (keys // columns) * block) * block + (bx - (keys % columns) * block)
-    order = np.argsort((keys - first) * (block * block) + local, kind="stable")
-    del bx, by
-    key = ((keys - first) * (block * block) + local)[order]
-    np.save(out, data[:, order])
-    del data, order
+    key = (keys - first) * (block * block) + (by - (keys // columns) * block) * block + (bx - (keys % columns) * block)
+    del bx, by, keys
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    data = data[:, order]
+    del order
     grid = np.arange(stop - first)[:, None] * (block * block) + np.arange(block * block + 1)[None, :]
-    offsets = np.searchsorted(key, grid) - block_start[:-1, None]
-    return block_start, offsets.astype(np.int32)
+    return data, (np.searchsorted(key, grid) - block_start[:-1, None]).astype(np.int32)
+
+
+def _write_all(fd: int, values: np.ndarray, at: int) -> None:
+    data = memoryview(np.ascontiguousarray(values)).cast("B")
+    while len(data):  # pwrite may write less than asked
+        done = os.pwrite(fd, data, at)
+        data, at = data[done:], at + done
 
 
 def _grid_only(bins: Bins) -> Bins:
@@ -604,6 +648,7 @@ class TableSource:
     piece_rows: int | None = None  # rows of a Parquet piece [rows_a_piece(the rows of all files)]
     shuffle: bool | None = None  # gather blocks into group files [by the pieces' extents]
     group_points: int | None = None  # points of a group file of the shuffle [GROUP_POINTS]
+    part_points: int | None = None  # points a shuffle task holds at a time [PART_POINTS]
     frame: object = field(default=None, repr=False)
     _pieces: list | None = field(default=None, repr=False)
     _summaries: list | None = field(default=None, repr=False)
@@ -730,7 +775,7 @@ class TableSource:
             (counts, occupied), = run([tree_reduce(tasks, merge_counts, shape=bins.shape)])
             ranges = group_ranges(counts, self.group_points or GROUP_POINTS)
             groups = [dask.delayed(gather_group)(a, b, directory, len(outs), os.path.join(directory, f"group-{g}.npy"),
-                                                 norm, grid, block)
+                                                 norm, grid, block, self.part_points)
                       for g, (a, b) in enumerate(ranges)]
             spans = np.zeros((total, 3), np.int64)
             offsets = np.zeros((total, block * block + 1), np.int32)

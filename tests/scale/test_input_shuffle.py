@@ -244,3 +244,40 @@ def test_after_a_shuffle_a_tile_reads_only_the_bins_of_its_rectangle(tmp_path, m
             inside = (bx >= cover[0]) & (bx < cover[1]) & (by >= cover[2]) & (by < cover[3])
             assert sum(sliced) == len(got[0]) == inside.sum()  # nothing read beyond the rectangle
             np.testing.assert_array_equal(np.sort(got[0]), np.sort(x[inside]))
+
+
+def test_a_shuffle_task_holds_a_part_of_its_group_and_writes_the_same_file(tmp_path, monkeypatch):
+    """A shuffle task held its whole group (2²¹ points, ~225 MiB on each of the command's threads,
+    whatever n); it now gathers the group in parts of whole blocks, each written into its place
+    before the next is read. The file is the same, byte for byte, and the task's peak a part's."""
+    import tracemalloc
+
+    x, y, z = random_points(40_000, seed=33)
+    data = tmp_path / "points.parquet"
+    write_parquet(data, x, y, z, rows=5000)  # 8 pieces, each spread over every block
+    real, peaks, files = partition.gather_group, [], {}
+
+    def measured(*args):
+        tracemalloc.start()
+        try:
+            result = real(*args)
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+        files[part] = (open(args[4], "rb").read(), result)
+        return result
+
+    monkeypatch.setattr(partition, "gather_group", measured)
+    rasters = {}
+    for part in (10**9, 3000):  # the group whole (as before), then parts of about 3 000 points
+        source = TableSource([str(data)], scratch=str(tmp_path), shuffle=True, group_points=10**9, part_points=part)
+        prepared = tiled.prepare(source, cell=0.01, bounds=(0.4, 0.4, 0.6, 0.6), tile=10)  # blocks of ~600 points
+        rasters[part] = tiled.as_dataarray(prepared).values
+        del prepared
+        gc.collect()
+    (whole, (starts, offsets)), (parted, (starts2, offsets2)) = files[10**9], files[3000]
+    assert whole == parted and len(whole) > 40_000 * 24
+    np.testing.assert_array_equal(starts, starts2)
+    np.testing.assert_array_equal(offsets, offsets2)
+    np.testing.assert_array_equal(rasters[10**9], rasters[3000])
+    assert peaks[1] < peaks[0] / 3, peaks  # the group's 40 000 points held at once, then ~3 000
