@@ -116,14 +116,20 @@ def run_dem(args: argparse.Namespace) -> int:
 
     if args.scratch and not Path(args.scratch).is_dir():
         raise options.UsageError(f"--scratch {args.scratch}: no such directory")
-    if args.bounds is not None:  # the raster's size is known before any point is read
+    if args.bounds is not None and not args.scheduler:  # the raster's size is known before any point is read
         from engine.tiled.plan import Layout
 
-        _check_fits(Layout.make(args.bounds, args.cell, args.tile or tiled.DEFAULT_TILE), suffix, args.force, out,
-                    bool(args.scheduler))
+        _check_fits(Layout.make(args.bounds, args.cell, args.tile or tiled.DEFAULT_TILE), suffix, args.force, out, False)
     client = _client(args) if args.scheduler else None
     source = None
     try:
+        # whether the cluster's workers write the raster into --out's directory themselves
+        in_memory = client is not None and not _workers_share(client, out, suffix, args.quiet)
+        if args.bounds is not None and client is not None:
+            from engine.tiled.plan import Layout
+
+            _check_fits(Layout.make(args.bounds, args.cell, args.tile or tiled.DEFAULT_TILE), suffix, args.force, out,
+                        in_memory)
         scratch = args.scratch or (str(out.parent) if client is not None else None)
         # a cluster's workers run in directories of their own: every path they open is absolute
         source = _source(args, scratch=os.path.abspath(scratch) if scratch else None, absolute=client is not None)
@@ -144,13 +150,13 @@ def run_dem(args: argparse.Namespace) -> int:
                                          args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator,
                                          duplicates=options.engine_duplicates(args))
             source = prepared.source
-            _check_fits(prepared.layout, suffix, args.force, out, client is not None)
+            _check_fits(prepared.layout, suffix, args.force, out, in_memory)
             _warn_if_relabelled(args.crs, crs, getattr(source, "crs", None))
             # fresh workers for the tiles (forked from the fork server) when the passes ran on processes:
             # they leave pyarrow's or laspy's libraries and buffers resident in theirs (measured at
             # 10⁶ points: 53 MiB at the start, 238 after the passes; a tile adds ~90)
             with contextlib.nullcontext() if on_threads else _local_scheduler(args, source, client, prepared.tiles):
-                _tiles(args, tiled, prepared, client, out, suffix)
+                _tiles(args, tiled, prepared, client, out, suffix, in_memory)
     except ValueError as exc:
         raise _naming_the_data(args, exc) from None
     except BrokenProcessPool:  # a worker killed (the OOM killer, a signal): its tiles are lost with the pool
@@ -273,15 +279,16 @@ def _check_not_an_input(args: argparse.Namespace, out: Path, suffix: str) -> Non
                                      "refusing to write over it")
 
 
-def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix: str) -> None:
+def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix: str, in_memory: bool = False) -> None:
     """The raster's tiles, computed and written (a ``.npy`` without xarray: it needs no labels).
 
-    On this machine the tile tasks write their blocks into a file themselves
-    (:mod:`engine.tiled.spool`): the ``.npy`` output, or a spool beside ``--out`` that the GeoTIFF
-    and netCDF writers read back one band of tiles at a time, so this process never holds the
-    raster (it held every tile and their join: at 10⁸ points 1.5 of its 2 GiB). On a cluster,
-    whose workers may not see ``--out``, the tiles come back to be joined here; a Zarr is written
-    chunk by chunk by the workers in both cases."""
+    The tile tasks write their blocks into a file themselves (:mod:`engine.tiled.spool`): the
+    ``.npy`` output, or a spool beside ``--out`` that the GeoTIFF and netCDF writers read back
+    one band of tiles at a time, so this process never holds the raster (it held every tile
+    and their join: at 10⁸ points 1.5 of its 2 GiB) — on this machine, and on a cluster whose
+    workers see ``--out``'s directory (:func:`_workers_share`). From a cluster that does not
+    (``in_memory``), the tiles come back to be joined here. A Zarr is written chunk by chunk by
+    the workers."""
     if not args.quiet:
         ny, nx = prepared.shape
         _note(f"{prepared.facts.count} points -> {nx} x {ny} raster in {prepared.tiles} tiles "
@@ -290,11 +297,11 @@ def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix:
         print("bezsurf: warning: every node of the raster lies outside the points' extent, so every value is "
               "NaN (check --bounds and --cell)", file=sys.stderr)
     progress = not args.quiet and sys.stderr.isatty()
-    if client is None and suffix == ".npy":
-        _write_npy_spooled(prepared, out, progress)
-    elif client is None and suffix != ".zarr":
+    if not in_memory and suffix == ".npy":
+        _write_npy_spooled(prepared, out, progress, client)
+    elif not in_memory and suffix != ".zarr":
         with _spool(out, prepared) as path:
-            _run_writes(prepared, path, 0, progress)
+            _run_writes(prepared, path, 0, progress, client)
             dem = tiled.as_dataarray(prepared, data=_spool_module().read_back(prepared, path))
             _write(dem, out, suffix, prepared.crs, None, False, prepared.layout, spooled=True)
     elif suffix == ".npy":
@@ -302,6 +309,51 @@ def _tiles(args: argparse.Namespace, tiled, prepared, client, out: Path, suffix:
         _write_npy(_run(dem, client, progress), prepared.layout.xs(), prepared.layout.ys(), out)
     else:
         _write(tiled.as_dataarray(prepared, client), out, suffix, prepared.crs, client, progress, prepared.layout)
+
+
+def _workers_share(client, out: Path, suffix: str, quiet: bool) -> bool:
+    """Whether every worker of the cluster sees ``--out``'s directory as this process does (a
+    shared file system), so that the tiles' tasks can write the raster there themselves: a
+    file of a random token is made there and each worker reads it back under the same
+    (absolute) path. Workers that join later are assumed to see what these see.
+
+    A ``.zarr``, whose chunks only the workers write, is refused when they do not (it was
+    written into directories of the workers' own machines and renamed here with its chunks
+    missing: a raster of NaN); the other formats then come back to this process to be joined
+    in its memory, which is said (even with ``quiet``)."""
+    import secrets
+
+    from engine.tiled import stale
+
+    def read_token(path: str) -> str | None:  # on a worker; nested: pickled by value, no import of this module there
+        try:
+            with open(path) as handle:
+                return handle.read()
+        except OSError:
+            return None
+
+    parent = (out.parent if str(out.parent) else Path(".")).absolute()
+    token = secrets.token_hex(16)
+    probe = parent / stale.owned_name(f".{out.name}.probe-", ".txt")
+    try:
+        probe.write_text(token)
+        try:
+            seen = client.run(read_token, str(probe))
+        finally:
+            probe.unlink(missing_ok=True)
+    except OSError as exc:
+        raise OSError(exc.errno, f"--out {out}: cannot write in {parent}: {exc.strerror or exc}") from None
+    if seen and all(found == token for found in seen.values()):
+        return True
+    blind = sum(found != token for found in seen.values())
+    who = f"{blind} of the cluster's {len(seen)} workers do not" if seen else "the cluster has no workers to"
+    if suffix == ".zarr":
+        raise ValueError(f"--out {out}: {who} see {parent} (its chunks are written by the workers): put --out on "
+                         "storage they share with this process")
+    print(f"bezsurf: warning: {who} see {parent} (no file system shared with this process), so the raster comes "
+          "back here and is joined in memory (16 bytes a node); put --out on storage they share to keep it "
+          "out of memory", file=sys.stderr)
+    return False
 
 
 def _spool_module():
@@ -358,23 +410,41 @@ def _allocate(out: Path, path, offset: int, nbytes: int) -> None:
                       f"{exc.strerror or exc}") from None
 
 
-def _run_writes(prepared, path, offset: int, progress: bool) -> None:
+def _run_writes(prepared, path, offset: int, progress: bool, client=None) -> None:
     """The tile tasks, each writing its block into ``path`` (:func:`engine.tiled.spool.write_tasks`),
-    on the current local scheduler, with a progress bar on the terminal."""
+    on the current local scheduler or on ``client``'s cluster (whose workers see ``path``:
+    :func:`_workers_share`), with a progress bar on the terminal."""
     import contextlib
 
     import dask
 
+    # absolute: a cluster's workers run in directories of their own
+    tasks = _spool_module().write_tasks(prepared, os.path.abspath(path), offset, client)
+    if client is not None:
+        tasks = dask.optimize(*tasks)  # here, so the keys the workers run are known: what a stop waits for
+        futures = client.compute(list(tasks), optimize_graph=False)
+        try:
+            if progress:
+                from distributed import progress as show
+
+                with contextlib.redirect_stdout(sys.stderr):  # distributed draws its bar on stdout
+                    show(futures)
+                print(file=sys.stderr)
+            client.gather(futures)
+        except BaseException:  # Ctrl-C, SIGTERM, a failed tile: no task may write once the file is removed
+            _cancel_on_cluster(client, futures, {key for task in tasks for key in task.__dask_graph__()})
+            raise
+        return
     bar = contextlib.nullcontext()
     if progress:
         from dask.diagnostics import ProgressBar
 
         bar = ProgressBar(out=sys.stderr)
     with bar:
-        dask.compute(*_spool_module().write_tasks(prepared, path, offset))
+        dask.compute(*tasks)
 
 
-def _write_npy_spooled(prepared, out: Path, progress: bool) -> None:
+def _write_npy_spooled(prepared, out: Path, progress: bool, client=None) -> None:
     """``.npy``: the header, then the tiles written into the file by their tasks (the very bytes
     ``numpy.save`` writes), atomically; the coordinates beside (``FILE.xy.npz``)."""
     import numpy as np
@@ -393,7 +463,7 @@ def _write_npy_spooled(prepared, out: Path, progress: bool) -> None:
             except OSError as exc:
                 no_room = exc
                 raise
-            _run_writes(prepared, tmp, offset, progress)
+            _run_writes(prepared, tmp, offset, progress, client)
             np.savez(tmp_xy, x=prepared.layout.xs(), y=prepared.layout.ys())
     except OSError:
         if no_room is not None:  # its own words: the two atomic paths prefixed it with both their names
