@@ -112,3 +112,34 @@ def test_a_zarr_the_workers_cannot_write_beside_out_is_refused_before_any_tile(c
     assert err.startswith(f"bezsurf: error: --out {out}: 2 of the cluster's 2 workers do not see {tmp_path} ") and \
         err.count("\n") == 1, err
     assert not computed and os.listdir(tmp_path) == []
+
+
+def test_a_cluster_run_interrupted_while_workers_write_the_spool_leaves_nothing(cluster, tmp_path, monkeypatch):
+    """Ctrl-C once the first tile is in the GeoTIFF's spool: exit 130, the tasks cancelled and
+    awaited, the spool removed, nothing beside the target (nor after the workers stopped)."""
+    import signal
+    import time
+
+    from engine.tiled import spool
+
+    real = spool.write_block
+    written = []
+
+    def interrupting(values, path, *rest):  # on a worker's thread
+        if written:
+            time.sleep(0.2)  # the other tiles still running when the run stops
+        real(values, path, *rest)
+        if not written:
+            written.append(path)
+            os.kill(os.getpid(), signal.SIGINT)  # the command's main thread, waiting for the tiles
+
+    monkeypatch.setattr(spool, "write_block", interrupting)
+    out = tmp_path / "dem.tif"
+    code = main(["dem", *ARGV, "--out", str(out), "--scheduler", cluster.scheduler_address])
+    assert code == 130 and written
+    with distributed.Client(cluster.scheduler_address) as watch:
+        deadline = time.monotonic() + 30
+        while sum(watch.run(lambda dask_worker: len(dask_worker.state.executing)).values()) and \
+                time.monotonic() < deadline:
+            time.sleep(0.05)
+    assert os.listdir(tmp_path) == []
