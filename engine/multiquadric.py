@@ -90,6 +90,7 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
+from engine.blas_threads import one_blas_thread
 from engine.triangulation import Triangulation
 
 #: the dense system has (n + 6)² entries and costs O(n³) per shape: above this, a clear error
@@ -407,12 +408,15 @@ def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     The system is set up with the sites in (x, y) order, whatever order they come in, so the
     fit is a function of the set of sites: the dense factorisation's rounding (up to 5e-8 of
     the data on a 20 × 14 lattice) no longer depends on the input order, and a tile that holds
-    the same sites in another order gets the same interpolant."""
+    the same sites in another order gets the same interpolant. Its dense solves run on one BLAS
+    thread (:mod:`engine.blas_threads`)."""
     points, z = np.asarray(points, dtype=float), np.asarray(z, dtype=float)
     order = np.lexsort((points[:, 1], points[:, 0]))
     if np.all(order[1:] > order[:-1]):
-        return _fit_in_order(points, z)
-    fit = _fit_in_order(points[order], z[order])
+        with one_blas_thread():
+            return _fit_in_order(points, z)
+    with one_blas_thread():
+        fit = _fit_in_order(points[order], z[order])
     back = np.empty_like(order)
     back[order] = np.arange(len(order))
     return MultiquadricFit(points, fit.shape, fit.weights[back], fit.tail, fit.loo_rms, fit.metric, fit.tail_frame)

@@ -71,6 +71,7 @@ import scipy.sparse as sp
 from scipy.linalg import inv
 
 from engine import bezier
+from engine.blas_threads import one_blas_thread
 from engine.energy import _composite_rule, colour_sites, solve_spd
 from engine.multiquadric import MultiquadricFit, fit_spread_out, tail_basis
 from engine.triangulation import Triangulation
@@ -94,7 +95,11 @@ def estimate_projected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.
     engine.multiquadric.IllConditionedError
         when no multiquadric shape gives a trustworthy system (``auto`` then uses the cubic fit).
     """
-    z = np.asarray(z, dtype=float)
+    with one_blas_thread():  # dense products and an inverse over all sites (engine.blas_threads)
+        return _estimate_projected(triangulation, np.asarray(z, dtype=float))
+
+
+def _estimate_projected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     fit = fit_spread_out(triangulation.unit_points, z)  # stray copies left out, like the estimate's
     g_mq, h_mq = fit.derivatives()
     spread = float(np.std(z))
@@ -176,7 +181,8 @@ def _rippa_errors(fit: MultiquadricFit, z: np.ndarray) -> np.ndarray:
     system[:n, :n] = np.sqrt(1.0 + fit.shape**2 * squared)
     system[:n, n:] = tail
     system[n:, :n] = tail.T
-    inverse = inv(system)
+    with one_blas_thread():  # a dense (n + 6)² inverse, like the fit's (engine.blas_threads)
+        inverse = inv(system)
     c = inverse[:, :n] @ z
     # as few sites as tail terms (3): no site can be left out (inf/NaN); the caller then keeps
     # the multiquadric's gradients
