@@ -40,3 +40,26 @@ def test_an_output_where_no_file_can_be_made_is_refused_before_any_work(tmp_path
     assert code == 2
     assert err.startswith(f"bezsurf: error: --out {target}: cannot write in /proc: "), err
     assert len(err.strip().splitlines()) == 1 and ".tmp-" not in err
+
+
+def test_a_scratch_directory_where_no_file_can_be_made_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    """--scratch, where a table's blocks go, was first written after a whole pass over the points
+    (Parquet) and its error named a temporary directory ('/proc/bezsurf-blocks-HOST-PID-…: No such
+    file or directory'), not the option."""
+    import engine.tiled as tiled
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the points were read before --scratch was checked")
+
+    monkeypatch.setattr(tiled, "prepare", no_work)
+    data = tmp_path / "points.csv"
+    rng = np.random.default_rng(0)
+    np.savetxt(data, np.column_stack([*rng.random((2, 50)), rng.random(50)]), delimiter=",", header="x,y,z", comments="")
+    scratch = unwritable_directory()
+    code = main(["dem", "--data", str(data), "--cell", "0.1", "--out", str(tmp_path / "dem.npy"), "--scratch", scratch,
+                 "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith(f"bezsurf: error: --scratch {scratch}: cannot write in {scratch}: "), err
+    assert len(err.strip().splitlines()) == 1 and "bezsurf-blocks" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["points.csv"]

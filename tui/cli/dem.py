@@ -116,6 +116,8 @@ def run_dem(args: argparse.Namespace) -> int:
 
     if args.scratch and not Path(args.scratch).is_dir():
         raise options.UsageError(f"--scratch {args.scratch}: no such directory")
+    if args.scratch:  # its blocks are made after a whole pass over the points: a directory without room for them is said now
+        _check_writable_directory(Path(args.scratch), f"--scratch {args.scratch}")
     if args.bounds is not None and not args.scheduler:  # the raster's size is known before any point is read
         from engine.tiled.plan import Layout
 
@@ -242,14 +244,18 @@ def _check_writable(out: Path) -> None:
     """Refuse, before any work, an output whose directory takes no new file (a read-only file
     system, /proc, /sys): the raster was computed whole and then refused (a .zarr's message
     named its temporary directory, not the target). A file is made there and removed."""
+    _check_writable_directory(out.parent if str(out.parent) else Path("."), f"--out {out}", f".{out.name}.probe-")
+
+
+def _check_writable_directory(directory: Path, option: str, prefix: str = ".bezsurf-probe-") -> None:
+    """One line naming ``option`` if ``directory`` takes no new file (a file is made there and removed)."""
     import tempfile
 
-    parent = out.parent if str(out.parent) else Path(".")
     try:
-        with tempfile.TemporaryFile(dir=parent, prefix=f".{out.name}.probe-"):
+        with tempfile.TemporaryFile(dir=directory, prefix=prefix):
             pass
     except OSError as exc:
-        raise OSError(exc.errno, f"--out {out}: cannot write in {parent}: {exc.strerror or exc}") from None
+        raise OSError(exc.errno, f"{option}: cannot write in {directory}: {exc.strerror or exc}") from None
 
 
 def _sidecar(out: Path) -> Path:
