@@ -143,3 +143,21 @@ def test_a_cluster_run_interrupted_while_workers_write_the_spool_leaves_nothing(
                 time.monotonic() < deadline:
             time.sleep(0.05)
     assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("suffix", [".zarr", ".tif"])
+def test_a_cluster_without_workers_yet_is_not_refused_but_warned_of(suffix, tmp_path, capsys):
+    """An adaptive cluster starts workers for the tasks: with none to ask, the run goes on as
+    before the check (a .zarr written by the workers, the rest joined here), said in one line."""
+    from tui.cli.dem import _workers_share
+
+    class NoWorkers:
+        def run(self, function, *args, **kwargs):
+            return {}
+
+    from pathlib import Path
+
+    assert _workers_share(NoWorkers(), Path(tmp_path / f"dem{suffix}"), suffix, quiet=True) is False
+    err = capsys.readouterr().err
+    assert err.startswith(f"bezsurf: warning: the cluster has no workers yet, so whether they see {tmp_path} ")
+    assert err.count("\n") == 1 and os.listdir(tmp_path) == []

@@ -351,8 +351,13 @@ def _workers_share(client, out: Path, suffix: str, quiet: bool) -> bool:
         raise OSError(exc.errno, f"--out {out}: cannot write in {parent}: {exc.strerror or exc}") from None
     if seen and all(found == token for found in seen.values()):
         return True
+    if not seen:  # an adaptive cluster starts its workers for the tasks: nothing to ask yet
+        print(f"bezsurf: warning: the cluster has no workers yet, so whether they see {parent} is not known; "
+              + ("they write the Zarr's chunks there" if suffix == ".zarr" else
+                 "the raster comes back here and is joined in memory (16 bytes a node)"), file=sys.stderr)
+        return False
     blind = sum(found != token for found in seen.values())
-    who = f"{blind} of the cluster's {len(seen)} workers do not" if seen else "the cluster has no workers to"
+    who = f"{blind} of the cluster's {len(seen)} workers do not"
     if suffix == ".zarr":
         raise ValueError(f"--out {out}: {who} see {parent} (its chunks are written by the workers): put --out on "
                          "storage they share with this process")
