@@ -205,7 +205,13 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
         bounds = (total.xmin, total.ymin, total.xmax, total.ymax)
     layout = Layout.make(bounds, cell, tile)
     if isinstance(source, FileSource):
-        counts = sum(run([dask.delayed(source.counts_file)(p, norm, bins) for p in source.paths]))
+        # joined by a tree of tasks: what comes back is one grid of booleans, whatever the files
+        # (and each task gets the bins' layout alone, not their empty 9 MiB tables at 2²⁰ bins)
+        from engine.tiled.partition import _grid_only, merge_occupancy, tree_reduce
+
+        grid = dask.delayed(_grid_only(bins), pure=True)
+        counts, = run([tree_reduce([dask.delayed(source.occupancy_file)(p, norm, grid) for p in source.paths],
+                                   merge_occupancy, shape=bins.shape)])
     elif isinstance(source, TableSource):
         source = source.partition(norm, bins, _block_bins(norm, bins, layout), run)
         counts = source.counts

@@ -506,6 +506,18 @@ def merge_counts(parts, shape: tuple[int, int]):
     return counts, occupied
 
 
+def merge_occupancy(parts, shape: tuple[int, int]) -> np.ndarray:
+    """The (nby, nbx) booleans of the bins that hold a point, from :func:`occupancy_of` parts
+    or grids of inner nodes (one node of a :func:`tree_reduce` tree)."""
+    occupied = np.zeros(shape, dtype=bool)
+    for part in parts:
+        if isinstance(part, np.ndarray):
+            occupied |= part
+        else:
+            add_occupancy(occupied, part)
+    return occupied
+
+
 def tree_reduce(tasks: list, combine, fanin: int = 16, **kwargs):
     """A dask tree of ``combine(parts, **kwargs)`` over ``tasks``, ``fanin`` at a node."""
     import dask

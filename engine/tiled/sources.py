@@ -92,9 +92,14 @@ class FileSource:
             raise TaskInputError(f"{path}: changed while it was being read; run again once it is complete")
         return summarize(x, y), before
 
-    def counts_file(self, path: str, norm, bins: Bins) -> np.ndarray:
+    def occupancy_file(self, path: str, norm, bins: Bins):
+        """Which bins the file's points fall in, as the rectangle of bins they span and its
+        bit-packed occupancy (:func:`engine.tiled.partition.occupancy_of`): a survey's tile spans
+        a few bins, not the grid (its counts were the whole grid, 8 MiB at 2²⁰ bins, a file)."""
+        from engine.tiled.partition import occupancy_of
+
         x, y, _ = self.read_file(path)
-        return bins.count(*norm.to_unit(x, y))
+        return occupancy_of(*bins.index(*norm.to_unit(x, y)))
 
     def read_file(self, path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, y, z)`` of one file, refused if it is not the file the summary pass read."""
