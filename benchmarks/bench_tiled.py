@@ -145,15 +145,15 @@ def case_global(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
             **error_against_exact(values, n)}
 
 
-def _dem_argv(n: int, triangulator: str, out: Path, tile: int) -> list[str]:
+def _dem_argv(n: int, triangulator: str, out: Path, tile: int, window: float | None = None) -> list[str]:
     parquet, _ = data(n)
-    side = side_of(n)
+    side = window or side_of(n)
     return ["dem", "--data", str(parquet), "--cell", "1", "--bounds", f"0,0,{side!r},{side!r}", "--tile", str(tile),
             "--triangulator", triangulator, "--out", str(out), "--force", "--scratch", str(WORK), "--quiet"]
 
 
 def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: str | None = None,
-             environment: dict | None = None) -> dict:
+             environment: dict | None = None, window: float | None = None) -> dict:
     """The command in a child process, its process tree's peaks sampled every 0.05 s (``VmHWM``
     only grows, so the last sample of each process is its peak, to the last 0.05 s)."""
     import numpy as np
@@ -161,8 +161,8 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
 
     import engine.tiled
 
-    out = WORK / f"dem_{n}_{triangulator}.npy"
-    argv = _dem_argv(n, triangulator, out, tile or engine.tiled.DEFAULT_TILE)
+    out = WORK / f"dem_{n}_{triangulator}{'_window' if window else ''}.npy"
+    argv = _dem_argv(n, triangulator, out, tile or engine.tiled.DEFAULT_TILE, window)
     argv += ["--scheduler", scheduler] if scheduler else ["--workers", str(workers)]
     env = {**os.environ, "PYTHONPATH": str(ROOT), **(environment or {})}
     t0 = time.perf_counter()
@@ -190,15 +190,21 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
     values = np.load(out)
     result = {"wall_s": wall, "cpu_s": command.ru_utime + command.ru_stime + sum(spent.values()), "main_peak_mib": main_peak,
               "worker_peak_mib": max(peaks.values(), default=main_peak), "workers_seen": len(peaks),
-              **error_against_exact(values, n)}
+              **({} if window else error_against_exact(values, n))}
     result["peak_mib"] = result["worker_peak_mib"]
     reference = WORK / f"global_{n}_{triangulator}.npy"
-    if reference.exists():
+    if reference.exists() and not window:
         ref = np.load(reference)
         inside = np.isfinite(ref)
         result["same_nan"] = bool(np.array_equal(inside, np.isfinite(values)))
         result["max_rel_diff"] = float(np.max(np.abs(values[inside] - ref[inside]) / np.abs(ref[inside])))
     return result
+
+
+def case_dem_window(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """The command's input stage at n: every pass (and the shuffle, above 64 pieces a block) over
+    all n points, for a 512² window of the raster (4 tiles); its own peak is the measure."""
+    return case_dem(n, triangulator, workers, tile, window=512.0)
 
 
 def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
@@ -414,8 +420,8 @@ def ties_table(sizes: list[int], repeats: int = 2) -> str:
 
 
 CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
-         "gdal": case_gdal, "tile": case_tile, "phases": case_phases}
-ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases")
+         "gdal": case_gdal, "tile": case_tile, "phases": case_phases, "dem-window": case_dem_window}
+ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases", "dem-window")
 
 
 def run_child(name: str, n: int, triangulator: str, workers: int, tile: int) -> dict:
@@ -469,6 +475,16 @@ def table(rows: list[dict]) -> str:
                 lines.append(f"\n{case}: {large / small:.0f} × the points cost {b['wall_s'] / a['wall_s']:.1f} × the wall "
                              f"time and {b['cpu_s'] / a['cpu_s']:.1f} × the CPU (goal ×10 ± 25 %); peak per worker "
                              f"{a['peak_mib']:.0f} → {b['peak_mib']:.0f} MiB.")
+    windows = [row for row in rows if "dem-window" in row]
+    if windows:
+        lines.append("\n`dem`'s input stage alone (`dem-window`: the passes, and the shuffle above 64 pieces a block, over "
+                     "all n points, for a 512² window of the raster):\n")
+        lines.append("| n | the command's peak MiB | peak per worker MiB | wall s | CPU s | load avg (start, end) |")
+        lines.append("|---:|---:|---:|---:|---:|---|")
+        for row in windows:
+            w = row["dem-window"]
+            lines.append(f"| {row['n']:.0e} | {w['main_peak_mib']:.0f} | {w['worker_peak_mib']:.0f} | {w['wall_s']:.1f} | "
+                         f"{w['cpu_s']:.1f} | {w['load'][0]}, {w['load'][1]} |")
     tiles = [row for row in rows if "tile" in row]
     if tiles:
         lines.append("\nOne interior tile's task alone (after the global facts; first run, then warm: the median "
