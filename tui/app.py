@@ -49,7 +49,6 @@ from tui.widgets.plot_pane import PlotPane, ViewRequest
 from tui.widgets.status_line import StatusLine
 
 ROTATE_STEP = 7.5  # degrees per arrow key press
-ZOOM_STEP = 1.25
 #: narrower than this, the control column starts hidden (``h`` shows it): at 40 columns it
 #: took 26, leaving the two axes 14 (every control has its key, and the keys panel ``?``
 #: lists them)
@@ -607,7 +606,7 @@ class BezsurfApp(App):
         self.camera = self.camera.rotated(d_azimuth * ROTATE_STEP, d_elevation * ROTATE_STEP)
 
     def action_zoom(self, direction: int) -> None:
-        self.camera = self.camera.zoomed(ZOOM_STEP if direction > 0 else 1 / ZOOM_STEP)
+        self.camera = self.camera.zoom_stepped(direction)
 
     def action_lighting(self) -> None:
         self.camera = self.camera.with_lighting()

@@ -76,3 +76,34 @@ def test_to_box_maps_bounds_onto_the_aspect_box_and_flat_axes_to_zero():
     np.testing.assert_allclose(box[0], [-half[0], -half[1], 0])
     np.testing.assert_allclose(box[1], [half[0], half[1], 0])
     np.testing.assert_allclose(box[2], [0, 0, 0])
+
+
+def test_the_zoom_keys_step_through_levels_written_exactly_and_come_back():
+    # the + key's zoom after 3 presses was 1.953125, written '1.95' in the border (not the
+    # factor `bezsurf plot --zoom` redraws); after 10 presses in (8, clipped) 10 out left 0.859
+    from tui.render.camera import ZOOM_LEVELS
+
+    top = len(ZOOM_LEVELS) - 1
+    for presses in range(1, len(ZOOM_LEVELS) + 3):
+        cam = Camera()
+        seen = []
+        for _ in range(presses):
+            cam = cam.zoom_stepped(1)
+            seen.append(cam.zoom)
+        assert all(float(f"{z:.3g}") == z for z in seen)
+        highest = min(ZOOM_LEVELS.index(1.0) + presses, top)
+        assert cam.zoom == ZOOM_LEVELS[highest]
+        for _ in range(presses):
+            cam = cam.zoom_stepped(-1)
+        # back to 1 unless the presses in went past the top (the keys stop there)
+        assert cam.zoom == ZOOM_LEVELS[max(highest - presses, 0)]
+        assert cam.zoom == 1.0 or highest == top
+    assert ZOOM_LEVELS[0] == 0.25 and ZOOM_LEVELS[-1] == 8.0
+    assert all(1.05 < b / a < 1.35 for a, b in zip(ZOOM_LEVELS, ZOOM_LEVELS[1:]))
+
+
+@pytest.mark.parametrize("zoom, up, down", [(1.0625, 1.25, 1.0), (8.0, 8.0, 7.45), (0.25, 0.328, 0.25),
+                                            (1.25, 1.56, 1.0), (7.5, 8.0, 7.45)])
+def test_a_zoom_between_levels_steps_to_the_next_level_each_way(zoom, up, down):
+    assert Camera(zoom=zoom).zoom_stepped(1).zoom == up
+    assert Camera(zoom=zoom).zoom_stepped(-1).zoom == down

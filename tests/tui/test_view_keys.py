@@ -47,3 +47,25 @@ def test_bezsurf_tui_help_lists_every_key_of_the_app():
         key = binding.key.split(",")[0]
         key = "1-9" if key.isdigit() else names.get(key, key)
         assert key in words, (binding.key, binding.description)
+
+
+def test_the_border_writes_the_zoom_bezsurf_plot_redraws():
+    """The border wrote the zoom in 3 digits: ``--zoom 1.0625`` read '1.06', and a zoom a hair
+    off 1 read 'zoom 1', as if the default view's. Each written value is the camera's own."""
+    from tui.render.camera import Camera
+    from tui.widgets.plot_pane import camera_label
+
+    for zoom in (0.25, 0.328, 1.0625, 1.953125, 7.5, 1.0001, 0.9999, 1 + 2**-40):
+        written = camera_label(Camera(zoom=zoom)).split("zoom ")[1]
+        assert float(written) == zoom, (zoom, written)
+    assert camera_label(Camera(zoom=7.45)).endswith("zoom 7.45")
+
+
+async def test_plus_pressed_three_times_is_the_zoom_the_border_says():
+    app = BezsurfApp(show_timings=False)
+    async with app.run_test(size=(140, 44)) as pilot:
+        await ready(pilot)
+        await pilot.press("plus", "plus", "plus")
+        await settle(pilot)
+        assert app.axis2.drawn.camera.zoom == 1.95
+        assert str(app.axis2.border_subtitle).endswith("zoom 1.95")

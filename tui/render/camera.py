@@ -38,6 +38,11 @@ DEFAULT_ELEVATION = 30.0
 #: a flatter box
 BOX_ASPECT = (1.0, 1.0, 1.0)
 MIN_ZOOM, MAX_ZOOM = 0.25, 8.0
+#: the zoom factors the app's + and - keys step through: the powers of 1.25 between the bounds,
+#: rounded to three significant digits, and the bounds. A level is a short decimal, so the pane's
+#: border writes the very factor ``bezsurf plot --zoom`` redraws (1.25**3 = 1.953125 was written
+#: 1.95); and n presses out undo n presses in, at the bounds too (a product clipped at 8 did not)
+ZOOM_LEVELS = (MIN_ZOOM, *(float(f"{1.25**k:.3g}") for k in range(-5, 10)), MAX_ZOOM)
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,20 @@ class Camera:
     def zoomed(self, factor: float) -> "Camera":
         """Multiply the zoom by ``factor`` (kept within [0.25, 8])."""
         return replace(self, zoom=float(np.clip(self.zoom * factor, MIN_ZOOM, MAX_ZOOM)))
+
+    def zoom_stepped(self, steps: int) -> "Camera":
+        """Zoom ``steps`` levels of :data:`ZOOM_LEVELS` in (> 0) or out (< 0), stopping at the ends;
+        a zoom between levels (``bezsurf plot --zoom 1.1``) goes first to the next level that way.
+
+        >>> Camera().zoom_stepped(3).zoom, Camera(zoom=1.1).zoom_stepped(-1).zoom
+        (1.95, 1.0)
+        """
+        levels = np.asarray(ZOOM_LEVELS)
+        if steps >= 0:
+            index = int(np.searchsorted(levels, self.zoom, side="right")) - 1 + steps
+        else:
+            index = int(np.searchsorted(levels, self.zoom, side="left")) + steps
+        return replace(self, zoom=float(levels[min(max(index, 0), len(levels) - 1)]))
 
     def with_aspect_kept(self, keep: bool | None = None) -> "Camera":
         """Keep the box's proportions (``True``), stretch to fill (``False``); ``None`` toggles."""

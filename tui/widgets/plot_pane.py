@@ -73,6 +73,17 @@ def fit_title(label: str, title: str, width: int) -> str:
     return next((c for c in candidates if len(c) <= room), candidates[-1])
 
 
+def shortest(value: float) -> str:
+    """``value`` in the fewest digits that read back as it (``:g``'s six, more only if needed):
+    the border's numbers are to be typed into ``bezsurf plot``.
+
+    >>> shortest(1.0625), shortest(1 + 2**-30), shortest(-37.5)
+    ('1.0625', '1.0000000009313226', '-37.5')
+    """
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
+
+
 def camera_label(camera: Camera) -> str:
     """Where a 3-D view is seen from, when that is not MATLAB's default view (``""`` then):
     the angles ``bezsurf plot --azimuth --elevation --zoom`` takes, and the toggles that are off
@@ -86,8 +97,8 @@ def camera_label(camera: Camera) -> str:
     default = Camera()
     parts = []
     if (camera.azimuth, camera.elevation, camera.zoom) != (default.azimuth, default.elevation, default.zoom):
-        zoom = f" zoom {camera.zoom:.3g}" if camera.zoom != default.zoom else ""
-        parts.append(f"az {camera.azimuth:g}° el {camera.elevation:g}°{zoom}")
+        zoom = f" zoom {shortest(camera.zoom)}" if camera.zoom != default.zoom else ""
+        parts.append(f"az {shortest(camera.azimuth)}° el {shortest(camera.elevation)}°{zoom}")
     if not camera.lighting:
         parts.append("unlit")
     if camera.keep_aspect:
