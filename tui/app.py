@@ -401,7 +401,9 @@ class BezsurfApp(App):
         with self._data_lock:
             cached = self._data_cache.get(spec)
         if cached is None or cached[0] != version:
-            cached = (version, load_data(spec, **self.read_options))
+            # read again (other options): still under the name it was given (a pipe's, not its copy's)
+            name = cached[1].name if cached is not None else None
+            cached = (version, load_data(spec, **self.read_options, name=name))
             with self._data_lock:
                 self._data_cache[spec] = cached
         return cached[1]

@@ -453,3 +453,43 @@ def test_the_app_s_unlit_and_aspect_kept_views_can_be_drawn_again(tmp_path):
         pictures.add(out.read_text())
     assert len(pictures) == 3
     assert main(["plot", "surf", "--light", "off", "--out", str(tmp_path / "s.png")]) == 2
+
+
+@pytest.mark.parametrize("view", ["triplot", "trimesh", "contour", "surf"])
+def test_data_on_standard_input_is_titled_stdin_as_the_rest_of_the_cli_names_it(monkeypatch, capsys, view):
+    """``plot --data -`` titled the picture by its spool's name: 'triplot: stdin.npy, 30 sites'."""
+    import io
+    import sys
+
+    x, y = np.random.default_rng(5).random((2, 30))
+    buffer = io.BytesIO()
+    np.save(buffer, np.column_stack([x, y, x + y]))
+
+    class Piped(io.TextIOWrapper):
+        def isatty(self):
+            return False
+
+    monkeypatch.setattr(sys, "stdin", Piped(io.BytesIO(buffer.getvalue()), encoding="utf-8"))
+    capsys.readouterr()
+    assert main(["plot", view, "--data", "-", "--size", "80x24", "--grid", "8"]) == 0
+    title = capsys.readouterr().out.splitlines()[0]
+    assert f"{view}: <stdin>" in title and "stdin.npy" not in title
+
+
+def test_a_figure_of_data_on_standard_input_is_titled_stdin(monkeypatch, tmp_path):
+    pytest.importorskip("matplotlib")
+    import io
+    import sys
+    import xml.etree.ElementTree as ET
+
+    x, y = np.random.default_rng(6).random((2, 30))
+    text = "".join(f"{a} {b} {a * b}\n" for a, b in zip(x.tolist(), y.tolist()))
+
+    class Piped(io.TextIOWrapper):
+        def isatty(self):
+            return False
+
+    monkeypatch.setattr(sys, "stdin", Piped(io.BytesIO(text.encode()), encoding="utf-8"))
+    assert main(["plot", "contour", "--data", "-", "--grid", "8", "--out", str(tmp_path / "c.svg")]) == 0
+    texts = ["".join(t.itertext()) for t in ET.parse(tmp_path / "c.svg").iter("{http://www.w3.org/2000/svg}text")]
+    assert "contour: <stdin>" in texts  # it was "contour: stdin"

@@ -945,3 +945,18 @@ async def test_the_open_dialog_of_a_short_terminal_scrolls_to_what_it_cannot_sho
             await pilot.pause()
             assert widget.region.intersection(dialog.content_region).height >= 1, control  # on screen
         await pilot.press("escape")
+
+
+def test_a_piped_file_read_again_with_other_options_keeps_the_name_it_was_given(tmp_path):
+    """``bezsurf tui --data <(zcat scan.xyz.gz)`` spools the pipe to a temporary copy; the app's
+    titles call it by the pipe's path, also once read again with NaN rows left out."""
+    from tui.render.pipeline import load_data
+
+    copy = tmp_path / "63"
+    x, y = np.random.default_rng(7).random((2, 12))
+    np.savetxt(copy, np.column_stack([x, y, x - y]))
+    app = BezsurfApp(data=str(copy), data_set=load_data(str(copy), name="/dev/fd/63"))
+    assert app._load_data(str(copy)).label == "63" and app._load_data(str(copy)).name == "/dev/fd/63"
+    app.read_options["drop_nan"] = True  # as the open dialog's box sets it: a second reading
+    again = app._load_data(str(copy))
+    assert again.name == "/dev/fd/63" and again.label == "63"

@@ -130,7 +130,11 @@ def run(args: argparse.Namespace) -> int:
 
     from tui.render.pipeline import build, load_data
 
-    data = load_data(args.data, args.columns, args.drop_nan, options.engine_duplicates(args))
+    from tui.cli.common import shown
+
+    # a spooled standard input or pipe is titled as the rest of the command line names it
+    # ('<stdin>'), not by its temporary copy's name ('stdin.npy')
+    data = load_data(args.data, args.columns, args.drop_nan, options.engine_duplicates(args), name=shown(args.data))
     function = None if data.is_file else (args.function or "franke")
     built = build(data, function, args.estimator, args.scheme)
 

@@ -50,8 +50,10 @@ def run(args: argparse.Namespace) -> int:
     if options.is_file_spec(args.data):
         from tui.render.pipeline import load_data
 
+        from tui.cli.common import shown
+
         data_set = load_data(args.data, columns=args.columns, drop_nan=args.drop_nan,
-                             duplicates=options.engine_duplicates(args))
+                             duplicates=options.engine_duplicates(args), name=shown(args.data))
     if not os.environ.get("TEXTUAL_DRIVER") and not (_is_terminal(sys.__stdin__) and _is_terminal(sys.__stderr__)):
         raise options.UsageError("the app needs a terminal (its standard input and standard error are not both one); "
                                  "for a picture in a file use bezsurf plot VIEW --out FILE")

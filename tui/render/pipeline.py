@@ -33,6 +33,10 @@ class DataSet:
     y: np.ndarray
     z: np.ndarray | None = None
     duplicates: str = "raise"  # what a build does with repeated sites of different z (reconstruct's)
+    #: what the user called the file, when ``spec`` is a copy of it: ``<stdin>`` for
+    #: ``--data -``, the pipe's path for ``<(...)`` (the command line spools both to a
+    #: temporary ``stdin.npy``, ``63``, whose name means nothing to the user)
+    name: str | None = None
 
     @property
     def is_file(self) -> bool:
@@ -46,7 +50,8 @@ class DataSet:
 
         from engine.guard import printable
 
-        return printable(os.path.basename(self.spec) or self.spec if self.is_file else self.spec)
+        spec = self.name or self.spec
+        return printable(os.path.basename(spec) or spec if self.is_file else spec)
 
 
 @dataclass(frozen=True)
@@ -66,15 +71,17 @@ class Build:
         return self.function.name if self.function is not None else "data"
 
 
-def load_data(spec: str, columns: str | None = None, drop_nan: bool = False, duplicates: str = "raise") -> DataSet:
+def load_data(spec: str, columns: str | None = None, drop_nan: bool = False, duplicates: str = "raise",
+              name: str | None = None) -> DataSet:
     """Sites of a data spec (``table1``, ``halton:N[:SEED]``, ``uniform:N[:SEED]``, a file);
     ``columns`` and ``drop_nan`` say how to read a file (``--columns``, ``--drop-nan``),
-    ``duplicates`` what its builds do with repeated sites of different z (``--duplicates``)."""
+    ``duplicates`` what its builds do with repeated sites of different z (``--duplicates``);
+    ``name`` what titles call the file (:attr:`DataSet.name`; ``None``: its own name)."""
     from engine.io import load_sites
 
     x, y, z = load_sites(spec, columns=columns, drop_nan=drop_nan)
     return DataSet(spec, np.asarray(x, dtype=float), np.asarray(y, dtype=float),
-                   None if z is None else np.asarray(z, dtype=float), duplicates)
+                   None if z is None else np.asarray(z, dtype=float), duplicates, name)
 
 
 def lookup_function(name: str | None) -> Any:
