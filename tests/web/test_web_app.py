@@ -57,17 +57,38 @@ def collect(app: subprocess.Popen) -> bytearray:
     return out
 
 
-def wait_exit(app: subprocess.Popen, timeout: float) -> float:
-    """Seconds the app took to exit (killed, and the test failed, if it did not)."""
+#: CPU seconds an app may spend before a wait gives up on it: it starts and exits in ~2 s of
+#: CPU (quiet or not); the hangs these tests catch spin at 100 % of a core, for ever
+CPU_BUDGET = 15.0
+#: and wall seconds, only so that a stuck run ends: under load 12 an app started with eleven
+#: others took 27 s to exit (at 2 s of CPU), so wall time says nothing of a hang
+WALL_LIMIT = 240.0
+
+
+def wait_until(app: subprocess.Popen, done, what: str, cpu_budget: float = CPU_BUDGET) -> float:
+    """Wait until ``done()`` (polled) and return the app's CPU seconds so far; fail, and kill
+    the app, once it has spent ``cpu_budget`` seconds of CPU (or :data:`WALL_LIMIT` of wall
+    time) without it. CPU, not wall time: a loaded machine only slows the app down."""
     start = time.monotonic()
-    try:
-        app.wait(timeout)
-    except subprocess.TimeoutExpired:
-        spent = cpu_seconds(app.pid)
-        app.kill()
-        app.wait()
-        raise AssertionError(f"the app still ran {timeout} s later ({spent:.1f} s of CPU)") from None
-    return time.monotonic() - start
+    spent = 0.0
+    while not done():
+        try:
+            spent = cpu_seconds(app.pid)
+        except (FileNotFoundError, ProcessLookupError, IndexError):  # reaped meanwhile
+            pass
+        if spent > cpu_budget or time.monotonic() - start > WALL_LIMIT:
+            app.kill()
+            app.wait()
+            raise AssertionError(f"{what}: not after {spent:.1f} s of the app's CPU "
+                                 f"({time.monotonic() - start:.0f} s)")
+        time.sleep(0.05)
+    return spent
+
+
+def wait_exit(app: subprocess.Popen, cpu_budget: float = CPU_BUDGET) -> float:
+    """The app's CPU seconds until it exited (killed, and the test failed, if it spun)."""
+    spent = wait_until(app, lambda: app.poll() is not None, "the app did not exit", cpu_budget)
+    return spent
 
 
 def test_a_page_closed_while_the_app_starts_ends_it():
@@ -77,7 +98,9 @@ def test_a_page_closed_while_the_app_starts_ends_it():
     send(app, type="resize", width=133, height=39)
     send(app, type="resize", width=133, height=44)
     send(app, type="quit")
-    assert wait_exit(app, 8) < 8
+    # it spun at 100 % CPU for ever (tui.main_screen); the test timed its exit at 8 s of wall
+    # time, which a loaded machine took for a hang (27 s at load 12, 2 s of CPU)
+    wait_exit(app)
     assert app.returncode == 0
 
 
@@ -85,12 +108,11 @@ def test_the_end_of_input_ends_the_app():
     # the server died (killed, not stopped): the app's stdin closes and nobody sends quit
     app = start_app(100, 30)
     out = collect(app)
-    deadline = time.monotonic() + 15
-    while b"__GANGLION__" not in out:  # the driver has started and reads its input
-        assert time.monotonic() < deadline and app.poll() is None, "the app did not start"
-        time.sleep(0.05)
+    # the driver has started and reads its input
+    wait_until(app, lambda: b"__GANGLION__" in out or app.poll() is not None, "the app did not start")
+    assert app.poll() is None, "the app ended before its input did"
     app.stdin.close()
-    assert wait_exit(app, 8) < 8
+    wait_exit(app)
     assert app.returncode == 0
 
 
@@ -107,16 +129,14 @@ def test_the_app_takes_the_pages_latest_size():
     out = collect(app)
     send(app, type="resize", width=100, height=30)
     send(app, type="resize", width=100, height=40)
-    deadline = time.monotonic() + 20
     try:
-        while footer_row(bytes(out)) is None:
-            assert time.monotonic() < deadline and app.poll() is None, "the app drew no footer"
-            time.sleep(0.1)
+        wait_until(app, lambda: footer_row(bytes(out)) is not None or app.poll() is not None, "the app drew no footer")
+        assert app.poll() is None, "the app ended before it drew its footer"
         time.sleep(1.0)  # a later layout at the stale size would have drawn the footer again by now
         row = footer_row(bytes(out))
     finally:
         send(app, type="quit")
-        wait_exit(app, 8)
+        wait_exit(app)
     assert row == 40  # not 30, the size the page had before it was fitted
 
 
@@ -154,10 +174,11 @@ def test_resizes_queued_in_a_batch_settle_at_the_apps_size():
     # Textual's own Screen answers each Resize with one of its own: these two loop for ever,
     # starving the event loop, and the child never prints (killed at the timeout)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    child = subprocess.Popen([sys.executable, "-c", RESIZES_IN_A_BATCH], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=env)
     try:
-        done = subprocess.run([sys.executable, "-c", RESIZES_IN_A_BATCH], capture_output=True, text=True, env=env,
-                              timeout=20)
-    except subprocess.TimeoutExpired:
-        raise AssertionError("the screen's resizes never settled") from None
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["(133,", "44)"]
+        wait_until(child, lambda: child.poll() is not None, "the screen's resizes never settled")
+    finally:
+        stdout, stderr = child.communicate()
+    assert child.returncode == 0, stderr
+    assert stdout.split() == ["(133,", "44)"]
