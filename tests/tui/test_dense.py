@@ -1,5 +1,7 @@
 """Labelled contours, and dense triangulations drawn at the pane's resolution."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -122,3 +124,26 @@ def test_triplot_dots_never_pass_the_frame(table1_build, size):
     for row in plain[top + 1:bottom]:
         assert len(row) == size[0] and row[right] in "│┤" and row[left] in "│┤"
         assert all(ch == " " for ch in row[right + 1:])
+
+
+@functools.cache
+def dense_scene(view: str, spec: str):
+    return scene_for(view, build(load_data(spec), "franke"))
+
+
+@pytest.mark.parametrize("view, spec", [("triplot", "halton:2000"), ("trimesh", "halton:6000")])
+@pytest.mark.parametrize("width", [100, 80, 60, 44])
+def test_a_thinned_picture_s_title_keeps_saying_so_at_any_width(view, spec, width):
+    """``bezsurf plot`` cut the title at the picture's width: at 100 columns 'triplot:
+    uniform:2000, 2000 sites, 3977 triangles · thinned to the pane: 5644 short edges a…', at 60
+    '…, 3977 triangles ·…': the one line saying what the picture leaves out lost it. The view's
+    wording goes first."""
+    from tui.render.draw import to_plain
+
+    picture = draw_scene(dense_scene(view, spec), width, 24)
+    assert picture.note  # thinned at every one of these widths
+    line = to_plain(picture.ansi()).split("\n")[0].strip()
+    assert "…" not in line and "thinned" in line, line
+    assert line.startswith(f"{view}: ")
+    if width >= 100:
+        assert line.endswith(f"thinned to the pane: {picture.note}")

@@ -36,7 +36,7 @@ from tui.render.ansi import CellGrid, cell_width, fit_cells
 from tui.render.camera import BOX_ASPECT, Camera, to_box, turning_bound
 from tui.render.colormap import Palette, palette, parula
 from tui.render.raster import DepthBuffer, rasterize_triangles, segment_pixels
-from tui.render.scene import FITTED, Scene, grid_title
+from tui.render.scene import FITTED, THINNED, Scene, grid_title, title_forms
 from tui.render.ticks import nice_ticks, tick_labels
 from tui.render.views import auto_grid
 
@@ -391,7 +391,7 @@ class Picture:
         layout = self.layout
         grid = CellGrid(layout.canvas_cols, layout.canvas_rows)
         _write_canvas(grid, self)
-        return grid.to_ansi(None if self.title is None else _fit(self.title, layout.width), layout.width)
+        return grid.to_ansi(None if self.title is None else _fit_title(self, layout.width), layout.width)
 
     def drawn_box(self) -> tuple[int, int, int, int] | None:
         """``(first column, first row, last column, last row)`` of the data area's cells that
@@ -420,6 +420,21 @@ def _fit(text: str, width: int) -> str:
     return fit_cells(text, width)
 
 
+def _fit_title(picture: Picture, width: int) -> str:
+    """``picture``'s title in ``width`` cells: a title saying what was thinned keeps saying it,
+    and loses the view's wording first (:func:`~tui.render.scene.title_forms`; cut, it read
+    'triplot: uniform:2000, 2000 sites, 3977 triangles · thinned to the pane: 5644 short
+    edges a…' at 100 columns, '…, 3977 triangles ·…' at 60: the one line saying that the
+    picture leaves something out lost it)."""
+    title, note = picture.title, picture.note
+    if not note or not title.endswith(THINNED + note):
+        return _fit(title, width)
+    forms = title_forms(title[: -len(THINNED + note)])
+    candidates = [f"{form}{THINNED}{note}" for form in forms] + [f"{forms[-1]} · thinned: {note}",
+                                                                  f"{forms[-1]} · thinned"]
+    return next((c for c in candidates if cell_width(c) <= width), _fit(candidates[-1], width))
+
+
 def _plotext_build(picture: Picture) -> str:
     """Lay out frame, ticks, x's name and title with plotext, then write the picture's own
     cells into its canvas (and y's name beside its axis).
@@ -435,7 +450,7 @@ def _plotext_build(picture: Picture) -> str:
     def ticks(t):
         return None if t is None else (tuple(t[0]), tuple(t[1]))
 
-    title = None if picture.title is None else _fit(picture.title, layout.canvas_cols - 2)
+    title = None if picture.title is None else _fit_title(picture, layout.canvas_cols - 2)
     # plotext centres a title by its length in characters: it places a stand-in as wide in
     # cells as the title, which is written over it (a wide character takes two cells)
     stand_in = None if title is None else _TITLE_STAND_IN * cell_width(title)
@@ -674,7 +689,7 @@ def _render_2d(scene: Scene, width: int, height: int, pal: Palette, show_title: 
     xt, xlabels, xoffset = _x_ticks(xmin, xmax, data_cols)
     xticks = (((xt - xmin) * sx).tolist() if sx else [(wpx - 1) / 2], xlabels)
     yticks = (((yt - ymin) * sy).tolist() if sy else [(hpx - 1) / 2], ylabels)
-    title = scene.title + (f" · thinned to the pane: {', '.join(notes)}" if notes else "")
+    title = scene.title + (f"{THINNED}{', '.join(notes)}" if notes else "")
     return Picture(layout, canvas, cells, title=title if show_title else None, frame=True, note=", ".join(notes),
                    xticks=xticks, yticks=yticks,
                    xlabel=f"x {xoffset}".rstrip() if names else None, ylabel=f"y {yoffset}".rstrip() if names else None)
@@ -889,7 +904,7 @@ def _render_3d(scene: Scene, width: int, height: int, camera: Camera, pal: Palet
     if legend and data_cols < cols:
         _draw_legend(scene, layout, cells, pal)
 
-    title = scene.title + (f" · thinned to the pane: {', '.join(notes)}" if notes else "")
+    title = scene.title + (f"{THINNED}{', '.join(notes)}" if notes else "")
     return Picture(layout, canvas, cells, title=title if show_title else None, projection=project,
                    note=", ".join(notes))
 

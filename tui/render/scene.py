@@ -9,6 +9,7 @@ which heights, which contour levels) without parsing terminal output.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field, fields
 from typing import Callable
 
@@ -36,6 +37,35 @@ def grid_title(title: str, grid: tuple[int, int], suffix: str = "") -> str:
     """
     drawn = f"on a {grid[0]}x{grid[1]} grid{suffix}"
     return title.replace(FITTED, drawn) if FITTED in title else f"{title} {drawn}"
+
+
+#: shorter and shorter forms of a view's title, each applied to the one before
+_SHORTER = (
+    (re.compile(r"\s*\([^()]*\)$"), ""),  # "… grid (fits the pane)": the parenthesis
+    # "contour: franke, 12 levels on a 105x105 grid": "…, 12 levels, 105x105" (not "12 levels 105x105")
+    (re.compile(r"(\d+ levels?) on an? (\d+x\d+) grid"), r"\1, \2"),
+    (re.compile(r" on an? (\d+x\d+) grid"), r" \1"),  # "surf: franke on a 41x41 grid": "surf: franke 41x41"
+    (re.compile(r",.*$"), ""),  # "triplot: table1, 36 sites, 54 triangles": "triplot: table1"
+)
+
+
+def title_forms(title: str) -> list[str]:
+    """``title``, then shorter and shorter forms of it that say the same first: without its
+    parenthesis, its wording, all but its first clause (for a border or a line too narrow).
+
+    >>> title_forms("triplot: table1, 36 sites, 54 triangles")
+    ['triplot: table1, 36 sites, 54 triangles', 'triplot: table1']
+    """
+    forms = [title]
+    for pattern, replacement in _SHORTER:
+        shorter = pattern.sub(replacement, forms[-1])
+        if shorter != forms[-1] and shorter:
+            forms.append(shorter)
+    return forms
+
+
+#: how a picture's title goes on when the renderer thinned what the picture cannot show
+THINNED = " · thinned to the pane: "
 
 
 class _Counted:

@@ -9,7 +9,6 @@ same worker, so a slow build never blocks the interface.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -21,7 +20,7 @@ from textual.widgets import Static
 from textual.worker import get_current_worker
 
 from tui.render.camera import Camera
-from tui.render.scene import Scene, empty_scene, grid_title
+from tui.render.scene import Scene, empty_scene, grid_title, title_forms
 
 
 #: a drawing that takes longer than this (seconds) says so in the border; a quicker one
@@ -31,16 +30,6 @@ BUSY_AFTER = 0.25
 #: the border's corners and the blanks around a title take this many of a pane's columns
 #: (Textual's ``render_border_label``)
 TITLE_MARGIN = 6
-
-#: shorter and shorter forms of a view's title, each applied to the one before
-_SHORTER = (
-    (re.compile(r"\s*\([^()]*\)$"), ""),  # "… grid (fits the pane)": the parenthesis
-    # "contour: franke, 12 levels on a 105x105 grid": "…, 12 levels, 105x105" (not "12 levels 105x105")
-    (re.compile(r"(\d+ levels?) on an? (\d+x\d+) grid"), r"\1, \2"),
-    (re.compile(r" on an? (\d+x\d+) grid"), r" \1"),  # "surf: franke on a 41x41 grid": "surf: franke 41x41"
-    (re.compile(r",.*$"), ""),  # "triplot: table1, 36 sites, 54 triangles": "triplot: table1"
-)
-
 
 def fit_title(label: str, title: str, width: int) -> str:
     """The longest form of "``label`` · ``title``" that fits a border ``width`` columns wide.
@@ -64,11 +53,7 @@ def fit_title(label: str, title: str, width: int) -> str:
     if not title:
         return label
     room = width - TITLE_MARGIN
-    forms = [title]
-    for pattern, replacement in _SHORTER:
-        shorter = pattern.sub(replacement, forms[-1])
-        if shorter != forms[-1] and shorter:
-            forms.append(shorter)
+    forms = title_forms(title)
     candidates = [f"{label} · {form}" for form in forms] + [forms[-1]]
     return next((c for c in candidates if len(c) <= room), candidates[-1])
 
