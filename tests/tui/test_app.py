@@ -649,7 +649,7 @@ def hang(*args, **kwargs):
 
 
 async def press_q_during_the_build(pilot):
-    assert await asyncio.to_thread(entered.wait, 10), "the build never reached the hanging call"
+    assert await asyncio.to_thread(entered.wait, 120), "the build never reached the hanging call"
     assert pilot.app.status.busy.startswith("building")
     await pilot.press("q")
 
@@ -683,11 +683,13 @@ def test_q_quits_while_a_reader_or_a_plugin_hangs_the_build():
     import time
 
     started = time.monotonic()
-    done = subprocess.run([sys.executable, "-c", HANGING_BUILDS], capture_output=True, text=True, timeout=60,
+    # the limits are far from the 600 s a waited-for call takes, not near the run's own few
+    # seconds: at load 13 the run took 17 s of wall time, and 30 s was the limit
+    done = subprocess.run([sys.executable, "-c", HANGING_BUILDS], capture_output=True, text=True, timeout=400,
                           env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["quit", "0", "quit", "0"]
-    assert time.monotonic() - started < 30  # the 600 s calls were abandoned, not waited for
+    assert time.monotonic() - started < 300  # the 600 s calls were abandoned, not waited for
 
 
 def test_one_triangle_is_one_triangle_in_the_status_line_and_the_triplot_title():

@@ -61,12 +61,17 @@ def cpu_seconds(pid: int) -> float | None:
     return None if fields is None else (int(fields[11]) + int(fields[12])) / TICK
 
 
+#: wall seconds a wait gives up after: only to end a stuck run (at load 12-18 an app took 27 s to
+#: start and exit on 2 s of CPU); what the tests check is that things end, or their CPU time
+WALL_LIMIT = 120.0
+
+
 def start_server(tmp_path: Path) -> tuple[subprocess.Popen, int]:
     port = free_port()
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     server = subprocess.Popen([sys.executable, "-m", "tui.cli.main", "serve", "--port", str(port)], cwd=tmp_path,
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.monotonic() + 15
+    deadline = time.monotonic() + WALL_LIMIT
     while True:
         assert server.poll() is None, "bezsurf serve exited"
         try:
@@ -121,11 +126,17 @@ def test_a_closed_page_ends_its_app(tmp_path):
         at_close = {pid: cpu_seconds(pid) for pid in apps}
         last = dict(at_close)
         closed = time.monotonic()
-        while (running := [pid for pid in apps if alive(pid)]) and time.monotonic() - closed < 8:
+
+        def spent() -> dict[int, float]:
+            return {pid: last[pid] - at_close[pid] for pid in apps if at_close[pid] is not None}
+
+        # bounded by the apps' CPU, not wall time: a loaded machine only slows them down
+        while ((running := [pid for pid in apps if alive(pid)]) and time.monotonic() - closed < WALL_LIMIT
+               and all(seconds < 3 for seconds in spent().values())):
             last.update({pid: t for pid in running if (t := cpu_seconds(pid)) is not None})
             time.sleep(0.05)
-        after = {pid: last[pid] - at_close[pid] for pid in apps if at_close[pid] is not None}
-        assert not running, f"apps still running 8 s after the page closed, CPU seconds since: {after}"
+        after = spent()
+        assert not running, f"apps still running after the page closed, CPU seconds since: {after}"
         assert all(seconds < 3 for seconds in after.values()), f"CPU seconds after the page closed: {after}"
         assert server.poll() is None  # and the server serves on
     finally:
@@ -154,14 +165,14 @@ def test_stopping_the_server_ends_the_apps(sig, tmp_path):
         session, websocket = await open_page(port)
         try:
             # the app runs once it writes to the page (the server relays its output)
-            message = await websocket.receive(timeout=20)
+            message = await websocket.receive(timeout=WALL_LIMIT)
             assert message.type == aiohttp.WSMsgType.BINARY, message
             apps.extend(children(server.pid))
             assert apps, "the page started no app"
             reader = asyncio.create_task(drain(websocket))  # keep reading and answering, as a page does
             stopped = time.monotonic()
             os.kill(server.pid, sig)  # the server alone, as `kill` or Ctrl+C in its terminal (its group) would
-            while server.poll() is None and time.monotonic() - stopped < 10:
+            while server.poll() is None and time.monotonic() - stopped < WALL_LIMIT:
                 await asyncio.sleep(0.05)
             reader.cancel()
             return time.monotonic() - stopped
@@ -172,7 +183,7 @@ def test_stopping_the_server_ends_the_apps(sig, tmp_path):
     try:
         took = asyncio.run(scenario())
         assert server.poll() is not None, f"the server still ran {took:.1f} s after {sig.name}"
-        running = wait_gone(apps, 8)
+        running = wait_gone(apps, WALL_LIMIT)
         assert not running, f"app processes {running} outlived the server ({sig.name})"
     finally:
         end(server, apps)
