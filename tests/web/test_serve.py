@@ -6,7 +6,8 @@ which textual-serve brings) rather than through Playwright or Selenium. The page
 terminal on a canvas, so what the app shows is read where it arrives: a script added before
 the page loads hands every frame the page's websocket receives (the app's terminal output) to
 the test through ``Runtime.addBinding``. Each wait is for an event (the page loaded, a frame
-with the expected text), capped so a failure is quick.
+with the expected text), capped only so that a stuck run ends: at load 12-18 a starting app took
+27 s of wall time on 2 s of CPU, so a cap of a few seconds failed a working page.
 
 Skipped when Chromium or textual-serve is missing (CI installs Debian's ``chromium``).
 """
@@ -69,7 +70,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def wait_for_port(port: int, process: subprocess.Popen, timeout: float = 15.0) -> None:
+def wait_for_port(port: int, process: subprocess.Popen, timeout: float = 120.0) -> None:
     """The server listens (nothing to subscribe to across processes: try to connect)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -144,7 +145,7 @@ class Screen:
         self.frames = devtools.queue("Runtime.bindingCalled")
         self.text = ""
 
-    async def until(self, pattern: str, timeout: float = 30.0, since: int = 0) -> re.Match:
+    async def until(self, pattern: str, timeout: float = 120.0, since: int = 0) -> re.Match:
         """Wait for frames whose text (from offset ``since``) matches ``pattern``."""
         deadline = time.monotonic() + timeout
         while not (match := re.search(pattern, self.text[since:])):
@@ -204,12 +205,12 @@ def test_the_app_in_a_browser_renders_and_switches_a_view_on_a_key(tmp_path):
                                    stderr=subprocess.DEVNULL, start_new_session=True)
         wait_for_port(port, server)
         active = profile / "DevToolsActivePort"  # Chromium writes its debugging port here
-        deadline = time.monotonic() + 15
+        deadline = time.monotonic() + 120
         while not (active.exists() and active.read_text().strip()):
             assert time.monotonic() < deadline and browser.poll() is None, "Chromium did not start"
             time.sleep(0.05)
         devtools_port = int(active.read_text().split()[0])
-        before, after = asyncio.run(asyncio.wait_for(drive(port, devtools_port, tmp_path), 60))
+        before, after = asyncio.run(asyncio.wait_for(drive(port, devtools_port, tmp_path), 300))
     finally:
         if browser is not None:
             stop(browser)
