@@ -493,3 +493,28 @@ def test_a_figure_of_data_on_standard_input_is_titled_stdin(monkeypatch, tmp_pat
     assert main(["plot", "contour", "--data", "-", "--grid", "8", "--out", str(tmp_path / "c.svg")]) == 0
     texts = ["".join(t.itertext()) for t in ET.parse(tmp_path / "c.svg").iter("{http://www.w3.org/2000/svg}text")]
     assert "contour: <stdin>" in texts  # it was "contour: stdin"
+
+
+@pytest.mark.parametrize("argv", [[], ["--size", "60x16"], ["--out", "-"]])
+def test_a_picture_for_a_closed_standard_output_is_one_line(monkeypatch, capsys, argv):
+    """``bezsurf plot surf >&-`` (Python's sys.stdout is None then) ended in a traceback:
+    'NoneType' object has no attribute 'isatty'."""
+    import sys
+
+    monkeypatch.setattr(sys, "stdout", None)
+    assert main(["plot", "surf", "--grid", "8", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "bezsurf: error: standard output is closed: give --out FILE for the picture"
+
+
+@pytest.mark.parametrize("suffix", [".txt", ".svg"])
+def test_a_picture_into_a_file_needs_no_standard_output(monkeypatch, capsys, tmp_path, suffix):
+    """``bezsurf plot surf --out surf.txt >&-`` had the same traceback, writing nothing."""
+    import sys
+
+    if suffix == ".svg":
+        pytest.importorskip("matplotlib")
+    monkeypatch.setattr(sys, "stdout", None)
+    out = tmp_path / f"surf{suffix}"
+    assert main(["plot", "surf", "--grid", "8", "--out", str(out)]) == 0
+    assert out.stat().st_size > 0 and f"wrote {out}" in capsys.readouterr().err

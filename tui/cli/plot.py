@@ -123,6 +123,12 @@ def run(args: argparse.Namespace) -> int:
         given = "--light off" if args.light == "off" else "--aspect keep"
         raise ValueError(f"{given}: a figure (--out {suffix}) is drawn by matplotlib's own 3-D axes; {given.split()[0]} "
                          "is for the text views (the terminal, .txt, .html)")
+    if sys.stdout is None or sys.stdout.closed:
+        # `bezsurf plot surf >&-`: Python has no sys.stdout then, and plot ended in a traceback
+        # (its size and colours ask whether standard output is a terminal), with --out too
+        if not out:
+            raise ValueError("standard output is closed: give --out FILE for the picture")
+        sys.stdout = open(os.devnull, "w")  # nothing goes there; the command line flushes it at the end
     width, height = parse_size(args.size)
     from tui.render.views import check_view_grid
 
