@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -119,22 +118,33 @@ def test_a_stale_temporary_of_a_killed_writer_is_removed(tmp_path):
 
 
 def test_sigterm_cleans_up_like_ctrl_c(data, tmp_path):
-    """SIGTERM mid-export leaves no temporary file (it did: 2.2 GB)."""
+    """SIGTERM mid-export leaves no temporary file (it did: 2.2 GB).
+
+    The child waits for the signal in short sleeps, not one long one: a signal that arrives
+    after the interpreter's last check for signals and before a sleep starts is handled only
+    when that sleep ends (Python's handlers run between bytecodes). With ``time.sleep(30)``
+    that was 30 s later, as long as the wait below (1 run in 1,200 of a bare model of this
+    test under load 10 missed its sleep so: the flake). Now the handler runs within 50 ms."""
     code = (
         "import sys, time, meshio\n"
         "from tui.cli.main import main\n"
         "real = meshio.write\n"
         "def slow(*a, **k):\n"  # the temporary is written, not yet renamed: then the signal
-        "    real(*a, **k); print('ready', flush=True); time.sleep(30)\n"
+        "    real(*a, **k); print('ready', flush=True)\n"
+        "    while True: time.sleep(0.05)\n"
         "meshio.write = slow\n"
         f"sys.exit(main(['export', '--data', {str(data)!r}, '--out', {str(tmp_path / 'm.obj')!r}]))\n"
     )
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
-    assert child.stdout.readline().strip() == "ready"
-    child.send_signal(signal.SIGTERM)
-    assert child.wait(timeout=30) == 143
-    time.sleep(0.1)
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        child.send_signal(signal.SIGTERM)
+        assert child.wait(timeout=120) == 143  # generous: only a machine under heavy load takes seconds
+    finally:
+        child.kill()  # if an assertion failed with the child still running: never leave it behind
+        child.wait()
+        child.stdout.close()
     assert [p.name for p in tmp_path.iterdir()] == ["good.csv"]  # no .m.obj.tmp-... left
 
 
