@@ -1,4 +1,5 @@
 """Reading points from mesh/point-cloud files through meshio: PLY, OBJ, OFF, VTK, VTU, STL, ...
+(Exodus and the other HDF5-based formats in a child process: :mod:`engine.io.isolated`)
 
 Only the vertices are used (a scan saved as a mesh is still scattered points); faces are
 ignored. Columns are chosen among the vertex coordinates ``x``, ``y``, ``z`` (or 0, 1, 2) and
@@ -18,6 +19,7 @@ from typing import Iterator, Sequence
 import numpy as np
 
 from engine.io import columns as column_choice
+from engine.io import isolated
 from engine.io.errors import DataFileError
 
 
@@ -30,11 +32,20 @@ def meshio_suffixes() -> frozenset[str]:
 
 def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
     """The vertex coordinates of a mesh file, as 1-D float arrays."""
+    declared, binary = _check_header(path)
+    limit = read_seconds(path.stat().st_size)
+    if isolated.needs_child(path):  # HDF5 underneath: C code that no limit in this process stops
+        mesh = _read_isolated(path, limit)
+    else:
+        mesh = _read_here(path, limit, declared, binary)
+    return _vertices(path, mesh, columns, want, declared)
+
+
+def _read_here(path: Path, limit: float, declared: int | None, binary: bool):
+    """``meshio.read(path)`` in this process, under :func:`time_limit`."""
     import meshio
 
-    declared, binary = _check_header(path)
     chatter = io.StringIO()
-    limit = read_seconds(path.stat().st_size)
     try:
         with time_limit(limit):
             try:
@@ -48,8 +59,7 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
             except (KeyboardInterrupt, ReadTimeout):
                 raise
             except MemoryError:  # a damaged count asking for petabytes, or a file beyond this machine
-                raise DataFileError(path, "meshio ran out of memory reading it: a damaged vertex or cell "
-                                    "count, or a file too large for the free memory") from None
+                raise DataFileError(path, OUT_OF_MEMORY) from None
             except BaseException as exc:  # assorted errors on malformed files, and SystemExit
                 mesh = _obj_vertices(path) if _obj_count_mismatch(path, exc) else None
                 if mesh is None:
@@ -57,8 +67,38 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
                     raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
                                         f"{_reason(exc, chatter.getvalue())}{hint}") from None
     except ReadTimeout:
-        raise DataFileError(path, f"meshio did not finish reading it as {path.suffix or 'a mesh'} in {limit:.3g} s: "
-                            "the file is probably truncated or damaged") from None
+        raise _not_finished(path, limit) from None
+    return mesh
+
+
+def _read_isolated(path: Path, limit: float):
+    """``meshio.read(path)`` in a child process (:mod:`engine.io.isolated`), its failures told as
+    :func:`_read_here` tells them."""
+    try:
+        return isolated.read_in_child(path, limit)
+    except isolated.ChildTimeout:
+        raise _not_finished(path, limit) from None
+    except isolated.ChildFailed as failed:
+        if failed.kind == "memory":
+            raise DataFileError(path, OUT_OF_MEMORY) from None
+        stand_in = SystemExit() if failed.kind == "exit" else Exception(failed.message)
+        raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
+                            f"{_reason(stand_in, failed.printed)}") from None
+
+
+def _not_finished(path: Path, limit: float) -> DataFileError:
+    return DataFileError(path, f"meshio did not finish reading it as {path.suffix or 'a mesh'} in {limit:.3g} s: "
+                         "the file is probably truncated or damaged")
+
+
+#: what a read that ran out of memory is told as
+OUT_OF_MEMORY = ("meshio ran out of memory reading it: a damaged vertex or cell count, or a file too large "
+                 "for the free memory")
+
+
+def _vertices(path: Path, mesh, columns: column_choice.ColumnSpec, want: Sequence[str],
+              declared: int | None) -> list[np.ndarray]:
+    """The chosen columns of what meshio read."""
     try:
         points = np.asarray(mesh.points, dtype=float)
     except (TypeError, ValueError):
@@ -81,7 +121,7 @@ def read_mesh_points(path: Path, columns: column_choice.ColumnSpec, want: Sequen
         others = column_choice._some(names[3:])
         warnings.warn(FlatMeshWarning(f"{path}: z is {values[chosen[-1]][0]:g} at every vertex; its other per-vertex "
                                       f"values ({others}) may hold the heights: choose one with --columns x,y,NAME "
-                                      "(columns=)"), stacklevel=3)
+                                      "(columns=)"), stacklevel=4)
     return [np.ascontiguousarray(values[i], dtype=float) for i in chosen]
 
 
@@ -158,7 +198,8 @@ def time_limit(seconds: float) -> Iterator[None]:
     ``signal.alarm`` this works in any thread (the TUI reads files in a worker thread) and
     covers every format meshio reads, present and future, not only the loops found so far.
     It cannot end a read stuck in C code (the HDF5 library under a damaged Exodus file: a
-    fuzzed file hung a test run for 13 minutes), which only a separate process could stop.
+    fuzzed file hung a test run for 13 minutes): the formats meshio reads through HDF5 are
+    read in a child process instead, killed at the limit (:mod:`engine.io.isolated`).
     Outside CPython the block runs without a limit.
     """
     set_async = getattr(getattr(ctypes, "pythonapi", None), "PyThreadState_SetAsyncExc", None)

@@ -60,15 +60,18 @@ def _valid_bytes(suffix: str) -> bytes:
 
 
 _SCRATCH = "/tmp"
-EXODUS = (".e", ".ex2", ".exo")
+#: Exodus's other suffixes: the same reader as .exo's, whose reads (in a child process, a few
+#: tenths of a second each: engine.io.isolated) the fuzz need not triple
+EXODUS_ALIASES = (".e", ".ex2")
 #: every suffix engine.load reads through meshio, except those meshio cannot write here (HDF5
-#: formats without h5py, and formats of volume cells only) to make a valid file from
+#: formats without h5py, and formats of volume cells only) to make a valid file from. Exodus
+#: (netCDF-4, HDF5 underneath) is read in a child process killed at the time limit: a damaged
+#: file that keeps the HDF5 library in C code (a run hung 13 min on one draw before) is a
+#: "did not finish" error like meshio's endless Python loops
 MESH_SUFFIXES = tuple(sorted(
     s for s in meshfiles.meshio_suffixes()
     if s not in reader.TEXT_SUFFIXES and s not in (".cgns", ".f3grid", ".h5m", ".hmf", ".med", ".su2", ".svg", ".xdmf", ".xmf")
-    # Exodus is HDF5 (netCDF-4): a damaged file can keep the HDF5 library in C code, which no time
-    # limit in the process interrupts (a run hung 13 min on one draw; docs/data.md says so)
-    and s not in EXODUS
+    and s not in EXODUS_ALIASES
 ))
 SUFFIXES = (".csv", ".tsv", ".txt", ".xyz", ".npy", ".npz", ".las", *MESH_SUFFIXES)
 
