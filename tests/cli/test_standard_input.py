@@ -147,3 +147,29 @@ def test_a_named_pipe_is_read_as_the_same_bytes_in_a_file(monkeypatch, capsys, t
     bad = _fifo_with(tmp_path, "bad.pipe", b"x,y,z\n0,0,zz\n")
     code, out, err = run(monkeypatch, capsys, b"", *argv, "--data", bad)
     assert (code, out, err) == (2, "", f"bezsurf: error: {bad}: line 2, column 3 (z): 'zz' is not a number\n")
+
+
+def test_a_spool_is_named_as_the_user_knows_it(monkeypatch, tmp_path):
+    """The io side's part of `plot --data -`'s title (the plot takes the name from here): a
+    spooled standard input is shown as ``<stdin>`` and a named pipe as given, whatever the
+    temporary copy is called (``stdin.npy``)."""
+    import argparse
+
+    from tui.cli import options
+    from tui.cli.common import shown
+
+    buffer = io.BytesIO()
+    np.save(buffer, POINTS)
+    monkeypatch.setattr(sys, "stdin", Piped(buffer.getvalue()))
+    args = argparse.Namespace(command="plot")
+    try:
+        spooled = options.spool_standard_input(args, "--data")
+        assert os.path.basename(spooled) == "stdin.npy" and shown(spooled) == "<stdin>"
+        assert shown(f"{spooled}: line 3") == "<stdin>: line 3"
+        if hasattr(os, "mkfifo"):
+            pipe = _fifo_with(tmp_path, "scan.pipe", b"x y z\n0 0 1\n")
+            assert shown(options.spool_pipe(args, pipe)) == pipe
+    finally:
+        for cleanup in args._cleanups:
+            cleanup()
+    assert not os.path.exists(spooled)
