@@ -29,6 +29,8 @@ def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
                 raise DataFileError(path, "not a .npy file: it does not begin with numpy's header") from None
             problem = "holds Python objects, not numbers (refused: loading them could run code)"
         raise DataFileError(path, f"not a readable .npy array ({problem})") from None
+    if isinstance(array, np.lib.npyio.NpzFile):  # an archive named .npy: read as what it is
+        return _read_open_archive(path, array, columns, want)
     if array.dtype.hasobject:
         raise DataFileError(path, "holds Python objects, not numbers (refused: loading them could run code)")
     return _columns_of(path, array, columns, want)
@@ -42,7 +44,18 @@ def read_npz(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
     except MemoryError:
         raise
     except Exception as exc:  # BadZipFile, a damaged member header...
+        if "allow_pickle" in _first_line(exc):  # numpy takes what is neither zip nor .npy for a pickle
+            raise DataFileError(path, "not a .npz archive: it does not begin with a zip file's signature") from None
         raise DataFileError(path, f"not a readable .npz archive ({_first_line(exc)})") from None
+    if isinstance(archive, np.ndarray):  # a .npy array named .npz: read as what it is
+        if archive.dtype.hasobject:  # pragma: no cover - allow_pickle=False refuses these on load
+            raise DataFileError(path, "holds Python objects, not numbers (refused: loading them could run code)")
+        return _columns_of(path, archive, columns, want)
+    return _read_open_archive(path, archive, columns, want)
+
+
+def _read_open_archive(path: Path, archive, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
+    """The chosen arrays of an archive numpy opened (and closes here), its lazy errors told."""
     try:
         with archive:
             return _read_archive(path, archive, columns, want)
@@ -116,7 +129,8 @@ def _columns_of(
 
 
 def _as_float(path: Path, a: np.ndarray, label: str) -> np.ndarray:
-    if not (np.issubdtype(a.dtype, np.number) or a.dtype == bool):
+    # timedelta64 counts as an integer to numpy: its unit (s? ns?) would be lost as datetime64's is
+    if not (np.issubdtype(a.dtype, np.number) or a.dtype == bool) or a.dtype.kind == "m":
         raise DataFileError(path, f"{label} has dtype {a.dtype}, not numbers")
     if np.iscomplexobj(a):
         raise DataFileError(path, f"{label} holds complex numbers")

@@ -271,6 +271,39 @@ def test_a_npy_that_is_not_one_is_said_so_without_numpys_hint_to_unpickle_it(tmp
     assert "pickle" not in str(caught.value)
 
 
+def test_a_npz_that_is_not_one_is_said_so_without_numpys_hint_to_unpickle_it(tmp_path):
+    """As for .npy above: random bytes (or a pickle) named .npz said 'not a readable .npz archive
+    (This file contains pickled (object) data. If you trust the file ...)'."""
+    import pickle
+
+    for name, data in (("garbage.npz", np.random.default_rng(0).bytes(3000)), ("pickled.npz", pickle.dumps([1, 2]))):
+        path = tmp_path / name
+        path.write_bytes(data)
+        with pytest.raises(DataFileError, match=f"{name}: not a .npz archive: it does not begin with a zip") as caught:
+            load(path)
+        assert "allow_pickle" not in str(caught.value)
+
+
+def test_a_npz_named_npy_and_a_npy_named_npz_are_read_as_what_they_are(tmp_path, points):
+    """Regression: an archive named .npy ended in a traceback ("AttributeError: 'NpzFile' object
+    has no attribute 'dtype'"); an array named .npz said "not a readable .npz archive ('numpy.ndarray'
+    object does not support the context manager protocol)". numpy reads each by its content."""
+    with open(tmp_path / "archive.npy", "wb") as handle:
+        np.savez(handle, x=points[:, 0], y=points[:, 1], z=points[:, 2])
+    np.testing.assert_array_equal(as_array(load(tmp_path / "archive.npy")), points)
+    with open(tmp_path / "array.npz", "wb") as handle:
+        np.save(handle, points)
+    np.testing.assert_array_equal(as_array(load(tmp_path / "array.npz")), points)
+
+
+def test_timedeltas_are_not_numbers_as_datetimes_are_not(tmp_path):
+    """numpy counts timedelta64 as an integer type: a column of durations was read as plain
+    numbers in a unit the file does not say to the reader (seconds? nanoseconds?)."""
+    np.save(tmp_path / "durations.npy", np.arange(12).reshape(4, 3).astype("timedelta64[ms]"))
+    with pytest.raises(DataFileError, match=r"durations.npy: column 0 has dtype timedelta64\[ms\], not numbers"):
+        load(tmp_path / "durations.npy")
+
+
 def test_a_flat_mesh_with_heights_as_point_data_warns_naming_them(tmp_path, points):
     # a 2-D VTK mesh with z = 0 and its elevation as point data read as a flat surface, silently
     path = tmp_path / "flat.vtk"
