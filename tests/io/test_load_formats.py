@@ -227,6 +227,25 @@ def test_las_round_trip(tmp_path, points):
     assert load(path, columns="x,y,intensity").z.tolist() == list(range(len(points)))
 
 
+@pytest.mark.parametrize("claimed", [26, 10**9])
+def test_a_las_header_claiming_more_points_than_the_file_holds_is_refused_before_reading(tmp_path, points, claimed):
+    """Regression: a damaged count of 10⁹ points said "not a readable LAS file: its header or
+    point records are damaged or cut short (laspy: MemoryError)": laspy asked for 34 GB first."""
+    import struct
+
+    laspy = pytest.importorskip("laspy")
+    las = laspy.LasData(laspy.LasHeader(point_format=3, version="1.2"))
+    las.x, las.y, las.z = points.T
+    path = tmp_path / "count.las"
+    las.write(path)
+    data = bytearray(path.read_bytes())
+    data[107:111] = struct.pack("<I", claimed)  # LAS 1.2's number of point records
+    path.write_bytes(bytes(data))
+    with pytest.raises(DataFileError, match=f"count.las: truncated: the header says {claimed} points but the file "
+                                            f"holds {len(points)}$"):
+        load(path)
+
+
 def test_npy_structured_field_holding_a_subarray_is_refused_naming_the_file(tmp_path):
     # a field x of shape (2,) per record: "operands could not be broadcast together with shapes
     # (30,2) (30,)", without the file's name
