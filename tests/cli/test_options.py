@@ -49,6 +49,11 @@ def _one_error_line(capsys) -> str:
         (["nosuch", "--data", "table1"], "unknown command 'nosuch' (choose from tui, report, plot, plugins, "),
         (["report", "--data", "halton:10:-1"], "--data halton:10:-1: SEED must be at least 0"),
         (["report", "--functions", ",,"], "--functions ',,' names no function; give NAME,NAME,... or all"),
+        # an empty list measured every function (--functions), or the default method alone
+        # (--estimators, --schemes), with exit 0: what --functions ',,' refuses
+        (["report", "--functions", ""], "--functions '' names no function; give NAME,NAME,... or all"),
+        (["report", "--estimators", ""], "--estimators '' names no estimator; give NAME,NAME,... or all"),
+        (["report", "--schemes", " "], "--schemes ' ' names no scheme; give NAME,NAME,... or all"),
         (["report", "--functions", "franke", "--data", "halton:100000000000000"],
          "a generated data set has at most 1e+07 points, got 100000000000000"),
     ],

@@ -45,6 +45,15 @@ def test_a_data_file_gives_its_sites_and_columns_can_be_chosen(capsys, tmp_path)
     assert rows[0]["max_error"] == engine.errors(engine.reconstruct(u, v, f(u, v)), f).max_error
 
 
+def test_a_name_given_twice_is_measured_once(capsys):
+    """Regression: --functions franke,,franke printed every franke row twice."""
+    assert main(["report", "--data", "halton:30", "--functions", "franke,,franke", "--estimators", "lsq,lsq",
+                 "--schemes", "bezier", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["function"], r["estimator"], r["scheme"]) for r in rows] == [("franke", "lsq", "bezier"),
+                                                                            ("franke", "exact", "bezier")]
+
+
 def test_unknown_names_are_one_line_errors(capsys):
     assert main(["report", "--estimators", "nope"]) == 2
     assert "unknown estimator 'nope'" in capsys.readouterr().err

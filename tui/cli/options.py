@@ -432,16 +432,19 @@ def _check_many(args: argparse.Namespace) -> None:
     import engine
 
     args.functions = split_names(args.functions, list(engine.functions()), "function")
-    args.estimators = split_names(args.estimators or engine.DEFAULT_ESTIMATOR, list(engine.estimators()), "estimator")
-    args.schemes = split_names(args.schemes or engine.DEFAULT_SCHEME, list(engine.schemes()), "scheme")
+    args.estimators = split_names(engine.DEFAULT_ESTIMATOR if args.estimators is None else args.estimators,
+                                  list(engine.estimators()), "estimator")
+    args.schemes = split_names(engine.DEFAULT_SCHEME if args.schemes is None else args.schemes,
+                               list(engine.schemes()), "scheme")
 
 
 def split_names(text: str | None, available: list[str], kind: str) -> list[str]:
-    """A comma-separated list of names (``all`` or empty: every available one), each checked."""
-    if not text or text == "all":
+    """A comma-separated list of names (``all``, or ``None`` for an option not given: every
+    available one), each checked, each once (``franke,franke`` measured it twice)."""
+    if text is None or text == "all":
         return list(available)
-    names = [part.strip() for part in text.split(",") if part.strip()]
-    if not names:  # ",," would measure nothing and print an empty table
+    names = list(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
+    if not names:  # "" or ",," would measure nothing, or (for "") everything: neither was asked for
         raise UsageError(f"--{kind}s {text!r} names no {kind}; give NAME,NAME,... or all")
     unknown = [name for name in names if name not in available]
     if unknown:
