@@ -254,7 +254,10 @@ class Plugins:
             self._fail(info, f"loading entry point {ep.value} {result}")
         elif status == "error":  # raised on import, or pluggy refused it (a hook with a wrong signature)
             self._drop(ep.name)  # pluggy < 1.7 keeps the hooks registered before a refused one
-            self._fail(info, f"failed to load entry point {ep.value}: {describe_exception(result)}")
+            why = describe_exception(result)
+            if isinstance(result, pluggy.PluginValidationError):  # its lines joined, not "\x0a"-escaped
+                why = f"{type(result).__name__}: {_one_line(result)}"
+            self._fail(info, f"failed to load entry point {ep.value}: {why}")
         else:
             self._lint(info)
 
@@ -296,7 +299,7 @@ class Plugins:
             return self._fail(info, "cannot be registered: a plugin must be hashable (a module or a class instance)")
         except (pluggy.PluginValidationError, ValueError) as exc:  # a bad signature, registered twice
             self._drop(info.name)  # pluggy < 1.7 keeps the hooks registered before a refused one
-            return self._fail(info, f"cannot be registered: {exc}")
+            return self._fail(info, f"cannot be registered: {_one_line(exc)}")
         self._lint(info)
 
     def _lint(self, info: PluginInfo) -> None:
@@ -355,6 +358,16 @@ class Plugins:
     def _fail(self, info: PluginInfo, message: str) -> None:
         info.status = "failed"
         self.note(info.name, message)
+
+
+def _one_line(exc: BaseException) -> str:
+    """pluggy's message, whose three lines (the plugin and hook, the definition, what is wrong)
+    were shown as one with ``\\x0a`` between them, as lines joined by ``"; "``.
+
+    >>> _one_line(ValueError("Plugin 'kw' for hook 'h'\\nhookimpl definition: h(register, extra)\\n"))
+    "Plugin 'kw' for hook 'h'; hookimpl definition: h(register, extra)"
+    """
+    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
 
 
 def _timeout_from_environment() -> tuple[float, str | None]:

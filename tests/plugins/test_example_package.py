@@ -179,6 +179,7 @@ def test_an_entry_point_with_a_wrong_hook_signature_is_refused_and_none_of_its_h
     [problem] = info.errors
     assert problem.startswith("failed to load entry point broken_ep_signature: PluginValidationError: ")
     assert "'reg'" in problem  # pluggy's sentence names the parameter the hookspec does not have
+    assert "; hookimpl definition: bezsurf_test_functions(reg); " in problem and "\\x0a" not in problem
     assert "flat" not in registry.estimators
 
 

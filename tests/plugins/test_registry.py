@@ -515,6 +515,10 @@ def test_a_hook_with_a_wrong_signature_is_refused_and_none_of_its_hooks_is_used(
     assert registry.plugins["wrong"].status == "failed"
     assert "cannot be registered" in errors(registry, "wrong")[0] and "reg" in errors(registry, "wrong")[0]
     assert "flat" not in registry.estimators
+    # pluggy's three lines, joined: they were one line with "\x0a" escapes between them
+    assert "'bezsurf_test_functions'; hookimpl definition: bezsurf_test_functions(reg); Argument(s) {'reg'}" \
+        in errors(registry, "wrong")[0]
+    assert "\\x0a" not in errors(registry, "wrong")[0]
 
 
 def test_a_misspelt_hook_refuses_the_plugin_and_an_undecorated_one_is_reported(plugin):
