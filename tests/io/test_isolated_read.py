@@ -91,20 +91,35 @@ def test_a_read_stuck_in_c_code_ends_at_the_limit_and_leaves_no_process(tmp_path
 
 
 def test_ctrl_c_during_a_stuck_read_leaves_no_process(tmp_path, stuck_meshio, monkeypatch):
+    import gc
+
     monkeypatch.setattr(meshfiles, "READ_SECONDS_BASE", 60.0)
     path = _exodus(tmp_path)
     pid_file = Path(f"{path}.pid")
-    main = threading.main_thread().ident
+    main, interrupted = threading.main_thread().ident, threading.Event()
 
     def interrupt() -> None:  # Ctrl-C once the child is inside its read
         deadline = time.monotonic() + 30
         while not pid_file.exists() and time.monotonic() < deadline:
             time.sleep(0.02)
-        signal.pthread_kill(main, signal.SIGINT)
+        # again only if the first was lost (a handler run inside a __del__ is dropped): a second
+        # one during the clean-up would interrupt the clean-up itself
+        while not interrupted.is_set() and time.monotonic() < deadline:
+            signal.pthread_kill(main, signal.SIGINT)
+            interrupted.wait(5)
 
-    threading.Thread(target=interrupt, daemon=True).start()
-    with pytest.raises(KeyboardInterrupt):
-        engine.load(path)
+    thread = threading.Thread(target=interrupt, daemon=True)
+    thread.start()
+    gc.disable()  # hypothesis's gc callback is Python code: an interrupt raised in it is dropped
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # a fresh process's (a test may ignore it)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            engine.load(path)
+    finally:
+        interrupted.set()
+        signal.signal(signal.SIGINT, previous)
+        gc.enable()
+        thread.join()
     assert _gone(int(pid_file.read_text()))
 
 
