@@ -52,6 +52,11 @@ def _one_error_line(capsys) -> str:
         # an empty list measured every function (--functions), or the default method alone
         # (--estimators, --schemes), with exit 0: what --functions ',,' refuses
         (["report", "--functions", ""], "--functions '' names no function; give NAME,NAME,... or all"),
+        # --columns with a generated set was ignored without a word (a mistyped or forgotten --data)
+        (["grid", "--data", "halton:30", "--function", "franke", "--columns", "lon,lat,h", "--size", "3", "--out", "-"],
+         "--columns applies to a data file, and halton:30 is a generated site set (give --data FILE"),
+        (["report", "--columns", "0,1,2"],
+         "--columns applies to a data file, and table1 is a generated site set"),
         (["report", "--estimators", ""], "--estimators '' names no estimator; give NAME,NAME,... or all"),
         (["report", "--schemes", " "], "--schemes ' ' names no scheme; give NAME,NAME,... or all"),
         (["report", "--functions", "franke", "--data", "halton:100000000000000"],

@@ -371,6 +371,9 @@ def _check_data(args: argparse.Namespace) -> None:
         args.data = spool_pipe(args, spec)
         return
     if not is_file_spec(spec):
+        if getattr(args, "columns", None) is not None:  # it was ignored: a mistyped --data, or a forgotten one
+            raise UsageError(f"--columns applies to a data file, and {spec} is a generated site set "
+                             "(give --data FILE to choose its columns)")
         if spec == "table1":
             return
         _, _, rest = spec.partition(":")
