@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import io
+import re
 import threading
 import warnings
 from pathlib import Path
@@ -64,8 +65,7 @@ def _read_here(path: Path, limit: float, declared: int | None, binary: bool):
                 mesh = _obj_vertices(path) if _obj_count_mismatch(path, exc) else None
                 if mesh is None:
                     hint = f" (truncated? its header declares {declared} vertices)" if declared and binary else ""
-                    raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
-                                        f"{_reason(exc, chatter.getvalue())}{hint}") from None
+                    raise _could_not_read(path, exc, chatter.getvalue(), hint) from None
     except ReadTimeout:
         raise _not_finished(path, limit) from None
     return mesh
@@ -82,8 +82,7 @@ def _read_isolated(path: Path, limit: float):
         if failed.kind == "memory":
             raise DataFileError(path, OUT_OF_MEMORY) from None
         stand_in = SystemExit() if failed.kind == "exit" else Exception(failed.message)
-        raise DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: "
-                            f"{_reason(stand_in, failed.printed)}") from None
+        raise _could_not_read(path, stand_in, failed.printed) from None
 
 
 def _not_finished(path: Path, limit: float) -> DataFileError:
@@ -292,6 +291,18 @@ def _check_ply_vertex_order(path: Path, header: bytes) -> None:
         raise DataFileError(path, f"its vertex properties come in the order {' '.join(names[:8])}: meshio, "
                             "which reads ASCII PLY, finds the coordinates only in the order x y z from the "
                             "first property; save it with x, y, z first (or as binary PLY)")
+
+
+def _could_not_read(path: Path, exc: BaseException, chatter: str, hint: str = "") -> DataFileError:
+    """The error for a file meshio raised on: its reason, or, when meshio's reader for the format
+    needs a package that is not installed (h5py for .cgns, .med, .h5m; netCDF4 for Exodus), which."""
+    reason = _reason(exc, chatter)
+    missing = re.fullmatch(r"No module named '([A-Za-z0-9_]+)[.'].*", reason)
+    if missing:
+        package = missing.group(1)
+        return DataFileError(path, f"reading {path.suffix or 'such'} files needs the Python package {package}, "
+                             f"which is not installed: pip install {package}")
+    return DataFileError(path, f"meshio could not read it as {path.suffix or 'a mesh'}: {reason}{hint}")
 
 
 def _reason(exc: BaseException, chatter: str) -> str:

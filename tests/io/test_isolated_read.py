@@ -168,3 +168,19 @@ def test_a_child_that_cannot_start_is_one_line_naming_the_file(tmp_path, monkeyp
     with pytest.raises(OSError, match=r"mesh.exo: the process started to read it ended before it gave a result "
                                       r"\(exit status 2\): .*no-such-child.py"):
         engine.load(path)
+
+
+def test_a_format_whose_reader_needs_a_missing_package_says_which(tmp_path):
+    """Regression: a .cgns, .med or .h5m file without h5py said "meshio could not read it as
+    .cgns: No module named 'h5py'"."""
+    try:
+        import h5py  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        pytest.skip("h5py is installed here")
+    path = tmp_path / "mesh.cgns"
+    path.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
+    with pytest.raises(DataFileError, match=r"^.*mesh.cgns: reading .cgns files needs the Python package h5py, "
+                                            r"which is not installed: pip install h5py$"):
+        engine.load(path)
