@@ -351,7 +351,9 @@ def _parse_slow(
         cells = _cells(content, layout.delimiter)  # as numpy's parser: '"3,5",0,0,1' is four cells
         if len(cells) < need:
             lines.append(number)
-            problems.append(f"line {number}: {len(cells)} column(s), need at least {need}")
+            # a quote left open swallows the rest of the line into one cell: say so, not just the count
+            unclosed = " (a quote (\") is not closed)" if content.count('"') % 2 else ""
+            problems.append(f"line {number}: {len(cells)} column(s), need at least {need}{unclosed}")
             continue
         if _wider_than_header(cells, layout):
             lines.append(number)

@@ -97,3 +97,11 @@ def test_a_hash_inside_a_quoted_cell_is_not_a_comment_line_by_line_either(tmp_pa
     path.write_text('"point #",x,y,z\n"site #3",0,0,1\n"b",1,0,2 # a comment\n"c",0,1,3\n"d",1,1,NA\n')
     data = load(path, drop_nan=True)
     assert data.x.tolist() == [0, 1, 0] and data.z.tolist() == [1, 2, 3] and data.dropped == 1
+
+
+def test_a_quote_left_open_is_named_as_the_reason_a_line_is_short(tmp_path):
+    """Regression: '"0,0,1' said only "line 2: 1 column(s), need at least 3"."""
+    path = tmp_path / "open.csv"
+    path.write_text('x,y,z\n"0,0,1\n1,0,2\n0,1,3\n')
+    with pytest.raises(DataFileError, match=r'open.csv: line 2: 1 column\(s\), need at least 3 \(a quote \(\"\) is not closed\)'):
+        load(path)
