@@ -190,7 +190,7 @@ class Plugins:
             others = self.pm.get_plugins() - {self.pm.get_plugin(info.name)}
             offered: list[Any] = []
             call = functools.partial(self.pm.subset_hook_caller(hook, remove_plugins=others), register=offered.append)
-            status, result = self._run(call, info.name)
+            status, result = self._run(call, info.name, limited=not info.builtin)
             for obj in offered[:]:  # a copy: a hook abandoned at its time limit may still register
                 try:  # checking it runs the plugin's code too (a name whose __hash__ raises)
                     accept(obj, info)
@@ -248,7 +248,8 @@ class Plugins:
                 return self._disable(info)
             self.note(None, f"{ENV_DISABLE}: built-in plugin {ep.name!r} cannot be disabled")
         group = BUILTIN_GROUP if builtin else GROUP
-        status, result = self._run(functools.partial(self.pm.load_setuptools_entrypoints, group, name=ep.name), info.name)
+        status, result = self._run(functools.partial(self.pm.load_setuptools_entrypoints, group, name=ep.name), info.name,
+                                   limited=not builtin)
         if status == "timeout":
             self.pm.set_blocked(ep.name)  # should it finish after all, pluggy will not register it
             self._fail(info, f"loading entry point {ep.value} {result}")
@@ -323,16 +324,21 @@ class Plugins:
         if not implemented and not info.errors:
             self.note(info.name, "implements no bezsurf hooks (" + ", ".join(HOOKS) + ")")
 
-    def _run(self, code: Callable[[], Any], plugin: str) -> tuple[str, Any]:
+    def _run(self, code: Callable[[], Any], plugin: str, limited: bool = True) -> tuple[str, Any]:
         """Run plugin code beside the caller for at most the time limit: ``("ok", value)``,
         ``("error", exception)`` or ``("timeout", sentence)``. Whatever it raises is the plugin's
         (a thread gets no signals, so not even a ``KeyboardInterrupt`` there is the user's); the
         user's Ctrl-C interrupts the wait. What it prints is held back (:func:`engine.plugin_output.held_output`) and
-        reported in one warning naming ``plugin``, escaped."""
+        reported in one warning naming ``plugin``, escaped.
+
+        The built-ins (``limited=False``) are waited for as long as they take: they are bezsurf's
+        own code, and every command's defaults. Abandoned at a limit (a small
+        ``BEZSURF_PLUGIN_TIMEOUT``, or their imports on a machine so busy that scipy takes
+        seconds to load) they left "unknown test function 'franke'; available: " and nothing to use."""
         with held_output(f"plugin {plugin!r}") as hold:
             future = run_beside(functools.partial(hold.run, code), name=PLUGIN_THREAD)
             try:
-                error = future.exception(timeout=self.timeout)
+                error = future.exception(timeout=self.timeout if limited else None)
             except TimeoutError:
                 error = TimeoutError
                 hold.abandon()  # what it prints from now on is reported at the end (plugin_output.own_stdout)

@@ -585,6 +585,20 @@ def test_a_hook_that_hangs_is_abandoned_at_the_time_limit(monkeypatch, plugin_fi
     assert "late" not in registry.functions
 
 
+def test_the_built_ins_are_never_abandoned_at_the_time_limit(monkeypatch, plugin_file):
+    """Regression: with a limit shorter than the built-ins take (BEZSURF_PLUGIN_TIMEOUT=1e-6 here;
+    the default 10 s on a machine so busy that importing scipy takes longer) every built-in
+    was abandoned: "unknown test function 'franke'; available: " (nothing). They are bezsurf's
+    own code and every command's defaults: they are waited for; a plugin's hook still is not."""
+    monkeypatch.setenv(ENV_PLUGINS, str(plugin_file("sleepy", HANGS_IN_HOOK)))
+    monkeypatch.setenv(ENV_TIMEOUT, "1e-6")
+    registry = configure([], on_problem=lambda text: None)
+    assert {"franke", "early"} <= set(registry.functions) and engine.DEFAULT_ESTIMATOR in registry.estimators
+    assert not [p for p in registry.problems if "plugins." in p]
+    assert errors(registry, "sleepy") == [f"bezsurf_test_functions did not finish within 1e-06 s and was abandoned "
+                                          f"(set {ENV_TIMEOUT} to allow longer)"]
+
+
 def test_a_file_that_hangs_on_import_is_abandoned_and_the_rest_load(monkeypatch, plugin_file):
     monkeypatch.setenv(ENV_PLUGINS, os.pathsep.join([str(plugin_file("stuck", "import time\ntime.sleep(5)\n")),
                                                      str(plugin_file("planes", GOOD_FILE))]))
