@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -156,6 +157,17 @@ def test_what_cannot_fit_is_refused_before_any_work(data, tmp_path, capsys):
     assert main(["export", "--data", str(data), "--resolution", "1000000", "--out", str(tmp_path / "m.obj")]) == 2
     assert "choose a smaller --resolution" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == [data]
+
+
+def test_an_absurd_size_is_told_in_readable_numbers(data, tmp_path, capsys):
+    """Regression: a mistyped --resolution said "a mesh of 489999999999999999990200000000000000000049
+    triangles needs about 45634806156158446864017599955468288.0 GiB"."""
+    assert main(["export", "--data", str(data), "--resolution", "99999999999999999999", "--out",
+                 str(tmp_path / "m.obj")]) == 2
+    err = capsys.readouterr().err
+    assert "a mesh of 3.2e+41 triangles needs about " in err and "e+34 GiB, and " in err, err
+    assert main(["grid", "--data", str(data), "--size", "99999999999999999999999,2", "--out", str(tmp_path / "z.npy")]) == 2
+    assert re.search(r"grid needs about \d\.\d\de\+15 GiB, and ", capsys.readouterr().err)
 
 
 def test_what_merely_is_big_runs_only_with_force(data, tmp_path, capsys, monkeypatch):

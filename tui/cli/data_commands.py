@@ -267,7 +267,8 @@ def run_export(args: argparse.Namespace) -> int:
     surf = build_surface(args, reporter)
     # per sub-triangle: about half a vertex (x, y, z, barycentrics, owner: ~72 bytes) and a face
     check_fits(surf.triangulation.ntriangles * args.resolution**2 * 100,
-               f"a mesh of {surf.triangulation.ntriangles * args.resolution**2} triangles", "--resolution", args.force)
+               f"a mesh of {_count(surf.triangulation.ntriangles * args.resolution**2)} triangles", "--resolution",
+               args.force)
     with reporter.task("evaluating the mesh vertices") as update:
         mesh = surface_mesh(surf, args.resolution, progress=update)
     with reporter.stage(f"writing {args.out}"):
@@ -290,12 +291,27 @@ def check_fits(nbytes: int, what: str, option: str, force: bool = False) -> None
     except (ValueError, OSError, AttributeError):  # not a POSIX system: no estimate
         available = None
     if available is not None and nbytes > available:
-        raise ValueError(f"{what} needs about {nbytes / 2**30:.1f} GiB, and {available / 2**30:.1f} GiB "
+        raise ValueError(f"{what} needs about {_gib(nbytes)} GiB, and {available / 2**30:.1f} GiB "
                          f"of memory is free: choose a smaller {option}")
     if nbytes > BIG_BYTES and not force:
-        raise ValueError(f"{what} needs about {nbytes / 2**30:.1f} GiB and will take minutes: "
+        raise ValueError(f"{what} needs about {_gib(nbytes)} GiB and will take minutes: "
                          f"add --force to go ahead, or choose a smaller {option}")
 
+
+
+def _gib(nbytes: int) -> str:
+    """A size in GiB as a person reads it: ``74.5``, or ``4.47e+15`` (not "4470348358154297.0").
+
+    >>> _gib(80 * 2**30), _gib(48 * 10**23)
+    ('80.0', '4.47e+15')
+    """
+    gib = nbytes / 2**30
+    return f"{gib:.1f}" if gib < 1e6 else f"{gib:.3g}"
+
+
+def _count(n: int) -> str:
+    """A count as a person reads it: ``512``, or ``4.9e+41`` (a mistyped --resolution's 42 digits)."""
+    return str(n) if n < 10**12 else f"{n:.2g}"
 
 
 def _size(text: str) -> tuple[int, int]:
