@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import os
-import select
+import selectors
 import subprocess
 import sys
 from pathlib import Path
@@ -76,7 +76,7 @@ def filetypes(path: Path) -> list[str]:
 
 def needs_child(path: Path) -> bool:
     """Whether ``path`` is read in a child process: an HDF5-based format, on POSIX (the wait uses
-    ``select`` on a pipe), with an interpreter to run the child (``sys.executable`` is empty in
+    a selector on a pipe), with an interpreter to run the child (``sys.executable`` is empty in
     some embedded Pythons). Otherwise it is read in the process, under the Python-level limit."""
     return os.name == "posix" and bool(sys.executable) and any(t in HDF5_FILETYPES for t in filetypes(path))
 
@@ -136,7 +136,10 @@ def _first_byte(child: subprocess.Popen, seconds: float) -> bytes:
     or did not start in time). Read from the descriptor, not the buffered file, so that
     ``communicate`` afterwards gets every other byte."""
     fd = child.stdout.fileno()
-    ready, _, _ = select.select([fd], [], [], seconds)
+    # a selector, not select.select: that refuses descriptors past 1023 (a process with many files open)
+    with selectors.DefaultSelector() as selector:
+        selector.register(fd, selectors.EVENT_READ)
+        ready = selector.select(seconds)
     return os.read(fd, 1) if ready else b""
 
 

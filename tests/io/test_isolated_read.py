@@ -184,3 +184,25 @@ def test_a_format_whose_reader_needs_a_missing_package_says_which(tmp_path):
     with pytest.raises(DataFileError, match=r"^.*mesh.cgns: reading .cgns files needs the Python package h5py, "
                                             r"which is not installed: pip install h5py$"):
         engine.load(path)
+
+
+def test_a_process_with_many_files_open_still_reads_in_a_child(tmp_path):
+    """Regression: the wait for the child used select.select, which refuses descriptors past
+    1023: in a process with that many files open the read was "filedescriptor out of range"."""
+    import resource
+
+    path = _exodus(tmp_path)
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if max(soft, hard if hard != resource.RLIM_INFINITY else 4096) < 1100:
+        pytest.skip("cannot open 1100 files here")
+    resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, 1100), hard))
+    held = []
+    try:
+        while not held or held[-1] < 1030:
+            held.append(os.open(os.devnull, os.O_RDONLY))
+        points = engine.load(path)
+    finally:
+        for fd in held:
+            os.close(fd)
+        resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))
+    assert len(points.x) == len(POINTS)
