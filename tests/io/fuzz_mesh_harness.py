@@ -3,6 +3,7 @@
 
     PYTHONPATH=. python tests/io/fuzz_mesh_harness.py truncate        # every line end, first 64 bytes
     PYTHONPATH=. python tests/io/fuzz_mesh_harness.py random 100 1    # 100 damaged files a format, seed 1
+    PYTHONPATH=. python tests/io/fuzz_mesh_harness.py random 100 1 .exo,.ply   # those formats only
 
 For every suffix meshio reads and can write here, a small valid triangle mesh is damaged and
 given to ``engine.load``; each case is classified as ``points``, ``DataFileError`` (a one-line
@@ -111,6 +112,8 @@ def main(argv: list[str]) -> None:
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch)
         files = valid_files(directory)
+        if len(argv) > 3:  # a comma-separated list of suffixes: those formats only
+            files = {suffix: data for suffix, data in files.items() if suffix in argv[3].split(",")}
         for suffix, data in files.items():
             for damaged in cases(mode, data, count, rng):
                 path = directory / f"case{suffix}"
