@@ -593,10 +593,11 @@ def test_the_built_ins_are_never_abandoned_at_the_time_limit(monkeypatch, plugin
     monkeypatch.setenv(ENV_PLUGINS, str(plugin_file("sleepy", HANGS_IN_HOOK)))
     monkeypatch.setenv(ENV_TIMEOUT, "1e-6")
     registry = configure([], on_problem=lambda text: None)
-    assert {"franke", "early"} <= set(registry.functions) and engine.DEFAULT_ESTIMATOR in registry.estimators
+    assert "franke" in registry.functions and engine.DEFAULT_ESTIMATOR in registry.estimators
     assert not [p for p in registry.problems if "plugins." in p]
-    assert errors(registry, "sleepy") == [f"bezsurf_test_functions did not finish within 1e-06 s and was abandoned "
-                                          f"(set {ENV_TIMEOUT} to allow longer)"]
+    # the plugin's import or its hook (which registers before it sleeps) runs over 1 µs: which, depends on the machine
+    [problem] = errors(registry, "sleepy")
+    assert f"did not finish within 1e-06 s and was abandoned (set {ENV_TIMEOUT} to allow longer)" in problem
 
 
 def test_a_file_that_hangs_on_import_is_abandoned_and_the_rest_load(monkeypatch, plugin_file):
