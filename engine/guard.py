@@ -19,12 +19,15 @@ versions, messages) can reach the terminal, so it is shown through :func:`printa
 from __future__ import annotations
 
 import dataclasses
+import gc
 import os
 import signal
 import sysconfig
 import threading
+import time
 import traceback
 import unicodedata
+import weakref
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
@@ -76,7 +79,60 @@ class UserInterrupt(KeyboardInterrupt):
 
 
 def _sigint(signum: int, frame: Any) -> None:
+    """Raise :class:`UserInterrupt`, or, where an exception could not reach the program, send the
+    signal again a moment later (:func:`_redeliver_later`), so it is raised at the first point
+    that can take it.
+
+    Python runs a signal handler between any two bytecodes of the main thread, also inside a
+    garbage collector callback (hypothesis installs one), a ``__del__`` method or a
+    ``weakref.finalize`` callback; an exception raised there is only printed as "unraisable"
+    (pytest's ``PytestUnraisableExceptionWarning``) and the user's Ctrl-C was lost."""
+    if _in_unraisable_code(frame):
+        _redeliver_later(signum)
+        return
     raise UserInterrupt
+
+
+#: how long a deferred SIGINT waits before it is sent again (a garbage collector callback or a
+#: destructor takes microseconds; one still running then defers it again)
+REDELIVERY_DELAY = 1e-3
+_redelivery = threading.Lock()  # held while a deferred SIGINT is on its way
+
+
+def _redeliver_later(signum: int) -> None:
+    """Send ``signum`` to the main thread again after ``REDELIVERY_DELAY``, from a thread of its
+    own: the handler cannot ask for itself again at once (Python would run it in its own frame,
+    still inside the code that cannot raise, and so on without end). A real signal, not
+    :func:`_thread.interrupt_main`, so that a blocking call the main thread has entered by then
+    is interrupted as the first one would have been."""
+    if not _redelivery.acquire(blocking=False):
+        return  # one is on its way
+
+    def send() -> None:
+        try:
+            time.sleep(REDELIVERY_DELAY)
+        finally:
+            _redelivery.release()
+        signal.pthread_kill(threading.main_thread().ident, signum)
+
+    try:
+        threading.Thread(target=send, name="bezsurf-sigint", daemon=True).start()
+    except RuntimeError:  # no new thread at interpreter shutdown: there is no program left to stop
+        _redelivery.release()
+
+
+def _in_unraisable_code(frame: Any) -> bool:
+    """Whether ``frame`` or a frame that called it is code whose exceptions Python reports as
+    unraisable instead of raising: a ``gc.callbacks`` function, ``__del__``, a finalizer."""
+    if frame is None:
+        return False
+    codes = {getattr(getattr(callback, "__func__", callback), "__code__", None) for callback in list(gc.callbacks)}
+    codes.add(weakref.finalize.__call__.__code__)
+    while frame is not None:
+        if frame.f_code in codes or frame.f_code.co_name == "__del__":
+            return True
+        frame = frame.f_back
+    return False
 
 
 def watch_user_interrupts() -> None:
@@ -109,6 +165,19 @@ def _expected(part: Part, lead: tuple[int, ...]) -> tuple[int, ...]:
     return lead if part.columns is None else (*lead, part.columns)
 
 
+#: what the dtype kinds that are not numbers hold, for messages
+_DTYPE_KINDS = {"U": "strings", "S": "bytes", "O": "Python objects", "V": "records"}
+
+
+def _kind_of(value: Any) -> str:
+    """``"of dtype <U5 (strings)"`` for an array (its type, ``ndarray``, says nothing of what it
+    holds), ``"of type str"`` for anything else."""
+    if isinstance(value, np.ndarray):
+        held = _DTYPE_KINDS.get(value.dtype.kind)
+        return f"of dtype {value.dtype}" + (f" ({held})" if held else "")
+    return f"of type {type(value).__name__}"
+
+
 def _check_part(what: str, part: Part, value: Any, lead: tuple[int, ...], hint: str) -> np.ndarray | None:
     if value is None and part.optional:
         return None
@@ -117,9 +186,11 @@ def _check_part(what: str, part: Part, value: Any, lead: tuple[int, ...], hint: 
         array = np.asarray(value)
         if array.dtype.kind == "c":  # plugins see real data only (complex data is split), so this is a bug
             raise PluginError(f"{what} returned complex {part.name}; expected real numbers")
+        if array.dtype.kind in "US":  # "1.5" casts to a float: text is still no number a plugin computed
+            raise ValueError
         array = array.astype(float, copy=False)
     except (TypeError, ValueError):
-        raise PluginError(f"{what} returned {part.name} of type {type(value).__name__}; expected an array of shape {shape}") from None
+        raise PluginError(f"{what} returned {part.name} {_kind_of(value)}; expected an array of shape {shape}") from None
     if array.shape != shape:
         raise PluginError(f"{what} returned {part.name} of shape {array.shape}; expected {shape}{hint}")
     bad = ~np.isfinite(array) if part.finite else None
