@@ -88,15 +88,6 @@ from engine.triangulation import Triangulation
 #: a fit whose reciprocal condition number is below this is treated as rank deficient (the local
 #: spline's quadratic tail, :func:`estimate_polyharmonic`; lsq's last-depth fits)
 RANK_RCOND = 1e-7
-#: the weighted fits' (``renka``, ``cubic``) rank gate before their whitened test: a QR diagonal
-#: ratio the back substitution still solves (its guard drops coefficients below 1e-14 of the
-#: largest), not a measure of the geometry. A strip's neighbourhood 2500 times longer than wide
-#: (x in 0..3e4, y in 0..1, 200 sites, no ``rescale=True``) has a cubic design of rcond ~1e-10
-#: and is exact whitened; at ``RANK_RCOND`` such sites fell to planes that lost the slope across
-#: the strip: errors of 0.3-2.3 (of a range of 2.3) where scipy's CloughTocher2DInterpolator has
-#: 9e-4. (lsq and the spline keep ``RANK_RCOND``: at this floor near-collinear neighbourhoods, 1e-7
-#: across, pass their whitened tests and their slopes reached 4e4.)
-WEIGHTED_RANK_RCOND = 1e-13
 #: the smallest reciprocal condition of a quadratic (2) or cubic (3) fit that is used, measured
 #: in the neighbourhood's whitened coordinates (:func:`whitened_rcond`); below, the site drops a
 #: degree. Sites near one circle (a circular track, a radar sweep, or a circle's sites whose
@@ -126,6 +117,15 @@ PLANE_RCOND = 1e-5
 #: halton:100 −2.300 → −2.344); on data with noise 1e-3 it lowers it on every set (cubic on
 #: clusters −0.249 → −0.802)
 SPREAD_LIMIT = 0.3
+#: a fit solved whitened (:func:`_whitened_fit`) whose gradient's standard error exceeds
+#: ``SPREAD_LIMIT`` of the slope scale is still used where each of its components along the
+#: neighbourhood's principal directions is known to this fraction of its size
+SIGNIFICANT = 0.1
+#: the fewest residual degrees of freedom (sites minus unknowns) of an ``lsq`` fit solved
+#: whitened: its standard error is that of the residual, and over 6 or 7 sites (lsq's smallest
+#: neighbourhoods; the weighted fits have 13 and 17 for 5 and 9 unknowns) there is none, or one:
+#: sites 1e-7 off a line then got slopes of 5e3 across it with no error to show
+WHITENED_MIN_FREEDOM = 4
 #: a weighted plane fit (the last degree of ``renka`` and ``cubic``, ``lsq``'s fallback) steeper
 #: than this × the neighbourhood's slope scale (the steepest of |z_j − z_i| / (d_j / R)) keeps
 #: only its best-determined direction (:func:`_strong_direction_plane`). Planes on linear data
@@ -335,29 +335,38 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
         rows = np.arange(wide)[None, :] < m[:, None]
         rcond = _fit_rcond(points, sites[active], index[active, :wide], rows)
         if last:  # keep the best conditioned fit seen
-            better = (rcond > best_rcond[active]) & (rcond >= RANK_RCOND)
+            better = (rcond > best_rcond[active]) & (rcond > 0)
             weak = np.flatnonzero(better & (rcond < WEAK_RCOND[2]))
             if len(weak):  # small, but perhaps only anisotropic: judged whitened
                 pick = active[weak]
                 dx = np.where(rows[weak], points[index[pick, :wide], 0] - points[sites[pick], 0][:, None], 0.0)
                 dy = np.where(rows[weak], points[index[pick, :wide], 1] - points[sites[pick], 1][:, None], 0.0)
-                better[weak] = whitened_rcond(dx, dy, rows[weak].astype(float), 2, constant=True) >= WEAK_RCOND[2]
+                # solved whitened, with residuals enough to judge its slope (_whitened_paper_fit)
+                better[weak] = (whitened_rcond(dx, dy, rows[weak].astype(float), 2, constant=True) >= WEAK_RCOND[2]) \
+                    & (m[weak] >= 6 + WHITENED_MIN_FREEDOM)
             keep = active[better]
             chosen[keep], best_rcond[keep] = m[better], rcond[better]
             done[keep] = True
         accepted = rcond >= min_rcond
-        chosen[active[accepted]] = m[accepted]
+        chosen[active[accepted]], best_rcond[active[accepted]] = m[accepted], rcond[accepted]
         done[active[accepted]] = True
         active = active[~accepted]
         size[active] = next_end[active, size[active] + 1]
         active = active[size[active] < big]
     gradients = np.zeros((len(sites), 2))
     hessians = np.zeros((len(sites), 3))
-    fit = np.flatnonzero(done)
+    fit = np.flatnonzero(done & (best_rcond >= WEAK_RCOND[2]))
     if len(fit):
         m = chosen[fit]
         rows = np.arange(int(m.max()))[None, :] < m[:, None]
         gradients[fit], hessians[fit] = _paper_fit(points, z, sites[fit], index[fit, : rows.shape[1]], rows)
+    weak = np.flatnonzero(done & (best_rcond < WEAK_RCOND[2]))
+    if len(weak):  # small only for its anisotropy (judged whitened above): solved whitened
+        m = chosen[weak]
+        rows = np.arange(int(m.max()))[None, :] < m[:, None]
+        g, h, uncertain = _whitened_paper_fit(points, z, sites[weak], index[weak, : rows.shape[1]], rows)
+        gradients[weak], hessians[weak] = g, h
+        done[weak[uncertain]] = False  # the data leave its slope undetermined: a plane (estimate_lsq)
     return done, gradients, hessians
 
 
@@ -386,6 +395,26 @@ def _paper_fit(points, z, sites, index, rows):
     gradients = np.stack([d / h, e / h], axis=1)
     hessians = np.stack([2 * a, b, 2 * c], axis=1) / (h * h)[:, None]
     return gradients, hessians
+
+
+def _whitened_paper_fit(points, z, sites, index, rows):
+    """:func:`_paper_fit` solved in whitened coordinates (:func:`_whitened_fit`), for
+    neighbourhoods too thin for the local ones: gradients (s, 2), Hessians (s, 3) and whether
+    the data leave the gradient uncertain (s,), judged as the weighted fits' are, against the
+    neighbourhood's slope scale max |Δz| / (d / h)."""
+    dx = np.where(rows, points[index, 0] - points[sites, 0][:, None], 0.0)
+    dy = np.where(rows, points[index, 1] - points[sites, 1][:, None], 0.0)
+    h = np.sqrt((dx * dx + dy * dy).max(axis=1))
+    h = np.where(h > 0, h, 1.0)
+    xi, eta = dx / h[:, None], dy / h[:, None]
+    weights = rows.astype(float)
+    dz = np.where(rows, z[index] - z[sites][:, None], 0.0)
+    rel = np.maximum(np.hypot(xi, eta), np.finfo(float).tiny)
+    scale = np.max(np.where(rows, np.abs(dz) / rel, 0.0), axis=1)
+    root, px, py = whitening(xi, eta, weights)
+    coef, uncertain = _whitened_fit(root, px, py, np.where(rows, z[index], 0.0), weights, 2, scale, constant=True)
+    uncertain |= rows.sum(axis=1) - 6 < WHITENED_MIN_FREEDOM  # too few residuals to tell a slope from its error
+    return coef[:, :2] / h[:, None], np.stack([2 * coef[:, 2], coef[:, 3], 2 * coef[:, 4]], axis=1) / (h * h)[:, None], uncertain
 
 
 def _invariant_rcond(design: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -444,11 +473,17 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         scale = _slope_scale(dz[pending], rel[pending], weights[pending])
         uncertain = np.hypot(spread[:, 0], spread[:, 1]) > SPREAD_LIMIT * scale
         ok = rcond >= WEAK_RCOND[deg] if deg > 1 else np.ones(len(pending), dtype=bool)
-        if deg > 1:  # small, but perhaps only anisotropic: judged whitened
-            weak = np.flatnonzero(~ok & (rcond >= WEIGHTED_RANK_RCOND))
+        if deg > 1:  # small, but perhaps only anisotropic: judged, and solved, whitened
+            weak = np.flatnonzero(~ok)
             if len(weak):
                 at = pending[weak]
-                ok[weak] = whitened_rcond(xi[at], eta[at], weights[at], deg, constant=False) >= WEAK_RCOND[deg]
+                root, px, py = whitening(xi[at], eta[at], weights[at])
+                ok[weak] = _design_rcond(px, py, weights[at], deg, constant=False) >= WEAK_RCOND[deg]
+                refit = np.flatnonzero(ok[weak])
+                if len(refit):
+                    sub = weak[refit]
+                    coef[sub, :5], uncertain[sub] = _whitened_fit(root[refit], px[refit], py[refit], dz[pending[sub]],
+                                                                  weights[pending[sub]], deg, scale[sub])
             ok &= ~uncertain
         if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
             weak = rcond < PLANE_RCOND
@@ -520,26 +555,49 @@ def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.nda
     return np.max(np.where(live, np.abs(dz) / rel, 0.0), axis=1)
 
 
-def whitened_rcond(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray, degree: int, constant: bool) -> np.ndarray:
-    """σ_min / σ_max (s,) of weighted polynomial fits in whitened local coordinates.
+#: whitening takes a neighbourhood's second moments no thinner than this ratio (its width no
+#: smaller than 1e-12 of its length, the threshold at which ``engine.validation`` calls a whole
+#: set collinear): a thinner one is (nearly) collinear to rounding, and left thin its whitened
+#: design is rank deficient instead of having coordinates of 1e150 whose cubes overflow
+WHITEN_FLOOR = 1e-24
 
-    ``dx, dy`` (s, m) are the neighbours' offsets from their site, ``weights`` (s, m) the rows'
-    weights (0 for padding). The offsets are mapped by ``M^-1/2``, with ``M`` the weighted
-    second-moment matrix of the offsets, so the neighbourhood has no preferred direction or
-    scale; the monomial columns are scaled so that a rotation acts orthogonally on each degree
-    (ξη by √2; ξ²η, ξη² by √3). What remains small is a true near-dependency of the columns,
-    such as the conic through sites on a circle, not the anisotropy of a strip.
-    """
+
+def whitening(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(root, px, py)``: the map ``root = M^-1/2`` (s, 2, 2) with ``M`` the weighted second
+    moments of the offsets ``dx, dy`` (s, m) (``weights`` 0 for padding), and the whitened
+    offsets ``(px, py) = root (dx, dy)``, in which the neighbourhood has no preferred direction
+    or scale (``WHITEN_FLOOR`` bounds the ratio of the moments)."""
     w = weights / np.maximum(weights.sum(axis=1, keepdims=True), np.finfo(float).tiny)
     moments = np.empty(dx.shape[:1] + (2, 2))
     moments[:, 0, 0] = np.einsum("sm,sm,sm->s", w, dx, dx)
     moments[:, 0, 1] = moments[:, 1, 0] = np.einsum("sm,sm,sm->s", w, dx, dy)
     moments[:, 1, 1] = np.einsum("sm,sm,sm->s", w, dy, dy)
     values, vectors = np.linalg.eigh(moments)
-    values = np.maximum(values, np.finfo(float).tiny * np.maximum(values[:, -1:], np.finfo(float).tiny))
+    top = values[:, -1:]
+    values = np.maximum(values, np.maximum(WHITEN_FLOOR * top, np.finfo(float).tiny * np.maximum(top, np.finfo(float).tiny)))
     root = np.einsum("sij,sj,skj->sik", vectors, 1.0 / np.sqrt(values), vectors)  # M^-1/2
     px = root[:, 0, 0, None] * dx + root[:, 0, 1, None] * dy
     py = root[:, 1, 0, None] * dx + root[:, 1, 1, None] * dy
+    return root, px, py
+
+
+def whitened_rcond(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray, degree: int, constant: bool) -> np.ndarray:
+    """σ_min / σ_max (s,) of weighted polynomial fits in whitened local coordinates.
+
+    ``dx, dy`` (s, m) are the neighbours' offsets from their site, ``weights`` (s, m) the rows'
+    weights (0 for padding). The offsets are mapped by ``M^-1/2``, with ``M`` the weighted
+    second-moment matrix of the offsets (:func:`whitening`), so the neighbourhood has no
+    preferred direction or scale; the monomial columns are scaled so that a rotation acts
+    orthogonally on each degree (ξη by √2; ξ²η, ξη² by √3). What remains small is a true
+    near-dependency of the columns, such as the conic through sites on a circle, not the
+    anisotropy of a strip.
+    """
+    return _design_rcond(*whitening(dx, dy, weights)[1:], weights, degree, constant)
+
+
+def _design_rcond(px: np.ndarray, py: np.ndarray, weights: np.ndarray, degree: int, constant: bool) -> np.ndarray:
+    """σ_min / σ_max (s,) of the weighted monomial design at ``px, py`` (s, m), its columns
+    scaled as :func:`whitened_rcond` says."""
     design = monomials(px, py, degree, constant)
     first = 1 if constant else 0
     if degree >= 2:
@@ -551,6 +609,44 @@ def whitened_rcond(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray, degree: 
     singular = np.linalg.svd(design, compute_uv=False)
     top = singular[:, 0]
     return np.where(top > 0, singular[:, -1] / np.where(top > 0, top, 1.0), 0.0)
+
+
+def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarray, weights: np.ndarray,
+                  degree: int, scale: np.ndarray, constant: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The weighted fit of ``dz`` by a polynomial of ``degree`` (with a ``constant`` term, or
+    through the site) made in whitened
+    coordinates (:func:`whitening`), given back in the local ones: coefficients (s, 5) of
+    ``[ξ, η, ξ², ξη, η²]``, and whether the data leave its gradient uncertain (s,).
+
+    A polynomial of full degree in ``p = root d`` is one in ``d``, so in exact arithmetic this
+    is the fit of :func:`_weighted_fit` itself, and so is the gradient's covariance (the
+    gradient is a linear functional of the fit; it maps by ``root``): only the rounding
+    differs. In the local coordinates of a neighbourhood thousands of times longer than wide the
+    columns of the thin direction (η³, of width³) fall below rounding of the others, and QR's
+    back substitution dropped them (x in 0..1e4 by y in 0..1e-4: every fit fell to a plane).
+
+    The gradient is uncertain where its standard error exceeds ``SPREAD_LIMIT`` of the slope
+    scale (``scale``, as for every fit) and a component along a principal direction of the
+    neighbourhood is not ``SIGNIFICANT`` (its standard error above that fraction of its size).
+    The slope scale, max |Δz| / distance, measures slopes along a strip, not across it: across
+    a strip 1e4 times thinner than long the data's own slope is 1e4 times larger, and its error,
+    1e-3 of it, was 8 times the scale. A slope across a nearly collinear neighbourhood that is
+    no more than its error (the along-track part of z a polynomial does not fit, over the
+    track's width: sites 1e-7 off a line got slopes of 4e4) is still uncertain."""
+    first = 1 if constant else 0
+    coef, _, cov = solve_stacked(monomials(px, py, degree, constant), dz, weights, spread=2 + first, covariance=True)
+    coef, cov = coef[:, first:], cov[:, first:, first:]
+    gradient = np.einsum("sij,sj->si", root, coef[:, :2])
+    hw = np.stack([np.stack([2 * coef[:, 2], coef[:, 3]], axis=1), np.stack([coef[:, 3], 2 * coef[:, 4]], axis=1)], axis=1)
+    h = np.einsum("sij,sjk,skl->sil", root, hw, root)  # root is symmetric
+    local = np.column_stack([gradient, h[:, 0, 0] / 2, h[:, 0, 1], h[:, 1, 1] / 2])
+    gcov = np.einsum("sij,sjk,slk->sil", root, cov, root)
+    total = np.sqrt(np.maximum(np.trace(gcov, axis1=1, axis2=2), 0.0))
+    _, axes = np.linalg.eigh(root)  # the neighbourhood's principal directions (columns)
+    along = np.einsum("sik,si->sk", axes, gradient)
+    error = np.sqrt(np.maximum(np.einsum("sik,sij,sjk->sk", axes, gcov, axes), 0.0))
+    supported = (error <= SPREAD_LIMIT * scale[:, None]) | (error <= SIGNIFICANT * np.abs(along))
+    return local, (total > SPREAD_LIMIT * scale) & ~supported.all(axis=1)
 
 
 def _minimum_norm_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -685,8 +781,12 @@ def _spline_derivatives(points, z, sites, nb, power, degree):
                                                     2, constant=True) >= SPLINE_TAIL_RCOND
         else:
             unisolvent = np.zeros(len(sites), dtype=bool)
-        batches = [(rows[unisolvent], 2), (rows[~unisolvent], 1)]
+        thin = _thin_spline_sites(xi, z[nb] - z[sites][:, None]) if k >= 6 else rows[:0]
+        plain = np.ones(len(sites), dtype=bool)
+        plain[thin] = False
+        batches = [(rows[unisolvent & plain], 2), (rows[~unisolvent & plain], 1)]
     else:
+        thin = rows[:0]
         batches = [(rows, 1)]
     for part, deg in batches:
         if not len(part):
@@ -696,7 +796,68 @@ def _spline_derivatives(points, z, sites, nb, power, degree):
             g = _strong_direction_slope(g, xi[part], z[nb[part]] - z[sites[part]][:, None])
         gradients[part] = g / h[part, None]
         hessians[part] = hess / (h[part] * h[part])[:, None]
+    if len(thin):
+        g, hess = _whitened_spline(xi[thin], z[nb[thin]], z[nb[thin]] - z[sites[thin]][:, None], power, degree)
+        gradients[thin] = g / h[thin, None]
+        hessians[thin] = hess / (h[thin] * h[thin])[:, None]
     return gradients, hessians
+
+
+#: a spline neighbourhood whose second moments have a smaller ratio than this (thinner than
+#: 1 : 100) is solved in its whitened coordinates (:func:`_whitened_spline`) where the data
+#: determine its slopes there. No neighbourhood of random, Halton, lattice, clustered or ring
+#: sites comes near it (their hull sites' half-discs have ratios of about 0.3)
+SPLINE_THIN = 1e-4
+
+
+def _thin_spline_sites(xi: np.ndarray, dz: np.ndarray) -> np.ndarray:
+    """Rows of the neighbourhoods ``xi`` (c, k, 2) thinner than ``SPLINE_THIN`` whose quadratic
+    least-squares fit, made whitened, leaves no slope uncertain (:func:`_whitened_fit`): there
+    the data determine the slope across, and the isotropic kernel |ξ|³ cannot see it (sites 1 :
+    3000 in a strip: errors 0.1 where scipy's CloughTocher2DInterpolator has 0.005).
+    Neighbourhoods nearly on a line whose slope across is no more than its error stay as they
+    are (their linear tail, or the plane along the line)."""
+    ones = np.ones(xi.shape[:2])
+    w = ones / xi.shape[1]
+    moments = np.stack([np.einsum("ck,ck,ck->c", w, xi[..., 0], xi[..., 0]), np.einsum("ck,ck,ck->c", w, xi[..., 0], xi[..., 1]),
+                        np.einsum("ck,ck,ck->c", w, xi[..., 1], xi[..., 1])], axis=1)
+    trace, det = moments[:, 0] + moments[:, 2], moments[:, 0] * moments[:, 2] - moments[:, 1] ** 2
+    # λ_min / λ_max < SPLINE_THIN, as 4 det / trace² = 4 λ_min λ_max / (λ_min + λ_max)² ~ 4 λ_min / λ_max
+    candidates = np.flatnonzero(4 * det < 4 * SPLINE_THIN * trace * trace)
+    if not len(candidates):
+        return candidates
+    root, px, py = whitening(xi[candidates, :, 0], xi[candidates, :, 1], ones[candidates])
+    r = np.hypot(xi[candidates, :, 0], xi[candidates, :, 1])
+    scale = np.max(np.where(r > 0, np.abs(dz[candidates]) / np.where(r > 0, r, 1.0), 0.0), axis=1)
+    rank = _design_rcond(px, py, ones[candidates], 1, constant=True) >= PLANE_RCOND
+    _, uncertain = _whitened_fit(root, px, py, dz[candidates], ones[candidates], 2, scale, constant=True)
+    return candidates[rank & ~uncertain]
+
+
+def _whitened_spline(xi: np.ndarray, values: np.ndarray, dz: np.ndarray, power: int, degree: int):
+    """:func:`_spline_solve` in each neighbourhood's whitened coordinates (:func:`whitening`),
+    derivatives mapped back to the local ones: the spline |M^-1/2 (ξ − ξ_j)|³ + a polynomial,
+    an interpolant with the same polynomial precision, whose kernel follows the strip."""
+    ones = np.ones(xi.shape[:2])
+    root, px, py = whitening(xi[..., 0], xi[..., 1], ones)
+    pw = np.stack([px, py], axis=2)
+    diff = pw[:, :, None, :] - pw[:, None, :, :]
+    kernel = np.sqrt((diff * diff).sum(axis=3)) ** power
+    g = np.empty((len(xi), 2))
+    hess = np.empty((len(xi), 3))
+    tail = _design_rcond(px, py, ones, 2, constant=True) >= SPLINE_TAIL_RCOND if degree >= 2 else np.zeros(len(xi), bool)
+    for part, deg in ((np.flatnonzero(tail), 2), (np.flatnonzero(~tail), 1)):
+        if not len(part):
+            continue
+        gw, hw = _spline_solve(kernel[part], pw[part], values[part], power, deg)
+        if deg == 1:
+            gw = _strong_direction_slope(gw, pw[part], dz[part])
+        a = root[part]
+        g[part] = np.einsum("sij,sj->si", a, gw)
+        hm = np.stack([np.stack([hw[:, 0], hw[:, 1]], axis=1), np.stack([hw[:, 1], hw[:, 2]], axis=1)], axis=1)
+        hm = np.einsum("sij,sjk,skl->sil", a, hm, a)
+        hess[part] = np.column_stack([hm[:, 0, 0], hm[:, 0, 1], hm[:, 1, 1]])
+    return g, hess
 
 
 def _strong_direction_slope(gradients: np.ndarray, xi: np.ndarray, dz: np.ndarray) -> np.ndarray:

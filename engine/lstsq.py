@@ -28,7 +28,7 @@ CHUNK = 1024
 
 
 def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | None = None,
-                  spread: int = 0) -> tuple[np.ndarray, ...]:
+                  spread: int = 0, covariance: bool = False) -> tuple[np.ndarray, ...]:
     """Solve ``min ‖√w (A c − b)‖`` for every problem of a stack.
 
     Parameters
@@ -38,6 +38,9 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
     weights: (n, m) non-negative row weights ``w`` (``None``: all ones).
     spread: how many leading coefficients to give standard errors for (0: none, and only two
         arrays are returned).
+    covariance: return the covariance (n, spread, spread) of those coefficients instead of their
+        standard errors (its diagonal's square roots): for the error of a combination of them,
+        such as the gradient of a fit made in other coordinates.
 
     Returns
     -------
@@ -61,7 +64,7 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
         raise ValueError(f"each least-squares problem needs at least {k} rows, got {m}")
     coef = np.empty((n, k))
     rcond = np.empty(n)
-    errors = np.empty((n, spread))
+    errors = np.empty((n, spread, spread) if covariance else (n, spread))
     for start in range(0, n, CHUNK):
         stop = min(start + CHUNK, n)
         # copies, always: the solve works in place, and for a chunk of one problem the moved
@@ -74,7 +77,7 @@ def solve_stacked(design: np.ndarray, rhs: np.ndarray, weights: np.ndarray | Non
             a *= root[:, None, :]
             b *= root
         live = _live_rows(design[start:stop], None if weights is None else weights[start:stop]) if spread else None
-        coef[start:stop], rcond[start:stop], errors[start:stop] = _householder_solve(a, b, spread, live)
+        coef[start:stop], rcond[start:stop], errors[start:stop] = _householder_solve(a, b, spread, live, covariance)
     if spread:
         return coef, rcond, errors
     return coef, rcond
@@ -97,9 +100,11 @@ def _live_rows(design: np.ndarray, weights: np.ndarray | None) -> np.ndarray:
     return np.count_nonzero(live, axis=1)
 
 
-def _householder_solve(a: np.ndarray, b: np.ndarray, spread: int = 0, live: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _householder_solve(a: np.ndarray, b: np.ndarray, spread: int = 0, live: np.ndarray | None = None,
+                       covariance: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """QR-solve the stack ``a`` (m, k, c), ``b`` (m, c) in place; return (c, k), (c,) and the
-    standard errors (c, spread) of the first ``spread`` coefficients."""
+    standard errors (c, spread) of the first ``spread`` coefficients (their covariance
+    (c, spread, spread) with ``covariance``)."""
     m, k, c = a.shape
     diag = np.empty((k, c))
     tiny = np.finfo(float).tiny
@@ -129,15 +134,19 @@ def _householder_solve(a: np.ndarray, b: np.ndarray, spread: int = 0, live: np.n
         if j + 1 < k:
             acc -= np.einsum("jc,jc->c", a[j, j + 1 :, :], coef[j + 1 :])
         coef[j] = acc / safe[j]
-    errors = np.zeros((c, spread))
+    errors = np.zeros((c, spread, spread) if covariance else (c, spread))
     if spread:
         # row i of R⁻¹ is yᵀ with Rᵀ y = e_i (forward substitution); the coefficient's standard
         # error is ‖row‖ · ‖residual‖ / √(rows − k), the residual being Qᵀb below row k
         sigma = np.sqrt(np.einsum("ic,ic->c", b[k:], b[k:]) / np.maximum(live - k, 1))
+        rows = np.zeros((spread, k, c))
         for i in range(spread):
-            y = np.zeros((k, c))
+            y = rows[i]
             for j in range(k):
                 acc = (1.0 if i == j else 0.0) - (np.einsum("lc,lc->c", a[:j, j, :], y[:j]) if j else 0.0)
                 y[j] = acc / safe[j]
-            errors[:, i] = np.sqrt(np.einsum("jc,jc->c", y, y)) * sigma
+            if not covariance:
+                errors[:, i] = np.sqrt(np.einsum("jc,jc->c", y, y)) * sigma
+        if covariance:  # σ̂² (R⁻¹ R⁻ᵀ) restricted to the leading coefficients
+            errors[:] = np.einsum("ijc,ljc->cil", rows, rows) * (sigma * sigma)[:, None, None]
     return coef.T, rcond, errors

@@ -1,0 +1,100 @@
+"""Sites whose x and y are in different units (x over 1e5, y over 1e-5) without ``rescale=True``:
+the engine's similarity scaling keeps them a strip 1e10 times longer than wide, and every local
+fit sees neighbourhoods thousands of times longer than wide. The estimators fit them in the
+neighbourhood's whitened coordinates (``engine.derivatives.whitening``), so the surface is as
+good as on the same data in equal units; scipy's CloughTocher2DInterpolator on the same raw
+coordinates is the yardstick."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import example, given, settings, strategies as st
+from scipy.interpolate import CloughTocher2DInterpolator
+
+import engine
+
+
+def f(u, v):
+    return np.sin(3 * u) + v
+
+
+def strip(seed: int, n: int, log_aspect: float, transpose: bool):
+    """``n`` random sites of the unit square stretched to √a × 1/√a (a = 10^log_aspect), their
+    unit coordinates (u, v), and a query sampler in both."""
+    rng = np.random.default_rng(seed)
+    u, v = rng.random(n), rng.random(n)
+    root = np.sqrt(10.0**log_aspect)
+
+    def to_user(u, v):
+        x, y = root * u, v / root
+        return (y, x) if transpose else (x, y)
+
+    q = rng.random((2, 1000)) * 0.9 + 0.05
+    return u, v, to_user, q
+
+
+@settings(deadline=None, max_examples=15)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(20, 80), log_aspect=st.floats(2.0, 11.0),
+       transpose=st.booleans(), estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf"]))
+# before: every fit of the thin strip fell to a plane that lost the slope across: errors 0.2-2
+# (the data's range is 2.3) where scipy's are 0.002-0.05
+@example(seed=0, n=50, log_aspect=6.0, transpose=False, estimator="cubic")
+@example(seed=1, n=20, log_aspect=4.0, transpose=False, estimator="cubic")
+@example(seed=2, n=72, log_aspect=9.7, transpose=True, estimator="renka")
+@example(seed=3, n=50, log_aspect=4.5, transpose=False, estimator="lsq")
+@example(seed=4, n=100, log_aspect=3.5, transpose=True, estimator="rbf")
+@example(seed=5, n=60, log_aspect=10.9, transpose=False, estimator="rbf")
+def test_a_strip_in_other_units_gets_the_surface_scipy_gets(seed, n, log_aspect, transpose, estimator):
+    """Regression: at aspects of 10^3 to 10^11 the quadratic and cubic fits were refused as rank
+    deficient (rcond ~ aspect^-3 in the local coordinates; whitened they are well posed), or
+    their slope across the strip, 1e4 times the slope along it, was called uncertain against a
+    slope scale that measures slopes along it; the local spline's isotropic kernel could not see
+    across the strip. Now within 5 x scipy's error (+ 2 % of the range). Not yet below 20 sites:
+    there some sites fall to the plane, whose tests for collinear and curved neighbourhoods
+    still cut the slope across (lsq 4, rbf 1, renka 1 of 60 draws of 12-19 sites miss the bound;
+    seed=12, n=12, log_aspect=3: lsq 0.9 off, scipy 0.09)."""
+    u, v, to_user, q = strip(seed, n, log_aspect, transpose)
+    x, y = to_user(u, v)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, f(u, v), estimator=estimator)
+        qx, qy = to_user(q[0], q[1])
+        ours = np.abs(surf(qx, qy) - f(q[0], q[1]))
+    np.testing.assert_allclose(surf(x, y), f(u, v), atol=1e-9)
+    scipy_error = np.abs(CloughTocher2DInterpolator(np.column_stack([x, y]), f(u, v))(qx, qy) - f(q[0], q[1]))
+    inside = np.isfinite(scipy_error)
+    assert np.isfinite(ours[inside]).all()
+    assert ours[inside].max() < 5 * scipy_error[inside].max() + 0.05
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic", "rbf"])
+def test_a_strip_in_other_units_is_exact_on_quadratics(estimator):
+    """Quadratic precision survives the whitened fits: z a quadratic in the strip's own units."""
+    u, v, to_user, q = strip(7, 60, 8.0, False)
+    x, y = to_user(u, v)
+    quadratic = lambda u, v: 1 + 2 * u - v + 3 * u * u - u * v + 0.5 * v * v  # noqa: E731
+    surf = engine.reconstruct(x, y, quadratic(u, v), estimator=estimator)
+    qx, qy = to_user(q[0], q[1])
+    values = surf(qx, qy)
+    inside = np.isfinite(values)
+    assert inside.mean() > 0.9
+    np.testing.assert_allclose(values[inside], quadratic(q[0], q[1])[inside], atol=1e-7)
+
+
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic", "rbf"])
+def test_sites_a_rounding_error_off_a_line_get_no_slope_across_it(estimator):
+    """The other side of the whitened fits: sites within 1e-7 of a line, z a function along it.
+    Whitened, their neighbourhoods look like any other, and the part of z a polynomial does not
+    fit, over the line's width, would read as a slope of 1e4 across it; the data do not determine
+    it (its standard error is its size), so it is not taken."""
+    rng = np.random.default_rng(11)
+    t = np.sort(rng.random(80))
+    x, y = t, 0.3 * t + 1e-7 * rng.standard_normal(80)
+    z = np.sin(4 * t)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, z, estimator=estimator)
+    assert np.abs(surf.gradients).max() < 100  # the data's slopes are at most 4
