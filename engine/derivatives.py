@@ -226,6 +226,9 @@ def nearest_neighbourhoods(points: np.ndarray, k: int, chunk: int = 4096):
             distance, index = distances[rows], indices[rows]
             if want == k + 2:
                 radius = distance[:, k + 1]
+                # every neighbour as far as the radius (the centre of a ring): all weights were
+                # 0, and the site's slope 0 on linear data; widened as when all are neighbours
+                radius = np.where(radius <= distance[:, 1] * (1 + TIE_TOLERANCE), distance[:, k] * 1.1, radius)
             else:  # every site is a neighbour: widen the radius a little past the farthest
                 radius = distance[:, k] * 1.1
             yield queried[rows], index[:, 1 : k + 1], distance[:, 1 : k + 1], radius
@@ -574,7 +577,10 @@ def whitening(dx: np.ndarray, dy: np.ndarray, weights: np.ndarray) -> tuple[np.n
     moments[:, 1, 1] = np.einsum("sm,sm,sm->s", w, dy, dy)
     values, vectors = np.linalg.eigh(moments)
     top = values[:, -1:]
-    values = np.maximum(values, np.maximum(WHITEN_FLOOR * top, np.finfo(float).tiny * np.maximum(top, np.finfo(float).tiny)))
+    # no weight on any neighbour (all tied with the weight radius: the centre of a ring) has no
+    # moments: left unwhitened, its design is zero and its rcond 0
+    top = np.where(top > 0, top, 1.0)
+    values = np.maximum(values, np.maximum(WHITEN_FLOOR * top, np.finfo(float).tiny))
     root = np.einsum("sij,sj,skj->sik", vectors, 1.0 / np.sqrt(values), vectors)  # M^-1/2
     px = root[:, 0, 0, None] * dx + root[:, 0, 1, None] * dy
     py = root[:, 1, 0, None] * dx + root[:, 1, 1, None] * dy

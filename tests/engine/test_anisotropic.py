@@ -98,3 +98,17 @@ def test_sites_a_rounding_error_off_a_line_get_no_slope_across_it(estimator):
         warnings.simplefilter("error", RuntimeWarning)
         surf = engine.reconstruct(x, y, z, estimator=estimator)
     assert np.abs(surf.gradients).max() < 100  # the data's slopes are at most 4
+
+
+@pytest.mark.parametrize("estimator", ["renka", "cubic"])
+def test_the_centre_of_a_ring_whose_neighbours_all_weigh_nothing(estimator):
+    """Found by the sweep: the centre of 57 sites on a circle has all its nearest sites at the
+    weight radius, so every weight is 0 and the neighbourhood has no moments to whiten: 1/0, a
+    RuntimeWarning and numpy's "SVD did not converge" (a LinAlgError, so a ValueError) instead
+    of a surface."""
+    t = 2 * np.pi * np.arange(57) / 57
+    x, y = np.r_[np.cos(t), 0.0], np.r_[np.sin(t), 0.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, 1 + x - 2 * y, estimator=estimator)
+    np.testing.assert_allclose(surf.gradients, [[1.0, -2.0]] * 58, atol=1e-9)
