@@ -31,6 +31,7 @@ from engine.registry import PluginError, default_registry
 from engine.surface import Surface, reconstruct
 from engine.triangulation import Triangulation
 from engine.types import DerivativeEstimator, PatchScheme, TestFunction
+from engine.validation import DuplicateSitesWarning, FewSitesWarning
 
 try:  # the version lives in pyproject.toml only
     __version__ = _metadata.version("bezsurf")
@@ -60,7 +61,9 @@ __all__ = [
     "DEFAULT_ESTIMATOR",
     "DEFAULT_SCHEME",
     "DerivativeEstimator",
+    "DuplicateSitesWarning",
     "ErrorSummary",
+    "FewSitesWarning",
     "PatchScheme",
     "PluginError",
     "PointSet",

@@ -64,7 +64,11 @@ fits are solved for all sites at once by stacked Householder QR (:mod:`engine.ls
 
 Sites whose fit is rank deficient or nearly so (fewer sites than unknowns, neighbours on a line or
 near one circle: ``WEAK_RCOND``) fall back to the next lower degree (cubic → quadratic → plane),
-so every site gets finite derivatives that the data support. ``renka`` and ``cubic`` also drop a
+so every site gets finite derivatives that the data support. A fit that is small in rcond only
+because its neighbourhood is thin (a strip in other units: x over 1e5, y over 1e-5) is judged
+and solved in the neighbourhood's whitened coordinates (:func:`whitening`, :func:`_whitened_fit`),
+where it is the same fit with columns of one size. A cubic needs a residual (more neighbours
+than its 9 unknowns), or it is the interpolating cubic of 10 sites. ``renka`` and ``cubic`` also drop a
 degree where the fit's gradient has a standard error above ``SPREAD_LIMIT`` of the
 neighbourhood's slope scale (sites 1e-4…1e-2 off one circle, whose fits pass ``WEAK_RCOND`` but
 amplify the data's higher-order part; an exact fit has no such error, so quadratic and cubic
@@ -469,7 +473,10 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
     pending = np.arange(len(sites))
     for deg in range(degree, 0, -1):
         unknowns = 2 if deg == 1 else (5 if deg == 2 else 9)
-        if index.shape[1] < unknowns or not len(pending):
+        # the cubic needs a residual: through exactly 10 sites it is an interpolant whose misfit
+        # (SPREAD_LIMIT) says nothing, and it swings (10 sites 0.3 off a plane: errors up to 80,
+        # scipy's CT 0.8); the quadratic through 6 keeps quadratic precision (FewSitesWarning)
+        if index.shape[1] < unknowns + (deg == 3) or not len(pending):
             continue
         design = monomials(xi[pending], eta[pending], deg, constant=False)
         coef, rcond, spread = solve_stacked(design, dz[pending], weights[pending], spread=2)

@@ -602,7 +602,7 @@ def reconstruct(
         return _reconstruct_complex(x, y, z, gradients, triangles, options)
     registry = default_registry()
     scheme_obj: PatchScheme = registry.get("schemes", scheme or DEFAULT_SCHEME)
-    xs, ys, zs = validation.validate_sites(x, y, z)
+    xs, ys, zs = validation.validate_sites(x, y, z, rescale)
     zs, exponent = scaled_values(zs)  # z ≈ 1e±300 neither overflows nor underflows inside
     if triangles is not None:
         triangulation = given_triangulation(unit_sites(xs, ys, rescale=rescale), triangles)  # the mesh's problems first
@@ -619,6 +619,7 @@ def reconstruct(
             estimator_name = estimator or DEFAULT_ESTIMATOR
             estimator_obj = registry.get("estimators", estimator_name)
             unit_gradients, unit_hessians = estimator_obj.estimate(triangulation, zs)
+            validation.warn_if_few_sites(triangulation.npoints)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # flat triangles' nets are never read
             net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
         return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net,
@@ -643,6 +644,7 @@ def reconstruct(
                 xs, ys, zs, _, triangulation = _triangulated(xs, ys, zs, rescale, reported, triangulator, duplicates)
                 estimate = estimator_obj.estimate(triangulation, zs)
         unit_gradients, unit_hessians = estimate
+        validation.warn_if_few_sites(triangulation.npoints)
     net = scheme_obj.build_with(estimator_obj, triangulation, zs, unit_gradients)
     elapsed = time.perf_counter() - started
     return Surface(triangulation, zs, unit_gradients, unit_hessians, estimator_name, scheme_obj, net, elapsed,
@@ -762,7 +764,7 @@ def _triangulated(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, rescale: bool,
     if kept is None:
         raise reported  # coincident up to rounding but not equal: nothing to merge
     validation.check_count(len(xs))
-    validation.check_not_collinear(xs, ys)
+    validation.check_not_collinear(xs, ys, rescale)
     return xs, ys, zs, kept, triangulate(xs, ys, rescale=rescale, triangulator=triangulator)
 
 

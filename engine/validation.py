@@ -20,6 +20,33 @@ class DuplicateSitesWarning(UserWarning):
     """Repeated sites with equal values were merged."""
 
 
+class FewSitesWarning(UserWarning):
+    """So few sites that one polynomial through all of them decides every slope: see
+    :func:`warn_if_few_sites`."""
+
+
+#: with this many sites the slopes every estimator gives are those of the one quadratic through
+#: all of them (a quadratic has 6 coefficients; with fewer sites the estimators fit planes by
+#: least squares, which do not swing)
+FEW_SITES = 6
+
+
+def warn_if_few_sites(n: int, stacklevel: int = 3) -> None:
+    """Warn (:class:`FewSitesWarning`) when the ``n`` sites are exactly ``FEW_SITES``.
+
+    Every estimator is exact on quadratics, and six sites determine one: the quadratic through
+    them is then the only answer exact on quadratics, and all of them give its slopes. On sites
+    that nearly fit a plane it swings: the corners of the unit square and its centre on the
+    plane 1 + x + y, and (0.2, 0.7) 0.3 above it, give 0 at (0.5, 0), where the plane (and
+    scipy's CloughTocher2DInterpolator) give about 1.5. The surface is still the interpolant
+    the method defines, exact on quadratics, so this is a warning, not an error: it says that
+    each value moves the whole surface, which more sites, or exact gradients, would not."""
+    if n == FEW_SITES:
+        warnings.warn(f"only {n} sites: every slope comes from the one quadratic through all of them, so each value "
+                      "moves the whole surface (a site off a plane bends it everywhere); give more sites, or their "
+                      "gradients", FewSitesWarning, stacklevel=stacklevel)
+
+
 def _describe_indices(indices: np.ndarray, limit: int = 8) -> str:
     shown = ", ".join(str(int(i)) for i in indices[:limit])
     more = f" and {len(indices) - limit} more" if len(indices) > limit else ""
@@ -204,18 +231,40 @@ def merge_duplicates(
     return x[kept], y[kept], z[kept], kept
 
 
-def check_not_collinear(x: np.ndarray, y: np.ndarray) -> None:
-    """Reject sites that all lie on one line (they span no area to triangulate)."""
+#: sites whose cloud is narrower across its best-fit line than this fraction of its extent are
+#: collinear: at 1e-12 the width is a few thousand rounding errors of the extent, and the
+#: triangles across it are slivers no estimate of a slope across them can trust
+COLLINEAR_WIDTH = 1e-12
+
+
+def check_not_collinear(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> None:
+    """Reject sites that all lie on one line (they span no area to triangulate), in the frame
+    the engine works in: with ``rescale=True`` each axis scaled by its own extent.
+
+    A set thinner than ``COLLINEAR_WIDTH`` of its extent is refused; when it is thin along an
+    axis (x and y in different units: 1e6 by 1e-6), the message names ``rescale=True``, with
+    which such a set is an ordinary one."""
     px, py = x - x.mean(), y - y.mean()
     scale = max(np.abs(px).max(), np.abs(py).max())
     if scale == 0:
         raise ValueError("all sites are the same point")
-    px, py = px / scale, py / scale
+    if rescale:  # the axes as the engine will scale them (a zero extent stays 0: collinear)
+        px, py = px / max(np.abs(px).max(), np.finfo(float).tiny), py / max(np.abs(py).max(), np.finfo(float).tiny)
+    else:
+        px, py = px / scale, py / scale
     # The smallest singular value of the centred (n, 2) coordinate matrix measures the width of
     # the point cloud across its best-fit line.
     cov = np.array([[px @ px, px @ py], [px @ py, py @ py]])
-    smallest = np.linalg.eigvalsh(cov)[0]
-    if smallest <= 1e-24 * len(x):
+    vectors = np.linalg.eigh(cov)[1]
+    # measured across the minor axis, not as the smaller eigenvalue, which carries rounding of
+    # the larger (1e-16 of it: a slanted line's width read as 1e-8 of its length, whatever it was)
+    across = px * vectors[0, 0] + py * vectors[1, 0]
+    if across @ across <= COLLINEAR_WIDTH**2 * len(x):
+        spans = f"x spans {np.ptp(x):.3g} and y {np.ptp(y):.3g}"
+        # thin along an axis, not along a slanted line: x and y are most likely in other units
+        if not rescale and np.ptp(x) > 0 and np.ptp(y) > 0 and min(abs(vectors[0, 0]), abs(vectors[1, 0])) < 1e-6:
+            raise ValueError(f"all {len(x)} sites are collinear to within {COLLINEAR_WIDTH:g} of their extent ({spans}); "
+                             "if x and y are in different units, pass rescale=True to scale each axis on its own")
         raise ValueError(
             f"all {len(x)} sites are collinear: they span no area, so there is no surface to build"
         )
@@ -248,7 +297,7 @@ def check_scales(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
         )
 
 
-def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def validate_sites(x, y=None, z=None, rescale: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The checks that run before triangulating: shapes, count, finiteness, collinearity.
 
     Duplicates are not searched here: Qhull reports coincident sites anyway, and only then
@@ -258,5 +307,5 @@ def validate_sites(x, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarra
     check_count(len(xs))
     check_finite(xs, ys, zs)
     check_scales(xs, ys, zs)
-    check_not_collinear(xs, ys)
+    check_not_collinear(xs, ys, rescale)
     return xs, ys, zs

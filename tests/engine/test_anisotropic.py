@@ -112,3 +112,41 @@ def test_the_centre_of_a_ring_whose_neighbours_all_weigh_nothing(estimator):
         warnings.simplefilter("error", RuntimeWarning)
         surf = engine.reconstruct(x, y, 1 + x - 2 * y, estimator=estimator)
     np.testing.assert_allclose(surf.gradients, [[1.0, -2.0]] * 58, atol=1e-9)
+
+
+@pytest.mark.parametrize("transpose", [False, True])
+def test_a_set_thinner_than_one_in_a_trillion_is_refused_naming_rescale_or_built_with_it(transpose):
+    """Regression: 50 sites spanning 1e6 by 1e-6 were refused as collinear even with
+    rescale=True, with which they are an ordinary 2-D set. Without rescale (the engine keeps x
+    and y in one unit: the set is 1e-12 of its extent across) the message now names rescale=True;
+    with it the surface interpolates and is as good as scipy's with rescale=True."""
+    rng = np.random.default_rng(3)
+    u, v = rng.random(50), rng.random(50)
+    x, y = (1e-6 * v, 1e6 * u) if transpose else (1e6 * u, 1e-6 * v)
+    with pytest.raises(ValueError, match=r"collinear to within 1e-12 of their extent .*pass rescale=True"):
+        engine.reconstruct(x, y, f(u, v))
+    surf = engine.reconstruct(x, y, f(u, v), rescale=True)
+    np.testing.assert_allclose(surf(x, y), f(u, v), atol=1e-12)
+    q = rng.random((2, 1000)) * 0.9 + 0.05
+    qx, qy = (1e-6 * q[1], 1e6 * q[0]) if transpose else (1e6 * q[0], 1e-6 * q[1])
+    ours = np.abs(surf(qx, qy) - f(q[0], q[1]))
+    scipy_error = np.abs(CloughTocher2DInterpolator(np.column_stack([x, y]), f(u, v), rescale=True)(qx, qy) - f(q[0], q[1]))
+    inside = np.isfinite(scipy_error)
+    assert np.isfinite(ours[inside]).all() and ours[inside].max() < 5 * scipy_error[inside].max() + 1e-3
+
+
+def test_sites_on_a_slanted_line_are_collinear_with_rescale_too():
+    t = np.linspace(0, 1, 20)
+    with pytest.raises(ValueError, match=r"^all 20 sites are collinear: they span no area"):
+        engine.reconstruct(1e6 * t, 1e-6 * t + 1e-20 * np.sin(40 * t), t, rescale=True)
+
+
+def test_sites_within_a_trillionth_of_a_slanted_line_are_refused():
+    """Regression: the width of the cloud was read as the smaller eigenvalue of its second
+    moments, which carries rounding of the larger (1e-16 of it), so a slanted line was never
+    thinner than 1e-8 of its length: 20 sites within 1e-13 of y = 0.3 x were accepted, with
+    slopes of 9e7 (z = sin(3x) along the line). Measured across the minor axis, they are
+    refused as collinear."""
+    t = np.linspace(0, 1, 20)
+    with pytest.raises(ValueError, match=r"^all 20 sites are collinear"):
+        engine.reconstruct(t, 0.3 * t + 1e-13 * np.sin(40 * t), np.sin(3 * t))

@@ -12,6 +12,10 @@ from hypothesis import strategies as st
 import engine
 from engine.validation import DuplicateSitesWarning
 
+# the six-site draws warn that one quadratic decides them (engine.validation.FewSitesWarning):
+# these properties check what is built, not what is said
+pytestmark = pytest.mark.filterwarnings("ignore::engine.validation.FewSitesWarning")
+
 
 def sites(n=20, seed=0):
     x, y = engine.datasets.uniform(n, seed=seed)

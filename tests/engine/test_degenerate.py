@@ -23,6 +23,10 @@ from hypothesis import strategies as st
 
 import engine
 
+# the six-site draws warn that one quadratic decides them (engine.validation.FewSitesWarning):
+# these properties check what is built, not what is said
+pytestmark = pytest.mark.filterwarnings("ignore::engine.validation.FewSitesWarning")
+
 KINDS = ("uniform", "near-collinear", "clustered", "duplicates", "near-duplicates", "lattice",
          "three", "line-plus-one", "circle")
 
