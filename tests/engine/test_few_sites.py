@@ -67,11 +67,12 @@ def test_the_command_line_shows_it_as_one_line(tmp_path, capsys):
 
 @settings(deadline=None, max_examples=20)
 @given(seed=st.integers(0, 2**32 - 1))
-@example(seed=0)
+@example(seed=32)  # 18.9 off before
+@example(seed=4)  # 2.9 off before
 def test_ten_sites_near_a_plane_do_not_make_the_cubic_swing(seed):
     """Regression: with 10 sites the cubic fit over a site's 9 neighbours has as many unknowns as
     rows, so it was the interpolating cubic through all 10: on sites 0.3 off a plane, errors up
-    to 80 (median 1.65) where scipy's CT has at most 0.84. A cubic now needs a residual: with
+    to 80 (median 1.65; 24 of 40 draws above 1) where scipy's CT has at most 0.84 (now at most 0.5). A cubic now needs a residual: with
     10 sites the cubic estimator fits quadratics (still exact on them)."""
     rng = np.random.default_rng(seed)
     x, y = np.r_[0, 1, 0, 1, rng.random(6)], np.r_[0, 0, 1, 1, rng.random(6)]
@@ -80,7 +81,7 @@ def test_ten_sites_near_a_plane_do_not_make_the_cubic_swing(seed):
     z[4] += 0.3
     q = rng.random((2, 400))
     surf = engine.reconstruct(x, y, z, estimator="cubic")
-    assert np.nanmax(np.abs(surf(q[0], q[1]) - plane(q[0], q[1]))) < 2.0  # 0.3 off at one site; scipy's up to 0.84
+    assert np.nanmax(np.abs(surf(q[0], q[1]) - plane(q[0], q[1]))) < 1.0  # 0.3 off at one site; scipy's up to 0.84
     quadratic = lambda x, y: 1 + x - 2 * y + x * x - 3 * x * y + 0.5 * y * y  # noqa: E731
     exact = engine.reconstruct(x, y, quadratic(x, y), estimator="cubic")
     np.testing.assert_allclose(exact(q[0], q[1]), quadratic(q[0], q[1]), atol=1e-9)
