@@ -65,6 +65,7 @@ def test_sites_hull_edges_edge_midpoints_and_centroids_are_finite(seed, n, offse
     note(f"offset={offset} extent={extent:g} n={n}")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.simplefilter("ignore", engine.FewSitesWarning)  # n = 6 is drawn: a warning, not a defect
         try:
             surf = engine.reconstruct(x, y, z, scheme=scheme)
         except ValueError as exc:  # random sites may be collinear or coincide: said so, not NaN

@@ -111,6 +111,7 @@ lattices = st.builds(
 )
 
 
+@pytest.mark.filterwarnings("ignore::engine.validation.FewSitesWarning")  # a 2 x 3 lattice is drawn
 @settings(max_examples=25, deadline=None)
 @given(data=lattices, shuffle=st.integers(0, 2**16))
 @example(data=lattice(20, 20), shuffle=0)  # before: half the cells split differently
