@@ -817,10 +817,11 @@ def _spline_derivatives(points, z, sites, nb, power, degree):
 
 
 #: a spline neighbourhood whose second moments have a smaller ratio than this (thinner than
-#: 1 : 100) is solved in its whitened coordinates (:func:`_whitened_spline`) where the data
+#: 1 : 1000; at 1e-4, 1 : 100, a short arm of y = 1/x took its curvature for a slope across:
+#: 40 where the data's are at most 1.4, tests/engine/test_near_circle.py) is solved in its whitened coordinates (:func:`_whitened_spline`) where the data
 #: determine its slopes there. No neighbourhood of random, Halton, lattice, clustered or ring
 #: sites comes near it (their hull sites' half-discs have ratios of about 0.3)
-SPLINE_THIN = 1e-4
+SPLINE_THIN = 1e-6
 
 
 def _thin_spline_sites(xi: np.ndarray, dz: np.ndarray) -> np.ndarray:

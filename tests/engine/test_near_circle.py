@@ -251,12 +251,11 @@ def test_anisotropic_sites_keep_the_slope_across(seed, n, log_aspect, estimator,
     assert ours[inside].max() < 5 * scipy_error[inside].max() + 1e-9  # before: 100-2000 x
 
 
-@pytest.mark.xfail(strict=True, reason="regression: the local spline's thin-neighbourhood path (session 12, "
-                   "engine.derivatives._thin_spline_sites) reads a short arm's curvature as a slope across it: "
-                   "37.5 at an end site, 7.6 before it, the data's at most 1.4")
-def test_a_short_hyperbola_arm_keeps_the_local_splines_slopes_of_the_data_size():
-    """The property above's draw that found it (.ci/lowest, at random); 0 of 120 other random
-    rbf draws fail. Left for the next session, marked strict so a fix is noticed."""
-    x, y = hyperbola_arm(0.125, 0.5, 58, "even")
+@pytest.mark.parametrize("length, n", [(0.5, 58), (0.3125, 20)])
+def test_a_short_hyperbola_arm_keeps_the_local_splines_slopes_of_the_data_size(length, n):
+    """The property above's draws that found a regression (.ci/lowest and CI, at random): the
+    local spline's thin-neighbourhood path (SPLINE_THIN 1e-4) gave slopes of 37.5 and 40 at an
+    end site (7.6 and 1.3 before it, and with SPLINE_THIN 1e-6)."""
+    x, y = hyperbola_arm(0.125, length, n, "even")
     surf = engine.reconstruct(x, y, np.sin(x) + np.cos(y), estimator="rbf")
     assert np.hypot(*surf.gradients.T).max() < 8 * np.sqrt(2)
