@@ -416,8 +416,7 @@ def _whitened_paper_fit(points, z, sites, index, rows):
     xi, eta = dx / h[:, None], dy / h[:, None]
     weights = rows.astype(float)
     dz = np.where(rows, z[index] - z[sites][:, None], 0.0)
-    rel = np.maximum(np.hypot(xi, eta), np.finfo(float).tiny)
-    scale = np.max(np.where(rows, np.abs(dz) / rel, 0.0), axis=1)
+    scale = _slope_scale(dz, np.maximum(np.hypot(xi, eta), np.finfo(float).tiny), weights)
     root, px, py = whitening(xi, eta, weights)
     coef, uncertain = _whitened_fit(root, px, py, np.where(rows, z[index], 0.0), weights, 2, scale, constant=True)
     uncertain |= rows.sum(axis=1) - 6 < WHITENED_MIN_FREEDOM  # too few residuals to tell a slope from its error
@@ -817,10 +816,11 @@ def _spline_derivatives(points, z, sites, nb, power, degree):
 
 
 #: a spline neighbourhood whose second moments have a smaller ratio than this (thinner than
-#: 1 : 1000; at 1e-4, 1 : 100, a short arm of y = 1/x took its curvature for a slope across:
-#: 40 where the data's are at most 1.4, tests/engine/test_near_circle.py) is solved in its whitened coordinates (:func:`_whitened_spline`) where the data
-#: determine its slopes there. No neighbourhood of random, Halton, lattice, clustered or ring
-#: sites comes near it (their hull sites' half-discs have ratios of about 0.3)
+#: 1 : 1000) is solved in its whitened coordinates (:func:`_whitened_spline`) where the data
+#: determine its slopes there; at 1e-4 (1 : 100) a short arm of y = 1/x took its curvature for
+#: a slope across it (40 where the data's are at most 1.4, tests/engine/test_near_circle.py). No
+#: neighbourhood of random, Halton, lattice, clustered or ring sites comes near it (their hull
+#: sites' half-discs have ratios of about 0.3)
 SPLINE_THIN = 1e-6
 
 
