@@ -240,7 +240,9 @@ def unit_sites(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> Sites:
     normalization = Normalization.fit(x, y, rescale=rescale)
     points = np.empty((len(x), 2))  # filled in place: no extra copies held while Qhull runs
     points[:, 0], points[:, 1] = normalization.to_unit(x, y)
-    return Sites(x, y, points, normalization)
+    sites = Sites(x, y, points, normalization)
+    check_resolution(sites)
+    return sites
 
 
 #: Delaunay backends: Qhull (scipy, the default) and Shewchuk's Triangle (the optional
@@ -269,7 +271,7 @@ def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulatio
         settle_ties(points, sites.x, sites.y, delaunay.simplices, delaunay.neighbors)
         _check_separation(delaunay)
         # Triangle joins sites on a straight stretch of the hull into flat triangles as Qhull does
-        return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, hull_tolerance(sites)), sites.normalization)
+        return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, flat_tolerance(sites)), sites.normalization)
     if triangulator != "qhull":
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
     try:
@@ -293,7 +295,7 @@ def triangulate_sites(sites: Sites, triangulator: str = "qhull") -> Triangulatio
     if len(changed):  # find_simplex's walk reads the lifted planes
         delaunay.equations[changed] = _lifted_planes(delaunay, changed)
     _check_separation(delaunay)
-    return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, hull_tolerance(sites)), sites.normalization)
+    return Triangulation(sites.x, sites.y, _without_flat_triangles(delaunay, flat_tolerance(sites)), sites.normalization)
 
 
 def _lifted_planes(delaunay: Delaunay, rows: np.ndarray) -> np.ndarray:
@@ -412,9 +414,68 @@ HULL_ULPS = 16
 
 def hull_tolerance(sites: Sites) -> float:
     """How far (unit coordinates) from the hull a point still counts as on it (:data:`HULL_ULPS`)."""
+    return HULL_ULPS * _rounding_unit(sites)
+
+
+#: Sites within this many rounding errors of the coordinates (the unit of :data:`HULL_ULPS`)
+#: of the line through two others are collinear up to the rounding of their coordinates: the
+#: middle sites of rotated lattices' edges are at most 0.67 of them off it (9461 flat triangles
+#: in 400 random lattices at offsets to 5.2e6). The hull's band is wider, 16, for points a user
+#: computes on the hull; as a test of flatness it took genuine triangles for flat ones (the
+#: bridges between two clusters a few dozen doubles across, at an offset of 1e9: dropped round
+#: after round, they left NaN inside the hull)
+FLAT_ULPS = 4
+
+
+def flat_tolerance(sites: Sites) -> float:
+    """How close (unit coordinates) to a line a site may be and count as on it (:data:`FLAT_ULPS`)."""
+    return FLAT_ULPS * _rounding_unit(sites)
+
+
+def _rounding_unit(sites: Sites) -> float:
+    """ε · (1 + max|P| / scale): a rounding error of the largest coordinate, and of the extent,
+    in unit coordinates."""
     scale = sites.normalization.scale
     magnitude = max(float(np.abs(sites.x).max()) / scale[0], float(np.abs(sites.y).max()) / scale[1])
-    return HULL_ULPS * np.finfo(float).eps * (1.0 + magnitude)
+    return np.finfo(float).eps * (1.0 + magnitude)
+
+
+#: the widest the hull's rounding band (:func:`hull_tolerance`, unit coordinates, in which the
+#: data's extent is about 1) may be: a point that far outside the hull takes the value at the
+#: nearest point of it, which within 1 % of the extent is rounding of where the user meant it.
+#: Sites fewer than about 3000 doubles across at their magnitude have a wider band (x = 1e15 +
+#: a shape of extent 1, where doubles are 0.125 apart, 8 across: 3.5 times the data) and are
+#: refused (:func:`check_resolution`); 1e9 + a shape 1e-3 across (8400 doubles) is built
+HULL_BAND_LIMIT = 1e-2
+
+
+def check_resolution(sites: Sites) -> None:
+    """Refuse sites too few doubles across for their geometry to be resolved.
+
+    Coordinates of magnitude ``|P|`` are multiples of ``ulp(|P|)``; a point a user computes on
+    the hull is off it by about that, which is why the hull is widened by
+    :data:`HULL_ULPS` · ε · ``|P|`` (:func:`hull_tolerance`). When that band is not small
+    beside the data (a shape of extent 1 at an offset of 1e15 spans 8 doubles; the band was 3.5
+    times the data), points well outside the hull would take the boundary patches' values and
+    grid nodes on the hull the wrong triangle's (16.2 at a site of value 1): the coordinates
+    cannot say where the data is. Centring does not help (the differences are exact; the
+    queries are not), so this is a ``ValueError`` telling the user to subtract an origin, after
+    which the same sites are exact small numbers.
+    """
+    band = hull_tolerance(sites)
+    if band <= HULL_BAND_LIMIT:
+        return
+    x, y = sites.x, sites.y
+    magnitude = max(float(np.abs(x).max()), float(np.abs(y).max()))
+    step = float(np.spacing(magnitude))
+    span = max(float(np.ptp(x)), float(np.ptp(y)))
+    origin_x, origin_y = float(x.min()), float(y.min())
+    raise ValueError(
+        f"the sites span only {span:.3g} at coordinates of magnitude {magnitude:.3g}, where doubles are "
+        f"{step:.3g} apart ({span / step:.0f} steps across the data): too coarse to resolve their triangles or "
+        f"tell the hull from outside it; subtract an origin near the data first (e.g. x - {origin_x!r}, "
+        f"y - {origin_y!r}, and the same from every query)"
+    )
 
 
 #: sites closer than this (relative to the extent of the data) are near-duplicates
@@ -424,6 +485,13 @@ MIN_SEPARATION = 1e-9
 #: a triangle whose doubled area is below this × its longest edge² is flat (collinear corners
 #: to within rounding): Qhull emits such triangles for sites on a line at the hull
 FLAT_AREA = 64 * np.finfo(float).eps
+
+#: a triangle whose height over its longest edge is above this is never flat, however small it
+#: is: its height may be within the rounding of the user's coordinates (a cluster a few dozen
+#: ulps across at an offset of 1e9), but a triangle that is not thin is no flattened run of
+#: sites on a line, and dropping or flipping it loses sites (a cluster at 1e9 missed its data by
+#: 6e-5) or, when the whole set is a few ulps across, most of the triangulation
+SLIVER = 1e-3
 
 
 def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | _MeshDelaunay:
@@ -495,16 +563,21 @@ def _without_flat_triangles(delaunay: Delaunay, tolerance: float) -> Delaunay | 
 
 def _flat_triangles(points: np.ndarray, simplices: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """The flat triangles and, for each, its corner opposite the longest edge (the middle one of
-    three collinear sites). Flat: that corner lies within ``tolerance`` (the hull tolerance,
-    :data:`HULL_ULPS` rounding errors of the coordinates) of the long edge, or the doubled area
-    is below ``FLAT_AREA`` × the longest edge²; either way the three sites are collinear up to
-    the rounding of their coordinates."""
+    three collinear sites). Flat: that corner lies within ``tolerance`` (:func:`flat_tolerance`,
+    :data:`FLAT_ULPS` rounding errors of the coordinates) of the long edge and the triangle is
+    thin (height below ``SLIVER`` × the long edge), or the doubled area is below ``FLAT_AREA``
+    × the longest edge²; either way the three sites are collinear up to the rounding of their
+    coordinates. The thinness test is relative to the triangle alone: the unit coordinates are
+    differences from a centre among the sites (exact when the offset is large beside the extent,
+    by Sterbenz's lemma), then scaled, so they carry rounding of their own size only."""
     corners = points[simplices]
     e1, e2, e3 = (corners[:, (k + 1) % 3] - corners[:, k] for k in range(3))
     doubled = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     squared = np.stack([np.einsum("ij,ij->i", e, e) for e in (e2, e3, e1)], axis=1)  # edge opposite corner k
     longest = squared.max(axis=1)
-    flat = np.flatnonzero((doubled <= FLAT_AREA * longest) | (doubled * doubled <= tolerance * tolerance * longest))
+    # height = doubled / √longest: within the tolerance, and thin (SLIVER), or flat to rounding
+    rounding_height = (doubled * doubled <= tolerance * tolerance * longest) & (doubled <= SLIVER * longest)
+    flat = np.flatnonzero((doubled <= FLAT_AREA * longest) | rounding_height)
     return flat, np.argmax(squared[flat], axis=1)
 
 

@@ -247,7 +247,9 @@ def check_not_collinear(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> 
     px, py = x - x.mean(), y - y.mean()
     scale = max(np.abs(px).max(), np.abs(py).max())
     if scale == 0:
-        raise ValueError("all sites are the same point")
+        step = float(np.spacing(max(abs(float(x[0])), abs(float(y[0])))))
+        raise ValueError(f"all {len(x)} sites are the same point ({float(x[0])!r}, {float(y[0])!r}), to double "
+                         f"precision (doubles there are {step:.3g} apart)")
     if rescale:  # the axes as the engine will scale them (a zero extent stays 0: collinear)
         px, py = px / max(np.abs(px).max(), np.finfo(float).tiny), py / max(np.abs(py).max(), np.finfo(float).tiny)
     else:

@@ -91,6 +91,11 @@ GIVEN = dict(
 # line from that offset (1e6 times the data's slopes, -inf at z = 1e300)
 @example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="lsq",
          scheme="bezier")
+# two clusters a few dozen doubles across at 1e9: 81 of 82 triangles taken for flat ones (the
+# hull tolerance, 6e-5 of the extent, as wide as a cluster), dropped or flipped: site 16 missed
+# its value by 6e-5
+@example(kind="clustered", seed=7, n=48, offset=1e9, log_extent=-1.1541792985456367, z_scale=1.0, estimator="lsq",
+         scheme="bezier")
 @example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="rbf",
          scheme="bezier")
 @example(kind="near-collinear", seed=0, n=3, offset=0.0, log_extent=-2.0, z_scale=1e300, estimator="multiquadric",
@@ -108,6 +113,8 @@ def test_every_estimator_and_scheme_builds_a_correct_surface_or_says_why_not(
          estimator="cubic", scheme="bezier")
 @example(kind="line-plus-one", seed=476843097, n=31, offset=0.0, log_extent=73.51306808304444, z_scale=1e300,
          estimator="renka", scheme="bezier-c1")
+@example(kind="clustered", seed=59, n=40, offset=1e9, log_extent=-1.260900747701747, z_scale=1.0, estimator="lsq",
+         scheme="bezier")  # the clusters' triangles taken for flat ones, as with Qhull: 5.8e-5 off
 def test_the_triangle_backend_builds_a_correct_surface_or_says_why_not(
         kind, seed, n, offset, log_extent, z_scale, estimator, scheme):
     pytest.importorskip("triangle")
