@@ -236,6 +236,13 @@ def merge_duplicates(
 #: triangles across it are slivers no estimate of a slope across them can trust
 COLLINEAR_WIDTH = 1e-12
 
+#: sites all within this many spacings of doubles at their magnitude (ulps) of one line are
+#: collinear up to rounding, however wide that is beside their extent: 7 sites meant on a line at
+#: 1e308 · (1 + 1e-6 t), 2e-10 of their extent off it, were built into slivers of one ulp. A site
+#: computed as a · (1 + b) is off by at most 1.5 ulps; a square 8 ulps across (1e15 + the unit
+#: square) is 4 from its mid-line, and is too coarse instead (engine.triangulation.check_resolution)
+ROUNDING_WIDTH = 2
+
 
 def check_not_collinear(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> None:
     """Reject sites that all lie on one line (they span no area to triangulate), in the frame
@@ -244,16 +251,21 @@ def check_not_collinear(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> 
     A set thinner than ``COLLINEAR_WIDTH`` of its extent is refused; when it is thin along an
     axis (x and y in different units: 1e6 by 1e-6), the message names ``rescale=True``, with
     which such a set is an ordinary one."""
-    px, py = x - x.mean(), y - y.mean()
+    # centred on the bounding box's midpoint and divided by its half-extent before any sum: the
+    # mean of sites near 1e308 overflowed (a RuntimeWarning, then NaN took collinear sites
+    # past this check to Qhull's 'initial simplex is flat')
+    px, py = _centred(x), _centred(y)
     scale = max(np.abs(px).max(), np.abs(py).max())
     if scale == 0:
         step = float(np.spacing(max(abs(float(x[0])), abs(float(y[0])))))
         raise ValueError(f"all {len(x)} sites are the same point ({float(x[0])!r}, {float(y[0])!r}), to double "
                          f"precision (doubles there are {step:.3g} apart)")
     if rescale:  # the axes as the engine will scale them (a zero extent stays 0: collinear)
-        px, py = px / max(np.abs(px).max(), np.finfo(float).tiny), py / max(np.abs(py).max(), np.finfo(float).tiny)
+        sx, sy = max(np.abs(px).max(), np.finfo(float).tiny), max(np.abs(py).max(), np.finfo(float).tiny)
     else:
-        px, py = px / scale, py / scale
+        sx = sy = scale
+    px, py = px / sx, py / sy
+    px, py = px - px.mean(), py - py.mean()  # within [-1, 1]: the sums cannot overflow
     # The smallest singular value of the centred (n, 2) coordinate matrix measures the width of
     # the point cloud across its best-fit line.
     cov = np.array([[px @ px, px @ py], [px @ py, py @ py]])
@@ -261,6 +273,15 @@ def check_not_collinear(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> 
     # measured across the minor axis, not as the smaller eigenvalue, which carries rounding of
     # the larger (1e-16 of it: a slanted line's width read as 1e-8 of its length, whatever it was)
     across = px * vectors[0, 0] + py * vectors[1, 0]
+    # the spacing of doubles at the coordinates' magnitude, across the line, in the same frame
+    step_x, step_y = float(np.spacing(np.abs(x).max())), float(np.spacing(np.abs(y).max()))
+    rounding = abs(vectors[0, 0]) * step_x / sx + abs(vectors[1, 0]) * step_y / sy
+    if np.abs(across).max() <= ROUNDING_WIDTH * rounding:
+        raise ValueError(
+            f"all {len(x)} sites are collinear to within the rounding of their coordinates (within "
+            f"{ROUNDING_WIDTH} steps of one line, where doubles are {max(step_x, step_y):.3g} apart): they span no "
+            "area the coordinates can resolve; subtract an origin near the data first if they are meant to span one"
+        )
     if across @ across <= COLLINEAR_WIDTH**2 * len(x):
         spans = f"x spans {np.ptp(x):.3g} and y {np.ptp(y):.3g}"
         # thin along an axis, not along a slanted line: x and y are most likely in other units
@@ -272,30 +293,55 @@ def check_not_collinear(x: np.ndarray, y: np.ndarray, rescale: bool = False) -> 
         )
 
 
+def _centred(a: np.ndarray) -> np.ndarray:
+    """``a`` minus the midpoint of its range, halved first so that neither the midpoint nor the
+    differences overflow (a finite range is checked by :func:`check_scales`)."""
+    return a - (float(a.min()) / 2 + float(a.max()) / 2)
+
+
+def _span(a: np.ndarray) -> float:
+    """max(a) - min(a), or inf where that difference overflows (without a RuntimeWarning)."""
+    with np.errstate(over="ignore"):
+        return float(a.max()) - float(a.min())
+
+
 def check_scales(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
     """Reject data whose differences or slopes do not fit in floating point.
 
     The method works with coordinate differences (the extent) and slopes (Δz / Δx): an extent
-    that overflows, one below the smallest normal double (subnormal coordinates lose their
-    digits, and slopes over them are infinite), or slopes beyond ~1e300 cannot give a surface
-    with finite gradients.
+    that overflows (sites near ±1e308 on both sides of 0), one below the smallest normal double
+    (subnormal coordinates lose their digits, and slopes over them are infinite), values whose
+    differences overflow (z from -1e308 to 1e308: finite, but no slope between them is), or
+    slopes beyond ~1e304 cannot give a surface with finite gradients. Sites near 1e308 whose
+    differences are finite are fine: nothing here, nor in the engine, sums their squares.
+
+    >>> check_scales(np.array([-1e308, 1e308, 0.0]), np.array([0.0, 1.0, 2.0]), np.zeros(3))
+    Traceback (most recent call last):
+    ...
+    ValueError: x runs from -1e+308 to 1e+308: differences of the sites' coordinates overflow the largest double (1.8e+308), and the method works with them; scale the coordinates down (e.g. x / 2**16) and the queries with them
     """
-    with np.errstate(over="ignore", invalid="ignore"):
-        extent = max(float(x.max()) - float(x.min()), float(y.max()) - float(y.min()))
-        spread = float(z.max()) - float(z.min())
+    biggest = np.finfo(float).max
+    extent = max(_span(x), _span(y))
+    spread = _span(z)
     if not np.isfinite(extent):
-        raise ValueError("the sites' coordinates span more than the floating-point range; rescale them")
+        name, a = ("x", x) if not np.isfinite(_span(x)) else ("y", y)
+        raise ValueError(f"{name} runs from {float(a.min()):.3g} to {float(a.max()):.3g}: differences of the sites' "
+                         f"coordinates overflow the largest double ({biggest:.3g}), and the method works with them; "
+                         f"scale the coordinates down (e.g. {name} / 2**16) and the queries with them")
     if 0 < extent < np.finfo(float).tiny:
         raise ValueError(
             f"the sites span only {extent:.3g}, below the smallest normal double "
             f"({np.finfo(float).tiny:.3g}): their slopes would overflow; rescale the coordinates"
         )
     if not np.isfinite(spread):
-        raise ValueError("z spans more than the floating-point range; rescale the values")
-    if extent > 0 and spread / extent > np.finfo(float).max / 1e4:
+        raise ValueError(f"z runs from {float(z.min()):.3g} to {float(z.max()):.3g}: differences of the values "
+                         f"overflow the largest double ({biggest:.3g}), and every slope is one; scale the values "
+                         "down (e.g. z / 2**16) and the surface back up")
+    if extent > 0 and spread / extent > biggest / 1e4:
         raise ValueError(
-            f"z varies by {spread:.3g} over an extent of {extent:.3g}: slopes of {spread / extent:.3g} "
-            "overflow floating point; rescale the values or the coordinates"
+            f"z varies by {spread:.3g} over an extent of {extent:.3g}: slopes of {spread / extent:.3g} are within "
+            f"1e4 of the largest double ({biggest:.3g}), where the steeper slopes between close sites and the second "
+            "derivatives may overflow floating point; rescale the values or the coordinates"
         )
 
 
