@@ -67,21 +67,37 @@ def test_the_command_line_shows_it_as_one_line(tmp_path, capsys):
 
 @settings(deadline=None, max_examples=20)
 @given(seed=st.integers(0, 2**32 - 1))
-@example(seed=32)  # 18.9 off before
-@example(seed=4)  # 2.9 off before
+@example(seed=32)  # 18.9 off before (bound 0.99)
+@example(seed=4)  # 2.9 off before (bound 1.83)
+@example(seed=12011)  # 1.15: above the old bound of 1.0, within this one (2.27); scipy's CT 0.56
+@example(seed=389)  # 1.36, sites 0.016 apart: scipy's CT 3.0
 def test_ten_sites_near_a_plane_do_not_make_the_cubic_swing(seed):
     """Regression: with 10 sites the cubic fit over a site's 9 neighbours has as many unknowns as
     rows, so it was the interpolating cubic through all 10: on sites 0.3 off a plane, errors up
-    to 80 (median 1.65; 24 of 40 draws above 1) where scipy's CT has at most 0.84 (now at most 0.5). A cubic now needs a residual: with
-    10 sites the cubic estimator fits quadratics (still exact on them)."""
+    to 80 (median 1.65; 24 of 40 draws above 1) where scipy's CT has at most 0.84. A cubic now
+    needs a residual: with 10 sites the cubic estimator fits quadratics (still exact on them).
+
+    The bound. The error is linear in the one value that is off (δ = 0.3), so no bound can be
+    a constant: a site at distance d from the perturbed one makes δ / d the data's own slope
+    between them, which a fit exact on quadratics and weighted to the nearest sites follows, and
+    the patches carry that slope up to R from the nearest site (R: the farthest a query is from
+    every site). So error ≤ δ · (1 + K · R / d). Over 1501 draws K was at most 0.75 (the bound
+    takes K = 1); a constant 1.0 failed 3 of them (seed 12011: 1.15 with the site's neighbour
+    0.069 away; 389: 1.36 at 0.016, where scipy's CT is off by 3.0; scipy's worst was 8.0)."""
+    from scipy.spatial import cKDTree
+
     rng = np.random.default_rng(seed)
     x, y = np.r_[0, 1, 0, 1, rng.random(6)], np.r_[0, 0, 1, 1, rng.random(6)]
     plane = lambda x, y: 1 + x + y  # noqa: E731
     z = plane(x, y)
-    z[4] += 0.3
+    delta = 0.3
+    z[4] += delta
     q = rng.random((2, 400))
     surf = engine.reconstruct(x, y, z, estimator="cubic")
-    assert np.nanmax(np.abs(surf(q[0], q[1]) - plane(q[0], q[1]))) < 1.0  # 0.3 off at one site; scipy's up to 0.84
+    nearest = np.sort(np.hypot(x - x[4], y - y[4]))[1]
+    reach = cKDTree(np.column_stack([x, y])).query(q.T)[0].max()
+    bound = delta * (1 + reach / nearest)
+    assert np.nanmax(np.abs(surf(q[0], q[1]) - plane(q[0], q[1]))) <= bound
     quadratic = lambda x, y: 1 + x - 2 * y + x * x - 3 * x * y + 0.5 * y * y  # noqa: E731
     exact = engine.reconstruct(x, y, quadratic(x, y), estimator="cubic")
     np.testing.assert_allclose(exact(q[0], q[1]), quadratic(q[0], q[1]), atol=1e-9)
