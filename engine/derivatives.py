@@ -494,14 +494,29 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
                     coef[sub, :5], uncertain[sub] = _whitened_fit(root[refit], px[refit], py[refit], dz[pending[sub]],
                                                                   weights[pending[sub]], deg, scale[sub])
             ok &= ~uncertain
-        if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line
-            weak = rcond < PLANE_RCOND
+        thin = np.zeros(len(pending), dtype=bool)  # planes solved whitened, with a slope across a strip
+        if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line, or across a thin strip
+            weak = np.flatnonzero(rcond < PLANE_RCOND)
             coef[weak] = _minimum_norm_plane(design[weak], dz[pending][weak], weights[pending][weak])
+            # A strip in other units (x over 1e5, y over 1e-5) is thinner than PLANE_RCOND in every
+            # neighbourhood, yet its sites scatter across it, so whitened the plane is well posed
+            # and its slope across is known: where its error says so (_whitened_fit), it is kept.
+            # The minimum-norm plane set it to 0: lsq's fallback at a strip's end (aspect 1e9) was
+            # 3 off in the slope along of 3, 1 off in the slope across of 1, and the surface 0.2
+            # off where scipy's is 0.02. Sites a rounding error off a line have no such slope (its
+            # error, the misfit over the line's width, is of its size): there it stays 0
+            at = pending[weak]
+            root, px, py = whitening(xi[at], eta[at], weights[at])
+            plane, unsure = _whitened_fit(root, px, py, dz[at], weights[at], 1, scale[weak])
+            known = ~unsure & (_live_rows(weights[at]) > 3)
+            coef[weak[known]] = plane[known, :2]
+            thin[weak[known]] = True
         if deg == 1:  # neighbours along a curve: the slope across it is what they leave uncertain
-            curve = np.flatnonzero(uncertain & (rcond >= PLANE_RCOND))
+            curve = np.flatnonzero(uncertain & (rcond >= PLANE_RCOND) & ~thin)
             if len(curve):
                 coef[curve] = _supported_plane(design[curve], dz[pending][curve], weights[pending][curve], scale[curve])
-            steep = np.flatnonzero(np.hypot(coef[:, 0], coef[:, 1]) > STEEP_PLANE * scale)
+            # the slope scale measures slopes along a strip, not across it: a whitened plane's is its own
+            steep = np.flatnonzero((np.hypot(coef[:, 0], coef[:, 1]) > STEEP_PLANE * scale) & ~thin)
             if len(steep):  # ... or the curvature along it, taken for a slope across it
                 coef[steep] = _strong_direction_plane(design[steep], dz[pending][steep], weights[pending][steep])
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
@@ -649,9 +664,12 @@ def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarr
     coef, _, cov = solve_stacked(monomials(px, py, degree, constant), dz, weights, spread=2 + first, covariance=True)
     coef, cov = coef[:, first:], cov[:, first:, first:]
     gradient = np.einsum("sij,sj->si", root, coef[:, :2])
-    hw = np.stack([np.stack([2 * coef[:, 2], coef[:, 3]], axis=1), np.stack([coef[:, 3], 2 * coef[:, 4]], axis=1)], axis=1)
-    h = np.einsum("sij,sjk,skl->sil", root, hw, root)  # root is symmetric
-    local = np.column_stack([gradient, h[:, 0, 0] / 2, h[:, 0, 1], h[:, 1, 1] / 2])
+    if degree >= 2:
+        hw = np.stack([np.stack([2 * coef[:, 2], coef[:, 3]], axis=1), np.stack([coef[:, 3], 2 * coef[:, 4]], axis=1)], axis=1)
+        h = np.einsum("sij,sjk,skl->sil", root, hw, root)  # root is symmetric
+        local = np.column_stack([gradient, h[:, 0, 0] / 2, h[:, 0, 1], h[:, 1, 1] / 2])
+    else:  # a plane: no second derivatives
+        local = np.column_stack([gradient, np.zeros((len(gradient), 3))])
     gcov = np.einsum("sij,sjk,slk->sil", root, cov, root)
     total = np.sqrt(np.maximum(np.trace(gcov, axis1=1, axis2=2), 0.0))
     _, axes = np.linalg.eigh(root)  # the neighbourhood's principal directions (columns)
@@ -659,6 +677,11 @@ def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarr
     error = np.sqrt(np.maximum(np.einsum("sik,sij,sjk->sk", axes, gcov, axes), 0.0))
     supported = (error <= SPREAD_LIMIT * scale[:, None]) | (error <= SIGNIFICANT * np.abs(along))
     return local, (total > SPREAD_LIMIT * scale) & ~supported.all(axis=1)
+
+
+def _live_rows(weights: np.ndarray) -> np.ndarray:
+    """Rows that carry data (s,), counted as :func:`engine.lstsq.solve_stacked` counts them."""
+    return np.count_nonzero(weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True), axis=1)
 
 
 def _minimum_norm_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -47,6 +47,10 @@ def strip(seed: int, n: int, log_aspect: float, transpose: bool):
 @example(seed=3, n=50, log_aspect=4.5, transpose=False, estimator="lsq")
 @example(seed=4, n=100, log_aspect=3.5, transpose=True, estimator="rbf")
 @example(seed=5, n=60, log_aspect=10.9, transpose=False, estimator="rbf")
+# the fuzz profile (--hypothesis-seed=31): lsq's whitened quadratic at the strip's end was judged
+# uncertain (its slope across known to 11 %, the limit 10 %) and its plane fallback, solved in
+# the thin local coordinates, set the slope across to 0: 0.21 off where scipy is 0.018
+@example(seed=3597359297, n=31, log_aspect=9.0, transpose=False, estimator="lsq")
 def test_a_strip_in_other_units_gets_the_surface_scipy_gets(seed, n, log_aspect, transpose, estimator):
     """Regression: at aspects of 10^3 to 10^11 the quadratic and cubic fits were refused as rank
     deficient (rcond ~ aspect^-3 in the local coordinates; whitened they are well posed), or
@@ -150,3 +154,16 @@ def test_sites_within_a_trillionth_of_a_slanted_line_are_refused():
     t = np.linspace(0, 1, 20)
     with pytest.raises(ValueError, match=r"^all 20 sites are collinear"):
         engine.reconstruct(t, 0.3 * t + 1e-13 * np.sin(40 * t), np.sin(3 * t))
+
+
+@pytest.mark.xfail(strict=True, reason="lsq's plane fallback on a strip of aspect 1e2 (above PLANE_RCOND) loses the "
+                   "slope across to the curved-track repairs, which judge it against a slope scale along the strip")
+def test_lsq_on_a_strip_of_aspect_100_keeps_the_slope_across_at_its_ends():
+    """Left for the next session (found by the fuzz profile at --hypothesis-seed=31 once the
+    aspect-1e9 case above was fixed): 20 sites, aspect 1e2, lsq: two end sites' whitened
+    quadratics are uncertain (their slopes across known to 10.6 % and 11.9 %), and their planes'
+    slope across is cut by the repairs for sites along a curved track (_supported_plane,
+    _strong_direction_plane: 5 and 2 planes): 0.18 off where scipy is 0.019. Exempting planes whose neighbours scatter across the strip broke the
+    curved-track tests (a parabola's sites with noise 1e-3 look scattered)."""
+    test_a_strip_in_other_units_gets_the_surface_scipy_gets.hypothesis.inner_test(
+        seed=447, n=20, log_aspect=2.0, transpose=False, estimator="lsq")
