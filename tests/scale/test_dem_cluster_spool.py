@@ -114,23 +114,28 @@ def test_a_zarr_the_workers_cannot_write_beside_out_is_refused_before_any_tile(c
     assert not computed and os.listdir(tmp_path) == []
 
 
-def test_a_cluster_run_interrupted_while_workers_write_the_spool_leaves_nothing(cluster, tmp_path, monkeypatch):
+def test_a_cluster_run_interrupted_while_workers_write_the_spool_leaves_nothing(cluster, tmp_path, monkeypatch,
+                                                                                 sigint_handled):
     """Ctrl-C once the first tile is in the GeoTIFF's spool: exit 130, the tasks cancelled and
     awaited, the spool removed, nothing beside the target (nor after the workers stopped)."""
     import signal
+    import threading
     import time
 
     from engine.tiled import spool
 
     real = spool.write_block
     written = []
+    first_taken = threading.Lock()  # the two workers' first tiles end together: one of them interrupts
 
     def interrupting(values, path, *rest):  # on a worker's thread
-        if written:
+        with first_taken:
+            first = not written
+            written.append(path)
+        if not first:
             time.sleep(0.2)  # the other tiles still running when the run stops
         real(values, path, *rest)
-        if not written:
-            written.append(path)
+        if first:
             os.kill(os.getpid(), signal.SIGINT)  # the command's main thread, waiting for the tiles
 
     monkeypatch.setattr(spool, "write_block", interrupting)

@@ -7,7 +7,6 @@ workers have stopped running them before it removes anything."""
 from __future__ import annotations
 
 import os
-import signal
 import threading
 import time
 
@@ -26,7 +25,8 @@ def executing(client) -> int:
     return sum(client.run(lambda dask_worker: len(dask_worker.state.executing)).values())
 
 
-def test_an_interrupted_zarr_on_a_cluster_leaves_nothing_beside_the_target(tiles, tmp_path, monkeypatch):  # noqa: F811
+def test_an_interrupted_zarr_on_a_cluster_leaves_nothing_beside_the_target(tiles, tmp_path, monkeypatch,  # noqa: F811
+                                                                           sigint_handled):
     from engine.tiled import sources
 
     original = sources.FileReader
@@ -42,8 +42,8 @@ def test_an_interrupted_zarr_on_a_cluster_leaves_nothing_beside_the_target(tiles
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
                                   scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster, \
             distributed.Client(cluster.scheduler_address) as watch:
-        stop = threading.Event()
-        watcher = threading.Thread(target=interrupt_once_chunks_are_written, args=(tmp_path, stop), daemon=True)
+        stop, fired = threading.Event(), []
+        watcher = threading.Thread(target=interrupt_once_chunks_are_written, args=(tmp_path, stop, fired), daemon=True)
         watcher.start()
         try:
             code = main(["dem", "--data", str(folder), "--cell", "10", "--tile", "16", "--out", str(out),
@@ -51,6 +51,7 @@ def test_an_interrupted_zarr_on_a_cluster_leaves_nothing_beside_the_target(tiles
         finally:
             stop.set()
             watcher.join()
+        assert fired, "no chunk was seen in a temporary Zarr before the run ended"
         assert code == 130
         # whatever the workers still ran has finished (before: their chunks recreated the temporary)
         deadline = time.monotonic() + 30

@@ -20,18 +20,23 @@ pytest.importorskip("zarr")
 from test_dem_cli import tiles  # noqa: E402,F401  (the fixture: four LAZ files)
 
 
-def interrupt_once_chunks_are_written(directory, stop: threading.Event) -> None:
-    """SIGINT to this process as soon as a worker has written a chunk into a temporary Zarr."""
+def interrupt_once_chunks_are_written(directory, stop: threading.Event, fired: list) -> None:
+    """SIGINT to this process as soon as a worker has written a chunk into a temporary Zarr
+    (``fired`` then holds the chunk's path: a test can tell "never sent" from "not acted on")."""
     while not stop.is_set():
         for entry in directory.glob(".dem.zarr.tmp-*"):
             # a chunk of the array z: zarr 3 writes z/c/0/0, zarr 2 z/0.0 (beside its .z* metadata)
-            if any(not name.startswith((".z", "zarr.json")) for _, _, files in os.walk(entry / "z") for name in files):
+            chunks = [os.path.join(root, name) for root, _, files in os.walk(entry / "z") for name in files
+                      if not name.startswith((".z", "zarr.json"))]
+            if chunks:
+                fired.append(chunks[0])
                 os.kill(os.getpid(), signal.SIGINT)
                 return
         time.sleep(0.01)
 
 
-def test_a_zarr_raster_interrupted_midway_leaves_nothing_beside_the_target(tiles, tmp_path, capsys, monkeypatch):  # noqa: F811
+def test_a_zarr_raster_interrupted_midway_leaves_nothing_beside_the_target(tiles, tmp_path, capsys, monkeypatch,  # noqa: F811
+                                                                            sigint_handled):
     import dask
 
     from engine.tiled import sources
@@ -40,8 +45,8 @@ def test_a_zarr_raster_interrupted_midway_leaves_nothing_beside_the_target(tiles
     monkeypatch.setattr(sources, "FileReader", SlowReader)  # each file read by a task takes 0.1 s more
     folder, _ = tiles
     out = tmp_path / "dem.zarr"
-    stop = threading.Event()
-    watcher = threading.Thread(target=interrupt_once_chunks_are_written, args=(tmp_path, stop), daemon=True)
+    stop, fired = threading.Event(), []
+    watcher = threading.Thread(target=interrupt_once_chunks_are_written, args=(tmp_path, stop, fired), daemon=True)
     watcher.start()
     try:
         with dask.config.set(scheduler=None):  # the command's own processes, which write the chunks
@@ -50,5 +55,6 @@ def test_a_zarr_raster_interrupted_midway_leaves_nothing_beside_the_target(tiles
     finally:
         stop.set()
         watcher.join()
+    assert fired, "no chunk was seen in a temporary Zarr before the run ended"
     assert code == 130
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiles"]

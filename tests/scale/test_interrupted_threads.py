@@ -19,7 +19,7 @@ pytest.importorskip("zarr")
 from test_interrupted_output import interrupt_once_chunks_are_written  # noqa: E402
 
 
-def test_an_interrupted_zarr_on_threads_leaves_nothing_beside_the_target(tmp_path, monkeypatch):
+def test_an_interrupted_zarr_on_threads_leaves_nothing_beside_the_target(tmp_path, monkeypatch, sigint_handled):
     import dask
 
     import engine.tiled as tiled
@@ -40,8 +40,8 @@ def test_an_interrupted_zarr_on_threads_leaves_nothing_beside_the_target(tmp_pat
     x, y = rng.random((2, 3000)) * 100
     data = tmp_path / "points.npy"
     np.save(data, np.column_stack([x, y, np.sin(x / 9) + y / 50]))
-    stop = threading.Event()
-    watcher = threading.Thread(target=interrupt_once_chunks_are_written, args=(tmp_path, stop), daemon=True)
+    stop, fired = threading.Event(), []
+    watcher = threading.Thread(target=interrupt_once_chunks_are_written, args=(tmp_path, stop, fired), daemon=True)
     watcher.start()
     try:
         with dask.config.set(scheduler=None):  # the command's own choice: threads, for points in memory
@@ -50,6 +50,7 @@ def test_an_interrupted_zarr_on_threads_leaves_nothing_beside_the_target(tmp_pat
     finally:
         stop.set()
         watcher.join()
+    assert fired, "no chunk was seen in a temporary Zarr before the run ended"
     assert code == 130
     deadline = time.monotonic() + 20
     while running and time.monotonic() < deadline:  # before: these went on, writing their chunks
