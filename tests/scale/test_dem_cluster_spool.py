@@ -42,8 +42,37 @@ def read(path):
         return ds["z"].values
 
 
+@pytest.fixture
+def warning_of_named_local_schedulers(monkeypatch):
+    """dask 2024.8's warning, on any version: a single-machine scheduler chosen by its name while
+    a distributed client is active ("Running on a single-machine scheduler when a distributed
+    client is active might lead to unexpected results", which reached the user on stderr);
+    later versions choose it silently, so a test on them alone could not see it."""
+    import warnings
+
+    import dask
+    import dask.base
+
+    real = dask.base.get_scheduler
+
+    def get_scheduler(get=None, scheduler=None, collections=None, cls=None):
+        name = scheduler if scheduler is not None else dask.config.get("scheduler", None)
+        if isinstance(name, str) and name.lower() in dask.base.named_schedulers:
+            try:
+                distributed.Client.current(allow_global=True)
+            except ValueError:  # no client
+                pass
+            else:
+                warnings.warn("Running on a single-machine scheduler when a distributed client is active might "
+                              "lead to unexpected results.", UserWarning, stacklevel=2)
+        return real(get=get, scheduler=scheduler, collections=collections, cls=cls)
+
+    monkeypatch.setattr(dask.base, "get_scheduler", get_scheduler)
+
+
 @pytest.mark.parametrize("suffix", [".npy", ".tif", ".nc"])
-def test_workers_that_see_the_output_write_the_raster_themselves(suffix, cluster, tmp_path, capsys, monkeypatch):
+def test_workers_that_see_the_output_write_the_raster_themselves(suffix, cluster, tmp_path, capsys, monkeypatch,
+                                                                 warning_of_named_local_schedulers):
     pytest.importorskip("rioxarray")
     import tui.cli.dem as dem
     from engine.tiled import spool

@@ -680,11 +680,15 @@ def _write_bands(dem, out: Path, geotiff: bool) -> None:
     import warnings
 
     import dask
+    import dask.local
     import numpy as np
 
     from engine.io.atomic import atomic_path
 
-    with atomic_path(out) as tmp, dask.config.set(scheduler="synchronous"):
+    # the function, not its name "synchronous": with --scheduler the command's client is active
+    # here, and dask up to 2024.8 warns on stderr of any single-machine scheduler chosen by name
+    # then ("Running on a single-machine scheduler when a distributed client is active ...")
+    with atomic_path(out) as tmp, dask.config.set(scheduler=dask.local.get_sync):
         if geotiff:
             with warnings.catch_warnings():
                 warnings.filterwarnings("ignore", category=PendingDeprecationWarning)  # as in _write
