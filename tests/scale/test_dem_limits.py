@@ -160,3 +160,20 @@ def test_a_raster_written_into_a_directory_of_tables_is_not_read_as_data_next_ti
     # the second run read dem.tif as a table: "this is a binary file, not delimited text"
     code, err = run(capsys, *argv, "--out", folder / "dem.tif")
     assert code == 0, err
+
+
+@pytest.mark.parametrize("bounds", [None, "0,0,1,1"])
+def test_the_raster_is_checked_against_the_room_for_it_once(bounds, tmp_path, capsys, monkeypatch):
+    """With --bounds the raster's size is known before any point is read, and it was checked then
+    and again, the same layout, after the passes over the points; now once, either way."""
+    import tui.cli.dem as dem
+
+    checked = []
+    real = dem._check_fits
+    monkeypatch.setattr(dem, "_check_fits", lambda layout, *rest: checked.append((layout.nx, layout.ny)) or
+                        real(layout, *rest))
+    out = tmp_path / "dem.npy"
+    code, err = run(capsys, "--data", "halton:200", "--function", "franke", "--cell", 0.1, "--out", out, "--quiet",
+                    *(["--bounds", bounds] if bounds else []))
+    assert code == 0, err
+    assert checked == [np.load(out).shape[::-1]]

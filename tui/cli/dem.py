@@ -152,7 +152,8 @@ def run_dem(args: argparse.Namespace) -> int:
                                          args.estimator, args.scheme, args.rescale, crs, compute, args.triangulator,
                                          duplicates=options.engine_duplicates(args))
             source = prepared.source
-            _check_fits(prepared.layout, suffix, args.force, out, in_memory)
+            if args.bounds is None:  # with --bounds, this very layout was checked before any point was read
+                _check_fits(prepared.layout, suffix, args.force, out, in_memory)
             _warn_if_relabelled(args.crs, crs, getattr(source, "crs", None))
             # fresh workers for the tiles (forked from the fork server) when the passes ran on processes:
             # they leave pyarrow's or laspy's libraries and buffers resident in theirs (measured at
