@@ -179,10 +179,9 @@ def test_a_cluster_run_interrupted_while_workers_write_the_spool_leaves_nothing(
     assert os.listdir(tmp_path) == []
 
 
-@pytest.mark.parametrize("suffix", [".zarr", ".tif"])
-def test_a_cluster_without_workers_yet_is_not_refused_but_warned_of(suffix, tmp_path, capsys):
-    """An adaptive cluster starts workers for the tasks: with none to ask, the run goes on as
-    before the check (a .zarr written by the workers, the rest joined here), said in one line."""
+def test_a_cluster_without_workers_yet_sends_the_raster_back_with_a_warning(tmp_path, capsys):
+    """An adaptive cluster starts workers for the tasks: with none to ask, a .tif, .nc or .npy
+    is sent back to be joined here, as when they do not see --out, said in one line."""
     from tui.cli.dem import _workers_share
 
     class NoWorkers:
@@ -191,7 +190,29 @@ def test_a_cluster_without_workers_yet_is_not_refused_but_warned_of(suffix, tmp_
 
     from pathlib import Path
 
-    assert _workers_share(NoWorkers(), Path(tmp_path / f"dem{suffix}"), suffix, quiet=True) is False
+    assert _workers_share(NoWorkers(), Path(tmp_path / "dem.tif"), ".tif", quiet=True) is False
     err = capsys.readouterr().err
     assert err.startswith(f"bezsurf: warning: the cluster has no workers yet, so whether they see {tmp_path} ")
     assert err.count("\n") == 1 and os.listdir(tmp_path) == []
+
+
+def test_a_zarr_for_a_cluster_without_workers_yet_is_refused_before_any_point_is_read(tmp_path, capsys, monkeypatch):
+    """Its chunks are written by workers that may not see --out's directory, and none can be asked
+    yet: it was only warned of, and a cluster whose workers then started elsewhere left a Zarr
+    here without its chunks (a raster of NaN). Now one line, exit 2, nothing read or written."""
+    pytest.importorskip("zarr")
+    import tui.cli.dem as dem
+
+    def never(*args, **kwargs):
+        raise AssertionError("the data was read")
+
+    monkeypatch.setattr(dem, "_source", never)
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None,
+                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as empty:
+        out = tmp_path / "dem.zarr"
+        code = main(["dem", *ARGV, "--out", str(out), "--scheduler", empty.scheduler_address])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith(f"bezsurf: error: --out {out}: the cluster has no workers yet, so whether they see "
+                          f"{tmp_path} ") and err.count("\n") == 1, err
+    assert os.listdir(tmp_path) == []

@@ -326,8 +326,9 @@ def _workers_share(client, out: Path, suffix: str, quiet: bool) -> bool:
 
     A ``.zarr``, whose chunks only the workers write, is refused when they do not (it was
     written into directories of the workers' own machines and renamed here with its chunks
-    missing: a raster of NaN); the other formats then come back to this process to be joined
-    in its memory, which is said (even with ``quiet``)."""
+    missing: a raster of NaN), and when there is no worker to ask (an adaptive cluster before
+    its first task); the other formats then come back to this process to be joined in its
+    memory, which is said (even with ``quiet``)."""
     import secrets
 
     from engine.tiled import stale
@@ -353,9 +354,12 @@ def _workers_share(client, out: Path, suffix: str, quiet: bool) -> bool:
     if seen and all(found == token for found in seen.values()):
         return True
     if not seen:  # an adaptive cluster starts its workers for the tasks: nothing to ask yet
+        if suffix == ".zarr":  # written by workers that may not see it: renamed here with its chunks missing (NaN)
+            raise ValueError(f"--out {out}: the cluster has no workers yet, so whether they see {parent} (they write "
+                             "the Zarr's chunks there) cannot be checked: start a worker first (an adaptive cluster "
+                             "with at least one), or write .tif, .nc or .npy (sent back and joined here)")
         print(f"bezsurf: warning: the cluster has no workers yet, so whether they see {parent} is not known; "
-              + ("they write the Zarr's chunks there" if suffix == ".zarr" else
-                 "the raster comes back here and is joined in memory (16 bytes a node)"), file=sys.stderr)
+              "the raster comes back here and is joined in memory (16 bytes a node)", file=sys.stderr)
         return False
     blind = sum(found != token for found in seen.values())
     who = f"{blind} of the cluster's {len(seen)} workers do not"
