@@ -102,7 +102,11 @@ def test_report_shows_its_combinations_on_a_terminal():
 
 def test_the_grid_in_row_blocks_equals_the_whole_grid(tmp_path, monkeypatch):
     """The grid is always evaluated in blocks of rows (the bar's steps): the values of one call,
-    to rounding (a node on a shared edge may be evaluated from the other triangle), NaN at the same nodes."""
+    to rounding (a node on a shared edge may be evaluated from the other triangle), NaN at the same nodes.
+
+    A gradient's rounding is the values' divided by a triangle's size: gx at node (5, 7) differs
+    by 3.9e-14 (1.03e-13 of its 0.376), over the 1e-13 the values keep; it is held to 1e-12
+    of the largest gradient instead (a block put in the wrong rows is off by O(1))."""
     import engine
     from tui.cli import data_commands
 
@@ -116,7 +120,8 @@ def test_the_grid_in_row_blocks_equals_the_whole_grid(tmp_path, monkeypatch):
         whole = surf.grid_gradient(saved["x"], saved["y"])
         for name, expected in zip(("z", "gx", "gy"), whole):
             np.testing.assert_array_equal(np.isnan(saved[name]), np.isnan(expected))
-            np.testing.assert_allclose(saved[name], expected, rtol=1e-13, atol=1e-15)
+            atol = 1e-15 if name == "z" else 1e-12 * np.nanmax(np.abs(expected))
+            np.testing.assert_allclose(saved[name], expected, rtol=1e-13, atol=atol)
 
 
 def test_the_reporter_draws_nothing_off_a_terminal_and_notes_unless_quiet(capsys):
