@@ -60,7 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y); - for standard input")
     p.add_argument("--at-columns", metavar="X,Y", help="columns of the query file holding x, y: header names or "
                    "0-based indices (default: x,y by name, or the first two)")
-    options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output")
+    options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output", what="the values")
     p.add_argument("--gradient", action="store_true", help="add columns gx, gy (the surface gradient)")
 
     p = surface_command(subparsers, "grid", run_grid, GRID_EXAMPLES, help="surface on a regular grid (CSV, NPY or NPZ)",
@@ -68,7 +68,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--size", required=True, type=_size, metavar="NX,NY", help="nodes along x and y (N means N,N)")
     p.add_argument("--bbox", type=_bbox, metavar="XMIN,XMAX,YMIN,YMAX",
                    help="grid extent (default: the data's bounding box)")
-    options.add_output(p, required=True, metavar="OUT", help="output file: .csv, .npy or .npz (CSV where there is no suffix)")
+    options.add_output(p, required=True, metavar="OUT", help="output file: .csv, .npy or .npz (CSV where there is no suffix)",
+                       what="the grid")
     p.add_argument("--gradient", action="store_true", help="also write gx, gy (CSV and NPZ)")
 
     p = surface_command(subparsers, "export", run_export, EXPORT_EXAMPLES,
@@ -77,7 +78,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=("obj", "stl", "ply", "vtk"), help="mesh format (default: from --out)")
     p.add_argument("--resolution", type=options.integer(1), default=4, metavar="N",
                    help="split each triangle edge in N [4]")
-    options.add_output(p, required=True, help="output mesh file: .obj, .stl, .ply or .vtk (or give --format)")
+    options.add_output(p, required=True, help="output mesh file: .obj, .stl, .ply or .vtk (or give --format)",
+                       what="the mesh")
 
 
 def surface_command(subparsers: argparse._SubParsersAction, name: str, run, epilog: str, *, help: str,

@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import io
 import re
 import sys
-from typing import Sequence
+from typing import Callable, Sequence
+
+from tui.cli.common import STDOUT_FAILED  # how a failed write to standard output is told
 
 #: sub-command modules, in the order ``bezsurf --help`` lists them
 COMMAND_MODULES = (
@@ -156,17 +159,124 @@ def _quiet_broken_pipe() -> int:
     """Exit as a process killed by SIGPIPE would (128 + 13), with no message: the rest of the
     output goes to /dev/null, so Python's own flush of standard output at exit does not fail
     again (the way the Python documentation, "Note on SIGPIPE", recommends). A full disk behind
-    standard output is sent there too, after its one line."""
+    standard output is sent there too, after its one line; a closed one (:class:`ClosedOutput`)
+    has no descriptor and nothing buffered."""
     import os
 
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError):  # io.UnsupportedOperation is both
+        return 141
     devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, sys.stdout.fileno())
+    os.dup2(devnull, fd)
     os.close(devnull)
     return 141
 
 
-#: how a failed write to standard output is told (engine.io.atomic and the commands say it so too)
-STDOUT_FAILED = "standard output: cannot write"
+class ClosedOutput(io.TextIOBase):
+    """``sys.stdout`` when descriptor 1 was closed as bezsurf started (``bezsurf report >&-``).
+
+    Python leaves ``sys.stdout`` ``None`` then, and each command ended in a traceback
+    ('NoneType' object has no attribute 'flush'), even one writing only to its ``--out`` file.
+    This stream is closed (``closed`` is true, as commands that can do without it ask:
+    :func:`tui.cli.options.standard_output_closed`), has no descriptor, and each write, text or
+    bytes (``buffer`` is itself), raises the ``OSError`` the command line reports as one line,
+    ``standard output: cannot write: it is closed``.
+    """
+
+    closed = True  # type: ignore[assignment]  # io.IOBase's is a property; this one never changes
+    encoding = "utf-8"
+    errors = "strict"
+
+    def write(self, data) -> int:  # type: ignore[override]  # str, or bytes through .buffer
+        import errno
+
+        raise OSError(errno.EBADF, f"{STDOUT_FAILED}: it is closed")
+
+    def writelines(self, lines) -> None:  # type: ignore[override]
+        for line in lines:
+            self.write(line)
+
+    def flush(self) -> None:
+        """Nothing is ever buffered."""
+
+    def isatty(self) -> bool:
+        return False
+
+    def writable(self) -> bool:
+        return True
+
+    def fileno(self) -> int:
+        raise io.UnsupportedOperation("standard output is closed")
+
+    @property
+    def buffer(self) -> "ClosedOutput":
+        return self
+
+
+class _Discarded(io.TextIOBase):
+    """``sys.stderr`` when descriptor 2 was closed (``2>&-``): messages go nowhere, as asked.
+    Left ``None``, ``print(..., file=sys.stderr)`` wrote bezsurf's errors and warnings to
+    standard output (``print`` takes ``file=None`` for ``sys.stdout``), into the CSV or JSON."""
+
+    encoding = "utf-8"
+    errors = "strict"
+
+    def write(self, data) -> int:  # type: ignore[override]
+        return len(data)
+
+    def isatty(self) -> bool:
+        return False
+
+    def writable(self) -> bool:
+        return True
+
+    def fileno(self) -> int:
+        raise io.UnsupportedOperation("standard error is closed")
+
+    @property
+    def buffer(self) -> "_Discarded":
+        return self
+
+
+def _hold_closed_descriptors() -> None:
+    """A standard descriptor (0, 1 or 2) closed when bezsurf started is taken by /dev/null
+    opened the other way round (1 and 2 read-only, 0 write-only), so each use of it still fails
+    as on a closed descriptor (``EBADF``) while no file bezsurf opens is given its number. Else
+    the first file opened (a data file, an output's temporary, own_stdout's scratch) was
+    descriptor 1 or 2, and what anything wrote there (a library, a child process, a plugin's
+    ``os.write(1, ...)``) went into it."""
+    import os
+
+    for fd, flags in ((0, os.O_WRONLY), (1, os.O_RDONLY), (2, os.O_RDONLY)):
+        try:
+            os.fstat(fd)
+            continue
+        except OSError:
+            pass
+        try:
+            taken = os.open(os.devnull, flags)
+        except OSError:  # pragma: no cover - no /dev/null: leave it closed
+            continue
+        if taken != fd:  # the lower descriptors are open (held here already), so it is fd itself
+            os.dup2(taken, fd)
+            os.close(taken)
+        os.set_inheritable(fd, True)  # as a standard descriptor is: a child finds it closed-like too
+
+
+def _standard_streams_for_closed_descriptors() -> Callable[[], None]:
+    """Stand-ins for a ``None`` ``sys.stdout`` (:class:`ClosedOutput`) or ``sys.stderr``
+    (:class:`_Discarded`); returns what puts them back (for a caller of :func:`main` that goes on)."""
+    saved = sys.stdout, sys.stderr
+    if sys.stdout is None:
+        sys.stdout = ClosedOutput()
+    if sys.stderr is None:
+        sys.stderr = _Discarded()
+
+    def restore() -> None:
+        sys.stdout, sys.stderr = saved
+
+    return restore
 
 
 def _flush_standard_output() -> None:
@@ -179,6 +289,26 @@ def _flush_standard_output() -> None:
         raise
     except OSError as exc:
         raise OSError(exc.errno, f"{STDOUT_FAILED}: {exc.strerror or exc}") from None
+
+
+def _printed_and_exited(exc: SystemExit | OSError) -> int:
+    """After ``--help`` or ``--version``: argparse's ``SystemExit`` once printed, or the
+    ``OSError`` of printing (``Parser._print_message``). Standard output is flushed here: left to
+    the interpreter's exit, ``bezsurf --help | true`` was "Exception ignored ... BrokenPipeError"
+    and exit status 120; argparse itself dropped a failed write, so ``> /dev/full`` exited 0.
+    Once flushed, argparse's ``SystemExit`` goes on as it was."""
+    from tui.cli.common import fail
+
+    try:
+        if isinstance(exc, OSError):
+            raise exc
+        _flush_standard_output()
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
+    except OSError as failed:
+        _quiet_broken_pipe()
+        return fail(_os_error_message(failed))
+    raise exc  # printed whole: argparse's exit, as before
 
 
 def _standard_output_failed(exc: OSError) -> bool:
@@ -209,17 +339,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     from tui.cli.common import fail
 
     in_process = argv is not None  # a caller (a test) goes on after main: put standard output back
-    parser = build_parser()
+    if not in_process:
+        _hold_closed_descriptors()
+    restore = _standard_streams_for_closed_descriptors()  # first: a usage error is printed to stderr
     try:
-        argv = with_negative_values_attached(sys.argv[1:] if argv is None else argv)
-        argv = with_default_command(argv, parser.get_default("commands"))
-        args = parser.parse_args(argv)
-    except options.UsageError as exc:
-        return fail(str(exc))
-    _terminate_like_interrupt()
-    _warnings_as_one_line()
-    with _machine_output(args.command, release=in_process, out=getattr(args, "out", None)):
-        return _run(args)
+        parser = build_parser()
+        try:
+            argv = with_negative_values_attached(sys.argv[1:] if argv is None else argv)
+            argv = with_default_command(argv, parser.get_default("commands"))
+            args = parser.parse_args(argv)
+        except options.UsageError as exc:
+            return fail(str(exc))
+        except (SystemExit, OSError) as exc:  # --help, --version: printed (or not), flushed as a command's output is
+            return _printed_and_exited(exc)
+        _terminate_like_interrupt()
+        _warnings_as_one_line()
+        with _machine_output(args.command, release=in_process, out=getattr(args, "out", None)):
+            return _run(args)
+    finally:
+        if in_process:
+            restore()
 
 
 #: commands whose standard output is a terminal app, not bezsurf's text or files

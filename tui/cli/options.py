@@ -23,7 +23,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from typing import Callable, NoReturn
+import sys
+from typing import Any, Callable, NoReturn
 
 #: bounds of ``--grid`` (nodes per axis): a view's grid is drawn on a terminal or a figure, where
 #: more than 2000 nodes per axis cannot be seen, and 2000² nodes already take ~100 MB to evaluate
@@ -51,6 +52,80 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{message} (see {self.prog} --help)")
+
+    def _print_message(self, message: str, file: Any = None) -> None:
+        """``--help`` and ``--version``: with standard output closed (``>&-``) on stderr, as
+        argparse does when ``sys.stdout`` is ``None`` (tui.cli.main puts a closed stand-in
+        there); a failed write to standard output raised, not dropped as argparse drops it
+        (``bezsurf --help > /dev/full`` exited 0 with nothing written)."""
+        if file is sys.stdout and message:
+            if standard_output_closed():
+                return super()._print_message(message, sys.stderr)
+            from tui.cli.common import writing_standard_output
+
+            with writing_standard_output():
+                file.write(message)
+            return None
+        return super()._print_message(message, file)
+
+
+def standard_output_closed() -> bool:
+    """Whether standard output was closed when bezsurf started (``>&-``; ``tui.cli.main.ClosedOutput``).
+
+    >>> standard_output_closed()
+    False
+    """
+    stream = sys.stdout
+    if stream is None:
+        return True
+    try:
+        return bool(stream.closed)
+    except (AttributeError, ValueError):
+        return False
+
+
+def names_descriptor(path: str, fd: int) -> bool:
+    """Whether ``path`` names this process's descriptor ``fd`` itself, by way of /proc:
+    ``/dev/stdout``, ``/dev/fd/1``, ``/proc/self/fd/1``, or a link to one of them.
+
+    Only the names are followed (the descriptor's own link, to whatever it is open on, is
+    not): with standard output closed, descriptor 1 is /dev/null (tui.cli.main holds it), and
+    ``--out /dev/stdout`` would have been written there without a word, ``--out /dev/null`` is not.
+
+    >>> names_descriptor("/dev/stdout", 1), names_descriptor("/dev/null", 1)
+    (True, False)
+    """
+    import re
+
+    here = re.compile(rf"/proc/{os.getpid()}(/task/\d+)?/fd")
+    current = os.path.abspath(path)
+    for _ in range(40):  # as many links as the kernel follows
+        head, name = os.path.split(current)
+        try:
+            head = os.path.realpath(head)
+        except (OSError, ValueError):
+            return False
+        if name == str(fd) and here.fullmatch(head):
+            return True
+        current = os.path.join(head, name)
+        try:
+            target = os.readlink(current)
+        except (OSError, ValueError):  # not a link (or not there): the name is what it is
+            return False
+        current = os.path.normpath(os.path.join(head, target))
+    return False
+
+
+def check_standard_output(what: str) -> None:
+    """Refuse, before any work, output meant for a closed standard output (``>&-``).
+
+    Raises
+    ------
+    UsageError
+        ``standard output is closed: give --out FILE for {what}`` and the like.
+    """
+    if standard_output_closed():
+        raise UsageError(f"standard output is closed: {what}")
 
 
 # --- converters for ``type=`` ----------------------------------------------------------------
@@ -207,8 +282,12 @@ def add_grid(parser: argparse.ArgumentParser, *, default: int | None = 33, help:
 
 def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metavar: str = "FILE",
                help: str = "output file", directories: tuple[str, ...] = (), standard_output: bool = True,
-               force_help: str = "replace an existing output file; go ahead with work that is big (over 1 GiB)") -> None:
+               force_help: str = "replace an existing output file; go ahead with work that is big (over 1 GiB)",
+               what: str = "the output") -> None:
     """``--out FILE`` (``-``: standard output, unless ``standard_output`` is false) and ``--force``.
+
+    ``what`` names the output in the one line that refuses standard output when it is closed
+    (``>&-``), before any work: ``standard output is closed: give --out FILE for {what}``.
 
     The policy (docs/data.md, "Writing files"): an output never replaces one of the command's
     input files; an existing file is replaced only with ``--force``; a symbolic link is written
@@ -221,15 +300,27 @@ def add_output(parser: argparse.ArgumentParser, *, required: bool = False, metav
     parser.add_argument("--out", required=required, metavar=metavar,
                         help=f"{help}; - for standard output" if standard_output else help)
     parser.add_argument("--force", action="store_true", help=force_help)
-    _add_check(parser, lambda args: _check_output(args, directories, standard_output))
+    _add_check(parser, lambda args: _check_output(args, directories, standard_output, what))
 
 
-def _check_output(args: argparse.Namespace, directories: tuple[str, ...] = (), standard_output: bool = True) -> None:
+def add_standard_output(parser: argparse.ArgumentParser, what: str, example: str) -> None:
+    """A command that prints ``what`` on standard output (a table, JSON) refuses, before any
+    work, to run with standard output closed (``>&-``): one line, ``example`` the remedy."""
+    _add_check(parser, lambda args: check_standard_output(
+        f"nowhere to print {what}; redirect it to a file ({example})"))
+
+
+def _check_output(args: argparse.Namespace, directories: tuple[str, ...] = (), standard_output: bool = True,
+                  what: str = "the output") -> None:
     out = args.out
     if out is not None and not out.strip():  # `--out "$OUT"` with OUT unset: it went to the terminal
         raise UsageError(f"--out {out!r}: expected a file name{' (or - for standard output)' * standard_output}")
     if out is None or out == "-":
+        if standard_output:
+            check_standard_output(f"give --out FILE for {what}")
         return
+    if names_descriptor(out, 1):  # --out /dev/stdout >&-
+        check_standard_output(f"give --out FILE for {what}, not --out {out}")
     if os.path.isdir(out) and not out.rstrip("/").lower().endswith(directories):
         raise UsageError(f"--out {out}: is a directory; give a file name")
     inputs = [getattr(args, "data", None), getattr(args, "at", None), *getattr(args, "plugins", [])]

@@ -62,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--color", choices=("auto", "always", "never"), default="auto",
                         help="ANSI colours on standard output [auto: when it is a terminal]")
     options.add_output(parser, help="write to FILE.txt (plain text), FILE.html, or FILE.png/.svg/.pdf "
-                       "instead of standard output")
+                       "instead of standard output", what="the picture")
 
 
 def within(low: float, high: float):
@@ -165,19 +165,25 @@ def run(args: argparse.Namespace) -> int:
         return 0
     color = args.color == "always" or (args.color == "auto" and sys.stdout.isatty() and not os.environ.get("NO_COLOR"))
     if color:
-        from rich.console import Console
         from rich.text import Text
+
+        from tui.cli.common import console as stdout_console
+        from tui.cli.common import writing_standard_output
 
         # Rich reduces the 24-bit colours to what the terminal supports (256, 16); asked for
         # always, colours come even where Rich would give none (NO_COLOR set, TERM=dumb: a
         # command-line flag overrides NO_COLOR, no-color.org says), as drawn
         always = args.color == "always"
-        console = Console(width=width, highlight=False, force_terminal=True, no_color=False if always else None)
+        console = stdout_console(width=width, highlight=False, force_terminal=True, no_color=False if always else None)
         if always and console.color_system is None:
-            console = Console(width=width, highlight=False, force_terminal=True, no_color=False, color_system="truecolor")
-        console.print(Text.from_ansi(ansi), crop=True, soft_wrap=False)
+            console = stdout_console(width=width, highlight=False, force_terminal=True, no_color=False, color_system="truecolor")
+        with writing_standard_output():
+            console.print(Text.from_ansi(ansi), crop=True, soft_wrap=False)
     else:
-        sys.stdout.write(to_plain(ansi) + "\n")
+        from tui.cli.common import writing_standard_output
+
+        with writing_standard_output():
+            sys.stdout.write(to_plain(ansi) + "\n")
     return 0
 
 

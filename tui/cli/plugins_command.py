@@ -41,6 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="List every plugin (built-in and external): name, version, source, hooks implemented, "
         "the test functions, estimators and schemes it registered, and problems.")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    options.add_standard_output(parser, "the list", "bezsurf plugins > plugins.txt")
 
 
 def listing(registry: Any) -> dict[str, Any]:
@@ -53,17 +54,19 @@ def run(args: argparse.Namespace) -> int:
 
     registry = default_registry()
     data = listing(registry)
-    if args.json:
-        json.dump(data, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    else:
-        _print_table(data)
+    from tui.cli.common import writing_standard_output
+
+    with writing_standard_output():
+        if args.json:
+            json.dump(data, sys.stdout, indent=2)
+            sys.stdout.write("\n")
+        else:
+            _print_table(data)
     return 0
 
 
 def _print_table(data: dict[str, Any]) -> None:
     """One row per plugin; its problems, which are sentences, listed in full below the table."""
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
@@ -71,7 +74,9 @@ def _print_table(data: dict[str, Any]) -> None:
 
     kinds = {cls.hook: cls.kind for cls in KINDS}
 
-    console = Console(highlight=False)
+    from tui.cli.common import console as make_console
+
+    console = make_console(highlight=False)
     table = Table(title="bezsurf plugins", title_justify="left")
     # at most 24 columns wide (cut with an ellipsis; the problems below name it in full): a 64-character
     # name took the whole width of an 80-column terminal, leaving version, source and hooks none

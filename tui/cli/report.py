@@ -35,6 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_grid(parser, help="measure the errors on an N x N lattice")
     parser.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
     options.add_quiet(parser)
+    options.add_standard_output(parser, "the table", "bezsurf report > report.txt")
 
 
 def rows(data: str, functions: list[str], estimators: list[str], schemes: list[str], grid: int,
@@ -129,16 +130,18 @@ def run(args: argparse.Namespace) -> int:
     with progress.for_args(args).task(f"measuring {count} combinations", total=count) as update:
         results = rows(args.data, args.functions, args.estimators, args.schemes, args.grid, args.columns,
                        args.drop_nan, progress=update)
-    if args.json:
-        json.dump(results, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return 0
-    _print_table(results, args)
+    from tui.cli.common import writing_standard_output
+
+    with writing_standard_output():
+        if args.json:
+            json.dump(results, sys.stdout, indent=2)
+            sys.stdout.write("\n")
+        else:
+            _print_table(results, args)
     return 0
 
 
 def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> None:
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
@@ -167,7 +170,9 @@ def _print_table(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
             cells = (f"{row['max_error']:.3e}", f"{row['rms_error']:.3e}")
         style = "dim" if row["estimator"] == "exact" else None
         table.add_row(*map(Text, (row["function"], row["estimator"], row["scheme"], *cells)), style=style)
-    console = Console()
+    from tui.cli.common import console as make_console
+
+    console = make_console()
     console.print(table)
     for number, note in enumerate(notes, start=1):
         console.print(Text(printable(f"note {number}: {note}")), highlight=False)
