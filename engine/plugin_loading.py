@@ -21,6 +21,8 @@ import itertools
 import os
 import re
 import sys
+import threading
+import time
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -37,8 +39,10 @@ from engine.types import KINDS, name_problem
 
 ENV_PLUGINS = "BEZSURF_PLUGINS"  # plugin files, separated by os.pathsep
 ENV_DISABLE = "BEZSURF_DISABLE_PLUGINS"  # plugin names to block, separated by commas
-ENV_TIMEOUT = "BEZSURF_PLUGIN_TIMEOUT"  # seconds plugin code may take to import or to run one hook
+ENV_TIMEOUT = "BEZSURF_PLUGIN_TIMEOUT"  # seconds plugin code may take to import or to run one hook (OwnTime)
 DEFAULT_TIMEOUT = 10.0
+#: the shortest wait between two looks at a plugin's own time (what a limit may be overshot by)
+SHORTEST_WAIT = 0.01
 BUILTIN_GROUP, GROUP = "bezsurf.builtins", hooks.PROJECT_NAME  # entry-point groups
 HOOKS = [cls.hook for cls in KINDS]
 PLUGIN_THREAD = "bezsurf-plugin"  # the name of the threads that run plugin code
@@ -331,14 +335,18 @@ class Plugins:
         user's Ctrl-C interrupts the wait. What it prints is held back (:func:`engine.plugin_output.held_output`) and
         reported in one warning naming ``plugin``, escaped.
 
+        The limit is on the code's own time (:class:`OwnTime`), not on the wall clock, which
+        counts the other processes of a busy machine against it.
+
         The built-ins (``limited=False``) are waited for as long as they take: they are bezsurf's
         own code, and every command's defaults. Abandoned at a limit (a small
         ``BEZSURF_PLUGIN_TIMEOUT``, or their imports on a machine so busy that scipy takes
         seconds to load) they left "unknown test function 'franke'; available: " and nothing to use."""
         with held_output(f"plugin {plugin!r}") as hold:
-            future = run_beside(functools.partial(hold.run, code), name=PLUGIN_THREAD)
+            clock = OwnTime()
+            future = run_beside(functools.partial(_timed, clock, hold.run, code), name=PLUGIN_THREAD)
             try:
-                error = future.exception(timeout=self.timeout if limited else None)
+                error = _waited(future, clock, self.timeout) if limited else future.exception()
             except TimeoutError:
                 error = TimeoutError
                 hold.abandon()  # what it prints from now on is reported at the end (plugin_output.own_stdout)
@@ -366,6 +374,73 @@ class Plugins:
         self.note(info.name, message)
 
 
+class OwnTime:
+    """The time plugin code has taken on its thread: the wall time since it began, less the
+    time the thread waited for a CPU while it could have run.
+
+    The time limit is on this. On the wall clock alone the machine's load counted against the
+    plugin: on 2 cores at load 13, the first built-in's import ran 73 ms and took 0.45 s, 0.38 s
+    of it waiting for a CPU, so an import or a hook could be abandoned at a short limit only
+    because other processes were running. A plugin that hangs asleep or waiting (for a lock, a
+    socket, a child) waits for no CPU, so its own time is the wall time, as a spinning one's
+    is its CPU time: each is abandoned at its limit as before. The wait is Linux's
+    ``/proc/self/task/TID/schedstat`` (its second field: nanoseconds spent on a run queue);
+    where that cannot be read, the own time is the wall time, as it was.
+
+    >>> clock = OwnTime()
+    >>> clock.begin()
+    >>> 0 <= clock.seconds() < 1
+    True
+    """
+
+    def __init__(self) -> None:
+        # until the thread begins (Thread.start has run it already), the wall time since now
+        self._began: tuple[float, int | None, str] = (time.monotonic(), None, "")
+
+    def begin(self) -> None:
+        """Start the clock; called first on the thread that runs the plugin code."""
+        path = f"/proc/self/task/{threading.get_native_id()}/schedstat"
+        self._began = (time.monotonic(), _run_queue_nanoseconds(path), path)  # one assignment: read whole
+
+    def seconds(self) -> float:
+        """The own time so far, in seconds (any thread may ask)."""
+        started, queued, path = self._began
+        wall = time.monotonic() - started
+        now = _run_queue_nanoseconds(path) if queued is not None else None
+        if now is None:  # no schedstat, or the thread has ended (the future is done then)
+            return wall
+        return max(0.0, wall - (now - queued) / 1e9)
+
+
+def _run_queue_nanoseconds(path: str) -> int | None:
+    """The time a thread has spent waiting for a CPU, from its ``schedstat``; ``None`` if unknown."""
+    try:
+        with open(path, "rb") as handle:
+            return int(handle.read().split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _timed(clock: OwnTime, run: Callable[[Any], Any], code: Callable[[], Any]) -> Any:
+    clock.begin()
+    return run(code)
+
+
+def _waited(future: Any, clock: OwnTime, limit: float) -> BaseException | None:
+    """``future.exception()`` once the plugin code is done; ``TimeoutError`` once it has taken
+    ``limit`` seconds of its own time. Its own time grows no faster than the wall clock, so a
+    wait of what is left never overshoots the limit (by more than :data:`SHORTEST_WAIT`); under
+    load it is looked at again until the code is done or has used up its time."""
+    while True:
+        left = limit - clock.seconds()
+        if left <= 0:
+            raise TimeoutError
+        try:
+            return future.exception(timeout=max(left, SHORTEST_WAIT))
+        except TimeoutError:
+            continue
+
+
 def _one_line(exc: BaseException) -> str:
     """pluggy's message, whose three lines (the plugin and hook, the definition, what is wrong)
     were shown as one with ``\\x0a`` between them, as lines joined by ``"; "``.
@@ -381,8 +456,6 @@ def _timeout_from_environment() -> tuple[float, str | None]:
 
     A limit beyond ``threading.TIMEOUT_MAX`` (about 292 years; ``inf`` too) is that: a wait
     any longer overflows (``OverflowError`` from ``Future.exception``)."""
-    import threading
-
     text = os.environ.get(ENV_TIMEOUT, "").strip()
     try:
         if not text or float(text) > 0:  # NaN is not

@@ -63,7 +63,7 @@ LATE = f"""
 
     @engine.hookimpl
     def bezsurf_test_functions(register):
-        gate.go.wait(10)  # long past its time limit
+        gate.go.wait(60)  # long past its time limit (waits end on the event, not at these bounds)
         print("late print")
         os.write(1, b"late write\\n")
         gate.done.set()
@@ -76,7 +76,7 @@ RELEASER = f"""
 
     def estimate(triangulation, z):
         gate.go.set()  # the abandoned hook goes on while the surface is built
-        gate.done.wait(10)
+        gate.done.wait(60)
         return np.zeros((len(z), 2)), None
 
     @engine.hookimpl
@@ -101,7 +101,10 @@ def csv_rows(out: str) -> list[list[float]]:
 
 
 def test_what_a_hook_abandoned_at_its_time_limit_prints_later_stays_out_of_grid_csv(capfd, write, monkeypatch, gate):
-    # "late print" and "late write" came out in the middle of `grid --out -`'s CSV
+    # "late print" and "late write" came out in the middle of `grid --out -`'s CSV. The two
+    # imports and releaser's hook must finish within the 0.2 s too: they take about 1 ms of
+    # their own time, which is what the limit counts (engine.plugin_loading.OwnTime); on the
+    # wall clock, time spent waiting for a CPU on a loaded machine counted as well
     monkeypatch.setenv(ENV_PLUGINS, write("late.py", LATE))
     monkeypatch.setenv(ENV_TIMEOUT, "0.2")
     code, out, err = run(capfd, "--plugin", write("releaser.py", RELEASER), "grid", "--data", "halton:20",
@@ -121,7 +124,7 @@ LINGERING = f"""
     import {GATE} as gate
 
     def chatter():
-        gate.go.wait(10)
+        gate.go.wait(60)
         print("still here \\x1b[41m")
         os.write(1, b"still writing\\n")
         gate.done.set()
@@ -133,7 +136,7 @@ LINGERING = f"""
 
     def estimate(triangulation, z):
         gate.go.set()  # the thread the hook started speaks while the surface is built
-        gate.done.wait(10)
+        gate.done.wait(60)
         return np.zeros((len(z), 2)), None
 """
 
@@ -311,25 +314,28 @@ def test_a_plugin_closing_the_standard_streams_does_not_end_bezsurfs_output(capf
 
 
 EXITING_LATER = """
-    import os, threading, time
+    import os, threading
     import engine
 
-    called, exiting = threading.Event(), threading.Event()
+    called = threading.Event()
 
     def later():  # a thread the hook leaves running: it ends the process once bezsurf is at work
-        called.wait(20)
-        exiting.set()
+        called.wait(60)
         os._exit(5)
+
+    worker = threading.Thread(target=later)
 
     def f(x, y):
         called.set()
-        exiting.wait(20)
-        time.sleep(0.2)  # os._exit, if it is not stopped, ends the process meanwhile
+        # until the thread has ended: by os._exit, if it is not stopped (the process with it),
+        # else by the PluginExit raised in its place, whose traceback it has printed by then.
+        # A sleep of 0.2 s stood for this, and under load the report could come first
+        worker.join(60)
         return x + y
 
     @engine.hookimpl
     def bezsurf_test_functions(register):
-        threading.Thread(target=later).start()
+        worker.start()
         register(engine.TestFunction(name="later", f=f))
 """
 

@@ -610,6 +610,40 @@ def test_a_file_that_hangs_on_import_is_abandoned_and_the_rest_load(monkeypatch,
     assert registry.plugins["stuck"].status == "failed"
 
 
+SLOW_IMPORT = """
+    import time
+    import engine
+
+    time.sleep(0.5)  # its wall time; the test's run queue says 0.45 s of it was a wait for a CPU
+
+    @engine.hookimpl
+    def bezsurf_test_functions(register):
+        register(engine.TestFunction(name="slow", f=lambda x, y: x))
+"""
+
+
+@pytest.mark.parametrize("busy", [0.9, None], ids=["waiting-for-a-cpu", "no-schedstat"])
+def test_the_time_limit_does_not_count_time_spent_waiting_for_a_cpu(monkeypatch, plugin_file, busy):
+    """On the wall clock a loaded machine's other processes counted against a plugin: an import
+    that ran 0.1 s of CPU was abandoned at a 0.3 s limit in 8 of 8 tries beside two busy
+    loops (load 11 on 2 cores), and none since. The limit is on the plugin code's own time
+    (engine.plugin_loading.OwnTime): here its thread's run queue (faked) says that 90 % of the
+    import's 0.5 s was a wait for a CPU, 0.05 s its own; without a run queue to read, the wall
+    time counts, as before."""
+    from engine import plugin_loading
+
+    origin = time.monotonic()
+    monkeypatch.setattr(plugin_loading, "_run_queue_nanoseconds",
+                        lambda path: None if busy is None else int((time.monotonic() - origin) * busy * 1e9))
+    monkeypatch.setenv(ENV_PLUGINS, str(plugin_file("slowly", SLOW_IMPORT)))
+    monkeypatch.setenv(ENV_TIMEOUT, "0.2")
+    registry = configure([], on_problem=lambda text: None)
+    if busy is None:
+        assert "did not finish within 0.2 s" in errors(registry, "slowly")[0]
+    else:
+        assert "slow" in registry.functions and errors(registry, "slowly") == []
+
+
 def test_a_bad_time_limit_is_reported_and_the_default_used(monkeypatch):
     monkeypatch.setenv(ENV_TIMEOUT, "soon")
     registry = configure([], on_problem=lambda text: None)
