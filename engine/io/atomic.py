@@ -58,6 +58,8 @@ def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
     if target.is_dir():
         raise IsADirectoryError(f"{path}: is a directory; give a file name")
     if not directory.is_dir():
+        if directory.exists():  # --out data.csv/x.csv: said "directory data.csv does not exist"
+            raise NotADirectoryError(f"{path}: {directory} is not a directory")
         raise FileNotFoundError(f"{path}: directory {directory} does not exist")
     remove_stale(target)
     try:

@@ -229,6 +229,27 @@ def test_grid_averages_repeated_sites_with_duplicates_mean(tmp_path, capsys):
     np.testing.assert_allclose(written[:, 2], surf(written[:, 0], written[:, 1]), rtol=1e-9, atol=1e-12, equal_nan=True)
 
 
+@pytest.mark.parametrize("make, said", [
+    (lambda p: p.mkdir(), "is a directory, not a data file"),
+    (lambda p: None, "no such file"),
+    (lambda p: (p.symlink_to(p.with_name("other")), p.with_name("other").symlink_to(p)), "a loop of symbolic links"),
+], ids=["directory", "missing", "link-loop"])
+def test_a_query_file_that_cannot_be_read_is_refused_before_the_surface_is_built(scan, tmp_path, capsys, monkeypatch,
+                                                                                   make, said):
+    # the surface was built first, then 'q: no such file' without the option (a loop of links too)
+    from tui.cli import data_commands
+
+    def never(args, reporter):
+        raise AssertionError("the surface was built")
+
+    monkeypatch.setattr(data_commands, "build_surface", never)
+    data, _ = scan
+    query = tmp_path / "q"
+    make(query)
+    assert main(["eval", "--data", str(data), "--at", str(query)]) == 2
+    assert capsys.readouterr().err == f"bezsurf: error: --at {query}: {said}\n"
+
+
 @pytest.mark.parametrize("drop_nan", [False, True])
 def test_conflicting_repeats_are_named_by_position_even_after_drop_nan(tmp_path, capsys, drop_nan):
     # after --drop-nan left out the first row, "indices 0 and 4 ... (indices count the data rows
@@ -244,7 +265,7 @@ def test_an_empty_query_path_says_so_not_that_the_current_directory_is_a_directo
     # "--at ''" was "bezsurf: error: .: is a directory, not a data file"
     data, _ = scan
     assert main(["eval", "--data", str(data), "--at", ""]) == 2
-    assert capsys.readouterr().err == "bezsurf: error: no data file given (the path is empty)\n"
+    assert capsys.readouterr().err == "bezsurf: error: --at '': expected a file name (or - for standard input)\n"
     with pytest.raises(ValueError, match=r"^no data file given \(the path is empty\)$"):
         engine.load("")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import stat
 
 import numpy as np
@@ -68,6 +69,17 @@ def test_missing_directory_is_reported(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
         with atomic_write(tmp_path / "nowhere" / "out.csv"):
             pass
+
+
+def test_a_file_in_place_of_the_directory_is_named_as_a_file(tmp_path):
+    # `--out data.csv/out.csv` said "directory data.csv does not exist", with data.csv right there
+    (tmp_path / "data.csv").write_text("x,y,z\n")
+    target = tmp_path / "data.csv" / "out.csv"
+    with pytest.raises(NotADirectoryError, match=rf"^{re.escape(str(target))}: {re.escape(str(tmp_path / 'data.csv'))} "
+                                                 "is not a directory$"):
+        with atomic_write(target):
+            raise AssertionError("written")
+    assert (tmp_path / "data.csv").read_text() == "x,y,z\n"
 
 
 def test_binary_mode_and_bad_mode(tmp_path):

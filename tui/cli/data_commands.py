@@ -58,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = surface_command(subparsers, "eval", run_eval, EVAL_EXAMPLES, help="surface values (and gradients) at query points",
                         description="Evaluate the surface through the data at the points of a query file.")
     p.add_argument("--at", required=True, metavar="QUERY", help="file of query points (columns x, y); - for standard input")
+    options.add_input_check(p, "at", "--at")
     p.add_argument("--at-columns", metavar="X,Y", help="columns of the query file holding x, y: header names or "
                    "0-based indices (default: x,y by name, or the first two)")
     options.add_output(p, metavar="OUT.csv", help="write the CSV here instead of standard output", what="the values")

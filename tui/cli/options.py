@@ -478,14 +478,35 @@ def _check_data(args: argparse.Namespace) -> None:
         if s < 0:  # numpy's and scipy's generators take no negative seed
             raise UsageError(f"--data {spec}: SEED must be at least 0")
         return
-    if not os.path.exists(spec):
-        if os.path.islink(spec):  # os.path.exists follows links: the file is there, its target is not
-            raise UsageError(f"--data {spec}: {_broken_link(spec)}")
-        raise UsageError(f"--data {spec}: no such file (or use table1, halton:N, uniform:N)")
-    if os.path.isdir(spec):
-        raise UsageError(f"--data {spec}: is a directory, not a data file")
-    if not os.access(spec, os.R_OK):
-        raise UsageError(f"--data {spec}: permission denied")
+    _check_input_file("--data", spec, " (or use table1, halton:N, uniform:N)")
+
+
+def add_input_check(parser: argparse.ArgumentParser, dest: str, option: str) -> None:
+    """Check, before any work, that the file option ``dest`` (``--at``) names can be read, as
+    ``--data``'s is: ``eval --at missing.csv`` built the whole surface first, and then said
+    'missing.csv: no such file', without the option (a loop of links was 'no such file' too).
+    Standard input (``-``) and a pipe (``<(...)``) are read by the command itself."""
+
+    def check(args: argparse.Namespace) -> None:
+        path = getattr(args, dest)
+        if path is None or path == "-" or is_pipe(path):
+            return
+        if not path.strip():
+            raise UsageError(f"{option} {path!r}: expected a file name (or - for standard input)")
+        _check_input_file(option, path)
+
+    _add_check(parser, check)
+
+
+def _check_input_file(option: str, path: str, hint: str = "") -> None:
+    if not os.path.exists(path):
+        if os.path.islink(path):  # os.path.exists follows links: the file is there, its target is not
+            raise UsageError(f"{option} {path}: {_broken_link(path)}")
+        raise UsageError(f"{option} {path}: no such file{hint}")
+    if os.path.isdir(path):
+        raise UsageError(f"{option} {path}: is a directory, not a data file")
+    if not os.access(path, os.R_OK):
+        raise UsageError(f"{option} {path}: permission denied")
 
 
 def _broken_link(path: str) -> str:
