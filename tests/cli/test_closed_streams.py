@@ -151,3 +151,34 @@ def test_a_full_disk_behind_standard_output_is_named(tmp_path, argv):
     child = shell("> /dev/full", *argv, cwd=tmp_path, unbuffered=True)
     assert child.returncode == 2
     assert one_error_line(child.stderr) == "bezsurf: error: standard output: cannot write: No space left on device"
+
+
+def test_serve_needs_no_standard_output(tmp_path):
+    # textual-serve prints its banner on standard output: with it closed, `bezsurf serve >&-`
+    # ended in a traceback ('NoneType' ...) before listening; the app commands' own prints
+    # go nowhere now, as with Python's None, and the server runs until Ctrl+C
+    import signal
+    import socket
+    import time
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    child = subprocess.Popen(["sh", "-c", 'exec "$@" >&-', "sh", *bezsurf(), "serve", "--port", str(port)],
+                             stderr=subprocess.PIPE, env=environment(), cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and child.poll() is None:  # listening: its banner is printed
+            with socket.socket() as client:
+                if client.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.1)
+        assert child.poll() is None, child.stderr.read().decode()
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=60)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == 0, err.decode()
+    assert err.decode() == f"bezsurf: serving the app at http://127.0.0.1:{port} (Ctrl+C stops)\n"

@@ -217,7 +217,9 @@ class ClosedOutput(io.TextIOBase):
 class _Discarded(io.TextIOBase):
     """``sys.stderr`` when descriptor 2 was closed (``2>&-``): messages go nowhere, as asked.
     Left ``None``, ``print(..., file=sys.stderr)`` wrote bezsurf's errors and warnings to
-    standard output (``print`` takes ``file=None`` for ``sys.stdout``), into the CSV or JSON."""
+    standard output (``print`` takes ``file=None`` for ``sys.stdout``), into the CSV or JSON.
+    Also ``sys.stdout`` of the app commands (``serve >&-``), whose output is not bezsurf's:
+    textual-serve's banner failed there as a closed standard output."""
 
     encoding = "utf-8"
     errors = "strict"
@@ -354,6 +356,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _printed_and_exited(exc)
         _terminate_like_interrupt()
         _warnings_as_one_line()
+        if args.command in _APP_COMMANDS and isinstance(sys.stdout, ClosedOutput):
+            sys.stdout = _Discarded()  # the app's own prints (textual-serve's banner) go nowhere, as with None
         with _machine_output(args.command, release=in_process, out=getattr(args, "out", None)):
             return _run(args)
     finally:
