@@ -123,16 +123,46 @@ def _redeliver_later(signum: int) -> None:
 
 def _in_unraisable_code(frame: Any) -> bool:
     """Whether ``frame`` or a frame that called it is code whose exceptions Python reports as
-    unraisable instead of raising: a ``gc.callbacks`` function, ``__del__``, a finalizer."""
+    unraisable instead of raising: anything the garbage collector runs (its ``gc.callbacks``, and
+    the ``__del__`` methods and weakref callbacks of what it frees), a ``__del__`` method, or the
+    standard library's weakref callbacks (``WeakSet``, ``WeakValueDictionary``,
+    ``weakref.finalize``) run when a count drops to zero. Deferring where it was not needed costs
+    a millisecond; raising where it could not be raised loses the Ctrl-C."""
+    if _collection.running:
+        return True
     if frame is None:
         return False
     codes = {getattr(getattr(callback, "__func__", callback), "__code__", None) for callback in list(gc.callbacks)}
-    codes.add(weakref.finalize.__call__.__code__)
+    codes.add(_Collection.__call__.__code__)
     while frame is not None:
-        if frame.f_code in codes or frame.f_code.co_name == "__del__":
+        code = frame.f_code
+        if code in codes or code.co_name == "__del__" or code.co_filename in _WEAKREF_FILES:
             return True
         frame = frame.f_back
     return False
+
+
+#: the modules of the standard library's weakref callbacks: a dropped ``WeakSet`` member runs
+#: ``_weakrefset.py``'s ``_remove``, a ``WeakValueDictionary`` value ``weakref.py``'s ``remove``
+_WEAKREF_FILES = frozenset({weakref.__file__, weakref.WeakSet.add.__code__.co_filename})
+
+
+class _Collection:
+    """Whether the garbage collector is collecting now (a ``gc.callbacks`` function of its own).
+
+    What a collection frees runs its weakref callbacks and ``__del__`` methods from C, in frames
+    whose callers say nothing of the collection: a SIGINT handled in a dask ``WeakSet``'s
+    ``_remove`` raised there and was lost (a test that sent it from a ``gc.callbacks`` function,
+    redelivered a millisecond later, failed whenever a reader fuzz had left garbage behind)."""
+
+    running = False
+
+    def __call__(self, phase: str, info: dict) -> None:
+        self.running = phase == "start"
+
+
+_collection = _Collection()
+gc.callbacks.append(_collection)
 
 
 def watch_user_interrupts() -> None:

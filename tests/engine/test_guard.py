@@ -106,6 +106,52 @@ def test_ctrl_c_inside_a_destructor_still_reaches_the_program(handler_installed,
     assert handler_installed == []
 
 
+def test_ctrl_c_inside_a_weakref_callback_of_a_collection_still_reaches_the_program(handler_installed):
+    """Regression: what a collection frees runs its weakref callbacks from C, in frames whose
+    callers say nothing of the collection. A SIGINT handled in one (dask's ``WeakSet`` members,
+    freed in the collection that redelivered a deferred Ctrl-C, after the reader fuzz) raised
+    UserInterrupt there, reported as unraisable, and the Ctrl-C was lost."""
+
+    class Node:
+        pass
+
+    fired = []
+
+    def callback(ref):
+        fired.append(ref)
+        signal.raise_signal(signal.SIGINT)
+        _spin()
+
+    node = Node()
+    node.itself = node  # a cycle: only the collector frees it
+    ref = weakref.ref(node, callback)
+    del node
+    with pytest.raises(UserInterrupt):
+        gc.collect()
+        _wait_for_the_interrupt()
+    assert fired == [ref] and handler_installed == []
+
+
+def test_the_standard_librarys_weakref_code_on_the_stack_defers_a_ctrl_c():
+    """A ``WeakSet`` member dropped outside a collection runs ``_weakrefset.py``'s ``_remove``
+    from C as well; any frame of the weakref modules defers (a millisecond where it was not
+    needed). Seen from a member's ``__hash__``, called by ``WeakSet.__contains__``."""
+    from engine.guard import _in_unraisable_code
+
+    seen = []
+
+    class Member:
+        def __hash__(self):
+            seen.append(_in_unraisable_code(sys._getframe()))
+            return 0
+
+    member = Member()
+    members = weakref.WeakSet([member])
+    seen.clear()
+    assert member in members and seen and all(seen)
+    assert not _in_unraisable_code(sys._getframe())
+
+
 def test_ctrl_c_in_ordinary_code_is_raised_where_it_arrives(handler_installed):
     with pytest.raises(UserInterrupt):
         signal.raise_signal(signal.SIGINT)
