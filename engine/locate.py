@@ -38,6 +38,14 @@ SCAN_CHUNK = 1 << 14
 #: grid nodes per chunk of :meth:`Locator.scan_grid`: about 16 arrays of this length are live
 #: while a scheme evaluates a chunk, 2 MiB at 16384, which stays in a core's L2 cache
 NODE_CHUNK = 1 << 14
+#: how far (unit coordinates, in which the sites span about 1) outside a triangle's rows and row
+#: intervals the grid scan still takes a node as the triangle's: the rounding of the interval
+#: arithmetic itself, so that a node on a shared edge is never lost between two triangles. Not
+#: the hull's tolerance, which grows with the coordinates' magnitude (16 ulps of 1e13 over an
+#: extent of 4: 0.009, a fifth of a triangle): nodes that far outside a small triangle took its
+#: patch extrapolated, 81 off data of range 5 where ``surf(x, y)`` was right; the nodes in the
+#: hull's band are found and snapped to the hull afterwards, as :meth:`Locator.locate` does
+SCAN_SLACK = 64 * np.finfo(float).eps
 #: candidate points × hull edges compared per pass when snapping points to the hull
 SNAP_CHUNK = 1 << 20
 
@@ -347,9 +355,10 @@ class Locator:
         ys = np.asarray(ys, dtype=float)
         nx = len(xs)
         table = self._scan_table
+        slack = min(self.tolerance, SCAN_SLACK)
         x_axis, y_axis = _Axis(xs), _Axis(ys)
-        j0 = y_axis.first_not_below(table["y0"] - self.tolerance)
-        rows = np.maximum(y_axis.count_not_above(table["y2"] + self.tolerance) - j0, 0)
+        j0 = y_axis.first_not_below(table["y0"] - slack)
+        rows = np.maximum(y_axis.count_not_above(table["y2"] + slack) - j0, 0)
         crossing = np.flatnonzero(rows)
         bounds = np.cumsum(rows[crossing])
         start = 0
@@ -363,8 +372,8 @@ class Locator:
             j = j0[t] + np.arange(len(t)) - np.repeat(np.cumsum(r) - r, r)
             row = ys[j]
             left, right = _row_interval(table, t, row)
-            i0 = x_axis.first_not_below(left - self.tolerance)
-            count = x_axis.count_not_above(right + self.tolerance) - i0
+            i0 = x_axis.first_not_below(left - slack)
+            count = x_axis.count_not_above(right + slack) - i0
             keep = np.flatnonzero(count > 0)
             if not len(keep):
                 continue

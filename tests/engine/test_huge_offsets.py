@@ -196,3 +196,29 @@ def _has_triangle() -> bool:
     except ImportError:
         return False
     return True
+
+
+@settings(deadline=None, max_examples=25, suppress_health_check=[HealthCheck.too_slow])
+@given(log_offset=st.floats(9.0, 13.5), seed=st.integers(0, 2**16), n=st.integers(30, 400),
+       estimator=st.sampled_from(["cubic", "lsq", "multiquadric"]))
+@example(log_offset=13.0, seed=0, n=400, estimator="cubic")
+def test_the_grid_equals_the_surface_called_at_its_nodes_at_large_offsets(log_offset, seed, n, estimator):
+    """Regression: the grid's scan took a node as a triangle's within the hull's tolerance of it,
+    which grows with the coordinates' magnitude (0.009 in unit coordinates at 1e13 over an
+    extent of 4, a fifth of a small triangle): such nodes got that triangle's patch extrapolated,
+    81 off data of range 5 (at 2e12, 16384 doubles across: 3.5), where ``surf(x, y)`` was right.
+    Grid and call now agree to rounding, on the same NaN nodes, wherever the sites are built."""
+    offset = 10.0 ** log_offset
+    rng = np.random.default_rng(seed)
+    u, v = rng.random((2, n)) * 4
+    x, y, z = offset + u, offset + v, np.sin(u) + v
+    try:
+        surf = engine.reconstruct(x, y, z, estimator=estimator)
+    except ValueError as exc:  # too few doubles across (check_resolution)
+        assert "too coarse" in str(exc)
+        return
+    nodes = offset + np.arange(37) * 0.125 - 0.25  # exact, and some beyond the hull
+    grid = surf.grid(nodes, nodes)
+    called = surf(*np.meshgrid(nodes, nodes))
+    assert np.array_equal(np.isnan(grid), np.isnan(called))
+    np.testing.assert_allclose(grid, called, rtol=0, atol=1e-12 * np.nanmax(np.abs(called)))
