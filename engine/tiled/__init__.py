@@ -194,6 +194,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     if total.count < 3:
         raise ValueError(f"need at least 3 sites to triangulate, got {total.count}")
     norm = normalization_of(total, rescale)
+    _check_resolution(total, norm)
     hx, hy = norm.to_unit(total.hull_x, total.hull_y)
     hull = hull_of(np.column_stack([hx, hy]), total.count)
     lo = np.array(norm.to_unit(total.xmin, total.ymin), dtype=float)
@@ -222,6 +223,19 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     if isinstance(source, ArraySource):
         source.prepare(facts)
     return Prepared(source, facts, layout, crs if crs is not None else getattr(source, "crs", None))
+
+
+def _check_resolution(total, norm) -> None:
+    """Refuse sites too few doubles across at their magnitude, as ``reconstruct`` does
+    (:func:`engine.triangulation.check_resolution`). Its test reads only the extremes of the
+    coordinates, so the summary of all the points decides it for every tile at once; the tiles
+    build their sites in the global frame without it, and 400 sites 4 across at 1e14 (255
+    doubles) gave a raster 2164 off data of range 5 where ``bezsurf grid`` refused them."""
+    from engine.triangulation import Sites, check_resolution
+
+    xs, ys = np.array([total.xmin, total.xmax], dtype=float), np.array([total.ymin, total.ymax], dtype=float)
+    ux, uy = norm.to_unit(xs, ys)
+    check_resolution(Sites(xs, ys, np.column_stack([ux, uy]), norm))
 
 
 def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: int = DEFAULT_TILE,

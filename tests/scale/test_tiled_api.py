@@ -140,3 +140,29 @@ def test_bounds_in_the_order_of_surface_bounds_are_refused_not_a_raster_of_one_n
     xmin, xmax, ymin, ymax = surf.bounds
     dem = tiled.grid((x, y, x + y), cell=0.1, bounds=(xmin, ymin, xmax, ymax))
     assert dem.shape == (np.ceil((ymax - ymin) / 0.1 - 1e-9), np.ceil((xmax - xmin) / 0.1 - 1e-9))
+
+
+@pytest.mark.parametrize("offset, refused", [(1e15, True), (1e14, True), (1e13, False), (5e5, False), (1e9, False)])
+def test_sites_too_few_doubles_across_are_refused_as_the_global_surface_refuses_them(offset, refused):
+    """Regression: the tiles build their sites in the global frame without reconstruct's
+    resolution check; 400 sites 4 across at 1e14 (255 doubles) gave a raster 2164 off data of
+    range 5, where ``engine.reconstruct`` and ``bezsurf grid`` refused them. Now both refuse
+    alike, with the same message; where the global surface is built, the raster equals it."""
+    import engine
+
+    rng = np.random.default_rng(0)
+    u, v = rng.random((2, 400)) * 4
+    x, y, z = offset + u, offset + v, np.sin(u) + v
+    try:
+        surf = engine.reconstruct(x, y, z)
+    except ValueError as exc:
+        assert refused
+        with pytest.raises(ValueError, match="too coarse to resolve") as tiled_refusal:
+            tiled.grid((x, y, z), cell=0.5, tile=4)
+        assert str(tiled_refusal.value) == str(exc)
+        return
+    assert not refused
+    dem = tiled.grid((x, y, z), cell=0.5, tile=4)
+    expected = surf.grid(dem.x.values, dem.y.values)
+    np.testing.assert_allclose(dem.values, expected, rtol=0, atol=1e-12 * np.nanmax(np.abs(expected)))
+    assert np.array_equal(np.isnan(dem.values), np.isnan(expected))
