@@ -173,7 +173,30 @@ def _quiet_broken_pipe() -> int:
     return 141
 
 
-class ClosedOutput(io.TextIOBase):
+class _StandIn(io.TextIOBase):
+    """A text stream standing in for a closed standard descriptor: no descriptor, no terminal,
+    and ``buffer`` itself, so that bytes written through it are handled as text is."""
+
+    encoding = "utf-8"
+    errors = "strict"
+    #: what ``fileno`` says is closed
+    descriptor = "a standard stream"
+
+    def isatty(self) -> bool:
+        return False
+
+    def writable(self) -> bool:
+        return True
+
+    def fileno(self) -> int:
+        raise io.UnsupportedOperation(f"{self.descriptor} is closed")
+
+    @property
+    def buffer(self) -> "_StandIn":
+        return self
+
+
+class ClosedOutput(_StandIn):
     """``sys.stdout`` when descriptor 1 was closed as bezsurf started (``bezsurf report >&-``).
 
     Python leaves ``sys.stdout`` ``None`` then, and each command ended in a traceback
@@ -185,8 +208,7 @@ class ClosedOutput(io.TextIOBase):
     """
 
     closed = True  # type: ignore[assignment]  # io.IOBase's is a property; this one never changes
-    encoding = "utf-8"
-    errors = "strict"
+    descriptor = "standard output"
 
     def write(self, data) -> int:  # type: ignore[override]  # str, or bytes through .buffer
         import errno
@@ -200,45 +222,18 @@ class ClosedOutput(io.TextIOBase):
     def flush(self) -> None:
         """Nothing is ever buffered."""
 
-    def isatty(self) -> bool:
-        return False
 
-    def writable(self) -> bool:
-        return True
-
-    def fileno(self) -> int:
-        raise io.UnsupportedOperation("standard output is closed")
-
-    @property
-    def buffer(self) -> "ClosedOutput":
-        return self
-
-
-class _Discarded(io.TextIOBase):
+class _Discarded(_StandIn):
     """``sys.stderr`` when descriptor 2 was closed (``2>&-``): messages go nowhere, as asked.
     Left ``None``, ``print(..., file=sys.stderr)`` wrote bezsurf's errors and warnings to
     standard output (``print`` takes ``file=None`` for ``sys.stdout``), into the CSV or JSON.
     Also ``sys.stdout`` of the app commands (``serve >&-``), whose output is not bezsurf's:
     textual-serve's banner failed there as a closed standard output."""
 
-    encoding = "utf-8"
-    errors = "strict"
+    descriptor = "standard error"
 
     def write(self, data) -> int:  # type: ignore[override]
         return len(data)
-
-    def isatty(self) -> bool:
-        return False
-
-    def writable(self) -> bool:
-        return True
-
-    def fileno(self) -> int:
-        raise io.UnsupportedOperation("standard error is closed")
-
-    @property
-    def buffer(self) -> "_Discarded":
-        return self
 
 
 def _hold_closed_descriptors() -> None:
