@@ -264,7 +264,8 @@ def test_a_shuffle_task_holds_a_part_of_its_group_and_writes_the_same_file(tmp_p
             peaks.append(tracemalloc.get_traced_memory()[1])
         finally:
             tracemalloc.stop()
-        files[part] = (open(args[4], "rb").read(), result)
+        with open(args[4], "rb") as written:
+            files[part] = (written.read(), result)
         return result
 
     monkeypatch.setattr(partition, "gather_group", measured)

@@ -126,21 +126,26 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM, raised like Ctrl-C so that the same clean-up runs (temporary files removed)."""
 
 
-def _terminate_like_interrupt() -> None:
+def _terminate_like_interrupt() -> Callable[[], None]:
+    """SIGTERM raises :class:`_Terminated` (on the main thread; signals reach no other);
+    returns what puts the previous handler back, for a caller of :func:`main` that goes on."""
     import signal
     import threading
 
     def terminated(signum, frame):
         raise _Terminated()
 
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, terminated)
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.signal(signal.SIGTERM, terminated)
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
-def _warnings_as_one_line() -> None:
+def _warnings_as_one_line() -> Callable[[], None]:
     """Our warnings (merged duplicates, ...) as one ``bezsurf: warning:`` line, without the
     source path and code line Python shows; numpy's RuntimeWarnings never reach the user
-    (a result they would concern is checked and reported as an error instead)."""
+    (a result they would concern is checked and reported as an error instead). Returns what
+    puts Python's display back."""
     import warnings
 
     def show(message, category, filename, lineno, file=None, line=None):
@@ -152,7 +157,12 @@ def _warnings_as_one_line() -> None:
 
         print(f"bezsurf: warning: {printable(shown(str(message)))}", file=sys.stderr)
 
-    warnings.showwarning = show
+    previous, warnings.showwarning = warnings.showwarning, show
+
+    def put_back() -> None:
+        warnings.showwarning = previous
+
+    return put_back
 
 
 def _quiet_broken_pipe() -> int:
@@ -338,7 +348,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     in_process = argv is not None  # a caller (a test) goes on after main: put standard output back
     if not in_process:
         _hold_closed_descriptors()
-    restore = _standard_streams_for_closed_descriptors()  # first: a usage error is printed to stderr
+    restore = [_standard_streams_for_closed_descriptors()]  # first: a usage error is printed to stderr
     try:
         parser = build_parser()
         try:
@@ -349,15 +359,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             return fail(str(exc))
         except (SystemExit, OSError) as exc:  # --help, --version: printed (or not), flushed as a command's output is
             return _printed_and_exited(exc)
-        _terminate_like_interrupt()
-        _warnings_as_one_line()
+        restore += [_terminate_like_interrupt(), _warnings_as_one_line()]
         if args.command in _APP_COMMANDS and isinstance(sys.stdout, ClosedOutput):
             sys.stdout = _Discarded()  # the app's own prints (textual-serve's banner) go nowhere, as with None
         with _machine_output(args.command, release=in_process, out=getattr(args, "out", None)):
             return _run(args)
     finally:
-        if in_process:
-            restore()
+        if in_process:  # the caller goes on: its streams, SIGTERM handler and warnings as they were
+            for put_back in reversed(restore):
+                put_back()
 
 
 #: commands whose standard output is a terminal app, not bezsurf's text or files
