@@ -156,22 +156,24 @@ class Locator:
             simplex[active[ok]] = found[ok]
             bary[active[ok]] = barycentric(px[active[ok]], py[active[ok]], self.points[self.triangles[found[ok]]])
             near_hull.append(active[~ok])
-        _exact_at_corners(simplex, bary, px, py, self.points[self.triangles[np.maximum(simplex, 0)]])
         if near_hull:
             candidates = np.concatenate(near_hull)
             candidates = candidates[self._within_hull_lines(px[candidates], py[candidates])]
             if len(candidates):
-                t, coordinates = self.snap_to_hull(px[candidates], py[candidates])
-                simplex[candidates], bary[candidates] = t, coordinates
-                # inside every hull line yet off the hull: a walk that left the mesh at a notch
-                # of rounding depth (a flat hull triangle dropped, engine.triangulation), which
-                # a straight walk cannot cross back; the robust search settles them
-                lost = candidates[t < 0]
-                if len(lost):
-                    found = self.triangulation.delaunay.find_simplex(np.column_stack([px[lost], py[lost]]))
-                    ok = found >= 0
-                    simplex[lost[ok]] = found[ok]
-                    bary[lost[ok]] = barycentric(px[lost[ok]], py[lost[ok]], self.points[self.triangles[found[ok]]])
+                # inside every hull line: on the closed hull, or inside the mesh after a walk that
+                # met its boundary at a notch of rounding depth (a flat hull triangle dropped,
+                # engine.triangulation), which a straight walk cannot cross back. The robust search
+                # settles those first: snapped to the nearby notch's edge instead, a site on a thin
+                # triangle missed its own value by 2e-3 of the data's range
+                found = self.triangulation.delaunay.find_simplex(np.column_stack([px[candidates], py[candidates]]),
+                                                                 tol=EPS)
+                ok = found >= 0
+                inner = candidates[ok]
+                simplex[inner] = found[ok]
+                bary[inner] = barycentric(px[inner], py[inner], self.points[self.triangles[found[ok]]])
+                rest = candidates[~ok]
+                simplex[rest], bary[rest] = self.snap_to_hull(px[rest], py[rest])
+        _exact_at_corners(simplex, bary, px, py, self.points[self.triangles[np.maximum(simplex, 0)]])
         return simplex, bary
 
     @cached_property

@@ -340,29 +340,53 @@ class _MeshDelaunay:
         np.cumsum(np.bincount(a, minlength=len(self.points)), out=indptr[1:])
         return indptr, b.astype(np.int32)
 
+    #: how many nearest sites' triangles :meth:`find_simplex` tries: the triangle holding a point
+    #: need not be incident to the nearest site (obtuse and thin triangles), but is to one of the
+    #: few nearest
+    SEARCH_SITES = 8
+
+    @cached_property
+    def _site_tree(self):
+        from scipy.spatial import cKDTree
+
+        return cKDTree(self.points)
+
+    @cached_property
+    def _incident(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR ``(starts, triangles)``: the triangles at site i are ``triangles[starts[i]:starts[i+1]]``."""
+        flat = self.simplices.ravel()
+        order = np.argsort(flat, kind="stable")
+        return np.searchsorted(flat[order], np.arange(len(self.points) + 1)), order // 3
+
     def find_simplex(self, xi: np.ndarray, tol: float = 1e-10) -> np.ndarray:
         """Triangle holding each point (-1 outside; barycentric coordinates down to ``-tol``
-        count as inside): the rare fall-back of :meth:`engine.locate.Locator.locate`, by the
-        triangles around the nearest site."""
-        from scipy.spatial import cKDTree
+        count as inside), among the triangles at its :attr:`SEARCH_SITES` nearest sites: what
+        :meth:`engine.locate.Locator.locate` asks for the few points its walk could not settle
+        (a walk that met the boundary of a mesh whose flat hull triangles were dropped, which is
+        no longer convex). Of several candidates, the one the point is deepest inside."""
+        from engine.bezier import barycentric
 
         xi = np.asarray(xi, dtype=float).reshape(-1, 2)
         found = np.full(len(xi), -1, dtype=np.intp)
-        _, nearest = cKDTree(self.points).query(xi)
-        t = self.simplices
-        incident = np.argsort(t.ravel(), kind="stable") // 3
-        starts = np.searchsorted(np.sort(t.ravel()), np.arange(len(self.points) + 1))
-        for k, (p, site) in enumerate(zip(xi, nearest)):
-            for tri in incident[starts[site] : starts[site + 1]]:
-                v = self.points[t[tri]]
-                m = np.column_stack([v[1] - v[0], v[2] - v[0]])
-                try:
-                    b1, b2 = np.linalg.solve(m, p - v[0])
-                except np.linalg.LinAlgError:
-                    continue
-                if min(b1, b2, 1 - b1 - b2) >= -tol:
-                    found[k] = tri
-                    break
+        if not len(xi):
+            return found
+        k = min(self.SEARCH_SITES, len(self.points))
+        _, nearest = self._site_tree.query(xi, k=k)
+        nearest = nearest.reshape(len(xi), k)
+        starts, incident = self._incident
+        counts = (starts[1:] - starts[:-1])[nearest].ravel()
+        point = np.repeat(np.repeat(np.arange(len(xi)), k), counts)
+        first = np.repeat(starts[:-1][nearest].ravel(), counts)
+        offset = np.arange(len(point)) - np.repeat(np.cumsum(counts) - counts, counts)
+        triangle = incident[first + offset]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth = barycentric(xi[point], self.points[self.simplices[triangle]]).min(axis=1)
+        depth = np.where(np.isfinite(depth), depth, -np.inf)
+        order = np.lexsort((depth, point))  # by point, deepest last
+        last = np.flatnonzero(np.append(point[order][1:] != point[order][:-1], True))
+        best = order[last]
+        inside = depth[best] >= -tol
+        found[point[best][inside]] = triangle[best][inside]
         return found
 
 

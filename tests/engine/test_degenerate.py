@@ -217,14 +217,14 @@ def test_sites_on_a_line_get_slopes_the_data_support(estimator):
         np.testing.assert_allclose(surf(surf.x, surf.y), z, rtol=1e-12, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason="a T-junction left by the flat-triangle repair (20dddd2): sites 10 and 12 lie "
-                   "on an edge of a triangle they are not a corner of, and take its edge's value")
 def test_near_collinear_sites_at_1e9_are_interpolated():
-    """Found by .ci/lowest at the end of session 13 (a random draw of the property above; it
-    passes on a4fd68d): 23 sites 1e-7 (relative) off a line at an offset of 1e9, about 8
-    doubles across. After the repair drops a flat triangle whose apex is within FLAT_ULPS of
-    its long edge, the triangle across that edge still has the apex on it, and the surface
-    misses sites 10 and 12 by 2e-3 of the data's range, with every estimator and scheme."""
+    """Regression (found by .ci/lowest at random; it passed on a4fd68d): 23 sites 1e-7 (relative)
+    off a line at an offset of 1e9, about 8 doubles across. The flat-triangle repair drops hull
+    triangles of rounding height, so the mesh is no longer convex; the walk to site 10 met the
+    boundary at such a notch and snapped the site to the notch's edge 1e-8 away, where the thin
+    triangles' patches are 2e-3 of the data's range off (sites 10 and 12, every estimator and
+    scheme). Points inside the hull lines are now searched for among the triangles at their
+    nearest sites before any is snapped."""
     rng = np.random.default_rng(0)
     u, v = point_set("near-collinear", rng, 23)
     x, y, z = 1e9 + 10 * u, 1e9 + 10 * v, np.sin(3 * u) + v

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import HealthCheck, example, given, note, settings
+from hypothesis import strategies as st
 
 import engine
-from engine.locate import Locator, barycentric
+from engine.locate import EPS, Locator, barycentric
+from engine.triangulation import triangulate
 
 
 def test_barycentric_coordinates_follow_cramers_rule():
@@ -60,3 +63,30 @@ def test_grid_scan_chunks_are_grouped_by_triangle_with_cramers_coordinates(monke
     X, Y = np.meshgrid(xs, ys)
     inside = np.flatnonzero(tri.delaunay.find_simplex(np.column_stack([X.ravel(), Y.ravel()])) >= 0)
     np.testing.assert_array_equal(np.unique(nodes), inside)
+
+
+@settings(deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(8, 60), offset=st.sampled_from([5.2e6, 1e9]),
+       doubles_off=st.floats(2, 64))
+@example(seed=0, n=23, offset=1e9, doubles_off=8.4)  # test_degenerate's regression: sites 10 and 12 snapped
+def test_points_inside_a_mesh_with_dropped_hull_triangles_are_found_in_their_triangle(seed, n, offset, doubles_off):
+    """Sites a few doubles off a line at a large offset: the repair drops hull triangles of
+    rounding height, so the mesh is not convex and a walk can meet its boundary at a notch.
+    Every site, and the centroid of every triangle, is still located in a triangle that holds it
+    (not snapped to the notch's edge, where thin patches are far off the data)."""
+    rng = np.random.default_rng(seed)
+    u = rng.random(n)
+    width = doubles_off * float(np.spacing(offset)) / 10
+    x, y = offset + 10 * u, offset + 10 * (0.3 * u + width * rng.standard_normal(n))
+    try:
+        tri = triangulate(x, y)
+    except ValueError as exc:  # sites on a line to rounding: refused, and said so
+        assert "collinear" in str(exc)
+        return
+    note(f"{tri.ntriangles} triangles")
+    corners = tri.unit_points[tri.triangles]
+    queries = np.concatenate([tri.unit_points, corners.mean(axis=1)])
+    simplex, bary = Locator(tri).locate(queries[:, 0], queries[:, 1])
+    assert (simplex >= 0).all(), "a point of the mesh located outside it"
+    held = barycentric(queries[:, 0], queries[:, 1], corners[simplex]).min(axis=1)
+    assert held.min() >= -EPS, f"{int(np.sum(held < -EPS))} points taken by a triangle that does not hold them"
