@@ -86,7 +86,7 @@ def test_points_inside_a_mesh_with_dropped_hull_triangles_are_found_in_their_tri
     note(f"{tri.ntriangles} triangles")
     corners = tri.unit_points[tri.triangles]
     queries = np.concatenate([tri.unit_points, corners.mean(axis=1)])
-    simplex, bary = Locator(tri).locate(queries[:, 0], queries[:, 1])
+    simplex, _ = Locator(tri).locate(queries[:, 0], queries[:, 1])
     assert (simplex >= 0).all(), "a point of the mesh located outside it"
     held = barycentric(queries[:, 0], queries[:, 1], corners[simplex]).min(axis=1)
     assert held.min() >= -EPS, f"{int(np.sum(held < -EPS))} points taken by a triangle that does not hold them"
