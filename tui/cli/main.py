@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import io
 import re
 import sys
 from typing import Callable, Sequence
 
+from tui.cli import streams
 from tui.cli.common import STDOUT_FAILED  # how a failed write to standard output is told
 
 #: sub-command modules, in the order ``bezsurf --help`` lists them
@@ -152,7 +152,6 @@ def _warnings_as_one_line() -> Callable[[], None]:
         if issubclass(category, RuntimeWarning):
             return
         from engine.guard import printable
-
         from tui.cli.common import shown
 
         print(f"bezsurf: warning: {printable(shown(str(message)))}", file=sys.stderr)
@@ -163,139 +162,6 @@ def _warnings_as_one_line() -> Callable[[], None]:
         warnings.showwarning = previous
 
     return put_back
-
-
-def _quiet_broken_pipe() -> int:
-    """Exit as a process killed by SIGPIPE would (128 + 13), with no message: the rest of the
-    output goes to /dev/null, so Python's own flush of standard output at exit does not fail
-    again (the way the Python documentation, "Note on SIGPIPE", recommends). A full disk behind
-    standard output is sent there too, after its one line; a closed one (:class:`ClosedOutput`)
-    has no descriptor and nothing buffered."""
-    import os
-
-    try:
-        fd = sys.stdout.fileno()
-    except (OSError, ValueError):  # io.UnsupportedOperation is both
-        return 141
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, fd)
-    os.close(devnull)
-    return 141
-
-
-class _StandIn(io.TextIOBase):
-    """A text stream standing in for a closed standard descriptor: no descriptor, no terminal,
-    and ``buffer`` itself, so that bytes written through it are handled as text is."""
-
-    encoding = "utf-8"
-    errors = "strict"
-    #: what ``fileno`` says is closed
-    descriptor = "a standard stream"
-
-    def isatty(self) -> bool:
-        return False
-
-    def writable(self) -> bool:
-        return True
-
-    def fileno(self) -> int:
-        raise io.UnsupportedOperation(f"{self.descriptor} is closed")
-
-    @property
-    def buffer(self) -> "_StandIn":
-        return self
-
-
-class ClosedOutput(_StandIn):
-    """``sys.stdout`` when descriptor 1 was closed as bezsurf started (``bezsurf report >&-``).
-
-    Python leaves ``sys.stdout`` ``None`` then, and each command ended in a traceback
-    ('NoneType' object has no attribute 'flush'), even one writing only to its ``--out`` file.
-    This stream is closed (``closed`` is true, as commands that can do without it ask:
-    :func:`tui.cli.options.standard_output_closed`), has no descriptor, and each write, text or
-    bytes (``buffer`` is itself), raises the ``OSError`` the command line reports as one line,
-    ``standard output: cannot write: it is closed``.
-    """
-
-    closed = True  # type: ignore[assignment]  # io.IOBase's is a property; this one never changes
-    descriptor = "standard output"
-
-    def write(self, data) -> int:  # type: ignore[override]  # str, or bytes through .buffer
-        import errno
-
-        raise OSError(errno.EBADF, f"{STDOUT_FAILED}: it is closed")
-
-    def writelines(self, lines) -> None:  # type: ignore[override]
-        for line in lines:
-            self.write(line)
-
-    def flush(self) -> None:
-        """Nothing is ever buffered."""
-
-
-class _Discarded(_StandIn):
-    """``sys.stderr`` when descriptor 2 was closed (``2>&-``): messages go nowhere, as asked.
-    Left ``None``, ``print(..., file=sys.stderr)`` wrote bezsurf's errors and warnings to
-    standard output (``print`` takes ``file=None`` for ``sys.stdout``), into the CSV or JSON.
-    Also ``sys.stdout`` of the app commands (``serve >&-``), whose output is not bezsurf's:
-    textual-serve's banner failed there as a closed standard output."""
-
-    descriptor = "standard error"
-
-    def write(self, data) -> int:  # type: ignore[override]
-        return len(data)
-
-
-def _hold_closed_descriptors() -> None:
-    """A standard descriptor (0, 1 or 2) closed when bezsurf started is taken by /dev/null
-    opened the other way round (1 and 2 read-only, 0 write-only), so each use of it still fails
-    as on a closed descriptor (``EBADF``) while no file bezsurf opens is given its number. Else
-    the first file opened (a data file, an output's temporary, own_stdout's scratch) was
-    descriptor 1 or 2, and what anything wrote there (a library, a child process, a plugin's
-    ``os.write(1, ...)``) went into it."""
-    import os
-
-    for fd, flags in ((0, os.O_WRONLY), (1, os.O_RDONLY), (2, os.O_RDONLY)):
-        try:
-            os.fstat(fd)
-            continue
-        except OSError:
-            pass
-        try:
-            taken = os.open(os.devnull, flags)
-        except OSError:  # pragma: no cover - no /dev/null: leave it closed
-            continue
-        if taken != fd:  # the lower descriptors are open (held here already), so it is fd itself
-            os.dup2(taken, fd)
-            os.close(taken)
-        os.set_inheritable(fd, True)  # as a standard descriptor is: a child finds it closed-like too
-
-
-def _standard_streams_for_closed_descriptors() -> Callable[[], None]:
-    """Stand-ins for a ``None`` ``sys.stdout`` (:class:`ClosedOutput`) or ``sys.stderr``
-    (:class:`_Discarded`); returns what puts them back (for a caller of :func:`main` that goes on)."""
-    saved = sys.stdout, sys.stderr
-    if sys.stdout is None:
-        sys.stdout = ClosedOutput()
-    if sys.stderr is None:
-        sys.stderr = _Discarded()
-
-    def restore() -> None:
-        sys.stdout, sys.stderr = saved
-
-    return restore
-
-
-def _flush_standard_output() -> None:
-    """Flush standard output now, so that a full disk behind it is one line naming it: left to
-    the interpreter's exit (``plugins --json`` on a block-buffered pipe), it was "Exception
-    ignored ... OSError: [Errno 28]" and exit status 120."""
-    try:
-        sys.stdout.flush()
-    except BrokenPipeError:
-        raise
-    except OSError as exc:
-        raise OSError(exc.errno, f"{STDOUT_FAILED}: {exc.strerror or exc}") from None
 
 
 def _printed_and_exited(exc: SystemExit | OSError) -> int:
@@ -309,35 +175,13 @@ def _printed_and_exited(exc: SystemExit | OSError) -> int:
     try:
         if isinstance(exc, OSError):
             raise exc
-        _flush_standard_output()
+        streams.flush_standard_output()
     except BrokenPipeError:
-        return _quiet_broken_pipe()
+        return streams.quiet_broken_pipe()
     except OSError as failed:
-        _quiet_broken_pipe()
-        return fail(_os_error_message(failed))
+        streams.quiet_broken_pipe()
+        return fail(streams.os_error_message(failed))
     raise exc  # printed whole: argparse's exit, as before
-
-
-def _standard_output_failed(exc: OSError) -> bool:
-    """Whether ``exc`` is a failed write to standard output: said so, or one naming no file
-    while standard output cannot be flushed either."""
-    if str(exc.strerror or exc).startswith(STDOUT_FAILED):
-        return True
-    if exc.filename is not None or isinstance(exc, BrokenPipeError):
-        return False
-    try:
-        sys.stdout.flush()
-    except OSError:
-        return True
-    return False
-
-
-def _os_error_message(exc: OSError) -> str:
-    """An ``OSError`` as one line that starts with the file: ``out.npy: cannot write: Permission
-    denied``, not ``[Errno 13] ...`` (``str`` of an ``OSError(errno, text)`` puts the number first)."""
-    if exc.filename is not None:
-        return f"{exc.filename}: {exc.strerror or exc}"
-    return str(exc.strerror) if exc.errno is not None and exc.strerror else str(exc)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -347,8 +191,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     in_process = argv is not None  # a caller (a test) goes on after main: put standard output back
     if not in_process:
-        _hold_closed_descriptors()
-    restore = [_standard_streams_for_closed_descriptors()]  # first: a usage error is printed to stderr
+        streams.hold_closed_descriptors()
+    restore = [streams.stand_ins_for_closed_streams()]  # first: a usage error is printed to stderr
     try:
         parser = build_parser()
         try:
@@ -360,8 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (SystemExit, OSError) as exc:  # --help, --version: printed (or not), flushed as a command's output is
             return _printed_and_exited(exc)
         restore += [_terminate_like_interrupt(), _warnings_as_one_line()]
-        if args.command in _APP_COMMANDS and isinstance(sys.stdout, ClosedOutput):
-            sys.stdout = _Discarded()  # the app's own prints (textual-serve's banner) go nowhere, as with None
+        if args.command in _APP_COMMANDS and isinstance(sys.stdout, streams.ClosedOutput):
+            sys.stdout = streams.Discarded()  # the app's own prints (textual-serve's banner) go nowhere, as with None
         with _machine_output(args.command, release=in_process, out=getattr(args, "out", None)):
             return _run(args)
     finally:
@@ -419,23 +263,23 @@ def _run_command(args: argparse.Namespace) -> int:
         configure_plugins(args.plugins)
         options.check(args)
         code = int(args.func(args) or 0)
-        _flush_standard_output()
+        streams.flush_standard_output()
         return code
     except _Terminated:
         return 143
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # `bezsurf grid --out - | head`: the reader has what it wanted
-        return _quiet_broken_pipe()
+        return streams.quiet_broken_pipe()
     except MemoryError as exc:  # what no estimate caught: numpy's "Unable to allocate 745. GiB ..."
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "MemoryError"
         return fail(f"out of memory ({reason}): choose a smaller input")
     except OSError as exc:
-        if _standard_output_failed(exc):  # what is still buffered would fail again at exit
-            _quiet_broken_pipe()
+        if streams.standard_output_failed(exc):  # what is still buffered would fail again at exit
+            streams.quiet_broken_pipe()
             if not str(exc.strerror or exc).startswith(STDOUT_FAILED):  # rich's console.print, say
                 return fail(f"{STDOUT_FAILED}: {exc.strerror or exc}")
-        return fail(_os_error_message(exc))
+        return fail(streams.os_error_message(exc))
     except ValueError as exc:
         return fail(str(exc))
     except Exception as exc:  # plugin errors and anything unexpected: one line, not a traceback

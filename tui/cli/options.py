@@ -70,7 +70,7 @@ class Parser(argparse.ArgumentParser):
 
 
 def standard_output_closed() -> bool:
-    """Whether standard output was closed when bezsurf started (``>&-``; ``tui.cli.main.ClosedOutput``).
+    """Whether standard output was closed when bezsurf started (``>&-``; ``tui.cli.streams.ClosedOutput``).
 
     >>> standard_output_closed()
     False
