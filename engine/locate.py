@@ -12,7 +12,10 @@ Two locators, both vectorised over all queries:
   On a Delaunay triangulation the most-negative rule never cycles. A point beyond a hull edge
   is outside the convex hull (simplex −1, NaN values) unless it lies within the hull
   *tolerance* (below) of the hull: then it belongs to the nearest boundary triangle, at the
-  nearest point of its hull edge.
+  nearest point of its hull edge. A mesh whose flat hull triangles were dropped
+  (:mod:`engine.triangulation`) is not quite convex, and a walk may meet its boundary at such a
+  notch while the point is inside: points inside every hull line are therefore first searched
+  for among the triangles at their nearest sites, and only those no triangle holds are snapped.
 * :meth:`Locator.scan_grid` for the nodes of a rectilinear grid (what every view and report
   evaluates): scan conversion, each grid row crossing a triangle contributes the run of nodes
   between the triangle's edges, with no walk at all, and barycentric coordinates that are
