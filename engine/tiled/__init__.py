@@ -158,7 +158,10 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     distributed client's ``lambda objs: client.gather(client.compute(objs))``). Tables (CSV,
     Parquet) are shuffled by block into a temporary directory under ``scratch`` (default the
     system's temporary directory; on a cluster, storage every worker reads), removed when the
-    prepared source is garbage-collected (:mod:`engine.tiled.partition`).
+    prepared source is garbage-collected (:mod:`engine.tiled.partition`); so are LAS/LAZ files of
+    which one holds more than :data:`engine.tiled.las.CHUNK_POINTS` points, read in ranges of
+    points (:mod:`engine.tiled.las`; with ``compute`` only if ``scratch``, or the source's, says
+    where every worker reads the blocks: else each task reads the files whole, as for smaller ones).
     """
     from engine.triangulation import TRIANGULATORS
 
@@ -166,6 +169,10 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
     validation.check_duplicates_option(duplicates)
     source = _as_source(source, scratch, crs=crs)
+    if isinstance(source, FileSource):  # a file too large to read whole is cut into ranges of points
+        from engine.tiled.las import chunked
+
+        source = chunked(source, scratch, cluster=compute is not None)
     import dask
 
     run = compute or (lambda objs: dask.compute(*objs))
@@ -265,8 +272,10 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
         Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any; no such
         attribute when there is none).
     scratch:
-        Directory for the blocks a CSV or Parquet source is shuffled into (on a cluster,
-        one every worker reads); default the system's temporary directory.
+        Directory for the blocks a CSV or Parquet source, or a LAS/LAZ file too large to read
+        whole (:mod:`engine.tiled.las`), is shuffled into (on a cluster, one every worker
+        reads; without it a client's tasks read LAS files whole); default the system's
+        temporary directory.
 
     Returns
     -------

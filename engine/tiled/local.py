@@ -216,8 +216,12 @@ def passes_on_threads(source) -> bool:
     are small (2¹⁸ rows) and read by pyarrow or pandas, which release the GIL. Measured at 10⁶
     points: the two passes 0.3 s on threads against 0.9 s on processes (0.45 s more to start
     them, and a second pool for the tiles: the passes leave pyarrow's libraries and buffers
-    resident in their workers). LAS/LAZ files are read whole, so they stay in worker processes.
+    resident in their workers). LAS/LAZ files are read whole, so they stay in worker processes,
+    but for a set holding a file too large to read whole: cut into ranges of points
+    (:mod:`engine.tiled.las`), its passes are a table's.
     """
+    from engine.tiled.las import too_large
     from engine.tiled.partition import TableSource
+    from engine.tiled.sources import FileSource
 
-    return isinstance(source, TableSource)
+    return isinstance(source, TableSource) or (isinstance(source, FileSource) and too_large(source))

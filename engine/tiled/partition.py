@@ -5,9 +5,10 @@ the points anywhere:
 
 1. The input is cut into *pieces*, one task each: Parquet row groups in slices of at most
    :func:`rows_a_piece` rows (read with pyarrow), text through :func:`read_table`, a
-   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``. The first pass measures
+   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``, LAS/LAZ files too large
+   to read whole in ranges of points (:mod:`engine.tiled.las`, read with laspy). The first pass measures
    each piece (count, extremes, convex-hull vertices: :func:`engine.tiled.plan.summarize`);
-   text is parsed here, once, and its floats kept in a scratch ``.npy``.
+   text is parsed (LAS decoded) here, once, and its floats kept in a scratch ``.npy``.
 2. Once the global facts are known, the second pass gives every point the id of its *block*
    — a square of bins about the size of a tile — and writes each piece sorted by block to one
    ``.npy``, returning which bins hold points (the occupancy the certificates need: no third
@@ -419,6 +420,14 @@ def first_pass(piece, where: str, drop_nan: bool) -> Summary:
     return summarize(*_finite(*piece.read(), where, drop_nan)[:2])
 
 
+def first_pass_kept(piece, raw: str, where: str, drop_nan: bool) -> Summary:
+    """The summary of one piece read by its own reader (a range of a LAS/LAZ file), its floats
+    kept in ``raw`` for the second pass, as text's are: a LAZ range is decompressed once."""
+    x, y, z = _finite(*piece.read(), where, drop_nan)
+    np.save(raw, np.stack([x, y, z]))
+    return summarize(x, y)
+
+
 def first_pass_text(frame, raw: str, where: str) -> Summary:
     """The summary of one text partition, its floats kept in ``raw`` for the second pass."""
     x, y, z = _points_of(frame, where)
@@ -641,8 +650,9 @@ def _grid_only(bins: Bins) -> Bins:
 
 @dataclass
 class TableSource:
-    """Tables not yet partitioned: :func:`engine.tiled.prepare` reads their summaries (the
-    first pass), then calls :meth:`partition` to shuffle them into a :class:`BlockSource`.
+    """Tables (or LAS/LAZ files too large to read whole, :mod:`engine.tiled.las`) not yet
+    partitioned: :func:`engine.tiled.prepare` reads their summaries (the first pass), then calls
+    :meth:`partition` to shuffle them into a :class:`BlockSource`.
 
     ``shuffle`` chooses how the second pass stores the points (default ``None``: by the
     pieces' extents, :meth:`dense`): ``False`` keeps each piece sorted by block in its own
@@ -657,7 +667,7 @@ class TableSource:
     blocksize: int | str = BLOCKSIZE
     scratch: str | None = None  # where the blocks go (shared storage on a cluster)
     crs: str | None = None
-    piece_rows: int | None = None  # rows of a Parquet piece [rows_a_piece(the rows of all files)]
+    piece_rows: int | None = None  # rows of a Parquet piece, points of a LAS one [rows_a_piece(all rows)]
     shuffle: bool | None = None  # gather blocks into group files [by the pieces' extents]
     group_points: int | None = None  # points of a group file of the shuffle [GROUP_POINTS]
     part_points: int | None = None  # points a shuffle task holds at a time [PART_POINTS]
@@ -670,6 +680,12 @@ class TableSource:
 
     def parquet(self) -> bool:
         return Path(self.paths[0]).suffix.lower() in PARQUET_SUFFIXES
+
+    def lidar(self) -> bool:
+        """LAS/LAZ files too large to read whole, in ranges of points (:mod:`engine.tiled.las`)."""
+        from engine.tiled.las import LAS_SUFFIXES
+
+        return Path(self.paths[0]).suffix.lower() in LAS_SUFFIXES
 
     def dataframe(self):
         """The text tables as a lazy :class:`dask.dataframe.DataFrame` of ``x, y, z``."""
@@ -688,12 +704,31 @@ class TableSource:
                 raise DataFileError(self.paths[0], "mixes Parquet and text tables in one --data; convert them to one kind")
             if self.parquet():
                 self._pieces = parquet_pieces(self.paths, self.columns, self.piece_rows)
+            elif self.lidar():
+                from engine.tiled.las import las_pieces
+
+                self._pieces = las_pieces(self.paths, self.columns, self.piece_rows)
+                self._warn_if_empty()
             else:
                 self._pieces = list(self.dataframe().to_delayed())
         return self._pieces
 
     def _where(self) -> str:
         return self.paths[0] if len(self.paths) == 1 else f"{self.paths[0]} (or another of {len(self.paths)} files)"
+
+    def _warn_if_empty(self) -> None:
+        """Say which LAS/LAZ files hold no points (they give no piece), as a set of files read
+        whole says it (:class:`engine.tiled.EmptyFilesWarning`)."""
+        import warnings
+
+        from engine.tiled import EmptyFilesWarning
+
+        held = {piece.path for piece in self._pieces}
+        empty = [p for p in self.paths if str(p) not in held]
+        if empty:
+            shown = ", ".join(empty[:3]) + (f" and {len(empty) - 3} more" if len(empty) > 3 else "")
+            warnings.warn(f"left out {len(empty)} of the {len(self.paths)} files, which hold no points: {shown}",
+                          EmptyFilesWarning, stacklevel=4)
 
     def _scratch(self) -> str:
         if self._directory is None:
@@ -709,14 +744,18 @@ class TableSource:
         pieces = self.pieces()
         if self.parquet():
             tasks = [dask.delayed(first_pass)(piece, self._where(), self.drop_nan) for piece in pieces]
-        else:
+        else:  # read once: the floats are kept for the second pass
             directory = self._scratch()
             raws = [os.path.join(directory, f"raw-{k}.npy") for k in range(len(pieces))]
-            tasks = [dask.delayed(first_pass_text)(part, raw, self._where()) for part, raw in zip(pieces, raws)]
+            if self.lidar():
+                tasks = [dask.delayed(first_pass_kept)(piece, raw, piece.path, self.drop_nan)
+                         for piece, raw in zip(pieces, raws)]
+            else:
+                tasks = [dask.delayed(first_pass_text)(part, raw, self._where()) for part, raw in zip(pieces, raws)]
         try:
             summaries = list(run(tasks))
         except ValueError as exc:  # pandas' parse errors (ParserError is a ValueError), non-finite rows
-            located = None if self.parquet() else _text_problem(self.paths, self.columns, self.drop_nan, run)
+            located = None if self.parquet() or self.lidar() else _text_problem(self.paths, self.columns, self.drop_nan, run)
             if located is not None:  # the same words and line numbers as engine.load's
                 raise located from None
             text = _first_line(exc)
@@ -802,7 +841,7 @@ class TableSource:
             keep.set_index("group", np.concatenate([[0], np.cumsum(full)]), spans[full], offsets)
         if self.parquet():  # read again by this pass
             self._check_unchanged()
-        keep.counts = occupied
+        keep.counts, keep.crs = occupied, self.crs
         return keep
 
 

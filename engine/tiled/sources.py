@@ -5,9 +5,10 @@
   :func:`engine.load` reads): a small spatial index of the files' exact bounds sends each tile
   only the files that touch its bins; a task reads them itself, so no process ever holds all
   the points.
-* :func:`csv_source` — one large text file (or several): :mod:`dask.dataframe` partitions it,
-  and each partition is written out sorted by bin block (a shuffle by tile through the
-  file system) so that it becomes a :class:`FileSource` of small pieces.
+* large tables (:mod:`engine.tiled.partition`) — one large text or Parquet file (or several),
+  and LAS/LAZ files too large to read whole (:mod:`engine.tiled.las`), are cut into pieces,
+  and each piece is written out sorted by bin block (a shuffle by tile through the file
+  system), so that a tile reads only its blocks.
 
 Every source first yields per-chunk :class:`engine.tiled.plan.Summary` objects and bin counts:
 the global facts are computed from those, never from all the points at once.
@@ -83,6 +84,10 @@ class FileSource:
     bounds: list[tuple[float, float, float, float]] = field(default_factory=list)
     crs: str | None = None
     stamps: dict[str, tuple[int, int, int]] = field(default_factory=dict)
+    #: where the blocks go should a file hold too many points to read whole (:mod:`engine.tiled.las`)
+    scratch: str | None = None
+    #: each LAS/LAZ file's point count by its header, once :mod:`engine.tiled.las` read them
+    points: dict[str, int] | None = None
 
     def summarize_file(self, path: str) -> tuple[Summary, tuple[int, int, int]]:
         """The file's :class:`Summary` and its stamp (refused if the file changed while read)."""
@@ -231,9 +236,13 @@ def las_crs(path: str) -> str | None:
     return None if crs is None else crs.to_wkt()
 
 
-def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None = None) -> FileSource:
+def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None = None,
+                scratch: str | None = None) -> FileSource:
     """A :class:`FileSource` for files :func:`engine.load` reads; for LAS/LAZ files the CRS
     in their headers must agree (checked before any point is read).
+
+    ``scratch`` is where :func:`engine.tiled.prepare` writes the blocks of LAS/LAZ files too
+    large to read whole (:mod:`engine.tiled.las`; on a cluster, storage every worker reads).
 
     ``crs``, the CRS the caller gives (``--crs``), stands for the files whose header has none; without
     it, files with a CRS and files without one are refused together (which CRS the latter are in
@@ -254,7 +263,7 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
         hint = ("reproject them to one CRS first" if len(found) > 1 else
                 "give --crs (crs=) to say which CRS the files without one are in")
         raise ValueError(f"the files do not share one CRS ({names}); {hint}")
-    return FileSource(paths, reader, crs=next(iter(found), None))
+    return FileSource(paths, reader, crs=next(iter(found), None), scratch=scratch)
 
 
 def _same_crs(a: str, b: str) -> bool:
