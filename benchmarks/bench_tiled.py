@@ -23,7 +23,10 @@ in a fresh process, so that its peak resident memory (``VmHWM``) and CPU time ar
 * ``tile``: one interior tile's task alone (sites read, halo, time, CPU, extra peak), for the
   on-paper estimate;
 * ``phases``: ``dem``'s steps one by one (pool start, first pass, second pass, tiles, write),
-  wall and CPU time each, on processes and on threads (at the smallest ``--n`` only).
+  wall and CPU time each, on processes and on threads (at the smallest ``--n`` only);
+* ``las-one-file`` (``--las``, alone): ``dem`` as above on the same points in one LAS file
+  (1 mm scale), a 512² window (4 tiles): the command's peaks per process, what a survey
+  delivered as one file costs (:mod:`engine.tiled.las`; before it, every tile read the whole file).
 
 Errors are against the exact terrain at the nodes both rasters define. The load average is
 recorded: on a shared machine wall times move with it, CPU times much less.
@@ -31,6 +34,7 @@ recorded: on a shared machine wall times move with it, CPU times much less.
     python benchmarks/bench_tiled.py --n 1000000 10000000 --results
     python benchmarks/bench_tiled.py --n 10000000 --skip global --results    # without the ~9 GiB global build
     python benchmarks/bench_tiled.py --n 1000000 --ties    # what settling co-circular ties costs
+    python benchmarks/bench_tiled.py --n 4000000 --las     # one LAS file of 4·10⁶ points (printed)
 
 ``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
@@ -46,6 +50,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Sequence
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
@@ -99,6 +104,24 @@ def data(n: int, seed: int = 0, text: bool = False) -> tuple[Path, Path]:
     return parquet, csv
 
 
+def las_data(n: int) -> Path:
+    """points_n.las: the points of :func:`data` in one LAS 1.2 file (format 1, 1 mm scale), made once."""
+    import laspy
+    import pandas as pd
+
+    path = WORK / f"points_{n}.las"
+    if not path.exists():
+        frame = pd.read_parquet(data(n)[0])
+        header = laspy.LasHeader(point_format=1, version="1.2")
+        header.scales, header.offsets = [0.001] * 3, [0.0, 0.0, 0.0]
+        las = laspy.LasData(header)
+        las.x, las.y, las.z = (frame[c].to_numpy() for c in "xyz")
+        partial = WORK / f"points_{n}.partial.las"
+        las.write(partial)
+        partial.replace(path)
+    return path
+
+
 def high_water_mib(pid: int | str = "self") -> float:
     """A process's peak resident memory (``VmHWM``). Not ``ru_maxrss``: Linux carries that over
     ``exec`` from the parent, so a spawned worker would report its parent's size at the spawn."""
@@ -145,15 +168,17 @@ def case_global(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
             **error_against_exact(values, n)}
 
 
-def _dem_argv(n: int, triangulator: str, out: Path, tile: int, window: float | None = None) -> list[str]:
-    parquet, _ = data(n)
+def _dem_argv(n: int, triangulator: str, out: Path, tile: int, window: float | None = None,
+              source: Path | None = None) -> list[str]:
+    parquet = source or data(n)[0]
     side = window or side_of(n)
     return ["dem", "--data", str(parquet), "--cell", "1", "--bounds", f"0,0,{side!r},{side!r}", "--tile", str(tile),
             "--triangulator", triangulator, "--out", str(out), "--force", "--scratch", str(WORK), "--quiet"]
 
 
 def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: str | None = None,
-             environment: dict | None = None, window: float | None = None) -> dict:
+             environment: dict | None = None, window: float | None = None, source: Path | None = None,
+             options: Sequence[str] = ()) -> dict:
     """The command in a child process, its process tree's peaks sampled every 0.05 s (``VmHWM``
     only grows, so the last sample of each process is its peak, to the last 0.05 s)."""
     import numpy as np
@@ -161,8 +186,8 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
 
     import engine.tiled
 
-    out = WORK / f"dem_{n}_{triangulator}{'_window' if window else ''}.npy"
-    argv = _dem_argv(n, triangulator, out, tile or engine.tiled.DEFAULT_TILE, window)
+    out = WORK / f"dem_{n}_{triangulator}{'_window' if window else ''}{'_' + source.suffix[1:] if source else ''}.npy"
+    argv = [*_dem_argv(n, triangulator, out, tile or engine.tiled.DEFAULT_TILE, window, source), *options]
     argv += ["--scheduler", scheduler] if scheduler else ["--workers", str(workers)]
     env = {**os.environ, "PYTHONPATH": str(ROOT), **(environment or {})}
     t0 = time.perf_counter()
@@ -193,7 +218,7 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
               **({} if window else error_against_exact(values, n))}
     result["peak_mib"] = result["worker_peak_mib"]
     reference = WORK / f"global_{n}_{triangulator}.npy"
-    if reference.exists() and not window:
+    if reference.exists() and not window and source is None:
         ref = np.load(reference)
         inside = np.isfinite(ref)
         result["same_nan"] = bool(np.array_equal(inside, np.isfinite(values)))
@@ -205,6 +230,13 @@ def case_dem_window(n: int, triangulator: str, workers: int, tile: int = 0) -> d
     """The command's input stage at n: every pass (and the shuffle, above 64 pieces a block) over
     all n points, for a 512² window of the raster (4 tiles); its own peak is the measure."""
     return case_dem(n, triangulator, workers, tile, window=512.0)
+
+
+def case_las_one_file(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """The command on one LAS file of the n points, for a 512² window of the raster (4 tiles:
+    the input's cost is the measure, as in ``dem-window``); sites 1 mm apart at the file's scale
+    are averaged (``--duplicates mean``, as a survey's repeats are)."""
+    return case_dem(n, triangulator, workers, tile, window=512.0, source=las_data(n), options=("--duplicates", "mean"))
 
 
 def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
@@ -420,7 +452,8 @@ def ties_table(sizes: list[int], repeats: int = 2) -> str:
 
 
 CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
-         "gdal": case_gdal, "tile": case_tile, "phases": case_phases, "dem-window": case_dem_window}
+         "gdal": case_gdal, "tile": case_tile, "phases": case_phases, "dem-window": case_dem_window,
+         "las-one-file": case_las_one_file}
 ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases", "dem-window")
 
 
@@ -540,11 +573,18 @@ def main() -> None:
     parser.add_argument("--skip", nargs="*", default=[], choices=sorted(CASES), help="cases to leave out")
     parser.add_argument("--json", type=Path, help="write the measurements here too")
     parser.add_argument("--results", action="store_true", help="rewrite the table in benchmarks/RESULTS.md")
+    parser.add_argument("--las", action="store_true",
+                        help="only measure dem on one LAS file of the points (las-one-file, printed)")
     parser.add_argument("--ties", action="store_true",
                         help="only measure what settling co-circular ties costs the triangulation (printed)")
     args = parser.parse_args()
     if args.ties:
         print(ties_table(args.n))
+        return
+    if args.las:
+        for n in args.n:
+            las_data(n)
+            print(n, "las-one-file", json.dumps(run_child("las-one-file", n, args.triangulator, args.workers, args.tile)))
         return
     rows = []
     for n in args.n:
