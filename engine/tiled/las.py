@@ -94,8 +94,9 @@ def too_large(source: FileSource) -> bool:
 
 
 def _counts(source: FileSource) -> dict[str, int]:
-    """The point count in each file's header (read once, kept on the source)."""
-    if source.points is None:
+    """The point count in each file's header (:func:`engine.tiled.sources.file_source` read
+    them beside the CRS; else read here once, and kept on the source)."""
+    if source.points is None or not set(source.paths) <= set(source.points):
         import laspy
 
         counts = {}

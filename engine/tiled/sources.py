@@ -226,14 +226,21 @@ read_any = FileReader()
 
 def las_crs(path: str) -> str | None:
     """The CRS of a LAS/LAZ file as WKT, or None if its header carries none."""
+    return las_header(path)[0]
+
+
+def las_header(path: str) -> tuple[str | None, int]:
+    """``(crs, points)``: a LAS/LAZ file's CRS as WKT (None if its header carries none) and its
+    header's point count, from one opening of the header."""
     import laspy
 
     with laspy.open(path) as reader:
+        points = int(reader.header.point_count)
         try:
             crs = reader.header.parse_crs()
         except Exception:  # a malformed GeoKey/WKT record: treat as absent, the user can --crs
-            return None
-    return None if crs is None else crs.to_wkt()
+            return None, points
+    return (None if crs is None else crs.to_wkt()), points
 
 
 def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None = None,
@@ -250,10 +257,13 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
     """
     paths = list(paths)
     found: dict = {}
+    points: dict[str, int] = {}
     for p in paths:
         # a text, NumPy or mesh file carries no CRS: beside LAS files that have one it is a file
         # "without one" (docs/scale.md), never silently taken to be in theirs
-        wkt = las_crs(p) if Path(p).suffix.lower() in (".las", ".laz") else None
+        wkt = None
+        if Path(p).suffix.lower() in (".las", ".laz"):
+            wkt, points[p] = las_header(p)
         same = next((known for known in found if known is not None and wkt is not None and _same_crs(known, wkt)), wkt)
         found.setdefault(same, []).append(p)
     missing = found.pop(None, [])
@@ -263,7 +273,8 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
         hint = ("reproject them to one CRS first" if len(found) > 1 else
                 "give --crs (crs=) to say which CRS the files without one are in")
         raise ValueError(f"the files do not share one CRS ({names}); {hint}")
-    return FileSource(paths, reader, crs=next(iter(found), None), scratch=scratch)
+    return FileSource(paths, reader, crs=next(iter(found), None), scratch=scratch,
+                      points=points if len(points) == len(paths) else None)
 
 
 def _same_crs(a: str, b: str) -> bool:

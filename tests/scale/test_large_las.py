@@ -193,3 +193,11 @@ def test_on_a_cluster_without_scratch_a_large_file_is_read_whole_by_the_tasks(su
     source = tiled.sources.file_source([str(path)])
     assert las.chunked(source, None, cluster=True) is source
     assert las.chunked(source, str(path.parent), cluster=True) is not source
+
+
+def test_an_empty_file_beside_a_large_one_is_left_out_with_a_warning(survey, chunk):
+    path, (x, y, z) = survey
+    write_las(path.parent / "water.las", np.zeros(0), np.zeros(0), np.zeros(0))
+    with pytest.warns(tiled.EmptyFilesWarning, match=r"left out 1 of the 2 files, which hold no points: .*water\.las"):
+        prepared = tiled.prepare(str(path.parent), cell=CELL, tile=16)
+    assert isinstance(prepared.source, BlockSource) and prepared.facts.count == POINTS
