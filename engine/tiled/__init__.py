@@ -255,7 +255,9 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     ----------
     source:
         ``(x, y, z)`` arrays, an :class:`engine.PointSet`, or a path, directory or glob of data
-        files (LAS/LAZ tiles of a survey: each task reads only the files touching its tile).
+        files (LAS/LAZ tiles of a survey: each task reads only the files touching its tile;
+        a file of more than :data:`engine.tiled.las.CHUNK_POINTS` points is cut into ranges
+        of points and partitioned into blocks first, :mod:`engine.tiled.las`).
     cell:
         Node spacing. Node ``(i, j)`` is the cell centre ``(xmin + (i + ½)·cell, ymax − (j + ½)·cell)``.
     bounds:
