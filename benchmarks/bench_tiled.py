@@ -35,6 +35,7 @@ recorded: on a shared machine wall times move with it, CPU times much less.
     python benchmarks/bench_tiled.py --n 10000000 --skip global --results    # without the ~9 GiB global build
     python benchmarks/bench_tiled.py --n 1000000 --ties    # what settling co-circular ties costs
     python benchmarks/bench_tiled.py --n 4000000 --las     # one LAS file of 4·10⁶ points (printed)
+    python benchmarks/bench_tiled.py --n 4000000 --las .laz   # the same compressed
 
 ``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
@@ -104,19 +105,20 @@ def data(n: int, seed: int = 0, text: bool = False) -> tuple[Path, Path]:
     return parquet, csv
 
 
-def las_data(n: int) -> Path:
-    """points_n.las: the points of :func:`data` in one LAS 1.2 file (format 1, 1 mm scale), made once."""
+def las_data(n: int, suffix: str = ".las") -> Path:
+    """points_n.las (or .laz, by ``suffix``): the points of :func:`data` in one LAS 1.2 file
+    (format 1, 1 mm scale), made once."""
     import laspy
     import pandas as pd
 
-    path = WORK / f"points_{n}.las"
+    path = WORK / f"points_{n}{suffix}"
     if not path.exists():
         frame = pd.read_parquet(data(n)[0])
         header = laspy.LasHeader(point_format=1, version="1.2")
         header.scales, header.offsets = [0.001] * 3, [0.0, 0.0, 0.0]
         las = laspy.LasData(header)
         las.x, las.y, las.z = (frame[c].to_numpy() for c in "xyz")
-        partial = WORK / f"points_{n}.partial.las"
+        partial = WORK / f"points_{n}.partial{suffix}"
         las.write(partial)
         partial.replace(path)
     return path
@@ -237,6 +239,12 @@ def case_las_one_file(n: int, triangulator: str, workers: int, tile: int = 0) ->
     the input's cost is the measure, as in ``dem-window``); sites 1 mm apart at the file's scale
     are averaged (``--duplicates mean``, as a survey's repeats are)."""
     return case_dem(n, triangulator, workers, tile, window=512.0, source=las_data(n), options=("--duplicates", "mean"))
+
+
+def case_laz_one_file(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """:func:`case_las_one_file` on the same points compressed (LAZ, laspy's lazrs backend)."""
+    return case_dem(n, triangulator, workers, tile, window=512.0, source=las_data(n, ".laz"),
+                    options=("--duplicates", "mean"))
 
 
 def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
@@ -453,7 +461,7 @@ def ties_table(sizes: list[int], repeats: int = 2) -> str:
 
 CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
          "gdal": case_gdal, "tile": case_tile, "phases": case_phases, "dem-window": case_dem_window,
-         "las-one-file": case_las_one_file}
+         "las-one-file": case_las_one_file, "laz-one-file": case_laz_one_file}
 ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases", "dem-window")
 
 
@@ -573,8 +581,8 @@ def main() -> None:
     parser.add_argument("--skip", nargs="*", default=[], choices=sorted(CASES), help="cases to leave out")
     parser.add_argument("--json", type=Path, help="write the measurements here too")
     parser.add_argument("--results", action="store_true", help="rewrite the table in benchmarks/RESULTS.md")
-    parser.add_argument("--las", action="store_true",
-                        help="only measure dem on one LAS file of the points (las-one-file, printed)")
+    parser.add_argument("--las", nargs="?", const=".las", choices=(".las", ".laz"),
+                        help="only measure dem on one LAS (or LAZ) file of the points (las-/laz-one-file, printed)")
     parser.add_argument("--ties", action="store_true",
                         help="only measure what settling co-circular ties costs the triangulation (printed)")
     args = parser.parse_args()
@@ -582,9 +590,10 @@ def main() -> None:
         print(ties_table(args.n))
         return
     if args.las:
+        name = f"{args.las[1:]}-one-file"
         for n in args.n:
-            las_data(n)
-            print(n, "las-one-file", json.dumps(run_child("las-one-file", n, args.triangulator, args.workers, args.tile)))
+            las_data(n, args.las)
+            print(n, name, json.dumps(run_child(name, n, args.triangulator, args.workers, args.tile)))
         return
     rows = []
     for n in args.n:
