@@ -201,3 +201,29 @@ def test_an_empty_file_beside_a_large_one_is_left_out_with_a_warning(survey, chu
     with pytest.warns(tiled.EmptyFilesWarning, match=r"left out 1 of the 2 files, which hold no points: .*water\.las"):
         prepared = tiled.prepare(str(path.parent), cell=CELL, tile=16)
     assert isinstance(prepared.source, BlockSource) and prepared.facts.count == POINTS
+
+
+def test_bezsurf_dem_on_a_cluster_cuts_a_large_file_into_blocks_beside_the_output(survey, chunk, tmp_path,
+                                                                                   monkeypatch, capsys):
+    """With --scheduler the blocks go beside --out (storage the workers are told to share), so
+    no task reads the whole file; before, dem gave no scratch and every task read all of it."""
+    distributed = pytest.importorskip("distributed")
+    from tui.cli.main import main
+
+    path, (x, y, z) = survey
+    sizes = largest_read(monkeypatch)  # the workers are threads of this process: their reads are seen
+    out = tmp_path / "dem.nc"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
+                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster:
+        code = main(["dem", "--data", str(path), "--cell", str(CELL), "--tile", "16", "--out", str(out),
+                     "--scheduler", cluster.scheduler_address, "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    assert sizes and max(sizes) <= chunk and sum(sizes) == POINTS
+    import gc
+
+    gc.collect()  # the blocks go with the prepared source
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.nc", "survey.las"]
+    import xarray
+
+    with xarray.open_dataarray(out) as dem:
+        assert_same_raster(dem.values, engine.reconstruct(x, y, z).grid(dem.x.values, dem.y.values))

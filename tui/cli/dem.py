@@ -609,7 +609,8 @@ def _on_processes(args: argparse.Namespace, source, client) -> bool:
 
 def _source(args: argparse.Namespace, scratch: str | None, absolute: bool = False):
     """What :func:`engine.tiled.prepare` reads: LAS/LAZ files stay on disk (each task reads the
-    files touching its tile); CSV-like text and Parquet tables are partitioned with
+    files touching its tile, or, where one is too large to read whole, the blocks of it that
+    :mod:`engine.tiled.las` writes under ``scratch``); CSV-like text and Parquet tables are partitioned with
     dask.dataframe (:mod:`engine.tiled.partition`); one other file or a generated set is read
     here."""
     import engine
@@ -631,7 +632,9 @@ def _source(args: argparse.Namespace, scratch: str | None, absolute: bool = Fals
     reader = FileReader(args.columns, args.drop_nan)
     if len(paths) == 1 and Path(paths[0]).suffix.lower() not in (".las", ".laz"):
         return engine.tiled.ArraySource(*reader(paths[0]))
-    return file_source(paths, reader, crs=args.crs)
+    # scratch: where a LAS/LAZ file too large to read whole is cut into blocks (on a cluster, beside
+    # --out unless --scratch says: without it each task read the whole file, 24 GB at 10⁹ points)
+    return file_source(paths, reader, crs=args.crs, scratch=scratch)
 
 
 def _write(dem, out: Path, suffix: str, crs: str | None, client, progress: bool, layout, spooled: bool = False) -> None:
