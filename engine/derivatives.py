@@ -77,13 +77,18 @@ fit keeps only the slope directions its misfit leaves determined (:func:`_suppor
 neighbours along a curved track say nothing of the slope across it), and a plane much steeper
 than any difference its neighbours show keeps only its best-determined direction
 (:func:`_strong_direction_plane`: on a gently curved track, such as a hyperbola's arm, the
-along-track curvature of z fits as a slope across the track with no misfit at all).
+along-track curvature of z fits as a slope across the track with no misfit at all). Neither cuts a
+slope the site's quadratic fit confirms (:func:`_confirmed`): the quadratic takes the curvature
+itself, so where it is well posed (the sites are off any conic) and puts the slope significantly
+away from 0, in agreement with the plane, the slope is the data's (across a strip, whose slope
+scale measures slopes along it).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
+from scipy.special import stdtrit
 
 from engine.lstsq import LIVE_WEIGHT, solve_stacked
 from engine.multiquadric import IllConditionedError, estimate_multiquadric
@@ -136,6 +141,13 @@ WHITENED_MIN_FREEDOM = 4
 #: along lines, rings, parabola and ellipse tracks and hyperbola arcs measure at most 3.5 ×; the
 #: along-track curvature read as a slope across a flat arc, 34-129 ×
 STEEP_PLANE = 8.0
+#: a slope component that the plane repairs (:func:`_supported_plane`, :func:`_strong_direction_plane`)
+#: would set to 0 is kept where the site's quadratic fit, unweighted and solved whitened, puts the
+#: slope in that direction away from 0 at this significance (Student's t with the fit's residual
+#: degrees of freedom) and the plane's slope there within the same bound of the quadratic's
+#: (:func:`_confirmed`). The quadratic allows for the curvature that passes for a slope across a
+#: curved track, so where it is well posed and agrees, the slope is the data's
+CONFIRM_LEVEL = 1e-3
 #: the local spline (``rbf``) keeps its quadratic tail only where the whitened reciprocal condition
 #: of the neighbourhood's quadratic design reaches this (else a linear tail): 50 sites within 1e-6
 #: of one circle passed the plain rank test and gave slopes 10 × the data's and values 4 × their
@@ -283,6 +295,9 @@ def estimate_lsq(
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
+    # the quadratic fits judged uncertain (gradient, its covariance, residual degrees of freedom;
+    # 0 for none): what they do determine confirms the fallback plane's slope (_confirmed)
+    quadratic = (np.zeros((n, 2)), np.zeros((n, 2, 2)), np.zeros(n, dtype=np.intp))
     pending = np.arange(n)
     for depth in range(LSQ_FIRST_DEPTH, max_depth + 1):
         if n < 6:  # fewer sites than a quadric's coefficients: the plane below
@@ -291,15 +306,17 @@ def estimate_lsq(
         still = []
         for start in range(0, len(pending), chunk):
             sites = pending[start : start + chunk]
-            done, g, h = _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_rcond, last)
+            done, g, h, (cov, dof) = _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_rcond, last)
             gradients[sites[done]] = g[done]
             hessians[sites[done]] = h[done]
+            judged = sites[dof > 0]
+            quadratic[0][judged], quadratic[1][judged], quadratic[2][judged] = g[dof > 0], cov[dof > 0], dof[dof > 0]
             still.append(sites[~done])
         pending = np.concatenate(still) if still else pending[:0]
         if not len(pending):
             break
     if len(pending):  # no well-posed quadratic within max_depth rings (or < 6 sites): a plane through the nearest sites
-        g, _ = estimate_weighted(triangulation, z, k=6, degree=1)
+        g, _ = estimate_weighted(triangulation, z, k=6, degree=1, quadratic=quadratic)
         gradients[pending] = g[pending]
     return gradients, hessians
 
@@ -309,7 +326,8 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
     the nearest ``m`` candidates, ``m`` growing from ``min_sites`` until its invariant
     reciprocal condition reaches ``min_rcond``. At the ``last`` depth a site without such a fit
     takes the best conditioned of those ≥ ``WEAK_RCOND[2]``. Returns (done mask, gradients,
-    Hessians) for ``sites``."""
+    Hessians) for ``sites``, and for those whose whitened fit is judged uncertain its gradient's
+    covariance (s, 2, 2) and residual degrees of freedom (s,) (0 for the others)."""
     index, mask = ring_neighbourhoods(triangulation, sites, depth)
     dx = points[index, 0] - points[sites, 0][:, None]
     dy = points[index, 1] - points[sites, 1][:, None]
@@ -367,14 +385,17 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
         m = chosen[fit]
         rows = np.arange(int(m.max()))[None, :] < m[:, None]
         gradients[fit], hessians[fit] = _paper_fit(points, z, sites[fit], index[fit, : rows.shape[1]], rows)
+    covariance = np.zeros((len(sites), 2, 2))
+    freedom = np.zeros(len(sites), dtype=np.intp)
     weak = np.flatnonzero(done & (best_rcond < WEAK_RCOND[2]))
     if len(weak):  # small only for its anisotropy (judged whitened above): solved whitened
         m = chosen[weak]
         rows = np.arange(int(m.max()))[None, :] < m[:, None]
-        g, h, uncertain = _whitened_paper_fit(points, z, sites[weak], index[weak, : rows.shape[1]], rows)
+        g, h, uncertain, cov = _whitened_paper_fit(points, z, sites[weak], index[weak, : rows.shape[1]], rows)
         gradients[weak], hessians[weak] = g, h
         done[weak[uncertain]] = False  # the data leave its slope undetermined: a plane (estimate_lsq)
-    return done, gradients, hessians
+        covariance[weak[uncertain]], freedom[weak[uncertain]] = cov[uncertain], m[uncertain] - 6
+    return done, gradients, hessians, (covariance, freedom)
 
 
 def _local_design(points, sites, index, rows):
@@ -406,9 +427,9 @@ def _paper_fit(points, z, sites, index, rows):
 
 def _whitened_paper_fit(points, z, sites, index, rows):
     """:func:`_paper_fit` solved in whitened coordinates (:func:`_whitened_fit`), for
-    neighbourhoods too thin for the local ones: gradients (s, 2), Hessians (s, 3) and whether
+    neighbourhoods too thin for the local ones: gradients (s, 2), Hessians (s, 3), whether
     the data leave the gradient uncertain (s,), judged as the weighted fits' are, against the
-    neighbourhood's slope scale max |Δz| / (d / h)."""
+    neighbourhood's slope scale max |Δz| / (d / h), and the gradients' covariance (s, 2, 2)."""
     dx = np.where(rows, points[index, 0] - points[sites, 0][:, None], 0.0)
     dy = np.where(rows, points[index, 1] - points[sites, 1][:, None], 0.0)
     h = np.sqrt((dx * dx + dy * dy).max(axis=1))
@@ -418,9 +439,11 @@ def _whitened_paper_fit(points, z, sites, index, rows):
     dz = np.where(rows, z[index] - z[sites][:, None], 0.0)
     scale = _slope_scale(dz, np.maximum(np.hypot(xi, eta), np.finfo(float).tiny), weights)
     root, px, py = whitening(xi, eta, weights)
-    coef, uncertain = _whitened_fit(root, px, py, np.where(rows, z[index], 0.0), weights, 2, scale, constant=True)
+    coef, uncertain, cov = _whitened_fit(root, px, py, np.where(rows, z[index], 0.0), weights, 2, scale, constant=True,
+                                         covariance=True)
     uncertain |= rows.sum(axis=1) - 6 < WHITENED_MIN_FREEDOM  # too few residuals to tell a slope from its error
-    return coef[:, :2] / h[:, None], np.stack([2 * coef[:, 2], coef[:, 3], 2 * coef[:, 4]], axis=1) / (h * h)[:, None], uncertain
+    hessians = np.stack([2 * coef[:, 2], coef[:, 3], 2 * coef[:, 4]], axis=1) / (h * h)[:, None]
+    return coef[:, :2] / h[:, None], hessians, uncertain, cov / (h * h)[:, None, None]
 
 
 def _invariant_rcond(design: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -442,25 +465,29 @@ def _paper_columns(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
 
 
 def estimate_weighted(
-    triangulation: Triangulation, z: np.ndarray, k: int, degree: int, chunk: int = 4096
+    triangulation: Triangulation, z: np.ndarray, k: int, degree: int, chunk: int = 4096,
+    quadratic: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Renka's inverse-distance-weighted polynomial through each site over its k nearest.
 
     ``degree`` 2 is QSHEP2D's quadratic, 3 CSHEP2D's cubic; rank-deficient sites drop a degree.
     Sites are processed in chunks so the (chunk, k, unknowns) design matrices stay in cache.
+    ``quadratic``: each site's own quadratic fit (gradient (n, 2) in unit coordinates, its
+    covariance (n, 2, 2), residual degrees of freedom (n,), 0 for none; lsq's) to confirm a
+    plane's slope by (:func:`_confirmed`) instead of the unweighted one over the k nearest.
     """
     points = triangulation.unit_points
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
     for sites, index, distance, radius in nearest_neighbourhoods(points, k, chunk):
-        g, h = _weighted_fit(points, z, sites, index, distance, radius, degree)
+        g, h = _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic)
         gradients[sites] = g
         hessians[sites] = h
     return gradients, hessians
 
 
-def _weighted_fit(points, z, sites, index, distance, radius, degree):
+def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=None):
     """One chunk of :func:`estimate_weighted`."""
     xi = (points[index, 0] - points[sites, 0][:, None]) / radius[:, None]
     eta = (points[index, 1] - points[sites, 1][:, None]) / radius[:, None]
@@ -514,11 +541,17 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
         if deg == 1:  # neighbours along a curve: the slope across it is what they leave uncertain
             curve = np.flatnonzero(uncertain & (rcond >= PLANE_RCOND) & ~thin)
             if len(curve):
-                coef[curve] = _supported_plane(design[curve], dz[pending][curve], weights[pending][curve], scale[curve])
+                at = pending[curve]
+                confirmed = _confirmed(design[curve], dz[at], weights[at],
+                                       *_site_quadratic(sites[at], xi[at], eta[at], dz[at], distance[at], radius[at], quadratic))
+                coef[curve] = _supported_plane(design[curve], dz[at], weights[at], scale[curve], confirmed)
             # the slope scale measures slopes along a strip, not across it: a whitened plane's is its own
             steep = np.flatnonzero((np.hypot(coef[:, 0], coef[:, 1]) > STEEP_PLANE * scale) & ~thin)
             if len(steep):  # ... or the curvature along it, taken for a slope across it
-                coef[steep] = _strong_direction_plane(design[steep], dz[pending][steep], weights[pending][steep])
+                at = pending[steep]
+                confirmed = _confirmed(design[steep], dz[at], weights[at],
+                                       *_site_quadratic(sites[at], xi[at], eta[at], dz[at], distance[at], radius[at], quadratic))
+                coef[steep] = _strong_direction_plane(design[steep], dz[at], weights[at], confirmed)
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
         gradients[pending[ok]] = g
         hessians[pending[ok]] = hs
@@ -526,7 +559,8 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree):
     return gradients, hessians
 
 
-def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, scale: np.ndarray) -> np.ndarray:
+def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, scale: np.ndarray,
+                     confirmed: np.ndarray | None = None) -> np.ndarray:
     """The weighted plane fit's slope (s, 2) along the directions the neighbours determine.
 
     In the singular basis of the weighted design, the slope's component along singular
@@ -546,11 +580,14 @@ def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, sc
     sigma = np.sqrt(np.einsum("sm,sm->s", residual, residual) / np.maximum(live - 2, 1))
     tiny = np.finfo(float).tiny
     supported = sigma[:, None] <= SPREAD_LIMIT * scale[:, None] * singular
+    if confirmed is not None:  # directions the site's quadratic fit confirms (_confirmed)
+        supported |= confirmed
     component = np.where(supported, along / np.maximum(singular, tiny), 0.0)
     return np.einsum("skj,sk->sj", vt, component)
 
 
-def _strong_direction_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def _strong_direction_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray,
+                            confirmed: np.ndarray | None = None) -> np.ndarray:
     """The weighted plane fit's slope (s, 2) along its best-determined direction only (the first
     singular direction of the weighted design), the other component 0: for a plane steeper than
     ``STEEP_PLANE`` × the neighbourhood's slope scale (:func:`_weighted_fit`).
@@ -567,7 +604,75 @@ def _strong_direction_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndar
     u, singular, vt = np.linalg.svd(design * root[..., None], full_matrices=False)
     along = np.einsum("sm,sm->s", u[:, :, 0], dz * root)
     strong = along / np.maximum(singular[:, 0], np.finfo(float).tiny)
-    return vt[:, 0, :] * strong[:, None]
+    plane = vt[:, 0, :] * strong[:, None]
+    if confirmed is not None and confirmed[:, 1].any():  # the other direction, where the quadratic confirms it
+        other = np.einsum("sm,sm->s", u[:, :, 1], dz * root) / np.maximum(singular[:, 1], np.finfo(float).tiny)
+        plane += vt[:, 1, :] * np.where(confirmed[:, 1], other, 0.0)[:, None]
+    return plane
+
+
+def _site_quadratic(sites, xi, eta, dz, distance, radius, quadratic):
+    """The quadratic fit that confirms a plane's slope at ``sites`` (:func:`_confirmed`), in
+    units of the plane's weight radius: lsq's own (``quadratic``, over its own neighbourhood)
+    where it has one, else the unweighted fit over the sites the plane weighs
+    (:func:`_quadratic_check`; those tied with the radius weigh 0 and are left out)."""
+    gradient, covariance, freedom = _quadratic_check(xi, eta, dz, distance < radius[:, None] * (1 - TIE_TOLERANCE))
+    if quadratic is not None:
+        own = quadratic[2][sites] > 0
+        at, r = sites[own], radius[own]
+        gradient[own], covariance[own] = quadratic[0][at] * r[:, None], quadratic[1][at] * (r * r)[:, None, None]
+        freedom[own] = quadratic[2][at]
+    return gradient, covariance, freedom
+
+
+def _quadratic_check(xi: np.ndarray, eta: np.ndarray, dz: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The unweighted quadratic fit through the site over ``rows`` (s, m) of ``xi, eta, dz``,
+    solved whitened: its gradient (s, 2), the gradient's covariance (s, 2, 2) and its residual
+    degrees of freedom (s,), 0 where the fit is not well posed (whitened rcond below
+    ``WEAK_RCOND[2]``: the sites are near a conic, where curvature along it and a slope across
+    it are one). Unweighted, because its misfit is to measure the gradient's error: Renka's
+    weights leave 2.5-4 effective sites of 13 (Kish's (Σw)² / Σw²), and a weighted quadratic's
+    slope across sites 1e-7 off a line, which the data do not determine, came out up to 7.9
+    of its standard errors from 0 (unweighted at most 4.2, as Student's t with 8 to 12
+    degrees of freedom has it)."""
+    if rows.shape[1] <= 5:  # no residual to judge it by (fewer than 6 other sites)
+        return np.zeros((len(rows), 2)), np.zeros((len(rows), 2, 2)), np.zeros(len(rows), dtype=np.intp)
+    weights = rows.astype(float)
+    xi, eta, dz = np.where(rows, xi, 0.0), np.where(rows, eta, 0.0), np.where(rows, dz, 0.0)
+    root, px, py = whitening(xi, eta, weights)
+    posed = _design_rcond(px, py, weights, 2, constant=False) >= WEAK_RCOND[2]
+    coef, _, cov = solve_stacked(monomials(px, py, 2, constant=False), dz, weights, spread=2, covariance=True)
+    gradient = np.einsum("sij,sj->si", root, coef[:, :2])
+    covariance = np.einsum("sij,sjk,slk->sil", root, cov, root)
+    return gradient, covariance, np.where(posed, np.maximum(rows.sum(axis=1) - 5, 0), 0)
+
+
+def _confirmed(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, gradient: np.ndarray,
+               covariance: np.ndarray, freedom: np.ndarray) -> np.ndarray:
+    """Which singular directions (s, 2) of the weighted plane fit (``design`` (s, m, 2), ``dz``,
+    ``weights``) have their slope confirmed by a quadratic fit of the site (``gradient`` (s, 2),
+    its ``covariance`` (s, 2, 2), residual degrees of freedom ``freedom`` (s,), 0 for none, in
+    the plane's units): the quadratic's slope along the direction is away from 0 by more than
+    Student's t at ``CONFIRM_LEVEL`` times its standard error, and the plane's is within that
+    bound of it.
+
+    The plane repairs set to 0 a slope the data leave undetermined, judged by the plane's own
+    misfit against the slope scale, max |Δz| / (d / R). Across a strip that scale measures slopes
+    along it (20 sites on a strip of aspect 1e2: slopes across of 40 in units of R, known to
+    10-20 %, against a scale of 1.2), so they were cut: 0.18 off where scipy is 0.019. The plane's
+    own misfit cannot say whether such a slope is real: along a curved track the curvature of z
+    along it fits as a slope across with no misfit at all. A quadratic can: it takes the
+    curvature itself, and where the sites lie near a conic (a track) it is not well posed.
+    Requiring the plane to agree keeps a plane that took curvature for slope cut (renka's slope
+    across of 4.3 where the quadratic of sites 1e-3 off a parabola says 1.79 ± 0.015)."""
+    root = np.sqrt(weights)
+    u, singular, vt = np.linalg.svd(design * root[..., None], full_matrices=False)
+    plane = np.einsum("smk,sm->sk", u, dz * root) / np.maximum(singular, np.finfo(float).tiny)
+    slope = np.einsum("skj,sj->sk", vt, gradient)
+    error = np.sqrt(np.maximum(np.einsum("ski,sij,skj->sk", vt, covariance, vt), 0.0))
+    # Student's t quantile from scipy.special: scipy.stats costs ~0.5 s of start-up
+    bound = stdtrit(np.maximum(freedom, 1), 1 - CONFIRM_LEVEL / 2)[:, None] * error
+    return (freedom > 0)[:, None] & (np.abs(slope) > bound) & (np.abs(plane - slope) <= bound)
 
 
 def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -639,11 +744,12 @@ def _design_rcond(px: np.ndarray, py: np.ndarray, weights: np.ndarray, degree: i
 
 
 def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarray, weights: np.ndarray,
-                  degree: int, scale: np.ndarray, constant: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                  degree: int, scale: np.ndarray, constant: bool = False, covariance: bool = False) -> tuple[np.ndarray, ...]:
     """The weighted fit of ``dz`` by a polynomial of ``degree`` (with a ``constant`` term, or
     through the site) made in whitened
     coordinates (:func:`whitening`), given back in the local ones: coefficients (s, 5) of
-    ``[ξ, η, ξ², ξη, η²]``, and whether the data leave its gradient uncertain (s,).
+    ``[ξ, η, ξ², ξη, η²]``, whether the data leave its gradient uncertain (s,), and with
+    ``covariance`` the gradient's covariance (s, 2, 2).
 
     A polynomial of full degree in ``p = root d`` is one in ``d``, so in exact arithmetic this
     is the fit of :func:`_weighted_fit` itself, and so is the gradient's covariance (the
@@ -676,7 +782,8 @@ def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarr
     along = np.einsum("sik,si->sk", axes, gradient)
     error = np.sqrt(np.maximum(np.einsum("sik,sij,sjk->sk", axes, gcov, axes), 0.0))
     supported = (error <= SPREAD_LIMIT * scale[:, None]) | (error <= SIGNIFICANT * np.abs(along))
-    return local, (total > SPREAD_LIMIT * scale) & ~supported.all(axis=1)
+    uncertain = (total > SPREAD_LIMIT * scale) & ~supported.all(axis=1)
+    return (local, uncertain, gcov) if covariance else (local, uncertain)
 
 
 def _live_rows(weights: np.ndarray) -> np.ndarray:

@@ -156,14 +156,38 @@ def test_sites_within_a_trillionth_of_a_slanted_line_are_refused():
         engine.reconstruct(t, 0.3 * t + 1e-13 * np.sin(40 * t), np.sin(3 * t))
 
 
-@pytest.mark.xfail(strict=True, reason="lsq's plane fallback on a strip of aspect 1e2 (above PLANE_RCOND) loses the "
-                   "slope across to the curved-track repairs, which judge it against a slope scale along the strip")
 def test_lsq_on_a_strip_of_aspect_100_keeps_the_slope_across_at_its_ends():
-    """Left for the next session (found by the fuzz profile at --hypothesis-seed=31 once the
-    aspect-1e9 case above was fixed): 20 sites, aspect 1e2, lsq: two end sites' whitened
-    quadratics are uncertain (their slopes across known to 10.6 % and 11.9 %), and their planes'
-    slope across is cut by the repairs for sites along a curved track (_supported_plane,
-    _strong_direction_plane: 5 and 2 planes): 0.18 off where scipy is 0.019. Exempting planes whose neighbours scatter across the strip broke the
-    curved-track tests (a parabola's sites with noise 1e-3 look scattered)."""
+    """Regression (the fuzz profile at --hypothesis-seed=31): 20 sites, aspect 1e2, lsq: two end
+    sites' whitened quadratics are uncertain (their slopes across known to 10.6 % and 11.9 %),
+    and the fallback plane's slope across, 41 and 55 in units of its radius and known to 10 %
+    and 20 %, was cut by the repairs for sites along a curved track (_supported_plane,
+    _strong_direction_plane), which judge it against a slope scale (1.2 and 1.6) that measures
+    slopes along the strip: 0.18 off where scipy is 0.019. The quadratic, which allows for the
+    curvature a track's plane takes for a slope across, now confirms it
+    (``engine.derivatives._confirmed``): 0.033."""
     test_a_strip_in_other_units_gets_the_surface_scipy_gets.hypothesis.inner_test(
         seed=447, n=20, log_aspect=2.0, transpose=False, estimator="lsq")
+
+
+@settings(deadline=None, max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(20, 40), log_aspect=st.floats(1.5, 3.0),
+       estimator=st.sampled_from(["lsq", "renka", "cubic"]))
+# before: a site's slope across was cut to 0 (lsq's fallback plane, its slope across confirmed by
+# the site's quadratic yet judged against the slope scale along the strip): 3 of 300 draws
+@example(seed=105, n=20, log_aspect=2.373, estimator="lsq")
+@example(seed=174, n=22, log_aspect=2.896, estimator="lsq")  # 0.54 off where scipy is 0.12; now 0.032
+@example(seed=217, n=24, log_aspect=1.926, estimator="lsq")  # 0.12 off where scipy is 0.023; now 0.024
+def test_a_strip_turned_by_30_degrees_keeps_the_slope_across_at_every_site(seed, n, log_aspect, estimator):
+    """A second family for the plane repairs' confirmation: random sites of a strip of aspect
+    10^1.5 to 10^3 turned by 30° (so no axis is the strip's), z = sin(3u) + v in its own units:
+    every site's slope across is within half of the truth (300 draws: at most 22 % off for lsq,
+    20 % for renka, 12 % for cubic)."""
+    rng = np.random.default_rng(seed)
+    u, v = rng.random(n), rng.random(n)
+    root, turn = np.sqrt(10.0**log_aspect), np.radians(30.0)
+    along, across = np.array([np.cos(turn), np.sin(turn)]), np.array([-np.sin(turn), np.cos(turn)])
+    x, y = np.outer(root * u, along).T + np.outer(v / root, across).T
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        surf = engine.reconstruct(x, y, f(u, v), estimator=estimator)
+    np.testing.assert_allclose(surf.gradients @ across, root, rtol=0.5)  # dz/d(across) = root
