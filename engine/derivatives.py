@@ -580,9 +580,8 @@ def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, sc
     sigma = np.sqrt(np.einsum("sm,sm->s", residual, residual) / np.maximum(live - 2, 1))
     tiny = np.finfo(float).tiny
     supported = sigma[:, None] <= SPREAD_LIMIT * scale[:, None] * singular
-    if confirmed is not None:  # directions the site's quadratic fit confirms (_confirmed)
-        supported |= confirmed
-    component = np.where(supported, along / np.maximum(singular, tiny), 0.0)
+    cut = 0.0 if confirmed is None else np.where(np.isnan(confirmed), 0.0, confirmed)  # _confirmed's, or 0
+    component = np.where(supported, along / np.maximum(singular, tiny), cut)
     return np.einsum("skj,sk->sj", vt, component)
 
 
@@ -605,9 +604,8 @@ def _strong_direction_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndar
     along = np.einsum("sm,sm->s", u[:, :, 0], dz * root)
     strong = along / np.maximum(singular[:, 0], np.finfo(float).tiny)
     plane = vt[:, 0, :] * strong[:, None]
-    if confirmed is not None and confirmed[:, 1].any():  # the other direction, where the quadratic confirms it
-        other = np.einsum("sm,sm->s", u[:, :, 1], dz * root) / np.maximum(singular[:, 1], np.finfo(float).tiny)
-        plane += vt[:, 1, :] * np.where(confirmed[:, 1], other, 0.0)[:, None]
+    if confirmed is not None:  # the other direction as the site's quadratic fit confirms it (_confirmed), or 0
+        plane += vt[:, 1, :] * np.where(np.isnan(confirmed[:, 1]), 0.0, confirmed[:, 1])[:, None]
     return plane
 
 
@@ -649,12 +647,11 @@ def _quadratic_check(xi: np.ndarray, eta: np.ndarray, dz: np.ndarray, rows: np.n
 
 def _confirmed(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, gradient: np.ndarray,
                covariance: np.ndarray, freedom: np.ndarray) -> np.ndarray:
-    """Which singular directions (s, 2) of the weighted plane fit (``design`` (s, m, 2), ``dz``,
-    ``weights``) have their slope confirmed by a quadratic fit of the site (``gradient`` (s, 2),
-    its ``covariance`` (s, 2, 2), residual degrees of freedom ``freedom`` (s,), 0 for none, in
-    the plane's units): the quadratic's slope along the direction is away from 0 by more than
-    Student's t at ``CONFIRM_LEVEL`` times its standard error, and the plane's is within that
-    bound of it.
+    """The slopes (s, 2) along the singular directions of the weighted plane fit (``design``
+    (s, m, 2), ``dz``, ``weights``) that a quadratic fit of the site (``gradient`` (s, 2), its
+    ``covariance`` (s, 2, 2), residual degrees of freedom ``freedom`` (s,), 0 for none, in the
+    plane's units) confirms in place of the repairs' 0, NaN where it does not
+    (:func:`_confirms`).
 
     The plane repairs set to 0 a slope the data leave undetermined, judged by the plane's own
     misfit against the slope scale, max |Δz| / (d / R). Across a strip that scale measures slopes
@@ -663,16 +660,36 @@ def _confirmed(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, gradient
     own misfit cannot say whether such a slope is real: along a curved track the curvature of z
     along it fits as a slope across with no misfit at all. A quadratic can: it takes the
     curvature itself, and where the sites lie near a conic (a track) it is not well posed.
-    Requiring the plane to agree keeps a plane that took curvature for slope cut (renka's slope
-    across of 4.3 where the quadratic of sites 1e-3 off a parabola says 1.79 ± 0.015)."""
+    The plane's slope is taken only as far as the quadratic accepts it: a plane that took
+    curvature for slope is brought to the quadratic's bound (renka's slope across of 4.3 where
+    the quadratic of sites 1e-3 off a parabola says 1.79 ± 0.015)."""
     root = np.sqrt(weights)
     u, singular, vt = np.linalg.svd(design * root[..., None], full_matrices=False)
     plane = np.einsum("smk,sm->sk", u, dz * root) / np.maximum(singular, np.finfo(float).tiny)
-    slope = np.einsum("skj,sj->sk", vt, gradient)
-    error = np.sqrt(np.maximum(np.einsum("ski,sij,skj->sk", vt, covariance, vt), 0.0))
+    return _confirms(plane, vt, singular, np.sqrt(np.einsum("sm,sm->s", dz * root, dz * root)), gradient, covariance, freedom)
+
+
+def _confirms(components: np.ndarray, directions: np.ndarray, reach: np.ndarray, variation: np.ndarray,
+              gradient: np.ndarray, covariance: np.ndarray, freedom: np.ndarray) -> np.ndarray:
+    """The slopes (s, 2) along the unit ``directions`` (rows of (s, 2, 2)) that a quadratic fit's
+    ``gradient``, ``covariance`` and residual degrees of ``freedom`` (0: no fit) confirm in
+    place of 0, NaN where they do not: where its slope along the direction is more than
+    Student's t at ``CONFIRM_LEVEL`` times its standard error (the bound) from 0, the value
+    nearest to ``components`` (s, 2) within the bound of it, if that accounts for
+    ``SIGNIFICANT`` of the data's ``variation`` (s,), the norm of the neighbours' differences,
+    ``reach`` (s, 2) being the norm of their offsets along each direction. The last keeps a
+    slope that makes no difference to the data at 0: across sites
+    3.6e-7 off a line (z a function along it) the quadratic put one 7.1 standard errors from 0
+    (Student's t, here only approximately its law, gives 8 degrees of freedom 1e-4 of that),
+    which over the line's width is 2e-4 of the data's differences, and slopes of 170 where the
+    data's are below 3."""
+    slope = np.einsum("skj,sj->sk", directions, gradient)
+    error = np.sqrt(np.maximum(np.einsum("ski,sij,skj->sk", directions, covariance, directions), 0.0))
     # Student's t quantile from scipy.special: scipy.stats costs ~0.5 s of start-up
     bound = stdtrit(np.maximum(freedom, 1), 1 - CONFIRM_LEVEL / 2)[:, None] * error
-    return (freedom > 0)[:, None] & (np.abs(slope) > bound) & (np.abs(plane - slope) <= bound)
+    value = np.clip(components, slope - bound, slope + bound)
+    confirmed = (freedom > 0)[:, None] & (np.abs(slope) > bound) & (np.abs(value) * reach >= SIGNIFICANT * variation[:, None])
+    return np.where(confirmed, value, np.nan)
 
 
 def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -1012,14 +1029,22 @@ def _strong_direction_slope(gradients: np.ndarray, xi: np.ndarray, dz: np.ndarra
     The linear tail is taken where the neighbours lie on one conic (a hyperbola's arm), and
     there, as for the weighted plane (:func:`_strong_direction_plane`), the slope across a gently
     curved arm is the along-track curvature read as a slope: 101 on y = 1/x (x to 20), where
-    the data's slopes are at most 1.4, and values 300 off between the arms."""
+    the data's slopes are at most 1.4, and values 300 off between the arms. The other direction's
+    slope is kept where the neighbourhood's quadratic fit confirms it (:func:`_confirms`): across
+    a strip the steepest difference measures slopes along it (58 sites on a strip of aspect
+    10^3.5: a site's slope across, 1106 in local units, was cut to 0 and the surface was 0.15
+    off where scipy is 0.0024)."""
     r = np.sqrt((xi * xi).sum(axis=2))
     scale = np.max(np.where(r > 0, np.abs(dz) / np.where(r > 0, r, 1.0), 0.0), axis=1)
     steep = np.flatnonzero(np.hypot(gradients[:, 0], gradients[:, 1]) > STEEP_PLANE * scale)
     if len(steep):
-        main = np.linalg.svd(xi[steep], full_matrices=False)[2][:, 0, :]  # (s, 2)
+        _, reach, directions = np.linalg.svd(xi[steep], full_matrices=False)  # (s, 2, 2), the main one first
+        components = np.einsum("skd,sd->sk", directions, gradients[steep])
+        quadratic = _quadratic_check(xi[steep, :, 0], xi[steep, :, 1], dz[steep], r[steep] > 0)  # the site itself is no residual
+        confirmed = _confirms(components, directions, reach, np.sqrt(np.einsum("sk,sk->s", dz[steep], dz[steep])), *quadratic)
+        components[:, 1] = np.where(np.isnan(confirmed[:, 1]), 0.0, confirmed[:, 1])
         gradients = gradients.copy()
-        gradients[steep] = main * np.einsum("sd,sd->s", gradients[steep], main)[:, None]
+        gradients[steep] = np.einsum("skd,sk->sd", directions, components)
     return gradients
 
 

@@ -51,6 +51,10 @@ def strip(seed: int, n: int, log_aspect: float, transpose: bool):
 # uncertain (its slope across known to 11 %, the limit 10 %) and its plane fallback, solved in
 # the thin local coordinates, set the slope across to 0: 0.21 off where scipy is 0.018
 @example(seed=3597359297, n=31, log_aspect=9.0, transpose=False, estimator="lsq")
+# the fuzz profile (--hypothesis-seed=31): the local spline's linear tail at a site by the strip's
+# edge had its slope across (1106 in local units) cut as steeper than 8 x the steepest difference,
+# a slope along the strip: 0.15 off where scipy is 0.0024; now 0.009 (its quadratic confirms it)
+@example(seed=0, n=58, log_aspect=3.5, transpose=False, estimator="rbf")
 def test_a_strip_in_other_units_gets_the_surface_scipy_gets(seed, n, log_aspect, transpose, estimator):
     """Regression: at aspects of 10^3 to 10^11 the quadratic and cubic fits were refused as rank
     deficient (rcond ~ aspect^-3 in the local coordinates; whitened they are well posed), or
@@ -177,6 +181,10 @@ def test_lsq_on_a_strip_of_aspect_100_keeps_the_slope_across_at_its_ends():
 @example(seed=105, n=20, log_aspect=2.373, estimator="lsq")
 @example(seed=174, n=22, log_aspect=2.896, estimator="lsq")  # 0.54 off where scipy is 0.12; now 0.032
 @example(seed=217, n=24, log_aspect=1.926, estimator="lsq")  # 0.12 off where scipy is 0.023; now 0.024
+# the fuzz profile (--hypothesis-seed=2): renka's plane at an end site, slope across -110 where the
+# quadratic says -51 +- 5.8 (truth -69, in units of its radius): cut to 0, now -70 (the nearest
+# value the quadratic accepts)
+@example(seed=143120, n=20, log_aspect=2.0, estimator="renka")
 def test_a_strip_turned_by_30_degrees_keeps_the_slope_across_at_every_site(seed, n, log_aspect, estimator):
     """A second family for the plane repairs' confirmation: random sites of a strip of aspect
     10^1.5 to 10^3 turned by 30° (so no axis is the strip's), z = sin(3u) + v in its own units:
