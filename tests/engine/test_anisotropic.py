@@ -199,3 +199,16 @@ def test_a_strip_turned_by_30_degrees_keeps_the_slope_across_at_every_site(seed,
         warnings.simplefilter("error", RuntimeWarning)
         surf = engine.reconstruct(x, y, f(u, v), estimator=estimator)
     np.testing.assert_allclose(surf.gradients @ across, root, rtol=0.5)  # dz/d(across) = root
+
+
+@pytest.mark.xfail(strict=True, reason="lsq's quadratic at the two sites has 4 residual degrees of freedom: its slopes "
+                   "across, 6.1 and 6.9 standard errors from 0, fall short of Student's t bound at CONFIRM_LEVEL (8.6)")
+def test_lsq_on_a_strip_of_aspect_100_with_few_residuals_keeps_the_slope_across():
+    """Left for the next session (the fuzz profile at --hypothesis-seed=1; fails on main alike):
+    20 sites, aspect 1e2, lsq: two sites' fallback planes (slopes across -18.9 and -18.8 in
+    units of their radius) are cut, their whitened quadratics over 10 sites agreeing (-17.9 and
+    -18.0 +- 2.6-3.0) but too few residuals to confirm them at 1e-3: 0.38 off where scipy is
+    0.046 (at CONFIRM_LEVEL 1e-2, 0.020, but a cubic fit across sites 1e-7 off a line then took
+    a slope of 1e4 for confirmed)."""
+    test_a_strip_in_other_units_gets_the_surface_scipy_gets.hypothesis.inner_test(
+        seed=1934, n=20, log_aspect=2.0, transpose=False, estimator="lsq")
