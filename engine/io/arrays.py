@@ -18,6 +18,62 @@ from engine.io.errors import DataFileError
 
 def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
     """The ``want`` columns of the array in a ``.npy`` file, as 1-D float arrays."""
+    array = _opened_npy(path)
+    if isinstance(array, np.lib.npyio.NpzFile):  # an archive named .npy: read as what it is
+        return _read_open_archive(path, array, columns, want)
+    return _columns_of(path, array, columns, want)
+
+
+def npy_columns(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> tuple[int, tuple[str | int, ...]]:
+    """``(rows, chosen)``: the rows of the array in a ``.npy`` file and the columns ``columns``
+    chooses (field names of a structured array, else column indices), from its header alone
+    (memory-mapped: no row is read), with every check :func:`read_npy` makes.
+
+    Raises
+    ------
+    engine.io.DataFileError
+        A damaged or cut-short file, an object array, an archive, or columns that are not
+        one number per row, as :func:`read_npy` says them.
+    """
+    array = _opened_npy(path)
+    if isinstance(array, np.lib.npyio.NpzFile):  # pragma: no cover - npy_rows counts none in an archive
+        array.close()
+        raise DataFileError(path, "is a .npz archive named .npy: rename it .npz")
+    return len(array), tuple(key for key, _ in _chosen(path, array, columns, want))
+
+
+def npy_rows(path: Path) -> int:
+    """Rows of the array in a ``.npy`` file by its header (memory-mapped, none read); 0 when it
+    cannot be read as one (:func:`read_npy` says what is wrong with it)."""
+    try:
+        array = np.load(path, mmap_mode="r", allow_pickle=False)
+    except Exception:
+        return 0
+    if not isinstance(array, np.ndarray):  # an archive named .npy
+        array.close()
+        return 0
+    return int(array.shape[0]) if array.ndim else 0
+
+
+def read_npy_range(path: Path, chosen: Sequence[str | int], start: int, stop: int) -> list[np.ndarray]:
+    """Rows ``[start, stop)`` of the array in a ``.npy`` file, the columns ``chosen`` (from
+    :func:`npy_columns`) as 1-D float arrays: only those rows are read from the memory map.
+
+    Raises
+    ------
+    engine.io.DataFileError
+        A file no longer readable as it was (damaged, or fewer rows than the range asks for).
+    """
+    rows = _opened_npy(path)
+    if not isinstance(rows, np.ndarray) or rows.ndim == 0 or len(rows) < stop:
+        raise DataFileError(path, f"holds fewer than the {stop} rows read from it before; run again once it is complete")
+    rows = rows[start:stop]
+    return [_as_float(path, _column(rows, key), _label(key)) for key in chosen]
+
+
+def _opened_npy(path: Path):
+    """The array of a ``.npy`` file, memory-mapped (or the archive numpy found in it), refused in
+    one line naming the file when it is damaged or holds objects."""
     try:
         array = np.load(path, mmap_mode="r", allow_pickle=False)
     except MemoryError:
@@ -29,11 +85,9 @@ def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str])
                 raise DataFileError(path, "not a .npy file: it does not begin with numpy's header") from None
             problem = "holds Python objects, not numbers (refused: loading them could run code)"
         raise DataFileError(path, f"not a readable .npy array ({problem})") from None
-    if isinstance(array, np.lib.npyio.NpzFile):  # an archive named .npy: read as what it is
-        return _read_open_archive(path, array, columns, want)
-    if array.dtype.hasobject:
+    if isinstance(array, np.ndarray) and array.dtype.hasobject:
         raise DataFileError(path, "holds Python objects, not numbers (refused: loading them could run code)")
-    return _columns_of(path, array, columns, want)
+    return array
 
 
 def read_npz(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
@@ -106,6 +160,13 @@ def _read_archive(path: Path, archive, columns: column_choice.ColumnSpec, want: 
 def _columns_of(
     path: Path, array: np.ndarray, columns: column_choice.ColumnSpec, want: Sequence[str]
 ) -> list[np.ndarray]:
+    return [_as_float(path, _column(array, key), label) for key, label in _chosen(path, array, columns, want)]
+
+
+def _chosen(path: Path, array: np.ndarray, columns: column_choice.ColumnSpec,
+            want: Sequence[str]) -> list[tuple[str | int, str]]:
+    """``(key, label)`` of each column ``columns`` chooses (a field name, or a column index),
+    checked to hold one number per row from the array's shape and dtype alone."""
     if array.dtype.names:
         names = list(array.dtype.names)
         chosen = column_choice.resolve(path, columns, names, len(names), want)
@@ -113,7 +174,9 @@ def _columns_of(
             if array.dtype[names[i]].shape:  # a field with a shape of its own, ("x", "f8", (2,))
                 raise DataFileError(path, f"field {names[i]!r} holds arrays of shape "
                                     f"{array.dtype[names[i]].shape}, not one number per point")
-        return [_as_float(path, array[names[i]], names[i]) for i in chosen]
+        for i in chosen:
+            _check_numbers(path, array.dtype[names[i]], names[i])
+        return [(names[i], names[i]) for i in chosen]
     if array.ndim != 2:
         raise DataFileError(
             path, f"array has shape {array.shape}; expected (n, {len(want)}) with one point per row"
@@ -125,13 +188,27 @@ def _columns_of(
             path, f"array has shape {array.shape}: is it {', '.join(want)} as rows? Points are read one per row, "
             f"shape (n, {len(want)}): save its transpose (array.T), or choose its columns explicitly to read {rows} points")
     chosen = column_choice.resolve(path, columns, None, width, want)
-    return [_as_float(path, array[:, i], f"column {i}") for i in chosen]
+    for i in chosen:
+        _check_numbers(path, array.dtype, _label(i))
+    return [(i, _label(i)) for i in chosen]
+
+
+def _column(array: np.ndarray, key: str | int) -> np.ndarray:
+    return array[key] if isinstance(key, str) else array[:, key]
+
+
+def _label(key: str | int) -> str:
+    return key if isinstance(key, str) else f"column {key}"
+
+
+def _check_numbers(path: Path, dtype: np.dtype, label: str) -> None:
+    # timedelta64 counts as an integer to numpy: its unit (s? ns?) would be lost as datetime64's is
+    if not (np.issubdtype(dtype, np.number) or dtype == bool) or dtype.kind == "m":
+        raise DataFileError(path, f"{label} has dtype {dtype}, not numbers")
+    if np.issubdtype(dtype, np.complexfloating):
+        raise DataFileError(path, f"{label} holds complex numbers")
 
 
 def _as_float(path: Path, a: np.ndarray, label: str) -> np.ndarray:
-    # timedelta64 counts as an integer to numpy: its unit (s? ns?) would be lost as datetime64's is
-    if not (np.issubdtype(a.dtype, np.number) or a.dtype == bool) or a.dtype.kind == "m":
-        raise DataFileError(path, f"{label} has dtype {a.dtype}, not numbers")
-    if np.iscomplexobj(a):
-        raise DataFileError(path, f"{label} holds complex numbers")
+    _check_numbers(path, a.dtype, label)
     return np.array(a, dtype=float)  # one copy, out of the memory map, contiguous

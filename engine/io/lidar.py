@@ -7,7 +7,7 @@ otherwise).
 
 :func:`read_las` reads a whole file; :func:`las_dimensions` and :func:`read_las_range` read a
 large one in bounded ranges of points (``reader.seek`` / ``read_points``), as the tiled path
-cuts a 10⁹-point file (:mod:`engine.tiled.las`), with the same checks and messages.
+cuts a 10⁹-point file (:mod:`engine.tiled.ranges`), with the same checks and messages.
 """
 
 from __future__ import annotations

@@ -158,9 +158,9 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     distributed client's ``lambda objs: client.gather(client.compute(objs))``). Tables (CSV,
     Parquet) are shuffled by block into a temporary directory under ``scratch`` (default the
     system's temporary directory; on a cluster, storage every worker reads), removed when the
-    prepared source is garbage-collected (:mod:`engine.tiled.partition`); so are LAS/LAZ files of
-    which one holds more than :data:`engine.tiled.las.CHUNK_POINTS` points, read in ranges of
-    points (:mod:`engine.tiled.las`; with ``compute`` only if ``scratch``, or the source's, says
+    prepared source is garbage-collected (:mod:`engine.tiled.partition`); so are LAS/LAZ or ``.npy``
+    files of which one holds more than :data:`engine.tiled.ranges.CHUNK_POINTS` rows, read in ranges of
+    rows (:mod:`engine.tiled.ranges`; with ``compute`` only if ``scratch``, or the source's, says
     where every worker reads the blocks: else each task reads the files whole, as for smaller ones).
     """
     from engine.triangulation import TRIANGULATORS
@@ -169,8 +169,8 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
         raise ValueError(f"unknown triangulator {triangulator!r}; available: {', '.join(TRIANGULATORS)}")
     validation.check_duplicates_option(duplicates)
     source = _as_source(source, scratch, crs=crs)
-    if isinstance(source, FileSource):  # a file too large to read whole is cut into ranges of points
-        from engine.tiled.las import chunked
+    if isinstance(source, FileSource):  # a file too large to read whole is cut into ranges of rows
+        from engine.tiled.ranges import chunked
 
         source = chunked(source, scratch, cluster=compute is not None)
     import dask
@@ -256,8 +256,8 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     source:
         ``(x, y, z)`` arrays, an :class:`engine.PointSet`, or a path, directory or glob of data
         files (LAS/LAZ tiles of a survey: each task reads only the files touching its tile;
-        a file of more than :data:`engine.tiled.las.CHUNK_POINTS` points is cut into ranges
-        of points and partitioned into blocks first, :mod:`engine.tiled.las`).
+        a LAS/LAZ or ``.npy`` file of more than :data:`engine.tiled.ranges.CHUNK_POINTS` rows is
+        cut into ranges of rows and partitioned into blocks first, :mod:`engine.tiled.ranges`).
     cell:
         Node spacing. Node ``(i, j)`` is the cell centre ``(xmin + (i + ½)·cell, ymax − (j + ½)·cell)``.
     bounds:
@@ -274,8 +274,8 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
         Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any; no such
         attribute when there is none).
     scratch:
-        Directory for the blocks a CSV or Parquet source, or a LAS/LAZ file too large to read
-        whole (:mod:`engine.tiled.las`), is shuffled into (on a cluster, one every worker
+        Directory for the blocks a CSV or Parquet source, or a LAS/LAZ or ``.npy`` file too large
+        to read whole (:mod:`engine.tiled.ranges`), is shuffled into (on a cluster, one every worker
         reads; without it a client's tasks read LAS files whole); default the system's
         temporary directory.
 

@@ -217,10 +217,10 @@ def passes_on_threads(source) -> bool:
     points: the two passes 0.3 s on threads against 0.9 s on processes (0.45 s more to start
     them, and a second pool for the tiles: the passes leave pyarrow's libraries and buffers
     resident in their workers). LAS/LAZ files are read whole, so they stay in worker processes,
-    but for a set holding a file too large to read whole: cut into ranges of points
-    (:mod:`engine.tiled.las`), its passes are a table's.
+    but for a set holding a file (LAS/LAZ, ``.npy``) too large to read whole: cut into ranges of rows
+    (:mod:`engine.tiled.ranges`), its passes are a table's.
     """
-    from engine.tiled.las import too_large
+    from engine.tiled.ranges import too_large
     from engine.tiled.partition import TableSource
     from engine.tiled.sources import FileSource
 

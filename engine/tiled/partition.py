@@ -5,8 +5,9 @@ the points anywhere:
 
 1. The input is cut into *pieces*, one task each: Parquet row groups in slices of at most
    :func:`rows_a_piece` rows (read with pyarrow), text through :func:`read_table`, a
-   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``, LAS/LAZ files too large
-   to read whole in ranges of points (:mod:`engine.tiled.las`, read with laspy). The first pass measures
+   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``, LAS/LAZ or ``.npy`` files
+   too large to read whole in ranges of rows (:mod:`engine.tiled.ranges`, read with laspy or from
+   numpy's memory map). The first pass measures
    each piece (count, extremes, convex-hull vertices: :func:`engine.tiled.plan.summarize`);
    text is parsed (LAS decoded) here, once, and its floats kept in a scratch ``.npy``.
 2. Once the global facts are known, the second pass gives every point the id of its *block*
@@ -276,13 +277,16 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+#: what :func:`_finite`'s refusal says (a pass's task sees one piece: the run then says it whole)
+NONFINITE = "row(s) hold missing or non-finite values"
+
+
 def _finite(x: np.ndarray, y: np.ndarray, z: np.ndarray, where: str, drop_nan: bool):
     """``x, y, z`` with non-finite rows refused naming the file (or left out with ``drop_nan``)."""
     good = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
     if not good.all():
         if not drop_nan:
-            raise ValueError(f"{where}: {int((~good).sum())} row(s) hold missing or non-finite values; "
-                             "leave them out with --drop-nan")
+            raise ValueError(f"{where}: {int((~good).sum())} {NONFINITE}; leave them out with --drop-nan")
         x, y, z = x[good], y[good], z[good]
     return x, y, z
 
@@ -650,7 +654,7 @@ def _grid_only(bins: Bins) -> Bins:
 
 @dataclass
 class TableSource:
-    """Tables (or LAS/LAZ files too large to read whole, :mod:`engine.tiled.las`) not yet
+    """Tables (or LAS/LAZ and ``.npy`` files too large to read whole, :mod:`engine.tiled.ranges`) not yet
     partitioned: :func:`engine.tiled.prepare` reads their summaries (the first pass), then calls
     :meth:`partition` to shuffle them into a :class:`BlockSource`.
 
@@ -681,11 +685,17 @@ class TableSource:
     def parquet(self) -> bool:
         return Path(self.paths[0]).suffix.lower() in PARQUET_SUFFIXES
 
-    def lidar(self) -> bool:
-        """LAS/LAZ files too large to read whole, in ranges of points (:mod:`engine.tiled.las`)."""
-        from engine.tiled.las import LAS_SUFFIXES
+    def in_ranges(self) -> bool:
+        """LAS/LAZ or ``.npy`` files too large to read whole, in ranges of rows (:mod:`engine.tiled.ranges`)."""
+        from engine.tiled.ranges import in_ranges
 
-        return Path(self.paths[0]).suffix.lower() in LAS_SUFFIXES
+        return in_ranges(self.paths)
+
+    def _read_again(self) -> bool:
+        """Whether the second pass reads some of the input again (Parquet row groups, ranges of a
+        memory map) rather than the floats the first pass kept (parsed text, decoded LAS: the
+        pieces :meth:`summaries` left are then :class:`RawPiece`)."""
+        return self.parquet() or not all(isinstance(piece, RawPiece) for piece in self.pieces())
 
     def dataframe(self):
         """The text tables as a lazy :class:`dask.dataframe.DataFrame` of ``x, y, z``."""
@@ -704,10 +714,10 @@ class TableSource:
                 raise DataFileError(self.paths[0], "mixes Parquet and text tables in one --data; convert them to one kind")
             if self.parquet():
                 self._pieces = parquet_pieces(self.paths, self.columns, self.piece_rows)
-            elif self.lidar():
-                from engine.tiled.las import las_pieces
+            elif self.in_ranges():
+                from engine.tiled.ranges import file_ranges
 
-                self._pieces = las_pieces(self.paths, self.columns, self.piece_rows)
+                self._pieces = file_ranges(self.paths, self.columns, self.piece_rows)
                 self._warn_if_empty()
             else:
                 self._pieces = list(self.dataframe().to_delayed())
@@ -717,7 +727,7 @@ class TableSource:
         return self.paths[0] if len(self.paths) == 1 else f"{self.paths[0]} (or another of {len(self.paths)} files)"
 
     def _warn_if_empty(self) -> None:
-        """Say which LAS/LAZ files hold no points (they give no piece), as a set of files read
+        """Say which LAS/LAZ or ``.npy`` files hold no points (they give no piece), as a set of files read
         whole says it (:class:`engine.tiled.EmptyFilesWarning`)."""
         import warnings
 
@@ -742,21 +752,20 @@ class TableSource:
         import dask
 
         pieces = self.pieces()
+        directory = None if self.parquet() else self._scratch()
+        raws = [None if directory is None else os.path.join(directory, f"raw-{k}.npy") for k in range(len(pieces))]
         if self.parquet():
             tasks = [dask.delayed(first_pass)(piece, self._where(), self.drop_nan) for piece in pieces]
+        elif self.in_ranges():  # a decoded LAS range is kept for the second pass, a memory map read again
+            tasks = [dask.delayed(first_pass_kept)(piece, raw, piece.path, self.drop_nan) if piece.kept
+                     else dask.delayed(first_pass)(piece, piece.path, self.drop_nan) for piece, raw in zip(pieces, raws)]
         else:  # read once: the floats are kept for the second pass
-            directory = self._scratch()
-            raws = [os.path.join(directory, f"raw-{k}.npy") for k in range(len(pieces))]
-            if self.lidar():
-                tasks = [dask.delayed(first_pass_kept)(piece, raw, piece.path, self.drop_nan)
-                         for piece, raw in zip(pieces, raws)]
-            else:
-                tasks = [dask.delayed(first_pass_text)(part, raw, self._where()) for part, raw in zip(pieces, raws)]
+            tasks = [dask.delayed(first_pass_text)(part, raw, self._where()) for part, raw in zip(pieces, raws)]
         try:
             summaries = list(run(tasks))
         except ValueError as exc:  # pandas' parse errors (ParserError is a ValueError), non-finite rows
-            located = None if self.parquet() or self.lidar() else _text_problem(self.paths, self.columns, self.drop_nan, run)
-            if located is not None:  # the same words and line numbers as engine.load's
+            located = self._problem(run, exc)
+            if located is not None:  # the same words and line (row) numbers as engine.load's
                 raise located from None
             text = _first_line(exc)
             if any(str(p) in text for p in self.paths):
@@ -764,9 +773,22 @@ class TableSource:
             raise ValueError(f"{self._where()}: cannot be read as a table of numbers ({text})") from None
         self._check_unchanged()
         if not self.parquet():
-            self._pieces = [RawPiece(raw) for raw in raws]
+            self._pieces = [RawPiece(raw) if not self.in_ranges() or piece.kept else piece
+                            for piece, raw in zip(pieces, raws)]
         self._summaries = summaries
         return summaries
+
+    def _problem(self, run, exc: ValueError):
+        """What :func:`engine.load` would say of the input whose first pass failed with ``exc``
+        (text: the line of a parse error or of a non-finite value; ranges of files, when ``exc``
+        is :func:`_finite`'s: how many rows hold a non-finite value, the first five), or ``None``."""
+        if self.parquet():
+            return None
+        if self.in_ranges():  # a damaged range says what is wrong itself: the file is not read again
+            from engine.tiled.ranges import nonfinite_problem
+
+            return nonfinite_problem(self.pieces(), run) if NONFINITE in str(exc) else None
+        return _text_problem(self.paths, self.columns, self.drop_nan, run)
 
     def _check_unchanged(self) -> None:
         """Refuse tables that changed since their pieces were cut: the pieces are byte ranges or row
@@ -839,7 +861,7 @@ class TableSource:
                         os.unlink(path)
             full = spans[:, 2] > spans[:, 1]
             keep.set_index("group", np.concatenate([[0], np.cumsum(full)]), spans[full], offsets)
-        if self.parquet():  # read again by this pass
+        if self._read_again():  # read again by this pass
             self._check_unchanged()
         keep.counts, keep.crs = occupied, self.crs
         return keep

@@ -6,7 +6,7 @@
   only the files that touch its bins; a task reads them itself, so no process ever holds all
   the points.
 * large tables (:mod:`engine.tiled.partition`) — one large text or Parquet file (or several),
-  and LAS/LAZ files too large to read whole (:mod:`engine.tiled.las`), are cut into pieces,
+  and LAS/LAZ or ``.npy`` files too large to read whole (:mod:`engine.tiled.ranges`), are cut into pieces,
   and each piece is written out sorted by bin block (a shuffle by tile through the file
   system), so that a tile reads only its blocks.
 
@@ -84,9 +84,9 @@ class FileSource:
     bounds: list[tuple[float, float, float, float]] = field(default_factory=list)
     crs: str | None = None
     stamps: dict[str, tuple[int, int, int]] = field(default_factory=dict)
-    #: where the blocks go should a file hold too many points to read whole (:mod:`engine.tiled.las`)
+    #: where the blocks go should a file hold too many points to read whole (:mod:`engine.tiled.ranges`)
     scratch: str | None = None
-    #: each LAS/LAZ file's point count by its header, once :mod:`engine.tiled.las` read them
+    #: each LAS/LAZ (or ``.npy``) file's row count by its header, once :mod:`engine.tiled.ranges` read them
     points: dict[str, int] | None = None
 
     def summarize_file(self, path: str) -> tuple[Summary, tuple[int, int, int]]:
@@ -248,8 +248,8 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
     """A :class:`FileSource` for files :func:`engine.load` reads; for LAS/LAZ files the CRS
     in their headers must agree (checked before any point is read).
 
-    ``scratch`` is where :func:`engine.tiled.prepare` writes the blocks of LAS/LAZ files too
-    large to read whole (:mod:`engine.tiled.las`; on a cluster, storage every worker reads).
+    ``scratch`` is where :func:`engine.tiled.prepare` writes the blocks of LAS/LAZ or ``.npy``
+    files too large to read whole (:mod:`engine.tiled.ranges`; on a cluster, storage every worker reads).
 
     ``crs``, the CRS the caller gives (``--crs``), stands for the files whose header has none; without
     it, files with a CRS and files without one are refused together (which CRS the latter are in

@@ -75,3 +75,39 @@ class SlowReader:
 
         time.sleep(0.1)
         return FileReader(self.columns, self.drop_nan)(path)
+
+
+def check_read_in_ranges(path, points, monkeypatch, cell: float, tile: int = 16) -> None:
+    """A file holding more rows than :data:`engine.tiled.ranges.CHUNK_POINTS` (patched small by
+    the test) is partitioned into blocks, and gives the global surface's raster of ``points``
+    and the raster of the file read whole by each task (the chunking turned off)."""
+    import engine
+    from engine import tiled
+    from engine.tiled import ranges
+    from engine.tiled.partition import BlockSource
+    from engine.tiled.sources import FileSource
+    from test_tiled_exact import assert_same_raster
+
+    chunked = tiled.prepare(str(path), cell=cell, tile=tile)
+    assert isinstance(chunked.source, BlockSource)
+    values = tiled.as_dataarray(chunked).values
+    dem = tiled.grid(str(path), cell=cell, tile=tile)
+    assert_same_raster(values, engine.reconstruct(*points).grid(dem.x.values, dem.y.values))
+    monkeypatch.setattr(ranges, "CHUNK_POINTS", 10 * len(points[0]))  # chunking off: read whole by each task
+    whole = tiled.prepare(str(path), cell=cell, tile=tile)
+    assert isinstance(whole.source, FileSource)
+    assert_same_raster(values, tiled.as_dataarray(whole).values)
+
+
+def dem_on_a_cluster(arguments: list[str]) -> int:
+    """``bezsurf dem ARGUMENTS --scheduler --quiet`` on a :class:`distributed.LocalCluster` of one
+    worker of two threads in this process (what its tasks read, the test's patches see); its
+    exit code."""
+    import pytest
+
+    distributed = pytest.importorskip("distributed")
+    from tui.cli.main import main
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
+                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster:
+        return main(["dem", *arguments, "--scheduler", cluster.scheduler_address, "--quiet"])

@@ -1,4 +1,4 @@
-"""One LAS/LAZ file holding more points than :data:`engine.tiled.las.CHUNK_POINTS`: read in
+"""One LAS/LAZ file holding more points than :data:`engine.tiled.ranges.CHUNK_POINTS`: read in
 ranges of points, never whole, by every pass; the raster that of the global surface and of the
 file read whole; damaged or changing files refused in one line naming the file."""
 
@@ -9,10 +9,10 @@ import pytest
 
 import engine
 import engine.tiled as tiled
-from engine.tiled import las, partition
+from engine.tiled import partition, ranges
 from engine.tiled.partition import BlockSource
 from engine.tiled.sources import FileSource
-from scale_data import terrain, write_las
+from scale_data import check_read_in_ranges, dem_on_a_cluster, terrain, write_las
 from test_tiled_exact import assert_same_raster
 
 laspy = pytest.importorskip("laspy")
@@ -44,7 +44,7 @@ def survey(tmp_path, request):
 @pytest.fixture
 def chunk(monkeypatch):
     """Files of more than 4 000 points read in ranges of at most 4 000."""
-    monkeypatch.setattr(las, "CHUNK_POINTS", CHUNK)
+    monkeypatch.setattr(ranges, "CHUNK_POINTS", CHUNK)
     return CHUNK
 
 
@@ -65,16 +65,8 @@ def largest_read(monkeypatch) -> list[int]:
 @pytest.mark.parametrize("survey", [".las", ".laz"], indirect=True)
 def test_a_large_file_read_in_ranges_gives_the_global_raster_and_that_of_the_file_read_whole(survey, chunk,
                                                                                               monkeypatch):
-    path, (x, y, z) = survey
-    chunked = tiled.prepare(str(path), cell=CELL, tile=16)
-    assert isinstance(chunked.source, BlockSource)
-    values = tiled.as_dataarray(chunked).values
-    dem = tiled.grid(str(path), cell=CELL, tile=16)
-    assert_same_raster(values, engine.reconstruct(x, y, z).grid(dem.x.values, dem.y.values))
-    monkeypatch.setattr(las, "CHUNK_POINTS", 10 * POINTS)  # chunking off: read whole by each task
-    whole = tiled.prepare(str(path), cell=CELL, tile=16)
-    assert isinstance(whole.source, FileSource)
-    assert_same_raster(values, tiled.as_dataarray(whole).values)
+    path, points = survey
+    check_read_in_ranges(path, points, monkeypatch, CELL)
 
 
 def test_no_read_of_a_large_file_returns_more_points_than_a_chunk(survey, chunk, monkeypatch):
@@ -142,13 +134,14 @@ def test_nan_in_a_chosen_dimension_is_refused_or_left_out_as_for_a_file_read_who
     times[[10, 20_000]] = np.nan
     data.gps_time = times
     data.write(path)
-    with pytest.raises(ValueError, match=r"survey\.las: \d+ row\(s\) hold missing or non-finite values; leave them out "
-                                         "with --drop-nan"):
+    # as engine.load says it of the file read whole: how many, and the first of them
+    with pytest.raises(ValueError, match=r"survey\.las: 2 points with NaN, missing or infinite values \(points 10, "
+                                         r"20000\); fix them, or pass --drop-nan"):
         tiled.prepare(tiled.sources.file_source([str(path)], tiled.sources.FileReader("x,y,gps_time")), cell=CELL)
     chunked = tiled.prepare(tiled.sources.file_source([str(path)], tiled.sources.FileReader("x,y,gps_time", True)),
                             cell=CELL, tile=16)
     assert isinstance(chunked.source, BlockSource) and chunked.facts.count == POINTS - 2
-    monkeypatch.setattr(las, "CHUNK_POINTS", 10 * POINTS)
+    monkeypatch.setattr(ranges, "CHUNK_POINTS", 10 * POINTS)
     whole = tiled.prepare(tiled.sources.file_source([str(path)], tiled.sources.FileReader("x,y,gps_time", True)),
                           cell=CELL, tile=16)
     assert_same_raster(tiled.as_dataarray(chunked).values, tiled.as_dataarray(whole).values)
@@ -191,8 +184,8 @@ def test_on_a_cluster_without_scratch_a_large_file_is_read_whole_by_the_tasks(su
     """Blocks in this machine's temporary directory would be out of other machines' reach."""
     path, _ = survey
     source = tiled.sources.file_source([str(path)])
-    assert las.chunked(source, None, cluster=True) is source
-    assert las.chunked(source, str(path.parent), cluster=True) is not source
+    assert ranges.chunked(source, None, cluster=True) is source
+    assert ranges.chunked(source, str(path.parent), cluster=True) is not source
 
 
 def test_an_empty_file_beside_a_large_one_is_left_out_with_a_warning(survey, chunk):
@@ -207,16 +200,10 @@ def test_bezsurf_dem_on_a_cluster_cuts_a_large_file_into_blocks_beside_the_outpu
                                                                                    monkeypatch, capsys):
     """With --scheduler the blocks go beside --out (storage the workers are told to share), so
     no task reads the whole file; before, dem gave no scratch and every task read all of it."""
-    distributed = pytest.importorskip("distributed")
-    from tui.cli.main import main
-
     path, (x, y, z) = survey
-    sizes = largest_read(monkeypatch)  # the workers are threads of this process: their reads are seen
+    sizes = largest_read(monkeypatch)
     out = tmp_path / "dem.nc"
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
-                                  scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=50) as cluster:
-        code = main(["dem", "--data", str(path), "--cell", str(CELL), "--tile", "16", "--out", str(out),
-                     "--scheduler", cluster.scheduler_address, "--quiet"])
+    code = dem_on_a_cluster(["--data", str(path), "--cell", str(CELL), "--tile", "16", "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     assert sizes and max(sizes) <= chunk and sum(sizes) == POINTS
     import gc

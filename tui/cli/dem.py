@@ -610,11 +610,12 @@ def _on_processes(args: argparse.Namespace, source, client) -> bool:
 def _source(args: argparse.Namespace, scratch: str | None, absolute: bool = False):
     """What :func:`engine.tiled.prepare` reads: LAS/LAZ files stay on disk (each task reads the
     files touching its tile, or, where one is too large to read whole, the blocks of it that
-    :mod:`engine.tiled.las` writes under ``scratch``); CSV-like text and Parquet tables are partitioned with
-    dask.dataframe (:mod:`engine.tiled.partition`); one other file or a generated set is read
-    here."""
+    :mod:`engine.tiled.ranges` writes under ``scratch``), and so does one ``.npy`` array too large
+    to read whole; CSV-like text and Parquet tables are partitioned with dask.dataframe
+    (:mod:`engine.tiled.partition`); one other file or a generated set is read here."""
     import engine
     from engine.tiled.partition import TableSource, is_table
+    from engine.tiled.ranges import too_large_file
     from engine.tiled.sources import FileReader, expand_paths, file_source
 
     if not options.is_file_spec(args.data):
@@ -630,10 +631,11 @@ def _source(args: argparse.Namespace, scratch: str | None, absolute: bool = Fals
     if is_table(paths):
         return TableSource(paths, args.columns, args.drop_nan, scratch=scratch)
     reader = FileReader(args.columns, args.drop_nan)
-    if len(paths) == 1 and Path(paths[0]).suffix.lower() not in (".las", ".laz"):
+    if len(paths) == 1 and Path(paths[0]).suffix.lower() not in (".las", ".laz") and not too_large_file(paths[0]):
         return engine.tiled.ArraySource(*reader(paths[0]))
-    # scratch: where a LAS/LAZ file too large to read whole is cut into blocks (on a cluster, beside
-    # --out unless --scratch says: without it each task read the whole file, 24 GB at 10⁹ points)
+    # scratch: where a LAS/LAZ or .npy file too large to read whole is cut into blocks (on a cluster,
+    # beside --out unless --scratch says: without it each task read the whole file, 24 GB at 10⁹
+    # points; a .npy was read whole here, then sorted by bin in copies)
     return file_source(paths, reader, crs=args.crs, scratch=scratch)
 
 
