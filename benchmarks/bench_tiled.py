@@ -26,7 +26,9 @@ in a fresh process, so that its peak resident memory (``VmHWM``) and CPU time ar
   wall and CPU time each, on processes and on threads (at the smallest ``--n`` only);
 * ``las-one-file`` (``--las``, alone): ``dem`` as above on the same points in one LAS file
   (1 mm scale), a 512² window (4 tiles): the command's peaks per process, what a survey
-  delivered as one file costs (:mod:`engine.tiled.las`; before it, every tile read the whole file).
+  delivered as one file costs (:mod:`engine.tiled.ranges`; before it, every tile read the whole file);
+* ``npy-one-file`` (``--npy``, alone): the same on the points in one (n, 3) float64 ``.npy``
+  (before :mod:`engine.tiled.ranges` cut it, the command read it whole into its own process).
 
 Errors are against the exact terrain at the nodes both rasters define. The load average is
 recorded: on a shared machine wall times move with it, CPU times much less.
@@ -36,6 +38,7 @@ recorded: on a shared machine wall times move with it, CPU times much less.
     python benchmarks/bench_tiled.py --n 1000000 --ties    # what settling co-circular ties costs
     python benchmarks/bench_tiled.py --n 4000000 --las     # one LAS file of 4·10⁶ points (printed)
     python benchmarks/bench_tiled.py --n 4000000 --las .laz   # the same compressed
+    python benchmarks/bench_tiled.py --n 4000000 --npy     # one .npy array of 4·10⁶ rows (printed)
 
 ``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
@@ -120,6 +123,19 @@ def las_data(n: int, suffix: str = ".las") -> Path:
         las.x, las.y, las.z = (frame[c].to_numpy() for c in "xyz")
         partial = WORK / f"points_{n}.partial{suffix}"
         las.write(partial)
+        partial.replace(path)
+    return path
+
+
+def npy_data(n: int) -> Path:
+    """points_n.npy: the points of :func:`data` as one (n, 3) float64 array, made once."""
+    import numpy as np
+    import pandas as pd
+
+    path = WORK / f"points_{n}.npy"
+    if not path.exists():
+        partial = WORK / f"points_{n}.partial.npy"
+        np.save(partial, pd.read_parquet(data(n)[0])[["x", "y", "z"]].to_numpy())
         partial.replace(path)
     return path
 
@@ -245,6 +261,11 @@ def case_laz_one_file(n: int, triangulator: str, workers: int, tile: int = 0) ->
     """:func:`case_las_one_file` on the same points compressed (LAZ, laspy's lazrs backend)."""
     return case_dem(n, triangulator, workers, tile, window=512.0, source=las_data(n, ".laz"),
                     options=("--duplicates", "mean"))
+
+
+def case_npy_one_file(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """The command on one ``.npy`` array of the n points, for a 512² window (as ``las-one-file``)."""
+    return case_dem(n, triangulator, workers, tile, window=512.0, source=npy_data(n))
 
 
 def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
@@ -461,7 +482,7 @@ def ties_table(sizes: list[int], repeats: int = 2) -> str:
 
 CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
          "gdal": case_gdal, "tile": case_tile, "phases": case_phases, "dem-window": case_dem_window,
-         "las-one-file": case_las_one_file, "laz-one-file": case_laz_one_file}
+         "las-one-file": case_las_one_file, "laz-one-file": case_laz_one_file, "npy-one-file": case_npy_one_file}
 ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases", "dem-window")
 
 
@@ -583,16 +604,18 @@ def main() -> None:
     parser.add_argument("--results", action="store_true", help="rewrite the table in benchmarks/RESULTS.md")
     parser.add_argument("--las", nargs="?", const=".las", choices=(".las", ".laz"),
                         help="only measure dem on one LAS (or LAZ) file of the points (las-/laz-one-file, printed)")
+    parser.add_argument("--npy", action="store_true",
+                        help="only measure dem on one .npy array of the points (npy-one-file, printed)")
     parser.add_argument("--ties", action="store_true",
                         help="only measure what settling co-circular ties costs the triangulation (printed)")
     args = parser.parse_args()
     if args.ties:
         print(ties_table(args.n))
         return
-    if args.las:
-        name = f"{args.las[1:]}-one-file"
+    if args.las or args.npy:
+        name = f"{args.las[1:]}-one-file" if args.las else "npy-one-file"
         for n in args.n:
-            las_data(n, args.las)
+            las_data(n, args.las) if args.las else npy_data(n)
             print(n, name, json.dumps(run_child(name, n, args.triangulator, args.workers, args.tile)))
         return
     rows = []
