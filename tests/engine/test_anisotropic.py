@@ -212,3 +212,25 @@ def test_lsq_on_a_strip_of_aspect_100_with_few_residuals_keeps_the_slope_across(
     a slope of 1e4 for confirmed)."""
     test_a_strip_in_other_units_gets_the_surface_scipy_gets.hypothesis.inner_test(
         seed=1934, n=20, log_aspect=2.0, transpose=False, estimator="lsq")
+
+
+@pytest.mark.xfail(strict=True, reason="the weighted fits' standard errors count every weighted row as a residual; "
+                   "Renka's weights leave 2.5-4 effective sites of 13-17, so a slope across is 'known to 10 %' by chance")
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic"])
+def test_sites_a_hundred_millionth_off_a_line_get_no_slope_across_it(estimator):
+    """Left for the next session (a sweep of 48 near-line sets, 1e-9..1e-4 off a line: 8 of 192
+    runs, all on main alike): 99 sites 1.1e-8 off y = x tan(a), z = sin(kx) + 0.3 x² along it, get
+    slopes of 5e4 (lsq), 4e5 (renka), 5e5 (cubic) at an end site, where the data's are below 8.
+    The cubic's whitened fit there passes _whitened_fit's SIGNIFICANT test (its slope across
+    known to 10 %) on a standard error that takes the 17 weighted rows for independent ones;
+    lsq's comes from its fallback plane (6 weighted rows). Inside the hull the effect is the
+    slope times the width (5e-3); the surface's largest error there, 0.86 of a range of 2.2, is
+    that of interpolating across triangles 0.67 long (scipy's CloughTocher: 0.88)."""
+    rng = np.random.default_rng(10)
+    n = int(rng.integers(30, 120))
+    width, slope = 10 ** rng.uniform(-9, -4), rng.uniform(-1, 1)
+    t = np.sort(rng.random(n))
+    x, y = t, slope * t + width * rng.standard_normal(n)
+    k = rng.uniform(2, 8)
+    surf = engine.reconstruct(x, y, np.sin(k * t) + 0.3 * t * t, estimator=estimator)
+    assert np.abs(surf.gradients).max() < 100  # the data's slopes are at most k + 0.6 < 9
