@@ -92,7 +92,7 @@ from scipy.special import stdtrit
 
 from engine.lstsq import LIVE_WEIGHT, solve_stacked
 from engine.multiquadric import IllConditionedError, estimate_multiquadric
-from engine.triangulation import Triangulation
+from engine.triangulation import FLAT_ULPS, Triangulation, site_rounding
 
 #: a fit whose reciprocal condition number is below this is treated as rank deficient (the local
 #: spline's quadratic tail, :func:`estimate_polyharmonic`; lsq's last-depth fits)
@@ -329,6 +329,7 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
     Hessians) for ``sites``, and for those whose whitened fit is judged uncertain its gradient's
     covariance (s, 2, 2) and residual degrees of freedom (s,) (0 for the others)."""
     index, mask = ring_neighbourhoods(triangulation, sites, depth)
+    rounding = site_rounding(triangulation)
     dx = points[index, 0] - points[sites, 0][:, None]
     dy = points[index, 1] - points[sites, 1][:, None]
     distance = np.where(mask, np.hypot(dx, dy), np.inf)
@@ -367,8 +368,11 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
                 dx = np.where(rows[weak], points[index[pick, :wide], 0] - points[sites[pick], 0][:, None], 0.0)
                 dy = np.where(rows[weak], points[index[pick, :wide], 1] - points[sites[pick], 1][:, None], 0.0)
                 # solved whitened, with residuals enough to judge its slope (_whitened_paper_fit)
+                # ... and not on a line to rounding, which whitening would stretch into a shape
+                # (the nearest six of a transect's site at 5.2e6: slopes of 6e3 where the data's are 3)
                 better[weak] = (whitened_rcond(dx, dy, rows[weak].astype(float), 2, constant=True) >= WEAK_RCOND[2]) \
-                    & (m[weak] >= 6 + WHITENED_MIN_FREEDOM)
+                    & (m[weak] >= 6 + WHITENED_MIN_FREEDOM) \
+                    & (_width_across(dx, dy, rows[weak].astype(float)) > FLAT_ULPS * rounding[pick])
             keep = active[better]
             chosen[keep], best_rcond[keep] = m[better], rcond[better]
             done[keep] = True
@@ -480,15 +484,17 @@ def estimate_weighted(
     n = len(points)
     gradients = np.zeros((n, 2))
     hessians = np.zeros((n, 3))
+    rounding = site_rounding(triangulation)
     for sites, index, distance, radius in nearest_neighbourhoods(points, k, chunk):
-        g, h = _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic)
+        g, h = _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic, rounding=rounding[sites])
         gradients[sites] = g
         hessians[sites] = h
     return gradients, hessians
 
 
-def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=None):
-    """One chunk of :func:`estimate_weighted`."""
+def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=None, rounding=None):
+    """One chunk of :func:`estimate_weighted`; ``rounding`` (s,) is the rounding of the sites'
+    coordinates in unit coordinates (:func:`engine.triangulation.site_rounding`)."""
     xi = (points[index, 0] - points[sites, 0][:, None]) / radius[:, None]
     eta = (points[index, 1] - points[sites, 1][:, None]) / radius[:, None]
     rel = np.maximum(distance / radius[:, None], WEIGHT_FLOOR)
@@ -496,6 +502,15 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=N
     dz = z[index] - z[sites][:, None]
     gradients = np.zeros((len(sites), 2))
     hessians = np.zeros((len(sites), 3))
+    # Neighbours all within the coordinates' rounding of a line through the site (FLAT_ULPS of it,
+    # the triangulation's own "on a line") say nothing across it: their offsets across are
+    # rounding. Every fit over them, however well its misfit or its whitened condition looks,
+    # reads a slope across from that rounding where z is nearly linear along the line (six
+    # neighbours of a transect's site turned by 136°: a slope across of 4e13 from offsets of
+    # 1e-16, a grid node 1.3e12 with the data within 0.86; at an offset of 5.2e6, 2e4 where the
+    # data's slopes are 3). They take the plane along the line alone.
+    flat = np.zeros(len(sites), dtype=bool) if rounding is None else \
+        _width_across(xi, eta, weights) * radius <= FLAT_ULPS * rounding
     pending = np.arange(len(sites))
     for deg in range(degree, 0, -1):
         unknowns = 2 if deg == 1 else (5 if deg == 2 else 9)
@@ -520,7 +535,7 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=N
                     sub = weak[refit]
                     coef[sub, :5], uncertain[sub] = _whitened_fit(root[refit], px[refit], py[refit], dz[pending[sub]],
                                                                   weights[pending[sub]], deg, scale[sub])
-            ok &= ~uncertain
+            ok &= ~uncertain & ~flat[pending]
         thin = np.zeros(len(pending), dtype=bool)  # planes solved whitened, with a slope across a strip
         if deg == 1 and np.any(rcond < PLANE_RCOND):  # neighbours (nearly) on a line, or across a thin strip
             weak = np.flatnonzero(rcond < PLANE_RCOND)
@@ -530,12 +545,12 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=N
             # and its slope across is known: where its error says so (_whitened_fit), it is kept.
             # The minimum-norm plane set it to 0: lsq's fallback at a strip's end (aspect 1e9) was
             # 3 off in the slope along of 3, 1 off in the slope across of 1, and the surface 0.2
-            # off where scipy's is 0.02. Sites a rounding error off a line have no such slope (its
-            # error, the misfit over the line's width, is of its size): there it stays 0
+            # off where scipy's is 0.02. Sites a rounding error off a line have no such slope
+            # (``flat``, below): there it stays 0
             at = pending[weak]
             root, px, py = whitening(xi[at], eta[at], weights[at])
             plane, unsure = _whitened_fit(root, px, py, dz[at], weights[at], 1, scale[weak])
-            known = ~unsure & (_live_rows(weights[at]) > 3)
+            known = ~unsure & (_live_rows(weights[at]) > 3) & ~flat[at]
             coef[weak[known]] = plane[known, :2]
             thin[weak[known]] = True
         if deg == 1:  # neighbours along a curve: the slope across it is what they leave uncertain
@@ -552,6 +567,10 @@ def _weighted_fit(points, z, sites, index, distance, radius, degree, quadratic=N
                 confirmed = _confirmed(design[steep], dz[at], weights[at],
                                        *_site_quadratic(sites[at], xi[at], eta[at], dz[at], distance[at], radius[at], quadratic))
                 coef[steep] = _strong_direction_plane(design[steep], dz[at], weights[at], confirmed)
+        if deg == 1 and np.any(flat[pending]):  # on a line to rounding: its slope along it only
+            along = np.flatnonzero(flat[pending])
+            at = pending[along]
+            coef[along] = _strong_direction_plane(design[along], dz[at], weights[at])
         g, hs = derivatives_from_coefficients(coef[ok], radius[pending][ok], deg, constant=False)
         gradients[pending[ok]] = g
         hessians[pending[ok]] = hs
@@ -801,6 +820,22 @@ def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarr
     supported = (error <= SPREAD_LIMIT * scale[:, None]) | (error <= SIGNIFICANT * np.abs(along))
     uncertain = (total > SPREAD_LIMIT * scale) & ~supported.all(axis=1)
     return (local, uncertain, gcov) if covariance else (local, uncertain)
+
+
+def _width_across(xi: np.ndarray, eta: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(s,) how far the live neighbours (``weights``, counted as :func:`_live_rows` counts them)
+    reach from the line through their site that fits them best (the principal axis of their
+    second moments about the site, each neighbour counted once: weighted, the nearest one's
+    direction, known only to its rounding over its short distance, tilted the line by that much
+    at the farthest), in the units of ``xi, eta``: the width a slope across is read from."""
+    live = (weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)).astype(float)
+    moments = np.empty(xi.shape[:1] + (2, 2))
+    moments[:, 0, 0] = np.einsum("sm,sm,sm->s", live, xi, xi)
+    moments[:, 0, 1] = moments[:, 1, 0] = np.einsum("sm,sm,sm->s", live, xi, eta)
+    moments[:, 1, 1] = np.einsum("sm,sm,sm->s", live, eta, eta)
+    normal = np.linalg.eigh(moments)[1][:, :, 0]  # the smaller axis: across the neighbourhood
+    across = np.abs(xi * normal[:, 0, None] + eta * normal[:, 1, None])
+    return np.where(live > 0, across, 0.0).max(axis=1)
 
 
 def _live_rows(weights: np.ndarray) -> np.ndarray:

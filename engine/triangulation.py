@@ -456,6 +456,17 @@ def flat_tolerance(sites: Sites) -> float:
     return FLAT_ULPS * _rounding_unit(sites)
 
 
+def site_rounding(sites: Sites) -> np.ndarray:
+    """(n,) ε · (1 + |P_i| / scale): the rounding error of each site's own coordinates, in unit
+    coordinates. Offsets between neighbours no larger than a few of these are rounding, not
+    geometry (sites a user put on a line are off it by about one). Per site, unlike
+    :func:`_rounding_unit`'s largest coordinate, so a tile's sites (the global normalization,
+    fewer sites) get the values the global surface's get."""
+    scale = sites.normalization.scale
+    magnitude = np.maximum(np.abs(sites.x) / scale[0], np.abs(sites.y) / scale[1])
+    return np.finfo(float).eps * (1.0 + magnitude)
+
+
 def _rounding_unit(sites: Sites) -> float:
     """ε · (1 + max|P| / scale): a rounding error of the largest coordinate, and of the extent,
     in unit coordinates."""

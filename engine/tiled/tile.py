@@ -36,7 +36,7 @@ from engine.registry import default_registry
 from engine.surface import OVERLAP_MIN_SITES, Surface, scaled_values
 from engine.tiled import certify
 from engine.tiled.plan import GlobalFacts, Layout, range_sums, summed_area_table
-from engine.triangulation import CoincidentSitesError, Sites, triangulate_sites
+from engine.triangulation import CoincidentSitesError, Sites, site_rounding, triangulate_sites
 from engine import bezier, validation
 
 #: the m in "the ball of its m nearest other sites" for each local estimator: Renka's fits use
@@ -299,12 +299,13 @@ def surface_at(triangulation, zs: np.ndarray, exponent: int, facts: GlobalFacts,
         m = NEAREST[facts.estimator]
         fits = {"sites": np.zeros(0, np.intp), "distance": np.zeros((0, m + 1)), "index": np.zeros((0, m + 1), np.intp)}
     sites, distance, index = fits["sites"], fits["distance"], fits["index"]
+    rounding = site_rounding(triangulation)  # per site, as estimate_weighted's: the global values
     for start in range(0, len(sites), FIT_CHUNK):
         rows = slice(start, start + FIT_CHUNK)
         # columns as nearest_neighbourhoods hands them out: the site itself first, then its k
         # nearest, and the (k+1)-th's distance as the weights' radius
         g, h = weighted_fit(points, zs, sites[rows], index[rows, 1 : k + 1], distance[rows, 1 : k + 1],
-                            distance[rows, k + 1], degree)
+                            distance[rows, k + 1], degree, rounding=rounding[sites[rows]])
         gradients[sites[rows]], hessians[sites[rows]] = g, h
     scheme = registry.get("schemes", facts.scheme)
     if only is not None and facts.scheme in bezier.SUBSET_SCHEMES and estimator.fitted is None:

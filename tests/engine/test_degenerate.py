@@ -230,3 +230,38 @@ def test_near_collinear_sites_at_1e9_are_interpolated():
     x, y, z = 1e9 + 10 * u, 1e9 + 10 * v, np.sin(3 * u) + v
     surf = engine.reconstruct(x, y, z, estimator="lsq", scheme="bezier")
     assert np.abs(surf(surf.x, surf.y) - surf.z).max() <= 1e-8 * np.abs(surf.z).max()
+
+
+@settings(deadline=None, max_examples=40, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31), n=st.integers(8, 90), offset=st.sampled_from([0.0, 4.5e5, 5.2e6]),
+       log_extent=st.floats(-3, 2), angle=st.floats(0, np.pi),
+       estimator=st.sampled_from(["lsq", "renka", "cubic", "rbf", "min-energy", "auto"]))
+# found by a tiled = global fuzz: site 87's plane through six neighbours on the line took its slope
+# across from their rounding (-1.3e6, -2.0e6 in unit coordinates): 196 on a grid node, data in [-0.86, -0.01]
+@example(seed=112208, n=90, offset=4.5e5, log_extent=-2.5179723704269703, angle=2.373408115072896, estimator="renka")
+@example(seed=112208, n=90, offset=0.0, log_extent=0.0, angle=2.373408115072896, estimator="lsq")  # 1.3e12
+@example(seed=2, n=90, offset=4.5e5, log_extent=-1.0, angle=2.373408115072896, estimator="lsq")  # 1.0e5
+def test_sites_on_a_line_and_one_apex_give_a_surface_of_the_data_size(seed, n, offset, log_extent, angle,
+                                                                      estimator):
+    """Sites on a line (a transect) plus one off it, turned by any angle: the line's sites are on
+    it only to the rounding of their coordinates, and a fit over neighbours all on the line must
+    not read a slope across it from that rounding. The surface between the line and the apex is
+    then of the data's size (a cubic over the fan of triangles; the bound is generous)."""
+    rng = np.random.default_rng(seed)
+    u, v = point_set("line-plus-one", rng, n)
+    c, s = np.cos(angle), np.sin(angle)
+    u, v = c * u - s * v, s * u + c * v
+    extent = 10.0**log_extent
+    x, y, z = offset + extent * u, offset + extent * v, np.sin(3 * u) + v
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", engine.validation.FewSitesWarning)
+        try:
+            surf = engine.reconstruct(x, y, z, estimator=estimator)
+        except ValueError as exc:
+            assert any(word in str(exc) for word in DATA_WORDS), exc
+            return
+    xs, ys = np.linspace(x.min(), x.max(), 120), np.linspace(y.min(), y.max(), 120)
+    grid = surf.grid(xs, ys)
+    spread = float(np.ptp(z))
+    assert np.nanmax(np.abs(grid - z.mean())) <= 5 * spread, f"the surface reaches {np.nanmax(np.abs(grid)):.3g}"
+    assert np.abs(surf.gradients).max() * extent <= 1e3 * spread  # the data's slopes: a few × spread / extent

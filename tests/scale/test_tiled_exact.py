@@ -147,9 +147,9 @@ def test_weighted_fits_only_at_the_vertices_the_nodes_use_still_give_the_global_
     fitted, read = [], []
     real_fit, real_attempt = tile_module.weighted_fit, tile_module._attempt
 
-    def fit_spy(points, z, sites, *args):
+    def fit_spy(points, z, sites, *args, **kwargs):
         fitted.append(len(sites))
-        return real_fit(points, z, sites, *args)
+        return real_fit(points, z, sites, *args, **kwargs)
 
     def attempt_spy(x, *args):
         read.append(len(x))
