@@ -166,3 +166,27 @@ def test_sites_too_few_doubles_across_are_refused_as_the_global_surface_refuses_
     expected = surf.grid(dem.x.values, dem.y.values)
     np.testing.assert_allclose(dem.values, expected, rtol=0, atol=1e-12 * np.nanmax(np.abs(expected)))
     assert np.array_equal(np.isnan(dem.values), np.isnan(expected))
+
+
+def test_sites_just_off_a_line_at_an_offset_are_tiled_where_the_global_surface_is_built():
+    """Regression (a tiled = global fuzz): 90 sites 3e-10 off a line 3e-3 long at 4.5e5 (about
+    five doubles), which reconstruct triangulates, were "collinear" to the tiled path: the
+    summary's Qhull saw them in user coordinates, judged flat against their magnitude, and kept
+    only the two ends as the chunk's hull."""
+    import engine
+    from engine.tiled.plan import summarize
+
+    rng = np.random.default_rng(112208)
+    u = rng.random(90)
+    v = 0.3 * u + 1e-7 * rng.standard_normal(90)
+    turn = 2.373408115072896
+    u, v = np.cos(turn) * u - np.sin(turn) * v, np.sin(turn) * u + np.cos(turn) * v
+    extent = 10**-2.5179723704269703
+    x, y, z = 4.5e5 + extent * u, 4.5e5 + extent * v, np.sin(3 * u) + v
+    surface = engine.reconstruct(x, y, z, estimator="renka")
+    assert len(summarize(x, y).hull_x) > 2
+    dem = tiled.grid((x, y, z), cell=extent * max(np.ptp(u), np.ptp(v)) / 10, tile=2, estimator="renka")
+    reference = surface.grid(dem.x.values, dem.y.values)
+    np.testing.assert_array_equal(np.isnan(dem.values), np.isnan(reference))
+    inside = ~np.isnan(reference)
+    np.testing.assert_allclose(dem.values[inside], reference[inside], rtol=1e-9, atol=1e-12)
