@@ -329,7 +329,6 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
     Hessians) for ``sites``, and for those whose whitened fit is judged uncertain its gradient's
     covariance (s, 2, 2) and residual degrees of freedom (s,) (0 for the others)."""
     index, mask = ring_neighbourhoods(triangulation, sites, depth)
-    rounding = site_rounding(triangulation)
     dx = points[index, 0] - points[sites, 0][:, None]
     dy = points[index, 1] - points[sites, 1][:, None]
     distance = np.where(mask, np.hypot(dx, dy), np.inf)
@@ -372,7 +371,7 @@ def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_r
                 # (the nearest six of a transect's site at 5.2e6: slopes of 6e3 where the data's are 3)
                 better[weak] = (whitened_rcond(dx, dy, rows[weak].astype(float), 2, constant=True) >= WEAK_RCOND[2]) \
                     & (m[weak] >= 6 + WHITENED_MIN_FREEDOM) \
-                    & (_width_across(dx, dy, rows[weak].astype(float)) > FLAT_ULPS * rounding[pick])
+                    & (_width_across(dx, dy, rows[weak].astype(float)) > FLAT_ULPS * site_rounding(triangulation, sites[pick]))
             keep = active[better]
             chosen[keep], best_rcond[keep] = m[better], rcond[better]
             done[keep] = True
@@ -828,14 +827,16 @@ def _width_across(xi: np.ndarray, eta: np.ndarray, weights: np.ndarray) -> np.nd
     second moments about the site, each neighbour counted once: weighted, the nearest one's
     direction, known only to its rounding over its short distance, tilted the line by that much
     at the farthest), in the units of ``xi, eta``: the width a slope across is read from."""
-    live = (weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)).astype(float)
-    moments = np.empty(xi.shape[:1] + (2, 2))
-    moments[:, 0, 0] = np.einsum("sm,sm,sm->s", live, xi, xi)
-    moments[:, 0, 1] = moments[:, 1, 0] = np.einsum("sm,sm,sm->s", live, xi, eta)
-    moments[:, 1, 1] = np.einsum("sm,sm,sm->s", live, eta, eta)
-    normal = np.linalg.eigh(moments)[1][:, :, 0]  # the smaller axis: across the neighbourhood
-    across = np.abs(xi * normal[:, 0, None] + eta * normal[:, 1, None])
-    return np.where(live > 0, across, 0.0).max(axis=1)
+    live = weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)
+    xi, eta = np.where(live, xi, 0.0), np.where(live, eta, 0.0)  # a padded row is at the site: no width
+    a = np.einsum("sm,sm->s", xi, xi)
+    b = np.einsum("sm,sm->s", xi, eta)
+    c = np.einsum("sm,sm->s", eta, eta)
+    # the principal axis of [[a, b], [b, c]] is at half the angle atan2(2b, a - c); across it is
+    # the normal (in closed form: this runs on every chunk of every weighted fit, where eigh took
+    # 0.19 s per 10⁵ sites, this 0.06)
+    angle = 0.5 * np.arctan2(2.0 * b, a - c)
+    return np.abs(eta * np.cos(angle)[:, None] - xi * np.sin(angle)[:, None]).max(axis=1)
 
 
 def _live_rows(weights: np.ndarray) -> np.ndarray:

@@ -90,15 +90,23 @@ def hull_centre_and_radius(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, fl
     within rounding of the octagon's edges are kept. Collinear sites (no area) fall back to
     their mean.
     """
-    lo = np.array([x.min(), y.min()])
-    hi = np.array([x.max(), y.max()])
-    origin = lo / 2 + hi / 2  # subtracted first: no digits lost to offsets like UTM's
-    # and divided by the extent, so no square below overflows or underflows (extents 1e-300..1e300)
-    unit = float(np.max(hi / 2 - lo / 2))
-    unit = unit if unit > 0 and np.isfinite(unit) else 1.0
-    px, py = (x - origin[0]) / unit, (y - origin[1]) / unit
+    origin, unit, px, py = centred(x, y)
     centre, radius = _unit_hull_centre_and_radius(px, py)
     return origin + centre * unit, radius * unit
+
+
+def centred(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """``(origin, unit, px, py)``: the points relative to their bounding box's centre (subtracted
+    first: no digits lost to offsets like UTM's, the differences exact by Sterbenz's lemma) and
+    divided by its half-extent, so they lie in [-1, 1]² and no square of them overflows or
+    underflows (extents 1e-300..1e300). Qhull judges flatness against the coordinates' magnitude,
+    so hulls are taken here."""
+    lo = np.array([x.min(), y.min()])
+    hi = np.array([x.max(), y.max()])
+    origin = lo / 2 + hi / 2
+    unit = float(np.max(hi / 2 - lo / 2))
+    unit = unit if unit > 0 and np.isfinite(unit) else 1.0
+    return origin, unit, (x - origin[0]) / unit, (y - origin[1]) / unit
 
 
 def _unit_hull_centre_and_radius(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, float]:
@@ -456,23 +464,21 @@ def flat_tolerance(sites: Sites) -> float:
     return FLAT_ULPS * _rounding_unit(sites)
 
 
-def site_rounding(sites: Sites) -> np.ndarray:
-    """(n,) ε · (1 + |P_i| / scale): the rounding error of each site's own coordinates, in unit
-    coordinates. Offsets between neighbours no larger than a few of these are rounding, not
-    geometry (sites a user put on a line are off it by about one). Per site, unlike
-    :func:`_rounding_unit`'s largest coordinate, so a tile's sites (the global normalization,
-    fewer sites) get the values the global surface's get."""
+def site_rounding(sites: Sites, which: np.ndarray | None = None) -> np.ndarray:
+    """ε · (1 + |P_i| / scale) for the sites ``which`` (default all): the rounding error of each
+    site's own coordinates, in unit coordinates. Offsets between neighbours no larger than a few
+    of these are rounding, not geometry (sites a user put on a line are off it by about one).
+    Per site, so a tile's sites (the global normalization, fewer sites) get the values the
+    global surface's get."""
     scale = sites.normalization.scale
-    magnitude = np.maximum(np.abs(sites.x) / scale[0], np.abs(sites.y) / scale[1])
-    return np.finfo(float).eps * (1.0 + magnitude)
+    x, y = (sites.x, sites.y) if which is None else (sites.x[which], sites.y[which])
+    return np.finfo(float).eps * (1.0 + np.maximum(np.abs(x) / scale[0], np.abs(y) / scale[1]))
 
 
 def _rounding_unit(sites: Sites) -> float:
     """ε · (1 + max|P| / scale): a rounding error of the largest coordinate, and of the extent,
-    in unit coordinates."""
-    scale = sites.normalization.scale
-    magnitude = max(float(np.abs(sites.x).max()) / scale[0], float(np.abs(sites.y).max()) / scale[1])
-    return np.finfo(float).eps * (1.0 + magnitude)
+    in unit coordinates (:func:`site_rounding`'s largest)."""
+    return float(site_rounding(sites).max())
 
 
 #: the widest the hull's rounding band (:func:`hull_tolerance`, unit coordinates, in which the

@@ -25,7 +25,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from engine.derivatives import AUTO_GLOBAL_LIMIT
-from engine.triangulation import Normalization
+from engine.triangulation import Normalization, centred
 
 #: sites per bin on average: small enough that a halo of a few bins is a few site spacings,
 #: large enough that the occupancy tables stay small
@@ -289,15 +289,11 @@ def summarize(x: np.ndarray, y: np.ndarray) -> Summary:
     keep = np.arange(len(x))
     if len(x) >= 3:
         candidates = hull_candidates(x, y)
-        cx, cy = x[candidates], y[candidates]
-        # centred and scaled as engine.triangulation's hull is (differences exact by Sterbenz):
-        # Qhull judges flatness against the coordinates' magnitude, and took 90 sites 3e-10 off a
+        # centred as reconstruct's hull is: in user coordinates Qhull took 90 sites 3e-10 off a
         # line 3e-3 long at 4.5e5 for collinear, which reconstruct triangulates
-        origin_x, origin_y = cx.min() / 2 + cx.max() / 2, cy.min() / 2 + cy.max() / 2
-        unit = max(float(cx.max() / 2 - cx.min() / 2), float(cy.max() / 2 - cy.min() / 2))
-        unit = unit if unit > 0 and np.isfinite(unit) else 1.0
+        _, _, px, py = centred(x[candidates], y[candidates])
         try:
-            keep = candidates[ConvexHull(np.column_stack([(cx - origin_x) / unit, (cy - origin_y) / unit])).vertices]
+            keep = candidates[ConvexHull(np.column_stack([px, py])).vertices]
         except QhullError:  # collinear chunk: its two ends are its hull
             order = np.lexsort((y, x))
             keep = np.array([order[0], order[-1]])

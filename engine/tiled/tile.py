@@ -299,13 +299,13 @@ def surface_at(triangulation, zs: np.ndarray, exponent: int, facts: GlobalFacts,
         m = NEAREST[facts.estimator]
         fits = {"sites": np.zeros(0, np.intp), "distance": np.zeros((0, m + 1)), "index": np.zeros((0, m + 1), np.intp)}
     sites, distance, index = fits["sites"], fits["distance"], fits["index"]
-    rounding = site_rounding(triangulation)  # per site, as estimate_weighted's: the global values
     for start in range(0, len(sites), FIT_CHUNK):
         rows = slice(start, start + FIT_CHUNK)
         # columns as nearest_neighbourhoods hands them out: the site itself first, then its k
         # nearest, and the (k+1)-th's distance as the weights' radius
         g, h = weighted_fit(points, zs, sites[rows], index[rows, 1 : k + 1], distance[rows, 1 : k + 1],
-                            distance[rows, k + 1], degree, rounding=rounding[sites[rows]])
+                            distance[rows, k + 1], degree,
+                            rounding=site_rounding(triangulation, sites[rows]))  # per site: the global values
         gradients[sites[rows]], hessians[sites[rows]] = g, h
     scheme = registry.get("schemes", facts.scheme)
     if only is not None and facts.scheme in bezier.SUBSET_SCHEMES and estimator.fitted is None:
