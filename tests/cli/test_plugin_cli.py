@@ -73,6 +73,27 @@ def test_plugins_table_lists_built_ins_and_a_plugin_file(capsys, write, monkeypa
     assert err == ""
 
 
+@pytest.mark.parametrize("columns", [40, 60, 80, 100, 200])
+def test_the_plugins_listing_cuts_nothing_at_any_terminal_width(capsys, write, monkeypatch, columns):
+    """At 80 columns a file plugin's path left the table wider than the terminal and rich cropped
+    its last column: every status read "loade". Too narrow for the table, each plugin is a short
+    paragraph; either way every name, path, registration and status is there whole."""
+    monkeypatch.setenv("COLUMNS", str(columns))
+    path = write("a_long_named_plugin.py", GOOD)
+    code, out, err = run(capsys, "--plugin", path, "plugins")
+    assert code == 0, err
+    lines = out.splitlines()
+    assert max(map(len, lines)) <= columns
+    unwrapped = " ".join(line.strip(" │") for line in lines)
+    for name in ("plugins.functions", "plugins.estimators", "plugins.schemes", "a_long_named_plugin",
+                 "franke", "cliff", "saddle", "gentle", "steep", "sphere", "mq-projected", "clough-tocher", "plane"):
+        assert name in unwrapped, name
+    statuses = [word for line in lines for word in line.replace("│", " ").split() if word.startswith("load")]
+    assert statuses == ["loaded"] * 4
+    if "┃" not in out:  # the paragraphs: the path is on one line, whole
+        assert path in out.replace("\n", "")
+
+
 def test_plugins_json_lists_every_plugin_with_source_hooks_and_registrations(capsys, write):
     path = write("planes.py", GOOD)
     code, out, _ = run(capsys, "--plugin", path, "plugins", "--json")

@@ -65,8 +65,35 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _status(plugin: dict[str, Any]) -> Any:
+    """The status cell: disabled (yellow), loaded with its count of problems (red), or loaded."""
+    from rich.text import Text
+
+    if plugin["status"] == "disabled":
+        return Text("disabled", style="yellow")
+    if plugin["problems"]:
+        count = len(plugin["problems"])
+        return Text(f"{plugin['status']}, {count} problem{'s' if count > 1 else ''}", style="red")
+    return Text(plugin["status"], style="green")
+
+
+def _hook_lines(plugin: dict[str, Any], kinds: dict[str, str]) -> list[str]:
+    """One line per hook the plugin implements: the hook and the names it registered."""
+    lines = []
+    for hook in plugin["hooks"]:
+        names = plugin["registered"].get(kinds.get(hook, ""), [])
+        lines.append(f"{hook.removeprefix('bezsurf_')}: {', '.join(names) or '(nothing)'}")
+    return lines
+
+
 def _print_table(data: dict[str, Any]) -> None:
-    """One row per plugin; its problems, which are sentences, listed in full below the table."""
+    """One row per plugin; its problems, which are sentences, listed in full below the table.
+
+    Where the table cannot fit the terminal (rich never breaks a word to fit a column: a file
+    plugin's path, or ``derivative_estimators:``, and would crop the last column), each plugin
+    is a short paragraph instead, so nothing is cut."""
+    from rich.padding import Padding
+    from rich.segment import Segment
     from rich.table import Table
     from rich.text import Text
 
@@ -84,23 +111,23 @@ def _print_table(data: dict[str, Any]) -> None:
     table.add_column("version", overflow="fold")
     table.add_column("source", overflow="fold")
     table.add_column("hooks: registered", overflow="fold", ratio=2, min_width=20)
-    table.add_column("status", no_wrap=True)
+    table.add_column("status")
     for plugin in data["plugins"]:
-        lines = []
-        for hook in plugin["hooks"]:
-            names = plugin["registered"].get(kinds.get(hook, ""), [])
-            lines.append(f"{hook.removeprefix('bezsurf_')}: {', '.join(names) or '(nothing)'}")
-        if plugin["status"] == "disabled":
-            status = Text("disabled", style="yellow")
-        elif plugin["problems"]:
-            count = len(plugin["problems"])
-            status = Text(f"{plugin['status']}, {count} problem{'s' if count > 1 else ''}", style="red")
-        else:
-            status = Text(plugin["status"], style="green")
         # Text, not str: rich would read a version "[/]1.0" or a path "/tmp/[red]/p.py" as markup
-        cells = (plugin["name"], plugin["version"] or "-", plugin["source"], "\n".join(lines) or "-")
-        table.add_row(*map(Text, cells), status)
-    console.print(table)
+        cells = (plugin["name"], plugin["version"] or "-", plugin["source"],
+                 "\n".join(_hook_lines(plugin, kinds)) or "-")
+        table.add_row(*map(Text, cells), _status(plugin))
+    rendered = Segment.split_lines(console.render(table, console.options))
+    if max(Segment.get_line_length(line) for line in rendered) <= console.width:
+        console.print(table)
+    else:
+        console.print(Text("bezsurf plugins", style="bold"))
+        for plugin in data["plugins"]:
+            version = f" {plugin['version']}" if plugin["version"] else ""
+            console.print(Text.assemble((plugin["name"], "bold"), version, " · ", plugin["source"], " · ",
+                                        _status(plugin)))
+            for line in _hook_lines(plugin, kinds) or ["-"]:
+                console.print(Padding(Text(line), (0, 0, 0, 2), expand=False))
     if data["problems"]:
         console.print(Text("problems:", style="bold red"))
         for text in data["problems"]:
