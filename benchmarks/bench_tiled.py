@@ -148,6 +148,16 @@ def high_water_mib(pid: int | str = "self") -> float:
     return int(line.split()[1]) / 1024
 
 
+def resident_mib(pid: int | str = "self") -> tuple[float, float]:
+    """A process's resident memory now and the file-backed part of it (``VmRSS``, ``RssFile``), MiB."""
+    found = {}
+    with open(f"/proc/{pid}/status") as status:
+        for line in status:
+            if line.startswith(("VmRSS", "RssFile")):
+                found[line.split(":")[0]] = int(line.split()[1]) / 1024
+    return found.get("VmRSS", 0.0), found.get("RssFile", 0.0)
+
+
 def usage() -> dict:
     me = resource.getrusage(resource.RUSAGE_SELF)
     return {"peak_mib": high_water_mib(), "cpu_s": me.ru_utime + me.ru_stime}
@@ -213,12 +223,17 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
     peaks: dict[int, float] = {}
     spent: dict[int, float] = {}  # each process's own CPU time at its last sample
     main = psutil.Process(child.pid)
+    # the command's resident memory once a second (seconds, VmRSS MiB, of it file-backed MiB):
+    # where in the run its peak is reached (JSON only)
+    timeline: list[tuple[float, float, float]] = []
     while child.poll() is None:
         try:
             for proc in [main, *main.children(recursive=True)]:
                 peaks[proc.pid] = max(peaks.get(proc.pid, 0.0), high_water_mib(proc.pid))
                 times = proc.cpu_times()
                 spent[proc.pid] = times.user + times.system
+            if not timeline or time.perf_counter() - t0 - timeline[-1][0] >= 1.0:
+                timeline.append((round(time.perf_counter() - t0, 1), *resident_mib(child.pid)))
         except (psutil.Error, OSError, StopIteration):
             pass  # a process ended between the listing and the read
         time.sleep(0.05)
@@ -233,6 +248,7 @@ def case_dem(n: int, triangulator: str, workers: int, tile: int = 0, scheduler: 
     values = np.load(out)
     result = {"wall_s": wall, "cpu_s": command.ru_utime + command.ru_stime + sum(spent.values()), "main_peak_mib": main_peak,
               "worker_peak_mib": max(peaks.values(), default=main_peak), "workers_seen": len(peaks),
+              "main_rss_timeline": timeline,
               **({} if window else error_against_exact(values, n))}
     result["peak_mib"] = result["worker_peak_mib"]
     reference = WORK / f"global_{n}_{triangulator}.npy"
