@@ -7,6 +7,10 @@ Rows are named by their 0-based index in error messages. Object arrays are refus
 
 from __future__ import annotations
 
+import struct
+import zipfile
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -212,3 +216,203 @@ def _check_numbers(path: Path, dtype: np.dtype, label: str) -> None:
 def _as_float(path: Path, a: np.ndarray, label: str) -> np.ndarray:
     _check_numbers(path, a.dtype, label)
     return np.array(a, dtype=float)  # one copy, out of the memory map, contiguous
+
+
+# ------------------------------------------------------------------ .npz archives read in ranges
+#
+# ``np.load`` reads an archive's member whole (it memory-maps none: ``mmap_mode`` is ignored for
+# a zip). A member ``np.savez`` writes is stored (``ZIP_STORED``): its bytes, a ``.npy`` file,
+# lie contiguous in the archive after the member's local header, so its rows are memory-mapped
+# there as a ``.npy`` file's are. A ``np.savez_compressed`` member (``ZIP_DEFLATED``) is streamed
+# through :meth:`zipfile.ZipFile.open`: reaching a range's rows decompresses every byte before
+# them (a forward seek inflates and drops them), so the k-th range of a member costs k ranges'
+# decompression, and one pass over a member of K ranges ~K²/2 (its floats are kept for the second
+# pass, :func:`npz_deflated`, so only the first pays).
+
+#: the fixed part of a zip member's local header (then its name and its extra field)
+_LOCAL_HEADER = 30
+
+
+@dataclass(frozen=True)
+class _Member:
+    """One ``.npy`` member of an archive as its header says: ``data`` is where its array's bytes
+    begin, in the archive file (``stored``) or in the member's decompressed stream."""
+
+    name: str
+    shape: tuple
+    fortran: bool
+    dtype: np.dtype
+    stored: bool
+    data: int
+
+
+def _npz_open(path: Path) -> zipfile.ZipFile:
+    try:
+        return zipfile.ZipFile(path)
+    except MemoryError:
+        raise
+    except Exception as exc:  # BadZipFile, a cut-short central directory...
+        raise DataFileError(path, f"not a readable .npz archive ({_first_line(exc)})") from None
+
+
+def _npz_members(path: Path) -> dict[str, _Member] | None:
+    """The archive's arrays by name (``x`` for the member ``x.npy``, as ``np.load`` names them),
+    from their headers alone, or ``None`` when one cannot be read in ranges (a member that is not
+    a stored or deflated ``.npy`` of header version 1.0 or 2.0, encrypted, or damaged): the whole
+    archive is then read by :func:`read_npz`, which says what is wrong."""
+    try:
+        with _npz_open(path) as archive, open(path, "rb") as raw:
+            members = {}
+            for info in archive.infolist():
+                if (not info.filename.endswith(".npy") or info.flag_bits & 0x1
+                        or info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)):
+                    return None
+                with archive.open(info) as stream:
+                    shape, fortran, dtype, header = _npy_header(stream)
+                stored = info.compress_type == zipfile.ZIP_STORED
+                data = header
+                if stored:  # the member's bytes sit in the file after its local header, its name and extra field
+                    raw.seek(info.header_offset)
+                    local = raw.read(_LOCAL_HEADER)
+                    if len(local) < _LOCAL_HEADER or local[:4] != b"PK\x03\x04":
+                        return None
+                    name_length, extra_length = struct.unpack("<HH", local[26:30])
+                    data += info.header_offset + _LOCAL_HEADER + name_length + extra_length
+                if dtype.hasobject or header + _nbytes(shape, dtype) > info.file_size:
+                    return None  # objects, or fewer bytes than the header's rows: read whole, refused there
+                members[info.filename[: -len(".npy")]] = _Member(info.filename, shape, fortran, dtype, stored, data)
+            return members or None
+    except DataFileError:
+        return None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, struct.error):
+        return None
+
+
+def _nbytes(shape: tuple, dtype: np.dtype) -> int:
+    return int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+
+
+def _npy_header(stream) -> tuple[tuple, bool, np.dtype, int]:
+    """``(shape, fortran_order, dtype, bytes before the data)`` of the ``.npy`` file ``stream``
+    begins (versions 1.0 and 2.0; others raise ``ValueError``)."""
+    version = np.lib.format.read_magic(stream)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
+    elif version == (2, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
+    else:
+        raise ValueError(f"format version {version}")
+    return shape, fortran, dtype, stream.tell()
+
+
+def _stand_in(member: _Member) -> np.ndarray:
+    """An array of the member's shape and dtype that holds no rows (what :func:`_chosen` reads)."""
+    return np.broadcast_to(np.zeros((), member.dtype), member.shape)
+
+
+def npz_rows(path: Path) -> int:
+    """Rows of a ``.npz`` archive by its members' headers (the longest member's; none read), or 0
+    when it cannot be read in ranges (:func:`read_npz` reads it whole and says what is wrong). A
+    ``.npy`` file named ``.npz``: its rows (:func:`npy_rows`)."""
+    if _starts_with_npy_magic(path):
+        return npy_rows(path)
+    members = _npz_members(path)
+    if not members:
+        return 0
+    return max((int(m.shape[0]) for m in members.values() if m.shape), default=0)
+
+
+def npz_deflated(path: Path) -> bool:
+    """Whether some member of the archive is compressed (streamed, not memory-mapped: the first
+    pass keeps its floats for the second, as a LAZ range's)."""
+    members = _npz_members(path) if not _starts_with_npy_magic(path) else None
+    return bool(members) and any(not m.stored for m in members.values())
+
+
+def npz_columns(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> tuple[int, tuple]:
+    """``(rows, chosen)`` of a ``.npz`` archive from its members' headers alone, with every check
+    :func:`read_npz` makes, in its words: ``chosen`` holds ``(member, key)`` for each of x, y, z
+    (``key`` a field name or column index of a single 2-D or structured member, ``None`` for a
+    1-D member).
+
+    Raises
+    ------
+    engine.io.DataFileError
+        A damaged archive, an empty one, or chosen arrays that are not 1-D numbers of one length
+        (or columns of a single array that are not one number per row).
+    """
+    if _starts_with_npy_magic(path):  # a .npy array named .npz: read as what it is
+        rows, chosen = npy_columns(path, columns, want)
+        return rows, tuple((None, key) for key in chosen)
+    members = _npz_members(path)
+    if members is None:  # the whole reader's own error (damaged member, objects, ...)
+        read_npz(path, columns, want)
+        raise DataFileError(path, "not a readable .npz archive (a member cannot be read in ranges)")  # pragma: no cover
+    names = list(members)
+    spec = column_choice.parse_spec(columns, len(want))
+    if len(names) == 1 and (spec is None or all(isinstance(s, int) for s in spec)):
+        member = members[names[0]]
+        keys = _chosen(path, _stand_in(member), None if spec is None else columns, want)
+        return int(member.shape[0]), tuple((names[0], key) for key, _ in keys)
+    chosen = column_choice.resolve(path, columns, names, len(names), want)
+    for index in chosen:
+        member = members[names[index]]
+        if len(member.shape) != 1:
+            raise DataFileError(path, f"array {names[index]!r} has shape {member.shape}, expected 1-D")
+        _check_numbers(path, member.dtype, names[index])
+    lengths = [int(members[names[i]].shape[0]) for i in chosen]
+    if len(set(lengths)) > 1:
+        detail = ", ".join(f"{names[i]}: {n}" for i, n in zip(chosen, lengths))
+        raise DataFileError(path, f"arrays have different lengths ({detail})")
+    return lengths[0], tuple((names[i], None) for i in chosen)
+
+
+def read_npz_range(path: Path, chosen: Sequence[tuple], start: int, stop: int) -> list[np.ndarray]:
+    """Rows ``[start, stop)`` of the arrays ``chosen`` (from :func:`npz_columns`) of a ``.npz``
+    archive as 1-D float arrays: a stored member's rows from a memory map of the archive, a
+    compressed one's streamed (decompressed up to ``stop``), only those rows converted.
+
+    Raises
+    ------
+    engine.io.DataFileError
+        An archive no longer readable as it was (damaged, or fewer rows than the range).
+    """
+    if chosen and chosen[0][0] is None:  # a .npy array named .npz
+        return read_npy_range(path, [key for _, key in chosen], start, stop)
+    members = _npz_members(path)
+    if members is None or any(name not in members or members[name].shape[0] < stop for name, _ in chosen):
+        raise DataFileError(path, f"not a readable .npz archive (its arrays no longer hold the {stop} rows read from "
+                                  "them before); run again once it is complete")
+    out = []
+    try:
+        for name, key in chosen:
+            rows = _member_rows(path, members[name], start, stop, key)
+            out.append(_as_float(path, rows if key is None else _column(rows, key), name if key is None else _label(key)))
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise DataFileError(path, f"not a readable .npz archive ({_first_line(exc)})") from None
+    return out
+
+
+def _member_rows(path: Path, member: _Member, start: int, stop: int, key) -> np.ndarray:
+    """Rows ``[start, stop)`` of a member: a view of the archive's memory map (stored), or the
+    bytes of those rows decompressed (deflated; a Fortran-ordered 2-D member's chosen column)."""
+    if member.stored:
+        order = "F" if member.fortran else "C"
+        return np.memmap(path, dtype=member.dtype, mode="r", offset=member.data, shape=member.shape, order=order)[start:stop]
+    rows, width = int(member.shape[0]), int(np.prod(member.shape[1:], dtype=np.int64))
+    item = member.dtype.itemsize
+    with zipfile.ZipFile(path) as archive, archive.open(member.name) as stream:
+        if member.fortran and len(member.shape) == 2:  # columns one after another: the chosen one's rows
+            column = np.zeros((stop - start, width), dtype=member.dtype)
+            stream.seek(member.data + (key * rows + start) * item)
+            column[:, key] = _exactly(stream, (stop - start) * item, member.dtype)
+            return column
+        stream.seek(member.data + start * width * item)
+        return _exactly(stream, (stop - start) * width * item, member.dtype).reshape((stop - start, *member.shape[1:]))
+
+
+def _exactly(stream, count: int, dtype: np.dtype) -> np.ndarray:
+    data = stream.read(count)
+    if len(data) != count:
+        raise EOFError(f"{count - len(data)} bytes short of the rows its header says")
+    return np.frombuffer(data, dtype=dtype)

@@ -15,8 +15,11 @@ decoded once, its floats kept; a memory map is simply read again by the second p
 second writes it sorted by block, and the tiles read blocks, never the file. Sets of smaller
 files (a survey's tiles) keep the file-per-task path.
 
-``.npz`` archives are not cut: numpy memory-maps no member of a zip file (``np.load`` ignores
-``mmap_mode`` for archives), so one is read whole, as before.
+A ``.npz`` archive is cut too (:func:`engine.io.arrays.read_npz_range`), though numpy memory-maps
+no member of a zip (``np.load`` ignores ``mmap_mode`` for archives): a member ``np.savez`` stored
+is a ``.npy`` file lying contiguous in the archive, memory-mapped there; a compressed one
+(``np.savez_compressed``) is streamed, each range decompressing the member up to its rows, and
+its floats are kept by the first pass for the second, as a LAZ range's are.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ CHUNK_POINTS = 1 << 20
 
 LAS_SUFFIXES = frozenset({".las", ".laz"})
 NPY_SUFFIXES = frozenset({".npy"})
+NPZ_SUFFIXES = frozenset({".npz"})
 
 
 @dataclass(frozen=True)
@@ -68,11 +72,16 @@ def _las_rows(path: Path) -> int:
 
 
 def _format(path: str) -> Format:
-    """The :class:`Format` of ``path`` by its suffix (LAS/LAZ or ``.npy``)."""
-    if Path(path).suffix.lower() in LAS_SUFFIXES:
+    """The :class:`Format` of ``path`` by its suffix (LAS/LAZ, ``.npy`` or ``.npz``)."""
+    suffix = Path(path).suffix.lower()
+    if suffix in LAS_SUFFIXES:
         from engine.io.lidar import las_dimensions, read_las_range
 
         return Format(_las_rows, las_dimensions, read_las_range, "point", kept=True)
+    if suffix in NPZ_SUFFIXES:
+        from engine.io.arrays import npz_columns, npz_deflated, npz_rows, read_npz_range
+
+        return Format(npz_rows, npz_columns, read_npz_range, "row", kept=npz_deflated(Path(path)))
     from engine.io.arrays import npy_columns, npy_rows, read_npy_range
 
     return Format(npy_rows, npy_columns, read_npy_range, "row", kept=False)
@@ -80,9 +89,10 @@ def _format(path: str) -> Format:
 
 @dataclass(frozen=True)
 class FileRange:
-    """Rows ``[start, stop)`` of a LAS/LAZ or ``.npy`` file, its columns ``chosen`` (from its
-    header by ``columns``: laspy's dimension names, ``x``, ``y``, ``z`` scaled by default; an
-    array's field names or column indices): a task's share of the file."""
+    """Rows ``[start, stop)`` of a LAS/LAZ, ``.npy`` or ``.npz`` file, its columns ``chosen`` (from
+    its header by ``columns``: laspy's dimension names, ``x``, ``y``, ``z`` scaled by default; an
+    array's field names or column indices; an archive's ``(array, key)`` pairs): a task's share
+    of the file."""
 
     path: str
     chosen: tuple
@@ -112,8 +122,8 @@ class FileRange:
 
 
 def in_ranges(paths: Sequence[str]) -> bool:
-    """Whether every path is of a format read in ranges (LAS/LAZ, ``.npy``)."""
-    return bool(paths) and all(Path(p).suffix.lower() in LAS_SUFFIXES | NPY_SUFFIXES for p in paths)
+    """Whether every path is of a format read in ranges (LAS/LAZ, ``.npy``, ``.npz``)."""
+    return bool(paths) and all(Path(p).suffix.lower() in LAS_SUFFIXES | NPY_SUFFIXES | NPZ_SUFFIXES for p in paths)
 
 
 def file_ranges(paths: Sequence[str], columns=None, piece_points: int | None = None) -> list[FileRange]:
@@ -171,7 +181,7 @@ def too_large(source: FileSource) -> bool:
 
 
 def too_large_file(path: str) -> bool:
-    """Whether ``path`` is a LAS/LAZ or ``.npy`` file holding more than :data:`CHUNK_POINTS` rows."""
+    """Whether ``path`` is a LAS/LAZ, ``.npy`` or ``.npz`` file holding more than :data:`CHUNK_POINTS` rows."""
     return in_ranges([path]) and _format(path).rows(Path(path)) > CHUNK_POINTS
 
 

@@ -203,12 +203,12 @@ def test_a_large_npy_rewritten_between_the_passes_is_refused(big, chunk, monkeyp
         tiled.prepare(str(path), cell=CELL, tile=16)
 
 
-def test_a_small_npy_and_an_npz_are_still_read_whole(big, chunk, tmp_path):
-    """Only what numpy memory-maps is cut: an archive's arrays (np.load ignores mmap_mode for a
-    zip) are read whole, as a file of at most a chunk's rows is."""
+def test_a_small_npy_is_still_read_whole_and_a_large_npz_is_cut_too(big, chunk, tmp_path):
+    """A file of at most a chunk's rows is read whole; an archive's arrays are cut into ranges as an
+    array's rows are (tests/scale/test_npz_ranges.py; before, np.load read them whole)."""
     path, (x, y, z) = big
     np.savez(tmp_path / "big.npz", x=x, y=y, z=z)
     np.save(tmp_path / "small.npy", np.column_stack([x, y, z])[:CHUNK])
-    for name in ("big.npz", "small.npy"):
-        assert isinstance(tiled.prepare(str(tmp_path / name), cell=CELL, tile=16).source, FileSource)
-    assert ranges.too_large_file(str(path)) and not ranges.too_large_file(str(tmp_path / "big.npz"))
+    assert isinstance(tiled.prepare(str(tmp_path / "small.npy"), cell=CELL, tile=16).source, FileSource)
+    assert isinstance(tiled.prepare(str(tmp_path / "big.npz"), cell=CELL, tile=16).source, BlockSource)
+    assert ranges.too_large_file(str(path)) and ranges.too_large_file(str(tmp_path / "big.npz"))
