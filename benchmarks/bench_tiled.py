@@ -28,7 +28,9 @@ in a fresh process, so that its peak resident memory (``VmHWM``) and CPU time ar
   (1 mm scale), a 512² window (4 tiles): the command's peaks per process, what a survey
   delivered as one file costs (:mod:`engine.tiled.ranges`; before it, every tile read the whole file);
 * ``npy-one-file`` (``--npy``, alone): the same on the points in one (n, 3) float64 ``.npy``
-  (before :mod:`engine.tiled.ranges` cut it, the command read it whole into its own process).
+  (before :mod:`engine.tiled.ranges` cut it, the command read it whole into its own process);
+* ``npz-one-file``, ``npz-compressed-one-file`` (``--npz``, ``--npz compressed``, alone): the
+  same on the points as arrays x, y, z of one ``.npz`` (``np.savez``, ``np.savez_compressed``).
 
 Errors are against the exact terrain at the nodes both rasters define. The load average is
 recorded: on a shared machine wall times move with it, CPU times much less.
@@ -39,6 +41,7 @@ recorded: on a shared machine wall times move with it, CPU times much less.
     python benchmarks/bench_tiled.py --n 4000000 --las     # one LAS file of 4·10⁶ points (printed)
     python benchmarks/bench_tiled.py --n 4000000 --las .laz   # the same compressed
     python benchmarks/bench_tiled.py --n 4000000 --npy     # one .npy array of 4·10⁶ rows (printed)
+    python benchmarks/bench_tiled.py --n 4000000 --npz [compressed]   # one .npz archive (printed)
 
 ``--results`` rewrites the table between the markers in benchmarks/RESULTS.md.
 """
@@ -136,6 +139,21 @@ def npy_data(n: int) -> Path:
     if not path.exists():
         partial = WORK / f"points_{n}.partial.npy"
         np.save(partial, pd.read_parquet(data(n)[0])[["x", "y", "z"]].to_numpy())
+        partial.replace(path)
+    return path
+
+
+def npz_data(n: int, compressed: bool = False) -> Path:
+    """points_n.npz (``np.savez``: members stored) or points_n.compressed.npz
+    (``np.savez_compressed``): the points of :func:`data` as arrays x, y, z, made once."""
+    import numpy as np
+    import pandas as pd
+
+    path = WORK / f"points_{n}{'.compressed' if compressed else ''}.npz"
+    if not path.exists():
+        partial = WORK / f"points_{n}.partial.npz"
+        frame = pd.read_parquet(data(n)[0])
+        (np.savez_compressed if compressed else np.savez)(partial, **{c: frame[c].to_numpy() for c in "xyz"})
         partial.replace(path)
     return path
 
@@ -282,6 +300,16 @@ def case_laz_one_file(n: int, triangulator: str, workers: int, tile: int = 0) ->
 def case_npy_one_file(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
     """The command on one ``.npy`` array of the n points, for a 512² window (as ``las-one-file``)."""
     return case_dem(n, triangulator, workers, tile, window=512.0, source=npy_data(n))
+
+
+def case_npz_one_file(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """The command on one ``.npz`` archive (x, y, z stored, ``np.savez``), for a 512² window."""
+    return case_dem(n, triangulator, workers, tile, window=512.0, source=npz_data(n))
+
+
+def case_npz_compressed_one_file(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
+    """The same on a ``np.savez_compressed`` archive (members deflated, streamed)."""
+    return case_dem(n, triangulator, workers, tile, window=512.0, source=npz_data(n, compressed=True))
 
 
 def case_dem_threads(n: int, triangulator: str, workers: int, tile: int = 0) -> dict:
@@ -498,7 +526,8 @@ def ties_table(sizes: list[int], repeats: int = 2) -> str:
 
 CASES = {"global": case_global, "dem": case_dem, "dem-threads": case_dem_threads, "dem-cluster": case_dem_cluster,
          "gdal": case_gdal, "tile": case_tile, "phases": case_phases, "dem-window": case_dem_window,
-         "las-one-file": case_las_one_file, "laz-one-file": case_laz_one_file, "npy-one-file": case_npy_one_file}
+         "las-one-file": case_las_one_file, "laz-one-file": case_laz_one_file, "npy-one-file": case_npy_one_file,
+         "npz-one-file": case_npz_one_file, "npz-compressed-one-file": case_npz_compressed_one_file}
 ORDER = ("global", "dem", "dem-threads", "dem-cluster", "gdal", "tile", "phases", "dem-window")
 
 
@@ -622,17 +651,28 @@ def main() -> None:
                         help="only measure dem on one LAS (or LAZ) file of the points (las-/laz-one-file, printed)")
     parser.add_argument("--npy", action="store_true",
                         help="only measure dem on one .npy array of the points (npy-one-file, printed)")
+    parser.add_argument("--npz", nargs="?", const="stored", choices=("stored", "compressed"),
+                        help="only measure dem on one .npz archive of the points, np.savez (stored) or "
+                        "np.savez_compressed (npz-one-file, npz-compressed-one-file, printed)")
     parser.add_argument("--ties", action="store_true",
                         help="only measure what settling co-circular ties costs the triangulation (printed)")
     args = parser.parse_args()
     if args.ties:
         print(ties_table(args.n))
         return
-    if args.las or args.npy:
-        name = f"{args.las[1:]}-one-file" if args.las else "npy-one-file"
+    if args.las or args.npy or args.npz:
+        if args.npz:
+            name = "npz-one-file" if args.npz == "stored" else "npz-compressed-one-file"
+        else:
+            name = f"{args.las[1:]}-one-file" if args.las else "npy-one-file"
         for n in args.n:
-            las_data(n, args.las) if args.las else npy_data(n)
-            print(n, name, json.dumps(run_child(name, n, args.triangulator, args.workers, args.tile)))
+            if args.npz:
+                npz_data(n, args.npz == "compressed")
+            else:
+                las_data(n, args.las) if args.las else npy_data(n)
+            result = run_child(name, n, args.triangulator, args.workers, args.tile)
+            result.pop("main_rss_timeline", None)
+            print(n, name, json.dumps(result))
         return
     rows = []
     for n in args.n:

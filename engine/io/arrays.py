@@ -404,11 +404,25 @@ def _member_rows(path: Path, member: _Member, start: int, stop: int, key) -> np.
     with zipfile.ZipFile(path) as archive, archive.open(member.name) as stream:
         if member.fortran and len(member.shape) == 2:  # columns one after another: the chosen one's rows
             column = np.zeros((stop - start, width), dtype=member.dtype)
-            stream.seek(member.data + (key * rows + start) * item)
+            _skip(stream, member.data + (key * rows + start) * item)
             column[:, key] = _exactly(stream, (stop - start) * item, member.dtype)
             return column
-        stream.seek(member.data + start * width * item)
+        _skip(stream, member.data + start * width * item)
         return _exactly(stream, (stop - start) * width * item, member.dtype).reshape((stop - start, *member.shape[1:]))
+
+
+#: bytes decompressed and dropped at a time on the way to a range (``ZipExtFile.seek`` reads
+#: 16 MiB at a time: 60 MiB more in the command at 4·10⁶ rows on two threads)
+SKIP_BYTES = 1 << 20
+
+
+def _skip(stream, count: int) -> None:
+    """Decompress and drop the first ``count`` bytes of a member's stream, a MiB at a time."""
+    while count > 0:
+        dropped = len(stream.read(min(count, SKIP_BYTES)))
+        if not dropped:
+            raise EOFError(f"{count} bytes short of the rows its header says")
+        count -= dropped
 
 
 def _exactly(stream, count: int, dtype: np.dtype) -> np.ndarray:

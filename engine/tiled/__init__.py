@@ -158,7 +158,7 @@ def prepare(source: Any, cell: float, bounds: Sequence[float] | None = None, til
     distributed client's ``lambda objs: client.gather(client.compute(objs))``). Tables (CSV,
     Parquet) are shuffled by block into a temporary directory under ``scratch`` (default the
     system's temporary directory; on a cluster, storage every worker reads), removed when the
-    prepared source is garbage-collected (:mod:`engine.tiled.partition`); so are LAS/LAZ or ``.npy``
+    prepared source is garbage-collected (:mod:`engine.tiled.partition`); so are LAS/LAZ, ``.npy`` or ``.npz``
     files of which one holds more than :data:`engine.tiled.ranges.CHUNK_POINTS` rows, read in ranges of
     rows (:mod:`engine.tiled.ranges`; with ``compute`` only if ``scratch``, or the source's, says
     where every worker reads the blocks: else each task reads the files whole, as for smaller ones).
@@ -256,7 +256,7 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
     source:
         ``(x, y, z)`` arrays, an :class:`engine.PointSet`, or a path, directory or glob of data
         files (LAS/LAZ tiles of a survey: each task reads only the files touching its tile;
-        a LAS/LAZ or ``.npy`` file of more than :data:`engine.tiled.ranges.CHUNK_POINTS` rows is
+        a LAS/LAZ, ``.npy`` or ``.npz`` file of more than :data:`engine.tiled.ranges.CHUNK_POINTS` rows is
         cut into ranges of rows and partitioned into blocks first, :mod:`engine.tiled.ranges`).
     cell:
         Node spacing. Node ``(i, j)`` is the cell centre ``(xmin + (i + ½)·cell, ymax − (j + ½)·cell)``.
@@ -274,7 +274,7 @@ def grid(source: Any, cell: float, bounds: Sequence[float] | None = None, tile: 
         Recorded in ``attrs["crs"]`` (default: the CRS of LAS/LAZ files, if any; no such
         attribute when there is none).
     scratch:
-        Directory for the blocks a CSV or Parquet source, or a LAS/LAZ or ``.npy`` file too large
+        Directory for the blocks a CSV or Parquet source, or a LAS/LAZ, ``.npy`` or ``.npz`` file too large
         to read whole (:mod:`engine.tiled.ranges`), is shuffled into (on a cluster, one every worker
         reads; without it a client's tasks read LAS files whole); default the system's
         temporary directory.

@@ -5,7 +5,7 @@ the points anywhere:
 
 1. The input is cut into *pieces*, one task each: Parquet row groups in slices of at most
    :func:`rows_a_piece` rows (read with pyarrow), text through :func:`read_table`, a
-   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``, LAS/LAZ or ``.npy`` files
+   :class:`dask.dataframe.DataFrame` in byte ranges of ``blocksize``, LAS/LAZ, ``.npy`` or ``.npz`` files
    too large to read whole in ranges of rows (:mod:`engine.tiled.ranges`, read with laspy or from
    numpy's memory map). The first pass measures
    each piece (count, extremes, convex-hull vertices: :func:`engine.tiled.plan.summarize`);
@@ -686,7 +686,7 @@ class TableSource:
         return Path(self.paths[0]).suffix.lower() in PARQUET_SUFFIXES
 
     def in_ranges(self) -> bool:
-        """LAS/LAZ or ``.npy`` files too large to read whole, in ranges of rows (:mod:`engine.tiled.ranges`)."""
+        """LAS/LAZ, ``.npy`` or ``.npz`` files too large to read whole, in ranges of rows (:mod:`engine.tiled.ranges`)."""
         from engine.tiled.ranges import in_ranges
 
         return in_ranges(self.paths)
@@ -727,7 +727,7 @@ class TableSource:
         return self.paths[0] if len(self.paths) == 1 else f"{self.paths[0]} (or another of {len(self.paths)} files)"
 
     def _warn_if_empty(self) -> None:
-        """Say which LAS/LAZ or ``.npy`` files hold no points (they give no piece), as a set of files read
+        """Say which LAS/LAZ, ``.npy`` or ``.npz`` files hold no points (they give no piece), as a set of files read
         whole says it (:class:`engine.tiled.EmptyFilesWarning`)."""
         import warnings
 

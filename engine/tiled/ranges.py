@@ -172,7 +172,7 @@ def piece_size(total: int) -> int:
 
 
 def too_large(source: FileSource) -> bool:
-    """Whether ``source`` is LAS/LAZ or ``.npy`` files read by :class:`FileReader`, one of them
+    """Whether ``source`` is LAS/LAZ, ``.npy`` or ``.npz`` files read by :class:`FileReader`, one of them
     holding more than :data:`CHUNK_POINTS` rows (by its header; a header that cannot be read is
     left to the readers to describe)."""
     if not isinstance(source.reader, FileReader) or not in_ranges(source.paths):

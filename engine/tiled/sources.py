@@ -6,7 +6,7 @@
   only the files that touch its bins; a task reads them itself, so no process ever holds all
   the points.
 * large tables (:mod:`engine.tiled.partition`) — one large text or Parquet file (or several),
-  and LAS/LAZ or ``.npy`` files too large to read whole (:mod:`engine.tiled.ranges`), are cut into pieces,
+  and LAS/LAZ, ``.npy`` or ``.npz`` files too large to read whole (:mod:`engine.tiled.ranges`), are cut into pieces,
   and each piece is written out sorted by bin block (a shuffle by tile through the file
   system), so that a tile reads only its blocks.
 
@@ -248,7 +248,7 @@ def file_source(paths: Sequence[str], reader: Reader = read_any, crs: str | None
     """A :class:`FileSource` for files :func:`engine.load` reads; for LAS/LAZ files the CRS
     in their headers must agree (checked before any point is read).
 
-    ``scratch`` is where :func:`engine.tiled.prepare` writes the blocks of LAS/LAZ or ``.npy``
+    ``scratch`` is where :func:`engine.tiled.prepare` writes the blocks of LAS/LAZ, ``.npy`` or ``.npz``
     files too large to read whole (:mod:`engine.tiled.ranges`; on a cluster, storage every worker reads).
 
     ``crs``, the CRS the caller gives (``--crs``), stands for the files whose header has none; without
