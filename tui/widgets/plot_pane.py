@@ -235,7 +235,11 @@ class PlotPane(Static, can_focus=True):
         self.redraw()
 
     # -- worker -------------------------------------------------------------------------------
-    @work(thread=True, exclusive=True, group="draw")
+    # A fixed description: without one Textual names each worker by the repr of its arguments,
+    # on the UI thread, and the scene's arrays are among them: every redraw (each arrow key in
+    # a 3-D view) printed them for nobody, 20 ms for table1's surf, 85 ms for its trimesh
+    # (19 000 characters) at a load of 7 on 2 cores.
+    @work(thread=True, exclusive=True, group="draw", description="drawing a plot pane")
     def _draw(self, generation: int, request: ViewRequest | None, scene: Scene, width: int, height: int,
               camera: Camera, dark: bool) -> None:
         from tui.render.draw import draw_scene
