@@ -129,8 +129,18 @@ def corner_case(seed: int):
     return x, y, z, prepared
 
 
+@pytest.fixture(scope="module")
+def corner_global():
+    """The global lsq surface of ``corner_case(5)``'s sites, built once for both corners: it was
+    3 of the 4.5 s of CPU each corner took, and evaluating a surface leaves it as it was (each
+    corner still prepares and tiles its own)."""
+    pytest.importorskip("triangle")
+    x, y, z, _ = corner_case(5)
+    return engine.reconstruct(x, y, z, estimator="lsq", triangulator="triangle")
+
+
 @pytest.mark.parametrize("corner", [(0, 0), (-1, -1)])
-def test_an_lsq_corner_tile_reads_far_fewer_than_all_points_and_is_exact(corner):
+def test_an_lsq_corner_tile_reads_far_fewer_than_all_points_and_is_exact(corner, corner_global):
     """4·10⁴ uniform points, 50-node tiles (9 bins), lsq (Delaunay rings, whose slivers along
     the hull reach far along it): the corner tile used to read all 40 000 sites (its circumdisks'
     chords along one hull edge, and the rectangle spanning the strips it needs along both). It
@@ -146,7 +156,7 @@ def test_an_lsq_corner_tile_reads_far_fewer_than_all_points_and_is_exact(corner)
     j0, i0 = sum(rows[:row]), sum(cols[:col])
     xs = prepared.layout.xs(i0, i0 + cols[col])
     ys = prepared.layout.ys(j0, j0 + rows[row])
-    reference = engine.reconstruct(x, y, z, estimator="lsq", triangulator="triangle").grid(xs, ys)
+    reference = corner_global.grid(xs, ys)
     np.testing.assert_array_equal(np.isnan(block), np.isnan(reference))
     inside = ~np.isnan(reference)
     np.testing.assert_allclose(block[inside], reference[inside], rtol=1e-9, atol=1e-9 * np.abs(reference[inside]).max())
