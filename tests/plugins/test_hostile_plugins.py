@@ -295,8 +295,11 @@ def test_installed_plugins_with_hostile_names_are_listed_narrow_and_escaped_once
     out, err = capsys.readouterr()
     assert "\x07" not in out + err and "a" * 80 not in out + err
     assert "bezsurf: warning: plugin 'c?tl (ctl)': entry point ctlmod: plugin name 'c\\x07tl' is not valid" in err
-    header = next(line for line in out.splitlines() if "plugin" in line and "status" in line)
-    assert all(word in header for word in ("version", "source", "hooks: registered"))
+    # the 61-character name leaves no room for a table at 80 columns: each plugin is a paragraph
+    # (bezsurf plugins since 3ed45f0), with its version, source and status whole
+    flat = " ".join(out.split())
+    for shown, module, dist in ((f"{'a' * 61}... (longname)", "longmod", "longname"), ("c?tl (ctl)", "ctlmod", "ctl")):
+        assert f"{shown} 1.0 · entry point {module} ({dist}) · failed" in flat, out
     assert max(map(len, out.splitlines())) <= 80
     assert main(["plugins", "--json"]) == 0
     names = [p["name"] for p in json.loads(capsys.readouterr().out)["plugins"]]
