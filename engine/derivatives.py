@@ -128,7 +128,10 @@ PLANE_RCOND = 1e-5
 SPREAD_LIMIT = 0.3
 #: a fit solved whitened (:func:`_whitened_fit`) whose gradient's standard error exceeds
 #: ``SPREAD_LIMIT`` of the slope scale is still used where each of its components along the
-#: neighbourhood's principal directions is known to this fraction of its size
+#: neighbourhood's principal directions is known to this fraction of its size (a quadratic's or
+#: cubic's also beyond Student's t at ``CONFIRM_LEVEL`` for its effective residual degrees of
+#: freedom) and, over the neighbours' reach along that direction, accounts for this fraction of
+#: the norm of their differences
 SIGNIFICANT = 0.1
 #: the fewest residual degrees of freedom (sites minus unknowns) of an ``lsq`` fit solved
 #: whitened: its standard error is that of the residual, and over 6 or 7 sites (lsq's smallest
@@ -800,9 +803,15 @@ def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarr
     a strip 1e4 times thinner than long the data's own slope is 1e4 times larger, and its error,
     1e-3 of it, was 8 times the scale. A slope across a nearly collinear neighbourhood that is
     no more than its error (the along-track part of z a polynomial does not fit, over the
-    track's width: sites 1e-7 off a line got slopes of 4e4) is still uncertain."""
+    track's width: sites 1e-7 off a line got slopes of 4e4) is still uncertain, and so is one
+    the data leave to chance: weighted, a quadratic's or cubic's error is judged by Student's t
+    for its effective residual degrees of freedom (:func:`_effective_freedom`), not its rows
+    less its unknowns, and a component that over the neighbours' reach makes less than
+    ``SIGNIFICANT`` of their differences is not taken (sites 1.1e-8 off a line: slopes across
+    of 5e4-5e5, 10-16 of their row-counted errors from 0, where the data's are below 8)."""
     first = 1 if constant else 0
-    coef, _, cov = solve_stacked(monomials(px, py, degree, constant), dz, weights, spread=2 + first, covariance=True)
+    design = monomials(px, py, degree, constant)
+    coef, _, cov = solve_stacked(design, dz, weights, spread=2 + first, covariance=True)
     coef, cov = coef[:, first:], cov[:, first:, first:]
     gradient = np.einsum("sij,sj->si", root, coef[:, :2])
     if degree >= 2:
@@ -816,9 +825,50 @@ def _whitened_fit(root: np.ndarray, px: np.ndarray, py: np.ndarray, dz: np.ndarr
     _, axes = np.linalg.eigh(root)  # the neighbourhood's principal directions (columns)
     along = np.einsum("sik,si->sk", axes, gradient)
     error = np.sqrt(np.maximum(np.einsum("sik,sij,sjk->sk", axes, gcov, axes), 0.0))
-    supported = (error <= SPREAD_LIMIT * scale[:, None]) | (error <= SIGNIFICANT * np.abs(along))
+    # known to SIGNIFICANT of its size and, for a quadratic or cubic, beyond Student's t at
+    # CONFIRM_LEVEL for the fit's effective residual degrees of freedom (_effective_freedom). A
+    # plane through the site over Renka's weights has about one: a strip's true slope across
+    # and a line's chance one stand 17-450 and 10-11 errors from 0, and at one degree of freedom
+    # Student's t asks 636, so a plane is judged by what its slope does to the data (below)
+    times = np.full(len(gradient), 1.0 / SIGNIFICANT)
+    if degree >= 2:
+        times = np.maximum(times, stdtrit(np.maximum(_effective_freedom(design, weights), np.finfo(float).tiny),
+                                          1 - CONFIRM_LEVEL / 2))
+    # ... and making a difference to the data, as _confirms asks of a confirmed slope: over the
+    # neighbours' reach along the direction, SIGNIFICANT of the norm of their differences
+    offsets = np.linalg.solve(root, np.stack([px, py], axis=1))  # (s, 2, m), back in local units
+    reach = np.sqrt(np.einsum("sm,skm->sk", weights, np.einsum("sik,sim->skm", axes, offsets) ** 2))
+    if constant:  # dz are the values: their differences from the weighted mean
+        dz = dz - np.einsum("sm,sm->s", weights, dz)[:, None] / np.maximum(weights.sum(axis=1), np.finfo(float).tiny)[:, None]
+    variation = np.sqrt(np.einsum("sm,sm,sm->s", weights, dz, dz))
+    material = np.abs(along) * reach >= SIGNIFICANT * variation[:, None]
+    supported = (error <= SPREAD_LIMIT * scale[:, None]) | ((error <= np.abs(along) / times[:, None]) & material)
     uncertain = (total > SPREAD_LIMIT * scale) & ~supported.all(axis=1)
     return (local, uncertain, gcov) if covariance else (local, uncertain)
+
+
+def _effective_freedom(design: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The effective residual degrees of freedom (s,) of weighted least-squares fits of
+    ``design`` (s, m, k) with row ``weights`` (s, m) (rows counted as
+    :func:`engine.lstsq.solve_stacked` counts them), for misfits of one size at every row: the
+    weights localise a fit, they are not its rows' precisions.
+
+    With ``P`` the projection on the columns of ``W^½ A``, the weighted residual is ``εᵀ Q ε``,
+    ``Q = W^½ (I − P) W^½``, and Satterthwaite's approximation takes it for a multiple of χ²
+    with ``ν = (tr Q)² / tr Q²`` degrees of freedom (the "equivalent number of parameters" of
+    local regression, Cleveland & Devlin 1988). Unweighted, ``ν`` is rows − unknowns; Renka's
+    weights leave 1.5-4 of 13-17 rows (Kish's (Σw)² / Σw² is 1.5-5 sites), and counted as
+    rows − unknowns they made a slope across sites 1.1e-8 off a line, which the data do not
+    determine, 11.8 of its standard errors from 0 ("known to 10 %")."""
+    live = weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)
+    w = np.where(live, weights, 0.0)
+    q, _ = np.linalg.qr(design * np.sqrt(w)[..., None])
+    projection = np.einsum("sik,sjk->sij", q, q)
+    leverage = np.einsum("sii->si", projection)
+    trace = np.einsum("sm,sm->s", w, 1.0 - leverage)
+    square = np.einsum("sm,sm->s", w * w, 1.0 - 2.0 * leverage) + np.einsum("si,sj,sij->s", w, w, projection * projection)
+    tiny = np.finfo(float).tiny
+    return np.where(square > tiny * np.maximum(trace * trace, tiny), trace * trace / np.maximum(square, tiny), 0.0)
 
 
 def _width_across(xi: np.ndarray, eta: np.ndarray, weights: np.ndarray) -> np.ndarray:

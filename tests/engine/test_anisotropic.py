@@ -238,18 +238,18 @@ def test_lsq_on_a_turned_strip_of_few_sites_keeps_the_slope_across(seed, n, log_
     check_turned_strip(seed, n, log_aspect, "lsq")
 
 
-@pytest.mark.xfail(strict=True, reason="the weighted fits' standard errors count every weighted row as a residual; "
-                   "Renka's weights leave 2.5-4 effective sites of 13-17, so a slope across is 'known to 10 %' by chance")
-@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic"])
+@pytest.mark.parametrize("estimator", ["lsq", "renka", "cubic", "rbf"])
 def test_sites_a_hundred_millionth_off_a_line_get_no_slope_across_it(estimator):
-    """Left for the next session (a sweep of 48 near-line sets, 1e-9..1e-4 off a line: 8 of 192
-    runs, all on main alike): 99 sites 1.1e-8 off y = x tan(a), z = sin(kx) + 0.3 x² along it, get
-    slopes of 5e4 (lsq), 4e5 (renka), 5e5 (cubic) at an end site, where the data's are below 8.
-    The cubic's whitened fit there passes _whitened_fit's SIGNIFICANT test (its slope across
-    known to 10 %) on a standard error that takes the 17 weighted rows for independent ones;
-    lsq's comes from its fallback plane (6 weighted rows). Inside the hull the effect is the
-    slope times the width (5e-3); the surface's largest error there, 0.86 of a range of 2.2, is
-    that of interpolating across triangles 0.67 long (scipy's CloughTocher: 0.88)."""
+    """Regression (a sweep of 48 near-line sets, 1e-9..1e-4 off a line: 8 of 192 runs): 99 sites
+    1.1e-8 off y = x tan(a), z = sin(kx) + 0.3 x² along it, got slopes of 5e4 (lsq), 4e5 (renka),
+    5e5 (cubic) at an end site, where the data's are below 8; now 5.8 for each. The cubic's and
+    renka's whitened fits passed _whitened_fit's SIGNIFICANT test (their slopes across 11.8 and
+    15.5 standard errors from 0, "known to 10 %") on errors that counted the 17 (13) weighted
+    rows as independent residuals: Renka's weights leave 2.9 (1.6) effective degrees of freedom
+    (engine.derivatives._effective_freedom), for which Student's t at CONFIRM_LEVEL asks 14 (60).
+    lsq's came from its fallback plane over 6 weighted rows (about one degree of freedom), whose
+    slope across, 10 errors from 0, accounted over the sites' width for less than 10 % of the
+    data's differences: it is no longer taken (as _confirms never took such a slope)."""
     rng = np.random.default_rng(10)
     n = int(rng.integers(30, 120))
     width, slope = 10 ** rng.uniform(-9, -4), rng.uniform(-1, 1)
@@ -258,3 +258,37 @@ def test_sites_a_hundred_millionth_off_a_line_get_no_slope_across_it(estimator):
     k = rng.uniform(2, 8)
     surf = engine.reconstruct(x, y, np.sin(k * t) + 0.3 * t * t, estimator=estimator)
     assert np.abs(surf.gradients).max() < 100  # the data's slopes are at most k + 0.6 < 9
+
+
+@settings(deadline=None, max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(30, 120), log_width=st.floats(-9, -4), angle=st.floats(0, np.pi),
+       offset=st.sampled_from([0.0, 4.5e5]), log_length=st.floats(-2, 2), estimator=st.sampled_from(["renka", "cubic", "rbf"]))
+# found by a loop of 138 draws on main: an end site's slope of 1.7e7 where the data's are below 16; now 15
+@example(seed=1073868053, n=65, log_width=-8.900829272650316, angle=0.2571644822554384, offset=0.0,
+         log_length=-0.34139935543500544, estimator="renka")
+def test_sites_within_a_width_of_a_line_get_no_slope_across_it(seed, n, log_width, angle, offset, log_length, estimator):
+    """Sites within 1e-9..1e-4 (of the line's length) of a line, at any angle and offset, z a
+    function along it: no gradient steeper than 10 times the data's steepest slope along the line
+    (before: renka and cubic 5 of 96 draws of the test above's kind, up to 5e5 times; 1 of 138
+    draws of this one, 1e6 times; now 0 of 96 and 0 of 93). Not lsq:
+    its fallback plane over 6 weighted rows has about one degree of freedom, and at a site where
+    the slope along is near 0 (an extremum of z) its slope across takes a third of the data's
+    small differences: 4 of 48 such draws still give slopes of 1e4-1e7 (seeds 9, 11, 31, 43 of
+    the sweep behind the test above)."""
+    rng = np.random.default_rng(seed)
+    length = 10.0**log_length
+    t = np.sort(rng.random(n))
+    across = 10.0**log_width * rng.standard_normal(n)
+    c, s = np.cos(angle), np.sin(angle)
+    x, y = offset + length * (c * t - s * across), offset + length * (s * t + c * across)
+    k = rng.uniform(2, 8)
+    z = np.sin(k * t) + 0.3 * t * t
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", engine.validation.FewSitesWarning)
+        try:
+            surf = engine.reconstruct(x, y, z, estimator=estimator)
+        except ValueError as exc:  # thinner than the coordinates resolve at the offset: refused as collinear
+            assert "collinear" in str(exc), exc
+            return
+    steepest = (k + 0.6) / length  # |dz/dt| / length along the line
+    assert np.abs(surf.gradients).max() <= 10 * steepest
