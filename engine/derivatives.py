@@ -319,9 +319,44 @@ def estimate_lsq(
         if not len(pending):
             break
     if len(pending):  # no well-posed quadratic within max_depth rings (or < 6 sites): a plane through the nearest sites
+        # its slope confirmed (_confirmed) by the quadratic with more residual degrees of freedom:
+        # the site's own, or the one over its RENKA_NEIGHBOURS nearest, as renka's plane is
+        wide = _nearest_quadratic(points, z, pending, RENKA_NEIGHBOURS)
+        better = wide[2] > quadratic[2][pending]
+        at = pending[better]
+        quadratic[0][at], quadratic[1][at], quadratic[2][at] = wide[0][better], wide[1][better], wide[2][better]
         g, _ = estimate_weighted(triangulation, z, k=6, degree=1, quadratic=quadratic)
         gradients[pending] = g[pending]
     return gradients, hessians
+
+
+def _nearest_quadratic(points: np.ndarray, z: np.ndarray, sites: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
+    """The unweighted quadratic fit through each of ``sites`` over its ``k`` nearest sites
+    (:func:`_quadratic_check`; sites tied with the (k+1)-th nearest left out, so the choice does
+    not depend on which of equal distances rounding makes smaller): its gradient (s, 2) and
+    the gradient's covariance (s, 2, 2) in unit coordinates, and its residual degrees of
+    freedom (s,), 0 where it is not well posed.
+
+    It confirms lsq's fallback plane (:func:`estimate_lsq`), whose own neighbourhood (six
+    sites) leaves no residual to judge a quadratic by, where the site's own quadratic has
+    fewer degrees of freedom: on strips of aspect 1e2 of 20-21 sites an end site's quadratic
+    over 10 sites (4 degrees of freedom) put its slope across 6-7 standard errors from 0,
+    short of Student's t at ``CONFIRM_LEVEL`` (8.6), and it was cut to 0 where it is 10-16;
+    over the 13 nearest (8 degrees of freedom, t 5.0) it stands 11-16 errors from 0."""
+    n = len(points)
+    others = min(k, n - 1)
+    extra = int(others < n - 1)  # a (k+1)-th nearest sets the radius; else all sites are taken
+    distance, index = cKDTree(points).query(points[sites], k=others + 1 + extra)
+    distance = distance.reshape(len(sites), -1)[:, 1:]  # the site itself first
+    index = index.reshape(len(sites), -1)[:, 1:]
+    radius = distance[:, others] if extra else distance[:, -1] * 1.1
+    radius = np.where(radius > 0, radius, 1.0)
+    distance, index = distance[:, :others], index[:, :others]
+    xi = (points[index, 0] - points[sites, 0][:, None]) / radius[:, None]
+    eta = (points[index, 1] - points[sites, 1][:, None]) / radius[:, None]
+    gradient, covariance, freedom = _quadratic_check(xi, eta, z[index] - z[sites][:, None],
+                                                     distance < radius[:, None] * (1 - TIE_TOLERANCE))
+    return gradient / radius[:, None], covariance / (radius * radius)[:, None, None], freedom
 
 
 def _nearest_first_fits(triangulation, points, z, sites, depth, min_sites, min_rcond, last):

@@ -193,9 +193,9 @@ def check_turned_strip(seed: int, n: int, log_aspect: float, estimator: str) -> 
 def test_a_strip_turned_by_30_degrees_keeps_the_slope_across_at_every_site(seed, n, log_aspect, estimator):
     """A second family for the plane repairs' confirmation (:func:`check_turned_strip`; 300
     draws: at most 22 % off for lsq, 20 % for renka, 12 % for cubic). lsq from 24 sites: on 20-23
-    about 1 % of draws lose an end site's slope across, for the reason the strict xfails below
-    name (4 of 400 draws there, 0 of 400 on 24-40 sites); unbounded, the property failed the
-    suite at random."""
+    about 1 % of draws lost an end site's slope across (4 of 400 draws there, 0 of 400 on 24-40
+    sites; unbounded, the property failed the suite at random); since its fallback plane is
+    confirmed by the quadratic over its 13 nearest sites, 1 of 1208 (the test below)."""
     assume(estimator != "lsq" or n >= 24)
     check_turned_strip(seed, n, log_aspect, estimator)
 
@@ -215,26 +215,27 @@ def test_turned_strips_that_lost_a_slope_across_keep_it(seed, n, log_aspect, est
     check_turned_strip(seed, n, log_aspect, estimator)
 
 
-@pytest.mark.xfail(strict=True, reason="lsq's quadratic at the two sites has 4 residual degrees of freedom: its slopes "
-                   "across, 6.1 and 6.9 standard errors from 0, fall short of Student's t bound at CONFIRM_LEVEL (8.6)")
 def test_lsq_on_a_strip_of_aspect_100_with_few_residuals_keeps_the_slope_across():
-    """Left for the next session (the fuzz profile at --hypothesis-seed=1; fails on main alike):
-    20 sites, aspect 1e2, lsq: two sites' fallback planes (slopes across -18.9 and -18.8 in
-    units of their radius) are cut, their whitened quadratics over 10 sites agreeing (-17.9 and
-    -18.0 +- 2.6-3.0) but too few residuals to confirm them at 1e-3: 0.38 off where scipy is
-    0.046 (at CONFIRM_LEVEL 1e-2, 0.020, but a cubic fit across sites 1e-7 off a line then took
-    a slope of 1e4 for confirmed)."""
+    """Regression (the fuzz profile at --hypothesis-seed=1): 20 sites, aspect 1e2, lsq: two
+    sites' fallback planes (slopes across -18.9 and -18.8 in units of their radius) were cut,
+    their whitened quadratics over 10 sites agreeing (-17.9 and -18.0 +- 2.6-3.0) but with 4
+    residual degrees of freedom too few to confirm them at CONFIRM_LEVEL (6.1 and 6.9 errors
+    from 0, Student's t asks 8.6): 0.38 off where scipy is 0.046. The plane is now confirmed by
+    the quadratic with more degrees of freedom, here the unweighted one over the 13 nearest
+    sites (8; engine.derivatives._nearest_quadratic), as renka's plane is: 21.1 +- 1.3 and
+    21.0 +- 1.5, and the surface 0.020 off (CONFIRM_LEVEL stays 1e-3: at 1e-2 a cubic fit across
+    sites 1e-7 off a line took a slope of 1e4 for confirmed)."""
     test_a_strip_in_other_units_gets_the_surface_scipy_gets.hypothesis.inner_test(
         seed=1934, n=20, log_aspect=2.0, transpose=False, estimator="lsq")
 
 
-@pytest.mark.xfail(strict=True, reason="as test_lsq_on_a_strip_of_aspect_100_with_few_residuals_keeps_the_slope_across: "
-                   "an end site's quadratic has too few residuals to confirm its fallback plane's slope across")
 @pytest.mark.parametrize(("seed", "n", "log_aspect"), [(332, 20, 2.0), (2565977457, 21, 2.389)])
 def test_lsq_on_a_turned_strip_of_few_sites_keeps_the_slope_across(seed, n, log_aspect):
-    """Left for the next session: the draws of 20-23 sites that the turned-strip property leaves
-    out for lsq (the suite found the first at random; the second is from a sweep of 600 draws).
-    An end site's slope across is 0 where it is 10."""
+    """Regression: draws of 20-23 sites that the turned-strip property leaves out for lsq (the
+    suite found the first at random; the second is from a sweep of 600 draws). An end site's
+    slope across was 0 where it is 10 (15.6), for the reason of the test above; now 9.6 (16.3).
+    Over 1208 random draws of 20-23 sites 1 still loses it (1011991539, 23, 2.0026; before 5 of
+    842), so the property keeps lsq from 24 sites."""
     check_turned_strip(seed, n, log_aspect, "lsq")
 
 
@@ -292,3 +293,11 @@ def test_sites_within_a_width_of_a_line_get_no_slope_across_it(seed, n, log_widt
             return
     steepest = (k + 0.6) / length  # |dz/dt| / length along the line
     assert np.abs(surf.gradients).max() <= 10 * steepest
+
+
+@pytest.mark.xfail(strict=True, reason="an end site's slope across is still cut to 0 (where it is 10) with the quadratic "
+                   "over its 13 nearest sites 8 standard errors from 0; not yet traced (1 of 1208 draws of 20-23 sites)")
+def test_lsq_on_a_turned_strip_of_23_sites_keeps_the_slope_across():
+    """Left for the next session: the one draw of 1208 (20-23 sites, lsq) that still loses a
+    slope across after its fallback plane is confirmed by the quadratic over its 13 nearest."""
+    check_turned_strip(1011991539, 23, 2.0026140300506916, "lsq")
