@@ -2,7 +2,7 @@
 hold a piece at a time, the shuffle a part of a group, the second pass's results are summed over
 a tree, the tiles' tasks carry their own blocks' index rows. ``bezsurf dem``'s own process
 peaked at 2003 MiB at 10⁸ points in session 10 (the raster, twice, and the shuffle's whole
-groups); at 10⁷ and 3·10⁷ it peaked at 233 and 236 MiB, at 10⁸ at ~280 (benchmarks/RESULTS.md,
+groups); at 10⁷ and 3·10⁷ it peaked at 233 and 236 MiB, at 10⁸ at 274 (benchmarks/RESULTS.md,
 "The command's own memory at 10⁸")."""
 
 from __future__ import annotations
