@@ -91,7 +91,7 @@ from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
 from engine.blas_threads import one_blas_thread
-from engine.triangulation import Triangulation
+from engine.triangulation import FLAT_ULPS, Triangulation, site_rounding
 
 #: the dense system has (n + 6)² entries and costs O(n³) per shape: above this, a clear error
 MAX_SITES = 2000
@@ -139,10 +139,10 @@ def estimate_multiquadric(triangulation: Triangulation, z: np.ndarray) -> tuple[
     """Gradients (n, 2) and Hessians (n, 3) of the global multiquadric interpolant at the sites
     (unit coordinates), its shape chosen by leave-one-out cross-validation; a site within
     :data:`NEAR_DUPLICATE` of another is left out of the fit (:func:`fit_spread_out`)."""
-    return _fit_and_keep(triangulation.unit_points, z).derivatives()
+    return _fit_and_keep(triangulation.unit_points, z, float(site_rounding(triangulation).max())).derivatives()
 
 
-def fit_spread_out(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+def fit_spread_out(points: np.ndarray, z: np.ndarray, rounding: float = 0.0) -> MultiquadricFit:
     """:func:`fit_multiquadric` over the sites without their near-duplicates: of every group of
     sites closer than :data:`NEAR_DUPLICATE` (unit coordinates) the first in (x, y) order is
     kept (so the fit is still a function of the set of sites). The fit's derivatives are still
@@ -164,7 +164,7 @@ def fit_spread_out(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     _refuse_too_many(len(points))  # the user's sites, before any are left out
     close = cKDTree(points).query_pairs(NEAR_DUPLICATE, output_type="ndarray")
     if len(close) == 0:
-        return fit_multiquadric(points, z)
+        return fit_multiquadric(points, z, rounding)
     partners: dict[int, list[int]] = {}
     for i, j in close.tolist():
         partners.setdefault(i, []).append(j)
@@ -173,8 +173,8 @@ def fit_spread_out(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
     for i in np.lexsort((points[:, 1], points[:, 0])).tolist():  # kept unless close to a kept one
         kept[i] = not any(kept[j] for j in partners.get(i, ()))
     if np.count_nonzero(~kept) > max(2, NEAR_DUPLICATE_SHARE * len(points)):
-        return fit_multiquadric(points, z)  # dense clusters, not stray copies: leave them be
-    fit = fit_multiquadric(points[kept], z[kept])
+        return fit_multiquadric(points, z, rounding)  # dense clusters, not stray copies: leave them be
+    fit = fit_multiquadric(points[kept], z[kept], rounding)
     fit.sites, fit.kept = points, np.flatnonzero(kept)
     return fit
 
@@ -195,7 +195,7 @@ def fitted_function(triangulation: Triangulation, z: np.ndarray, max_sites: int 
         return None
     if fit is None:
         try:
-            fit = fit_spread_out(points, z)
+            fit = fit_spread_out(points, z, float(site_rounding(triangulation).max()))
         except IllConditionedError:
             return None
     return fit
@@ -213,12 +213,12 @@ def _key(points: np.ndarray, z: np.ndarray) -> bytes:
     return b"%d|" % len(points) + points.tobytes() + z.tobytes()
 
 
-def _fit_and_keep(points: np.ndarray, z: np.ndarray) -> "MultiquadricFit":
+def _fit_and_keep(points: np.ndarray, z: np.ndarray, rounding: float = 0.0) -> "MultiquadricFit":
     """:func:`fit_multiquadric`, kept for :func:`fitted_function` (its failure too, so ``auto``
     falling back to the cubic fit does not search the shapes a second time)."""
     points, z = np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(z, dtype=float)
     try:
-        fit = kept = fit_spread_out(points, z)
+        fit = kept = fit_spread_out(points, z, rounding)
     except IllConditionedError as exc:
         fit, kept = None, exc
     with _KEPT_LOCK:
@@ -402,21 +402,23 @@ def search_log_shape(score: Callable[[float], float]) -> None:
                 lo = middle
 
 
-def fit_multiquadric(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+def fit_multiquadric(points: np.ndarray, z: np.ndarray, rounding: float = 0.0) -> MultiquadricFit:
     """Solve for the interpolant with the cross-validated shape (see the module docstring).
 
     The system is set up with the sites in (x, y) order, whatever order they come in, so the
     fit is a function of the set of sites: the dense factorisation's rounding (up to 5e-8 of
     the data on a 20 × 14 lattice) no longer depends on the input order, and a tile that holds
     the same sites in another order gets the same interpolant. Its dense solves run on one BLAS
-    thread (:mod:`engine.blas_threads`)."""
+    thread (:mod:`engine.blas_threads`). ``rounding``: the rounding of the sites' coordinates in
+    the units of ``points`` (:func:`engine.triangulation.site_rounding`), below which sites off
+    a conic are on it (:func:`_tail_columns`)."""
     points, z = np.asarray(points, dtype=float), np.asarray(z, dtype=float)
     order = np.lexsort((points[:, 1], points[:, 0]))
     if np.all(order[1:] > order[:-1]):
         with one_blas_thread():
-            return _fit_in_order(points, z)
+            return _fit_in_order(points, z, rounding)
     with one_blas_thread():
-        fit = _fit_in_order(points[order], z[order])
+        fit = _fit_in_order(points[order], z[order], rounding)
     back = np.empty_like(order)
     back[order] = np.arange(len(order))
     return MultiquadricFit(points, fit.shape, fit.weights[back], fit.tail, fit.loo_rms, fit.metric, fit.tail_frame)
@@ -430,13 +432,13 @@ def _refuse_too_many(n: int) -> None:
         )
 
 
-def _fit_in_order(points: np.ndarray, z: np.ndarray) -> MultiquadricFit:
+def _fit_in_order(points: np.ndarray, z: np.ndarray, rounding: float = 0.0) -> MultiquadricFit:
     """:func:`fit_multiquadric` for sites in the order given."""
     n = len(points)
     _refuse_too_many(n)
     squared = ((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)
     frame = _tail_frame(points)
-    tail = _tail_columns(points, frame)
+    tail = _tail_columns(points, frame, rounding)
     rhs = np.concatenate([z, np.zeros(tail.shape[1])])
     tried: dict[float, tuple[float, np.ndarray] | None] = {}
     # The well-conditioned shapes are one interval: flattening the shape (ε → 0) only worsens
@@ -514,15 +516,27 @@ def _quadratic_basis(points: np.ndarray) -> np.ndarray:
     return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
 
 
-def _tail_columns(points: np.ndarray, frame: TailFrame | None = None) -> np.ndarray:
+def _tail_columns(points: np.ndarray, frame: TailFrame | None = None, rounding: float = 0.0) -> np.ndarray:
     """The polynomial tail at the sites, in the coordinates of ``frame`` (:func:`tail_basis`):
-    quadratic if the sites are unisolvent for it, else linear."""
+    quadratic if the sites are unisolvent for it, else linear.
+
+    Unisolvent: the quadratic columns' singular-value ratio above ``TAIL_RCOND`` and above
+    ``FLAT_ULPS`` × the coordinates' ``rounding``, within which sites off a conic are on it. 41
+    sites on a line 1e-3 long at an offset of 4.5e5 (rounding 1e-7 of the extent) and one off
+    it are on a conic (the line and one through the apex) to rounding; their ratio, 7.7e-8,
+    passed 1e-8, the conic's coefficient was set by the rounding, and the slopes were 2.9e3 where
+    the data's are 3, the surface 144 off with the data in a range of 1.3 (now 3.0 and 0.69)."""
     quadratic = tail_basis(points, frame)
     if len(points) >= 6:
         singular = np.linalg.svd(quadratic, compute_uv=False)
-        if singular[-1] > 1e-8 * singular[0]:
+        if singular[-1] > max(TAIL_RCOND, FLAT_ULPS * rounding) * singular[0]:
             return quadratic
     return quadratic[:, :3]
+
+
+#: the smallest singular-value ratio of the quadratic tail's columns at the sites that keeps it
+#: (:func:`_tail_columns`; else a linear tail)
+TAIL_RCOND = 1e-8
 
 
 #: ``(c, W)``: the tail's coordinates are ``r = (q − c) W``

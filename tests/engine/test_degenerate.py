@@ -267,21 +267,16 @@ def test_sites_on_a_line_and_one_apex_give_a_surface_of_the_data_size(seed, n, o
     assert np.abs(surf.gradients).max() * extent <= 1e3 * spread  # the data's slopes: a few × spread / extent
 
 
-@pytest.mark.xfail(strict=True, reason="the global multiquadric (auto's and min-energy's reference below 300 sites) "
-                   "interpolates the line's sites' rounding: slopes of 2.9e3 and 1e3 at the line's end and the apex, "
-                   "the surface reaching 144 with the data in a range of 1.3 (on main alike)")
 @pytest.mark.parametrize("estimator", ["auto", "min-energy"])
 def test_sites_on_a_line_1e_3_long_at_a_utm_offset_and_one_apex_give_a_surface_of_the_data_size(estimator):
-    """Left for the next session (the property above drew it at random in session 15, on main
-    alike): 41 sites on a line 1e-3 long at an offset of 4.5e5, whose rounding is 1e-7 of the
-    extent, plus one off it. The local estimators keep the plane along the line there (cubic:
-    slopes of at most 3); the multiquadric, an interpolant through all 42, reads the rounding
-    as geometry. Keeping only its slope along the line at sites whose six nearest are on a
-    line to rounding fixed the line's sites but not the apex (1.0e3) nor the surface (144).
-    The cause: the sites are on a conic (the line and a line through the apex) to rounding, and
-    the quadratic tail's singular-value ratio, 7.7e-8, passes _tail_columns' 1e-8; with a linear
-    tail the slopes are 3.0 and the surface 0.69 off the mean. A threshold that knows the
-    coordinates' rounding (FLAT_ULPS of it: 4e-7 here, 1e-15 at offset 0) would need the
-    rounding passed down to fit_multiquadric, from projection.py too."""
+    """Regression (the property above drew it at random in session 15, on main alike): 41 sites
+    on a line 1e-3 long at an offset of 4.5e5, whose rounding is 1e-7 of the extent, plus one
+    off it. They are on a conic (the line and a line through the apex) to rounding, and the
+    multiquadric's quadratic tail, its singular-value ratio 7.7e-8 above _tail_columns' 1e-8,
+    took a conic coefficient set by the rounding: slopes of 2.9e3 at the line's end and 1e3 at
+    the apex where the data's are 3, the surface 144 off with the data in a range of 1.3 (auto
+    and min-energy alike; the local estimators keep the plane along the line there). The tail
+    is now linear below FLAT_ULPS x the coordinates' rounding as well: slopes 3.0 (min-energy
+    3.2), the surface 0.69 off."""
     test_sites_on_a_line_and_one_apex_give_a_surface_of_the_data_size.hypothesis.inner_test(
         seed=454, n=42, offset=450000.0, log_extent=-3.0, angle=0.0, estimator=estimator)
