@@ -74,7 +74,7 @@ from engine import bezier
 from engine.blas_threads import one_blas_thread
 from engine.energy import _composite_rule, colour_sites, solve_spd
 from engine.multiquadric import MultiquadricFit, fit_spread_out, tail_basis
-from engine.triangulation import Triangulation
+from engine.triangulation import Triangulation, site_rounding
 
 #: β's base value: the pull towards the multiquadric's own gradients
 BLEND = 0.01
@@ -100,7 +100,8 @@ def estimate_projected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.
 
 
 def _estimate_projected(triangulation: Triangulation, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    fit = fit_spread_out(triangulation.unit_points, z)  # stray copies left out, like the estimate's
+    # stray copies left out, and the tail judged against the coordinates' rounding, like the estimate's
+    fit = fit_spread_out(triangulation.unit_points, z, float(site_rounding(triangulation).max()))
     g_mq, h_mq = fit.derivatives()
     spread = float(np.std(z))
     if spread == 0.0:  # constant data: the multiquadric's gradients are exact

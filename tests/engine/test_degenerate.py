@@ -267,7 +267,7 @@ def test_sites_on_a_line_and_one_apex_give_a_surface_of_the_data_size(seed, n, o
     assert np.abs(surf.gradients).max() * extent <= 1e3 * spread  # the data's slopes: a few × spread / extent
 
 
-@pytest.mark.parametrize("estimator", ["auto", "min-energy"])
+@pytest.mark.parametrize("estimator", ["auto", "min-energy", "mq-projected"])
 def test_sites_on_a_line_1e_3_long_at_a_utm_offset_and_one_apex_give_a_surface_of_the_data_size(estimator):
     """Regression (the property above drew it at random in session 15, on main alike): 41 sites
     on a line 1e-3 long at an offset of 4.5e5, whose rounding is 1e-7 of the extent, plus one
