@@ -33,3 +33,13 @@ def sigint_handled():
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+@pytest.fixture
+def chunk(monkeypatch):
+    """Files of more than ``scale_data.FILE_CHUNK`` rows read in ranges of at most that many."""
+    from engine.tiled import ranges
+    from scale_data import FILE_CHUNK
+
+    monkeypatch.setattr(ranges, "CHUNK_POINTS", FILE_CHUNK)
+    return FILE_CHUNK

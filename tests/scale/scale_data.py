@@ -9,6 +9,35 @@ def terrain(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.sin(3 * x) * np.cos(2 * y) + 0.3 * x * y + 2.0
 
 
+#: the large-file tests (LAS/LAZ, .npy, .npz): their points, the range they patch in (files of more
+#: rows are read in ranges of at most this many) and the raster's cell
+FILE_POINTS = 30_000
+FILE_CHUNK = 4_000
+FILE_CELL = 2.0
+
+
+def file_points(seed: int = 5):
+    """The large-file tests' 30 000 points over 100 x 100 m and their terrain."""
+    rng = np.random.default_rng(seed)
+    x, y = rng.random((2, FILE_POINTS)) * 100
+    return x, y, terrain(x / 30, y / 30)
+
+
+def returned_lengths(monkeypatch, module, name: str) -> list[int]:
+    """Patch ``module.name`` to record the length of every value it returns (the rows each read
+    converts), and return that list; the tests count what a range reader reads."""
+    lengths: list[int] = []
+    real = getattr(module, name)
+
+    def recorded(*args, **kwargs):
+        value = real(*args, **kwargs)
+        lengths.append(len(value))
+        return value
+
+    monkeypatch.setattr(module, name, recorded)
+    return lengths
+
+
 def random_points(n: int, seed: int = 0):
     rng = np.random.default_rng(seed)
     x, y = rng.random((2, n))

@@ -12,14 +12,12 @@ import engine.tiled as tiled
 from engine.tiled import partition, ranges
 from engine.tiled.partition import BlockSource
 from engine.tiled.sources import FileSource
-from scale_data import check_read_in_ranges, dem_on_a_cluster, terrain, write_las
+from scale_data import FILE_CELL, FILE_CHUNK, FILE_POINTS, check_read_in_ranges, dem_on_a_cluster, terrain, write_las
 from test_tiled_exact import assert_same_raster
 
 laspy = pytest.importorskip("laspy")
 
-POINTS = 30_000
-CHUNK = 4_000
-CELL = 2.0
+POINTS, CHUNK, CELL = FILE_POINTS, FILE_CHUNK, FILE_CELL
 
 
 def lazrs_or_skip(suffix: str) -> None:
@@ -39,13 +37,6 @@ def survey(tmp_path, request):
     write_las(path, x, y, terrain(x / 30, y / 30))
     back = laspy.read(path)
     return path, tuple(np.asarray(getattr(back, a)) for a in "xyz")
-
-
-@pytest.fixture
-def chunk(monkeypatch):
-    """Files of more than 4 000 points read in ranges of at most 4 000."""
-    monkeypatch.setattr(ranges, "CHUNK_POINTS", CHUNK)
-    return CHUNK
 
 
 def largest_read(monkeypatch) -> list[int]:

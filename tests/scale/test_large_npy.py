@@ -14,18 +14,13 @@ from engine.io import arrays
 from engine.tiled import partition, ranges
 from engine.tiled.partition import BlockSource
 from engine.tiled.sources import FileReader, FileSource, file_source
-from scale_data import check_read_in_ranges, dem_on_a_cluster, terrain
+from scale_data import FILE_CELL, FILE_CHUNK, FILE_POINTS, check_read_in_ranges, dem_on_a_cluster, file_points, returned_lengths
 from test_tiled_exact import assert_same_raster
 
-POINTS = 30_000
-CHUNK = 4_000
-CELL = 2.0
+POINTS, CHUNK, CELL = FILE_POINTS, FILE_CHUNK, FILE_CELL
 
 
-def points(seed: int = 5):
-    rng = np.random.default_rng(seed)
-    x, y = rng.random((2, POINTS)) * 100
-    return x, y, terrain(x / 30, y / 30)
+points = file_points
 
 
 @pytest.fixture
@@ -37,26 +32,10 @@ def big(tmp_path):
     return path, (x, y, z)
 
 
-@pytest.fixture
-def chunk(monkeypatch):
-    """Files of more than 4 000 rows read in ranges of at most 4 000."""
-    monkeypatch.setattr(ranges, "CHUNK_POINTS", CHUNK)
-    return CHUNK
-
-
 def column_reads(monkeypatch) -> list[int]:
     """Record the rows of every column read out of a .npy array into floats (the whole-file
     reader and the range reader both convert through it)."""
-    sizes: list[int] = []
-    real = arrays._as_float
-
-    def recorded(path, a, label):
-        values = real(path, a, label)
-        sizes.append(len(values))
-        return values
-
-    monkeypatch.setattr(arrays, "_as_float", recorded)
-    return sizes
+    return returned_lengths(monkeypatch, arrays, "_as_float")
 
 
 def read_dem(out):

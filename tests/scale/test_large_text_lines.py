@@ -6,7 +6,6 @@ The limits are shrunk here so that a table of 20 000 lines stands for one of 10â
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from engine.tiled import partition

@@ -18,40 +18,19 @@ from engine.io import arrays
 from engine.tiled import partition, ranges
 from engine.tiled.partition import BlockSource
 from engine.tiled.sources import FileReader, FileSource, file_source
-from scale_data import check_read_in_ranges, terrain
+from scale_data import FILE_CELL, FILE_CHUNK, FILE_POINTS, check_read_in_ranges, file_points, returned_lengths
 from test_tiled_exact import assert_same_raster
 
-POINTS = 30_000
-CHUNK = 4_000
-CELL = 2.0
+POINTS, CHUNK, CELL = FILE_POINTS, FILE_CHUNK, FILE_CELL
 
 
-def points(seed: int = 5):
-    rng = np.random.default_rng(seed)
-    x, y = rng.random((2, POINTS)) * 100
-    return x, y, terrain(x / 30, y / 30)
-
-
-@pytest.fixture
-def chunk(monkeypatch):
-    """Files of more than 4 000 rows read in ranges of at most 4 000."""
-    monkeypatch.setattr(ranges, "CHUNK_POINTS", CHUNK)
-    return CHUNK
+points = file_points
 
 
 def column_reads(monkeypatch) -> list[int]:
     """The rows of every array read out of the archive into floats (the whole-archive reader and
     the range reader both convert through ``arrays._as_float``)."""
-    sizes: list[int] = []
-    real = arrays._as_float
-
-    def recorded(path, a, label):
-        values = real(path, a, label)
-        sizes.append(len(values))
-        return values
-
-    monkeypatch.setattr(arrays, "_as_float", recorded)
-    return sizes
+    return returned_lengths(monkeypatch, arrays, "_as_float")
 
 
 def save(path, layout: str, x, y, z) -> tuple:
@@ -94,15 +73,7 @@ def test_no_read_of_a_large_npz_materialises_more_rows_than_a_chunk(tmp_path, ch
     path = tmp_path / "big.npz"
     save(path, layout, *points())
     sizes = column_reads(monkeypatch)
-    streamed: list[int] = []
-    real = arrays._exactly
-
-    def counted(stream, count, dtype):
-        values = real(stream, count, dtype)
-        streamed.append(len(values))
-        return values
-
-    monkeypatch.setattr(arrays, "_exactly", counted)
+    streamed = returned_lengths(monkeypatch, arrays, "_exactly")
     dem = tiled.grid(str(path), cell=CELL, tile=16).values
     assert np.isfinite(dem).sum() > 0.9 * dem.size
     assert max(sizes) <= chunk
