@@ -18,6 +18,7 @@ import numpy as np
 
 from engine.io import columns as column_choice
 from engine.io.errors import DataFileError
+from engine.io.npy_headers import HEADER_LOCK, load_npy
 
 
 def read_npy(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
@@ -50,7 +51,7 @@ def npy_rows(path: Path) -> int:
     """Rows of the array in a ``.npy`` file by its header (memory-mapped, none read); 0 when it
     cannot be read as one (:func:`read_npy` says what is wrong with it)."""
     try:
-        array = np.load(path, mmap_mode="r", allow_pickle=False)
+        array = load_npy(path, "r")
     except Exception:
         return 0
     if not isinstance(array, np.ndarray):  # an archive named .npy
@@ -79,7 +80,7 @@ def _opened_npy(path: Path):
     """The array of a ``.npy`` file, memory-mapped (or the archive numpy found in it), refused in
     one line naming the file when it is damaged or holds objects."""
     try:
-        array = np.load(path, mmap_mode="r", allow_pickle=False)
+        array = load_npy(path, "r")
     except MemoryError:
         raise
     except Exception as exc:  # a damaged header: ValueError, SyntaxError from its dict, EOFError...
@@ -97,6 +98,11 @@ def _opened_npy(path: Path):
 def read_npz(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
     """``x``, ``y``, ``z`` arrays of a ``.npz`` archive (names chosen by ``columns``), or the
     columns of its single 2-D array."""
+    with HEADER_LOCK:  # np.load parses each member's header as it is read (engine.io.npy_headers)
+        return _read_npz_whole(path, columns, want)
+
+
+def _read_npz_whole(path: Path, columns: column_choice.ColumnSpec, want: Sequence[str]) -> list[np.ndarray]:
     try:
         archive = np.load(path, allow_pickle=False)
     except MemoryError:
@@ -296,12 +302,13 @@ def _npy_header(stream) -> tuple[tuple, bool, np.dtype, int]:
     """``(shape, fortran_order, dtype, bytes before the data)`` of the ``.npy`` file ``stream``
     begins (versions 1.0 and 2.0; others raise ``ValueError``)."""
     version = np.lib.format.read_magic(stream)
-    if version == (1, 0):
-        shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
-    elif version == (2, 0):
-        shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
-    else:
-        raise ValueError(f"format version {version}")
+    with HEADER_LOCK:  # the header's dict is parsed by ast.literal_eval (engine.io.npy_headers)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
+        else:
+            raise ValueError(f"format version {version}")
     return shape, fortran, dtype, stream.tell()
 
 

@@ -44,6 +44,7 @@ from typing import Sequence
 
 import numpy as np
 
+from engine.io.npy_headers import load_npy
 from engine.tiled.plan import Bins, GlobalFacts, Summary, summarize
 from engine.tiled.sources import file_stamp, points_in_bins
 from engine.tiled.stale import make_directory
@@ -356,7 +357,7 @@ class RawPiece:
     path: str
 
     def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        data = np.load(self.path)
+        data = load_npy(self.path)
         return data[0], data[1], data[2]
 
 
@@ -579,7 +580,7 @@ def gather_group(first: int, stop: int, directory: str, pieces: int, out: str, n
     paths, starts = [], []
     for k in range(pieces):
         path = os.path.join(directory, f"piece-{k}.npy")
-        where = np.array(np.load(_starts_path(path), mmap_mode="r")[first : stop + 1], dtype=np.int64)
+        where = np.array(load_npy(_starts_path(path), "r")[first : stop + 1], dtype=np.int64)
         if where[-1] > where[0]:
             paths.append(path)
             starts.append(where)
@@ -618,7 +619,7 @@ def _gathered_part(paths, starts, counts, a: int, b: int, part_start):
         if s1 == s0:
             continue
         shift = part_start[:-1] + earlier[p] - (where[a:b] - s0)
-        data[:, np.arange(s1 - s0) + np.repeat(shift, counts[p])] = np.load(path, mmap_mode="r")[:, s0:s1]
+        data[:, np.arange(s1 - s0) + np.repeat(shift, counts[p])] = load_npy(path, "r")[:, s0:s1]
     return data
 
 
@@ -948,8 +949,8 @@ class BlockSource:
     def _table(self) -> tuple[np.ndarray, np.ndarray]:
         """The whole index: held (the client's), or the stored one, memory-mapped (a view's)."""
         if self.ptr is None:
-            self.ptr = np.load(os.path.join(self.directory, "index-ptr.npy"), mmap_mode="r")
-            self.spans = np.load(os.path.join(self.directory, "index-spans.npy"), mmap_mode="r")
+            self.ptr = load_npy(os.path.join(self.directory, "index-ptr.npy"), "r")
+            self.spans = load_npy(os.path.join(self.directory, "index-spans.npy"), "r")
         return self.ptr, self.spans
 
     def rows(self, key: int) -> np.ndarray:
@@ -967,7 +968,7 @@ class BlockSource:
         if self.part_offsets is not None and key in self.part_offsets:
             return self.part_offsets[key]
         if self.offsets is None:
-            self.offsets = np.load(os.path.join(self.directory, "index-bins.npy"), mmap_mode="r")
+            self.offsets = load_npy(os.path.join(self.directory, "index-bins.npy"), "r")
         return self.offsets[key]
 
     def _blocks(self, facts: GlobalFacts, covered):
@@ -1005,7 +1006,7 @@ class BlockSource:
 def _read_spans(path: str, spans) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Columns ``[a, b)`` of a stored file, for each span (memory-mapped: only they are read;
     adjacent spans, a run of blocks of one file, are read as one slice)."""
-    data = np.load(path, mmap_mode="r")
+    data = load_npy(path, "r")
     spans = sorted(spans)
     joined = [list(spans[0])]
     for a, b in spans[1:]:
