@@ -632,7 +632,7 @@ def _supported_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray, sc
     u, singular, vt = np.linalg.svd(a, full_matrices=False)
     along = np.einsum("smk,sm->sk", u, b)
     residual = b - np.einsum("smk,sk->sm", u, along)
-    live = np.count_nonzero(weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True), axis=1)
+    live = _live_rows(weights)
     sigma = np.sqrt(np.einsum("sm,sm->s", residual, residual) / np.maximum(live - 2, 1))
     tiny = np.finfo(float).tiny
     supported = sigma[:, None] <= SPREAD_LIMIT * scale[:, None] * singular
@@ -753,7 +753,7 @@ def _slope_scale(dz: np.ndarray, rel: np.ndarray, weights: np.ndarray) -> np.nda
     in the fit's units (z per weight radius R), which a gradient's standard error is measured
     against (``SPREAD_LIMIT``). ``rel`` is the floored distance ratio d_j / R (> 0); rows count as
     :func:`engine.lstsq.solve_stacked` counts them (``LIVE_WEIGHT``)."""
-    live = weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)  # a tie at R has a weight of rounding size
+    live = _live(weights)  # a tie at R has a weight of rounding size
     return np.max(np.where(live, np.abs(dz) / rel, 0.0), axis=1)
 
 
@@ -895,7 +895,7 @@ def _effective_freedom(design: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights leave 1.5-4 of 13-17 rows (Kish's (Σw)² / Σw² is 1.5-5 sites), and counted as
     rows − unknowns they made a slope across sites 1.1e-8 off a line, which the data do not
     determine, 11.8 of its standard errors from 0 ("known to 10 %")."""
-    live = weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)
+    live = _live(weights)
     w = np.where(live, weights, 0.0)
     q, _ = np.linalg.qr(design * np.sqrt(w)[..., None])
     projection = np.einsum("sik,sjk->sij", q, q)
@@ -912,7 +912,7 @@ def _width_across(xi: np.ndarray, eta: np.ndarray, weights: np.ndarray) -> np.nd
     second moments about the site, each neighbour counted once: weighted, the nearest one's
     direction, known only to its rounding over its short distance, tilted the line by that much
     at the farthest), in the units of ``xi, eta``: the width a slope across is read from."""
-    live = weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)
+    live = _live(weights)
     xi, eta = np.where(live, xi, 0.0), np.where(live, eta, 0.0)  # a padded row is at the site: no width
     a = np.einsum("sm,sm->s", xi, xi)
     b = np.einsum("sm,sm->s", xi, eta)
@@ -924,9 +924,14 @@ def _width_across(xi: np.ndarray, eta: np.ndarray, weights: np.ndarray) -> np.nd
     return np.abs(eta * np.cos(angle)[:, None] - xi * np.sin(angle)[:, None]).max(axis=1)
 
 
+def _live(weights: np.ndarray) -> np.ndarray:
+    """Which rows carry data (s, m), as :func:`engine.lstsq.solve_stacked` counts them."""
+    return weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True)
+
+
 def _live_rows(weights: np.ndarray) -> np.ndarray:
     """Rows that carry data (s,), counted as :func:`engine.lstsq.solve_stacked` counts them."""
-    return np.count_nonzero(weights > LIVE_WEIGHT * weights.max(axis=1, keepdims=True), axis=1)
+    return np.count_nonzero(_live(weights), axis=1)
 
 
 def _minimum_norm_plane(design: np.ndarray, dz: np.ndarray, weights: np.ndarray) -> np.ndarray:
